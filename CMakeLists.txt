@@ -1,0 +1,47 @@
+cmake_minimum_required(VERSION 3.22)
+# C is enabled because Debian's VTK config asks for MPI's C component.
+project(cubist VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+option(CUBIST_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(CUBIST_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+# --- Dependencies, all found here, in the order that Debian 12's packages need
+#     (see ../shared/notes/debian-build.md): TBB -> jsoncpp -> MPI -> VTK -> OpenVDB -> ...
+find_package(Threads REQUIRED)
+find_package(TBB CONFIG REQUIRED)
+find_package(jsoncpp CONFIG REQUIRED)
+find_package(MPI REQUIRED COMPONENTS C)
+find_package(VTK REQUIRED COMPONENTS
+  CommonCore CommonDataModel IOImage IOXML IOLegacy ImagingCore)
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(OpenEXR CONFIG REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+
+include(cmake/cubist_module.cmake)
+
+add_subdirectory(modules/core)
+add_subdirectory(modules/volume)
+add_subdirectory(modules/output)
+add_subdirectory(apps/cubist)
+
+if(CUBIST_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(CUBIST_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

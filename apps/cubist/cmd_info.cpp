@@ -1,0 +1,61 @@
+#include "commands.h"
+
+#include <cubist/core/progress.h>
+#include <cubist/volume/io.h>
+
+#include <cstdio>
+#include <iostream>
+
+namespace cubist::app {
+
+static void printCube(const std::string& path, const volume::Cube& cube)
+{
+    const auto& i = cube.info;
+    std::printf("file        %s\n", path.c_str());
+    std::printf("kind        %s%s%s\n", i.kind.c_str(), i.colorSpace.empty() ? "" : ", ",
+                i.colorSpace.c_str());
+    std::printf("size        %d x %d x %d voxels (x, y, %s)\n", i.width, i.height, i.depth,
+                i.kind == "video" ? "t" : "z");
+    if (i.kind == "video") {
+        std::printf("frames      %d (source frames %d..%d of %d)\n", i.depth, i.firstFrame,
+                    i.firstFrame + i.depth - 1, i.sourceFrames);
+        std::printf("fps         %g (%.3f s)\n", i.fps, i.fps > 0 ? i.depth / i.fps : 0.0);
+        if (i.scale != 1) std::printf("scale       %g\n", i.scale);
+    } else {
+        std::printf("slices      %d (source slices %d..%d of %d)\n", i.depth, i.firstFrame,
+                    i.firstFrame + i.depth - 1, i.sourceFrames);
+    }
+    std::printf("spacing     %g %g %g\n", i.spacing.x, i.spacing.y, i.spacing.z);
+    std::printf("origin      %g %g %g\n", i.origin.x, i.origin.y, i.origin.z);
+    std::printf("source      %s\n", i.source.c_str());
+    std::printf("fields\n");
+    for (const auto& f : cube.fields()) {
+        std::printf("  %-12s %-5s", f.name.c_str(), volume::toString(f.type));
+        if (f.rangeKnown) std::printf("  range [%g, %g]", f.min, f.max);
+        else std::printf("  range unknown");
+        std::printf("  active %lld voxels", static_cast<long long>(f.activeVoxels));
+        if (f.memoryBytes > 0) std::printf("  %.1f MiB", f.memoryBytes / 1048576.0);
+        std::printf("\n");
+    }
+}
+
+void addInfo(CLI::App& app)
+{
+    auto* c = app.add_subcommand("info", "Print what a cube (or any loadable input) holds");
+    auto path = std::make_shared<std::string>();
+    c->add_option("input", *path, ".vdb cube (header only, no voxels read), or any input ingest takes")->required();
+    c->callback([path] {
+        if (volume::detectSource(*path) == volume::SourceKind::Vdb) {
+            printCube(*path, volume::readVdbHeader(*path));
+            return;
+        }
+        ProgressBar bar("load " + *path);
+        volume::LoadOptions o;
+        o.progress = bar.fn();
+        const auto cube = volume::loadCube(*path, o);
+        bar.finish();
+        printCube(*path, cube);
+    });
+}
+
+} // namespace cubist::app

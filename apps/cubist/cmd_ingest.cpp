@@ -1,0 +1,87 @@
+#include "commands.h"
+
+#include <cubist/core/atomic_file.h>
+#include <cubist/core/error.h>
+#include <cubist/core/progress.h>
+#include <cubist/volume/io.h>
+
+#include <filesystem>
+#include <iostream>
+
+namespace cubist::app {
+
+void addIngest(CLI::App& app)
+{
+    auto* c = app.add_subcommand("ingest", "Turn a video, image/EXR sequence or volume into a .vdb (or .vti) cube");
+    struct Args {
+        std::string input, output, frames, rawShape, rawType, rawName = "value", spacing,
+            compression = "blosc";
+        std::vector<std::string> fields;
+        double scale = 1, fps = 0;
+        long rawHeader = 0;
+        bool half = false, noAlpha = false;
+    };
+    auto a = std::make_shared<Args>();
+    c->add_option("input", a->input, "video, image or EXR sequence (folder or frame.%04d.png), .vdb, .vti, .vtk, .mha/.mhd, .nrrd, or raw")->required();
+    c->add_option("-o,--output", a->output, "output cube: .vdb (OpenVDB) or .vti (ParaView)")->required();
+    c->add_option("--frames", a->frames, "source frames (or z slices) A:B to load, inclusive");
+    c->add_option("--scale", a->scale, "spatial scale of video frames, in (0, 4]");
+    c->add_option("--fps", a->fps, "frame rate (image sequences default to 24)");
+    c->add_option("--field", a->fields, "volumes: arrays or grids to load (default: all)");
+    c->add_option("--raw-shape", a->rawShape, "raw input: NXxNYxNZ samples");
+    c->add_option("--raw-type", a->rawType, "raw input: uint8 int8 uint16 int16 uint32 int32 float32 float64 [le|be]");
+    c->add_option("--raw-name", a->rawName, "raw input: field name");
+    c->add_option("--raw-header", a->rawHeader, "raw input: bytes to skip");
+    c->add_option("--spacing", a->spacing, "raw input: voxel spacing sx,sy,sz");
+    c->add_option("--compression", a->compression, "vdb compression: none, zip, blosc");
+    c->add_flag("--half", a->half, "store floats as 16-bit half in the .vdb");
+    c->add_flag("--no-alpha", a->noAlpha, "do not keep an alpha channel from RGBA sources");
+    c->callback([a] {
+        volume::LoadOptions o;
+        if (!a->frames.empty()) o.frames = parseFrameRange(a->frames);
+        o.scale = a->scale;
+        o.fps = a->fps;
+        o.fields = a->fields;
+        o.keepAlpha = !a->noAlpha;
+        if (!a->rawShape.empty() || !a->rawType.empty()) {
+            volume::RawLayout L;
+            const auto parts = split(a->rawShape, 'x');
+            if (parts.size() != 3) throw ValueError("--raw-shape " + a->rawShape + ": expected NXxNYxNZ");
+            for (int i = 0; i < 3; ++i) L.shape[i] = std::atoi(parts[i].c_str());
+            L.type = a->rawType;
+            L.name = a->rawName;
+            L.headerBytes = a->rawHeader;
+            o.raw = L;
+            if (!a->spacing.empty()) o.spacing = parseVec3(a->spacing, "--spacing");
+        }
+        const std::string ext = std::filesystem::path(a->output).extension().string();
+        if (ext != ".vdb" && ext != ".vti")
+            throw ValueError(a->output + ": output must end in .vdb or .vti");
+        ensureNotAnInput(a->output, {a->input});
+        volume::VdbWriteOptions w;
+        w.half = a->half;
+        if (a->compression == "none") w.compression = volume::VdbCompression::None;
+        else if (a->compression == "zip") w.compression = volume::VdbCompression::Zip;
+        else if (a->compression == "blosc") w.compression = volume::VdbCompression::Blosc;
+        else throw ValueError("--compression " + a->compression + ": expected none, zip or blosc");
+        ProgressBar bar("ingest " + a->input);
+        o.progress = bar.fn();
+        const volume::Cube cube = volume::loadCube(a->input, o);
+        bar.finish();
+        if (ext == ".vdb") {
+            volume::saveVdb(cube, a->output, w);
+        } else {
+            ProgressBar wbar("write " + a->output);
+            volume::saveVti(cube, a->output, wbar.fn());
+        }
+        const auto& i = cube.info;
+        std::cout << "wrote " << a->output << ": " << i.kind << " " << i.width << "x" << i.height
+                  << "x" << i.depth;
+        if (i.kind == "video") std::cout << ", " << i.fps << " fps";
+        std::cout << ", fields";
+        for (const auto& n : cube.fieldNames()) std::cout << " " << n;
+        std::cout << "\n";
+    });
+}
+
+} // namespace cubist::app

@@ -1,0 +1,13 @@
+#pragma once
+// The subcommands of `cubist`: each adds itself to the app, with a callback that runs when it
+// is chosen. Callbacks throw cubist::Error; main() turns that into a message and exit code 1.
+#include <CLI/CLI.hpp>
+
+
+namespace cubist::app {
+
+void addIngest(CLI::App& app);
+void addInfo(CLI::App& app);
+void addSlice(CLI::App& app);
+
+} // namespace cubist::app

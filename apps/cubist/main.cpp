@@ -1,0 +1,28 @@
+// cubist: space-time cubes from video and volumes. Only this file turns errors into exit codes.
+#include "commands.h"
+
+#include <cubist/core/error.h>
+
+#include <cstdio>
+#include <iostream>
+
+int main(int argc, char** argv)
+{
+    CLI::App app{"cubist: video and scientific volumes as space-time cubes (Klein et al. 2002)"};
+    app.require_subcommand(1);
+    cubist::app::addIngest(app);
+    cubist::app::addInfo(app);
+    cubist::app::addSlice(app);
+    try {
+        app.parse(argc, argv); // runs the chosen subcommand's callback
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e);
+    } catch (const cubist::Error& e) {
+        std::cerr << "\ncubist: error: " << e.what() << "\n";
+        return 1;
+    } catch (const std::exception& e) {
+        std::cerr << "\ncubist: error: " << e.what() << "\n";
+        return 1;
+    }
+    return 0;
+}

@@ -1,0 +1,1 @@
+cubist_module(core PUBLIC Threads::Threads)

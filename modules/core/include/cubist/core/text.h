@@ -1,0 +1,37 @@
+#pragma once
+// Small parsing and formatting helpers shared by the CLI and the loaders.
+#include <cubist/core/vec3.h>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace cubist {
+
+/// A half-open-free, inclusive frame range "A:B" (either side may be empty: "10:" or ":20").
+struct FrameRange {
+    int first = 0;
+    int last = -1; ///< -1: to the end
+    bool all() const { return first == 0 && last < 0; }
+};
+
+/// Parses "A:B", "A:", ":B" or "A" (one frame). Throws ValueError naming `what` and the text.
+FrameRange parseFrameRange(const std::string& text, const std::string& what = "--frames");
+
+/// Parses "x,y,z". Throws ValueError naming `what`.
+Vec3 parseVec3(const std::string& text, const std::string& what);
+
+/// Parses "WxH" (e.g. "640x480"); either side may be 0 meaning "choose". Throws ValueError.
+std::pair<int, int> parseSize(const std::string& text, const std::string& what = "--size");
+
+/// Splits on a separator character.
+std::vector<std::string> split(const std::string& text, char sep);
+
+/// True when `pattern` names a numbered sequence: contains '#' runs or a printf %d / %0Nd.
+bool isSequencePattern(const std::string& pattern);
+
+/// Expands a sequence pattern for one frame number: "f.####.exr" -> "f.0042.exr",
+/// "f.%04d.exr" -> "f.0042.exr". Throws ValueError for patterns with two counters.
+std::string expandPattern(const std::string& pattern, int frame);
+
+} // namespace cubist

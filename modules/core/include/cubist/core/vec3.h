@@ -1,0 +1,27 @@
+#pragma once
+// A minimal double 3-vector for geometry in public headers (keeps Eigen and OpenVDB out).
+#include <cmath>
+
+namespace cubist {
+
+struct Vec3 {
+    double x = 0, y = 0, z = 0;
+    constexpr Vec3() = default;
+    constexpr Vec3(double a, double b, double c) : x(a), y(b), z(c) {}
+    constexpr double operator[](int i) const { return i == 0 ? x : (i == 1 ? y : z); }
+    double& operator[](int i) { return i == 0 ? x : (i == 1 ? y : z); }
+};
+
+constexpr Vec3 operator+(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+constexpr Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+constexpr Vec3 operator*(double s, Vec3 a) { return {s * a.x, s * a.y, s * a.z}; }
+constexpr Vec3 operator*(Vec3 a, double s) { return s * a; }
+constexpr double dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+constexpr Vec3 cross(Vec3 a, Vec3 b)
+{
+    return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+inline double length(Vec3 a) { return std::sqrt(dot(a, a)); }
+inline Vec3 lerp(Vec3 a, Vec3 b, double s) { return a + s * (b - a); }
+
+} // namespace cubist

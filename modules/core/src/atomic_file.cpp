@@ -1,0 +1,117 @@
+#include <cubist/core/atomic_file.h>
+#include <cubist/core/error.h>
+
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <system_error>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace cubist {
+namespace {
+std::atomic<unsigned> gCounter{0};
+
+std::string tempSibling(const fs::path& target)
+{
+    const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+    const std::string name = "." + target.stem().string() + ".cubist-tmp-" +
+                             std::to_string(::getpid()) + "-" + std::to_string(gCounter++) +
+                             target.extension().string();
+    return (dir / name).string();
+}
+} // namespace
+
+AtomicFile::AtomicFile(std::string target) : mTarget(std::move(target))
+{
+    if (mTarget.empty()) throw ValueError("output path is empty");
+    const fs::path t(mTarget);
+    if (fs::is_directory(t)) throw IoError(mTarget + ": output path is a folder, expected a file");
+    // Create missing parents, remembering which, so that an uncommitted output leaves none.
+    fs::path dir = t.has_parent_path() ? t.parent_path() : fs::path(".");
+    std::vector<fs::path> missing;
+    for (fs::path p = dir; !p.empty() && !fs::exists(p); p = p.parent_path()) {
+        missing.push_back(p);
+        if (p == p.parent_path()) break;
+    }
+    for (auto it = missing.rbegin(); it != missing.rend(); ++it) {
+        std::error_code ec;
+        if (!fs::create_directory(*it, ec) && ec) {
+            for (auto& d : mCreatedDirs) fs::remove(d, ec);
+            throw IoError(mTarget + ": cannot create folder " + it->string() + " (" +
+                          ec.message() + ")");
+        }
+        mCreatedDirs.insert(mCreatedDirs.begin(), it->string());
+    }
+    if (!fs::is_directory(dir))
+        throw IoError(mTarget + ": " + dir.string() + " is not a folder");
+    if (::access(dir.c_str(), W_OK) != 0)
+        throw IoError(mTarget + ": folder " + dir.string() + " is not writable");
+    mTemp = tempSibling(t);
+}
+
+AtomicFile::AtomicFile(AtomicFile&& o) noexcept
+    : mTarget(std::move(o.mTarget)), mTemp(std::move(o.mTemp)),
+      mCreatedDirs(std::move(o.mCreatedDirs)), mCommitted(o.mCommitted)
+{
+    o.mCommitted = true; // the moved-from object owns nothing
+    o.mCreatedDirs.clear();
+}
+
+AtomicFile::~AtomicFile()
+{
+    if (mCommitted) return;
+    std::error_code ec;
+    if (!mTemp.empty()) fs::remove(mTemp, ec);
+    for (auto& d : mCreatedDirs) fs::remove(d, ec); // removes only empty folders
+}
+
+void AtomicFile::writeBytes(const void* data, std::size_t size)
+{
+    std::ofstream out(mTemp, std::ios::binary | std::ios::trunc);
+    if (!out) throw IoError(mTarget + ": cannot open " + mTemp + " for writing");
+    out.write(static_cast<const char*>(data), std::streamsize(size));
+    out.close();
+    if (!out) throw IoError(mTarget + ": write failed (disk full?)");
+}
+
+void AtomicFile::commit()
+{
+    if (mCommitted) return;
+    std::error_code ec;
+    if (!fs::exists(mTemp)) throw IoError(mTarget + ": writer produced no file");
+    fs::rename(mTemp, mTarget, ec);
+    if (ec) throw IoError(mTarget + ": cannot rename temporary file into place (" +
+                          ec.message() + ")");
+    mCommitted = true;
+}
+
+AtomicFile& AtomicFileSet::add(std::string target)
+{
+    mFiles.emplace_back(std::move(target));
+    return mFiles.back();
+}
+
+void AtomicFileSet::commit()
+{
+    for (auto& f : mFiles)
+        if (!std::filesystem::exists(f.tempPath()))
+            throw IoError(f.target() + ": writer produced no file");
+    for (auto& f : mFiles) f.commit();
+}
+
+void ensureNotAnInput(const std::string& output, const std::vector<std::string>& inputs)
+{
+    std::error_code ec;
+    for (const auto& in : inputs) {
+        if (in.empty()) continue;
+        const bool same = fs::exists(output, ec) && fs::exists(in, ec)
+                              ? fs::equivalent(output, in, ec)
+                              : fs::weakly_canonical(output, ec) == fs::weakly_canonical(in, ec);
+        if (same) throw ValueError(output + ": output would overwrite the input " + in);
+    }
+}
+
+} // namespace cubist

@@ -1,0 +1,61 @@
+#pragma once
+// Writing images: EXR (every channel, half or float), PNG previews (sRGB 8/16-bit) and MP4
+// through OpenCV's FFmpeg writer; frame sequences numbered from a start frame and committed
+// atomically (all frames appear, or none).
+#include <cubist/core/atomic_file.h>
+#include <cubist/core/image.h>
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace cubist::output {
+
+enum class Format { Exr, Png, Video };
+/// From the extension: .exr; .png; .mp4 .avi .mov .mkv (video). Throws ValueError otherwise.
+Format formatFor(const std::string& path);
+
+struct WriteOptions {
+    bool exrHalf = true;     ///< EXR channels as HALF (else FLOAT)
+    int pngBits = 8;         ///< 8 or 16
+    double fps = 24;         ///< video container rate
+    int startFrame = 1;      ///< number of the first file of a sequence (1001 in film pipelines)
+    /// Previews (PNG, video): values mapped from [lo, hi] to [0, 1] and written without the
+    /// sRGB curve (for data fields); unset: colour in linear light, sRGB-encoded.
+    std::optional<std::pair<double, double>> previewRange;
+};
+
+/// Writes one EXR file with all of the image's channels (ZIP compression). `name`, when
+/// given, is the path errors mention (the target of a temporary file).
+void writeExr(const Image&, const std::string& file, bool half, const std::string& name = "");
+/// Encodes a PNG in memory (R,G,B[,A] if present, else the first channel as grey).
+std::vector<unsigned char> encodePng(const Image&, const WriteOptions&);
+
+/// Writes `count` frames to `pattern` (a file for a video or a single frame; a #### or %04d
+/// pattern for sequences). Frames must come in order 0..count-1. commit() moves every file
+/// into place; destroying the writer uncommitted removes everything it wrote.
+class FrameWriter {
+public:
+    /// Throws ValueError for a sequence without a counter, an unknown extension or an output
+    /// that is one of `inputs`; IoError for an unwritable folder.
+    FrameWriter(std::string pattern, int count, WriteOptions opts,
+                const std::vector<std::string>& inputs = {});
+    ~FrameWriter();
+    void write(int index, const Image& img);
+    /// Returns the paths written.
+    std::vector<std::string> commit();
+
+private:
+    struct VideoSink;
+    std::string mPattern;
+    int mCount;
+    WriteOptions mOpts;
+    Format mFormat;
+    int mNext = 0;
+    AtomicFileSet mFiles;
+    std::unique_ptr<VideoSink> mVideo;
+};
+
+} // namespace cubist::output

@@ -1,0 +1,187 @@
+#include <cubist/core/error.h>
+#include <cubist/core/srgb.h>
+#include <cubist/core/text.h>
+#include <cubist/output/writers.h>
+
+#include <Iex.h>
+#include <half.h>
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfOutputFile.h>
+#include <algorithm>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+namespace cubist::output {
+
+Format formatFor(const std::string& path)
+{
+    std::string e = std::filesystem::path(path).extension().string();
+    std::transform(e.begin(), e.end(), e.begin(), ::tolower);
+    if (e == ".exr") return Format::Exr;
+    if (e == ".png") return Format::Png;
+    if (e == ".mp4" || e == ".avi" || e == ".mov" || e == ".mkv") return Format::Video;
+    throw ValueError(path + ": output extension '" + e + "' is not one of .exr .png .mp4 .avi .mov .mkv");
+}
+
+void writeExr(const Image& img, const std::string& file, bool half, const std::string& name)
+{
+    const std::string& shown = name.empty() ? file : name;
+    if (img.width <= 0 || img.height <= 0 || img.channels.empty())
+        throw ValueError(shown + ": image is empty");
+    try {
+        Imf::Header hdr(img.width, img.height);
+        hdr.compression() = Imf::ZIP_COMPRESSION;
+        Imf::FrameBuffer fb;
+        const std::size_t nc = img.channels.size();
+        // OpenEXR does not convert FLOAT buffers to HALF channels: convert here.
+        std::vector<Imath::half> halves;
+        if (half) {
+            halves.resize(img.data.size());
+            for (std::size_t i = 0; i < img.data.size(); ++i) halves[i] = Imath::half(img.data[i]);
+        }
+        const std::size_t elem = half ? sizeof(Imath::half) : sizeof(float);
+        const std::size_t xs = elem * nc, ys = xs * std::size_t(img.width);
+        const char* base = half ? reinterpret_cast<const char*>(halves.data())
+                                : reinterpret_cast<const char*>(img.data.data());
+        for (std::size_t c = 0; c < nc; ++c) {
+            const Imf::PixelType t = half ? Imf::HALF : Imf::FLOAT;
+            hdr.channels().insert(img.channels[c], Imf::Channel(t));
+            fb.insert(img.channels[c], Imf::Slice(t, const_cast<char*>(base + c * elem), xs, ys));
+        }
+        Imf::OutputFile out(file.c_str(), hdr);
+        out.setFrameBuffer(fb);
+        out.writePixels(img.height);
+    } catch (const Iex::BaseExc& e) {
+        throw IoError(shown + ": cannot write EXR (" + std::string(e.what()) + ")");
+    }
+}
+
+namespace {
+
+/// 8- or 16-bit preview in OpenCV's BGR(A) order.
+cv::Mat previewMat(const Image& img, const WriteOptions& o, bool allowAlpha)
+{
+    const int bits = o.pngBits == 16 ? 16 : 8;
+    const int r = img.channelIndex("R"), g = img.channelIndex("G"), b = img.channelIndex("B");
+    const int a = allowAlpha ? img.channelIndex("A") : -1;
+    const bool rgb = r >= 0 && g >= 0 && b >= 0;
+    const int outCh = rgb ? (a >= 0 ? 4 : 3) : 1;
+    cv::Mat m(img.height, img.width, CV_MAKETYPE(bits == 8 ? CV_8U : CV_16U, outCh));
+    const int src[4] = {rgb ? b : 0, g, r, a}; // BGRA
+    const double maxCode = bits == 8 ? 255.0 : 65535.0;
+    for (int y = 0; y < img.height; ++y)
+        for (int x = 0; x < img.width; ++x)
+            for (int c = 0; c < outCh; ++c) {
+                float v = img.at(x, y, src[c]);
+                std::uint16_t code;
+                if (c == 3) { // alpha is linear coverage
+                    code = std::uint16_t(std::lround(std::clamp(v, 0.0f, 1.0f) * maxCode));
+                } else if (o.previewRange) {
+                    const auto [lo, hi] = *o.previewRange;
+                    const double t = hi > lo ? (v - lo) / (hi - lo) : 0.0;
+                    code = std::uint16_t(std::lround(std::clamp(t, 0.0, 1.0) * maxCode));
+                } else {
+                    code = encodeSrgb(v, bits);
+                }
+                if (bits == 8) m.ptr<std::uint8_t>(y)[x * outCh + c] = std::uint8_t(code);
+                else m.ptr<std::uint16_t>(y)[x * outCh + c] = code;
+            }
+    return m;
+}
+
+} // namespace
+
+std::vector<unsigned char> encodePng(const Image& img, const WriteOptions& o)
+{
+    if (img.width <= 0 || img.height <= 0 || img.channels.empty())
+        throw ValueError("PNG: image is empty");
+    std::vector<unsigned char> buf;
+    if (!cv::imencode(".png", previewMat(img, o, true), buf)) throw IoError("PNG encoding failed");
+    return buf;
+}
+
+struct FrameWriter::VideoSink {
+    cv::VideoWriter writer;
+    int width = 0, height = 0;
+};
+
+FrameWriter::FrameWriter(std::string pattern, int count, WriteOptions opts,
+                         const std::vector<std::string>& inputs)
+    : mPattern(std::move(pattern)), mCount(count), mOpts(opts), mFormat(formatFor(mPattern))
+{
+    if (count < 1) throw ValueError(mPattern + ": nothing to write (0 frames)");
+    const bool seq = isSequencePattern(mPattern);
+    if (mFormat == Format::Video) {
+        if (seq) throw ValueError(mPattern + ": a video file takes no frame counter");
+        ensureNotAnInput(mPattern, inputs);
+        mFiles.add(mPattern);
+    } else {
+        if (!seq && count > 1)
+            throw ValueError(mPattern + ": " + std::to_string(count) +
+                             " frames need a counter in the name, e.g. frame.####.exr");
+        for (int i = 0; i < count; ++i) {
+            const std::string path = expandPattern(mPattern, opts.startFrame + i);
+            ensureNotAnInput(path, inputs);
+            mFiles.add(path);
+        }
+    }
+}
+
+FrameWriter::~FrameWriter()
+{
+    if (mVideo) mVideo->writer.release();
+}
+
+void FrameWriter::write(int index, const Image& img)
+{
+    if (index != mNext || index >= mCount)
+        throw ValueError(mPattern + ": frame " + std::to_string(index) + " written out of order");
+    ++mNext;
+    if (mFormat == Format::Video) {
+        AtomicFile& f = *mFiles.begin();
+        if (!mVideo) {
+            mVideo = std::make_unique<VideoSink>();
+            mVideo->width = img.width;
+            mVideo->height = img.height;
+            // mp4v is in every FFmpeg build; H.264 would need an encoder Debian may lack.
+            const int fourcc = cv::VideoWriter::fourcc('m', 'p', '4', 'v');
+            mVideo->writer.open(f.tempPath(), cv::CAP_FFMPEG, fourcc, mOpts.fps,
+                                cv::Size(img.width, img.height), true);
+            if (!mVideo->writer.isOpened())
+                throw IoError(mPattern + ": cannot open a video writer (FFmpeg mp4v)");
+        }
+        if (img.width != mVideo->width || img.height != mVideo->height)
+            throw ValueError(mPattern + ": frame size changed within the video");
+        WriteOptions o = mOpts;
+        o.pngBits = 8;
+        cv::Mat m = previewMat(img, o, false);
+        if (m.channels() == 1) cv::cvtColor(m, m, cv::COLOR_GRAY2BGR);
+        mVideo->writer.write(m);
+        return;
+    }
+    AtomicFile& f = mFiles.begin()[index];
+    if (mFormat == Format::Exr) {
+        writeExr(img, f.tempPath(), mOpts.exrHalf, f.target());
+    } else {
+        const auto bytes = encodePng(img, mOpts);
+        f.writeBytes(bytes.data(), bytes.size());
+    }
+}
+
+std::vector<std::string> FrameWriter::commit()
+{
+    if (mNext != mCount)
+        throw ValueError(mPattern + ": only " + std::to_string(mNext) + " of " +
+                         std::to_string(mCount) + " frames were written");
+    if (mVideo) mVideo->writer.release();
+    std::vector<std::string> paths;
+    for (auto it = mFiles.begin(); it != mFiles.end(); ++it) paths.push_back(it->target());
+    mFiles.commit();
+    return paths;
+}
+
+} // namespace cubist::output

@@ -1,0 +1,8 @@
+# Volumes as OpenVDB grids: the cube type, loaders (video, image and EXR sequences, .vdb, VTK
+# image formats, raw), writers (.vdb, .vti), sampling and cutting planes.
+cubist_module(volume
+  PUBLIC cubist::core OpenVDB::openvdb
+  PRIVATE TBB::tbb ${OpenCV_LIBS} OpenEXR::OpenEXR nlohmann_json::nlohmann_json
+          VTK::CommonCore VTK::CommonDataModel VTK::IOImage VTK::IOXML VTK::IOLegacy)
+target_include_directories(cubist_volume PRIVATE ${OpenCV_INCLUDE_DIRS})
+# OpenVDB is public only through cubist/volume/vdb.h; the light headers do not include it.

@@ -1,0 +1,81 @@
+#pragma once
+// Loading cubes from videos, image and EXR sequences and scientific volumes, and writing
+// them as .vdb or .vti. Every error is an IoError or ValueError naming the file.
+#include <cubist/core/progress.h>
+#include <cubist/core/text.h>
+#include <cubist/volume/cube.h>
+
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace cubist::volume {
+
+enum class SourceKind {
+    Video,         ///< anything OpenCV's FFmpeg back end reads: .mp4 .avi .mov .webm .mkv ...
+    ImageSequence, ///< PNG/JPEG/TIFF frames by printf pattern, #### pattern or folder
+    ExrSequence,   ///< OpenEXR frames (half or float, RGB/RGBA/Y) by pattern or folder
+    Vdb,           ///< OpenVDB file
+    VtkImage,      ///< .vti, legacy .vtk structured points, .mha/.mhd, .nrrd/.nhdr
+    Raw            ///< headerless samples: shape and type given in LoadOptions
+};
+const char* toString(SourceKind);
+
+/// Guesses the kind from the path (extension, pattern, folder contents, LoadOptions::raw).
+SourceKind detectSource(const std::string& path, bool rawGiven = false);
+
+/// Integer voxel box, inclusive, in index space.
+struct VoxelBox {
+    std::array<int, 3> min{0, 0, 0}, max{-1, -1, -1};
+    bool empty() const { return max[0] < min[0] || max[1] < min[1] || max[2] < min[2]; }
+};
+
+struct RawLayout {
+    std::array<int, 3> shape{0, 0, 0}; ///< samples along x, y, z (x fastest)
+    std::string type;                  ///< uint8 int8 uint16 int16 uint32 int32 float32 float64,
+                                       ///< with an optional le/be suffix (default le)
+    std::string name = "value";        ///< field name of the grid
+    std::int64_t headerBytes = 0;      ///< bytes to skip at the start
+};
+
+struct LoadOptions {
+    FrameRange frames;  ///< video/sequences: source frames to keep; volumes: z slices
+    double scale = 1.0; ///< spatial scale of video frames in (0, 4]; volumes take only 1
+    double fps = 0;     ///< frame rate for image sequences (0: 24); overrides a video's when > 0
+    std::vector<std::string> fields;  ///< volumes: arrays or grids to load (empty: all)
+    std::optional<VoxelBox> window;   ///< .vdb: read only this index box (bounded memory)
+    std::optional<RawLayout> raw;     ///< raw files: their layout
+    Vec3 spacing{0, 0, 0};            ///< raw: voxel spacing (0: 1)
+    bool keepAlpha = true;            ///< RGBA sources: also load an "alpha" grid
+    ProgressFn progress;
+};
+
+/// Loads a cube. Video and image colour become a Vec3 "color" grid in linear light (sRGB
+/// decoded exactly); EXR is taken as linear. Voxels equal to a grid's background (0) are not
+/// stored. Throws IoError/ValueError naming the path on any bad input (missing, corrupt,
+/// truncated, zero frames, changing frame size, unsupported pixel type, NaN/Inf voxels,
+/// frames out of range).
+Cube loadCube(const std::string& path, const LoadOptions& options = {});
+
+/// Reads only the header of a .vdb written by cubist (or any .vdb): the cube's info and its
+/// fields' names, types and stored ranges. No voxel data is read.
+Cube readVdbHeader(const std::string& path);
+
+enum class VdbCompression { None, Zip, Blosc };
+struct VdbWriteOptions {
+    VdbCompression compression = VdbCompression::Blosc;
+    bool half = false; ///< store float data as 16-bit half (lossy, half the size)
+};
+
+/// Writes all grids with names and cube metadata that vdb_print and pyopenvdb read.
+/// Atomic: a temporary file renamed into place.
+void saveVdb(const Cube&, const std::string& path, const VdbWriteOptions& = {});
+
+/// Writes all fields as point data of a VTK XML ImageData (.vti) for ParaView. Atomic.
+void saveVti(const Cube&, const std::string& path, const ProgressFn& progress = {});
+
+/// Throws ValueError naming the field and the first voxel whose value is NaN or Inf.
+void checkFinite(const Cube&, const std::string& path);
+
+} // namespace cubist::volume

@@ -1,0 +1,49 @@
+#pragma once
+// Internal: the loaders behind loadCube, and the accumulator that turns frames into a cube.
+#include <cubist/volume/io.h>
+
+#include "grid_builder.h"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cubist::volume::detail {
+
+/// Collects linear-light frames (RGB, optional alpha) into a video cube, applying --scale
+/// and checking that every frame has the size of the first.
+class FrameAccumulator {
+public:
+    FrameAccumulator(std::string path, const LoadOptions& opts);
+    /// rgb: w*h*3 floats, linear light; alpha: w*h floats or nullptr. `where` names the frame
+    /// (a file for sequences) in errors.
+    void add(int w, int h, const float* rgb, const float* alpha, const std::string& where);
+    int count() const { return mCount; }
+    /// Throws ValueError when no frame was added.
+    Cube finish(CubeInfo info);
+
+private:
+    std::string mPath;
+    const LoadOptions& mOpts;
+    int mSrcW = 0, mSrcH = 0, mW = 0, mH = 0, mCount = 0;
+    bool mHasAlpha = false;
+    std::unique_ptr<SlabBuilder> mColor, mAlpha;
+    std::vector<float> mScaled, mScaledA;
+};
+
+/// Frames [first, last] of a sequence of n frames after --frames; throws ValueError naming
+/// the path when the range lies outside.
+std::pair<int, int> selectFrames(const FrameRange&, int n, const std::string& path);
+
+/// Files of an image sequence: a folder (all files with one of `exts`, sorted by name) or a
+/// pattern with #### or %0Nd (all matching numbers, which must be contiguous).
+std::vector<std::string> listSequence(const std::string& path, const std::vector<std::string>& exts);
+
+Cube loadVideo(const std::string& path, const LoadOptions&);
+Cube loadImageSequence(const std::string& path, const LoadOptions&);
+Cube loadExrSequence(const std::string& path, const LoadOptions&);
+Cube loadVdb(const std::string& path, const LoadOptions&);
+Cube loadVtkImage(const std::string& path, const LoadOptions&);
+Cube loadRaw(const std::string& path, const LoadOptions&);
+
+} // namespace cubist::volume::detail

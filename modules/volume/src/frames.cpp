@@ -1,0 +1,156 @@
+#include "detail/loaders.h"
+
+#include <cubist/core/error.h>
+#include <cubist/volume/vdb.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <opencv2/imgproc.hpp>
+#include <regex>
+
+namespace fs = std::filesystem;
+
+namespace cubist::volume::detail {
+
+FrameAccumulator::FrameAccumulator(std::string path, const LoadOptions& opts)
+    : mPath(std::move(path)), mOpts(opts)
+{
+    if (!(opts.scale > 0.0 && opts.scale <= 4.0))
+        throw ValueError(mPath + ": --scale " + std::to_string(opts.scale) +
+                         " is outside (0, 4]");
+}
+
+void FrameAccumulator::add(int w, int h, const float* rgb, const float* alpha,
+                           const std::string& where)
+{
+    if (w <= 0 || h <= 0) throw IoError(where + ": frame has no pixels");
+    if (mCount == 0) {
+        mSrcW = w;
+        mSrcH = h;
+        mW = std::max(1, int(std::lround(w * mOpts.scale)));
+        mH = std::max(1, int(std::lround(h * mOpts.scale)));
+        mHasAlpha = alpha != nullptr && mOpts.keepAlpha;
+        mColor = std::make_unique<SlabBuilder>(mW, mH, 3, kColorField, mPath);
+        if (mHasAlpha) mAlpha = std::make_unique<SlabBuilder>(mW, mH, 1, kAlphaField, mPath);
+    } else if (w != mSrcW || h != mSrcH) {
+        throw ValueError(where + ": frame " + std::to_string(mCount) + " is " +
+                         std::to_string(w) + "x" + std::to_string(h) + ", expected " +
+                         std::to_string(mSrcW) + "x" + std::to_string(mSrcH) +
+                         " like the first frame");
+    } else if ((alpha != nullptr && mOpts.keepAlpha) != mHasAlpha) {
+        throw ValueError(where + ": frame " + std::to_string(mCount) +
+                         (mHasAlpha ? " has no alpha channel" : " has an alpha channel") +
+                         ", unlike the first frame");
+    }
+    const float* c = rgb;
+    const float* a = alpha;
+    if (mW != w || mH != h) {
+        // Resampling in linear light: INTER_AREA averages when shrinking.
+        const int mode = mOpts.scale < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR;
+        cv::Mat src(h, w, CV_32FC3, const_cast<float*>(rgb));
+        mScaled.resize(std::size_t(mW) * mH * 3);
+        cv::Mat dst(mH, mW, CV_32FC3, mScaled.data());
+        cv::resize(src, dst, dst.size(), 0, 0, mode);
+        c = mScaled.data();
+        if (mHasAlpha) {
+            cv::Mat sa(h, w, CV_32FC1, const_cast<float*>(alpha));
+            mScaledA.resize(std::size_t(mW) * mH);
+            cv::Mat da(mH, mW, CV_32FC1, mScaledA.data());
+            cv::resize(sa, da, da.size(), 0, 0, mode);
+            a = mScaledA.data();
+        }
+    }
+    mColor->addSlice(c);
+    if (mHasAlpha) mAlpha->addSlice(a);
+    ++mCount;
+}
+
+Cube FrameAccumulator::finish(CubeInfo info)
+{
+    if (mCount == 0) throw ValueError(mPath + ": no frames to load (expected at least one)");
+    Cube cube;
+    info.kind = "video";
+    info.width = mW;
+    info.height = mH;
+    info.depth = mCount;
+    info.scale = mOpts.scale;
+    info.colorSpace = "linear-srgb";
+    if (info.source.empty()) info.source = mPath;
+    cube.info = info;
+    auto xf = cubeTransform(info);
+    auto g = mColor->finish();
+    g->setTransform(xf);
+    setGrid(cube, g);
+    if (mAlpha) {
+        auto ga = mAlpha->finish();
+        ga->setTransform(xf);
+        setGrid(cube, ga);
+    }
+    return cube;
+}
+
+std::pair<int, int> selectFrames(const FrameRange& r, int n, const std::string& path)
+{
+    if (n <= 0) throw ValueError(path + ": has zero frames (expected at least one)");
+    const int last = r.last < 0 ? n - 1 : r.last;
+    if (r.first > n - 1 || last > n - 1)
+        throw ValueError(path + ": --frames " + std::to_string(r.first) + ":" +
+                         (r.last < 0 ? std::string() : std::to_string(r.last)) +
+                         " is out of range; the source has frames 0:" + std::to_string(n - 1));
+    return {r.first, last};
+}
+
+static bool hasExt(const fs::path& p, const std::vector<std::string>& exts)
+{
+    std::string e = p.extension().string();
+    std::transform(e.begin(), e.end(), e.begin(), ::tolower);
+    return std::find(exts.begin(), exts.end(), e) != exts.end();
+}
+
+std::vector<std::string> listSequence(const std::string& path, const std::vector<std::string>& exts)
+{
+    std::vector<std::string> files;
+    if (fs::is_directory(path)) {
+        for (const auto& e : fs::directory_iterator(path))
+            if (e.is_regular_file() && hasExt(e.path(), exts)) files.push_back(e.path().string());
+        std::sort(files.begin(), files.end());
+        if (files.empty()) throw IoError(path + ": folder holds no image files (expected one of " +
+                                         [&] { std::string s; for (auto& x : exts) s += x + " "; return s; }() + ")");
+        return files;
+    }
+    if (!isSequencePattern(path)) throw IoError(path + ": no such file or folder");
+    const fs::path p(path);
+    const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+    const std::string name = p.filename().string();
+    // Turn the file-name pattern into a regex with one number group.
+    std::string re;
+    std::smatch m;
+    static const std::regex counter("(#+)|%(0?)([0-9]*)d");
+    if (!std::regex_search(name, m, counter)) throw IoError(path + ": pattern has no counter in its file name");
+    auto quote = [](const std::string& s) {
+        return std::regex_replace(s, std::regex(R"([.^$|()\[\]{}*+?\\])"), R"(\$&)");
+    };
+    re = quote(m.prefix().str()) + "([0-9]+)" + quote(m.suffix().str());
+    const std::regex fileRe(re);
+    std::map<long, std::string> byNumber;
+    if (fs::is_directory(dir))
+        for (const auto& e : fs::directory_iterator(dir)) {
+            std::smatch fm;
+            const std::string fn = e.path().filename().string();
+            if (std::regex_match(fn, fm, fileRe)) byNumber[std::stol(fm[1])] = e.path().string();
+        }
+    if (byNumber.empty()) throw IoError(path + ": no files match the pattern");
+    long expect = byNumber.begin()->first;
+    for (const auto& [num, file] : byNumber) {
+        if (num != expect)
+            throw IoError(path + ": frame number " + std::to_string(expect) +
+                          " is missing from the sequence (next found: " + std::to_string(num) + ")");
+        files.push_back(file);
+        ++expect;
+    }
+    return files;
+}
+
+} // namespace cubist::volume::detail

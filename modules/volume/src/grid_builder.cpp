@@ -1,0 +1,145 @@
+#include "detail/grid_builder.h"
+
+#include <cmath>
+#include <limits>
+#include <openvdb/tools/Prune.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+namespace cubist::volume::detail {
+
+SlabBuilder::SlabBuilder(int width, int height, int comps, std::string name, std::string path)
+    : mW(width), mH(height), mC(comps), mName(std::move(name)), mPath(std::move(path)),
+      mSlab(std::size_t(width) * height * comps * 8)
+{
+    if (comps != 1 && comps != 3) throw ValueError(mPath + ": fields take 1 or 3 components");
+    if (comps == 1) {
+        mFloat = openvdb::FloatGrid::create(0.0f);
+        mFloat->setName(mName);
+    } else {
+        mVec = openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f));
+        mVec->setName(mName);
+    }
+}
+
+void SlabBuilder::addSlice(const float* data)
+{
+    const std::size_t n = std::size_t(mW) * mH * mC;
+    float* dst = mSlab.data() + n * mInSlab;
+    double lo = mMin, hi = mMax;
+    for (std::size_t i = 0; i < n; ++i) {
+        const float v = data[i];
+        if (!std::isfinite(v)) {
+            const std::size_t px = i / mC;
+            throw ValueError(mPath + ": " + (std::isnan(v) ? "NaN" : "Inf") + " in field '" +
+                             mName + "' at voxel (" + std::to_string(px % mW) + ", " +
+                             std::to_string(px / mW) + ", " + std::to_string(mAdded) +
+                             "); expected finite values");
+        }
+        lo = std::min<double>(lo, v);
+        hi = std::max<double>(hi, v);
+        dst[i] = v;
+    }
+    mMin = lo;
+    mMax = hi;
+    ++mInSlab;
+    ++mAdded;
+    if (mInSlab == 8) flush();
+}
+
+void SlabBuilder::flush()
+{
+    if (mInSlab == 0) return;
+    const int z0 = mAdded - mInSlab;
+    const int bx = (mW + 7) / 8, by = (mH + 7) / 8;
+    const std::size_t sliceSize = std::size_t(mW) * mH * mC;
+    using FLeaf = openvdb::FloatTree::LeafNodeType;
+    using VLeaf = openvdb::Vec3fTree::LeafNodeType;
+    std::vector<void*> leaves(std::size_t(bx) * by, nullptr);
+    tbb::parallel_for(tbb::blocked_range<int>(0, bx * by), [&](const tbb::blocked_range<int>& r) {
+        for (int b = r.begin(); b != r.end(); ++b) {
+            const int x0 = (b % bx) * 8, y0 = (b / bx) * 8;
+            const openvdb::Coord origin(x0, y0, z0);
+            FLeaf* fl = nullptr;
+            VLeaf* vl = nullptr;
+            bool any = false;
+            for (int z = 0; z < mInSlab; ++z)
+                for (int y = y0; y < std::min(y0 + 8, mH); ++y)
+                    for (int x = x0; x < std::min(x0 + 8, mW); ++x) {
+                        const float* v = mSlab.data() + z * sliceSize +
+                                         (std::size_t(y) * mW + x) * mC;
+                        const bool zero = mC == 1 ? v[0] == 0.0f
+                                                  : (v[0] == 0.0f && v[1] == 0.0f && v[2] == 0.0f);
+                        if (zero) continue;
+                        const auto off = FLeaf::coordToOffset(openvdb::Coord(x, y, z0 + z));
+                        if (mC == 1) {
+                            if (!fl) fl = new FLeaf(origin, 0.0f, false);
+                            fl->setValueOn(off, v[0]);
+                        } else {
+                            if (!vl) vl = new VLeaf(origin, openvdb::Vec3f(0.0f), false);
+                            vl->setValueOn(off, openvdb::Vec3f(v[0], v[1], v[2]));
+                        }
+                        any = true;
+                    }
+            if (any) leaves[b] = mC == 1 ? static_cast<void*>(fl) : static_cast<void*>(vl);
+        }
+    });
+    for (void* l : leaves) {
+        if (!l) continue;
+        if (mC == 1) mFloat->tree().addLeaf(static_cast<FLeaf*>(l));
+        else mVec->tree().addLeaf(static_cast<VLeaf*>(l));
+    }
+    mInSlab = 0;
+}
+
+openvdb::GridBase::Ptr SlabBuilder::finish()
+{
+    flush();
+    openvdb::GridBase::Ptr g;
+    if (mFloat) {
+        openvdb::tools::prune(mFloat->tree());
+        g = mFloat;
+    } else {
+        openvdb::tools::prune(mVec->tree());
+        g = mVec;
+    }
+    if (mAdded == 0) mMin = mMax = 0;
+    g->insertMeta("value_min", openvdb::DoubleMetadata(mMin));
+    g->insertMeta("value_max", openvdb::DoubleMetadata(mMax));
+    return g;
+}
+
+namespace {
+template <typename GridT>
+openvdb::GridBase::Ptr shiftTyped(const GridT& src, const openvdb::Coord& off)
+{
+    auto dst = GridT::create(src.background());
+    dst->setName(src.getName());
+    for (auto it = src.beginMeta(); it != src.endMeta(); ++it)
+        dst->insertMeta(it->first, *it->second);
+    auto xf = src.transform().copy();
+    xf->preTranslate(openvdb::Vec3d(off.x(), off.y(), off.z()));
+    dst->setTransform(xf);
+    auto acc = dst->getAccessor();
+    for (auto it = src.cbeginValueOn(); it; ++it) {
+        if (it.isVoxelValue()) {
+            acc.setValue(it.getCoord() - off, *it);
+        } else {
+            openvdb::CoordBBox box;
+            it.getBoundingBox(box);
+            dst->tree().fill(openvdb::CoordBBox(box.min() - off, box.max() - off), *it, true);
+        }
+    }
+    return dst;
+}
+} // namespace
+
+openvdb::GridBase::Ptr shiftGrid(const openvdb::GridBase& grid, const openvdb::Coord& offset)
+{
+    if (auto f = dynamic_cast<const openvdb::FloatGrid*>(&grid)) return shiftTyped(*f, offset);
+    if (auto v = dynamic_cast<const openvdb::Vec3fGrid*>(&grid)) return shiftTyped(*v, offset);
+    throw ValueError("grid '" + grid.getName() + "' has type " + grid.valueType() +
+                     ", expected float or vec3s");
+}
+
+} // namespace cubist::volume::detail

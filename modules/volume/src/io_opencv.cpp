@@ -1,0 +1,135 @@
+// Videos (OpenCV's FFmpeg back end) and PNG/JPEG/TIFF image sequences.
+#include "detail/loaders.h"
+
+#include <cubist/core/error.h>
+#include <cubist/core/srgb.h>
+
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+namespace cubist::volume::detail {
+namespace {
+
+/// Converts an 8- or 16-bit image with 1-4 channels (OpenCV's BGR order) to linear RGB and
+/// alpha. Throws ValueError for any other pixel type.
+void decodePixels(const cv::Mat& m, std::vector<float>& rgb, std::vector<float>& alpha,
+                  bool& hasAlpha, const std::string& where)
+{
+    int bits = 0;
+    if (m.depth() == CV_8U) bits = 8;
+    else if (m.depth() == CV_16U) bits = 16;
+    else
+        throw ValueError(where + ": unsupported pixel type (depth code " +
+                         std::to_string(m.depth()) + "); expected 8- or 16-bit unsigned");
+    const int ch = m.channels();
+    if (ch < 1 || ch > 4)
+        throw ValueError(where + ": " + std::to_string(ch) + " channels; expected 1 to 4");
+    const auto& lut = srgbDecodeTable(bits);
+    const std::size_t n = std::size_t(m.cols) * m.rows;
+    rgb.resize(n * 3);
+    hasAlpha = ch == 2 || ch == 4;
+    alpha.resize(hasAlpha ? n : 0);
+    for (int y = 0; y < m.rows; ++y) {
+        for (int x = 0; x < m.cols; ++x) {
+            unsigned v[4] = {0, 0, 0, 0};
+            for (int c = 0; c < ch; ++c)
+                v[c] = bits == 8 ? m.ptr<std::uint8_t>(y)[x * ch + c]
+                                 : m.ptr<std::uint16_t>(y)[x * ch + c];
+            const std::size_t i = std::size_t(y) * m.cols + x;
+            float* o = &rgb[i * 3];
+            if (ch <= 2) {
+                o[0] = o[1] = o[2] = lut[v[0]];
+            } else { // BGR(A) -> RGB
+                o[0] = lut[v[2]];
+                o[1] = lut[v[1]];
+                o[2] = lut[v[0]];
+            }
+            if (hasAlpha) {
+                const double maxCode = double((1u << bits) - 1);
+                alpha[i] = float(double(v[ch - 1]) / maxCode); // alpha is linear coverage
+            }
+        }
+    }
+}
+
+} // namespace
+
+Cube loadVideo(const std::string& path, const LoadOptions& opts)
+{
+    if (!std::filesystem::exists(path)) throw IoError(path + ": no such file");
+    cv::VideoCapture cap;
+    try {
+        cap.open(path, cv::CAP_FFMPEG);
+    } catch (const cv::Exception& e) {
+        throw IoError(path + ": cannot open as video (" + e.what() + ")");
+    }
+    if (!cap.isOpened())
+        throw IoError(path + ": cannot open as video (corrupt, truncated or unsupported codec)");
+    const int reported = int(cap.get(cv::CAP_PROP_FRAME_COUNT));
+    const double fps = cap.get(cv::CAP_PROP_FPS);
+    const int first = opts.frames.first;
+    const int wanted = opts.frames.last; // -1: all
+    FrameAccumulator acc(path, opts);
+    std::vector<float> rgb, alpha;
+    cv::Mat frame;
+    int index = 0;
+    const std::int64_t total = wanted >= 0 ? wanted + 1 : std::max(reported, 1);
+    for (;; ++index) {
+        if (wanted >= 0 && index > wanted) break;
+        if (index < first) {
+            if (!cap.grab()) break;
+            continue;
+        }
+        if (!cap.read(frame) || frame.empty()) break;
+        bool hasAlpha = false;
+        decodePixels(frame, rgb, alpha, hasAlpha, path);
+        acc.add(frame.cols, frame.rows, rgb.data(), hasAlpha ? alpha.data() : nullptr, path);
+        reportProgress(opts.progress, index + 1, total);
+    }
+    const int decoded = index; // frames the stream delivered (up to the range end)
+    if (decoded == 0) throw ValueError(path + ": video has zero frames (expected at least one)");
+    if (first >= decoded || (wanted >= 0 && wanted >= decoded))
+        throw ValueError(path + ": --frames " + std::to_string(first) + ":" +
+                         (wanted < 0 ? std::string() : std::to_string(wanted)) +
+                         " is out of range; the video has frames 0:" + std::to_string(decoded - 1));
+    if (wanted < 0 && reported > 1 && decoded < reported - 1)
+        throw IoError(path + ": stream ends after " + std::to_string(decoded) +
+                      " frames but the container says " + std::to_string(reported) +
+                      " (truncated or corrupt file?)");
+    CubeInfo info;
+    info.fps = opts.fps > 0 ? opts.fps : (fps > 0 ? fps : 24.0);
+    info.firstFrame = first;
+    info.sourceFrames = wanted < 0 ? decoded : std::max(decoded, reported);
+    info.source = path;
+    return acc.finish(info);
+}
+
+Cube loadImageSequence(const std::string& path, const LoadOptions& opts)
+{
+    const auto files = listSequence(path, {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp"});
+    const auto [first, last] = selectFrames(opts.frames, int(files.size()), path);
+    FrameAccumulator acc(path, opts);
+    std::vector<float> rgb, alpha;
+    for (int i = first; i <= last; ++i) {
+        cv::Mat m;
+        try {
+            m = cv::imread(files[i], cv::IMREAD_UNCHANGED);
+        } catch (const cv::Exception& e) {
+            throw IoError(files[i] + ": cannot decode image (" + e.what() + ")");
+        }
+        if (m.empty()) throw IoError(files[i] + ": cannot decode image (corrupt or not an image)");
+        bool hasAlpha = false;
+        decodePixels(m, rgb, alpha, hasAlpha, files[i]);
+        acc.add(m.cols, m.rows, rgb.data(), hasAlpha ? alpha.data() : nullptr, files[i]);
+        reportProgress(opts.progress, i - first + 1, last - first + 1);
+    }
+    CubeInfo info;
+    info.fps = opts.fps > 0 ? opts.fps : 24.0;
+    info.firstFrame = first;
+    info.sourceFrames = int(files.size());
+    info.source = path;
+    return acc.finish(info);
+}
+
+} // namespace cubist::volume::detail

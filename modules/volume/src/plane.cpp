@@ -1,0 +1,277 @@
+#include <cubist/core/error.h>
+#include <cubist/volume/plane.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace cubist::volume {
+namespace {
+
+std::string str(Vec3 v)
+{
+    std::ostringstream s;
+    s << v.x << "," << v.y << "," << v.z;
+    return s.str();
+}
+
+Vec3 normalized(Vec3 v, const std::string& what)
+{
+    const double l = length(v);
+    if (!(l > 1e-12)) throw ValueError(what + " " + str(v) + " has zero length");
+    return (1.0 / l) * v;
+}
+
+/// Output size from a plane's extent in voxels and the user's request (0 = choose).
+std::pair<int, int> outputSize(double extW, double extH, int outW, int outH)
+{
+    if (outW <= 0 && outH <= 0) {
+        outW = std::max(1, int(std::lround(extW)));
+        outH = std::max(1, int(std::lround(extH)));
+    } else if (outW <= 0) {
+        outW = std::max(1, int(std::lround(outH * extW / extH)));
+    } else if (outH <= 0) {
+        outH = std::max(1, int(std::lround(outW * extH / extW)));
+    }
+    return {outW, outH};
+}
+
+SliceGeometry fromCorners(Vec3 p0, Vec3 p1, Vec3 p2, int outW, int outH)
+{
+    const Vec3 U = p1 - p0, V = p2 - p0;
+    if (length(cross(U, V)) < 1e-9 * std::max(1.0, length(U) * length(V)))
+        throw ValueError("plane through " + str(p0) + "; " + str(p1) + "; " + str(p2) +
+                         ": the three points are collinear");
+    const auto [w, h] = outputSize(length(U), length(V), outW, outH);
+    SliceGeometry g;
+    g.origin = p0;
+    g.width = w;
+    g.height = h;
+    g.du = (1.0 / w) * U;
+    g.dv = (1.0 / h) * V;
+    return g;
+}
+
+/// Right and down axes of a plane with normal n and up vector `up` (right x down = n).
+void planeAxes(Vec3 n, Vec3 up, Vec3& right, Vec3& down)
+{
+    n = normalized(n, "plane normal");
+    if (length(up) == 0) up = std::abs(n.y) < 0.9 ? Vec3(0, -1, 0) : Vec3(0, 0, -1);
+    const Vec3 r = cross(n, up);
+    if (length(r) < 1e-9)
+        throw ValueError("plane up vector " + str(up) + " is parallel to the normal " + str(n));
+    right = normalized(r, "plane right axis");
+    down = cross(n, right);
+}
+
+} // namespace
+
+PlaneSpec PlaneSpec::time(double t)
+{
+    PlaneSpec p;
+    p.kind = Kind::Time;
+    p.value = t;
+    return p;
+}
+PlaneSpec PlaneSpec::xt(double y)
+{
+    PlaneSpec p;
+    p.kind = Kind::XT;
+    p.value = y;
+    return p;
+}
+PlaneSpec PlaneSpec::yt(double x)
+{
+    PlaneSpec p;
+    p.kind = Kind::YT;
+    p.value = x;
+    return p;
+}
+PlaneSpec PlaneSpec::pointNormal(Vec3 c, Vec3 n, Vec3 up)
+{
+    PlaneSpec p;
+    p.kind = Kind::PointNormal;
+    p.center = c;
+    p.normal = n;
+    p.up = up;
+    return p;
+}
+PlaneSpec PlaneSpec::threePoints(Vec3 a, Vec3 b, Vec3 c)
+{
+    PlaneSpec p;
+    p.kind = Kind::ThreePoints;
+    p.p0 = a;
+    p.p1 = b;
+    p.p2 = c;
+    return p;
+}
+
+std::string PlaneSpec::describe() const
+{
+    std::ostringstream s;
+    switch (kind) {
+    case Kind::Time: s << "time slice t=" << value; break;
+    case Kind::XT: s << "x-t slice y=" << value; break;
+    case Kind::YT: s << "y-t slice x=" << value; break;
+    case Kind::PointNormal: s << "plane at " << str(center) << " normal " << str(normal); break;
+    case Kind::ThreePoints: s << "plane " << str(p0) << "; " << str(p1) << "; " << str(p2); break;
+    }
+    return s.str();
+}
+
+SliceGeometry resolvePlane(const PlaneSpec& p, const CubeInfo& d, int outW, int outH)
+{
+    const double W = d.width, H = d.height, D = d.depth;
+    if (W <= 0 || H <= 0 || D <= 0) throw ValueError(d.source + ": cube is empty");
+    switch (p.kind) {
+    case PlaneSpec::Kind::Time:
+        return fromCorners({-0.5, -0.5, p.value}, {W - 0.5, -0.5, p.value}, {-0.5, H - 0.5, p.value},
+                           outW, outH);
+    case PlaneSpec::Kind::XT:
+        return fromCorners({-0.5, p.value, -0.5}, {W - 0.5, p.value, -0.5}, {-0.5, p.value, D - 0.5},
+                           outW, outH);
+    case PlaneSpec::Kind::YT:
+        return fromCorners({p.value, -0.5, -0.5}, {p.value, -0.5, D - 0.5}, {p.value, H - 0.5, -0.5},
+                           outW, outH);
+    case PlaneSpec::Kind::ThreePoints: return fromCorners(p.p0, p.p1, p.p2, outW, outH);
+    case PlaneSpec::Kind::PointNormal: {
+        Vec3 right, down;
+        planeAxes(p.normal, p.up, right, down);
+        double u0, u1, v0, v1;
+        if (p.extentW > 0 && p.extentH > 0) {
+            u0 = -p.extentW / 2;
+            u1 = p.extentW / 2;
+            v0 = -p.extentH / 2;
+            v1 = p.extentH / 2;
+        } else { // fit the projection of the cube's eight corners
+            u0 = v0 = 1e300;
+            u1 = v1 = -1e300;
+            for (int c = 0; c < 8; ++c) {
+                const Vec3 q{(c & 1) ? W - 0.5 : -0.5, (c & 2) ? H - 0.5 : -0.5,
+                             (c & 4) ? D - 0.5 : -0.5};
+                const double u = dot(q - p.center, right), v = dot(q - p.center, down);
+                u0 = std::min(u0, u);
+                u1 = std::max(u1, u);
+                v0 = std::min(v0, v);
+                v1 = std::max(v1, v);
+            }
+        }
+        const Vec3 o = p.center + u0 * right + v0 * down;
+        return fromCorners(o, o + (u1 - u0) * right, o + (v1 - v0) * down, outW, outH);
+    }
+    }
+    throw ValueError("unknown plane kind");
+}
+
+namespace {
+
+Vec3 jsonVec3(const nlohmann::json& j, const std::string& where)
+{
+    if (!j.is_array() || j.size() != 3 || !j[0].is_number() || !j[1].is_number() || !j[2].is_number())
+        throw ValueError(where + ": expected an array of three numbers");
+    return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()};
+}
+
+/// A resolved lattice as centre, normal, up and extent: the form keys interpolate in.
+PlaneSpec canonical(const SliceGeometry& g)
+{
+    const Vec3 U = double(g.width) * g.du, V = double(g.height) * g.dv;
+    PlaneSpec p = PlaneSpec::pointNormal(g.origin + 0.5 * U + 0.5 * V,
+                                         cross(normalized(U, "plane axis"), normalized(V, "plane axis")),
+                                         -1.0 * normalized(V, "plane axis"));
+    p.extentW = length(U);
+    p.extentH = length(V);
+    return p;
+}
+
+} // namespace
+
+std::vector<PlaneKey> readPlaneKeys(const std::string& path, int& frames)
+{
+    std::ifstream in(path);
+    if (!in) throw IoError(path + ": cannot open keyframe file");
+    nlohmann::json j;
+    try {
+        in >> j;
+    } catch (const std::exception& e) {
+        throw IoError(path + ": not valid JSON (" + std::string(e.what()) + ")");
+    }
+    if (!j.is_object() || !j.contains("keys") || !j["keys"].is_array() || j["keys"].empty())
+        throw ValueError(path + ": expected {\"keys\": [...]} with at least one key");
+    std::vector<PlaneKey> keys;
+    int i = 0;
+    for (const auto& k : j["keys"]) {
+        const std::string where = path + ": key " + std::to_string(i++);
+        if (!k.is_object() || !k.contains("frame") || !k["frame"].is_number())
+            throw ValueError(where + ": needs a numeric \"frame\"");
+        PlaneKey key;
+        key.frame = k["frame"].get<double>();
+        auto num = [&](const char* name) {
+            if (!k[name].is_number()) throw ValueError(where + ": \"" + name + "\" must be a number");
+            return k[name].get<double>();
+        };
+        if (k.contains("time")) key.plane = PlaneSpec::time(num("time"));
+        else if (k.contains("xt")) key.plane = PlaneSpec::xt(num("xt"));
+        else if (k.contains("yt")) key.plane = PlaneSpec::yt(num("yt"));
+        else if (k.contains("points")) {
+            const auto& p = k["points"];
+            if (!p.is_array() || p.size() != 3)
+                throw ValueError(where + ": \"points\" needs three points");
+            key.plane = PlaneSpec::threePoints(jsonVec3(p[0], where + " points[0]"),
+                                               jsonVec3(p[1], where + " points[1]"),
+                                               jsonVec3(p[2], where + " points[2]"));
+        } else if (k.contains("center") && k.contains("normal")) {
+            key.plane = PlaneSpec::pointNormal(jsonVec3(k["center"], where + " center"),
+                                               jsonVec3(k["normal"], where + " normal"),
+                                               k.contains("up") ? jsonVec3(k["up"], where + " up")
+                                                                : Vec3{0, 0, 0});
+            if (k.contains("extent")) {
+                const auto& e = k["extent"];
+                if (!e.is_array() || e.size() != 2 || !e[0].is_number() || !e[1].is_number() ||
+                    e[0].get<double>() <= 0 || e[1].get<double>() <= 0)
+                    throw ValueError(where + ": \"extent\" must be two positive numbers");
+                key.plane.extentW = e[0].get<double>();
+                key.plane.extentH = e[1].get<double>();
+            }
+        } else {
+            throw ValueError(where + ": needs one of time, xt, yt, points, or center+normal");
+        }
+        keys.push_back(key);
+    }
+    std::stable_sort(keys.begin(), keys.end(),
+                     [](const PlaneKey& a, const PlaneKey& b) { return a.frame < b.frame; });
+    frames = int(std::floor(keys.back().frame)) + 1;
+    if (j.contains("frames")) {
+        if (!j["frames"].is_number_integer() || j["frames"].get<int>() < 1)
+            throw ValueError(path + ": \"frames\" must be a positive integer");
+        frames = j["frames"].get<int>();
+    }
+    return keys;
+}
+
+SliceGeometry interpolatePlane(const std::vector<PlaneKey>& keys, double T, const CubeInfo& dims,
+                               int outW, int outH)
+{
+    if (keys.empty()) throw ValueError("keyed plane has no keys");
+    // The output size is that of the first key (or the user's), fixed over the sequence.
+    const SliceGeometry first = resolvePlane(keys.front().plane, dims, outW, outH);
+    outW = first.width;
+    outH = first.height;
+    auto at = [&](std::size_t i) { return canonical(resolvePlane(keys[i].plane, dims, outW, outH)); };
+    if (keys.size() == 1 || T <= keys.front().frame) return resolvePlane(at(0), dims, outW, outH);
+    if (T >= keys.back().frame) return resolvePlane(at(keys.size() - 1), dims, outW, outH);
+    std::size_t i = 0;
+    while (keys[i + 1].frame < T) ++i;
+    const double span = keys[i + 1].frame - keys[i].frame;
+    const double s = span > 0 ? (T - keys[i].frame) / span : 1.0;
+    const PlaneSpec a = at(i), b = at(i + 1);
+    PlaneSpec p = PlaneSpec::pointNormal(lerp(a.center, b.center, s), lerp(a.normal, b.normal, s),
+                                         lerp(a.up, b.up, s));
+    p.extentW = a.extentW + s * (b.extentW - a.extentW);
+    p.extentH = a.extentH + s * (b.extentH - a.extentH);
+    return resolvePlane(p, dims, outW, outH);
+}
+
+} // namespace cubist::volume

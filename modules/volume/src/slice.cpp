@@ -1,0 +1,239 @@
+#include <cubist/core/error.h>
+#include <cubist/volume/slice.h>
+#include <cubist/volume/vdb.h>
+
+#include <algorithm>
+#include <cmath>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+namespace cubist::volume {
+
+Interp parseInterp(const std::string& s)
+{
+    if (s == "nearest") return Interp::Nearest;
+    if (s == "linear" || s == "trilinear") return Interp::Linear;
+    if (s == "cubic" || s == "tricubic") return Interp::Cubic;
+    throw ValueError("--sample '" + s + "': expected nearest, linear or cubic");
+}
+
+const char* toString(Interp i)
+{
+    switch (i) {
+    case Interp::Nearest: return "nearest";
+    case Interp::Linear: return "linear";
+    case Interp::Cubic: return "cubic";
+    }
+    return "?";
+}
+
+int interpRadius(Interp i) { return i == Interp::Nearest ? 0 : (i == Interp::Linear ? 1 : 2); }
+
+namespace {
+
+inline bool inside(const Vec3& p, int W, int H, int D)
+{
+    return p.x >= -0.5 && p.x <= W - 0.5 && p.y >= -0.5 && p.y <= H - 0.5 && p.z >= -0.5 &&
+           p.z <= D - 0.5;
+}
+
+inline double value(float v, int) { return v; }
+inline double value(const openvdb::Vec3f& v, int c) { return v[c]; }
+
+/// Samples one grid with clamp-to-edge taps. Cheap to copy: one per thread chunk.
+template <typename GridT>
+class GridSampler {
+public:
+    using V = typename GridT::ValueType;
+    GridSampler(const GridT& g, int W, int H, int D) : mAcc(g.getConstAccessor()), mW(W), mH(H), mD(D) {}
+
+    V fetch(int x, int y, int z)
+    {
+        x = std::clamp(x, 0, mW - 1);
+        y = std::clamp(y, 0, mH - 1);
+        z = std::clamp(z, 0, mD - 1);
+        return mAcc.getValue(openvdb::Coord(x, y, z));
+    }
+
+    V sample(const Vec3& p, Interp mode)
+    {
+        switch (mode) {
+        case Interp::Nearest:
+            return fetch(int(std::floor(p.x + 0.5)), int(std::floor(p.y + 0.5)), int(std::floor(p.z + 0.5)));
+        case Interp::Linear: return linear(p);
+        case Interp::Cubic: return cubic(p);
+        }
+        return V(0);
+    }
+
+private:
+    typename GridT::ConstAccessor mAcc;
+    int mW, mH, mD;
+
+    V linear(const Vec3& p)
+    {
+        const double fx0 = std::floor(p.x), fy0 = std::floor(p.y), fz0 = std::floor(p.z);
+        const int x = int(fx0), y = int(fy0), z = int(fz0);
+        const float fx = float(p.x - fx0), fy = float(p.y - fy0), fz = float(p.z - fz0);
+        const V c000 = fetch(x, y, z), c100 = fetch(x + 1, y, z);
+        const V c010 = fetch(x, y + 1, z), c110 = fetch(x + 1, y + 1, z);
+        const V c001 = fetch(x, y, z + 1), c101 = fetch(x + 1, y, z + 1);
+        const V c011 = fetch(x, y + 1, z + 1), c111 = fetch(x + 1, y + 1, z + 1);
+        const V a = c000 + (c100 - c000) * fx, b = c010 + (c110 - c010) * fx;
+        const V c = c001 + (c101 - c001) * fx, d = c011 + (c111 - c011) * fx;
+        const V e = a + (b - a) * fy, f = c + (d - c) * fy;
+        return e + (f - e) * fz;
+    }
+
+    static void catmullRom(float t, float w[4])
+    {
+        const float t2 = t * t, t3 = t2 * t;
+        w[0] = 0.5f * (-t3 + 2 * t2 - t);
+        w[1] = 0.5f * (3 * t3 - 5 * t2 + 2);
+        w[2] = 0.5f * (-3 * t3 + 4 * t2 + t);
+        w[3] = 0.5f * (t3 - t2);
+    }
+
+    V cubic(const Vec3& p)
+    {
+        const double fx0 = std::floor(p.x), fy0 = std::floor(p.y), fz0 = std::floor(p.z);
+        const int x = int(fx0), y = int(fy0), z = int(fz0);
+        float wx[4], wy[4], wz[4];
+        catmullRom(float(p.x - fx0), wx);
+        catmullRom(float(p.y - fy0), wy);
+        catmullRom(float(p.z - fz0), wz);
+        V sum = V(0);
+        for (int k = 0; k < 4; ++k) {
+            V plane = V(0);
+            for (int j = 0; j < 4; ++j) {
+                V row = V(0);
+                for (int i = 0; i < 4; ++i) row = row + fetch(x - 1 + i, y - 1 + j, z - 1 + k) * wx[i];
+                plane = plane + row * wy[j];
+            }
+            sum = sum + plane * wz[k];
+        }
+        return sum;
+    }
+};
+
+/// Writes the samples of one field into channels [c0, c0 + comps) of `img`.
+template <typename GridT>
+void sliceGrid(const GridT& grid, const CubeInfo& info, const SliceGeometry& g, Interp mode,
+               Image& img, int c0, int comps)
+{
+    const int W = info.width, H = info.height, D = info.depth;
+    tbb::parallel_for(tbb::blocked_range<int>(0, g.height, 8), [&](const tbb::blocked_range<int>& r) {
+        GridSampler<GridT> s(grid, W, H, D);
+        for (int j = r.begin(); j != r.end(); ++j) {
+            for (int i = 0; i < g.width; ++i) {
+                const Vec3 p = g.pixelCenter(i, j);
+                if (!inside(p, W, H, D)) continue; // stays 0
+                const auto v = s.sample(p, mode);
+                for (int c = 0; c < comps; ++c) img.at(i, j, c0 + c) = float(value(v, c));
+            }
+        }
+    });
+}
+
+void addChannels(const Cube& cube, const std::string& field, bool primary, std::vector<std::string>& names)
+{
+    const FieldType t = cube.fieldType(field);
+    if (t == FieldType::Vec3) {
+        for (const char* c : {"R", "G", "B"}) names.push_back(primary ? std::string(c) : field + "." + c);
+    } else {
+        names.push_back(field);
+    }
+}
+
+void sampleField(const Cube& cube, const std::string& field, const SliceGeometry& g, Interp mode,
+                 Image& img, int c0)
+{
+    if (cube.fieldType(field) == FieldType::Vec3)
+        sliceGrid(*vec3Grid(cube, field), cube.info, g, mode, img, c0, 3);
+    else
+        sliceGrid(*floatGrid(cube, field), cube.info, g, mode, img, c0, 1);
+}
+
+} // namespace
+
+VoxelBox sliceWindow(const std::vector<SliceGeometry>& geoms, const CubeInfo& d, Interp mode)
+{
+    const int r = interpRadius(mode);
+    VoxelBox box;
+    box.min = {d.width, d.height, d.depth};
+    box.max = {-1, -1, -1};
+    bool any = false;
+    for (const auto& g : geoms) {
+        for (int j = 0; j < g.height; ++j)
+            for (int i = 0; i < g.width; ++i) {
+                const Vec3 p = g.pixelCenter(i, j);
+                if (!inside(p, d.width, d.height, d.depth)) continue;
+                any = true;
+                for (int a = 0; a < 3; ++a) {
+                    // nearest reads floor or floor+1; linear floor..floor+1; cubic floor-1..floor+2
+                    const int lo = int(std::floor(p[a])) - (r == 2 ? 1 : 0);
+                    const int hi = int(std::floor(p[a])) + std::max(r, 1);
+                    box.min[a] = std::min(box.min[a], lo);
+                    box.max[a] = std::max(box.max[a], hi);
+                }
+            }
+    }
+    if (!any) throw ValueError(d.source + ": the cutting plane misses the volume (" +
+                               std::to_string(d.width) + "x" + std::to_string(d.height) + "x" +
+                               std::to_string(d.depth) + " voxels)");
+    const int dims[3] = {d.width, d.height, d.depth};
+    for (int a = 0; a < 3; ++a) {
+        box.min[a] = std::clamp(box.min[a], 0, dims[a] - 1);
+        box.max[a] = std::clamp(box.max[a], 0, dims[a] - 1);
+    }
+    return box;
+}
+
+Image sliceCube(const Cube& cube, const SliceGeometry& g, const SliceOptions& opts)
+{
+    if (g.width <= 0 || g.height <= 0) throw ValueError("slice has no pixels");
+    const std::string field = opts.field.empty() ? cube.defaultField() : opts.field;
+    std::vector<std::string> names;
+    addChannels(cube, field, true, names);
+    std::vector<int> starts{0};
+    for (const auto& e : opts.extra) {
+        starts.push_back(int(names.size()));
+        addChannels(cube, e, false, names);
+    }
+    const int alphaChannel = opts.alpha ? int(names.size()) : -1;
+    if (opts.alpha) names.push_back("A");
+    Image img(g.width, g.height, names);
+    sampleField(cube, field, g, opts.interp, img, 0);
+    for (std::size_t k = 0; k < opts.extra.size(); ++k)
+        sampleField(cube, opts.extra[k], g, opts.interp, img, starts[k + 1]);
+    if (alphaChannel >= 0) {
+        const auto& d = cube.info;
+        const bool own = cube.hasField(kAlphaField) && cube.fieldType(kAlphaField) == FieldType::Float;
+        Image a(g.width, g.height, {"A"});
+        if (own) sampleField(cube, kAlphaField, g, opts.interp, a, 0);
+        for (int j = 0; j < g.height; ++j)
+            for (int i = 0; i < g.width; ++i)
+                img.at(i, j, alphaChannel) = inside(g.pixelCenter(i, j), d.width, d.height, d.depth)
+                                                 ? (own ? a.at(i, j, 0) : 1.0f)
+                                                 : 0.0f;
+    }
+    return img;
+}
+
+std::array<float, 3> sampleAt(const Cube& cube, const std::string& field, Vec3 p, Interp mode)
+{
+    const auto& d = cube.info;
+    std::array<float, 3> out{0, 0, 0};
+    if (!inside(p, d.width, d.height, d.depth)) return out;
+    if (cube.fieldType(field) == FieldType::Vec3) {
+        GridSampler<openvdb::Vec3fGrid> s(*vec3Grid(cube, field), d.width, d.height, d.depth);
+        const auto v = s.sample(p, mode);
+        out = {v[0], v[1], v[2]};
+    } else {
+        GridSampler<openvdb::FloatGrid> s(*floatGrid(cube, field), d.width, d.height, d.depth);
+        out[0] = s.sample(p, mode);
+    }
+    return out;
+}
+
+} // namespace cubist::volume
