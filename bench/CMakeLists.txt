@@ -1,1 +1,37 @@
-# bench
+# Google Benchmark programs for the foundation's targets; scripts/bench builds and runs them
+# and prints the tables (bench/tables.py). Speed is measured here, never asserted in tests.
+
+# Generated inputs, process memory and the setup checks the programs share.
+add_library(cubist_bench_common STATIC
+  common/bench_env.cpp common/process_memory.cpp common/synthetic_video.cpp)
+target_include_directories(cubist_bench_common
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  # SlabBuilder builds grids directly from frames, without files.
+  PUBLIC ${PROJECT_SOURCE_DIR}/modules/volume/src
+  PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(cubist_bench_common
+  PUBLIC cubist::volume benchmark::benchmark TBB::tbb
+  PRIVATE cubist::output ${OpenCV_LIBS})
+target_compile_options(cubist_bench_common PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
+
+# Runs a child and reports its own peak RSS; links nothing but libc (see the file).
+add_executable(bench_peak_rss tools/peak_rss.cpp)
+target_compile_definitions(cubist_bench_common PRIVATE
+  CUBIST_PEAK_RSS_TOOL="$<TARGET_FILE:bench_peak_rss>")
+add_dependencies(cubist_bench_common bench_peak_rss)
+
+# cubist_bench(NAME [libraries...]): bench_NAME from NAME_bench.cpp.
+function(cubist_bench NAME)
+  add_executable(bench_${NAME} ${NAME}_bench.cpp)
+  target_link_libraries(bench_${NAME} PRIVATE cubist_bench_common ${ARGN})
+  target_compile_options(bench_${NAME} PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
+endfunction()
+
+cubist_bench(ingest OpenEXR::OpenEXR ${OpenCV_LIBS})
+target_include_directories(bench_ingest PRIVATE ${OpenCV_INCLUDE_DIRS})
+cubist_bench(slice_vs_vtk VTK::ImagingCore VTK::CommonDataModel VTK::CommonCore)
+vtk_module_autoinit(TARGETS bench_slice_vs_vtk MODULES VTK::ImagingCore VTK::CommonDataModel)
+cubist_bench(interp)
+cubist_bench(memory)
+target_compile_definitions(bench_memory PRIVATE CUBIST_CLI="$<TARGET_FILE:cubist>")
+add_dependencies(bench_memory cubist)

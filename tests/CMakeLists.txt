@@ -1,1 +1,36 @@
-# tests
+include(GoogleTest)
+
+# cubist_test(NAME sources... LIBS libs...): one GoogleTest program per module.
+function(cubist_test NAME)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${NAME} ${T_SOURCES})
+  target_link_libraries(${NAME} PRIVATE ${T_LIBS} cubist_test_support GTest::gtest_main)
+  target_compile_options(${NAME} PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
+  gtest_discover_tests(${NAME} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "CUBIST_PROGRESS=0")
+endfunction()
+
+add_library(cubist_test_support STATIC support/test_support.cpp)
+target_include_directories(cubist_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
+                                                      ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(cubist_test_support PUBLIC cubist::core GTest::gtest ${OpenCV_LIBS})
+target_compile_definitions(cubist_test_support PUBLIC
+  CUBIST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CUBIST_EXE="$<TARGET_FILE:cubist>")
+
+cubist_test(cubist_core_tests
+  SOURCES core/text_test.cpp core/srgb_test.cpp core/atomic_file_test.cpp core/progress_test.cpp
+  LIBS cubist::core)
+cubist_test(cubist_volume_tests
+  SOURCES volume/io_test.cpp volume/io_volume_test.cpp volume/bad_input_test.cpp
+          volume/plane_test.cpp volume/slice_test.cpp
+  LIBS cubist::volume cubist::output OpenEXR::OpenEXR TBB::tbb
+       VTK::CommonCore VTK::CommonDataModel VTK::IOImage VTK::IOLegacy VTK::IOXML)
+cubist_test(cubist_output_tests
+  SOURCES output/writers_test.cpp
+  LIBS cubist::output OpenEXR::OpenEXR)
+cubist_test(cubist_cli_tests
+  SOURCES cli/cli_test.cpp
+  LIBS cubist::volume cubist::output OpenEXR::OpenEXR)
+add_dependencies(cubist_cli_tests cubist)
+# The volume tests build analytic grids with the module's internal SlabBuilder.
+target_include_directories(cubist_volume_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src)

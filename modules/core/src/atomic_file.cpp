@@ -88,6 +88,11 @@ void AtomicFile::commit()
     mCommitted = true;
 }
 
+AtomicFileSet::~AtomicFileSet()
+{
+    while (!mFiles.empty()) mFiles.pop_back();
+}
+
 AtomicFile& AtomicFileSet::add(std::string target)
 {
     mFiles.emplace_back(std::move(target));

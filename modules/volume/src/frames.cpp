@@ -112,6 +112,7 @@ static bool hasExt(const fs::path& p, const std::vector<std::string>& exts)
 std::vector<std::string> listSequence(const std::string& path, const std::vector<std::string>& exts)
 {
     std::vector<std::string> files;
+    if (fs::is_regular_file(path) && hasExt(path, exts)) return {path}; // one frame
     if (fs::is_directory(path)) {
         for (const auto& e : fs::directory_iterator(path))
             if (e.is_regular_file() && hasExt(e.path(), exts)) files.push_back(e.path().string());

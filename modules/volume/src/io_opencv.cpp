@@ -5,6 +5,8 @@
 #include <cubist/core/srgb.h>
 
 #include <filesystem>
+#include <cstdlib>
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -53,11 +55,20 @@ void decodePixels(const cv::Mat& m, std::vector<float>& rgb, std::vector<float>&
     }
 }
 
+/// FFmpeg prints its own diagnostics on stderr; our error line says what went wrong, so keep
+/// it quiet unless the user asked for FFmpeg's log (OPENCV_FFMPEG_LOGLEVEL set).
+void quietFfmpeg()
+{
+    setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0); // AV_LOG_QUIET
+    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
+}
+
 } // namespace
 
 Cube loadVideo(const std::string& path, const LoadOptions& opts)
 {
     if (!std::filesystem::exists(path)) throw IoError(path + ": no such file");
+    quietFfmpeg();
     cv::VideoCapture cap;
     try {
         cap.open(path, cv::CAP_FFMPEG);

@@ -104,12 +104,12 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
         for (auto& meta : chosen) {
             openvdb::GridBase::Ptr g;
             if (partial) {
-                // readGrid clips to a world box; build it from voxel centres +- half a voxel
-                // so that rounding cannot drop or add a slab.
+                // readGrid clips to a world box that it floors back to voxels
+                // (worldToIndexNodeCentered): a quarter voxel inside each bound floors to it.
                 const auto& xf = meta->transform();
                 openvdb::BBoxd wb;
                 if (!clip.empty()) {
-                    wb = xf.indexToWorld(openvdb::BBoxd(clip.min().asVec3d() - openvdb::Vec3d(0.25),
+                    wb = xf.indexToWorld(openvdb::BBoxd(clip.min().asVec3d() + openvdb::Vec3d(0.25),
                                                         clip.max().asVec3d() + openvdb::Vec3d(0.25)));
                     g = file.readGrid(meta->getName(), wb);
                 } else {

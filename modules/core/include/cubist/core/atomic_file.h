@@ -36,6 +36,12 @@ private:
 /// A set of outputs committed together (a frame sequence): either all appear or none.
 class AtomicFileSet {
 public:
+    AtomicFileSet() = default;
+    /// Removes uncommitted files last-added first, so that folders empty out before the
+    /// file that created them is destroyed.
+    ~AtomicFileSet();
+    AtomicFileSet(const AtomicFileSet&) = delete;
+    AtomicFileSet& operator=(const AtomicFileSet&) = delete;
     AtomicFile& add(std::string target);
     void commit();
     std::size_t size() const { return mFiles.size(); }

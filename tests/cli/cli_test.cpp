@@ -1,0 +1,133 @@
+// Smoke tests of every subcommand on data-samples/, and the CLI's bad-input contract: one
+// line on stderr naming the file and the problem, a non-zero exit, no output left behind.
+#include "test_support.h"
+
+#include <ImfChannelList.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <filesystem>
+#include <fstream>
+#include <gtest/gtest.h>
+
+using namespace cubist;
+using test::runCubist;
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kClip = test::sourcePath("data-samples/box_320x240_150f.mp4");
+const std::string kSquare = test::sourcePath("data-samples/moving_square");
+
+int lines(const std::string& s)
+{
+    int n = 0;
+    for (char c : s) n += c == '\n';
+    return n;
+}
+
+/// The failure contract; `mention` must appear in the message.
+void expectCleanFailure(const test::RunResult& r, const std::string& mention, const std::string& outDir)
+{
+    EXPECT_NE(r.status, 0);
+    std::string err = r.err;
+    while (!err.empty() && (err.front() == '\n')) err.erase(err.begin());
+    EXPECT_EQ(lines(err), 1) << r.err;
+    EXPECT_NE(err.find("cubist: error: "), std::string::npos) << r.err;
+    EXPECT_NE(err.find(mention), std::string::npos) << r.err;
+    EXPECT_TRUE(test::listFiles(outDir).empty()) << "partial output left in " << outDir;
+}
+} // namespace
+
+TEST(Cli, HelpForEverySubcommand)
+{
+    for (const char* sub : {"ingest", "info", "slice"}) {
+        const auto r = runCubist({sub, "--help"});
+        EXPECT_EQ(r.status, 0) << sub;
+        EXPECT_NE(r.out.find("Usage:"), std::string::npos) << sub << r.out;
+        EXPECT_NE(r.out.find("input"), std::string::npos) << sub << r.out;
+    }
+    EXPECT_NE(runCubist({}).status, 0);
+    EXPECT_NE(runCubist({"nonsense"}).status, 0);
+}
+
+TEST(Cli, IngestInfoSliceOnTheRealSample)
+{
+    test::TempDir d;
+    auto r = runCubist({"ingest", kClip, "-o", d / "box.vdb"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("320x240x150"), std::string::npos) << r.out;
+    r = runCubist({"info", d / "box.vdb"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("320 x 240 x 150"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("29.97"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("color"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("range [0, 1]"), std::string::npos) << r.out;
+
+    r = runCubist({"slice", d / "box.vdb", "--time", "10:14", "--start-frame", "1001", "--alpha", "-o", d / "t/f.####.exr"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto files = test::listFiles(d / "t");
+    ASSERT_EQ(files.size(), 5u);
+    EXPECT_EQ(fs::path(files[0]).filename(), "f.1001.exr");
+    Imf::InputFile in(files[0].c_str());
+    EXPECT_EQ(in.header().dataWindow().max.x, 319);
+    EXPECT_NE(in.header().channels().findChannel("A"), nullptr);
+
+    r = runCubist({"slice", d / "box.vdb", "--center", "160,120,75", "--normal", "1,0,1", "--sample", "cubic", "--size", "200x0", "-o", d / "obl.png"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_TRUE(fs::exists(d / "obl.png"));
+    r = runCubist({"slice", d / "box.vdb", "--xt", "120", "-o", d / "xt.mp4"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_GT(fs::file_size(d / "xt.mp4"), 1000u);
+}
+
+TEST(Cli, SliceAVideoDirectlyAndAKeyedPlane)
+{
+    test::TempDir d;
+    { std::ofstream(d / "keys.json") << R"({"frames": 6, "keys": [{"frame": 0, "time": 0},
+        {"frame": 5, "center": [32, 24, 10], "normal": [1, 0, 1]}]})"; }
+    const auto r = runCubist({"slice", kSquare, "--keys", d / "keys.json", "-o", d / "k/s.%04d.png", "--start-frame", "0"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(test::listFiles(d / "k").size(), 6u);
+    EXPECT_TRUE(fs::exists(d / "k/s.0005.png"));
+}
+
+TEST(Cli, IngestVolumeToVdbAndVti)
+{
+    test::TempDir d;
+    const std::string mri = test::sourcePath("data-samples/mri_head/HeadMRVolume.mhd");
+    auto r = runCubist({"ingest", mri, "-o", d / "mri.vti"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"ingest", d / "mri.vti", "-o", d / "mri.vdb", "--frames", "10:19"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"info", d / "mri.vdb"});
+    EXPECT_NE(r.out.find("48 x 62 x 10"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("spacing     4 4 4"), std::string::npos) << r.out;
+    r = runCubist({"slice", d / "mri.vdb", "--time", "5", "-o", d / "m.png"});
+    ASSERT_EQ(r.status, 0) << r.err;
+}
+
+TEST(Cli, BadInputsFailCleanly)
+{
+    test::TempDir d;
+    const std::string out = d / "out";
+    expectCleanFailure(runCubist({"ingest", "/no/such/clip.mp4", "-o", out + "/c.vdb"}), "/no/such/clip.mp4", out);
+    { std::ofstream(d / "junk.mp4") << std::string(4000, 'j'); }
+    expectCleanFailure(runCubist({"ingest", d / "junk.mp4", "-o", out + "/c.vdb"}), "junk.mp4", out);
+    { std::ofstream(d / "junk.vdb") << std::string(4000, 'j'); }
+    expectCleanFailure(runCubist({"slice", d / "junk.vdb", "--time", "0", "-o", out + "/s.exr"}), "junk.vdb", out);
+    expectCleanFailure(runCubist({"ingest", kSquare, "--frames", "3:99", "-o", out + "/c.vdb"}), "out of range", out);
+    expectCleanFailure(runCubist({"slice", kSquare, "--time", "40", "-o", out + "/s.exr"}), "--time 40", out);
+    expectCleanFailure(runCubist({"slice", kSquare, "--center", "500,500,500", "--normal", "0,0,1", "-o", out + "/s.exr"}),
+                       "misses the volume", out);
+    expectCleanFailure(runCubist({"slice", kSquare, "--time", "0:3", "-o", out + "/single.exr"}), "counter", out);
+    expectCleanFailure(runCubist({"ingest", kSquare, "-o", out + "/c.txt"}), ".vdb or .vti", out);
+    { std::ofstream(d / "file") << "x"; }
+    expectCleanFailure(runCubist({"ingest", kSquare, "-o", d / "file/c.vdb"}), "file/c.vdb", out);
+    // An input is never overwritten.
+    fs::create_directories(d / "seq");
+    fs::copy_file(kSquare + "/frame_0001.png", d / "seq/a.png");
+    const auto before = fs::file_size(d / "seq/a.png");
+    const auto r = runCubist({"slice", d / "seq/a.png", "--time", "0", "-o", d / "seq/a.png"});
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.err.find("overwrite the input"), std::string::npos) << r.err;
+    EXPECT_EQ(fs::file_size(d / "seq/a.png"), before);
+}

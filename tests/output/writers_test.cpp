@@ -1,0 +1,134 @@
+#include <cubist/core/error.h>
+#include <cubist/core/srgb.h>
+#include <cubist/output/writers.h>
+
+#include "test_support.h"
+
+#include <ImfChannelList.h>
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+#include <filesystem>
+#include <fstream>
+#include <gtest/gtest.h>
+#include <half.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
+
+using namespace cubist;
+using namespace cubist::output;
+namespace fs = std::filesystem;
+
+namespace {
+Image testImage(int w, int h, std::vector<std::string> names)
+{
+    Image img(w, h, std::move(names));
+    for (std::size_t i = 0; i < img.data.size(); ++i) img.data[i] = float(i % 97) / 50.0f - 0.3f;
+    return img;
+}
+} // namespace
+
+TEST(Exr, AllChannelsHalfAndFloat)
+{
+    test::TempDir d;
+    const Image img = testImage(11, 5, {"R", "G", "B", "A", "importance", "id"});
+    for (bool half : {true, false}) {
+        const std::string f = d / (half ? "h.exr" : "f.exr");
+        writeExr(img, f, half);
+        Imf::InputFile in(f.c_str());
+        int n = 0;
+        for (auto it = in.header().channels().begin(); it != in.header().channels().end(); ++it, ++n)
+            EXPECT_EQ(it.channel().type, half ? Imf::HALF : Imf::FLOAT) << it.name();
+        EXPECT_EQ(n, 6);
+        std::vector<float> back(11 * 5);
+        Imf::FrameBuffer fb;
+        fb.insert("importance", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(back.data()), 4, 44));
+        in.setFrameBuffer(fb);
+        in.readPixels(0, 4);
+        for (int y = 0; y < 5; ++y)
+            for (int x = 0; x < 11; ++x) {
+                const float want = img.at(x, y, 4);
+                EXPECT_EQ(back[y * 11 + x], half ? float(Imath::half(want)) : want);
+            }
+    }
+}
+
+TEST(Png, LinearLightIsSrgbEncodedExactly)
+{
+    Image img(256, 1, {"R", "G", "B"});
+    const auto& lut = srgbDecodeTable(8);
+    for (int x = 0; x < 256; ++x)
+        for (int c = 0; c < 3; ++c) img.at(x, 0, c) = lut[x];
+    const auto bytes = encodePng(img, {});
+    const cv::Mat m = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(m.type(), CV_8UC3);
+    for (int x = 0; x < 256; ++x) EXPECT_EQ(m.at<cv::Vec3b>(0, x)[1], x);
+    // A data preview maps the range to grey without the sRGB curve.
+    Image data(3, 1, {"density"});
+    data.data = {2.0f, 3.0f, 4.0f};
+    WriteOptions o;
+    o.previewRange = {2.0, 4.0};
+    const cv::Mat g = cv::imdecode(encodePng(data, o), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(g.type(), CV_8UC1);
+    EXPECT_EQ(g.at<std::uint8_t>(0, 0), 0);
+    EXPECT_EQ(g.at<std::uint8_t>(0, 1), 128);
+    EXPECT_EQ(g.at<std::uint8_t>(0, 2), 255);
+}
+
+TEST(FrameWriter, NumbersFromTheStartFrameAndCommitsAllAtOnce)
+{
+    test::TempDir d;
+    WriteOptions o;
+    o.startFrame = 1001;
+    {
+        FrameWriter w(d / "seq/f.####.exr", 3, o);
+        for (int i = 0; i < 3; ++i) w.write(i, testImage(4, 4, {"R", "G", "B"}));
+        EXPECT_TRUE(test::listFiles(d / "seq").empty() ||
+                    fs::path(test::listFiles(d / "seq")[0]).filename().string()[0] == '.');
+        const auto paths = w.commit();
+        ASSERT_EQ(paths.size(), 3u);
+        EXPECT_EQ(paths[0], d / "seq/f.1001.exr");
+        EXPECT_EQ(paths[2], d / "seq/f.1003.exr");
+    }
+    EXPECT_EQ(test::listFiles(d / "seq").size(), 3u);
+}
+
+TEST(FrameWriter, AbandonedSequenceLeavesNoPartialOutput)
+{
+    test::TempDir d;
+    {
+        FrameWriter w(d / "out/f.%04d.png", 5, {});
+        w.write(0, testImage(4, 4, {"R", "G", "B"}));
+        w.write(1, testImage(4, 4, {"R", "G", "B"}));
+        EXPECT_THROW(w.commit(), ValueError); // only 2 of 5
+    }
+    EXPECT_FALSE(fs::exists(d / "out"));
+}
+
+TEST(FrameWriter, RefusesBadTargets)
+{
+    test::TempDir d;
+    EXPECT_THROW(FrameWriter(d / "single.exr", 2, {}), ValueError); // no counter for 2 frames
+    EXPECT_THROW(FrameWriter(d / "x.tga", 1, {}), ValueError);
+    EXPECT_THROW(FrameWriter(d / "v.####.mp4", 1, {}), ValueError);
+    { std::ofstream(d / "in.png") << "x"; }
+    EXPECT_THROW(FrameWriter(d / "in.png", 1, {}, {d / "in.png"}), ValueError);
+    { std::ofstream(d / "file") << "x"; }
+    EXPECT_THROW(FrameWriter(d / "file/a.exr", 1, {}), IoError);
+}
+
+TEST(FrameWriter, Mp4ReadsBackWithItsFramesAndRate)
+{
+    test::TempDir d;
+    WriteOptions o;
+    o.fps = 25;
+    FrameWriter w(d / "clip.mp4", 10, o);
+    for (int i = 0; i < 10; ++i) w.write(i, testImage(32, 16, {"R", "G", "B"}));
+    w.commit();
+    cv::VideoCapture cap(d / "clip.mp4");
+    ASSERT_TRUE(cap.isOpened());
+    EXPECT_EQ(int(cap.get(cv::CAP_PROP_FRAME_COUNT)), 10);
+    EXPECT_NEAR(cap.get(cv::CAP_PROP_FPS), 25.0, 1e-6);
+    EXPECT_EQ(int(cap.get(cv::CAP_PROP_FRAME_WIDTH)), 32);
+    EXPECT_EQ(test::listFiles(d.path()).size(), 1u);
+}

@@ -1,0 +1,37 @@
+#pragma once
+// Shared helpers for the tests: temporary folders, paths into the source tree, running the CLI.
+#include <string>
+#include <vector>
+
+namespace cubist::test {
+
+/// A fresh folder under the system temp dir, removed with everything in it on destruction.
+class TempDir {
+public:
+    TempDir();
+    ~TempDir();
+    const std::string& path() const { return mPath; }
+    std::string operator/(const std::string& name) const { return mPath + "/" + name; }
+
+private:
+    std::string mPath;
+};
+
+/// A path inside the source tree (e.g. "data-samples/moving_square").
+std::string sourcePath(const std::string& rel);
+
+struct RunResult {
+    int status = -1; ///< exit status
+    std::string out, err;
+};
+/// Runs the built `cubist` with arguments (shell-quoted here) and captures its output.
+RunResult runCubist(const std::vector<std::string>& args);
+
+/// Files (recursively) under a folder, sorted; empty if the folder is missing.
+std::vector<std::string> listFiles(const std::string& dir);
+
+/// Writes a synthetic 8-bit RGB PNG sequence frame_0000.png.. of w x h x n with known content
+/// (a gradient plus a moving square); returns the printf pattern.
+std::string writePngSequence(const std::string& dir, int w, int h, int n, int depthBits = 8);
+
+} // namespace cubist::test
