@@ -23,7 +23,7 @@ find_package(VTK REQUIRED COMPONENTS
   CommonCore CommonDataModel IOImage IOXML IOLegacy ImagingCore)
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio video)
 find_package(OpenEXR CONFIG REQUIRED)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(CLI11 CONFIG REQUIRED)
@@ -33,6 +33,7 @@ include(cmake/cubist_module.cmake)
 
 add_subdirectory(modules/core)
 add_subdirectory(modules/volume)
+add_subdirectory(modules/analysis)
 add_subdirectory(modules/output)
 add_subdirectory(apps/cubist)
 

@@ -34,3 +34,8 @@ cubist_test(cubist_cli_tests
 add_dependencies(cubist_cli_tests cubist)
 # The volume tests build analytic grids with the module's internal SlabBuilder.
 target_include_directories(cubist_volume_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src)
+cubist_test(cubist_analysis_tests
+  SOURCES analysis/fields_test.cpp analysis/flow_test.cpp analysis/sat_test.cpp analysis/cache_test.cpp
+  LIBS cubist::analysis cubist::volume OpenVDB::openvdb)
+target_include_directories(cubist_analysis_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
+                                                         ${PROJECT_SOURCE_DIR}/tests/volume)

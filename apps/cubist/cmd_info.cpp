@@ -1,5 +1,6 @@
 #include "commands.h"
 
+#include <cubist/analysis/cache.h>
 #include <cubist/core/progress.h>
 #include <cubist/volume/io.h>
 
@@ -36,6 +37,17 @@ static void printCube(const std::string& path, const volume::Cube& cube)
         std::printf("  active %lld voxels", static_cast<long long>(f.activeVoxels));
         if (f.memoryBytes > 0) std::printf("  %.1f MiB", f.memoryBytes / 1048576.0);
         std::printf("\n");
+    }
+    const auto cached = analysis::listCache(path);
+    if (!cached.empty()) {
+        std::printf("derived (cached in %s)\n", analysis::cacheDir(path).c_str());
+        for (const auto& g : cached) {
+            std::string grids;
+            for (const auto& n : g.grids) grids += (grids.empty() ? "" : ", ") + n;
+            const bool fresh = g.key == analysis::cacheKey(cube, path, g.group, analysis::requestFromParams(g.params));
+            std::printf("  %-12s %s  [%s]  %s\n", g.group.c_str(), grids.c_str(),
+                        fresh ? "current" : "stale: input changed", g.params.c_str());
+        }
     }
 }
 

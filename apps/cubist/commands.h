@@ -9,5 +9,6 @@ namespace cubist::app {
 void addIngest(CLI::App& app);
 void addInfo(CLI::App& app);
 void addSlice(CLI::App& app);
+void addAnalyze(CLI::App& app);
 
 } // namespace cubist::app

@@ -13,6 +13,7 @@ int main(int argc, char** argv)
     cubist::app::addIngest(app);
     cubist::app::addInfo(app);
     cubist::app::addSlice(app);
+    cubist::app::addAnalyze(app);
     try {
         app.parse(argc, argv); // runs the chosen subcommand's callback
     } catch (const CLI::ParseError& e) {

@@ -1,0 +1,73 @@
+#include "commands.h"
+
+#include <cubist/analysis/cache.h>
+#include <cubist/core/atomic_file.h>
+#include <cubist/core/error.h>
+#include <cubist/core/progress.h>
+#include <cubist/volume/io.h>
+#include <cubist/volume/vdb.h>
+
+#include <iostream>
+
+namespace cubist::app {
+
+void addAnalyze(CLI::App& app)
+{
+    auto* c = app.add_subcommand("analyze", "Compute derived fields (importance, orientation, flow), cached beside the cube");
+    struct Args {
+        std::string input, output, fields = "importance,orientation", flow = "dis", frames;
+        double sigmaD = 1.0, sigmaS = 2.0, sigmaT = 1.0;
+        int disPreset = 1;
+        bool noCache = false;
+    };
+    auto a = std::make_shared<Args>();
+    c->add_option("input", a->input, "a .vdb cube or any input ingest takes")->required();
+    c->add_option("-o,--output", a->output, "also write the derived grids to this .vdb");
+    c->add_option("--fields", a->fields, "importance, orientation, flow, or all (comma separated)");
+    c->add_option("--sigma-d", a->sigmaD, "derivative (pre-smoothing) scale in voxels");
+    c->add_option("--sigma-s", a->sigmaS, "spatial integration scale in voxels");
+    c->add_option("--sigma-t", a->sigmaT, "temporal integration scale in frames");
+    c->add_option("--flow", a->flow, "optical flow method: dis or farneback");
+    c->add_option("--dis-preset", a->disPreset, "DIS preset: 0 ultrafast, 1 fast, 2 medium");
+    c->add_option("--frames", a->frames, "source frames A:B to load");
+    c->add_flag("--no-cache", a->noCache, "neither read nor write the cache");
+    c->callback([a] {
+        analysis::AnalysisRequest r = analysis::parseFieldList(a->fields);
+        for (double s : {a->sigmaD, a->sigmaS, a->sigmaT})
+            if (!(s >= 0 && s <= 100)) throw ValueError("--sigma-*: " + std::to_string(s) + " is outside [0, 100]");
+        r.fields.derivativeSigma = a->sigmaD;
+        r.fields.spatialSigma = a->sigmaS;
+        r.fields.temporalSigma = a->sigmaT;
+        r.flowOptions.method = analysis::parseFlowMethod(a->flow);
+        r.flowOptions.disPreset = a->disPreset;
+        if (!a->output.empty()) {
+            if (a->output.size() < 4 || a->output.substr(a->output.size() - 4) != ".vdb")
+                throw ValueError(a->output + ": output must end in .vdb");
+            ensureNotAnInput(a->output, {a->input});
+        }
+        ProgressBar load("load " + a->input);
+        volume::LoadOptions o;
+        o.progress = load.fn();
+        if (!a->frames.empty()) o.frames = parseFrameRange(a->frames);
+        volume::Cube cube = volume::loadCube(a->input, o);
+        load.finish();
+        ProgressBar bar("analyze " + a->input);
+        const auto report = analysis::ensureFields(cube, a->noCache || !a->frames.empty() ? "" : a->input, r, bar.fn());
+        bar.finish();
+        for (const auto& n : report.notes) std::cerr << "cubist: note: " << n << "\n";
+        for (const auto& g : report.reused) std::cout << g << ": reused from " << analysis::cacheDir(a->input) << "\n";
+        for (const auto& g : report.computed)
+            std::cout << g << ": computed" << (a->noCache || !a->frames.empty() ? "" : ", cached in " + analysis::cacheDir(a->input)) << "\n";
+        if (!a->output.empty()) {
+            volume::Cube out;
+            out.info = cube.info;
+            for (const auto& name : cube.fieldNames())
+                if (name != volume::kColorField && name != volume::kAlphaField)
+                    volume::setGrid(out, volume::findGrid(cube, name));
+            volume::saveVdb(out, a->output);
+            std::cout << "wrote " << a->output << "\n";
+        }
+    });
+}
+
+} // namespace cubist::app

@@ -1,0 +1,220 @@
+#include <cubist/analysis/cache.h>
+#include <cubist/core/error.h>
+#include <cubist/core/text.h>
+#include <cubist/volume/io.h>
+#include <cubist/volume/vdb.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace cubist::analysis {
+namespace {
+
+std::uint64_t fnv1a(const std::string& s)
+{
+    std::uint64_t h = 1469598103934665603ull;
+    for (unsigned char c : s) {
+        h ^= c;
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+
+std::string hex(std::uint64_t v)
+{
+    char b[17];
+    std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(v));
+    return b;
+}
+
+/// The parameters a group depends on, as readable text (stored beside the key).
+std::string params(const std::string& group, const AnalysisRequest& r, const std::string& field)
+{
+    std::ostringstream s;
+    s.precision(17);
+    s << group << " field=" << field;
+    if (group == "flow") {
+        s << " method=" << toString(r.flowOptions.method);
+        if (r.flowOptions.method == FlowMethod::Dis) s << " preset=" << r.flowOptions.disPreset;
+    } else {
+        s << " sigma_d=" << r.fields.derivativeSigma << " sigma_s=" << r.fields.spatialSigma
+          << " sigma_t=" << r.fields.temporalSigma;
+    }
+    s << " algorithm=1"; // bump when a computation changes
+    return s.str();
+}
+
+std::string identity(const volume::Cube& c, const std::string& inputPath)
+{
+    std::ostringstream s;
+    std::error_code ec;
+    const auto canon = fs::weakly_canonical(inputPath, ec);
+    s << (ec ? inputPath : canon.string());
+    if (fs::is_regular_file(inputPath, ec)) {
+        s << " size=" << fs::file_size(inputPath, ec)
+          << " mtime=" << fs::last_write_time(inputPath, ec).time_since_epoch().count();
+    }
+    const auto& i = c.info;
+    s << " dims=" << i.width << "x" << i.height << "x" << i.depth << " first=" << i.firstFrame
+      << " scale=" << i.scale;
+    return s.str();
+}
+
+std::vector<std::string> gridsOf(const std::string& group)
+{
+    if (group == "importance") return {kImportanceField};
+    if (group == "orientation") return {kOrientationField, kCoherenceField};
+    return {kFlowField};
+}
+
+void compute(volume::Cube& cube, const std::string& group, const AnalysisRequest& r,
+             const ProgressFn& p)
+{
+    if (group == "importance") computeImportance(cube, r.fields, p);
+    else if (group == "orientation") computeOrientation(cube, r.fields, p);
+    else computeFlow(cube, r.flowOptions, p);
+}
+
+} // namespace
+
+AnalysisRequest parseFieldList(const std::string& list)
+{
+    AnalysisRequest r;
+    for (const auto& f : split(list, ',')) {
+        if (f == "importance") r.importance = true;
+        else if (f == "orientation") r.orientation = true;
+        else if (f == "flow") r.flow = true;
+        else if (f == "all") r.importance = r.orientation = r.flow = true;
+        else
+            throw ValueError("--fields '" + f + "': expected importance, orientation, flow or all");
+    }
+    return r;
+}
+
+std::string cacheDir(const std::string& inputPath)
+{
+    const fs::path p(inputPath);
+    return (p.parent_path() / (p.filename().string() + ".cubist-cache")).string();
+}
+
+namespace {
+std::string resolvedParams(const volume::Cube& c, const std::string& group, const AnalysisRequest& r)
+{
+    const std::string field = group == "flow" ? r.flowOptions.field : r.fields.field;
+    return params(group, r, field.empty() ? c.defaultField() : field);
+}
+} // namespace
+
+std::string cacheKey(const volume::Cube& c, const std::string& inputPath, const std::string& group,
+                     const AnalysisRequest& r)
+{
+    return hex(fnv1a(identity(c, inputPath) + "|" + resolvedParams(c, group, r)));
+}
+
+AnalysisRequest requestFromParams(const std::string& text)
+{
+    AnalysisRequest r;
+    const auto words = split(text, ' ');
+    if (words.empty()) return r;
+    r.importance = words[0] == "importance";
+    r.orientation = words[0] == "orientation";
+    r.flow = words[0] == "flow";
+    for (std::size_t i = 1; i < words.size(); ++i) {
+        const auto eq = words[i].find('=');
+        if (eq == std::string::npos) continue;
+        const std::string k = words[i].substr(0, eq), v = words[i].substr(eq + 1);
+        try {
+            if (k == "field") r.fields.field = r.flowOptions.field = v;
+            else if (k == "sigma_d") r.fields.derivativeSigma = std::stod(v);
+            else if (k == "sigma_s") r.fields.spatialSigma = std::stod(v);
+            else if (k == "sigma_t") r.fields.temporalSigma = std::stod(v);
+            else if (k == "method") r.flowOptions.method = parseFlowMethod(v);
+            else if (k == "preset") r.flowOptions.disPreset = std::stoi(v);
+        } catch (const std::exception&) {
+            // an unreadable parameter gives a request whose key cannot match: "stale"
+        }
+    }
+    return r;
+}
+
+CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const AnalysisRequest& r,
+                         const ProgressFn& progress)
+{
+    CacheReport report;
+    std::vector<std::string> groups;
+    if (r.importance) groups.push_back("importance");
+    if (r.orientation) groups.push_back("orientation");
+    if (r.flow) groups.push_back("flow");
+    for (const auto& group : groups) {
+        const auto grids = gridsOf(group);
+        const std::string key = inputPath.empty() ? "" : cacheKey(cube, inputPath, group, r);
+        const std::string file = inputPath.empty() ? "" : cacheDir(inputPath) + "/" + group + ".vdb";
+        if (!file.empty() && fs::exists(file)) {
+            try {
+                const volume::Cube head = volume::readVdbHeader(file);
+                const auto g = volume::findGrid(head, grids.front());
+                const auto k = g->getMetadata<openvdb::StringMetadata>("cache_key");
+                if (!k || k->value() != key) {
+                    report.notes.push_back(file + ": written with other parameters or input; recomputing");
+                } else {
+                    volume::LoadOptions lo;
+                    lo.fields = grids;
+                    const volume::Cube cached = volume::loadCube(file, lo);
+                    for (const auto& name : grids) volume::setGrid(cube, volume::findGrid(cached, name));
+                    report.reused.push_back(group);
+                    continue;
+                }
+            } catch (const Error& e) {
+                report.notes.push_back(std::string(e.what()) + "; recomputing");
+            }
+        }
+        compute(cube, group, r, progress);
+        report.computed.push_back(group);
+        if (file.empty()) continue;
+        volume::Cube out;
+        out.info = cube.info;
+        for (const auto& name : grids) {
+            auto g = volume::findGrid(cube, name)->copyGrid();
+            g->insertMeta("cache_key", openvdb::StringMetadata(key));
+            g->insertMeta("cache_params", openvdb::StringMetadata(resolvedParams(cube, group, r)));
+            volume::setGrid(out, g);
+        }
+        try {
+            volume::saveVdb(out, file);
+        } catch (const Error& e) {
+            report.notes.push_back(std::string(e.what()) + " (cache not written)");
+        }
+    }
+    return report;
+}
+
+std::vector<CachedGroup> listCache(const std::string& inputPath)
+{
+    std::vector<CachedGroup> out;
+    const std::string dir = cacheDir(inputPath);
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) return out;
+    for (const char* group : {"importance", "orientation", "flow"}) {
+        const std::string file = dir + "/" + group + ".vdb";
+        if (!fs::exists(file, ec)) continue;
+        CachedGroup g;
+        g.group = group;
+        g.file = file;
+        try {
+            const volume::Cube head = volume::readVdbHeader(file);
+            g.grids = head.fieldNames();
+            const auto grid = volume::findGrid(head, gridsOf(group).front());
+            if (auto k = grid->getMetadata<openvdb::StringMetadata>("cache_key")) g.key = k->value();
+            if (auto p = grid->getMetadata<openvdb::StringMetadata>("cache_params")) g.params = p->value();
+        } catch (const Error& e) {
+            g.params = std::string("unreadable: ") + e.what();
+        }
+        out.push_back(g);
+    }
+    return out;
+}
+
+} // namespace cubist::analysis
