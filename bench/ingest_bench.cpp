@@ -7,7 +7,6 @@
 
 #include <cubist/volume/io.h>
 
-#include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>

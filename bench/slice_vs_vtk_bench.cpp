@@ -15,7 +15,6 @@
 #include <vtkFloatArray.h>
 #include <vtkImageData.h>
 #include <vtkImageReslice.h>
-#include <vtkMultiThreader.h>
 #include <vtkNew.h>
 #include <vtkPointData.h>
 #include <vtkSMPTools.h>

@@ -125,18 +125,20 @@ def memory(ctx, runs):
     slices = sorted((e for k, e in runs.items() if k.startswith("CliSlice/")),
                     key=lambda e: -e["frames"])
     if slices:
+        info = next((e for k, e in runs.items() if k.startswith("CliInfo/")), None)
+        floor = info["peak_rss_MB"] * 1e6 if info else None
         rows = []
         for e in slices:
             n = int(e["frames"])
             ingest_peak = ctx.get(f"ingest_{n}_peak_rss_bytes")
+            peak = e["peak_rss_MB"] * 1e6
             rows.append([f"{n} frames", fmt_mb(e["vdb_MB"] * 1e6),
                          fmt_mb(float(ingest_peak)) if ingest_peak else "",
-                         f"--time {int(e['time_index'])}", fmt_mb(e["peak_rss_MB"] * 1e6),
-                         fmt_time(seconds(e))])
-        info = next((e for k, e in runs.items() if k.startswith("CliInfo/")), None)
+                         f"--time {int(e['time_index'])}", fmt_mb(peak),
+                         fmt_mb(peak - floor) if floor else "", fmt_time(seconds(e))])
         if info:
             rows.append([f"floor: `cubist info`, {int(info['frames'])} frames", "", "", "",
-                         fmt_mb(info["peak_rss_MB"] * 1e6), fmt_time(seconds(info))])
+                         fmt_mb(floor), "", fmt_time(seconds(info))])
         note = ""
         if len(slices) >= 2:
             r = slices[0]["peak_rss_MB"] / slices[-1]["peak_rss_MB"]
@@ -146,9 +148,10 @@ def memory(ctx, runs):
             f"### Peak memory of `cubist slice` on a long cube ({ctx.get('small_frame')} frames, "
             f"medians of {reps(slices[0])})\n\n"
             + table(["cube", ".vdb size", "`cubist ingest` peak RSS", "slice", "slice peak RSS",
-                     "slice wall time"], rows)
+                     "above the floor", "wall time"], rows)
             + note + " Each figure is the child process's own ru_maxrss (wait4); the .vdb files "
-            "were written by `cubist ingest` of one PNG sequence (Blosc).")
+            "were written by `cubist ingest` of one PNG sequence (Blosc). The floor is what a cubist "
+            "process takes to start and read a header.")
     return "\n\n".join(out) if out else None
 
 

@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <fstream>
 #include <sys/resource.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #ifndef CUBIST_PEAK_RSS_TOOL
