@@ -4,10 +4,16 @@
 #include <cubist/core/error.h>
 
 #include <cstdio>
+#include <malloc.h>
 #include <iostream>
 
 int main(int argc, char** argv)
 {
+    // Frame-sized temporaries (a few MB each) come and go thousands of times: keep them on
+    // the heap instead of mmap/munmap per allocation, whose page faults dominated the
+    // analysis profile on virtual machines.
+    mallopt(M_MMAP_THRESHOLD, 512 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1024 << 20);
     CLI::App app{"cubist: video and scientific volumes as space-time cubes (Klein et al. 2002)"};
     app.require_subcommand(1);
     cubist::app::addIngest(app);

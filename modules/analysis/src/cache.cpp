@@ -80,6 +80,27 @@ void compute(volume::Cube& cube, const std::string& group, const AnalysisRequest
 
 } // namespace
 
+std::string cacheKey(const volume::Cube&, const std::string&, const std::string&, const AnalysisRequest&);
+
+namespace {
+/// Whether the cache holds this group under the current key (cheap: header only).
+bool cacheMatches(const volume::Cube& cube, const std::string& inputPath, const std::string& group,
+                  const AnalysisRequest& r)
+{
+    if (inputPath.empty()) return false;
+    const std::string file = cacheDir(inputPath) + "/" + group + ".vdb";
+    std::error_code ec;
+    if (!fs::exists(file, ec)) return false;
+    try {
+        const auto g = volume::findGrid(volume::readVdbHeader(file), gridsOf(group).front());
+        const auto k = g->getMetadata<openvdb::StringMetadata>("cache_key");
+        return k && k->value() == cacheKey(cube, inputPath, group, r);
+    } catch (const Error&) {
+        return false;
+    }
+}
+} // namespace
+
 AnalysisRequest parseFieldList(const std::string& list)
 {
     AnalysisRequest r;
@@ -148,6 +169,8 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
     if (r.importance) groups.push_back("importance");
     if (r.orientation) groups.push_back("orientation");
     if (r.flow) groups.push_back("flow");
+    // Importance and orientation share one sweep when both must be computed.
+    bool fusedDone = false;
     for (const auto& group : groups) {
         const auto grids = gridsOf(group);
         const std::string key = inputPath.empty() ? "" : cacheKey(cube, inputPath, group, r);
@@ -171,7 +194,15 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
                 report.notes.push_back(std::string(e.what()) + "; recomputing");
             }
         }
-        compute(cube, group, r, progress);
+        if (fusedDone && group == "orientation") {
+            // computed with importance below
+        } else if (group == "importance" && r.orientation && !cube.hasField(kOrientationField) &&
+                   !cacheMatches(cube, inputPath, "orientation", r)) {
+            computeImportanceAndOrientation(cube, r.fields, progress);
+            fusedDone = true;
+        } else {
+            compute(cube, group, r, progress);
+        }
         report.computed.push_back(group);
         if (file.empty()) continue;
         volume::Cube out;

@@ -5,7 +5,10 @@
 #include <cmath>
 #include <functional>
 #include <map>
+#include <memory>
 #include <opencv2/imgproc.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 namespace cubist::analysis {
 namespace {
@@ -38,14 +41,26 @@ void temporalSweep(int D, double sigmaT, const std::function<cv::Mat(int)>& prod
     for (int j = 0; j < D; ++j) {
         while (next < D && next <= j + R) window[next] = produce(next), ++next;
         while (!window.empty() && window.begin()->first < j - R) window.erase(window.begin());
-        cv::Mat acc = cv::Mat::zeros(window.begin()->second.size(), window.begin()->second.type());
+        // One fused, parallel pass: acc = sum_k w_k m_k / sum_k w_k (fixed order: deterministic).
+        std::vector<const float*> src;
+        std::vector<float> wk;
         double wsum = 0;
+        for (const auto& [k, m] : window) wsum += w[k - j + R];
         for (const auto& [k, m] : window) {
-            const double wk = w[k - j + R];
-            cv::scaleAdd(m, wk, acc, acc);
-            wsum += wk;
+            src.push_back(m.ptr<float>());
+            wk.push_back(float(w[k - j + R] / wsum));
         }
-        acc *= 1.0 / wsum;
+        const cv::Mat& first = window.begin()->second;
+        cv::Mat acc(first.size(), first.type());
+        const std::size_t n = first.total() * first.channels();
+        float* dst = acc.ptr<float>();
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                float s = 0;
+                for (std::size_t q = 0; q < src.size(); ++q) s += wk[q] * src[q][i];
+                dst[i] = s;
+            }
+        });
         consume(j, acc);
     }
 }
@@ -63,11 +78,16 @@ public:
     {
         auto it = mCache.find(k);
         if (it != mCache.end()) return it->second;
-        std::vector<float> buf;
-        volume::readFrame(mCube, mField, k, buf);
-        cv::Mat m = cv::Mat(mCube.info.height, mCube.info.width, CV_32FC3, buf.data()).clone();
+        const int W = mCube.info.width, H = mCube.info.height;
+        const int slab = k & ~7; // frames that share leaves are read together
+        if (slab != mSlabStart) {
+            volume::readFrames(mCube, mField, slab, 8, mSlab);
+            mSlabStart = slab;
+        }
+        cv::Mat m = cv::Mat(H, W, CV_32FC3, mSlab.data() + std::size_t(k - slab) * W * H * 3).clone();
         blur(m, mSigma);
-        // Frames are asked for in increasing order; keep the last three.
+        // Frames are asked for in increasing order; keep the last three. (Callers hold
+        // cv::Mat copies, which share the pixels, so an evicted frame stays valid for them.)
         while (mCache.size() >= 3) mCache.erase(mCache.begin());
         return mCache.emplace(k, std::move(m)).first->second;
     }
@@ -77,14 +97,9 @@ private:
     std::string mField;
     double mSigma;
     std::map<int, cv::Mat> mCache;
+    std::vector<float> mSlab;
+    int mSlabStart = -1;
 };
-
-void spatialGradients(const cv::Mat& s, cv::Mat& gx, cv::Mat& gy)
-{
-    // Central differences (1/2)[-1 0 1] with replicated borders.
-    cv::Sobel(s, gx, CV_32F, 1, 0, 1, 0.5, 0, cv::BORDER_REPLICATE);
-    cv::Sobel(s, gy, CV_32F, 0, 1, 1, 0.5, 0, cv::BORDER_REPLICATE);
-}
 
 void checkCube(const Cube& c)
 {
@@ -94,68 +109,67 @@ void checkCube(const Cube& c)
 
 } // namespace
 
-void computeImportance(Cube& cube, const FieldOptions& o, const ProgressFn& progress)
-{
-    checkCube(cube);
-    const int D = cube.info.depth;
-    SmoothedFrames frames(cube, o);
-    volume::FieldWriter out(cube.info, 1, kImportanceField);
-    auto produce = [&](int k) {
-        cv::Mat gx, gy, gt;
-        const cv::Mat s = frames.get(k);
-        spatialGradients(s, gx, gy);
-        if (D == 1) {
-            gt = cv::Mat::zeros(s.size(), s.type());
-        } else {
-            const int a = std::max(0, k - 1), b = std::min(D - 1, k + 1);
-            const cv::Mat sa = frames.get(a).clone(), sb = frames.get(b);
-            cv::subtract(sb, sa, gt);
-            gt *= 1.0 / (b - a);
-        }
-        cv::Mat sq = gx.mul(gx) + gy.mul(gy) + gt.mul(gt);
-        cv::Mat m;
-        cv::transform(sq, m, cv::Matx13f(1, 1, 1)); // sum over channels
-        cv::sqrt(m, m);
-        blur(m, o.spatialSigma);
-        return m;
-    };
-    temporalSweep(D, o.temporalSigma, produce, [&](int j, const cv::Mat& m) {
-        cv::Mat c = cv::max(m, 0.0f); // rounding must not make importance negative
-        out.add(c.ptr<float>());
-        reportProgress(progress, j + 1, D);
-    });
-    out.finishInto(cube);
-}
+namespace {
 
-void computeOrientation(Cube& cube, const FieldOptions& o, const ProgressFn& progress)
+/// One sweep for both fields: per frame the channels [|grad|, Jxx, Jxy, Jyy] are formed from
+/// the same smoothed frames and gradients, blurred in space together and in time together.
+void computeFields(Cube& cube, bool importance, bool orientation, const FieldOptions& o,
+                   const ProgressFn& progress)
 {
     checkCube(cube);
-    const int D = cube.info.depth;
+    const int D = cube.info.depth, W = cube.info.width, H = cube.info.height;
     SmoothedFrames frames(cube, o);
-    volume::FieldWriter angleOut(cube.info, 1, kOrientationField);
-    volume::FieldWriter coherenceOut(cube.info, 1, kCoherenceField);
+    std::unique_ptr<volume::FieldWriter> impOut, angleOut, cohOut;
+    if (importance) impOut = std::make_unique<volume::FieldWriter>(cube.info, 1, kImportanceField);
+    if (orientation) {
+        angleOut = std::make_unique<volume::FieldWriter>(cube.info, 1, kOrientationField);
+        cohOut = std::make_unique<volume::FieldWriter>(cube.info, 1, kCoherenceField);
+    }
     auto produce = [&](int k) {
-        cv::Mat gx, gy;
-        spatialGradients(frames.get(k), gx, gy);
-        // Tensor components summed over colour channels: Jxx, Jxy, Jyy as one CV_32FC3.
-        cv::Mat jxx, jxy, jyy;
-        cv::transform(gx.mul(gx), jxx, cv::Matx13f(1, 1, 1));
-        cv::transform(gx.mul(gy), jxy, cv::Matx13f(1, 1, 1));
-        cv::transform(gy.mul(gy), jyy, cv::Matx13f(1, 1, 1));
-        cv::Mat j;
-        cv::merge(std::vector<cv::Mat>{jxx, jxy, jyy}, j);
-        blur(j, o.spatialSigma);
-        return j;
-    };
-    const int W = cube.info.width, H = cube.info.height;
-    std::vector<float> angle(std::size_t(W) * H), coh(std::size_t(W) * H);
-    temporalSweep(D, o.temporalSigma, produce, [&](int t, const cv::Mat& j) {
-        for (int y = 0; y < H; ++y) {
-            const cv::Vec3f* row = j.ptr<cv::Vec3f>(y);
+        const int a = std::max(0, k - 1), b = std::min(D - 1, k + 1);
+        const cv::Mat sa = frames.get(a), s = frames.get(k), sb = frames.get(b);
+        const float dt = b > a ? 1.0f / float(b - a) : 0.0f;
+        // One fused pass per frame: central differences (one-sided at the faces, 0 across a
+        // single sample) of the three channels, then [|grad|, Jxx, Jxy, Jyy].
+        cv::Mat all(H, W, CV_32FC4);
+        tbb::parallel_for(0, H, [&](int y) {
+            const int yu = std::max(0, y - 1), yd = std::min(H - 1, y + 1);
+            const float dy = yd > yu ? 1.0f / float(yd - yu) : 0.0f;
+            const float* row = s.ptr<float>(y);
+            const float* up = s.ptr<float>(yu);
+            const float* dn = s.ptr<float>(yd);
+            const float* ra = sa.ptr<float>(y);
+            const float* rb = sb.ptr<float>(y);
+            cv::Vec4f* out = all.ptr<cv::Vec4f>(y);
             for (int x = 0; x < W; ++x) {
-                const double a = row[x][0], b = row[x][1], c = row[x][2];
-                const double trace = a + c;
+                const int il = std::max(0, x - 1), ir = std::min(W - 1, x + 1);
+                const int xl = il * 3, xr = ir * 3, xc = x * 3;
+                const float dx = ir > il ? 1.0f / float(ir - il) : 0.0f;
+                float g2 = 0, jxx = 0, jxy = 0, jyy = 0;
+                for (int c = 0; c < 3; ++c) {
+                    const float gx = (row[xr + c] - row[xl + c]) * dx;
+                    const float gy = (dn[xc + c] - up[xc + c]) * dy;
+                    const float gt = (rb[xc + c] - ra[xc + c]) * dt;
+                    g2 += gx * gx + gy * gy + gt * gt;
+                    jxx += gx * gx;
+                    jxy += gx * gy;
+                    jyy += gy * gy;
+                }
+                out[x] = cv::Vec4f(std::sqrt(g2), jxx, jxy, jyy);
+            }
+        });
+        blur(all, o.spatialSigma);
+        return all;
+    };
+    std::vector<float> imp(std::size_t(W) * H), angle(imp.size()), coh(imp.size());
+    temporalSweep(D, o.temporalSigma, produce, [&](int t, const cv::Mat& all) {
+        tbb::parallel_for(0, H, [&](int y) {
+            const cv::Vec4f* row = all.ptr<cv::Vec4f>(y);
+            for (int x = 0; x < W; ++x) {
                 const std::size_t i = std::size_t(y) * W + x;
+                imp[i] = std::max(row[x][0], 0.0f); // rounding must not make importance negative
+                const double a = row[x][1], b = row[x][2], c = row[x][3];
+                const double trace = a + c;
                 if (!(trace > 1e-10)) {
                     angle[i] = 0;
                     coh[i] = 0;
@@ -168,13 +182,36 @@ void computeOrientation(Cube& cube, const FieldOptions& o, const ProgressFn& pro
                 angle[i] = float(theta);
                 coh[i] = float(std::clamp(diff / trace, 0.0, 1.0));
             }
+        });
+        if (impOut) impOut->add(imp.data());
+        if (angleOut) {
+            angleOut->add(angle.data());
+            cohOut->add(coh.data());
         }
-        angleOut.add(angle.data());
-        coherenceOut.add(coh.data());
         reportProgress(progress, t + 1, D);
     });
-    angleOut.finishInto(cube);
-    coherenceOut.finishInto(cube);
+    if (impOut) impOut->finishInto(cube);
+    if (angleOut) {
+        angleOut->finishInto(cube);
+        cohOut->finishInto(cube);
+    }
+}
+
+} // namespace
+
+void computeImportance(Cube& cube, const FieldOptions& o, const ProgressFn& progress)
+{
+    computeFields(cube, true, false, o, progress);
+}
+
+void computeOrientation(Cube& cube, const FieldOptions& o, const ProgressFn& progress)
+{
+    computeFields(cube, false, true, o, progress);
+}
+
+void computeImportanceAndOrientation(Cube& cube, const FieldOptions& o, const ProgressFn& progress)
+{
+    computeFields(cube, true, true, o, progress);
 }
 
 } // namespace cubist::analysis

@@ -9,6 +9,8 @@
 #include <map>
 #include <opencv2/imgproc.hpp>
 #include <regex>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 namespace fs = std::filesystem;
 
@@ -89,6 +91,33 @@ Cube FrameAccumulator::finish(CubeInfo info)
         setGrid(cube, ga);
     }
     return cube;
+}
+
+void decodeSequence(const std::vector<std::string>& files, int first, int last, FrameAccumulator& acc,
+                    const std::function<void(const std::string&, DecodedFrame&)>& decode,
+                    const ProgressFn& progress)
+{
+    // Batches of a few frames per core: decoding runs in parallel, building in order.
+    const int batch = std::max(2, 2 * int(tbb::this_task_arena::max_concurrency()));
+    std::vector<DecodedFrame> frames(batch);
+    std::vector<std::exception_ptr> errors(batch);
+    for (int b0 = first; b0 <= last; b0 += batch) {
+        const int n = std::min(batch, last - b0 + 1);
+        tbb::parallel_for(0, n, [&](int i) {
+            errors[i] = nullptr;
+            try {
+                decode(files[b0 + i], frames[i]);
+            } catch (...) {
+                errors[i] = std::current_exception();
+            }
+        });
+        for (int i = 0; i < n; ++i) {
+            if (errors[i]) std::rethrow_exception(errors[i]);
+            const DecodedFrame& f = frames[i];
+            acc.add(f.width, f.height, f.rgb.data(), f.hasAlpha ? f.alpha.data() : nullptr, files[b0 + i]);
+            reportProgress(progress, b0 + i - first + 1, last - first + 1);
+        }
+    }
 }
 
 std::pair<int, int> selectFrames(const FrameRange& r, int n, const std::string& path)

@@ -10,52 +10,67 @@
 namespace cubist::volume {
 namespace {
 
+/// Copies frames [t0, t1] into `out` (frame-major), visiting each 8x8 column of leaves once
+/// per leaf depth and reading leaf buffers directly (z is the fastest index inside a leaf).
 template <typename GridT, int C>
-void copyFrame(const GridT& grid, int W, int H, int t, float* out)
+void copyFrames(const GridT& grid, int W, int H, int t0, int t1, float* out)
 {
     using LeafT = typename GridT::TreeType::LeafNodeType;
     const int bx = (W + 7) / 8, by = (H + 7) / 8;
-    tbb::parallel_for(tbb::blocked_range<int>(0, bx * by, 16), [&](const tbb::blocked_range<int>& r) {
+    const std::size_t frameSize = std::size_t(W) * H * C;
+    tbb::parallel_for(tbb::blocked_range<int>(0, bx * by, 8), [&](const tbb::blocked_range<int>& r) {
         auto acc = grid.getConstAccessor();
         for (int b = r.begin(); b != r.end(); ++b) {
             const int x0 = (b % bx) * 8, y0 = (b / bx) * 8;
-            const openvdb::Coord origin(x0, y0, t);
-            const LeafT* leaf = acc.probeConstLeaf(origin);
-            for (int y = y0; y < std::min(y0 + 8, H); ++y)
-                for (int x = x0; x < std::min(x0 + 8, W); ++x) {
-                    const openvdb::Coord c(x, y, t);
-                    // A leaf holds its voxels; elsewhere a tile or the background does.
-                    const auto v = leaf ? leaf->getValue(c) : acc.getValue(c);
-                    float* o = out + (std::size_t(y) * W + x) * C;
-                    if constexpr (C == 1) {
-                        o[0] = v;
-                    } else {
-                        o[0] = v[0];
-                        o[1] = v[1];
-                        o[2] = v[2];
+            const int xe = std::min(x0 + 8, W), ye = std::min(y0 + 8, H);
+            for (int z0 = t0 & ~7; z0 <= t1; z0 += 8) {
+                const int za = std::max(z0, t0), zb = std::min(z0 + 7, t1);
+                const LeafT* leaf = acc.probeConstLeaf(openvdb::Coord(x0, y0, z0));
+                for (int x = x0; x < xe; ++x)
+                    for (int y = y0; y < ye; ++y) {
+                        float* o = out + (std::size_t(y) * W + x) * C;
+                        for (int z = za; z <= zb; ++z) {
+                            const openvdb::Coord c(x, y, z);
+                            // A leaf holds its voxels; elsewhere a tile or the background does.
+                            const auto v = leaf ? leaf->getValue(LeafT::coordToOffset(c)) : acc.getValue(c);
+                            float* d = o + std::size_t(z - t0) * frameSize;
+                            if constexpr (C == 1) {
+                                d[0] = v;
+                            } else {
+                                d[0] = v[0];
+                                d[1] = v[1];
+                                d[2] = v[2];
+                            }
+                        }
                     }
-                }
+            }
         }
     });
 }
 
 } // namespace
 
-int readFrame(const Cube& cube, const std::string& field, int t, std::vector<float>& out)
+int readFrames(const Cube& cube, const std::string& field, int t0, int count, std::vector<float>& out)
 {
     const auto& i = cube.info;
-    if (t < 0 || t >= i.depth)
-        throw ValueError(i.source + ": frame " + std::to_string(t) + " is outside 0:" +
+    if (t0 < 0 || t0 >= i.depth || count < 1)
+        throw ValueError(i.source + ": frame " + std::to_string(t0) + " is outside 0:" +
                          std::to_string(i.depth - 1));
-    const std::size_t n = std::size_t(i.width) * i.height;
+    const int t1 = std::min(i.depth - 1, t0 + count - 1);
+    const std::size_t n = std::size_t(i.width) * i.height * std::size_t(t1 - t0 + 1);
     if (cube.fieldType(field) == FieldType::Vec3) {
         out.resize(n * 3);
-        copyFrame<openvdb::Vec3fGrid, 3>(*vec3Grid(cube, field), i.width, i.height, t, out.data());
+        copyFrames<openvdb::Vec3fGrid, 3>(*vec3Grid(cube, field), i.width, i.height, t0, t1, out.data());
         return 3;
     }
     out.resize(n);
-    copyFrame<openvdb::FloatGrid, 1>(*floatGrid(cube, field), i.width, i.height, t, out.data());
+    copyFrames<openvdb::FloatGrid, 1>(*floatGrid(cube, field), i.width, i.height, t0, t1, out.data());
     return 1;
+}
+
+int readFrame(const Cube& cube, const std::string& field, int t, std::vector<float>& out)
+{
+    return readFrames(cube, field, t, 1, out);
 }
 
 struct FieldWriter::Impl {

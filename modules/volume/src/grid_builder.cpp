@@ -25,27 +25,20 @@ SlabBuilder::SlabBuilder(int width, int height, int comps, std::string name, std
 void SlabBuilder::addSlice(const float* data)
 {
     const std::size_t n = std::size_t(mW) * mH * mC;
-    float* dst = mSlab.data() + n * mInSlab;
-    double lo = mMin, hi = mMax;
-    for (std::size_t i = 0; i < n; ++i) {
-        const float v = data[i];
-        if (!std::isfinite(v)) {
-            const std::size_t px = i / mC;
-            throw ValueError(mPath + ": " + (std::isnan(v) ? "NaN" : "Inf") + " in field '" +
-                             mName + "' at voxel (" + std::to_string(px % mW) + ", " +
-                             std::to_string(px / mW) + ", " + std::to_string(mAdded) +
-                             "); expected finite values");
-        }
-        lo = std::min<double>(lo, v);
-        hi = std::max<double>(hi, v);
-        dst[i] = v;
-    }
-    mMin = lo;
-    mMax = hi;
+    std::copy(data, data + n, mSlab.data() + n * mInSlab);
     ++mInSlab;
     ++mAdded;
     if (mInSlab == 8) flush();
 }
+
+namespace {
+/// What one leaf column reports back from the parallel pass.
+struct BlockResult {
+    void* leaf = nullptr;
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    long bad = -1; ///< index (z, y, x order) of the first non-finite value, or -1
+};
+} // namespace
 
 void SlabBuilder::flush()
 {
@@ -55,39 +48,67 @@ void SlabBuilder::flush()
     const std::size_t sliceSize = std::size_t(mW) * mH * mC;
     using FLeaf = openvdb::FloatTree::LeafNodeType;
     using VLeaf = openvdb::Vec3fTree::LeafNodeType;
-    std::vector<void*> leaves(std::size_t(bx) * by, nullptr);
-    tbb::parallel_for(tbb::blocked_range<int>(0, bx * by), [&](const tbb::blocked_range<int>& r) {
+    std::vector<BlockResult> blocks(std::size_t(bx) * by);
+    tbb::parallel_for(tbb::blocked_range<int>(0, bx * by, 4), [&](const tbb::blocked_range<int>& r) {
         for (int b = r.begin(); b != r.end(); ++b) {
             const int x0 = (b % bx) * 8, y0 = (b / bx) * 8;
             const openvdb::Coord origin(x0, y0, z0);
+            BlockResult& res = blocks[b];
             FLeaf* fl = nullptr;
             VLeaf* vl = nullptr;
-            bool any = false;
             for (int z = 0; z < mInSlab; ++z)
                 for (int y = y0; y < std::min(y0 + 8, mH); ++y)
                     for (int x = x0; x < std::min(x0 + 8, mW); ++x) {
-                        const float* v = mSlab.data() + z * sliceSize +
-                                         (std::size_t(y) * mW + x) * mC;
-                        const bool zero = mC == 1 ? v[0] == 0.0f
-                                                  : (v[0] == 0.0f && v[1] == 0.0f && v[2] == 0.0f);
+                        const float* v = mSlab.data() + z * sliceSize + (std::size_t(y) * mW + x) * mC;
+                        bool zero = true;
+                        for (int c = 0; c < mC; ++c) {
+                            if (!std::isfinite(v[c])) {
+                                const long at = (long(z) * mH + y) * mW + x;
+                                if (res.bad < 0 || at < res.bad) res.bad = at;
+                            }
+                            res.lo = std::min<double>(res.lo, v[c]);
+                            res.hi = std::max<double>(res.hi, v[c]);
+                            zero = zero && v[c] == 0.0f;
+                        }
                         if (zero) continue;
                         const auto off = FLeaf::coordToOffset(openvdb::Coord(x, y, z0 + z));
                         if (mC == 1) {
                             if (!fl) fl = new FLeaf(origin, 0.0f, false);
-                            fl->setValueOn(off, v[0]);
+                            fl->buffer().setValue(off, v[0]);
+                            fl->setActiveState(off, true);
                         } else {
                             if (!vl) vl = new VLeaf(origin, openvdb::Vec3f(0.0f), false);
-                            vl->setValueOn(off, openvdb::Vec3f(v[0], v[1], v[2]));
+                            vl->buffer().setValue(off, openvdb::Vec3f(v[0], v[1], v[2]));
+                            vl->setActiveState(off, true);
                         }
-                        any = true;
                     }
-            if (any) leaves[b] = mC == 1 ? static_cast<void*>(fl) : static_cast<void*>(vl);
+            res.leaf = mC == 1 ? static_cast<void*>(fl) : static_cast<void*>(vl);
         }
     });
-    for (void* l : leaves) {
-        if (!l) continue;
-        if (mC == 1) mFloat->tree().addLeaf(static_cast<FLeaf*>(l));
-        else mVec->tree().addLeaf(static_cast<VLeaf*>(l));
+    // Reduce in block order (deterministic); report the first bad voxel in (z, y, x) order.
+    long bad = -1;
+    for (const auto& res : blocks) {
+        if (res.bad >= 0 && (bad < 0 || res.bad < bad)) bad = res.bad;
+        mMin = std::min(mMin, res.lo);
+        mMax = std::max(mMax, res.hi);
+    }
+    if (bad >= 0) {
+        for (auto& res : blocks) {
+            if (mC == 1) delete static_cast<FLeaf*>(res.leaf);
+            else delete static_cast<VLeaf*>(res.leaf);
+        }
+        const int x = int(bad % mW), y = int((bad / mW) % mH), z = int(bad / (long(mW) * mH));
+        const float* v = mSlab.data() + z * sliceSize + (std::size_t(y) * mW + x) * mC;
+        bool nan = false;
+        for (int c = 0; c < mC; ++c) nan = nan || std::isnan(v[c]);
+        throw ValueError(mPath + ": " + (nan ? "NaN" : "Inf") + " in field '" + mName + "' at voxel (" +
+                         std::to_string(x) + ", " + std::to_string(y) + ", " + std::to_string(z0 + z) +
+                         "); expected finite values");
+    }
+    for (auto& res : blocks) {
+        if (!res.leaf) continue;
+        if (mC == 1) mFloat->tree().addLeaf(static_cast<FLeaf*>(res.leaf));
+        else mVec->tree().addLeaf(static_cast<VLeaf*>(res.leaf));
     }
     mInSlab = 0;
 }

@@ -82,14 +82,9 @@ Cube loadExrSequence(const std::string& path, const LoadOptions& opts)
     const auto files = listSequence(path, {".exr"});
     const auto [first, last] = selectFrames(opts.frames, int(files.size()), path);
     FrameAccumulator acc(path, opts);
-    std::vector<float> rgb, alpha;
-    for (int i = first; i <= last; ++i) {
-        int w = 0, h = 0;
-        bool hasAlpha = false;
-        readExr(files[i], w, h, rgb, alpha, hasAlpha);
-        acc.add(w, h, rgb.data(), hasAlpha ? alpha.data() : nullptr, files[i]);
-        reportProgress(opts.progress, i - first + 1, last - first + 1);
-    }
+    decodeSequence(files, first, last, acc, [](const std::string& file, DecodedFrame& f) {
+        readExr(file, f.width, f.height, f.rgb, f.alpha, f.hasAlpha);
+    }, opts.progress);
     CubeInfo info;
     info.fps = opts.fps > 0 ? opts.fps : 24.0;
     info.firstFrame = first;

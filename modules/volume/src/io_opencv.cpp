@@ -121,20 +121,18 @@ Cube loadImageSequence(const std::string& path, const LoadOptions& opts)
     const auto files = listSequence(path, {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp"});
     const auto [first, last] = selectFrames(opts.frames, int(files.size()), path);
     FrameAccumulator acc(path, opts);
-    std::vector<float> rgb, alpha;
-    for (int i = first; i <= last; ++i) {
+    decodeSequence(files, first, last, acc, [](const std::string& file, DecodedFrame& f) {
         cv::Mat m;
         try {
-            m = cv::imread(files[i], cv::IMREAD_UNCHANGED);
+            m = cv::imread(file, cv::IMREAD_UNCHANGED);
         } catch (const cv::Exception& e) {
-            throw IoError(files[i] + ": cannot decode image (" + e.what() + ")");
+            throw IoError(file + ": cannot decode image (" + e.what() + ")");
         }
-        if (m.empty()) throw IoError(files[i] + ": cannot decode image (corrupt or not an image)");
-        bool hasAlpha = false;
-        decodePixels(m, rgb, alpha, hasAlpha, files[i]);
-        acc.add(m.cols, m.rows, rgb.data(), hasAlpha ? alpha.data() : nullptr, files[i]);
-        reportProgress(opts.progress, i - first + 1, last - first + 1);
-    }
+        if (m.empty()) throw IoError(file + ": cannot decode image (corrupt or not an image)");
+        decodePixels(m, f.rgb, f.alpha, f.hasAlpha, file);
+        f.width = m.cols;
+        f.height = m.rows;
+    }, opts.progress);
     CubeInfo info;
     info.fps = opts.fps > 0 ? opts.fps : 24.0;
     info.firstFrame = first;

@@ -3,6 +3,7 @@
 #include <cubist/volume/vdb.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -45,6 +46,7 @@ template <typename GridT>
 class GridSampler {
 public:
     using V = typename GridT::ValueType;
+    using LeafT = typename GridT::TreeType::LeafNodeType;
     GridSampler(const GridT& g, int W, int H, int D) : mAcc(g.getConstAccessor()), mW(W), mH(H), mD(D) {}
 
     V fetch(int x, int y, int z)
@@ -52,7 +54,17 @@ public:
         x = std::clamp(x, 0, mW - 1);
         y = std::clamp(y, 0, mH - 1);
         z = std::clamp(z, 0, mD - 1);
-        return mAcc.getValue(openvdb::Coord(x, y, z));
+        // Taps that straddle leaves alternate between up to eight of them, which defeats the
+        // accessor's one-leaf cache: keep a small direct-mapped cache of leaf pointers.
+        const openvdb::Coord origin(x & ~7, y & ~7, z & ~7);
+        Slot& s = mSlots[((x >> 3) * 73856093u ^ (y >> 3) * 19349663u ^ (z >> 3) * 83492791u) & (kSlots - 1)];
+        if (!s.valid || s.origin != origin) {
+            s.origin = origin;
+            s.leaf = mAcc.probeConstLeaf(origin);
+            s.valid = true;
+        }
+        if (s.leaf) return s.leaf->buffer().data()[LeafT::coordToOffset(openvdb::Coord(x, y, z))];
+        return mAcc.getValue(openvdb::Coord(x, y, z)); // a tile or the background
     }
 
     V sample(const Vec3& p, Interp mode)
@@ -67,14 +79,34 @@ public:
     }
 
 private:
+    struct Slot {
+        openvdb::Coord origin;
+        const LeafT* leaf = nullptr;
+        bool valid = false;
+    };
+    static constexpr unsigned kSlots = 64;
     typename GridT::ConstAccessor mAcc;
     int mW, mH, mD;
+    std::array<Slot, kSlots> mSlots{};
 
     V linear(const Vec3& p)
     {
         const double fx0 = std::floor(p.x), fy0 = std::floor(p.y), fz0 = std::floor(p.z);
         const int x = int(fx0), y = int(fy0), z = int(fz0);
         const float fx = float(p.x - fx0), fy = float(p.y - fy0), fz = float(p.z - fz0);
+        // Fast path: all eight taps inside one leaf (two thirds of samples), read from its
+        // buffer by offset (z fastest: +1 in z is +1, in y +8, in x +64).
+        if (x >= 0 && y >= 0 && z >= 0 && x + 1 < mW && y + 1 < mH && z + 1 < mD && (x & 7) != 7 &&
+            (y & 7) != 7 && (z & 7) != 7) {
+            if (const auto* leaf = mAcc.probeConstLeaf(openvdb::Coord(x, y, z))) {
+                const auto o = LeafT::coordToOffset(openvdb::Coord(x, y, z));
+                const V* d = leaf->buffer().data();
+                const V a = d[o] + (d[o + 64] - d[o]) * fx, b = d[o + 8] + (d[o + 72] - d[o + 8]) * fx;
+                const V c = d[o + 1] + (d[o + 65] - d[o + 1]) * fx, e = d[o + 9] + (d[o + 73] - d[o + 9]) * fx;
+                const V f0 = a + (b - a) * fy, f1 = c + (e - c) * fy;
+                return f0 + (f1 - f0) * fz;
+            }
+        }
         const V c000 = fetch(x, y, z), c100 = fetch(x + 1, y, z);
         const V c010 = fetch(x, y + 1, z), c110 = fetch(x + 1, y + 1, z);
         const V c001 = fetch(x, y, z + 1), c101 = fetch(x + 1, y, z + 1);
@@ -122,14 +154,20 @@ void sliceGrid(const GridT& grid, const CubeInfo& info, const SliceGeometry& g, 
                Image& img, int c0, int comps)
 {
     const int W = info.width, H = info.height, D = info.depth;
-    tbb::parallel_for(tbb::blocked_range<int>(0, g.height, 8), [&](const tbb::blocked_range<int>& r) {
+    // 16x16-pixel tiles: the leaves a tile reads stay in cache while it is sampled.
+    constexpr int kTile = 16;
+    const int tx = (g.width + kTile - 1) / kTile, ty = (g.height + kTile - 1) / kTile;
+    tbb::parallel_for(tbb::blocked_range<int>(0, tx * ty, 4), [&](const tbb::blocked_range<int>& r) {
         GridSampler<GridT> s(grid, W, H, D);
-        for (int j = r.begin(); j != r.end(); ++j) {
-            for (int i = 0; i < g.width; ++i) {
-                const Vec3 p = g.pixelCenter(i, j);
-                if (!inside(p, W, H, D)) continue; // stays 0
-                const auto v = s.sample(p, mode);
-                for (int c = 0; c < comps; ++c) img.at(i, j, c0 + c) = float(value(v, c));
+        for (int tile = r.begin(); tile != r.end(); ++tile) {
+            const int i0 = (tile % tx) * kTile, j0 = (tile / tx) * kTile;
+            for (int j = j0; j < std::min(j0 + kTile, g.height); ++j) {
+                for (int i = i0; i < std::min(i0 + kTile, g.width); ++i) {
+                    const Vec3 p = g.pixelCenter(i, j);
+                    if (!inside(p, W, H, D)) continue; // stays 0
+                    const auto v = s.sample(p, mode);
+                    for (int c = 0; c < comps; ++c) img.at(i, j, c0 + c) = float(value(v, c));
+                }
             }
         }
     });

@@ -16,7 +16,8 @@ public:
     /// comps: 1 (FloatGrid) or 3 (Vec3fGrid). `path` names the source in errors.
     SlabBuilder(int width, int height, int comps, std::string name, std::string path);
     /// Adds slice z = slicesAdded(): width*height*comps floats, row j at data + j*width*comps.
-    /// Throws ValueError naming the path, field and voxel of the first NaN or Inf.
+    /// Throws ValueError naming the path, field and voxel of the first NaN or Inf (checked
+    /// when a slab of eight slices is flushed: here or in finish()).
     void addSlice(const float* data);
     int slicesAdded() const { return mAdded; }
     /// Flushes, prunes and returns the grid with value_min/value_max metadata.

@@ -4,6 +4,7 @@
 
 #include "grid_builder.h"
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -30,6 +31,19 @@ private:
     std::unique_ptr<SlabBuilder> mColor, mAlpha;
     std::vector<float> mScaled, mScaledA;
 };
+
+/// One decoded frame of a sequence: linear RGB and optional alpha.
+struct DecodedFrame {
+    int width = 0, height = 0;
+    std::vector<float> rgb, alpha;
+    bool hasAlpha = false;
+};
+
+/// Decodes files[first..last] in parallel batches (TBB) and adds them to `acc` in order;
+/// the first failing frame (in order) throws. decode(file, frame) fills one frame.
+void decodeSequence(const std::vector<std::string>& files, int first, int last, FrameAccumulator& acc,
+                    const std::function<void(const std::string&, DecodedFrame&)>& decode,
+                    const ProgressFn& progress);
 
 /// Frames [first, last] of a sequence of n frames after --frames; throws ValueError naming
 /// the path when the range lies outside.

@@ -38,4 +38,7 @@ void computeImportance(volume::Cube& cube, const FieldOptions& = {}, const Progr
 /// and orientation 0: the grids say "undefined" that way, never NaN.
 void computeOrientation(volume::Cube& cube, const FieldOptions& = {}, const ProgressFn& = {});
 
+/// Both of the above in one sweep, sharing the smoothed frames and their gradients.
+void computeImportanceAndOrientation(volume::Cube& cube, const FieldOptions& = {}, const ProgressFn& = {});
+
 } // namespace cubist::analysis

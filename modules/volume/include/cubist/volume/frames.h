@@ -14,6 +14,11 @@ namespace cubist::volume {
 /// field or t outside 0..depth-1.
 int readFrame(const Cube&, const std::string& field, int t, std::vector<float>& out);
 
+/// Frames t0 .. t0+count-1 (clipped to the cube) one after another in `out`, as readFrame
+/// would give them. Reading eight frames that share leaves (t0 a multiple of 8) touches
+/// each leaf once instead of eight times. Returns comps.
+int readFrames(const Cube&, const std::string& field, int t0, int count, std::vector<float>& out);
+
 /// Builds a field from frames given in order t = 0, 1, ... (see detail::SlabBuilder);
 /// `add` takes width*height*comps floats. Used by analysis to store derived grids.
 class FieldWriter {
@@ -22,7 +27,7 @@ public:
     ~FieldWriter();
     FieldWriter(const FieldWriter&) = delete;
     FieldWriter& operator=(const FieldWriter&) = delete;
-    /// Throws ValueError (naming the field and voxel) on NaN or Inf.
+    /// Throws ValueError (naming the field and voxel) on NaN or Inf, here or in finishInto.
     void add(const float* frame);
     /// Adds the finished grid (with the cube's transform) to `cube`, replacing one of the same name.
     void finishInto(Cube& cube);
