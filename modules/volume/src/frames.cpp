@@ -93,10 +93,12 @@ Cube FrameAccumulator::finish(CubeInfo info)
     return cube;
 }
 
-void decodeSequence(const std::vector<std::string>& files, int first, int last, FrameAccumulator& acc,
-                    const std::function<void(const std::string&, DecodedFrame&)>& decode,
-                    const ProgressFn& progress)
+Cube loadSequence(const std::string& path, const std::vector<std::string>& exts, const LoadOptions& opts,
+                  const std::function<void(const std::string&, DecodedFrame&)>& decode)
 {
+    const auto files = listSequence(path, exts);
+    const auto [first, last] = selectFrames(opts.frames, int(files.size()), path);
+    FrameAccumulator acc(path, opts);
     // Batches of a few frames per core: decoding runs in parallel, building in order.
     const int batch = std::max(2, 2 * int(tbb::this_task_arena::max_concurrency()));
     std::vector<DecodedFrame> frames(batch);
@@ -115,9 +117,15 @@ void decodeSequence(const std::vector<std::string>& files, int first, int last, 
             if (errors[i]) std::rethrow_exception(errors[i]);
             const DecodedFrame& f = frames[i];
             acc.add(f.width, f.height, f.rgb.data(), f.hasAlpha ? f.alpha.data() : nullptr, files[b0 + i]);
-            reportProgress(progress, b0 + i - first + 1, last - first + 1);
+            reportProgress(opts.progress, b0 + i - first + 1, last - first + 1);
         }
     }
+    CubeInfo info;
+    info.fps = opts.fps > 0 ? opts.fps : 24.0;
+    info.firstFrame = first;
+    info.sourceFrames = int(files.size());
+    info.source = path;
+    return acc.finish(info);
 }
 
 std::pair<int, int> selectFrames(const FrameRange& r, int n, const std::string& path)

@@ -79,18 +79,9 @@ void readExr(const std::string& file, int& w, int& h, std::vector<float>& rgb,
 
 Cube loadExrSequence(const std::string& path, const LoadOptions& opts)
 {
-    const auto files = listSequence(path, {".exr"});
-    const auto [first, last] = selectFrames(opts.frames, int(files.size()), path);
-    FrameAccumulator acc(path, opts);
-    decodeSequence(files, first, last, acc, [](const std::string& file, DecodedFrame& f) {
+    return loadSequence(path, {".exr"}, opts, [](const std::string& file, DecodedFrame& f) {
         readExr(file, f.width, f.height, f.rgb, f.alpha, f.hasAlpha);
-    }, opts.progress);
-    CubeInfo info;
-    info.fps = opts.fps > 0 ? opts.fps : 24.0;
-    info.firstFrame = first;
-    info.sourceFrames = int(files.size());
-    info.source = path;
-    return acc.finish(info);
+    });
 }
 
 } // namespace cubist::volume::detail

@@ -118,27 +118,20 @@ Cube loadVideo(const std::string& path, const LoadOptions& opts)
 
 Cube loadImageSequence(const std::string& path, const LoadOptions& opts)
 {
-    const auto files = listSequence(path, {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp"});
-    const auto [first, last] = selectFrames(opts.frames, int(files.size()), path);
-    FrameAccumulator acc(path, opts);
-    decodeSequence(files, first, last, acc, [](const std::string& file, DecodedFrame& f) {
-        cv::Mat m;
-        try {
-            m = cv::imread(file, cv::IMREAD_UNCHANGED);
-        } catch (const cv::Exception& e) {
-            throw IoError(file + ": cannot decode image (" + e.what() + ")");
-        }
-        if (m.empty()) throw IoError(file + ": cannot decode image (corrupt or not an image)");
-        decodePixels(m, f.rgb, f.alpha, f.hasAlpha, file);
-        f.width = m.cols;
-        f.height = m.rows;
-    }, opts.progress);
-    CubeInfo info;
-    info.fps = opts.fps > 0 ? opts.fps : 24.0;
-    info.firstFrame = first;
-    info.sourceFrames = int(files.size());
-    info.source = path;
-    return acc.finish(info);
+    return loadSequence(path, {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp"}, opts,
+                        [](const std::string& file, DecodedFrame& f) {
+                            cv::Mat m;
+                            try {
+                                m = cv::imread(file, cv::IMREAD_UNCHANGED);
+                            } catch (const cv::Exception& e) {
+                                throw IoError(file + ": cannot decode image (" + e.what() + ")");
+                            }
+                            if (m.empty())
+                                throw IoError(file + ": cannot decode image (corrupt or not an image)");
+                            decodePixels(m, f.rgb, f.alpha, f.hasAlpha, file);
+                            f.width = m.cols;
+                            f.height = m.rows;
+                        });
 }
 
 } // namespace cubist::volume::detail

@@ -39,11 +39,11 @@ struct DecodedFrame {
     bool hasAlpha = false;
 };
 
-/// Decodes files[first..last] in parallel batches (TBB) and adds them to `acc` in order;
-/// the first failing frame (in order) throws. decode(file, frame) fills one frame.
-void decodeSequence(const std::vector<std::string>& files, int first, int last, FrameAccumulator& acc,
-                    const std::function<void(const std::string&, DecodedFrame&)>& decode,
-                    const ProgressFn& progress);
+/// Loads an image sequence (folder or pattern of files with one of `exts`): the frames that
+/// --frames selects are decoded in parallel batches (TBB) by decode(file, frame) and added in
+/// order; the first failing frame (in order) throws.
+Cube loadSequence(const std::string& path, const std::vector<std::string>& exts, const LoadOptions& opts,
+                  const std::function<void(const std::string&, DecodedFrame&)>& decode);
 
 /// Frames [first, last] of a sequence of n frames after --frames; throws ValueError naming
 /// the path when the range lies outside.
