@@ -176,6 +176,155 @@ def interp(ctx, runs):
             f"TBB, {ctx.get('tbb_threads')} threads.")
 
 
+FULL_FRAMES = 300  # the issue's targets are for 640x480x300
+PAPER_SECONDS = 20 * 60  # the paper's pre-processing, about 20 minutes
+
+
+def fmt_faults(ctx, entry):
+    """Minor page faults of one run, and what they cost at this machine's measured rate."""
+    n = entry.get("page_faults")
+    if n is None:
+        return ""
+    per = float(ctx.get("seconds_per_page_fault", "nan"))
+    return f"{n / 1e3:.0f}k, ~{fmt_time(n * per)}" if n >= 1000 else f"{n:.0f}"
+
+
+def fault_note(ctx):
+    per = float(ctx.get("seconds_per_page_fault", "nan"))
+    return (f"Page faults: the run's minor faults (first touches of fresh memory; each run starts "
+            f"after malloc_trim, as a fresh process would) and their cost at the "
+            f"{per * 1e6:.1f} us per 4 KiB page measured on this machine before timing "
+            f"({4096 / per / 1e9:.2f} GB/s).")
+
+
+def full_size_target(entry, ok, text):
+    """A target that the issue states for the full-size cube; not judged on smaller ones."""
+    n = int(entry["frames"])
+    return target(ok, text) if n == FULL_FRAMES else f"{text}: not judged at {n} frames"
+
+
+def fields(ctx, runs):
+    both = runs.get("Fields/importance+orientation")
+    if not both:
+        return None
+    imp, ori = runs.get("Fields/importance"), runs.get("Fields/orientation")
+    n = int(both["frames"])
+    rows = [["importance + orientation, one sweep", fmt_time(seconds(both)),
+             fmt_time(seconds(both) / n), fmt_faults(ctx, both),
+             f"{PAPER_SECONDS / seconds(both):.0f}x",
+             full_size_target(both, seconds(both) <= 10.0, "<= 10 s")]]
+    for e, label in ((imp, "importance alone"), (ori, "orientation (and coherence) alone")):
+        if e:
+            rows.append([label, fmt_time(seconds(e)), fmt_time(seconds(e) / n),
+                         fmt_faults(ctx, e), "", ""])
+    if imp and ori:
+        apart = seconds(imp) + seconds(ori)
+        rows.append(["the two alone, added", fmt_time(apart), fmt_time(apart / n), "", "",
+                     f"one sweep / the two: {fmt_ratio(seconds(both) / apart)}"])
+    return (f"### Importance and orientation ({ctx.get('cube')} colour cube, "
+            f"medians of {reps(both)})\n\n"
+            + table(["computation", "time per run", "per frame", "page faults",
+                     "vs the paper's 20 min", "target"], rows)
+            + f"\n\nFieldOptions defaults ({ctx.get('field_options')}); each run starts from a "
+            "cube holding only the colour grid and includes storing the grids it adds. "
+            f"TBB, {ctx.get('tbb_threads')} threads. " + fault_note(ctx))
+
+
+def sat(ctx, runs):
+    entries = sorted((e for k, e in runs.items() if k.startswith("Sat/")),
+                     key=lambda e: e["coarsen"])
+    if not entries:
+        return None
+    rows = []
+    for e in entries:
+        f = int(e["coarsen"])
+        if f == 1:
+            err = ["reference"] + [""] * 5
+            tgt = full_size_target(e, seconds(e) <= 2.0, "<= 2 s")
+        else:
+            err = [f"{e['rel_err_median'] * 100:.3f}%", f"{e['rel_err_max'] * 100:.1f}%",
+                   f"{e['slab_cut_mean']:.2f}", f"{e['slab_cut_max']:.2f}",
+                   f"{e['cell_cut_mean']:.2f}", f"{e['cell_cut_max']:.2f}"]
+            tgt = ""
+        rows.append([f"{f}" + (" (full)" if f == 1 else ""), fmt_time(seconds(e)),
+                     fmt_faults(ctx, e), fmt_mb(e["memory_MB"] * 1e6)] + err + [tgt])
+    first = entries[0]
+    return (f"### Summed-area table of the importance ({ctx.get('cube')}, medians of "
+            f"{reps(first)})\n\n"
+            + table(["coarsen", "build", "page faults", "memory", "box error, median", "box error, max",
+                     "slab cut, mean (voxels)", "slab cut, max", "cell cut, mean", "cell cut, max",
+                     "target"], rows)
+            + f"\n\nBuild: `SummedAreaTable::build(cube, \"importance\", {{coarsen}})` from the "
+            "importance grid (default options, computed once before timing). Box error: "
+            "|coarse - full| / full boxSum over "
+            f"{ctx.get('random_boxes')} random boxes one kd-tree slab ({ctx.get('slab')}, 15 "
+            "frames) deep, sides log-uniform from 1/32 of the frame to the whole of it, at random "
+            "fractional positions. Slab cut: for every frame t, the x that splits the importance "
+            f"of the slab {ctx.get('slab')} x all y in half (the kd-tree's first cut, bisection on "
+            "boxSum to 1e-6), |x_coarse - x_full|; cell cut: the same split inside "
+            f"{ctx.get('cell_cuts')} random {ctx.get('cell')}-voxel cells of a slab (a depth-8 "
+            "kd-tree cell). Page faults as in the importance table.")
+
+
+def flow(ctx, runs):
+    rows = []
+    for m, label in (("dis", f"DIS, preset {ctx.get('dis_preset')} (PRESET_FAST)"),
+                     ("farneback", "Farneback (0.5, 3, 15, 3, 5, 1.2, 0)")):
+        mine, cv = runs.get(f"Flow/cubist_{m}"), runs.get(f"Flow/opencv_{m}")
+        if not mine or not cv:
+            continue
+        a, b = seconds(mine) / mine["pairs"], seconds(cv) / cv["pairs"]
+        rows.append([label, fmt_time(a), fmt_time(b), fmt_ratio(a / b), fmt_time(a - b),
+                     fmt_faults(ctx, mine)])
+    if not rows:
+        return None
+    first = runs.get("Flow/cubist_dis") or runs.get("Flow/cubist_farneback")
+    return (f"### Optical flow per frame pair ({ctx.get('flow_cube')} colour cube, "
+            f"{int(first['pairs'])} pairs, medians of {reps(first)})\n\n"
+            + table(["method", "cubist computeFlow", f"OpenCV {ctx.get('opencv_version')} alone",
+                     "cubist / OpenCV", "cubist's overhead", "cubist's page faults (run)"], rows)
+            + "\n\ncubist: `computeFlow` of the whole cube divided by its frame pairs (it reads "
+            "each frame, converts it to 8-bit sRGB luma and stores the \"flow\" grid). OpenCV: "
+            "`DISOpticalFlow::calc` / `calcOpticalFlowFarneback` alone on the same 8-bit grey "
+            "frames, converted before timing; checked before timing: the two give the same flow "
+            f"of frame 0 (within 1e-3 px). OpenCV threads: {ctx.get('opencv_threads')}. "
+            "Page faults as in the importance table.")
+
+
+def scales(ctx, runs):
+    entries = sorted((e for k, e in runs.items() if k.startswith("Scale/")),
+                     key=lambda e: e["spatial_sigma"])
+    if not entries:
+        return None
+    base = next((e for e in entries if e["spatial_sigma"] == 2), None)
+    rows = []
+    for e in entries:
+        n = int(e["frames"])
+        rows.append([f"{e['spatial_sigma']:g}" + (" (default)" if e is base else ""),
+                     fmt_time(seconds(e)), fmt_time(seconds(e) * FULL_FRAMES / n),
+                     fmt_ratio(seconds(e) / seconds(base)) if base else "",
+                     f"{e['grating_max_deg']:.2f} / {e['grating_mean_deg']:.2f}",
+                     f"{e['noisy_max_deg']:.2f} / {e['noisy_mean_deg']:.2f}",
+                     f"{e['edge_within_3'] * 100:.1f}%", f"{e['edge_band_90']:g}",
+                     fmt_faults(ctx, e)])
+    n = int(entries[0]["frames"])
+    return (f"### Smoothing scale: cost against effect (importance + orientation, "
+            f"{ctx.get('scale_cube')} colour cube, medians of {reps(entries[0])})\n\n"
+            + table(["spatialSigma", f"time per run ({n} frames)",
+                     f"scaled to {FULL_FRAMES} frames", "vs default",
+                     "grating error, max / mean (deg)", "noisy grating, max / mean (deg)",
+                     "edge importance within 3 voxels", "band holding 90% (voxels)",
+                     "page faults"], rows)
+            + f"\n\nderivativeSigma 1, temporalSigma 1. Time: `computeImportanceAndOrientation` "
+            f"on {n} frames, scaled linearly to {FULL_FRAMES}. Grating: 0.5 + 0.4 sin(2 pi "
+            "(x cos a + y sin a) / 9), 192x192x3, a = 0, 17, 45, 71, 90, 133, 165 degrees; error "
+            "of the middle frame's orientation against a + 90 degrees over the 128x128 interior "
+            "pixels (max and mean over all angles); noisy: plus uniform noise of +-0.2 per pixel "
+            "and frame. Edge: 0.1 | 0.9 at x = 32 + 2t in 128x16x16, frames 2..13: the fraction "
+            "of the importance within 3 voxels of the edge, and the half-width that holds 90%. "
+            "Page faults as in the importance table.")
+
+
 def main(paths):
     sections, host = [], None
     for path in paths:
@@ -185,7 +334,7 @@ def main(paths):
             host = (f"{ctx.get('host_name')}: {ctx.get('num_cpus')} CPUs at "
                     f"{ctx.get('mhz_per_cpu')} MHz, load average {load_avg} at the start, "
                     f"{ctx.get('date')}")
-        for make in (ingest, oblique, memory, interp):
+        for make in (ingest, oblique, memory, interp, fields, sat, flow, scales):
             s = make(ctx, runs)
             if s:
                 sections.append(s)
