@@ -32,6 +32,19 @@ void decodePixels(const cv::Mat& m, std::vector<float>& rgb, std::vector<float>&
     rgb.resize(n * 3);
     hasAlpha = ch == 2 || ch == 4;
     alpha.resize(hasAlpha ? n : 0);
+    if (ch == 3 && bits == 8) { // the common case, one tight loop
+        const float* t = lut.data();
+        for (int y = 0; y < m.rows; ++y) {
+            const std::uint8_t* s = m.ptr<std::uint8_t>(y);
+            float* o = &rgb[std::size_t(y) * m.cols * 3];
+            for (int x = 0; x < m.cols; ++x, s += 3, o += 3) { // BGR -> RGB
+                o[0] = t[s[2]];
+                o[1] = t[s[1]];
+                o[2] = t[s[0]];
+            }
+        }
+        return;
+    }
     for (int y = 0; y < m.rows; ++y) {
         for (int x = 0; x < m.cols; ++x) {
             unsigned v[4] = {0, 0, 0, 0};

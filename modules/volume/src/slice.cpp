@@ -49,7 +49,7 @@ public:
     using LeafT = typename GridT::TreeType::LeafNodeType;
     GridSampler(const GridT& g, int W, int H, int D) : mAcc(g.getConstAccessor()), mW(W), mH(H), mD(D) {}
 
-    V fetch(int x, int y, int z)
+    __attribute__((always_inline)) V fetch(int x, int y, int z)
     {
         x = std::clamp(x, 0, mW - 1);
         y = std::clamp(y, 0, mH - 1);
@@ -89,7 +89,7 @@ private:
     int mW, mH, mD;
     std::array<Slot, kSlots> mSlots{};
 
-    V linear(const Vec3& p)
+    __attribute__((always_inline)) V linear(const Vec3& p)
     {
         const double fx0 = std::floor(p.x), fy0 = std::floor(p.y), fz0 = std::floor(p.z);
         const int x = int(fx0), y = int(fy0), z = int(fz0);
@@ -161,12 +161,15 @@ void sliceGrid(const GridT& grid, const CubeInfo& info, const SliceGeometry& g, 
         GridSampler<GridT> s(grid, W, H, D);
         for (int tile = r.begin(); tile != r.end(); ++tile) {
             const int i0 = (tile % tx) * kTile, j0 = (tile / tx) * kTile;
+            const int nc = img.numChannels();
             for (int j = j0; j < std::min(j0 + kTile, g.height); ++j) {
-                for (int i = i0; i < std::min(i0 + kTile, g.width); ++i) {
-                    const Vec3 p = g.pixelCenter(i, j);
+                // Step along the row instead of recomputing each pixel centre.
+                Vec3 p = g.pixelCenter(i0, j);
+                float* out = &img.data[(std::size_t(j) * g.width + i0) * nc + c0];
+                for (int i = i0; i < std::min(i0 + kTile, g.width); ++i, p = p + g.du, out += nc) {
                     if (!inside(p, W, H, D)) continue; // stays 0
                     const auto v = s.sample(p, mode);
-                    for (int c = 0; c < comps; ++c) img.at(i, j, c0 + c) = float(value(v, c));
+                    for (int c = 0; c < comps; ++c) out[c] = float(value(v, c));
                 }
             }
         }
