@@ -3,7 +3,9 @@
 #include <cubist/core/srgb.h>
 #include <cubist/volume/frames.h>
 
+#include <algorithm>
 #include <opencv2/video/tracking.hpp>
+#include <tbb/parallel_for.h>
 
 namespace cubist::analysis {
 
@@ -18,18 +20,34 @@ const char* toString(FlowMethod m) { return m == FlowMethod::Dis ? "dis" : "farn
 
 namespace {
 
-/// sRGB-encoded Rec.709 luma of frame k as 8-bit grey.
+/// Linear values at which the nearest 8-bit sRGB code steps from c to c + 1: a binary search
+/// over them gives the nearest code (as encodeSrgb does, but for values within float rounding
+/// of a midpoint) without a pow per pixel.
+const std::vector<float>& srgbSteps()
+{
+    static const std::vector<float> steps = [] {
+        std::vector<float> s(255);
+        for (int c = 0; c < 255; ++c) s[c] = float(srgbToLinear((c + 0.5) / 255.0));
+        return s;
+    }();
+    return steps;
+}
+
+/// sRGB-encoded Rec.709 luma of frame k as 8-bit grey (parallel over rows).
 cv::Mat grey8(const volume::Cube& c, const std::string& field, int k)
 {
     std::vector<float> buf;
     const int comps = volume::readFrame(c, field, k, buf);
     cv::Mat g(c.info.height, c.info.width, CV_8UC1);
-    for (int y = 0; y < g.rows; ++y)
+    const auto& steps = srgbSteps();
+    tbb::parallel_for(0, g.rows, [&](int y) {
+        std::uint8_t* row = g.ptr<std::uint8_t>(y);
         for (int x = 0; x < g.cols; ++x) {
             const float* p = &buf[(std::size_t(y) * g.cols + x) * comps];
             const float lum = comps == 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
-            g.at<std::uint8_t>(y, x) = std::uint8_t(encodeSrgb(lum, 8));
+            row[x] = std::uint8_t(std::upper_bound(steps.begin(), steps.end(), lum) - steps.begin());
         }
+    });
     return g;
 }
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sys/mman.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -26,19 +27,52 @@ inline void locate(double x, int n, int f, int cells, int& i, std::int64_t& w)
 
 } // namespace
 
+void SummedAreaTable::allocate(std::size_t n)
+{
+    // Uninitialised: every node is written once by build(). Large tables ask for transparent
+    // huge pages before the first touch; on virtual machines faulting in 4 KiB pages one by
+    // one costs more than filling them.
+    std::int64_t* p = new std::int64_t[n];
+    mStorage.reset(p);
+    mP = p;
+    mCount = n;
+    const std::size_t bytes = n * sizeof(std::int64_t);
+    if (bytes >= (std::size_t(64) << 20)) {
+        const std::uintptr_t huge = std::uintptr_t(2) << 20;
+        const std::uintptr_t a = (reinterpret_cast<std::uintptr_t>(p) + huge - 1) & ~(huge - 1);
+        const std::uintptr_t e = (reinterpret_cast<std::uintptr_t>(p) + bytes) & ~(huge - 1);
+        if (e > a) ::madvise(reinterpret_cast<void*>(a), e - a, MADV_HUGEPAGE); // advice only
+    }
+}
+
 SummedAreaTable SummedAreaTable::build(const volume::Cube& cube, const std::string& field,
                                        const SatOptions& o, const ProgressFn& progress)
 {
     if (cube.fieldType(field) != volume::FieldType::Float)
         throw ValueError(cube.info.source + ": summed-area table needs a float field, '" + field +
                          "' is vec3");
-    std::vector<float> buf;
+    // Frames are read eight at a time (the frames that share leaves) and handed out in order.
+    std::vector<float> slab;
+    int slabStart = -1;
+    const std::size_t frameSize = std::size_t(cube.info.width) * cube.info.height;
+    SatOptions opts = o;
+    if (!(opts.sumAbsBound > 0)) {
+        // The grid's stored range bounds sum |v| without a pass over the data; the bound
+        // costs log2(n max|v| / sum|v|) bits of the quantum's headroom, checked by build().
+        for (const auto& f : cube.fields())
+            if (f.name == field && f.rangeKnown)
+                opts.sumAbsBound = double(cube.info.voxelCount()) * std::max(std::fabs(f.min), std::fabs(f.max));
+    }
     return build(cube.info.width, cube.info.height, cube.info.depth,
                  [&](int t, float* out) {
-                     volume::readFrame(cube, field, t, buf);
-                     std::copy(buf.begin(), buf.end(), out);
+                     if (slabStart < 0 || t < slabStart || t >= slabStart + 8) {
+                         slabStart = t & ~7;
+                         volume::readFrames(cube, field, slabStart, 8, slab);
+                     }
+                     const float* src = slab.data() + std::size_t(t - slabStart) * frameSize;
+                     std::copy(src, src + frameSize, out);
                  },
-                 o, progress);
+                 opts, progress);
 }
 
 SummedAreaTable SummedAreaTable::build(int W, int H, int D, const FrameSource& source,
@@ -85,7 +119,8 @@ SummedAreaTable SummedAreaTable::build(int W, int H, int D, const FrameSource& s
     s.mQuantum = bound > 0 ? std::ldexp(1.0, std::max(-960, int(std::ceil(std::log2(bound))) - 61)) : 1.0;
     const double inv = 1.0 / s.mQuantum;
 
-    s.mP.assign(std::size_t(s.mNx) * s.mNy * s.mNt, 0);
+    s.allocate(std::size_t(s.mNx) * s.mNy * s.mNt);
+    std::fill(s.mP, s.mP + std::size_t(s.mNx) * s.mNy, 0); // layer 0
     std::vector<std::int64_t> cells(std::size_t(cx) * cy);
     double seen = 0;
     for (int tc = 0; tc < ct; ++tc) {
@@ -128,9 +163,11 @@ SummedAreaTable SummedAreaTable::build(int W, int H, int D, const FrameSource& s
                              std::to_string(o.sumAbsBound));
         // Layer tc+1 = layer tc + 2D prefix of this slab's cells.
         const std::size_t layer = std::size_t(s.mNx) * s.mNy;
-        const std::int64_t* below = s.mP.data() + layer * tc;
-        std::int64_t* cur = s.mP.data() + layer * (tc + 1);
+        const std::int64_t* below = s.mP + layer * tc;
+        std::int64_t* cur = s.mP + layer * (tc + 1);
+        std::fill(cur, cur + s.mNx, 0); // row j = 0
         for (int j = 1; j < s.mNy; ++j) {
+            cur[std::size_t(j) * s.mNx] = 0; // column i = 0
             std::int64_t rowSum = 0;
             for (int i = 1; i < s.mNx; ++i) {
                 rowSum += cells[std::size_t(j - 1) * cx + (i - 1)];
@@ -164,7 +201,7 @@ __int128 SummedAreaTable::prefixScaled(double x, double y, double t) const
 
 double SummedAreaTable::boxSum(double x0, double y0, double t0, double x1, double y1, double t1) const
 {
-    if (mP.empty()) throw ValueError("summed-area table is empty");
+    if (!mP) throw ValueError("summed-area table is empty");
     if (x1 <= x0 || y1 <= y0 || t1 <= t0) return 0.0;
     const __int128 s = prefixScaled(x1, y1, t1) - prefixScaled(x0, y1, t1) - prefixScaled(x1, y0, t1) -
                        prefixScaled(x1, y1, t0) + prefixScaled(x0, y0, t1) + prefixScaled(x0, y1, t0) +

@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -64,13 +65,16 @@ public:
     int height() const { return mH; }
     int depth() const { return mD; }
     int coarsen() const { return mCoarsen; }
-    std::size_t memoryBytes() const { return mP.size() * sizeof(std::int64_t); }
+    std::size_t memoryBytes() const { return mCount * sizeof(std::int64_t); }
 
 private:
     int mW = 0, mH = 0, mD = 0, mCoarsen = 1;
     int mNx = 0, mNy = 0, mNt = 0; ///< nodes per axis (cells + 1)
     double mQuantum = 1;
-    std::vector<std::int64_t> mP; ///< prefix sums at cell nodes, t slowest
+    std::shared_ptr<std::int64_t[]> mStorage; ///< shared: copies of a table are cheap
+    std::int64_t* mP = nullptr;                ///< prefix sums at cell nodes, t slowest
+    std::size_t mCount = 0;
+    void allocate(std::size_t n);
 
     std::int64_t node(int i, int j, int k) const
     {
