@@ -179,6 +179,36 @@ TEST(Sat, FullHdThreeThousandFramesFarCorner)
               << ", " << sat.memoryBytes() / 1048576.0 << " MiB\n";
 }
 
+// The same volume at full resolution, where it matters for one-voxel boxes. A full table is
+// 50 GB, but the arithmetic at the far corner depends only on the quantum, which follows from
+// sum |v| of the whole volume: a table of the far-corner 64^3 block built with the whole
+// volume's bound uses exactly the quantum, and so the error, of the full table there
+// (prefix sums are exact integers and cannot overflow, wherever they are).
+TEST(Sat, FullHdThreeThousandFramesFarCornerFullResolutionQuantum)
+{
+    const int x0 = 1920 - 64, y0 = 1080 - 64, t0 = 3000 - 64;
+    SatOptions o;
+    o.sumAbsBound = 1920.0 * 1080 * 3000 * 1e6;
+    const auto sat = SummedAreaTable::build(64, 64, 64, [&](int t, float* out) {
+        for (int y = 0; y < 64; ++y)
+            for (int x = 0; x < 64; ++x) out[y * 64 + x] = extremeValue(x0 + x, y0 + y, t0 + t);
+    }, o);
+    double worst = 0;
+    for (int t = 60; t < 64; ++t)
+        for (int y = 60; y < 64; ++y)
+            for (int x = 60; x < 64; ++x) {
+                const double exact = extremeValue(x0 + x, y0 + y, t0 + t);
+                const double err = std::fabs(sat.voxelSum(x, y, t, x, y, t) - exact);
+                ASSERT_LE(err, sat.errorBound(1));
+                worst = std::max(worst, err);
+            }
+    // What double prefix sums would err by there: 8 corner values near the volume's total.
+    const double doubleScale = 8 * 0x1p-53 * 1920.0 * 1080 * 3000 * 1e6 / 13 * 1.2;
+    std::cout << "1920x1080x3000 far corner, full-resolution quantum " << sat.quantum() << ": worst one-voxel error "
+              << worst << " (bound " << sat.errorBound(1) << "; double prefix sums err by about " << doubleScale << ")\n";
+    EXPECT_LT(sat.errorBound(1), doubleScale / 100);
+}
+
 TEST(Sat, FromACubeFieldAndBadInput)
 {
     const auto cube = test::analyticCube(12, 10, 8, [](double x, double y, double t) { return x + y + t; });
