@@ -28,8 +28,8 @@ void addSlice(CLI::App& app)
     c->add_option("-o,--output", a->output, "out.exr | out.png | frames.####.exr | out.mp4")->required();
     auto* g = c->add_option_group("plane", "one way to place the plane");
     g->add_option("--time", a->time, "time slice at frame T, or a sequence A:B");
-    g->add_option("--xt", a->xt, "x-t slice at row Y (x across, t down)");
-    g->add_option("--yt", a->yt, "y-t slice at column X (t across, y down)");
+    auto* xtOpt = g->add_option("--xt", a->xt, "x-t slice at row Y (x across, t down)");
+    auto* ytOpt = g->add_option("--yt", a->yt, "y-t slice at column X (t across, y down)");
     g->add_option("--center", a->center, "oblique plane through cx,cy,ct (with --normal)");
     g->add_option("--points", a->points, "oblique plane by corners: top-left;top-right;bottom-left as x,y,t;x,y,t;x,y,t");
     g->add_option("--keys", a->keys, "JSON keyframes of a moving plane: one output frame per key frame");
@@ -47,7 +47,7 @@ void addSlice(CLI::App& app)
     c->add_option("--fps", a->fps, "frame rate of a video output (default: the cube's)");
     c->add_option("--range", a->range, "lo:hi mapped to black..white in PNG/MP4 previews of data fields");
     c->add_option("--frames", a->frames, "non-.vdb inputs: source frames A:B to load");
-    c->callback([a] {
+    c->callback([a, xtOpt, ytOpt] {
         using namespace volume;
         const bool vdb = detectSource(a->input) == SourceKind::Vdb;
         Cube header;
@@ -75,9 +75,9 @@ void addSlice(CLI::App& app)
                                  std::to_string(dims.depth - 1));
             for (int t = r.first; t <= last; ++t)
                 geoms.push_back(resolvePlane(PlaneSpec::time(t), dims, outW, outH));
-        } else if (a->xt >= 0) {
+        } else if (xtOpt->count() > 0) {
             geoms.push_back(resolvePlane(PlaneSpec::xt(a->xt), dims, outW, outH));
-        } else if (a->yt >= 0) {
+        } else if (ytOpt->count() > 0) {
             geoms.push_back(resolvePlane(PlaneSpec::yt(a->yt), dims, outW, outH));
         } else if (!a->center.empty()) {
             if (a->normal.empty()) throw ValueError("--center needs --normal");
@@ -102,7 +102,8 @@ void addSlice(CLI::App& app)
             const auto keys = readPlaneKeys(a->keys, frames);
             for (int T = 0; T < frames; ++T) geoms.push_back(interpolatePlane(keys, T, dims, outW, outH));
         }
-        if (a->xt >= dims.height || a->yt >= dims.width)
+        if ((xtOpt->count() > 0 && (a->xt < 0 || a->xt > dims.height - 1)) ||
+            (ytOpt->count() > 0 && (a->yt < 0 || a->yt > dims.width - 1)))
             throw ValueError(a->input + ": --xt/--yt is outside the frame (" +
                              std::to_string(dims.width) + "x" + std::to_string(dims.height) + ")");
 
@@ -114,8 +115,16 @@ void addSlice(CLI::App& app)
         const std::string field = a->field.empty() ? header.defaultField() : a->field;
         if (!a->range.empty()) {
             const auto parts = split(a->range, ':');
-            if (parts.size() != 2) throw ValueError("--range " + a->range + ": expected lo:hi");
-            w.previewRange = {std::stod(parts[0]), std::stod(parts[1])};
+            double lo = 0, hi = 0;
+            try {
+                if (parts.size() != 2) throw std::invalid_argument("parts");
+                lo = std::stod(parts[0]);
+                hi = std::stod(parts[1]);
+            } catch (const std::exception&) {
+                throw ValueError("--range " + a->range + ": expected two numbers lo:hi");
+            }
+            if (!(hi > lo)) throw ValueError("--range " + a->range + ": hi must be above lo");
+            w.previewRange = {lo, hi};
         } else if (header.fieldType(field) == FieldType::Float) {
             for (const auto& f : header.fields())
                 if (f.name == field && f.rangeKnown) w.previewRange = {f.min, f.max};

@@ -105,6 +105,29 @@ TEST(Cli, IngestVolumeToVdbAndVti)
     ASSERT_EQ(r.status, 0) << r.err;
 }
 
+TEST(Cli, AnalyzeComputesCachesAndReuses)
+{
+    test::TempDir d;
+    ASSERT_EQ(runCubist({"ingest", kSquare, "-o", d / "sq.vdb"}).status, 0);
+    auto r = runCubist({"analyze", d / "sq.vdb", "--fields", "importance,flow", "-o", d / "derived.vdb"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("importance: computed"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("flow: computed"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("orientation"), std::string::npos) << r.out; // not asked, not computed
+    EXPECT_TRUE(fs::exists(d / "sq.vdb.cubist-cache/importance.vdb"));
+    r = runCubist({"info", d / "derived.vdb"});
+    EXPECT_NE(r.out.find("importance"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("flow"), std::string::npos) << r.out;
+    r = runCubist({"analyze", d / "sq.vdb", "--fields", "importance"});
+    EXPECT_NE(r.out.find("importance: reused"), std::string::npos) << r.out;
+    r = runCubist({"info", d / "sq.vdb"});
+    EXPECT_NE(r.out.find("derived (cached in"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("[current]"), std::string::npos) << r.out;
+    // The importance of the moving square slices like any field.
+    r = runCubist({"slice", d / "sq.vdb.cubist-cache/importance.vdb", "--time", "5", "-o", d / "imp.exr"});
+    EXPECT_EQ(r.status, 0) << r.err;
+}
+
 TEST(Cli, BadInputsFailCleanly)
 {
     test::TempDir d;
@@ -120,6 +143,10 @@ TEST(Cli, BadInputsFailCleanly)
                        "misses the volume", out);
     expectCleanFailure(runCubist({"slice", kSquare, "--time", "0:3", "-o", out + "/single.exr"}), "counter", out);
     expectCleanFailure(runCubist({"ingest", kSquare, "-o", out + "/c.txt"}), ".vdb or .vti", out);
+    expectCleanFailure(runCubist({"slice", kSquare, "--xt", "-3", "-o", out + "/s.png"}), "--xt/--yt", out);
+    expectCleanFailure(runCubist({"slice", kSquare, "--yt", "64", "-o", out + "/s.png"}), "--xt/--yt", out);
+    expectCleanFailure(runCubist({"slice", kSquare, "--time", "0", "--range", "a:b", "-o", out + "/s.png"}), "--range a:b", out);
+    expectCleanFailure(runCubist({"analyze", kSquare, "--fields", "colour", "-o", out + "/d.vdb"}), "colour", out);
     { std::ofstream(d / "file") << "x"; }
     expectCleanFailure(runCubist({"ingest", kSquare, "-o", d / "file/c.vdb"}), "file/c.vdb", out);
     // An input is never overwritten.
