@@ -34,6 +34,7 @@ include(cmake/cubist_module.cmake)
 add_subdirectory(modules/core)
 add_subdirectory(modules/volume)
 add_subdirectory(modules/analysis)
+add_subdirectory(modules/solids)
 add_subdirectory(modules/output)
 add_subdirectory(apps/cubist)
 

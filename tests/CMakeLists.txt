@@ -39,3 +39,6 @@ cubist_test(cubist_analysis_tests
   LIBS cubist::analysis cubist::volume OpenVDB::openvdb)
 target_include_directories(cubist_analysis_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                          ${PROJECT_SOURCE_DIR}/tests/volume)
+cubist_test(cubist_solids_tests
+  SOURCES solids/bspline_test.cpp
+  LIBS cubist::solids)
