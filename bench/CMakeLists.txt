@@ -37,3 +37,4 @@ target_compile_definitions(bench_memory PRIVATE CUBIST_CLI="$<TARGET_FILE:cubist
 add_dependencies(bench_memory cubist)
 cubist_bench(analysis cubist::analysis ${OpenCV_LIBS})
 target_include_directories(bench_analysis PRIVATE ${OpenCV_INCLUDE_DIRS})
+cubist_bench(solids cubist::solids)

@@ -176,6 +176,29 @@ def interp(ctx, runs):
             f"TBB, {ctx.get('tbb_threads')} threads.")
 
 
+def tracks(ctx, runs):
+    def family(name):
+        return next((e for k, e in runs.items() if k.split("/")[0] == name), None)
+    fit, ev = family("FitTracks"), family("EvaluateSolids")
+    if not fit and not ev:
+        return None
+    rows = []
+    if fit:
+        s = seconds(fit)
+        rows.append([f"fit {int(fit['tracks'])} tracks of {int(fit['samples'])} samples "
+                     f"({int(fit['control_points'])} control points, one factorisation)",
+                     fmt_time(s), target(s <= 0.2, "<= 0.2 s")])
+    if ev:
+        s = seconds(ev)
+        rows.append([f"evaluate {int(ev['solids'])} solids x {int(ev['params'])} tracks at one t "
+                     f"({int(ev['present'])} present)", fmt_time(s), target(s <= 2e-3, "<= 2 ms")])
+    first = fit or ev
+    return (f"### B-spline tracks (medians of {reps(first)}, one thread)\n\n"
+            + table(["work", "time", "target"], rows)
+            + "\n\nEvaluation computes each present solid's four basis weights once and applies "
+            "them to its six tracks.")
+
+
 FULL_FRAMES = 300  # the targets are for 640x480x300
 PAPER_SECONDS = 20 * 60  # the paper's pre-processing, about 20 minutes
 
@@ -334,7 +357,7 @@ def main(paths):
             host = (f"{ctx.get('host_name')}: {ctx.get('num_cpus')} CPUs at "
                     f"{ctx.get('mhz_per_cpu')} MHz, load average {load_avg} at the start, "
                     f"{ctx.get('date')}")
-        for make in (ingest, oblique, memory, interp, fields, sat, flow, scales):
+        for make in (ingest, oblique, memory, interp, fields, sat, flow, scales, tracks):
             s = make(ctx, runs)
             if s:
                 sections.append(s)

@@ -1,0 +1,83 @@
+// Rendering-solid tracks: fitting 10,000 tracks of 300 samples to one shared B-spline layout
+// (one factorisation, many right-hand sides), and evaluating 50,000 solids with six
+// parameter tracks each at one time t (four basis weights per solid, reused by its six
+// tracks). Targets of issue 4: fit at most 0.2 s, evaluation at most 2 ms.
+#include <cubist/solids/bspline.h>
+
+#include <benchmark/benchmark.h>
+#include <random>
+#include <vector>
+
+namespace cubist::bench {
+namespace {
+
+constexpr int kTracks = 10000, kSamples = 300, kSolids = 50000, kParams = 6;
+
+void FitTracks(benchmark::State& state)
+{
+    const solids::BSplineLayout layout(0, kSamples - 1, (kSamples - 1) / 4 + 3);
+    std::vector<double> times(kSamples);
+    for (int i = 0; i < kSamples; ++i) times[i] = i;
+    std::mt19937 rng(1);
+    std::normal_distribution<double> g;
+    std::vector<double> samples(std::size_t(kTracks) * kSamples), control(std::size_t(kTracks) * layout.count());
+    for (double& s : samples) s = g(rng);
+    for (auto _ : state) {
+        // The factorisation is part of the cost: it is done once per layout.
+        const solids::TrackFitter fitter(layout, times);
+        fitter.fitMany(samples.data(), kTracks, control.data());
+        benchmark::DoNotOptimize(control.data());
+    }
+    state.counters["tracks"] = kTracks;
+    state.counters["samples"] = kSamples;
+    state.counters["control_points"] = layout.count();
+}
+
+struct Solid {
+    solids::BSplineLayout layout;
+    std::vector<double> control; ///< kParams tracks of layout.count() points, one after another
+};
+
+void EvaluateSolids(benchmark::State& state)
+{
+    // Solids of 30..300 frames starting anywhere in a 600-frame video, as grown worms are.
+    std::mt19937 rng(2);
+    std::uniform_int_distribution<int> len(30, 300), start(0, 300);
+    std::normal_distribution<double> g;
+    std::vector<Solid> solids;
+    solids.reserve(kSolids);
+    for (int s = 0; s < kSolids; ++s) {
+        const int t0 = start(rng), n = len(rng);
+        solids::BSplineLayout l(t0, t0 + n - 1, (n - 1) / 4 + 3);
+        std::vector<double> c(std::size_t(l.count()) * kParams);
+        for (double& v : c) v = g(rng);
+        solids.push_back({l, std::move(c)});
+    }
+    std::vector<double> out(std::size_t(kSolids) * kParams);
+    const double t = 250.5;
+    std::int64_t live = 0;
+    for (auto _ : state) {
+        live = 0;
+        for (int s = 0; s < kSolids; ++s) {
+            const Solid& so = solids[s];
+            if (t < so.layout.t0() || t > so.layout.t1()) continue; // not present at t
+            const solids::BasisWeights w = so.layout.weights(t);
+            const int m = so.layout.count();
+            double* o = &out[std::size_t(s) * kParams];
+            for (int p = 0; p < kParams; ++p) o[p] = w.apply(so.control.data() + std::size_t(p) * m);
+            ++live;
+        }
+        benchmark::DoNotOptimize(out.data());
+    }
+    state.counters["solids"] = kSolids;
+    state.counters["present"] = double(live);
+    state.counters["params"] = kParams;
+}
+
+BENCHMARK(FitTracks)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(EvaluateSolids)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+} // namespace
+} // namespace cubist::bench
+
+BENCHMARK_MAIN();
