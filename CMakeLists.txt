@@ -35,6 +35,7 @@ add_subdirectory(modules/core)
 add_subdirectory(modules/volume)
 add_subdirectory(modules/analysis)
 add_subdirectory(modules/solids)
+add_subdirectory(modules/growth)
 add_subdirectory(modules/output)
 add_subdirectory(apps/cubist)
 

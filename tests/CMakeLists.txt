@@ -42,3 +42,8 @@ target_include_directories(cubist_analysis_tests PRIVATE ${PROJECT_SOURCE_DIR}/m
 cubist_test(cubist_solids_tests
   SOURCES solids/bspline_test.cpp
   LIBS cubist::solids)
+cubist_test(cubist_growth_tests
+  SOURCES growth/grower_test.cpp
+  LIBS cubist::growth cubist::volume OpenVDB::openvdb)
+target_include_directories(cubist_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
+                                                       ${PROJECT_SOURCE_DIR}/tests/volume)

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <optional>
 #include <cmath>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -275,6 +276,48 @@ std::array<float, 3> sampleAt(const Cube& cube, const std::string& field, Vec3 p
         out[0] = s.sample(p, mode);
     }
     return out;
+}
+
+struct FieldSampler::Impl {
+    CubeInfo info;
+    Interp mode;
+    std::optional<GridSampler<openvdb::Vec3fGrid>> vec;
+    std::optional<GridSampler<openvdb::FloatGrid>> flt;
+    openvdb::GridBase::ConstPtr keep; // the grid outlives the accessor
+};
+
+FieldSampler::FieldSampler(const Cube& cube, const std::string& field, Interp mode)
+    : mImpl(std::make_unique<Impl>())
+{
+    const auto& d = cube.info;
+    mImpl->info = d;
+    mImpl->mode = mode;
+    if (cube.fieldType(field) == FieldType::Vec3) {
+        auto g = vec3Grid(cube, field);
+        mImpl->keep = g;
+        mImpl->vec.emplace(*g, d.width, d.height, d.depth);
+    } else {
+        auto g = floatGrid(cube, field);
+        mImpl->keep = g;
+        mImpl->flt.emplace(*g, d.width, d.height, d.depth);
+    }
+}
+
+FieldSampler::~FieldSampler() = default;
+FieldSampler::FieldSampler(FieldSampler&&) noexcept = default;
+FieldSampler& FieldSampler::operator=(FieldSampler&&) noexcept = default;
+
+int FieldSampler::components() const { return mImpl->vec ? 3 : 1; }
+
+std::array<float, 3> FieldSampler::at(Vec3 p)
+{
+    const auto& d = mImpl->info;
+    if (!inside(p, d.width, d.height, d.depth)) return {0, 0, 0};
+    if (mImpl->vec) {
+        const auto v = mImpl->vec->sample(p, mImpl->mode);
+        return {v[0], v[1], v[2]};
+    }
+    return {mImpl->flt->sample(p, mImpl->mode), 0, 0};
 }
 
 } // namespace cubist::volume

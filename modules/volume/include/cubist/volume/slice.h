@@ -5,6 +5,8 @@
 #include <cubist/volume/io.h>
 #include <cubist/volume/plane.h>
 
+#include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -37,5 +39,23 @@ Image sliceCube(const Cube&, const SliceGeometry&, const SliceOptions& = {});
 /// One sample of a field at index-space point p (same rules as sliceCube); for tests and
 /// for modules that probe a few points. Returns up to 3 components.
 std::array<float, 3> sampleAt(const Cube&, const std::string& field, Vec3 p, Interp);
+
+/// Repeated sampling of one field (same rules as sliceCube), keeping the grid accessor and
+/// leaf cache between calls: for integrators that probe millions of points. Not thread-safe;
+/// make one per thread. The cube must outlive it.
+class FieldSampler {
+public:
+    FieldSampler(const Cube&, const std::string& field, Interp);
+    ~FieldSampler();
+    FieldSampler(FieldSampler&&) noexcept;
+    FieldSampler& operator=(FieldSampler&&) noexcept;
+    /// Up to 3 components; 0 outside the cube.
+    std::array<float, 3> at(Vec3 p);
+    int components() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
 
 } // namespace cubist::volume

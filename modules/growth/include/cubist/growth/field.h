@@ -1,0 +1,31 @@
+#pragma once
+// Vector fields for growth: an interface, not a type. Optical flow from the analysis module,
+// any vec3 grid of a cube, a constant, or a function (analytic tests) plug in alike.
+#include <cubist/core/vec3.h>
+#include <cubist/volume/cube.h>
+
+#include <array>
+#include <functional>
+#include <memory>
+#include <string>
+
+namespace cubist::growth {
+
+/// A field over an index-space box [-0.5, W-0.5] x [-0.5, H-0.5] x [-0.5, D-0.5]; at(p) is
+/// (dx, dy, dt) in voxels, with dt > 0 where curves are grown. Not thread-safe.
+class VectorField {
+public:
+    virtual ~VectorField() = default;
+    virtual Vec3 at(const Vec3& p) = 0;
+    virtual std::array<int, 3> extent() const = 0;
+};
+
+/// The same vector everywhere in a W x H x D box.
+std::unique_ptr<VectorField> constantField(Vec3 v, int W, int H, int D);
+/// f(p) over a W x H x D box.
+std::unique_ptr<VectorField> functionField(std::function<Vec3(const Vec3&)> f, int W, int H, int D);
+/// A vec3 grid of a cube sampled trilinearly (e.g. the analysis module's "flow"). The cube
+/// must outlive the field. Throws ValueError when the field is missing or not vec3.
+std::unique_ptr<VectorField> gridField(const volume::Cube&, const std::string& name);
+
+} // namespace cubist::growth

@@ -1,0 +1,62 @@
+#pragma once
+// Evenly spaced curves grown through time along a vector field (Klein et al. 2002, section
+// 3.2, after Jobard and Lefer 1997; @cite klein2002 @cite jobard1997): sweep from the first
+// frame forward, keep every live curve of one time slice, advance them all to the next slice
+// in unison, end a curve that comes closer than the test distance to an older one (checked
+// through a grid of neighbouring cells) or leaves the volume, and seed new curves in the
+// interstices so that spacing stays even.
+#include <cubist/core/progress.h>
+#include <cubist/growth/field.h>
+#include <cubist/solids/solid.h>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace cubist::growth {
+
+enum class Integrator { Euler, RK2, RK4 };
+/// "euler" | "rk2" | "rk4"; throws ValueError.
+Integrator parseIntegrator(const std::string&);
+const char* toString(Integrator);
+
+struct GrowOptions {
+    double separation = 8;   ///< d_sep: new curves start at least this far (voxels) from others
+    double testRatio = 0.5;  ///< a curve ends when closer than testRatio * d_sep to an older one
+    double step = 1.0;       ///< integration step in frames, in (0, 1]; positions are kept per frame
+    Integrator integrator = Integrator::RK2;
+    int minFrames = 2;       ///< curves that live fewer frames are dropped
+    /// Importance-driven density: where importance reaches `importanceRef`, d_sep falls to
+    /// `minSeparation` (linearly from `separation` at importance 0). Off when importance is null.
+    const volume::Cube* importance = nullptr;
+    std::string importanceField = "importance";
+    double minSeparation = 0;
+    double importanceRef = 0; ///< 0: the field's stored maximum
+};
+
+/// A grown curve: positions (x, y) at frames t0, t0 + 1, ...
+struct Curve {
+    std::uint64_t id = 0;
+    int t0 = 0;
+    std::vector<std::array<double, 2>> xy;
+    int t1() const { return t0 + int(xy.size()) - 1; }
+};
+
+struct GrowStats {
+    std::int64_t born = 0, tooClose = 0, leftVolume = 0, dropped = 0;
+};
+
+/// Grows curves through the whole extent of the field. Deterministic. Throws ValueError for
+/// a separation <= 0 or larger than the frame, a step outside (0, 1], or a field whose time
+/// component is not positive and finite where a curve is (naming the point).
+std::vector<Curve> growCurves(VectorField& field, const GrowOptions& = {}, GrowStats* stats = nullptr,
+                              const ProgressFn& = {});
+
+/// Worm solids from curves: tracks "x", "y" fitted with control points every `spacing`
+/// frames, plus "r", "g", "b" sampled from the cube's colour along the curve and, when the
+/// cube has it, "orientation" (unwrapped along the curve so that the track is continuous).
+std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const volume::Cube* colour,
+                                     double spacing = 4.0);
+
+} // namespace cubist::growth

@@ -1,0 +1,285 @@
+#include <cubist/core/error.h>
+#include <cubist/growth/grower.h>
+#include <cubist/volume/slice.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <sstream>
+
+namespace cubist::growth {
+
+Integrator parseIntegrator(const std::string& s)
+{
+    if (s == "euler") return Integrator::Euler;
+    if (s == "rk2") return Integrator::RK2;
+    if (s == "rk4") return Integrator::RK4;
+    throw ValueError("--integrator '" + s + "': expected euler, rk2 or rk4");
+}
+
+const char* toString(Integrator i)
+{
+    switch (i) {
+    case Integrator::Euler: return "euler";
+    case Integrator::RK2: return "rk2";
+    case Integrator::RK4: return "rk4";
+    }
+    return "?";
+}
+
+namespace {
+
+struct Live {
+    std::uint64_t id;
+    int t0;
+    std::vector<std::array<double, 2>> xy;
+};
+
+inline bool inFrame(double x, double y, int W, int H)
+{
+    return x >= -0.5 && x <= W - 0.5 && y >= -0.5 && y <= H - 0.5;
+}
+
+/// The in-plane velocity (dx/dt, dy/dt) of the field at (x, y, t).
+inline std::array<double, 2> velocity(VectorField& f, double x, double y, double t)
+{
+    const Vec3 v = f.at({x, y, t});
+    if (!(v.z > 0) || !std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) {
+        std::ostringstream s;
+        s << "vector field at (" << x << ", " << y << ", " << t << ") is (" << v.x << ", " << v.y << ", " << v.z
+          << "); growth needs a finite field with a positive time component";
+        throw ValueError(s.str());
+    }
+    return {v.x / v.z, v.y / v.z};
+}
+
+/// Advances (x, y) from frame t to t + 1; false when the curve leaves the frame on the way.
+bool advance(VectorField& f, const GrowOptions& o, int W, int H, double t, double& x, double& y)
+{
+    const int n = int(std::ceil(1.0 / o.step - 1e-9));
+    const double h = 1.0 / n;
+    for (int s = 0; s < n; ++s) {
+        const double ts = t + s * h;
+        if (o.integrator == Integrator::Euler) {
+            const auto k1 = velocity(f, x, y, ts);
+            x += h * k1[0];
+            y += h * k1[1];
+        } else if (o.integrator == Integrator::RK2) { // midpoint
+            const auto k1 = velocity(f, x, y, ts);
+            const double mx = x + 0.5 * h * k1[0], my = y + 0.5 * h * k1[1];
+            if (!inFrame(mx, my, W, H)) return false;
+            const auto k2 = velocity(f, mx, my, ts + 0.5 * h);
+            x += h * k2[0];
+            y += h * k2[1];
+        } else {
+            const auto k1 = velocity(f, x, y, ts);
+            double px = x + 0.5 * h * k1[0], py = y + 0.5 * h * k1[1];
+            if (!inFrame(px, py, W, H)) return false;
+            const auto k2 = velocity(f, px, py, ts + 0.5 * h);
+            px = x + 0.5 * h * k2[0];
+            py = y + 0.5 * h * k2[1];
+            if (!inFrame(px, py, W, H)) return false;
+            const auto k3 = velocity(f, px, py, ts + 0.5 * h);
+            px = x + h * k3[0];
+            py = y + h * k3[1];
+            if (!inFrame(px, py, W, H)) return false;
+            const auto k4 = velocity(f, px, py, ts + h);
+            x += h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]);
+            y += h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]);
+        }
+        if (!inFrame(x, y, W, H)) return false;
+    }
+    return true;
+}
+
+/// Points of one time slice in a uniform grid of cells (linked lists in flat arrays).
+class CellGrid {
+public:
+    CellGrid(int W, int H, double cell) : mCell(cell), mNx(int(std::ceil((W + 1) / cell)) + 1), mNy(int(std::ceil((H + 1) / cell)) + 1),
+                                          mHead(std::size_t(mNx) * mNy, -1) {}
+    void clear()
+    {
+        std::fill(mHead.begin(), mHead.end(), -1);
+        mX.clear();
+        mY.clear();
+        mNext.clear();
+    }
+    void insert(double x, double y)
+    {
+        const int c = cellOf(x, y);
+        mX.push_back(x);
+        mY.push_back(y);
+        mNext.push_back(mHead[c]);
+        mHead[c] = int(mX.size()) - 1;
+    }
+    /// True when a stored point lies closer than r to (x, y).
+    bool anyWithin(double x, double y, double r) const
+    {
+        const int reach = int(std::ceil(r / mCell));
+        const int cx = cellX(x), cy = cellY(y);
+        const double r2 = r * r;
+        for (int j = std::max(0, cy - reach); j <= std::min(mNy - 1, cy + reach); ++j)
+            for (int i = std::max(0, cx - reach); i <= std::min(mNx - 1, cx + reach); ++i)
+                for (int k = mHead[std::size_t(j) * mNx + i]; k >= 0; k = mNext[k]) {
+                    const double dx = mX[k] - x, dy = mY[k] - y;
+                    if (dx * dx + dy * dy < r2) return true;
+                }
+        return false;
+    }
+
+private:
+    double mCell;
+    int mNx, mNy;
+    std::vector<int> mHead, mNext;
+    std::vector<double> mX, mY;
+    int cellX(double x) const { return std::clamp(int((x + 0.5) / mCell), 0, mNx - 1); }
+    int cellY(double y) const { return std::clamp(int((y + 0.5) / mCell), 0, mNy - 1); }
+    int cellOf(double x, double y) const { return cellY(y) * mNx + cellX(x); }
+};
+
+} // namespace
+
+std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStats* statsOut, const ProgressFn& progress)
+{
+    const auto [W, H, D] = field.extent();
+    const double maxSep = std::max(W, H);
+    if (!(o.separation > 0) || o.separation > maxSep)
+        throw ValueError("separation " + std::to_string(o.separation) + " is outside (0, " + std::to_string(maxSep) +
+                         "] (the frame's larger side)");
+    if (!(o.testRatio > 0 && o.testRatio <= 1))
+        throw ValueError("test ratio " + std::to_string(o.testRatio) + " is outside (0, 1]");
+    if (!(o.step > 0 && o.step <= 1)) throw ValueError("step " + std::to_string(o.step) + " is outside (0, 1] frames");
+    double minSep = o.separation;
+    std::unique_ptr<volume::FieldSampler> imp;
+    double impRef = 1;
+    if (o.importance) {
+        if (!(o.minSeparation > 0 && o.minSeparation <= o.separation))
+            throw ValueError("minimum separation " + std::to_string(o.minSeparation) + " is outside (0, " +
+                             std::to_string(o.separation) + "]");
+        minSep = o.minSeparation;
+        imp = std::make_unique<volume::FieldSampler>(*o.importance, o.importanceField, volume::Interp::Linear);
+        impRef = o.importanceRef;
+        if (!(impRef > 0))
+            for (const auto& f : o.importance->fields())
+                if (f.name == o.importanceField && f.rangeKnown) impRef = f.max;
+        if (!(impRef > 0)) impRef = 1;
+    }
+    auto sepAt = [&](double x, double y, double t) {
+        if (!imp) return o.separation;
+        const double s = std::clamp(double(imp->at({x, y, t})[0]) / impRef, 0.0, 1.0);
+        return o.separation + (minSep - o.separation) * s;
+    };
+
+    GrowStats stats;
+    std::vector<Curve> done;
+    std::vector<Live> live;
+    std::uint64_t nextId = 0;
+    CellGrid grid(W, H, std::max(0.25, o.testRatio * minSep));
+    const double lattice = std::max(0.5, 0.5 * minSep);
+    auto finish = [&](Live&& c) {
+        if (int(c.xy.size()) < o.minFrames) {
+            ++stats.dropped;
+            return;
+        }
+        done.push_back({c.id, c.t0, std::move(c.xy)});
+    };
+
+    for (int t = 0; t < D; ++t) {
+        // 1. Advance every live curve to this slice, in unison.
+        std::vector<std::array<double, 2>> pos(live.size());
+        std::vector<bool> alive(live.size(), true);
+        if (t > 0)
+            for (std::size_t k = 0; k < live.size(); ++k) {
+                double x = live[k].xy.back()[0], y = live[k].xy.back()[1];
+                if (!advance(field, o, W, H, t - 1, x, y)) {
+                    alive[k] = false;
+                    ++stats.leftVolume;
+                }
+                pos[k] = {x, y};
+            }
+        // 2. End curves that come too close to older ones (live is kept oldest first).
+        grid.clear();
+        std::vector<Live> next;
+        next.reserve(live.size());
+        for (std::size_t k = 0; k < live.size(); ++k) {
+            if (alive[k]) {
+                const double x = pos[k][0], y = pos[k][1];
+                if (!grid.anyWithin(x, y, o.testRatio * sepAt(x, y, t))) {
+                    grid.insert(x, y);
+                    live[k].xy.push_back(pos[k]);
+                    next.push_back(std::move(live[k]));
+                    continue;
+                }
+                ++stats.tooClose;
+            }
+            finish(std::move(live[k]));
+        }
+        live = std::move(next);
+        // 3. Seed new curves in the interstices, on a fixed lattice, in a fixed order.
+        for (double y = lattice / 2 - 0.5; y < H - 0.5; y += lattice)
+            for (double x = lattice / 2 - 0.5; x < W - 0.5; x += lattice) {
+                if (grid.anyWithin(x, y, sepAt(x, y, t))) continue;
+                grid.insert(x, y);
+                live.push_back({nextId++, t, {{x, y}}});
+                ++stats.born;
+            }
+        reportProgress(progress, t + 1, D);
+    }
+    for (auto& c : live) finish(std::move(c));
+    std::sort(done.begin(), done.end(), [](const Curve& a, const Curve& b) { return a.id < b.id; });
+    if (statsOut) *statsOut = stats;
+    return done;
+}
+
+std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const volume::Cube* colour, double spacing)
+{
+    std::vector<solids::Solid> out;
+    out.reserve(curves.size());
+    std::unique_ptr<volume::FieldSampler> col, ori;
+    if (colour) {
+        col = std::make_unique<volume::FieldSampler>(*colour, colour->defaultField(), volume::Interp::Linear);
+        if (colour->hasField("orientation"))
+            ori = std::make_unique<volume::FieldSampler>(*colour, "orientation", volume::Interp::Nearest);
+    }
+    for (const Curve& c : curves) {
+        const std::size_t n = c.xy.size();
+        std::vector<double> xs(n), ys(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            xs[i] = c.xy[i][0];
+            ys[i] = c.xy[i][1];
+        }
+        solids::Solid s;
+        s.kind = solids::SolidKind::Worm;
+        s.id = c.id;
+        s.t0 = c.t0;
+        s.t1 = c.t1();
+        s.tracks.emplace_back("x", solids::fitFrames(c.t0, xs, spacing));
+        s.tracks.emplace_back("y", solids::fitFrames(c.t0, ys, spacing));
+        if (col) {
+            std::vector<double> r(n), g(n), b(n), a(n);
+            for (std::size_t i = 0; i < n; ++i) {
+                const auto v = col->at({xs[i], ys[i], double(c.t0 + int(i))});
+                r[i] = v[0];
+                g[i] = v[1];
+                b[i] = v[2];
+                if (ori) {
+                    double th = ori->at({xs[i], ys[i], double(c.t0 + int(i))})[0];
+                    // Orientations are defined modulo pi: unwrap along the curve.
+                    if (i > 0) {
+                        while (th - a[i - 1] > M_PI / 2) th -= M_PI;
+                        while (th - a[i - 1] < -M_PI / 2) th += M_PI;
+                    }
+                    a[i] = th;
+                }
+            }
+            s.tracks.emplace_back("r", solids::fitFrames(c.t0, r, spacing));
+            s.tracks.emplace_back("g", solids::fitFrames(c.t0, g, spacing));
+            s.tracks.emplace_back("b", solids::fitFrames(c.t0, b, spacing));
+            if (ori) s.tracks.emplace_back("orientation", solids::fitFrames(c.t0, a, spacing));
+        }
+        out.push_back(std::move(s));
+    }
+    return out;
+}
+
+} // namespace cubist::growth
