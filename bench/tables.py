@@ -20,7 +20,9 @@ def load(path):
         doc = json.load(f)
     runs = {}
     for b in doc.get("benchmarks", []):
-        key = "/".join(b["run_name"].split("/")[:2])
+        # "Family/arg/arg" without Google Benchmark's own suffixes (iterations:, real_time, ...)
+        key = "/".join(p for p in b["run_name"].split("/")
+                       if ":" not in p and p not in ("real_time", "process_time", "manual_time"))
         if b.get("run_type") == "aggregate":
             if b.get("aggregate_name") == "median":
                 runs[key] = b
@@ -199,6 +201,38 @@ def tracks(ctx, runs):
             "them to its six tracks.")
 
 
+def growth(ctx, runs):
+    grow = sorted((e for k, e in runs.items() if k.startswith("GrowAlongFlow/")), key=lambda e: e["separation"])
+    rot = [e for k, e in runs.items() if k.startswith("RotationTrade/")]
+    if not grow and not rot:
+        return None
+    out = []
+    if grow:
+        rows = []
+        for e in grow:
+            s = seconds(e)
+            ok = s <= 5.0 if int(e["separation"]) == 8 else None
+            rows.append([f"{e['separation']:g}", int(e["curves"]), fmt_time(s),
+                         target(ok, "<= 5 s") if ok is not None else ""])
+        out.append(f"### Growing worms along a flow (640x480x{int(grow[0]['frames'])}, RK2, step 1 frame, "
+                   f"medians of {reps(grow[0])})\n\n"
+                   + table(["separation (voxels)", "curves", "time", "target (default separation 8)"], rows)
+                   + "\n\nThe field: a smooth time-varying flow (dx, dy, 1) stored as a Vec3 grid and "
+                   "sampled trilinearly, as the analysis module's optical flow is. The paper: about 2 minutes.")
+    if rot:
+        names = {0: "euler", 1: "rk2", 2: "rk4"}
+        rows = []
+        for e in sorted(rot, key=lambda e: (e["method"], -e["step"])):
+            rows.append([names[int(e["method"])], f"{e['step']:g}", fmt_time(seconds(e)), fmt_sci(e["max_error"]),
+                         int(e["curves"])])
+        out.append(f"### Grower integration: step and method against time and error (rigid rotation, "
+                   f"640x480x100, medians of {reps(rot[0])})\n\n"
+                   + table(["integrator", "step (frames)", "time", "max trajectory error (voxels)", "curves"], rows)
+                   + "\n\nField (-w (y - 240), w (x - 320), 1), w = 0.02 rad/frame: exact paths are circles; "
+                   "the error is the largest distance of any curve point from its circle.")
+    return "\n\n".join(out)
+
+
 FULL_FRAMES = 300  # the targets are for 640x480x300
 PAPER_SECONDS = 20 * 60  # the paper's pre-processing, about 20 minutes
 
@@ -357,7 +391,7 @@ def main(paths):
             host = (f"{ctx.get('host_name')}: {ctx.get('num_cpus')} CPUs at "
                     f"{ctx.get('mhz_per_cpu')} MHz, load average {load_avg} at the start, "
                     f"{ctx.get('date')}")
-        for make in (ingest, oblique, memory, interp, fields, sat, flow, scales, tracks):
+        for make in (ingest, oblique, memory, interp, fields, sat, flow, scales, tracks, growth):
             s = make(ctx, runs)
             if s:
                 sections.append(s)
