@@ -26,8 +26,8 @@ cubist_test(cubist_volume_tests
   LIBS cubist::volume cubist::output OpenEXR::OpenEXR TBB::tbb
        VTK::CommonCore VTK::CommonDataModel VTK::IOImage VTK::IOLegacy VTK::IOXML)
 cubist_test(cubist_output_tests
-  SOURCES output/writers_test.cpp
-  LIBS cubist::output OpenEXR::OpenEXR)
+  SOURCES output/writers_test.cpp output/solids_vtp_test.cpp
+  LIBS cubist::output OpenEXR::OpenEXR VTK::CommonCore VTK::CommonDataModel VTK::IOXML)
 cubist_test(cubist_cli_tests
   SOURCES cli/cli_test.cpp
   LIBS cubist::volume cubist::output OpenEXR::OpenEXR)
@@ -40,7 +40,7 @@ cubist_test(cubist_analysis_tests
 target_include_directories(cubist_analysis_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                          ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_solids_tests
-  SOURCES solids/bspline_test.cpp
+  SOURCES solids/bspline_test.cpp solids/solids_file_test.cpp
   LIBS cubist::solids)
 cubist_test(cubist_growth_tests
   SOURCES growth/grower_test.cpp

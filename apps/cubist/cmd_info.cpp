@@ -2,6 +2,7 @@
 
 #include <cubist/analysis/cache.h>
 #include <cubist/core/progress.h>
+#include <cubist/solids/solids_file.h>
 #include <cubist/volume/io.h>
 
 #include <cstdio>
@@ -57,6 +58,28 @@ void addInfo(CLI::App& app)
     auto path = std::make_shared<std::string>();
     c->add_option("input", *path, ".vdb cube (header only, no voxels read), or any input ingest takes")->required();
     c->callback([path] {
+        if (path->size() > 4 && path->substr(path->size() - 4) == ".cbs") {
+            const auto f = solids::readSolids(*path);
+            double t0 = 1e300, t1 = -1e300;
+            std::size_t tracks = 0;
+            for (const auto& s : f.solids) {
+                t0 = std::min(t0, s.t0);
+                t1 = std::max(t1, s.t1);
+                tracks += s.tracks.size();
+            }
+            std::printf("file        %s\n", path->c_str());
+            std::printf("solids      %zu (format version %u)\n", f.solids.size(), solids::kSolidsFormatVersion);
+            if (!f.solids.empty()) {
+                std::printf("kind        %s\n", solids::toString(f.solids.front().kind));
+                std::printf("frames      %g..%g\n", t0, t1);
+                std::printf("tracks      %zu (", tracks);
+                for (std::size_t k = 0; k < f.solids.front().tracks.size(); ++k)
+                    std::printf("%s%s", k ? ", " : "", f.solids.front().tracks[k].first.c_str());
+                std::printf(" per solid)\n");
+            }
+            std::printf("made with   %s\n", f.metadata.c_str());
+            return;
+        }
         if (volume::detectSource(*path) == volume::SourceKind::Vdb) {
             printCube(*path, volume::readVdbHeader(*path));
             return;

@@ -10,5 +10,6 @@ void addIngest(CLI::App& app);
 void addInfo(CLI::App& app);
 void addSlice(CLI::App& app);
 void addAnalyze(CLI::App& app);
+void addGrow(CLI::App& app);
 
 } // namespace cubist::app

@@ -20,6 +20,7 @@ int main(int argc, char** argv)
     cubist::app::addInfo(app);
     cubist::app::addSlice(app);
     cubist::app::addAnalyze(app);
+    cubist::app::addGrow(app);
     try {
         app.parse(argc, argv); // runs the chosen subcommand's callback
     } catch (const CLI::ParseError& e) {

@@ -1,6 +1,6 @@
-# Image outputs: EXR (half/float, named channels), PNG previews, MP4 through OpenCV; frame
-# sequences written atomically.
+# Outputs: EXR (half/float, named channels), PNG previews, MP4 through OpenCV, frame
+# sequences written atomically; rendering solids as VTK PolyData (.vtp).
 cubist_module(output
-  PUBLIC cubist::core
-  PRIVATE TBB::tbb ${OpenCV_LIBS} OpenEXR::OpenEXR)
+  PUBLIC cubist::core cubist::solids
+  PRIVATE TBB::tbb ${OpenCV_LIBS} OpenEXR::OpenEXR VTK::CommonCore VTK::CommonDataModel VTK::IOXML)
 target_include_directories(cubist_output PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -128,6 +128,26 @@ TEST(Cli, AnalyzeComputesCachesAndReuses)
     EXPECT_EQ(r.status, 0) << r.err;
 }
 
+TEST(Cli, GrowWormsToSolidsAndVtp)
+{
+    test::TempDir d;
+    ASSERT_EQ(runCubist({"ingest", kSquare, "-o", d / "sq.vdb"}).status, 0);
+    auto r = runCubist({"grow", d / "sq.vdb", "-o", d / "w.cbs", "--separation", "6", "--vtp", d / "w.vtp"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("worms"), std::string::npos) << r.out;
+    r = runCubist({"info", d / "w.cbs"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("kind        worm"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("x, y, r, g, b"), std::string::npos) << r.out;
+    EXPECT_GT(fs::file_size(d / "w.vtp"), 1000u);
+    // A constant field needs no flow; bad options fail cleanly.
+    EXPECT_EQ(runCubist({"grow", d / "sq.vdb", "-o", d / "c.cbs", "--field", "constant:1,0"}).status, 0);
+    expectCleanFailure(runCubist({"grow", d / "sq.vdb", "-o", d / "bad/x.cbs", "--separation", "0"}), "separation", d / "bad");
+    expectCleanFailure(runCubist({"grow", d / "sq.vdb", "-o", d / "bad/x.cbs", "--field", "nope"}), "no field 'nope'", d / "bad");
+    { std::ofstream(d / "bad.cbs") << "nonsense"; }
+    expectCleanFailure(runCubist({"info", d / "bad.cbs"}), "not a cubist solids file", d / "bad");
+}
+
 TEST(Cli, BadInputsFailCleanly)
 {
     test::TempDir d;

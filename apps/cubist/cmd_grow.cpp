@@ -1,0 +1,104 @@
+#include "commands.h"
+
+#include <cubist/analysis/cache.h>
+#include <cubist/core/atomic_file.h>
+#include <cubist/core/error.h>
+#include <cubist/core/progress.h>
+#include <cubist/growth/grower.h>
+#include <cubist/output/solids_vtp.h>
+#include <cubist/solids/solids_file.h>
+#include <cubist/volume/io.h>
+
+#include <iostream>
+#include <sstream>
+
+namespace cubist::app {
+
+void addGrow(CLI::App& app)
+{
+    auto* c = app.add_subcommand("grow", "Grow rendering solids (worms) through a cube along a vector field");
+    struct Args {
+        std::string input, output, kind = "worms", field = "flow", density, integrator = "rk2", vtp, frames;
+        double separation = 8, minSeparation = 3, step = 1, spacing = 4;
+        bool orientation = false;
+    };
+    auto a = std::make_shared<Args>();
+    c->add_option("input", a->input, "a .vdb cube (or any input ingest takes) with colour")->required();
+    c->add_option("-o,--output", a->output, "solids file (.cbs)")->required();
+    c->add_option("--kind", a->kind, "worms (shards and kd-trees come with issue 4)");
+    c->add_option("--field", a->field, "flow (optical flow, computed and cached), a vec3 field of the cube, or constant:dx,dy");
+    c->add_option("--separation", a->separation, "d_sep in voxels");
+    c->add_option("--density", a->density, "importance: denser where importance is high");
+    c->add_option("--min-separation", a->minSeparation, "d_sep where importance is highest (with --density)");
+    c->add_option("--step", a->step, "integration step in frames, (0, 1]");
+    c->add_option("--integrator", a->integrator, "euler, rk2 or rk4");
+    c->add_option("--spacing", a->spacing, "B-spline control point spacing in frames");
+    c->add_flag("--orientation", a->orientation, "also record stroke orientation (computed and cached)");
+    c->add_option("--vtp", a->vtp, "also write the worms as VTK PolyData for ParaView");
+    c->add_option("--frames", a->frames, "source frames A:B to load");
+    c->callback([a] {
+        if (a->kind != "worms") throw ValueError("--kind " + a->kind + ": only worms are grown so far");
+        if (a->output.size() < 4 || a->output.substr(a->output.size() - 4) != ".cbs")
+            throw ValueError(a->output + ": output must end in .cbs");
+        ensureNotAnInput(a->output, {a->input});
+        if (!a->vtp.empty()) ensureNotAnInput(a->vtp, {a->input});
+        growth::GrowOptions o;
+        o.separation = a->separation;
+        o.step = a->step;
+        o.integrator = growth::parseIntegrator(a->integrator);
+        if (!(a->spacing > 0)) throw ValueError("--spacing " + std::to_string(a->spacing) + ": must be positive");
+        ProgressBar load("load " + a->input);
+        volume::LoadOptions lo;
+        lo.progress = load.fn();
+        if (!a->frames.empty()) lo.frames = parseFrameRange(a->frames);
+        volume::Cube cube = volume::loadCube(a->input, lo);
+        load.finish();
+        analysis::AnalysisRequest req;
+        req.flow = a->field == "flow";
+        req.orientation = a->orientation;
+        if (!a->density.empty()) {
+            if (a->density != "importance") throw ValueError("--density " + a->density + ": expected importance");
+            req.importance = true;
+        }
+        const std::string cachePath = a->frames.empty() ? a->input : "";
+        if (req.flow || req.orientation || req.importance) {
+            ProgressBar bar("analyze " + a->input);
+            const auto rep = analysis::ensureFields(cube, cachePath, req, bar.fn());
+            for (const auto& n : rep.notes) std::cerr << "cubist: note: " << n << "\n";
+        }
+        if (req.importance) {
+            o.importance = &cube;
+            o.minSeparation = a->minSeparation;
+        }
+        std::unique_ptr<growth::VectorField> field;
+        if (a->field.rfind("constant:", 0) == 0) {
+            const auto parts = split(a->field.substr(9), ',');
+            if (parts.size() != 2) throw ValueError("--field " + a->field + ": expected constant:dx,dy");
+            const Vec3 v = parseVec3(parts[0] + "," + parts[1] + ",1", "--field");
+            field = growth::constantField(v, cube.info.width, cube.info.height, cube.info.depth);
+        } else {
+            field = growth::gridField(cube, a->field);
+        }
+        ProgressBar bar("grow " + a->output);
+        growth::GrowStats st;
+        const auto curves = growth::growCurves(*field, o, &st, bar.fn());
+        bar.finish();
+        solids::SolidsFile f;
+        f.solids = growth::makeWorms(curves, &cube, a->spacing);
+        std::ostringstream meta;
+        meta << "{\"kind\": \"worms\", \"input\": \"" << a->input << "\", \"field\": \"" << a->field
+             << "\", \"separation\": " << o.separation << ", \"step\": " << o.step << ", \"integrator\": \""
+             << growth::toString(o.integrator) << "\", \"spacing\": " << a->spacing
+             << ", \"density\": \"" << a->density << "\", \"min_separation\": " << (req.importance ? a->minSeparation : 0.0)
+             << ", \"frames\": [" << cube.info.firstFrame << ", " << cube.info.firstFrame + cube.info.depth - 1 << "]}";
+        f.metadata = meta.str();
+        solids::writeSolids(f, a->output);
+        if (!a->vtp.empty()) output::writeSolidsVtp(f.solids, a->vtp);
+        std::cout << "wrote " << a->output << ": " << f.solids.size() << " worms (" << st.born << " born, "
+                  << st.tooClose << " ended too close, " << st.leftVolume << " left the frame, " << st.dropped
+                  << " too short)\n";
+        if (!a->vtp.empty()) std::cout << "wrote " << a->vtp << "\n";
+    });
+}
+
+} // namespace cubist::app

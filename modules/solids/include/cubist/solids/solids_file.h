@@ -1,0 +1,35 @@
+#pragma once
+// The solids file (.cbs): a documented, versioned binary container of rendering solids with a
+// checksum, so truncation and corruption are detected and named.
+//
+// Layout (little-endian):
+//   8 bytes  magic "CBSOLIDS"
+//   u32      format version (1)
+//   u32      flags (0)
+//   u64      payload size in bytes
+//   u64      FNV-1a 64 checksum of the payload
+//   payload: u32 metadata length, metadata (UTF-8 text, e.g. JSON of how the solids were made),
+//            u64 solid count, then per solid: u8 kind (0 worm, 1 shard, 2 kd-cell), u64 id,
+//            f64 t0, f64 t1, u32 track count, then per track: u16 name length, name bytes,
+//            f64 layout t0, f64 layout t1, u32 control point count, f64 control points.
+// Reading gives back exactly what was written (every double bit for bit).
+#include <cubist/solids/solid.h>
+
+#include <string>
+#include <vector>
+
+namespace cubist::solids {
+
+inline constexpr std::uint32_t kSolidsFormatVersion = 1;
+
+struct SolidsFile {
+    std::string metadata;
+    std::vector<Solid> solids;
+};
+
+/// Writes atomically. Throws IoError naming the path.
+void writeSolids(const SolidsFile&, const std::string& path);
+/// Throws IoError naming the path for a missing, foreign, truncated, corrupt or newer file.
+SolidsFile readSolids(const std::string& path);
+
+} // namespace cubist::solids

@@ -1,0 +1,101 @@
+#include <cubist/core/error.h>
+#include <cubist/solids/solids_file.h>
+
+#include "test_support.h"
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <gtest/gtest.h>
+
+using namespace cubist;
+using namespace cubist::solids;
+namespace fs = std::filesystem;
+
+namespace {
+SolidsFile sample()
+{
+    SolidsFile f;
+    f.metadata = "{\"kind\": \"worms\"}";
+    for (int k = 0; k < 5; ++k) {
+        Solid s;
+        s.kind = k == 4 ? SolidKind::KdCell : SolidKind::Worm;
+        s.id = 1000 + k;
+        s.t0 = k;
+        s.t1 = 40 + k * 0.5;
+        std::vector<double> y(41);
+        for (int i = 0; i < 41; ++i) y[i] = std::sin(0.1 * i * (k + 1)) * 1e-7 + k * 1e9;
+        s.tracks.emplace_back("x", fitFrames(s.t0, y));
+        s.tracks.emplace_back("colour.r", fitFrames(s.t0, std::vector<double>(41, 0.25)));
+        f.solids.push_back(s);
+    }
+    return f;
+}
+std::string slurp(const std::string& p)
+{
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+void spit(const std::string& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
+void expectIoError(const std::string& path, const std::string& part)
+{
+    try {
+        readSolids(path);
+        ADD_FAILURE() << "no error for " << path;
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    }
+}
+} // namespace
+
+TEST(SolidsFile, RoundTripsExactly)
+{
+    test::TempDir d;
+    const SolidsFile f = sample();
+    writeSolids(f, d / "a.cbs");
+    const SolidsFile g = readSolids(d / "a.cbs");
+    EXPECT_EQ(g.metadata, f.metadata);
+    ASSERT_EQ(g.solids.size(), f.solids.size());
+    for (std::size_t k = 0; k < f.solids.size(); ++k) {
+        const auto &a = f.solids[k], &b = g.solids[k];
+        EXPECT_EQ(a.kind, b.kind);
+        EXPECT_EQ(a.id, b.id);
+        EXPECT_EQ(a.t0, b.t0);
+        EXPECT_EQ(a.t1, b.t1);
+        ASSERT_EQ(a.tracks.size(), b.tracks.size());
+        for (std::size_t j = 0; j < a.tracks.size(); ++j) {
+            EXPECT_EQ(a.tracks[j].first, b.tracks[j].first);
+            EXPECT_TRUE(a.tracks[j].second.layout == b.tracks[j].second.layout);
+            EXPECT_EQ(a.tracks[j].second.control, b.tracks[j].second.control); // bit for bit
+        }
+    }
+    writeSolids(SolidsFile{}, d / "empty.cbs");
+    EXPECT_TRUE(readSolids(d / "empty.cbs").solids.empty());
+}
+
+TEST(SolidsFile, TruncatedCorruptForeignAndNewerFilesAreNamed)
+{
+    test::TempDir d;
+    writeSolids(sample(), d / "a.cbs");
+    const std::string good = slurp(d / "a.cbs");
+    spit(d / "cut.cbs", good.substr(0, good.size() / 2));
+    expectIoError(d / "cut.cbs", "truncated");
+    spit(d / "head.cbs", good.substr(0, 12));
+    expectIoError(d / "head.cbs", "truncated");
+    std::string flipped = good;
+    flipped[good.size() - 9] ^= 0x40;
+    spit(d / "flip.cbs", flipped);
+    expectIoError(d / "flip.cbs", "checksum");
+    spit(d / "long.cbs", good + "x");
+    expectIoError(d / "long.cbs", "corrupt");
+    spit(d / "foreign.cbs", "PK\x03\x04 not solids at all");
+    expectIoError(d / "foreign.cbs", "not a cubist solids file");
+    std::string newer = good;
+    const std::uint32_t v = 7;
+    std::memcpy(&newer[8], &v, 4);
+    spit(d / "newer.cbs", newer);
+    expectIoError(d / "newer.cbs", "newer cubist");
+    expectIoError(d / "missing.cbs", "no such file");
+}
