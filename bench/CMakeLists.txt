@@ -37,5 +37,5 @@ target_compile_definitions(bench_memory PRIVATE CUBIST_CLI="$<TARGET_FILE:cubist
 add_dependencies(bench_memory cubist)
 cubist_bench(analysis cubist::analysis ${OpenCV_LIBS})
 target_include_directories(bench_analysis PRIVATE ${OpenCV_INCLUDE_DIRS})
-cubist_bench(solids cubist::solids)
+cubist_bench(solids cubist::solids cubist::analysis)
 cubist_bench(growth cubist::growth)

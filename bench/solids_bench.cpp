@@ -2,7 +2,11 @@
 // (one factorisation, many right-hand sides), and evaluating 50,000 solids with six
 // parameter tracks each at one time t (four basis weights per solid, reused by its six
 // tracks). Targets of issue 4: fit at most 0.2 s, evaluation at most 2 ms.
+#include <cubist/analysis/sat.h>
 #include <cubist/solids/bspline.h>
+#include <cubist/solids/kdtree.h>
+
+#include <cmath>
 
 #include <benchmark/benchmark.h>
 #include <random>
@@ -74,6 +78,30 @@ void EvaluateSolids(benchmark::State& state)
     state.counters["params"] = kParams;
 }
 
+/// A 6-level kd-tree over 640x480x300 from a summed-area table of a moving importance blob
+/// (the table is built once, untimed; colour means are left out, as the target is the tree).
+void KdTree6(benchmark::State& state)
+{
+    const int W = 640, H = 480, D = 300;
+    static const analysis::SummedAreaTable sat = analysis::SummedAreaTable::build(W, H, D, [&](int t, float* out) {
+        const double cx = 100 + 1.2 * t, cy = 200 + 0.3 * t;
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                out[std::size_t(y) * W + x] = float(0.05 + std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / 2000.0));
+    });
+    std::size_t cells = 0;
+    for (auto _ : state) {
+        solids::KdTreeOptions o;
+        o.depth = 6;
+        const auto cs = solids::buildKdTree(sat, nullptr, 30, o);
+        cells = cs.size();
+        benchmark::DoNotOptimize(cs.data());
+    }
+    state.counters["cells"] = double(cells);
+    state.counters["depth"] = 6;
+}
+
+BENCHMARK(KdTree6)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(FitTracks)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(EvaluateSolids)->Unit(benchmark::kMillisecond)->UseRealTime();
 

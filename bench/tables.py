@@ -181,10 +181,14 @@ def interp(ctx, runs):
 def tracks(ctx, runs):
     def family(name):
         return next((e for k, e in runs.items() if k.split("/")[0] == name), None)
-    fit, ev = family("FitTracks"), family("EvaluateSolids")
-    if not fit and not ev:
+    fit, ev, kd = family("FitTracks"), family("EvaluateSolids"), family("KdTree6")
+    if not fit and not ev and not kd:
         return None
     rows = []
+    if kd:
+        s = seconds(kd)
+        rows.append([f"build a {int(kd['depth'])}-level kd-tree over 640x480x300 ({int(kd['cells'])} cells, "
+                     "from a summed-area table)", fmt_time(s), target(s <= 1.0, "<= 1 s")])
     if fit:
         s = seconds(fit)
         rows.append([f"fit {int(fit['tracks'])} tracks of {int(fit['samples'])} samples "
@@ -194,8 +198,8 @@ def tracks(ctx, runs):
         s = seconds(ev)
         rows.append([f"evaluate {int(ev['solids'])} solids x {int(ev['params'])} tracks at one t "
                      f"({int(ev['present'])} present)", fmt_time(s), target(s <= 2e-3, "<= 2 ms")])
-    first = fit or ev
-    return (f"### B-spline tracks (medians of {reps(first)}, one thread)\n\n"
+    first = fit or ev or kd
+    return (f"### Rendering solids: tracks and kd-tree (medians of {reps(first)}, one thread)\n\n"
             + table(["work", "time", "target"], rows)
             + "\n\nEvaluation computes each present solid's four basis weights once and applies "
             "them to its six tracks.")

@@ -40,8 +40,10 @@ cubist_test(cubist_analysis_tests
 target_include_directories(cubist_analysis_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                          ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_solids_tests
-  SOURCES solids/bspline_test.cpp solids/solids_file_test.cpp
-  LIBS cubist::solids)
+  SOURCES solids/bspline_test.cpp solids/solids_file_test.cpp solids/kdtree_test.cpp
+  LIBS cubist::solids cubist::analysis cubist::volume OpenVDB::openvdb)
+target_include_directories(cubist_solids_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
+                                                       ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_growth_tests
   SOURCES growth/grower_test.cpp
   LIBS cubist::growth cubist::volume OpenVDB::openvdb)

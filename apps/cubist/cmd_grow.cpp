@@ -6,6 +6,8 @@
 #include <cubist/core/progress.h>
 #include <cubist/growth/grower.h>
 #include <cubist/output/solids_vtp.h>
+#include <cubist/analysis/sat.h>
+#include <cubist/solids/kdtree.h>
 #include <cubist/solids/solids_file.h>
 #include <cubist/volume/io.h>
 
@@ -21,11 +23,15 @@ void addGrow(CLI::App& app)
         std::string input, output, kind = "worms", field = "flow", density, integrator = "rk2", vtp, frames;
         double separation = 8, minSeparation = 3, step = 1, spacing = 4;
         bool orientation = false;
+        int depth = 6;
+        double slab = -1;
     };
     auto a = std::make_shared<Args>();
     c->add_option("input", a->input, "a .vdb cube (or any input ingest takes) with colour")->required();
     c->add_option("-o,--output", a->output, "solids file (.cbs)")->required();
-    c->add_option("--kind", a->kind, "worms (shards and kd-trees come with issue 4)");
+    c->add_option("--kind", a->kind, "worms | kdtree (shards come with the rest of issue 4)");
+    c->add_option("--depth", a->depth, "kdtree: levels (the paper: 6)");
+    c->add_option("--slab", a->slab, "kdtree: slab half-width in frames (default a quarter second)");
     c->add_option("--field", a->field, "flow (optical flow, computed and cached), a vec3 field of the cube, or constant:dx,dy");
     c->add_option("--separation", a->separation, "d_sep in voxels");
     c->add_option("--density", a->density, "importance: denser where importance is high");
@@ -37,7 +43,8 @@ void addGrow(CLI::App& app)
     c->add_option("--vtp", a->vtp, "also write the worms as VTK PolyData for ParaView");
     c->add_option("--frames", a->frames, "source frames A:B to load");
     c->callback([a] {
-        if (a->kind != "worms") throw ValueError("--kind " + a->kind + ": only worms are grown so far");
+        if (a->kind != "worms" && a->kind != "kdtree")
+            throw ValueError("--kind " + a->kind + ": expected worms or kdtree (shards come later)");
         if (a->output.size() < 4 || a->output.substr(a->output.size() - 4) != ".cbs")
             throw ValueError(a->output + ": output must end in .cbs");
         ensureNotAnInput(a->output, {a->input});
@@ -53,6 +60,32 @@ void addGrow(CLI::App& app)
         if (!a->frames.empty()) lo.frames = parseFrameRange(a->frames);
         volume::Cube cube = volume::loadCube(a->input, lo);
         load.finish();
+        const std::string cachePath0 = a->frames.empty() ? a->input : "";
+        if (a->kind == "kdtree") {
+            // Kd-tree cells balance the importance of quarter-second slabs (section 3.2).
+            analysis::AnalysisRequest imp;
+            imp.importance = true;
+            ProgressBar bar("analyze " + a->input);
+            const auto rep = analysis::ensureFields(cube, cachePath0, imp, bar.fn());
+            bar.finish();
+            for (const auto& n : rep.notes) std::cerr << "cubist: note: " << n << "\n";
+            const auto sat = analysis::SummedAreaTable::build(cube, analysis::kImportanceField);
+            solids::KdTreeOptions ko;
+            ko.depth = a->depth;
+            ko.slabHalfWidth = a->slab;
+            ko.spacing = a->spacing;
+            ProgressBar kb("kd-tree " + a->output);
+            solids::SolidsFile f;
+            f.solids = solids::buildKdTree(sat, &cube, cube.info.fps, ko, kb.fn());
+            kb.finish();
+            std::ostringstream meta;
+            meta << "{\"kind\": \"kdtree\", \"input\": \"" << a->input << "\", \"depth\": " << ko.depth
+                 << ", \"slab\": " << ko.slabHalfWidth << ", \"spacing\": " << ko.spacing << "}";
+            f.metadata = meta.str();
+            solids::writeSolids(f, a->output);
+            std::cout << "wrote " << a->output << ": " << f.solids.size() << " kd-tree cells, depths 1.." << ko.depth << "\n";
+            return;
+        }
         analysis::AnalysisRequest req;
         req.flow = a->field == "flow";
         req.orientation = a->orientation;

@@ -1,5 +1,6 @@
-# Rendering solids (paper sections 3.1-3.2): B-spline tracks first; worm, shard and kd-tree
-# solids follow (issue 4). The B-spline mathematics needs nothing but Eigen (private).
+# Rendering solids (paper sections 3.1-3.2): B-spline tracks, the solid type, the solids file,
+# kd-tree solids from the analysis module's summed-area table. The B-spline mathematics needs
+# nothing but Eigen (private).
 cubist_module(solids
-  PUBLIC cubist::core
-  PRIVATE Eigen3::Eigen)
+  PUBLIC cubist::core cubist::volume
+  PRIVATE cubist::analysis Eigen3::Eigen)

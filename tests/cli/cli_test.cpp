@@ -144,6 +144,10 @@ TEST(Cli, GrowWormsToSolidsAndVtp)
     EXPECT_EQ(runCubist({"grow", d / "sq.vdb", "-o", d / "c.cbs", "--field", "constant:1,0"}).status, 0);
     expectCleanFailure(runCubist({"grow", d / "sq.vdb", "-o", d / "bad/x.cbs", "--separation", "0"}), "separation", d / "bad");
     expectCleanFailure(runCubist({"grow", d / "sq.vdb", "-o", d / "bad/x.cbs", "--field", "nope"}), "no field 'nope'", d / "bad");
+    r = runCubist({"grow", d / "sq.vdb", "--kind", "kdtree", "--depth", "4", "-o", d / "k.cbs"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("30 kd-tree cells"), std::string::npos) << r.out;
+    EXPECT_NE(runCubist({"info", d / "k.cbs"}).out.find("kd-cell"), std::string::npos);
     { std::ofstream(d / "bad.cbs") << "nonsense"; }
     expectCleanFailure(runCubist({"info", d / "bad.cbs"}), "not a cubist solids file", d / "bad");
 }
