@@ -183,3 +183,25 @@ TEST(Grower, GridFieldAndWormsSampleTheCube)
         }
     }
 }
+
+TEST(Worms, ConstantAndKeyframedPositions)
+{
+    const auto still = constantCurve(12.5, 7.25, 3, 20, 5);
+    const auto keyed = keyframedCurve({{30, 40, 10}, {10, 0, 0}, {20, 20, 30}}, 0, 40, 6);
+    const auto worms = makeWorms({still, keyed}, nullptr, 1.0);
+    ASSERT_EQ(worms.size(), 2u);
+    for (double t = 3; t <= 20; t += 0.5) {
+        EXPECT_NEAR(worms[0].track("x").at(t), 12.5, 1e-9);
+        EXPECT_NEAR(worms[0].track("y").at(t), 7.25, 1e-9);
+    }
+    const auto& kx = worms[1].track("x");
+    const auto& ky = worms[1].track("y");
+    EXPECT_NEAR(kx.at(5), 0, 0.05);   // held before the first key
+    EXPECT_NEAR(kx.at(15), 10, 0.05); // linear between keys
+    EXPECT_NEAR(ky.at(15), 15, 0.05);
+    EXPECT_NEAR(ky.at(25), 20, 0.05);
+    EXPECT_NEAR(kx.at(38), 40, 0.05); // held after the last key
+    EXPECT_THROW(keyframedCurve({}, 0, 5), ValueError);
+    EXPECT_THROW(keyframedCurve({{0, 1, std::nan("")}}, 0, 5), ValueError);
+    EXPECT_THROW(constantCurve(1, 1, 5, 4), ValueError);
+}

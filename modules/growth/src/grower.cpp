@@ -231,6 +231,38 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
     return done;
 }
 
+Curve constantCurve(double x, double y, int t0, int t1, std::uint64_t id)
+{
+    return keyframedCurve({{double(t0), x, y}}, t0, t1, id);
+}
+
+Curve keyframedCurve(std::vector<std::array<double, 3>> keys, int t0, int t1, std::uint64_t id)
+{
+    if (keys.empty()) throw ValueError("keyframed worm " + std::to_string(id) + ": no keys");
+    if (t1 < t0) throw ValueError("keyframed worm " + std::to_string(id) + ": frames " + std::to_string(t0) + ".." +
+                                  std::to_string(t1) + " are empty");
+    for (const auto& k : keys)
+        if (!std::isfinite(k[0]) || !std::isfinite(k[1]) || !std::isfinite(k[2]))
+            throw ValueError("keyframed worm " + std::to_string(id) + ": a key is not finite");
+    std::stable_sort(keys.begin(), keys.end(), [](const auto& a, const auto& b) { return a[0] < b[0]; });
+    Curve c;
+    c.id = id;
+    c.t0 = t0;
+    for (int t = t0; t <= t1; ++t) {
+        std::array<double, 2> p{keys.front()[1], keys.front()[2]};
+        if (t >= keys.back()[0]) {
+            p = {keys.back()[1], keys.back()[2]};
+        } else if (t > keys.front()[0]) {
+            std::size_t i = 0;
+            while (keys[i + 1][0] <= t) ++i;
+            const double s = (t - keys[i][0]) / (keys[i + 1][0] - keys[i][0]);
+            p = {keys[i][1] + s * (keys[i + 1][1] - keys[i][1]), keys[i][2] + s * (keys[i + 1][2] - keys[i][2])};
+        }
+        c.xy.push_back(p);
+    }
+    return c;
+}
+
 std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const volume::Cube* colour, double spacing)
 {
     std::vector<solids::Solid> out;

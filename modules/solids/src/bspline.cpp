@@ -135,7 +135,9 @@ Track fitFrames(double t0, const std::vector<double>& samples, double spacing)
     if (samples.empty()) throw ValueError("track fit: no samples");
     if (!(spacing > 0)) throw ValueError("track fit: control point spacing must be positive");
     const int n = int(samples.size());
-    const int intervals = std::max(1, int(std::ceil((n - 1) / spacing)));
+    // No more control points than samples (while there are at least four), so that the fit
+    // stays well-posed and exact; shorter tracks get four points and the curvature penalty.
+    const int intervals = std::max(1, std::min(int(std::ceil((n - 1) / spacing)), n - 3));
     Track tr{BSplineLayout(t0, t0 + n - 1, intervals + 3), {}};
     std::vector<double> times(n);
     for (int i = 0; i < n; ++i) times[i] = t0 + i;

@@ -53,6 +53,12 @@ struct GrowStats {
 std::vector<Curve> growCurves(VectorField& field, const GrowOptions& = {}, GrowStats* stats = nullptr,
                               const ProgressFn& = {});
 
+/// The two other ways the paper makes worms (section 3.2): a position that stays still over
+/// frames t0..t1, and points placed at key frames, linear between keys and held outside them.
+/// keys: (t, x, y) in any order; throws ValueError for no keys, non-finite values, or t1 < t0.
+Curve constantCurve(double x, double y, int t0, int t1, std::uint64_t id = 0);
+Curve keyframedCurve(std::vector<std::array<double, 3>> keys, int t0, int t1, std::uint64_t id = 0);
+
 /// Worm solids from curves: tracks "x", "y" fitted with control points every `spacing`
 /// frames, plus "r", "g", "b" sampled from the cube's colour along the curve and, when the
 /// cube has it, "orientation" (unwrapped along the curve so that the track is continuous).

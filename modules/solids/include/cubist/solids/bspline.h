@@ -89,7 +89,8 @@ struct Track {
 };
 
 /// Fits a track to samples at the integer frames t0, t0 + 1, ..., t0 + n - 1 with control
-/// points every `spacing` frames (at least 4 points). Convenience over TrackFitter.
+/// points every `spacing` frames (at least 4 points, and no more than n when n >= 4).
+/// Convenience over TrackFitter.
 Track fitFrames(double t0, const std::vector<double>& samples, double spacing = 4.0);
 
 /// The paper's smoothing: fit the track to a layout with `fewer` control points (>= 4), then
