@@ -7,6 +7,9 @@
 #include <cubist/solids/kdtree.h>
 
 #include <cmath>
+#include <functional>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_reduce.h>
 
 #include <benchmark/benchmark.h>
 #include <random>
@@ -61,16 +64,22 @@ void EvaluateSolids(benchmark::State& state)
     const double t = 250.5;
     std::int64_t live = 0;
     for (auto _ : state) {
-        live = 0;
-        for (int s = 0; s < kSolids; ++s) {
-            const Solid& so = solids[s];
-            if (t < so.layout.t0() || t > so.layout.t1()) continue; // not present at t
-            const solids::BasisWeights w = so.layout.weights(t);
-            const int m = so.layout.count();
-            double* o = &out[std::size_t(s) * kParams];
-            for (int p = 0; p < kParams; ++p) o[p] = w.apply(so.control.data() + std::size_t(p) * m);
-            ++live;
-        }
+        // Parallel over solids (each writes its own slots: the result is the same at any
+        // thread count).
+        live = tbb::parallel_reduce(tbb::blocked_range<int>(0, kSolids, 2048), std::int64_t(0),
+            [&](const tbb::blocked_range<int>& r, std::int64_t n) {
+                for (int s = r.begin(); s != r.end(); ++s) {
+                    const Solid& so = solids[s];
+                    if (t < so.layout.t0() || t > so.layout.t1()) continue; // not present at t
+                    const solids::BasisWeights w = so.layout.weights(t);
+                    const int m = so.layout.count();
+                    double* o = &out[std::size_t(s) * kParams];
+                    for (int p = 0; p < kParams; ++p) o[p] = w.apply(so.control.data() + std::size_t(p) * m);
+                    ++n;
+                }
+                return n;
+            },
+            std::plus<std::int64_t>());
         benchmark::DoNotOptimize(out.data());
     }
     state.counters["solids"] = kSolids;

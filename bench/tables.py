@@ -199,7 +199,8 @@ def tracks(ctx, runs):
         rows.append([f"evaluate {int(ev['solids'])} solids x {int(ev['params'])} tracks at one t "
                      f"({int(ev['present'])} present)", fmt_time(s), target(s <= 2e-3, "<= 2 ms")])
     first = fit or ev or kd
-    return (f"### Rendering solids: tracks and kd-tree (medians of {reps(first)}, one thread)\n\n"
+    return (f"### Rendering solids: tracks and kd-tree (medians of {reps(first)}; evaluation on TBB's 2 threads, "
+            "the rest on one)\n\n"
             + table(["work", "time", "target"], rows)
             + "\n\nEvaluation computes each present solid's four basis weights once and applies "
             "them to its six tracks.")
