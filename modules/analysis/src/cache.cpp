@@ -1,5 +1,6 @@
 #include <cubist/analysis/cache.h>
 #include <cubist/core/error.h>
+#include <cubist/core/hash.h>
 #include <cubist/core/text.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/vdb.h>
@@ -12,16 +13,6 @@ namespace fs = std::filesystem;
 
 namespace cubist::analysis {
 namespace {
-
-std::uint64_t fnv1a(const std::string& s)
-{
-    std::uint64_t h = 1469598103934665603ull;
-    for (unsigned char c : s) {
-        h ^= c;
-        h *= 1099511628211ull;
-    }
-    return h;
-}
 
 std::string hex(std::uint64_t v)
 {
@@ -132,7 +123,7 @@ std::string resolvedParams(const volume::Cube& c, const std::string& group, cons
 std::string cacheKey(const volume::Cube& c, const std::string& inputPath, const std::string& group,
                      const AnalysisRequest& r)
 {
-    return hex(fnv1a(identity(c, inputPath) + "|" + resolvedParams(c, group, r)));
+    return hex(fnv1a64(identity(c, inputPath) + "|" + resolvedParams(c, group, r)));
 }
 
 AnalysisRequest requestFromParams(const std::string& text)

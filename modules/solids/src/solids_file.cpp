@@ -1,5 +1,6 @@
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
+#include <cubist/core/hash.h>
 #include <cubist/solids/solids_file.h>
 
 #include <cstring>
@@ -10,16 +11,6 @@ namespace cubist::solids {
 namespace {
 
 constexpr char kMagic[8] = {'C', 'B', 'S', 'O', 'L', 'I', 'D', 'S'};
-
-std::uint64_t fnv1a(const std::string& s)
-{
-    std::uint64_t h = 1469598103934665603ull;
-    for (unsigned char c : s) {
-        h ^= c;
-        h *= 1099511628211ull;
-    }
-    return h;
-}
 
 template <typename T>
 void put(std::string& out, T v)
@@ -88,7 +79,7 @@ void writeSolids(const SolidsFile& f, const std::string& path)
     put<std::uint32_t>(file, kSolidsFormatVersion);
     put<std::uint32_t>(file, 0);
     put<std::uint64_t>(file, payload.size());
-    put<std::uint64_t>(file, fnv1a(payload));
+    put<std::uint64_t>(file, fnv1a64(payload));
     file += payload;
     AtomicFile out(path);
     out.writeBytes(file.data(), file.size());
@@ -119,7 +110,7 @@ SolidsFile readSolids(const std::string& path)
                       std::to_string(size) + " payload bytes)");
     if (all.size() - kHeader > size) throw IoError(path + ": corrupt solids file (bytes after the payload)");
     const std::string payload = all.substr(kHeader);
-    if (fnv1a(payload) != sum) throw IoError(path + ": corrupt solids file (checksum mismatch)");
+    if (fnv1a64(payload) != sum) throw IoError(path + ": corrupt solids file (checksum mismatch)");
     Reader r(payload, path);
     SolidsFile f;
     f.metadata = r.bytes(r.get<std::uint32_t>());
