@@ -3,4 +3,4 @@
 # nothing but Eigen (private).
 cubist_module(solids
   PUBLIC cubist::core cubist::volume
-  PRIVATE cubist::analysis Eigen3::Eigen)
+  PRIVATE cubist::analysis Eigen3::Eigen nlohmann_json::nlohmann_json)

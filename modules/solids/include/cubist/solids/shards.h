@@ -1,0 +1,51 @@
+#pragma once
+// Shard-like rendering solids (Klein et al. 2002, section 3.2, @cite klein2002): cutting lines
+// key-framed by an artist (a centre point and a direction), linearly interpolated between key
+// frames and held outside them, with the video's boundary as four more cutting surfaces. At
+// any t the shards' cross-sections are the convex faces of the lines' arrangement inside the
+// frame, each named by a bit code of which side of every line it lies on.
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace cubist::solids {
+
+using Point2 = std::array<double, 2>;
+
+struct CuttingLineKey {
+    double frame = 0;
+    Point2 center{0, 0};
+    Point2 direction{1, 0}; ///< need not be unit length; must not be zero
+};
+
+/// One swept cutting surface: its keys sorted by frame.
+struct CuttingSurface {
+    std::vector<CuttingLineKey> keys;
+    /// Centre and unit direction at time t (linear between keys, held outside them).
+    void at(double t, Point2& center, Point2& direction) const;
+};
+
+/// Reads {"lines": [{"keys": [{"frame": 0, "center": [x, y], "direction": [dx, dy]}, ...]}, ...]}.
+/// Throws IoError/ValueError naming the file, the line and the key: no lines, a line without
+/// keys, a zero-length direction, a centre outside the W x H frame, more than 64 lines.
+std::vector<CuttingSurface> readCuttingLines(const std::string& path, int W, int H);
+
+/// One shard's cross-section at a time t.
+struct ShardPolygon {
+    std::uint64_t id = 0;          ///< bit i set: the shard lies left of line i (cross(d, p - c) > 0)
+    std::vector<Point2> vertices;  ///< convex, counter-clockwise in (x, y) with y down as stored
+    std::vector<int> edgeLine;     ///< per edge (vertices[k] -> vertices[k+1]): the line it lies on, -1 the frame
+    double area = 0;
+};
+
+/// The shards at time t: the frame [0, W] x [0, H] split by every line in turn (each face
+/// clipped to both half-planes), faces thinner than 1e-9 of the frame's area dropped. Areas
+/// sum to W * H; parallel, coincident, nearly parallel lines and lines through corners give
+/// no slivers of negative area and no gaps. Deterministic.
+std::vector<ShardPolygon> shardsAt(const std::vector<CuttingSurface>&, double W, double H, double t);
+
+/// The bit code of a point: which side of each line at time t it lies on.
+std::uint64_t shardIdAt(const std::vector<CuttingSurface>&, double t, Point2 p);
+
+} // namespace cubist::solids

@@ -1,0 +1,164 @@
+#include <cubist/core/error.h>
+#include <cubist/solids/shards.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+namespace cubist::solids {
+
+void CuttingSurface::at(double t, Point2& c, Point2& d) const
+{
+    const CuttingLineKey* a = &keys.front();
+    const CuttingLineKey* b = a;
+    double s = 0;
+    if (t >= keys.back().frame) {
+        a = b = &keys.back();
+    } else if (t > keys.front().frame) {
+        std::size_t i = 0;
+        while (keys[i + 1].frame <= t) ++i;
+        a = &keys[i];
+        b = &keys[i + 1];
+        s = (t - a->frame) / (b->frame - a->frame);
+    }
+    c = {a->center[0] + s * (b->center[0] - a->center[0]), a->center[1] + s * (b->center[1] - a->center[1])};
+    Point2 da = a->direction, db = b->direction;
+    const double la = std::hypot(da[0], da[1]), lb = std::hypot(db[0], db[1]);
+    da = {da[0] / la, da[1] / la};
+    db = {db[0] / lb, db[1] / lb};
+    if (da[0] * db[0] + da[1] * db[1] < 0) db = {-db[0], -db[1]}; // a line has no sense: turn the short way
+    d = {da[0] + s * (db[0] - da[0]), da[1] + s * (db[1] - da[1])};
+    const double l = std::hypot(d[0], d[1]);
+    d = l > 1e-12 ? Point2{d[0] / l, d[1] / l} : da;
+}
+
+std::vector<CuttingSurface> readCuttingLines(const std::string& path, int W, int H)
+{
+    std::ifstream in(path);
+    if (!in) throw IoError(path + ": cannot open cutting-line file");
+    nlohmann::json j;
+    try {
+        in >> j;
+    } catch (const std::exception& e) {
+        throw IoError(path + ": not valid JSON (" + std::string(e.what()) + ")");
+    }
+    if (!j.is_object() || !j.contains("lines") || !j["lines"].is_array() || j["lines"].empty())
+        throw ValueError(path + ": expected {\"lines\": [...]} with at least one line");
+    if (j["lines"].size() > 64) throw ValueError(path + ": " + std::to_string(j["lines"].size()) + " lines; at most 64");
+    std::vector<CuttingSurface> out;
+    int li = 0;
+    for (const auto& line : j["lines"]) {
+        const std::string where = path + ": line " + std::to_string(li++);
+        if (!line.is_object() || !line.contains("keys") || !line["keys"].is_array() || line["keys"].empty())
+            throw ValueError(where + ": needs at least one key");
+        CuttingSurface s;
+        int ki = 0;
+        for (const auto& k : line["keys"]) {
+            const std::string w = where + " key " + std::to_string(ki++);
+            auto vec2 = [&](const char* name) {
+                if (!k.contains(name) || !k[name].is_array() || k[name].size() != 2 || !k[name][0].is_number() ||
+                    !k[name][1].is_number())
+                    throw ValueError(w + ": \"" + name + "\" must be two numbers");
+                return Point2{k[name][0].get<double>(), k[name][1].get<double>()};
+            };
+            if (!k.contains("frame") || !k["frame"].is_number()) throw ValueError(w + ": needs a numeric \"frame\"");
+            CuttingLineKey key;
+            key.frame = k["frame"].get<double>();
+            key.center = vec2("center");
+            key.direction = vec2("direction");
+            if (!(std::hypot(key.direction[0], key.direction[1]) > 1e-9))
+                throw ValueError(w + ": direction has zero length (a cutting line needs two distinct points)");
+            if (key.center[0] < 0 || key.center[0] > W || key.center[1] < 0 || key.center[1] > H)
+                throw ValueError(w + ": centre (" + std::to_string(key.center[0]) + ", " + std::to_string(key.center[1]) +
+                                 ") is outside the " + std::to_string(W) + "x" + std::to_string(H) + " frame");
+            s.keys.push_back(key);
+        }
+        std::stable_sort(s.keys.begin(), s.keys.end(), [](const auto& a, const auto& b) { return a.frame < b.frame; });
+        out.push_back(std::move(s));
+    }
+    return out;
+}
+
+namespace {
+
+double polygonArea(const std::vector<Point2>& v)
+{
+    double a = 0;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        const auto& p = v[i];
+        const auto& q = v[(i + 1) % v.size()];
+        a += p[0] * q[1] - q[0] * p[1];
+    }
+    return 0.5 * a;
+}
+
+/// Keeps the part of `poly` on the side `keepLeft` of the line (c, d); edges created on the
+/// line are tagged `line`.
+ShardPolygon clip(const ShardPolygon& poly, const Point2& c, const Point2& d, int line, bool keepLeft)
+{
+    ShardPolygon out;
+    out.id = poly.id | (keepLeft ? (std::uint64_t(1) << line) : 0);
+    const std::size_t n = poly.vertices.size();
+    auto side = [&](const Point2& p) {
+        const double s = d[0] * (p[1] - c[1]) - d[1] * (p[0] - c[0]);
+        return keepLeft ? s : -s;
+    };
+    for (std::size_t i = 0; i < n; ++i) {
+        const Point2& p = poly.vertices[i];
+        const Point2& q = poly.vertices[(i + 1) % n];
+        const double sp = side(p), sq = side(q);
+        if (sp >= 0) {
+            out.vertices.push_back(p);
+            out.edgeLine.push_back(sq >= 0 ? poly.edgeLine[i] : poly.edgeLine[i]);
+        }
+        if ((sp >= 0) != (sq >= 0)) { // the edge crosses the line
+            const double s = sp / (sp - sq);
+            out.vertices.push_back({p[0] + s * (q[0] - p[0]), p[1] + s * (q[1] - p[1])});
+            // entering the kept side: the part continues along the old edge; leaving: along the line
+            out.edgeLine.push_back(sp >= 0 ? line : poly.edgeLine[i]);
+        }
+    }
+    out.area = out.vertices.size() >= 3 ? std::fabs(polygonArea(out.vertices)) : 0;
+    return out;
+}
+
+} // namespace
+
+std::vector<ShardPolygon> shardsAt(const std::vector<CuttingSurface>& lines, double W, double H, double t)
+{
+    if (lines.size() > 64) throw ValueError("shards: " + std::to_string(lines.size()) + " cutting lines; at most 64");
+    ShardPolygon frame;
+    frame.vertices = {{0, 0}, {0, H}, {W, H}, {W, 0}}; // counter-clockwise with y down as stored
+    frame.edgeLine = {-1, -1, -1, -1};
+    frame.area = W * H;
+    std::vector<ShardPolygon> faces{frame};
+    const double minArea = 1e-9 * W * H;
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+        Point2 c, d;
+        lines[i].at(t, c, d);
+        std::vector<ShardPolygon> next;
+        next.reserve(faces.size() * 2);
+        for (const auto& f : faces)
+            for (bool left : {false, true}) {
+                ShardPolygon part = clip(f, c, d, int(i), left);
+                if (part.area > minArea) next.push_back(std::move(part));
+            }
+        faces = std::move(next);
+    }
+    std::sort(faces.begin(), faces.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
+    return faces;
+}
+
+std::uint64_t shardIdAt(const std::vector<CuttingSurface>& lines, double t, Point2 p)
+{
+    std::uint64_t id = 0;
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+        Point2 c, d;
+        lines[i].at(t, c, d);
+        if (d[0] * (p[1] - c[1]) - d[1] * (p[0] - c[0]) > 0) id |= std::uint64_t(1) << i;
+    }
+    return id;
+}
+
+} // namespace cubist::solids

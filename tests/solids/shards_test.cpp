@@ -1,0 +1,133 @@
+#include <cubist/core/error.h>
+#include <cubist/solids/shards.h>
+
+#include "test_support.h"
+
+#include <cmath>
+#include <fstream>
+#include <gtest/gtest.h>
+#include <random>
+
+using namespace cubist;
+using namespace cubist::solids;
+
+namespace {
+CuttingSurface line(double cx, double cy, double dx, double dy)
+{
+    return CuttingSurface{{CuttingLineKey{0, {cx, cy}, {dx, dy}}}};
+}
+bool inside(const ShardPolygon& p, const Point2& q)
+{
+    int pos = 0, neg = 0;
+    for (std::size_t i = 0; i < p.vertices.size(); ++i) {
+        const auto& a = p.vertices[i];
+        const auto& b = p.vertices[(i + 1) % p.vertices.size()];
+        const double c = (b[0] - a[0]) * (q[1] - a[1]) - (b[1] - a[1]) * (q[0] - a[0]);
+        pos += c > 1e-9;
+        neg += c < -1e-9;
+    }
+    return pos == 0 || neg == 0;
+}
+void expectTiling(const std::vector<CuttingSurface>& lines, double W, double H, double t, const std::string& what)
+{
+    const auto shards = shardsAt(lines, W, H, t);
+    double area = 0;
+    for (const auto& s : shards) {
+        EXPECT_GT(s.area, 0) << what;
+        area += s.area;
+    }
+    EXPECT_NEAR(area, W * H, 1e-9 * W * H) << what;
+    // No gaps, no overlaps, and each point's bit code names the shard that holds it.
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> ux(0, W), uy(0, H);
+    for (int k = 0; k < 400; ++k) {
+        const Point2 p{ux(rng), uy(rng)};
+        int n = 0;
+        std::uint64_t holder = 0;
+        for (const auto& s : shards)
+            if (inside(s, p)) ++n, holder = s.id;
+        ASSERT_GE(n, 1) << what << " gap at " << p[0] << "," << p[1];
+        if (n == 1) EXPECT_EQ(holder, shardIdAt(lines, t, p)) << what;
+        ASSERT_LE(n, 2) << what; // on a shared edge a point may touch two shards, never more
+    }
+}
+} // namespace
+
+TEST(Shards, RandomLineSetsTileTheFrame)
+{
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> ux(0, 320), uy(0, 240), ua(0, M_PI);
+    for (int trial = 0; trial < 20; ++trial) {
+        std::vector<CuttingSurface> lines;
+        for (int i = 0; i < 1 + trial % 12; ++i) {
+            const double a = ua(rng);
+            lines.push_back(line(ux(rng), uy(rng), std::cos(a), std::sin(a)));
+        }
+        expectTiling(lines, 320, 240, 0, "trial " + std::to_string(trial));
+    }
+}
+
+TEST(Shards, DegenerateLinesAreHandled)
+{
+    const std::vector<std::vector<CuttingSurface>> cases = {
+        {line(100, 50, 1, 0), line(100, 90, 1, 0), line(5, 50, -3, 0)},  // parallel, and coincident (opposite sense)
+        {line(0, 0, 1, 1), line(320, 0, -1, 1)},                          // through corners
+        {line(160, 120, 1, 1e-9), line(160, 120, 1, -1e-9)},              // nearly parallel, crossing inside
+        {line(0, 120, 0, 1), line(320, 120, 0, 1)},                       // along the frame's edges
+        {line(160, 0, 1, 0)},                                             // along the top edge
+    };
+    for (std::size_t k = 0; k < cases.size(); ++k) expectTiling(cases[k], 320, 240, 0, "case " + std::to_string(k));
+    // Two lines crossing in the middle make four shards with the four bit codes.
+    const auto four = shardsAt({line(160, 120, 1, 0), line(160, 120, 0, 1)}, 320, 240, 0);
+    ASSERT_EQ(four.size(), 4u);
+    for (std::uint64_t id = 0; id < 4; ++id) EXPECT_EQ(four[id].id, id);
+    for (const auto& s : four) EXPECT_NEAR(s.area, 160 * 120, 1e-6);
+}
+
+TEST(Shards, KeyframedLinesInterpolateAndIdsAreStable)
+{
+    // A vertical line sweeping right between frames 10 and 30, held outside.
+    CuttingSurface sweep{{CuttingLineKey{10, {100, 120}, {0, 1}}, CuttingLineKey{30, {200, 120}, {0, 1}}}};
+    Point2 c, d;
+    sweep.at(0, c, d);
+    EXPECT_DOUBLE_EQ(c[0], 100);
+    sweep.at(20, c, d);
+    EXPECT_DOUBLE_EQ(c[0], 150);
+    sweep.at(99, c, d);
+    EXPECT_DOUBLE_EQ(c[0], 200);
+    const std::vector<CuttingSurface> lines{sweep, line(0, 60, 1, 0)};
+    const Point2 far{20, 200}; // never crossed by the sweep
+    const auto id0 = shardIdAt(lines, 0, far);
+    for (double t = 0; t <= 40; t += 0.5) {
+        EXPECT_EQ(shardIdAt(lines, t, far), id0) << t;
+        expectTiling(lines, 320, 240, t, "t " + std::to_string(t));
+    }
+    // A point the line sweeps over changes shard, and the shard of its id exists then.
+    EXPECT_NE(shardIdAt(lines, 10, {150, 200}), shardIdAt(lines, 30, {150, 200}));
+}
+
+TEST(Shards, CuttingLineFilesAndTheirErrors)
+{
+    test::TempDir d;
+    { std::ofstream(d / "ok.json") << R"({"lines": [{"keys": [{"frame": 5, "center": [10, 20], "direction": [1, 2]},
+                                                          {"frame": 0, "center": [30, 20], "direction": [1, 0]}]}]})"; }
+    const auto lines = readCuttingLines(d / "ok.json", 64, 48);
+    ASSERT_EQ(lines.size(), 1u);
+    EXPECT_EQ(lines[0].keys.front().frame, 0); // sorted
+    auto bad = [&](const std::string& text, const std::string& part) {
+        { std::ofstream(d / "bad.json") << text; }
+        try {
+            readCuttingLines(d / "bad.json", 64, 48);
+            ADD_FAILURE() << text;
+        } catch (const Error& e) {
+            EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos) << e.what();
+        }
+    };
+    bad("", "not valid JSON");
+    bad(R"({"lines": []})", "at least one line");
+    bad(R"({"lines": [{"keys": []}]})", "line 0: needs at least one key");
+    bad(R"({"lines": [{"keys": [{"frame": 0, "center": [1, 1], "direction": [0, 0]}]}]})", "zero length");
+    bad(R"({"lines": [{"keys": [{"frame": 0, "center": [100, 1], "direction": [1, 0]}]}]})", "outside the 64x48 frame");
+    EXPECT_THROW(readCuttingLines(d / "missing.json", 64, 48), IoError);
+}
