@@ -205,3 +205,20 @@ TEST(Worms, ConstantAndKeyframedPositions)
     EXPECT_THROW(keyframedCurve({{0, 1, std::nan("")}}, 0, 5), ValueError);
     EXPECT_THROW(constantCurve(1, 1, 5, 4), ValueError);
 }
+
+TEST(Grower, WormsGrowAlongTheShardFlow)
+{
+    // The paper's source of worms: one cutting line sweeping down 0.5 px a frame drags them.
+    solids::CuttingSurface down{{solids::CuttingLineKey{0, {80, 20}, {1, 0}}, solids::CuttingLineKey{40, {80, 40}, {1, 0}}}};
+    auto f = shardFlowField({down}, 160, 120, 40);
+    GrowOptions o;
+    o.separation = 10;
+    const auto curves = growCurves(*f, o);
+    ASSERT_FALSE(curves.empty());
+    for (const auto& c : curves)
+        for (std::size_t i = 1; i < c.xy.size(); ++i) {
+            ASSERT_NEAR(c.xy[i][1] - c.xy[i - 1][1], 0.5, 1e-9);
+            ASSERT_NEAR(c.xy[i][0], c.xy[0][0], 1e-9);
+        }
+    EXPECT_THROW(shardFlowField({}, 16, 16, 4), ValueError);
+}

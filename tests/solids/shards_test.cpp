@@ -131,3 +131,32 @@ TEST(Shards, CuttingLineFilesAndTheirErrors)
     bad(R"({"lines": [{"keys": [{"frame": 0, "center": [100, 1], "direction": [1, 0]}]}]})", "outside the 64x48 frame");
     EXPECT_THROW(readCuttingLines(d / "missing.json", 64, 48), IoError);
 }
+
+TEST(Shards, FlowFollowsTranslatingAndTurningLines)
+{
+    // A horizontal line moving down 1 px a frame: everywhere it bounds, the flow is (0, 1).
+    CuttingSurface down{{CuttingLineKey{0, {160, 100}, {1, 0}}, CuttingLineKey{50, {160, 150}, {1, 0}}}};
+    const std::vector<CuttingSurface> one{down};
+    const auto sh = shardsAt(one, 320, 240, 10);
+    for (const Point2 p : {Point2{20, 30}, Point2{300, 200}, Point2{160, 111}}) {
+        const auto f = shardFlow(one, sh, 10, p);
+        EXPECT_NEAR(f[0], 0, 1e-12);
+        EXPECT_NEAR(f[1], 1, 1e-12);
+    }
+    // Add a still vertical line: the flow is a weighted mean of (0, 1) and (0, 0), nearer
+    // the moving line's velocity close to it.
+    const std::vector<CuttingSurface> two{down, line(200, 120, 0, 1)};
+    const auto sh2 = shardsAt(two, 320, 240, 10);
+    const auto nearMoving = shardFlow(two, sh2, 10, {100, 112});
+    const auto nearStill = shardFlow(two, sh2, 10, {198, 40});
+    EXPECT_GT(nearMoving[1], 0.8);
+    EXPECT_LT(nearStill[1], 0.2);
+    EXPECT_GE(nearStill[1], 0.0);
+    // A line turning about its centre moves points on either side in opposite directions.
+    CuttingSurface turn{{CuttingLineKey{0, {160, 120}, {1, 0}}, CuttingLineKey{10, {160, 120}, {1, 0.5}}}};
+    const std::vector<CuttingSurface> t1{turn};
+    const auto sh3 = shardsAt(t1, 320, 240, 2);
+    const auto right = shardFlow(t1, sh3, 2, {260, 119}), left = shardFlow(t1, sh3, 2, {60, 119});
+    EXPECT_GT(right[1], 0);
+    EXPECT_LT(left[1], 0);
+}

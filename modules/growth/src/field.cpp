@@ -47,6 +47,31 @@ private:
     std::array<int, 3> mExt;
 };
 
+class ShardFlow : public VectorField {
+public:
+    ShardFlow(std::vector<solids::CuttingSurface> lines, int W, int H, int D, double eps)
+        : mLines(std::move(lines)), mExt{W, H, D}, mEps(eps)
+    {
+    }
+    Vec3 at(const Vec3& p) override
+    {
+        if (p.z != mT || mShards.empty()) { // integrators ask for a few times per step
+            mT = p.z;
+            mShards = solids::shardsAt(mLines, mExt[0], mExt[1], p.z);
+        }
+        const auto v = solids::shardFlow(mLines, mShards, p.z, {p.x, p.y}, mEps);
+        return {v[0], v[1], 1.0};
+    }
+    std::array<int, 3> extent() const override { return mExt; }
+
+private:
+    std::vector<solids::CuttingSurface> mLines;
+    std::array<int, 3> mExt;
+    double mEps;
+    double mT = -1e300;
+    std::vector<solids::ShardPolygon> mShards;
+};
+
 void checkExtent(int W, int H, int D)
 {
     if (W < 1 || H < 1 || D < 1)
@@ -66,6 +91,14 @@ std::unique_ptr<VectorField> functionField(std::function<Vec3(const Vec3&)> f, i
 {
     checkExtent(W, H, D);
     return std::make_unique<Function>(std::move(f), W, H, D);
+}
+
+std::unique_ptr<VectorField> shardFlowField(std::vector<solids::CuttingSurface> lines, int W, int H, int D, double eps)
+{
+    checkExtent(W, H, D);
+    if (lines.empty()) throw ValueError("shard flow: no cutting lines");
+    if (!(eps > 0)) throw ValueError("shard flow: epsilon must be positive");
+    return std::make_unique<ShardFlow>(std::move(lines), W, H, D, eps);
 }
 
 std::unique_ptr<VectorField> gridField(const volume::Cube& c, const std::string& name)

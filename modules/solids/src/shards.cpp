@@ -161,4 +161,35 @@ std::uint64_t shardIdAt(const std::vector<CuttingSurface>& lines, double t, Poin
     return id;
 }
 
+Point2 shardFlow(const std::vector<CuttingSurface>& lines, const std::vector<ShardPolygon>& shards, double t, Point2 p,
+                 double eps)
+{
+    const std::uint64_t id = shardIdAt(lines, t, p);
+    const auto it = std::lower_bound(shards.begin(), shards.end(), id,
+                                     [](const ShardPolygon& s, std::uint64_t v) { return s.id < v; });
+    if (it == shards.end() || it->id != id) return {0, 0}; // p on a vanishing sliver
+    const ShardPolygon& s = *it;
+    double wsum = 0, fx = 0, fy = 0;
+    for (std::size_t k = 0; k < s.vertices.size(); ++k) {
+        const int li = s.edgeLine[k];
+        if (li < 0) continue; // the frame's edges weigh 0
+        const Point2& a = s.vertices[k];
+        const Point2& b = s.vertices[(k + 1) % s.vertices.size()];
+        const double len = std::hypot(b[0] - a[0], b[1] - a[1]);
+        Point2 c0, d0, c1, d1;
+        lines[li].at(t, c0, d0);
+        lines[li].at(t + 1, c1, d1);
+        const double dist = std::fabs(d0[0] * (p[1] - c0[1]) - d0[1] * (p[0] - c0[0]));
+        const double w = len / (dist + eps);
+        const double omega = d0[0] * d1[1] - d0[1] * d1[0]; // sin of the turn from t to t + 1
+        const double vx = (c1[0] - c0[0]) - omega * (p[1] - c0[1]);
+        const double vy = (c1[1] - c0[1]) + omega * (p[0] - c0[0]);
+        fx += w * vx;
+        fy += w * vy;
+        wsum += w;
+    }
+    if (!(wsum > 0)) return {0, 0};
+    return {fx / wsum, fy / wsum};
+}
+
 } // namespace cubist::solids

@@ -2,6 +2,7 @@
 // Vector fields for growth: an interface, not a type. Optical flow from the analysis module,
 // any vec3 grid of a cube, a constant, or a function (analytic tests) plug in alike.
 #include <cubist/core/vec3.h>
+#include <cubist/solids/shards.h>
 #include <cubist/volume/cube.h>
 
 #include <array>
@@ -27,5 +28,10 @@ std::unique_ptr<VectorField> functionField(std::function<Vec3(const Vec3&)> f, i
 /// A vec3 grid of a cube sampled trilinearly (e.g. the analysis module's "flow"). The cube
 /// must outlive the field. Throws ValueError when the field is missing or not vec3.
 std::unique_ptr<VectorField> gridField(const volume::Cube&, const std::string& name);
+
+/// The shard flow of key-framed cutting lines over a W x H frame and D frames (section 3.2:
+/// the paper grows its worms along it), (dx, dy, 1). Cross-sections are cached per time.
+std::unique_ptr<VectorField> shardFlowField(std::vector<solids::CuttingSurface> lines, int W, int H, int D,
+                                            double eps = 1.0);
 
 } // namespace cubist::growth

@@ -48,4 +48,14 @@ std::vector<ShardPolygon> shardsAt(const std::vector<CuttingSurface>&, double W,
 /// The bit code of a point: which side of each line at time t it lies on.
 std::uint64_t shardIdAt(const std::vector<CuttingSurface>&, double t, Point2 p);
 
+/// The paper's shard flow at p in frame t (section 3.2): over the edges of the shard holding
+/// p that lie on cutting lines (frame edges weigh 0), weight = edge length / (distance from
+/// p to the edge's line + eps), velocity = the line centre's displacement from t to t + 1 plus
+/// the rotation of the line's direction applied about its centre, omega z x (p - centre)
+/// (the paper writes the lever arm as p's vector to the centre; this is the rigid-motion
+/// form); the weighted mean, in voxels per frame. (0, 0) where the shard has no cutting edge.
+/// `shards` are the cross-sections at t (shardsAt), passed in so callers can reuse them.
+Point2 shardFlow(const std::vector<CuttingSurface>&, const std::vector<ShardPolygon>& shards, double t, Point2 p,
+                 double eps = 1.0);
+
 } // namespace cubist::solids
