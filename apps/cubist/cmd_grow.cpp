@@ -9,8 +9,11 @@
 #include <cubist/analysis/sat.h>
 #include <cubist/solids/kdtree.h>
 #include <cubist/solids/solids_file.h>
+#include <cubist/solids/shards.h>
 #include <cubist/volume/io.h>
+#include <cubist/volume/slice.h>
 
+#include <fstream>
 #include <iostream>
 #include <sstream>
 
@@ -24,15 +27,17 @@ void addGrow(CLI::App& app)
         double separation = 8, minSeparation = 3, step = 1, spacing = 4;
         bool orientation = false;
         int depth = 6;
+        std::string lines;
         double slab = -1;
     };
     auto a = std::make_shared<Args>();
     c->add_option("input", a->input, "a .vdb cube (or any input ingest takes) with colour")->required();
     c->add_option("-o,--output", a->output, "solids file (.cbs)")->required();
-    c->add_option("--kind", a->kind, "worms | kdtree (shards come with the rest of issue 4)");
+    c->add_option("--kind", a->kind, "worms | kdtree | shards");
+    c->add_option("--lines", a->lines, "shards: JSON key-framed cutting lines (see README)");
     c->add_option("--depth", a->depth, "kdtree: levels (the paper: 6)");
     c->add_option("--slab", a->slab, "kdtree: slab half-width in frames (default a quarter second)");
-    c->add_option("--field", a->field, "flow (optical flow, computed and cached), a vec3 field of the cube, or constant:dx,dy");
+    c->add_option("--field", a->field, "flow (optical flow, computed and cached), a vec3 field of the cube, shards:LINES.json (the shard flow) or constant:dx,dy");
     c->add_option("--separation", a->separation, "d_sep in voxels");
     c->add_option("--density", a->density, "importance: denser where importance is high");
     c->add_option("--min-separation", a->minSeparation, "d_sep where importance is highest (with --density)");
@@ -43,8 +48,9 @@ void addGrow(CLI::App& app)
     c->add_option("--vtp", a->vtp, "also write the worms as VTK PolyData for ParaView");
     c->add_option("--frames", a->frames, "source frames A:B to load");
     c->callback([a] {
-        if (a->kind != "worms" && a->kind != "kdtree")
-            throw ValueError("--kind " + a->kind + ": expected worms or kdtree (shards come later)");
+        if (a->kind != "worms" && a->kind != "kdtree" && a->kind != "shards")
+            throw ValueError("--kind " + a->kind + ": expected worms, kdtree or shards");
+        if (a->kind == "shards" && a->lines.empty()) throw ValueError("--kind shards needs --lines LINES.json");
         if (a->output.size() < 4 || a->output.substr(a->output.size() - 4) != ".cbs")
             throw ValueError(a->output + ": output must end in .cbs");
         ensureNotAnInput(a->output, {a->input});
@@ -61,6 +67,20 @@ void addGrow(CLI::App& app)
         volume::Cube cube = volume::loadCube(a->input, lo);
         load.finish();
         const std::string cachePath0 = a->frames.empty() ? a->input : "";
+        if (a->kind == "shards") {
+            const auto lines = solids::readCuttingLines(a->lines, cube.info.width, cube.info.height);
+            volume::FieldSampler colour(cube, cube.defaultField(), volume::Interp::Linear);
+            solids::SolidsFile f;
+            f.solids = solids::shardSolids(lines, cube.info.width, cube.info.height, cube.info.depth,
+                                           [&](double x, double y, double t) { return colour.at({x, y, t}); }, a->spacing);
+            std::ifstream in(a->lines);
+            const std::string text((std::istreambuf_iterator<char>(in)), {});
+            f.metadata = "{\"kind\": \"shards\", \"input\": \"" + a->input + "\", \"cutting_lines\": " + text + "}";
+            solids::writeSolids(f, a->output);
+            std::cout << "wrote " << a->output << ": " << f.solids.size() << " shards from " << lines.size()
+                      << " cutting lines\n";
+            return;
+        }
         if (a->kind == "kdtree") {
             // Kd-tree cells balance the importance of quarter-second slabs (section 3.2).
             analysis::AnalysisRequest imp;
@@ -104,7 +124,10 @@ void addGrow(CLI::App& app)
             o.minSeparation = a->minSeparation;
         }
         std::unique_ptr<growth::VectorField> field;
-        if (a->field.rfind("constant:", 0) == 0) {
+        if (a->field.rfind("shards:", 0) == 0) { // the paper's own source of worms
+            field = growth::shardFlowField(solids::readCuttingLines(a->field.substr(7), cube.info.width, cube.info.height),
+                                           cube.info.width, cube.info.height, cube.info.depth);
+        } else if (a->field.rfind("constant:", 0) == 0) {
             const auto parts = split(a->field.substr(9), ',');
             if (parts.size() != 2) throw ValueError("--field " + a->field + ": expected constant:dx,dy");
             const Vec3 v = parseVec3(parts[0] + "," + parts[1] + ",1", "--field");

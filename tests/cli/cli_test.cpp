@@ -148,6 +148,17 @@ TEST(Cli, GrowWormsToSolidsAndVtp)
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.out.find("30 kd-tree cells"), std::string::npos) << r.out;
     EXPECT_NE(runCubist({"info", d / "k.cbs"}).out.find("kd-cell"), std::string::npos);
+    { std::ofstream(d / "lines.json") << R"({"lines": [{"keys": [{"frame": 0, "center": [10, 24], "direction": [0, 1]},
+        {"frame": 15, "center": [54, 24], "direction": [1, 1]}]}, {"keys": [{"frame": 0, "center": [32, 20], "direction": [1, 0]}]}]})"; }
+    r = runCubist({"grow", d / "sq.vdb", "--kind", "shards", "--lines", d / "lines.json", "-o", d / "s.cbs"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("shards from 2 cutting lines"), std::string::npos) << r.out;
+    EXPECT_NE(runCubist({"info", d / "s.cbs"}).out.find("kind        shard"), std::string::npos);
+    r = runCubist({"grow", d / "sq.vdb", "--field", "shards:" + d / "lines.json", "-o", d / "ws.cbs", "--separation", "6"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    { std::ofstream(d / "nolines.json") << R"({"lines": []})"; }
+    expectCleanFailure(runCubist({"grow", d / "sq.vdb", "--kind", "shards", "--lines", d / "nolines.json", "-o", d / "bad/s.cbs"}),
+                       "at least one line", d / "bad");
     { std::ofstream(d / "bad.cbs") << "nonsense"; }
     expectCleanFailure(runCubist({"info", d / "bad.cbs"}), "not a cubist solids file", d / "bad");
 }

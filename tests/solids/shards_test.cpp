@@ -160,3 +160,27 @@ TEST(Shards, FlowFollowsTranslatingAndTurningLines)
     EXPECT_GT(right[1], 0);
     EXPECT_LT(left[1], 0);
 }
+
+TEST(Shards, SolidsRecordEveryShardOverItsInterval)
+{
+    // A line sweeping across the frame between frames 0 and 20 and a fixed one: the sweep
+    // makes shards appear and vanish.
+    CuttingSurface sweep{{CuttingLineKey{0, {10, 120}, {0, 1}}, CuttingLineKey{20, {310, 120}, {0, 1}}}};
+    const std::vector<CuttingSurface> lines{sweep, line(160, 120, 1, 0)};
+    const auto solids = shardSolids(lines, 320, 240, 25, [](double x, double, double) {
+        return std::array<float, 3>{float(x / 320), 0, 0};
+    });
+    ASSERT_EQ(solids.size(), 4u);
+    for (const auto& s : solids) {
+        EXPECT_EQ(s.kind, SolidKind::Shard);
+        EXPECT_GE(s.t1, s.t0);
+        for (int t = int(s.t0); t <= int(s.t1); ++t) {
+            // the centroid of a present shard lies in it: its id is the shard's
+            if (s.track("present").at(t) > 0.99)
+                EXPECT_EQ(shardIdAt(lines, t, {s.track("cx").at(t), s.track("cy").at(t)}), s.id) << s.id << " t " << t;
+        }
+    }
+    double total = 0;
+    for (const auto& s : solids) total += s.track("present").at(12) > 0.5 ? s.track("area").at(12) : 0;
+    EXPECT_NEAR(total, 320.0 * 240, 320.0 * 240 * 0.02);
+}

@@ -161,6 +161,69 @@ std::uint64_t shardIdAt(const std::vector<CuttingSurface>& lines, double t, Poin
     return id;
 }
 
+std::vector<Solid> shardSolids(const std::vector<CuttingSurface>& lines, int W, int H, int D,
+                               const std::function<std::array<float, 3>(double, double, double)>& colour, double spacing)
+{
+    if (W < 1 || H < 1 || D < 1) throw ValueError("shard solids: the cube is empty");
+    struct Samples {
+        int first = -1, last = -1;
+        std::vector<double> present, cx, cy, area, r, g, b;
+    };
+    std::map<std::uint64_t, Samples> byId;
+    for (int t = 0; t < D; ++t) {
+        for (const auto& s : shardsAt(lines, W, H, t)) {
+            Samples& m = byId[s.id];
+            if (m.first < 0) m.first = t;
+            // frames the shard missed since it was last seen hold its last values, absent
+            for (int u = m.last + 1; m.last >= 0 && u < t; ++u) {
+                m.present.push_back(0);
+                for (auto* v : {&m.cx, &m.cy, &m.area, &m.r, &m.g, &m.b})
+                    if (!v->empty()) v->push_back(v->back());
+            }
+            m.last = t;
+            double ax = 0, ay = 0, a2 = 0; // polygon centroid
+            for (std::size_t k = 0; k < s.vertices.size(); ++k) {
+                const auto& p = s.vertices[k];
+                const auto& q = s.vertices[(k + 1) % s.vertices.size()];
+                const double c = p[0] * q[1] - q[0] * p[1];
+                a2 += c;
+                ax += (p[0] + q[0]) * c;
+                ay += (p[1] + q[1]) * c;
+            }
+            const double cx = ax / (3 * a2), cy = ay / (3 * a2);
+            m.present.push_back(1);
+            m.cx.push_back(cx);
+            m.cy.push_back(cy);
+            m.area.push_back(s.area);
+            if (colour) {
+                const auto c = colour(cx, cy, t);
+                m.r.push_back(c[0]);
+                m.g.push_back(c[1]);
+                m.b.push_back(c[2]);
+            }
+        }
+    }
+    std::vector<Solid> out;
+    for (const auto& [id, m] : byId) {
+        Solid s;
+        s.kind = SolidKind::Shard;
+        s.id = id;
+        s.t0 = m.first;
+        s.t1 = m.last;
+        s.tracks.emplace_back("present", fitFrames(m.first, m.present, spacing));
+        s.tracks.emplace_back("cx", fitFrames(m.first, m.cx, spacing));
+        s.tracks.emplace_back("cy", fitFrames(m.first, m.cy, spacing));
+        s.tracks.emplace_back("area", fitFrames(m.first, m.area, spacing));
+        if (colour) {
+            s.tracks.emplace_back("r", fitFrames(m.first, m.r, spacing));
+            s.tracks.emplace_back("g", fitFrames(m.first, m.g, spacing));
+            s.tracks.emplace_back("b", fitFrames(m.first, m.b, spacing));
+        }
+        out.push_back(std::move(s));
+    }
+    return out;
+}
+
 Point2 shardFlow(const std::vector<CuttingSurface>& lines, const std::vector<ShardPolygon>& shards, double t, Point2 p,
                  double eps)
 {

@@ -4,7 +4,11 @@
 // frames and held outside them, with the video's boundary as four more cutting surfaces. At
 // any t the shards' cross-sections are the convex faces of the lines' arrangement inside the
 // frame, each named by a bit code of which side of every line it lies on.
+#include <cubist/solids/solid.h>
+
 #include <array>
+#include <functional>
+#include <map>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -55,6 +59,15 @@ std::uint64_t shardIdAt(const std::vector<CuttingSurface>&, double t, Point2 p);
 /// (the paper writes the lever arm as p's vector to the centre; this is the rigid-motion
 /// form); the weighted mean, in voxels per frame. (0, 0) where the shard has no cutting edge.
 /// `shards` are the cross-sections at t (shardsAt), passed in so callers can reuse them.
+/// Shard solids over frames 0..D-1: one Shard solid per bit-code ID that appears, its interval
+/// from the first to the last frame it is present (a shard may vanish and reappear: track
+/// "present" is 1 or 0 per frame), with tracks "cx", "cy" (centroid), "area", and, when a
+/// colour sampler is given, "r", "g", "b" at the centroid. The cross-sections themselves are
+/// recomputed from the cutting surfaces at any t (shardsAt).
+std::vector<Solid> shardSolids(const std::vector<CuttingSurface>&, int W, int H, int D,
+                               const std::function<std::array<float, 3>(double x, double y, double t)>& colour = {},
+                               double spacing = 4);
+
 Point2 shardFlow(const std::vector<CuttingSurface>&, const std::vector<ShardPolygon>& shards, double t, Point2 p,
                  double eps = 1.0);
 
