@@ -45,7 +45,7 @@ void addGrow(CLI::App& app)
     c->add_option("--integrator", a->integrator, "euler, rk2 or rk4");
     c->add_option("--spacing", a->spacing, "B-spline control point spacing in frames");
     c->add_flag("--orientation", a->orientation, "also record stroke orientation (computed and cached)");
-    c->add_option("--vtp", a->vtp, "also write the worms as VTK PolyData for ParaView");
+    c->add_option("--vtp", a->vtp, "also write VTK PolyData for ParaView: worm polylines, kd-tree cut or cutting-line swept surfaces");
     c->add_option("--frames", a->frames, "source frames A:B to load");
     c->callback([a] {
         if (a->kind != "worms" && a->kind != "kdtree" && a->kind != "shards")
@@ -77,6 +77,8 @@ void addGrow(CLI::App& app)
             const std::string text((std::istreambuf_iterator<char>(in)), {});
             f.metadata = "{\"kind\": \"shards\", \"input\": \"" + a->input + "\", \"cutting_lines\": " + text + "}";
             solids::writeSolids(f, a->output);
+            if (!a->vtp.empty())
+                output::writeCuttingSurfacesVtp(lines, cube.info.width, cube.info.height, cube.info.depth, a->vtp);
             std::cout << "wrote " << a->output << ": " << f.solids.size() << " shards from " << lines.size()
                       << " cutting lines\n";
             return;
@@ -103,6 +105,7 @@ void addGrow(CLI::App& app)
                  << ", \"slab\": " << ko.slabHalfWidth << ", \"spacing\": " << ko.spacing << "}";
             f.metadata = meta.str();
             solids::writeSolids(f, a->output);
+            if (!a->vtp.empty()) output::writeSolidsVtp(f.solids, a->vtp);
             std::cout << "wrote " << a->output << ": " << f.solids.size() << " kd-tree cells, depths 1.." << ko.depth << "\n";
             return;
         }

@@ -46,3 +46,34 @@ TEST(SolidsVtp, WormsAreReadBackAsPolylines)
     ASSERT_NE(pd->GetPointData()->GetArray("r"), nullptr);
     EXPECT_NEAR(pd->GetPointData()->GetArray("r")->GetComponent(20, 0), 0.5, 1e-9);
 }
+
+TEST(SolidsVtp, SweptSurfacesOfKdCutsAndCuttingLines)
+{
+    test::TempDir d;
+    // Cell 2 sits at depth 1, where cuts are horizontal (y), here at y = 12 in a 20 x 30 cell.
+    solids::Solid cell;
+    cell.kind = solids::SolidKind::KdCell;
+    cell.id = 2;
+    cell.t0 = 0;
+    cell.t1 = 9;
+    auto constant = [](double v) { return solids::fitFrames(0, std::vector<double>(10, v)); };
+    cell.tracks = {{"x0", constant(0)}, {"y0", constant(0)}, {"x1", constant(20)}, {"y1", constant(30)}, {"cut", constant(12)}};
+    output::writeSolidsVtp({cell}, d / "k.vtp");
+    vtkNew<vtkXMLPolyDataReader> rd;
+    rd->SetFileName((d / "k.vtp").c_str());
+    rd->Update();
+    EXPECT_EQ(rd->GetOutput()->GetNumberOfPolys(), 9); // a quad between each pair of frames
+    double p[3];
+    rd->GetOutput()->GetPoint(1, p);
+    EXPECT_NEAR(p[0], 20, 1e-9); // depth 1 cuts horizontally: the segment spans x0..x1 at y = cut
+    EXPECT_NEAR(p[1], 12, 1e-9);
+
+    solids::CuttingSurface diag{{solids::CuttingLineKey{0, {10, 10}, {1, 1}}}};
+    output::writeCuttingSurfacesVtp({diag}, 40, 30, 5, d / "s.vtp");
+    rd->SetFileName((d / "s.vtp").c_str());
+    rd->Update();
+    EXPECT_EQ(rd->GetOutput()->GetNumberOfPolys(), 4);
+    rd->GetOutput()->GetPoint(1, p); // clipped where y reaches 30
+    EXPECT_NEAR(p[0], 30, 1e-9);
+    EXPECT_NEAR(p[1], 30, 1e-9);
+}

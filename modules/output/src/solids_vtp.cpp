@@ -45,11 +45,105 @@ void writeSolidsVtp(const std::vector<solids::Solid>& list, const std::string& p
         }
         ids->InsertNextValue(vtkIdType(s.id));
     }
+    // Kd-tree cuts as swept surfaces: the cut segment across its cell at every frame.
+    vtkNew<vtkCellArray> quads;
+    for (const auto& s : list) {
+        if (s.kind != solids::SolidKind::KdCell || !s.hasTrack("cut")) continue;
+        const int axis = int(std::log2(double(s.id))) % 2;
+        const auto &x0 = s.track("x0"), &y0 = s.track("y0"), &x1 = s.track("x1"), &y1 = s.track("y1");
+        const auto& cut = s.track("cut");
+        vtkIdType prev[2] = {-1, -1};
+        for (int t = int(s.t0); t <= int(s.t1); ++t) {
+            const double c = cut.at(t);
+            vtkIdType p[2];
+            if (axis == 0) {
+                p[0] = points->InsertNextPoint(c, y0.at(t), t);
+                p[1] = points->InsertNextPoint(c, y1.at(t), t);
+            } else {
+                p[0] = points->InsertNextPoint(x0.at(t), c, t);
+                p[1] = points->InsertNextPoint(x1.at(t), c, t);
+            }
+            for (auto& a : attrs) a->InsertNextValue(0.0), a->InsertNextValue(0.0);
+            if (prev[0] >= 0) {
+                const vtkIdType q[4] = {prev[0], prev[1], p[1], p[0]};
+                quads->InsertNextCell(4, q);
+                ids->InsertNextValue(vtkIdType(s.id));
+            }
+            prev[0] = p[0];
+            prev[1] = p[1];
+        }
+    }
     vtkNew<vtkPolyData> pd;
     pd->SetPoints(points);
     pd->SetLines(lines);
+    pd->SetPolys(quads);
     pd->GetCellData()->AddArray(ids);
     for (auto& a : attrs) pd->GetPointData()->AddArray(a);
+    AtomicFile out(path);
+    vtkNew<vtkXMLPolyDataWriter> w;
+    w->SetFileName(out.tempPath().c_str());
+    w->SetInputData(pd);
+    w->SetDataModeToAppended();
+    w->EncodeAppendedDataOff();
+    w->SetCompressorTypeToZLib();
+    if (w->Write() != 1) throw IoError(path + ": cannot write .vtp");
+    out.commit();
+}
+
+namespace {
+/// The part of the line through c along unit d inside [0, W] x [0, H] (Liang-Barsky); false
+/// when the line misses the frame.
+bool clipLine(const solids::Point2& c, const solids::Point2& d, double W, double H, solids::Point2& a, solids::Point2& b)
+{
+    double lo = -1e300, hi = 1e300;
+    const double p0[2] = {c[0], c[1]}, dd[2] = {d[0], d[1]}, mx[2] = {W, H};
+    for (int k = 0; k < 2; ++k) {
+        if (std::fabs(dd[k]) < 1e-15) {
+            if (p0[k] < 0 || p0[k] > mx[k]) return false;
+            continue;
+        }
+        double s0 = (0 - p0[k]) / dd[k], s1 = (mx[k] - p0[k]) / dd[k];
+        if (s0 > s1) std::swap(s0, s1);
+        lo = std::max(lo, s0);
+        hi = std::min(hi, s1);
+    }
+    if (lo > hi) return false;
+    a = {c[0] + lo * d[0], c[1] + lo * d[1]};
+    b = {c[0] + hi * d[0], c[1] + hi * d[1]};
+    return true;
+}
+} // namespace
+
+void writeCuttingSurfacesVtp(const std::vector<solids::CuttingSurface>& lines, int W, int H, int D, const std::string& path)
+{
+    vtkNew<vtkPoints> points;
+    points->SetDataTypeToDouble();
+    vtkNew<vtkCellArray> quads;
+    vtkNew<vtkIdTypeArray> ids;
+    ids->SetName("line");
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+        vtkIdType prev[2] = {-1, -1};
+        for (int t = 0; t < D; ++t) {
+            solids::Point2 c, d, a, b;
+            lines[i].at(t, c, d);
+            if (!clipLine(c, d, W, H, a, b)) {
+                prev[0] = prev[1] = -1;
+                continue;
+            }
+            const vtkIdType p[2] = {points->InsertNextPoint(a[0], a[1], t), points->InsertNextPoint(b[0], b[1], t)};
+            if (prev[0] >= 0) {
+                const vtkIdType q[4] = {prev[0], prev[1], p[1], p[0]};
+                quads->InsertNextCell(4, q);
+                ids->InsertNextValue(vtkIdType(i));
+            }
+            prev[0] = p[0];
+            prev[1] = p[1];
+        }
+    }
+    vtkNew<vtkPolyData> pd;
+    pd->SetPoints(points);
+    pd->SetPolys(quads);
+    pd->GetCellData()->AddArray(ids);
     AtomicFile out(path);
     vtkNew<vtkXMLPolyDataWriter> w;
     w->SetFileName(out.tempPath().c_str());

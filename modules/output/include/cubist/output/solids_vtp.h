@@ -2,6 +2,7 @@
 // Rendering solids as VTK PolyData (.vtp) for ParaView: each worm as a polyline through
 // (x(t), y(t), t) sampled every frame of its interval, in the cube's index space, with its
 // other tracks as point data and its id as cell data.
+#include <cubist/solids/shards.h>
 #include <cubist/solids/solid.h>
 
 #include <string>
@@ -9,8 +10,13 @@
 
 namespace cubist::output {
 
-/// Writes atomically; throws IoError naming the path. Solids other than worms are skipped
-/// (shard and kd-tree surfaces come with issue 4's remaining kinds).
+/// Writes atomically; throws IoError naming the path. Worms become polylines; kd-tree cells
+/// with a "cut" track become the swept surface of their cut (a ribbon of quads through the
+/// segment across the cell at every frame); shards are drawn by writeCuttingSurfacesVtp.
 void writeSolidsVtp(const std::vector<solids::Solid>&, const std::string& path);
+
+/// The swept surfaces of key-framed cutting lines over frames 0..D-1 of a W x H frame: each
+/// line clipped to the frame at every frame, joined into a ribbon of quads, cell data "line".
+void writeCuttingSurfacesVtp(const std::vector<solids::CuttingSurface>&, int W, int H, int D, const std::string& path);
 
 } // namespace cubist::output
