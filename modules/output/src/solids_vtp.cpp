@@ -14,6 +14,21 @@
 #include <vtkXMLPolyDataWriter.h>
 
 namespace cubist::output {
+namespace {
+/// VTK XML PolyData (zlib, appended raw), written atomically.
+void writePolyData(vtkPolyData* pd, const std::string& path)
+{
+    AtomicFile out(path);
+    vtkNew<vtkXMLPolyDataWriter> w;
+    w->SetFileName(out.tempPath().c_str());
+    w->SetInputData(pd);
+    w->SetDataModeToAppended();
+    w->EncodeAppendedDataOff();
+    w->SetCompressorTypeToZLib();
+    if (w->Write() != 1) throw IoError(path + ": cannot write .vtp");
+    out.commit();
+}
+} // namespace
 
 void writeSolidsVtp(const std::vector<solids::Solid>& list, const std::string& path)
 {
@@ -79,15 +94,7 @@ void writeSolidsVtp(const std::vector<solids::Solid>& list, const std::string& p
     pd->SetPolys(quads);
     pd->GetCellData()->AddArray(ids);
     for (auto& a : attrs) pd->GetPointData()->AddArray(a);
-    AtomicFile out(path);
-    vtkNew<vtkXMLPolyDataWriter> w;
-    w->SetFileName(out.tempPath().c_str());
-    w->SetInputData(pd);
-    w->SetDataModeToAppended();
-    w->EncodeAppendedDataOff();
-    w->SetCompressorTypeToZLib();
-    if (w->Write() != 1) throw IoError(path + ": cannot write .vtp");
-    out.commit();
+    writePolyData(pd, path);
 }
 
 namespace {
@@ -144,15 +151,7 @@ void writeCuttingSurfacesVtp(const std::vector<solids::CuttingSurface>& lines, i
     pd->SetPoints(points);
     pd->SetPolys(quads);
     pd->GetCellData()->AddArray(ids);
-    AtomicFile out(path);
-    vtkNew<vtkXMLPolyDataWriter> w;
-    w->SetFileName(out.tempPath().c_str());
-    w->SetInputData(pd);
-    w->SetDataModeToAppended();
-    w->EncodeAppendedDataOff();
-    w->SetCompressorTypeToZLib();
-    if (w->Write() != 1) throw IoError(path + ": cannot write .vtp");
-    out.commit();
+    writePolyData(pd, path);
 }
 
 } // namespace cubist::output
