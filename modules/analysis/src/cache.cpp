@@ -74,18 +74,38 @@ void compute(volume::Cube& cube, const std::string& group, const AnalysisRequest
 std::string cacheKey(const volume::Cube&, const std::string&, const std::string&, const AnalysisRequest&);
 
 namespace {
-/// Whether the cache holds this group under the current key (cheap: header only).
+/// What a cache file says of itself, from its header only. Throws cubist::Error when it
+/// cannot be read; key and params are empty when the metadata is missing.
+struct Stored {
+    std::string key, params;
+    std::vector<std::string> grids;
+};
+Stored readStored(const std::string& file, const std::string& group)
+{
+    const volume::Cube head = volume::readVdbHeader(file);
+    const auto g = volume::findGrid(head, gridsOf(group).front());
+    Stored s;
+    s.grids = head.fieldNames();
+    if (auto k = g->getMetadata<openvdb::StringMetadata>("cache_key")) s.key = k->value();
+    if (auto p = g->getMetadata<openvdb::StringMetadata>("cache_params")) s.params = p->value();
+    return s;
+}
+
+std::string cacheFile(const std::string& inputPath, const std::string& group)
+{
+    return cacheDir(inputPath) + "/" + group + ".vdb";
+}
+
+/// Whether the cache holds this group under the current key.
 bool cacheMatches(const volume::Cube& cube, const std::string& inputPath, const std::string& group,
                   const AnalysisRequest& r)
 {
     if (inputPath.empty()) return false;
-    const std::string file = cacheDir(inputPath) + "/" + group + ".vdb";
+    const std::string file = cacheFile(inputPath, group);
     std::error_code ec;
     if (!fs::exists(file, ec)) return false;
     try {
-        const auto g = volume::findGrid(volume::readVdbHeader(file), gridsOf(group).front());
-        const auto k = g->getMetadata<openvdb::StringMetadata>("cache_key");
-        return k && k->value() == cacheKey(cube, inputPath, group, r);
+        return readStored(file, group).key == cacheKey(cube, inputPath, group, r);
     } catch (const Error&) {
         return false;
     }
@@ -165,13 +185,10 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
     for (const auto& group : groups) {
         const auto grids = gridsOf(group);
         const std::string key = inputPath.empty() ? "" : cacheKey(cube, inputPath, group, r);
-        const std::string file = inputPath.empty() ? "" : cacheDir(inputPath) + "/" + group + ".vdb";
+        const std::string file = inputPath.empty() ? "" : cacheFile(inputPath, group);
         if (!file.empty() && fs::exists(file)) {
             try {
-                const volume::Cube head = volume::readVdbHeader(file);
-                const auto g = volume::findGrid(head, grids.front());
-                const auto k = g->getMetadata<openvdb::StringMetadata>("cache_key");
-                if (!k || k->value() != key) {
+                if (readStored(file, group).key != key) {
                     report.notes.push_back(file + ": written with other parameters or input; recomputing");
                 } else {
                     volume::LoadOptions lo;
@@ -220,17 +237,16 @@ std::vector<CachedGroup> listCache(const std::string& inputPath)
     std::error_code ec;
     if (!fs::is_directory(dir, ec)) return out;
     for (const char* group : {"importance", "orientation", "flow"}) {
-        const std::string file = dir + "/" + group + ".vdb";
+        const std::string file = cacheFile(inputPath, group);
         if (!fs::exists(file, ec)) continue;
         CachedGroup g;
         g.group = group;
         g.file = file;
         try {
-            const volume::Cube head = volume::readVdbHeader(file);
-            g.grids = head.fieldNames();
-            const auto grid = volume::findGrid(head, gridsOf(group).front());
-            if (auto k = grid->getMetadata<openvdb::StringMetadata>("cache_key")) g.key = k->value();
-            if (auto p = grid->getMetadata<openvdb::StringMetadata>("cache_params")) g.params = p->value();
+            Stored s = readStored(file, group);
+            g.key = std::move(s.key);
+            g.params = std::move(s.params);
+            g.grids = std::move(s.grids);
         } catch (const Error& e) {
             g.params = std::string("unreadable: ") + e.what();
         }
