@@ -54,6 +54,33 @@ CubeInfo infoFor(const openvdb::MetaMap& fileMeta, const openvdb::GridPtrVec& gr
     return info;
 }
 
+/// The grids to load: the named ones (each must exist and be float or vec3), or every float
+/// and vec3 grid when none is named. Throws ValueError naming the file.
+openvdb::GridPtrVec chooseGrids(const openvdb::GridPtrVec& metas, const std::vector<std::string>& fields,
+                                const std::string& path)
+{
+    openvdb::GridPtrVec chosen;
+    if (fields.empty()) {
+        for (auto& g : metas)
+            if (supported(*g)) chosen.push_back(g);
+        if (chosen.empty()) throw ValueError(path + ": holds no float or vec3 grid (expected at least one)");
+        return chosen;
+    }
+    for (const auto& name : fields) {
+        openvdb::GridBase::Ptr found;
+        std::string names;
+        for (auto& g : metas) {
+            names += (names.empty() ? "" : ", ") + g->getName();
+            if (g->getName() == name) found = g;
+        }
+        if (!found) throw ValueError(path + ": no grid named '" + name + "' (grids: " + names + ")");
+        if (!supported(*found))
+            throw ValueError(path + ": grid '" + name + "' has type " + found->valueType() + ", expected float or vec3s");
+        chosen.push_back(found);
+    }
+    return chosen;
+}
+
 } // namespace
 
 namespace detail {
@@ -67,29 +94,7 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
         openvdb::io::File file(path);
         file.open(false); // no delayed loading: a damaged file fails here, not later
         auto fileMeta = file.getMetadata();
-        auto metas = file.readAllGridMetadata();
-        openvdb::GridPtrVec chosen;
-        if (opts.fields.empty()) {
-            for (auto& g : *metas)
-                if (supported(*g)) chosen.push_back(g);
-            if (chosen.empty())
-                throw ValueError(path + ": holds no float or vec3 grid (expected at least one)");
-        } else {
-            for (const auto& name : opts.fields) {
-                openvdb::GridBase::Ptr found;
-                std::string names;
-                for (auto& g : *metas) {
-                    names += (names.empty() ? "" : ", ") + g->getName();
-                    if (g->getName() == name) found = g;
-                }
-                if (!found)
-                    throw ValueError(path + ": no grid named '" + name + "' (grids: " + names + ")");
-                if (!supported(*found))
-                    throw ValueError(path + ": grid '" + name + "' has type " +
-                                     found->valueType() + ", expected float or vec3s");
-                chosen.push_back(found);
-            }
-        }
+        const openvdb::GridPtrVec chosen = chooseGrids(*file.readAllGridMetadata(), opts.fields, path);
         openvdb::Coord shift;
         cube.info = infoFor(*fileMeta, chosen, path, shift);
         const auto [z0, z1] = selectFrames(opts.frames, cube.info.depth, path);
@@ -144,12 +149,7 @@ Cube readVdbHeader(const std::string& path)
     try {
         openvdb::io::File file(path);
         file.open(false);
-        auto metas = file.readAllGridMetadata();
-        openvdb::GridPtrVec chosen;
-        for (auto& g : *metas)
-            if (supported(*g)) chosen.push_back(g);
-        if (chosen.empty())
-            throw ValueError(path + ": holds no float or vec3 grid (expected at least one)");
+        const openvdb::GridPtrVec chosen = chooseGrids(*file.readAllGridMetadata(), {}, path);
         openvdb::Coord shift;
         cube.info = infoFor(*file.getMetadata(), chosen, path, shift);
         for (auto& g : chosen) setGrid(cube, g);
