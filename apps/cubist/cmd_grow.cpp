@@ -13,9 +13,8 @@
 #include <cubist/volume/io.h>
 #include <cubist/volume/slice.h>
 
-#include <fstream>
 #include <iostream>
-#include <sstream>
+#include <nlohmann/json.hpp>
 
 namespace cubist::app {
 
@@ -73,9 +72,14 @@ void addGrow(CLI::App& app)
             solids::SolidsFile f;
             f.solids = solids::shardSolids(lines, cube.info.width, cube.info.height, cube.info.depth,
                                            [&](double x, double y, double t) { return colour.at({x, y, t}); }, a->spacing);
-            std::ifstream in(a->lines);
-            const std::string text((std::istreambuf_iterator<char>(in)), {});
-            f.metadata = "{\"kind\": \"shards\", \"input\": \"" + a->input + "\", \"cutting_lines\": " + text + "}";
+            nlohmann::json keyed = nlohmann::json::array(); // the lines as read, so the file is self-contained
+            for (const auto& l : lines) {
+                nlohmann::json keys = nlohmann::json::array();
+                for (const auto& k : l.keys)
+                    keys.push_back({{"frame", k.frame}, {"center", k.center}, {"direction", k.direction}});
+                keyed.push_back({{"keys", keys}});
+            }
+            f.metadata = nlohmann::json{{"kind", "shards"}, {"input", a->input}, {"lines", keyed}}.dump();
             solids::writeSolids(f, a->output);
             if (!a->vtp.empty())
                 output::writeCuttingSurfacesVtp(lines, cube.info.width, cube.info.height, cube.info.depth, a->vtp);
@@ -100,10 +104,9 @@ void addGrow(CLI::App& app)
             solids::SolidsFile f;
             f.solids = solids::buildKdTree(sat, &cube, cube.info.fps, ko, kb.fn());
             kb.finish();
-            std::ostringstream meta;
-            meta << "{\"kind\": \"kdtree\", \"input\": \"" << a->input << "\", \"depth\": " << ko.depth
-                 << ", \"slab\": " << ko.slabHalfWidth << ", \"spacing\": " << ko.spacing << "}";
-            f.metadata = meta.str();
+            f.metadata = nlohmann::json{{"kind", "kdtree"}, {"input", a->input}, {"depth", ko.depth},
+                                        {"slab", ko.slabHalfWidth}, {"spacing", ko.spacing}}
+                             .dump();
             solids::writeSolids(f, a->output);
             if (!a->vtp.empty()) output::writeSolidsVtp(f.solids, a->vtp);
             std::cout << "wrote " << a->output << ": " << f.solids.size() << " kd-tree cells, depths 1.." << ko.depth << "\n";
@@ -144,13 +147,13 @@ void addGrow(CLI::App& app)
         bar.finish();
         solids::SolidsFile f;
         f.solids = growth::makeWorms(curves, &cube, a->spacing);
-        std::ostringstream meta;
-        meta << "{\"kind\": \"worms\", \"input\": \"" << a->input << "\", \"field\": \"" << a->field
-             << "\", \"separation\": " << o.separation << ", \"step\": " << o.step << ", \"integrator\": \""
-             << growth::toString(o.integrator) << "\", \"spacing\": " << a->spacing
-             << ", \"density\": \"" << a->density << "\", \"min_separation\": " << (req.importance ? a->minSeparation : 0.0)
-             << ", \"frames\": [" << cube.info.firstFrame << ", " << cube.info.firstFrame + cube.info.depth - 1 << "]}";
-        f.metadata = meta.str();
+        f.metadata = nlohmann::json{{"kind", "worms"}, {"input", a->input}, {"field", a->field},
+                                    {"separation", o.separation}, {"step", o.step},
+                                    {"integrator", growth::toString(o.integrator)}, {"spacing", a->spacing},
+                                    {"density", a->density},
+                                    {"min_separation", req.importance ? a->minSeparation : 0.0},
+                                    {"frames", {cube.info.firstFrame, cube.info.firstFrame + cube.info.depth - 1}}}
+                         .dump();
         solids::writeSolids(f, a->output);
         if (!a->vtp.empty()) output::writeSolidsVtp(f.solids, a->vtp);
         std::cout << "wrote " << a->output << ": " << f.solids.size() << " worms (" << st.born << " born, "
