@@ -262,22 +262,6 @@ Image sliceCube(const Cube& cube, const SliceGeometry& g, const SliceOptions& op
     return img;
 }
 
-std::array<float, 3> sampleAt(const Cube& cube, const std::string& field, Vec3 p, Interp mode)
-{
-    const auto& d = cube.info;
-    std::array<float, 3> out{0, 0, 0};
-    if (!inside(p, d.width, d.height, d.depth)) return out;
-    if (cube.fieldType(field) == FieldType::Vec3) {
-        GridSampler<openvdb::Vec3fGrid> s(*vec3Grid(cube, field), d.width, d.height, d.depth);
-        const auto v = s.sample(p, mode);
-        out = {v[0], v[1], v[2]};
-    } else {
-        GridSampler<openvdb::FloatGrid> s(*floatGrid(cube, field), d.width, d.height, d.depth);
-        out[0] = s.sample(p, mode);
-    }
-    return out;
-}
-
 struct FieldSampler::Impl {
     CubeInfo info;
     Interp mode;
@@ -318,6 +302,11 @@ std::array<float, 3> FieldSampler::at(Vec3 p)
         return {v[0], v[1], v[2]};
     }
     return {mImpl->flt->sample(p, mImpl->mode), 0, 0};
+}
+
+std::array<float, 3> sampleAt(const Cube& cube, const std::string& field, Vec3 p, Interp mode)
+{
+    return FieldSampler(cube, field, mode).at(p);
 }
 
 } // namespace cubist::volume
