@@ -36,6 +36,8 @@ add_subdirectory(modules/volume)
 add_subdirectory(modules/analysis)
 add_subdirectory(modules/solids)
 add_subdirectory(modules/growth)
+add_subdirectory(modules/style)
+add_subdirectory(modules/render)
 add_subdirectory(modules/output)
 add_subdirectory(apps/cubist)
 

@@ -267,11 +267,17 @@ std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const vol
 {
     std::vector<solids::Solid> out;
     out.reserve(curves.size());
-    std::unique_ptr<volume::FieldSampler> col, ori;
+    std::unique_ptr<volume::FieldSampler> col, ori, imp;
+    double impScale = 1;
     if (colour) {
         col = std::make_unique<volume::FieldSampler>(*colour, colour->defaultField(), volume::Interp::Linear);
         if (colour->hasField("orientation"))
             ori = std::make_unique<volume::FieldSampler>(*colour, "orientation", volume::Interp::Nearest);
+        if (colour->hasField("importance")) {
+            imp = std::make_unique<volume::FieldSampler>(*colour, "importance", volume::Interp::Linear);
+            for (const auto& f : colour->fields())
+                if (f.name == "importance" && f.max > 0) impScale = 1 / f.max;
+        }
     }
     for (const Curve& c : curves) {
         const std::size_t n = c.xy.size();
@@ -288,12 +294,13 @@ std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const vol
         s.tracks.emplace_back("x", solids::fitFrames(c.t0, xs, spacing));
         s.tracks.emplace_back("y", solids::fitFrames(c.t0, ys, spacing));
         if (col) {
-            std::vector<double> r(n), g(n), b(n), a(n);
+            std::vector<double> r(n), g(n), b(n), a(n), im(n);
             for (std::size_t i = 0; i < n; ++i) {
                 const auto v = col->at({xs[i], ys[i], double(c.t0 + int(i))});
                 r[i] = v[0];
                 g[i] = v[1];
                 b[i] = v[2];
+                if (imp) im[i] = std::clamp(imp->at({xs[i], ys[i], double(c.t0 + int(i))})[0] * impScale, 0.0, 1.0);
                 if (ori) {
                     double th = ori->at({xs[i], ys[i], double(c.t0 + int(i))})[0];
                     // Orientations are defined modulo pi: unwrap along the curve.
@@ -308,6 +315,7 @@ std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const vol
             s.tracks.emplace_back("g", solids::fitFrames(c.t0, g, spacing));
             s.tracks.emplace_back("b", solids::fitFrames(c.t0, b, spacing));
             if (ori) s.tracks.emplace_back("orientation", solids::fitFrames(c.t0, a, spacing));
+            if (imp) s.tracks.emplace_back("importance", solids::fitFrames(c.t0, im, spacing));
         }
         out.push_back(std::move(s));
     }

@@ -61,7 +61,8 @@ Curve keyframedCurve(std::vector<std::array<double, 3>> keys, int t0, int t1, st
 
 /// Worm solids from curves: tracks "x", "y" fitted with control points every `spacing`
 /// frames, plus "r", "g", "b" sampled from the cube's colour along the curve and, when the
-/// cube has it, "orientation" (unwrapped along the curve so that the track is continuous).
+/// cube has it, "orientation" (unwrapped along the curve so that the track is continuous) and
+/// "importance" (divided by the field's stored maximum, so in [0, 1]).
 std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const volume::Cube* colour,
                                      double spacing = 4.0);
 

@@ -1,0 +1,6 @@
+# Styles: rendering solids evaluated at each output time into drawing primitives (paper
+# section 4), parameters from a JSON style file, brush masks, video frames in a ring buffer.
+cubist_module(style
+  PUBLIC cubist::core cubist::solids
+  PRIVATE cubist::volume TBB::tbb ${OpenCV_LIBS} nlohmann_json::nlohmann_json)
+target_include_directories(cubist_style PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -1,0 +1,142 @@
+#pragma once
+// Style parameters: plain structs with documented defaults, read from and written to one JSON
+// file (the CLI and, later, the viewer edit the same file). Every key is listed in README.md;
+// unknown keys and out-of-range values are errors naming the file, the key and the range.
+#include <cubist/style/drawlist.h>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace cubist::style {
+
+/// Output time T (frames of the output sequence) to sampling time t (frames of the source),
+/// Klein et al. 2002 section 4: piecewise linear through `keys` (T, t) sorted by T, which
+/// gives speed changes (slopes), holds (flat runs) and reversals (falling runs). Before the
+/// first and after the last key, time runs on at speed 1 from the end keys. No keys: t = T.
+struct TimeParams {
+    std::vector<std::array<double, 2>> keys;
+    double at(double T) const;
+};
+
+/// Moves every solid: in time by `timeShift` frames; in space about the frame centre by
+/// scale, then rotation (degrees, clockwise on screen since y runs down), then translation
+/// (pixels). Each solid adds its own random share, uniform in +-jitter, from its id and `seed`.
+struct TransformParams {
+    double timeShift = 0;
+    std::array<double, 2> translate{0, 0};
+    double rotate = 0;
+    double scale = 1;
+    double jitterTime = 0, jitterOffset = 0, jitterRotate = 0, jitterScale = 0;
+    std::uint64_t seed = 1;
+    bool identity() const;
+};
+
+/// Paint strokes (section 4.1) drawn from worm solids.
+struct PaintParams {
+    double length = 14;          ///< stroke length in pixels (at importance 0)
+    double width = 5;            ///< stroke width in pixels
+    double sizeJitter = 0.25;    ///< each stroke's size varies by +- this fraction (from its id)
+    double importanceScale = 0.5;///< strokes where importance is 1 are this fraction of the size
+    double stretch = 0;          ///< anticipation: the stroke extends ahead along its motion by
+                                 ///< stretch * speed (px per frame) pixels
+    double fraction = 1;         ///< share of the solids drawn (chosen by id: stable in time)
+    double fadeFrames = 4;       ///< strokes born or ending inside the video fade over this many frames
+    double opacity = 1;
+    double saturation = 1;       ///< 0 grey, 1 as sampled, > 1 more saturated
+    std::string brushSelect = "random"; ///< random | size | orientation | time
+    std::vector<std::string> atlas;     ///< opacity-mask images; empty: the built-in brushes
+    std::string texture = "edges";      ///< none | edges | stipple | an image file
+    double textureStrength = 0.35;
+    std::string orientation = "track";  ///< track (the solids' orientation) | motion | fixed
+    double angle = 0;                   ///< degrees, for orientation fixed (and where a track is missing)
+    Rgb background{0.8f, 0.78f, 0.72f}; ///< the canvas, linear RGB
+};
+
+/// Voronoi cells (section 4.2): the tangent line of each worm at t.
+struct VoronoiParams {
+    double radius = 0;              ///< cone radius in pixels; 0: unbounded
+    std::string extend = "both";    ///< both | forward | backward | off (a point Voronoi diagram)
+    double extent = 3;              ///< frames of motion the line extends each way
+    double fraction = 1;
+    double saturation = 1;
+    std::string texture = "none";   ///< none | edges | stipple | an image file
+    double textureStrength = 0.3;
+    double textureScale = 1;        ///< texels per pixel
+    Rgb background{0, 0, 0};
+};
+
+/// Shards (section 4.3): cross-sections of key-framed cutting lines, textured from the video.
+struct ShardParams {
+    std::string lines;              ///< cutting-line JSON; empty: from the solids file
+    int ring = 8;                   ///< N: the ring buffer holds frames t - N .. t + N
+    double zoom = 1;                ///< texture zoom about each shard's centroid (> 1 magnifies)
+    double zoomJitter = 0;          ///< per-shard +- fraction
+    double timeOffset = 0;          ///< frames
+    double timeBySize = 0;          ///< plus this many frames times sqrt(shard area / frame area)
+    double timeJitter = 0;          ///< per-shard +- frames
+    std::string texture = "none";
+    double textureStrength = 0.3;
+    std::string videoB;             ///< a second video of the same size; empty: none
+    double fractionB = 0.5;         ///< share of the shards filled from it
+    double outline = 0;             ///< pixels of line along the cutting lines
+    Rgb outlineColour{0, 0, 0};
+    double saturation = 1;
+};
+
+/// Hockney-like photo mosaics (section 4.3): a grid of cutting lines, each tile its own photo.
+struct MosaicParams {
+    int cols = 6, rows = 4;
+    int ring = 8;
+    double rotateJitter = 4;        ///< degrees, per tile
+    double zoomJitter = 0.06;
+    double timeJitter = 4;          ///< frames, per tile
+    double border = 2;              ///< pixels
+    Rgb borderColour{0.9f, 0.9f, 0.88f};
+    double saturation = 1;
+    std::uint64_t seed = 7;
+};
+
+/// Abstract tiles (section 4.4): kd-tree cells at a depth, filled with their mean colour.
+struct TileParams {
+    double depth = 6;               ///< fractional depths blend children over their parents
+    std::vector<std::array<double, 2>> depthKeys; ///< (T, depth): depth over output time
+    double lineWidth = 1;
+    Rgb lineColour{0, 0, 0};
+    double saturation = 1;
+    double depthAt(double T) const;
+};
+
+/// A plain cutting plane through the cube (the foundation's slices) at each t: the plane
+/// through the frame centre at time t with this normal (0, 0, 1: the frame itself).
+struct SliceParams {
+    std::array<double, 3> normal{0, 0, 1};
+    std::string interp = "linear";  ///< nearest | linear | cubic
+    double saturation = 1;
+};
+
+struct StyleParams {
+    std::string style = "paint";    ///< paint | voronoi | shards | mosaic | tiles | slice
+    TimeParams time;
+    TransformParams transform;
+    PaintParams paint;
+    VoronoiParams voronoi;
+    ShardParams shards;
+    MosaicParams mosaic;
+    TileParams tiles;
+    SliceParams slice;
+};
+
+/// The style names, in the order above.
+const std::vector<std::string>& styleNames();
+
+/// Parses a style file's JSON text; `name` is the file errors mention. Keys left out keep
+/// their defaults. Throws ValueError naming the file, the key and the expected values.
+StyleParams parseStyleParams(const std::string& json, const std::string& name);
+/// Reads a style file. Throws IoError for a missing file.
+StyleParams readStyleParams(const std::string& path);
+/// Every parameter, defaults included, as JSON (what --save-params writes).
+std::string toJson(const StyleParams&);
+
+} // namespace cubist::style

@@ -1,0 +1,58 @@
+#pragma once
+// Styles (Klein et al. 2002, section 4, @cite klein2002): created by name from StyleParams,
+// each evaluates the rendering solids at the sampling time t(T) of an output time T and says
+// what the frame contains as a DrawList. Styles know nothing of EXR or OpenGL.
+#include <cubist/solids/shards.h>
+#include <cubist/solids/solid.h>
+#include <cubist/style/drawlist.h>
+#include <cubist/style/params.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cubist::volume {
+class Cube;
+}
+
+namespace cubist::style {
+
+class FrameSource;
+
+/// What a style is drawn from. Only what the chosen style needs must be set (see needsOf).
+struct Scene {
+    int width = 0, height = 0, depth = 0; ///< the source video's frame size and frame count
+    double fps = 24;
+    const std::vector<solids::Solid>* solids = nullptr;
+    std::vector<solids::CuttingSurface> lines; ///< shards: the cutting lines
+    FrameSource* video = nullptr;              ///< shards, mosaic: the frames
+    FrameSource* videoB = nullptr;             ///< shards: the second video (shards.video_b)
+    const volume::Cube* cube = nullptr;        ///< slice: the cube to cut
+};
+
+/// What a style needs computed, so that a pipeline computes, loads and keeps nothing else.
+struct Needs {
+    bool worms = false;        ///< worm solids (grown along the flow)
+    bool kdCells = false;      ///< kd-tree solids
+    bool shardLines = false;   ///< cutting lines
+    bool video = false;        ///< frames through a ring buffer
+    bool cube = false;         ///< the whole cube in memory
+    bool importance = false;   ///< worms with an "importance" track / kd-tree from importance
+    bool orientation = false;  ///< worms with an "orientation" track
+    int ring = 0;              ///< N of the ring buffer
+};
+Needs needsOf(const StyleParams&);
+
+class Style {
+public:
+    virtual ~Style() = default;
+    /// The frame at output time T. Deterministic; parallel inside (TBB) where it pays.
+    virtual DrawList frame(double T) = 0;
+};
+
+/// Throws ValueError naming what is missing: zero solids, solids of the wrong kind or
+/// without a needed track, a kd-tree shallower than the depth asked for, no cutting lines,
+/// no video, a ring larger than the video, unreadable atlas or texture images.
+std::unique_ptr<Style> makeStyle(const StyleParams&, const Scene&);
+
+} // namespace cubist::style

@@ -1,0 +1,371 @@
+#include <cubist/style/params.h>
+
+#include <cubist/core/error.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+namespace cubist::style {
+
+using nlohmann::json;
+
+namespace {
+
+std::string fmt(double v)
+{
+    std::ostringstream s;
+    s << v;
+    return s.str();
+}
+
+/// One object of the file: reads known keys with their ranges, then rejects the rest.
+class Section {
+public:
+    Section(const json& j, std::string file, std::string prefix) : mJ(j), mFile(std::move(file)), mPrefix(std::move(prefix))
+    {
+        if (!mJ.is_object()) fail("", "expected an object");
+    }
+    [[noreturn]] void fail(const std::string& key, const std::string& what) const
+    {
+        throw ValueError(mFile + ": " + mPrefix + key + (key.empty() ? "" : " = " + mJ.at(key).dump()) + ": " + what);
+    }
+    const json* get(const std::string& key)
+    {
+        mAllowed.insert(key);
+        auto it = mJ.find(key);
+        return it == mJ.end() ? nullptr : &*it;
+    }
+    /// lo < v <= hi when lowOpen, else lo <= v <= hi.
+    void num(const std::string& key, double& v, double lo, double hi, bool lowOpen = false)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        const std::string range = std::string(lowOpen ? "(" : "[") + fmt(lo) + ", " + fmt(hi) + "]";
+        if (!j->is_number()) fail(key, "expected a number in " + range);
+        const double x = j->get<double>();
+        if (!std::isfinite(x) || (lowOpen ? x <= lo : x < lo) || x > hi) fail(key, "expected a number in " + range);
+        v = x;
+    }
+    void integer(const std::string& key, int& v, int lo, int hi)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        if (!j->is_number_integer() || j->get<long long>() < lo || j->get<long long>() > hi)
+            fail(key, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+        v = j->get<int>();
+    }
+    void seed(const std::string& key, std::uint64_t& v)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        if (!j->is_number_unsigned()) fail(key, "expected a non-negative integer");
+        v = j->get<std::uint64_t>();
+    }
+    void str(const std::string& key, std::string& v, std::vector<std::string> allowed = {}, bool orFile = false)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        if (orFile) list += (list.empty() ? "" : " or ") + std::string("an image file");
+        if (!j->is_string()) fail(key, allowed.empty() && !orFile ? "expected a string" : "expected " + list);
+        const std::string x = j->get<std::string>();
+        if (!allowed.empty() && !orFile && std::find(allowed.begin(), allowed.end(), x) == allowed.end())
+            fail(key, "expected " + list);
+        if (orFile && x.empty()) fail(key, "expected " + list);
+        v = x;
+    }
+    void strings(const std::string& key, std::vector<std::string>& v)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        if (!j->is_array()) fail(key, "expected an array of file names");
+        std::vector<std::string> out;
+        for (const auto& e : *j) {
+            if (!e.is_string() || e.get<std::string>().empty()) fail(key, "expected an array of file names");
+            out.push_back(e.get<std::string>());
+        }
+        v = out;
+    }
+    template <std::size_t N, class T>
+    void array(const std::string& key, std::array<T, N>& v, double lo, double hi)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        const std::string what = "expected " + std::to_string(N) + " numbers in [" + fmt(lo) + ", " + fmt(hi) + "]";
+        if (!j->is_array() || j->size() != N) fail(key, what);
+        std::array<T, N> out;
+        for (std::size_t i = 0; i < N; ++i) {
+            if (!(*j)[i].is_number()) fail(key, what);
+            const double x = (*j)[i].get<double>();
+            if (!std::isfinite(x) || x < lo || x > hi) fail(key, what);
+            out[i] = T(x);
+        }
+        v = out;
+    }
+    /// [[T, value], ...] with T strictly increasing.
+    void keys(const std::string& key, std::vector<std::array<double, 2>>& v, double lo, double hi)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        const std::string what = "expected [[T, value], ...] with T increasing and values in [" + fmt(lo) + ", " + fmt(hi) + "]";
+        if (!j->is_array()) fail(key, what);
+        std::vector<std::array<double, 2>> out;
+        for (const auto& e : *j) {
+            if (!e.is_array() || e.size() != 2 || !e[0].is_number() || !e[1].is_number()) fail(key, what);
+            const double T = e[0].get<double>(), x = e[1].get<double>();
+            if (!std::isfinite(T) || !std::isfinite(x) || x < lo || x > hi) fail(key, what);
+            if (!out.empty() && !(T > out.back()[0])) fail(key, what);
+            out.push_back({T, x});
+        }
+        v = out;
+    }
+    Section sub(const std::string& key)
+    {
+        static const json empty = json::object();
+        const json* j = get(key);
+        return Section(j ? *j : empty, mFile, mPrefix + key + ".");
+    }
+    void finish() const
+    {
+        for (auto it = mJ.begin(); it != mJ.end(); ++it)
+            if (!mAllowed.count(it.key())) {
+                std::string list;
+                for (const auto& a : mAllowed) list += (list.empty() ? "" : ", ") + a;
+                throw ValueError(mFile + ": unknown key " + mPrefix + it.key() + ": expected one of " + list);
+            }
+    }
+
+private:
+    const json& mJ;
+    std::string mFile, mPrefix;
+    std::set<std::string> mAllowed;
+};
+
+const std::vector<std::string> kTextures = {"none", "edges", "stipple"};
+constexpr double kBig = 1e6;
+
+} // namespace
+
+double TimeParams::at(double T) const
+{
+    if (keys.empty()) return T;
+    if (T <= keys.front()[0]) return keys.front()[1] + (T - keys.front()[0]);
+    if (T >= keys.back()[0]) return keys.back()[1] + (T - keys.back()[0]);
+    const auto it = std::upper_bound(keys.begin(), keys.end(), T, [](double x, const std::array<double, 2>& k) { return x < k[0]; });
+    const auto& b = *it;
+    const auto& a = *(it - 1);
+    const double u = (T - a[0]) / (b[0] - a[0]);
+    return a[1] + u * (b[1] - a[1]);
+}
+
+double TileParams::depthAt(double T) const
+{
+    if (depthKeys.empty()) return depth;
+    if (T <= depthKeys.front()[0]) return depthKeys.front()[1];
+    if (T >= depthKeys.back()[0]) return depthKeys.back()[1];
+    const auto it = std::upper_bound(depthKeys.begin(), depthKeys.end(), T,
+                                     [](double x, const std::array<double, 2>& k) { return x < k[0]; });
+    const auto& b = *it;
+    const auto& a = *(it - 1);
+    return a[1] + (T - a[0]) / (b[0] - a[0]) * (b[1] - a[1]);
+}
+
+bool TransformParams::identity() const
+{
+    return timeShift == 0 && translate[0] == 0 && translate[1] == 0 && rotate == 0 && scale == 1 && jitterTime == 0 &&
+           jitterOffset == 0 && jitterRotate == 0 && jitterScale == 0;
+}
+
+const std::vector<std::string>& styleNames()
+{
+    static const std::vector<std::string> n = {"paint", "voronoi", "shards", "mosaic", "tiles", "slice"};
+    return n;
+}
+
+StyleParams parseStyleParams(const std::string& text, const std::string& name)
+{
+    json root;
+    try {
+        root = json::parse(text);
+    } catch (const json::parse_error& e) {
+        throw ValueError(name + ": not valid JSON (" + e.what() + ")");
+    }
+    StyleParams p;
+    Section s(root, name, "");
+    s.str("style", p.style, styleNames());
+    {
+        Section t = s.sub("time");
+        t.keys("keys", p.time.keys, -kBig, kBig);
+        t.finish();
+    }
+    {
+        Section t = s.sub("transform");
+        auto& x = p.transform;
+        t.num("time_shift", x.timeShift, -kBig, kBig);
+        t.array("translate", x.translate, -kBig, kBig);
+        t.num("rotate", x.rotate, -360, 360);
+        t.num("scale", x.scale, 0, 100, true);
+        t.num("jitter_time", x.jitterTime, 0, kBig);
+        t.num("jitter_offset", x.jitterOffset, 0, kBig);
+        t.num("jitter_rotate", x.jitterRotate, 0, 180);
+        t.num("jitter_scale", x.jitterScale, 0, 0.9);
+        t.seed("seed", x.seed);
+        t.finish();
+    }
+    {
+        Section t = s.sub("paint");
+        auto& x = p.paint;
+        t.num("length", x.length, 0, 1000, true);
+        t.num("width", x.width, 0, 1000, true);
+        t.num("size_jitter", x.sizeJitter, 0, 0.9);
+        t.num("importance_scale", x.importanceScale, 0, 1, true);
+        t.num("stretch", x.stretch, 0, 100);
+        t.num("fraction", x.fraction, 0, 1, true);
+        t.num("fade_frames", x.fadeFrames, 0, 1000);
+        t.num("opacity", x.opacity, 0, 1, true);
+        t.num("saturation", x.saturation, 0, 10);
+        t.str("brush_select", x.brushSelect, {"random", "size", "orientation", "time"});
+        t.strings("atlas", x.atlas);
+        t.str("texture", x.texture, kTextures, true);
+        t.num("texture_strength", x.textureStrength, 0, 1);
+        t.str("orientation", x.orientation, {"track", "motion", "fixed"});
+        t.num("angle", x.angle, -360, 360);
+        t.array("background", x.background, 0, kBig);
+        t.finish();
+    }
+    {
+        Section t = s.sub("voronoi");
+        auto& x = p.voronoi;
+        t.num("radius", x.radius, 0, kBig);
+        t.str("extend", x.extend, {"both", "forward", "backward", "off"});
+        t.num("extent", x.extent, 0, 1000);
+        t.num("fraction", x.fraction, 0, 1, true);
+        t.num("saturation", x.saturation, 0, 10);
+        t.str("texture", x.texture, kTextures, true);
+        t.num("texture_strength", x.textureStrength, 0, 1);
+        t.num("texture_scale", x.textureScale, 0, 1000, true);
+        t.array("background", x.background, 0, kBig);
+        t.finish();
+    }
+    {
+        Section t = s.sub("shards");
+        auto& x = p.shards;
+        t.str("lines", x.lines);
+        t.integer("ring", x.ring, 0, 1000);
+        t.num("zoom", x.zoom, 0, 100, true);
+        t.num("zoom_jitter", x.zoomJitter, 0, 0.9);
+        t.num("time_offset", x.timeOffset, -1000, 1000);
+        t.num("time_by_size", x.timeBySize, -1000, 1000);
+        t.num("time_jitter", x.timeJitter, 0, 1000);
+        t.str("texture", x.texture, kTextures, true);
+        t.num("texture_strength", x.textureStrength, 0, 1);
+        t.str("video_b", x.videoB);
+        t.num("fraction_b", x.fractionB, 0, 1);
+        t.num("outline", x.outline, 0, 100);
+        t.array("outline_colour", x.outlineColour, 0, kBig);
+        t.num("saturation", x.saturation, 0, 10);
+        t.finish();
+    }
+    {
+        Section t = s.sub("mosaic");
+        auto& x = p.mosaic;
+        t.integer("cols", x.cols, 1, 64);
+        t.integer("rows", x.rows, 1, 64);
+        t.integer("ring", x.ring, 0, 1000);
+        t.num("rotate_jitter", x.rotateJitter, 0, 90);
+        t.num("zoom_jitter", x.zoomJitter, 0, 0.9);
+        t.num("time_jitter", x.timeJitter, 0, 1000);
+        t.num("border", x.border, 0, 100);
+        t.array("border_colour", x.borderColour, 0, kBig);
+        t.num("saturation", x.saturation, 0, 10);
+        t.seed("seed", x.seed);
+        t.finish();
+    }
+    {
+        Section t = s.sub("tiles");
+        auto& x = p.tiles;
+        t.num("depth", x.depth, 0, 16);
+        t.keys("depth_keys", x.depthKeys, 0, 16);
+        t.num("line_width", x.lineWidth, 0, 100);
+        t.array("line_colour", x.lineColour, 0, kBig);
+        t.num("saturation", x.saturation, 0, 10);
+        t.finish();
+    }
+    {
+        Section t = s.sub("slice");
+        auto& x = p.slice;
+        t.array("normal", x.normal, -kBig, kBig);
+        if (x.normal[0] == 0 && x.normal[1] == 0 && x.normal[2] == 0)
+            throw ValueError(name + ": slice.normal = [0,0,0]: expected a non-zero vector");
+        t.str("interp", x.interp, {"nearest", "linear", "cubic"});
+        t.num("saturation", x.saturation, 0, 10);
+        t.finish();
+    }
+    s.finish();
+    return p;
+}
+
+StyleParams readStyleParams(const std::string& path)
+{
+    std::ifstream in(path);
+    if (!in) throw IoError(path + ": cannot open the style file");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return parseStyleParams(ss.str(), path);
+}
+
+std::string toJson(const StyleParams& p)
+{
+    auto keys = [](const std::vector<std::array<double, 2>>& k) {
+        json a = json::array();
+        for (const auto& e : k) a.push_back({e[0], e[1]});
+        return a;
+    };
+    const auto& tr = p.transform;
+    const auto& pa = p.paint;
+    const auto& vo = p.voronoi;
+    const auto& sh = p.shards;
+    const auto& mo = p.mosaic;
+    const auto& ti = p.tiles;
+    json j = {
+        {"style", p.style},
+        {"time", {{"keys", keys(p.time.keys)}}},
+        {"transform",
+         {{"time_shift", tr.timeShift}, {"translate", tr.translate}, {"rotate", tr.rotate}, {"scale", tr.scale},
+          {"jitter_time", tr.jitterTime}, {"jitter_offset", tr.jitterOffset}, {"jitter_rotate", tr.jitterRotate},
+          {"jitter_scale", tr.jitterScale}, {"seed", tr.seed}}},
+        {"paint",
+         {{"length", pa.length}, {"width", pa.width}, {"size_jitter", pa.sizeJitter},
+          {"importance_scale", pa.importanceScale}, {"stretch", pa.stretch}, {"fraction", pa.fraction},
+          {"fade_frames", pa.fadeFrames}, {"opacity", pa.opacity}, {"saturation", pa.saturation},
+          {"brush_select", pa.brushSelect}, {"atlas", pa.atlas}, {"texture", pa.texture},
+          {"texture_strength", pa.textureStrength}, {"orientation", pa.orientation}, {"angle", pa.angle},
+          {"background", pa.background}}},
+        {"voronoi",
+         {{"radius", vo.radius}, {"extend", vo.extend}, {"extent", vo.extent}, {"fraction", vo.fraction},
+          {"saturation", vo.saturation}, {"texture", vo.texture}, {"texture_strength", vo.textureStrength},
+          {"texture_scale", vo.textureScale}, {"background", vo.background}}},
+        {"shards",
+         {{"lines", sh.lines}, {"ring", sh.ring}, {"zoom", sh.zoom}, {"zoom_jitter", sh.zoomJitter},
+          {"time_offset", sh.timeOffset}, {"time_by_size", sh.timeBySize}, {"time_jitter", sh.timeJitter},
+          {"texture", sh.texture}, {"texture_strength", sh.textureStrength}, {"video_b", sh.videoB},
+          {"fraction_b", sh.fractionB}, {"outline", sh.outline}, {"outline_colour", sh.outlineColour},
+          {"saturation", sh.saturation}}},
+        {"mosaic",
+         {{"cols", mo.cols}, {"rows", mo.rows}, {"ring", mo.ring}, {"rotate_jitter", mo.rotateJitter},
+          {"zoom_jitter", mo.zoomJitter}, {"time_jitter", mo.timeJitter}, {"border", mo.border},
+          {"border_colour", mo.borderColour}, {"saturation", mo.saturation}, {"seed", mo.seed}}},
+        {"tiles",
+         {{"depth", ti.depth}, {"depth_keys", keys(ti.depthKeys)}, {"line_width", ti.lineWidth},
+          {"line_colour", ti.lineColour}, {"saturation", ti.saturation}}},
+        {"slice", {{"normal", p.slice.normal}, {"interp", p.slice.interp}, {"saturation", p.slice.saturation}}},
+    };
+    return j.dump(2) + "\n";
+}
+
+} // namespace cubist::style

@@ -1,0 +1,137 @@
+#include <cubist/style/ring.h>
+
+#include <cubist/core/error.h>
+#include <cubist/volume/cube.h>
+#include <cubist/volume/frames.h>
+#include <cubist/volume/io.h>
+
+#include <algorithm>
+
+namespace cubist::style {
+
+namespace {
+
+TexturePtr toTexture(const std::vector<float>& frame, int comps, int W, int H, std::string name)
+{
+    auto t = std::make_shared<Texture>();
+    t->width = W;
+    t->height = H;
+    t->channels = 3;
+    t->name = std::move(name);
+    t->data.resize(std::size_t(W) * H * 3);
+    const std::size_t n = std::size_t(W) * H;
+    for (std::size_t i = 0; i < n; ++i)
+        for (int c = 0; c < 3; ++c) t->data[i * 3 + c] = frame[i * comps + (comps == 3 ? c : 0)];
+    return t;
+}
+
+class CubeSource final : public FrameSource {
+public:
+    explicit CubeSource(const volume::Cube& c) : mCube(c), mField(c.defaultField()) {}
+    int width() const override { return mCube.info.width; }
+    int height() const override { return mCube.info.height; }
+    int frameCount() const override { return mCube.info.depth; }
+    std::string name() const override { return mCube.info.source; }
+    TexturePtr read(int t) override
+    {
+        if (t < 0 || t >= frameCount())
+            throw ValueError(name() + ": frame " + std::to_string(t) + " is outside 0.." + std::to_string(frameCount() - 1));
+        const int comps = volume::readFrame(mCube, mField, t, mBuf);
+        return toTexture(mBuf, comps, width(), height(), name() + " frame " + std::to_string(t));
+    }
+
+private:
+    const volume::Cube& mCube;
+    std::string mField;
+    std::vector<float> mBuf;
+};
+
+/// Loads chunks of kChunk frames through loadCube and keeps only the last chunk.
+class FileSource final : public FrameSource {
+public:
+    static constexpr int kChunk = 8;
+    FileSource(std::string path, double scale) : mPath(std::move(path)), mScale(scale)
+    {
+        // The first chunk tells the frame size and the source's frame count.
+        volume::LoadOptions o;
+        o.scale = mScale;
+        o.frames.last = kChunk - 1;
+        try {
+            mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
+        } catch (const ValueError&) { // fewer than kChunk frames
+            o.frames.last = -1;
+            mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
+        }
+        mChunkStart = 0;
+        mW = mChunk->info.width;
+        mH = mChunk->info.height;
+        mD = std::max(mChunk->info.depth, mChunk->info.sourceFrames);
+    }
+    int width() const override { return mW; }
+    int height() const override { return mH; }
+    int frameCount() const override { return mD; }
+    std::string name() const override { return mPath; }
+    TexturePtr read(int t) override
+    {
+        if (t < 0 || t >= mD)
+            throw ValueError(mPath + ": frame " + std::to_string(t) + " is outside 0.." + std::to_string(mD - 1));
+        const int c0 = t / kChunk * kChunk;
+        if (!mChunk || c0 != mChunkStart) {
+            volume::LoadOptions o;
+            o.scale = mScale;
+            o.frames.first = c0;
+            o.frames.last = std::min(mD, c0 + kChunk) - 1;
+            mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
+            mChunkStart = c0;
+        }
+        const int comps = volume::readFrame(*mChunk, mChunk->defaultField(), t - c0, mBuf);
+        return toTexture(mBuf, comps, mW, mH, mPath + " frame " + std::to_string(t));
+    }
+
+private:
+    std::string mPath;
+    double mScale;
+    int mW = 0, mH = 0, mD = 0;
+    std::unique_ptr<volume::Cube> mChunk;
+    int mChunkStart = -1;
+    std::vector<float> mBuf;
+};
+
+} // namespace
+
+std::unique_ptr<FrameSource> cubeFrames(const volume::Cube& c) { return std::make_unique<CubeSource>(c); }
+std::unique_ptr<FrameSource> fileFrames(const std::string& path, double scale)
+{
+    return std::make_unique<FileSource>(path, scale);
+}
+
+FrameRing::FrameRing(FrameSource& s, int N) : mSource(s), mN(N)
+{
+    if (N < 0) throw ValueError("ring N = " + std::to_string(N) + ": expected N >= 0");
+    if (2 * std::int64_t(N) + 1 > s.frameCount())
+        throw ValueError(s.name() + ": ring N = " + std::to_string(N) + " needs 2N + 1 = " + std::to_string(2 * N + 1) +
+                         " frames but the video has " + std::to_string(s.frameCount()));
+}
+
+void FrameRing::centre(int c)
+{
+    mCentre = std::clamp(c, 0, mSource.frameCount() - 1);
+    while (!mFrames.empty() && std::abs(mFrames.front().first - mCentre) > mN) mFrames.pop_front();
+    std::deque<std::pair<int, TexturePtr>> keep;
+    for (auto& f : mFrames)
+        if (std::abs(f.first - mCentre) <= mN) keep.push_back(std::move(f));
+    mFrames.swap(keep);
+}
+
+TexturePtr FrameRing::at(int t)
+{
+    t = std::clamp(t, std::max(0, mCentre - mN), std::min(mSource.frameCount() - 1, mCentre + mN));
+    for (const auto& f : mFrames)
+        if (f.first == t) return f.second;
+    mFrames.emplace_back(t, mSource.read(t));
+    ++mLoads;
+    mPeak = std::max(mPeak, int(mFrames.size()));
+    return mFrames.back().second;
+}
+
+} // namespace cubist::style

@@ -1,0 +1,100 @@
+#include <cubist/style/styles.h>
+
+#include "detail/styles_impl.h"
+
+#include <cubist/core/error.h>
+
+#include <algorithm>
+#include <map>
+
+namespace cubist::style {
+
+int DrawList::addTexture(const TexturePtr& t)
+{
+    for (std::size_t i = 0; i < textures.size(); ++i)
+        if (textures[i] == t) return int(i);
+    textures.push_back(t);
+    return int(textures.size()) - 1;
+}
+
+std::size_t DrawList::primitiveCount() const
+{
+    std::size_t n = 0;
+    for (const auto& l : layers)
+        std::visit(
+            [&](const auto& x) {
+                using T = std::decay_t<decltype(x)>;
+                if constexpr (std::is_same_v<T, SpriteLayer>) n += x.sprites.size();
+                else if constexpr (std::is_same_v<T, PolygonLayer>) n += x.polygons.size();
+                else if constexpr (std::is_same_v<T, CellLayer>) n += x.cells.size();
+                else if constexpr (std::is_same_v<T, LineLayer>) n += x.lines.size();
+                else n += 1;
+            },
+            l);
+    return n;
+}
+
+Needs needsOf(const StyleParams& p)
+{
+    Needs n;
+    if (p.style == "paint") {
+        n.worms = true;
+        n.importance = p.paint.importanceScale < 1;
+        n.orientation = p.paint.orientation == "track";
+    } else if (p.style == "voronoi") {
+        n.worms = true;
+    } else if (p.style == "shards") {
+        n.shardLines = true;
+        n.video = true;
+        n.ring = p.shards.ring;
+    } else if (p.style == "mosaic") {
+        n.video = true;
+        n.ring = p.mosaic.ring;
+    } else if (p.style == "tiles") {
+        n.kdCells = true;
+        n.importance = true;
+    } else if (p.style == "slice") {
+        n.cube = true;
+    }
+    return n;
+}
+
+std::unique_ptr<Style> makeStyle(const StyleParams& p, const Scene& s)
+{
+    if (s.width <= 0 || s.height <= 0) throw ValueError("style " + p.style + ": the scene has no frame size");
+    if (p.style == "paint") return detail::makePaint(p, s);
+    if (p.style == "voronoi") return detail::makeVoronoi(p, s);
+    if (p.style == "shards") return detail::makeShards(p, s);
+    if (p.style == "mosaic") return detail::makeMosaic(p, s);
+    if (p.style == "tiles") return detail::makeTiles(p, s);
+    if (p.style == "slice") return detail::makeSlice(p, s);
+    throw ValueError("style " + p.style + ": expected paint, voronoi, shards, mosaic, tiles or slice");
+}
+
+namespace detail {
+
+std::vector<const solids::Solid*> wormsOf(const Scene& s, const char* style)
+{
+    if (!s.solids || s.solids->empty())
+        throw ValueError(std::string(style) + " style: zero solids (expected worm solids from cubist grow --kind worms)");
+    std::vector<const solids::Solid*> w;
+    std::map<std::string, int> kinds;
+    for (const auto& so : *s.solids) {
+        if (so.kind == solids::SolidKind::Worm) w.push_back(&so);
+        ++kinds[solids::toString(so.kind)];
+    }
+    if (w.empty()) {
+        std::string list;
+        for (const auto& [k, c] : kinds) list += (list.empty() ? "" : ", ") + std::to_string(c) + " " + k;
+        throw ValueError(std::string(style) + " style needs worm solids; the solids are " + list);
+    }
+    for (const auto* so : w)
+        for (const char* t : {"x", "y", "r", "g", "b"})
+            if (!so->hasTrack(t))
+                throw ValueError(std::string(style) + " style: worm " + std::to_string(so->id) + " has no track \"" + t +
+                                 "\" (grow the worms from a colour cube)");
+    return w;
+}
+
+} // namespace detail
+} // namespace cubist::style
