@@ -11,5 +11,6 @@ void addInfo(CLI::App& app);
 void addSlice(CLI::App& app);
 void addAnalyze(CLI::App& app);
 void addGrow(CLI::App& app);
+void addRender(CLI::App& app);
 
 } // namespace cubist::app

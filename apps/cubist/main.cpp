@@ -21,6 +21,7 @@ int main(int argc, char** argv)
     cubist::app::addSlice(app);
     cubist::app::addAnalyze(app);
     cubist::app::addGrow(app);
+    cubist::app::addRender(app);
     try {
         app.parse(argc, argv); // runs the chosen subcommand's callback
     } catch (const CLI::ParseError& e) {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 namespace cubist::solids {
@@ -37,9 +38,16 @@ std::vector<CuttingSurface> readCuttingLines(const std::string& path, int W, int
 {
     std::ifstream in(path);
     if (!in) throw IoError(path + ": cannot open cutting-line file");
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return parseCuttingLines(ss.str(), path, W, H);
+}
+
+std::vector<CuttingSurface> parseCuttingLines(const std::string& text, const std::string& path, int W, int H)
+{
     nlohmann::json j;
     try {
-        in >> j;
+        j = nlohmann::json::parse(text);
     } catch (const std::exception& e) {
         throw IoError(path + ": not valid JSON (" + std::string(e.what()) + ")");
     }

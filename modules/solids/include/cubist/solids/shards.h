@@ -34,6 +34,8 @@ struct CuttingSurface {
 /// Throws IoError/ValueError naming the file, the line and the key: no lines, a line without
 /// keys, a zero-length direction, a centre outside the W x H frame, more than 64 lines.
 std::vector<CuttingSurface> readCuttingLines(const std::string& path, int W, int H);
+/// The same from JSON text (a solids file's metadata embeds its lines); `name` is what errors name.
+std::vector<CuttingSurface> parseCuttingLines(const std::string& json, const std::string& name, int W, int H);
 
 /// One shard's cross-section at a time t.
 struct ShardPolygon {

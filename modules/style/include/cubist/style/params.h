@@ -72,15 +72,15 @@ struct ShardParams {
     std::string lines;              ///< cutting-line JSON; empty: from the solids file
     int ring = 8;                   ///< N: the ring buffer holds frames t - N .. t + N
     double zoom = 1;                ///< texture zoom about each shard's centroid (> 1 magnifies)
-    double zoomJitter = 0;          ///< per-shard +- fraction
+    double zoomJitter = 0.15;       ///< per-shard +- fraction
     double timeOffset = 0;          ///< frames
     double timeBySize = 0;          ///< plus this many frames times sqrt(shard area / frame area)
-    double timeJitter = 0;          ///< per-shard +- frames
+    double timeJitter = 4;          ///< per-shard +- frames
     std::string texture = "none";
     double textureStrength = 0.3;
     std::string videoB;             ///< a second video of the same size; empty: none
     double fractionB = 0.5;         ///< share of the shards filled from it
-    double outline = 0;             ///< pixels of line along the cutting lines
+    double outline = 1;             ///< pixels of line along the cutting lines
     Rgb outlineColour{0, 0, 0};
     double saturation = 1;
 };

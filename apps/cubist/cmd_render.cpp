@@ -1,0 +1,242 @@
+// cubist render: a style's frames as an EXR sequence (and PNG frames, an MP4 preview), from a
+// video or a cube, computing and caching only what the style needs.
+#include "commands.h"
+
+#include <cubist/analysis/cache.h>
+#include <cubist/analysis/sat.h>
+#include <cubist/core/atomic_file.h>
+#include <cubist/core/error.h>
+#include <cubist/core/progress.h>
+#include <cubist/core/text.h>
+#include <cubist/growth/grower.h>
+#include <cubist/output/writers.h>
+#include <cubist/render/rasteriser.h>
+#include <cubist/solids/kdtree.h>
+#include <cubist/solids/shards.h>
+#include <cubist/solids/solids_file.h>
+#include <cubist/style/params.h>
+#include <cubist/style/ring.h>
+#include <cubist/style/styles.h>
+#include <cubist/volume/io.h>
+#include <cubist/volume/plane.h>
+#include <cubist/volume/slice.h>
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+namespace cubist::app {
+
+namespace {
+
+struct Args {
+    std::string input, output, style, params, saveParams, solids, lines, frames, layers;
+    bool png = false, mp4 = false, exrFloat = false;
+    int start = 1;
+    double separation = 0, minSeparation = 3;
+};
+
+void note(const analysis::CacheReport& r)
+{
+    for (const auto& n : r.notes) std::cerr << "cubist: note: " << n << "\n";
+}
+
+} // namespace
+
+void addRender(CLI::App& app)
+{
+    auto* c = app.add_subcommand("render", "Render a style (paint, voronoi, shards, mosaic, tiles, slice) as an EXR sequence");
+    auto a = std::make_shared<Args>();
+    c->add_option("input", a->input, "video, image or EXR sequence, or .vdb cube");
+    c->add_option("-o,--output", a->output, "output folder (frames <style>.####.exr)");
+    c->add_option("--style", a->style, "paint | voronoi | shards | mosaic | tiles | slice (overrides the style file's)");
+    c->add_option("--params", a->params, "style file (JSON; see README for every key and its default)");
+    c->add_option("--save-params", a->saveParams, "write the complete style file in effect (defaults included) here");
+    c->add_option("--solids", a->solids, "precomputed solids (.cbs from cubist grow) instead of growing them");
+    c->add_option("--lines", a->lines, "shards: cutting-line JSON (overrides shards.lines)");
+    c->add_option("--frames", a->frames, "output frames A:B (default: one per source frame)");
+    c->add_option("--layers", a->layers, "extra EXR layers: id, importance (comma-separated)");
+    c->add_flag("--png", a->png, "also write sRGB PNG frames");
+    c->add_flag("--mp4", a->mp4, "also write an MP4 preview");
+    c->add_flag("--float", a->exrFloat, "EXR channels as 32-bit float (default half)");
+    c->add_option("--start", a->start, "number of the first frame file");
+    c->add_option("--separation", a->separation, "paint/voronoi: d_sep of the grown worms, voxels (default 6 for paint, 14 for voronoi)");
+    c->add_option("--min-separation", a->minSeparation, "paint: d_sep where importance is highest");
+    c->callback([a] {
+        style::StyleParams p = a->params.empty() ? style::StyleParams{} : style::readStyleParams(a->params);
+        if (!a->style.empty()) {
+            const auto& n = style::styleNames();
+            if (std::find(n.begin(), n.end(), a->style) == n.end())
+                throw ValueError("--style " + a->style + ": expected paint, voronoi, shards, mosaic, tiles or slice");
+            p.style = a->style;
+        }
+        if (!a->lines.empty()) p.shards.lines = a->lines;
+        if (!a->saveParams.empty()) {
+            ensureNotAnInput(a->saveParams, {a->input, a->params, a->solids});
+            AtomicFile f(a->saveParams);
+            const std::string text = style::toJson(p);
+            f.writeBytes(text.data(), text.size());
+            f.commit();
+            std::cout << "wrote " << a->saveParams << "\n";
+            if (a->input.empty() && a->output.empty()) return;
+        }
+        if (a->input.empty()) throw ValueError("render: no input (expected a video, sequence or .vdb)");
+        if (a->output.empty()) throw ValueError("render: no output folder (-o DIR)");
+        bool layerId = false, layerImportance = false;
+        for (const auto& l : split(a->layers, ',')) {
+            if (l == "id") layerId = true;
+            else if (l == "importance") layerImportance = true;
+            else if (!l.empty()) throw ValueError("--layers " + a->layers + ": unknown layer " + l + " (expected id, importance)");
+        }
+        if (a->separation == 0) a->separation = p.style == "voronoi" ? 14 : 6;
+        if (!(a->separation > 0)) throw ValueError("--separation " + std::to_string(a->separation) + ": must be positive");
+        const style::Needs needs = style::needsOf(p);
+
+        // What the style is drawn from: only what it needs is loaded or computed.
+        style::Scene scene;
+        std::unique_ptr<volume::Cube> cube;
+        std::unique_ptr<style::FrameSource> video, videoB;
+        std::vector<solids::Solid> solidsOwned;
+        std::string solidsMeta;
+        if (!a->solids.empty()) {
+            auto f = solids::readSolids(a->solids);
+            solidsOwned = std::move(f.solids);
+            solidsMeta = f.metadata;
+        }
+        const bool loadWhole = needs.cube || layerImportance || ((needs.worms || needs.kdCells) && a->solids.empty());
+        if (loadWhole) {
+            ProgressBar bar("load " + a->input);
+            volume::LoadOptions lo;
+            lo.progress = bar.fn();
+            cube = std::make_unique<volume::Cube>(volume::loadCube(a->input, lo));
+            bar.finish();
+            scene.width = cube->info.width;
+            scene.height = cube->info.height;
+            scene.depth = cube->info.depth;
+            scene.fps = cube->info.fps;
+        }
+        if (needs.video || (!cube && !a->solids.empty())) {
+            video = cube ? style::cubeFrames(*cube) : style::fileFrames(a->input);
+            scene.width = video->width();
+            scene.height = video->height();
+            scene.depth = video->frameCount();
+            scene.video = video.get();
+        }
+        if (!p.shards.videoB.empty() && p.style == "shards") {
+            ensureNotAnInput(a->output, {p.shards.videoB});
+            videoB = style::fileFrames(p.shards.videoB);
+            scene.videoB = videoB.get();
+        }
+        analysis::AnalysisRequest req;
+        req.importance = layerImportance || (needs.importance && a->solids.empty());
+        req.orientation = needs.orientation && a->solids.empty();
+        req.flow = needs.worms && a->solids.empty();
+        if (cube && (req.importance || req.orientation || req.flow)) {
+            ProgressBar bar("analyze " + a->input);
+            note(analysis::ensureFields(*cube, a->input, req, bar.fn()));
+            bar.finish();
+        }
+        if (needs.worms && a->solids.empty()) {
+            growth::GrowOptions o;
+            o.separation = a->separation;
+            if (needs.importance) {
+                o.importance = cube.get();
+                o.minSeparation = std::min(a->minSeparation, a->separation);
+            }
+            auto field = growth::gridField(*cube, "flow");
+            ProgressBar bar("grow worms");
+            const auto curves = growth::growCurves(*field, o, nullptr, bar.fn());
+            bar.finish();
+            solidsOwned = growth::makeWorms(curves, cube.get());
+        }
+        if (needs.kdCells && a->solids.empty()) {
+            double deepest = p.tiles.depth;
+            for (const auto& k : p.tiles.depthKeys) deepest = std::max(deepest, k[1]);
+            solids::KdTreeOptions ko;
+            ko.depth = std::max(1, int(std::ceil(deepest)));
+            const auto sat = analysis::SummedAreaTable::build(*cube, analysis::kImportanceField);
+            ProgressBar bar("kd-tree depth " + std::to_string(ko.depth));
+            solidsOwned = solids::buildKdTree(sat, cube.get(), cube->info.fps, ko, bar.fn());
+            bar.finish();
+        }
+        scene.solids = &solidsOwned;
+        if (needs.shardLines) {
+            if (!p.shards.lines.empty())
+                scene.lines = solids::readCuttingLines(p.shards.lines, scene.width, scene.height);
+            else if (!solidsMeta.empty() && nlohmann::json::accept(solidsMeta) &&
+                     nlohmann::json::parse(solidsMeta).value("kind", "") == "shards")
+                scene.lines = solids::parseCuttingLines(solidsMeta, a->solids, scene.width, scene.height);
+            else
+                throw ValueError("shards style: no cutting lines (give --lines LINES.json, shards.lines, or --solids from cubist grow --kind shards)");
+        }
+        if (needs.cube) scene.cube = cube.get();
+        if (scene.width <= 0) throw ValueError(a->input + ": no frames to render");
+        auto styleObj = style::makeStyle(p, scene);
+
+        // Output frames T = A..B.
+        int T0 = 0, T1 = scene.depth - 1;
+        if (!a->frames.empty()) {
+            const auto r = parseFrameRange(a->frames);
+            T0 = r.first;
+            T1 = r.last < 0 ? scene.depth - 1 : r.last;
+            if (T0 < 0 || T1 < T0 || T1 > 1000000)
+                throw ValueError("--frames " + a->frames + ": expected A:B with 0 <= A <= B");
+        }
+        const int count = T1 - T0 + 1;
+        std::vector<std::string> inputs = {a->input};
+        if (!a->solids.empty()) inputs.push_back(a->solids);
+        if (!a->params.empty()) inputs.push_back(a->params);
+        output::WriteOptions w;
+        w.exrHalf = !a->exrFloat;
+        w.startFrame = a->start + T0;
+        w.fps = scene.fps;
+        const std::string base = a->output + "/" + p.style;
+        output::FrameWriter exr(base + ".####.exr", count, w, inputs);
+        std::unique_ptr<output::FrameWriter> png, mp4;
+        if (a->png) png = std::make_unique<output::FrameWriter>(base + ".####.png", count, w, inputs);
+        if (a->mp4) mp4 = std::make_unique<output::FrameWriter>(base + ".mp4", count, w, inputs);
+        render::Rasteriser raster;
+        render::RasterOptions ro;
+        ro.idChannel = layerId;
+        Image img;
+        ProgressBar bar("render " + p.style);
+        for (int i = 0; i < count; ++i) {
+            const double T = T0 + i;
+            raster.draw(styleObj->frame(T), img, ro);
+            if (layerImportance) { // the importance field at the sampling time, as a layer
+                const double t = p.time.at(T) + p.transform.timeShift;
+                volume::SliceOptions so;
+                so.field = analysis::kImportanceField;
+                const auto g = volume::resolvePlane(volume::PlaneSpec::time(std::clamp(t, 0.0, double(scene.depth - 1))),
+                                                    cube->info, scene.width, scene.height);
+                const Image imp = volume::sliceCube(*cube, g, so);
+                Image out(img.width, img.height, img.channels);
+                out.channels.push_back("importance");
+                out.data.resize(std::size_t(img.width) * img.height * out.channels.size());
+                const int nc = img.numChannels(), oc = nc + 1;
+                for (std::size_t k = 0; k < std::size_t(img.width) * img.height; ++k) {
+                    for (int c = 0; c < nc; ++c) out.data[k * oc + c] = img.data[k * nc + c];
+                    out.data[k * oc + nc] = imp.data[k * imp.numChannels()];
+                }
+                exr.write(i, out);
+            } else {
+                exr.write(i, img);
+            }
+            if (png) png->write(i, img);
+            if (mp4) mp4->write(i, img);
+            bar.update(i + 1, count);
+        }
+        bar.finish();
+        const auto paths = exr.commit();
+        std::cout << "wrote " << paths.size() << " EXR frames: " << (paths.empty() ? "" : paths.front()) << " .. "
+                  << (paths.empty() ? "" : paths.back()) << "\n";
+        if (png) {
+            const auto pp = png->commit();
+            std::cout << "wrote " << pp.size() << " PNG frames: " << pp.front() << " .. " << pp.back() << "\n";
+        }
+        if (mp4) std::cout << "wrote " << mp4->commit().front() << "\n";
+    });
+}
+
+} // namespace cubist::app
