@@ -49,3 +49,10 @@ cubist_test(cubist_growth_tests
   LIBS cubist::growth cubist::volume OpenVDB::openvdb)
 target_include_directories(cubist_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                        ${PROJECT_SOURCE_DIR}/tests/volume)
+cubist_test(cubist_style_tests
+  SOURCES style/params_test.cpp style/styles_test.cpp
+  LIBS cubist::style cubist::solids)
+cubist_test(cubist_render_tests
+  SOURCES render/rasteriser_test.cpp render/coherence_test.cpp
+  LIBS cubist::render cubist::style cubist::solids cubist::analysis cubist::growth cubist::volume TBB::tbb)
+target_include_directories(cubist_render_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/style)

@@ -14,6 +14,7 @@
 #include <cubist/solids/kdtree.h>
 #include <cubist/solids/shards.h>
 #include <cubist/solids/solids_file.h>
+#include <cubist/style/brushes.h>
 #include <cubist/style/params.h>
 #include <cubist/style/ring.h>
 #include <cubist/style/styles.h>
@@ -236,6 +237,35 @@ void addRender(CLI::App& app)
             std::cout << "wrote " << pp.size() << " PNG frames: " << pp.front() << " .. " << pp.back() << "\n";
         }
         if (mp4) std::cout << "wrote " << mp4->commit().front() << "\n";
+    });
+}
+
+} // namespace cubist::app
+
+namespace cubist::app {
+
+void addBrushes(CLI::App& app)
+{
+    auto* c = app.add_subcommand("brushes", "Write the built-in brush masks and textures as 8-bit PNG (data-samples/brushes)");
+    auto dir = std::make_shared<std::string>();
+    c->add_option("-o,--output", *dir, "output folder")->required();
+    c->callback([dir] {
+        std::vector<style::TexturePtr> all = style::builtinBrushes();
+        all.push_back(style::builtinTexture("edges"));
+        all.push_back(style::builtinTexture("stipple"));
+        AtomicFileSet files;
+        output::WriteOptions w;
+        w.previewRange = std::make_pair(0.0, 1.0); // coverage, not colour: no sRGB curve
+        std::vector<std::string> paths;
+        for (const auto& t : all) {
+            Image img(t->width, t->height, {"Y"});
+            img.data = t->data;
+            const auto bytes = output::encodePng(img, w);
+            paths.push_back(*dir + "/" + t->name + ".png");
+            files.add(paths.back()).writeBytes(bytes.data(), bytes.size());
+        }
+        files.commit();
+        for (const auto& p : paths) std::cout << "wrote " << p << "\n";
     });
 }
 

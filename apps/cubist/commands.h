@@ -12,5 +12,6 @@ void addSlice(CLI::App& app);
 void addAnalyze(CLI::App& app);
 void addGrow(CLI::App& app);
 void addRender(CLI::App& app);
+void addBrushes(CLI::App& app);
 
 } // namespace cubist::app

@@ -22,6 +22,7 @@ int main(int argc, char** argv)
     cubist::app::addAnalyze(app);
     cubist::app::addGrow(app);
     cubist::app::addRender(app);
+    cubist::app::addBrushes(app);
     try {
         app.parse(argc, argv); // runs the chosen subcommand's callback
     } catch (const CLI::ParseError& e) {

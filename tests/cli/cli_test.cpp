@@ -193,3 +193,86 @@ TEST(Cli, BadInputsFailCleanly)
     EXPECT_NE(r.err.find("overwrite the input"), std::string::npos) << r.err;
     EXPECT_EQ(fs::file_size(d / "seq/a.png"), before);
 }
+
+namespace {
+
+std::vector<std::string> exrChannels(const std::string& file)
+{
+    Imf::InputFile in(file.c_str());
+    std::vector<std::string> names;
+    for (auto it = in.header().channels().begin(); it != in.header().channels().end(); ++it) names.push_back(it.name());
+    return names;
+}
+
+} // namespace
+
+TEST(Cli, RenderEveryStyle)
+{
+    test::TempDir d;
+    ASSERT_EQ(runCubist({"ingest", kSquare, "-o", d / "sq.vdb"}).status, 0);
+    { std::ofstream(d / "lines.json") << R"({"lines": [{"keys": [{"frame": 0, "center": [10, 24], "direction": [0, 1]},
+        {"frame": 15, "center": [54, 24], "direction": [1, 1]}]}, {"keys": [{"frame": 0, "center": [32, 20], "direction": [1, 0]}]}]})"; }
+    for (const std::string style : {"paint", "voronoi", "shards", "mosaic", "tiles", "slice"}) {
+        std::vector<std::string> args = {"render", "--style", style, d / "sq.vdb", "-o", d / style, "--frames", "2:5", "--png"};
+        if (style == "shards") args.insert(args.end(), {"--lines", d / "lines.json", "--params", d / "ring.json"});
+        if (style == "mosaic") args.insert(args.end(), {"--params", d / "ring.json"});
+        if (style == "tiles") args.insert(args.end(), {"--params", d / "tiles.json"});
+        { std::ofstream(d / "ring.json") << R"({"shards": {"ring": 3}, "mosaic": {"ring": 3, "cols": 4, "rows": 3}})"; }
+        { std::ofstream(d / "tiles.json") << R"({"tiles": {"depth": 4.5}})"; }
+        const auto r = runCubist(args);
+        ASSERT_EQ(r.status, 0) << style << ": " << r.err;
+        const auto files = test::listFiles(d / style);
+        ASSERT_EQ(files.size(), 8u) << style; // 4 EXR + 4 PNG, numbered from the output frame
+        EXPECT_TRUE(fs::exists(d / style + "/" + style + ".0003.exr")) << style;
+        EXPECT_TRUE(fs::exists(d / style + "/" + style + ".0006.png")) << style;
+        EXPECT_EQ(exrChannels(d / style + "/" + style + ".0003.exr"), (std::vector<std::string>{"A", "B", "G", "R"}));
+    }
+    // extra layers for compositing, and an MP4 preview
+    auto r = runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", d / "layers", "--layers", "id,importance",
+                        "--params", d / "tiles.json", "--mp4", "--frames", "0:3", "--start", "1001"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(exrChannels(d / "layers/tiles.1001.exr"), (std::vector<std::string>{"A", "B", "G", "R", "id", "importance"}));
+    EXPECT_GT(fs::file_size(d / "layers/tiles.mp4"), 1000u);
+    // the style file in effect, written back, reads again and renders the same frames
+    r = runCubist({"render", "--style", "voronoi", "--params", d / "ring.json", "--save-params", d / "saved.json"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"render", d / "sq.vdb", "--params", d / "saved.json", "-o", d / "again", "--frames", "2:5", "--png"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    std::ifstream a(d / "voronoi/voronoi.0004.exr", std::ios::binary), b(d / "again/voronoi.0004.exr", std::ios::binary);
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}), std::string(std::istreambuf_iterator<char>(b), {}));
+    // precomputed solids
+    ASSERT_EQ(runCubist({"grow", d / "sq.vdb", "-o", d / "w.cbs", "--separation", "5", "--orientation", "--density", "importance"}).status, 0);
+    r = runCubist({"render", "--style", "paint", d / "sq.vdb", "--solids", d / "w.cbs", "-o", d / "pre", "--frames", "0:1"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(test::listFiles(d / "pre").size(), 2u);
+}
+
+TEST(Cli, RenderBadInputsFailCleanly)
+{
+    test::TempDir d;
+    const std::string out = d / "out";
+    ASSERT_EQ(runCubist({"ingest", kSquare, "-o", d / "sq.vdb"}).status, 0);
+    auto style = [&](const std::string& json) {
+        std::ofstream(d / "s.json") << json;
+        return d / "s.json";
+    };
+    expectCleanFailure(runCubist({"render", "--style", "oil", d / "sq.vdb", "-o", out}), "--style oil", out);
+    expectCleanFailure(runCubist({"render", d / "sq.vdb", "--params", style(R"({"paint": {"lenght": 3}})"), "-o", out}),
+                       "paint.lenght", out);
+    expectCleanFailure(runCubist({"render", d / "sq.vdb", "--params", style(R"({"voronoi": {"radius": -1}})"), "-o", out}),
+                       "voronoi.radius = -1: expected a number in [0, 1e+06]", out);
+    expectCleanFailure(runCubist({"render", d / "sq.vdb", "--params", "/no/style.json", "-o", out}), "/no/style.json", out);
+    expectCleanFailure(runCubist({"render", d / "sq.vdb", "--params", style(R"({"paint": {"atlas": ["/no/brush.png"]}})"), "-o", out}),
+                       "/no/brush.png", out);
+    expectCleanFailure(runCubist({"render", "--style", "shards", d / "sq.vdb", "-o", out}), "no cutting lines", out);
+    expectCleanFailure(runCubist({"render", "--style", "mosaic", d / "sq.vdb", "--params", style(R"({"mosaic": {"ring": 8}})"), "-o", out}),
+                       "ring N = 8", out); // 17 frames > 16
+    ASSERT_EQ(runCubist({"grow", d / "sq.vdb", "--kind", "kdtree", "--depth", "3", "-o", d / "k.cbs"}).status, 0);
+    expectCleanFailure(runCubist({"render", "--style", "paint", d / "sq.vdb", "--solids", d / "k.cbs", "-o", out}),
+                       "needs worm solids", out);
+    expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "--solids", d / "k.cbs", "-o", out}),
+                       "tiles.depth = 6", out);
+    expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", out, "--layers", "normals"}), "normals", out);
+    expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", out, "--frames", "5:2"}), "--frames", out);
+    expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", d / "sq.vdb"}), "sq.vdb", out);
+}

@@ -10,12 +10,20 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <sstream>
 
 namespace cubist::style::detail {
 
 namespace {
 
 using Rect = std::array<double, 4>; // x0, y0, x1, y1
+
+std::string fmtNumber(double v)
+{
+    std::ostringstream s;
+    s << v;
+    return s.str();
+}
 
 class Tiles final : public Style {
 public:
@@ -48,7 +56,7 @@ public:
         double deepest = mP.depth;
         for (const auto& k : mP.depthKeys) deepest = std::max(deepest, k[1]);
         if (deepest > mMaxDepth)
-            throw ValueError("tiles.depth = " + std::to_string(deepest) + " but the kd-tree solids have depth " +
+            throw ValueError("tiles.depth = " + fmtNumber(deepest) + " but the kd-tree solids have depth " +
                              std::to_string(mMaxDepth) + " (grow with --depth " + std::to_string(int(std::ceil(deepest))) + ")");
     }
 

@@ -1,0 +1,399 @@
+#include "style_fixtures.h"
+
+#include <cubist/core/error.h>
+#include <cubist/render/rasteriser.h>
+#include <cubist/solids/shards.h>
+#include <cubist/style/ring.h>
+#include <cubist/style/styles.h>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <random>
+#include <tbb/global_control.h>
+
+using namespace cubist;
+using namespace cubist::style;
+using cubist::render::Rasteriser;
+using cubist::test::worm;
+
+namespace {
+
+/// How many polygons of a layer cover each pixel: each drawn alone, white over black.
+std::vector<int> coverage(const PolygonLayer& layer, int W, int H)
+{
+    std::vector<int> count(std::size_t(W) * H, 0);
+    Rasteriser r;
+    for (const auto& p : layer.polygons) {
+        DrawList d;
+        d.width = W;
+        d.height = H;
+        d.background = {0, 0, 0};
+        PolygonLayer one;
+        one.polygons.push_back(p);
+        one.polygons.back().texture = -1;
+        one.polygons.back().modulate.texture = -1;
+        one.polygons.back().colour = {1, 1, 1};
+        one.polygons.back().opacity = 1;
+        d.layers.emplace_back(one);
+        const Image img = r.draw(d);
+        for (std::size_t i = 0; i < count.size(); ++i) count[i] += img.data[i * 4] > 0.5f;
+    }
+    return count;
+}
+
+std::vector<solids::CuttingSurface> randomLines(int n, int W, int H, std::uint32_t seed)
+{
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> x(0, W), y(0, H), a(0, M_PI);
+    std::vector<solids::CuttingSurface> out;
+    for (int i = 0; i < n; ++i) {
+        solids::CuttingSurface s;
+        for (int k = 0; k < 2; ++k) {
+            const double th = a(rng);
+            s.keys.push_back({k * 10.0, {x(rng), y(rng)}, {std::cos(th), std::sin(th)}});
+        }
+        out.push_back(s);
+    }
+    return out;
+}
+
+class ConstantSource final : public FrameSource {
+public:
+    ConstantSource(int W, int H, int D) : mW(W), mH(H), mD(D) {}
+    int width() const override { return mW; }
+    int height() const override { return mH; }
+    int frameCount() const override { return mD; }
+    std::string name() const override { return "constant"; }
+    TexturePtr read(int t) override
+    {
+        auto x = std::make_shared<Texture>();
+        x->width = mW;
+        x->height = mH;
+        x->channels = 3;
+        x->data.resize(std::size_t(mW) * mH * 3);
+        for (std::size_t i = 0; i < x->data.size(); ++i) x->data[i] = float((i * 7 + t) % 13) / 13;
+        return x;
+    }
+
+private:
+    int mW, mH, mD;
+};
+
+} // namespace
+
+TEST(Coverage, ShardsCoverEveryPixelOnce)
+{
+    const int W = 97, H = 61;
+    ConstantSource src(W, H, 12);
+    for (std::uint32_t seed : {1u, 2u, 3u}) {
+        Scene sc;
+        sc.width = W;
+        sc.height = H;
+        sc.depth = 12;
+        sc.video = &src;
+        sc.lines = randomLines(12, W, H, seed);
+        // degenerate lines too: two coincident, one through a corner, one axis-aligned on pixel edges
+        sc.lines.push_back(sc.lines[0]);
+        // and lines through pixel centres, where the strict/inclusive rule decides
+        solids::CuttingSurface corner, edge, centres, diagonal;
+        corner.keys.push_back({0, {0, 0}, {1, 1}});
+        edge.keys.push_back({0, {40, 10}, {0, 1}});
+        centres.keys.push_back({0, {20.5, 10}, {0, 1}});
+        diagonal.keys.push_back({0, {10.5, 10.5}, {1, 1}});
+        for (const auto& l : {corner, edge, centres, diagonal}) sc.lines.push_back(l);
+        StyleParams p;
+        p.style = "shards";
+        p.shards.ring = 2;
+        auto st = makeStyle(p, sc);
+        for (double T : {0.0, 4.5, 11.0}) {
+            const auto d = st->frame(T);
+            const auto cov = coverage(std::get<PolygonLayer>(d.layers[0]), W, H);
+            for (std::size_t i = 0; i < cov.size(); ++i) ASSERT_EQ(cov[i], 1) << "seed " << seed << " T " << T << " pixel " << i;
+        }
+    }
+}
+
+TEST(Coverage, MosaicTilesCoverEveryPixelOnce)
+{
+    const int W = 90, H = 50;
+    ConstantSource src(W, H, 12);
+    Scene sc;
+    sc.width = W;
+    sc.height = H;
+    sc.depth = 12;
+    sc.video = &src;
+    StyleParams p;
+    p.style = "mosaic";
+    p.mosaic.ring = 2;
+    p.mosaic.cols = 7;
+    p.mosaic.rows = 3;
+    auto st = makeStyle(p, sc);
+    const auto d = st->frame(3);
+    const auto& layer = std::get<PolygonLayer>(d.layers[0]);
+    EXPECT_EQ(layer.polygons.size(), 21u);
+    const auto cov = coverage(layer, W, H);
+    for (std::size_t i = 0; i < cov.size(); ++i) ASSERT_EQ(cov[i], 1) << i;
+}
+
+namespace {
+
+/// A kd-tree of depth `depth` over W x H x D, cuts moving with time (id, x0.. tracks, cut, r g b).
+std::vector<solids::Solid> kdTree(int depth, int W, int H, int D)
+{
+    std::vector<solids::Solid> out;
+    const int nodes = 1 << (depth + 1);
+    std::vector<std::array<double, 4>> rect(nodes);
+    for (int n = 2; n < nodes; ++n) {
+        solids::Solid s;
+        s.kind = solids::SolidKind::KdCell;
+        s.id = n;
+        s.t0 = 0;
+        s.t1 = D - 1;
+        std::vector<double> cut(D), x1(D), col(D);
+        for (int t = 0; t < D; ++t) {
+            cut[t] = 0.3 + 0.4 * std::fmod(n * 0.618 + t * 0.05, 1.0); // a fraction, mapped below
+            col[t] = std::fmod(n * 0.37, 1.0);
+            x1[t] = W * (0.4 + 0.02 * t); // the root's cut for node 2
+        }
+        s.tracks.emplace_back("x1", solids::fitFrames(0, x1));
+        s.tracks.emplace_back("cutFraction", solids::fitFrames(0, cut));
+        for (const char* c : {"r", "g", "b"}) s.tracks.emplace_back(c, solids::fitFrames(0, col));
+        out.push_back(s);
+    }
+    // absolute cut positions: a fraction of the span the cell can have at any time is not known
+    // here, so use positions that are valid for the whole frame: clamped by the style
+    for (auto& s : out) {
+        std::vector<double> c(D);
+        const int level = int(std::log2(double(s.id)));
+        for (int t = 0; t < D; ++t) {
+            c[t] = (level % 2 ? H : W) * s.track("cutFraction").at(t);
+            if (s.id % 2 == 0) c[t] = std::floor(c[t]) + 0.5; // through pixel centres
+        }
+        s.tracks.emplace_back("cut", solids::fitFrames(0, c));
+    }
+    return out;
+}
+
+} // namespace
+
+TEST(Coverage, KdTilesCoverEveryPixelOnceAtEveryDepth)
+{
+    const int W = 80, H = 60, D = 10;
+    const auto cells = kdTree(6, W, H, D);
+    Scene sc;
+    sc.width = W;
+    sc.height = H;
+    sc.depth = D;
+    sc.solids = &cells;
+    StyleParams p;
+    p.style = "tiles";
+    for (double depth : {1.0, 3.0, 4.5, 6.0}) {
+        p.tiles.depth = depth;
+        auto st = makeStyle(p, sc);
+        for (double T : {0.0, 3.3, 9.0}) {
+            const auto d = st->frame(T);
+            int layers = 0;
+            for (const auto& l : d.layers)
+                if (const auto* pl = std::get_if<PolygonLayer>(&l)) {
+                    ++layers;
+                    const auto cov = coverage(*pl, W, H);
+                    for (std::size_t i = 0; i < cov.size(); ++i) ASSERT_EQ(cov[i], 1) << depth << " " << T << " " << i;
+                }
+            EXPECT_EQ(layers, depth == std::floor(depth) ? 1 : 2);
+        }
+    }
+    p.tiles.depth = 7; // deeper than the tree
+    EXPECT_THROW(makeStyle(p, sc), ValueError);
+}
+
+TEST(Tiles, DepthChangesBlendWithoutPopping)
+{
+    const int W = 64, H = 48, D = 10;
+    const auto cells = kdTree(5, W, H, D);
+    Scene sc;
+    sc.width = W;
+    sc.height = H;
+    sc.depth = D;
+    sc.solids = &cells;
+    StyleParams p;
+    p.style = "tiles";
+    p.tiles.lineWidth = 1;
+    Rasteriser r;
+    auto imageAt = [&](double depth) {
+        p.tiles.depth = depth;
+        return r.draw(makeStyle(p, sc)->frame(4));
+    };
+    // approaching depth 3 from below converges to depth 3 itself
+    const Image a = imageAt(3 - 1e-4), b = imageAt(3);
+    double maxDiff = 0;
+    for (std::size_t i = 0; i < a.data.size(); ++i) maxDiff = std::max(maxDiff, double(std::abs(a.data[i] - b.data[i])));
+    EXPECT_LT(maxDiff, 1e-3);
+    // half-way is the mean of the two levels (where no dividing line is drawn)
+    const Image lo = imageAt(2), mid = imageAt(2.5);
+    double err = 0;
+    int n = 0;
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            const std::size_t i = (std::size_t(y) * W + x) * 4;
+            if (lo.data[i] == 0 || b.data[i] == 0 || mid.data[i] == 0) continue; // line pixels
+            err = std::max(err, double(std::abs(mid.data[i] - 0.5f * (lo.data[i] + b.data[i]))));
+            ++n;
+        }
+    EXPECT_GT(n, W * H / 2);
+    EXPECT_LT(err, 1e-5);
+}
+
+TEST(Voronoi, EqualsBruteForceNearestLine)
+{
+    const int W = 83, H = 57;
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<float> x(-10, W + 10), y(-10, H + 10), v(-6, 6);
+    for (int trial = 0; trial < 12; ++trial) {
+        CellLayer layer;
+        const int n = trial < 4 ? 1 + trial : 40 + 30 * trial;
+        for (int i = 0; i < n; ++i) {
+            Cell c;
+            c.ax = x(rng);
+            c.ay = y(rng);
+            const float dx = trial % 3 == 0 ? 0 : v(rng), dy = trial % 3 == 0 ? 0 : v(rng);
+            c.bx = c.ax + dx;
+            c.by = c.ay + dy;
+            if (trial == 6 && i % 2) { // exact duplicates and grid-aligned points: ties
+                c = layer.cells[i - 1];
+            }
+            if (trial == 7) {
+                c.ax = c.bx = float(5 * (i % 16));
+                c.ay = c.by = float(5 * (i / 16));
+            }
+            c.colour = {float(i % 7) / 7, float(i % 5) / 5, float(i % 3) / 3};
+            c.id = i + 1;
+            layer.cells.push_back(c);
+        }
+        for (double radius : {0.0, 3.0, 9.5, 30.0}) {
+            layer.radius = radius;
+            const auto ref = render::nearestCellsBruteForce(layer, W, H);
+            DrawList d;
+            d.width = W;
+            d.height = H;
+            d.layers.emplace_back(layer);
+            render::RasterOptions o;
+            o.idChannel = true;
+            const Image img = Rasteriser().draw(d, o);
+            for (int i = 0; i < W * H; ++i) {
+                ASSERT_EQ(int(img.data[i * 5 + 4]), ref[i] + 1) << "trial " << trial << " radius " << radius << " pixel " << i;
+                if (ref[i] >= 0) ASSERT_EQ(img.data[i * 5], layer.cells[ref[i]].colour[0]);
+                else ASSERT_EQ(img.data[i * 5], 1.0f); // the background shows outside every cone
+            }
+        }
+    }
+}
+
+TEST(Voronoi, ExtendModesMakeLinesOrPoints)
+{
+    std::vector<solids::Solid> s = {worm(1, 0, 19, [](double t) { return std::array<double, 2>{10 + 2 * t, 20}; })};
+    Scene sc;
+    sc.width = 64;
+    sc.height = 48;
+    sc.depth = 20;
+    sc.solids = &s;
+    StyleParams p;
+    p.style = "voronoi";
+    p.voronoi.extent = 3;
+    for (const char* mode : {"both", "forward", "backward", "off"}) {
+        p.voronoi.extend = mode;
+        const auto d = makeStyle(p, sc)->frame(5);
+        const Cell& c = std::get<CellLayer>(d.layers[0]).cells.at(0);
+        const std::string m = mode;
+        EXPECT_NEAR(c.ax, m == "both" || m == "backward" ? 20 - 6 : 20, 1e-3) << m;
+        EXPECT_NEAR(c.bx, m == "both" || m == "forward" ? 20 + 6 : 20, 1e-3) << m;
+    }
+}
+
+namespace {
+
+std::vector<solids::Solid> manyWorms(int n, int W, int H, std::uint32_t seed)
+{
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> x(0, W), y(0, H), v(-1, 1), c(0, 1), o(0, M_PI);
+    std::vector<solids::Solid> out;
+    for (int i = 0; i < n; ++i) {
+        const double x0 = x(rng), y0 = y(rng), vx = v(rng), vy = v(rng);
+        out.push_back(worm(i + 1, int(i % 3), 19, [=](double t) { return std::array<double, 2>{x0 + vx * t, y0 + vy * t}; },
+                           {c(rng), c(rng), c(rng)}, o(rng)));
+    }
+    return out;
+}
+
+} // namespace
+
+TEST(Paint, DeterministicAcrossThreadCountsAndSolidOrder)
+{
+    const int W = 120, H = 90;
+    auto s = manyWorms(1500, W, H, 3);
+    StyleParams p;
+    p.paint.importanceScale = 1;
+    p.paint.stretch = 1;
+    auto frameWith = [&](const std::vector<solids::Solid>& solids, int threads) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
+        Scene sc;
+        sc.width = W;
+        sc.height = H;
+        sc.depth = 20;
+        sc.solids = &solids;
+        render::RasterOptions o;
+        return Rasteriser().draw(makeStyle(p, sc)->frame(7.5), o);
+    };
+    const Image one = frameWith(s, 1), two = frameWith(s, 2), eight = frameWith(s, 8);
+    EXPECT_EQ(one.data, two.data);
+    EXPECT_EQ(one.data, eight.data);
+    auto shuffled = s;
+    std::shuffle(shuffled.begin(), shuffled.end(), std::mt19937(9));
+    const Image sh = frameWith(shuffled, 2);
+    EXPECT_EQ(one.data, sh.data); // the drawing order comes from the solids, not the file's order
+    // and the frame is not blank: strokes cover most of it
+    int painted = 0;
+    for (int i = 0; i < W * H; ++i) painted += one.data[i * 4] != p.paint.background[0];
+    EXPECT_GT(painted, W * H / 2);
+}
+
+TEST(Rasteriser, PremultipliedOverInLinearLight)
+{
+    DrawList d;
+    d.width = 4;
+    d.height = 2;
+    d.background = {0.2f, 0.4f, 0.6f};
+    PolygonLayer l;
+    Polygon p;
+    p.vertices = {{0, 0}, {4, 0}, {4, 2}, {0, 2}};
+    p.colour = {1, 0, 0};
+    p.opacity = 0.25f;
+    l.polygons.push_back(p);
+    d.layers.emplace_back(l);
+    const Image img = Rasteriser().draw(d);
+    EXPECT_FLOAT_EQ(img.at(1, 1, 0), 0.25f * 1 + 0.75f * 0.2f);
+    EXPECT_FLOAT_EQ(img.at(1, 1, 1), 0.75f * 0.4f);
+    EXPECT_FLOAT_EQ(img.at(1, 1, 3), 1.0f);
+    // transparent background: alpha accumulates as coverage
+    d.backgroundAlpha = 0;
+    const Image t = Rasteriser().draw(d);
+    EXPECT_FLOAT_EQ(t.at(2, 0, 3), 0.25f);
+    EXPECT_FLOAT_EQ(t.at(2, 0, 0), 0.25f); // premultiplied
+}
+
+TEST(Rasteriser, BadTextureIndicesAreErrors)
+{
+    DrawList d;
+    d.width = 4;
+    d.height = 4;
+    SpriteLayer l;
+    Sprite s;
+    s.cx = 2;
+    s.cy = 2;
+    s.mask = 3;
+    l.sprites.push_back(s);
+    d.layers.emplace_back(l);
+    EXPECT_THROW(Rasteriser().draw(d), ValueError);
+    DrawList e;
+    EXPECT_THROW(Rasteriser().draw(e), ValueError); // zero size
+}

@@ -1,0 +1,322 @@
+#include "style_fixtures.h"
+
+#include <cubist/core/error.h>
+#include <cubist/style/brushes.h>
+#include <cubist/style/ring.h>
+#include <cubist/style/styles.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+using namespace cubist;
+using namespace cubist::style;
+using cubist::test::worm;
+
+namespace {
+
+/// Frames whose every texel holds the frame number: which frame a texture came from is visible.
+class CountingSource final : public FrameSource {
+public:
+    explicit CountingSource(int n, int w = 8, int h = 6) : mN(n), mW(w), mH(h) {}
+    int width() const override { return mW; }
+    int height() const override { return mH; }
+    int frameCount() const override { return mN; }
+    std::string name() const override { return "counting"; }
+    TexturePtr read(int t) override
+    {
+        if (t < 0 || t >= mN) throw ValueError("frame out of range");
+        auto x = std::make_shared<Texture>();
+        x->width = mW;
+        x->height = mH;
+        x->channels = 3;
+        x->data.assign(std::size_t(mW) * mH * 3, float(t));
+        ++reads;
+        return x;
+    }
+    int reads = 0;
+
+private:
+    int mN, mW, mH;
+};
+
+Scene sceneOf(const std::vector<solids::Solid>& s, int W = 64, int H = 48, int D = 20)
+{
+    Scene sc;
+    sc.width = W;
+    sc.height = H;
+    sc.depth = D;
+    sc.solids = &s;
+    return sc;
+}
+
+const SpriteLayer& spritesOf(const DrawList& d) { return std::get<SpriteLayer>(d.layers.at(0)); }
+
+} // namespace
+
+TEST(FrameRing, NeverHoldsMoreThanTwoNPlusOne)
+{
+    CountingSource src(40);
+    FrameRing ring(src, 3);
+    for (int c : {0, 1, 2, 10, 11, 30, 39, 20, 5, 5, 6}) {
+        ring.centre(c);
+        for (int dt = -5; dt <= 5; ++dt) {
+            const auto t = ring.at(c + dt);
+            const int expect = std::clamp(std::clamp(c + dt, c - 3, c + 3), 0, 39);
+            EXPECT_EQ(t->data[0], float(expect)) << c << " " << dt;
+            EXPECT_LE(ring.held(), 7);
+        }
+    }
+    EXPECT_LE(ring.peakHeld(), 7);
+    EXPECT_EQ(ring.peakHeld(), 7);
+    // advancing by one frame loads one new frame
+    ring.centre(20);
+    for (int dt = -3; dt <= 3; ++dt) ring.at(20 + dt);
+    const auto before = ring.loads();
+    ring.centre(21);
+    for (int dt = -3; dt <= 3; ++dt) ring.at(21 + dt);
+    EXPECT_EQ(ring.loads() - before, 1);
+}
+
+TEST(FrameRing, RejectsARingLargerThanTheVideo)
+{
+    CountingSource src(6);
+    EXPECT_THROW(FrameRing(src, 3), ValueError); // 7 frames > 6
+    EXPECT_NO_THROW(FrameRing(src, 2));
+    EXPECT_THROW(FrameRing(src, -1), ValueError);
+}
+
+TEST(Paint, StrokesFollowTheirSolids)
+{
+    std::vector<solids::Solid> s = {worm(1, 0, 19, [](double t) { return std::array<double, 2>{10 + t, 20}; })};
+    StyleParams p;
+    p.paint.importanceScale = 1;
+    p.paint.sizeJitter = 0;
+    auto st = makeStyle(p, sceneOf(s));
+    const auto d = st->frame(5);
+    ASSERT_EQ(spritesOf(d).sprites.size(), 1u);
+    const Sprite& sp = spritesOf(d).sprites[0];
+    EXPECT_NEAR(sp.cx, 15, 1e-4);
+    EXPECT_NEAR(sp.cy, 20, 1e-4);
+    EXPECT_NEAR(std::hypot(sp.ux, sp.uy), p.paint.length / 2, 1e-4);
+    EXPECT_NEAR(std::hypot(sp.vx, sp.vy), p.paint.width / 2, 1e-4);
+    EXPECT_EQ(sp.id, 1u); // 1 + the solid's index
+    EXPECT_FLOAT_EQ(sp.colour[0], 0.5f);
+    // absent outside its interval
+    EXPECT_TRUE(spritesOf(st->frame(25)).sprites.empty());
+}
+
+TEST(Paint, TimeRemappingAndShiftsMoveWhatTheyShould)
+{
+    std::vector<solids::Solid> s = {worm(1, 0, 19, [](double t) { return std::array<double, 2>{10 + t, 20}; })};
+    StyleParams p;
+    p.paint.importanceScale = 1;
+    p.paint.sizeJitter = 0;
+    p.time.keys = {{0, 0}, {4, 8}, {8, 8}, {12, 4}}; // double speed, hold, reverse
+    auto st = makeStyle(p, sceneOf(s));
+    EXPECT_NEAR(spritesOf(st->frame(2)).sprites[0].cx, 14, 1e-4);
+    EXPECT_NEAR(spritesOf(st->frame(6)).sprites[0].cx, 18, 1e-4);
+    EXPECT_NEAR(spritesOf(st->frame(10)).sprites[0].cx, 16, 1e-4);
+
+    StyleParams q;
+    q.paint.importanceScale = 1;
+    q.paint.sizeJitter = 0;
+    q.transform.timeShift = 3;
+    q.transform.translate = {5, -2};
+    auto sh = makeStyle(q, sceneOf(s));
+    const Sprite a = spritesOf(sh->frame(4)).sprites[0];
+    EXPECT_NEAR(a.cx, 10 + 7 + 5, 1e-4); // sampled at t = 7, moved by (5, -2)
+    EXPECT_NEAR(a.cy, 18, 1e-4);
+
+    // rotation by 90 degrees about the frame centre (32, 24) turns the stroke with it
+    StyleParams r;
+    r.paint.importanceScale = 1;
+    r.paint.sizeJitter = 0;
+    r.transform.rotate = 90;
+    auto ro = makeStyle(r, sceneOf(s));
+    const Sprite b = spritesOf(ro->frame(0)).sprites[0];
+    EXPECT_NEAR(b.cx, 32 + 4, 1e-3); // (10, 20) - (32, 24) = (-22, -4) -> (4, -22)
+    EXPECT_NEAR(b.cy, 24 - 22, 1e-3);
+    EXPECT_NEAR(b.ux, 0, 1e-3);
+    EXPECT_NEAR(std::abs(b.uy), p.paint.length / 2, 1e-3);
+}
+
+TEST(Paint, StrokesBornInsideTheVideoFadeIn)
+{
+    std::vector<solids::Solid> s = {worm(1, 5, 15, [](double) { return std::array<double, 2>{30, 20}; })};
+    StyleParams p;
+    p.paint.importanceScale = 1;
+    p.paint.fadeFrames = 4;
+    auto st = makeStyle(p, sceneOf(s));
+    EXPECT_TRUE(spritesOf(st->frame(5)).sprites.empty()); // opacity 0 at birth
+    EXPECT_NEAR(spritesOf(st->frame(6)).sprites[0].opacity, 0.25, 1e-6);
+    EXPECT_NEAR(spritesOf(st->frame(9)).sprites[0].opacity, 1.0, 1e-6);
+    EXPECT_NEAR(spritesOf(st->frame(13)).sprites[0].opacity, 0.5, 1e-6);
+    // a worm that spans the whole video does not fade
+    std::vector<solids::Solid> all = {worm(1, 0, 19, [](double) { return std::array<double, 2>{30, 20}; })};
+    auto st2 = makeStyle(p, sceneOf(all));
+    EXPECT_NEAR(spritesOf(st2->frame(0)).sprites[0].opacity, 1.0, 1e-6);
+}
+
+TEST(Paint, AnticipationStretchesAlongTheMotion)
+{
+    std::vector<solids::Solid> s = {worm(1, 0, 19, [](double t) { return std::array<double, 2>{10 + 2 * t, 20}; }, {0.5, 0.5, 0.5}, M_PI / 2)};
+    StyleParams p;
+    p.paint.importanceScale = 1;
+    p.paint.sizeJitter = 0;
+    p.paint.stretch = 3; // 3 px per px/frame: 6 px ahead
+    auto st = makeStyle(p, sceneOf(s));
+    const Sprite a = spritesOf(st->frame(5)).sprites[0];
+    EXPECT_NEAR(a.cx, 20 + 3, 1e-3); // centre moves half the stretch forward
+    // the stroke (vertical) grows across x by 6 px: its x-extent is |ux| + |vx|
+    EXPECT_NEAR(std::abs(a.ux) + std::abs(a.vx), p.paint.width / 2 + 3, 1e-3);
+}
+
+TEST(Paint, SmallStrokesWhereImportanceIsHigh)
+{
+    std::vector<solids::Solid> s = {
+        worm(1, 0, 19, [](double) { return std::array<double, 2>{10, 10}; }, {1, 1, 1}, 0, 0.0),
+        worm(2, 0, 19, [](double) { return std::array<double, 2>{40, 10}; }, {1, 1, 1}, 0, 1.0)};
+    StyleParams p;
+    p.paint.importanceScale = 0.5;
+    p.paint.sizeJitter = 0;
+    auto st = makeStyle(p, sceneOf(s));
+    const auto d = st->frame(3);
+    ASSERT_EQ(spritesOf(d).sprites.size(), 2u);
+    for (const auto& sp : spritesOf(d).sprites) {
+        const double len = 2 * std::hypot(sp.ux, sp.uy);
+        EXPECT_NEAR(len, sp.id == 1 ? p.paint.length : p.paint.length / 2, 1e-3);
+    }
+}
+
+TEST(Paint, FractionDrawsAStableSubset)
+{
+    std::vector<solids::Solid> s;
+    for (int i = 0; i < 400; ++i) s.push_back(worm(i, 0, 19, [i](double) { return std::array<double, 2>{double(i % 60), double(i / 60 * 6)}; }));
+    StyleParams p;
+    p.paint.importanceScale = 1;
+    p.paint.fraction = 0.25;
+    auto st = makeStyle(p, sceneOf(s));
+    const auto a = spritesOf(st->frame(2)).sprites, b = spritesOf(st->frame(9)).sprites;
+    EXPECT_GT(a.size(), 60u);
+    EXPECT_LT(a.size(), 140u);
+    ASSERT_EQ(a.size(), b.size());
+    for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].id, b[i].id); // the same strokes every frame
+}
+
+TEST(Styles, NeedWhatTheInputLacks)
+{
+    std::vector<solids::Solid> none;
+    StyleParams p;
+    p.paint.importanceScale = 1;
+    EXPECT_THROW(makeStyle(p, sceneOf(none)), ValueError); // zero solids
+    std::vector<solids::Solid> cells(1);
+    cells[0].kind = solids::SolidKind::KdCell;
+    cells[0].id = 2;
+    try {
+        makeStyle(p, sceneOf(cells));
+        FAIL();
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("worm"), std::string::npos) << e.what();
+    }
+    // orientation "track" on worms without one, importance scaling without an importance track
+    auto w = worm(1, 0, 5, [](double) { return std::array<double, 2>{1, 1}; });
+    w.tracks.erase(w.tracks.begin() + 5); // orientation
+    std::vector<solids::Solid> ws = {w};
+    EXPECT_THROW(makeStyle(p, sceneOf(ws)), ValueError);
+    StyleParams q;
+    q.paint.orientation = "motion";
+    EXPECT_THROW(makeStyle(q, sceneOf(ws)), ValueError); // importance_scale 0.5 needs importance
+    q.paint.importanceScale = 1;
+    EXPECT_NO_THROW(makeStyle(q, sceneOf(ws)));
+    // missing atlas image
+    q.paint.atlas = {"/nonexistent/brush.png"};
+    try {
+        makeStyle(q, sceneOf(ws));
+        FAIL();
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("/nonexistent/brush.png"), std::string::npos);
+    }
+    // tiles deeper than the kd-tree, shards without lines or video
+    StyleParams t;
+    t.style = "tiles";
+    EXPECT_THROW(makeStyle(t, sceneOf(ws)), ValueError);
+    StyleParams sh;
+    sh.style = "shards";
+    EXPECT_THROW(makeStyle(sh, sceneOf(ws)), ValueError);
+    StyleParams sl;
+    sl.style = "slice";
+    EXPECT_THROW(makeStyle(sl, sceneOf(ws)), ValueError);
+}
+
+TEST(Shards, TimeOffsetsComeFromTheRing)
+{
+    CountingSource src(30, 64, 48);
+    Scene sc;
+    sc.width = 64;
+    sc.height = 48;
+    sc.depth = 30;
+    sc.video = &src;
+    solids::CuttingSurface l;
+    l.keys.push_back({0, {32, 24}, {0, 1}});
+    sc.lines = {l};
+    StyleParams p;
+    p.style = "shards";
+    p.shards.ring = 2;
+    p.shards.timeJitter = 0;
+    p.shards.zoomJitter = 0;
+    p.shards.timeOffset = 1;
+    p.shards.outline = 0;
+    auto st = makeStyle(p, sc);
+    const auto d = st->frame(10);
+    const auto& polys = std::get<PolygonLayer>(d.layers[0]).polygons;
+    ASSERT_EQ(polys.size(), 2u);
+    for (const auto& q : polys) EXPECT_EQ(d.textures[q.texture]->data[0], 11.0f);
+    p.shards.timeOffset = 5; // beyond the ring: held at its edge
+    auto st2 = makeStyle(p, sc);
+    const auto d2 = st2->frame(10);
+    for (const auto& q : std::get<PolygonLayer>(d2.layers[0]).polygons) EXPECT_EQ(d2.textures[q.texture]->data[0], 12.0f);
+    p.shards.ring = 20; // 41 frames > 30
+    EXPECT_THROW(makeStyle(p, sc), ValueError);
+}
+
+TEST(Brushes, BuiltinMasksAreDeterministicCoverage)
+{
+    const auto a = builtinBrushes(), b = builtinBrushes();
+    ASSERT_EQ(a.size(), 4u);
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        EXPECT_EQ(a[i]->data, b[i]->data);
+        float lo = 1, hi = 0;
+        for (float v : a[i]->data) {
+            lo = std::min(lo, v);
+            hi = std::max(hi, v);
+        }
+        EXPECT_GE(lo, 0.0f);
+        EXPECT_LE(hi, 1.0f);
+        EXPECT_GT(hi, 0.5f) << a[i]->name;                           // something is painted
+        EXPECT_LT(a[i]->data[0], 0.05f) << a[i]->name;                // corners are clear
+    }
+    EXPECT_THROW(builtinTexture("marble"), ValueError);
+    EXPECT_EQ(textureByName("none"), nullptr);
+    EXPECT_THROW(loadMask("/nonexistent.png"), IoError);
+    const std::string junk = testing::TempDir() + "/cubist_junk_brush.png";
+    { std::ofstream(junk) << "not a png at all"; }
+    try {
+        loadMask(junk);
+        FAIL();
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find(junk), std::string::npos) << e.what();
+    }
+}
+
+TEST(Brushes, ShippedMasksMatchTheGenerator)
+{
+    const auto b = builtinBrushes();
+    for (const auto& m : b) {
+        const auto f = loadMask(std::string(CUBIST_SOURCE_DIR) + "/data-samples/brushes/" + m->name + ".png");
+        ASSERT_EQ(f->width, m->width);
+        ASSERT_EQ(f->height, m->height);
+        for (std::size_t i = 0; i < f->data.size(); ++i) ASSERT_NEAR(f->data[i], m->data[i], 0.5 / 255 + 1e-6) << m->name;
+    }
+}
