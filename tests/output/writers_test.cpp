@@ -31,24 +31,27 @@ Image testImage(int w, int h, std::vector<std::string> names)
 TEST(Exr, AllChannelsHalfAndFloat)
 {
     test::TempDir d;
-    const Image img = testImage(11, 5, {"R", "G", "B", "A", "importance", "id"});
+    Image img = testImage(11, 5, {"R", "G", "B", "A", "importance", "id"});
+    for (int i = 0; i < 55; ++i) img.data[i * 6 + 5] = float(100000 + 7 * i); // ids past half's 2048
     for (bool half : {true, false}) {
         const std::string f = d / (half ? "h.exr" : "f.exr");
         writeExr(img, f, half);
         Imf::InputFile in(f.c_str());
         int n = 0;
         for (auto it = in.header().channels().begin(); it != in.header().channels().end(); ++it, ++n)
-            EXPECT_EQ(it.channel().type, half ? Imf::HALF : Imf::FLOAT) << it.name();
+            EXPECT_EQ(it.channel().type, half && std::string(it.name()) != "id" ? Imf::HALF : Imf::FLOAT) << it.name();
         EXPECT_EQ(n, 6);
-        std::vector<float> back(11 * 5);
+        std::vector<float> back(11 * 5), ids(11 * 5);
         Imf::FrameBuffer fb;
         fb.insert("importance", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(back.data()), 4, 44));
+        fb.insert("id", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(ids.data()), 4, 44));
         in.setFrameBuffer(fb);
         in.readPixels(0, 4);
         for (int y = 0; y < 5; ++y)
             for (int x = 0; x < 11; ++x) {
                 const float want = img.at(x, y, 4);
                 EXPECT_EQ(back[y * 11 + x], half ? float(Imath::half(want)) : want);
+                EXPECT_EQ(ids[y * 11 + x], img.at(x, y, 5)); // exact: ids are never half
             }
     }
 }

@@ -300,6 +300,7 @@ TEST(Voronoi, ExtendModesMakeLinesOrPoints)
     StyleParams p;
     p.style = "voronoi";
     p.voronoi.extent = 3;
+    p.voronoi.jitter = 0;
     for (const char* mode : {"both", "forward", "backward", "off"}) {
         p.voronoi.extend = mode;
         const auto d = makeStyle(p, sc)->frame(5);

@@ -37,20 +37,32 @@ void writeExr(const Image& img, const std::string& file, bool half, const std::s
         hdr.compression() = Imf::ZIP_COMPRESSION;
         Imf::FrameBuffer fb;
         const std::size_t nc = img.channels.size();
-        // OpenEXR does not convert FLOAT buffers to HALF channels: convert here.
+        const std::size_t n = std::size_t(img.width) * img.height;
+        // Each channel in its own plane. OpenEXR does not convert FLOAT buffers to HALF
+        // channels, so halves are converted here; "id" channels stay FLOAT (integers up to
+        // 2^24 exact, where half holds only up to 2048).
         std::vector<Imath::half> halves;
-        if (half) {
-            halves.resize(img.data.size());
-            for (std::size_t i = 0; i < img.data.size(); ++i) halves[i] = Imath::half(img.data[i]);
-        }
-        const std::size_t elem = half ? sizeof(Imath::half) : sizeof(float);
-        const std::size_t xs = elem * nc, ys = xs * std::size_t(img.width);
-        const char* base = half ? reinterpret_cast<const char*>(halves.data())
-                                : reinterpret_cast<const char*>(img.data.data());
+        std::vector<float> floats;
+        std::vector<bool> isHalf(nc);
         for (std::size_t c = 0; c < nc; ++c) {
-            const Imf::PixelType t = half ? Imf::HALF : Imf::FLOAT;
+            const std::string& nm = img.channels[c];
+            const bool id = nm == "id" || (nm.size() > 3 && nm.compare(nm.size() - 3, 3, ".id") == 0);
+            isHalf[c] = half && !id;
+        }
+        halves.resize(n * nc);
+        floats.resize(n * nc);
+        for (std::size_t c = 0; c < nc; ++c)
+            for (std::size_t i = 0; i < n; ++i) {
+                if (isHalf[c]) halves[c * n + i] = Imath::half(img.data[i * nc + c]);
+                else floats[c * n + i] = img.data[i * nc + c];
+            }
+        for (std::size_t c = 0; c < nc; ++c) {
+            const Imf::PixelType t = isHalf[c] ? Imf::HALF : Imf::FLOAT;
+            const std::size_t elem = isHalf[c] ? sizeof(Imath::half) : sizeof(float);
+            const char* base = isHalf[c] ? reinterpret_cast<const char*>(halves.data() + c * n)
+                                         : reinterpret_cast<const char*>(floats.data() + c * n);
             hdr.channels().insert(img.channels[c], Imf::Channel(t));
-            fb.insert(img.channels[c], Imf::Slice(t, const_cast<char*>(base + c * elem), xs, ys));
+            fb.insert(img.channels[c], Imf::Slice(t, const_cast<char*>(base), elem, elem * std::size_t(img.width)));
         }
         Imf::OutputFile out(file.c_str(), hdr);
         out.setFrameBuffer(fb);

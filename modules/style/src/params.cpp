@@ -244,6 +244,7 @@ StyleParams parseStyleParams(const std::string& text, const std::string& name)
         t.num("radius", x.radius, 0, kBig);
         t.str("extend", x.extend, {"both", "forward", "backward", "off"});
         t.num("extent", x.extent, 0, 1000);
+        t.num("jitter", x.jitter, 0, 1000);
         t.num("fraction", x.fraction, 0, 1, true);
         t.num("saturation", x.saturation, 0, 10);
         t.str("texture", x.texture, kTextures, true);
@@ -347,7 +348,7 @@ std::string toJson(const StyleParams& p)
           {"texture_strength", pa.textureStrength}, {"orientation", pa.orientation}, {"angle", pa.angle},
           {"background", pa.background}}},
         {"voronoi",
-         {{"radius", vo.radius}, {"extend", vo.extend}, {"extent", vo.extent}, {"fraction", vo.fraction},
+         {{"radius", vo.radius}, {"extend", vo.extend}, {"extent", vo.extent}, {"jitter", vo.jitter}, {"fraction", vo.fraction},
           {"saturation", vo.saturation}, {"texture", vo.texture}, {"texture_strength", vo.textureStrength},
           {"texture_scale", vo.textureScale}, {"background", vo.background}}},
         {"shards",

@@ -44,7 +44,7 @@ public:
             const double ts = t + w.pose.dt;
             if (ts < w.solid->t0 || ts > w.solid->t1) continue;
             double x, y, vx, vy;
-            w.pose.apply(w.x->at(ts), w.y->at(ts), x, y);
+            w.pose.apply(w.x->at(ts) + mP.jitter * sym(w.solid->id, 401), w.y->at(ts) + mP.jitter * sym(w.solid->id, 402), x, y);
             w.pose.applyVector(w.x->derivative(ts), w.y->derivative(ts), vx, vy);
             Cell c;
             c.ax = float(x - back * vx);

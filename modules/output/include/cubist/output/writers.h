@@ -27,7 +27,8 @@ struct WriteOptions {
     std::optional<std::pair<double, double>> previewRange;
 };
 
-/// Writes one EXR file with all of the image's channels (ZIP compression). `name`, when
+/// Writes one EXR file with all of the image's channels (ZIP compression); channels named
+/// "id" (or "*.id") are always 32-bit FLOAT so that object ids stay exact. `name`, when
 /// given, is the path errors mention (the target of a temporary file).
 void writeExr(const Image&, const std::string& file, bool half, const std::string& name = "");
 /// Encodes a PNG in memory (R,G,B[,A] if present, else the first channel as grey).

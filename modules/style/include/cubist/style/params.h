@@ -48,7 +48,7 @@ struct PaintParams {
     std::string brushSelect = "random"; ///< random | size | orientation | time
     std::vector<std::string> atlas;     ///< opacity-mask images; empty: the built-in brushes
     std::string texture = "edges";      ///< none | edges | stipple | an image file
-    double textureStrength = 0.35;
+    double textureStrength = 0.25;
     std::string orientation = "track";  ///< track (the solids' orientation) | motion | fixed
     double angle = 0;                   ///< degrees, for orientation fixed (and where a track is missing)
     Rgb background{0.8f, 0.78f, 0.72f}; ///< the canvas, linear RGB
@@ -59,6 +59,8 @@ struct VoronoiParams {
     double radius = 0;              ///< cone radius in pixels; 0: unbounded
     std::string extend = "both";    ///< both | forward | backward | off (a point Voronoi diagram)
     double extent = 3;              ///< frames of motion the line extends each way
+    double jitter = 4;              ///< pixels: each site's stable random offset (grown worms
+                                    ///< start on a lattice, whose Voronoi cells are squares)
     double fraction = 1;
     double saturation = 1;
     std::string texture = "none";   ///< none | edges | stipple | an image file
