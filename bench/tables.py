@@ -387,6 +387,147 @@ def scales(ctx, runs):
             "Page faults as in the importance table.")
 
 
+def fmt_fps(entry):
+    return f"{1.0 / seconds(entry):.0f}"
+
+
+def fps_target(entry, fps):
+    return target(1.0 / seconds(entry) >= fps, f">= {fps} frames/s")
+
+
+def render_paint(ctx, runs):
+    entries = sorted((e for k, e in runs.items() if k.startswith("Paint/")), key=lambda e: e["strokes"])
+    if not entries:
+        return None
+    goals = {20000: 60, 60000: 30}
+    brush = float(ctx.get("brush_coverage", "nan"))
+    rows = []
+    for e in entries:
+        n = int(e["strokes"])
+        rows.append([f"{n:,}", f"{e['footprint_frames']:.1f}", f"{e['footprint_frames'] * brush:.1f}",
+                     fmt_time(seconds(e)), fmt_fps(e), fps_target(e, goals[n]) if n in goals else ""])
+    return (f"### Paint strokes: stroke count against frame time ({ctx.get('frame')}, "
+            f"medians of {reps(entries[0])})\n\n"
+            + table(["strokes", "footprints cover (frames)", "paint laid down (frames)", "time per frame",
+                     "frames/s", "target"], rows)
+            + f"\n\nOne frame: `Style::frame(T)` plus `Rasteriser::draw` into a reused image, T advancing "
+            f"one frame per iteration. Worm solids of {ctx.get('worms')}, present in every frame; "
+            f"PaintParams defaults except importance_scale 1 and a stroke of {ctx.get('stroke')} pixels "
+            f"for every count (with size jitter 0.25; the built-in brushes' mean opacity is "
+            f"{ctx.get('brush_coverage')}: paint laid down = footprints x that). TBB, {ctx.get('tbb_threads')} threads.")
+
+
+def render_voronoi(ctx, runs):
+    entries = [e for k, e in runs.items() if k.startswith("Voronoi/")]
+    if not entries:
+        return None
+    # bounded radii ascending, unbounded (0) last
+    entries.sort(key=lambda e: e["radius"] if e["radius"] > 0 else float("inf"))
+    rows = []
+    for e in entries:
+        r = e["radius"]
+        rows.append([f"{r:g}" if r > 0 else "unbounded (default)", fmt_time(seconds(e)), fmt_fps(e),
+                     f"{e['tests_per_pixel']:.1f}", f"{e['differ'] * 100:.2f}%",
+                     fps_target(e, 60) if r <= 0 else ""])
+    return (f"### Voronoi cells: cone radius against time and exactness ({int(entries[0]['cells']):,} worms, "
+            f"{ctx.get('frame')}, medians of {reps(entries[0])})\n\n"
+            + table(["radius (px)", "time per frame", "frames/s", "distance tests per pixel",
+                     "pixels unlike the exact diagram", "target"], rows)
+            + "\n\nVoronoiParams defaults (extend both, extent 3) apart from the radius. Pixels unlike the "
+            f"exact diagram: the frame at T = {ctx.get('voronoi_check_t')} whose RGB differ from the unbounded "
+            "diagram of `nearestCellsBruteForce` (every pixel against every cell; checked before timing: "
+            "the unbounded rasteriser gives it exactly); a bounded cone leaves far pixels at the background.")
+
+
+def render_shards(ctx, runs):
+    entries = [e for k, e in runs.items() if k.startswith("Shards/")]
+    if not entries:
+        return None
+    by = {(int(e["ring"]), int(e["spread"])): e for e in entries}
+    rows = []
+    for n in sorted({r for r, _ in by}):
+        a, b = by.get((n, 0)), by.get((n, 1))
+        row = [f"{n}" + (" (default)" if n == 8 else ""), f"{(2 * n + 1) * 640 * 480 * 12 / 1e6:.0f} MB"]
+        for e in (a, b):
+            row += ([fmt_time(seconds(e)), fmt_fps(e), f"{e['loads_per_frame']:.2f}, {e['load_ms']:.1f} ms"]
+                    if e else ["", "", ""])
+        row.append(fps_target(a, 60) if a and n == 8 else "")
+        rows.append(row)
+    first = entries[0]
+    return (f"### Shards: ring size against frame time ({int(first['lines'])} key-framed cutting lines over the "
+            f"{ctx.get('video_cube')} colour cube, medians of {reps(first)})\n\n"
+            + table(["ring N", "ring at most (2N+1 frames)", "time per frame", "frames/s",
+                     "ring loads per frame, their time", "time per frame, time_jitter N", "frames/s",
+                     "ring loads per frame, their time", "target (N 8)"], rows)
+            + "\n\nShardParams defaults apart from the ring; the second set of columns also sets "
+            "time_jitter = N, so that the shards take their frames from the whole window t - N .. t + N. "
+            "T plays the cube back and forth, one frame per iteration; the ring loads a frame from the "
+            "cube (`cubeFrames`, a 640x480 slice of the colour grid) when its window moves. About "
+            f"{int(first['primitives'])} shards per frame.")
+
+
+def render_mosaic_tiles(ctx, runs):
+    out = []
+    m = runs.get("Mosaic")
+    if m:
+        out.append(f"### Mosaic ({ctx.get('video_cube')} colour cube, medians of {reps(m)})\n\n"
+                   + table(["style", "tiles", "time per frame", "frames/s", "ring loads per frame, their time"],
+                           [["MosaicParams defaults (6 x 4, ring 8, time jitter 4)", int(m["tiles"]),
+                             fmt_time(seconds(m)), fmt_fps(m),
+                             f"{m['loads_per_frame']:.2f}, {m['load_ms']:.1f} ms"]]))
+    tiles = sorted((e for k, e in runs.items() if k.startswith("Tiles/")), key=lambda e: e["depth"])
+    if tiles:
+        rows = [[f"{e['depth']:g}", int(e["primitives"]), fmt_time(seconds(e)), fmt_fps(e),
+                 fps_target(e, 60) if e["depth"] == 8 else ""] for e in tiles]
+        out.append(f"### Tiles: kd-tree depth against frame time ({ctx.get('kd_cube')} cube, medians of "
+                   f"{reps(tiles[0])})\n\n"
+                   + table(["depth", "primitives (cells and dividing lines)", "time per frame", "frames/s",
+                            "target"], rows)
+                   + "\n\nKd-tree solids of depth 8 (`buildKdTree` from the summed-area table of a synthetic "
+                   "importance, the luma gradient plus a floor, with the cube's colour means), built once; "
+                   "TileParams defaults apart from the depth. A fractional depth draws the next level "
+                   "over its parents.")
+    return "\n\n".join(out) if out else None
+
+
+def render_split(ctx, runs):
+    names = [("paint_20000", "paint, 20,000 strokes", "Paint/20000"),
+             ("paint_60000", "paint, 60,000 strokes", "Paint/60000"),
+             ("voronoi_2000", "Voronoi, 2,000 worms, unbounded", "Voronoi/0"),
+             ("shards_ring8", "shards, 32 lines, ring 8", "Shards/8/0"),
+             ("mosaic", "mosaic", "Mosaic"),
+             ("tiles_depth8", "tiles, depth 8", "Tiles/80")]
+    rows = []
+    for key, label, full in names:
+        f, d = runs.get(f"FrameOnly/{key}"), runs.get(f"DrawOnly/{key}")
+        if not f or not d:
+            continue
+        whole = runs.get(full)
+        rows.append([label, fmt_time(seconds(whole)) if whole else "", fmt_time(seconds(f)),
+                     fmt_time(seconds(d)), fmt_time(seconds(f) + seconds(d))])
+    if not rows:
+        return None
+    empty = runs.get("DrawOnly/empty")
+    out = [f"### Where a frame's time goes (medians of {reps(runs[f'FrameOnly/{names[0][0]}'])})\n\n"
+           + table(["frame", "whole frame", "`Style::frame` alone", "`Rasteriser::draw` alone", "the two added"],
+                   rows)
+           + "\n\n`Style::frame` alone builds (and frees) the draw list with T advancing as in a whole frame "
+           f"(ring loads included); `draw` alone cycles through the lists of 8 frames made before timing."
+           + (f" An empty 640x480 list draws in {fmt_time(seconds(empty))} (background and copy-out)."
+              if empty else "")]
+    pd = {int(e["variant"]): e for k, e in runs.items() if k.startswith("PaintDraw/")}
+    if pd:
+        labels = {0: "as drawn (brush mask and \"edges\" modulation)", 1: "without the modulation texture",
+                  2: "solid parallelograms (no mask, no modulation)"}
+        base = pd.get(0)
+        prow = [[labels[v], fmt_time(seconds(e)), fmt_ratio(seconds(e) / seconds(base)) if base else ""]
+                for v, e in sorted(pd.items())]
+        out.append(f"### What a stroke's pixels cost (`draw` alone, 20,000 strokes, medians of "
+                   f"{reps(next(iter(pd.values())))})\n\n"
+                   + table(["strokes", "time per frame", "vs as drawn"], prow))
+    return "\n\n".join(out)
+
+
 def main(paths):
     sections, host = [], None
     for path in paths:
@@ -396,7 +537,8 @@ def main(paths):
             host = (f"{ctx.get('host_name')}: {ctx.get('num_cpus')} CPUs at "
                     f"{ctx.get('mhz_per_cpu')} MHz, load average {load_avg} at the start, "
                     f"{ctx.get('date')}")
-        for make in (ingest, oblique, memory, interp, fields, sat, flow, scales, tracks, growth):
+        for make in (ingest, oblique, memory, interp, fields, sat, flow, scales, tracks, growth,
+                     render_paint, render_voronoi, render_shards, render_mosaic_tiles, render_split):
             s = make(ctx, runs)
             if s:
                 sections.append(s)

@@ -229,13 +229,35 @@ struct Rasteriser::Impl {
                 float c[3];
                 for (int y = ya; y < yb; ++y) {
                     const double py = y + 0.5;
-                    for (int x = xa; x < xb; ++x) {
+                    // The row's span from the planes that are not nearly horizontal; pixels
+                    // more than a pixel inside every such plane pass it for certain, so only
+                    // the span's ends (and nearly horizontal planes) are tested exactly.
+                    double lo = -1e300, hi = 1e300;
+                    bool weak = false;
+                    for (const auto& h : p.planes) {
+                        if (std::abs(h.a) < 1e-3) {
+                            weak = true;
+                            continue;
+                        }
+                        const double edge = -(h.b * py + h.c) / h.a;
+                        if (h.a > 0) lo = std::max(lo, edge);
+                        else hi = std::min(hi, edge);
+                    }
+                    if (lo > hi + 2) continue;
+                    const int xs = std::max(xa, int(std::floor(std::max(-1e9, lo) - 0.5)) - 1);
+                    const int xe = std::min(xb, int(std::ceil(std::min(1e9, hi) - 0.5)) + 2);
+                    const double innerLo = lo + 1, innerHi = hi - 1;
+                    for (int x = xs; x < xe; ++x) {
                         const double px = x + 0.5;
+                        const bool inner = px > innerLo && px < innerHi;
                         bool in = true;
-                        for (const auto& h : p.planes)
-                            if (!h.contains(px, py)) {
-                                in = false;
-                                break;
+                        if (!inner || weak)
+                            for (const auto& h : p.planes) {
+                                if (inner && std::abs(h.a) >= 1e-3) continue;
+                                if (!h.contains(px, py)) {
+                                    in = false;
+                                    break;
+                                }
                             }
                         if (!in) continue;
                         if (t) {
