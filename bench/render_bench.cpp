@@ -249,6 +249,8 @@ struct Subject {
         return double(r < depth ? r : period - r);
     }
     style::DrawList next() { return style->frame(at(++step)); }
+    /// The next frame into `d`, reusing its storage (as a player or `cubist render` does).
+    void next(style::DrawList& d) { style->frame(at(++step), d); }
 };
 
 /// The subject called `key`, made by `make` the first time.
@@ -356,8 +358,9 @@ void fullFrames(benchmark::State& state, Subject& s)
     const double load0 = s.video ? s.video->seconds : 0;
     std::size_t primitives = 0;
     const auto start = Clock::now();
+    style::DrawList d;
     for (auto _ : state) {
-        const style::DrawList d = s.next();
+        s.next(d);
         r.draw(d, img);
         primitives = d.primitiveCount();
         benchmark::DoNotOptimize(img.data.data());
@@ -481,13 +484,14 @@ const std::vector<Split>& splits()
     return s;
 }
 
-/// style.frame(T) alone (the list is built and destroyed), T advancing as in a full frame.
+/// style.frame(T, list) alone (one list reused), T advancing as in a full frame.
 void BM_FrameOnly(benchmark::State& state, int which)
 {
     Subject& s = splits()[which].subject();
-    s.style->frame(s.at(s.step));
+    style::DrawList d;
+    s.style->frame(s.at(s.step), d);
     for (auto _ : state) {
-        const style::DrawList d = s.next();
+        s.next(d);
         benchmark::DoNotOptimize(d.layers.data());
     }
 }

@@ -201,10 +201,12 @@ void addRender(CLI::App& app)
         render::RasterOptions ro;
         ro.idChannel = layerId;
         Image img;
+        style::DrawList list;
         ProgressBar bar("render " + p.style);
         for (int i = 0; i < count; ++i) {
             const double T = T0 + i;
-            raster.draw(styleObj->frame(T), img, ro);
+            styleObj->frame(T, list);
+            raster.draw(list, img, ro);
             if (layerImportance) { // the importance field at the sampling time, as a layer
                 const double t = p.time.at(T) + p.transform.timeShift;
                 volume::SliceOptions so;

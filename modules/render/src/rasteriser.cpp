@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <limits>
 #include <tbb/parallel_for.h>
 #include <type_traits>
@@ -14,17 +15,37 @@ using namespace cubist::style;
 
 namespace {
 
-constexpr int kTile = 32;
+/// Tile sizes: cells search sites per 32 x 32 tile (tighter candidate lists); the other layers
+/// bin per 64 x 64 tile (small strokes then straddle fewer tiles).
+constexpr int kCellTile = 32;
+constexpr int kTile = 64;
+
+/// floor for values well inside int range, without a libm call (the x86-64 baseline has no
+/// SSE4.1 round instruction, so std::floor is a function call per texel).
+inline int ifloor(double v)
+{
+    const int i = int(v);
+    return i - (v < i);
+}
+inline int ifloor(float v)
+{
+    const int i = int(v);
+    return i - (v < i);
+}
+inline int iceil(float v)
+{
+    const int i = int(v);
+    return i + (v > i);
+}
 
 /// Bilinear sample at continuous texel coordinates (texel (i, j) centred at (i + .5, j + .5)).
 template <bool Wrap>
 inline void sample(const Texture& t, double x, double y, float* out)
 {
-    x -= 0.5;
-    y -= 0.5;
-    const double fx = std::floor(x), fy = std::floor(y);
-    const float ax = float(x - fx), ay = float(y - fy);
-    int x0 = int(fx), y0 = int(fy), x1 = x0 + 1, y1 = y0 + 1;
+    x = std::clamp(x - 0.5, -1e9, 1e9);
+    y = std::clamp(y - 0.5, -1e9, 1e9);
+    int x0 = ifloor(x), y0 = ifloor(y), x1 = x0 + 1, y1 = y0 + 1;
+    const float ax = float(x - x0), ay = float(y - y0);
     if constexpr (Wrap) {
         auto wrap = [](int v, int n) { v %= n; return v < 0 ? v + n : v; };
         x0 = wrap(x0, t.width);
@@ -119,12 +140,18 @@ double rectSegUpper(double x0, double y0, double x1, double y1, const Cell& c)
 } // namespace
 
 struct Rasteriser::Impl {
-    int W = 0, H = 0, tilesX = 0, tilesY = 0;
+    int W = 0, H = 0, tilesX = 0, tilesY = 0, tile = kTile;
+    void setTile(int t)
+    {
+        tile = t;
+        tilesX = (W + t - 1) / t;
+        tilesY = (H + t - 1) / t;
+    }
     std::vector<float> rgba;         // premultiplied
     std::vector<std::uint32_t> ids;
     std::vector<std::vector<std::uint32_t>> bins;
     std::vector<std::vector<std::uint32_t>> gridBins; // cells by grid bin
-    std::vector<std::int64_t> tileTests;
+    std::vector<std::int64_t> tileTests, tileVisits;
 
     template <class F>
     void forTiles(F&& f)
@@ -132,7 +159,7 @@ struct Rasteriser::Impl {
         tbb::parallel_for(tbb::blocked_range<int>(0, tilesX * tilesY, 1), [&](const tbb::blocked_range<int>& r) {
             for (int i = r.begin(); i != r.end(); ++i) {
                 const int tx = i % tilesX, ty = i / tilesX;
-                f(i, tx * kTile, ty * kTile, std::min(W, (tx + 1) * kTile), std::min(H, (ty + 1) * kTile));
+                f(i, tx * tile, ty * tile, std::min(W, (tx + 1) * tile), std::min(H, (ty + 1) * tile));
             }
         });
     }
@@ -146,8 +173,8 @@ struct Rasteriser::Impl {
     void bin(std::uint32_t i, double x0, double y0, double x1, double y1)
     {
         if (!(x1 > 0 && y1 > 0 && x0 < W && y0 < H)) return;
-        const int a = std::max(0, int(std::floor(x0)) / kTile), b = std::min(tilesX - 1, int(std::ceil(x1)) / kTile);
-        const int c = std::max(0, int(std::floor(y0)) / kTile), d = std::min(tilesY - 1, int(std::ceil(y1)) / kTile);
+        const int a = std::max(0, int(std::floor(x0)) / tile), b = std::min(tilesX - 1, int(std::ceil(x1)) / tile);
+        const int c = std::max(0, int(std::floor(y0)) / tile), d = std::min(tilesY - 1, int(std::ceil(y1)) / tile);
         for (int ty = c; ty <= d; ++ty)
             for (int tx = a; tx <= b; ++tx) bins[std::size_t(ty) * tilesX + tx].push_back(i);
     }
@@ -286,60 +313,204 @@ struct Rasteriser::Impl {
         });
     }
 
-    void sprites(const DrawList& d, const SpriteLayer& l, bool withId)
+    /// A mask and its modulation texture resampled onto the mask's texels as one 2-channel
+    /// texture (coverage, modulation), so a stroke pixel costs one bilinear fetch, with a chain
+    /// of 2x2 box-filtered levels (mipmaps) so that small strokes read a small, prefiltered copy
+    /// (less aliasing, and it stays in cache). Each level has a one-texel border copying its
+    /// edge, so sampling needs no clamps. Kept between frames; an entry holds its textures, so
+    /// their addresses cannot be reused meanwhile.
+    struct Level {
+        int W = 1, H = 1;
+        std::vector<float> data; // (W + 2) x (H + 2) texels of (coverage, modulation)
+    };
+    struct Combined {
+        TexturePtr mask, mod;
+        std::vector<Level> levels;
+    };
+    std::deque<Combined> combined; // deque: entries stay put while a layer is drawn
+
+    static Level bordered(int W, int H, const std::vector<float>& plain) // plain: W x H x 2
     {
+        Level l;
+        l.W = W;
+        l.H = H;
+        l.data.resize(std::size_t(W + 2) * (H + 2) * 2);
+        for (int pj = 0; pj < H + 2; ++pj)
+            for (int pi = 0; pi < W + 2; ++pi) {
+                const int i = std::clamp(pi - 1, 0, W - 1), j = std::clamp(pj - 1, 0, H - 1);
+                for (int k = 0; k < 2; ++k)
+                    l.data[(std::size_t(pj) * (W + 2) + pi) * 2 + k] = plain[(std::size_t(j) * W + i) * 2 + k];
+            }
+        return l;
+    }
+
+    const Combined& combine(const DrawList& d, int maskIdx, int modIdx)
+    {
+        const TexturePtr mask = maskIdx >= 0 ? d.textures[maskIdx] : nullptr;
+        const TexturePtr mod = modIdx >= 0 ? d.textures[modIdx] : nullptr;
+        for (const auto& c : combined)
+            if (c.mask == mask && c.mod == mod) return c;
+        Combined c;
+        c.mask = mask;
+        c.mod = mod;
+        int W = mask ? mask->width : 1, H = mask ? mask->height : 1;
+        std::vector<float> plain(std::size_t(W) * H * 2);
+        for (int j = 0; j < H; ++j)
+            for (int i = 0; i < W; ++i) {
+                float* o = &plain[(std::size_t(j) * W + i) * 2];
+                o[0] = mask ? mask->data[(std::size_t(j) * W + i) * mask->channels] : 1.0f;
+                o[1] = 1.0f;
+                if (mod) sample<false>(*mod, (i + 0.5) / W * mod->width, (j + 0.5) / H * mod->height, &o[1]);
+            }
+        c.levels.push_back(bordered(W, H, plain));
+        while (W > 1 || H > 1) {
+            const int w2 = std::max(1, W / 2), h2 = std::max(1, H / 2);
+            std::vector<float> next(std::size_t(w2) * h2 * 2, 0.0f);
+            for (int j = 0; j < h2; ++j)
+                for (int i = 0; i < w2; ++i)
+                    for (int k = 0; k < 2; ++k) {
+                        float sum = 0;
+                        int n = 0;
+                        for (int dj = 0; dj < 2; ++dj)
+                            for (int di = 0; di < 2; ++di) {
+                                const int x = std::min(W - 1, 2 * i + di), y = std::min(H - 1, 2 * j + dj);
+                                sum += plain[(std::size_t(y) * W + x) * 2 + k];
+                                ++n;
+                            }
+                        next[(std::size_t(j) * w2 + i) * 2 + k] = sum / n;
+                    }
+            plain.swap(next);
+            W = w2;
+            H = h2;
+            c.levels.push_back(bordered(W, H, plain));
+        }
+        combined.push_back(std::move(c));
+        return combined.back();
+    }
+
+    void sprites(const DrawList& d, const SpriteLayer& l, bool withId, RasterStats* stats)
+    {
+        tileTests.assign(std::size_t(tilesX) * tilesY, 0);
+        tileVisits.assign(std::size_t(tilesX) * tilesY, 0);
         clearBins();
-        // each texture checked once, then looked up by index
-        std::vector<const Texture*> masks(d.textures.size(), nullptr);
+        if (combined.size() > 64) combined.clear();
+        // each texture checked once; each (mask, modulation) pair combined once
+        std::vector<char> checked(d.textures.size(), 0);
         auto use = [&](int t, const char* what) {
             if (t < 0) return;
-            if (t >= int(masks.size()) || !masks[t]) {
-                const Texture* p = tex(d, t, 1, what); // throws for a bad index
-                masks[t] = p;
+            if (t >= int(checked.size()) || !checked[t]) {
+                tex(d, t, 1, what); // throws for a bad index
+                checked[t] = 1;
             }
         };
+        std::vector<const Combined*> comb(l.sprites.size());
+        std::vector<std::pair<int, int>> pairs;
+        std::vector<const Combined*> pairComb;
         for (std::uint32_t i = 0; i < l.sprites.size(); ++i) {
             const Sprite& s = l.sprites[i];
             use(s.mask, "sprite mask");
             use(s.modulate.texture, "sprite modulation");
+            const std::pair<int, int> key{s.mask, s.modulate.texture};
+            std::size_t k = 0;
+            while (k < pairs.size() && pairs[k] != key) ++k;
+            if (k == pairs.size()) {
+                pairs.push_back(key);
+                pairComb.push_back(&combine(d, s.mask, s.modulate.texture));
+            }
+            comb[i] = pairComb[k];
             const float ex = std::abs(s.ux) + std::abs(s.vx), ey = std::abs(s.uy) + std::abs(s.vy);
             bin(i, s.cx - ex, s.cy - ey, s.cx + ex, s.cy + ey);
         }
         forTiles([&](int tile, int tx0, int ty0, int tx1, int ty1) {
+            std::int64_t composites = 0, visited = 0;
             for (std::uint32_t i : bins[tile]) {
                 const Sprite& s = l.sprites[i];
                 const float det = s.ux * s.vy - s.vx * s.uy;
                 if (!(std::abs(det) > 1e-12f)) continue;
                 // (p - c) = a u + b v  =>  [a b] = inverse([u v]) (p - c)
                 const float i00 = s.vy / det, i01 = -s.vx / det, i10 = -s.uy / det, i11 = s.ux / det;
-                const float ex = std::abs(s.ux) + std::abs(s.vx), ey = std::abs(s.uy) + std::abs(s.vy);
-                const int xa = std::max(tx0, int(std::floor(s.cx - ex))), xb = std::min(tx1, int(std::ceil(s.cx + ex)));
-                const int ya = std::max(ty0, int(std::floor(s.cy - ey))), yb = std::min(ty1, int(std::ceil(s.cy + ey)));
-                const Texture* m = s.mask >= 0 ? masks[s.mask] : nullptr;
-                const Texture* mod = s.modulate.texture >= 0 ? masks[s.modulate.texture] : nullptr;
+                const float ey = std::abs(s.uy) + std::abs(s.vy);
+                const int ya = std::max(ty0, ifloor(s.cy - ey)), yb = std::min(ty1, iceil(s.cy + ey));
+                // the level whose texels are about one pixel along the stroke's shorter side
+                const Combined& cb = *comb[i];
+                const float lu = std::hypot(s.ux, s.uy), lv = std::hypot(s.vx, s.vy);
+                float ratio = std::min(cb.levels[0].W / (2 * lu + 1e-6f), cb.levels[0].H / (2 * lv + 1e-6f));
+                std::size_t li = 0;
+                while (ratio >= 2 && li + 1 < cb.levels.size()) {
+                    ratio *= 0.5f;
+                    ++li;
+                }
+                const Level& lev = cb.levels[li];
+                const float* tx = lev.data.data();
+                const int PW = lev.W + 2;
+                const float su = 0.5f * lev.W, sv = 0.5f * lev.H;
+                const float strength = s.modulate.texture >= 0 ? s.modulate.strength : 0.0f;
+                const float opacity = s.opacity, cr = s.colour[0], cg = s.colour[1], cbl = s.colour[2];
+                const std::uint32_t id = s.id;
+                const float r00 = i00 != 0 ? 1 / i00 : 0, r10 = i10 != 0 ? 1 / i10 : 0;
+                // texel coordinates in the bordered texture are linear in x along a row
+                const float dU = i00 * su, dV = i10 * sv;
                 for (int y = ya; y < yb; ++y) {
                     const float dy = y + 0.5f - s.cy;
-                    for (int x = xa; x < xb; ++x) {
-                        const float dx = x + 0.5f - s.cx;
-                        const float a = i00 * dx + i01 * dy, b = i10 * dx + i11 * dy;
-                        if (a < -1 || a > 1 || b < -1 || b > 1) continue;
-                        float cov = 1;
-                        const double su = (a + 1) * 0.5, sv = (b + 1) * 0.5;
-                        if (m) sample<false>(*m, su * m->width, sv * m->height, &cov);
-                        const float alpha = cov * s.opacity;
-                        if (alpha <= 0) continue;
-                        float c[3] = {s.colour[0], s.colour[1], s.colour[2]};
-                        if (mod) {
-                            float mv;
-                            sample<false>(*mod, su * mod->width, sv * mod->height, &mv);
-                            const float f = 1 - s.modulate.strength + s.modulate.strength * mv;
-                            for (float& v : c) v *= f;
+                    // the row's span where |a| <= 1 and |b| <= 1 (a, b linear in x)
+                    float lo = -1e30f, hi = 1e30f;
+                    auto clip = [&](float k, float rk, float c0) { // -1 <= k (x + .5 - cx) + c0 <= 1
+                        if (k == 0) {
+                            if (c0 < -1 || c0 > 1) hi = -1e30f;
+                            return;
                         }
-                        over(x, y, c, alpha, s.id, withId);
-                    }
+                        float e0 = (-1 - c0) * rk, e1 = (1 - c0) * rk;
+                        if (e0 > e1) std::swap(e0, e1);
+                        lo = std::max(lo, e0);
+                        hi = std::min(hi, e1);
+                    };
+                    clip(i00, r00, i01 * dy);
+                    clip(i10, r10, i11 * dy);
+                    if (!(hi >= lo)) continue;
+                    // pixel centres x + 0.5 in [cx + lo, cx + hi]
+                    const int xa = std::max(tx0, iceil(std::max(s.cx + lo, -1e6f) - 0.5f));
+                    const int xb = std::min(tx1, ifloor(std::min(s.cx + hi, 1e6f) - 0.5f) + 1);
+                    if (xb <= xa) continue;
+                    // U = (a + 1) su - 0.5 + 1 (the border), in [0.5, W + 0.5] up to rounding
+                    const float Ub = (0.5f - s.cx) * dU + i01 * dy * su + su + 0.5f;
+                    const float Vb = (0.5f - s.cx) * dV + i11 * dy * sv + sv + 0.5f;
+                    float* __restrict dst = &rgba[(std::size_t(y) * W + xa) * 4];
+                    const float* __restrict tex = tx;
+                    auto run = [&](auto withIdTag) {
+                        constexpr bool kId = decltype(withIdTag)::value;
+                        for (int x = xa; x < xb; ++x, dst += 4) {
+                            const float U = std::max(0.0f, Ub + float(x) * dU), V = std::max(0.0f, Vb + float(x) * dV);
+                            const int iu = int(U), iv = int(V);
+                            const float wu = U - float(iu), wv = V - float(iv);
+                            const float* p00 = tex + (iv * PW + iu) * 2;
+                            const float* p01 = p00 + PW * 2;
+                            const float t0 = p00[0] + wu * (p00[2] - p00[0]), t1 = p01[0] + wu * (p01[2] - p01[0]);
+                            const float m0 = p00[1] + wu * (p00[3] - p00[1]), m1 = p01[1] + wu * (p01[3] - p01[1]);
+                            const float alpha = (t0 + wv * (t1 - t0)) * opacity;
+                            const float f = (1 - strength + strength * (m0 + wv * (m1 - m0))) * alpha;
+                            const float k = 1 - alpha;
+                            dst[0] = cr * f + dst[0] * k;
+                            dst[1] = cg * f + dst[1] * k;
+                            dst[2] = cbl * f + dst[2] * k;
+                            dst[3] = alpha + dst[3] * k;
+                            if constexpr (kId)
+                                if (alpha >= 0.5f) ids[std::size_t(y) * W + x] = id;
+                        }
+                    };
+                    if (withId) run(std::true_type{});
+                    else run(std::false_type{});
+                    composites += xb - xa;
+                    visited += xb - xa;
                 }
             }
+            tileTests[tile] = composites;
+            tileVisits[tile] = visited;
         });
+        if (stats)
+            for (std::size_t t = 0; t < tileTests.size(); ++t) {
+                stats->composites += tileTests[t];
+                stats->tests += tileVisits[t];
+            }
     }
 
     void lines(const LineLayer& l, bool withId)
@@ -384,6 +555,11 @@ struct Rasteriser::Impl {
     {
         const auto& cs = l.cells;
         if (cs.empty()) return;
+        setTile(kCellTile);
+        struct Restore {
+            Impl& m;
+            ~Restore() { m.setTile(kTile); }
+        } restore{*this};
         const Texture* mod = tex(d, l.modulate.texture, 1, "cell modulation");
         const double R = l.radius > 0 ? l.radius : std::numeric_limits<double>::infinity();
         const float R2 = l.radius > 0 ? float(l.radius * l.radius) : std::numeric_limits<float>::infinity();
@@ -393,8 +569,8 @@ struct Rasteriser::Impl {
         for (std::uint32_t i = 0; i < cs.size(); ++i) {
             const Cell& c = cs[i];
             const double x0 = std::min(c.ax, c.bx), x1 = std::max(c.ax, c.bx), y0 = std::min(c.ay, c.by), y1 = std::max(c.ay, c.by);
-            const int a = std::clamp(int(std::floor(x0 / kTile)), 0, tilesX - 1), b = std::clamp(int(std::floor(x1 / kTile)), 0, tilesX - 1);
-            const int e = std::clamp(int(std::floor(y0 / kTile)), 0, tilesY - 1), f = std::clamp(int(std::floor(y1 / kTile)), 0, tilesY - 1);
+            const int a = std::clamp(int(std::floor(x0 / tile)), 0, tilesX - 1), b = std::clamp(int(std::floor(x1 / tile)), 0, tilesX - 1);
+            const int e = std::clamp(int(std::floor(y0 / tile)), 0, tilesY - 1), f = std::clamp(int(std::floor(y1 / tile)), 0, tilesY - 1);
             for (int ty = e; ty <= f; ++ty)
                 for (int tx = a; tx <= b; ++tx) gridBins[std::size_t(ty) * tilesX + tx].push_back(i);
         }
@@ -408,8 +584,8 @@ struct Rasteriser::Impl {
             double bound = R; // no candidate farther than this can win any pixel of the tile
             for (int k = 0; k <= maxRing; ++k) {
                 // every bin of ring k lies at least (k - 1) tiles away... a cell not yet seen has
-                // all of its points in rings >= k, so at least (k - 1) * kTile from the tile
-                if ((k - 1) * double(kTile) > bound) break;
+                // all of its points in rings >= k, so at least (k - 1) * tile from the tile
+                if ((k - 1) * double(tile) > bound) break;
                 for (int by = ty - k; by <= ty + k; ++by) {
                     if (by < 0 || by >= tilesY) continue;
                     const bool edgeRow = by == ty - k || by == ty + k;
@@ -469,8 +645,7 @@ void Rasteriser::draw(const DrawList& d, Image& out, const RasterOptions& o, Ras
     Impl& m = *mImpl;
     m.W = d.width;
     m.H = d.height;
-    m.tilesX = (m.W + kTile - 1) / kTile;
-    m.tilesY = (m.H + kTile - 1) / kTile;
+    m.setTile(kTile);
     const std::size_t n = std::size_t(m.W) * m.H;
     m.rgba.resize(n * 4);
     const float a = d.backgroundAlpha;
@@ -489,7 +664,7 @@ void Rasteriser::draw(const DrawList& d, Image& out, const RasterOptions& o, Ras
                 if constexpr (std::is_same_v<T, ImageLayer>) m.image(d, l, o.idChannel);
                 else if constexpr (std::is_same_v<T, PolygonLayer>) m.polygons(d, l, o.idChannel);
                 else if constexpr (std::is_same_v<T, CellLayer>) m.cells(d, l, o.idChannel, stats);
-                else if constexpr (std::is_same_v<T, SpriteLayer>) m.sprites(d, l, o.idChannel);
+                else if constexpr (std::is_same_v<T, SpriteLayer>) m.sprites(d, l, o.idChannel, stats);
                 else m.lines(l, o.idChannel);
             },
             layer);

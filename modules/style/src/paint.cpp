@@ -20,7 +20,19 @@ struct Worm {
     double sizeFactor; ///< 1 +- size jitter
     bool bornInside, endsInside;
     Pose pose;
+    // When all its tracks share one layout (as grown worms do), the control points are
+    // packed in draw order, interleaved by control point, so that a frame reads each worm's
+    // four active control points of every track from one place and computes the basis once.
+    bool packed = false;
+    solids::BSplineLayout layout{0, 0, 4};
+    std::size_t off = 0;
 };
+
+/// Packed tracks: x, y, r, g, b, orientation, importance.
+constexpr int kK = 7;
+
+enum class Orient { Track, Motion, Fixed };
+enum class Select { Random, Size, Orientation, Time };
 
 class Paint final : public Style {
 public:
@@ -58,6 +70,25 @@ public:
             if (a.sizeFactor != b.sizeFactor) return a.sizeFactor > b.sizeFactor;
             return a.solid->id < b.solid->id;
         });
+        for (Worm& w : mWorms) {
+            const solids::Track* t[kK] = {w.x, w.y, w.r, w.g, w.b, w.ori, w.imp};
+            bool same = true;
+            for (const auto* k : t)
+                if (k && !(k->layout == w.x->layout)) same = false;
+            if (!same) continue;
+            w.packed = true;
+            w.layout = w.x->layout;
+            w.off = mCtrl.size();
+            const int n = w.layout.count();
+            mCtrl.resize(mCtrl.size() + std::size_t(n) * kK, 0.0);
+            for (int j = 0; j < n; ++j)
+                for (int k = 0; k < kK; ++k) mCtrl[w.off + std::size_t(j) * kK + k] = t[k] ? t[k]->control[j] : 0.0;
+        }
+        mOrient = mP.orientation == "track" ? Orient::Track : mP.orientation == "motion" ? Orient::Motion : Orient::Fixed;
+        mSelect = mP.brushSelect == "random"        ? Select::Random
+                  : mP.brushSelect == "size"        ? Select::Size
+                  : mP.brushSelect == "orientation" ? Select::Orientation
+                                                    : Select::Time;
         if (mP.atlas.empty())
             mMasks = builtinBrushes();
         else
@@ -71,6 +102,18 @@ public:
     DrawList frame(double T) override
     {
         DrawList d;
+        frame(T, d);
+        return d;
+    }
+
+    void frame(double T, DrawList& d) override
+    {
+        // keep the sprite layer's storage, drop everything else
+        SpriteLayer layer;
+        if (d.layers.size() == 1 && std::holds_alternative<SpriteLayer>(d.layers[0]))
+            layer.sprites.swap(std::get<SpriteLayer>(d.layers[0]).sprites);
+        d.layers.clear();
+        d.textures.clear();
         d.width = mW;
         d.height = mH;
         d.background = mP.background;
@@ -79,7 +122,8 @@ public:
         const int mod = mModulate ? d.addTexture(mModulate) : -1;
         const double t = mTime.at(T);
         const std::size_t n = mWorms.size();
-        mScratch.resize(n);
+        layer.sprites.resize(n);
+        auto& out = layer.sprites;
         mLive.assign(n, 0);
         const double fixedAngle = mP.angle * M_PI / 180;
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 512), [&](const tbb::blocked_range<std::size_t>& r) {
@@ -93,17 +137,31 @@ public:
                     if (w.endsInside) alpha *= std::min(1.0, (w.solid->t1 - ts) / mP.fadeFrames);
                 }
                 if (!(alpha > 0)) continue;
+                double v[kK], dx, dy;
+                if (w.packed) {
+                    const auto bw = w.layout.weights(ts), dw = w.layout.derivativeWeights(ts);
+                    const double* c = mCtrl.data() + w.off + std::size_t(bw.first) * kK;
+                    for (int k = 0; k < kK; ++k)
+                        v[k] = bw.w[0] * c[k] + bw.w[1] * c[kK + k] + bw.w[2] * c[2 * kK + k] + bw.w[3] * c[3 * kK + k];
+                    dx = dw.w[0] * c[0] + dw.w[1] * c[kK] + dw.w[2] * c[2 * kK] + dw.w[3] * c[3 * kK];
+                    dy = dw.w[0] * c[1] + dw.w[1] * c[kK + 1] + dw.w[2] * c[2 * kK + 1] + dw.w[3] * c[3 * kK + 1];
+                } else {
+                    const solids::Track* t[kK] = {w.x, w.y, w.r, w.g, w.b, w.ori, w.imp};
+                    for (int k = 0; k < kK; ++k) v[k] = t[k] ? t[k]->at(ts) : 0.0;
+                    dx = w.x->derivative(ts);
+                    dy = w.y->derivative(ts);
+                }
                 double cx, cy, vx, vy;
-                w.pose.apply(w.x->at(ts), w.y->at(ts), cx, cy);
-                w.pose.applyVector(w.x->derivative(ts), w.y->derivative(ts), vx, vy);
-                const double imp = w.imp ? std::clamp(w.imp->at(ts), 0.0, 1.0) : 0.0;
+                w.pose.apply(v[0], v[1], cx, cy);
+                w.pose.applyVector(dx, dy, vx, vy);
+                const double imp = w.imp ? std::clamp(v[6], 0.0, 1.0) : 0.0;
                 const double size = w.sizeFactor * w.pose.scale * (1 - (1 - mP.importanceScale) * imp);
                 const double L = 0.5 * mP.length * size, Wd = 0.5 * mP.width * size;
                 const double speed = std::hypot(vx, vy);
                 double th;
-                if (mP.orientation == "track" && w.ori)
-                    th = w.ori->at(ts) + w.pose.angle;
-                else if (mP.orientation == "motion" && speed > 1e-6)
+                if (mOrient == Orient::Track && w.ori)
+                    th = v[5] + w.pose.angle;
+                else if (mOrient == Orient::Motion && speed > 1e-6)
                     th = std::atan2(vy, vx);
                 else
                     th = fixedAngle + w.pose.angle;
@@ -123,17 +181,17 @@ public:
                 }
                 int m = 0;
                 const int nm = int(maskIndex.size());
-                if (mP.brushSelect == "random")
+                if (mSelect == Select::Random)
                     m = int(unit(w.solid->id, 103) * nm);
-                else if (mP.brushSelect == "size") // the largest strokes take the last mask
+                else if (mSelect == Select::Size) // the largest strokes take the last mask
                     m = std::clamp(int(size / (1 + mP.sizeJitter) * nm), 0, nm - 1);
-                else if (mP.brushSelect == "orientation") {
+                else if (mSelect == Select::Orientation) {
                     double a = std::fmod(th, M_PI);
                     if (a < 0) a += M_PI;
                     m = std::min(nm - 1, int(a / M_PI * nm));
                 } else // time: each stroke steps through the atlas every 8 frames
                     m = int((std::uint64_t(unit(w.solid->id, 103) * nm) + std::uint64_t(std::max(0.0, ts) / 8)) % nm);
-                Sprite& s = mScratch[i];
+                Sprite& s = out[i];
                 s.cx = float(cx);
                 s.cy = float(cy);
                 s.ux = float(ux);
@@ -142,18 +200,17 @@ public:
                 s.vy = float(qy);
                 s.mask = maskIndex[std::min(m, nm - 1)];
                 s.modulate = {mod, float(mP.textureStrength)};
-                s.colour = saturate({float(w.r->at(ts)), float(w.g->at(ts)), float(w.b->at(ts))}, mP.saturation);
+                s.colour = saturate({float(v[2]), float(v[3]), float(v[4])}, mP.saturation);
                 s.opacity = float(alpha);
                 s.id = mIndex[i];
                 mLive[i] = 1;
             }
         });
-        SpriteLayer layer;
-        layer.sprites.reserve(n);
+        std::size_t m = 0; // compact in place, in order
         for (std::size_t i = 0; i < n; ++i)
-            if (mLive[i]) layer.sprites.push_back(mScratch[i]);
+            if (mLive[i]) out[m++] = out[i];
+        out.resize(m);
         d.layers.emplace_back(std::move(layer));
-        return d;
     }
 
 private:
@@ -161,10 +218,12 @@ private:
     TimeParams mTime;
     int mW, mH;
     std::vector<Worm> mWorms;
+    std::vector<double> mCtrl;
+    Orient mOrient = Orient::Track;
+    Select mSelect = Select::Random;
     std::vector<std::uint32_t> mIndex;
     std::vector<TexturePtr> mMasks;
     TexturePtr mModulate;
-    std::vector<Sprite> mScratch;
     std::vector<char> mLive;
 };
 

@@ -48,6 +48,8 @@ public:
     virtual ~Style() = default;
     /// The frame at output time T. Deterministic; parallel inside (TBB) where it pays.
     virtual DrawList frame(double T) = 0;
+    /// The same into `out`, reusing its storage (a player drawing a sequence allocates once).
+    virtual void frame(double T, DrawList& out) { out = frame(T); }
 };
 
 /// Throws ValueError naming what is missing: zero solids, solids of the wrong kind or
