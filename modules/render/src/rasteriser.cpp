@@ -80,61 +80,26 @@ inline float modulation(const Texture* t, float strength, double x, double y)
 
 /// Squared distance from p to the segment a..b; the one function both the indexed and the
 /// brute-force Voronoi use, so that they agree to the bit.
-inline float segDist2(const Cell& c, float px, float py)
+struct Seg {
+    float ax, ay, dx, dy, invL2; ///< invL2 = 1 / |b - a|^2, 0 for a point
+};
+inline Seg prep(const Cell& c)
 {
-    const float dx = c.bx - c.ax, dy = c.by - c.ay;
-    const float L2 = dx * dx + dy * dy;
-    float u = 0;
-    if (L2 > 0) u = std::clamp(((px - c.ax) * dx + (py - c.ay) * dy) / L2, 0.0f, 1.0f);
-    const float qx = c.ax + u * dx - px, qy = c.ay + u * dy - py;
+    const float dx = c.bx - c.ax, dy = c.by - c.ay, L2 = dx * dx + dy * dy;
+    return {c.ax, c.ay, dx, dy, L2 > 0 ? 1 / L2 : 0.0f};
+}
+inline float segDist2(const Seg& c, float px, float py)
+{
+    const float u = std::clamp(((px - c.ax) * c.dx + (py - c.ay) * c.dy) * c.invL2, 0.0f, 1.0f);
+    const float qx = c.ax + u * c.dx - px, qy = c.ay + u * c.dy - py;
     return qx * qx + qy * qy;
 }
-
-/// Distance bounds from a rectangle to a segment, in double, with a margin for float rounding.
-double rectSegLower(double x0, double y0, double x1, double y1, const Cell& c)
+/// Distance from a point to a cell's segment in double (for the search bounds).
+inline double pointSegD(const Cell& c, double px, double py)
 {
-    // zero when the segment meets the rectangle; otherwise the least of the distances from the
-    // segment's ends to the rectangle and from the rectangle's corners to the segment
-    auto pointRect = [&](double px, double py) {
-        const double dx = std::max({x0 - px, 0.0, px - x1}), dy = std::max({y0 - py, 0.0, py - y1});
-        return std::sqrt(dx * dx + dy * dy);
-    };
-    auto pointSeg = [&](double px, double py) {
-        const double dx = double(c.bx) - c.ax, dy = double(c.by) - c.ay, L2 = dx * dx + dy * dy;
-        double u = L2 > 0 ? std::clamp(((px - c.ax) * dx + (py - c.ay) * dy) / L2, 0.0, 1.0) : 0.0;
-        return std::hypot(c.ax + u * dx - px, c.ay + u * dy - py);
-    };
-    // does the segment cross the rectangle? (Liang-Barsky clip)
-    {
-        double t0 = 0, t1 = 1;
-        const double dx = double(c.bx) - c.ax, dy = double(c.by) - c.ay;
-        const double p[4] = {-dx, dx, -dy, dy}, q[4] = {c.ax - x0, x1 - c.ax, c.ay - y0, y1 - c.ay};
-        bool hit = true;
-        for (int i = 0; i < 4 && hit; ++i) {
-            if (p[i] == 0) {
-                if (q[i] < 0) hit = false;
-            } else {
-                const double r = q[i] / p[i];
-                if (p[i] < 0) t0 = std::max(t0, r);
-                else t1 = std::min(t1, r);
-                if (t0 > t1) hit = false;
-            }
-        }
-        if (hit) return 0;
-    }
-    const double d = std::min({pointRect(c.ax, c.ay), pointRect(c.bx, c.by), pointSeg(x0, y0), pointSeg(x1, y0),
-                               pointSeg(x0, y1), pointSeg(x1, y1)});
-    return std::max(0.0, d * (1 - 1e-5) - 1e-3);
-}
-double rectSegUpper(double x0, double y0, double x1, double y1, const Cell& c)
-{
-    auto pointSeg = [&](double px, double py) {
-        const double dx = double(c.bx) - c.ax, dy = double(c.by) - c.ay, L2 = dx * dx + dy * dy;
-        double u = L2 > 0 ? std::clamp(((px - c.ax) * dx + (py - c.ay) * dy) / L2, 0.0, 1.0) : 0.0;
-        return std::hypot(c.ax + u * dx - px, c.ay + u * dy - py);
-    };
-    // distance to a convex set is convex: its maximum over the rectangle is at a corner
-    return std::max({pointSeg(x0, y0), pointSeg(x1, y0), pointSeg(x0, y1), pointSeg(x1, y1)}) * (1 + 1e-5) + 1e-3;
+    const double dx = double(c.bx) - c.ax, dy = double(c.by) - c.ay, L2 = dx * dx + dy * dy;
+    const double u = L2 > 0 ? std::clamp(((px - c.ax) * dx + (py - c.ay) * dy) / L2, 0.0, 1.0) : 0.0;
+    return std::hypot(c.ax + u * dx - px, c.ay + u * dy - py);
 }
 
 } // namespace
@@ -152,6 +117,7 @@ struct Rasteriser::Impl {
     std::vector<std::vector<std::uint32_t>> bins;
     std::vector<std::vector<std::uint32_t>> gridBins; // cells by grid bin
     std::vector<std::int64_t> tileTests, tileVisits;
+    std::vector<Seg> segs;
 
     template <class F>
     void forTiles(F&& f)
@@ -574,12 +540,16 @@ struct Rasteriser::Impl {
             for (int ty = e; ty <= f; ++ty)
                 for (int tx = a; tx <= b; ++tx) gridBins[std::size_t(ty) * tilesX + tx].push_back(i);
         }
+        segs.resize(cs.size());
+        for (std::size_t i = 0; i < cs.size(); ++i) segs[i] = prep(cs[i]);
         tileTests.assign(std::size_t(tilesX) * tilesY, 0);
         const double maxRing = std::max(tilesX, tilesY) + 1;
         forTiles([&](int tile, int x0, int y0, int x1, int y1) {
             const int tx = tile % tilesX, ty = tile / tilesX;
             // pixel centres of the tile
-            const double rx0 = x0 + 0.5, ry0 = y0 + 0.5, rx1 = x1 - 0.5, ry1 = y1 - 0.5;
+            // the tile's pixel centres lie within rt of its centre (tcx, tcy)
+            const double tcx = 0.5 * (x0 + x1), tcy = 0.5 * (y0 + y1);
+            const double rt = std::hypot(0.5 * (x1 - x0 - 1), 0.5 * (y1 - y0 - 1));
             std::vector<std::uint32_t> seen, cand;
             double bound = R; // no candidate farther than this can win any pixel of the tile
             for (int k = 0; k <= maxRing; ++k) {
@@ -593,7 +563,7 @@ struct Rasteriser::Impl {
                         if (bx >= 0 && bx < tilesX)
                             for (std::uint32_t i : gridBins[std::size_t(by) * tilesX + bx]) {
                                 seen.push_back(i);
-                                bound = std::min(bound, rectSegUpper(rx0, ry0, rx1, ry1, cs[i]));
+                                bound = std::min(bound, (pointSegD(cs[i], tcx, tcy) + rt) * (1 + 1e-5) + 1e-3);
                             }
                         if (k == 0) break;
                     }
@@ -602,31 +572,52 @@ struct Rasteriser::Impl {
             std::sort(seen.begin(), seen.end());
             seen.erase(std::unique(seen.begin(), seen.end()), seen.end());
             for (std::uint32_t i : seen)
-                if (rectSegLower(rx0, ry0, rx1, ry1, cs[i]) <= bound) cand.push_back(i);
+                if (pointSegD(cs[i], tcx, tcy) - rt <= bound) cand.push_back(i);
+            // Refine per 8 x 8 block: with the block's centre c and the half-diagonal r of its
+            // pixel centres, a cell is at most d(c) + r and at least d(c) - r from any of them.
             std::int64_t tests = 0;
-            for (int y = y0; y < y1; ++y)
-                for (int x = x0; x < x1; ++x) {
-                    const float px = x + 0.5f, py = y + 0.5f;
-                    float best = R2;
-                    int bi = -1;
-                    for (std::uint32_t i : cand) {
-                        const float d2 = segDist2(cs[i], px, py);
-                        if (d2 < best || (d2 == best && bi < 0 && d2 <= R2)) {
-                            best = d2;
-                            bi = int(i);
+            std::vector<std::uint32_t> blk;
+            std::vector<double> dc;
+            for (int by0 = y0; by0 < y1; by0 += 8)
+                for (int bx0 = x0; bx0 < x1; bx0 += 8) {
+                    const int bx1 = std::min(x1, bx0 + 8), by1 = std::min(y1, by0 + 8);
+                    const double cx = 0.5 * (bx0 + bx1), cy = 0.5 * (by0 + by1);
+                    const double r = std::hypot(0.5 * (bx1 - bx0 - 1), 0.5 * (by1 - by0 - 1));
+                    dc.resize(cand.size());
+                    double ub = R;
+                    for (std::size_t k = 0; k < cand.size(); ++k) {
+                        dc[k] = pointSegD(cs[cand[k]], cx, cy);
+                        ub = std::min(ub, dc[k] + r);
+                    }
+                    const double keep = ub * (1 + 1e-5) + 1e-3;
+                    blk.clear();
+                    for (std::size_t k = 0; k < cand.size(); ++k)
+                        if (dc[k] - r <= keep) blk.push_back(cand[k]);
+                    const std::size_t nb = blk.size();
+                    for (int y = by0; y < by1; ++y)
+                        for (int x = bx0; x < bx1; ++x) {
+                            const float px = x + 0.5f, py = y + 0.5f;
+                            float best = R2;
+                            int bi = -1;
+                            for (std::size_t k = 0; k < nb; ++k) {
+                                const float d2 = segDist2(segs[blk[k]], px, py);
+                                if (d2 < best || (d2 == best && bi < 0 && d2 <= R2)) {
+                                    best = d2;
+                                    bi = int(blk[k]);
+                                }
+                            }
+                            tests += std::int64_t(nb);
+                            if (bi < 0) continue;
+                            const Cell& c = cs[bi];
+                            float col[3] = {c.colour[0], c.colour[1], c.colour[2]};
+                            if (mod) {
+                                const double mx = (px - 0.5 * (c.ax + c.bx)) * l.modScale + mod->width / 2.0;
+                                const double my = (py - 0.5 * (c.ay + c.by)) * l.modScale + mod->height / 2.0;
+                                const float f = modulation(mod, l.modulate.strength, mx, my);
+                                for (float& v : col) v *= f;
+                            }
+                            over(x, y, col, 1.0f, c.id, withId);
                         }
-                    }
-                    tests += std::int64_t(cand.size());
-                    if (bi < 0) continue;
-                    const Cell& c = cs[bi];
-                    float col[3] = {c.colour[0], c.colour[1], c.colour[2]};
-                    if (mod) {
-                        const double mx = (px - 0.5 * (c.ax + c.bx)) * l.modScale + mod->width / 2.0;
-                        const double my = (py - 0.5 * (c.ay + c.by)) * l.modScale + mod->height / 2.0;
-                        const float f = modulation(mod, l.modulate.strength, mx, my);
-                        for (float& v : col) v *= f;
-                    }
-                    over(x, y, col, 1.0f, c.id, withId);
                 }
             tileTests[tile] = tests;
         });
@@ -684,12 +675,14 @@ std::vector<int> nearestCellsBruteForce(const CellLayer& l, int W, int H)
 {
     std::vector<int> out(std::size_t(W) * H, -1);
     const float R2 = l.radius > 0 ? float(l.radius * l.radius) : std::numeric_limits<float>::infinity();
+    std::vector<Seg> segs;
+    for (const auto& c : l.cells) segs.push_back(prep(c));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
             float best = R2;
             int bi = -1;
             for (std::size_t i = 0; i < l.cells.size(); ++i) {
-                const float d2 = segDist2(l.cells[i], x + 0.5f, y + 0.5f);
+                const float d2 = segDist2(segs[i], x + 0.5f, y + 0.5f);
                 if (d2 < best || (d2 == best && bi < 0 && d2 <= R2)) {
                     best = d2;
                     bi = int(i);
