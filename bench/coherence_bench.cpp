@@ -134,9 +134,11 @@ void PaintWarpingError(benchmark::State& state)
     state.counters["warp_reseeded"] = flicker;
     state.counters["ratio"] = ours / flicker;
 }
+// The errors are deterministic: one run each, whatever --benchmark_repetitions says.
 BENCHMARK(PaintWarpingError)
-    ->ArgsProduct({{0, 1}, {0, 2, 4, 8}})
+    ->ArgsProduct({{0, 1}, {0, 4}})
     ->Iterations(1)
+    ->Repetitions(1)
     ->Unit(benchmark::kSecond);
 
 } // namespace

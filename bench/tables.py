@@ -410,7 +410,7 @@ def render_paint(ctx, runs):
             f"medians of {reps(entries[0])})\n\n"
             + table(["strokes", "footprints cover (frames)", "paint laid down (frames)", "time per frame",
                      "frames/s", "target"], rows)
-            + f"\n\nOne frame: `Style::frame(T)` plus `Rasteriser::draw` into a reused image, T advancing "
+            + f"\n\nOne frame: `Style::frame(T, list)` plus `Rasteriser::draw` into a reused list and image, T advancing "
             f"one frame per iteration. Worm solids of {ctx.get('worms')}, present in every frame; "
             f"PaintParams defaults except importance_scale 1 and a stroke of {ctx.get('stroke')} pixels "
             f"for every count (with size jitter 0.25; the built-in brushes' mean opacity is "
@@ -511,7 +511,7 @@ def render_split(ctx, runs):
     out = [f"### Where a frame's time goes (medians of {reps(runs[f'FrameOnly/{names[0][0]}'])})\n\n"
            + table(["frame", "whole frame", "`Style::frame` alone", "`Rasteriser::draw` alone", "the two added"],
                    rows)
-           + "\n\n`Style::frame` alone builds (and frees) the draw list with T advancing as in a whole frame "
+           + "\n\n`Style::frame` alone fills one reused draw list with T advancing as in a whole frame "
            f"(ring loads included); `draw` alone cycles through the lists of 8 frames made before timing."
            + (f" An empty 640x480 list draws in {fmt_time(seconds(empty))} (background and copy-out)."
               if empty else "")]
@@ -528,6 +528,29 @@ def render_split(ctx, runs):
     return "\n\n".join(out)
 
 
+def coherence(ctx, runs):
+    entries = sorted((e for k, e in runs.items() if k.startswith("PaintWarpingError/") and "warp_paint" in e),
+                     key=lambda e: (e["width"], e["fade_frames"]))
+    if not entries:
+        return None
+    rows = []
+    for e in entries:
+        clip = ("embedded clip" if e["width"] < 640 else "shared box.mp4") + f", {int(e['width'])} px, {int(e['frames'])} frames"
+        rows.append([clip, f"{e['fade_frames']:g}" + (" (default)" if e["fade_frames"] == 4 else ""),
+                     f"{e['strokes_per_frame']:,.0f}", f"{e['warp_paint']:.2e}", f"{e['warp_reseeded']:.2e}",
+                     f"{e['ratio']:.3f}", target(e["ratio"] <= 0.1, "<= 0.1")])
+    skipped = [k for k, e in runs.items() if k.startswith("PaintWarpingError/") and "warp_paint" not in e]
+    return ("### Temporal coherence: warping error of the paint style against re-seeded strokes\n\n"
+            + table(["clip", "paint.fade_frames", "strokes per frame", "warping error, paint",
+                     "warping error, re-seeded", "ratio", "target"], rows)
+            + "\n\nWarping error (Lai et al. 2018): each output frame warped to the previous along the source's "
+            "DIS optical flow, occlusions masked by a forward-backward check, mean squared sRGB difference over "
+            "the unmasked pixels, averaged over the sequence. Paint: the default style on worms grown along the "
+            "flow (d_sep 6, 3 where importance is highest). Re-seeded: as many strokes on every frame, placed "
+            "afresh at random, coloured and oriented from the video at that frame, alive for that frame only."
+            + (f" Skipped (input absent): {len(skipped)} rows." if skipped else ""))
+
+
 def main(paths):
     sections, host = [], None
     for path in paths:
@@ -538,7 +561,7 @@ def main(paths):
                     f"{ctx.get('mhz_per_cpu')} MHz, load average {load_avg} at the start, "
                     f"{ctx.get('date')}")
         for make in (ingest, oblique, memory, interp, fields, sat, flow, scales, tracks, growth,
-                     render_paint, render_voronoi, render_shards, render_mosaic_tiles, render_split):
+                     render_paint, render_voronoi, render_shards, render_mosaic_tiles, render_split, coherence):
             s = make(ctx, runs)
             if s:
                 sections.append(s)
