@@ -2,30 +2,24 @@
 // video or a cube, computing and caching only what the style needs.
 #include "commands.h"
 
-#include <cubist/analysis/cache.h>
-#include <cubist/analysis/sat.h>
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
 #include <cubist/core/progress.h>
 #include <cubist/core/text.h>
-#include <cubist/growth/grower.h>
+#include <cubist/analysis/fields.h>
 #include <cubist/output/writers.h>
 #include <cubist/render/rasteriser.h>
-#include <cubist/solids/kdtree.h>
-#include <cubist/solids/shards.h>
-#include <cubist/solids/solids_file.h>
 #include <cubist/style/brushes.h>
 #include <cubist/style/params.h>
 #include <cubist/style/ring.h>
+#include <cubist/style/scene_builder.h>
 #include <cubist/style/styles.h>
-#include <cubist/volume/io.h>
 #include <cubist/volume/plane.h>
 #include <cubist/volume/slice.h>
 
 #include <cmath>
 #include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 
 namespace cubist::app {
 
@@ -37,11 +31,6 @@ struct Args {
     int start = 1;
     double separation = 0, minSeparation = 3;
 };
-
-void note(const analysis::CacheReport& r)
-{
-    for (const auto& n : r.notes) std::cerr << "cubist: note: " << n << "\n";
-}
 
 } // namespace
 
@@ -90,89 +79,24 @@ void addRender(CLI::App& app)
             else if (l == "importance") layerImportance = true;
             else if (!l.empty()) throw ValueError("--layers " + a->layers + ": unknown layer " + l + " (expected id, importance)");
         }
-        if (a->separation == 0) a->separation = p.style == "voronoi" ? 14 : 6;
-        if (!(a->separation > 0)) throw ValueError("--separation " + std::to_string(a->separation) + ": must be positive");
-        const style::Needs needs = style::needsOf(p);
-
-        // What the style is drawn from: only what it needs is loaded or computed.
-        style::Scene scene;
-        std::unique_ptr<volume::Cube> cube;
-        std::unique_ptr<style::FrameSource> video, videoB;
-        std::vector<solids::Solid> solidsOwned;
-        std::string solidsMeta;
-        if (!a->solids.empty()) {
-            auto f = solids::readSolids(a->solids);
-            solidsOwned = std::move(f.solids);
-            solidsMeta = f.metadata;
-        }
-        const bool loadWhole = needs.cube || layerImportance || ((needs.worms || needs.kdCells) && a->solids.empty());
-        if (loadWhole) {
-            ProgressBar bar("load " + a->input);
-            volume::LoadOptions lo;
-            lo.progress = bar.fn();
-            cube = std::make_unique<volume::Cube>(volume::loadCube(a->input, lo));
-            bar.finish();
-            scene.width = cube->info.width;
-            scene.height = cube->info.height;
-            scene.depth = cube->info.depth;
-            scene.fps = cube->info.fps;
-        }
-        if (needs.video || (!cube && !a->solids.empty())) {
-            video = cube ? style::cubeFrames(*cube) : style::fileFrames(a->input);
-            scene.width = video->width();
-            scene.height = video->height();
-            scene.depth = video->frameCount();
-            scene.video = video.get();
-        }
-        if (!p.shards.videoB.empty() && p.style == "shards") {
-            ensureNotAnInput(a->output, {p.shards.videoB});
-            videoB = style::fileFrames(p.shards.videoB);
-            scene.videoB = videoB.get();
-        }
-        analysis::AnalysisRequest req;
-        req.importance = layerImportance || (needs.importance && a->solids.empty());
-        req.orientation = needs.orientation && a->solids.empty();
-        req.flow = needs.worms && a->solids.empty();
-        if (cube && (req.importance || req.orientation || req.flow)) {
-            ProgressBar bar("analyze " + a->input);
-            note(analysis::ensureFields(*cube, a->input, req, bar.fn()));
-            bar.finish();
-        }
-        if (needs.worms && a->solids.empty()) {
-            growth::GrowOptions o;
-            o.separation = a->separation;
-            if (needs.importance) {
-                o.importance = cube.get();
-                o.minSeparation = std::min(a->minSeparation, a->separation);
-            }
-            auto field = growth::gridField(*cube, "flow");
-            ProgressBar bar("grow worms");
-            const auto curves = growth::growCurves(*field, o, nullptr, bar.fn());
-            bar.finish();
-            solidsOwned = growth::makeWorms(curves, cube.get());
-        }
-        if (needs.kdCells && a->solids.empty()) {
-            double deepest = p.tiles.depth;
-            for (const auto& k : p.tiles.depthKeys) deepest = std::max(deepest, k[1]);
-            solids::KdTreeOptions ko;
-            ko.depth = std::max(1, int(std::ceil(deepest)));
-            const auto sat = analysis::SummedAreaTable::build(*cube, analysis::kImportanceField);
-            ProgressBar bar("kd-tree depth " + std::to_string(ko.depth));
-            solidsOwned = solids::buildKdTree(sat, cube.get(), cube->info.fps, ko, bar.fn());
-            bar.finish();
-        }
-        scene.solids = &solidsOwned;
-        if (needs.shardLines) {
-            if (!p.shards.lines.empty())
-                scene.lines = solids::readCuttingLines(p.shards.lines, scene.width, scene.height);
-            else if (!solidsMeta.empty() && nlohmann::json::accept(solidsMeta) &&
-                     nlohmann::json::parse(solidsMeta).value("kind", "") == "shards")
-                scene.lines = solids::parseCuttingLines(solidsMeta, a->solids, scene.width, scene.height);
-            else
-                throw ValueError("shards style: no cutting lines (give --lines LINES.json, shards.lines, or --solids from cubist grow --kind shards)");
-        }
-        if (needs.cube) scene.cube = cube.get();
-        if (scene.width <= 0) throw ValueError(a->input + ": no frames to render");
+        if (!p.shards.videoB.empty()) ensureNotAnInput(a->output, {p.shards.videoB});
+        style::SceneRequest req;
+        req.input = a->input;
+        req.solids = a->solids;
+        req.importanceLayer = layerImportance;
+        req.separation = a->separation;
+        req.minSeparation = a->minSeparation;
+        std::unique_ptr<ProgressBar> stageBar; // one bar per stage, finished when the next starts
+        auto data = style::buildScene(p, req, [&](const std::string& name) {
+            if (stageBar) stageBar->finish();
+            stageBar = std::make_unique<ProgressBar>(name);
+            return stageBar->fn();
+        });
+        if (stageBar) stageBar->finish();
+        stageBar.reset();
+        for (const auto& n : data->notes) std::cerr << "cubist: note: " << n << "\n";
+        const style::Scene& scene = data->scene;
+        const volume::Cube* cube = data->cube.get();
         auto styleObj = style::makeStyle(p, scene);
 
         // Output frames T = A..B.

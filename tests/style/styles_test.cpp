@@ -9,6 +9,8 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
+#include <set>
 
 using namespace cubist;
 using namespace cubist::style;
@@ -19,11 +21,11 @@ namespace {
 /// Frames whose every texel holds the frame number: which frame a texture came from is visible.
 class CountingSource final : public FrameSource {
 public:
-    explicit CountingSource(int n, int w = 8, int h = 6) : mN(n), mW(w), mH(h) {}
+    explicit CountingSource(int n, int w = 8, int h = 6, std::string name = "counting") : mN(n), mW(w), mH(h), mName(std::move(name)) {}
     int width() const override { return mW; }
     int height() const override { return mH; }
     int frameCount() const override { return mN; }
-    std::string name() const override { return "counting"; }
+    std::string name() const override { return mName; }
     TexturePtr read(int t) override
     {
         if (t < 0 || t >= mN) throw ValueError("frame out of range");
@@ -32,6 +34,7 @@ public:
         x->height = mH;
         x->channels = 3;
         x->data.assign(std::size_t(mW) * mH * 3, float(t));
+        x->name = mName;
         ++reads;
         return x;
     }
@@ -39,6 +42,7 @@ public:
 
 private:
     int mN, mW, mH;
+    std::string mName;
 };
 
 Scene sceneOf(const std::vector<solids::Solid>& s, int W = 64, int H = 48, int D = 20)
@@ -319,4 +323,93 @@ TEST(Brushes, ShippedMasksMatchTheGenerator)
         ASSERT_EQ(f->height, m->height);
         for (std::size_t i = 0; i < f->data.size(); ++i) ASSERT_NEAR(f->data[i], m->data[i], 0.5 / 255 + 1e-6) << m->name;
     }
+}
+
+TEST(Shards, TwoVideosFillDifferentShards)
+{
+    CountingSource a(30, 64, 48, "a"), b(30, 64, 48, "b");
+    Scene sc;
+    sc.width = 64;
+    sc.height = 48;
+    sc.depth = 30;
+    sc.video = &a;
+    sc.videoB = &b;
+    for (int i = 0; i < 6; ++i) {
+        solids::CuttingSurface l;
+        l.keys.push_back({0, {5.0 + 9 * i, 24}, {0.2 * (i - 2.5), 1}});
+        sc.lines.push_back(l);
+    }
+    StyleParams p;
+    p.style = "shards";
+    p.shards.ring = 2;
+    p.shards.timeJitter = 0;
+    for (double share : {0.0, 0.5, 1.0}) {
+        p.shards.fractionB = share;
+        auto st = makeStyle(p, sc);
+        const auto d = st->frame(10);
+        int fromB = 0, total = 0;
+        for (const auto& q : std::get<PolygonLayer>(d.layers[0]).polygons) {
+            fromB += d.textures[q.texture]->name == "b";
+            ++total;
+        }
+        EXPECT_EQ(total, 7);
+        if (share == 0) {
+            EXPECT_EQ(fromB, 0);
+        }
+        if (share == 1) {
+            EXPECT_EQ(fromB, total);
+        }
+        if (share == 0.5) {
+            EXPECT_GT(fromB, 0);
+            EXPECT_LT(fromB, total);
+        }
+    }
+    CountingSource small(30, 32, 24); // a second video of another size
+    sc.videoB = &small;
+    EXPECT_THROW(makeStyle(p, sc), ValueError);
+}
+
+TEST(Paint, BrushesChosenByOrientationAndSize)
+{
+    std::vector<solids::Solid> s;
+    for (int i = 0; i < 8; ++i)
+        s.push_back(worm(i + 1, 0, 19, [i](double) { return std::array<double, 2>{8.0 * i, 20}; }, {1, 1, 1},
+                         (i + 0.5) * M_PI / 8 - M_PI / 2));
+    StyleParams p;
+    p.paint.importanceScale = 1;
+    p.paint.brushSelect = "orientation";
+    auto st = makeStyle(p, sceneOf(s));
+    const auto d = st->frame(4);
+    std::map<std::uint32_t, int> maskOf;
+    for (const auto& sp : spritesOf(d).sprites) maskOf[sp.id] = sp.mask;
+    // orientations spread over pi pick every one of the four masks, in order of the angle mod pi
+    std::set<int> used;
+    for (const auto& [id, m] : maskOf) used.insert(m);
+    EXPECT_EQ(used.size(), 4u);
+    p.paint.brushSelect = "size";
+    p.paint.sizeJitter = 0.5;
+    auto bySize = makeStyle(p, sceneOf(s));
+    const DrawList sized = bySize->frame(4);
+    ASSERT_EQ(spritesOf(sized).sprites.size(), 8u);
+    for (const auto& sp : spritesOf(sized).sprites) {
+        const double len = 2 * std::hypot(sp.ux, sp.uy) / p.paint.length; // the size factor
+        EXPECT_EQ(sp.mask, std::clamp(int(len / 1.5 * 4), 0, 3)) << len;
+    }
+}
+
+TEST(Saturation, ScalesChromaKeepsLuma)
+{
+    const Rgb c{0.8f, 0.2f, 0.1f};
+    const float L = 0.2126f * 0.8f + 0.7152f * 0.2f + 0.0722f * 0.1f;
+    const Rgb g = saturate(c, 0);
+    for (float v : g) EXPECT_NEAR(v, L, 1e-6);
+    EXPECT_EQ(saturate(c, 1), c);
+    const Rgb m{0.5f, 0.3f, 0.25f}; // s = 2 keeps every channel positive: nothing clamps
+    const float Lm = 0.2126f * 0.5f + 0.7152f * 0.3f + 0.0722f * 0.25f;
+    const Rgb s2 = saturate(m, 2);
+    EXPECT_NEAR(0.2126f * s2[0] + 0.7152f * s2[1] + 0.0722f * s2[2], Lm, 1e-6);
+    EXPECT_GT(s2[0], m[0]);
+    EXPECT_LT(s2[2], m[2]);
+    const Rgb big = saturate(c, 10); // clamped at 0, never negative
+    for (float v : big) EXPECT_GE(v, 0.0f);
 }

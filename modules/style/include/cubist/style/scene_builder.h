@@ -1,0 +1,48 @@
+#pragma once
+// What a style is drawn from, built from files: loads, computes and caches only what the
+// chosen style needs (needsOf): worms grown along the optical flow for paint and Voronoi, the
+// kd-tree from importance for tiles, the video streamed through a ring for shards and mosaics,
+// the cube for slices. The CLI and, later, the viewer build their scenes here.
+#include <cubist/core/progress.h>
+#include <cubist/solids/solid.h>
+#include <cubist/style/params.h>
+#include <cubist/style/ring.h>
+#include <cubist/style/styles.h>
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cubist::style {
+
+struct SceneRequest {
+    std::string input;            ///< video, image or EXR sequence, or .vdb
+    std::string solids;           ///< precomputed solids (.cbs); empty: grow or build them
+    bool importanceLayer = false; ///< also load the cube and its importance (an EXR layer)
+    double separation = 0;        ///< d_sep of grown worms; 0: 6 for paint, 14 for Voronoi
+    double minSeparation = 3;     ///< where importance is highest (paint)
+};
+
+/// Owns everything a Scene points to.
+struct SceneData {
+    Scene scene;
+    std::unique_ptr<volume::Cube> cube;          ///< when loaded (see SceneRequest, needsOf)
+    std::unique_ptr<FrameSource> video, videoB;
+    std::vector<solids::Solid> solids;
+    std::string solidsMetadata;
+    std::vector<std::string> notes;              ///< why cached fields were recomputed
+    SceneData() = default;
+    SceneData(const SceneData&) = delete;
+    SceneData& operator=(const SceneData&) = delete;
+};
+
+/// Reports progress of one named stage ("load ...", "analyze ...", "grow worms", ...); the
+/// returned function is called with (done, total) until the next stage starts.
+using StageProgress = std::function<ProgressFn(const std::string& stage)>;
+
+/// Throws IoError/ValueError naming the file for unreadable input, missing cutting lines, a
+/// second video that cannot be read, or a non-positive separation.
+std::unique_ptr<SceneData> buildScene(const StyleParams&, const SceneRequest&, const StageProgress& = {});
+
+} // namespace cubist::style

@@ -1,0 +1,97 @@
+#include <cubist/style/scene_builder.h>
+
+#include <cubist/analysis/cache.h>
+#include <cubist/analysis/sat.h>
+#include <cubist/core/error.h>
+#include <cubist/growth/grower.h>
+#include <cubist/solids/kdtree.h>
+#include <cubist/solids/shards.h>
+#include <cubist/solids/solids_file.h>
+#include <cubist/volume/io.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+namespace cubist::style {
+
+std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& r, const StageProgress& stage)
+{
+    auto progress = [&](const std::string& name) { return stage ? stage(name) : ProgressFn{}; };
+    const Needs needs = needsOf(p);
+    const double separation = r.separation == 0 ? (p.style == "voronoi" ? 14.0 : 6.0) : r.separation;
+    if (!(separation > 0)) throw ValueError("separation " + std::to_string(separation) + ": must be positive");
+    auto d = std::make_unique<SceneData>();
+    Scene& scene = d->scene;
+    const bool given = !r.solids.empty();
+    if (given) {
+        auto f = solids::readSolids(r.solids);
+        d->solids = std::move(f.solids);
+        d->solidsMetadata = f.metadata;
+    }
+    // The whole cube only where it is needed: slicing, an importance layer, or solids to make.
+    const bool loadWhole = needs.cube || r.importanceLayer || ((needs.worms || needs.kdCells) && !given);
+    if (loadWhole) {
+        volume::LoadOptions lo;
+        lo.progress = progress("load " + r.input);
+        d->cube = std::make_unique<volume::Cube>(volume::loadCube(r.input, lo));
+        scene.width = d->cube->info.width;
+        scene.height = d->cube->info.height;
+        scene.depth = d->cube->info.depth;
+        scene.fps = d->cube->info.fps;
+    }
+    if (needs.video || !d->cube) { // frames streamed (or, with the cube loaded, read from it)
+        d->video = d->cube ? cubeFrames(*d->cube) : fileFrames(r.input);
+        scene.width = d->video->width();
+        scene.height = d->video->height();
+        scene.depth = d->video->frameCount();
+        if (needs.video) scene.video = d->video.get();
+    }
+    if (p.style == "shards" && !p.shards.videoB.empty()) {
+        d->videoB = fileFrames(p.shards.videoB);
+        scene.videoB = d->videoB.get();
+    }
+    analysis::AnalysisRequest req;
+    req.importance = r.importanceLayer || (needs.importance && !given);
+    req.orientation = needs.orientation && !given;
+    req.flow = needs.worms && !given;
+    if (d->cube && (req.importance || req.orientation || req.flow)) {
+        const auto rep = analysis::ensureFields(*d->cube, r.input, req, progress("analyze " + r.input));
+        d->notes = rep.notes;
+    }
+    if (needs.worms && !given) {
+        growth::GrowOptions o;
+        o.separation = separation;
+        if (needs.importance) {
+            o.importance = d->cube.get();
+            o.minSeparation = std::min(r.minSeparation, separation);
+        }
+        auto field = growth::gridField(*d->cube, analysis::kFlowField);
+        const auto curves = growth::growCurves(*field, o, nullptr, progress("grow worms"));
+        d->solids = growth::makeWorms(curves, d->cube.get());
+    }
+    if (needs.kdCells && !given) {
+        double deepest = p.tiles.depth;
+        for (const auto& k : p.tiles.depthKeys) deepest = std::max(deepest, k[1]);
+        solids::KdTreeOptions ko;
+        ko.depth = std::max(1, int(std::ceil(deepest)));
+        const auto sat = analysis::SummedAreaTable::build(*d->cube, analysis::kImportanceField);
+        d->solids = solids::buildKdTree(sat, d->cube.get(), d->cube->info.fps, ko,
+                                        progress("kd-tree depth " + std::to_string(ko.depth)));
+    }
+    scene.solids = &d->solids;
+    if (needs.shardLines) {
+        if (!p.shards.lines.empty())
+            scene.lines = solids::readCuttingLines(p.shards.lines, scene.width, scene.height);
+        else if (nlohmann::json::accept(d->solidsMetadata) &&
+                 nlohmann::json::parse(d->solidsMetadata).value("kind", "") == "shards")
+            scene.lines = solids::parseCuttingLines(d->solidsMetadata, r.solids, scene.width, scene.height);
+        else
+            throw ValueError("shards style: no cutting lines (give --lines LINES.json, shards.lines, or --solids from "
+                             "cubist grow --kind shards)");
+    }
+    if (needs.cube) scene.cube = d->cube.get();
+    if (scene.width <= 0) throw ValueError(r.input + ": no frames to render");
+    return d;
+}
+
+} // namespace cubist::style
