@@ -21,8 +21,10 @@ def load(path):
     runs = {}
     for b in doc.get("benchmarks", []):
         # "Family/arg/arg" without Google Benchmark's own suffixes (iterations:, real_time, ...)
+        # (an argument named in the program, such as "frames:3000", stays part of the key)
+        own = ("iterations:", "repeats:", "threads:", "min_time:", "min_warmup_time:")
         key = "/".join(p for p in b["run_name"].split("/")
-                       if ":" not in p and p not in ("real_time", "process_time", "manual_time"))
+                       if not p.startswith(own) and p not in ("real_time", "process_time", "manual_time"))
         if b.get("run_type") == "aggregate":
             if b.get("aggregate_name") == "median":
                 runs[key] = b
