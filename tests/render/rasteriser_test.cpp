@@ -15,6 +15,7 @@
 using namespace cubist;
 using namespace cubist::style;
 using cubist::render::Rasteriser;
+using cubist::test::sceneOf;
 using cubist::test::worm;
 
 namespace {
@@ -181,11 +182,7 @@ TEST(Coverage, KdTilesCoverEveryPixelOnceAtEveryDepth)
 {
     const int W = 80, H = 60, D = 10;
     const auto cells = kdTree(6, W, H, D);
-    Scene sc;
-    sc.width = W;
-    sc.height = H;
-    sc.depth = D;
-    sc.solids = &cells;
+    const Scene sc = sceneOf(cells, W, H, D);
     StyleParams p;
     p.style = "tiles";
     for (double depth : {1.0, 3.0, 4.5, 6.0}) {
@@ -211,11 +208,7 @@ TEST(Tiles, DepthChangesBlendWithoutPopping)
 {
     const int W = 64, H = 48, D = 10;
     const auto cells = kdTree(5, W, H, D);
-    Scene sc;
-    sc.width = W;
-    sc.height = H;
-    sc.depth = D;
-    sc.solids = &cells;
+    const Scene sc = sceneOf(cells, W, H, D);
     StyleParams p;
     p.style = "tiles";
     p.tiles.lineWidth = 1;

@@ -2,6 +2,7 @@
 // Small solids for the style and render tests.
 #include <cubist/solids/bspline.h>
 #include <cubist/solids/solid.h>
+#include <cubist/style/styles.h>
 
 #include <array>
 #include <functional>
@@ -36,6 +37,17 @@ inline solids::Solid worm(std::uint64_t id, int t0, int t1, const std::function<
     s.tracks.emplace_back("orientation", solids::fitFrames(t0, o));
     if (importance >= 0) s.tracks.emplace_back("importance", solids::fitFrames(t0, im));
     return s;
+}
+
+/// A scene of `s` over a W x H x D video.
+inline style::Scene sceneOf(const std::vector<solids::Solid>& s, int W = 64, int H = 48, int D = 20)
+{
+    style::Scene sc;
+    sc.width = W;
+    sc.height = H;
+    sc.depth = D;
+    sc.solids = &s;
+    return sc;
 }
 
 } // namespace cubist::test

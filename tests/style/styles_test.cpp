@@ -14,6 +14,7 @@
 
 using namespace cubist;
 using namespace cubist::style;
+using cubist::test::sceneOf;
 using cubist::test::worm;
 
 namespace {
@@ -44,16 +45,6 @@ private:
     int mN, mW, mH;
     std::string mName;
 };
-
-Scene sceneOf(const std::vector<solids::Solid>& s, int W = 64, int H = 48, int D = 20)
-{
-    Scene sc;
-    sc.width = W;
-    sc.height = H;
-    sc.depth = D;
-    sc.solids = &s;
-    return sc;
-}
 
 const SpriteLayer& spritesOf(const DrawList& d) { return std::get<SpriteLayer>(d.layers.at(0)); }
 

@@ -187,30 +187,26 @@ struct Rasteriser::Impl {
     {
         clearBins();
         std::vector<const Texture*> texs(l.polygons.size()), mods(l.polygons.size());
+        std::vector<std::array<double, 4>> boxes(l.polygons.size()); // x0, y0, x1, y1 of the vertices
         for (std::uint32_t i = 0; i < l.polygons.size(); ++i) {
             const auto& p = l.polygons[i];
             texs[i] = tex(d, p.texture, 3, "polygon");
             mods[i] = tex(d, p.modulate.texture, 1, "polygon modulation");
             if (p.vertices.empty()) continue;
-            double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+            auto& b = boxes[i];
+            b = {1e300, 1e300, -1e300, -1e300};
             for (const auto& v : p.vertices) {
-                x0 = std::min(x0, v[0]);
-                y0 = std::min(y0, v[1]);
-                x1 = std::max(x1, v[0]);
-                y1 = std::max(y1, v[1]);
+                b[0] = std::min(b[0], v[0]);
+                b[1] = std::min(b[1], v[1]);
+                b[2] = std::max(b[2], v[0]);
+                b[3] = std::max(b[3], v[1]);
             }
-            bin(i, x0 - 1, y0 - 1, x1 + 1, y1 + 1);
+            bin(i, b[0] - 1, b[1] - 1, b[2] + 1, b[3] + 1);
         }
         forTiles([&](int tile, int tx0, int ty0, int tx1, int ty1) {
             for (std::uint32_t i : bins[tile]) {
                 const Polygon& p = l.polygons[i];
-                double bx0 = 1e300, by0 = 1e300, bx1 = -1e300, by1 = -1e300;
-                for (const auto& v : p.vertices) {
-                    bx0 = std::min(bx0, v[0]);
-                    by0 = std::min(by0, v[1]);
-                    bx1 = std::max(bx1, v[0]);
-                    by1 = std::max(by1, v[1]);
-                }
+                const double bx0 = boxes[i][0], by0 = boxes[i][1], bx1 = boxes[i][2], by1 = boxes[i][3];
                 // pixel centres x + 0.5 in [bx0 - 1, bx1 + 1]: a margin for vertices rounded
                 // differently from the half-planes, which decide
                 const int xa = std::max(tx0, int(std::floor(bx0 - 1))), xb = std::min(tx1, int(std::ceil(bx1 + 1)));

@@ -1,5 +1,7 @@
 #include <cubist/style/brushes.h>
 
+#include "detail/common.h"
+
 #include <cubist/core/error.h>
 
 #include <algorithm>
@@ -11,16 +13,6 @@
 namespace cubist::style {
 
 namespace {
-
-double hash01(std::uint64_t a)
-{
-    a ^= a >> 33;
-    a *= 0xff51afd7ed558ccdULL;
-    a ^= a >> 33;
-    a *= 0xc4ceb9fe1a85ec53ULL;
-    a ^= a >> 33;
-    return double(a >> 11) * (1.0 / 9007199254740992.0);
-}
 
 double smoothstep(double e0, double e1, double x)
 {
@@ -34,7 +26,7 @@ double streak(double r, int cells, std::uint64_t seed)
     const double x = r * cells;
     const int i = int(std::floor(x));
     const double f = x - i, w = f * f * (3 - 2 * f);
-    return (1 - w) * hash01(seed * 1000 + i) + w * hash01(seed * 1000 + i + 1);
+    return (1 - w) * detail::unit(seed * 1000 + i, 0) + w * detail::unit(seed * 1000 + i + 1, 0);
 }
 
 TexturePtr make(int W, int H, const std::string& name, double (*f)(double, double))
@@ -80,7 +72,7 @@ double stippleTexture(double u, double v)
     const double x = (u + 1) * 4, y = (v + 1) * 4;
     const int i = int(std::floor(x)), j = int(std::floor(y));
     const std::uint64_t k = std::uint64_t(j * 8 + i);
-    const double cx = i + 0.25 + 0.5 * hash01(k * 2 + 11), cy = j + 0.25 + 0.5 * hash01(k * 2 + 12);
+    const double cx = i + 0.25 + 0.5 * detail::unit(k * 2 + 11, 0), cy = j + 0.25 + 0.5 * detail::unit(k * 2 + 12, 0);
     const double d = std::hypot(x - cx, y - cy);
     return 1 - 0.7 * (1 - smoothstep(0.12, 0.22, d));
 }

@@ -151,29 +151,25 @@ constexpr double kBig = 1e6;
 
 } // namespace
 
-double TimeParams::at(double T) const
-{
-    if (keys.empty()) return T;
-    if (T <= keys.front()[0]) return keys.front()[1] + (T - keys.front()[0]);
-    if (T >= keys.back()[0]) return keys.back()[1] + (T - keys.back()[0]);
-    const auto it = std::upper_bound(keys.begin(), keys.end(), T, [](double x, const std::array<double, 2>& k) { return x < k[0]; });
-    const auto& b = *it;
-    const auto& a = *(it - 1);
-    const double u = (T - a[0]) / (b[0] - a[0]);
-    return a[1] + u * (b[1] - a[1]);
-}
+namespace {
 
-double TileParams::depthAt(double T) const
+/// Piecewise linear through keys sorted by T; outside them, `slopeOutside` (1: time runs on;
+/// 0: the end value holds).
+double piecewise(const std::vector<std::array<double, 2>>& keys, double T, double slopeOutside)
 {
-    if (depthKeys.empty()) return depth;
-    if (T <= depthKeys.front()[0]) return depthKeys.front()[1];
-    if (T >= depthKeys.back()[0]) return depthKeys.back()[1];
-    const auto it = std::upper_bound(depthKeys.begin(), depthKeys.end(), T,
-                                     [](double x, const std::array<double, 2>& k) { return x < k[0]; });
+    if (T <= keys.front()[0]) return keys.front()[1] + slopeOutside * (T - keys.front()[0]);
+    if (T >= keys.back()[0]) return keys.back()[1] + slopeOutside * (T - keys.back()[0]);
+    const auto it = std::upper_bound(keys.begin(), keys.end(), T, [](double x, const std::array<double, 2>& k) { return x < k[0]; });
     const auto& b = *it;
     const auto& a = *(it - 1);
     return a[1] + (T - a[0]) / (b[0] - a[0]) * (b[1] - a[1]);
 }
+
+} // namespace
+
+double TimeParams::at(double T) const { return keys.empty() ? T : piecewise(keys, T, 1); }
+
+double TileParams::depthAt(double T) const { return depthKeys.empty() ? depth : piecewise(depthKeys, T, 0); }
 
 bool TransformParams::identity() const
 {
