@@ -39,7 +39,7 @@ void expectCleanFailure(const test::RunResult& r, const std::string& mention, co
 
 TEST(Cli, HelpForEverySubcommand)
 {
-    for (const char* sub : {"ingest", "info", "slice"}) {
+    for (const char* sub : {"ingest", "info", "slice", "analyze", "grow", "render"}) {
         const auto r = runCubist({sub, "--help"});
         EXPECT_EQ(r.status, 0) << sub;
         EXPECT_NE(r.out.find("Usage:"), std::string::npos) << sub << r.out;
