@@ -4,6 +4,7 @@
 #include <cubist/style/brushes.h>
 #include <cubist/style/ring.h>
 #include <cubist/style/styles.h>
+#include <cubist/volume/io.h>
 
 #include <gtest/gtest.h>
 
@@ -403,4 +404,27 @@ TEST(Saturation, ScalesChromaKeepsLuma)
     EXPECT_LT(s2[2], m[2]);
     const Rgb big = saturate(c, 10); // clamped at 0, never negative
     for (float v : big) EXPECT_GE(v, 0.0f);
+}
+
+TEST(FrameSources, StreamedVideoFramesEqualTheLoadedCube)
+{
+    const std::string clip = std::string(CUBIST_SOURCE_DIR) + "/data-samples/box_320x240_150f.mp4";
+    volume::LoadOptions lo;
+    lo.frames = {0, 11};
+    const volume::Cube cube = volume::loadCube(clip, lo);
+    auto whole = cubeFrames(cube);
+    auto streamed = fileFrames(clip);
+    EXPECT_EQ(streamed->width(), 320);
+    EXPECT_EQ(streamed->height(), 240);
+    EXPECT_EQ(streamed->frameCount(), 150);
+    for (int t : {0, 1, 5, 3, 11, 11, 2}) // forwards, backwards (the stream reopens), repeated
+        EXPECT_EQ(streamed->read(t)->data, whole->read(t)->data) << t;
+    EXPECT_THROW(streamed->read(150), ValueError);
+    EXPECT_THROW(fileFrames("/no/such/clip.mp4"), IoError);
+    // image sequences come a few frames at a time, equal to the cube too
+    const std::string seq = std::string(CUBIST_SOURCE_DIR) + "/data-samples/moving_square";
+    const volume::Cube sq = volume::loadCube(seq);
+    auto sqStream = fileFrames(seq);
+    EXPECT_EQ(sqStream->frameCount(), 16);
+    for (int t : {0, 9, 15, 4}) EXPECT_EQ(sqStream->read(t)->data, cubeFrames(sq)->read(t)->data) << t;
 }

@@ -97,11 +97,32 @@ private:
     std::vector<float> mBuf;
 };
 
+/// A video decoded frame by frame (forwards one decode each), never as a whole cube.
+class VideoSource final : public FrameSource {
+public:
+    explicit VideoSource(const std::string& path) : mPath(path), mReader(path) {}
+    int width() const override { return mReader.width(); }
+    int height() const override { return mReader.height(); }
+    int frameCount() const override { return mReader.frameCount(); }
+    std::string name() const override { return mPath; }
+    TexturePtr read(int t) override
+    {
+        mReader.read(t, mBuf);
+        return toTexture(mBuf, 3, width(), height(), mPath + " frame " + std::to_string(t));
+    }
+
+private:
+    std::string mPath;
+    volume::VideoReader mReader;
+    std::vector<float> mBuf;
+};
+
 } // namespace
 
 std::unique_ptr<FrameSource> cubeFrames(const volume::Cube& c) { return std::make_unique<CubeSource>(c); }
 std::unique_ptr<FrameSource> fileFrames(const std::string& path, double scale)
 {
+    if (scale == 1.0 && volume::detectSource(path) == volume::SourceKind::Video) return std::make_unique<VideoSource>(path);
     return std::make_unique<FileSource>(path, scale);
 }
 

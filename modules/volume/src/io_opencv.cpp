@@ -148,3 +148,77 @@ Cube loadImageSequence(const std::string& path, const LoadOptions& opts)
 }
 
 } // namespace cubist::volume::detail
+
+namespace cubist::volume {
+
+struct VideoReader::Impl {
+    std::string path;
+    cv::VideoCapture cap;
+    int next = 0; // the frame the next read() returns
+    int W = 0, H = 0, count = 0;
+    double fps = 24;
+    cv::Mat frame;
+    std::vector<float> alpha;
+
+    void open()
+    {
+        cap.release();
+        try {
+            cap.open(path, cv::CAP_FFMPEG);
+        } catch (const cv::Exception& e) {
+            throw IoError(path + ": cannot open as video (" + e.what() + ")");
+        }
+        if (!cap.isOpened()) throw IoError(path + ": cannot open as video (corrupt, truncated or unsupported codec)");
+        next = 0;
+    }
+};
+
+VideoReader::VideoReader(const std::string& path) : mImpl(std::make_unique<Impl>())
+{
+    if (!std::filesystem::exists(path)) throw IoError(path + ": no such file");
+    detail::quietFfmpeg();
+    mImpl->path = path;
+    mImpl->open();
+    mImpl->count = int(mImpl->cap.get(cv::CAP_PROP_FRAME_COUNT));
+    const double fps = mImpl->cap.get(cv::CAP_PROP_FPS);
+    if (fps > 0) mImpl->fps = fps;
+    if (!mImpl->cap.read(mImpl->frame) || mImpl->frame.empty())
+        throw ValueError(path + ": video has zero frames (expected at least one)");
+    mImpl->W = mImpl->frame.cols;
+    mImpl->H = mImpl->frame.rows;
+    mImpl->count = std::max(mImpl->count, 1);
+    // Containers may report a frame more than the stream holds (loadCube tolerates one): if
+    // the last reported frame cannot be read, the video ends one frame earlier.
+    if (mImpl->count > 1) {
+        cv::Mat last;
+        mImpl->cap.set(cv::CAP_PROP_POS_FRAMES, double(mImpl->count - 1));
+        if (!mImpl->cap.read(last) || last.empty()) --mImpl->count;
+    }
+    mImpl->open(); // back to frame 0
+}
+
+VideoReader::~VideoReader() = default;
+int VideoReader::width() const { return mImpl->W; }
+int VideoReader::height() const { return mImpl->H; }
+int VideoReader::frameCount() const { return mImpl->count; }
+double VideoReader::fps() const { return mImpl->fps; }
+
+void VideoReader::read(int t, std::vector<float>& rgb)
+{
+    Impl& m = *mImpl;
+    if (t < 0 || t >= m.count)
+        throw ValueError(m.path + ": frame " + std::to_string(t) + " is outside 0.." + std::to_string(m.count - 1));
+    if (t < m.next) m.open(); // streams only run forwards: start again
+    for (; m.next < t; ++m.next)
+        if (!m.cap.grab()) throw IoError(m.path + ": stream ends after " + std::to_string(m.next) + " frames (truncated?)");
+    if (!m.cap.read(m.frame) || m.frame.empty())
+        throw IoError(m.path + ": stream ends after " + std::to_string(t) + " frames (truncated?)");
+    ++m.next;
+    if (m.frame.cols != m.W || m.frame.rows != m.H)
+        throw ValueError(m.path + ": frame " + std::to_string(t) + " is " + std::to_string(m.frame.cols) + "x" +
+                         std::to_string(m.frame.rows) + ", expected " + std::to_string(m.W) + "x" + std::to_string(m.H));
+    bool hasAlpha = false;
+    detail::decodePixels(m.frame, rgb, m.alpha, hasAlpha, m.path);
+}
+
+} // namespace cubist::volume

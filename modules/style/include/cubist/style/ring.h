@@ -29,9 +29,10 @@ public:
 
 /// Frames of a cube already in memory (its default colour field; a scalar field is grey).
 std::unique_ptr<FrameSource> cubeFrames(const volume::Cube&);
-/// Frames of any input `cubist ingest` reads (video, image or EXR sequence, .vdb), loaded a
-/// few at a time as they are asked for, so the whole video is never in memory. Throws like
-/// volume::loadCube for unreadable input.
+/// Frames of any input `cubist ingest` reads, never the whole video in memory: a video is
+/// decoded frame by frame (volume::VideoReader; forwards, one decode a frame), other inputs
+/// (image or EXR sequences, .vdb) are loaded eight frames at a time as they are asked for.
+/// Throws like volume::loadCube for unreadable input.
 std::unique_ptr<FrameSource> fileFrames(const std::string& path, double scale = 1.0);
 
 /// The frames t - N .. t + N (clipped to the video) around a centre. centre(c) drops frames

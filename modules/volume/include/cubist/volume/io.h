@@ -6,6 +6,7 @@
 #include <cubist/volume/cube.h>
 
 #include <array>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -57,6 +58,29 @@ struct LoadOptions {
 /// truncated, zero frames, changing frame size, unsupported pixel type, NaN/Inf voxels,
 /// frames out of range).
 Cube loadCube(const std::string& path, const LoadOptions& options = {});
+
+/// One video's frames one at a time, without building a cube: what a ring buffer of frames
+/// streams from (memory one frame, whatever the video's length). Frames are decoded as
+/// loadCube decodes them (linear light, exact sRGB). Reading forwards costs one decode a
+/// frame; reading an earlier frame reopens the stream. Throws IoError naming the path for a
+/// missing or unreadable video, ValueError for a frame out of range or of another size.
+class VideoReader {
+public:
+    explicit VideoReader(const std::string& path);
+    ~VideoReader();
+    VideoReader(const VideoReader&) = delete;
+    VideoReader& operator=(const VideoReader&) = delete;
+    int width() const;
+    int height() const;
+    int frameCount() const; ///< as the container reports it
+    double fps() const;
+    /// Frame t as width * height * 3 linear RGB floats, row 0 at the top.
+    void read(int t, std::vector<float>& rgb);
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
 
 /// Reads only the header of a .vdb written by cubist (or any .vdb): the cube's info and its
 /// fields' names, types and stored ranges. No voxel data is read.
