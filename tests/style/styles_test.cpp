@@ -427,4 +427,11 @@ TEST(FrameSources, StreamedVideoFramesEqualTheLoadedCube)
     auto sqStream = fileFrames(seq);
     EXPECT_EQ(sqStream->frameCount(), 16);
     for (int t : {0, 9, 15, 4}) EXPECT_EQ(sqStream->read(t)->data, cubeFrames(sq)->read(t)->data) << t;
+    // a .vdb of part of a video has its own frame count, not the video's
+    const std::string vdb = testing::TempDir() + "/cubist_part_of_clip.vdb";
+    volume::saveVdb(cube, vdb);
+    auto part = fileFrames(vdb);
+    EXPECT_EQ(part->frameCount(), 12);
+    for (int t : {0, 8, 11, 3}) EXPECT_EQ(part->read(t)->data, whole->read(t)->data) << t;
+    EXPECT_THROW(part->read(12), ValueError);
 }

@@ -65,7 +65,10 @@ public:
         mChunkStart = 0;
         mW = mChunk->info.width;
         mH = mChunk->info.height;
-        mD = std::max(mChunk->info.depth, mChunk->info.sourceFrames);
+        // a .vdb knows its own depth (its source_frame_count is the video it came from);
+        // a sequence's source frame count is its number of files
+        mD = volume::detectSource(mPath) == volume::SourceKind::Vdb ? volume::readVdbHeader(mPath).info.depth
+                                                                   : std::max(mChunk->info.depth, mChunk->info.sourceFrames);
     }
     int width() const override { return mW; }
     int height() const override { return mH; }
