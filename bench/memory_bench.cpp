@@ -68,6 +68,25 @@ void BM_Cli(benchmark::State& state, const VdbCube* cube, bool slice)
     state.counters["peak_rss_MB"] = double(run.peakRssBytes) / 1e6;
 }
 
+/// `cubist render --style mosaic` of ten frames 5/6 of the way into the cube: the frames
+/// stream through the ring buffer (2N + 1 = 17 frames), so the peak should not grow with
+/// the cube's length.
+void BM_CliRender(benchmark::State& state, const VdbCube* cube)
+{
+    const std::string out = (fs::path(benchDir()) / ("render_out_" + std::to_string(cube->frames))).string();
+    ChildRun run;
+    for (auto _ : state) {
+        run = runChild({CUBIST_CLI, "render", "--style", "mosaic", cube->path, "-o", out, "--frames",
+                        std::to_string(cube->sliceAt) + ":" + std::to_string(cube->sliceAt + 9)});
+        state.SetIterationTime(run.seconds);
+    }
+    fs::remove_all(out);
+    state.counters["frames"] = cube->frames;
+    state.counters["time_index"] = cube->sliceAt;
+    state.counters["vdb_MB"] = double(cube->bytes) / 1e6;
+    state.counters["peak_rss_MB"] = double(run.peakRssBytes) / 1e6;
+}
+
 /// The colour grid of loadCube on the PNG sequence, in this process. It must be the first
 /// large allocation of the process for the peak-RSS growth to mean anything: the memory
 /// benchmarks before it run in child processes.
@@ -113,7 +132,9 @@ int main(int argc, char** argv)
     const std::string longName = std::to_string(longCube.frames), shortName = std::to_string(shortCube.frames);
     for (auto* b : {benchmark::RegisterBenchmark(("CliSlice/frames:" + longName).c_str(), BM_Cli, &longCube, true),
                     benchmark::RegisterBenchmark(("CliSlice/frames:" + shortName).c_str(), BM_Cli, &shortCube, true),
-                    benchmark::RegisterBenchmark(("CliInfo/frames:" + longName).c_str(), BM_Cli, &longCube, false)})
+                    benchmark::RegisterBenchmark(("CliInfo/frames:" + longName).c_str(), BM_Cli, &longCube, false),
+                    benchmark::RegisterBenchmark(("CliRender/frames:" + longName).c_str(), BM_CliRender, &longCube),
+                    benchmark::RegisterBenchmark(("CliRender/frames:" + shortName).c_str(), BM_CliRender, &shortCube)})
         b->Iterations(1)->UseManualTime()->Unit(benchmark::kMillisecond);
     // Peak RSS only rises: one repetition, whatever the command line asks.
     benchmark::RegisterBenchmark("ColorGrid/png", BM_ColorGrid, &pngDir)

@@ -156,6 +156,23 @@ def memory(ctx, runs):
             + note + " Each figure is the child process's own ru_maxrss (wait4); the .vdb files "
             "were written by `cubist ingest` of one PNG sequence (Blosc). The floor is what a cubist "
             "process takes to start and read a header.")
+    renders = sorted((e for k, e in runs.items() if k.startswith("CliRender/")), key=lambda e: -e["frames"])
+    if renders:
+        info = next((e for k, e in runs.items() if k.startswith("CliInfo/")), None)
+        floor = info["peak_rss_MB"] * 1e6 if info else None
+        rows = [[f"{int(e['frames'])} frames", fmt_mb(e["vdb_MB"] * 1e6),
+                 f"--frames {int(e['time_index'])}:{int(e['time_index']) + 9}", fmt_mb(e["peak_rss_MB"] * 1e6),
+                 fmt_mb(e["peak_rss_MB"] * 1e6 - floor) if floor else "", fmt_time(seconds(e))] for e in renders]
+        note = ""
+        if len(renders) >= 2:
+            note = (f"\n\nRender peak, {int(renders[0]['frames'])} frames / {int(renders[-1]['frames'])} frames: "
+                    f"{fmt_ratio(renders[0]['peak_rss_MB'] / renders[-1]['peak_rss_MB'])}.")
+        out.append(
+            f"### Peak memory of `cubist render --style mosaic` on a long cube ({ctx.get('small_frame')} frames, "
+            f"medians of {reps(renders[0])})\n\n"
+            + table(["cube", ".vdb size", "output frames", "render peak RSS", "above the floor", "wall time"], rows)
+            + note + " The frames stream through the ring buffer (ring 8: at most 17 frames held), read from "
+            "the .vdb eight frames at a time; the floor is the `cubist info` row above.")
     return "\n\n".join(out) if out else None
 
 
