@@ -275,4 +275,9 @@ TEST(Cli, RenderBadInputsFailCleanly)
     expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", out, "--layers", "normals"}), "normals", out);
     expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", out, "--frames", "5:2"}), "--frames", out);
     expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", d / "sq.vdb"}), "sq.vdb", out);
+    // a scientific volume has no colour to grow worms or a kd-tree from (slices work)
+    const std::string mri = test::sourcePath("data-samples/mri_head/HeadMRVolume.mhd");
+    expectCleanFailure(runCubist({"render", "--style", "voronoi", mri, "-o", out}), "grows its solids from colour video", out);
+    const auto ok = runCubist({"render", "--style", "slice", mri, "-o", d / "mri", "--frames", "0:1"});
+    EXPECT_EQ(ok.status, 0) << ok.err;
 }

@@ -38,6 +38,12 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
         scene.height = d->cube->info.height;
         scene.depth = d->cube->info.depth;
         scene.fps = d->cube->info.fps;
+        if ((needs.worms || needs.kdCells) && !given && !d->cube->hasField(volume::kColorField)) {
+            std::string names;
+            for (const auto& f : d->cube->fields()) names += (names.empty() ? "" : ", ") + f.name;
+            throw ValueError(r.input + ": the " + p.style + " style grows its solids from colour video (a \"" +
+                             volume::kColorField + "\" field); this cube has " + names);
+        }
     }
     if (needs.video || !d->cube) { // frames streamed (or, with the cube loaded, read from it)
         d->video = d->cube ? cubeFrames(*d->cube) : fileFrames(r.input);
