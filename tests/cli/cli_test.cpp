@@ -269,9 +269,9 @@ TEST(Cli, RenderBadInputsFailCleanly)
                        "ring N = 8", out); // 17 frames > 16
     ASSERT_EQ(runCubist({"grow", d / "sq.vdb", "--kind", "kdtree", "--depth", "3", "-o", d / "k.cbs"}).status, 0);
     expectCleanFailure(runCubist({"render", "--style", "paint", d / "sq.vdb", "--solids", d / "k.cbs", "-o", out}),
-                       "needs worm solids", out);
+                       "k.cbs: paint style needs worm solids", out);
     expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "--solids", d / "k.cbs", "-o", out}),
-                       "tiles.depth = 6", out);
+                       "k.cbs: tiles.depth = 6", out);
     expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", out, "--layers", "normals"}), "normals", out);
     expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", out, "--frames", "5:2"}), "--frames", out);
     expectCleanFailure(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", d / "sq.vdb"}), "sq.vdb", out);

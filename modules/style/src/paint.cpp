@@ -59,10 +59,10 @@ public:
             mWorms.push_back(w);
         }
         if (mP.orientation == "track" && !anyOri)
-            throw ValueError("paint.orientation = \"track\" needs worms with an orientation track (cubist grow "
+            throw ValueError(solidsPrefix(s) + "paint.orientation = \"track\" needs worms with an orientation track (cubist grow "
                              "--orientation); or set paint.orientation to motion or fixed");
         if (mP.importanceScale < 1 && !anyImp)
-            throw ValueError("paint.importance_scale = " + std::to_string(mP.importanceScale) +
+            throw ValueError(solidsPrefix(s) + "paint.importance_scale = " + std::to_string(mP.importanceScale) +
                              " needs worms with an importance track (cubist grow --density importance); or set it to 1");
         // A fixed drawing order that does not depend on the order of the solids file: larger
         // strokes first (underneath), then by id.

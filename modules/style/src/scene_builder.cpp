@@ -85,6 +85,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
                                         progress("kd-tree depth " + std::to_string(ko.depth)));
     }
     scene.solids = &d->solids;
+    scene.solidsName = r.solids;
     if (needs.shardLines) {
         if (!p.shards.lines.empty())
             scene.lines = solids::readCuttingLines(p.shards.lines, scene.width, scene.height);

@@ -73,10 +73,13 @@ std::unique_ptr<Style> makeStyle(const StyleParams& p, const Scene& s)
 
 namespace detail {
 
+std::string solidsPrefix(const Scene& s) { return s.solidsName.empty() ? "" : s.solidsName + ": "; }
+
 std::vector<const solids::Solid*> wormsOf(const Scene& s, const char* style)
 {
+    const std::string at = solidsPrefix(s);
     if (!s.solids || s.solids->empty())
-        throw ValueError(std::string(style) + " style: zero solids (expected worm solids from cubist grow --kind worms)");
+        throw ValueError(at + style + " style: zero solids (expected worm solids from cubist grow --kind worms)");
     std::vector<const solids::Solid*> w;
     std::map<std::string, int> kinds;
     for (const auto& so : *s.solids) {
@@ -86,12 +89,12 @@ std::vector<const solids::Solid*> wormsOf(const Scene& s, const char* style)
     if (w.empty()) {
         std::string list;
         for (const auto& [k, c] : kinds) list += (list.empty() ? "" : ", ") + std::to_string(c) + " " + k;
-        throw ValueError(std::string(style) + " style needs worm solids; the solids are " + list);
+        throw ValueError(at + style + " style needs worm solids; the solids are " + list);
     }
     for (const auto* so : w)
         for (const char* t : {"x", "y", "r", "g", "b"})
             if (!so->hasTrack(t))
-                throw ValueError(std::string(style) + " style: worm " + std::to_string(so->id) + " has no track \"" + t +
+                throw ValueError(at + style + " style: worm " + std::to_string(so->id) + " has no track \"" + t +
                                  "\" (grow the worms from a colour cube)");
     return w;
 }

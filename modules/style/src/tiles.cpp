@@ -30,17 +30,17 @@ public:
     Tiles(const StyleParams& p, const Scene& s) : mP(p.tiles), mTime(p.time), mTransform(p.transform), mW(s.width), mH(s.height)
     {
         if (!s.solids || s.solids->empty())
-            throw ValueError("tiles style: zero solids (expected kd-tree solids from cubist grow --kind kdtree)");
+            throw ValueError(solidsPrefix(s) + "tiles style: zero solids (expected kd-tree solids from cubist grow --kind kdtree)");
         for (std::size_t i = 0; i < s.solids->size(); ++i) {
             const auto& so = (*s.solids)[i];
             if (so.kind != solids::SolidKind::KdCell) continue;
             if (so.id < 2 || so.id >= (std::uint64_t(1) << 17))
-                throw ValueError("tiles style: kd-tree cell id " + std::to_string(so.id) + " is outside 2..2^17-1");
+                throw ValueError(solidsPrefix(s) + "tiles style: kd-tree cell id " + std::to_string(so.id) + " is outside 2..2^17-1");
             if (mCells.size() <= so.id) mCells.resize(so.id + 1, nullptr), mIndex.resize(so.id + 1, 0);
             mCells[so.id] = &so;
             mIndex[so.id] = std::uint32_t(i) + 1;
         }
-        if (mCells.empty()) throw ValueError("tiles style needs kd-tree solids; the solids have none (cubist grow --kind kdtree)");
+        if (mCells.empty()) throw ValueError(solidsPrefix(s) + "tiles style needs kd-tree solids; the solids have none (cubist grow --kind kdtree)");
         // the deepest complete level: every cell of it and a cut for each of its parents
         mMaxDepth = 0;
         for (int d = 1; d <= 16; ++d) {
@@ -52,11 +52,11 @@ public:
             mMaxDepth = d;
         }
         if (mMaxDepth == 0 || !mCells[2]->hasTrack("r"))
-            throw ValueError("tiles style: the kd-tree solids have no complete level with colour tracks r, g, b");
+            throw ValueError(solidsPrefix(s) + "tiles style: the kd-tree solids have no complete level with colour tracks r, g, b");
         double deepest = mP.depth;
         for (const auto& k : mP.depthKeys) deepest = std::max(deepest, k[1]);
         if (deepest > mMaxDepth)
-            throw ValueError("tiles.depth = " + fmtNumber(deepest) + " but the kd-tree solids have depth " +
+            throw ValueError(solidsPrefix(s) + "tiles.depth = " + fmtNumber(deepest) + " but the kd-tree solids have depth " +
                              std::to_string(mMaxDepth) + " (grow with --depth " + std::to_string(int(std::ceil(deepest))) + ")");
     }
 

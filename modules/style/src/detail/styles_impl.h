@@ -13,6 +13,9 @@ std::unique_ptr<Style> makeMosaic(const StyleParams&, const Scene&);
 std::unique_ptr<Style> makeTiles(const StyleParams&, const Scene&);
 std::unique_ptr<Style> makeSlice(const StyleParams&, const Scene&);
 
+/// "PATH: " of the scene's solids file, or nothing.
+std::string solidsPrefix(const Scene&);
+
 /// The worm solids of a scene; throws ValueError naming the style when there are none.
 std::vector<const solids::Solid*> wormsOf(const Scene&, const char* style);
 

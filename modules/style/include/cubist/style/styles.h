@@ -24,6 +24,7 @@ struct Scene {
     int width = 0, height = 0, depth = 0; ///< the source video's frame size and frame count
     double fps = 24;
     const std::vector<solids::Solid>* solids = nullptr;
+    std::string solidsName;                    ///< where the solids came from (a .cbs path), for messages
     std::vector<solids::CuttingSurface> lines; ///< shards: the cutting lines
     FrameSource* video = nullptr;              ///< shards, mosaic: the frames
     FrameSource* videoB = nullptr;             ///< shards: the second video (shards.video_b)
