@@ -9,6 +9,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <random>
 #include <tbb/global_control.h>
 
@@ -390,4 +392,68 @@ TEST(Rasteriser, BadTextureIndicesAreErrors)
     EXPECT_THROW(Rasteriser().draw(d), ValueError);
     DrawList e;
     EXPECT_THROW(Rasteriser().draw(e), ValueError); // zero size
+}
+
+TEST(Rasteriser, ExtremePrimitivesAreSafe)
+{
+    const int W = 50, H = 40;
+    DrawList d;
+    d.width = W;
+    d.height = H;
+    d.background = {0.25f, 0.25f, 0.25f};
+    const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+    SpriteLayer sl;
+    auto sprite = [](float cx, float cy, float ux, float vy) {
+        Sprite s;
+        s.cx = cx;
+        s.cy = cy;
+        s.ux = ux;
+        s.uy = 0;
+        s.vx = 0;
+        s.vy = vy;
+        s.colour = {1, 0, 0};
+        return s;
+    };
+    sl.sprites = {sprite(10, 10, 1e-4f, 1e-4f),   // sub-pixel: a pixel centre it misses
+                  sprite(25, 20, 0, 3),           // degenerate: zero area
+                  sprite(1e9f, 1e9f, 5, 5),       // far outside
+                  sprite(-1e30f, 3, 5, 5),
+                  sprite(nan, 5, 5, 5),           // not a number
+                  sprite(5, 5, inf, 5),
+                  sprite(25, 20, 1e6f, 1e6f)};    // covers everything
+    d.layers.emplace_back(sl);
+    CellLayer cl;
+    Cell a;
+    a.ax = a.bx = nan;
+    a.ay = a.by = 3;
+    Cell b;
+    b.ax = -1e30f;
+    b.bx = 1e30f;
+    b.ay = b.by = 20; // a line across everything
+    b.colour = {0, 0, 1};
+    cl.cells = {a, b};
+    DrawList dc = d;
+    dc.layers = {cl};
+    PolygonLayer pl;
+    Polygon p;
+    p.vertices = {{0, 0}, {1e300, 0}, {0, 1e300}};
+    p.planes = {{1, 0, 0, true}, {0, 1, 0, true}, {-1, -1, 1e300, false}};
+    p.colour = {0, 1, 0};
+    Polygon q = p;
+    q.vertices = {{nan, 0}, {1, 1}, {0, 1}};
+    pl.polygons = {p, q};
+    DrawList dp = d;
+    dp.layers = {pl};
+    for (const DrawList* list : {&d, &dc, &dp}) {
+        const Image img = Rasteriser().draw(*list);
+        for (float v : img.data) ASSERT_TRUE(std::isfinite(v));
+    }
+    // the huge sprite covers every pixel with the mask-less solid colour; the Voronoi line and
+    // the huge triangle take every pixel too
+    const Image s = Rasteriser().draw(d);
+    for (int i = 0; i < W * H; ++i) EXPECT_FLOAT_EQ(s.data[i * 4], 1.0f) << i;
+    const Image c = Rasteriser().draw(dc);
+    for (int i = 0; i < W * H; ++i) EXPECT_FLOAT_EQ(c.data[i * 4 + 2], 1.0f) << i;
+    const Image t = Rasteriser().draw(dp);
+    for (int i = 0; i < W * H; ++i) EXPECT_FLOAT_EQ(t.data[i * 4 + 1], 1.0f) << i;
 }

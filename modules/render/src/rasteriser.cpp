@@ -37,6 +37,11 @@ inline int iceil(float v)
     const int i = int(v);
     return i + (v > i);
 }
+/// floor and ceil to int of any value, NaN and infinities included (clamped far outside any
+/// frame first, so the conversion is defined; NaN goes to the low end).
+inline double pxClamp(double v) { return v > -1e8 ? (v < 1e8 ? v : 1e8) : -1e8; }
+inline int pxFloor(double v) { return int(std::floor(pxClamp(v))); }
+inline int pxCeil(double v) { return int(std::ceil(pxClamp(v))); }
 
 /// Bilinear sample at continuous texel coordinates (texel (i, j) centred at (i + .5, j + .5)).
 template <bool Wrap>
@@ -78,20 +83,21 @@ inline float modulation(const Texture* t, float strength, double x, double y)
     return 1 - strength + strength * m[0];
 }
 
-/// Squared distance from p to the segment a..b; the one function both the indexed and the
-/// brute-force Voronoi use, so that they agree to the bit.
 struct Seg {
-    float ax, ay, dx, dy, invL2; ///< invL2 = 1 / |b - a|^2, 0 for a point
+    double ax, ay, dx, dy, invL2; ///< invL2 = 1 / |b - a|^2, 0 for a point
 };
+/// In double: any finite float segment, however long, gives finite squared distances.
 inline Seg prep(const Cell& c)
 {
-    const float dx = c.bx - c.ax, dy = c.by - c.ay, L2 = dx * dx + dy * dy;
-    return {c.ax, c.ay, dx, dy, L2 > 0 ? 1 / L2 : 0.0f};
+    const double dx = double(c.bx) - c.ax, dy = double(c.by) - c.ay, L2 = dx * dx + dy * dy;
+    return {c.ax, c.ay, dx, dy, L2 > 0 ? 1 / L2 : 0.0};
 }
-inline float segDist2(const Seg& c, float px, float py)
+/// Squared distance from p to a segment: the one function both the indexed and the
+/// brute-force Voronoi use, so that they agree to the bit.
+inline double segDist2(const Seg& c, double px, double py)
 {
-    const float u = std::clamp(((px - c.ax) * c.dx + (py - c.ay) * c.dy) * c.invL2, 0.0f, 1.0f);
-    const float qx = c.ax + u * c.dx - px, qy = c.ay + u * c.dy - py;
+    const double u = std::clamp(((px - c.ax) * c.dx + (py - c.ay) * c.dy) * c.invL2, 0.0, 1.0);
+    const double qx = c.ax + u * c.dx - px, qy = c.ay + u * c.dy - py;
     return qx * qx + qy * qy;
 }
 /// Distance from a point to a cell's segment in double (for the search bounds).
@@ -139,8 +145,8 @@ struct Rasteriser::Impl {
     void bin(std::uint32_t i, double x0, double y0, double x1, double y1)
     {
         if (!(x1 > 0 && y1 > 0 && x0 < W && y0 < H)) return;
-        const int a = std::max(0, int(std::floor(x0)) / tile), b = std::min(tilesX - 1, int(std::ceil(x1)) / tile);
-        const int c = std::max(0, int(std::floor(y0)) / tile), d = std::min(tilesY - 1, int(std::ceil(y1)) / tile);
+        const int a = std::max(0, pxFloor(x0) / tile), b = std::min(tilesX - 1, pxCeil(x1) / tile);
+        const int c = std::max(0, pxFloor(y0) / tile), d = std::min(tilesY - 1, pxCeil(y1) / tile);
         for (int ty = c; ty <= d; ++ty)
             for (int tx = a; tx <= b; ++tx) bins[std::size_t(ty) * tilesX + tx].push_back(i);
     }
@@ -209,8 +215,8 @@ struct Rasteriser::Impl {
                 const double bx0 = boxes[i][0], by0 = boxes[i][1], bx1 = boxes[i][2], by1 = boxes[i][3];
                 // pixel centres x + 0.5 in [bx0 - 1, bx1 + 1]: a margin for vertices rounded
                 // differently from the half-planes, which decide
-                const int xa = std::max(tx0, int(std::floor(bx0 - 1))), xb = std::min(tx1, int(std::ceil(bx1 + 1)));
-                const int ya = std::max(ty0, int(std::floor(by0 - 1))), yb = std::min(ty1, int(std::ceil(by1 + 1)));
+                const int xa = std::max(tx0, pxFloor(bx0 - 1)), xb = std::min(tx1, pxCeil(bx1 + 1));
+                const int ya = std::max(ty0, pxFloor(by0 - 1)), yb = std::min(ty1, pxCeil(by1 + 1));
                 const auto& M = p.texel;
                 const auto& N = p.modTexel;
                 const Texture* t = texs[i];
@@ -233,8 +239,8 @@ struct Rasteriser::Impl {
                         else hi = std::min(hi, edge);
                     }
                     if (lo > hi + 2) continue;
-                    const int xs = std::max(xa, int(std::floor(std::max(-1e9, lo) - 0.5)) - 1);
-                    const int xe = std::min(xb, int(std::ceil(std::min(1e9, hi) - 0.5)) + 2);
+                    const int xs = std::max(xa, pxFloor(std::max(-1e9, lo) - 0.5) - 1);
+                    const int xe = std::min(xb, pxCeil(std::min(1e9, hi) - 0.5) + 2);
                     const double innerLo = lo + 1, innerHi = hi - 1;
                     for (int x = xs; x < xe; ++x) {
                         const double px = x + 0.5;
@@ -392,7 +398,7 @@ struct Rasteriser::Impl {
                 // (p - c) = a u + b v  =>  [a b] = inverse([u v]) (p - c)
                 const float i00 = s.vy / det, i01 = -s.vx / det, i10 = -s.uy / det, i11 = s.ux / det;
                 const float ey = std::abs(s.uy) + std::abs(s.vy);
-                const int ya = std::max(ty0, ifloor(s.cy - ey)), yb = std::min(ty1, iceil(s.cy + ey));
+                const int ya = std::max(ty0, pxFloor(s.cy - ey)), yb = std::min(ty1, pxCeil(s.cy + ey));
                 // the level whose texels are about one pixel along the stroke's shorter side
                 const Combined& cb = *comb[i];
                 const float lu = std::hypot(s.ux, s.uy), lv = std::hypot(s.vx, s.vy);
@@ -497,10 +503,10 @@ struct Rasteriser::Impl {
                     dx = 1;
                     dy = 0;
                 }
-                const int xa = std::max(tx0, int(std::floor(std::min(s.x0, s.x1) - h - 1)));
-                const int xb = std::min(tx1, int(std::ceil(std::max(s.x0, s.x1) + h + 1)));
-                const int ya = std::max(ty0, int(std::floor(std::min(s.y0, s.y1) - h - 1)));
-                const int yb = std::min(ty1, int(std::ceil(std::max(s.y0, s.y1) + h + 1)));
+                const int xa = std::max(tx0, pxFloor(std::min(s.x0, s.x1) - h - 1));
+                const int xb = std::min(tx1, pxCeil(std::max(s.x0, s.x1) + h + 1));
+                const int ya = std::max(ty0, pxFloor(std::min(s.y0, s.y1) - h - 1));
+                const int yb = std::min(ty1, pxCeil(std::max(s.y0, s.y1) + h + 1));
                 for (int y = ya; y < yb; ++y)
                     for (int x = xa; x < xb; ++x) {
                         const double px = x + 0.5 - s.x0, py = y + 0.5 - s.y0;
@@ -524,15 +530,15 @@ struct Rasteriser::Impl {
         } restore{*this};
         const Texture* mod = tex(d, l.modulate.texture, 1, "cell modulation");
         const double R = l.radius > 0 ? l.radius : std::numeric_limits<double>::infinity();
-        const float R2 = l.radius > 0 ? float(l.radius * l.radius) : std::numeric_limits<float>::infinity();
+        const double R2 = l.radius > 0 ? l.radius * l.radius : std::numeric_limits<double>::infinity();
         // A grid of the cells' bounding boxes, one bin per tile, searched outwards per tile.
         gridBins.resize(std::size_t(tilesX) * tilesY);
         for (auto& b : gridBins) b.clear();
         for (std::uint32_t i = 0; i < cs.size(); ++i) {
             const Cell& c = cs[i];
             const double x0 = std::min(c.ax, c.bx), x1 = std::max(c.ax, c.bx), y0 = std::min(c.ay, c.by), y1 = std::max(c.ay, c.by);
-            const int a = std::clamp(int(std::floor(x0 / tile)), 0, tilesX - 1), b = std::clamp(int(std::floor(x1 / tile)), 0, tilesX - 1);
-            const int e = std::clamp(int(std::floor(y0 / tile)), 0, tilesY - 1), f = std::clamp(int(std::floor(y1 / tile)), 0, tilesY - 1);
+            const int a = std::clamp(pxFloor(x0 / tile), 0, tilesX - 1), b = std::clamp(pxFloor(x1 / tile), 0, tilesX - 1);
+            const int e = std::clamp(pxFloor(y0 / tile), 0, tilesY - 1), f = std::clamp(pxFloor(y1 / tile), 0, tilesY - 1);
             for (int ty = e; ty <= f; ++ty)
                 for (int tx = a; tx <= b; ++tx) gridBins[std::size_t(ty) * tilesX + tx].push_back(i);
         }
@@ -592,11 +598,11 @@ struct Rasteriser::Impl {
                     const std::size_t nb = blk.size();
                     for (int y = by0; y < by1; ++y)
                         for (int x = bx0; x < bx1; ++x) {
-                            const float px = x + 0.5f, py = y + 0.5f;
-                            float best = R2;
+                            const double px = x + 0.5, py = y + 0.5;
+                            double best = R2;
                             int bi = -1;
                             for (std::size_t k = 0; k < nb; ++k) {
-                                const float d2 = segDist2(segs[blk[k]], px, py);
+                                const double d2 = segDist2(segs[blk[k]], px, py);
                                 if (d2 < best || (d2 == best && bi < 0 && d2 <= R2)) {
                                     best = d2;
                                     bi = int(blk[k]);
@@ -670,15 +676,15 @@ void Rasteriser::draw(const DrawList& d, Image& out, const RasterOptions& o, Ras
 std::vector<int> nearestCellsBruteForce(const CellLayer& l, int W, int H)
 {
     std::vector<int> out(std::size_t(W) * H, -1);
-    const float R2 = l.radius > 0 ? float(l.radius * l.radius) : std::numeric_limits<float>::infinity();
+    const double R2 = l.radius > 0 ? l.radius * l.radius : std::numeric_limits<double>::infinity();
     std::vector<Seg> segs;
     for (const auto& c : l.cells) segs.push_back(prep(c));
     for (int y = 0; y < H; ++y)
         for (int x = 0; x < W; ++x) {
-            float best = R2;
+            double best = R2;
             int bi = -1;
             for (std::size_t i = 0; i < l.cells.size(); ++i) {
-                const float d2 = segDist2(segs[i], x + 0.5f, y + 0.5f);
+                const double d2 = segDist2(segs[i], x + 0.5, y + 0.5);
                 if (d2 < best || (d2 == best && bi < 0 && d2 <= R2)) {
                     best = d2;
                     bi = int(i);
