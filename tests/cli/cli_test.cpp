@@ -281,3 +281,38 @@ TEST(Cli, RenderBadInputsFailCleanly)
     const auto ok = runCubist({"render", "--style", "slice", mri, "-o", d / "mri", "--frames", "0:1"});
     EXPECT_EQ(ok.status, 0) << ok.err;
 }
+
+TEST(Cli, RenderCachesTheSolidsItMakes)
+{
+    test::TempDir d;
+    ASSERT_EQ(runCubist({"ingest", kSquare, "-o", d / "sq.vdb"}).status, 0);
+    auto cached = [&](const std::string& prefix) {
+        std::vector<std::string> out;
+        for (const auto& f : test::listFiles(d / "sq.vdb.cubist-cache"))
+            if (fs::path(f).filename().string().rfind(prefix, 0) == 0) out.push_back(f);
+        return out;
+    };
+    auto r = runCubist({"render", "--style", "voronoi", d / "sq.vdb", "-o", d / "a", "--frames", "3:3"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    ASSERT_EQ(cached("worms-").size(), 1u);
+    const auto file = cached("worms-")[0];
+    const auto stamp = fs::last_write_time(file);
+    r = runCubist({"render", "--style", "voronoi", d / "sq.vdb", "-o", d / "b", "--frames", "3:3"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(fs::last_write_time(file), stamp); // read, not remade
+    std::ifstream fa(d / "a/voronoi.0004.exr", std::ios::binary), fb(d / "b/voronoi.0004.exr", std::ios::binary);
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(fa), {}), std::string(std::istreambuf_iterator<char>(fb), {}));
+    // other parameters: another file; a corrupt cache file is remade with a note, never used
+    ASSERT_EQ(runCubist({"render", "--style", "voronoi", d / "sq.vdb", "-o", d / "c", "--frames", "3:3", "--separation", "9"}).status, 0);
+    EXPECT_EQ(cached("worms-").size(), 2u);
+    { std::ofstream(file, std::ios::trunc) << "garbage"; }
+    r = runCubist({"render", "--style", "voronoi", d / "sq.vdb", "-o", d / "e", "--frames", "3:3"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("remade"), std::string::npos) << r.err;
+    std::ifstream fe(d / "e/voronoi.0004.exr", std::ios::binary), fa2(d / "a/voronoi.0004.exr", std::ios::binary);
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(fe), {}), std::string(std::istreambuf_iterator<char>(fa2), {}));
+    // tiles cache their kd-tree the same way
+    { std::ofstream(d / "t.json") << R"({"tiles": {"depth": 3}})"; }
+    ASSERT_EQ(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", d / "t", "--frames", "0:0", "--params", d / "t.json"}).status, 0);
+    EXPECT_EQ(cached("kdtree-").size(), 1u);
+}

@@ -9,10 +9,52 @@
 #include <cubist/solids/solids_file.h>
 #include <cubist/volume/io.h>
 
+#include <cubist/core/hash.h>
+
 #include <cmath>
+#include <filesystem>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 namespace cubist::style {
+
+namespace {
+
+/// Solids made from a cube are cached beside its derived fields, as
+/// <input>.cubist-cache/<kind>-<key>.cbs, keyed by the keys of the fields they were made from
+/// and by every parameter of how they were made; a file with another key, or one that cannot
+/// be read, is remade (and `notes` says why).
+std::vector<solids::Solid> cachedSolids(const std::string& input, const std::string& kind, const std::string& key,
+                                        const std::function<std::vector<solids::Solid>()>& make,
+                                        std::vector<std::string>& notes)
+{
+    if (input.empty()) return make();
+    char hexKey[17];
+    std::snprintf(hexKey, sizeof hexKey, "%016llx", static_cast<unsigned long long>(fnv1a64(key)));
+    const std::string file = analysis::cacheDir(input) + "/" + kind + "-" + hexKey + ".cbs";
+    std::error_code ec;
+    if (std::filesystem::exists(file, ec)) {
+        try {
+            auto f = solids::readSolids(file);
+            if (nlohmann::json::accept(f.metadata) && nlohmann::json::parse(f.metadata).value("cache_key", "") == key)
+                return std::move(f.solids);
+            notes.push_back(file + ": made with other parameters; remade");
+        } catch (const Error& e) {
+            notes.push_back(std::string(e.what()) + "; remade");
+        }
+    }
+    solids::SolidsFile f;
+    f.solids = make();
+    f.metadata = nlohmann::json{{"kind", kind}, {"input", input}, {"cache_key", key}}.dump();
+    try {
+        solids::writeSolids(f, file);
+    } catch (const Error& e) { // a read-only folder: render anyway, without the cache
+        notes.push_back(std::string(e.what()) + " (solids not cached)");
+    }
+    return std::move(f.solids);
+}
+
+} // namespace
 
 std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& r, const StageProgress& stage)
 {
@@ -71,18 +113,41 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
             o.importance = d->cube.get();
             o.minSeparation = std::min(r.minSeparation, separation);
         }
-        auto field = growth::gridField(*d->cube, analysis::kFlowField);
-        const auto curves = growth::growCurves(*field, o, nullptr, progress("grow worms"));
-        d->solids = growth::makeWorms(curves, d->cube.get());
+        analysis::AnalysisRequest flowReq;
+        flowReq.flow = true;
+        std::string key = "worms v1|flow " + analysis::cacheKey(*d->cube, r.input, "flow", flowReq) +
+                          "|separation " + std::to_string(o.separation) + "|integrator rk2|step 1|spacing 4";
+        if (needs.importance) {
+            analysis::AnalysisRequest ir;
+            ir.importance = true;
+            key += "|importance " + analysis::cacheKey(*d->cube, r.input, "importance", ir) + "|min separation " +
+                   std::to_string(o.minSeparation);
+        }
+        if (needs.orientation) {
+            analysis::AnalysisRequest orq;
+            orq.orientation = true;
+            key += "|orientation " + analysis::cacheKey(*d->cube, r.input, "orientation", orq);
+        }
+        d->solids = cachedSolids(r.input, "worms", key, [&] {
+            auto field = growth::gridField(*d->cube, analysis::kFlowField);
+            const auto curves = growth::growCurves(*field, o, nullptr, progress("grow worms"));
+            return growth::makeWorms(curves, d->cube.get());
+        }, d->notes);
     }
     if (needs.kdCells && !given) {
         double deepest = p.tiles.depth;
         for (const auto& k : p.tiles.depthKeys) deepest = std::max(deepest, k[1]);
         solids::KdTreeOptions ko;
         ko.depth = std::max(1, int(std::ceil(deepest)));
-        const auto sat = analysis::SummedAreaTable::build(*d->cube, analysis::kImportanceField);
-        d->solids = solids::buildKdTree(sat, d->cube.get(), d->cube->info.fps, ko,
-                                        progress("kd-tree depth " + std::to_string(ko.depth)));
+        analysis::AnalysisRequest ir;
+        ir.importance = true;
+        const std::string key = "kdtree v1|importance " + analysis::cacheKey(*d->cube, r.input, "importance", ir) +
+                                "|depth " + std::to_string(ko.depth) + "|slab quarter second|balance 0.1|spacing 4";
+        d->solids = cachedSolids(r.input, "kdtree", key, [&] {
+            const auto sat = analysis::SummedAreaTable::build(*d->cube, analysis::kImportanceField);
+            return solids::buildKdTree(sat, d->cube.get(), d->cube->info.fps, ko,
+                                       progress("kd-tree depth " + std::to_string(ko.depth)));
+        }, d->notes);
     }
     scene.solids = &d->solids;
     scene.solidsName = r.solids;
