@@ -171,8 +171,9 @@ def memory(ctx, runs):
             f"### Peak memory of `cubist render --style mosaic` on a long cube ({ctx.get('small_frame')} frames, "
             f"medians of {reps(renders[0])})\n\n"
             + table(["cube", ".vdb size", "output frames", "render peak RSS", "above the floor", "wall time"], rows)
-            + note + " The frames stream through the ring buffer (ring 8: at most 17 frames held), read from "
-            "the .vdb eight frames at a time; the floor is the `cubist info` row above.")
+            + note + " The frames stream through the ring buffer (ring 8: at most 17 frames held) from the "
+            ".vdb opened with delayed loading (topology, then each frame's leaves as they are needed; reopened "
+            "after every 128 MB of frames); the floor is the `cubist info` row above.")
     return "\n\n".join(out) if out else None
 
 

@@ -6,6 +6,7 @@
 #include <cubist/volume/io.h>
 
 #include <algorithm>
+#include <cmath>
 
 namespace cubist::style {
 
@@ -46,12 +47,24 @@ private:
     std::vector<float> mBuf;
 };
 
-/// Loads chunks of kChunk frames through loadCube and keeps only the last chunk.
+/// Loads chunks of kChunk frames through loadCube and keeps only the last chunk; a .vdb is
+/// opened once with delayed loading instead (topology only, each leaf's voxels read when a
+/// frame first needs them) and reopened after every kVdbBudget bytes of frames read, so that
+/// what it holds stays bounded.
 class FileSource final : public FrameSource {
 public:
     static constexpr int kChunk = 8;
+    static constexpr double kVdbBudget = 128e6;
     FileSource(std::string path, double scale) : mPath(std::move(path)), mScale(scale)
     {
+        mVdb = volume::detectSource(mPath) == volume::SourceKind::Vdb && scale == 1.0;
+        if (mVdb) {
+            openVdb();
+            mW = mChunk->info.width;
+            mH = mChunk->info.height;
+            mD = mChunk->info.depth;
+            return;
+        }
         // The first chunk tells the frame size and the source's frame count.
         volume::LoadOptions o;
         o.scale = mScale;
@@ -65,10 +78,7 @@ public:
         mChunkStart = 0;
         mW = mChunk->info.width;
         mH = mChunk->info.height;
-        // a .vdb knows its own depth (its source_frame_count is the video it came from);
-        // a sequence's source frame count is its number of files
-        mD = volume::detectSource(mPath) == volume::SourceKind::Vdb ? volume::readVdbHeader(mPath).info.depth
-                                                                   : std::max(mChunk->info.depth, mChunk->info.sourceFrames);
+        mD = std::max(mChunk->info.depth, mChunk->info.sourceFrames); // a sequence's file count
     }
     int width() const override { return mW; }
     int height() const override { return mH; }
@@ -78,25 +88,47 @@ public:
     {
         if (t < 0 || t >= mD)
             throw ValueError(mPath + ": frame " + std::to_string(t) + " is outside 0.." + std::to_string(mD - 1));
-        const int c0 = t / kChunk * kChunk;
-        if (!mChunk || c0 != mChunkStart) {
-            volume::LoadOptions o;
-            o.scale = mScale;
-            o.frames.first = c0;
-            o.frames.last = std::min(mD, c0 + kChunk) - 1;
-            mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
-            mChunkStart = c0;
+        int local = t;
+        if (mVdb) {
+            const double frameBytes = double(mW) * mH * 12;
+            if ((mRead += frameBytes) > kVdbBudget) { // drop the leaves read so far
+                openVdb();
+                mRead = frameBytes;
+            }
+        } else {
+            const int c0 = t / kChunk * kChunk;
+            if (!mChunk || c0 != mChunkStart) {
+                volume::LoadOptions o;
+                o.scale = mScale;
+                o.frames.first = c0;
+                o.frames.last = std::min(mD, c0 + kChunk) - 1;
+                mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
+                mChunkStart = c0;
+            }
+            local = t - c0;
         }
-        const int comps = volume::readFrame(*mChunk, mChunk->defaultField(), t - c0, mBuf);
+        const int comps = volume::readFrame(*mChunk, mChunk->defaultField(), local, mBuf);
+        for (float v : mBuf)
+            if (!std::isfinite(v))
+                throw ValueError(mPath + ": frame " + std::to_string(t) + " holds NaN or Inf (expected finite colour)");
         return toTexture(mBuf, comps, mW, mH, mPath + " frame " + std::to_string(t));
     }
 
 private:
+    void openVdb()
+    {
+        mChunk.reset();
+        volume::LoadOptions o;
+        o.delayLoad = true;
+        mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
+    }
     std::string mPath;
     double mScale;
+    bool mVdb = false;
     int mW = 0, mH = 0, mD = 0;
     std::unique_ptr<volume::Cube> mChunk;
     int mChunkStart = -1;
+    double mRead = 0;
     std::vector<float> mBuf;
 };
 

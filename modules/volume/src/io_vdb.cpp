@@ -92,7 +92,8 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
     Cube cube;
     try {
         openvdb::io::File file(path);
-        file.open(false); // no delayed loading: a damaged file fails here, not later
+        // no delayed loading unless asked: a damaged file fails here, not later
+        file.open(opts.delayLoad && opts.frames.all() && !opts.window);
         auto fileMeta = file.getMetadata();
         const openvdb::GridPtrVec chosen = chooseGrids(*file.readAllGridMetadata(), opts.fields, path);
         openvdb::Coord shift;
@@ -135,7 +136,7 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
     } catch (const std::exception& e) {
         throw IoError(path + ": cannot read .vdb (" + std::string(e.what()) + ")");
     }
-    checkFinite(cube, path);
+    if (!(opts.delayLoad && opts.frames.all() && !opts.window)) checkFinite(cube, path);
     return cube;
 }
 

@@ -49,6 +49,10 @@ struct LoadOptions {
     std::optional<RawLayout> raw;     ///< raw files: their layout
     Vec3 spacing{0, 0, 0};            ///< raw: voxel spacing (0: 1)
     bool keepAlpha = true;            ///< RGBA sources: also load an "alpha" grid
+    /// .vdb, whole file: read the topology only and each leaf's voxels when first touched
+    /// (OpenVDB's delayed loading from a mapped file), so reading a few frames of a long cube
+    /// costs those frames. The NaN/Inf check is then the reader's (see readFrame).
+    bool delayLoad = false;
     ProgressFn progress;
 };
 
