@@ -7,9 +7,11 @@
 #include <cubist/volume/io.h>
 
 #include <gtest/gtest.h>
+#include <openvdb/openvdb.h>
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -434,4 +436,28 @@ TEST(FrameSources, StreamedVideoFramesEqualTheLoadedCube)
     EXPECT_EQ(part->frameCount(), 12);
     for (int t : {0, 8, 11, 3}) EXPECT_EQ(part->read(t)->data, whole->read(t)->data) << t;
     EXPECT_THROW(part->read(12), ValueError);
+}
+
+TEST(FrameSources, StreamedVdbRefusesNaNFrames)
+{
+    // loadCube checks a whole cube for NaN; a delayed-loading stream checks each frame it reads
+    openvdb::initialize();
+    auto g = openvdb::FloatGrid::create(0.0f);
+    g->setName("density");
+    g->tree().setValue(openvdb::Coord(3, 4, 5), std::numeric_limits<float>::quiet_NaN());
+    g->tree().setValue(openvdb::Coord(0, 0, 0), 1.0f);
+    const std::string file = testing::TempDir() + "/cubist_nan_stream.vdb";
+    openvdb::io::File(file).write({g});
+    auto src = fileFrames(file);
+    EXPECT_EQ(src->frameCount(), 6);
+    EXPECT_EQ(src->read(0)->data[0], 1.0f);
+    try {
+        src->read(5);
+        FAIL();
+    } catch (const ValueError& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find(file), std::string::npos) << m;
+        EXPECT_NE(m.find("frame 5"), std::string::npos) << m;
+        EXPECT_NE(m.find("NaN"), std::string::npos) << m;
+    }
 }
