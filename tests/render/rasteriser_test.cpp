@@ -35,6 +35,7 @@ std::vector<int> coverage(const PolygonLayer& layer, int W, int H)
         PolygonLayer one;
         one.polygons.push_back(p);
         one.polygons.back().texture = -1;
+        one.polygons.back().texture2 = -1;
         one.polygons.back().modulate.texture = -1;
         one.polygons.back().colour = {1, 1, 1};
         one.polygons.back().opacity = 1;
@@ -456,4 +457,31 @@ TEST(Rasteriser, ExtremePrimitivesAreSafe)
     for (int i = 0; i < W * H; ++i) EXPECT_FLOAT_EQ(c.data[i * 4 + 2], 1.0f) << i;
     const Image t = Rasteriser().draw(dp);
     for (int i = 0; i < W * H; ++i) EXPECT_FLOAT_EQ(t.data[i * 4 + 1], 1.0f) << i;
+}
+
+TEST(Rasteriser, PolygonsBlendTwoTextures)
+{
+    auto flat = [](float v) {
+        auto t = std::make_shared<Texture>();
+        t->width = 4;
+        t->height = 4;
+        t->channels = 3;
+        t->data.assign(48, v);
+        return TexturePtr(t);
+    };
+    DrawList d;
+    d.width = 4;
+    d.height = 4;
+    PolygonLayer l;
+    Polygon p;
+    p.vertices = {{0, 0}, {4, 0}, {4, 4}, {0, 4}};
+    p.texture = d.addTexture(flat(0.2f));
+    p.texture2 = d.addTexture(flat(0.6f));
+    p.mix = 0.25f;
+    l.polygons.push_back(p);
+    d.layers.emplace_back(l);
+    const Image img = Rasteriser().draw(d);
+    for (int i = 0; i < 16; ++i) EXPECT_NEAR(img.data[i * 4], 0.3f, 1e-6);
+    std::get<PolygonLayer>(d.layers[0]).polygons[0].texture2 = 7; // a bad index is an error
+    EXPECT_THROW(Rasteriser().draw(d), ValueError);
 }

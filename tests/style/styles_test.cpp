@@ -461,3 +461,34 @@ TEST(FrameSources, StreamedVdbRefusesNaNFrames)
         EXPECT_NE(m.find("NaN"), std::string::npos) << m;
     }
 }
+
+TEST(Shards, FractionalTimesBlendTheTwoFramesAround)
+{
+    CountingSource src(30, 64, 48);
+    Scene sc;
+    sc.width = 64;
+    sc.height = 48;
+    sc.depth = 30;
+    sc.video = &src;
+    solids::CuttingSurface l;
+    l.keys.push_back({0, {32, 24}, {0, 1}});
+    sc.lines = {l};
+    StyleParams p;
+    p.style = "shards";
+    p.shards.ring = 3;
+    p.shards.timeJitter = 0;
+    p.shards.zoomJitter = 0;
+    p.time.keys = {{0, 0}, {20, 10}}; // half speed
+    auto st = makeStyle(p, sc);
+    const auto d = st->frame(5); // t = 2.5
+    for (const auto& q : std::get<PolygonLayer>(d.layers[0]).polygons) {
+        EXPECT_EQ(d.textures.at(q.texture)->data[0], 2.0f);
+        EXPECT_EQ(d.textures.at(q.texture2)->data[0], 3.0f);
+        EXPECT_FLOAT_EQ(q.mix, 0.5f);
+    }
+    const auto e = st->frame(6); // t = 3: one frame, no blend
+    for (const auto& q : std::get<PolygonLayer>(e.layers[0]).polygons) {
+        EXPECT_EQ(e.textures.at(q.texture)->data[0], 3.0f);
+        EXPECT_EQ(q.texture2, -1);
+    }
+}

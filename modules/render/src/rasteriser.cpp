@@ -192,11 +192,12 @@ struct Rasteriser::Impl {
     void polygons(const DrawList& d, const PolygonLayer& l, bool withId)
     {
         clearBins();
-        std::vector<const Texture*> texs(l.polygons.size()), mods(l.polygons.size());
+        std::vector<const Texture*> texs(l.polygons.size()), texs2(l.polygons.size()), mods(l.polygons.size());
         std::vector<std::array<double, 4>> boxes(l.polygons.size()); // x0, y0, x1, y1 of the vertices
         for (std::uint32_t i = 0; i < l.polygons.size(); ++i) {
             const auto& p = l.polygons[i];
             texs[i] = tex(d, p.texture, 3, "polygon");
+            texs2[i] = p.texture >= 0 && p.mix > 0 ? tex(d, p.texture2, 3, "polygon second texture") : nullptr;
             mods[i] = tex(d, p.modulate.texture, 1, "polygon modulation");
             if (p.vertices.empty()) continue;
             auto& b = boxes[i];
@@ -220,6 +221,8 @@ struct Rasteriser::Impl {
                 const auto& M = p.texel;
                 const auto& N = p.modTexel;
                 const Texture* t = texs[i];
+                const Texture* t2 = texs2[i];
+                const float mix = p.mix;
                 const Texture* m = mods[i];
                 float c[3];
                 for (int y = ya; y < yb; ++y) {
@@ -256,7 +259,13 @@ struct Rasteriser::Impl {
                             }
                         if (!in) continue;
                         if (t) {
-                            sample<false>(*t, M[0] * px + M[1] * py + M[2], M[3] * px + M[4] * py + M[5], c);
+                            const double u = M[0] * px + M[1] * py + M[2], v = M[3] * px + M[4] * py + M[5];
+                            sample<false>(*t, u, v, c);
+                            if (t2) {
+                                float c2[3];
+                                sample<false>(*t2, u, v, c2);
+                                for (int k = 0; k < 3; ++k) c[k] += mix * (c2[k] - c[k]);
+                            }
                             if (p.saturation != 1) {
                                 const Rgb s = saturate({c[0], c[1], c[2]}, p.saturation);
                                 c[0] = s[0];

@@ -73,6 +73,17 @@ std::array<double, 6> zoomAbout(std::array<double, 2> c, double zoom, double ang
     return {l00, l01, c[0] - (l00 * c[0] + l01 * c[1]), l10, l11, c[1] - (l10 * c[0] + l11 * c[1])};
 }
 
+/// The video at a fractional time: the two frames around it, blended linearly.
+void setFrames(Polygon& poly, DrawList& d, FrameRing& ring, double time)
+{
+    const double f0 = std::floor(time), w = time - f0;
+    poly.texture = d.addTexture(ring.at(int(f0)));
+    if (w > 1e-6) {
+        poly.texture2 = d.addTexture(ring.at(int(f0) + 1));
+        poly.mix = float(w);
+    }
+}
+
 std::array<double, 6> repeatAt(std::array<double, 2> c) { return {1, 0, -c[0] + 32, 0, 1, -c[1] + 32}; }
 
 class Shards final : public Style {
@@ -118,7 +129,7 @@ public:
                                   mP.timeJitter * sym(sp.id, 202);
             const bool fromB = mRingB && unit(sp.id, 203) < mP.fractionB;
             FrameRing& ring = fromB ? *mRingB : *mRing;
-            poly.texture = d.addTexture(ring.at(int(std::lround(t + offset))));
+            setFrames(poly, d, ring, t + offset);
             poly.texel = zoomAbout(c, zoom, 0);
             poly.colour = {1, 1, 1};
             if (mod >= 0) {
@@ -200,7 +211,7 @@ public:
             const double angle = mP.rotateJitter * M_PI / 180 * sym(key, 301);
             const double zoom = 1 + mP.zoomJitter * unit(key, 302);
             const int dt = int(std::lround(mP.timeJitter * sym(key, 303)));
-            poly.texture = d.addTexture(mRing->at(int(std::lround(t)) + dt));
+            setFrames(poly, d, *mRing, t + dt);
             poly.texel = zoomAbout(centroid(sp.vertices), zoom, angle);
             poly.colour = {1, 1, 1};
             poly.saturation = float(mP.saturation);

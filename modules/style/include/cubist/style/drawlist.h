@@ -83,6 +83,10 @@ struct Polygon {
     float opacity = 1;
     int texture = -1;
     std::array<double, 6> texel{1, 0, 0, 0, 1, 0};
+    /// A second texture of the same size blended in: (1 - mix) texture + mix texture2 (the
+    /// video between two frames, for fractional times); -1: none. Used only with `texture`.
+    int texture2 = -1;
+    float mix = 0;
     float saturation = 1; ///< applied to texture samples (see style::saturate)
     Modulation modulate;
     std::array<double, 6> modTexel{1, 0, 0, 0, 1, 0}; ///< texel of the modulation texture
