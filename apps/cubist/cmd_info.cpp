@@ -5,7 +5,9 @@
 #include <cubist/solids/solids_file.h>
 #include <cubist/volume/io.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 namespace cubist::app {
@@ -49,6 +51,16 @@ static void printCube(const std::string& path, const volume::Cube& cube)
             std::printf("  %-12s %s  [%s]  %s\n", g.group.c_str(), grids.c_str(),
                         fresh ? "current" : "stale: input changed", g.params.c_str());
         }
+    }
+    // solids that `cubist render` made from this cube (keyed in their names and metadata)
+    std::vector<std::pair<std::string, std::uintmax_t>> solidsFiles;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(analysis::cacheDir(path), ec))
+        if (e.path().extension() == ".cbs") solidsFiles.emplace_back(e.path().filename().string(), e.file_size(ec));
+    std::sort(solidsFiles.begin(), solidsFiles.end());
+    if (!solidsFiles.empty()) {
+        std::printf("solids (cached in %s)\n", analysis::cacheDir(path).c_str());
+        for (const auto& [name, size] : solidsFiles) std::printf("  %s  %.1f MiB\n", name.c_str(), size / 1048576.0);
     }
 }
 

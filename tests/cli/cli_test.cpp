@@ -315,4 +315,8 @@ TEST(Cli, RenderCachesTheSolidsItMakes)
     { std::ofstream(d / "t.json") << R"({"tiles": {"depth": 3}})"; }
     ASSERT_EQ(runCubist({"render", "--style", "tiles", d / "sq.vdb", "-o", d / "t", "--frames", "0:0", "--params", d / "t.json"}).status, 0);
     EXPECT_EQ(cached("kdtree-").size(), 1u);
+    const auto info = runCubist({"info", d / "sq.vdb"});
+    ASSERT_EQ(info.status, 0) << info.err;
+    EXPECT_NE(info.out.find("solids (cached in"), std::string::npos) << info.out;
+    EXPECT_NE(info.out.find(fs::path(cached("kdtree-")[0]).filename().string()), std::string::npos) << info.out;
 }
