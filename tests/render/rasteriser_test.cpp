@@ -485,3 +485,61 @@ TEST(Rasteriser, PolygonsBlendTwoTextures)
     std::get<PolygonLayer>(d.layers[0]).polygons[0].texture2 = 7; // a bad index is an error
     EXPECT_THROW(Rasteriser().draw(d), ValueError);
 }
+
+TEST(Rasteriser, SecondTexturesModulateSpritesPolygonsAndCells)
+{
+    auto grey = [](float v, int channels) {
+        auto t = std::make_shared<Texture>();
+        t->width = 8;
+        t->height = 8;
+        t->channels = channels;
+        t->data.assign(std::size_t(64) * channels, v);
+        return TexturePtr(t);
+    };
+    const int W = 16, H = 16;
+    auto frameWith = [&](Layer layer, const TexturePtr& mod) {
+        DrawList d;
+        d.width = W;
+        d.height = H;
+        d.background = {0, 0, 0};
+        const int m = d.addTexture(mod);
+        std::visit(
+            [&](auto& l) {
+                using T = std::decay_t<decltype(l)>;
+                if constexpr (std::is_same_v<T, SpriteLayer>) l.sprites[0].modulate = {m, 0.8f};
+                else if constexpr (std::is_same_v<T, PolygonLayer>) l.polygons[0].modulate = {m, 0.8f};
+                else if constexpr (std::is_same_v<T, CellLayer>) l.modulate = {m, 0.8f};
+            },
+            layer);
+        d.layers.push_back(layer);
+        return Rasteriser().draw(d);
+    };
+    // colour x (1 - strength + strength x m) with m = 0.5 and strength 0.8: x 0.6
+    SpriteLayer sl;
+    Sprite s;
+    s.cx = 8;
+    s.cy = 8;
+    s.ux = 20;
+    s.vy = 20;
+    s.colour = {1, 0.5f, 0.25f};
+    sl.sprites = {s};
+    PolygonLayer pl;
+    Polygon p;
+    p.vertices = {{0, 0}, {16, 0}, {16, 16}, {0, 16}};
+    p.colour = {1, 0.5f, 0.25f};
+    pl.polygons = {p};
+    CellLayer cl;
+    Cell c;
+    c.ax = c.bx = 8;
+    c.ay = c.by = 8;
+    c.colour = {1, 0.5f, 0.25f};
+    cl.cells = {c};
+    for (const Layer& layer : {Layer(sl), Layer(pl), Layer(cl)}) {
+        const Image img = frameWith(layer, grey(0.5f, 1));
+        for (int i = 0; i < W * H; ++i) {
+            ASSERT_NEAR(img.data[i * 4 + 0], 0.6f, 1e-5) << layer.index() << " " << i;
+            ASSERT_NEAR(img.data[i * 4 + 1], 0.3f, 1e-5);
+            ASSERT_NEAR(img.data[i * 4 + 2], 0.15f, 1e-5);
+        }
+    }
+}
