@@ -107,6 +107,12 @@ public:
         }
         v = out;
     }
+    /// A vector of 3 numbers in [lo, hi], not all zero.
+    void nonZero(const std::string& key, std::array<double, 3>& v, double lo, double hi)
+    {
+        array(key, v, lo, hi);
+        if (v[0] == 0 && v[1] == 0 && v[2] == 0) fail(key, "expected a non-zero vector");
+    }
     /// [[T, value], ...] with T strictly increasing.
     void keys(const std::string& key, std::vector<std::array<double, 2>>& v, double lo, double hi)
     {
@@ -146,6 +152,37 @@ private:
     std::set<std::string> mAllowed;
 };
 
+/// Writes what Section reads, key for key (ranges and allowed values are the reader's).
+class Writer {
+public:
+    explicit Writer(json& j) : mJ(j) { mJ = json::object(); }
+    void num(const std::string& key, double v, double, double, bool = false) { mJ[key] = v; }
+    void integer(const std::string& key, int v, int, int) { mJ[key] = v; }
+    void seed(const std::string& key, std::uint64_t v) { mJ[key] = v; }
+    void str(const std::string& key, const std::string& v, const std::vector<std::string>& = {}, bool = false)
+    {
+        mJ[key] = v;
+    }
+    void strings(const std::string& key, const std::vector<std::string>& v) { mJ[key] = v; }
+    template <std::size_t N, class T>
+    void array(const std::string& key, const std::array<T, N>& v, double, double)
+    {
+        mJ[key] = v;
+    }
+    void nonZero(const std::string& key, const std::array<double, 3>& v, double, double) { mJ[key] = v; }
+    void keys(const std::string& key, const std::vector<std::array<double, 2>>& v, double, double)
+    {
+        json a = json::array();
+        for (const auto& e : v) a.push_back({e[0], e[1]});
+        mJ[key] = a;
+    }
+    Writer sub(const std::string& key) { return Writer(mJ[key]); }
+    void finish() const {}
+
+private:
+    json& mJ;
+};
+
 const std::vector<std::string> kTextures = {"none", "edges", "stipple"};
 constexpr double kBig = 1e6;
 
@@ -183,24 +220,19 @@ const std::vector<std::string>& styleNames()
     return n;
 }
 
-StyleParams parseStyleParams(const std::string& text, const std::string& name)
+/// Every key of a style file, once: the reader (Section) checks and reads them, the writer
+/// (Writer) writes them, so the two cannot drift apart.
+template <class V>
+void visit(V& v, StyleParams& p)
 {
-    json root;
-    try {
-        root = json::parse(text);
-    } catch (const json::parse_error& e) {
-        throw ValueError(name + ": not valid JSON (" + e.what() + ")");
-    }
-    StyleParams p;
-    Section s(root, name, "");
-    s.str("style", p.style, styleNames());
+    v.str("style", p.style, styleNames());
     {
-        Section t = s.sub("time");
+        auto t = v.sub("time");
         t.keys("keys", p.time.keys, -kBig, kBig);
         t.finish();
     }
     {
-        Section t = s.sub("transform");
+        auto t = v.sub("transform");
         auto& x = p.transform;
         t.num("time_shift", x.timeShift, -kBig, kBig);
         t.array("translate", x.translate, -kBig, kBig);
@@ -214,7 +246,7 @@ StyleParams parseStyleParams(const std::string& text, const std::string& name)
         t.finish();
     }
     {
-        Section t = s.sub("paint");
+        auto t = v.sub("paint");
         auto& x = p.paint;
         t.num("length", x.length, 0, 1000, true);
         t.num("width", x.width, 0, 1000, true);
@@ -235,7 +267,7 @@ StyleParams parseStyleParams(const std::string& text, const std::string& name)
         t.finish();
     }
     {
-        Section t = s.sub("voronoi");
+        auto t = v.sub("voronoi");
         auto& x = p.voronoi;
         t.num("radius", x.radius, 0, kBig);
         t.str("extend", x.extend, {"both", "forward", "backward", "off"});
@@ -250,7 +282,7 @@ StyleParams parseStyleParams(const std::string& text, const std::string& name)
         t.finish();
     }
     {
-        Section t = s.sub("shards");
+        auto t = v.sub("shards");
         auto& x = p.shards;
         t.str("lines", x.lines);
         t.integer("ring", x.ring, 0, 1000);
@@ -269,7 +301,7 @@ StyleParams parseStyleParams(const std::string& text, const std::string& name)
         t.finish();
     }
     {
-        Section t = s.sub("mosaic");
+        auto t = v.sub("mosaic");
         auto& x = p.mosaic;
         t.integer("cols", x.cols, 1, 64);
         t.integer("rows", x.rows, 1, 64);
@@ -284,7 +316,7 @@ StyleParams parseStyleParams(const std::string& text, const std::string& name)
         t.finish();
     }
     {
-        Section t = s.sub("tiles");
+        auto t = v.sub("tiles");
         auto& x = p.tiles;
         t.num("depth", x.depth, 0, 16);
         t.keys("depth_keys", x.depthKeys, 0, 16);
@@ -294,15 +326,26 @@ StyleParams parseStyleParams(const std::string& text, const std::string& name)
         t.finish();
     }
     {
-        Section t = s.sub("slice");
+        auto t = v.sub("slice");
         auto& x = p.slice;
-        t.array("normal", x.normal, -kBig, kBig);
-        if (x.normal[0] == 0 && x.normal[1] == 0 && x.normal[2] == 0)
-            throw ValueError(name + ": slice.normal = [0,0,0]: expected a non-zero vector");
+        t.nonZero("normal", x.normal, -kBig, kBig);
         t.str("interp", x.interp, {"nearest", "linear", "cubic"});
         t.num("saturation", x.saturation, 0, 10);
         t.finish();
     }
+}
+
+StyleParams parseStyleParams(const std::string& text, const std::string& name)
+{
+    json root;
+    try {
+        root = json::parse(text);
+    } catch (const json::parse_error& e) {
+        throw ValueError(name + ": not valid JSON (" + e.what() + ")");
+    }
+    StyleParams p;
+    Section s(root, name, "");
+    visit(s, p);
     s.finish();
     return p;
 }
@@ -316,52 +359,12 @@ StyleParams readStyleParams(const std::string& path)
     return parseStyleParams(ss.str(), path);
 }
 
-std::string toJson(const StyleParams& p)
+std::string toJson(const StyleParams& params)
 {
-    auto keys = [](const std::vector<std::array<double, 2>>& k) {
-        json a = json::array();
-        for (const auto& e : k) a.push_back({e[0], e[1]});
-        return a;
-    };
-    const auto& tr = p.transform;
-    const auto& pa = p.paint;
-    const auto& vo = p.voronoi;
-    const auto& sh = p.shards;
-    const auto& mo = p.mosaic;
-    const auto& ti = p.tiles;
-    json j = {
-        {"style", p.style},
-        {"time", {{"keys", keys(p.time.keys)}}},
-        {"transform",
-         {{"time_shift", tr.timeShift}, {"translate", tr.translate}, {"rotate", tr.rotate}, {"scale", tr.scale},
-          {"jitter_time", tr.jitterTime}, {"jitter_offset", tr.jitterOffset}, {"jitter_rotate", tr.jitterRotate},
-          {"jitter_scale", tr.jitterScale}, {"seed", tr.seed}}},
-        {"paint",
-         {{"length", pa.length}, {"width", pa.width}, {"size_jitter", pa.sizeJitter},
-          {"importance_scale", pa.importanceScale}, {"stretch", pa.stretch}, {"fraction", pa.fraction},
-          {"fade_frames", pa.fadeFrames}, {"opacity", pa.opacity}, {"saturation", pa.saturation},
-          {"brush_select", pa.brushSelect}, {"atlas", pa.atlas}, {"texture", pa.texture},
-          {"texture_strength", pa.textureStrength}, {"orientation", pa.orientation}, {"angle", pa.angle},
-          {"background", pa.background}}},
-        {"voronoi",
-         {{"radius", vo.radius}, {"extend", vo.extend}, {"extent", vo.extent}, {"jitter", vo.jitter}, {"fraction", vo.fraction},
-          {"saturation", vo.saturation}, {"texture", vo.texture}, {"texture_strength", vo.textureStrength},
-          {"texture_scale", vo.textureScale}, {"background", vo.background}}},
-        {"shards",
-         {{"lines", sh.lines}, {"ring", sh.ring}, {"zoom", sh.zoom}, {"zoom_jitter", sh.zoomJitter},
-          {"time_offset", sh.timeOffset}, {"time_by_size", sh.timeBySize}, {"time_jitter", sh.timeJitter},
-          {"texture", sh.texture}, {"texture_strength", sh.textureStrength}, {"video_b", sh.videoB},
-          {"fraction_b", sh.fractionB}, {"outline", sh.outline}, {"outline_colour", sh.outlineColour},
-          {"saturation", sh.saturation}}},
-        {"mosaic",
-         {{"cols", mo.cols}, {"rows", mo.rows}, {"ring", mo.ring}, {"rotate_jitter", mo.rotateJitter},
-          {"zoom_jitter", mo.zoomJitter}, {"time_jitter", mo.timeJitter}, {"border", mo.border},
-          {"border_colour", mo.borderColour}, {"saturation", mo.saturation}, {"seed", mo.seed}}},
-        {"tiles",
-         {{"depth", ti.depth}, {"depth_keys", keys(ti.depthKeys)}, {"line_width", ti.lineWidth},
-          {"line_colour", ti.lineColour}, {"saturation", ti.saturation}}},
-        {"slice", {{"normal", p.slice.normal}, {"interp", p.slice.interp}, {"saturation", p.slice.saturation}}},
-    };
+    StyleParams p = params; // visit takes the parameters by reference, for the reader
+    json j;
+    Writer w(j);
+    visit(w, p);
     return j.dump(2) + "\n";
 }
 
