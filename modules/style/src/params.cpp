@@ -220,6 +220,8 @@ const std::vector<std::string>& styleNames()
     return n;
 }
 
+namespace {
+
 /// Every key of a style file, once: the reader (Section) checks and reads them, the writer
 /// (Writer) writes them, so the two cannot drift apart.
 template <class V>
@@ -334,6 +336,8 @@ void visit(V& v, StyleParams& p)
         t.finish();
     }
 }
+
+} // namespace
 
 StyleParams parseStyleParams(const std::string& text, const std::string& name)
 {
