@@ -106,6 +106,10 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
         const auto rep = analysis::ensureFields(*d->cube, r.input, req, progress("analyze " + r.input));
         d->notes = rep.notes;
     }
+    // the cache key of a field group the solids are made from (default analysis parameters)
+    auto fieldKey = [&](const std::string& group) {
+        return analysis::cacheKey(*d->cube, r.input, group, analysis::parseFieldList(group));
+    };
     if (needs.worms && !given) {
         growth::GrowOptions o;
         o.separation = separation;
@@ -113,21 +117,11 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
             o.importance = d->cube.get();
             o.minSeparation = std::min(r.minSeparation, separation);
         }
-        analysis::AnalysisRequest flowReq;
-        flowReq.flow = true;
-        std::string key = "worms v1|flow " + analysis::cacheKey(*d->cube, r.input, "flow", flowReq) +
-                          "|separation " + std::to_string(o.separation) + "|integrator rk2|step 1|spacing 4";
-        if (needs.importance) {
-            analysis::AnalysisRequest ir;
-            ir.importance = true;
-            key += "|importance " + analysis::cacheKey(*d->cube, r.input, "importance", ir) + "|min separation " +
-                   std::to_string(o.minSeparation);
-        }
-        if (needs.orientation) {
-            analysis::AnalysisRequest orq;
-            orq.orientation = true;
-            key += "|orientation " + analysis::cacheKey(*d->cube, r.input, "orientation", orq);
-        }
+        std::string key = "worms v1|flow " + fieldKey("flow") + "|separation " + std::to_string(o.separation) +
+                          "|integrator rk2|step 1|spacing 4";
+        if (needs.importance)
+            key += "|importance " + fieldKey("importance") + "|min separation " + std::to_string(o.minSeparation);
+        if (needs.orientation) key += "|orientation " + fieldKey("orientation");
         d->solids = cachedSolids(r.input, "worms", key, [&] {
             auto field = growth::gridField(*d->cube, analysis::kFlowField);
             const auto curves = growth::growCurves(*field, o, nullptr, progress("grow worms"));
@@ -139,10 +133,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
         for (const auto& k : p.tiles.depthKeys) deepest = std::max(deepest, k[1]);
         solids::KdTreeOptions ko;
         ko.depth = std::max(1, int(std::ceil(deepest)));
-        analysis::AnalysisRequest ir;
-        ir.importance = true;
-        const std::string key = "kdtree v1|importance " + analysis::cacheKey(*d->cube, r.input, "importance", ir) +
-                                "|depth " + std::to_string(ko.depth) + "|slab quarter second|balance 0.1|spacing 4";
+        const std::string key = "kdtree v1|importance " + fieldKey("importance") + "|depth " + std::to_string(ko.depth) + "|slab quarter second|balance 0.1|spacing 4";
         d->solids = cachedSolids(r.input, "kdtree", key, [&] {
             const auto sat = analysis::SummedAreaTable::build(*d->cube, analysis::kImportanceField);
             return solids::buildKdTree(sat, d->cube.get(), d->cube->info.fps, ko,
