@@ -122,7 +122,7 @@ struct Rasteriser::Impl {
     std::vector<std::uint32_t> ids;
     std::vector<std::vector<std::uint32_t>> bins;
     std::vector<std::vector<std::uint32_t>> gridBins; // cells by grid bin
-    std::vector<std::int64_t> tileTests, tileVisits;
+    std::vector<std::int64_t> tileTests; // per tile: cells' distance tests, sprites' pixels
     std::vector<Seg> segs;
 
     template <class F>
@@ -368,7 +368,6 @@ struct Rasteriser::Impl {
     void sprites(const DrawList& d, const SpriteLayer& l, bool withId, RasterStats* stats)
     {
         tileTests.assign(std::size_t(tilesX) * tilesY, 0);
-        tileVisits.assign(std::size_t(tilesX) * tilesY, 0);
         clearBins();
         if (combined.size() > 64) combined.clear();
         // each texture checked once; each (mask, modulation) pair combined once
@@ -399,7 +398,7 @@ struct Rasteriser::Impl {
             bin(i, s.cx - ex, s.cy - ey, s.cx + ex, s.cy + ey);
         }
         forTiles([&](int tile, int tx0, int ty0, int tx1, int ty1) {
-            std::int64_t composites = 0, visited = 0;
+            std::int64_t composites = 0;
             for (std::uint32_t i : bins[tile]) {
                 const Sprite& s = l.sprites[i];
                 const float det = s.ux * s.vy - s.vx * s.uy;
@@ -477,17 +476,12 @@ struct Rasteriser::Impl {
                     if (withId) run(std::true_type{});
                     else run(std::false_type{});
                     composites += xb - xa;
-                    visited += xb - xa;
                 }
             }
             tileTests[tile] = composites;
-            tileVisits[tile] = visited;
         });
         if (stats)
-            for (std::size_t t = 0; t < tileTests.size(); ++t) {
-                stats->composites += tileTests[t];
-                stats->tests += tileVisits[t];
-            }
+            for (auto t : tileTests) stats->composites += t;
     }
 
     void lines(const LineLayer& l, bool withId)

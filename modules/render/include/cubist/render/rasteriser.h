@@ -16,8 +16,8 @@ struct RasterOptions {
 };
 
 struct RasterStats {
-    std::int64_t tests = 0;      ///< cell layers: pixel-to-site distance evaluations; sprites: pixels visited
-    std::int64_t composites = 0; ///< sprite layers: pixels composited
+    std::int64_t tests = 0;      ///< cell layers: pixel-to-site distance evaluations
+    std::int64_t composites = 0; ///< sprite layers: pixels composited (each row's exact span)
 };
 
 /// Keeps per-tile bins between frames so that drawing a sequence allocates once.
