@@ -23,6 +23,7 @@ struct Worm {
     // When all its tracks share one layout (as grown worms do), the control points are
     // packed in draw order, interleaved by control point, so that a frame reads each worm's
     // four active control points of every track from one place and computes the basis once.
+    std::uint32_t index = 0; ///< 1 + the solid's index in the scene (the sprite id)
     bool packed = false;
     solids::BSplineLayout layout{0, 0, 4};
     std::size_t off = 0;
@@ -52,7 +53,8 @@ public:
                    1 + mP.sizeJitter * sym(so->id, 101),
                    so->t0 > 0,
                    so->t1 < s.depth - 1,
-                   poseOf(p.transform, so->id, s.width, s.height)};
+                   poseOf(p.transform, so->id, s.width, s.height),
+                   std::uint32_t(so - s.solids->data()) + 1};
             anyOri |= w.ori != nullptr;
             anyImp |= w.imp != nullptr;
             if (mP.fraction < 1 && unit(so->id, 102) >= mP.fraction) continue;
@@ -94,9 +96,6 @@ public:
         else
             for (const auto& f : mP.atlas) mMasks.push_back(loadMask(f));
         mModulate = textureByName(mP.texture);
-        mIndex.resize(s.solids->size());
-        for (std::size_t i = 0; i < mWorms.size(); ++i)
-            mIndex[i] = std::uint32_t(mWorms[i].solid - s.solids->data()) + 1;
     }
 
     DrawList frame(double T) override
@@ -202,7 +201,7 @@ public:
                 s.modulate = {mod, float(mP.textureStrength)};
                 s.colour = saturate({float(v[2]), float(v[3]), float(v[4])}, mP.saturation);
                 s.opacity = float(alpha);
-                s.id = mIndex[i];
+                s.id = w.index;
                 mLive[i] = 1;
             }
         });
@@ -221,7 +220,6 @@ private:
     std::vector<double> mCtrl;
     Orient mOrient = Orient::Track;
     Select mSelect = Select::Random;
-    std::vector<std::uint32_t> mIndex;
     std::vector<TexturePtr> mMasks;
     TexturePtr mModulate;
     std::vector<char> mLive;
