@@ -49,6 +49,26 @@ private:
     std::string mName;
 };
 
+/// A shards scene over a video's frames: `lines` cutting lines, the first vertical through the
+/// centre, the others fanned out across the frame.
+Scene shardScene(FrameSource& video, int lines = 1)
+{
+    Scene sc;
+    sc.width = video.width();
+    sc.height = video.height();
+    sc.depth = video.frameCount();
+    sc.video = &video;
+    for (int i = 0; i < lines; ++i) {
+        solids::CuttingSurface l;
+        if (lines == 1)
+            l.keys.push_back({0, {sc.width / 2.0, sc.height / 2.0}, {0, 1}});
+        else
+            l.keys.push_back({0, {5.0 + 9 * i, 24}, {0.2 * (i - 2.5), 1}});
+        sc.lines.push_back(l);
+    }
+    return sc;
+}
+
 const SpriteLayer& spritesOf(const DrawList& d) { return std::get<SpriteLayer>(d.layers.at(0)); }
 
 } // namespace
@@ -251,14 +271,7 @@ TEST(Styles, NeedWhatTheInputLacks)
 TEST(Shards, TimeOffsetsComeFromTheRing)
 {
     CountingSource src(30, 64, 48);
-    Scene sc;
-    sc.width = 64;
-    sc.height = 48;
-    sc.depth = 30;
-    sc.video = &src;
-    solids::CuttingSurface l;
-    l.keys.push_back({0, {32, 24}, {0, 1}});
-    sc.lines = {l};
+    Scene sc = shardScene(src);
     StyleParams p;
     p.style = "shards";
     p.shards.ring = 2;
@@ -322,17 +335,8 @@ TEST(Brushes, ShippedMasksMatchTheGenerator)
 TEST(Shards, TwoVideosFillDifferentShards)
 {
     CountingSource a(30, 64, 48, "a"), b(30, 64, 48, "b");
-    Scene sc;
-    sc.width = 64;
-    sc.height = 48;
-    sc.depth = 30;
-    sc.video = &a;
+    Scene sc = shardScene(a, 6);
     sc.videoB = &b;
-    for (int i = 0; i < 6; ++i) {
-        solids::CuttingSurface l;
-        l.keys.push_back({0, {5.0 + 9 * i, 24}, {0.2 * (i - 2.5), 1}});
-        sc.lines.push_back(l);
-    }
     StyleParams p;
     p.style = "shards";
     p.shards.ring = 2;
@@ -465,14 +469,7 @@ TEST(FrameSources, StreamedVdbRefusesNaNFrames)
 TEST(Shards, FractionalTimesBlendTheTwoFramesAround)
 {
     CountingSource src(30, 64, 48);
-    Scene sc;
-    sc.width = 64;
-    sc.height = 48;
-    sc.depth = 30;
-    sc.video = &src;
-    solids::CuttingSurface l;
-    l.keys.push_back({0, {32, 24}, {0, 1}});
-    sc.lines = {l};
+    Scene sc = shardScene(src);
     StyleParams p;
     p.style = "shards";
     p.shards.ring = 3;
