@@ -11,14 +11,12 @@
 #include <cubist/render/rasteriser.h>
 #include <cubist/style/brushes.h>
 #include <cubist/style/params.h>
-#include <cubist/style/ring.h>
 #include <cubist/style/scene_builder.h>
 #include <cubist/style/styles.h>
 #include <cubist/volume/plane.h>
 #include <cubist/volume/slice.h>
 
-#include <cmath>
-#include <fstream>
+#include <algorithm>
 #include <iostream>
 
 namespace cubist::app {
@@ -124,7 +122,7 @@ void addRender(CLI::App& app)
         render::Rasteriser raster;
         render::RasterOptions ro;
         ro.idChannel = layerId;
-        Image img;
+        Image img, out; // out: img with the importance layer, when asked for
         style::DrawList list;
         ProgressBar bar("render " + p.style);
         for (int i = 0; i < count; ++i) {
@@ -138,9 +136,11 @@ void addRender(CLI::App& app)
                 const auto g = volume::resolvePlane(volume::PlaneSpec::time(std::clamp(t, 0.0, double(scene.depth - 1))),
                                                     cube->info, scene.width, scene.height);
                 const Image imp = volume::sliceCube(*cube, g, so);
-                Image out(img.width, img.height, img.channels);
-                out.channels.push_back("importance");
-                out.data.resize(std::size_t(img.width) * img.height * out.channels.size());
+                if (out.width != img.width || out.height != img.height || out.numChannels() != img.numChannels() + 1) {
+                    auto names = img.channels;
+                    names.push_back("importance");
+                    out = Image(img.width, img.height, names);
+                }
                 const int nc = img.numChannels(), oc = nc + 1;
                 for (std::size_t k = 0; k < std::size_t(img.width) * img.height; ++k) {
                     for (int c = 0; c < nc; ++c) out.data[k * oc + c] = img.data[k * nc + c];
