@@ -20,19 +20,14 @@ namespace {
 constexpr int kCellTile = 32;
 constexpr int kTile = 64;
 
-/// floor for values well inside int range, without a libm call (the x86-64 baseline has no
-/// SSE4.1 round instruction, so std::floor is a function call per texel).
+/// floor and ceil for values well inside int range, without a libm call (the x86-64 baseline
+/// has no SSE4.1 round instruction, so std::floor is a function call per texel or row).
 inline int ifloor(double v)
 {
     const int i = int(v);
     return i - (v < i);
 }
-inline int ifloor(float v)
-{
-    const int i = int(v);
-    return i - (v < i);
-}
-inline int iceil(float v)
+inline int iceil(double v)
 {
     const int i = int(v);
     return i + (v > i);
@@ -40,8 +35,8 @@ inline int iceil(float v)
 /// floor and ceil to int of any value, NaN and infinities included (clamped far outside any
 /// frame first, so the conversion is defined; NaN goes to the low end).
 inline double pxClamp(double v) { return v > -1e8 ? (v < 1e8 ? v : 1e8) : -1e8; }
-inline int pxFloor(double v) { return int(std::floor(pxClamp(v))); }
-inline int pxCeil(double v) { return int(std::ceil(pxClamp(v))); }
+inline int pxFloor(double v) { return ifloor(pxClamp(v)); }
+inline int pxCeil(double v) { return iceil(pxClamp(v)); }
 
 /// Bilinear sample at continuous texel coordinates (texel (i, j) centred at (i + .5, j + .5)).
 template <bool Wrap>
@@ -444,8 +439,8 @@ struct Rasteriser::Impl {
                     clip(i10, r10, i11 * dy);
                     if (!(hi >= lo)) continue;
                     // pixel centres x + 0.5 in [cx + lo, cx + hi]
-                    const int xa = std::max(tx0, iceil(std::max(s.cx + lo, -1e6f) - 0.5f));
-                    const int xb = std::min(tx1, ifloor(std::min(s.cx + hi, 1e6f) - 0.5f) + 1);
+                    const int xa = std::max(tx0, pxCeil(s.cx + lo - 0.5f));
+                    const int xb = std::min(tx1, pxFloor(s.cx + hi - 0.5f) + 1);
                     if (xb <= xa) continue;
                     // U = (a + 1) su - 0.5 + 1 (the border), in [0.5, W + 0.5] up to rounding
                     const float Ub = (0.5f - s.cx) * dU + i01 * dy * su + su + 0.5f;
