@@ -172,11 +172,9 @@ FrameRing::FrameRing(FrameSource& s, int N) : mSource(s), mN(N)
 void FrameRing::centre(int c)
 {
     mCentre = std::clamp(c, 0, mSource.frameCount() - 1);
-    while (!mFrames.empty() && std::abs(mFrames.front().first - mCentre) > mN) mFrames.pop_front();
-    std::deque<std::pair<int, TexturePtr>> keep;
-    for (auto& f : mFrames)
-        if (std::abs(f.first - mCentre) <= mN) keep.push_back(std::move(f));
-    mFrames.swap(keep);
+    mFrames.erase(std::remove_if(mFrames.begin(), mFrames.end(),
+                                 [&](const auto& f) { return std::abs(f.first - mCentre) > mN; }),
+                  mFrames.end());
 }
 
 TexturePtr FrameRing::at(int t)
