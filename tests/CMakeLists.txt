@@ -19,17 +19,19 @@ target_compile_definitions(cubist_test_support PUBLIC
 
 cubist_test(cubist_core_tests
   SOURCES core/text_test.cpp core/srgb_test.cpp core/atomic_file_test.cpp core/progress_test.cpp
+          core/input_file_test.cpp core/json_test.cpp core/cleanup_test.cpp
   LIBS cubist::core)
 cubist_test(cubist_volume_tests
   SOURCES volume/io_test.cpp volume/io_volume_test.cpp volume/bad_input_test.cpp
-          volume/plane_test.cpp volume/slice_test.cpp
+          volume/plane_test.cpp volume/slice_test.cpp volume/hostile_volume_test.cpp
   LIBS cubist::volume cubist::output OpenEXR::OpenEXR TBB::tbb
        VTK::CommonCore VTK::CommonDataModel VTK::IOImage VTK::IOLegacy VTK::IOXML)
 cubist_test(cubist_output_tests
   SOURCES output/writers_test.cpp output/solids_vtp_test.cpp
   LIBS cubist::output OpenEXR::OpenEXR VTK::CommonCore VTK::CommonDataModel VTK::IOXML)
 cubist_test(cubist_cli_tests
-  SOURCES cli/cli_test.cpp
+  SOURCES cli/cli_test.cpp cli/hostile_volume_cli_test.cpp cli/hostile_json_cli_test.cpp
+          cli/output_safety_test.cpp cli/fault_test.cpp cli/full_disk_test.cpp
   LIBS cubist::volume cubist::output OpenEXR::OpenEXR)
 add_dependencies(cubist_cli_tests cubist)
 # The volume tests build analytic grids with the module's internal SlabBuilder.
@@ -41,6 +43,7 @@ target_include_directories(cubist_analysis_tests PRIVATE ${PROJECT_SOURCE_DIR}/m
                                                          ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_solids_tests
   SOURCES solids/bspline_test.cpp solids/solids_file_test.cpp solids/kdtree_test.cpp solids/shards_test.cpp
+          solids/hostile_solids_test.cpp
   LIBS cubist::solids cubist::analysis cubist::volume OpenVDB::openvdb)
 target_include_directories(cubist_solids_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                        ${PROJECT_SOURCE_DIR}/tests/volume)
@@ -50,7 +53,7 @@ cubist_test(cubist_growth_tests
 target_include_directories(cubist_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                        ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_style_tests
-  SOURCES style/params_test.cpp style/styles_test.cpp
+  SOURCES style/params_test.cpp style/styles_test.cpp style/hostile_params_test.cpp
   LIBS cubist::style cubist::solids cubist::volume OpenVDB::openvdb)
 cubist_test(cubist_render_tests
   SOURCES render/rasteriser_test.cpp render/coherence_test.cpp

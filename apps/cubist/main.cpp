@@ -1,14 +1,33 @@
 // cubist: space-time cubes from video and volumes. Only this file turns errors into exit codes.
 #include "commands.h"
 
+#include <cubist/core/cleanup.h>
 #include <cubist/core/error.h>
+#include <cubist/core/memory.h>
+#include <cubist/core/text.h>
 
 #include <cstdio>
-#include <malloc.h>
 #include <iostream>
+#include <malloc.h>
+#include <new>
+
+namespace {
+
+/// The one line every failure prints: "cubist: error: FILE: what is wrong (what was expected)",
+/// first on stderr, with any control character from an input escaped.
+int fail(const std::string& what)
+{
+    std::cout.flush();
+    std::cerr << "cubist: error: " << cubist::printable(what) << std::endl;
+    return 1;
+}
+
+} // namespace
 
 int main(int argc, char** argv)
 {
+    // Before any thread exists: SIGINT/SIGTERM/SIGHUP remove the temporaries and exit 128+N.
+    cubist::installInterruptCleanup();
     // Frame-sized temporaries (a few MB each) come and go thousands of times: keep them on
     // the heap instead of mmap/munmap per allocation, whose page faults dominated the
     // analysis profile on virtual machines.
@@ -16,6 +35,11 @@ int main(int argc, char** argv)
     mallopt(M_TRIM_THRESHOLD, 1024 << 20);
     CLI::App app{"cubist: video and scientific volumes as space-time cubes (Klein et al. 2002)"};
     app.require_subcommand(1);
+    app.fallthrough(); // --max-memory may follow the subcommand
+    std::string maxMemory;
+    app.add_option("--max-memory", maxMemory,
+                   "memory budget checked before large allocations: 4G, 512M, 50% (default: half of "
+                   "physical memory, or CUBIST_MAX_MEMORY)");
     cubist::app::addIngest(app);
     cubist::app::addInfo(app);
     cubist::app::addSlice(app);
@@ -23,16 +47,23 @@ int main(int argc, char** argv)
     cubist::app::addGrow(app);
     cubist::app::addRender(app);
     cubist::app::addBrushes(app);
+    app.parse_complete_callback([&] {
+        if (!maxMemory.empty()) cubist::setMemoryLimit(cubist::parseMemorySize(maxMemory));
+    });
     try {
         app.parse(argc, argv); // runs the chosen subcommand's callback
     } catch (const CLI::ParseError& e) {
         return app.exit(e);
     } catch (const cubist::Error& e) {
-        std::cerr << "\ncubist: error: " << e.what() << "\n";
-        return 1;
+        return fail(e.what());
+    } catch (const std::bad_alloc&) {
+        return fail("out of memory (a size in the input or the options is larger than this machine can hold; "
+                    "lower it, or see --max-memory)");
+    } catch (const std::length_error&) {
+        return fail("a size in the input or the options is too large to represent (expected sizes the "
+                    "README's limits allow)");
     } catch (const std::exception& e) {
-        std::cerr << "\ncubist: error: " << e.what() << "\n";
-        return 1;
+        return fail(std::string("internal error: ") + e.what());
     }
     return 0;
 }

@@ -1,1 +1,1 @@
-cubist_module(core PUBLIC Threads::Threads)
+cubist_module(core PUBLIC Threads::Threads nlohmann_json::nlohmann_json)

@@ -1,5 +1,7 @@
 #include "test_support.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <array>
 #include <cstdio>
@@ -46,18 +48,35 @@ static std::string slurp(const std::string& path)
     return s.str();
 }
 
-RunResult runCubist(const std::vector<std::string>& args)
+RunResult runCubist(const std::vector<std::string>& args) { return runCubistFor(0, args); }
+
+RunResult runCubistFor(int seconds, const std::vector<std::string>& args)
 {
     TempDir d;
-    std::string cmd = quote(CUBIST_EXE);
+    std::string cmd = seconds > 0 ? "timeout -s KILL " + std::to_string(seconds) + " " + quote(CUBIST_EXE)
+                                  : quote(CUBIST_EXE);
     for (const auto& a : args) cmd += " " + quote(a);
     cmd += " >" + quote(d / "out") + " 2>" + quote(d / "err") + " </dev/null";
     const int raw = std::system(cmd.c_str());
     RunResult r;
     r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : 128 + WTERMSIG(raw);
+    if (seconds > 0 && r.status == 137) r.status = 124; // timeout's KILL
     r.out = slurp(d / "out");
     r.err = slurp(d / "err");
     return r;
+}
+
+std::string expectErrorLine(const RunResult& r, const std::vector<std::string>& mentions)
+{
+    EXPECT_EQ(r.status, 1) << r.err;
+    const std::string prefix = "cubist: error: ";
+    EXPECT_EQ(r.err.compare(0, prefix.size(), prefix), 0) << "stderr does not start with the error line:\n" << r.err;
+    const auto nl = r.err.find('\n');
+    EXPECT_EQ(nl, r.err.size() - 1) << "stderr is not exactly one line:\n" << r.err;
+    const std::string line = r.err.substr(0, nl);
+    for (unsigned char c : line) EXPECT_FALSE(c < 0x20 || c == 0x7f) << "control character in: " << line;
+    for (const auto& m : mentions) EXPECT_NE(line.find(m), std::string::npos) << "'" << m << "' not in: " << line;
+    return line;
 }
 
 std::vector<std::string> listFiles(const std::string& dir)

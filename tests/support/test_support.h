@@ -27,6 +27,17 @@ struct RunResult {
 /// Runs the built `cubist` with arguments (shell-quoted here) and captures its output.
 RunResult runCubist(const std::vector<std::string>& args);
 
+/// The same with a hang guard: killed after `seconds` (status 124 then). Not a speed test: the
+/// guard only turns a runaway (a FIFO that blocks, a size that allocates for minutes) into a
+/// failure instead of a stuck suite.
+RunResult runCubistFor(int seconds, const std::vector<std::string>& args);
+
+/// The bad-input contract, strictly: exit status 1, stderr exactly one line that starts with
+/// "cubist: error: " (nothing before it, no control characters in it) and contains every
+/// string of `mentions`. Returns the line. Use inside EXPECT/ASSERT-free code: records
+/// GoogleTest failures itself.
+std::string expectErrorLine(const RunResult& r, const std::vector<std::string>& mentions);
+
 /// Files (recursively) under a folder, sorted; empty if the folder is missing.
 std::vector<std::string> listFiles(const std::string& dir);
 

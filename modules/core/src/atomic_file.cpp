@@ -1,10 +1,15 @@
 #include <cubist/core/atomic_file.h>
+#include <cubist/core/cleanup.h>
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/text.h>
 
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
+#include <set>
 #include <system_error>
 #include <unistd.h>
 
@@ -13,6 +18,20 @@ namespace fs = std::filesystem;
 namespace cubist {
 namespace {
 std::atomic<unsigned> gCounter{0};
+
+/// The first output into a folder in this process removes what killed runs left there.
+void sweepOnce(const fs::path& dir)
+{
+    static std::mutex m;
+    static std::set<std::string> swept;
+    std::error_code ec;
+    const std::string key = fs::weakly_canonical(fs::absolute(dir, ec), ec).string();
+    {
+        std::lock_guard<std::mutex> lock(m);
+        if (!swept.insert(key).second) return;
+    }
+    removeStaleTemporaries(dir.string());
+}
 
 std::string tempSibling(const fs::path& target)
 {
@@ -39,17 +58,23 @@ AtomicFile::AtomicFile(std::string target) : mTarget(std::move(target))
     for (auto it = missing.rbegin(); it != missing.rend(); ++it) {
         std::error_code ec;
         if (!fs::create_directory(*it, ec) && ec) {
-            for (auto& d : mCreatedDirs) fs::remove(d, ec);
+            for (auto& d : mCreatedDirs) {
+                fs::remove(d, ec);
+                unregisterTemporary(d);
+            }
             throw IoError(mTarget + ": cannot create folder " + it->string() + " (" +
                           ec.message() + ")");
         }
         mCreatedDirs.insert(mCreatedDirs.begin(), it->string());
+        registerTemporary(it->string(), true);
     }
     if (!fs::is_directory(dir))
         throw IoError(mTarget + ": " + dir.string() + " is not a folder");
     if (::access(dir.c_str(), W_OK) != 0)
         throw IoError(mTarget + ": folder " + dir.string() + " is not writable");
+    sweepOnce(dir);
     mTemp = tempSibling(t);
+    registerTemporary(mTemp);
 }
 
 AtomicFile::AtomicFile(AtomicFile&& o) noexcept
@@ -64,8 +89,14 @@ AtomicFile::~AtomicFile()
 {
     if (mCommitted) return;
     std::error_code ec;
-    if (!mTemp.empty()) fs::remove(mTemp, ec);
-    for (auto& d : mCreatedDirs) fs::remove(d, ec); // removes only empty folders
+    if (!mTemp.empty()) {
+        fs::remove(mTemp, ec);
+        unregisterTemporary(mTemp);
+    }
+    for (auto& d : mCreatedDirs) {
+        fs::remove(d, ec); // removes only empty folders
+        unregisterTemporary(d);
+    }
 }
 
 void AtomicFile::writeBytes(const void* data, std::size_t size)
@@ -86,6 +117,8 @@ void AtomicFile::commit()
     if (ec) throw IoError(mTarget + ": cannot rename temporary file into place (" +
                           ec.message() + ")");
     mCommitted = true;
+    unregisterTemporary(mTemp);
+    for (auto& d : mCreatedDirs) unregisterTemporary(d);
 }
 
 AtomicFileSet::~AtomicFileSet()
@@ -109,14 +142,9 @@ void AtomicFileSet::commit()
 
 void ensureNotAnInput(const std::string& output, const std::vector<std::string>& inputs)
 {
-    std::error_code ec;
-    for (const auto& in : inputs) {
-        if (in.empty()) continue;
-        const bool same = fs::exists(output, ec) && fs::exists(in, ec)
-                              ? fs::equivalent(output, in, ec)
-                              : fs::weakly_canonical(output, ec) == fs::weakly_canonical(in, ec);
-        if (same) throw ValueError(output + ": output would overwrite the input " + in);
-    }
+    InputSet set;
+    set.add(inputs);
+    set.check(output);
 }
 
 } // namespace cubist

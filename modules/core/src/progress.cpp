@@ -1,12 +1,18 @@
 #include <cubist/core/error.h>
 #include <cubist/core/progress.h>
 
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <unistd.h>
 
 namespace cubist {
+namespace {
+std::atomic<bool> gLineOpen{false};
+}
+
+bool progressLineOpen() { return gLineOpen.load(); }
 
 void reportProgress(const ProgressFn& fn, std::int64_t done, std::int64_t total)
 {
@@ -52,6 +58,7 @@ void ProgressBar::draw()
                  static_cast<long long>(mDone), static_cast<long long>(mTotal), secs);
     std::fflush(stderr);
     mShown = true;
+    gLineOpen = true;
 }
 
 void ProgressBar::finish()
@@ -61,6 +68,7 @@ void ProgressBar::finish()
     if (!mShown) return;
     draw();
     std::fputc('\n', stderr);
+    gLineOpen = false;
 }
 
 ProgressFn ProgressBar::fn()

@@ -37,6 +37,47 @@ double toDouble(const std::string& s, const std::string& what, const std::string
 }
 } // namespace
 
+std::string printable(const std::string& s)
+{
+    std::string out;
+    out.reserve(s.size());
+    static const char* hex = "0123456789abcdef";
+    for (unsigned char c : s) {
+        if (c == '\n') out += "\\n";
+        else if (c == '\r') out += "\\r";
+        else if (c == '\t') out += "\\t";
+        else if (c < 0x20 || c == 0x7f) {
+            out += "\\x";
+            out += hex[c >> 4];
+            out += hex[c & 15];
+        } else {
+            out += char(c);
+        }
+    }
+    return out;
+}
+
+long long parseInteger(const std::string& text, const std::string& what, long long lo, long long hi)
+{
+    const std::string range = " (expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "])";
+    std::size_t i = 0;
+    bool neg = false;
+    if (i < text.size() && (text[i] == '+' || text[i] == '-')) neg = text[i++] == '-';
+    if (i == text.size()) throw ValueError(what + " " + printable(text) + ": not an integer" + range);
+    unsigned long long v = 0;
+    const unsigned long long cap = (unsigned long long)(9223372036854775807LL) + (neg ? 1u : 0u);
+    for (; i < text.size(); ++i) {
+        const char c = text[i];
+        if (c < '0' || c > '9') throw ValueError(what + " " + printable(text) + ": not an integer" + range);
+        const unsigned d = unsigned(c - '0');
+        if (v > (cap - d) / 10) throw ValueError(what + " " + printable(text) + ": out of range" + range);
+        v = v * 10 + d;
+    }
+    const long long r = neg ? (v == cap && neg ? (-9223372036854775807LL - 1) : -(long long)v) : (long long)v;
+    if (r < lo || r > hi) throw ValueError(what + " " + printable(text) + ": out of range" + range);
+    return r;
+}
+
 std::vector<std::string> split(const std::string& text, char sep)
 {
     std::vector<std::string> out;
@@ -107,11 +148,18 @@ std::string expandPattern(const std::string& pattern, int frame)
         throw ValueError(pattern + ": use either #### or %04d, not both");
     if (!hashes && !printfs) return pattern;
     const std::smatch& mm = hashes ? m : m2;
-    const int width = hashes ? int(mm.length(0)) : (mm[2].length() ? std::stoi(mm[2]) : 0);
+    const std::size_t digits = hashes ? std::size_t(mm.length(0)) : std::size_t(mm[2].length());
+    // A width is at most kMaxCounterDigits digits (or has that many decimal digits of its own).
+    if ((hashes && digits > std::size_t(kMaxCounterDigits)) ||
+        (!hashes && digits > 2) ||
+        (!hashes && digits > 0 && std::stoi(mm[2]) > kMaxCounterDigits))
+        throw ValueError(printable(pattern) + ": frame counter wider than " + std::to_string(kMaxCounterDigits) +
+                         " digits");
+    const int width = hashes ? int(digits) : (digits ? std::stoi(mm[2]) : 0);
     const std::string rest = mm.suffix().str();
     if (std::regex_search(rest, kHashes) || std::regex_search(rest, kPrintf))
         throw ValueError(pattern + ": more than one frame counter");
-    char buf[32];
+    char buf[32]; // kMaxCounterDigits plus sign fits with room to spare
     std::snprintf(buf, sizeof buf, "%0*d", width, frame);
     return mm.prefix().str() + buf + rest;
 }

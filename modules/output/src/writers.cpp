@@ -121,15 +121,29 @@ struct FrameWriter::VideoSink {
     int width = 0, height = 0;
 };
 
+namespace {
+InputSet toSet(const std::vector<std::string>& inputs)
+{
+    InputSet s;
+    s.add(inputs);
+    return s;
+}
+} // namespace
+
 FrameWriter::FrameWriter(std::string pattern, int count, WriteOptions opts,
                          const std::vector<std::string>& inputs)
+    : FrameWriter(std::move(pattern), count, opts, toSet(inputs))
+{
+}
+
+FrameWriter::FrameWriter(std::string pattern, int count, WriteOptions opts, const InputSet& inputs)
     : mPattern(std::move(pattern)), mCount(count), mOpts(opts), mFormat(formatFor(mPattern))
 {
     if (count < 1) throw ValueError(mPattern + ": nothing to write (0 frames)");
     const bool seq = isSequencePattern(mPattern);
     if (mFormat == Format::Video) {
         if (seq) throw ValueError(mPattern + ": a video file takes no frame counter");
-        ensureNotAnInput(mPattern, inputs);
+        inputs.check(mPattern);
         mFiles.add(mPattern);
     } else {
         if (!seq && count > 1)
@@ -137,7 +151,10 @@ FrameWriter::FrameWriter(std::string pattern, int count, WriteOptions opts,
                              " frames need a counter in the name, e.g. frame.####.exr");
         for (int i = 0; i < count; ++i) {
             const std::string path = expandPattern(mPattern, opts.startFrame + i);
-            ensureNotAnInput(path, inputs);
+            inputs.check(path);
+        }
+        for (int i = 0; i < count; ++i) {
+            const std::string path = expandPattern(mPattern, opts.startFrame + i);
             mFiles.add(path);
         }
     }

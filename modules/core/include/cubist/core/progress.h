@@ -14,6 +14,10 @@ using ProgressFn = std::function<bool(std::int64_t done, std::int64_t total)>;
 /// Invokes an optional callback; throws Cancelled when it asks to stop.
 void reportProgress(const ProgressFn& fn, std::int64_t done, std::int64_t total);
 
+/// True while a progress bar has drawn on stderr and not yet ended its line (an interrupt
+/// message then starts on a fresh line).
+bool progressLineOpen();
+
 /// A text progress bar on stderr. It stays silent for the first second (short work shows
 /// nothing), redraws at most 10 times a second, and draws only when enabled: by default when
 /// stderr is a terminal; CUBIST_PROGRESS=1 forces it on, CUBIST_PROGRESS=0 off.

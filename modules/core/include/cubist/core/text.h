@@ -24,6 +24,19 @@ Vec3 parseVec3(const std::string& text, const std::string& what);
 /// Parses "WxH" (e.g. "640x480"); either side may be 0 meaning "choose". Throws ValueError.
 std::pair<int, int> parseSize(const std::string& text, const std::string& what = "--size");
 
+/// `s` made safe to print on one line: control characters (newline, ESC, NUL, DEL...) become
+/// \n, \r, \t or \xNN, so that a file name or key from an input cannot spread a message
+/// over lines or drive the terminal. UTF-8 above 0x7f passes through.
+std::string printable(const std::string& s);
+
+/// A strict decimal integer in [lo, hi]: the whole text, optional sign, no spaces or
+/// suffixes, no wrap-around. Throws ValueError "WHAT TEXT: ... (expected an integer in
+/// [lo, hi])".
+long long parseInteger(const std::string& text, const std::string& what, long long lo, long long hi);
+
+/// Widest frame counter accepted in a sequence pattern (#### or %0Nd), in digits.
+constexpr int kMaxCounterDigits = 12;
+
 /// Splits on a separator character.
 std::vector<std::string> split(const std::string& text, char sep);
 
@@ -31,7 +44,8 @@ std::vector<std::string> split(const std::string& text, char sep);
 bool isSequencePattern(const std::string& pattern);
 
 /// Expands a sequence pattern for one frame number: "f.####.exr" -> "f.0042.exr",
-/// "f.%04d.exr" -> "f.0042.exr". Throws ValueError for patterns with two counters.
+/// "f.%04d.exr" -> "f.0042.exr". Throws ValueError for patterns with two counters or a
+/// counter wider than kMaxCounterDigits.
 std::string expandPattern(const std::string& pattern, int frame);
 
 } // namespace cubist

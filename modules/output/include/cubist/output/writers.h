@@ -4,6 +4,7 @@
 // atomically (all frames appear, or none).
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/image.h>
+#include <cubist/core/input_file.h>
 
 #include <memory>
 #include <optional>
@@ -43,6 +44,9 @@ public:
     /// that is one of `inputs`; IoError for an unwritable folder.
     FrameWriter(std::string pattern, int count, WriteOptions opts,
                 const std::vector<std::string>& inputs = {});
+    /// The same, checking every frame path against every file the command reads (an input
+    /// sequence's frames included: see volume::inputFiles).
+    FrameWriter(std::string pattern, int count, WriteOptions opts, const InputSet& inputs);
     ~FrameWriter();
     void write(int index, const Image& img);
     /// Returns the paths written.
