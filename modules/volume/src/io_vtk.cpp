@@ -1,6 +1,7 @@
 // Scientific volumes through VTK's readers (.vti, legacy .vtk structured points, .mha/.mhd,
 // .nrrd/.nhdr), and .vti output for ParaView.
 #include "detail/loaders.h"
+#include "detail/vtk_errors.h"
 
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
@@ -26,29 +27,11 @@
 namespace cubist::volume {
 namespace {
 
-/// Collects the first error a VTK algorithm reports instead of letting it print.
-class ErrorCatcher : public vtkCommand {
-public:
-    static ErrorCatcher* New() { return new ErrorCatcher; }
-    void Execute(vtkObject*, unsigned long, void* data) override
-    {
-        if (message.empty() && data) message = static_cast<const char*>(data);
-    }
-    std::string message;
-};
-
 std::string lowerExt(const std::string& path)
 {
     std::string e = std::filesystem::path(path).extension().string();
     std::transform(e.begin(), e.end(), e.begin(), ::tolower);
     return e;
-}
-
-std::string firstLine(std::string s)
-{
-    s.erase(std::remove(s.begin(), s.end(), '\r'), s.end());
-    std::replace(s.begin(), s.end(), '\n', ' ');
-    return s.size() > 200 ? s.substr(0, 200) + "..." : s;
 }
 
 } // namespace
@@ -86,14 +69,14 @@ Cube loadVtkImage(const std::string& path, const LoadOptions& opts)
         throw ValueError(path + ": extension " + ext +
                          " is not a VTK image format (.vti .vtk .mha .mhd .nrrd .nhdr)");
     }
-    vtkNew<ErrorCatcher> catcher;
+    vtkNew<detail::ErrorCatcher> catcher;
     reader->AddObserver(vtkCommand::ErrorEvent, catcher);
     reader->AddObserver(vtkCommand::WarningEvent, catcher);
     if (auto* ex = reader->GetExecutive()) ex->AddObserver(vtkCommand::ErrorEvent, catcher);
     reader->Update();
     vtkImageData* img = vtkImageData::SafeDownCast(reader->GetOutputDataObject(0));
     if (!catcher->message.empty() && (!img || img->GetNumberOfPoints() == 0))
-        throw IoError(path + ": cannot read (" + firstLine(catcher->message) + ")");
+        throw IoError(path + ": cannot read (" + detail::firstLine(catcher->message) + ")");
     if (!img || img->GetNumberOfPoints() == 0)
         throw IoError(path + ": holds no image data (expected structured points / image data)");
     int dims[3];
@@ -167,66 +150,5 @@ Cube loadVtkImage(const std::string& path, const LoadOptions& opts)
 }
 
 } // namespace detail
-
-void saveVti(const Cube& cube, const std::string& path, const ProgressFn& progress)
-{
-    ensureNotAnInput(path, {cube.info.source});
-    const auto& i = cube.info;
-    if (i.voxelCount() <= 0) throw ValueError(path + ": cube is empty");
-    AtomicFile out(path);
-    vtkNew<vtkImageData> img;
-    img->SetDimensions(i.width, i.height, i.depth);
-    img->SetSpacing(i.spacing.x, i.spacing.y, i.spacing.z);
-    img->SetOrigin(i.origin.x, i.origin.y, i.origin.z);
-    const auto names = cube.fieldNames();
-    std::int64_t done = 0;
-    const std::int64_t total = std::int64_t(names.size()) * i.depth;
-    for (const auto& name : names) {
-        const bool vec = cube.fieldType(name) == FieldType::Vec3;
-        vtkNew<vtkFloatArray> arr;
-        arr->SetName(name.c_str());
-        arr->SetNumberOfComponents(vec ? 3 : 1);
-        arr->SetNumberOfTuples(i.voxelCount());
-        float* dst = arr->GetPointer(0);
-        if (vec) {
-            auto g = vec3Grid(cube, name);
-            auto acc = g->getConstAccessor();
-            for (int z = 0; z < i.depth; ++z, ++done) {
-                for (int y = 0; y < i.height; ++y)
-                    for (int x = 0; x < i.width; ++x) {
-                        const auto v = acc.getValue(openvdb::Coord(x, y, z));
-                        float* d = dst + 3 * ((std::size_t(z) * i.height + y) * i.width + x);
-                        d[0] = v[0];
-                        d[1] = v[1];
-                        d[2] = v[2];
-                    }
-                reportProgress(progress, done + 1, total);
-            }
-        } else {
-            auto g = floatGrid(cube, name);
-            auto acc = g->getConstAccessor();
-            for (int z = 0; z < i.depth; ++z, ++done) {
-                for (int y = 0; y < i.height; ++y)
-                    for (int x = 0; x < i.width; ++x)
-                        dst[(std::size_t(z) * i.height + y) * i.width + x] =
-                            acc.getValue(openvdb::Coord(x, y, z));
-                reportProgress(progress, done + 1, total);
-            }
-        }
-        img->GetPointData()->AddArray(arr);
-        if (name == names.front()) img->GetPointData()->SetActiveScalars(name.c_str());
-    }
-    vtkNew<vtkXMLImageDataWriter> w;
-    w->SetFileName(out.tempPath().c_str());
-    w->SetInputData(img);
-    w->SetDataModeToAppended();
-    w->EncodeAppendedDataOff();
-    w->SetCompressorTypeToZLib();
-    vtkNew<ErrorCatcher> catcher;
-    w->AddObserver(vtkCommand::ErrorEvent, catcher);
-    if (w->Write() != 1 || !catcher->message.empty())
-        throw IoError(path + ": cannot write .vti (" + firstLine(catcher->message) + ")");
-    out.commit();
-}
 
 } // namespace cubist::volume
