@@ -3,6 +3,8 @@
 #include <cubist/analysis/cache.h>
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/text.h>
 #include <cubist/core/progress.h>
 #include <cubist/growth/grower.h>
 #include <cubist/output/solids_vtp.h>
@@ -52,8 +54,17 @@ void addGrow(CLI::App& app)
         if (a->kind == "shards" && a->lines.empty()) throw ValueError("--kind shards needs --lines LINES.json");
         if (a->output.size() < 4 || a->output.substr(a->output.size() - 4) != ".cbs")
             throw ValueError(a->output + ": output must end in .cbs");
-        ensureNotAnInput(a->output, {a->input});
-        if (!a->vtp.empty()) ensureNotAnInput(a->vtp, {a->input});
+        InputSet inputs; // every file read: no output may replace one
+        inputs.add(inputFilesOf(a->input));
+        inputs.add(analysis::cacheDir(a->input));
+        inputs.add(a->lines);
+        if (a->field.rfind("shards:", 0) == 0) inputs.add(a->field.substr(7));
+        inputs.check(a->output);
+        if (!a->vtp.empty()) {
+            inputs.check(a->vtp);
+            if (a->vtp.size() < 4 || a->vtp.substr(a->vtp.size() - 4) != ".vtp")
+                throw ValueError(printable(a->vtp) + ": --vtp output must end in .vtp");
+        }
         growth::GrowOptions o;
         o.separation = a->separation;
         o.step = a->step;

@@ -4,6 +4,8 @@
 
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/analysis/cache.h>
 #include <cubist/core/progress.h>
 #include <cubist/core/text.h>
 #include <cubist/analysis/fields.h>
@@ -13,15 +15,72 @@
 #include <cubist/style/params.h>
 #include <cubist/style/scene_builder.h>
 #include <cubist/style/styles.h>
+#include <cubist/volume/io.h>
 #include <cubist/volume/plane.h>
 #include <cubist/volume/slice.h>
 
 #include <algorithm>
+#include <cmath>
+#include <optional>
 #include <iostream>
 
 namespace cubist::app {
 
 namespace {
+
+/// The files a style reads besides the input: cutting lines, brush masks, image textures and a
+/// second video.
+std::vector<std::string> styleInputFiles(const style::StyleParams& p)
+{
+    std::vector<std::string> files = {p.shards.lines, p.shards.videoB};
+    files.insert(files.end(), p.paint.atlas.begin(), p.paint.atlas.end());
+    for (const std::string& t : {p.paint.texture, p.voronoi.texture, p.shards.texture})
+        if (t != "none" && t != "edges" && t != "stipple") files.push_back(t);
+    if (!p.shards.videoB.empty()) {
+        const auto more = inputFilesOf(p.shards.videoB);
+        files.insert(files.end(), more.begin(), more.end());
+    }
+    return files;
+}
+
+void writeStyleFile(const style::StyleParams& p, const std::string& path)
+{
+    AtomicFile f(path);
+    const std::string text = style::toJson(p);
+    f.writeBytes(text.data(), text.size());
+    f.commit();
+    std::cout << "wrote " << path << "\n";
+}
+
+/// Output frames T0..T1 must sample the source: a range past the end (0:999999 of a 16-frame
+/// cube) is refused before any work, naming the first frame outside. The time curve is
+/// piecewise linear, so its extremes over the range are at the ends and at its keys.
+void checkFramesInside(const style::TimeParams& time, int T0, int T1, int depth, const std::string& text,
+                       const std::string& input)
+{
+    std::vector<double> probes = {double(T0), double(T1)};
+    for (const auto& k : time.keys)
+        if (k[0] > T0 && k[0] < T1) probes.push_back(k[0]);
+    for (double T : probes) {
+        const double t = time.at(T);
+        if (!(t >= -0.5 && t <= depth - 0.5)) {
+            // The first output frame outside: the curve is monotone between probes.
+            double lo = T0, hi = T;
+            const double tLo = time.at(lo);
+            if (tLo >= -0.5 && tLo <= depth - 0.5)
+                while (hi - lo > 1) {
+                    const double mid = std::floor((lo + hi) / 2);
+                    const double tm = time.at(mid);
+                    (tm >= -0.5 && tm <= depth - 0.5 ? lo : hi) = mid;
+                }
+            else hi = lo;
+            throw ValueError("--frames " + printable(text) + ": output frame " + std::to_string(int(hi)) +
+                             " samples source time " + std::to_string(time.at(hi)) + ", outside the frames 0.." +
+                             std::to_string(depth - 1) + " of " + printable(input) +
+                             " (expected a range inside the source, through the style's time curve)");
+        }
+    }
+}
 
 struct Args {
     std::string input, output, style, params, saveParams, solids, lines, frames, layers;
@@ -56,28 +115,43 @@ void addRender(CLI::App& app)
         if (!a->style.empty()) {
             const auto& n = style::styleNames();
             if (std::find(n.begin(), n.end(), a->style) == n.end())
-                throw ValueError("--style " + a->style + ": expected paint, voronoi, shards, mosaic, tiles or slice");
+                throw ValueError("--style " + printable(a->style) + ": expected paint, voronoi, shards, mosaic, tiles or slice");
             p.style = a->style;
         }
         if (!a->lines.empty()) p.shards.lines = a->lines;
-        if (!a->saveParams.empty()) {
-            ensureNotAnInput(a->saveParams, {a->input, a->params, a->solids});
-            AtomicFile f(a->saveParams);
-            const std::string text = style::toJson(p);
-            f.writeBytes(text.data(), text.size());
-            f.commit();
-            std::cout << "wrote " << a->saveParams << "\n";
-            if (a->input.empty() && a->output.empty()) return;
+        // Every file this run reads; no output may be one of them.
+        InputSet inputs;
+        if (!a->input.empty()) {
+            inputs.add(inputFilesOf(a->input));
+            inputs.add(analysis::cacheDir(a->input));
+        }
+        inputs.add(a->params);
+        inputs.add(a->solids);
+        inputs.add(styleInputFiles(p));
+        if (!a->saveParams.empty()) inputs.check(a->saveParams);
+        if (a->input.empty() && a->output.empty() && !a->saveParams.empty()) { // only the style file
+            writeStyleFile(p, a->saveParams);
+            return;
         }
         if (a->input.empty()) throw ValueError("render: no input (expected a video, sequence or .vdb)");
         if (a->output.empty()) throw ValueError("render: no output folder (-o DIR)");
+        inputs.check(a->output);
         bool layerId = false, layerImportance = false;
         for (const auto& l : split(a->layers, ',')) {
             if (l == "id") layerId = true;
             else if (l == "importance") layerImportance = true;
-            else if (!l.empty()) throw ValueError("--layers " + a->layers + ": unknown layer " + l + " (expected id, importance)");
+            else if (!l.empty()) throw ValueError("--layers " + printable(a->layers) + ": unknown layer " + printable(l) + " (expected id, importance)");
         }
-        if (!p.shards.videoB.empty()) ensureNotAnInput(a->output, {p.shards.videoB});
+        std::optional<FrameRange> frames;
+        if (!a->frames.empty()) frames = parseFrameRange(a->frames);
+        // The style file is written only after the frames are committed: a failed render
+        // leaves no style file, and one that is written describes frames that exist.
+        std::unique_ptr<AtomicFile> styleFile;
+        if (!a->saveParams.empty()) {
+            styleFile = std::make_unique<AtomicFile>(a->saveParams);
+            const std::string text = style::toJson(p);
+            styleFile->writeBytes(text.data(), text.size());
+        }
         style::SceneRequest req;
         req.input = a->input;
         req.solids = a->solids;
@@ -99,17 +173,12 @@ void addRender(CLI::App& app)
 
         // Output frames T = A..B.
         int T0 = 0, T1 = scene.depth - 1;
-        if (!a->frames.empty()) {
-            const auto r = parseFrameRange(a->frames);
-            T0 = r.first;
-            T1 = r.last < 0 ? scene.depth - 1 : r.last;
-            if (T0 < 0 || T1 < T0 || T1 > 1000000)
-                throw ValueError("--frames " + a->frames + ": expected A:B with 0 <= A <= B");
+        if (frames) {
+            T0 = frames->first;
+            T1 = frames->last < 0 ? scene.depth - 1 : frames->last;
+            checkFramesInside(p.time, T0, T1, scene.depth, a->frames, a->input);
         }
         const int count = T1 - T0 + 1;
-        std::vector<std::string> inputs = {a->input};
-        if (!a->solids.empty()) inputs.push_back(a->solids);
-        if (!a->params.empty()) inputs.push_back(a->params);
         output::WriteOptions w;
         w.exrHalf = !a->exrFloat;
         w.startFrame = a->start + T0;
@@ -163,6 +232,10 @@ void addRender(CLI::App& app)
             std::cout << "wrote " << pp.size() << " PNG frames: " << pp.front() << " .. " << pp.back() << "\n";
         }
         if (mp4) std::cout << "wrote " << mp4->commit().front() << "\n";
+        if (styleFile) {
+            styleFile->commit();
+            std::cout << "wrote " << a->saveParams << "\n";
+        }
     });
 }
 

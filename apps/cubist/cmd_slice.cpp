@@ -1,6 +1,7 @@
 #include "commands.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
 #include <cubist/core/progress.h>
 #include <cubist/output/writers.h>
 #include <cubist/volume/io.h>
@@ -129,7 +130,10 @@ void addSlice(CLI::App& app)
             for (const auto& f : header.fields())
                 if (f.name == field && f.rangeKnown) w.previewRange = {f.min, f.max};
         }
-        output::FrameWriter writer(a->output, int(geoms.size()), w, {a->input});
+        InputSet inputs; // every frame and file read, so that no output frame replaces one
+        inputs.add(inputFilesOf(a->input));
+        inputs.add(a->keys);
+        output::FrameWriter writer(a->output, int(geoms.size()), w, inputs);
 
         const VoxelBox window = sliceWindow(geoms, dims, interp);
         Cube cube;

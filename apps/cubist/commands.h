@@ -3,6 +3,9 @@
 // is chosen. Callbacks throw cubist::Error; main() turns that into a message and exit code 1.
 #include <CLI/CLI.hpp>
 
+#include <string>
+#include <vector>
+
 
 namespace cubist::app {
 
@@ -13,5 +16,9 @@ void addAnalyze(CLI::App& app);
 void addGrow(CLI::App& app);
 void addRender(CLI::App& app);
 void addBrushes(CLI::App& app);
+
+/// Every file reading `input` touches (each frame of a sequence, a header's data file), for
+/// the check that no output replaces an input.
+std::vector<std::string> inputFilesOf(const std::string& input);
 
 } // namespace cubist::app

@@ -28,6 +28,14 @@ TEST(FrameRange, RejectsBadRangesNamingThem)
     EXPECT_THROW(parseFrameRange("-2:3"), ValueError);
     EXPECT_THROW(parseFrameRange("a:3"), ValueError);
     EXPECT_THROW(parseFrameRange("1.5"), ValueError);
+    EXPECT_NO_THROW(parseFrameRange("0:1000000"));
+    try {
+        parseFrameRange("0:1000001", "--frames"); // the cap is named, not "expected A:B"
+        FAIL();
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("at most 1000000"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(parseFrameRange("0:99999999999"), ValueError);
     try {
         parseFrameRange("x:y", "--frames");
         FAIL();
@@ -64,4 +72,40 @@ TEST(Parse, SizesAndVectors)
     EXPECT_DOUBLE_EQ(v.z, 300);
     EXPECT_THROW(parseVec3("1,2", "--center"), ValueError);
     EXPECT_THROW(parseVec3("1,2,nan", "--center"), ValueError);
+}
+
+TEST(Patterns, CountersWiderThanTwelveDigitsAreRefused)
+{
+    // A 32-byte buffer once truncated wide counters, so that frames shared one name.
+    EXPECT_EQ(expandPattern("f.%012d.exr", 7), "f.000000000007.exr");
+    EXPECT_EQ(expandPattern("f.############.exr", 7), "f.000000000007.exr");
+    EXPECT_THROW(expandPattern("f.%013d.exr", 7), ValueError);
+    EXPECT_THROW(expandPattern("f.%040d.exr", 7), ValueError);
+    EXPECT_THROW(expandPattern("f.%099999999999d.exr", 7), ValueError); // once "stoi"
+    EXPECT_THROW(expandPattern("f." + std::string(13, '#') + ".exr", 7), ValueError);
+    try {
+        expandPattern("f.%040d.exr", 1);
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("wider than 12 digits"), std::string::npos) << e.what();
+    }
+}
+
+TEST(Parse, StrictIntegers)
+{
+    EXPECT_EQ(parseInteger("42", "--n", 0, 100), 42);
+    EXPECT_EQ(parseInteger("-9223372036854775808", "--n", INT64_MIN, 0), INT64_MIN);
+    EXPECT_EQ(parseInteger("9223372036854775807", "--n", 0, INT64_MAX), INT64_MAX);
+    for (const char* bad : {"", "-", "4 2", "42x", "0x10", "1e3", " 1", "99999999999999999999"})
+        EXPECT_THROW(parseInteger(bad, "--n", INT64_MIN, INT64_MAX), ValueError) << bad;
+    EXPECT_THROW(parseInteger("99999999999", "--raw-shape", 1, 2147483647), ValueError); // atoi gave 1215752191
+    EXPECT_THROW(parseInteger("-1", "--raw-header", 0, 100), ValueError);
+}
+
+TEST(Printable, ControlCharactersAreEscaped)
+{
+    EXPECT_EQ(printable("a\nb"), "a\\nb");
+    EXPECT_EQ(printable(std::string("k\0y", 3)), "k\\x00y");
+    EXPECT_EQ(printable("\x1b[31mred"), "\\x1b[31mred");
+    EXPECT_EQ(printable("caf\xc3\xa9"), "caf\xc3\xa9"); // UTF-8 passes through
+    EXPECT_EQ(printable(printable("a\tb")), "a\\tb");   // idempotent
 }

@@ -106,6 +106,11 @@ FrameRange parseFrameRange(const std::string& text, const std::string& what)
         r.last = b.empty() ? -1 : toInt(b, what, text);
     }
     if (r.first < 0) throw ValueError(what + " " + text + ": first frame must be >= 0");
+    // One cap for every frame number a user gives (the README's limits): 10^6 frames is
+    // over 9 hours at 30 fps, and anything above is a typo or an attack.
+    constexpr int kMaxFrame = 1000000;
+    if (r.first > kMaxFrame || r.last > kMaxFrame)
+        throw ValueError(what + " " + text + ": frame numbers are at most " + std::to_string(kMaxFrame));
     if (r.last >= 0 && r.last < r.first)
         throw ValueError(what + " " + text + ": last frame is before the first");
     return r;
