@@ -12,6 +12,24 @@ endif()
 
 option(CUBIST_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CUBIST_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(CUBIST_BUILD_APPS "Build the cubist command" ON)
+# Sanitizers for the whole build (scripts/test --sanitize): "address,undefined". Any report
+# aborts the process (no recovery), so a test that triggers one fails.
+set(CUBIST_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+# libFuzzer targets of every parser (scripts/fuzz): needs clang; implies address,undefined.
+option(CUBIST_FUZZ "Build the libFuzzer targets in fuzz/ (clang)" OFF)
+
+if(CUBIST_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CUBIST_FUZZ needs clang (scripts/fuzz configures it)")
+  endif()
+  set(CUBIST_SANITIZE "address,undefined")
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+if(CUBIST_SANITIZE)
+  add_compile_options(-fsanitize=${CUBIST_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${CUBIST_SANITIZE})
+endif()
 
 # --- Dependencies, all found here, in the order that Debian 12's packages need
 #     (see ../shared/notes/debian-build.md): TBB -> jsoncpp -> MPI -> VTK -> OpenVDB -> ...
@@ -39,7 +57,12 @@ add_subdirectory(modules/growth)
 add_subdirectory(modules/style)
 add_subdirectory(modules/render)
 add_subdirectory(modules/output)
-add_subdirectory(apps/cubist)
+if(CUBIST_BUILD_APPS)
+  add_subdirectory(apps/cubist)
+endif()
+if(CUBIST_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 if(CUBIST_BUILD_TESTS)
   enable_testing()
