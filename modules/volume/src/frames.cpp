@@ -1,6 +1,7 @@
 #include "detail/loaders.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
 #include <cubist/volume/vdb.h>
 
 #include <algorithm>
@@ -139,6 +140,18 @@ std::pair<int, int> selectFrames(const FrameRange& r, int n, const std::string& 
     return {r.first, last};
 }
 
+const std::vector<std::string>& imageExtensions()
+{
+    static const std::vector<std::string> e{".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp"};
+    return e;
+}
+
+const std::vector<std::string>& exrExtensions()
+{
+    static const std::vector<std::string> e{".exr"};
+    return e;
+}
+
 static bool hasExt(const fs::path& p, const std::vector<std::string>& exts)
 {
     std::string e = p.extension().string();
@@ -146,45 +159,73 @@ static bool hasExt(const fs::path& p, const std::vector<std::string>& exts)
     return std::find(exts.begin(), exts.end(), e) != exts.end();
 }
 
-std::vector<std::string> listSequence(const std::string& path, const std::vector<std::string>& exts)
+std::map<long long, std::string> matchPattern(const std::string& path, std::vector<std::string>* overlong)
 {
-    std::vector<std::string> files;
-    if (fs::is_regular_file(path) && hasExt(path, exts)) return {path}; // one frame
-    if (fs::is_directory(path)) {
-        for (const auto& e : fs::directory_iterator(path))
-            if (e.is_regular_file() && hasExt(e.path(), exts)) files.push_back(e.path().string());
-        std::sort(files.begin(), files.end());
-        if (files.empty()) throw IoError(path + ": folder holds no image files (expected one of " +
-                                         [&] { std::string s; for (auto& x : exts) s += x + " "; return s; }() + ")");
-        return files;
-    }
-    if (!isSequencePattern(path)) throw IoError(path + ": no such file or folder");
+    std::map<long long, std::string> byNumber;
     const fs::path p(path);
     const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
     const std::string name = p.filename().string();
     // Turn the file-name pattern into a regex with one number group.
-    std::string re;
     std::smatch m;
     static const std::regex counter("(#+)|%(0?)([0-9]*)d");
-    if (!std::regex_search(name, m, counter)) throw IoError(path + ": pattern has no counter in its file name");
+    if (!std::regex_search(name, m, counter)) return byNumber;
     auto quote = [](const std::string& s) {
         return std::regex_replace(s, std::regex(R"([.^$|()\[\]{}*+?\\])"), R"(\$&)");
     };
-    re = quote(m.prefix().str()) + "([0-9]+)" + quote(m.suffix().str());
-    const std::regex fileRe(re);
-    std::map<long, std::string> byNumber;
-    if (fs::is_directory(dir))
-        for (const auto& e : fs::directory_iterator(dir)) {
-            std::smatch fm;
-            const std::string fn = e.path().filename().string();
-            if (std::regex_match(fn, fm, fileRe)) byNumber[std::stol(fm[1])] = e.path().string();
+    const std::regex fileRe(quote(m.prefix().str()) + "([0-9]+)" + quote(m.suffix().str()));
+    std::error_code ec;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        std::smatch fm;
+        const std::string fn = it->path().filename().string();
+        if (!std::regex_match(fn, fm, fileRe)) continue;
+        std::string digits = fm[1].str();
+        digits.erase(0, std::min(digits.find_first_not_of('0'), digits.size() - 1));
+        if (digits.size() > std::size_t(kMaxCounterDigits)) {
+            if (overlong) overlong->push_back(it->path().string());
+            continue;
         }
-    if (byNumber.empty()) throw IoError(path + ": no files match the pattern");
-    long expect = byNumber.begin()->first;
+        byNumber[std::stoll(digits)] = it->path().string();
+    }
+    return byNumber;
+}
+
+std::vector<std::string> listSequence(const std::string& path, const std::vector<std::string>& exts)
+{
+    std::vector<std::string> files;
+    std::error_code ec;
+    const fs::file_status st = fs::status(path, ec);
+    if (fs::is_regular_file(st) && hasExt(path, exts)) return {path}; // one frame
+    if (fs::is_directory(st)) {
+        for (fs::directory_iterator it(path, ec), end; !ec && it != end; it.increment(ec)) {
+            if (!hasExt(it->path(), exts)) continue;
+            std::error_code ec2;
+            if (!fs::is_regular_file(it->path(), ec2)) requireRegularFile(it->path().string(), "frame");
+            files.push_back(it->path().string());
+        }
+        if (ec) throw IoError(printable(path) + ": cannot list the folder (" + ec.message() + ")");
+        std::sort(files.begin(), files.end());
+        if (files.empty()) throw IoError(printable(path) + ": folder holds no image files (expected one of " +
+                                         [&] { std::string s; for (auto& x : exts) s += x + " "; return s; }() + ")");
+        return files;
+    }
+    if (fs::exists(st)) requireRegularFile(path, "frame"); // a FIFO, device or socket
+    if (!isSequencePattern(path)) throw IoError(printable(path) + ": no such file or folder");
+    static const std::regex counter("(#+)|%(0?)([0-9]*)d");
+    if (!std::regex_search(fs::path(path).filename().string(), counter))
+        throw IoError(printable(path) + ": pattern has no counter in its file name");
+    std::vector<std::string> overlong;
+    const std::map<long long, std::string> byNumber = matchPattern(path, &overlong);
+    if (!overlong.empty())
+        throw IoError(printable(overlong.front()) + ": frame number wider than " +
+                      std::to_string(kMaxCounterDigits) + " digits (expected a frame of " + printable(path) + ")");
+    if (byNumber.empty()) throw IoError(printable(path) + ": no files match the pattern");
+    long long expect = byNumber.begin()->first;
     for (const auto& [num, file] : byNumber) {
         if (num != expect)
-            throw IoError(path + ": frame number " + std::to_string(expect) +
+            throw IoError(printable(path) + ": frame number " + std::to_string(expect) +
                           " is missing from the sequence (next found: " + std::to_string(num) + ")");
+        std::error_code ec2;
+        if (!fs::is_regular_file(file, ec2)) requireRegularFile(file, "frame");
         files.push_back(file);
         ++expect;
     }

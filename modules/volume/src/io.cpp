@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 namespace fs = std::filesystem;
 
@@ -52,6 +53,90 @@ SourceKind detectSource(const std::string& path, bool rawGiven)
         return SourceKind::ImageSequence;
     if (ext == ".raw") return SourceKind::Raw;
     return SourceKind::Video;
+}
+
+namespace {
+
+std::string trim(const std::string& s)
+{
+    const auto a = s.find_first_not_of(" \t\r\n");
+    if (a == std::string::npos) return {};
+    const auto b = s.find_last_not_of(" \t\r\n");
+    return s.substr(a, b - a + 1);
+}
+
+/// The value of the first "key = value" (MetaImage) or "key: value" (NRRD) line of a header
+/// among the first 64 KiB of `path`; empty when absent or unreadable. Never blocks: only
+/// regular files are opened.
+std::string headerValue(const std::string& path, const std::vector<std::string>& keys, char sep)
+{
+    std::error_code ec;
+    if (!fs::is_regular_file(path, ec)) return {};
+    std::ifstream in(path, std::ios::binary);
+    std::string text(64 * 1024, '\0');
+    in.read(text.data(), std::streamsize(text.size()));
+    text.resize(std::size_t(std::max<std::streamsize>(in.gcount(), 0)));
+    std::size_t pos = 0;
+    while (pos < text.size()) {
+        std::size_t nl = text.find('\n', pos);
+        if (nl == std::string::npos) nl = text.size();
+        const std::string line = text.substr(pos, nl - pos);
+        pos = nl + 1;
+        const auto eq = line.find(sep);
+        if (eq == std::string::npos) continue;
+        const std::string key = trim(line.substr(0, eq));
+        for (const auto& k : keys)
+            if (lower(key) == lower(k)) return trim(line.substr(eq + 1));
+    }
+    return {};
+}
+
+bool hasExtension(const fs::path& p, const std::vector<std::string>& exts)
+{
+    const std::string e = lower(p.extension().string());
+    return std::find(exts.begin(), exts.end(), e) != exts.end();
+}
+
+} // namespace
+
+std::vector<std::string> inputFiles(const std::string& input)
+{
+    std::error_code ec;
+    if (fs::is_directory(input, ec)) {
+        std::vector<std::string> files;
+        for (fs::directory_iterator it(input, ec), end; !ec && it != end; it.increment(ec)) {
+            std::error_code ec2;
+            if ((hasExtension(it->path(), detail::imageExtensions()) ||
+                 hasExtension(it->path(), detail::exrExtensions())) &&
+                fs::is_regular_file(it->path(), ec2))
+                files.push_back(it->path().string());
+        }
+        std::sort(files.begin(), files.end());
+        return files;
+    }
+    if (isSequencePattern(input) && !fs::exists(input, ec)) {
+        std::vector<std::string> files;
+        for (const auto& [n, f] : detail::matchPattern(input)) files.push_back(f);
+        return files;
+    }
+    const std::string ext = lower(fs::path(input).extension().string());
+    const fs::path dir = fs::path(input).parent_path();
+    auto beside = [&](const std::string& name) { return fs::path(name).is_absolute() ? name : (dir / name).string(); };
+    if (ext == ".mhd" || ext == ".mha") {
+        const std::string data = headerValue(input, {"ElementDataFile"}, '=');
+        // LOCAL: the data follows the header; LIST and file patterns are not loaded
+        if (data.empty() || data == "LOCAL" || data.compare(0, 4, "LIST") == 0 ||
+            data.find_first_of(" \t") != std::string::npos)
+            return {input};
+        return {input, beside(data)};
+    }
+    if (ext == ".nhdr") {
+        const std::string data = headerValue(input, {"data file", "datafile"}, ':');
+        if (data.empty() || data.compare(0, 4, "LIST") == 0 || data.find_first_of(" \t") != std::string::npos)
+            return {input};
+        return {input, beside(data)};
+    }
+    return {input};
 }
 
 Cube loadCube(const std::string& path, const LoadOptions& opts)

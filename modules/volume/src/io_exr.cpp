@@ -79,7 +79,7 @@ void readExr(const std::string& file, int& w, int& h, std::vector<float>& rgb,
 
 Cube loadExrSequence(const std::string& path, const LoadOptions& opts)
 {
-    return loadSequence(path, {".exr"}, opts, [](const std::string& file, DecodedFrame& f) {
+    return loadSequence(path, exrExtensions(), opts, [](const std::string& file, DecodedFrame& f) {
         readExr(file, f.width, f.height, f.rgb, f.alpha, f.hasAlpha);
     });
 }

@@ -131,7 +131,7 @@ Cube loadVideo(const std::string& path, const LoadOptions& opts)
 
 Cube loadImageSequence(const std::string& path, const LoadOptions& opts)
 {
-    return loadSequence(path, {".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp"}, opts,
+    return loadSequence(path, imageExtensions(), opts,
                         [](const std::string& file, DecodedFrame& f) {
                             cv::Mat m;
                             try {

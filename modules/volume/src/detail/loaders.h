@@ -5,6 +5,7 @@
 #include "grid_builder.h"
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -52,6 +53,16 @@ std::pair<int, int> selectFrames(const FrameRange&, int n, const std::string& pa
 /// Files of an image sequence: a folder (all files with one of `exts`, sorted by name) or a
 /// pattern with #### or %0Nd (all matching numbers, which must be contiguous).
 std::vector<std::string> listSequence(const std::string& path, const std::vector<std::string>& exts);
+
+/// The files in a pattern's folder whose names match it (the counter as any run of digits),
+/// by frame number; never throws. Names whose number is wider than kMaxCounterDigits digits
+/// (leading zeros aside) are left out, and listed in `overlong` when given.
+std::map<long long, std::string> matchPattern(const std::string& pattern,
+                                              std::vector<std::string>* overlong = nullptr);
+
+/// File extensions of image and EXR frames (lower case, with the dot).
+const std::vector<std::string>& imageExtensions();
+const std::vector<std::string>& exrExtensions();
 
 Cube loadVideo(const std::string& path, const LoadOptions&);
 Cube loadImageSequence(const std::string& path, const LoadOptions&);

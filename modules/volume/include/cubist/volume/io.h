@@ -26,6 +26,13 @@ const char* toString(SourceKind);
 /// Guesses the kind from the path (extension, pattern, folder contents, LoadOptions::raw).
 SourceKind detectSource(const std::string& path, bool rawGiven = false);
 
+/// Every file that loading `input` would read, cheaply (no decoding): for a sequence pattern
+/// (frame_%04d.png, f.####.exr) the existing files it matches, in frame order; for a folder
+/// its frame files (image and EXR extensions); for a MetaImage .mhd the header and its data
+/// file; otherwise the path itself. Never throws for a missing or unreadable input (it lists
+/// what exists), so a command can protect its inputs before it validates them.
+std::vector<std::string> inputFiles(const std::string& input);
+
 /// Integer voxel box, inclusive, in index space.
 struct VoxelBox {
     std::array<int, 3> min{0, 0, 0}, max{-1, -1, -1};
