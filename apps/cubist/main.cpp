@@ -52,8 +52,14 @@ int main(int argc, char** argv)
     });
     try {
         app.parse(argc, argv); // runs the chosen subcommand's callback
-    } catch (const CLI::ParseError& e) {
+    } catch (const CLI::CallForHelp& e) {
         return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        // A command line that does not parse: the same one line as any error, exit 2.
+        fail(std::string(e.what()) + " (see cubist --help, or cubist SUBCOMMAND --help)");
+        return 2;
     } catch (const cubist::Error& e) {
         return fail(e.what());
     } catch (const std::bad_alloc&) {
