@@ -1,1 +1,313 @@
-// (tests to come)
+// Solids files, cutting lines and plane keys as an attacker writes them (issue 9, cases 1, 9
+// and 12): every count checked against the bytes that remain before memory is taken, version 0
+// and unknown flags refused, JSON nesting bounded, magnitudes bounded and named.
+#include <cubist/core/error.h>
+#include <cubist/core/hash.h>
+#include <cubist/solids/shards.h>
+#include <cubist/solids/solids_file.h>
+#include <cubist/volume/plane.h>
+
+#include "test_support.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <string>
+
+using namespace cubist;
+using namespace cubist::solids;
+
+namespace {
+
+template <typename T>
+void put(std::string& out, T v)
+{
+    char b[sizeof(T)];
+    std::memcpy(b, &v, sizeof(T));
+    out.append(b, sizeof(T));
+}
+
+/// A .cbs file around `payload`, with a valid checksum.
+std::string cbs(const std::string& payload, std::uint32_t version = 1, std::uint32_t flags = 0)
+{
+    std::string f = "CBSOLIDS";
+    put<std::uint32_t>(f, version);
+    put<std::uint32_t>(f, flags);
+    put<std::uint64_t>(f, payload.size());
+    put<std::uint64_t>(f, fnv1a64(payload));
+    return f + payload;
+}
+
+/// Metadata "{}" and the start of one solid (kind, id, t0, t1), before its track count.
+std::string oneSolid(double t0 = 0, double t1 = 10, std::uint64_t count = 1)
+{
+    std::string p;
+    put<std::uint32_t>(p, 2);
+    p += "{}";
+    put<std::uint64_t>(p, count);
+    put<std::uint8_t>(p, 0);
+    put<std::uint64_t>(p, 7);
+    put<double>(p, t0);
+    put<double>(p, t1);
+    return p;
+}
+
+/// One solid with one track "x" of `n` declared control points, `have` of them present.
+std::string trackPayload(std::uint32_t n, std::uint32_t have)
+{
+    std::string p = oneSolid();
+    put<std::uint32_t>(p, 1);
+    put<std::uint16_t>(p, 1);
+    p += "x";
+    put<double>(p, 0);
+    put<double>(p, 10);
+    put<std::uint32_t>(p, n);
+    for (std::uint32_t i = 0; i < have; ++i) put<double>(p, i);
+    return p;
+}
+
+void spit(const std::string& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
+
+/// readSolids fails with an IoError naming the file and `part`.
+void expectRefused(const std::string& bytes, const std::string& part)
+{
+    test::TempDir d;
+    spit(d / "h.cbs", bytes);
+    try {
+        readSolids(d / "h.cbs");
+        ADD_FAILURE() << "accepted; expected: " << part;
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("h.cbs"), std::string::npos) << e.what();
+    }
+}
+
+} // namespace
+
+TEST(HostileSolidsFile, CountsAreCheckedAgainstTheBytesThatRemain)
+{
+    // a track declaring 0x7FFFFFFF control points (16 GiB) over a payload of a few bytes
+    expectRefused(cbs(trackPayload(0x7FFFFFFF, 4)), "2147483647 control points");
+    expectRefused(cbs(trackPayload(0xFFFFFFFF, 4)), "4294967295 control points");
+    expectRefused(cbs(trackPayload(40, 39)), "40 control points");
+    // huge solid, track, metadata and name counts
+    {
+        std::string p;
+        put<std::uint32_t>(p, 0);
+        put<std::uint64_t>(p, std::uint64_t(1) << 62);
+        expectRefused(cbs(p), std::to_string(std::uint64_t(1) << 62) + " solids");
+    }
+    {
+        std::string p = oneSolid();
+        put<std::uint32_t>(p, 0xFFFFFFFF);
+        expectRefused(cbs(p), "4294967295 tracks");
+    }
+    {
+        std::string p;
+        put<std::uint32_t>(p, 0xFFFFFFF0);
+        expectRefused(cbs(p), "metadata of 4294967280 bytes");
+    }
+    {
+        std::string p = oneSolid();
+        put<std::uint32_t>(p, 1);
+        put<std::uint16_t>(p, 65535);
+        p += std::string(40, 'n'); // enough for one track's fixed fields, not for the name
+        expectRefused(cbs(p), "name of 65535 bytes");
+    }
+    // a well-formed file of the same shape is read
+    test::TempDir d;
+    spit(d / "ok.cbs", cbs(trackPayload(4, 4)));
+    const auto f = readSolids(d / "ok.cbs");
+    ASSERT_EQ(f.solids.size(), 1u);
+    EXPECT_EQ(f.solids[0].track("x").control.size(), 4u);
+}
+
+TEST(HostileSolidsFile, VersionZeroUnknownFlagsAndBadIntervalsAreRefused)
+{
+    expectRefused(cbs(trackPayload(4, 4), 0), "version 0");
+    expectRefused(cbs(trackPayload(4, 4), 1, 1), "flags 0x1");
+    expectRefused(cbs(trackPayload(4, 4), 1, 0x80000000u), "flags 0x80000000");
+    expectRefused(cbs(trackPayload(4, 4), 2), "newer cubist");
+    for (const auto& [t0, t1] : std::vector<std::pair<double, double>>{{std::nan(""), 1},
+                                                                      {0, std::numeric_limits<double>::infinity()},
+                                                                      {5, 1}}) {
+        std::string p = oneSolid(t0, t1);
+        put<std::uint32_t>(p, 0);
+        expectRefused(cbs(p), "interval");
+    }
+}
+
+TEST(HostileSolidsFile, OnlyRegularFiles)
+{
+    test::TempDir d;
+    try {
+        readSolids(d.path());
+        ADD_FAILURE() << "a folder was read as a solids file";
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("a folder"), std::string::npos) << e.what();
+    }
+    try {
+        readSolids(d / "missing.cbs");
+        ADD_FAILURE();
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("missing.cbs"), std::string::npos) << e.what();
+    }
+}
+
+namespace {
+
+std::string linesError(const std::string& text, int W = 64, int H = 48)
+{
+    try {
+        parseCuttingLines(text, "l.json", W, H);
+    } catch (const Error& e) {
+        return e.what();
+    }
+    ADD_FAILURE() << "no error for " << text.substr(0, 200);
+    return {};
+}
+
+std::string key(const std::string& frame, const std::string& center, const std::string& direction)
+{
+    return R"({"lines": [{"keys": [{"frame": )" + frame + R"(, "center": )" + center + R"(, "direction": )" +
+           direction + "}]}]}";
+}
+
+} // namespace
+
+TEST(HostileCuttingLines, NestingNumbersAndMagnitudes)
+{
+    const std::string deep = std::string(100000, '[') + std::string(100000, ']');
+    EXPECT_NE(linesError(R"({"lines": )" + deep + "}").find("nested deeper than 64"), std::string::npos);
+    std::string m = linesError(key("1e999", "[1, 1]", "[1, 0]"));
+    EXPECT_EQ(m.find("json.exception"), std::string::npos) << m;
+    EXPECT_NE(m.find("l.json"), std::string::npos) << m;
+    m = linesError(key("1e300", "[1, 1]", "[1, 0]"));
+    EXPECT_NE(m.find("frame"), std::string::npos) << m;
+    EXPECT_NE(m.find("1000000"), std::string::npos) << m;
+    m = linesError(key("0", "[1, 1]", "[1e308, 1e308]"));
+    EXPECT_NE(m.find("direction"), std::string::npos) << m;
+    EXPECT_NE(m.find("1000000"), std::string::npos) << m;
+    for (const std::string& text : std::vector<std::string>{R"({"lines": {"a": 1}})", R"({"lines": [5]})", R"({"lines": [{"keys": [5]}]})",
+                                   R"({"lines": [{"keys": [[1]]}]})", R"({"lines": [{"keys": {"frame": 0}}]})",
+                                   "null", "[]", key("\"0\"", "[1, 1]", "[1, 0]"), key("0", "{}", "[1, 0]"),
+                                   key("0", "[1, 1]", "[1, 0, 0]"), key("0", "[1, \"a\"]", "[1, 0]")}) {
+        m = linesError(text);
+        EXPECT_EQ(m.find("json.exception"), std::string::npos) << m;
+        EXPECT_NE(m.find("l.json"), std::string::npos) << m;
+    }
+}
+
+TEST(HostileCuttingLines, FilesAreSmallRegularFiles)
+{
+    test::TempDir d;
+    spit(d / "big.json", key("0", "[1, 1]", "[1, 0]") + std::string((std::size_t(16) << 20) + 1, ' '));
+    try {
+        readCuttingLines(d / "big.json", 64, 48);
+        ADD_FAILURE() << "a 16 MiB lines file was read";
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("16777216"), std::string::npos) << e.what();
+    }
+    try {
+        readCuttingLines(d.path(), 64, 48);
+        ADD_FAILURE() << "a folder was read as a lines file";
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("a folder"), std::string::npos) << e.what();
+    }
+}
+
+namespace {
+
+std::string keysError(const std::string& text)
+{
+    test::TempDir d;
+    spit(d / "k.json", text);
+    int frames = 0;
+    try {
+        volume::readPlaneKeys(d / "k.json", frames);
+    } catch (const Error& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find("k.json"), std::string::npos) << m;
+        EXPECT_EQ(m.find("json.exception"), std::string::npos) << m;
+        return m;
+    }
+    ADD_FAILURE() << "no error for " << text.substr(0, 200) << " (frames " << frames << ")";
+    return {};
+}
+
+} // namespace
+
+TEST(HostilePlaneKeys, FramesExtentsAndCoordinatesAreBounded)
+{
+    std::string m = keysError(R"({"frames": 2147483647, "keys": [{"frame": 0, "time": 1}]})");
+    EXPECT_NE(m.find("\"frames\""), std::string::npos) << m;
+    EXPECT_NE(m.find("1000000"), std::string::npos) << m;
+    m = keysError(R"({"frames": 10000000000, "keys": [{"frame": 0, "time": 1}]})");
+    EXPECT_NE(m.find("1000000"), std::string::npos) << m;
+    m = keysError(R"({"keys": [{"frame": 0, "center": [1, 1, 1], "normal": [0, 0, 1], "extent": [1e9, 1e9]}]})");
+    EXPECT_NE(m.find("extent"), std::string::npos) << m;
+    EXPECT_NE(m.find("65536"), std::string::npos) << m;
+    m = keysError(R"({"keys": [{"frame": 1e300, "time": 1}]})");
+    EXPECT_NE(m.find("\"frame\""), std::string::npos) << m;
+    EXPECT_NE(m.find("1000000"), std::string::npos) << m;
+    EXPECT_EQ(m.find("nothing to write"), std::string::npos) << m;
+    m = keysError(R"({"keys": [{"frame": 0, "center": [1e308, 1, 1], "normal": [0, 0, 1]}]})");
+    EXPECT_NE(m.find("center"), std::string::npos) << m;
+    EXPECT_NE(m.find("1000000"), std::string::npos) << m;
+    EXPECT_EQ(m.find("zero length"), std::string::npos) << m;
+    m = keysError(R"({"keys": [{"frame": 0, "center": [1, 1, 1], "normal": [0, 0, 0]}]})");
+    EXPECT_NE(m.find("key 0 normal"), std::string::npos) << m;
+    m = keysError(R"({"keys": [{"frame": 0, "time": 1e300}]})");
+    EXPECT_NE(m.find("\"time\""), std::string::npos) << m;
+    m = keysError(R"({"keys": [{"frame": -5, "time": 1}]})");
+    EXPECT_NE(m.find("no frames"), std::string::npos) << m;
+    m = keysError("{\"keys\": " + std::string(100000, '[') + std::string(100000, ']') + "}");
+    EXPECT_NE(m.find("nested deeper than 64"), std::string::npos) << m;
+    m = keysError(R"({"keys": [{"frame": 1e999, "time": 1}]})");
+    for (const std::string& text : std::vector<std::string>{R"({"frames": "9", "keys": [{"frame": 0, "time": 1}]})", R"({"keys": [5]})",
+                                   R"({"keys": {"frame": 0}})", R"({"keys": [{"frame": 0, "points": [1, 2, 3]}]})",
+                                   R"({"keys": [{"frame": 0, "center": [1, 1, 1], "normal": [0, 0, 1], "up": 5}]})",
+                                   "[]", "null"})
+        keysError(text);
+}
+
+TEST(HostilePlaneKeys, PlanesLargerThanAnImageAreRefused)
+{
+    test::TempDir d;
+    spit(d / "k.json", R"({"keys": [{"frame": 0, "points": [[0, 0, 0], [900000, 0, 0], [0, 900000, 0]]}]})");
+    int frames = 0;
+    const auto keys = volume::readPlaneKeys(d / "k.json", frames);
+    volume::CubeInfo dims;
+    dims.width = 16;
+    dims.height = 12;
+    dims.depth = 10;
+    try {
+        volume::interpolatePlane(keys, 0, dims, 0, 0);
+        ADD_FAILURE() << "a 900000 x 900000 plane was accepted";
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("65536"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("k.json: key 0"), std::string::npos) << e.what();
+    }
+    // a plane between two keys that degenerates names both keys
+    spit(d / "k.json", R"({"keys": [{"frame": 0, "center": [8, 6, 5], "normal": [0, 0, 1]},
+                                    {"frame": 10, "center": [8, 6, 5], "normal": [0, 0, -1], "up": [0, 1, 0]}]})");
+    const auto opposite = volume::readPlaneKeys(d / "k.json", frames);
+    try {
+        volume::interpolatePlane(opposite, 5, dims, 0, 0);
+        ADD_FAILURE() << "a plane with a zero normal was accepted";
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("k.json: key 0 and key 1"), std::string::npos) << e.what();
+    }
+    // the output size given, an extent that is tiny on one side gives no runaway either
+    EXPECT_THROW(volume::resolvePlane(volume::PlaneSpec::threePoints({0, 0, 0}, {60000, 0, 0}, {0, 0.001, 0}), dims, 0, 100),
+                 ValueError);
+    spit(d / "big.json", R"({"keys": [{"frame": 0, "time": 1}]})" + std::string((std::size_t(16) << 20) + 1, ' '));
+    try {
+        volume::readPlaneKeys(d / "big.json", frames);
+        ADD_FAILURE() << "a 16 MiB keys file was read";
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("16777216"), std::string::npos) << e.what();
+    }
+}

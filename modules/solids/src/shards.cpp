@@ -1,11 +1,13 @@
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/json.h>
+#include <cubist/core/text.h>
 #include <cubist/solids/shards.h>
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
+#include <limits>
 #include <sstream>
-#include <nlohmann/json.hpp>
 
 namespace cubist::solids {
 
@@ -17,10 +19,11 @@ void CuttingSurface::at(double t, Point2& c, Point2& d) const
     if (t >= keys.back().frame) {
         a = b = &keys.back();
     } else if (t > keys.front().frame) {
-        std::size_t i = 0;
-        while (keys[i + 1].frame <= t) ++i;
-        a = &keys[i];
-        b = &keys[i + 1];
+        // the last key at or before t (keys are sorted; a search, not a walk: files may hold many)
+        const auto it = std::upper_bound(keys.begin(), keys.end(), t,
+                                         [](double x, const CuttingLineKey& k) { return x < k.frame; });
+        a = &*(it - 1);
+        b = &*it;
         s = (t - a->frame) / (b->frame - a->frame);
     }
     c = {a->center[0] + s * (b->center[0] - a->center[0]), a->center[1] + s * (b->center[1] - a->center[1])};
@@ -36,21 +39,20 @@ void CuttingSurface::at(double t, Point2& c, Point2& d) const
 
 std::vector<CuttingSurface> readCuttingLines(const std::string& path, int W, int H)
 {
-    std::ifstream in(path);
-    if (!in) throw IoError(path + ": cannot open cutting-line file");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return parseCuttingLines(ss.str(), path, W, H);
+    return parseCuttingLines(readInputFile(path, kMaxTextInputBytes, "cutting-line"), path, W, H);
 }
 
-std::vector<CuttingSurface> parseCuttingLines(const std::string& text, const std::string& path, int W, int H)
+namespace {
+
+std::string fmt(double v)
 {
-    nlohmann::json j;
-    try {
-        j = nlohmann::json::parse(text);
-    } catch (const std::exception& e) {
-        throw IoError(path + ": not valid JSON (" + std::string(e.what()) + ")");
-    }
+    std::ostringstream s;
+    s << v;
+    return s.str();
+}
+
+std::vector<CuttingSurface> cuttingLines(const nlohmann::json& j, const std::string& path, int W, int H)
+{
     if (!j.is_object() || !j.contains("lines") || !j["lines"].is_array() || j["lines"].empty())
         throw ValueError(path + ": expected {\"lines\": [...]} with at least one line");
     if (j["lines"].size() > 64) throw ValueError(path + ": " + std::to_string(j["lines"].size()) + " lines; at most 64");
@@ -64,21 +66,29 @@ std::vector<CuttingSurface> parseCuttingLines(const std::string& text, const std
         int ki = 0;
         for (const auto& k : line["keys"]) {
             const std::string w = where + " key " + std::to_string(ki++);
-            auto vec2 = [&](const char* name) {
+            if (!k.is_object()) throw ValueError(w + ": expected an object with frame, center and direction");
+            auto vec2 = [&](const char* name, long long limit) {
                 if (!k.contains(name) || !k[name].is_array() || k[name].size() != 2 || !k[name][0].is_number() ||
                     !k[name][1].is_number())
                     throw ValueError(w + ": \"" + name + "\" must be two numbers");
-                return Point2{k[name][0].get<double>(), k[name][1].get<double>()};
+                const Point2 v{k[name][0].get<double>(), k[name][1].get<double>()};
+                if (!(std::fabs(v[0]) <= double(limit) && std::fabs(v[1]) <= double(limit)))
+                    throw ValueError(w + ": \"" + name + "\" (" + fmt(v[0]) + ", " + fmt(v[1]) +
+                                     ") is out of range (expected components within +-" + std::to_string(limit) + ")");
+                return v;
             };
             if (!k.contains("frame") || !k["frame"].is_number()) throw ValueError(w + ": needs a numeric \"frame\"");
             CuttingLineKey key;
             key.frame = k["frame"].get<double>();
-            key.center = vec2("center");
-            key.direction = vec2("direction");
+            if (!(std::fabs(key.frame) <= double(kMaxKeyFrame)))
+                throw ValueError(w + ": \"frame\" " + fmt(key.frame) + " is out of range (expected a frame in [-" +
+                                 std::to_string(kMaxKeyFrame) + ", " + std::to_string(kMaxKeyFrame) + "])");
+            key.center = vec2("center", std::numeric_limits<long long>::max()); // checked against the frame below
+            key.direction = vec2("direction", kMaxDirection);
             if (!(std::hypot(key.direction[0], key.direction[1]) > 1e-9))
                 throw ValueError(w + ": direction has zero length (a cutting line needs two distinct points)");
             if (key.center[0] < 0 || key.center[0] > W || key.center[1] < 0 || key.center[1] > H)
-                throw ValueError(w + ": centre (" + std::to_string(key.center[0]) + ", " + std::to_string(key.center[1]) +
+                throw ValueError(w + ": centre (" + fmt(key.center[0]) + ", " + fmt(key.center[1]) +
                                  ") is outside the " + std::to_string(W) + "x" + std::to_string(H) + " frame");
             s.keys.push_back(key);
         }
@@ -86,6 +96,19 @@ std::vector<CuttingSurface> parseCuttingLines(const std::string& text, const std
         out.push_back(std::move(s));
     }
     return out;
+}
+
+} // namespace
+
+std::vector<CuttingSurface> parseCuttingLines(const std::string& text, const std::string& name, int W, int H)
+{
+    const std::string path = printable(name);
+    const nlohmann::json j = parseJson(text, name);
+    try {
+        return cuttingLines(j, path, W, H);
+    } catch (const nlohmann::json::exception& e) { // every access is checked first; this is a guard
+        throw ValueError(path + ": unexpected JSON (" + jsonMessage(e) + ")");
+    }
 }
 
 namespace {

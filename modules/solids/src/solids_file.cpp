@@ -1,11 +1,18 @@
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
 #include <cubist/core/hash.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/memory.h>
+#include <cubist/core/text.h>
 #include <cubist/solids/solids_file.h>
 
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
+#include <sstream>
+#include <sys/stat.h>
 
 namespace cubist::solids {
 namespace {
@@ -20,36 +27,74 @@ void put(std::string& out, T v)
     out.append(b, sizeof(T));
 }
 
+/// Reads little-endian fields from bytes [mPos, mEnd) of `data`; every count is checked
+/// against the bytes that remain before anything is allocated for it.
 class Reader {
 public:
-    Reader(const std::string& data, std::string path) : mData(data), mPath(std::move(path)) {}
+    Reader(const std::string& data, std::size_t begin, std::size_t end, std::string name)
+        : mData(data), mPos(begin), mEnd(end), mName(std::move(name))
+    {
+    }
     template <typename T>
     T get()
     {
-        need(sizeof(T));
+        need(sizeof(T), "a record");
         T v;
         std::memcpy(&v, mData.data() + mPos, sizeof(T));
         mPos += sizeof(T);
         return v;
     }
-    std::string bytes(std::size_t n)
+    std::string bytes(std::size_t n, const std::string& what)
     {
-        need(n);
+        if (n > remaining())
+            throw corrupt(what + " of " + std::to_string(n) + " bytes, but only " + std::to_string(remaining()) +
+                          " bytes remain");
         std::string s = mData.substr(mPos, n);
         mPos += n;
         return s;
     }
-    bool atEnd() const { return mPos == mData.size(); }
+    /// Throws unless `count` records of at least `each` bytes fit in what remains.
+    void fits(std::uint64_t count, std::size_t each, const std::string& what) const
+    {
+        if (count > remaining() / each)
+            throw corrupt(std::to_string(count) + " " + what + ", but only " + std::to_string(remaining()) +
+                          " bytes remain");
+    }
+    std::size_t remaining() const { return mEnd - mPos; }
+    bool atEnd() const { return mPos == mEnd; }
+    IoError corrupt(const std::string& what) const { return IoError(mName + ": corrupt solids file (" + what + ")"); }
 
 private:
     const std::string& mData;
-    std::string mPath;
-    std::size_t mPos = 0;
-    void need(std::size_t n) const
+    std::size_t mPos, mEnd;
+    std::string mName;
+    void need(std::size_t n, const char* what) const
     {
-        if (mPos + n > mData.size()) throw IoError(mPath + ": corrupt solids file (a record runs past the payload)");
+        if (n > remaining()) throw corrupt(std::string(what) + " runs past the payload");
     }
 };
+
+constexpr std::size_t kHeader = 8 + 4 + 4 + 8 + 8;
+constexpr std::size_t kSolidBytes = 1 + 8 + 8 + 8 + 4; ///< the least a solid takes
+constexpr std::size_t kTrackBytes = 2 + 8 + 8 + 4;     ///< the least a track takes (no points)
+
+/// fnv1a64 of s[begin..] without copying it.
+std::uint64_t checksumFrom(const std::string& s, std::size_t begin)
+{
+    std::uint64_t h = 1469598103934665603ull;
+    for (std::size_t i = begin; i < s.size(); ++i) {
+        h ^= static_cast<unsigned char>(s[i]);
+        h *= 1099511628211ull;
+    }
+    return h;
+}
+
+std::string number(double v)
+{
+    std::ostringstream s;
+    s << v;
+    return s.str();
+}
 
 } // namespace
 
@@ -86,61 +131,87 @@ void writeSolids(const SolidsFile& f, const std::string& path)
     out.commit();
 }
 
-SolidsFile readSolids(const std::string& path)
+SolidsFile parseSolids(const std::string& all, const std::string& fileName)
 {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw IoError(path + ": no such file");
-    std::string all((std::istreambuf_iterator<char>(in)), {});
-    constexpr std::size_t kHeader = 8 + 4 + 4 + 8 + 8;
+    const std::string name = printable(fileName);
     if (all.size() < 8 || std::memcmp(all.data(), kMagic, 8) != 0)
-        throw IoError(path + ": not a cubist solids file (expected the magic CBSOLIDS)");
-    if (all.size() < kHeader) throw IoError(path + ": truncated solids file (header incomplete)");
-    Reader h(all, path);
-    h.bytes(8);
+        throw IoError(name + ": not a cubist solids file (expected the magic CBSOLIDS)");
+    if (all.size() < kHeader) throw IoError(name + ": truncated solids file (header incomplete)");
+    Reader h(all, 8, kHeader, name);
     const auto version = h.get<std::uint32_t>();
+    if (version == 0)
+        throw IoError(name + ": solids file of format version 0, which no cubist writes (versions start at 1)");
     if (version > kSolidsFormatVersion)
-        throw IoError(path + ": solids file of format version " + std::to_string(version) +
+        throw IoError(name + ": solids file of format version " + std::to_string(version) +
                       " was written by a newer cubist; this build reads version " +
                       std::to_string(kSolidsFormatVersion));
-    h.get<std::uint32_t>();
+    const auto flags = h.get<std::uint32_t>();
+    if (flags != 0) {
+        char hex[16];
+        std::snprintf(hex, sizeof hex, "0x%x", unsigned(flags));
+        throw IoError(name + ": solids file with unknown flags " + hex + " (this build knows no flags: expected 0)");
+    }
     const auto size = h.get<std::uint64_t>();
     const auto sum = h.get<std::uint64_t>();
     if (all.size() - kHeader < size)
-        throw IoError(path + ": truncated solids file (" + std::to_string(all.size() - kHeader) + " of " +
+        throw IoError(name + ": truncated solids file (" + std::to_string(all.size() - kHeader) + " of " +
                       std::to_string(size) + " payload bytes)");
-    if (all.size() - kHeader > size) throw IoError(path + ": corrupt solids file (bytes after the payload)");
-    const std::string payload = all.substr(kHeader);
-    if (fnv1a64(payload) != sum) throw IoError(path + ": corrupt solids file (checksum mismatch)");
-    Reader r(payload, path);
+    if (all.size() - kHeader > size) throw IoError(name + ": corrupt solids file (bytes after the payload)");
+    if (checksumFrom(all, kHeader) != sum) throw IoError(name + ": corrupt solids file (checksum mismatch)");
+    Reader r(all, kHeader, all.size(), name);
     SolidsFile f;
-    f.metadata = r.bytes(r.get<std::uint32_t>());
+    f.metadata = r.bytes(r.get<std::uint32_t>(), "metadata");
     const auto count = r.get<std::uint64_t>();
-    try {
+    r.fits(count, kSolidBytes, "solids");
+    f.solids.reserve(std::size_t(count));
     for (std::uint64_t k = 0; k < count; ++k) {
+        const std::string which = "solid " + std::to_string(k);
         Solid s;
         const auto kind = r.get<std::uint8_t>();
-        if (kind > 2) throw IoError(path + ": corrupt solids file (solid kind " + std::to_string(kind) + ")");
+        if (kind > 2) throw r.corrupt(which + ": kind " + std::to_string(kind) + ", expected 0, 1 or 2");
         s.kind = SolidKind(kind);
         s.id = r.get<std::uint64_t>();
         s.t0 = r.get<double>();
         s.t1 = r.get<double>();
+        if (!std::isfinite(s.t0) || !std::isfinite(s.t1) || s.t1 < s.t0)
+            throw r.corrupt(which + ": interval [" + number(s.t0) + ", " + number(s.t1) +
+                            "] is not a finite interval");
         const auto tracks = r.get<std::uint32_t>();
+        r.fits(tracks, kTrackBytes, "tracks in " + which);
+        s.tracks.reserve(tracks);
         for (std::uint32_t j = 0; j < tracks; ++j) {
-            std::string name = r.bytes(r.get<std::uint16_t>());
+            std::string trackName = r.bytes(r.get<std::uint16_t>(), which + " track " + std::to_string(j) + " name");
+            const std::string where = which + " track \"" + printable(trackName) + "\"";
             const double a = r.get<double>(), b = r.get<double>();
             const auto n = r.get<std::uint32_t>();
+            r.fits(n, sizeof(double), "control points in " + where);
+            if (n < 4) throw r.corrupt(where + ": " + std::to_string(n) + " control points, expected at least 4");
+            if (!std::isfinite(a) || !std::isfinite(b) || b < a)
+                throw r.corrupt(where + ": interval [" + number(a) + ", " + number(b) + "] is not a finite interval");
             Track tr{BSplineLayout(a, b, int(n)), {}};
             tr.control.resize(n);
             for (auto& c : tr.control) c = r.get<double>();
-            s.tracks.emplace_back(std::move(name), std::move(tr));
+            s.tracks.emplace_back(std::move(trackName), std::move(tr));
         }
         f.solids.push_back(std::move(s));
     }
-    } catch (const ValueError& e) {
-        throw IoError(path + ": corrupt solids file (" + e.what() + ")");
-    }
-    if (!r.atEnd()) throw IoError(path + ": corrupt solids file (payload longer than its solids)");
+    if (!r.atEnd()) throw r.corrupt("payload longer than its solids");
     return f;
+}
+
+SolidsFile readSolids(const std::string& path)
+{
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0 && errno == ENOENT)
+        throw IoError(printable(path) + ": no such file (expected a solids file)");
+    requireRegularFile(path, "solids");
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    if (ec) throw IoError(printable(path) + ": cannot read the solids file (" + ec.message() + ")");
+    // the bytes, and the solids decoded from them: a solid or track takes at most about twice
+    // its bytes in memory (the counts are checked against the bytes, so no more than that)
+    checkMemory(3.5 * double(size), printable(path) + ": reading the solids file");
+    return parseSolids(readInputFile(path, std::size_t(size), "solids"), path);
 }
 
 } // namespace cubist::solids

@@ -1,10 +1,13 @@
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/json.h>
+#include <cubist/core/memory.h>
+#include <cubist/core/text.h>
 #include <cubist/volume/plane.h>
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
-#include <nlohmann/json.hpp>
+#include <cstdint>
 #include <sstream>
 
 namespace cubist::volume {
@@ -24,18 +27,28 @@ Vec3 normalized(Vec3 v, const std::string& what)
     return (1.0 / l) * v;
 }
 
-/// Output size from a plane's extent in voxels and the user's request (0 = choose).
-std::pair<int, int> outputSize(double extW, double extH, int outW, int outH)
+/// Output size from a plane's extent in voxels and the user's request (0 = choose), computed
+/// in double and refused beyond kMaxPlaneSide before it is turned into ints.
+std::pair<int, int> outputSize(double extW, double extH, int outW, int outH, const std::string& what)
 {
+    double w = outW, h = outH;
     if (outW <= 0 && outH <= 0) {
-        outW = std::max(1, int(std::lround(extW)));
-        outH = std::max(1, int(std::lround(extH)));
+        w = std::max(1.0, std::round(extW));
+        h = std::max(1.0, std::round(extH));
     } else if (outW <= 0) {
-        outW = std::max(1, int(std::lround(outH * extW / extH)));
+        w = std::max(1.0, std::round(outH * extW / extH));
     } else if (outH <= 0) {
-        outH = std::max(1, int(std::lround(outW * extH / extW)));
+        h = std::max(1.0, std::round(outW * extH / extW));
     }
-    return {outW, outH};
+    if (!(w <= kMaxPlaneSide && h <= kMaxPlaneSide)) {
+        std::ostringstream s;
+        s << what << ": the slice would be " << w << "x" << h << " pixels; at most " << kMaxPlaneSide
+          << " on each side (give a smaller plane, extent or output size)";
+        throw ValueError(s.str());
+    }
+    // one RGBA float image of it, the most a slice holds per frame
+    checkMemory(w * h * 16, what + ": a " + std::to_string(int(w)) + "x" + std::to_string(int(h)) + " slice");
+    return {int(w), int(h)};
 }
 
 SliceGeometry fromCorners(Vec3 p0, Vec3 p1, Vec3 p2, int outW, int outH)
@@ -44,7 +57,8 @@ SliceGeometry fromCorners(Vec3 p0, Vec3 p1, Vec3 p2, int outW, int outH)
     if (length(cross(U, V)) < 1e-9 * std::max(1.0, length(U) * length(V)))
         throw ValueError("plane through " + str(p0) + "; " + str(p1) + "; " + str(p2) +
                          ": the three points are collinear");
-    const auto [w, h] = outputSize(length(U), length(V), outW, outH);
+    const auto [w, h] = outputSize(length(U), length(V), outW, outH,
+                                   "plane through " + str(p0) + "; " + str(p1) + "; " + str(p2));
     SliceGeometry g;
     g.origin = p0;
     g.width = w;
@@ -188,18 +202,46 @@ PlaneSpec canonical(const SliceGeometry& g)
 
 } // namespace
 
-std::vector<PlaneKey> readPlaneKeys(const std::string& path, int& frames)
+namespace {
+
+std::string num(double v)
 {
-    std::ifstream in(path);
-    if (!in) throw IoError(path + ": cannot open keyframe file");
-    nlohmann::json j;
-    try {
-        in >> j;
-    } catch (const std::exception& e) {
-        throw IoError(path + ": not valid JSON (" + std::string(e.what()) + ")");
-    }
+    std::ostringstream s;
+    s << v;
+    return s.str();
+}
+
+const std::string kCoordinateRange = "coordinates within +-" + std::to_string(kMaxPlaneCoordinate) + " voxels";
+const std::string kComponentRange = "components within +-" + std::to_string(kMaxPlaneCoordinate);
+
+/// A number of key `k` bounded to +-limit.
+double boundedNumber(const nlohmann::json& k, const char* name, const std::string& where, double limit,
+                     const std::string& range)
+{
+    const auto it = k.find(name);
+    if (it == k.end() || !it->is_number()) throw ValueError(where + ": \"" + name + "\" must be a number");
+    const double v = it->get<double>();
+    if (!(std::fabs(v) <= limit))
+        throw ValueError(where + ": \"" + name + "\" " + num(v) + " is out of range (expected " + range + ")");
+    return v;
+}
+
+/// Three numbers, each within +-limit.
+Vec3 boundedVec3(const nlohmann::json& j, const std::string& where, double limit, const std::string& range)
+{
+    const Vec3 v = jsonVec3(j, where);
+    if (!(std::fabs(v.x) <= limit && std::fabs(v.y) <= limit && std::fabs(v.z) <= limit))
+        throw ValueError(where + " " + str(v) + ": out of range (expected " + range + ")");
+    return v;
+}
+
+std::vector<PlaneKey> planeKeys(const nlohmann::json& j, const std::string& path, int& frames)
+{
     if (!j.is_object() || !j.contains("keys") || !j["keys"].is_array() || j["keys"].empty())
         throw ValueError(path + ": expected {\"keys\": [...]} with at least one key");
+    const double coord = double(kMaxPlaneCoordinate);
+    const std::string frameRange = "a frame in [-" + std::to_string(kMaxPlaneFrames) + ", " +
+                                   std::to_string(kMaxPlaneFrames) + "]";
     std::vector<PlaneKey> keys;
     int i = 0;
     for (const auto& k : j["keys"]) {
@@ -207,33 +249,41 @@ std::vector<PlaneKey> readPlaneKeys(const std::string& path, int& frames)
         if (!k.is_object() || !k.contains("frame") || !k["frame"].is_number())
             throw ValueError(where + ": needs a numeric \"frame\"");
         PlaneKey key;
-        key.frame = k["frame"].get<double>();
-        auto num = [&](const char* name) {
-            if (!k[name].is_number()) throw ValueError(where + ": \"" + name + "\" must be a number");
-            return k[name].get<double>();
+        key.file = path;
+        key.index = i - 1;
+        key.frame = boundedNumber(k, "frame", where, double(kMaxPlaneFrames), frameRange);
+        auto value = [&](const char* name) { return boundedNumber(k, name, where, coord, kCoordinateRange); };
+        auto point = [&](const nlohmann::json& v, const std::string& w) { return boundedVec3(v, w, coord, kCoordinateRange); };
+        auto direction = [&](const nlohmann::json& v, const std::string& w, bool nonZero) {
+            const Vec3 d = boundedVec3(v, w, coord, kComponentRange);
+            if (nonZero && !(length(d) > 1e-12)) throw ValueError(w + " " + str(d) + ": has zero length (expected a non-zero vector)");
+            return d;
         };
-        if (k.contains("time")) key.plane = PlaneSpec::time(num("time"));
-        else if (k.contains("xt")) key.plane = PlaneSpec::xt(num("xt"));
-        else if (k.contains("yt")) key.plane = PlaneSpec::yt(num("yt"));
+        if (k.contains("time")) key.plane = PlaneSpec::time(value("time"));
+        else if (k.contains("xt")) key.plane = PlaneSpec::xt(value("xt"));
+        else if (k.contains("yt")) key.plane = PlaneSpec::yt(value("yt"));
         else if (k.contains("points")) {
             const auto& p = k["points"];
             if (!p.is_array() || p.size() != 3)
                 throw ValueError(where + ": \"points\" needs three points");
-            key.plane = PlaneSpec::threePoints(jsonVec3(p[0], where + " points[0]"),
-                                               jsonVec3(p[1], where + " points[1]"),
-                                               jsonVec3(p[2], where + " points[2]"));
+            key.plane = PlaneSpec::threePoints(point(p[0], where + " points[0]"), point(p[1], where + " points[1]"),
+                                               point(p[2], where + " points[2]"));
         } else if (k.contains("center") && k.contains("normal")) {
-            key.plane = PlaneSpec::pointNormal(jsonVec3(k["center"], where + " center"),
-                                               jsonVec3(k["normal"], where + " normal"),
-                                               k.contains("up") ? jsonVec3(k["up"], where + " up")
+            key.plane = PlaneSpec::pointNormal(point(k["center"], where + " center"),
+                                               direction(k["normal"], where + " normal", true),
+                                               k.contains("up") ? direction(k["up"], where + " up", false)
                                                                 : Vec3{0, 0, 0});
             if (k.contains("extent")) {
                 const auto& e = k["extent"];
                 if (!e.is_array() || e.size() != 2 || !e[0].is_number() || !e[1].is_number() ||
-                    e[0].get<double>() <= 0 || e[1].get<double>() <= 0)
+                    !(e[0].get<double>() > 0) || !(e[1].get<double>() > 0))
                     throw ValueError(where + ": \"extent\" must be two positive numbers");
-                key.plane.extentW = e[0].get<double>();
-                key.plane.extentH = e[1].get<double>();
+                const double w = e[0].get<double>(), h = e[1].get<double>();
+                if (!(w <= kMaxPlaneSide && h <= kMaxPlaneSide))
+                    throw ValueError(where + ": \"extent\" " + num(w) + "x" + num(h) + " is out of range (expected at most " +
+                                     std::to_string(kMaxPlaneSide) + " voxels on each side)");
+                key.plane.extentW = w;
+                key.plane.extentH = h;
             }
         } else {
             throw ValueError(where + ": needs one of time, xt, yt, points, or center+normal");
@@ -242,28 +292,78 @@ std::vector<PlaneKey> readPlaneKeys(const std::string& path, int& frames)
     }
     std::stable_sort(keys.begin(), keys.end(),
                      [](const PlaneKey& a, const PlaneKey& b) { return a.frame < b.frame; });
-    frames = int(std::floor(keys.back().frame)) + 1;
+    const std::string framesRange = "an integer in [1, " + std::to_string(kMaxPlaneFrames) + "]";
     if (j.contains("frames")) {
-        if (!j["frames"].is_number_integer() || j["frames"].get<int>() < 1)
-            throw ValueError(path + ": \"frames\" must be a positive integer");
-        frames = j["frames"].get<int>();
+        const auto& f = j["frames"];
+        if (!f.is_number_integer())
+            throw ValueError(path + ": \"frames\" " + (f.is_number() ? num(f.get<double>()) : std::string("")) +
+                             (f.is_number() ? " " : "") + "must be " + framesRange);
+        const bool big = f.is_number_unsigned() ? f.get<std::uint64_t>() > std::uint64_t(kMaxPlaneFrames)
+                                                : f.get<std::int64_t>() > kMaxPlaneFrames;
+        const bool small = !f.is_number_unsigned() && f.get<std::int64_t>() < 1;
+        if (big || small)
+            throw ValueError(path + ": \"frames\" " + f.dump() + " is out of range (expected " + framesRange + ")");
+        frames = int(f.get<std::int64_t>());
+    } else {
+        const double last = std::floor(keys.back().frame) + 1;
+        if (last < 1)
+            throw ValueError(path + ": the last key is at frame " + num(keys.back().frame) +
+                             ", so the sequence has no frames (give \"frames\", or a key at frame 0 or later)");
+        if (last > kMaxPlaneFrames)
+            throw ValueError(path + ": the last key at frame " + num(keys.back().frame) + " makes " + num(last) +
+                             " frames; at most " + std::to_string(kMaxPlaneFrames) + " (give \"frames\")");
+        frames = int(last);
     }
     return keys;
+}
+
+} // namespace
+
+std::vector<PlaneKey> parsePlaneKeys(const std::string& text, const std::string& name, int& frames)
+{
+    const std::string path = printable(name);
+    const nlohmann::json j = parseJson(text, name);
+    try {
+        return planeKeys(j, path, frames);
+    } catch (const nlohmann::json::exception& e) { // every access is checked first; this is a guard
+        throw ValueError(path + ": unexpected JSON (" + jsonMessage(e) + ")");
+    }
+}
+
+std::vector<PlaneKey> readPlaneKeys(const std::string& path, int& frames)
+{
+    return parsePlaneKeys(readInputFile(path, kMaxTextInputBytes, "keyframe"), path, frames);
 }
 
 SliceGeometry interpolatePlane(const std::vector<PlaneKey>& keys, double T, const CubeInfo& dims,
                                int outW, int outH)
 {
     if (keys.empty()) throw ValueError("keyed plane has no keys");
+    // errors of a key's plane name the file and the key
+    auto named = [&](const std::string& where, const auto& f) {
+        try {
+            return f();
+        } catch (const ValueError& e) {
+            if (where.empty()) throw;
+            throw ValueError(where + ": " + e.what());
+        }
+    };
+    auto keyName = [&](std::size_t i) {
+        return keys[i].file.empty() ? std::string() : keys[i].file + ": key " + std::to_string(keys[i].index);
+    };
     // The output size is that of the first key (or the user's), fixed over the sequence.
-    const SliceGeometry first = resolvePlane(keys.front().plane, dims, outW, outH);
+    const SliceGeometry first = named(keyName(0), [&] { return resolvePlane(keys.front().plane, dims, outW, outH); });
     outW = first.width;
     outH = first.height;
-    auto at = [&](std::size_t i) { return canonical(resolvePlane(keys[i].plane, dims, outW, outH)); };
+    auto at = [&](std::size_t i) {
+        return named(keyName(i), [&] { return canonical(resolvePlane(keys[i].plane, dims, outW, outH)); });
+    };
     if (keys.size() == 1 || T <= keys.front().frame) return resolvePlane(at(0), dims, outW, outH);
     if (T >= keys.back().frame) return resolvePlane(at(keys.size() - 1), dims, outW, outH);
-    std::size_t i = 0;
-    while (keys[i + 1].frame < T) ++i;
+    // the last key before T (keys are sorted; a search, not a walk: a file may hold many)
+    const auto it = std::lower_bound(keys.begin(), keys.end(), T,
+                                     [](const PlaneKey& k, double x) { return k.frame < x; });
+    const std::size_t i = std::size_t(it - keys.begin()) - 1;
     const double span = keys[i + 1].frame - keys[i].frame;
     const double s = span > 0 ? (T - keys[i].frame) / span : 1.0;
     const PlaneSpec a = at(i), b = at(i + 1);
@@ -271,7 +371,10 @@ SliceGeometry interpolatePlane(const std::vector<PlaneKey>& keys, double T, cons
                                          lerp(a.up, b.up, s));
     p.extentW = a.extentW + s * (b.extentW - a.extentW);
     p.extentH = a.extentH + s * (b.extentH - a.extentH);
-    return resolvePlane(p, dims, outW, outH);
+    const std::string between = keyName(i).empty() ? std::string()
+                                                   : keyName(i) + " and key " + std::to_string(keys[i + 1].index) +
+                                                         " (between them at output frame " + num(T) + ")";
+    return named(between, [&] { return resolvePlane(p, dims, outW, outH); });
 }
 
 } // namespace cubist::volume

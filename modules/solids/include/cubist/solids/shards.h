@@ -30,11 +30,18 @@ struct CuttingSurface {
     void at(double t, Point2& center, Point2& direction) const;
 };
 
+/// Largest |frame| of a cutting-line key, and largest |component| of its direction.
+inline constexpr long long kMaxKeyFrame = 1000000;
+inline constexpr long long kMaxDirection = 1000000;
+
 /// Reads {"lines": [{"keys": [{"frame": 0, "center": [x, y], "direction": [dx, dy]}, ...]}, ...]}.
 /// Throws IoError/ValueError naming the file, the line and the key: no lines, a line without
-/// keys, a zero-length direction, a centre outside the W x H frame, more than 64 lines.
+/// keys, a zero-length direction, a centre outside the W x H frame, more than 64 lines, a frame
+/// or direction beyond the limits above. Only regular files of at most kMaxTextInputBytes
+/// (16 MiB) are read; JSON nested deeper than 64 levels is refused.
 std::vector<CuttingSurface> readCuttingLines(const std::string& path, int W, int H);
-/// The same from JSON text (a solids file's metadata embeds its lines); `name` is what errors name.
+/// The same from JSON text (a solids file's metadata embeds its lines); `name` is what errors
+/// name. Touches no file; throws only cubist::Error (a fuzzer's entry point).
 std::vector<CuttingSurface> parseCuttingLines(const std::string& json, const std::string& name, int W, int H);
 
 /// One shard's cross-section at a time t.

@@ -4,8 +4,8 @@
 //
 // Layout (little-endian):
 //   8 bytes  magic "CBSOLIDS"
-//   u32      format version (1)
-//   u32      flags (0)
+//   u32      format version (1; 0 and versions above this build's are refused)
+//   u32      flags (0; any flag set is refused)
 //   u64      payload size in bytes
 //   u64      FNV-1a 64 checksum of the payload
 //   payload: u32 metadata length, metadata (UTF-8 text, e.g. JSON of how the solids were made),
@@ -29,7 +29,14 @@ struct SolidsFile {
 
 /// Writes atomically. Throws IoError naming the path.
 void writeSolids(const SolidsFile&, const std::string& path);
-/// Throws IoError naming the path for a missing, foreign, truncated, corrupt or newer file.
+/// Throws IoError naming the path for a missing, foreign, truncated, corrupt or newer file,
+/// and for anything but a regular file (a FIFO, a device, a folder). The file's size is
+/// checked against the memory budget (checkMemory) before it is read.
 SolidsFile readSolids(const std::string& path);
+/// The same from the file's bytes, touching no file (a fuzzer's entry point); `name` is what
+/// errors name. Every count and length is checked against the bytes that remain before
+/// anything is allocated for it, so no input takes more memory than about its own size.
+/// Throws only IoError.
+SolidsFile parseSolids(const std::string& bytes, const std::string& name);
 
 } // namespace cubist::solids

@@ -38,7 +38,8 @@ struct PlaneSpec {
 
 /// Resolves a plane to a lattice. outW/outH: output pixels (0: one pixel per voxel along that
 /// axis; one of them 0 keeps square pixels). Throws ValueError for a degenerate plane (zero
-/// normal, up parallel to normal, collinear points).
+/// normal, up parallel to normal, collinear points), for an output larger than kMaxPlaneSide
+/// on a side, and (checkMemory) for one RGBA float image of it beyond the memory budget.
 /// Time slices span the frame exactly; x-t puts x across and t down; y-t puts t across and y
 /// down; oblique planes are fitted to the cube's projection unless an extent is given.
 SliceGeometry resolvePlane(const PlaneSpec&, const CubeInfo& dims, int outW = 0, int outH = 0);
@@ -49,16 +50,31 @@ SliceGeometry resolvePlane(const PlaneSpec&, const CubeInfo& dims, int outW = 0,
 struct PlaneKey {
     double frame = 0;
     PlaneSpec plane;
+    std::string file; ///< the keys file it was read from (printable), for messages; may be empty
+    int index = -1;   ///< its place in that file
 };
+
+/// Limits of keyed planes: output frames (the cap of --frames), coordinates and vector
+/// components in voxels, and the side of a plane's extent and of its output image in pixels.
+inline constexpr int kMaxPlaneFrames = 1000000;
+inline constexpr long long kMaxPlaneCoordinate = 1000000;
+inline constexpr int kMaxPlaneSide = 65536;
 
 /// Reads keys from JSON: {"frames": N, "keys": [{"frame": 0, "center": [x,y,t],
 /// "normal": [..], "up": [..], "extent": [w,h]} | {"frame": 0, "time": 12} | ...]}.
 /// Returns keys sorted by frame; `frames` receives N (default: last key frame + 1).
-/// Throws IoError/ValueError naming the file and the key at fault.
+/// Throws IoError/ValueError naming the file and the key at fault, including values beyond
+/// the limits above (frames in [1, 10^6], key frames within +-10^6, coordinates within
+/// +-10^6 voxels, extents at most 65536, a zero normal). Only regular files of at most
+/// kMaxTextInputBytes (16 MiB) are read; JSON nested deeper than 64 levels is refused.
 std::vector<PlaneKey> readPlaneKeys(const std::string& path, int& frames);
+/// The same from JSON text, touching no file (a fuzzer's entry point); `name` is what errors
+/// name. Throws only cubist::Error.
+std::vector<PlaneKey> parsePlaneKeys(const std::string& text, const std::string& name, int& frames);
 
 /// The lattice at output frame T of a keyed plane. The output size is fixed over the sequence
-/// (outW/outH as in resolvePlane, taken from the first key when 0).
+/// (outW/outH as in resolvePlane, taken from the first key when 0). Errors name the keys file
+/// and the key (or the two keys) at fault when the keys carry them.
 SliceGeometry interpolatePlane(const std::vector<PlaneKey>&, double T, const CubeInfo& dims,
                                int outW, int outH);
 
