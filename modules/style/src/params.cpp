@@ -1,11 +1,12 @@
 #include <cubist/style/params.h>
 
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/json.h>
+#include <cubist/core/text.h>
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
-#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
@@ -22,16 +23,62 @@ std::string fmt(double v)
     return s.str();
 }
 
+/// JSON text of `j`, stopping once past `limit` characters (never the whole of a large value).
+/// Recursion is bounded: every value comes from parseJson, nested at most kMaxJsonDepth deep.
+void briefTo(const json& j, std::string& out, std::size_t limit)
+{
+    const auto text = [](const json& v) { return v.dump(-1, ' ', false, json::error_handler_t::replace); };
+    if (out.size() > limit) return;
+    if (j.is_object()) {
+        out += '{';
+        for (auto it = j.begin(); it != j.end() && out.size() <= limit; ++it) {
+            if (it != j.begin()) out += ',';
+            out += text(json(it.key().substr(0, limit))) + ':';
+            briefTo(it.value(), out, limit);
+        }
+        out += '}';
+    } else if (j.is_array()) {
+        out += '[';
+        for (auto it = j.begin(); it != j.end() && out.size() <= limit; ++it) {
+            if (it != j.begin()) out += ',';
+            briefTo(*it, out, limit);
+        }
+        out += ']';
+    } else if (j.is_string()) {
+        out += text(json(j.get_ref<const std::string&>().substr(0, limit + 1)));
+    } else {
+        out += text(j);
+    }
+}
+
+/// At most about 40 characters of `j` as JSON, "..." where cut, escaped for one line.
+std::string brief(const json& j)
+{
+    constexpr std::size_t kQuote = 40;
+    std::string out;
+    briefTo(j, out, kQuote);
+    if (out.size() > kQuote) {
+        std::size_t cut = kQuote;
+        while (cut > 0 && (static_cast<unsigned char>(out[cut]) & 0xC0) == 0x80) --cut; // not inside a UTF-8 character
+        out = out.substr(0, cut) + "...";
+    }
+    return printable(out);
+}
+
 /// One object of the file: reads known keys with their ranges, then rejects the rest.
 class Section {
 public:
+    /// `file` is printable already.
     Section(const json& j, std::string file, std::string prefix) : mJ(j), mFile(std::move(file)), mPrefix(std::move(prefix))
     {
-        if (!mJ.is_object()) fail("", "expected an object");
+        if (!mJ.is_object())
+            throw ValueError(mFile + ": " + (mPrefix.empty() ? "the style file" : mPrefix.substr(0, mPrefix.size() - 1)) +
+                             " = " + brief(mJ) + ": expected an object");
     }
     [[noreturn]] void fail(const std::string& key, const std::string& what) const
     {
-        throw ValueError(mFile + ": " + mPrefix + key + (key.empty() ? "" : " = " + mJ.at(key).dump()) + ": " + what);
+        const auto it = mJ.find(key);
+        throw ValueError(mFile + ": " + mPrefix + key + (it == mJ.end() ? "" : " = " + brief(*it)) + ": " + what);
     }
     const json* get(const std::string& key)
     {
@@ -142,7 +189,8 @@ public:
             if (!mAllowed.count(it.key())) {
                 std::string list;
                 for (const auto& a : mAllowed) list += (list.empty() ? "" : ", ") + a;
-                throw ValueError(mFile + ": unknown key " + mPrefix + it.key() + ": expected one of " + list);
+                throw ValueError(mFile + ": unknown key " + mPrefix + printable(it.key().substr(0, 200)) +
+                                 (it.key().size() > 200 ? "..." : "") + ": expected one of " + list);
             }
     }
 
@@ -343,24 +391,24 @@ StyleParams parseStyleParams(const std::string& text, const std::string& name)
 {
     json root;
     try {
-        root = json::parse(text);
-    } catch (const json::parse_error& e) {
-        throw ValueError(name + ": not valid JSON (" + e.what() + ")");
+        root = parseJson(text, name);
+    } catch (const IoError& e) { // syntax, nesting, number overflow: a wrong value of the file
+        throw ValueError(e.what());
     }
     StyleParams p;
-    Section s(root, name, "");
-    visit(s, p);
-    s.finish();
+    try {
+        Section s(root, printable(name), "");
+        visit(s, p);
+        s.finish();
+    } catch (const json::exception& e) { // every access is checked first; this is a guard
+        throw ValueError(printable(name) + ": unexpected JSON (" + jsonMessage(e) + ")");
+    }
     return p;
 }
 
 StyleParams readStyleParams(const std::string& path)
 {
-    std::ifstream in(path);
-    if (!in) throw IoError(path + ": cannot open the style file");
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return parseStyleParams(ss.str(), path);
+    return parseStyleParams(readInputFile(path, kMaxStyleFileBytes, "style"), path);
 }
 
 std::string toJson(const StyleParams& params)

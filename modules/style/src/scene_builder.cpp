@@ -10,15 +10,48 @@
 #include <cubist/volume/io.h>
 
 #include <cubist/core/hash.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/json.h>
+#include <cubist/core/text.h>
 
 #include <cmath>
 #include <filesystem>
 #include <cstdio>
-#include <nlohmann/json.hpp>
 
 namespace cubist::style {
 
 namespace {
+
+const char* typeName(const nlohmann::json& j)
+{
+    switch (j.type()) {
+    case nlohmann::json::value_t::null: return "null";
+    case nlohmann::json::value_t::object: return "an object";
+    case nlohmann::json::value_t::array: return "an array";
+    case nlohmann::json::value_t::string: return "a string";
+    case nlohmann::json::value_t::boolean: return "a boolean";
+    case nlohmann::json::value_t::binary: return "binary";
+    case nlohmann::json::value_t::discarded: return "nothing";
+    default: return "a number";
+    }
+}
+
+/// The string `key` of a solids file's metadata (JSON text of an object), or "" where the
+/// metadata has no such key. Throws IoError naming `file` for metadata that is not a JSON
+/// object or a key that is not a string: never nlohmann's own words.
+std::string metadataString(const std::string& metadata, const std::string& key, const std::string& file)
+{
+    if (metadata.find_first_not_of(" \t\r\n") == std::string::npos) return ""; // none recorded
+    const nlohmann::json j = parseJson(metadata, file + " (its metadata)");
+    if (!j.is_object())
+        throw IoError(printable(file) + ": solids metadata is " + typeName(j) + " (expected a JSON object)");
+    const auto it = j.find(key);
+    if (it == j.end()) return "";
+    if (!it->is_string())
+        throw IoError(printable(file) + ": solids metadata \"" + key + "\" is " + typeName(*it) +
+                      " (expected a string)");
+    return it->get<std::string>();
+}
 
 /// Solids made from a cube are cached beside its derived fields, as
 /// <input>.cubist-cache/<kind>-<key>.cbs, keyed by the keys of the fields they were made from
@@ -36,16 +69,16 @@ std::vector<solids::Solid> cachedSolids(const std::string& input, const std::str
     if (std::filesystem::exists(file, ec)) {
         try {
             auto f = solids::readSolids(file);
-            if (nlohmann::json::accept(f.metadata) && nlohmann::json::parse(f.metadata).value("cache_key", "") == key)
-                return std::move(f.solids);
-            notes.push_back(file + ": made with other parameters; remade");
+            if (metadataString(f.metadata, "cache_key", file) == key) return std::move(f.solids);
+            notes.push_back(printable(file) + ": made with other parameters; remade");
         } catch (const Error& e) {
             notes.push_back(std::string(e.what()) + "; remade");
         }
     }
     solids::SolidsFile f;
     f.solids = make();
-    f.metadata = nlohmann::json{{"kind", kind}, {"input", input}, {"cache_key", key}}.dump();
+    f.metadata = nlohmann::json{{"kind", kind}, {"input", input}, {"cache_key", key}}.dump(
+        -1, ' ', false, nlohmann::json::error_handler_t::replace);
     try {
         solids::writeSolids(f, file);
     } catch (const Error& e) { // a read-only folder: render anyway, without the cache
@@ -95,6 +128,10 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
         if (needs.video) scene.video = d->video.get();
     }
     if (p.style == "shards" && !p.shards.videoB.empty()) {
+        // one file (not a sequence or a folder of frames): a regular file, never a FIFO or device
+        std::error_code ec;
+        if (!isSequencePattern(p.shards.videoB) && !std::filesystem::is_directory(p.shards.videoB, ec))
+            requireRegularFile(p.shards.videoB, "second video (shards.video_b)");
         d->videoB = fileFrames(p.shards.videoB);
         scene.videoB = d->videoB.get();
     }
@@ -145,8 +182,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
     if (needs.shardLines) {
         if (!p.shards.lines.empty())
             scene.lines = solids::readCuttingLines(p.shards.lines, scene.width, scene.height);
-        else if (nlohmann::json::accept(d->solidsMetadata) &&
-                 nlohmann::json::parse(d->solidsMetadata).value("kind", "") == "shards")
+        else if (given && metadataString(d->solidsMetadata, "kind", r.solids) == "shards")
             scene.lines = solids::parseCuttingLines(d->solidsMetadata, r.solids, scene.width, scene.height);
         else
             throw ValueError("shards style: no cutting lines (give --lines LINES.json, shards.lines, or --solids from "

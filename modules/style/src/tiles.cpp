@@ -72,12 +72,14 @@ public:
         const double f = d0 < mMaxDepth ? depth - d0 : 0.0;
         const int levels = f > 0 ? d0 + 1 : d0;
         // Rectangles of every node down to `levels`, from the root's frame and the cut tracks,
-        // so that children share their parent's cut exactly.
-        const std::size_t nodes = std::size_t(1) << (levels + 1);
+        // so that children share their parent's cut exactly. Depth 0 is one tile, the whole
+        // frame, coloured from the two cells of level 1: their rectangles are made too.
+        const int rectLevels = std::max(levels, 1);
+        const std::size_t nodes = std::size_t(1) << (rectLevels + 1);
         mRects.resize(nodes);
         mRects[1] = {0, 0, double(mW), double(mH)};
         LineLayer solidLines, fadeLines;
-        for (std::size_t n = 1; n < (std::size_t(1) << levels); ++n) {
+        for (std::size_t n = 1; n < (std::size_t(1) << rectLevels); ++n) {
             const int level = int(std::log2(double(n)));
             const int axis = level % 2;
             const Rect& r = mRects[n];
@@ -89,7 +91,7 @@ public:
             b[axis] = c;
             mRects[2 * n] = a;
             mRects[2 * n + 1] = b;
-            if (mP.lineWidth > 0) {
+            if (mP.lineWidth > 0 && level < levels) { // no dividing line at depth 0
                 Line l;
                 if (axis == 0)
                     l = {float(c), float(r[1]), float(c), float(r[3]), float(mP.lineWidth), mP.lineColour, 1};

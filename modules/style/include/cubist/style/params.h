@@ -5,6 +5,7 @@
 #include <cubist/style/drawlist.h>
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -133,10 +134,17 @@ struct StyleParams {
 /// The style names, in the order above.
 const std::vector<std::string>& styleNames();
 
+/// Largest style file read (a style file is a few kB; anything near this is not one).
+inline constexpr std::size_t kMaxStyleFileBytes = std::size_t(1) << 20;
+
 /// Parses a style file's JSON text; `name` is the file errors mention. Keys left out keep
-/// their defaults. Throws ValueError naming the file, the key and the expected values.
+/// their defaults. Throws ValueError naming the file, the key and the expected values, with
+/// at most about 40 characters of a wrong value quoted and control characters escaped; JSON
+/// nested deeper than 64 levels is refused. Touches no file; throws only cubist::Error (a
+/// fuzzer's entry point).
 StyleParams parseStyleParams(const std::string& json, const std::string& name);
-/// Reads a style file. Throws IoError for a missing file.
+/// Reads a style file: a regular file (never a FIFO or a device) of at most
+/// kMaxStyleFileBytes. Throws IoError for a missing, special or oversized file.
 StyleParams readStyleParams(const std::string& path);
 /// Every parameter, defaults included, as JSON (what --save-params writes).
 std::string toJson(const StyleParams&);
