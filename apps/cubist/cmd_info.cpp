@@ -3,6 +3,7 @@
 #include <cubist/analysis/cache.h>
 #include <cubist/core/progress.h>
 #include <cubist/solids/solids_file.h>
+#include <cubist/core/text.h>
 #include <cubist/volume/io.h>
 
 #include <algorithm>
@@ -15,7 +16,7 @@ namespace cubist::app {
 static void printCube(const std::string& path, const volume::Cube& cube)
 {
     const auto& i = cube.info;
-    std::printf("file        %s\n", path.c_str());
+    std::printf("file        %s\n", printable(path).c_str());
     std::printf("kind        %s%s%s\n", i.kind.c_str(), i.colorSpace.empty() ? "" : ", ",
                 i.colorSpace.c_str());
     std::printf("size        %d x %d x %d voxels (x, y, %s)\n", i.width, i.height, i.depth,
@@ -31,7 +32,7 @@ static void printCube(const std::string& path, const volume::Cube& cube)
     }
     std::printf("spacing     %g %g %g\n", i.spacing.x, i.spacing.y, i.spacing.z);
     std::printf("origin      %g %g %g\n", i.origin.x, i.origin.y, i.origin.z);
-    std::printf("source      %s\n", i.source.c_str());
+    std::printf("source      %s\n", printable(i.madeFrom.empty() ? i.source : i.madeFrom).c_str());
     std::printf("fields\n");
     for (const auto& f : cube.fields()) {
         std::printf("  %-12s %-5s", f.name.c_str(), volume::toString(f.type));

@@ -4,9 +4,11 @@
 #include <cubist/core/error.h>
 #include <cubist/core/progress.h>
 #include <cubist/volume/io.h>
+#include <cubist/volume/precheck.h>
 
 #include <filesystem>
 #include <iostream>
+#include <limits>
 
 namespace cubist::app {
 
@@ -15,10 +17,9 @@ void addIngest(CLI::App& app)
     auto* c = app.add_subcommand("ingest", "Turn a video, image/EXR sequence or volume into a .vdb (or .vti) cube");
     struct Args {
         std::string input, output, frames, rawShape, rawType, rawName = "value", spacing,
-            compression = "blosc";
+            compression = "blosc", rawHeader;
         std::vector<std::string> fields;
         double scale = 1, fps = 0;
-        long rawHeader = 0;
         bool half = false, noAlpha = false;
     };
     auto a = std::make_shared<Args>();
@@ -46,11 +47,15 @@ void addIngest(CLI::App& app)
         if (!a->rawShape.empty() || !a->rawType.empty()) {
             volume::RawLayout L;
             const auto parts = split(a->rawShape, 'x');
-            if (parts.size() != 3) throw ValueError("--raw-shape " + a->rawShape + ": expected NXxNYxNZ");
-            for (int i = 0; i < 3; ++i) L.shape[i] = std::atoi(parts[i].c_str());
+            if (parts.size() != 3)
+                throw ValueError("--raw-shape " + printable(a->rawShape) + ": expected NXxNYxNZ (three sizes)");
+            for (int i = 0; i < 3; ++i)
+                L.shape[i] = int(parseInteger(parts[i], "--raw-shape " + printable(a->rawShape) + ": size", 1,
+                                              volume::kMaxVolumeSide));
             L.type = a->rawType;
             L.name = a->rawName;
-            L.headerBytes = a->rawHeader;
+            if (!a->rawHeader.empty())
+                L.headerBytes = parseInteger(a->rawHeader, "--raw-header", 0, std::numeric_limits<std::int64_t>::max());
             o.raw = L;
             if (!a->spacing.empty()) o.spacing = parseVec3(a->spacing, "--spacing");
         }

@@ -1,5 +1,9 @@
 #include <cubist/core/error.h>
+#include <cubist/core/text.h>
+#include <cubist/volume/precheck.h>
 #include <cubist/volume/vdb.h>
+
+#include <cmath>
 
 #include <mutex>
 #include <openvdb/tools/Statistics.h>
@@ -41,7 +45,8 @@ openvdb::GridBase::Ptr findGrid(const Cube& c, const std::string& name)
 {
     for (const auto& g : c.grids()->grids)
         if (g->getName() == name) return g;
-    throw ValueError(c.info.source + ": no field '" + name + "' (fields: " + fieldList(c) + ")");
+    throw ValueError(printable(c.info.source) + ": no field '" + printable(name) + "' (fields: " +
+                     printable(fieldList(c)) + ")");
 }
 
 FieldType Cube::fieldType(const std::string& name) const
@@ -49,21 +54,21 @@ FieldType Cube::fieldType(const std::string& name) const
     auto g = findGrid(*this, name);
     if (g->isType<openvdb::FloatGrid>()) return FieldType::Float;
     if (g->isType<openvdb::Vec3fGrid>()) return FieldType::Vec3;
-    throw ValueError(info.source + ": field '" + name + "' has type " + g->valueType() +
+    throw ValueError(printable(info.source) + ": field '" + printable(name) + "' has type " + printable(g->valueType()) +
                      ", expected float or vec3s");
 }
 
 openvdb::FloatGrid::Ptr floatGrid(const Cube& c, const std::string& name)
 {
     auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(findGrid(c, name));
-    if (!g) throw ValueError(c.info.source + ": field '" + name + "' is not a float grid");
+    if (!g) throw ValueError(printable(c.info.source) + ": field '" + printable(name) + "' is not a float grid");
     return g;
 }
 
 openvdb::Vec3fGrid::Ptr vec3Grid(const Cube& c, const std::string& name)
 {
     auto g = openvdb::gridPtrCast<openvdb::Vec3fGrid>(findGrid(c, name));
-    if (!g) throw ValueError(c.info.source + ": field '" + name + "' is not a vec3 grid");
+    if (!g) throw ValueError(printable(c.info.source) + ": field '" + printable(name) + "' is not a vec3 grid");
     return g;
 }
 
@@ -83,7 +88,7 @@ std::string Cube::defaultField() const
     if (hasField(kColorField)) return kColorField;
     const auto names = fieldNames();
     if (names.size() == 1) return names[0];
-    throw ValueError(info.source + ": several fields (" + fieldList(*this) +
+    throw ValueError(printable(info.source) + ": several fields (" + printable(fieldList(*this)) +
                      "); choose one with --field");
 }
 
@@ -144,7 +149,7 @@ void writeInfoMetadata(const CubeInfo& i, openvdb::MetaMap& m)
     m.insertMeta("source_frame_count", openvdb::Int32Metadata(i.sourceFrames));
     m.insertMeta("fps", openvdb::DoubleMetadata(i.fps));
     m.insertMeta("scale", openvdb::DoubleMetadata(i.scale));
-    m.insertMeta("source", openvdb::StringMetadata(i.source));
+    m.insertMeta("source", openvdb::StringMetadata(i.madeFrom.empty() ? i.source : i.madeFrom));
     m.insertMeta("color_space", openvdb::StringMetadata(i.colorSpace));
 }
 
@@ -163,19 +168,40 @@ CubeInfo readInfoMetadata(const openvdb::MetaMap& m, const std::string& path)
         auto p = m.getMetadata<openvdb::StringMetadata>(k);
         return p ? p->value() : def;
     };
+    const std::string file = printable(path);
     const int version = geti("cubist_version", 0);
     if (version > 1)
-        throw IoError(path + ": written by a newer cubist (format version " +
+        throw IoError(file + ": written by a newer cubist (format version " +
                       std::to_string(version) + ", this build reads 1)");
+    if (version < 1)
+        throw IoError(file + ": cubist format version " + std::to_string(version) + " (this build reads 1)");
     i.kind = gets("kind", "volume");
-    i.width = geti("width", 0);
-    i.height = geti("height", 0);
-    i.depth = geti("frame_count", 0);
+    if (i.kind != "video" && i.kind != "volume")
+        throw ValueError(file + ": metadata kind '" + printable(i.kind.substr(0, 40)) + "' (expected video or volume)");
+    // sizes are believed only within the caps (a width of 2^31-1 must not run away)
+    auto side = [&](const char* k, int def) {
+        const int v = geti(k, def);
+        if (v < 1 || v > kMaxVolumeSide)
+            throw ValueError(file + ": metadata " + k + " " + std::to_string(v) + " (expected 1 to " +
+                             std::to_string(kMaxVolumeSide) + ")");
+        return v;
+    };
+    i.width = side("width", 0);
+    i.height = side("height", 0);
+    i.depth = side("frame_count", 0);
     i.firstFrame = geti("first_frame", 0);
     i.sourceFrames = geti("source_frame_count", i.depth);
+    if (i.firstFrame < 0 || i.sourceFrames < 0)
+        throw ValueError(file + ": metadata first_frame " + std::to_string(i.firstFrame) + " or source_frame_count " +
+                         std::to_string(i.sourceFrames) + " is negative");
     i.fps = getd("fps", 0);
+    if (!std::isfinite(i.fps) || i.fps < 0 || i.fps > 1e6)
+        throw ValueError(file + ": metadata fps " + std::to_string(i.fps) + " (expected 0 to 1000000)");
     i.scale = getd("scale", 1);
-    i.source = gets("source", path);
+    if (!std::isfinite(i.scale) || !(i.scale > 0) || i.scale > 1e6)
+        throw ValueError(file + ": metadata scale " + std::to_string(i.scale) + " (expected a positive number)");
+    i.source = path;               // the file read: what errors name
+    i.madeFrom = gets("source", ""); // what it was made from
     i.colorSpace = gets("color_space", "");
     return i;
 }

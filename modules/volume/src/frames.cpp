@@ -2,6 +2,7 @@
 
 #include <cubist/core/error.h>
 #include <cubist/core/input_file.h>
+#include <cubist/core/memory.h>
 #include <cubist/volume/vdb.h>
 
 #include <algorithm>
@@ -21,14 +22,14 @@ FrameAccumulator::FrameAccumulator(std::string path, const LoadOptions& opts)
     : mPath(std::move(path)), mOpts(opts)
 {
     if (!(opts.scale > 0.0 && opts.scale <= 4.0))
-        throw ValueError(mPath + ": --scale " + std::to_string(opts.scale) +
+        throw ValueError(printable(mPath) + ": --scale " + std::to_string(opts.scale) +
                          " is outside (0, 4]");
 }
 
 void FrameAccumulator::add(int w, int h, const float* rgb, const float* alpha,
                            const std::string& where)
 {
-    if (w <= 0 || h <= 0) throw IoError(where + ": frame has no pixels");
+    if (w <= 0 || h <= 0) throw IoError(printable(where) + ": frame has no pixels");
     if (mCount == 0) {
         mSrcW = w;
         mSrcH = h;
@@ -38,31 +39,42 @@ void FrameAccumulator::add(int w, int h, const float* rgb, const float* alpha,
         mColor = std::make_unique<SlabBuilder>(mW, mH, 3, kColorField, mPath);
         if (mHasAlpha) mAlpha = std::make_unique<SlabBuilder>(mW, mH, 1, kAlphaField, mPath);
     } else if (w != mSrcW || h != mSrcH) {
-        throw ValueError(where + ": frame " + std::to_string(mCount) + " is " +
+        throw ValueError(printable(where) + ": frame " + std::to_string(mCount) + " is " +
                          std::to_string(w) + "x" + std::to_string(h) + ", expected " +
                          std::to_string(mSrcW) + "x" + std::to_string(mSrcH) +
                          " like the first frame");
     } else if ((alpha != nullptr && mOpts.keepAlpha) != mHasAlpha) {
-        throw ValueError(where + ": frame " + std::to_string(mCount) +
+        throw ValueError(printable(where) + ": frame " + std::to_string(mCount) +
                          (mHasAlpha ? " has no alpha channel" : " has an alpha channel") +
                          ", unlike the first frame");
     }
+    // The cube grows a frame at a time (a stream may hold more than its container says):
+    // its voxels stay within the memory budget.
+    checkMemory(double(mW) * mH * double(mCount + 1) * (mHasAlpha ? 4 : 3) * sizeof(float),
+                printable(mPath) + ": a " + std::to_string(mW) + "x" + std::to_string(mH) + "x" +
+                    std::to_string(mCount + 1) + " cube");
     const float* c = rgb;
     const float* a = alpha;
     if (mW != w || mH != h) {
         // Resampling in linear light: INTER_AREA averages when shrinking.
         const int mode = mOpts.scale < 1.0 ? cv::INTER_AREA : cv::INTER_LINEAR;
-        cv::Mat src(h, w, CV_32FC3, const_cast<float*>(rgb));
-        mScaled.resize(std::size_t(mW) * mH * 3);
-        cv::Mat dst(mH, mW, CV_32FC3, mScaled.data());
-        cv::resize(src, dst, dst.size(), 0, 0, mode);
-        c = mScaled.data();
-        if (mHasAlpha) {
-            cv::Mat sa(h, w, CV_32FC1, const_cast<float*>(alpha));
-            mScaledA.resize(std::size_t(mW) * mH);
-            cv::Mat da(mH, mW, CV_32FC1, mScaledA.data());
-            cv::resize(sa, da, da.size(), 0, 0, mode);
-            a = mScaledA.data();
+        try {
+            cv::Mat src(h, w, CV_32FC3, const_cast<float*>(rgb));
+            mScaled.resize(std::size_t(mW) * mH * 3);
+            cv::Mat dst(mH, mW, CV_32FC3, mScaled.data());
+            cv::resize(src, dst, dst.size(), 0, 0, mode);
+            c = mScaled.data();
+            if (mHasAlpha) {
+                cv::Mat sa(h, w, CV_32FC1, const_cast<float*>(alpha));
+                mScaledA.resize(std::size_t(mW) * mH);
+                cv::Mat da(mH, mW, CV_32FC1, mScaledA.data());
+                cv::resize(sa, da, da.size(), 0, 0, mode);
+                a = mScaledA.data();
+            }
+        } catch (const cv::Exception&) {
+            throw ValueError(printable(where) + ": cannot scale a " + std::to_string(w) + "x" + std::to_string(h) +
+                             " frame to " + std::to_string(mW) + "x" + std::to_string(mH) + " (--scale " +
+                             std::to_string(mOpts.scale) + ")");
         }
     }
     mColor->addSlice(c);
@@ -72,7 +84,7 @@ void FrameAccumulator::add(int w, int h, const float* rgb, const float* alpha,
 
 Cube FrameAccumulator::finish(CubeInfo info)
 {
-    if (mCount == 0) throw ValueError(mPath + ": no frames to load (expected at least one)");
+    if (mCount == 0) throw ValueError(printable(mPath) + ": no frames to load (expected at least one)");
     Cube cube;
     info.kind = "video";
     info.width = mW;
@@ -104,10 +116,23 @@ Cube loadSequence(const std::string& path, const std::vector<std::string>& exts,
     const int batch = std::max(2, 2 * int(tbb::this_task_arena::max_concurrency()));
     std::vector<DecodedFrame> frames(batch);
     std::vector<std::exception_ptr> errors(batch);
+    // The first frame alone gives the size of the cube: it is checked against the memory
+    // budget before the others are decoded.
+    decode(files[first], frames[0]);
+    {
+        const DecodedFrame& f = frames[0];
+        const double sw = std::max(1.0, std::round(f.width * opts.scale)), sh = std::max(1.0, std::round(f.height * opts.scale));
+        const int n = last - first + 1;
+        checkMemory(sw * sh * n * ((f.hasAlpha && opts.keepAlpha) ? 4 : 3) * sizeof(float) +
+                        double(f.width) * f.height * 16 * batch,
+                    printable(path) + ": a " + std::to_string(std::int64_t(sw)) + "x" + std::to_string(std::int64_t(sh)) +
+                        "x" + std::to_string(n) + " cube");
+    }
     for (int b0 = first; b0 <= last; b0 += batch) {
         const int n = std::min(batch, last - b0 + 1);
         tbb::parallel_for(0, n, [&](int i) {
             errors[i] = nullptr;
+            if (b0 == first && i == 0) return; // decoded above
             try {
                 decode(files[b0 + i], frames[i]);
             } catch (...) {
@@ -131,10 +156,10 @@ Cube loadSequence(const std::string& path, const std::vector<std::string>& exts,
 
 std::pair<int, int> selectFrames(const FrameRange& r, int n, const std::string& path)
 {
-    if (n <= 0) throw ValueError(path + ": has zero frames (expected at least one)");
+    if (n <= 0) throw ValueError(printable(path) + ": has zero frames (expected at least one)");
     const int last = r.last < 0 ? n - 1 : r.last;
     if (r.first > n - 1 || last > n - 1)
-        throw ValueError(path + ": --frames " + std::to_string(r.first) + ":" +
+        throw ValueError(printable(path) + ": --frames " + std::to_string(r.first) + ":" +
                          (r.last < 0 ? std::string() : std::to_string(r.last)) +
                          " is out of range; the source has frames 0:" + std::to_string(n - 1));
     return {r.first, last};

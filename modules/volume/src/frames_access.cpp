@@ -1,6 +1,7 @@
 #include "detail/grid_builder.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/text.h>
 #include <cubist/volume/frames.h>
 #include <cubist/volume/vdb.h>
 
@@ -54,7 +55,7 @@ int readFrames(const Cube& cube, const std::string& field, int t0, int count, st
 {
     const auto& i = cube.info;
     if (t0 < 0 || t0 >= i.depth || count < 1)
-        throw ValueError(i.source + ": frame " + std::to_string(t0) + " is outside 0:" +
+        throw ValueError(printable(i.source) + ": frame " + std::to_string(t0) + " is outside 0:" +
                          std::to_string(i.depth - 1));
     const int t1 = std::min(i.depth - 1, t0 + count - 1);
     const std::size_t n = std::size_t(i.width) * i.height * std::size_t(t1 - t0 + 1);

@@ -1,6 +1,7 @@
 #include "detail/loaders.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
 #include <cubist/volume/vdb.h>
 
 #include <algorithm>
@@ -34,9 +35,10 @@ static std::string lower(std::string s)
 SourceKind detectSource(const std::string& path, bool rawGiven)
 {
     if (rawGiven) return SourceKind::Raw;
-    if (fs::is_directory(path)) {
-        for (const auto& e : fs::directory_iterator(path))
-            if (lower(e.path().extension().string()) == ".exr") return SourceKind::ExrSequence;
+    std::error_code ec;
+    if (fs::is_directory(path, ec)) {
+        for (fs::directory_iterator it(path, ec), end; !ec && it != end; it.increment(ec))
+            if (lower(it->path().extension().string()) == ".exr") return SourceKind::ExrSequence;
         return SourceKind::ImageSequence;
     }
     const std::string ext = lower(fs::path(path).extension().string());
@@ -44,10 +46,7 @@ SourceKind detectSource(const std::string& path, bool rawGiven)
     if (ext == ".vti" || ext == ".vtk" || ext == ".mha" || ext == ".mhd" || ext == ".nrrd" ||
         ext == ".nhdr")
         return SourceKind::VtkImage;
-    if (ext == ".exr") {
-        if (isSequencePattern(path)) return SourceKind::ExrSequence;
-        return SourceKind::ExrSequence; // a single EXR is a one-frame sequence
-    }
+    if (ext == ".exr") return SourceKind::ExrSequence; // a single EXR is a one-frame sequence
     if (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff" ||
         ext == ".bmp")
         return SourceKind::ImageSequence;
@@ -141,20 +140,36 @@ std::vector<std::string> inputFiles(const std::string& input)
 
 Cube loadCube(const std::string& path, const LoadOptions& opts)
 {
+    silenceLibraryLogs();
     const SourceKind kind = detectSource(path, opts.raw.has_value());
-    // A single image file (no pattern) is a one-frame sequence: list it as its own folder would.
-    const bool singleImage = (kind == SourceKind::ImageSequence || kind == SourceKind::ExrSequence) &&
-                             !fs::is_directory(path) && !isSequencePattern(path);
-    if (singleImage && !fs::exists(path)) throw IoError(path + ": no such file");
-    switch (kind) {
-    case SourceKind::Video: return detail::loadVideo(path, opts);
-    case SourceKind::ImageSequence: return detail::loadImageSequence(path, opts);
-    case SourceKind::ExrSequence: return detail::loadExrSequence(path, opts);
-    case SourceKind::Vdb: return detail::loadVdb(path, opts);
-    case SourceKind::VtkImage: return detail::loadVtkImage(path, opts);
-    case SourceKind::Raw: return detail::loadRaw(path, opts);
+    std::error_code ec;
+    const bool sequence = kind == SourceKind::ImageSequence || kind == SourceKind::ExrSequence;
+    // A single image file (no pattern) is a one-frame sequence; every other kind is one file,
+    // which must be a regular file: a FIFO would block and a device read forever.
+    if (!sequence || (!fs::is_directory(path, ec) && !isSequencePattern(path))) {
+        if (!fs::exists(path, ec)) throw IoError(printable(path) + ": no such file");
+        static const char* what[] = {"video", "image", "EXR image", ".vdb", "volume", "raw data"};
+        requireRegularFile(path, what[int(kind)]);
     }
-    throw ValueError(path + ": unknown source kind");
+    try {
+        switch (kind) {
+        case SourceKind::Video: return detail::loadVideo(path, opts);
+        case SourceKind::ImageSequence: return detail::loadImageSequence(path, opts);
+        case SourceKind::ExrSequence: return detail::loadExrSequence(path, opts);
+        case SourceKind::Vdb: return detail::loadVdb(path, opts);
+        case SourceKind::VtkImage: return detail::loadVtkImage(path, opts);
+        case SourceKind::Raw: return detail::loadRaw(path, opts);
+        }
+    } catch (const Error&) {
+        throw;
+    } catch (const std::bad_alloc&) {
+        throw ValueError(printable(path) + ": not enough memory to load it (set a smaller --frames range, or "
+                                           "check the memory limit)");
+    } catch (const std::exception&) {
+        throw IoError(printable(path) + ": cannot read it as " + std::string(toString(kind)) +
+                      " (corrupt, truncated or unsupported file)");
+    }
+    throw ValueError(printable(path) + ": unknown source kind");
 }
 
 void checkFinite(const Cube& cube, const std::string& path)

@@ -2,6 +2,9 @@
 #include "detail/loaders.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/memory.h>
+#include <cubist/volume/precheck.h>
 
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
@@ -29,23 +32,29 @@ void readExr(const std::string& file, int& w, int& h, std::vector<float>& rgb,
         Imf::InputFile in(file.c_str());
         const Imf::Header& hdr = in.header();
         const Imath::Box2i dw = hdr.dataWindow();
-        w = dw.max.x - dw.min.x + 1;
-        h = dw.max.y - dw.min.y + 1;
+        const std::int64_t w64 = std::int64_t(dw.max.x) - dw.min.x + 1, h64 = std::int64_t(dw.max.y) - dw.min.y + 1;
+        if (w64 < 1 || h64 < 1 || w64 > kMaxVolumeSide || h64 > kMaxVolumeSide)
+            throw IoError(printable(file) + ": data window is " + std::to_string(w64) + "x" + std::to_string(h64) +
+                          " pixels (expected each side 1 to " + std::to_string(kMaxVolumeSide) + ")");
+        w = int(w64);
+        h = int(h64);
+        checkMemory(double(w) * h * 4 * sizeof(float) * 2,
+                    printable(file) + ": a " + std::to_string(w) + "x" + std::to_string(h) + " frame");
         const Imf::ChannelList& chans = hdr.channels();
         auto need = [&](const char* name) -> const Imf::Channel* {
             const Imf::Channel* c = chans.findChannel(name);
             if (c && c->type != Imf::HALF && c->type != Imf::FLOAT)
-                throw ValueError(file + ": channel " + name + " has unsupported pixel type " +
+                throw ValueError(printable(file) + ": channel " + name + " has unsupported pixel type " +
                                  pixelTypeName(c->type) + "; expected HALF or FLOAT");
             if (c && (c->xSampling != 1 || c->ySampling != 1))
-                throw ValueError(file + ": channel " + name +
+                throw ValueError(printable(file) + ": channel " + name +
                                  " is subsampled; expected full-resolution channels");
             return c;
         };
         const bool rgbPresent = need("R") && need("G") && need("B");
         const bool yPresent = need("Y") != nullptr;
         if (!rgbPresent && !yPresent)
-            throw ValueError(file + ": no R,G,B or Y channels (expected an RGB(A) or Y(A) image)");
+            throw ValueError(printable(file) + ": no R,G,B or Y channels (expected an RGB(A) or Y(A) image)");
         hasAlpha = need("A") != nullptr;
         const std::size_t n = std::size_t(w) * h;
         rgb.assign(n * 3, 0.0f);
@@ -70,8 +79,8 @@ void readExr(const std::string& file, int& w, int& h, std::vector<float>& rgb,
         in.readPixels(dw.min.y, dw.max.y);
         if (!rgbPresent)
             for (std::size_t i = 0; i < n; ++i) rgb[i * 3 + 1] = rgb[i * 3 + 2] = rgb[i * 3];
-    } catch (const Iex::BaseExc& e) {
-        throw IoError(file + ": cannot read EXR (" + std::string(e.what()) + ")");
+    } catch (const Iex::BaseExc&) {
+        throw IoError(printable(file) + ": cannot read EXR (corrupt, truncated or not an OpenEXR file)");
     }
 }
 
@@ -80,6 +89,7 @@ void readExr(const std::string& file, int& w, int& h, std::vector<float>& rgb,
 Cube loadExrSequence(const std::string& path, const LoadOptions& opts)
 {
     return loadSequence(path, exrExtensions(), opts, [](const std::string& file, DecodedFrame& f) {
+        requireRegularFile(file, "EXR image");
         readExr(file, f.width, f.height, f.rgb, f.alpha, f.hasAlpha);
     });
 }

@@ -1,11 +1,19 @@
 // Videos (OpenCV's FFmpeg back end) and PNG/JPEG/TIFF image sequences.
 #include "detail/loaders.h"
 
-#include <cubist/core/error.h>
-#include <cubist/core/srgb.h>
+#include "detail/quiet.h"
 
-#include <filesystem>
+#include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/memory.h>
+#include <cubist/core/srgb.h>
+#include <cubist/volume/precheck.h>
+
+#include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
@@ -22,11 +30,11 @@ void decodePixels(const cv::Mat& m, std::vector<float>& rgb, std::vector<float>&
     if (m.depth() == CV_8U) bits = 8;
     else if (m.depth() == CV_16U) bits = 16;
     else
-        throw ValueError(where + ": unsupported pixel type (depth code " +
+        throw ValueError(printable(where) + ": unsupported pixel type (depth code " +
                          std::to_string(m.depth()) + "); expected 8- or 16-bit unsigned");
     const int ch = m.channels();
     if (ch < 1 || ch > 4)
-        throw ValueError(where + ": " + std::to_string(ch) + " channels; expected 1 to 4");
+        throw ValueError(printable(where) + ": " + std::to_string(ch) + " channels; expected 1 to 4");
     const auto& lut = srgbDecodeTable(bits);
     const std::size_t n = std::size_t(m.cols) * m.rows;
     rgb.resize(n * 3);
@@ -68,28 +76,52 @@ void decodePixels(const cv::Mat& m, std::vector<float>& rgb, std::vector<float>&
     }
 }
 
-/// FFmpeg prints its own diagnostics on stderr; our error line says what went wrong, so keep
-/// it quiet unless the user asked for FFmpeg's log (OPENCV_FFMPEG_LOGLEVEL set).
-void quietFfmpeg()
+/// Width and height from a PNG's IHDR chunk (false when `file` is not a PNG), so that a
+/// header claiming 2^30 x 2^30 pixels is refused before OpenCV allocates them.
+bool pngSize(const std::string& file, std::uint32_t& w, std::uint32_t& h)
 {
-    setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0); // AV_LOG_QUIET
-    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
+    std::ifstream in(file, std::ios::binary);
+    unsigned char b[24];
+    if (!in.read(reinterpret_cast<char*>(b), 24)) return false;
+    static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    if (std::memcmp(b, sig, 8) != 0 || std::memcmp(b + 12, "IHDR", 4) != 0) return false;
+    w = std::uint32_t(b[16]) << 24 | std::uint32_t(b[17]) << 16 | std::uint32_t(b[18]) << 8 | b[19];
+    h = std::uint32_t(b[20]) << 24 | std::uint32_t(b[21]) << 16 | std::uint32_t(b[22]) << 8 | b[23];
+    return true;
+}
+
+/// Opens a capture through FFmpeg; OpenCV's exceptions are said in cubist's words.
+void openCapture(cv::VideoCapture& cap, const std::string& path)
+{
+    silenceLibraryLogs();
+    try {
+        MuteStderr quiet; // FFmpeg's own lines, whatever its log level
+        cap.open(path, cv::CAP_FFMPEG);
+    } catch (const cv::Exception&) {
+        throw IoError(printable(path) + ": cannot open as video (corrupt, truncated or unsupported codec)");
+    }
+    if (!cap.isOpened())
+        throw IoError(printable(path) + ": cannot open as video (corrupt, truncated or unsupported codec)");
+}
+
+bool readFrame(cv::VideoCapture& cap, cv::Mat& frame, bool decode = true)
+{
+    try {
+        return decode ? cap.read(frame) && !frame.empty() : cap.grab();
+    } catch (const cv::Exception&) {
+        return false;
+    }
 }
 
 } // namespace
 
 Cube loadVideo(const std::string& path, const LoadOptions& opts)
 {
-    if (!std::filesystem::exists(path)) throw IoError(path + ": no such file");
-    quietFfmpeg();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
+    requireRegularFile(path, "video");
     cv::VideoCapture cap;
-    try {
-        cap.open(path, cv::CAP_FFMPEG);
-    } catch (const cv::Exception& e) {
-        throw IoError(path + ": cannot open as video (" + e.what() + ")");
-    }
-    if (!cap.isOpened())
-        throw IoError(path + ": cannot open as video (corrupt, truncated or unsupported codec)");
+    openCapture(cap, path);
     const int reported = int(cap.get(cv::CAP_PROP_FRAME_COUNT));
     const double fps = cap.get(cv::CAP_PROP_FPS);
     const int first = opts.frames.first;
@@ -99,26 +131,38 @@ Cube loadVideo(const std::string& path, const LoadOptions& opts)
     cv::Mat frame;
     int index = 0;
     const std::int64_t total = wanted >= 0 ? wanted + 1 : std::max(reported, 1);
+    {
+        // the cube the container says it holds, before the first frame is decoded
+        const double w = cap.get(cv::CAP_PROP_FRAME_WIDTH), h = cap.get(cv::CAP_PROP_FRAME_HEIGHT);
+        if (w >= 1 && h >= 1 && w <= double(kMaxVolumeSide) && h <= double(kMaxVolumeSide) &&
+            opts.scale > 0 && opts.scale <= 4) {
+            const double sw = std::max(1.0, std::round(w * opts.scale)), sh = std::max(1.0, std::round(h * opts.scale));
+            const double n = double(std::max<std::int64_t>(1, total - first));
+            checkMemory(sw * sh * n * 3 * 4 + sw * sh * 3 * 4 * 8 + w * h * 3 * 5,
+                        printable(path) + ": a " + std::to_string(std::int64_t(sw)) + "x" +
+                            std::to_string(std::int64_t(sh)) + "x" + std::to_string(std::int64_t(n)) + " cube");
+        }
+    }
     for (;; ++index) {
         if (wanted >= 0 && index > wanted) break;
         if (index < first) {
-            if (!cap.grab()) break;
+            if (!readFrame(cap, frame, false)) break;
             continue;
         }
-        if (!cap.read(frame) || frame.empty()) break;
+        if (!readFrame(cap, frame)) break;
         bool hasAlpha = false;
         decodePixels(frame, rgb, alpha, hasAlpha, path);
         acc.add(frame.cols, frame.rows, rgb.data(), hasAlpha ? alpha.data() : nullptr, path);
         reportProgress(opts.progress, index + 1, total);
     }
     const int decoded = index; // frames the stream delivered (up to the range end)
-    if (decoded == 0) throw ValueError(path + ": video has zero frames (expected at least one)");
+    if (decoded == 0) throw ValueError(printable(path) + ": video has zero frames (expected at least one)");
     if (first >= decoded || (wanted >= 0 && wanted >= decoded))
-        throw ValueError(path + ": --frames " + std::to_string(first) + ":" +
+        throw ValueError(printable(path) + ": --frames " + std::to_string(first) + ":" +
                          (wanted < 0 ? std::string() : std::to_string(wanted)) +
                          " is out of range; the video has frames 0:" + std::to_string(decoded - 1));
     if (wanted < 0 && reported > 1 && decoded < reported - 1)
-        throw IoError(path + ": stream ends after " + std::to_string(decoded) +
+        throw IoError(printable(path) + ": stream ends after " + std::to_string(decoded) +
                       " frames but the container says " + std::to_string(reported) +
                       " (truncated or corrupt file?)");
     CubeInfo info;
@@ -131,20 +175,30 @@ Cube loadVideo(const std::string& path, const LoadOptions& opts)
 
 Cube loadImageSequence(const std::string& path, const LoadOptions& opts)
 {
-    return loadSequence(path, imageExtensions(), opts,
-                        [](const std::string& file, DecodedFrame& f) {
-                            cv::Mat m;
-                            try {
-                                m = cv::imread(file, cv::IMREAD_UNCHANGED);
-                            } catch (const cv::Exception& e) {
-                                throw IoError(file + ": cannot decode image (" + e.what() + ")");
-                            }
-                            if (m.empty())
-                                throw IoError(file + ": cannot decode image (corrupt or not an image)");
-                            decodePixels(m, f.rgb, f.alpha, f.hasAlpha, file);
-                            f.width = m.cols;
-                            f.height = m.rows;
-                        });
+    silenceLibraryLogs();
+    return loadSequence(path, imageExtensions(), opts, [](const std::string& file, DecodedFrame& f) {
+        requireRegularFile(file, "image");
+        std::uint32_t pw = 0, ph = 0;
+        if (pngSize(file, pw, ph)) {
+            if (pw < 1 || ph < 1 || pw > kMaxVolumeSide || ph > kMaxVolumeSide)
+                throw IoError(printable(file) + ": PNG header says " + std::to_string(pw) + "x" + std::to_string(ph) +
+                              " pixels (expected each side 1 to " + std::to_string(kMaxVolumeSide) + ")");
+            // OpenCV's 16-bit RGBA, then linear RGB and alpha floats
+            checkMemory(double(pw) * ph * (8 + 16),
+                        printable(file) + ": a " + std::to_string(pw) + "x" + std::to_string(ph) + " frame");
+        }
+        cv::Mat m;
+        try {
+            MuteStderr quiet; // libpng and libtiff print their warnings and errors themselves
+            m = cv::imread(file, cv::IMREAD_UNCHANGED);
+        } catch (const cv::Exception&) {
+            m.release();
+        }
+        if (m.empty()) throw IoError(printable(file) + ": cannot decode image (corrupt or not an image)");
+        decodePixels(m, f.rgb, f.alpha, f.hasAlpha, file);
+        f.width = m.cols;
+        f.height = m.rows;
+    });
 }
 
 } // namespace cubist::volume::detail
@@ -163,27 +217,23 @@ struct VideoReader::Impl {
     void open()
     {
         cap.release();
-        try {
-            cap.open(path, cv::CAP_FFMPEG);
-        } catch (const cv::Exception& e) {
-            throw IoError(path + ": cannot open as video (" + e.what() + ")");
-        }
-        if (!cap.isOpened()) throw IoError(path + ": cannot open as video (corrupt, truncated or unsupported codec)");
+        detail::openCapture(cap, path);
         next = 0;
     }
 };
 
 VideoReader::VideoReader(const std::string& path) : mImpl(std::make_unique<Impl>())
 {
-    if (!std::filesystem::exists(path)) throw IoError(path + ": no such file");
-    detail::quietFfmpeg();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
+    requireRegularFile(path, "video");
     mImpl->path = path;
     mImpl->open();
     mImpl->count = int(mImpl->cap.get(cv::CAP_PROP_FRAME_COUNT));
     const double fps = mImpl->cap.get(cv::CAP_PROP_FPS);
-    if (fps > 0) mImpl->fps = fps;
-    if (!mImpl->cap.read(mImpl->frame) || mImpl->frame.empty())
-        throw ValueError(path + ": video has zero frames (expected at least one)");
+    if (fps > 0 && fps <= 1e6) mImpl->fps = fps;
+    if (!detail::readFrame(mImpl->cap, mImpl->frame))
+        throw ValueError(printable(path) + ": video has zero frames (expected at least one)");
     mImpl->W = mImpl->frame.cols;
     mImpl->H = mImpl->frame.rows;
     mImpl->count = std::max(mImpl->count, 1);
@@ -191,8 +241,11 @@ VideoReader::VideoReader(const std::string& path) : mImpl(std::make_unique<Impl>
     // the last reported frame cannot be read, the video ends one frame earlier.
     if (mImpl->count > 1) {
         cv::Mat last;
-        mImpl->cap.set(cv::CAP_PROP_POS_FRAMES, double(mImpl->count - 1));
-        if (!mImpl->cap.read(last) || last.empty()) --mImpl->count;
+        try {
+            mImpl->cap.set(cv::CAP_PROP_POS_FRAMES, double(mImpl->count - 1));
+        } catch (const cv::Exception&) {
+        }
+        if (!detail::readFrame(mImpl->cap, last)) --mImpl->count;
     }
     mImpl->open(); // back to frame 0
 }
@@ -206,16 +259,18 @@ double VideoReader::fps() const { return mImpl->fps; }
 void VideoReader::read(int t, std::vector<float>& rgb)
 {
     Impl& m = *mImpl;
+    const std::string file = printable(m.path);
     if (t < 0 || t >= m.count)
-        throw ValueError(m.path + ": frame " + std::to_string(t) + " is outside 0.." + std::to_string(m.count - 1));
+        throw ValueError(file + ": frame " + std::to_string(t) + " is outside 0.." + std::to_string(m.count - 1));
     if (t < m.next) m.open(); // streams only run forwards: start again
     for (; m.next < t; ++m.next)
-        if (!m.cap.grab()) throw IoError(m.path + ": stream ends after " + std::to_string(m.next) + " frames (truncated?)");
-    if (!m.cap.read(m.frame) || m.frame.empty())
-        throw IoError(m.path + ": stream ends after " + std::to_string(t) + " frames (truncated?)");
+        if (!detail::readFrame(m.cap, m.frame, false))
+            throw IoError(file + ": stream ends after " + std::to_string(m.next) + " frames (truncated?)");
+    if (!detail::readFrame(m.cap, m.frame))
+        throw IoError(file + ": stream ends after " + std::to_string(t) + " frames (truncated?)");
     ++m.next;
     if (m.frame.cols != m.W || m.frame.rows != m.H)
-        throw ValueError(m.path + ": frame " + std::to_string(t) + " is " + std::to_string(m.frame.cols) + "x" +
+        throw ValueError(file + ": frame " + std::to_string(t) + " is " + std::to_string(m.frame.cols) + "x" +
                          std::to_string(m.frame.rows) + ", expected " + std::to_string(m.W) + "x" + std::to_string(m.H));
     bool hasAlpha = false;
     detail::decodePixels(m.frame, rgb, m.alpha, hasAlpha, m.path);

@@ -2,6 +2,9 @@
 #include "detail/loaders.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/memory.h>
+#include <cubist/volume/precheck.h>
 #include <cubist/volume/vdb.h>
 
 #include <cstring>
@@ -65,22 +68,20 @@ double decode(const unsigned char* p, const RawType& t)
 Cube loadRaw(const std::string& path, const LoadOptions& opts)
 {
     initOpenVdb();
-    if (!opts.raw) throw ValueError(path + ": raw input needs --raw-shape and --raw-type");
+    if (!opts.raw) throw ValueError(printable(path) + ": raw input needs --raw-shape and --raw-type");
     const RawLayout& L = *opts.raw;
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
+    requireRegularFile(path, "raw data");
+    const std::uintmax_t size = std::filesystem::file_size(path, ec);
+    if (ec) throw IoError(printable(path) + ": cannot read its size (" + ec.message() + ")");
+    checkRawLayout(L, size, path);
     const RawType t = parseRawType(L.type, path);
-    for (int a = 0; a < 3; ++a)
-        if (L.shape[a] <= 0)
-            throw ValueError(path + ": --raw-shape must have three positive sizes");
-    if (!std::filesystem::exists(path)) throw IoError(path + ": no such file");
-    const std::uintmax_t expect = std::uintmax_t(L.shape[0]) * L.shape[1] * L.shape[2] * t.bytes +
-                                  std::uintmax_t(L.headerBytes);
-    const std::uintmax_t size = std::filesystem::file_size(path);
-    if (size != expect)
-        throw ValueError(path + ": file is " + std::to_string(size) + " bytes; shape " +
-                         std::to_string(L.shape[0]) + "x" + std::to_string(L.shape[1]) + "x" +
-                         std::to_string(L.shape[2]) + " of " + L.type + " needs " +
-                         std::to_string(expect));
     const auto [z0, z1] = selectFrames(opts.frames, L.shape[2], path);
+    checkMemory(double(L.shape[0]) * L.shape[1] * double(z1 - z0 + 1) * 4.0 +
+                    double(L.shape[0]) * L.shape[1] * (t.bytes + 4 + 8 * 4),
+                printable(path) + ": a " + std::to_string(L.shape[0]) + "x" + std::to_string(L.shape[1]) + "x" +
+                    std::to_string(z1 - z0 + 1) + " cube");
     std::ifstream in(path, std::ios::binary);
     const std::size_t slice = std::size_t(L.shape[0]) * L.shape[1];
     in.seekg(std::streamoff(L.headerBytes + std::int64_t(z0) * slice * t.bytes));
@@ -89,7 +90,7 @@ Cube loadRaw(const std::string& path, const LoadOptions& opts)
     SlabBuilder b(L.shape[0], L.shape[1], 1, L.name, path);
     for (int z = z0; z <= z1; ++z) {
         in.read(reinterpret_cast<char*>(bytes.data()), std::streamsize(bytes.size()));
-        if (!in) throw IoError(path + ": read failed at slice " + std::to_string(z));
+        if (!in) throw IoError(printable(path) + ": read failed at slice " + std::to_string(z));
         for (std::size_t i = 0; i < slice; ++i) vals[i] = float(decode(&bytes[i * t.bytes], t));
         b.addSlice(vals.data());
         reportProgress(opts.progress, z - z0 + 1, z1 - z0 + 1);

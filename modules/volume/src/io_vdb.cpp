@@ -3,9 +3,18 @@
 
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/memory.h>
+#include <cubist/volume/precheck.h>
 #include <cubist/volume/vdb.h>
 
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fcntl.h>
 #include <filesystem>
+#include <sys/stat.h>
+#include <unistd.h>
 
 namespace cubist::volume {
 namespace {
@@ -23,35 +32,125 @@ openvdb::CoordBBox fileBBox(const openvdb::GridBase& g)
     return openvdb::CoordBBox(openvdb::Coord(lo->value()), openvdb::Coord(hi->value()));
 }
 
-/// The cube's info from file metadata (cubist files) or from the grids' bounding boxes.
+/// The cube's info from file metadata (cubist files) or from the grids' bounding boxes,
+/// checked against both: a width the grids do not fill or a grid past the declared size is an
+/// error, not a cube that runs away.
 CubeInfo infoFor(const openvdb::MetaMap& fileMeta, const openvdb::GridPtrVec& grids,
                  const std::string& path, openvdb::Coord& shift)
 {
     shift = openvdb::Coord(0);
+    const std::string file = printable(path);
     CubeInfo info;
     if (fileMeta.getMetadata<openvdb::Int32Metadata>("cubist_version")) {
         info = readInfoMetadata(fileMeta, path);
+        const std::string dims = std::to_string(info.width) + "x" + std::to_string(info.height) + "x" +
+                                 std::to_string(info.depth);
+        for (const auto& g : grids) {
+            const auto b = fileBBox(*g);
+            if (b.empty()) continue;
+            const auto lo = b.min(), hi = b.max();
+            if (lo.x() < 0 || lo.y() < 0 || lo.z() < 0 || hi.x() >= info.width || hi.y() >= info.height ||
+                hi.z() >= info.depth)
+                throw ValueError(file + ": metadata says " + dims + " voxels but grid '" +
+                                 printable(g->getName()) + "' has voxels from (" + std::to_string(lo.x()) + ", " +
+                                 std::to_string(lo.y()) + ", " + std::to_string(lo.z()) + ") to (" +
+                                 std::to_string(hi.x()) + ", " + std::to_string(hi.y()) + ", " +
+                                 std::to_string(hi.z()) + ") (corrupt or edited file)");
+        }
     } else {
         openvdb::CoordBBox box;
         for (const auto& g : grids) {
             const auto b = fileBBox(*g);
             if (!b.empty()) box.expand(b);
         }
-        if (box.empty()) throw ValueError(path + ": every grid is empty (no active voxels)");
+        if (box.empty()) throw ValueError(file + ": every grid is empty (no active voxels)");
         shift = box.min();
         const auto d = box.dim();
+        for (int a = 0; a < 3; ++a)
+            if (d[a] < 1 || std::int64_t(d[a]) > kMaxVolumeSide)
+                throw ValueError(file + ": its grids span " + std::to_string(d.x()) + "x" + std::to_string(d.y()) +
+                                 "x" + std::to_string(d.z()) + " voxels (expected each side 1 to " +
+                                 std::to_string(kMaxVolumeSide) + ")");
         info.kind = "volume";
         info.width = d.x();
         info.height = d.y();
         info.depth = info.sourceFrames = d.z();
-        info.source = path;
     }
+    info.source = path;
     const auto& xf = grids.front()->transform();
     const auto vs = xf.voxelSize();
     info.spacing = {vs.x(), vs.y(), vs.z()};
     const auto o = xf.indexToWorld(openvdb::Vec3d(shift.x(), shift.y(), shift.z()));
     info.origin = {o.x(), o.y(), o.z()};
+    for (int a = 0; a < 3; ++a)
+        if (!std::isfinite(info.spacing[a]) || !(info.spacing[a] > 0) || !std::isfinite(info.origin[a]))
+            throw ValueError(file + ": grid transform has spacing " + std::to_string(info.spacing[a]) +
+                             " or origin " + std::to_string(info.origin[a]) + " (expected finite, positive spacing)");
     return info;
+}
+
+/// The .vdb's structure walked before OpenVDB reads it (see checkVdbHeader): a truncated file
+/// or an inflated count is an error here instead of gigabytes allocated inside OpenVDB.
+void precheckVdb(const std::string& path)
+{
+    requireRegularFile(path, ".vdb");
+    const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+    if (fd < 0) throw IoError(printable(path) + ": cannot open (" + std::strerror(errno) + ")");
+    struct Closer {
+        int fd;
+        ~Closer() { ::close(fd); }
+    } closer{fd};
+    struct stat st {};
+    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode))
+        throw IoError(printable(path) + ": not a regular file (expected a .vdb file)");
+    const VdbReadFn read = [fd](std::uint64_t off, unsigned char* buf, std::size_t len) -> std::size_t {
+        std::size_t got = 0;
+        while (got < len) {
+            const ssize_t n = ::pread(fd, buf + got, len - got, off_t(off + got));
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0) break;
+            got += std::size_t(n);
+        }
+        return got;
+    };
+    try {
+        checkVdbHeader(read, std::uint64_t(st.st_size), path);
+    } catch (const Error& e) {
+        // "PATH: what" becomes "PATH: cannot read .vdb (what)"
+        std::string what = e.what();
+        const std::string prefix = printable(path) + ": ";
+        if (what.compare(0, prefix.size(), prefix) == 0) what = what.substr(prefix.size());
+        throw IoError(prefix + "cannot read .vdb (" + what + ")");
+    }
+}
+
+/// An OpenVDB exception in cubist's words (its own text names classes and internals).
+[[noreturn]] void rethrowVdb(const std::string& path, const std::exception& e, const char* what)
+{
+    if (dynamic_cast<const std::bad_alloc*>(&e))
+        throw ValueError(printable(path) + ": not enough memory to read " + what);
+    if (dynamic_cast<const openvdb::LookupError*>(&e) || dynamic_cast<const openvdb::KeyError*>(&e))
+        throw IoError(printable(path) + ": cannot read " + what +
+                      " (a grid, metadata or transform type this build does not know, or a corrupt file)");
+    throw IoError(printable(path) + ": cannot read " + what + " (corrupt or truncated file)");
+}
+
+/// Bytes the chosen grids take once loaded: what the file records (file_mem_bytes), else
+/// its active voxels, else the whole box; scaled by the share of the box a window keeps.
+double estimateBytes(const openvdb::GridPtrVec& grids, const CubeInfo& info, double share)
+{
+    double total = 0;
+    const double box = double(info.width) * info.height * info.depth;
+    for (const auto& g : grids) {
+        const double comps = g->isType<openvdb::Vec3fGrid>() ? 3 : 1;
+        double bytes = box * comps * 4;
+        if (auto m = g->getMetadata<openvdb::Int64Metadata>("file_mem_bytes"); m && m->value() > 0)
+            bytes = double(m->value());
+        else if (auto v = g->getMetadata<openvdb::Int64Metadata>("file_voxel_count"); v && v->value() > 0)
+            bytes = double(v->value()) * comps * 4 * 1.1;
+        total += bytes * share;
+    }
+    return total;
 }
 
 /// The grids to load: the named ones (each must exist and be float or vec3), or every float
@@ -63,7 +162,7 @@ openvdb::GridPtrVec chooseGrids(const openvdb::GridPtrVec& metas, const std::vec
     if (fields.empty()) {
         for (auto& g : metas)
             if (supported(*g)) chosen.push_back(g);
-        if (chosen.empty()) throw ValueError(path + ": holds no float or vec3 grid (expected at least one)");
+        if (chosen.empty()) throw ValueError(printable(path) + ": holds no float or vec3 grid (expected at least one)");
         return chosen;
     }
     for (const auto& name : fields) {
@@ -73,9 +172,11 @@ openvdb::GridPtrVec chooseGrids(const openvdb::GridPtrVec& metas, const std::vec
             names += (names.empty() ? "" : ", ") + g->getName();
             if (g->getName() == name) found = g;
         }
-        if (!found) throw ValueError(path + ": no grid named '" + name + "' (grids: " + names + ")");
+        if (!found)
+            throw ValueError(printable(path) + ": no grid named '" + printable(name) + "' (grids: " + printable(names) + ")");
         if (!supported(*found))
-            throw ValueError(path + ": grid '" + name + "' has type " + found->valueType() + ", expected float or vec3s");
+            throw ValueError(printable(path) + ": grid '" + printable(name) + "' has type " + printable(found->valueType()) +
+                             ", expected float or vec3s");
         chosen.push_back(found);
     }
     return chosen;
@@ -88,7 +189,10 @@ namespace detail {
 Cube loadVdb(const std::string& path, const LoadOptions& opts)
 {
     initOpenVdb();
-    if (!std::filesystem::exists(path)) throw IoError(path + ": no such file");
+    silenceLibraryLogs();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
+    precheckVdb(path);
     Cube cube;
     try {
         openvdb::io::File file(path);
@@ -106,6 +210,12 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
             clip.intersect(openvdb::CoordBBox(openvdb::Coord(w.min[0], w.min[1], w.min[2]) + shift,
                                               openvdb::Coord(w.max[0], w.max[1], w.max[2]) + shift));
         }
+        const double box = double(cube.info.width) * cube.info.height * cube.info.depth;
+        const double kept = clip.empty() ? 0.0 : double(clip.volume());
+        const auto cd = clip.empty() ? openvdb::Coord(0) : clip.dim();
+        checkMemory(estimateBytes(chosen, cube.info, box > 0 ? std::min(1.0, kept / box) : 1.0),
+                    printable(path) + ": a " + std::to_string(cd.x()) + "x" + std::to_string(cd.y()) + "x" +
+                        std::to_string(cd.z()) + " cube");
         const bool partial = opts.window || !opts.frames.all();
         for (auto& meta : chosen) {
             openvdb::GridBase::Ptr g;
@@ -134,7 +244,7 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
     } catch (const cubist::Error&) {
         throw;
     } catch (const std::exception& e) {
-        throw IoError(path + ": cannot read .vdb (" + std::string(e.what()) + ")");
+        rethrowVdb(path, e, ".vdb");
     }
     if (!(opts.delayLoad && opts.frames.all() && !opts.window)) checkFinite(cube, path);
     return cube;
@@ -145,7 +255,10 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
 Cube readVdbHeader(const std::string& path)
 {
     initOpenVdb();
-    if (!std::filesystem::exists(path)) throw IoError(path + ": no such file");
+    silenceLibraryLogs();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
+    precheckVdb(path);
     Cube cube;
     try {
         openvdb::io::File file(path);
@@ -158,7 +271,7 @@ Cube readVdbHeader(const std::string& path)
     } catch (const cubist::Error&) {
         throw;
     } catch (const std::exception& e) {
-        throw IoError(path + ": cannot read .vdb header (" + std::string(e.what()) + ")");
+        rethrowVdb(path, e, ".vdb header");
     }
     return cube;
 }

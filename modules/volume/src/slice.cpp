@@ -1,4 +1,6 @@
 #include <cubist/core/error.h>
+#include <cubist/core/memory.h>
+#include <cubist/core/text.h>
 #include <cubist/volume/slice.h>
 #include <cubist/volume/vdb.h>
 
@@ -198,8 +200,16 @@ void sampleField(const Cube& cube, const std::string& field, const SliceGeometry
 
 } // namespace
 
+namespace {
+std::string sizeText(const SliceGeometry& g) { return std::to_string(g.width) + "x" + std::to_string(g.height); }
+} // namespace
+
 VoxelBox sliceWindow(const std::vector<SliceGeometry>& geoms, const CubeInfo& d, Interp mode)
 {
+    // Each plane becomes an image: refuse one past the memory budget before walking its
+    // pixels (RGBA floats: the widest a slice takes without extra fields).
+    for (const auto& g : geoms)
+        checkMemory(double(g.width) * double(g.height) * 4 * sizeof(float), "a " + sizeText(g) + " slice image");
     const int r = interpRadius(mode);
     VoxelBox box;
     box.min = {d.width, d.height, d.depth};
@@ -220,7 +230,7 @@ VoxelBox sliceWindow(const std::vector<SliceGeometry>& geoms, const CubeInfo& d,
                 }
             }
     }
-    if (!any) throw ValueError(d.source + ": the cutting plane misses the volume (" +
+    if (!any) throw ValueError(printable(d.source) + ": the cutting plane misses the volume (" +
                                std::to_string(d.width) + "x" + std::to_string(d.height) + "x" +
                                std::to_string(d.depth) + " voxels)");
     const int dims[3] = {d.width, d.height, d.depth};
@@ -244,6 +254,8 @@ Image sliceCube(const Cube& cube, const SliceGeometry& g, const SliceOptions& op
     }
     const int alphaChannel = opts.alpha ? int(names.size()) : -1;
     if (opts.alpha) names.push_back("A");
+    checkMemory(double(g.width) * double(g.height) * sizeof(float) * double(names.size() + (opts.alpha ? 1 : 0)),
+                "a " + sizeText(g) + " slice image of " + std::to_string(names.size()) + " channels");
     Image img(g.width, g.height, names);
     sampleField(cube, field, g, opts.interp, img, 0);
     for (std::size_t k = 0; k < opts.extra.size(); ++k)

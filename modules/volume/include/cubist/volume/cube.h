@@ -20,7 +20,10 @@ struct CubeInfo {
     int sourceFrames = 0; ///< frames (or slices) in the whole source
     double fps = 0;       ///< frames per second for video, 0 for volumes
     double scale = 1;     ///< spatial scale applied at ingest
-    std::string source;   ///< the path it was loaded from
+    std::string source;   ///< the path it was loaded from (for a .vdb: that file, the one
+                          ///< errors name, not what its metadata records)
+    std::string madeFrom; ///< a .vdb's recorded source (what it was first made from); empty
+                          ///< otherwise. Saved as the "source" metadata when set.
     std::string colorSpace; ///< "linear-srgb" for video colour, empty for data
     Vec3 spacing{1, 1, 1}, origin{0, 0, 0};
 

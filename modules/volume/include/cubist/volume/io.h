@@ -23,6 +23,10 @@ enum class SourceKind {
 };
 const char* toString(SourceKind);
 
+/// Keeps third-party libraries (OpenCV, FFmpeg through OpenCV, VTK, OpenVDB) from printing on
+/// stderr: errors reach the user as cubist's one line. Called by every loader; idempotent.
+void silenceLibraryLogs();
+
 /// Guesses the kind from the path (extension, pattern, folder contents, LoadOptions::raw).
 SourceKind detectSource(const std::string& path, bool rawGiven = false);
 
