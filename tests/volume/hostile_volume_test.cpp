@@ -2,6 +2,7 @@
 // that lie, sizes that run away, devices and FIFOs, and the files a source reads.
 #include <cubist/core/error.h>
 #include <cubist/core/memory.h>
+#include <cubist/volume/frames.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/precheck.h>
 #include <cubist/volume/slice.h>
@@ -446,4 +447,18 @@ TEST(NoRawLibraryText, CorruptInputsSayItInCubistWords)
     fs::create_directories(d / "dir.vdb");
     msg = expectError([&] { loadCube(d / "dir.vdb"); }, {"dir.vdb", "folder"});
     msg = expectError([&] { readVdbHeader(d / "dir.vdb"); }, {"dir.vdb", "folder"});
+}
+
+TEST(MemoryBeforeWork, DenseFramesOfAHugeSparseCubeAreMeasured)
+{
+    test::TempDir d;
+    Cube cube = test::analyticCube(8, 8, 8, [](double x, double, double) { return 1 + x; });
+    cube.info.width = cube.info.height = int(kMaxVolumeSide); // honest: the grid lies inside
+    saveVdb(cube, d / "sparse.vdb");
+    const Cube c = loadCube(d / "sparse.vdb");
+    EXPECT_EQ(c.info.width, kMaxVolumeSide);
+    MemoryLimit limit(std::uint64_t(1) << 30);
+    std::vector<float> out;
+    expectError([&] { readFrame(c, "value", 0, out); }, {"sparse.vdb", "1048576x1048576", "memory"});
+    expectError([&] { FieldWriter w(c.info, 3, "big"); }, {"sparse.vdb", "1048576x1048576", "memory"});
 }

@@ -1,6 +1,7 @@
 #include "detail/grid_builder.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/memory.h>
 #include <cubist/core/text.h>
 #include <cubist/volume/frames.h>
 #include <cubist/volume/vdb.h>
@@ -59,6 +60,9 @@ int readFrames(const Cube& cube, const std::string& field, int t0, int count, st
                          std::to_string(i.depth - 1));
     const int t1 = std::min(i.depth - 1, t0 + count - 1);
     const std::size_t n = std::size_t(i.width) * i.height * std::size_t(t1 - t0 + 1);
+    checkMemory(double(n) * (cube.fieldType(field) == FieldType::Vec3 ? 3 : 1) * sizeof(float),
+                printable(i.source) + ": " + std::to_string(t1 - t0 + 1) + " dense frame(s) of " +
+                    std::to_string(i.width) + "x" + std::to_string(i.height));
     if (cube.fieldType(field) == FieldType::Vec3) {
         out.resize(n * 3);
         copyFrames<openvdb::Vec3fGrid, 3>(*vec3Grid(cube, field), i.width, i.height, t0, t1, out.data());

@@ -1,5 +1,8 @@
 #include "detail/grid_builder.h"
 
+#include <cubist/core/memory.h>
+#include <cubist/core/text.h>
+
 #include <cmath>
 #include <limits>
 #include <openvdb/tools/Prune.h>
@@ -9,10 +12,16 @@
 namespace cubist::volume::detail {
 
 SlabBuilder::SlabBuilder(int width, int height, int comps, std::string name, std::string path)
-    : mW(width), mH(height), mC(comps), mName(std::move(name)), mPath(std::move(path)),
-      mSlab(std::size_t(width) * height * comps * 8)
+    : mW(width), mH(height), mC(comps), mName(std::move(name)), mPath(std::move(path))
 {
-    if (comps != 1 && comps != 3) throw ValueError(mPath + ": fields take 1 or 3 components");
+    if (comps != 1 && comps != 3) throw ValueError(printable(mPath) + ": fields take 1 or 3 components");
+    if (width < 1 || height < 1) throw ValueError(printable(mPath) + ": frames of " + std::to_string(width) + "x" +
+                                                  std::to_string(height) + " have no voxels");
+    // eight frames are held while a slab of leaves is built
+    checkMemory(double(width) * height * comps * 8 * sizeof(float),
+                printable(mPath) + ": eight " + std::to_string(width) + "x" + std::to_string(height) + " frames of '" +
+                    printable(mName) + "'");
+    mSlab.resize(std::size_t(width) * height * comps * 8);
     if (comps == 1) {
         mFloat = openvdb::FloatGrid::create(0.0f);
         mFloat->setName(mName);
@@ -101,7 +110,7 @@ void SlabBuilder::flush()
         const float* v = mSlab.data() + z * sliceSize + (std::size_t(y) * mW + x) * mC;
         bool nan = false;
         for (int c = 0; c < mC; ++c) nan = nan || std::isnan(v[c]);
-        throw ValueError(mPath + ": " + (nan ? "NaN" : "Inf") + " in field '" + mName + "' at voxel (" +
+        throw ValueError(printable(mPath) + ": " + (nan ? "NaN" : "Inf") + " in field '" + mName + "' at voxel (" +
                          std::to_string(x) + ", " + std::to_string(y) + ", " + std::to_string(z0 + z) +
                          "); expected finite values");
     }
