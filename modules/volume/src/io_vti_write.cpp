@@ -1,27 +1,51 @@
 // Writing .vti cubes for ParaView atomically.
+#include "detail/checked_file.h"
 #include "detail/loaders.h"
 #include "detail/vtk_errors.h"
 
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
+#include <cubist/core/text.h>
 #include <cubist/volume/vdb.h>
 
+#include <cerrno>
+#include <cstring>
+#include <ostream>
 #include <vtkCommand.h>
+#include <vtkErrorCode.h>
+#include <vtkExecutive.h>
 #include <vtkDataArray.h>
 #include <vtkFloatArray.h>
 #include <vtkImageData.h>
 #include <vtkNew.h>
+#include <vtkObjectFactory.h>
 #include <vtkPointData.h>
 #include <vtkSmartPointer.h>
 #include <vtkXMLImageDataWriter.h>
 
 namespace cubist::volume {
+namespace {
+
+/// vtkXMLImageDataWriter onto our own stream: vtkXMLWriter::Write() returns 1 whatever
+/// happened, and the error code it leaves after a full disk is whatever errno held when it
+/// looked (ENOSPC or ENOENT), so the bytes go through a buffer that keeps the real reason.
+class CheckedVtiWriter : public vtkXMLImageDataWriter {
+public:
+    static CheckedVtiWriter* New();
+    vtkTypeMacro(CheckedVtiWriter, vtkXMLImageDataWriter);
+    /// The stream to write to: vtkXMLWriter::OpenStream() rewinds a stream it was given
+    /// instead of opening FileName (which must still be set, and is removed on a failure).
+    void setStream(std::ostream* os) { this->Stream = os; }
+};
+vtkStandardNewMacro(CheckedVtiWriter);
+
+} // namespace
 
 void saveVti(const Cube& cube, const std::string& path, const ProgressFn& progress)
 {
     ensureNotAnInput(path, {cube.info.source});
     const auto& i = cube.info;
-    if (i.voxelCount() <= 0) throw ValueError(path + ": cube is empty");
+    if (i.voxelCount() <= 0) throw ValueError(printable(path) + ": cube is empty");
     AtomicFile out(path);
     vtkNew<vtkImageData> img;
     img->SetDimensions(i.width, i.height, i.depth);
@@ -65,16 +89,29 @@ void saveVti(const Cube& cube, const std::string& path, const ProgressFn& progre
         img->GetPointData()->AddArray(arr);
         if (name == names.front()) img->GetPointData()->SetActiveScalars(name.c_str());
     }
-    vtkNew<vtkXMLImageDataWriter> w;
-    w->SetFileName(out.tempPath().c_str());
+    detail::CheckedFileBuf buf(out.tempPath());
+    std::ostream os(&buf);
+    vtkNew<CheckedVtiWriter> w;
+    w->setStream(&os);
+    w->SetFileName(out.tempPath().c_str()); // required, and removed by VTK on a failure
     w->SetInputData(img);
     w->SetDataModeToAppended();
     w->EncodeAppendedDataOff();
     w->SetCompressorTypeToZLib();
-    vtkNew<detail::ErrorCatcher> catcher;
+    // Errors and warnings of the writer and of its executive are caught, never printed: the
+    // executive reports a failed write on stderr itself unless observed.
+    vtkNew<detail::ErrorCatcher> catcher, quiet;
     w->AddObserver(vtkCommand::ErrorEvent, catcher);
-    if (w->Write() != 1 || !catcher->message.empty())
-        throw IoError(path + ": cannot write .vti (" + detail::firstLine(catcher->message) + ")");
+    w->AddObserver(vtkCommand::WarningEvent, quiet);
+    w->GetExecutive()->AddObserver(vtkCommand::ErrorEvent, quiet);
+    w->GetExecutive()->AddObserver(vtkCommand::WarningEvent, quiet);
+    w->Write();
+    w->setStream(nullptr);
+    os.flush();
+    const int err = buf.finish();
+    if (err != 0) throw IoError(printable(path) + ": cannot write (" + std::strerror(err) + ")");
+    if (!os || w->GetErrorCode() != vtkErrorCode::NoError || !catcher->message.empty())
+        throw IoError(printable(path) + ": cannot write .vti (the VTK XML writer failed)");
     out.commit();
 }
 
