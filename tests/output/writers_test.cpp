@@ -135,3 +135,80 @@ TEST(FrameWriter, Mp4ReadsBackWithItsFramesAndRate)
     EXPECT_EQ(int(cap.get(cv::CAP_PROP_FRAME_WIDTH)), 32);
     EXPECT_EQ(test::listFiles(d.path()).size(), 1u);
 }
+
+// Issue 9: MP4 previews of odd sizes were cropped silently (333x191 became 332x190). They are
+// padded to even by repeating the last column and row.
+TEST(FrameWriter, OddSizedVideoIsPaddedNotCropped)
+{
+    test::TempDir d;
+    const int W = 333, H = 191;
+    Image img(W, H, {"R", "G", "B"});
+    for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+            img.at(x, y, 0) = x >= W - 8 ? 1.0f : 0.0f; // red band at the right edge
+            img.at(x, y, 2) = y >= H - 8 ? 1.0f : 0.0f; // blue band at the bottom
+        }
+    {
+        FrameWriter w(d / "odd.mp4", 3, {});
+        for (int i = 0; i < 3; ++i) w.write(i, img);
+        w.commit();
+    }
+    cv::VideoCapture cap(d / "odd.mp4", cv::CAP_FFMPEG);
+    ASSERT_TRUE(cap.isOpened());
+    EXPECT_EQ(int(cap.get(cv::CAP_PROP_FRAME_WIDTH)), W + 1);
+    EXPECT_EQ(int(cap.get(cv::CAP_PROP_FRAME_HEIGHT)), H + 1);
+    EXPECT_EQ(int(cap.get(cv::CAP_PROP_FRAME_COUNT)), 3);
+    cv::Mat f;
+    ASSERT_TRUE(cap.read(f));
+    ASSERT_EQ(f.cols, W + 1);
+    ASSERT_EQ(f.rows, H + 1);
+    // The padding repeats the edge: red in the added column, blue in the added row.
+    EXPECT_GT(f.at<cv::Vec3b>(H / 2, W)[2], 200);
+    EXPECT_LT(f.at<cv::Vec3b>(H / 2, W)[0], 60);
+    EXPECT_GT(f.at<cv::Vec3b>(H, W / 2)[0], 200);
+    EXPECT_LT(f.at<cv::Vec3b>(H, W / 2)[2], 60);
+    EXPECT_EQ(test::listFiles(d.path()).size(), 1u);
+}
+
+// Issue 9: `slice --alpha` EXR was straight alpha while `render` EXR is premultiplied (the EXR
+// convention). Images declared straight are premultiplied when written to EXR.
+TEST(Exr, StraightAlphaIsPremultipliedOnWrite)
+{
+    test::TempDir d;
+    Image img(4, 2, {"R", "G", "B", "A", "importance"});
+    for (int i = 0; i < 8; ++i) {
+        float* p = &img.data[std::size_t(i) * 5];
+        p[0] = 0.8f, p[1] = 0.4f, p[2] = 1.0f, p[3] = float(i) / 8.0f, p[4] = 3.0f;
+    }
+    for (bool straight : {true, false}) {
+        WriteOptions o;
+        o.exrHalf = false;
+        o.straightAlpha = straight;
+        const std::string file = d / (straight ? "s.exr" : "p.exr");
+        {
+            FrameWriter w(file, 1, o);
+            w.write(0, img);
+            w.commit();
+        }
+        Imf::InputFile in(file.c_str());
+        std::vector<float> r(8), a(8), imp(8);
+        Imf::FrameBuffer fb;
+        fb.insert("R", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(r.data()), 4, 16));
+        fb.insert("A", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(a.data()), 4, 16));
+        fb.insert("importance", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(imp.data()), 4, 16));
+        in.setFrameBuffer(fb);
+        in.readPixels(0, 1);
+        for (int i = 0; i < 8; ++i) {
+            const float alpha = float(i) / 8.0f;
+            EXPECT_FLOAT_EQ(a[i], alpha);
+            EXPECT_FLOAT_EQ(r[i], straight ? 0.8f * alpha : 0.8f) << i;
+            EXPECT_FLOAT_EQ(imp[i], 3.0f); // data channels are not colour
+        }
+    }
+    // PNG previews stay straight (the PNG convention): R is written as it is.
+    WriteOptions o;
+    o.straightAlpha = true;
+    const cv::Mat m = cv::imdecode(encodePng(img, o), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(m.type(), CV_8UC4);
+    EXPECT_EQ(m.at<cv::Vec4b>(0, 1)[2], encodeSrgb(0.8f, 8));
+}

@@ -1,9 +1,15 @@
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
+#include <cubist/core/text.h>
 #include <cubist/output/solids_vtp.h>
+
+#include "detail/checked_write.h"
 
 #include <cmath>
 #include <vtkCellArray.h>
+#include <vtkCommand.h>
+#include <vtkErrorCode.h>
+#include <vtkExecutive.h>
 #include <vtkDoubleArray.h>
 #include <vtkIdTypeArray.h>
 #include <vtkNew.h>
@@ -15,17 +21,39 @@
 
 namespace cubist::output {
 namespace {
-/// VTK XML PolyData (zlib, appended raw), written atomically.
+/// Swallows VTK's error and warning events (they would be printed on stderr otherwise),
+/// noting that one came.
+class VtkQuiet : public vtkCommand {
+public:
+    static VtkQuiet* New() { return new VtkQuiet; }
+    void Execute(vtkObject*, unsigned long event, void*) override
+    {
+        if (event == vtkCommand::ErrorEvent) failed = true;
+    }
+    bool failed = false;
+};
+
+/// VTK XML PolyData (zlib, appended raw), written atomically. VTK builds it in memory (solids
+/// are small) and the bytes are written here, so that a failed write is told in the system's
+/// words: vtkXMLWriter's own error codes on a full disk depend on where it failed.
 void writePolyData(vtkPolyData* pd, const std::string& path)
 {
     AtomicFile out(path);
     vtkNew<vtkXMLPolyDataWriter> w;
-    w->SetFileName(out.tempPath().c_str());
+    w->WriteToOutputStringOn();
     w->SetInputData(pd);
     w->SetDataModeToAppended();
     w->EncodeAppendedDataOff();
     w->SetCompressorTypeToZLib();
-    if (w->Write() != 1) throw IoError(path + ": cannot write .vtp");
+    vtkNew<VtkQuiet> quiet;
+    for (vtkObject* o : {static_cast<vtkObject*>(w.Get()), static_cast<vtkObject*>(w->GetExecutive())}) {
+        o->AddObserver(vtkCommand::ErrorEvent, quiet);
+        o->AddObserver(vtkCommand::WarningEvent, quiet);
+    }
+    if (w->Write() != 1 || w->GetErrorCode() != vtkErrorCode::NoError || quiet->failed)
+        throw IoError(printable(path) + ": cannot write .vtp (the VTK XML writer failed)");
+    const std::string bytes = w->GetOutputString();
+    detail::writeChecked(out.tempPath(), path, bytes.data(), bytes.size());
     out.commit();
 }
 } // namespace

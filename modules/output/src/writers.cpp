@@ -3,14 +3,21 @@
 #include <cubist/core/text.h>
 #include <cubist/output/writers.h>
 
+#include "detail/checked_write.h"
+
 #include <Iex.h>
+#include <IexErrnoExc.h>
 #include <half.h>
 #include <ImfChannelList.h>
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfOutputFile.h>
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -24,14 +31,30 @@ Format formatFor(const std::string& path)
     if (e == ".exr") return Format::Exr;
     if (e == ".png") return Format::Png;
     if (e == ".mp4" || e == ".avi" || e == ".mov" || e == ".mkv") return Format::Video;
-    throw ValueError(path + ": output extension '" + e + "' is not one of .exr .png .mp4 .avi .mov .mkv");
+    throw ValueError(printable(path) + ": output extension '" + printable(e) + "' is not one of .exr .png .mp4 .avi .mov .mkv");
+}
+
+Image premultiplied(const Image& img)
+{
+    const int a = img.channelIndex("A");
+    if (a < 0) return img;
+    Image out = img;
+    std::vector<int> colour;
+    for (const char* c : {"R", "G", "B", "Y"})
+        if (img.channelIndex(c) >= 0) colour.push_back(img.channelIndex(c));
+    const std::size_t nc = img.channels.size(), n = std::size_t(img.width) * img.height;
+    for (std::size_t i = 0; i < n; ++i) {
+        float* p = &out.data[i * nc];
+        for (int c : colour) p[c] *= p[a];
+    }
+    return out;
 }
 
 void writeExr(const Image& img, const std::string& file, bool half, const std::string& name)
 {
     const std::string& shown = name.empty() ? file : name;
     if (img.width <= 0 || img.height <= 0 || img.channels.empty())
-        throw ValueError(shown + ": image is empty");
+        throw ValueError(printable(shown) + ": image is empty");
     try {
         Imf::Header hdr(img.width, img.height);
         hdr.compression() = Imf::ZIP_COMPRESSION;
@@ -67,8 +90,14 @@ void writeExr(const Image& img, const std::string& file, bool half, const std::s
         Imf::OutputFile out(file.c_str(), hdr);
         out.setFrameBuffer(fb);
         out.writePixels(img.height);
-    } catch (const Iex::BaseExc& e) {
-        throw IoError(shown + ": cannot write EXR (" + std::string(e.what()) + ")");
+    } catch (const Iex::EnospcExc&) {
+        throw IoError(printable(shown) + ": cannot write (" + std::strerror(ENOSPC) + ")");
+    } catch (const Iex::ErrnoExc&) {
+        // OpenEXR's text names the temporary file; the errno it came from says the same
+        const int e = errno;
+        throw IoError(printable(shown) + ": cannot write (" + (e ? std::strerror(e) : "I/O error") + ")");
+    } catch (const Iex::BaseExc&) {
+        throw IoError(printable(shown) + ": cannot write EXR (OpenEXR refused the image)");
     }
 }
 
@@ -118,8 +147,22 @@ std::vector<unsigned char> encodePng(const Image& img, const WriteOptions& o)
 
 struct FrameWriter::VideoSink {
     cv::VideoWriter writer;
-    int width = 0, height = 0;
+    int width = 0, height = 0;         ///< of the images
+    int codedWidth = 0, codedHeight = 0; ///< even, as mp4v needs
+    int written = 0;
 };
+
+namespace {
+/// FFmpeg and OpenCV print their own diagnostics on stderr; cubist's error line says what went
+/// wrong, so they stay quiet unless the user asked for their logs (the variables set).
+void quietVideoLibraries()
+{
+    setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0); // AV_LOG_QUIET
+    if (!std::getenv("OPENCV_LOG_LEVEL"))
+        cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+}
+
+} // namespace
 
 namespace {
 InputSet toSet(const std::vector<std::string>& inputs)
@@ -139,15 +182,16 @@ FrameWriter::FrameWriter(std::string pattern, int count, WriteOptions opts,
 FrameWriter::FrameWriter(std::string pattern, int count, WriteOptions opts, const InputSet& inputs)
     : mPattern(std::move(pattern)), mCount(count), mOpts(opts), mFormat(formatFor(mPattern))
 {
-    if (count < 1) throw ValueError(mPattern + ": nothing to write (0 frames)");
+    if (count < 1) throw ValueError(printable(mPattern) + ": nothing to write (0 frames)");
     const bool seq = isSequencePattern(mPattern);
     if (mFormat == Format::Video) {
-        if (seq) throw ValueError(mPattern + ": a video file takes no frame counter");
+        if (seq) throw ValueError(printable(mPattern) + ": a video file takes no frame counter");
+        quietVideoLibraries();
         inputs.check(mPattern);
         mFiles.add(mPattern);
     } else {
         if (!seq && count > 1)
-            throw ValueError(mPattern + ": " + std::to_string(count) +
+            throw ValueError(printable(mPattern) + ": " + std::to_string(count) +
                              " frames need a counter in the name, e.g. frame.####.exr");
         for (int i = 0; i < count; ++i) {
             const std::string path = expandPattern(mPattern, opts.startFrame + i);
@@ -168,45 +212,89 @@ FrameWriter::~FrameWriter()
 void FrameWriter::write(int index, const Image& img)
 {
     if (index != mNext || index >= mCount)
-        throw ValueError(mPattern + ": frame " + std::to_string(index) + " written out of order");
+        throw ValueError(printable(mPattern) + ": frame " + std::to_string(index) + " written out of order");
     ++mNext;
     if (mFormat == Format::Video) {
         AtomicFile& f = *mFiles.begin();
         if (!mVideo) {
+            if (img.width <= 0 || img.height <= 0 || img.channels.empty())
+                throw ValueError(printable(mPattern) + ": image is empty");
             mVideo = std::make_unique<VideoSink>();
             mVideo->width = img.width;
             mVideo->height = img.height;
+            mVideo->codedWidth = img.width + (img.width & 1);
+            mVideo->codedHeight = img.height + (img.height & 1);
             // mp4v is in every FFmpeg build; H.264 would need an encoder Debian may lack.
             const int fourcc = cv::VideoWriter::fourcc('m', 'p', '4', 'v');
-            mVideo->writer.open(f.tempPath(), cv::CAP_FFMPEG, fourcc, mOpts.fps,
-                                cv::Size(img.width, img.height), true);
+            try {
+                mVideo->writer.open(f.tempPath(), cv::CAP_FFMPEG, fourcc, mOpts.fps,
+                                    cv::Size(mVideo->codedWidth, mVideo->codedHeight), true);
+            } catch (const cv::Exception&) {
+            }
             if (!mVideo->writer.isOpened())
-                throw IoError(mPattern + ": cannot open a video writer (FFmpeg mp4v)");
+                throw IoError(printable(mPattern) + ": cannot open a video writer (FFmpeg mp4v, " +
+                              std::to_string(mVideo->codedWidth) + "x" +
+                              std::to_string(mVideo->codedHeight) + ")");
         }
         if (img.width != mVideo->width || img.height != mVideo->height)
-            throw ValueError(mPattern + ": frame size changed within the video");
+            throw ValueError(printable(mPattern) + ": frame size changed within the video");
         WriteOptions o = mOpts;
         o.pngBits = 8;
         cv::Mat m = previewMat(img, o, false);
         if (m.channels() == 1) cv::cvtColor(m, m, cv::COLOR_GRAY2BGR);
-        mVideo->writer.write(m);
+        if (mVideo->codedWidth != m.cols || mVideo->codedHeight != m.rows)
+            cv::copyMakeBorder(m, m, 0, mVideo->codedHeight - m.rows, 0, mVideo->codedWidth - m.cols,
+                               cv::BORDER_REPLICATE);
+        try {
+            mVideo->writer.write(m);
+        } catch (const cv::Exception&) {
+            throw IoError(printable(mPattern) + ": cannot write (" +
+                          detail::writeFailure(f.tempPath(), "the video encoder failed") + ")");
+        }
+        ++mVideo->written;
         return;
     }
     AtomicFile& f = mFiles.begin()[index];
     if (mFormat == Format::Exr) {
-        writeExr(img, f.tempPath(), mOpts.exrHalf, f.target());
+        writeExr(mOpts.straightAlpha ? premultiplied(img) : img, f.tempPath(), mOpts.exrHalf, f.target());
     } else {
         const auto bytes = encodePng(img, mOpts);
-        f.writeBytes(bytes.data(), bytes.size());
+        detail::writeChecked(f.tempPath(), f.target(), bytes.data(), bytes.size());
     }
 }
 
 std::vector<std::string> FrameWriter::commit()
 {
     if (mNext != mCount)
-        throw ValueError(mPattern + ": only " + std::to_string(mNext) + " of " +
+        throw ValueError(printable(mPattern) + ": only " + std::to_string(mNext) + " of " +
                          std::to_string(mCount) + " frames were written");
-    if (mVideo) mVideo->writer.release();
+    if (mVideo) {
+        mVideo->writer.release();
+        // FFmpeg's writer reports no I/O errors: read the file back (the index is written
+        // last, so a full disk loses it) before it replaces anything.
+        const std::string tmp = mFiles.begin()->tempPath();
+        cv::VideoCapture cap;
+        try {
+            cap.open(tmp, cv::CAP_FFMPEG);
+        } catch (const cv::Exception&) {
+        }
+        const bool opened = cap.isOpened();
+        const int frames = opened ? int(cap.get(cv::CAP_PROP_FRAME_COUNT)) : 0;
+        const int w = opened ? int(cap.get(cv::CAP_PROP_FRAME_WIDTH)) : 0;
+        const int h = opened ? int(cap.get(cv::CAP_PROP_FRAME_HEIGHT)) : 0;
+        cap.release();
+        if (!opened)
+            throw IoError(printable(mPattern) + ": cannot write (" +
+                          detail::writeFailure(tmp, "the video written does not read back") + ")");
+        if (frames != mVideo->written || w != mVideo->codedWidth || h != mVideo->codedHeight)
+            throw IoError(printable(mPattern) + ": cannot write (" +
+                          detail::writeFailure(tmp, "the video written reads back as " + std::to_string(frames) +
+                                                " frames of " + std::to_string(w) + "x" + std::to_string(h) +
+                                                ", not " + std::to_string(mVideo->written) + " of " +
+                                                std::to_string(mVideo->codedWidth) + "x" +
+                                                std::to_string(mVideo->codedHeight)) +
+                          ")");
+    }
     std::vector<std::string> paths;
     for (auto it = mFiles.begin(); it != mFiles.end(); ++it) paths.push_back(it->target());
     mFiles.commit();

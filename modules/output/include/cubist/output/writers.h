@@ -26,7 +26,16 @@ struct WriteOptions {
     /// Previews (PNG, video): values mapped from [lo, hi] to [0, 1] and written without the
     /// sRGB curve (for data fields); unset: colour in linear light, sRGB-encoded.
     std::optional<std::pair<double, double>> previewRange;
+    /// The images' R, G, B (and Y) are straight, not multiplied by their A (slice --alpha).
+    /// EXR is premultiplied by convention, so the EXR writer multiplies them by A; PNG and
+    /// video previews are written straight. Unset: the images are premultiplied already
+    /// (rendered frames) and EXR gets them as they are.
+    bool straightAlpha = false;
 };
+
+/// The image with R, G, B and Y multiplied by A (other channels, A itself included, as they
+/// are); the image unchanged when it has no A.
+Image premultiplied(const Image&);
 
 /// Writes one EXR file with all of the image's channels (ZIP compression); channels named
 /// "id" (or "*.id") are always 32-bit FLOAT so that object ids stay exact. `name`, when
@@ -37,7 +46,10 @@ std::vector<unsigned char> encodePng(const Image&, const WriteOptions&);
 
 /// Writes `count` frames to `pattern` (a file for a video or a single frame; a #### or %04d
 /// pattern for sequences). Frames must come in order 0..count-1. commit() moves every file
-/// into place; destroying the writer uncommitted removes everything it wrote.
+/// into place; destroying the writer uncommitted removes everything it wrote. A video is
+/// read back before it is committed (its frame count and size must be what was written: a
+/// full disk, for one, leaves a file without its index); a video of odd width or height is
+/// padded to even by repeating its last column or row (mp4v needs even sizes).
 class FrameWriter {
 public:
     /// Throws ValueError for a sequence without a counter, an unknown extension or an output
