@@ -4,6 +4,7 @@
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
 #include <cubist/core/progress.h>
+#include <cubist/core/text.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/vdb.h>
 
@@ -42,8 +43,14 @@ void addAnalyze(CLI::App& app)
         r.flowOptions.disPreset = a->disPreset;
         if (!a->output.empty()) {
             if (a->output.size() < 4 || a->output.substr(a->output.size() - 4) != ".vdb")
-                throw ValueError(a->output + ": output must end in .vdb");
+                throw ValueError(printable(a->output) + ": output must end in .vdb");
             ensureNotAnInput(a->output, {a->input});
+        } else if (a->noCache || !a->frames.empty()) {
+            // Without the cache and without -o the result would be computed and thrown away.
+            throw ValueError(std::string(a->noCache ? "--no-cache" : "--frames " + printable(a->frames)) +
+                             " without -o: nothing would be kept (" +
+                             (a->noCache ? "the cache is off" : "results for part of the frames are not cached") +
+                             "; expected -o FILE.vdb)");
         }
         ProgressBar load("load " + a->input);
         volume::LoadOptions o;
@@ -52,12 +59,17 @@ void addAnalyze(CLI::App& app)
         volume::Cube cube = volume::loadCube(a->input, o);
         load.finish();
         ProgressBar bar("analyze " + a->input);
-        const auto report = analysis::ensureFields(cube, a->noCache || !a->frames.empty() ? "" : a->input, r, bar.fn());
+        const bool useCache = !a->noCache && a->frames.empty();
+        const auto report = analysis::ensureFields(cube, useCache ? a->input : "", r, bar.fn());
         bar.finish();
-        for (const auto& n : report.notes) std::cerr << "cubist: note: " << n << "\n";
         for (const auto& g : report.reused) std::cout << g << ": reused from " << analysis::cacheDir(a->input) << "\n";
         for (const auto& g : report.computed)
-            std::cout << g << ": computed" << (a->noCache || !a->frames.empty() ? "" : ", cached in " + analysis::cacheDir(a->input)) << "\n";
+            std::cout << g << ": computed"
+                      << (useCache && report.cached(g) ? ", cached in " + analysis::cacheDir(a->input) : "") << "\n";
+        // Notes (a cache not used, or not written) after the results: on success only, and
+        // never before an error line (the -o write below may still fail).
+        if (a->output.empty())
+            for (const auto& n : report.notes) std::cerr << "cubist: note: " << n << "\n";
         if (!a->output.empty()) {
             volume::Cube out;
             out.info = cube.info;
@@ -65,6 +77,7 @@ void addAnalyze(CLI::App& app)
                 if (name != volume::kColorField && name != volume::kAlphaField)
                     volume::setGrid(out, volume::findGrid(cube, name));
             volume::saveVdb(out, a->output);
+            for (const auto& n : report.notes) std::cerr << "cubist: note: " << n << "\n";
             std::cout << "wrote " << a->output << "\n";
         }
     });

@@ -224,7 +224,8 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
         try {
             volume::saveVdb(out, file);
         } catch (const Error& e) {
-            report.notes.push_back(std::string(e.what()) + " (cache not written)");
+            report.uncached.push_back(group);
+            report.notes.push_back(group + ": computed but not cached (" + e.what() + ")");
         }
     }
     return report;

@@ -28,7 +28,16 @@ AnalysisRequest parseFieldList(const std::string&);
 
 struct CacheReport {
     std::vector<std::string> reused, computed; ///< field groups ("importance", ...)
-    std::vector<std::string> notes;            ///< why a cache file was not used
+    /// Groups of `computed` whose cache file could not be written (a full disk, a read-only
+    /// folder): the result is in the cube, but the next run computes it again.
+    std::vector<std::string> uncached;
+    std::vector<std::string> notes; ///< why a cache file was not used, or not written
+    bool cached(const std::string& group) const
+    {
+        for (const auto& g : uncached)
+            if (g == group) return false;
+        return true;
+    }
 };
 
 /// The cache folder of a cube loaded from `inputPath`.
