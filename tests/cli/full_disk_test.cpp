@@ -13,6 +13,9 @@
 #include <gtest/gtest.h>
 #include <iterator>
 #include <map>
+#include <ImfFrameBuffer.h>
+#include <ImfInputFile.h>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 #include <sys/mount.h>
 #include <sys/statvfs.h>
@@ -216,4 +219,29 @@ TEST(FlowCli, WideShortAndTinyFramesGiveAFlow)
             fs::remove_all(d / (name + ".vdb.cubist-cache"));
         }
     }
+}
+
+// Issue 9: `slice --alpha` EXR was straight alpha while `render` EXR is premultiplied (the EXR
+// convention). Disabled until apps/cubist/cmd_slice.cpp declares its images straight
+// (`w.straightAlpha = a->alpha;`): output::FrameWriter then premultiplies R, G, B for EXR.
+TEST(SliceAlpha, DISABLED_ExrIsPremultipliedLikeRender)
+{
+    test::TempDir d;
+    fs::create_directories(d / "rgba");
+    for (int k = 0; k < 2; ++k) {
+        cv::Mat m(8, 8, CV_8UC4, cv::Scalar(40, 80, 255, 128)); // BGRA: red, half covered
+        cv::imwrite(d / ("rgba/f_" + std::to_string(k) + ".png"), m);
+    }
+    ASSERT_EQ(test::runCubist({"ingest", d / "rgba/f_%d.png", "-o", d / "a.vdb"}).status, 0);
+    const auto r = test::runCubist({"slice", d / "a.vdb", "--time", "0", "--alpha", "--float", "-o", d / "s.exr"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    Imf::InputFile in((d / "s.exr").c_str());
+    std::vector<float> red(64), a(64);
+    Imf::FrameBuffer fb;
+    fb.insert("R", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(red.data()), 4, 32));
+    fb.insert("A", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(a.data()), 4, 32));
+    in.setFrameBuffer(fb);
+    in.readPixels(0, 7);
+    EXPECT_NEAR(a[27], 128.0 / 255.0, 1e-6);
+    EXPECT_NEAR(red[27], 1.0 * a[27], 1e-6) << "R is straight (1.0), not premultiplied";
 }
