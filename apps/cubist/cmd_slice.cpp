@@ -113,6 +113,7 @@ void addSlice(CLI::App& app)
         w.exrHalf = !a->floatExr;
         w.startFrame = a->startFrame;
         w.fps = a->fps > 0 ? a->fps : (dims.fps > 0 ? dims.fps : 24);
+        w.straightAlpha = a->alpha; // EXR frames premultiplied by A, as render writes them
         const std::string field = a->field.empty() ? header.defaultField() : a->field;
         if (!a->range.empty()) {
             const auto parts = split(a->range, ':');

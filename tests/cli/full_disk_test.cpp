@@ -224,7 +224,7 @@ TEST(FlowCli, WideShortAndTinyFramesGiveAFlow)
 // Issue 9: `slice --alpha` EXR was straight alpha while `render` EXR is premultiplied (the EXR
 // convention). Disabled until apps/cubist/cmd_slice.cpp declares its images straight
 // (`w.straightAlpha = a->alpha;`): output::FrameWriter then premultiplies R, G, B for EXR.
-TEST(SliceAlpha, DISABLED_ExrIsPremultipliedLikeRender)
+TEST(SliceAlpha, ExrIsPremultipliedLikeRender)
 {
     test::TempDir d;
     fs::create_directories(d / "rgba");

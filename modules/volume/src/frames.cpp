@@ -110,7 +110,8 @@ Cube loadSequence(const std::string& path, const std::vector<std::string>& exts,
                   const std::function<void(const std::string&, DecodedFrame&)>& decode)
 {
     const auto files = listSequence(path, exts);
-    const auto [first, last] = selectFrames(opts.frames, int(files.size()), path);
+    const auto range = selectFrames(opts.frames, int(files.size()), path);
+    const int first = range.first, last = range.second; // not a structured binding: lambdas capture these (C++17)
     FrameAccumulator acc(path, opts);
     // Batches of a few frames per core: decoding runs in parallel, building in order.
     const int batch = std::max(2, 2 * int(tbb::this_task_arena::max_concurrency()));
