@@ -3,6 +3,7 @@
 #include <cubist/analysis/cache.h>
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
 #include <cubist/core/progress.h>
 #include <cubist/core/text.h>
 #include <cubist/volume/io.h>
@@ -44,7 +45,10 @@ void addAnalyze(CLI::App& app)
         if (!a->output.empty()) {
             if (a->output.size() < 4 || a->output.substr(a->output.size() - 4) != ".vdb")
                 throw ValueError(printable(a->output) + ": output must end in .vdb");
-            ensureNotAnInput(a->output, {a->input});
+            InputSet inputs; // the input's files and its cache: -o may replace neither
+            inputs.add(volume::inputFiles(a->input));
+            inputs.add(analysis::cacheDir(a->input));
+            inputs.check(a->output);
         } else if (a->noCache || !a->frames.empty()) {
             // Without the cache and without -o the result would be computed and thrown away.
             throw ValueError(std::string(a->noCache ? "--no-cache" : "--frames " + printable(a->frames)) +

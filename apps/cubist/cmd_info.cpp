@@ -35,7 +35,7 @@ static void printCube(const std::string& path, const volume::Cube& cube)
     std::printf("source      %s\n", printable(i.madeFrom.empty() ? i.source : i.madeFrom).c_str());
     std::printf("fields\n");
     for (const auto& f : cube.fields()) {
-        std::printf("  %-12s %-5s", f.name.c_str(), volume::toString(f.type));
+        std::printf("  %-12s %-5s", printable(f.name).c_str(), volume::toString(f.type));
         if (f.rangeKnown) std::printf("  range [%g, %g]", f.min, f.max);
         else std::printf("  range unknown");
         std::printf("  active %lld voxels", static_cast<long long>(f.activeVoxels));
@@ -80,17 +80,17 @@ void addInfo(CLI::App& app)
                 t1 = std::max(t1, s.t1);
                 tracks += s.tracks.size();
             }
-            std::printf("file        %s\n", path->c_str());
+            std::printf("file        %s\n", printable(*path).c_str());
             std::printf("solids      %zu (format version %u)\n", f.solids.size(), solids::kSolidsFormatVersion);
             if (!f.solids.empty()) {
                 std::printf("kind        %s\n", solids::toString(f.solids.front().kind));
                 std::printf("frames      %g..%g\n", t0, t1);
                 std::printf("tracks      %zu (", tracks);
                 for (std::size_t k = 0; k < f.solids.front().tracks.size(); ++k)
-                    std::printf("%s%s", k ? ", " : "", f.solids.front().tracks[k].first.c_str());
+                    std::printf("%s%s", k ? ", " : "", printable(f.solids.front().tracks[k].first).c_str());
                 std::printf(" per solid)\n");
             }
-            std::printf("made with   %s\n", f.metadata.c_str());
+            std::printf("made with   %s\n", printable(f.metadata).c_str()); // metadata is input: no raw control characters
             return;
         }
         if (volume::detectSource(*path) == volume::SourceKind::Vdb) {

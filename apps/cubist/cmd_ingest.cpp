@@ -2,6 +2,7 @@
 
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
 #include <cubist/core/progress.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/precheck.h>
@@ -62,7 +63,9 @@ void addIngest(CLI::App& app)
         const std::string ext = std::filesystem::path(a->output).extension().string();
         if (ext != ".vdb" && ext != ".vti")
             throw ValueError(a->output + ": output must end in .vdb or .vti");
-        ensureNotAnInput(a->output, {a->input});
+        InputSet inputs; // every file the input reads (a sequence's frames, a header's data file)
+        inputs.add(volume::inputFiles(a->input));
+        inputs.check(a->output);
         volume::VdbWriteOptions w;
         w.half = a->half;
         if (a->compression == "none") w.compression = volume::VdbCompression::None;

@@ -6,6 +6,7 @@
 #include <csignal>
 #include <cstdio>
 #include <cstring>
+#include <fcntl.h>
 #include <filesystem>
 #include <mutex>
 #include <pthread.h>
@@ -25,6 +26,10 @@ struct Registry {
     std::vector<std::pair<std::string, bool>> paths; // in registration order
 };
 
+/// A copy of stderr taken at start-up: the interrupt line reaches the user even while a
+/// decoder has fd 2 muted (libpng's warnings are silenced that way).
+int gStderr = 2;
+
 Registry& registry()
 {
     static Registry* r = new Registry; // never destroyed: the signal thread may use it at exit
@@ -41,9 +46,12 @@ void cleanupAndExit(int sig)
     for (auto it = r.paths.rbegin(); it != r.paths.rend(); ++it)
         if (it->second) ::rmdir(it->first.c_str());
     const char* name = sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : sig == SIGHUP ? "SIGHUP" : "a signal";
-    std::fprintf(stderr, "%scubist: error: interrupted by %s (temporary files removed)\n",
-                 progressLineOpen() ? "\n" : "", name);
+    char line[128];
+    const int n = std::snprintf(line, sizeof line, "%scubist: error: interrupted by %s (temporary files removed)\n",
+                                progressLineOpen() ? "\n" : "", name);
     std::fflush(stderr);
+    if (n > 0 && ::write(gStderr, line, std::size_t(n)) < 0) {
+    }
     ::_exit(128 + sig);
 }
 
@@ -53,6 +61,8 @@ void installInterruptCleanup()
 {
     static std::once_flag once;
     std::call_once(once, [] {
+        const int copy = ::fcntl(2, F_DUPFD_CLOEXEC, 3);
+        if (copy >= 0) gStderr = copy;
         sigset_t set;
         sigemptyset(&set);
         sigaddset(&set, SIGINT);
