@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 using namespace cubist;
+using cubist::test::slurp;
 using test::runCubist;
 namespace fs = std::filesystem;
 
@@ -79,14 +80,6 @@ bool waitForTemporary(const Child& c, const std::string& dir)
         std::this_thread::sleep_for(std::chrono::microseconds(500));
     }
     return false;
-}
-
-std::string slurp(const std::string& path)
-{
-    std::ifstream in(path);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
 }
 
 void interruptRender(int sig, const std::string& name)

@@ -14,6 +14,7 @@
 #include <sys/stat.h>
 
 using namespace cubist;
+using cubist::test::spit;
 using cubist::test::expectErrorLine;
 using cubist::test::runCubist;
 using cubist::test::runCubistFor;
@@ -21,8 +22,6 @@ using cubist::test::runCubistFor;
 namespace fs = std::filesystem;
 
 namespace {
-
-void spit(const std::string& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
 template <typename T>
 void put(std::string& out, T v)

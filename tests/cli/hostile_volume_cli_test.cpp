@@ -15,6 +15,8 @@
 #include <sys/stat.h>
 
 using namespace cubist;
+using cubist::test::slurp;
+using cubist::test::spit;
 using cubist::test::expectErrorLine;
 using cubist::test::runCubist;
 using cubist::test::runCubistFor;
@@ -22,14 +24,6 @@ using cubist::test::runCubistFor;
 namespace fs = std::filesystem;
 
 namespace {
-
-void spit(const std::string& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
-
-std::string slurp(const std::string& p)
-{
-    std::ifstream in(p, std::ios::binary);
-    return std::string((std::istreambuf_iterator<char>(in)), {});
-}
 
 class HostileVolumeCli : public ::testing::Test {
 protected:

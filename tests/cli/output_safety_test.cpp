@@ -9,19 +9,12 @@
 #include <sstream>
 
 using namespace cubist;
+using cubist::test::slurp;
 using test::runCubist;
 namespace fs = std::filesystem;
 
 namespace {
 const std::string kSquare = test::sourcePath("data-samples/moving_square");
-
-std::string slurp(const std::string& path)
-{
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
 
 /// A copy of the moving-square sequence, and a snapshot of every file in it.
 struct Seq {

@@ -17,6 +17,7 @@
 #include <string>
 
 using namespace cubist;
+using cubist::test::spit;
 using namespace cubist::solids;
 
 namespace {
@@ -67,8 +68,6 @@ std::string trackPayload(std::uint32_t n, std::uint32_t have)
     for (std::uint32_t i = 0; i < have; ++i) put<double>(p, i);
     return p;
 }
-
-void spit(const std::string& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
 /// readSolids fails with an IoError naming the file and `part`.
 void expectRefused(const std::string& bytes, const std::string& part)

@@ -10,6 +10,8 @@
 #include <gtest/gtest.h>
 
 using namespace cubist;
+using cubist::test::slurp;
+using cubist::test::spit;
 using namespace cubist::solids;
 namespace fs = std::filesystem;
 
@@ -32,12 +34,6 @@ SolidsFile sample()
     }
     return f;
 }
-std::string slurp(const std::string& p)
-{
-    std::ifstream in(p, std::ios::binary);
-    return std::string((std::istreambuf_iterator<char>(in)), {});
-}
-void spit(const std::string& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 void expectIoError(const std::string& path, const std::string& part)
 {
     try {

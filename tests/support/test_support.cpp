@@ -40,13 +40,15 @@ static std::string quote(const std::string& s)
     return q + "'";
 }
 
-static std::string slurp(const std::string& path)
+std::string slurp(const std::string& path)
 {
-    std::ifstream in(path);
+    std::ifstream in(path, std::ios::binary);
     std::stringstream s;
     s << in.rdbuf();
     return s.str();
 }
+
+void spit(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
 RunResult runCubist(const std::vector<std::string>& args) { return runCubistFor(0, args); }
 

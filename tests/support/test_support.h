@@ -38,6 +38,10 @@ RunResult runCubistFor(int seconds, const std::vector<std::string>& args);
 /// GoogleTest failures itself.
 std::string expectErrorLine(const RunResult& r, const std::vector<std::string>& mentions);
 
+/// A whole file's bytes ("" if it cannot be read), and a file written with exactly `bytes`.
+std::string slurp(const std::string& path);
+void spit(const std::string& path, const std::string& bytes);
+
 /// Files (recursively) under a folder, sorted; empty if the folder is missing.
 std::vector<std::string> listFiles(const std::string& dir);
 
