@@ -5,6 +5,9 @@
 #include <cubist/core/text.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <fcntl.h>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -101,11 +104,24 @@ AtomicFile::~AtomicFile()
 
 void AtomicFile::writeBytes(const void* data, std::size_t size)
 {
-    std::ofstream out(mTemp, std::ios::binary | std::ios::trunc);
-    if (!out) throw IoError(mTarget + ": cannot open " + mTemp + " for writing");
-    out.write(static_cast<const char*>(data), std::streamsize(size));
-    out.close();
-    if (!out) throw IoError(mTarget + ": write failed (disk full?)");
+    // Plain system calls, so that the reason of a failure (ENOSPC, EDQUOT, EIO) is the one
+    // reported, and the temporary's hidden name never reaches the message.
+    const int fd = ::open(mTemp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+    if (fd < 0) throw IoError(mTarget + ": cannot write (" + std::strerror(errno) + ")");
+    const char* p = static_cast<const char*>(data);
+    std::size_t left = size;
+    int err = 0;
+    while (left > 0 && !err) {
+        const ssize_t n = ::write(fd, p, left);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) err = n < 0 ? errno : ENOSPC;
+        else {
+            p += n;
+            left -= std::size_t(n);
+        }
+    }
+    if (::close(fd) != 0 && !err) err = errno;
+    if (err) throw IoError(mTarget + ": cannot write (" + std::strerror(err) + ")");
 }
 
 void AtomicFile::commit()
