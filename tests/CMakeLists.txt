@@ -27,11 +27,11 @@ cubist_test(cubist_volume_tests
   LIBS cubist::volume cubist::output OpenEXR::OpenEXR TBB::tbb
        VTK::CommonCore VTK::CommonDataModel VTK::IOImage VTK::IOLegacy VTK::IOXML)
 cubist_test(cubist_output_tests
-  SOURCES output/writers_test.cpp output/solids_vtp_test.cpp
+  SOURCES output/writers_test.cpp output/solids_vtp_test.cpp output/extremes_test.cpp
   LIBS cubist::output OpenEXR::OpenEXR VTK::CommonCore VTK::CommonDataModel VTK::IOXML)
 cubist_test(cubist_cli_tests
   SOURCES cli/cli_test.cpp cli/hostile_volume_cli_test.cpp cli/hostile_json_cli_test.cpp
-          cli/output_safety_test.cpp cli/fault_test.cpp cli/full_disk_test.cpp
+          cli/output_safety_test.cpp cli/fault_test.cpp cli/full_disk_test.cpp cli/extremes_cli_test.cpp
   LIBS cubist::volume cubist::output OpenEXR::OpenEXR)
 add_dependencies(cubist_cli_tests cubist)
 # The volume tests build analytic grids with the module's internal SlabBuilder.

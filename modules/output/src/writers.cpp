@@ -13,6 +13,8 @@
 #include <ImfHeader.h>
 #include <ImfOutputFile.h>
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -71,6 +73,23 @@ void writeExr(const Image& img, const std::string& file, bool half, const std::s
             const std::string& nm = img.channels[c];
             const bool id = nm == "id" || (nm.size() > 3 && nm.compare(nm.size() - 3, 3, ".id") == 0);
             isHalf[c] = half && !id;
+        }
+        // Half holds finite values up to 65504: anything larger would be written as Inf with no
+        // word said. Refused before the file is opened (a sequence then commits nothing).
+        constexpr float kHalfMax = 65504.0f;
+        for (std::size_t c = 0; c < nc; ++c) {
+            if (!isHalf[c]) continue;
+            for (std::size_t i = 0; i < n; ++i) {
+                const float v = img.data[i * nc + c];
+                if (std::fabs(v) > kHalfMax) { // NaN compares false and passes: it stays NaN
+                    char buf[64];
+                    std::snprintf(buf, sizeof buf, "%g", double(v));
+                    throw ValueError(printable(shown) + ": value " + buf + " in channel " + printable(img.channels[c]) +
+                                     " at pixel " + std::to_string(i % std::size_t(img.width)) + "," +
+                                     std::to_string(i / std::size_t(img.width)) +
+                                     " is beyond half float's range of +-65504 (expected --float for 32-bit EXR)");
+                }
+            }
         }
         halves.resize(n * nc);
         floats.resize(n * nc);
