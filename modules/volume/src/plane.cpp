@@ -20,11 +20,20 @@ std::string str(Vec3 v)
     return s.str();
 }
 
+/// Largest absolute component: a direction is any vector whose largest component is finite
+/// and non-zero, whatever its scale (1e300 and 1e-150 alike).
+double maxComponent(Vec3 v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); }
+
 Vec3 normalized(Vec3 v, const std::string& what)
 {
-    const double l = length(v);
-    if (!(l > 1e-12)) throw ValueError(what + " " + str(v) + " has zero length");
-    return (1.0 / l) * v;
+    if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z))
+        throw ValueError(what + " " + str(v) + " is not finite");
+    const double m = maxComponent(v);
+    if (!(m > 0)) throw ValueError(what + " " + str(v) + " has zero length");
+    // Divided by the largest component first (each quotient in [-1, 1]), so that squaring
+    // neither overflows (1e300) nor underflows (1e-150) on the way to the unit vector.
+    const Vec3 s{v.x / m, v.y / m, v.z / m};
+    return (1.0 / length(s)) * s;
 }
 
 /// Output size from a plane's extent in voxels and the user's request (0 = choose), computed
@@ -72,7 +81,8 @@ SliceGeometry fromCorners(Vec3 p0, Vec3 p1, Vec3 p2, int outW, int outH)
 void planeAxes(Vec3 n, Vec3 up, Vec3& right, Vec3& down)
 {
     n = normalized(n, "plane normal");
-    if (length(up) == 0) up = std::abs(n.y) < 0.9 ? Vec3(0, -1, 0) : Vec3(0, 0, -1);
+    if (maxComponent(up) == 0) up = std::abs(n.y) < 0.9 ? Vec3(0, -1, 0) : Vec3(0, 0, -1);
+    else up = normalized(up, "plane up vector"); // unit, so that "parallel" below is relative
     const Vec3 r = cross(n, up);
     if (length(r) < 1e-9)
         throw ValueError("plane up vector " + str(up) + " is parallel to the normal " + str(n));
@@ -256,7 +266,7 @@ std::vector<PlaneKey> planeKeys(const nlohmann::json& j, const std::string& path
         auto point = [&](const nlohmann::json& v, const std::string& w) { return boundedVec3(v, w, coord, kCoordinateRange); };
         auto direction = [&](const nlohmann::json& v, const std::string& w, bool nonZero) {
             const Vec3 d = boundedVec3(v, w, coord, kComponentRange);
-            if (nonZero && !(length(d) > 1e-12)) throw ValueError(w + " " + str(d) + ": has zero length (expected a non-zero vector)");
+            if (nonZero && !(maxComponent(d) > 0)) throw ValueError(w + " " + str(d) + ": has zero length (expected a non-zero vector)");
             return d;
         };
         if (k.contains("time")) key.plane = PlaneSpec::time(value("time"));
