@@ -28,7 +28,7 @@ void addIngest(CLI::App& app)
     c->add_option("-o,--output", a->output, "output cube: .vdb (OpenVDB) or .vti (ParaView)")->required();
     c->add_option("--frames", a->frames, "source frames (or z slices) A:B to load, inclusive");
     c->add_option("--scale", a->scale, "spatial scale of video frames, in (0, 4]");
-    c->add_option("--fps", a->fps, "frame rate (image sequences default to 24)");
+    auto* fpsOpt = c->add_option("--fps", a->fps, "frame rate (image sequences default to 24)");
     c->add_option("--field", a->fields, "volumes: arrays or grids to load (default: all)");
     c->add_option("--raw-shape", a->rawShape, "raw input: NXxNYxNZ samples");
     c->add_option("--raw-type", a->rawType, "raw input: uint8 int8 uint16 int16 uint32 int32 float32 float64 [le|be]");
@@ -38,7 +38,8 @@ void addIngest(CLI::App& app)
     c->add_option("--compression", a->compression, "vdb compression: none, zip, blosc");
     c->add_flag("--half", a->half, "store floats as 16-bit half in the .vdb");
     c->add_flag("--no-alpha", a->noAlpha, "do not keep an alpha channel from RGBA sources");
-    c->callback([a] {
+    c->callback([a, fpsOpt] {
+        checkFps(*fpsOpt, a->fps);
         volume::LoadOptions o;
         if (!a->frames.empty()) o.frames = parseFrameRange(a->frames);
         o.scale = a->scale;

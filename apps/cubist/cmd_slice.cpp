@@ -45,10 +45,11 @@ void addSlice(CLI::App& app)
     c->add_flag("--alpha", a->alpha, "add an A channel: coverage of the cube (times its alpha)");
     c->add_flag("--float", a->floatExr, "32-bit float EXR channels (default half)");
     c->add_option("--start-frame", a->startFrame, "number of the first file of a sequence (e.g. 1001)");
-    c->add_option("--fps", a->fps, "frame rate of a video output (default: the cube's)");
+    auto* fpsOpt = c->add_option("--fps", a->fps, "frame rate of a video output (default: the cube's)");
     c->add_option("--range", a->range, "lo:hi mapped to black..white in PNG/MP4 previews of data fields");
     c->add_option("--frames", a->frames, "non-.vdb inputs: source frames A:B to load");
-    c->callback([a, xtOpt, ytOpt] {
+    c->callback([a, xtOpt, ytOpt, fpsOpt] {
+        checkFps(*fpsOpt, a->fps);
         using namespace volume;
         const bool vdb = detectSource(a->input) == SourceKind::Vdb;
         Cube header;

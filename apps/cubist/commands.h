@@ -17,6 +17,10 @@ void addGrow(CLI::App& app);
 void addRender(CLI::App& app);
 void addBrushes(CLI::App& app);
 
+/// An --fps given on the command line must be a frame rate in (0, 10^6]: NaN, 0 or a negative
+/// value is an error, never a silent default.
+void checkFps(const CLI::Option& option, double fps);
+
 /// Every file reading `input` touches (each frame of a sequence, a header's data file), for
 /// the check that no output replaces an input.
 std::vector<std::string> inputFilesOf(const std::string& input);

@@ -29,3 +29,19 @@ TEST(ExtremesCli, HalfOutputBeyondItsRangeIsRefusedAndFloatWritesIt)
     EXPECT_EQ(r.status, 0) << r.err;
     EXPECT_TRUE(fs::exists(d / "out/float.exr"));
 }
+
+TEST(ExtremesCli, FrameRatesMustBeFrameRates)
+{
+    // NaN and 0 once became 24 without a word.
+    test::TempDir d;
+    const std::string sq = test::sourcePath("data-samples/moving_square");
+    for (const std::string v : {"nan", "0", "-3", "inf", "1e9"}) {
+        test::expectErrorLine(runCubist({"slice", sq, "--time", "0:1", "--fps", v, "-o", d / "v.mp4"}),
+                              {"--fps " + v, "expected a frame rate in (0, 1000000]"});
+        test::expectErrorLine(runCubist({"ingest", sq, "--fps", v, "-o", d / "c.vdb"}), {"--fps " + v});
+    }
+    EXPECT_TRUE(test::listFiles(d.path()).empty());
+    const auto r = runCubist({"ingest", sq, "--fps", "12.5", "-o", d / "c.vdb"});
+    EXPECT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(runCubist({"info", d / "c.vdb"}).out.find("12.5"), std::string::npos);
+}
