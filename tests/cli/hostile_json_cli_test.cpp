@@ -21,15 +21,9 @@ using cubist::test::runCubistFor;
 
 namespace fs = std::filesystem;
 
-namespace {
+using cubist::test::put;
 
-template <typename T>
-void put(std::string& out, T v)
-{
-    char b[sizeof(T)];
-    std::memcpy(b, &v, sizeof(T));
-    out.append(b, sizeof(T));
-}
+namespace {
 
 /// A valid .cbs file holding no solids and `metadata`.
 std::string emptySolids(const std::string& metadata)

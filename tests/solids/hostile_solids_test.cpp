@@ -20,15 +20,9 @@ using namespace cubist;
 using cubist::test::spit;
 using namespace cubist::solids;
 
-namespace {
+using cubist::test::put;
 
-template <typename T>
-void put(std::string& out, T v)
-{
-    char b[sizeof(T)];
-    std::memcpy(b, &v, sizeof(T));
-    out.append(b, sizeof(T));
-}
+namespace {
 
 /// A .cbs file around `payload`, with a valid checksum.
 std::string cbs(const std::string& payload, std::uint32_t version = 1, std::uint32_t flags = 0)

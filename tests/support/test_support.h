@@ -1,5 +1,6 @@
 #pragma once
 // Shared helpers for the tests: temporary folders, paths into the source tree, running the CLI.
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,16 @@ RunResult runCubistFor(int seconds, const std::vector<std::string>& args);
 /// string of `mentions`. Returns the line. Use inside EXPECT/ASSERT-free code: records
 /// GoogleTest failures itself.
 std::string expectErrorLine(const RunResult& r, const std::vector<std::string>& mentions);
+
+/// Appends `v`'s bytes as this (little-endian) machine holds them: for building binary files
+/// such as .cbs records byte by byte.
+template <typename T>
+void put(std::string& out, T v)
+{
+    char b[sizeof(T)];
+    std::memcpy(b, &v, sizeof(T));
+    out.append(b, sizeof(T));
+}
 
 /// A whole file's bytes ("" if it cannot be read), and a file written with exactly `bytes`.
 std::string slurp(const std::string& path);
