@@ -39,6 +39,7 @@ add_dependencies(cubist_cli_tests cubist)
 target_include_directories(cubist_volume_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src)
 cubist_test(cubist_analysis_tests
   SOURCES analysis/fields_test.cpp analysis/flow_test.cpp analysis/sat_test.cpp analysis/cache_test.cpp
+          analysis/extremes_test.cpp
   LIBS cubist::analysis cubist::volume OpenVDB::openvdb)
 target_include_directories(cubist_analysis_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                          ${PROJECT_SOURCE_DIR}/tests/volume)

@@ -34,7 +34,9 @@ std::string params(const std::string& group, const AnalysisRequest& r, const std
         s << " sigma_d=" << r.fields.derivativeSigma << " sigma_s=" << r.fields.spatialSigma
           << " sigma_t=" << r.fields.temporalSigma;
     }
-    s << " algorithm=1"; // bump when a computation changes
+    // Bump when a computation changes. Fields 2: gradients and tensors in double, flatness
+    // relative to the field's peak (issue 10).
+    s << " algorithm=" << (group == "flow" ? 1 : 2);
     return s.str();
 }
 

@@ -25,7 +25,9 @@ struct FieldOptions {
 /// (spatial sigma s, temporal sigma t) of the magnitude of the spatio-temporal gradient of
 /// the colour C_d (linear RGB pre-smoothed in x, y by the derivative sigma; central
 /// differences, one-sided at the cube's faces; summed over channels in quadrature).
-/// Units: linear-light colour per voxel. 0 exactly on constant video; never NaN.
+/// Units: linear-light colour per voxel. 0 exactly on constant video; never NaN. Computed in
+/// double, so it scales with the field from 1e-30 to 1e30 (a gradient beyond FLT_MAX, only
+/// for fields near it, is stored as FLT_MAX).
 /// Adds the grid "importance" to `cube`. Parallel (TBB/OpenCV) and deterministic.
 void computeImportance(volume::Cube& cube, const FieldOptions& = {}, const ProgressFn& = {});
 
@@ -34,7 +36,8 @@ void computeImportance(volume::Cube& cube, const FieldOptions& = {}, const Progr
 /// space and time). "orientation" is the angle of the direction along edges (perpendicular
 /// to the dominant gradient), in radians in (-pi/2, pi/2], measured from +x towards +y
 /// (image rows run down). "coherence" = (l1 - l2) / (l1 + l2) of J's eigenvalues, in [0, 1];
-/// where the image is flat (trace of J below 1e-10, colour units squared), coherence is 0
+/// where the image is flat (trace of J below 1e-10 m^2, m the field's peak |value| from its
+/// recorded range, so that the result does not depend on the field's units), coherence is 0
 /// and orientation 0: the grids say "undefined" that way, never NaN.
 void computeOrientation(volume::Cube& cube, const FieldOptions& = {}, const ProgressFn& = {});
 
