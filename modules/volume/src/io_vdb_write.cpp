@@ -10,8 +10,13 @@
 
 #include "detail/checked_file.h"
 
+#include <openvdb/math/Half.h>
+
 #include <cerrno>
+#include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <limits>
 #include <ostream>
 
 namespace cubist::volume {
@@ -25,6 +30,53 @@ public:
         openvdb::io::Archive::write(os, grids, /*seekable=*/true, meta);
     }
 };
+
+/// Half float stores finite magnitudes up to 65504; below 2^-25 a value rounds to 0.
+constexpr double kHalfMax = 65504.0;
+constexpr double kHalfZero = 2.98023223876953125e-08; // 2^-25
+
+template <typename GridT, int Components>
+void checkHalfTyped(const GridT& g, const std::string& path, std::int64_t voxels, openvdb::GridBase& copy)
+{
+    // Inactive voxels hold the background, 0.
+    const bool gaps = std::int64_t(g.activeVoxelCount()) < voxels;
+    double lo = gaps ? 0 : std::numeric_limits<double>::infinity(), hi = gaps ? 0 : -lo;
+    for (auto it = g.cbeginValueOn(); it; ++it) {
+        const auto v = *it;
+        for (int c = 0; c < Components; ++c) {
+            const double x = reinterpret_cast<const float*>(&v)[c];
+            const double a = std::fabs(x);
+            if (a > kHalfMax || (x != 0 && a < kHalfZero)) {
+                const auto p = it.getCoord();
+                char num[64];
+                std::snprintf(num, sizeof num, "%g", x);
+                throw ValueError(printable(path) + ": --half cannot store field '" + printable(g.getName()) +
+                                 "' value " + num + " at voxel (" + std::to_string(p.x()) + ", " +
+                                 std::to_string(p.y()) + ", " + std::to_string(p.z()) + "): it would become " +
+                                 (a > kHalfMax ? "Inf" : "0") +
+                                 " (expected magnitudes within half's 3e-8..65504, or no --half for 32-bit float)");
+            }
+            lo = std::min(lo, x);
+            hi = std::max(hi, x);
+        }
+    }
+    // The recorded range is that of the values stored: the extremes rounded to half (rounding
+    // is monotonic, so they stay the extremes).
+    if (lo > hi) return; // no voxels at all
+    auto toHalf = [](double x) { return double(float(openvdb::math::half(float(x)))); };
+    copy.insertMeta("value_min", openvdb::DoubleMetadata(toHalf(lo)));
+    copy.insertMeta("value_max", openvdb::DoubleMetadata(toHalf(hi)));
+}
+
+/// With --half: refuses a value that half would turn into Inf or 0, and records the range of
+/// the half values actually stored (issue 10).
+void checkHalf(const openvdb::GridBase& g, const std::string& path, std::int64_t voxels, openvdb::GridBase& copy)
+{
+    if (auto f = dynamic_cast<const openvdb::FloatGrid*>(&g))
+        checkHalfTyped<openvdb::FloatGrid, 1>(*f, path, voxels, copy);
+    else if (auto v = dynamic_cast<const openvdb::Vec3fGrid*>(&g))
+        checkHalfTyped<openvdb::Vec3fGrid, 3>(*v, path, voxels, copy);
+}
 
 } // namespace
 
@@ -40,6 +92,7 @@ void saveVdb(const Cube& cube, const std::string& path, const VdbWriteOptions& o
         auto copy = g->copyGrid(); // shares the tree; metadata edits stay on the copy
         writeInfoMetadata(cube.info, *copy);
         copy->setSaveFloatAsHalf(opts.half);
+        if (opts.half) checkHalf(*g, path, cube.info.voxelCount(), *copy);
         grids.push_back(copy);
     }
     openvdb::MetaMap fileMeta;
