@@ -45,7 +45,7 @@ target_include_directories(cubist_analysis_tests PRIVATE ${PROJECT_SOURCE_DIR}/m
                                                          ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_solids_tests
   SOURCES solids/bspline_test.cpp solids/solids_file_test.cpp solids/kdtree_test.cpp solids/shards_test.cpp
-          solids/hostile_solids_test.cpp solids/curve_geometry_test.cpp
+          solids/hostile_solids_test.cpp solids/extremes_test.cpp solids/curve_geometry_test.cpp
   LIBS cubist::solids cubist::analysis cubist::volume OpenVDB::openvdb)
 target_include_directories(cubist_solids_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                        ${PROJECT_SOURCE_DIR}/tests/volume)

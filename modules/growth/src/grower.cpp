@@ -311,11 +311,11 @@ std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const vol
                     a[i] = th;
                 }
             }
-            s.tracks.emplace_back("r", solids::fitFrames(c.t0, r, spacing));
-            s.tracks.emplace_back("g", solids::fitFrames(c.t0, g, spacing));
-            s.tracks.emplace_back("b", solids::fitFrames(c.t0, b, spacing));
+            s.tracks.emplace_back("r", solids::fitFrames(c.t0, r, spacing, solids::kColourFit));
+            s.tracks.emplace_back("g", solids::fitFrames(c.t0, g, spacing, solids::kColourFit));
+            s.tracks.emplace_back("b", solids::fitFrames(c.t0, b, spacing, solids::kColourFit));
             if (ori) s.tracks.emplace_back("orientation", solids::fitFrames(c.t0, a, spacing));
-            if (imp) s.tracks.emplace_back("importance", solids::fitFrames(c.t0, im, spacing));
+            if (imp) s.tracks.emplace_back("importance", solids::fitFrames(c.t0, im, spacing, solids::kColourFit));
         }
         out.push_back(std::move(s));
     }

@@ -50,7 +50,8 @@ BasisWeights BSplineLayout::derivativeWeights(double t) const
 }
 
 struct TrackFitter::Impl {
-    Eigen::SparseMatrix<double> at; ///< A transposed: count x n
+    Eigen::SparseMatrix<double> at;     ///< A transposed: count x n
+    Eigen::SparseMatrix<double> normal; ///< A A^T (plus the penalty when regularised)
     Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt;
 };
 
@@ -95,6 +96,7 @@ TrackFitter::TrackFitter(const BSplineLayout& layout, std::vector<double> times)
         p.setFromTriplets(pen.begin(), pen.end());
         normal += p;
     }
+    mImpl->normal = normal;
     mImpl->ldlt.compute(normal);
     if (mImpl->ldlt.info() != Eigen::Success)
         throw ValueError("track fit: the normal matrix of " + std::to_string(m) + " control points and " +
@@ -130,7 +132,48 @@ std::vector<double> TrackFitter::fit(const std::vector<double>& samples) const
     return c;
 }
 
-Track fitFrames(double t0, const std::vector<double>& samples, double spacing)
+std::vector<double> TrackFitter::fitBounded(const std::vector<double>& samples, double lo, double hi) const
+{
+    if (!(lo <= hi)) throw ValueError("bounded track fit: empty range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    std::vector<double> c = fit(samples);
+    const int m = mLayout.count();
+    // 0: free; -1: fixed at lo; +1: fixed at hi.
+    std::vector<int> state(m, 0);
+    const Eigen::VectorXd rhs = mImpl->at * Eigen::Map<const Eigen::VectorXd>(samples.data(), Eigen::Index(samples.size()));
+    for (int round = 0; round < m; ++round) {
+        bool moved = false;
+        for (int j = 0; j < m; ++j) {
+            if (state[j] != 0) continue;
+            if (c[j] < lo) state[j] = -1, moved = true;
+            else if (c[j] > hi) state[j] = 1, moved = true;
+        }
+        if (!moved) break;
+        // Refit the free points with the fixed ones moved to the right-hand side:
+        // N_ff c_f = b_f - N_fx c_x.
+        std::vector<int> freeIdx;
+        Eigen::VectorXd cx = Eigen::VectorXd::Zero(m);
+        for (int j = 0; j < m; ++j) {
+            if (state[j] == 0) freeIdx.push_back(j);
+            else cx[j] = c[j] = state[j] < 0 ? lo : hi;
+        }
+        if (freeIdx.empty()) break;
+        const int nf = int(freeIdx.size());
+        Eigen::SparseMatrix<double> sel(m, nf);
+        std::vector<Eigen::Triplet<double>> trip;
+        for (int k = 0; k < nf; ++k) trip.emplace_back(freeIdx[k], k, 1.0);
+        sel.setFromTriplets(trip.begin(), trip.end());
+        const Eigen::SparseMatrix<double> nff = Eigen::SparseMatrix<double>(sel.transpose() * mImpl->normal) * sel;
+        const Eigen::VectorXd bf = sel.transpose() * (rhs - mImpl->normal * cx);
+        Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(nff);
+        if (ldlt.info() != Eigen::Success) break; // keep what is fixed; clamped below
+        const Eigen::VectorXd cf = ldlt.solve(bf);
+        for (int k = 0; k < nf; ++k) c[freeIdx[k]] = cf[k];
+    }
+    for (double& v : c) v = std::clamp(v, lo, hi); // rounding, and the factorisation's fallback
+    return c;
+}
+
+Track fitFrames(double t0, const std::vector<double>& samples, double spacing, FitBound bound)
 {
     if (samples.empty()) throw ValueError("track fit: no samples");
     if (!(spacing > 0)) throw ValueError("track fit: control point spacing must be positive");
@@ -141,7 +184,20 @@ Track fitFrames(double t0, const std::vector<double>& samples, double spacing)
     Track tr{BSplineLayout(t0, t0 + n - 1, intervals + 3), {}};
     std::vector<double> times(n);
     for (int i = 0; i < n; ++i) times[i] = t0 + i;
-    tr.control = TrackFitter(tr.layout, times).fit(samples);
+    const TrackFitter fitter(tr.layout, times);
+    if (bound == FitBound::None) {
+        tr.control = fitter.fit(samples);
+        return tr;
+    }
+    for (double v : samples)
+        if (!std::isfinite(v)) throw ValueError("track fit: a sample is not finite");
+    const auto [lo, hi] = std::minmax_element(samples.begin(), samples.end());
+    if (bound == FitBound::Clamp) {
+        tr.control = fitter.fit(samples);
+        for (double& v : tr.control) v = std::clamp(v, *lo, *hi);
+    } else {
+        tr.control = fitter.fitBounded(samples, *lo, *hi);
+    }
     return tr;
 }
 

@@ -122,7 +122,7 @@ std::vector<Solid> buildKdTree(const analysis::SummedAreaTable& sat, const volum
         if (n < (1 << o.depth)) so.tracks.emplace_back("cut", cuts[n]);
         if (colour) {
             const char* cn[3] = {"r", "g", "b"};
-            for (int c = 0; c < 3; ++c) so.tracks.emplace_back(cn[c], fitFrames(0, mean[n][c], o.spacing));
+            for (int c = 0; c < 3; ++c) so.tracks.emplace_back(cn[c], fitFrames(0, mean[n][c], o.spacing, kColourFit));
         }
         out.push_back(std::move(so));
     }

@@ -246,9 +246,9 @@ std::vector<Solid> shardSolids(const std::vector<CuttingSurface>& lines, int W, 
         s.tracks.emplace_back("cy", fitFrames(m.first, m.cy, spacing));
         s.tracks.emplace_back("area", fitFrames(m.first, m.area, spacing));
         if (colour) {
-            s.tracks.emplace_back("r", fitFrames(m.first, m.r, spacing));
-            s.tracks.emplace_back("g", fitFrames(m.first, m.g, spacing));
-            s.tracks.emplace_back("b", fitFrames(m.first, m.b, spacing));
+            s.tracks.emplace_back("r", fitFrames(m.first, m.r, spacing, kColourFit));
+            s.tracks.emplace_back("g", fitFrames(m.first, m.g, spacing, kColourFit));
+            s.tracks.emplace_back("b", fitFrames(m.first, m.b, spacing, kColourFit));
         }
         out.push_back(std::move(s));
     }

@@ -68,6 +68,14 @@ public:
     /// control[k * count + j] receives its control point j. Parallel over tracks (TBB-free:
     /// Eigen's blocked solve), deterministic.
     void fitMany(const double* samples, std::int64_t tracks, double* control) const;
+    /// Control points of one track whose curve stays inside [lo, hi] (lo <= hi): least squares
+    /// subject to every control point in [lo, hi], which by the convex-hull property of the
+    /// basis (weights >= 0, summing to 1) bounds the whole curve. Solved by an active set:
+    /// points that leave the box are fixed on its face and the rest refitted, until none
+    /// leaves (at most `count` rounds; a point once fixed stays fixed, so the result is
+    /// feasible and near-optimal rather than the exact constrained optimum). The free fit
+    /// when it is already inside.
+    std::vector<double> fitBounded(const std::vector<double>& samples, double lo, double hi) const;
     /// True when the normal matrix needed the curvature penalty (fewer samples than points).
     bool regularised() const { return mRegularised; }
 
@@ -88,10 +96,24 @@ struct Track {
     double derivative(double t) const { return layout.derivativeWeights(t).apply(control.data()); }
 };
 
+/// How a fit is kept inside the range of its samples (colour must not overshoot into
+/// negative light or beyond the brightest sample: Klein et al.'s tracks are unbounded).
+enum class FitBound {
+    None,       ///< plain least squares: a step overshoots by about 10-20% of its height
+    Clamp,      ///< plain least squares, then control points clamped to the samples' range
+    Bounded,    ///< least squares with control points in the samples' range (fitBounded)
+};
+
+/// The bound of every colour (and importance) track that cubist fits: worms, shards and
+/// kd-tree cells. Measured in README, "Colour tracks: bounds against fit error".
+inline constexpr FitBound kColourFit = FitBound::Bounded;
+
 /// Fits a track to samples at the integer frames t0, t0 + 1, ..., t0 + n - 1 with control
 /// points every `spacing` frames (at least 4 points, and no more than n when n >= 4).
+/// With a bound other than None the curve stays within [min, max] of the samples at every t.
 /// Convenience over TrackFitter.
-Track fitFrames(double t0, const std::vector<double>& samples, double spacing = 4.0);
+Track fitFrames(double t0, const std::vector<double>& samples, double spacing = 4.0,
+                FitBound bound = FitBound::None);
 
 /// The paper's smoothing: fit the track to a layout with `fewer` control points (>= 4), then
 /// reproject onto the track's own layout, so its control points keep their count.
