@@ -6,6 +6,7 @@
 #include <cubist/solids/bspline.h>
 #include <cubist/solids/kdtree.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <tbb/blocked_range.h>
@@ -110,9 +111,62 @@ void KdTree6(benchmark::State& state)
     state.counters["depth"] = 6;
 }
 
+/// Colour tracks as worms see them: a smooth texture in [0.05, 0.95] (random frequency and
+/// phase) with noise of +-0.01, and in half of them a cut to or from black (0) at a random
+/// frame, 60 frames each. The quality knob: the fit's bound (0 none, 1 clamp control points,
+/// 2 bound control points, 3 clamp values: FitBound's order) at
+/// control-point spacing 2, 4 and 8; counters give the fit error and how far the curve leaves
+/// the samples' range (sampled 8 times per frame), relative to that range.
+void ColourFit(benchmark::State& state)
+{
+    const auto bound = solids::FitBound(state.range(0));
+    const double spacing = double(state.range(1));
+    constexpr int kColourTracks = 2000, kFrames = 60;
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0, 1);
+    std::vector<std::vector<double>> tracks(kColourTracks, std::vector<double>(kFrames));
+    for (auto& tr : tracks) {
+        const double f = 0.05 + 0.4 * u(rng), ph = 6.3 * u(rng);
+        const bool cut = u(rng) < 0.5, toBlack = u(rng) < 0.5;
+        const int at = 5 + int(50 * u(rng));
+        for (int i = 0; i < kFrames; ++i) {
+            double v = 0.5 + 0.45 * std::sin(f * i + ph) + 0.01 * (2 * u(rng) - 1);
+            if (cut && (toBlack ? i >= at : i < at)) v = 0;
+            tr[i] = std::clamp(v, 0.0, 1.0);
+        }
+    }
+    std::vector<solids::Track> fitted(tracks.size());
+    for (auto _ : state) {
+        for (std::size_t k = 0; k < tracks.size(); ++k) fitted[k] = solids::fitFrames(0, tracks[k], spacing, bound);
+        benchmark::DoNotOptimize(fitted.data());
+    }
+    double rms = 0, worst = 0;
+    int leaving = 0;
+    for (std::size_t k = 0; k < tracks.size(); ++k) {
+        const auto [lo, hi] = std::minmax_element(tracks[k].begin(), tracks[k].end());
+        const double range = std::max(*hi - *lo, 1e-12);
+        double e2 = 0, out = 0;
+        for (int i = 0; i < kFrames; ++i) e2 += std::pow(fitted[k].at(i) - tracks[k][i], 2);
+        for (int j = 0; j <= 8 * (kFrames - 1); ++j) {
+            const double v = fitted[k].at(j / 8.0);
+            out = std::max({out, *lo - v, v - *hi});
+        }
+        rms += std::sqrt(e2 / kFrames);
+        worst = std::max(worst, out / range);
+        leaving += out > 1e-9 * range;
+    }
+    state.counters["rms"] = rms / double(tracks.size());
+    state.counters["overshoot_max"] = worst;
+    state.counters["tracks_leaving"] = double(leaving) / double(tracks.size());
+    state.counters["tracks"] = kColourTracks;
+    state.counters["bound"] = double(state.range(0));
+    state.counters["spacing"] = spacing;
+}
+
 BENCHMARK(KdTree6)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(FitTracks)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(EvaluateSolids)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(ColourFit)->ArgsProduct({{0, 1, 2, 3}, {2, 4, 8}})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 } // namespace
 } // namespace cubist::bench

@@ -226,6 +226,36 @@ def tracks(ctx, runs):
             "them to its six tracks.")
 
 
+def colour_fit(ctx, runs):
+    fits = sorted((e for k, e in runs.items() if k.startswith("ColourFit/")),
+                  key=lambda e: (e["spacing"], e["bound"]))
+    if not fits:
+        return None
+    names = {0: "none", 1: "clamp control points", 2: "control points bounded (least squares)",
+             3: "values clamped at evaluation"}
+    base = {e["spacing"]: e for e in fits if e["bound"] == 0}
+    rows = []
+    for e in fits:
+        b = base.get(e["spacing"])
+        default = " (default)" if e["bound"] == 3 else ""
+        rows.append([f"{int(e['spacing'])}", names[int(e["bound"])] + default, fmt_time(seconds(e)),
+                     fmt_ratio(seconds(e) / seconds(b)) if b else "",
+                     f"{e['rms']:.4f}", fmt_ratio(e["rms"] / b["rms"]) if b else "",
+                     f"{100 * e['overshoot_max']:.1f}%", f"{100 * e['tracks_leaving']:.1f}%"])
+    return (f"### Colour tracks: bounds against fit error ({int(fits[0]['tracks'])} tracks of 60 frames, "
+            f"medians of {reps(fits[0])})\n\n"
+            + table(["spacing (frames)", "bound", "time", "vs none", "fit error (RMS)", "vs none",
+                     "worst overshoot (of range)", "tracks leaving their range"], rows)
+            + "\n\nTracks: a texture in [0.05, 0.95] with noise +-0.01, half of them cut to or from black at a "
+            "random frame. Overshoot: how far the curve, sampled 8 times a frame, leaves [min, max] of its "
+            "samples, as a fraction of that range. Clamp control points: the free fit's points clamped to the "
+            "range; bounded: least squares with every control point in the range (an active set); both keep "
+            "the curve inside by the convex hull of the basis, but also pull in the peaks and ramp ends whose "
+            "control polygon lies outside a curve that does not. Values clamped: the free fit, with its "
+            "evaluation clamped to the range (stored per track in the solids file, version 2): never a "
+            "larger error at the samples than the free fit.")
+
+
 def growth(ctx, runs):
     grow = sorted((e for k, e in runs.items() if k.startswith("GrowAlongFlow/")), key=lambda e: e["separation"])
     rot = [e for k, e in runs.items() if k.startswith("RotationTrade/")]
@@ -580,7 +610,7 @@ def main(paths):
             host = (f"{ctx.get('host_name')}: {ctx.get('num_cpus')} CPUs at "
                     f"{ctx.get('mhz_per_cpu')} MHz, load average {load_avg} at the start, "
                     f"{ctx.get('date')}")
-        for make in (ingest, oblique, memory, interp, fields, sat, flow, scales, tracks, growth,
+        for make in (ingest, oblique, memory, interp, fields, sat, flow, scales, tracks, colour_fit, growth,
                      render_paint, render_voronoi, render_shards, render_mosaic_tiles, render_split, coherence):
             s = make(ctx, runs)
             if s:

@@ -25,4 +25,8 @@ void checkFps(const CLI::Option& option, double fps);
 /// the check that no output replaces an input.
 std::vector<std::string> inputFilesOf(const std::string& input);
 
+/// Library errors name an option as the library knows it ("GrowOptions::separation"); the
+/// user of the command line knows the flag. One table of both, applied to every error line.
+std::string inCliWords(std::string message);
+
 } // namespace cubist::app

@@ -61,7 +61,7 @@ int main(int argc, char** argv)
         fail(std::string(e.what()) + " (see cubist --help, or cubist SUBCOMMAND --help)");
         return 2;
     } catch (const cubist::Error& e) {
-        return fail(e.what());
+        return fail(cubist::app::inCliWords(e.what()));
     } catch (const std::bad_alloc&) {
         return fail("out of memory (a size in the input or the options is larger than this machine can hold; "
                     "lower it, or see --max-memory)");

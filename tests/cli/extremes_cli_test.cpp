@@ -5,7 +5,10 @@
 #include "test_support.h"
 
 #include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
 #include <ImfInputFile.h>
+#include <cmath>
+#include <functional>
 #include <filesystem>
 #include <gtest/gtest.h>
 
@@ -100,4 +103,87 @@ TEST(ExtremesCli, IngestHalfRefusesWhatHalfCannotHoldAndRecordsWhatItStored)
     in.readPixels(0, 23);
     EXPECT_FLOAT_EQ(red[31], 64992.0f);
     EXPECT_FLOAT_EQ(red[0], 0.0f);
+}
+
+namespace {
+/// 40x30 float EXR frames 0..29 of `value(x, y, t)`; returns the folder.
+fs::path exrClip(const test::TempDir& d, const std::string& name, const std::function<float(int, int, int)>& value)
+{
+    fs::create_directories(d / name);
+    for (int f = 0; f < 30; ++f) {
+        Image img(40, 30, {"R", "G", "B"});
+        for (int y = 0; y < 30; ++y)
+            for (int x = 0; x < 40; ++x)
+                for (int c = 0; c < 3; ++c) img.at(x, y, c) = value(x, y, f) * (c == 1 ? 0.8f : 1.0f);
+        output::writeExr(img, d / (name + "/f." + std::to_string(1000 + f) + ".exr"), false);
+    }
+    return d / name;
+}
+
+/// [min, max] of R, G, B over every EXR file in `dir`.
+std::pair<double, double> rgbRange(const fs::path& dir)
+{
+    double lo = 1e300, hi = -1e300;
+    int files = 0;
+    for (const auto& f : test::listFiles(dir)) {
+        if (fs::path(f).extension() != ".exr") continue;
+        ++files;
+        Imf::InputFile in(f.c_str());
+        const auto dw = in.header().dataWindow();
+        const int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
+        std::vector<float> px(std::size_t(w) * h * 3);
+        Imf::FrameBuffer fb;
+        const char* names[3] = {"R", "G", "B"};
+        for (int c = 0; c < 3; ++c)
+            fb.insert(names[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data() + c), 12, 12 * std::size_t(w)));
+        in.setFrameBuffer(fb);
+        in.readPixels(dw.min.y, dw.max.y);
+        for (float v : px) lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
+    }
+    EXPECT_GT(files, 0) << dir;
+    return {lo, hi};
+}
+} // namespace
+
+TEST(ExtremesCli, RenderedColourStaysInsideTheSourcesRange)
+{
+    // Before issue 10, colour tracks overshot: voronoi gave -0.0123 in frame 1 of a clip black
+    // for 15 frames, paint -0.161, and a 0/65504 edge gave 165 to 2925 Inf values in half EXR.
+    // Now every rendered value lies within the source's range (backgrounds set inside it).
+    test::TempDir d;
+    const auto step = exrClip(d, "step", [](int x, int y, int t) {
+        return t < 15 ? 0.0f : float(0.5 + 0.45 * std::sin(0.7 * x + 0.3 * t) * std::cos(0.5 * y - 0.2 * t));
+    });
+    const auto edge = exrClip(d, "edge", [](int x, int, int t) { return x < 14 + t / 3 ? 0.0f : 65504.0f; });
+    test::spit(d / "inside.json",
+               R"({"paint": {"background": [0, 0, 0], "texture": "none"}, "tiles": {"depth": 3}})");
+    const auto [stepLo, stepHi] = rgbRange(step);
+    ASSERT_EQ(stepLo, 0.0);
+    for (const std::string style : {"paint", "voronoi", "tiles"}) {
+        // Float output: the step, to float rounding of the compositing (a stated 1e-6).
+        auto r = runCubist({"render", "--style", style, step, "--params", d / "inside.json", "--float", "-o", d / ("s-" + style)});
+        ASSERT_EQ(r.status, 0) << style << ": " << r.err;
+        const auto [lo, hi] = rgbRange(d / ("s-" + style));
+        EXPECT_GE(lo, stepLo - 1e-6) << style;
+        EXPECT_LE(hi, stepHi + 1e-6) << style;
+        // Half output (the default) of the 0/65504 edge: written, and nothing beyond 65504.
+        r = runCubist({"render", "--style", style, edge, "--params", d / "inside.json", "-o", d / ("e-" + style)});
+        ASSERT_EQ(r.status, 0) << style << ": " << r.err;
+        const auto [elo, ehi] = rgbRange(d / ("e-" + style));
+        EXPECT_GE(elo, 0.0) << style;
+        EXPECT_LE(ehi, 65504.0) << style;
+        EXPECT_GT(ehi, 30000.0) << style; // the bright side is drawn
+    }
+}
+
+TEST(ExtremesCli, GrowthFloorsAreNamedAsFlags)
+{
+    // The library names GrowOptions::separation; the command line says --separation.
+    test::TempDir d;
+    const std::string sq = test::sourcePath("data-samples/moving_square");
+    auto r = runCubist({"grow", sq, "--separation", "1e-15", "-o", d / "w.cbs"});
+    test::expectErrorLine(r, {"--separation 1e-15", "outside [0.5, "});
+    r = runCubist({"grow", sq, "--step", "1e-9", "-o", d / "w.cbs"});
+    test::expectErrorLine(r, {"--step 1e-09", "outside [0.01, 1] frames"});
+    EXPECT_FALSE(fs::exists(d / "w.cbs"));
 }

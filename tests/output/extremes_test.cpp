@@ -44,12 +44,18 @@ TEST(ExtremesExr, HalfKeepsItsLargestFiniteValue)
     EXPECT_EQ(readG(d / "max.exr", 2, 1), 65504.0f);
     writeExr(grey(-65504.0f), d / "min.exr", true);
     EXPECT_EQ(readG(d / "min.exr", 2, 1), -65504.0f);
+    // Up to 65520 (exclusive) half rounds to 65504, not to Inf: a composite of 65504-bright
+    // strokes that rounds a few ulps above it is still written (issue 10).
+    for (float v : {65504.004f, 65519.99f, -65519.99f}) {
+        writeExr(grey(v), d / "round.exr", true);
+        EXPECT_EQ(readG(d / "round.exr", 2, 1), v > 0 ? 65504.0f : -65504.0f) << v;
+    }
 }
 
 TEST(ExtremesExr, BeyondHalfIsRefusedBeforeAnyFileExists)
 {
     test::TempDir d;
-    for (float v : {65505.0f, 70330.0f, -1e5f, 1e30f, 3.4e38f}) {
+    for (float v : {65520.0f, -65520.0f, 70330.0f, -1e5f, 1e30f, 3.4e38f}) { // all would be Inf
         try {
             writeExr(grey(v), d / "x.exr", true, "frames/x.0001.exr");
             ADD_FAILURE() << v << " was written as half";

@@ -122,7 +122,8 @@ TEST(HostileSolidsFile, VersionZeroUnknownFlagsAndBadIntervalsAreRefused)
     expectRefused(cbs(trackPayload(4, 4), 0), "version 0");
     expectRefused(cbs(trackPayload(4, 4), 1, 1), "flags 0x1");
     expectRefused(cbs(trackPayload(4, 4), 1, 0x80000000u), "flags 0x80000000");
-    expectRefused(cbs(trackPayload(4, 4), 2), "newer cubist");
+    // (Version 2, the track ranges of issue 10, is read now; the next one is refused.)
+    expectRefused(cbs(trackPayload(4, 4), kSolidsFormatVersion + 1), "newer cubist");
     for (const auto& [t0, t1] : std::vector<std::pair<double, double>>{{std::nan(""), 1},
                                                                       {0, std::numeric_limits<double>::infinity()},
                                                                       {5, 1}}) {
@@ -130,6 +131,26 @@ TEST(HostileSolidsFile, VersionZeroUnknownFlagsAndBadIntervalsAreRefused)
         put<std::uint32_t>(p, 0);
         expectRefused(cbs(p), "interval");
     }
+}
+
+TEST(HostileSolidsFile, VersionTwoTrackRangesAreCheckedAndRequired)
+{
+    // A version 2 track ends with its range: lo <= hi, never NaN; without it the record is short.
+    expectRefused(cbs(trackPayload(4, 4), 2), "runs past the payload");
+    for (const auto& [lo, hi] : std::vector<std::pair<double, double>>{{std::nan(""), 1}, {0, std::nan("")}, {2, 1}}) {
+        std::string p = trackPayload(4, 4);
+        put<double>(p, lo);
+        put<double>(p, hi);
+        expectRefused(cbs(p, 2), "expected lo <= hi");
+    }
+    std::string p = trackPayload(4, 4);
+    put<double>(p, -std::numeric_limits<double>::infinity());
+    put<double>(p, 0.5);
+    test::TempDir d;
+    spit(d / "ok.cbs", cbs(p, 2));
+    const auto f = readSolids(d / "ok.cbs");
+    EXPECT_EQ(f.solids[0].track("x").hi, 0.5);
+    EXPECT_EQ(f.solids[0].track("x").at(10), 0.5); // control points 0..3 reach 3: held at 0.5
 }
 
 TEST(HostileSolidsFile, OnlyRegularFiles)

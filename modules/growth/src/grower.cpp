@@ -1,4 +1,5 @@
 #include <cubist/core/error.h>
+#include <cubist/core/memory.h>
 #include <cubist/growth/grower.h>
 #include <cubist/volume/slice.h>
 
@@ -143,19 +144,29 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
 {
     const auto [W, H, D] = field.extent();
     const double maxSep = std::max(W, H);
-    if (!(o.separation > 0) || o.separation > maxSep)
-        throw ValueError("separation " + std::to_string(o.separation) + " is outside (0, " + std::to_string(maxSep) +
-                         "] (the frame's larger side)");
+    auto num = [](double v) {
+        std::ostringstream s;
+        s << v;
+        return s.str();
+    };
+    // Below half a voxel, d_sep asks for more curves than the field has detail (its seeds
+    // would be a quarter voxel apart): 1e-15 once grew 350,669 worms in 1 GB on 64x48x30.
+    if (!(o.separation >= kMinSeparation) || o.separation > maxSep)
+        throw ValueError("GrowOptions::separation " + num(o.separation) + " is outside [" + num(kMinSeparation) + ", " +
+                         num(maxSep) + "] voxels (half a voxel to the frame's larger side)");
     if (!(o.testRatio > 0 && o.testRatio <= 1))
         throw ValueError("test ratio " + std::to_string(o.testRatio) + " is outside (0, 1]");
-    if (!(o.step > 0 && o.step <= 1)) throw ValueError("step " + std::to_string(o.step) + " is outside (0, 1] frames");
+    // 100 sub-steps a frame at most: RK4 at 0.25 is already within 3e-9 voxels of exact
+    // paths (README, "Grower integration"); 1e-9 once ran for minutes.
+    if (!(o.step >= kMinStep && o.step <= 1))
+        throw ValueError("GrowOptions::step " + num(o.step) + " is outside [" + num(kMinStep) + ", 1] frames");
     double minSep = o.separation;
     std::unique_ptr<volume::FieldSampler> imp;
     double impRef = 1;
     if (o.importance) {
-        if (!(o.minSeparation > 0 && o.minSeparation <= o.separation))
-            throw ValueError("minimum separation " + std::to_string(o.minSeparation) + " is outside (0, " +
-                             std::to_string(o.separation) + "]");
+        if (!(o.minSeparation >= kMinSeparation && o.minSeparation <= o.separation))
+            throw ValueError("GrowOptions::minSeparation " + num(o.minSeparation) + " is outside [" + num(kMinSeparation) +
+                             ", " + num(o.separation) + "] voxels (half a voxel to the separation)");
         minSep = o.minSeparation;
         imp = std::make_unique<volume::FieldSampler>(*o.importance, o.importanceField, volume::Interp::Linear);
         impRef = o.importanceRef;
@@ -164,6 +175,13 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
                 if (f.name == o.importanceField && f.rangeKnown) impRef = f.max;
         if (!(impRef > 0)) impRef = 1;
     }
+    // The work, estimated before it starts: evenly spaced curves take about one per d_sep^2 of
+    // frame (twice that, for the curves that end and are replaced), and each frame of a
+    // curve about 32 bytes (its position, its share of the tracks and of the grid).
+    const double perFrame = 2.0 * double(W) * H / (minSep * minSep);
+    checkMemory(perFrame * D * 32.0, "growing curves " + num(minSep) + " voxels apart through " + std::to_string(W) + "x" +
+                                         std::to_string(H) + "x" + std::to_string(D) + " (about " +
+                                         std::to_string(std::llround(perFrame)) + " curves a frame)");
     auto sepAt = [&](double x, double y, double t) {
         if (!imp) return o.separation;
         const double s = std::clamp(double(imp->at({x, y, t})[0]) / impRef, 0.0, 1.0);

@@ -74,14 +74,15 @@ void writeExr(const Image& img, const std::string& file, bool half, const std::s
             const bool id = nm == "id" || (nm.size() > 3 && nm.compare(nm.size() - 3, 3, ".id") == 0);
             isHalf[c] = half && !id;
         }
-        // Half holds finite values up to 65504: anything larger would be written as Inf with no
-        // word said. Refused before the file is opened (a sequence then commits nothing).
-        constexpr float kHalfMax = 65504.0f;
+        // Half holds finite values up to 65504, and rounds to nearest: from 65520 on a value
+        // would be written as Inf with no word said (below it, it becomes 65504). Refused
+        // before the file is opened (a sequence then commits nothing).
+        constexpr float kHalfInf = 65520.0f;
         for (std::size_t c = 0; c < nc; ++c) {
             if (!isHalf[c]) continue;
             for (std::size_t i = 0; i < n; ++i) {
                 const float v = img.data[i * nc + c];
-                if (std::fabs(v) > kHalfMax) { // NaN compares false and passes: it stays NaN
+                if (std::fabs(v) >= kHalfInf) { // NaN compares false and passes: it stays NaN
                     char buf[64];
                     std::snprintf(buf, sizeof buf, "%g", double(v));
                     throw ValueError(printable(shown) + ": value " + buf + " in channel " + printable(img.channels[c]) +

@@ -192,11 +192,14 @@ Track fitFrames(double t0, const std::vector<double>& samples, double spacing, F
     for (double v : samples)
         if (!std::isfinite(v)) throw ValueError("track fit: a sample is not finite");
     const auto [lo, hi] = std::minmax_element(samples.begin(), samples.end());
-    if (bound == FitBound::Clamp) {
-        tr.control = fitter.fit(samples);
-        for (double& v : tr.control) v = std::clamp(v, *lo, *hi);
-    } else {
+    if (bound == FitBound::BoundControl) {
         tr.control = fitter.fitBounded(samples, *lo, *hi);
+    } else {
+        tr.control = fitter.fit(samples);
+        if (bound == FitBound::ClampControl)
+            for (double& v : tr.control) v = std::clamp(v, *lo, *hi);
+        else
+            tr.lo = *lo, tr.hi = *hi;
     }
     return tr;
 }
@@ -228,7 +231,8 @@ Track smooth(const Track& tr, int fewer)
     const auto times = denseTimes(tr.layout, tr.layout.count());
     const BSplineLayout coarse(tr.layout.t0(), tr.layout.t1(), fewer);
     const auto cc = TrackFitter(coarse, times).fit(sampleTrack(tr.layout, tr.control, times));
-    Track out{tr.layout, TrackFitter(tr.layout, times).fit(sampleTrack(coarse, cc, times))};
+    Track out = tr; // keeps the range
+    out.control = TrackFitter(tr.layout, times).fit(sampleTrack(coarse, cc, times));
     return out;
 }
 

@@ -76,7 +76,8 @@ private:
 
 constexpr std::size_t kHeader = 8 + 4 + 4 + 8 + 8;
 constexpr std::size_t kSolidBytes = 1 + 8 + 8 + 8 + 4; ///< the least a solid takes
-constexpr std::size_t kTrackBytes = 2 + 8 + 8 + 4;     ///< the least a track takes (no points)
+constexpr std::size_t kTrackBytesV1 = 2 + 8 + 8 + 4; ///< the least a version 1 track takes (no points)
+constexpr std::size_t kTrackBytes = kTrackBytesV1 + 16; ///< the same from version 2 (its range)
 
 /// fnv1a64 of s[begin..] without copying it.
 std::uint64_t checksumFrom(const std::string& s, std::size_t begin)
@@ -118,6 +119,8 @@ void writeSolids(const SolidsFile& f, const std::string& path)
             put<double>(payload, tr.layout.t1());
             put<std::uint32_t>(payload, std::uint32_t(tr.control.size()));
             for (double c : tr.control) put<double>(payload, c);
+            put<double>(payload, tr.lo);
+            put<double>(payload, tr.hi);
         }
     }
     std::string file(kMagic, 8);
@@ -177,7 +180,7 @@ SolidsFile parseSolids(const std::string& all, const std::string& fileName)
             throw r.corrupt(which + ": interval [" + number(s.t0) + ", " + number(s.t1) +
                             "] is not a finite interval");
         const auto tracks = r.get<std::uint32_t>();
-        r.fits(tracks, kTrackBytes, "tracks in " + which);
+        r.fits(tracks, version >= 2 ? kTrackBytes : kTrackBytesV1, "tracks in " + which);
         s.tracks.reserve(tracks);
         for (std::uint32_t j = 0; j < tracks; ++j) {
             std::string trackName = r.bytes(r.get<std::uint16_t>(), which + " track " + std::to_string(j) + " name");
@@ -191,6 +194,13 @@ SolidsFile parseSolids(const std::string& all, const std::string& fileName)
             Track tr{BSplineLayout(a, b, int(n)), {}};
             tr.control.resize(n);
             for (auto& c : tr.control) c = r.get<double>();
+            if (version >= 2) {
+                tr.lo = r.get<double>();
+                tr.hi = r.get<double>();
+                if (!(tr.lo <= tr.hi)) // NaN too
+                    throw r.corrupt(where + ": range [" + number(tr.lo) + ", " + number(tr.hi) +
+                                    "], expected lo <= hi");
+            }
             s.tracks.emplace_back(std::move(trackName), std::move(tr));
         }
         f.solids.push_back(std::move(s));

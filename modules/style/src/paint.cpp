@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <tbb/parallel_for.h>
 
@@ -27,6 +28,7 @@ struct Worm {
     bool packed = false;
     solids::BSplineLayout layout{0, 0, 4};
     std::size_t off = 0;
+    std::size_t rangeOff = 0;
 };
 
 /// Packed tracks: x, y, r, g, b, orientation, importance.
@@ -85,6 +87,13 @@ public:
             mCtrl.resize(mCtrl.size() + std::size_t(n) * kK, 0.0);
             for (int j = 0; j < n; ++j)
                 for (int k = 0; k < kK; ++k) mCtrl[w.off + std::size_t(j) * kK + k] = t[k] ? t[k]->control[j] : 0.0;
+            // Each track's range (Track::lo/hi: colour stays within its samples), applied as
+            // Track::at applies it.
+            w.rangeOff = mRanges.size();
+            for (int k = 0; k < kK; ++k) {
+                mRanges.push_back(t[k] ? t[k]->lo : -std::numeric_limits<double>::infinity());
+                mRanges.push_back(t[k] ? t[k]->hi : std::numeric_limits<double>::infinity());
+            }
         }
         mOrient = mP.orientation == "track" ? Orient::Track : mP.orientation == "motion" ? Orient::Motion : Orient::Fixed;
         mSelect = mP.brushSelect == "random"        ? Select::Random
@@ -140,8 +149,10 @@ public:
                 if (w.packed) {
                     const auto bw = w.layout.weights(ts), dw = w.layout.derivativeWeights(ts);
                     const double* c = mCtrl.data() + w.off + std::size_t(bw.first) * kK;
+                    const double* range = mRanges.data() + w.rangeOff;
                     for (int k = 0; k < kK; ++k)
-                        v[k] = bw.w[0] * c[k] + bw.w[1] * c[kK + k] + bw.w[2] * c[2 * kK + k] + bw.w[3] * c[3 * kK + k];
+                        v[k] = std::clamp(bw.w[0] * c[k] + bw.w[1] * c[kK + k] + bw.w[2] * c[2 * kK + k] + bw.w[3] * c[3 * kK + k],
+                                          range[2 * k], range[2 * k + 1]);
                     dx = dw.w[0] * c[0] + dw.w[1] * c[kK] + dw.w[2] * c[2 * kK] + dw.w[3] * c[3 * kK];
                     dy = dw.w[0] * c[1] + dw.w[1] * c[kK + 1] + dw.w[2] * c[2 * kK + 1] + dw.w[3] * c[3 * kK + 1];
                 } else {
@@ -218,6 +229,7 @@ private:
     int mW, mH;
     std::vector<Worm> mWorms;
     std::vector<double> mCtrl;
+    std::vector<double> mRanges; ///< per packed worm, lo and hi of its kK tracks
     Orient mOrient = Orient::Track;
     Select mSelect = Select::Random;
     std::vector<TexturePtr> mMasks;

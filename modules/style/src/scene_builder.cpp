@@ -154,7 +154,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
             o.importance = d->cube.get();
             o.minSeparation = std::min(r.minSeparation, separation);
         }
-        std::string key = "worms v1|flow " + fieldKey("flow") + "|separation " + std::to_string(o.separation) +
+        std::string key = "worms v2|flow " + fieldKey("flow") + "|separation " + std::to_string(o.separation) +
                           "|integrator rk2|step 1|spacing 4";
         if (needs.importance)
             key += "|importance " + fieldKey("importance") + "|min separation " + std::to_string(o.minSeparation);
@@ -170,7 +170,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
         for (const auto& k : p.tiles.depthKeys) deepest = std::max(deepest, k[1]);
         solids::KdTreeOptions ko;
         ko.depth = std::max(1, int(std::ceil(deepest)));
-        const std::string key = "kdtree v1|importance " + fieldKey("importance") + "|depth " + std::to_string(ko.depth) + "|slab quarter second|balance 0.1|spacing 4";
+        const std::string key = "kdtree v2|importance " + fieldKey("importance") + "|depth " + std::to_string(ko.depth) + "|slab quarter second|balance 0.1|spacing 4";
         d->solids = cachedSolids(r.input, "kdtree", key, [&] {
             const auto sat = analysis::SummedAreaTable::build(*d->cube, analysis::kImportanceField);
             return solids::buildKdTree(sat, d->cube.get(), d->cube->info.fps, ko,

@@ -31,8 +31,9 @@ public:
     }
 };
 
-/// Half float stores finite magnitudes up to 65504; below 2^-25 a value rounds to 0.
-constexpr double kHalfMax = 65504.0;
+/// Half float stores finite magnitudes up to 65504, rounding to nearest: from 65520 on a
+/// value becomes Inf; at or below 2^-25 it becomes 0 (ties to even).
+constexpr double kHalfInf = 65520.0;
 constexpr double kHalfZero = 2.98023223876953125e-08; // 2^-25
 
 template <typename GridT, int Components>
@@ -46,14 +47,14 @@ void checkHalfTyped(const GridT& g, const std::string& path, std::int64_t voxels
         for (int c = 0; c < Components; ++c) {
             const double x = reinterpret_cast<const float*>(&v)[c];
             const double a = std::fabs(x);
-            if (a > kHalfMax || (x != 0 && a < kHalfZero)) {
+            if (a >= kHalfInf || (x != 0 && a <= kHalfZero)) {
                 const auto p = it.getCoord();
                 char num[64];
                 std::snprintf(num, sizeof num, "%g", x);
                 throw ValueError(printable(path) + ": --half cannot store field '" + printable(g.getName()) +
                                  "' value " + num + " at voxel (" + std::to_string(p.x()) + ", " +
                                  std::to_string(p.y()) + ", " + std::to_string(p.z()) + "): it would become " +
-                                 (a > kHalfMax ? "Inf" : "0") +
+                                 (a >= kHalfInf ? "Inf" : "0") +
                                  " (expected magnitudes within half's 3e-8..65504, or no --half for 32-bit float)");
             }
             lo = std::min(lo, x);

@@ -21,10 +21,15 @@ enum class Integrator { Euler, RK2, RK4 };
 Integrator parseIntegrator(const std::string&);
 const char* toString(Integrator);
 
+/// The finest separation (voxels) and step (frames) a grower takes: below them the field has
+/// no more detail to follow, and the work grows without bound.
+inline constexpr double kMinSeparation = 0.5;
+inline constexpr double kMinStep = 0.01;
+
 struct GrowOptions {
     double separation = 8;   ///< d_sep: new curves start at least this far (voxels) from others
     double testRatio = 0.5;  ///< a curve ends when closer than testRatio * d_sep to an older one
-    double step = 1.0;       ///< integration step in frames, in (0, 1]; positions are kept per frame
+    double step = 1.0;       ///< integration step in frames, in [0.01, 1]; positions are kept per frame
     Integrator integrator = Integrator::RK2;
     int minFrames = 2;       ///< curves that live fewer frames are dropped
     /// Importance-driven density: where importance reaches `importanceRef`, d_sep falls to
@@ -48,8 +53,10 @@ struct GrowStats {
 };
 
 /// Grows curves through the whole extent of the field. Deterministic. Throws ValueError for
-/// a separation <= 0 or larger than the frame, a step outside (0, 1], or a field whose time
-/// component is not positive and finite where a curve is (naming the point).
+/// a separation (or minimum separation) below kMinSeparation or larger than the frame, a step
+/// outside [kMinStep, 1], a field whose time component is not positive and finite where a
+/// curve is (naming the point), and (checkMemory) when the estimated curves would not fit the
+/// memory budget.
 std::vector<Curve> growCurves(VectorField& field, const GrowOptions& = {}, GrowStats* stats = nullptr,
                               const ProgressFn& = {});
 

@@ -4,7 +4,9 @@
 // All tracks with the same knot layout and sample times share one factorised least-squares
 // system; evaluating at t computes four basis weights once and reuses them for every
 // parameter of every solid with that layout.
+#include <algorithm>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -87,30 +89,41 @@ private:
     std::unique_ptr<Impl> mImpl;
 };
 
-/// One parameter track: a layout and its control points.
+/// One parameter track: a layout, its control points and the range its values are held in.
+/// The range (infinite by default) clamps evaluation: a colour fitted to samples in [lo, hi]
+/// never leaves it (issue 10), while inside it the curve is the free least-squares fit.
 struct Track {
     BSplineLayout layout{0, 0, 4};
     std::vector<double> control; ///< layout.count() values
+    double lo = -std::numeric_limits<double>::infinity();
+    double hi = std::numeric_limits<double>::infinity();
 
-    double at(double t) const { return layout.weights(t).apply(control.data()); }
-    double derivative(double t) const { return layout.derivativeWeights(t).apply(control.data()); }
+    double at(double t) const { return std::clamp(layout.weights(t).apply(control.data()), lo, hi); }
+    /// d/dt of at(t): 0 where the range holds the value.
+    double derivative(double t) const
+    {
+        const double v = layout.weights(t).apply(control.data());
+        return v < lo || v > hi ? 0.0 : layout.derivativeWeights(t).apply(control.data());
+    }
+    bool bounded() const { return lo > -std::numeric_limits<double>::infinity() || hi < std::numeric_limits<double>::infinity(); }
 };
 
 /// How a fit is kept inside the range of its samples (colour must not overshoot into
 /// negative light or beyond the brightest sample: Klein et al.'s tracks are unbounded).
 enum class FitBound {
-    None,       ///< plain least squares: a step overshoots by about 10-20% of its height
-    Clamp,      ///< plain least squares, then control points clamped to the samples' range
-    Bounded,    ///< least squares with control points in the samples' range (fitBounded)
+    None,          ///< plain least squares: a step overshoots by about 10-20% of its height
+    ClampControl,  ///< plain least squares, then control points clamped to the samples' range
+    BoundControl,  ///< least squares with control points in the samples' range (fitBounded)
+    ClampValue,    ///< plain least squares, evaluated clamped to the samples' range (Track::lo/hi)
 };
 
 /// The bound of every colour (and importance) track that cubist fits: worms, shards and
 /// kd-tree cells. Measured in README, "Colour tracks: bounds against fit error".
-inline constexpr FitBound kColourFit = FitBound::Bounded;
+inline constexpr FitBound kColourFit = FitBound::ClampValue;
 
 /// Fits a track to samples at the integer frames t0, t0 + 1, ..., t0 + n - 1 with control
 /// points every `spacing` frames (at least 4 points, and no more than n when n >= 4).
-/// With a bound other than None the curve stays within [min, max] of the samples at every t.
+/// With a bound other than None the track stays within [min, max] of the samples at every t.
 /// Convenience over TrackFitter.
 Track fitFrames(double t0, const std::vector<double>& samples, double spacing = 4.0,
                 FitBound bound = FitBound::None);

@@ -4,14 +4,16 @@
 //
 // Layout (little-endian):
 //   8 bytes  magic "CBSOLIDS"
-//   u32      format version (1; 0 and versions above this build's are refused)
+//   u32      format version (2; 1 is read too; 0 and versions above this build's are refused)
 //   u32      flags (0; any flag set is refused)
 //   u64      payload size in bytes
 //   u64      FNV-1a 64 checksum of the payload
 //   payload: u32 metadata length, metadata (UTF-8 text, e.g. JSON of how the solids were made),
 //            u64 solid count, then per solid: u8 kind (0 worm, 1 shard, 2 kd-cell), u64 id,
 //            f64 t0, f64 t1, u32 track count, then per track: u16 name length, name bytes,
-//            f64 layout t0, f64 layout t1, u32 control point count, f64 control points.
+//            f64 layout t0, f64 layout t1, u32 control point count, f64 control points,
+//            and from version 2 f64 lo, f64 hi: the range evaluation is clamped to (-inf and
+//            +inf for none; lo <= hi, never NaN). Version 1 tracks have no range.
 // Reading gives back exactly what was written (every double bit for bit).
 #include <cubist/solids/solid.h>
 
@@ -20,7 +22,7 @@
 
 namespace cubist::solids {
 
-inline constexpr std::uint32_t kSolidsFormatVersion = 1;
+inline constexpr std::uint32_t kSolidsFormatVersion = 2;
 
 struct SolidsFile {
     std::string metadata;
