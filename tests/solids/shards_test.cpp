@@ -128,7 +128,9 @@ TEST(Shards, CuttingLineFilesAndTheirErrors)
     bad(R"({"lines": []})", "at least one line");
     bad(R"({"lines": [{"keys": []}]})", "line 0: needs at least one key");
     bad(R"({"lines": [{"keys": [{"frame": 0, "center": [1, 1], "direction": [0, 0]}]}]})", "zero length");
-    bad(R"({"lines": [{"keys": [{"frame": 0, "center": [100, 1], "direction": [1, 0]}]}]})", "outside the 64x48 frame");
+    // (A centre outside the frame is a line entering from outside, allowed since issue 10;
+    // only centres beyond +-10^6 are refused.)
+    bad(R"({"lines": [{"keys": [{"frame": 0, "center": [2e6, 1], "direction": [1, 0]}]}]})", "expected components within +-1000000");
     EXPECT_THROW(readCuttingLines(d / "missing.json", 64, 48), IoError);
 }
 
@@ -183,4 +185,31 @@ TEST(Shards, SolidsRecordEveryShardOverItsInterval)
     double total = 0;
     for (const auto& s : solids) total += s.track("present").at(12) > 0.5 ? s.track("area").at(12) : 0;
     EXPECT_NEAR(total, 320.0 * 240, 320.0 * 240 * 0.02);
+}
+
+TEST(Shards, LinesMayEnterFromOutsideTheFrame)
+{
+    // Issue 10: a line whose centre lies outside the frame is natural (a mosaic's edge, a
+    // sweep that starts off-screen). One entering from the left, one missing the frame
+    // entirely, and one whose centre moves from far outside to inside: the shards still
+    // cover every pixel exactly once, and the flow stays finite.
+    test::TempDir d;
+    test::spit(d / "out.json", R"({"lines": [
+        {"keys": [{"frame": 0, "center": [-40, 20], "direction": [1, 0.4]}]},
+        {"keys": [{"frame": 0, "center": [500, -300], "direction": [1, 0]}]},
+        {"keys": [{"frame": 0, "center": [-1000, 24], "direction": [0.2, 1]}, {"frame": 9, "center": [30, 24], "direction": [0.2, 1]}]}]})");
+    const auto lines = readCuttingLines(d / "out.json", 64, 48);
+    ASSERT_EQ(lines.size(), 3u);
+    for (int t = 0; t < 10; ++t) expectTiling(lines, 64, 48, t, "frame " + std::to_string(t));
+    // Frame 0: the third line is far outside, so only the first cuts: two shards. Frame 9:
+    // it crosses the frame too.
+    EXPECT_EQ(shardsAt(lines, 64, 48, 0).size(), 2u);
+    EXPECT_GE(shardsAt(lines, 64, 48, 9).size(), 3u);
+    for (int t = 0; t < 9; ++t) {
+        const auto sh = shardsAt(lines, 64, 48, t);
+        for (const auto& p : std::vector<Point2>{{1, 1}, {32, 24}, {63, 47}}) {
+            const auto v = shardFlow(lines, sh, t, p);
+            EXPECT_TRUE(std::isfinite(v[0]) && std::isfinite(v[1])) << t;
+        }
+    }
 }

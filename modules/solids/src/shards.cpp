@@ -51,7 +51,7 @@ std::string fmt(double v)
     return s.str();
 }
 
-std::vector<CuttingSurface> cuttingLines(const nlohmann::json& j, const std::string& path, int W, int H)
+std::vector<CuttingSurface> cuttingLines(const nlohmann::json& j, const std::string& path)
 {
     if (!j.is_object() || !j.contains("lines") || !j["lines"].is_array() || j["lines"].empty())
         throw ValueError(path + ": expected {\"lines\": [...]} with at least one line");
@@ -83,13 +83,10 @@ std::vector<CuttingSurface> cuttingLines(const nlohmann::json& j, const std::str
             if (!(std::fabs(key.frame) <= double(kMaxKeyFrame)))
                 throw ValueError(w + ": \"frame\" " + fmt(key.frame) + " is out of range (expected a frame in [-" +
                                  std::to_string(kMaxKeyFrame) + ", " + std::to_string(kMaxKeyFrame) + "])");
-            key.center = vec2("center", std::numeric_limits<long long>::max()); // checked against the frame below
+            key.center = vec2("center", kMaxCentre);
             key.direction = vec2("direction", kMaxDirection);
             if (!(std::hypot(key.direction[0], key.direction[1]) > 1e-9))
                 throw ValueError(w + ": direction has zero length (a cutting line needs two distinct points)");
-            if (key.center[0] < 0 || key.center[0] > W || key.center[1] < 0 || key.center[1] > H)
-                throw ValueError(w + ": centre (" + fmt(key.center[0]) + ", " + fmt(key.center[1]) +
-                                 ") is outside the " + std::to_string(W) + "x" + std::to_string(H) + " frame");
             s.keys.push_back(key);
         }
         std::stable_sort(s.keys.begin(), s.keys.end(), [](const auto& a, const auto& b) { return a.frame < b.frame; });
@@ -105,7 +102,8 @@ std::vector<CuttingSurface> parseCuttingLines(const std::string& text, const std
     const std::string path = printable(name);
     const nlohmann::json j = parseJson(text, name);
     try {
-        return cuttingLines(j, path, W, H);
+        (void)W, (void)H; // lines are not limited to the frame (issue 10); the size stays in the API
+        return cuttingLines(j, path);
     } catch (const nlohmann::json::exception& e) { // every access is checked first; this is a guard
         throw ValueError(path + ": unexpected JSON (" + jsonMessage(e) + ")");
     }

@@ -30,14 +30,18 @@ struct CuttingSurface {
     void at(double t, Point2& center, Point2& direction) const;
 };
 
-/// Largest |frame| of a cutting-line key, and largest |component| of its direction.
+/// Largest |frame| of a cutting-line key, and largest |component| of its direction and of its
+/// centre. A centre may lie outside the frame: a line entering from outside (a mosaic's edge,
+/// a sweep that starts off-screen) is a line like any other, and one that misses the frame
+/// cuts nothing.
 inline constexpr long long kMaxKeyFrame = 1000000;
 inline constexpr long long kMaxDirection = 1000000;
+inline constexpr long long kMaxCentre = 1000000;
 
 /// Reads {"lines": [{"keys": [{"frame": 0, "center": [x, y], "direction": [dx, dy]}, ...]}, ...]}.
 /// Throws IoError/ValueError naming the file, the line and the key: no lines, a line without
-/// keys, a zero-length direction, a centre outside the W x H frame, more than 64 lines, a frame
-/// or direction beyond the limits above. Only regular files of at most kMaxTextInputBytes
+/// keys, a zero-length direction, more than 64 lines, a frame, centre or direction beyond the
+/// limits above. Only regular files of at most kMaxTextInputBytes
 /// (16 MiB) are read; JSON nested deeper than 64 levels is refused.
 std::vector<CuttingSurface> readCuttingLines(const std::string& path, int W, int H);
 /// The same from JSON text (a solids file's metadata embeds its lines); `name` is what errors
