@@ -7,6 +7,7 @@
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <filesystem>
@@ -145,6 +146,23 @@ std::pair<double, double> rgbRange(const fs::path& dir)
 }
 } // namespace
 
+namespace {
+/// [min, max] of one channel of an EXR file.
+std::pair<double, double> channelRange(const fs::path& file, const char* channel)
+{
+    Imf::InputFile in(file.c_str());
+    const auto dw = in.header().dataWindow();
+    const int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
+    std::vector<float> px(std::size_t(w) * h);
+    Imf::FrameBuffer fb;
+    fb.insert(channel, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data()), 4, 4 * std::size_t(w)));
+    in.setFrameBuffer(fb);
+    in.readPixels(dw.min.y, dw.max.y);
+    const auto [lo, hi] = std::minmax_element(px.begin(), px.end());
+    return {*lo, *hi};
+}
+} // namespace
+
 TEST(ExtremesCli, RenderedColourStaysInsideTheSourcesRange)
 {
     // Before issue 10, colour tracks overshot: voronoi gave -0.0123 in frame 1 of a clip black
@@ -187,3 +205,47 @@ TEST(ExtremesCli, GrowthFloorsAreNamedAsFlags)
     test::expectErrorLine(r, {"--step 1e-09", "outside [0.01, 1] frames"});
     EXPECT_FALSE(fs::exists(d / "w.cbs"));
 }
+
+class ExtremesCliScale : public ::testing::TestWithParam<double> {};
+
+TEST_P(ExtremesCliScale, EveryCommandIsFiniteOrRefusesByName)
+{
+    // Issue 10's sweep through the command line: a moving texture scaled by 1e-30 .. 1e30,
+    // as float EXR. Ingest, analyze, slice and every worm and kd-tree style either write
+    // finite outputs (as float: half holds only +-65504) or refuse with the documented line.
+    const double scale = GetParam();
+    test::TempDir d;
+    const auto src = exrClip(d, "src", [&](int x, int y, int t) {
+        return float(scale * (0.5 + 0.4 * std::sin(0.6 * (x - 1.5 * t)) * std::cos(0.4 * y + 0.2 * t)));
+    });
+    auto r = runCubist({"ingest", src, "-o", d / "c.vdb"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"analyze", d / "c.vdb", "--fields", "importance,orientation", "-o", d / "fields.vdb"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"slice", d / "fields.vdb", "--time", "12", "--field", "importance", "--float", "-o", d / "imp.exr"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto [ilo, ihi] = channelRange(d / "imp.exr", "importance");
+    EXPECT_TRUE(std::isfinite(ilo) && std::isfinite(ihi));
+    EXPECT_GT(ihi, 0.0) << "importance vanished at scale " << scale;
+    test::spit(d / "black.json", R"({"paint": {"background": [0, 0, 0], "texture": "none"}})");
+    for (const std::string style : {"paint", "voronoi", "tiles"}) {
+        // The paint canvas (0.8 grey by default) is a parameter, not the source: black here.
+        r = runCubist({"render", "--style", style, d / "c.vdb", "--params", d / "black.json", "--float", "--frames", "10:13",
+                       "-o", d / style});
+        ASSERT_EQ(r.status, 0) << style << " at scale " << scale << ": " << r.err;
+        const auto [lo, hi] = rgbRange(d / style);
+        EXPECT_TRUE(std::isfinite(lo) && std::isfinite(hi)) << style << " at scale " << scale;
+        EXPECT_GE(lo, 0.0) << style;
+        EXPECT_LE(hi, 0.9 * scale * (1 + 1e-5)) << style << ": the texture's maximum is 0.9 scale";
+    }
+    // Half output: written where the values fit, else the documented refusal.
+    r = runCubist({"slice", d / "c.vdb", "--time", "3", "-o", d / "half.exr"});
+    if (0.9 * scale < 65520) {
+        EXPECT_EQ(r.status, 0) << r.err;
+    } else {
+        test::expectErrorLine(r, {"half.exr", "beyond half float's range", "--float"});
+        EXPECT_FALSE(fs::exists(d / "half.exr"));
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(Sweep, ExtremesCliScale, ::testing::Values(1e-30, 1e-12, 1e-5, 1.0, 1e5, 1e19, 1e30));
