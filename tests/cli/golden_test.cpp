@@ -78,7 +78,9 @@ std::string hex(std::uint64_t v)
     return s;
 }
 
-// Recorded at commit "tests: golden hashes" (before the split), Release build.
+// Recorded at commit "tests: golden hashes" (before the split), Release build. Changed since:
+// slice/* when the slice style's half-voxel shift was fixed (it now equals `cubist slice
+// --time`, TheSliceStyleIsTheTimeSliceAtEveryPixel).
 const std::map<std::string, std::string> kGolden = {
     {"grow/kdtree", "251ac96ce3e6c15d"},
     {"grow/shards", "5fde8b6de9c40d6d"},
@@ -92,9 +94,9 @@ const std::map<std::string, std::string> kGolden = {
     {"shards/shards.0011.exr", "942349a8aabe0cf7"},
     {"shards/shards.0012.exr", "33dbb297ead0ef9b"},
     {"shards/shards.0013.exr", "09f764f848c7ff7b"},
-    {"slice/slice.0011.exr", "f393303d345afcbe"},
-    {"slice/slice.0012.exr", "abb9ce51dec7b3a7"},
-    {"slice/slice.0013.exr", "589d6f0b244ff246"},
+    {"slice/slice.0011.exr", "7016e61ccd89295d"},
+    {"slice/slice.0012.exr", "4b982ec9f551bbb8"},
+    {"slice/slice.0013.exr", "9058883149d03ed1"},
     {"tiles/tiles.0011.exr", "619e74f5d4af166e"},
     {"tiles/tiles.0012.exr", "8576df4f2181f015"},
     {"tiles/tiles.0013.exr", "becd6ecd8b451819"},
@@ -140,5 +142,37 @@ TEST(Golden, EveryStyleAndGrowReproduceTheRecordedOutputs)
     for (const auto& [k, v] : kGolden) {
         ASSERT_TRUE(got.count(k)) << k;
         EXPECT_EQ(got[k], v) << k;
+    }
+}
+
+TEST(Golden, TheSliceStyleIsTheTimeSliceAtEveryPixel)
+{
+    // Issue 11's defect: the slice style centred its plane at (W/2, H/2), half a voxel off,
+    // and matched the 2x2 box average of the frame instead of the frame.
+    test::TempDir d;
+    auto r = runCubist({"ingest", test::sourcePath("data-samples/box_320x240_150f.mp4"), "--frames", "0:5", "-o", d / "box.vdb"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"render", "--style", "slice", d / "box.vdb", "--frames", "3:3", "--float", "-o", d / "style"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"slice", d / "box.vdb", "--time", "3", "--float", "-o", d / "cut.exr"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    auto channel = [](const fs::path& f, const char* c) {
+        Imf::InputFile in(f.c_str());
+        const auto dw = in.header().dataWindow();
+        const int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
+        std::vector<float> px(std::size_t(w) * h);
+        Imf::FrameBuffer fb;
+        fb.insert(c, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data()), 4, 4 * std::size_t(w)));
+        in.setFrameBuffer(fb);
+        in.readPixels(dw.min.y, dw.max.y);
+        return px;
+    };
+    for (const char* c : {"R", "G", "B"}) {
+        const auto a = channel(d / "style/slice.0004.exr", c), b = channel(d / "cut.exr", c);
+        ASSERT_EQ(a.size(), std::size_t(320 * 240));
+        ASSERT_EQ(a.size(), b.size());
+        int differ = 0;
+        for (std::size_t i = 0; i < a.size(); ++i) differ += a[i] != b[i];
+        EXPECT_EQ(differ, 0) << "channel " << c << ": pixels that differ";
     }
 }

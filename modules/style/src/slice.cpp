@@ -24,8 +24,11 @@ public:
     {
         const auto& info = mCube->info;
         const double t = mTime.at(T) + mShift;
+        // The frame's centre in index space is ((W - 1) / 2, (H - 1) / 2): voxel x sits at x,
+        // so a W-wide extent about it puts pixel i on voxel i, as `cubist slice --time` does
+        // (W / 2 shifted every pixel by half a voxel: issue 11's defect).
         volume::PlaneSpec spec = volume::PlaneSpec::pointNormal(
-            {info.width / 2.0, info.height / 2.0, t}, {mP.normal[0], mP.normal[1], mP.normal[2]});
+            {(info.width - 1) / 2.0, (info.height - 1) / 2.0, t}, {mP.normal[0], mP.normal[1], mP.normal[2]});
         spec.extentW = info.width;
         spec.extentH = info.height;
         const auto geom = volume::resolvePlane(spec, info, info.width, info.height);
