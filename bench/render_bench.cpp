@@ -16,7 +16,9 @@
 #include <cubist/solids/kdtree.h>
 #include <cubist/solids/shards.h>
 #include <cubist/solids/solid.h>
-#include <cubist/style/brushes.h>
+#include <cubist/draw/brushes.h>
+#include <cubist/pipeline/assets.h>
+#include <cubist/pipeline/frame_sources.h>
 #include <cubist/style/ring.h>
 #include <cubist/style/styles.h>
 #include <cubist/volume/cube.h>
@@ -221,7 +223,7 @@ public:
     int height() const override { return mInner->height(); }
     int frameCount() const override { return mInner->frameCount(); }
     std::string name() const override { return mInner->name(); }
-    style::TexturePtr read(int t) override
+    draw::TexturePtr read(int t) override
     {
         const auto start = Clock::now();
         auto tex = mInner->read(t);
@@ -248,9 +250,9 @@ struct Subject {
         const long period = 2L * (depth - 1), r = k % period;
         return double(r < depth ? r : period - r);
     }
-    style::DrawList next() { return style->frame(at(++step)); }
+    draw::DrawList next() { return style->frame(at(++step)); }
     /// The next frame into `d`, reusing its storage (as a player or `cubist render` does).
-    void next(style::DrawList& d) { style->frame(at(++step), d); }
+    void next(draw::DrawList& d) { style->frame(at(++step), d); }
 };
 
 /// The subject called `key`, made by `make` the first time.
@@ -310,7 +312,7 @@ Subject& shards(int ring, bool spread)
         p.style = "shards";
         p.shards.ring = ring;
         if (spread) p.shards.timeJitter = ring;
-        s.video = std::make_unique<CountingSource>(style::cubeFrames(videoCube()));
+        s.video = std::make_unique<CountingSource>(pipeline::cubeFrames(videoCube()));
         style::Scene sc = frameScene(kFrames);
         sc.lines = cuttingLines();
         sc.video = s.video.get();
@@ -323,7 +325,7 @@ Subject& mosaic()
     return subject("mosaic", [](Subject& s) {
         style::StyleParams p;
         p.style = "mosaic";
-        s.video = std::make_unique<CountingSource>(style::cubeFrames(videoCube()));
+        s.video = std::make_unique<CountingSource>(pipeline::cubeFrames(videoCube()));
         style::Scene sc = frameScene(kFrames);
         sc.video = s.video.get();
         s.style = style::makeStyle(p, sc);
@@ -358,7 +360,7 @@ void fullFrames(benchmark::State& state, Subject& s)
     const double load0 = s.video ? s.video->seconds : 0;
     std::size_t primitives = 0;
     const auto start = Clock::now();
-    style::DrawList d;
+    draw::DrawList d;
     for (auto _ : state) {
         s.next(d);
         r.draw(d, img);
@@ -381,11 +383,11 @@ void BM_Paint(benchmark::State& state)
     const int n = int(state.range(0));
     Subject& s = paint(n);
     // every worm lives over the whole clip: each frame draws all of them
-    const style::DrawList d = s.style->frame(kFrames / 2);
+    const draw::DrawList d = s.style->frame(kFrames / 2);
     if (d.primitiveCount() != std::size_t(n))
         fail("paint of " + std::to_string(n) + " worms drew " + std::to_string(d.primitiveCount()) + " strokes");
     double footprint = 0; // the parallelograms' area, in frames
-    for (const auto& sp : std::get<style::SpriteLayer>(d.layers.at(0)).sprites)
+    for (const auto& sp : std::get<draw::SpriteLayer>(d.layers.at(0)).sprites)
         footprint += 4 * std::abs(double(sp.ux) * sp.vy - double(sp.vx) * sp.uy);
     fullFrames(state, s);
     state.counters["strokes"] = n;
@@ -397,8 +399,8 @@ void BM_Paint(benchmark::State& state)
 double voronoiDifference(const Image& img)
 {
     static const std::vector<float> exact = [] {
-        const style::DrawList d = voronoi(0).style->frame(kVoronoiCheckT);
-        const auto& layer = std::get<style::CellLayer>(d.layers.at(0));
+        const draw::DrawList d = voronoi(0).style->frame(kVoronoiCheckT);
+        const auto& layer = std::get<draw::CellLayer>(d.layers.at(0));
         const std::vector<int> nearest = render::nearestCellsBruteForce(layer, kW, kH);
         std::vector<float> rgb(std::size_t(kW) * kH * 3);
         for (std::size_t p = 0; p < nearest.size(); ++p) {
@@ -453,8 +455,8 @@ void BM_Mosaic(benchmark::State& state)
 {
     Subject& s = mosaic();
     fullFrames(state, s);
-    const style::DrawList d = s.style->frame(s.at(s.step));
-    state.counters["tiles"] = double(std::get<style::PolygonLayer>(d.layers.at(0)).polygons.size());
+    const draw::DrawList d = s.style->frame(s.at(s.step));
+    state.counters["tiles"] = double(std::get<draw::PolygonLayer>(d.layers.at(0)).polygons.size());
 }
 
 void BM_Tiles(benchmark::State& state)
@@ -488,7 +490,7 @@ const std::vector<Split>& splits()
 void BM_FrameOnly(benchmark::State& state, int which)
 {
     Subject& s = splits()[which].subject();
-    style::DrawList d;
+    draw::DrawList d;
     s.style->frame(s.at(s.step), d);
     for (auto _ : state) {
         s.next(d);
@@ -500,7 +502,7 @@ void BM_FrameOnly(benchmark::State& state, int which)
 void BM_DrawOnly(benchmark::State& state, int which)
 {
     Subject& s = splits()[which].subject();
-    std::vector<style::DrawList> lists;
+    std::vector<draw::DrawList> lists;
     for (int k = 0; k < kDrawLists; ++k) lists.push_back(s.style->frame(double(k * (s.depth - 1) / kDrawLists)));
     render::Rasteriser r;
     Image img;
@@ -518,10 +520,10 @@ void BM_PaintDraw(benchmark::State& state)
 {
     const int variant = int(state.range(0));
     Subject& s = paint(20000);
-    std::vector<style::DrawList> lists;
+    std::vector<draw::DrawList> lists;
     for (int k = 0; k < kDrawLists; ++k) {
         lists.push_back(s.style->frame(double(k * (s.depth - 1) / kDrawLists)));
-        for (auto& sp : std::get<style::SpriteLayer>(lists.back().layers.at(0)).sprites) {
+        for (auto& sp : std::get<draw::SpriteLayer>(lists.back().layers.at(0)).sprites) {
             if (variant >= 1) sp.modulate = {};
             if (variant >= 2) sp.mask = -1;
         }
@@ -540,7 +542,7 @@ void BM_PaintDraw(benchmark::State& state)
 /// The fixed cost of any frame: an empty 640x480 list (background fill, copy into the image).
 void BM_DrawEmpty(benchmark::State& state)
 {
-    style::DrawList d;
+    draw::DrawList d;
     d.width = kW;
     d.height = kH;
     render::Rasteriser r;
@@ -557,7 +559,7 @@ double brushCoverage()
 {
     double sum = 0;
     std::size_t n = 0;
-    for (const auto& b : style::builtinBrushes())
+    for (const auto& b : draw::builtinBrushes())
         for (float v : b->data) sum += v, ++n;
     return n ? sum / double(n) : 0;
 }

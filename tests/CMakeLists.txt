@@ -57,8 +57,8 @@ target_include_directories(cubist_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/mod
                                                        ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_style_tests
   SOURCES style/params_test.cpp style/styles_test.cpp style/hostile_params_test.cpp
-  LIBS cubist::style cubist::solids cubist::volume OpenVDB::openvdb)
+  LIBS cubist::style cubist::pipeline cubist::solids cubist::volume OpenVDB::openvdb)
 cubist_test(cubist_render_tests
   SOURCES render/rasteriser_test.cpp render/coherence_test.cpp
-  LIBS cubist::render cubist::style cubist::solids cubist::analysis cubist::growth cubist::volume TBB::tbb)
+  LIBS cubist::render cubist::style cubist::pipeline cubist::solids cubist::analysis cubist::growth cubist::volume TBB::tbb)
 target_include_directories(cubist_render_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/style)

@@ -11,9 +11,10 @@
 #include <cubist/analysis/fields.h>
 #include <cubist/output/writers.h>
 #include <cubist/render/rasteriser.h>
-#include <cubist/style/brushes.h>
+#include <cubist/draw/brushes.h>
+#include <cubist/pipeline/assets.h>
 #include <cubist/style/params.h>
-#include <cubist/style/scene_builder.h>
+#include <cubist/pipeline/scene_builder.h>
 #include <cubist/style/styles.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/plane.h>
@@ -152,14 +153,14 @@ void addRender(CLI::App& app)
             const std::string text = style::toJson(p);
             styleFile->writeBytes(text.data(), text.size());
         }
-        style::SceneRequest req;
+        pipeline::SceneRequest req;
         req.input = a->input;
         req.solids = a->solids;
         req.importanceLayer = layerImportance;
         req.separation = a->separation;
         req.minSeparation = a->minSeparation;
         std::unique_ptr<ProgressBar> stageBar; // one bar per stage, finished when the next starts
-        auto data = style::buildScene(p, req, [&](const std::string& name) {
+        auto data = pipeline::buildScene(p, req, [&](const std::string& name) {
             if (stageBar) stageBar->finish();
             stageBar = std::make_unique<ProgressBar>(name);
             return stageBar->fn();
@@ -192,7 +193,7 @@ void addRender(CLI::App& app)
         render::RasterOptions ro;
         ro.idChannel = layerId;
         Image img, out; // out: img with the importance layer, when asked for
-        style::DrawList list;
+        draw::DrawList list;
         ProgressBar bar("render " + p.style);
         for (int i = 0; i < count; ++i) {
             const double T = T0 + i;
@@ -249,9 +250,9 @@ void addBrushes(CLI::App& app)
     auto dir = std::make_shared<std::string>();
     c->add_option("-o,--output", *dir, "output folder")->required();
     c->callback([dir] {
-        std::vector<style::TexturePtr> all = style::builtinBrushes();
-        all.push_back(style::builtinTexture("edges"));
-        all.push_back(style::builtinTexture("stipple"));
+        std::vector<draw::TexturePtr> all = draw::builtinBrushes();
+        all.push_back(draw::builtinTexture("edges"));
+        all.push_back(draw::builtinTexture("stipple"));
         AtomicFileSet files;
         output::WriteOptions w;
         w.previewRange = std::make_pair(0.0, 1.0); // coverage, not colour: no sRGB curve

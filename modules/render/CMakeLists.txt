@@ -1,4 +1,5 @@
-# The CPU back end: rasterises a style's draw list into a float image (TBB, deterministic).
+# The CPU back end: rasterises a draw list into a float image (TBB, deterministic). Uses only
+# the draw module's primitives.
 cubist_module(render
-  PUBLIC cubist::core cubist::style
+  PUBLIC cubist::core cubist::draw
   PRIVATE TBB::tbb)

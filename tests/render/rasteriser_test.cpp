@@ -16,6 +16,7 @@
 
 using namespace cubist;
 using namespace cubist::style;
+using namespace cubist::draw;
 using cubist::render::Rasteriser;
 using cubist::test::sceneOf;
 using cubist::test::worm;

@@ -17,6 +17,7 @@
 
 using namespace cubist;
 using namespace cubist::style;
+using namespace cubist::draw;
 
 namespace {
 

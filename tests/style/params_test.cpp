@@ -7,6 +7,7 @@
 
 using namespace cubist;
 using namespace cubist::style;
+using namespace cubist::draw;
 
 TEST(StyleParams, DefaultsRoundTripThroughJson)
 {

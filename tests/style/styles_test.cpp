@@ -1,7 +1,9 @@
 #include "style_fixtures.h"
 
 #include <cubist/core/error.h>
-#include <cubist/style/brushes.h>
+#include <cubist/draw/brushes.h>
+#include <cubist/pipeline/assets.h>
+#include <cubist/pipeline/frame_sources.h>
 #include <cubist/style/ring.h>
 #include <cubist/style/styles.h>
 #include <cubist/volume/io.h>
@@ -17,6 +19,8 @@
 
 using namespace cubist;
 using namespace cubist::style;
+using namespace cubist::draw;
+using namespace cubist::pipeline;
 using cubist::test::sceneOf;
 using cubist::test::worm;
 
@@ -248,13 +252,21 @@ TEST(Styles, NeedWhatTheInputLacks)
     EXPECT_THROW(makeStyle(q, sceneOf(ws)), ValueError); // importance_scale 0.5 needs importance
     q.paint.importanceScale = 1;
     EXPECT_NO_THROW(makeStyle(q, sceneOf(ws)));
-    // missing atlas image
+    // A missing atlas image: the pipeline, which reads it, says the file is missing; a style
+    // (which opens no file, issue 11) says it was not handed over.
     q.paint.atlas = {"/nonexistent/brush.png"};
     try {
-        makeStyle(q, sceneOf(ws));
+        loadStyleTextures(q);
         FAIL();
     } catch (const IoError& e) {
         EXPECT_NE(std::string(e.what()).find("/nonexistent/brush.png"), std::string::npos);
+    }
+    try {
+        makeStyle(q, sceneOf(ws));
+        FAIL();
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("paint.atlas \"/nonexistent/brush.png\": the image was not loaded"),
+                  std::string::npos) << e.what();
     }
     // tiles deeper than the kd-tree, shards without lines or video
     StyleParams t;

@@ -11,7 +11,7 @@
 
 namespace cubist::render {
 
-using namespace cubist::style;
+using namespace cubist::draw;
 
 namespace {
 

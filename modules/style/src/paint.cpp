@@ -3,7 +3,7 @@
 #include "detail/styles_impl.h"
 
 #include <cubist/core/error.h>
-#include <cubist/style/brushes.h>
+#include <cubist/draw/brushes.h>
 
 #include <algorithm>
 #include <cmath>
@@ -103,8 +103,8 @@ public:
         if (mP.atlas.empty())
             mMasks = builtinBrushes();
         else
-            for (const auto& f : mP.atlas) mMasks.push_back(loadMask(f));
-        mModulate = textureByName(mP.texture);
+            for (const auto& f : mP.atlas) mMasks.push_back(sceneTexture(s, f, "paint.atlas"));
+        mModulate = sceneTexture(s, mP.texture, "paint.texture");
     }
 
     DrawList frame(double T) override

@@ -5,7 +5,7 @@
 #include "detail/styles_impl.h"
 
 #include <cubist/core/error.h>
-#include <cubist/style/brushes.h>
+#include <cubist/draw/brushes.h>
 #include <cubist/style/ring.h>
 
 #include <algorithm>
@@ -102,7 +102,7 @@ public:
             checkSize(*s.videoB, s);
             mRingB = std::make_unique<FrameRing>(*s.videoB, mP.ring);
         }
-        mModulate = textureByName(mP.texture);
+        mModulate = sceneTexture(s, mP.texture, "shards.texture");
     }
 
     DrawList frame(double T) override

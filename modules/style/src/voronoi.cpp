@@ -5,7 +5,7 @@
 #include "detail/common.h"
 #include "detail/styles_impl.h"
 
-#include <cubist/style/brushes.h>
+#include <cubist/draw/brushes.h>
 
 #include <algorithm>
 
@@ -24,7 +24,7 @@ public:
                               std::uint32_t(so - s.solids->data()) + 1});
         }
         std::sort(mWorms.begin(), mWorms.end(), [](const W& a, const W& b) { return a.solid->id < b.solid->id; });
-        mModulate = textureByName(mP.texture);
+        mModulate = sceneTexture(s, mP.texture, "voronoi.texture");
     }
 
     DrawList frame(double T) override

@@ -1,24 +1,33 @@
 #pragma once
 // Shared by the styles: stable per-solid random numbers and the per-solid pose.
-#include <cubist/style/drawlist.h>
+#include <cubist/core/error.h>
+#include <cubist/draw/brushes.h>
+#include <cubist/draw/drawlist.h>
+#include <cubist/draw/hash.h>
 #include <cubist/style/params.h>
+#include <cubist/style/styles.h>
 
 #include <cmath>
 #include <cstdint>
 
 namespace cubist::style::detail {
 
-/// Uniform in [0, 1) from an id and a salt (splitmix64 finaliser): stable across frames.
-inline double unit(std::uint64_t id, std::uint64_t salt)
+using namespace cubist::draw; // the primitives styles draw with
+
+/// The texture a style parameter names: null for "none" (or empty), the built-in "edges" and
+/// "stipple", else the image the pipeline loaded into the scene (a style opens no file).
+inline TexturePtr sceneTexture(const Scene& s, const std::string& name, const char* key)
 {
-    std::uint64_t a = id * 0x9e3779b97f4a7c15ULL + salt * 0xbf58476d1ce4e5b9ULL + 0x94d049bb133111ebULL;
-    a ^= a >> 30;
-    a *= 0xbf58476d1ce4e5b9ULL;
-    a ^= a >> 27;
-    a *= 0x94d049bb133111ebULL;
-    a ^= a >> 31;
-    return double(a >> 11) * (1.0 / 9007199254740992.0);
+    if (name.empty() || name == "none") return nullptr;
+    if (isBuiltinTexture(name)) return builtinTexture(name);
+    const auto it = s.textures.find(name);
+    if (it == s.textures.end() || !it->second)
+        throw ValueError(std::string(key) + " \"" + name + "\": the image was not loaded into the scene (expected "
+                         "pipeline::loadStyleTextures to load every file a style names)");
+    return it->second;
 }
+
+using draw::unit; // stable per-solid random numbers, shared with the built-in brushes
 /// Uniform in [-1, 1).
 inline double sym(std::uint64_t id, std::uint64_t salt) { return 2 * unit(id, salt) - 1; }
 

@@ -1,9 +1,9 @@
 #pragma once
-// The CPU back end: draws a style::DrawList into a float image, premultiplied "over" in linear
+// The CPU back end: draws a draw::DrawList into a float image, premultiplied "over" in linear
 // light, in list order. Multithreaded over 32 x 32 pixel tiles (TBB); each pixel is composited
 // by one thread in list order, so a frame is bit-identical at any thread count.
 #include <cubist/core/image.h>
-#include <cubist/style/drawlist.h>
+#include <cubist/draw/drawlist.h>
 
 #include <cstdint>
 #include <memory>
@@ -27,8 +27,8 @@ public:
     ~Rasteriser();
     /// Channels R, G, B, A (+ id). Throws ValueError for a primitive that names a texture the
     /// list does not have.
-    void draw(const style::DrawList&, Image& out, const RasterOptions& = {}, RasterStats* = nullptr);
-    Image draw(const style::DrawList& d, const RasterOptions& o = {})
+    void draw(const draw::DrawList&, Image& out, const RasterOptions& = {}, RasterStats* = nullptr);
+    Image draw(const draw::DrawList& d, const RasterOptions& o = {})
     {
         Image img;
         draw(d, img, o);
@@ -43,6 +43,6 @@ private:
 /// The exact nearest-site image of a cell layer by brute force (every pixel against every
 /// cell, no index): the reference the tests and the radius trade table compare against.
 /// Returns per pixel the index of the nearest cell within the radius, or -1.
-std::vector<int> nearestCellsBruteForce(const style::CellLayer&, int width, int height);
+std::vector<int> nearestCellsBruteForce(const draw::CellLayer&, int width, int height);
 
 } // namespace cubist::render

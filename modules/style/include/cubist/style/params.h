@@ -2,7 +2,7 @@
 // Style parameters: plain structs with documented defaults, read from and written to one JSON
 // file (the CLI and, later, the viewer edit the same file). Every key is listed in README.md;
 // unknown keys and out-of-range values are errors naming the file, the key and the range.
-#include <cubist/style/drawlist.h>
+#include <cubist/draw/drawlist.h>
 
 #include <array>
 #include <cstddef>
@@ -11,6 +11,8 @@
 #include <vector>
 
 namespace cubist::style {
+
+using draw::Rgb;
 
 /// Output time T (frames of the output sequence) to sampling time t (frames of the source),
 /// Klein et al. 2002 section 4: piecewise linear through `keys` (T, t) sorted by T, which

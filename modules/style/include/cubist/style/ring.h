@@ -1,19 +1,18 @@
 #pragma once
 // Video frames for styles that texture from the video (shards, mosaics; paper section 4.3):
-// a source of frames as linear RGB textures and a ring buffer that holds only the frames
-// t - N .. t + N around the current time, so memory does not grow with the video's length.
-#include <cubist/style/drawlist.h>
+// a source of frames as linear RGB textures (implemented by pipeline/frame_sources.h) and a
+// ring buffer that holds only the frames t - N .. t + N around the current time, so memory
+// does not grow with the video's length.
+#include <cubist/draw/drawlist.h>
 
 #include <deque>
 #include <memory>
 #include <string>
 #include <utility>
 
-namespace cubist::volume {
-class Cube;
-}
-
 namespace cubist::style {
+
+using draw::TexturePtr;
 
 /// Frames 0 .. frameCount() - 1 of a video as 3-channel linear textures.
 class FrameSource {
@@ -26,16 +25,6 @@ public:
     /// Frame t (0 <= t < frameCount()). Throws ValueError for t out of range.
     virtual TexturePtr read(int t) = 0;
 };
-
-/// Frames of a cube already in memory (its default colour field; a scalar field is grey).
-std::unique_ptr<FrameSource> cubeFrames(const volume::Cube&);
-/// Frames of any input `cubist ingest` reads, never the whole video in memory: a video is
-/// decoded frame by frame (volume::VideoReader; forwards, one decode a frame); a .vdb is
-/// opened with delayed loading (each frame's leaves read when it is first asked for; reopened
-/// after every 128 MB of frames so what it holds stays bounded); image and EXR sequences are
-/// loaded eight frames at a time. Frames holding NaN or Inf are refused, naming the file.
-/// Throws like volume::loadCube for unreadable input.
-std::unique_ptr<FrameSource> fileFrames(const std::string& path, double scale = 1.0);
 
 /// The frames t - N .. t + N (clipped to the video) around a centre. centre(c) drops frames
 /// that leave the window before at() loads new ones, so at most 2N + 1 frames are held.

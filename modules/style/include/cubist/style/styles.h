@@ -4,9 +4,10 @@
 // what the frame contains as a DrawList. Styles know nothing of EXR or OpenGL.
 #include <cubist/solids/shards.h>
 #include <cubist/solids/solid.h>
-#include <cubist/style/drawlist.h>
+#include <cubist/draw/drawlist.h>
 #include <cubist/style/params.h>
 
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -17,6 +18,7 @@ class Cube;
 
 namespace cubist::style {
 
+using draw::DrawList;
 class FrameSource;
 
 /// What a style is drawn from. Only what the chosen style needs must be set (see needsOf).
@@ -29,6 +31,9 @@ struct Scene {
     FrameSource* video = nullptr;              ///< shards, mosaic: the frames
     FrameSource* videoB = nullptr;             ///< shards: the second video (shards.video_b)
     const volume::Cube* cube = nullptr;        ///< slice: the cube to cut
+    /// Images the parameters name by file (paint.atlas, *.texture), loaded by the pipeline
+    /// (pipeline::loadStyleTextures): a style opens no file.
+    std::map<std::string, draw::TexturePtr> textures;
 };
 
 /// What a style needs computed, so that a pipeline computes, loads and keeps nothing else.
@@ -55,7 +60,7 @@ public:
 
 /// Throws ValueError naming what is missing: zero solids, solids of the wrong kind or
 /// without a needed track, a kd-tree shallower than the depth asked for, no cutting lines,
-/// no video, a ring larger than the video, unreadable atlas or texture images.
+/// no video, a ring larger than the video, atlas or texture images missing from the scene.
 std::unique_ptr<Style> makeStyle(const StyleParams&, const Scene&);
 
 } // namespace cubist::style

@@ -15,7 +15,11 @@
 #include <string>
 #include <vector>
 
-namespace cubist::style {
+namespace cubist::pipeline {
+
+using style::FrameSource;
+using style::Scene;
+using style::StyleParams;
 
 struct SceneRequest {
     std::string input;            ///< video, image or EXR sequence, or .vdb
@@ -46,4 +50,4 @@ using StageProgress = std::function<ProgressFn(const std::string& stage)>;
 /// second video that cannot be read, or a non-positive separation.
 std::unique_ptr<SceneData> buildScene(const StyleParams&, const SceneRequest&, const StageProgress& = {});
 
-} // namespace cubist::style
+} // namespace cubist::pipeline

@@ -13,7 +13,7 @@
 #include <variant>
 #include <vector>
 
-namespace cubist::style {
+namespace cubist::draw {
 
 using Rgb = std::array<float, 3>;
 
@@ -87,7 +87,7 @@ struct Polygon {
     /// video between two frames, for fractional times); -1: none. Used only with `texture`.
     int texture2 = -1;
     float mix = 0;
-    float saturation = 1; ///< applied to texture samples (see style::saturate)
+    float saturation = 1; ///< applied to texture samples (see saturate)
     Modulation modulate;
     std::array<double, 6> modTexel{1, 0, 0, 0, 1, 0}; ///< texel of the modulation texture
     std::uint32_t id = 0;
@@ -146,4 +146,4 @@ struct DrawList {
     std::size_t primitiveCount() const;
 };
 
-} // namespace cubist::style
+} // namespace cubist::draw

@@ -1,4 +1,7 @@
-#include <cubist/style/scene_builder.h>
+#include <cubist/pipeline/scene_builder.h>
+
+#include <cubist/pipeline/assets.h>
+#include <cubist/pipeline/frame_sources.h>
 
 #include <cubist/analysis/cache.h>
 #include <cubist/analysis/sat.h>
@@ -18,7 +21,9 @@
 #include <filesystem>
 #include <cstdio>
 
-namespace cubist::style {
+namespace cubist::pipeline {
+
+using namespace cubist::style;
 
 namespace {
 
@@ -189,8 +194,9 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
                              "cubist grow --kind shards)");
     }
     if (needs.cube) scene.cube = d->cube.get();
+    scene.textures = loadStyleTextures(p);
     if (scene.width <= 0) throw ValueError(r.input + ": no frames to render");
     return d;
 }
 
-} // namespace cubist::style
+} // namespace cubist::pipeline

@@ -1,0 +1,27 @@
+#pragma once
+// Frame sources (style::FrameSource) from cubes and files, for the styles that texture from
+// the video: never the whole video in memory unless it already is.
+#include <cubist/style/ring.h>
+
+#include <memory>
+#include <string>
+
+namespace cubist::volume {
+class Cube;
+}
+
+namespace cubist::pipeline {
+
+using style::FrameSource;
+
+/// Frames of a cube already in memory (its default colour field; a scalar field is grey).
+std::unique_ptr<FrameSource> cubeFrames(const volume::Cube&);
+/// Frames of any input `cubist ingest` reads, never the whole video in memory: a video is
+/// decoded frame by frame (volume::VideoReader; forwards, one decode a frame); a .vdb is
+/// opened with delayed loading (each frame's leaves read when it is first asked for; reopened
+/// after every 128 MB of frames so what it holds stays bounded); image and EXR sequences are
+/// loaded eight frames at a time. Frames holding NaN or Inf are refused, naming the file.
+/// Throws like volume::loadCube for unreadable input.
+std::unique_ptr<FrameSource> fileFrames(const std::string& path, double scale = 1.0);
+
+} // namespace cubist::pipeline
