@@ -2,5 +2,5 @@
 # section 4), parameters from a JSON style file, and the ring buffer of video frames. Pure:
 # a style is built from solids, frame sources and textures handed to it and opens no file.
 cubist_module(style
-  PUBLIC cubist::core cubist::draw cubist::solids
-  PRIVATE cubist::volume TBB::tbb nlohmann_json::nlohmann_json)
+  PUBLIC cubist::core cubist::draw cubist::solids cubist::volume
+  PRIVATE TBB::tbb nlohmann_json::nlohmann_json)

@@ -23,6 +23,7 @@ std::size_t DrawList::primitiveCount() const
                 else if constexpr (std::is_same_v<T, PolygonLayer>) n += x.polygons.size();
                 else if constexpr (std::is_same_v<T, CellLayer>) n += x.cells.size();
                 else if constexpr (std::is_same_v<T, LineLayer>) n += x.lines.size();
+                else if constexpr (std::is_same_v<T, PixelLayer>) n += x.colour.size();
                 else n += 1;
             },
             l);

@@ -184,6 +184,23 @@ struct Rasteriser::Impl {
         });
     }
 
+    void pixels(const PixelLayer& l, bool withId)
+    {
+        const std::size_t n = std::size_t(W) * H;
+        if (l.colour.size() != n || (!l.opacity.empty() && l.opacity.size() != n) || (!l.id.empty() && l.id.size() != n))
+            throw ValueError("pixel layer of " + std::to_string(l.colour.size()) + " colours, " +
+                             std::to_string(l.opacity.size()) + " opacities and " + std::to_string(l.id.size()) +
+                             " ids for a " + std::to_string(W) + "x" + std::to_string(H) + " frame (expected " +
+                             std::to_string(n) + " of each, or none of the last two)");
+        forTiles([&](int, int x0, int y0, int x1, int y1) {
+            for (int y = y0; y < y1; ++y)
+                for (int x = x0; x < x1; ++x) {
+                    const std::size_t i = std::size_t(y) * W + x;
+                    over(x, y, l.colour[i].data(), l.opacity.empty() ? 1.0f : l.opacity[i], l.id.empty() ? 0 : l.id[i], withId);
+                }
+        });
+    }
+
     void polygons(const DrawList& d, const PolygonLayer& l, bool withId)
     {
         clearBins();
@@ -656,6 +673,7 @@ void Rasteriser::draw(const DrawList& d, Image& out, const RasterOptions& o, Ras
                 else if constexpr (std::is_same_v<T, PolygonLayer>) m.polygons(d, l, o.idChannel);
                 else if constexpr (std::is_same_v<T, CellLayer>) m.cells(d, l, o.idChannel, stats);
                 else if constexpr (std::is_same_v<T, SpriteLayer>) m.sprites(d, l, o.idChannel, stats);
+                else if constexpr (std::is_same_v<T, PixelLayer>) m.pixels(l, o.idChannel);
                 else m.lines(l, o.idChannel);
             },
             layer);

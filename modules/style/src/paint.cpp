@@ -39,6 +39,7 @@ enum class Select { Random, Size, Orientation, Time };
 
 class Paint final : public Style {
 public:
+    const char* name() const override { return "paint"; }
     Paint(const StyleParams& p, const Scene& s) : mP(p.paint), mTime(p.time), mW(s.width), mH(s.height)
     {
         const auto worms = wormsOf(s, "paint");

@@ -88,6 +88,7 @@ std::array<double, 6> repeatAt(std::array<double, 2> c) { return {1, 0, -c[0] + 
 
 class Shards final : public Style {
 public:
+    const char* name() const override { return "shards"; }
     Shards(const StyleParams& p, const Scene& s)
         : mP(p.shards), mTime(p.time), mTransform(p.transform), mW(s.width), mH(s.height), mLines(s.lines)
     {
@@ -176,6 +177,7 @@ private:
 
 class Mosaic final : public Style {
 public:
+    const char* name() const override { return "mosaic"; }
     Mosaic(const StyleParams& p, const Scene& s) : mP(p.mosaic), mTime(p.time), mTransform(p.transform), mW(s.width), mH(s.height)
     {
         if (mP.cols + mP.rows - 2 > 64)

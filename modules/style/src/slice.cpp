@@ -14,6 +14,7 @@ namespace {
 
 class Slice final : public Style {
 public:
+    const char* name() const override { return "slice"; }
     Slice(const StyleParams& p, const Scene& s) : mP(p.slice), mTime(p.time), mShift(p.transform.timeShift), mCube(s.cube)
     {
         if (!mCube) throw ValueError("slice style needs a cube to cut");
@@ -22,8 +23,15 @@ public:
 
     DrawList frame(double T) override
     {
+        DrawList d;
+        frameAtTime(mTime.at(T), T, d);
+        return d;
+    }
+
+    void frameAtTime(double tBase, double T, DrawList& d) override
+    {
         const auto& info = mCube->info;
-        const double t = mTime.at(T) + mShift;
+        const double t = tBase + mShift;
         // The frame's centre in index space is ((W - 1) / 2, (H - 1) / 2): voxel x sits at x,
         // so a W-wide extent about it puts pixel i on voxel i, as `cubist slice --time` does
         // (W / 2 shifted every pixel by half a voxel: issue 11's defect).
@@ -31,7 +39,22 @@ public:
             {(info.width - 1) / 2.0, (info.height - 1) / 2.0, t}, {mP.normal[0], mP.normal[1], mP.normal[2]});
         spec.extentW = info.width;
         spec.extentH = info.height;
-        const auto geom = volume::resolvePlane(spec, info, info.width, info.height);
+        draw(volume::resolvePlane(spec, info, info.width, info.height), t, d);
+        (void)T;
+    }
+
+    /// Any plane: the cube sampled on it, as `cubist slice` samples it (slice.normal applies
+    /// only without a plane).
+    void frame(const volume::SliceGeometry& plane, double, DrawList& d) override
+    {
+        volume::SliceGeometry g = plane;
+        g.origin[2] += mShift;
+        draw(g, g.origin[2], d);
+    }
+
+private:
+    void draw(const volume::SliceGeometry& geom, double t, DrawList& d) const
+    {
         volume::SliceOptions so;
         so.interp = mInterp;
         const Image img = volume::sliceCube(*mCube, geom, so);
@@ -48,17 +71,15 @@ public:
             c = saturate(c, mP.saturation);
             for (int k = 0; k < 3; ++k) tex->data[i * 3 + k] = c[k];
         }
-        DrawList d;
-        d.width = info.width;
-        d.height = info.height;
+        d = DrawList{};
+        d.width = geom.width;
+        d.height = geom.height;
         d.background = {0, 0, 0};
         ImageLayer l;
         l.texture = d.addTexture(tex);
         d.layers.emplace_back(l);
-        return d;
     }
 
-private:
     SliceParams mP;
     TimeParams mTime;
     double mShift;

@@ -11,6 +11,33 @@ namespace cubist::style {
 
 
 
+bool isTimePlane(const volume::SliceGeometry& g, int W, int H, double& t)
+{
+    if (g.width != W || g.height != H) return false;
+    if (!(g.du[0] == 1 && g.du[1] == 0 && g.du[2] == 0 && g.dv[0] == 0 && g.dv[1] == 1 && g.dv[2] == 0)) return false;
+    if (g.origin[0] != -0.5 || g.origin[1] != -0.5) return false;
+    t = g.origin[2];
+    return true;
+}
+
+void Style::frame(const volume::SliceGeometry& plane, double T, DrawList& out)
+{
+    double t = 0;
+    if (plane.width < 1 || plane.height < 1)
+        throw ValueError(std::string(name()) + " style: a cutting plane of " + std::to_string(plane.width) + "x" +
+                         std::to_string(plane.height) + " pixels (expected at least 1x1)");
+    // Styles that cut only time planes draw those through frameAtTime; the frame size is the
+    // plane's, so a time plane must cover the frame one voxel a pixel.
+    if (!isTimePlane(plane, plane.width, plane.height, t))
+        throw ValueError(std::string(name()) + " style: cuts only time planes so far (expected --time, or no plane)");
+    frameAtTime(t, T, out);
+}
+
+void Style::frameAtTime(double, double, DrawList&)
+{
+    throw ValueError(std::string(name()) + " style: cannot draw a given time plane (expected no plane options)");
+}
+
 Needs needsOf(const StyleParams& p)
 {
     Needs n;

@@ -27,6 +27,7 @@ std::string fmtNumber(double v)
 
 class Tiles final : public Style {
 public:
+    const char* name() const override { return "tiles"; }
     Tiles(const StyleParams& p, const Scene& s) : mP(p.tiles), mTime(p.time), mTransform(p.transform), mW(s.width), mH(s.height)
     {
         if (!s.solids || s.solids->empty())

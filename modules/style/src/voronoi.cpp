@@ -15,6 +15,7 @@ namespace {
 
 class Voronoi final : public Style {
 public:
+    const char* name() const override { return "voronoi"; }
     Voronoi(const StyleParams& p, const Scene& s) : mP(p.voronoi), mTime(p.time), mW(s.width), mH(s.height)
     {
         for (const auto* so : wormsOf(s, "voronoi")) {

@@ -133,7 +133,16 @@ struct ImageLayer {
     int texture = -1;
     float opacity = 1;
 };
-using Layer = std::variant<ImageLayer, PolygonLayer, CellLayer, SpriteLayer, LineLayer>;
+/// A layer a style computed pixel by pixel: what a cut shows where it is not a polygon or a
+/// cell of the frame (a plane at an angle to time cuts shards, kd-cells and Voronoi regions
+/// along curves). Pixel (x, y) at index y * width + x, row 0 at the top; its size is the
+/// draw list's.
+struct PixelLayer {
+    std::vector<Rgb> colour;        ///< one per pixel
+    std::vector<float> opacity;     ///< one per pixel; empty: every pixel opaque
+    std::vector<std::uint32_t> id;  ///< one per pixel (0: nothing there); empty: no ids
+};
+using Layer = std::variant<ImageLayer, PolygonLayer, CellLayer, SpriteLayer, LineLayer, PixelLayer>;
 
 struct DrawList {
     int width = 0, height = 0;

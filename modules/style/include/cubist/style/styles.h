@@ -6,6 +6,7 @@
 #include <cubist/solids/solid.h>
 #include <cubist/draw/drawlist.h>
 #include <cubist/style/params.h>
+#include <cubist/volume/plane.h>
 
 #include <map>
 #include <memory>
@@ -56,7 +57,25 @@ public:
     virtual DrawList frame(double T) = 0;
     /// The same into `out`, reusing its storage (a player drawing a sequence allocates once).
     virtual void frame(double T, DrawList& out) { out = frame(T); }
+    /// What a cutting plane through the solids shows (paper section 4: the run time passes a
+    /// plane through the cube and draws one primitive for each solid it meets): output pixel
+    /// (i, j) shows what lies at plane.pixelCenter(i, j) in index space (x, y, t), with t in
+    /// source frames (the time curve `time` is not applied: the plane says where in time it
+    /// cuts; T, the output frame, drives only parameters keyed over output time). The draw
+    /// list is plane.width x plane.height. The default draws time planes only (through
+    /// frameAtTime) and refuses others naming the style; styles that cut at any angle
+    /// override it.
+    virtual void frame(const volume::SliceGeometry& plane, double T, DrawList& out);
+    /// The frame at source time t for output frame T: what frame(T) draws when the time
+    /// curve gives t. Default: refuses, naming the style.
+    virtual void frameAtTime(double t, double T, DrawList& out);
+    /// The style's name, for messages.
+    virtual const char* name() const = 0;
 };
+
+/// True when `plane` is a time slice of a W x H frame at one t (du = +x, dv = +y, one voxel
+/// per pixel, covering the frame exactly): `t` receives its time.
+bool isTimePlane(const volume::SliceGeometry& plane, int W, int H, double& t);
 
 /// Throws ValueError naming what is missing: zero solids, solids of the wrong kind or
 /// without a needed track, a kd-tree shallower than the depth asked for, no cutting lines,
