@@ -33,7 +33,7 @@ cubist_test(cubist_output_tests
 cubist_test(cubist_cli_tests
   SOURCES cli/cli_test.cpp cli/hostile_volume_cli_test.cpp cli/hostile_json_cli_test.cpp
           cli/output_safety_test.cpp cli/fault_test.cpp cli/full_disk_test.cpp cli/extremes_cli_test.cpp
-          cli/golden_test.cpp
+          cli/golden_test.cpp cli/render_planes_test.cpp
   LIBS cubist::volume cubist::output cubist::solids OpenEXR::OpenEXR)
 add_dependencies(cubist_cli_tests cubist)
 # The volume tests build analytic grids with the module's internal SlabBuilder.

@@ -10,10 +10,10 @@
 #include <cubist/core/text.h>
 #include <cubist/analysis/fields.h>
 #include <cubist/output/writers.h>
-#include <cubist/render/rasteriser.h>
 #include <cubist/draw/brushes.h>
 #include <cubist/pipeline/assets.h>
 #include <cubist/style/params.h>
+#include <cubist/pipeline/player.h>
 #include <cubist/pipeline/scene_builder.h>
 #include <cubist/style/styles.h>
 #include <cubist/volume/io.h>
@@ -88,6 +88,7 @@ struct Args {
     bool png = false, mp4 = false, exrFloat = false;
     int start = 1;
     double separation = 0, minSeparation = 3;
+    PlaneArgs plane; ///< cutting planes instead of the style's own time planes
 };
 
 } // namespace
@@ -111,6 +112,7 @@ void addRender(CLI::App& app)
     c->add_option("--start", a->start, "number of the first frame file");
     c->add_option("--separation", a->separation, "paint/voronoi: d_sep of the grown worms, voxels (default 6 for paint, 14 for voronoi)");
     c->add_option("--min-separation", a->minSeparation, "paint: d_sep where importance is highest");
+    addPlaneOptions(c, a->plane, false); // none: one time plane per output frame, through the time curve
     c->callback([a] {
         style::StyleParams p = a->params.empty() ? style::StyleParams{} : style::readStyleParams(a->params);
         if (!a->style.empty()) {
@@ -128,6 +130,7 @@ void addRender(CLI::App& app)
         }
         inputs.add(a->params);
         inputs.add(a->solids);
+        inputs.add(a->plane.keys);
         inputs.add(styleInputFiles(p));
         if (!a->saveParams.empty()) inputs.check(a->saveParams);
         if (a->input.empty() && a->output.empty() && !a->saveParams.empty()) { // only the style file
@@ -145,6 +148,9 @@ void addRender(CLI::App& app)
         }
         std::optional<FrameRange> frames;
         if (!a->frames.empty()) frames = parseFrameRange(a->frames);
+        if (frames && a->plane.given())
+            throw ValueError("--frames " + printable(a->frames) + " with a plane option: the plane options choose the "
+                             "output frames (a --time range, or one frame a key of --keys; expected one or the other)");
         // The style file is written only after the frames are committed: a failed render
         // leaves no style file, and one that is written describes frames that exist.
         std::unique_ptr<AtomicFile> styleFile;
@@ -172,8 +178,16 @@ void addRender(CLI::App& app)
         const volume::Cube* cube = data->cube.get();
         auto styleObj = style::makeStyle(p, scene);
 
-        // Output frames T = A..B.
-        int T0 = 0, T1 = scene.depth - 1;
+        // Output frames: T = A..B on the style's own time planes, or one a cutting plane.
+        std::vector<volume::SliceGeometry> planes;
+        if (a->plane.given()) {
+            volume::CubeInfo dims;
+            dims.width = scene.width;
+            dims.height = scene.height;
+            dims.depth = scene.depth;
+            planes = resolvePlanes(a->plane, dims, a->input);
+        }
+        int T0 = 0, T1 = planes.empty() ? scene.depth - 1 : int(planes.size()) - 1;
         if (frames) {
             T0 = frames->first;
             T1 = frames->last < 0 ? scene.depth - 1 : frames->last;
@@ -189,41 +203,28 @@ void addRender(CLI::App& app)
         std::unique_ptr<output::FrameWriter> png, mp4;
         if (a->png) png = std::make_unique<output::FrameWriter>(base + ".####.png", count, w, inputs);
         if (a->mp4) mp4 = std::make_unique<output::FrameWriter>(base + ".mp4", count, w, inputs);
-        render::Rasteriser raster;
-        render::RasterOptions ro;
-        ro.idChannel = layerId;
-        Image img, out; // out: img with the importance layer, when asked for
-        draw::DrawList list;
-        ProgressBar bar("render " + p.style);
-        for (int i = 0; i < count; ++i) {
-            const double T = T0 + i;
-            styleObj->frame(T, list);
-            raster.draw(list, img, ro);
-            if (layerImportance) { // the importance field at the sampling time, as a layer
-                const double t = p.time.at(T) + p.transform.timeShift;
-                volume::SliceOptions so;
-                so.field = analysis::kImportanceField;
-                const auto g = volume::resolvePlane(volume::PlaneSpec::time(std::clamp(t, 0.0, double(scene.depth - 1))),
-                                                    cube->info, scene.width, scene.height);
-                const Image imp = volume::sliceCube(*cube, g, so);
-                if (out.width != img.width || out.height != img.height || out.numChannels() != img.numChannels() + 1) {
-                    auto names = img.channels;
-                    names.push_back("importance");
-                    out = Image(img.width, img.height, names);
-                }
-                const int nc = img.numChannels(), oc = nc + 1;
-                for (std::size_t k = 0; k < std::size_t(img.width) * img.height; ++k) {
-                    for (int c = 0; c < nc; ++c) out.data[k * oc + c] = img.data[k * nc + c];
-                    out.data[k * oc + nc] = imp.data[k * imp.numChannels()];
-                }
-                exr.write(i, out);
-            } else {
-                exr.write(i, img);
-            }
-            if (png) png->write(i, img);
-            if (mp4) mp4->write(i, img);
-            bar.update(i + 1, count);
+        auto backend = pipeline::cpuBackend(layerId);
+        pipeline::PlayerOptions po;
+        if (layerImportance) {
+            po.importance = cube;
+            po.samplingTime = [&p](double T) { return p.time.at(T) + p.transform.timeShift; };
         }
+        pipeline::Player player(*styleObj, *backend, po);
+        ProgressBar bar("render " + p.style);
+        pipeline::play(player, T0, count, planes, [&](int i, const Image& img) {
+            exr.write(i, img);
+            if (png || mp4) {
+                // Previews show colour and alpha only.
+                Image rgba = img;
+                if (img.numChannels() > 4) {
+                    rgba = Image(img.width, img.height, {"R", "G", "B", "A"});
+                    for (std::size_t k = 0; k < std::size_t(img.width) * img.height; ++k)
+                        for (int c = 0; c < 4; ++c) rgba.data[k * 4 + c] = img.data[k * img.numChannels() + c];
+                }
+                if (png) png->write(i, rgba);
+                if (mp4) mp4->write(i, rgba);
+            }
+        }, bar.fn());
         bar.finish();
         const auto paths = exr.commit();
         std::cout << "wrote " << paths.size() << " EXR frames: " << (paths.empty() ? "" : paths.front()) << " .. "

@@ -15,10 +15,8 @@ void addSlice(CLI::App& app)
 {
     auto* c = app.add_subcommand("slice", "Cut planes through a cube into EXR, PNG or MP4");
     struct Args {
-        std::string input, output, time, points, keys, size, sample = "linear", field, range,
-            frames;
-        double xt = -1, yt = -1;
-        std::string center, normal, up, extent;
+        std::string input, output, sample = "linear", field, range, frames;
+        PlaneArgs plane;
         std::vector<std::string> extra;
         bool alpha = false, floatExr = false;
         int startFrame = 1;
@@ -27,18 +25,7 @@ void addSlice(CLI::App& app)
     auto a = std::make_shared<Args>();
     c->add_option("input", a->input, "a .vdb cube (only the voxels the planes touch are read) or any input ingest takes")->required();
     c->add_option("-o,--output", a->output, "out.exr | out.png | frames.####.exr | out.mp4")->required();
-    auto* g = c->add_option_group("plane", "one way to place the plane");
-    g->add_option("--time", a->time, "time slice at frame T, or a sequence A:B");
-    auto* xtOpt = g->add_option("--xt", a->xt, "x-t slice at row Y (x across, t down)");
-    auto* ytOpt = g->add_option("--yt", a->yt, "y-t slice at column X (t across, y down)");
-    g->add_option("--center", a->center, "oblique plane through cx,cy,ct (with --normal)");
-    g->add_option("--points", a->points, "oblique plane by corners: top-left;top-right;bottom-left as x,y,t;x,y,t;x,y,t");
-    g->add_option("--keys", a->keys, "JSON keyframes of a moving plane: one output frame per key frame");
-    g->require_option(1);
-    c->add_option("--normal", a->normal, "normal nx,ny,nt of the --center plane (right x down = normal)");
-    c->add_option("--up", a->up, "up vector of the --center plane (default -y, or -t for planes along y)");
-    c->add_option("--extent", a->extent, "size WxH of the --center plane in voxels (default: fit the cube)");
-    c->add_option("--size", a->size, "output WxH pixels (0 for either side keeps square pixels)");
+    addPlaneOptions(c, a->plane, true);
     c->add_option("--sample", a->sample, "nearest | linear | cubic");
     c->add_option("--field", a->field, "field to slice (default: color, or the only field)");
     c->add_option("--extra", a->extra, "more fields as extra EXR channels");
@@ -48,7 +35,7 @@ void addSlice(CLI::App& app)
     auto* fpsOpt = c->add_option("--fps", a->fps, "frame rate of a video output (default: the cube's)");
     c->add_option("--range", a->range, "lo:hi mapped to black..white in PNG/MP4 previews of data fields");
     c->add_option("--frames", a->frames, "non-.vdb inputs: source frames A:B to load");
-    c->callback([a, xtOpt, ytOpt, fpsOpt] {
+    c->callback([a, fpsOpt] {
         checkFps(*fpsOpt, a->fps);
         using namespace volume;
         const bool vdb = detectSource(a->input) == SourceKind::Vdb;
@@ -63,51 +50,10 @@ void addSlice(CLI::App& app)
             header = loadCube(a->input, o);
         }
         const CubeInfo& dims = header.info;
-        int outW = 0, outH = 0;
-        if (!a->size.empty()) std::tie(outW, outH) = parseSize(a->size);
         const Interp interp = parseInterp(a->sample);
 
         // Resolve every output frame's lattice first: they decide which voxels to read.
-        std::vector<SliceGeometry> geoms;
-        if (!a->time.empty()) {
-            const FrameRange r = parseFrameRange(a->time, "--time");
-            const int last = r.last < 0 ? dims.depth - 1 : r.last;
-            if (r.first >= dims.depth || last >= dims.depth)
-                throw ValueError(a->input + ": --time " + a->time + " is outside frames 0:" +
-                                 std::to_string(dims.depth - 1));
-            for (int t = r.first; t <= last; ++t)
-                geoms.push_back(resolvePlane(PlaneSpec::time(t), dims, outW, outH));
-        } else if (xtOpt->count() > 0) {
-            geoms.push_back(resolvePlane(PlaneSpec::xt(a->xt), dims, outW, outH));
-        } else if (ytOpt->count() > 0) {
-            geoms.push_back(resolvePlane(PlaneSpec::yt(a->yt), dims, outW, outH));
-        } else if (!a->center.empty()) {
-            if (a->normal.empty()) throw ValueError("--center needs --normal");
-            PlaneSpec p = PlaneSpec::pointNormal(parseVec3(a->center, "--center"),
-                                                 parseVec3(a->normal, "--normal"),
-                                                 a->up.empty() ? Vec3{} : parseVec3(a->up, "--up"));
-            if (!a->extent.empty()) {
-                const auto [w, h] = parseSize(a->extent, "--extent");
-                p.extentW = w;
-                p.extentH = h;
-            }
-            geoms.push_back(resolvePlane(p, dims, outW, outH));
-        } else if (!a->points.empty()) {
-            const auto pts = split(a->points, ';');
-            if (pts.size() != 3) throw ValueError("--points " + a->points + ": expected three points x,y,t;x,y,t;x,y,t");
-            geoms.push_back(resolvePlane(PlaneSpec::threePoints(parseVec3(pts[0], "--points"),
-                                                                parseVec3(pts[1], "--points"),
-                                                                parseVec3(pts[2], "--points")),
-                                         dims, outW, outH));
-        } else {
-            int frames = 0;
-            const auto keys = readPlaneKeys(a->keys, frames);
-            for (int T = 0; T < frames; ++T) geoms.push_back(interpolatePlane(keys, T, dims, outW, outH));
-        }
-        if ((xtOpt->count() > 0 && (a->xt < 0 || a->xt > dims.height - 1)) ||
-            (ytOpt->count() > 0 && (a->yt < 0 || a->yt > dims.width - 1)))
-            throw ValueError(a->input + ": --xt/--yt is outside the frame (" +
-                             std::to_string(dims.width) + "x" + std::to_string(dims.height) + ")");
+        const std::vector<SliceGeometry> geoms = resolvePlanes(a->plane, dims, a->input);
 
         // Validate the output before reading any voxel data.
         output::WriteOptions w;
@@ -134,7 +80,7 @@ void addSlice(CLI::App& app)
         }
         InputSet inputs; // every frame and file read, so that no output frame replaces one
         inputs.add(inputFilesOf(a->input));
-        inputs.add(a->keys);
+        inputs.add(a->plane.keys);
         output::FrameWriter writer(a->output, int(geoms.size()), w, inputs);
 
         const VoxelBox window = sliceWindow(geoms, dims, interp);

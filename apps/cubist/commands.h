@@ -6,6 +6,10 @@
 #include <string>
 #include <vector>
 
+namespace cubist::volume {
+struct CubeInfo;
+struct SliceGeometry;
+} // namespace cubist::volume
 
 namespace cubist::app {
 
@@ -24,6 +28,27 @@ void checkFps(const CLI::Option& option, double fps);
 /// Every file reading `input` touches (each frame of a sequence, a header's data file), for
 /// the check that no output replaces an input.
 std::vector<std::string> inputFilesOf(const std::string& input);
+
+/// The plane options `cubist slice` and `cubist render` share: --time, --xt, --yt, --center
+/// (with --normal, --up, --extent), --points, --keys, and --size for the output.
+struct PlaneArgs {
+    std::string time, points, keys, center, normal, up, extent, size;
+    double xt = -1, yt = -1;
+    CLI::Option* xtOpt = nullptr;
+    CLI::Option* ytOpt = nullptr;
+    CLI::Option_group* group = nullptr;
+    bool given() const
+    {
+        return !time.empty() || !points.empty() || !keys.empty() || !center.empty() ||
+               (xtOpt && xtOpt->count() > 0) || (ytOpt && ytOpt->count() > 0);
+    }
+};
+/// Adds the options to `c`, in a group of which at most one is given (`required`: exactly one).
+void addPlaneOptions(CLI::App* c, PlaneArgs& a, bool required);
+/// The lattice of every output frame the options ask for, in order (a --time range or keys
+/// give one a frame). Errors name the option and `input` where the plane leaves the cube.
+std::vector<volume::SliceGeometry> resolvePlanes(const PlaneArgs& a, const volume::CubeInfo& dims,
+                                                 const std::string& input);
 
 /// Library errors name an option as the library knows it ("GrowOptions::separation"); the
 /// user of the command line knows the flag. One table of both, applied to every error line.

@@ -1,0 +1,80 @@
+#include <cubist/pipeline/player.h>
+
+#include <cubist/analysis/fields.h>
+#include <cubist/core/error.h>
+#include <cubist/render/rasteriser.h>
+#include <cubist/volume/cube.h>
+#include <cubist/volume/slice.h>
+
+#include <algorithm>
+
+namespace cubist::pipeline {
+namespace {
+
+class CpuBackend final : public Backend {
+public:
+    explicit CpuBackend(bool id) { mOpt.idChannel = id; }
+    void draw(const draw::DrawList& d, Image& out) override { mRaster.draw(d, out, mOpt); }
+
+private:
+    render::Rasteriser mRaster;
+    render::RasterOptions mOpt;
+};
+
+} // namespace
+
+std::unique_ptr<Backend> cpuBackend(bool idChannel) { return std::make_unique<CpuBackend>(idChannel); }
+
+Player::Player(style::Style& s, Backend& b, PlayerOptions o) : mStyle(s), mBackend(b), mOpt(std::move(o)) {}
+
+void Player::frame(double T, const std::optional<volume::SliceGeometry>& plane, Image& out)
+{
+    if (plane) mStyle.frame(*plane, T, mList);
+    else mStyle.frame(T, mList);
+    if (!mOpt.importance) {
+        mBackend.draw(mList, out);
+        return;
+    }
+    // The importance field on the same plane, as one more channel.
+    mBackend.draw(mList, mImage);
+    const auto& info = mOpt.importance->info;
+    volume::SliceGeometry g;
+    if (plane) {
+        g = *plane;
+    } else {
+        const double t = mOpt.samplingTime ? mOpt.samplingTime(T) : T;
+        g = volume::resolvePlane(volume::PlaneSpec::time(std::clamp(t, 0.0, double(info.depth - 1))), info,
+                                 mImage.width, mImage.height);
+    }
+    volume::SliceOptions so;
+    so.field = analysis::kImportanceField;
+    const Image imp = volume::sliceCube(*mOpt.importance, g, so);
+    if (imp.width != mImage.width || imp.height != mImage.height)
+        throw ValueError("importance layer of " + std::to_string(imp.width) + "x" + std::to_string(imp.height) +
+                         " for a frame of " + std::to_string(mImage.width) + "x" + std::to_string(mImage.height));
+    auto names = mImage.channels;
+    names.push_back("importance");
+    if (out.width != mImage.width || out.height != mImage.height || out.channels != names)
+        out = Image(mImage.width, mImage.height, names);
+    const int nc = mImage.numChannels(), oc = nc + 1;
+    for (std::size_t k = 0; k < std::size_t(mImage.width) * mImage.height; ++k) {
+        for (int c = 0; c < nc; ++c) out.data[k * oc + c] = mImage.data[k * nc + c];
+        out.data[k * oc + nc] = imp.data[k * imp.numChannels()];
+    }
+}
+
+void play(Player& p, int first, int count, const std::vector<volume::SliceGeometry>& planes,
+          const std::function<void(int, const Image&)>& sink, const ProgressFn& progress)
+{
+    if (!planes.empty() && int(planes.size()) != count)
+        throw ValueError("play: " + std::to_string(planes.size()) + " planes for " + std::to_string(count) + " frames");
+    Image img;
+    for (int i = 0; i < count; ++i) {
+        const double T = first + i;
+        p.frame(T, planes.empty() ? std::nullopt : std::optional<volume::SliceGeometry>(planes[i]), img);
+        sink(i, img);
+        reportProgress(progress, i + 1, count);
+    }
+}
+
+} // namespace cubist::pipeline
