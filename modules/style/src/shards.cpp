@@ -8,8 +8,12 @@
 #include <cubist/draw/brushes.h>
 #include <cubist/style/ring.h>
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <map>
 
 namespace cubist::style::detail {
 
@@ -86,6 +90,344 @@ void setFrames(Polygon& poly, DrawList& d, FrameRing& ring, double time)
 
 std::array<double, 6> repeatAt(std::array<double, 2> c) { return {1, 0, -c[0] + 32, 0, 1, -c[1] + 32}; }
 
+// --- Shards and mosaics cut by any plane ------------------------------------------------------
+
+/// Bilinear sample at continuous texel coordinates, the rasteriser's rule (texel (i, j)
+/// centred at (i + .5, j + .5); clamp to edge, or wrap for modulation textures), so that a
+/// pixel of a cut reads the video as a polygon of the time path does.
+template <bool Wrap>
+void sampleTexture(const Texture& t, double x, double y, float* out)
+{
+    x = std::clamp(x - 0.5, -1e9, 1e9);
+    y = std::clamp(y - 0.5, -1e9, 1e9);
+    int x0 = int(std::floor(x)), y0 = int(std::floor(y)), x1 = x0 + 1, y1 = y0 + 1;
+    const float ax = float(x - x0), ay = float(y - y0);
+    if constexpr (Wrap) {
+        auto wrap = [](int v, int n) { v %= n; return v < 0 ? v + n : v; };
+        x0 = wrap(x0, t.width);
+        x1 = wrap(x1, t.width);
+        y0 = wrap(y0, t.height);
+        y1 = wrap(y1, t.height);
+    } else {
+        x0 = std::clamp(x0, 0, t.width - 1);
+        x1 = std::clamp(x1, 0, t.width - 1);
+        y0 = std::clamp(y0, 0, t.height - 1);
+        y1 = std::clamp(y1, 0, t.height - 1);
+    }
+    const int c = t.channels;
+    const float* p00 = &t.data[(std::size_t(y0) * t.width + x0) * c];
+    const float* p10 = &t.data[(std::size_t(y0) * t.width + x1) * c];
+    const float* p01 = &t.data[(std::size_t(y1) * t.width + x0) * c];
+    const float* p11 = &t.data[(std::size_t(y1) * t.width + x1) * c];
+    for (int k = 0; k < std::min(c, 3); ++k) {
+        const float top = p00[k] + ax * (p10[k] - p00[k]);
+        const float bot = p01[k] + ax * (p11[k] - p01[k]);
+        out[k] = top + ay * (bot - top);
+    }
+}
+
+/// A shard's cross-section at a section's time: what its offsets need.
+struct ShardInfo {
+    std::uint64_t id;
+    double cx, cy, area;
+};
+
+/// Lines at one time: centre and unit direction, as CuttingSurface::at gives them.
+using LineAt = std::array<double, 4>;
+
+void linesAt(const std::vector<CuttingSurface>& lines, double t, LineAt* out)
+{
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+        Point2 c, d;
+        lines[i].at(t, c, d);
+        out[i] = {c[0], c[1], d[0], d[1]};
+    }
+}
+
+/// shardIdAt's arithmetic on lines evaluated once: bit-identical to it.
+std::uint64_t idAt(const LineAt* l, std::size_t n, double x, double y)
+{
+    std::uint64_t id = 0;
+    for (std::size_t i = 0; i < n; ++i)
+        if (l[i][2] * (y - l[i][1]) - l[i][3] * (x - l[i][0]) > 0) id |= std::uint64_t(1) << i;
+    return id;
+}
+
+/// What the time path gives a shard: its texture map about the centroid, the time it reads
+/// and the video it reads from.
+struct ShardLook {
+    double zoom = 1, angle = 0, offset = 0;
+    int source = 0;
+};
+
+/// What a style hands the cut: the rules of its time path, per shard.
+struct CutRules {
+    int W = 0, H = 0;
+    double timeShift = 0;
+    const std::vector<CuttingSurface>* lines = nullptr;
+    bool staticLines = false;                          ///< lines without motion (mosaic): one arrangement
+    std::function<ShardLook(const ShardInfo&)> look;   ///< per shard, from its id and area
+    std::function<Pose(std::uint64_t id)> pose;        ///< per shard; dt is not used
+    bool identityPose = true;
+    float saturation = 1;
+    TexturePtr modulate;                               ///< shards.texture, anchored at the centroid
+    float modStrength = 0;
+    double outline = 0;                                ///< shards: width along every cutting line
+    Rgb outlineColour{0, 0, 0};
+    double border = 0;                                 ///< mosaic: width of the grid lines
+    int cols = 0, rows = 0;
+    Rgb borderColour{0, 0, 0};
+};
+
+/// The frames one video source lends a cut: read in increasing order, at most two held, each
+/// frame read once per plane; the last ones are kept for the next plane.
+struct FrameWindow {
+    FrameSource* source = nullptr;
+    int ring = 0; ///< N: frames are read within the ring's reach of each pixel's t, as the time path reads
+    std::map<int, TexturePtr> held;
+    TexturePtr get(int f)
+    {
+        auto it = held.find(f);
+        if (it != held.end()) return it->second;
+        return held.emplace(f, source->read(f)).first->second;
+    }
+};
+
+/// One pixel of a cut: where it reads the video.
+struct CutSample {
+    double u = 0, v = 0, mu = 0, mv = 0; ///< texel of the video and of the modulation texture
+    int a = -1, b = -1;                  ///< frames around the time it reads (b: -1 or a + 1)
+    float mix = 0;
+    std::uint32_t id = 0;
+    std::uint8_t source = 0;
+    bool covered = false, line = false;
+};
+
+/// The cut of shards (or a mosaic's tiles) by a plane that is not a time plane: per pixel, its
+/// point (x, y, t); the shard is the bit code of which side of each cutting line at t the point
+/// lies on (exact: shardIdAt's arithmetic); its centroid and area come from the arrangement at
+/// t, cached per row or column where t is constant along them (exact), else at t rounded to a
+/// step of max(1/64, span / 1024) frames; the colour is the video at the point through the
+/// shard's map about that centroid, at t plus the shard's time offset, bilinear in x, y and
+/// linear between the two frames around that time, the frames limited to the ring's reach of
+/// t as in the time path. Frames are read in increasing order, each once per plane.
+class ShardCut {
+public:
+    void draw(const volume::SliceGeometry& g, const CutRules& R, FrameWindow* windows, int nWindows, Rgb background,
+              DrawList& out)
+    {
+        const int PW = g.width, PH = g.height;
+        const std::size_t n = std::size_t(PW) * PH;
+        const std::size_t L = R.lines->size();
+        const int D = windows[0].source->frameCount();
+        // How t varies: along columns only, along rows only, not at all, or both.
+        enum { Constant, Column, Row, General } mode;
+        if (R.staticLines || (g.du[2] == 0 && g.dv[2] == 0)) mode = Constant;
+        else if (g.dv[2] == 0) mode = Column;
+        else if (g.du[2] == 0) mode = Row;
+        else mode = General;
+        auto tAt = [&](int i, int j) { return g.pixelCenter(i, j)[2] + R.timeShift; };
+        double tmin = 1e300, tmax = -1e300;
+        for (int j : {0, PH - 1})
+            for (int i : {0, PW - 1}) {
+                tmin = std::min(tmin, tAt(i, j));
+                tmax = std::max(tmax, tAt(i, j));
+            }
+        const double step = std::max(1.0 / 64, (tmax - tmin) / 1024);
+        int sections = 1;
+        if (mode == Column) sections = PW;
+        else if (mode == Row) sections = PH;
+        else if (mode == General) sections = int(std::floor((tmax - tmin) / step)) + 2;
+        auto sectionT = [&](int s) {
+            if (mode == Column) return tAt(s, 0);
+            if (mode == Row) return tAt(0, s);
+            if (mode == General) return tmin + s * step;
+            return tAt(0, 0);
+        };
+        mShards.assign(sections, {});
+        mLines.assign(std::size_t(sections) * L, {});
+        tbb::parallel_for(0, sections, [&](int s) {
+            const double ts = sectionT(s);
+            for (const auto& sp : solids::shardsAt(*R.lines, R.W, R.H, ts)) {
+                const auto c = centroid(sp.vertices);
+                mShards[s].push_back({sp.id, c[0], c[1], sp.area});
+            }
+            std::sort(mShards[s].begin(), mShards[s].end(), [](const ShardInfo& a, const ShardInfo& b) { return a.id < b.id; });
+            linesAt(*R.lines, ts, &mLines[std::size_t(s) * L]);
+        });
+        mSamples.assign(n, {});
+        const double h = double(float(R.outline)) / 2, hb = double(float(R.border)) / 2; // the widths a Line stores
+        tbb::parallel_for(0, PH, [&](int j) {
+            std::vector<LineAt> own(L);
+            for (int i = 0; i < PW; ++i) {
+                CutSample& S = mSamples[std::size_t(j) * PW + i];
+                const Vec3 P = g.pixelCenter(i, j);
+                const double x = P[0], y = P[1], t = P[2] + R.timeShift;
+                const int s = mode == Column ? i : mode == Row ? j : mode == General ? int(std::lround((t - tmin) / step)) : 0;
+                const std::vector<ShardInfo>& shards = mShards[std::clamp(s, 0, sections - 1)];
+                const LineAt* lines = &mLines[std::size_t(std::clamp(s, 0, sections - 1)) * L];
+                if (mode == General) { // the lines at the pixel's own t: the id stays exact
+                    linesAt(*R.lines, t, own.data());
+                    lines = own.data();
+                }
+                auto inFrame = [&](double qx, double qy) { return qx >= 0 && qx <= R.W && qy >= 0 && qy <= R.H; };
+                // outline along the cutting lines and the mosaic's grid: not moved by the pose,
+                // as the time path draws them
+                if (inFrame(x, y)) {
+                    for (std::size_t k = 0; k < L && h > 0 && !S.line; ++k) {
+                        const double a = lines[k][2] * (y - lines[k][1]) - lines[k][3] * (x - lines[k][0]);
+                        S.line = a >= -h && a < h;
+                    }
+                }
+                if (hb > 0) {
+                    for (int c = 1; c < R.cols && !S.line; ++c) {
+                        const double lx = double(float(R.W * double(c) / R.cols));
+                        S.line = x > lx - hb && x <= lx + hb && y >= -hb && y <= R.H + hb;
+                    }
+                    for (int r = 1; r < R.rows && !S.line; ++r) {
+                        const double ly = double(float(R.H * double(r) / R.rows));
+                        S.line = y >= ly - hb && y < ly + hb && x >= -hb && x <= R.W + hb;
+                    }
+                }
+                // the shard that shows at the pixel: the last whose posed cross-section holds it
+                const ShardInfo* hit = nullptr;
+                ShardInfo own1;
+                double qx = x, qy = y;
+                Pose pose;
+                if (R.identityPose) {
+                    if (inFrame(x, y)) {
+                        const std::uint64_t id = idAt(lines, L, x, y);
+                        const auto it = std::lower_bound(shards.begin(), shards.end(), id,
+                                                         [](const ShardInfo& a, std::uint64_t v) { return a.id < v; });
+                        if (it != shards.end() && it->id == id) hit = &*it;
+                        else { // a sliver the arrangement dropped, or one absent at the rounded t
+                            own1 = {id, x, y, 0};
+                            hit = &own1;
+                        }
+                    }
+                } else {
+                    for (const auto& sh : shards) {
+                        const Pose p = R.pose(sh.id);
+                        double ox, oy;
+                        p.invert(x, y, ox, oy);
+                        if (inFrame(ox, oy) && idAt(lines, L, ox, oy) == sh.id) {
+                            hit = &sh;
+                            pose = p;
+                            qx = ox;
+                            qy = oy;
+                        }
+                    }
+                }
+                if (!hit) continue;
+                const ShardLook look = R.look(*hit);
+                const auto M = zoomAbout({hit->cx, hit->cy}, look.zoom, look.angle);
+                S.u = M[0] * qx + M[1] * qy + M[2];
+                S.v = M[3] * qx + M[4] * qy + M[5];
+                S.mu = qx - hit->cx + 32;
+                S.mv = qy - hit->cy + 32;
+                const double centre = std::clamp(std::round(t), 0.0, double(D - 1));
+                const double N = windows[look.source].ring;
+                const double lo = std::max(0.0, centre - N), hi = std::min(double(D - 1), centre + N);
+                const double time = t + look.offset, f0 = std::floor(time), w = time - f0;
+                S.a = int(std::clamp(f0, lo, hi));
+                if (w > 1e-6) {
+                    S.b = int(std::clamp(f0 + 1, lo, hi));
+                    S.mix = float(w);
+                }
+                S.id = std::uint32_t(hit->id & 0xffffffu) + 1;
+                S.source = std::uint8_t(look.source);
+                S.covered = true;
+            }
+        });
+        // Colour: per source, the pixels by their first frame, frames read in increasing order.
+        PixelLayer layer;
+        layer.colour.assign(n, Rgb{0, 0, 0});
+        layer.opacity.assign(n, 0.0f);
+        layer.id.assign(n, 0);
+        for (int src = 0; src < nWindows; ++src) {
+            FrameWindow& win = windows[src];
+            int amin = 1 << 30, amax = -1;
+            for (const auto& S : mSamples)
+                if (S.covered && S.source == src) amin = std::min(amin, S.a), amax = std::max(amax, S.a);
+            if (amax < 0) continue;
+            std::vector<std::size_t> start(std::size_t(amax - amin) + 2, 0);
+            std::vector<char> needsNext(std::size_t(amax - amin) + 1, 0);
+            for (const auto& S : mSamples)
+                if (S.covered && S.source == src) {
+                    ++start[S.a - amin + 1];
+                    if (S.b > S.a) needsNext[S.a - amin] = 1;
+                }
+            for (std::size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
+            std::vector<std::uint32_t> order(start.back());
+            {
+                std::vector<std::size_t> fill(start.begin(), start.end() - 1);
+                for (std::size_t p = 0; p < n; ++p)
+                    if (mSamples[p].covered && mSamples[p].source == src) order[fill[mSamples[p].a - amin]++] = std::uint32_t(p);
+            }
+            for (auto it = win.held.begin(); it != win.held.end();)
+                it = it->first < amin || it->first > amax + 1 ? win.held.erase(it) : std::next(it);
+            for (int f = amin; f <= amax; ++f) {
+                const std::size_t b0 = start[f - amin], b1 = start[f - amin + 1];
+                if (b0 == b1) continue;
+                while (!win.held.empty() && win.held.begin()->first < f) win.held.erase(win.held.begin());
+                const TexturePtr A = win.get(f);
+                const TexturePtr B = needsNext[f - amin] ? win.get(f + 1) : nullptr;
+                tbb::parallel_for(tbb::blocked_range<std::size_t>(b0, b1, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+                    for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                        const std::size_t p = order[k];
+                        const CutSample& S = mSamples[p];
+                        float c[3];
+                        sampleTexture<false>(*A, S.u, S.v, c);
+                        if (S.b > S.a) {
+                            float c2[3];
+                            sampleTexture<false>(*B, S.u, S.v, c2);
+                            for (int q = 0; q < 3; ++q) c[q] += S.mix * (c2[q] - c[q]);
+                        }
+                        Rgb o{c[0], c[1], c[2]};
+                        if (R.saturation != 1) o = saturate(o, R.saturation);
+                        if (R.modulate) {
+                            float m[3];
+                            sampleTexture<true>(*R.modulate, S.mu, S.mv, m);
+                            const float f = 1 - R.modStrength + R.modStrength * m[0];
+                            for (float& v : o) v *= f;
+                        }
+                        layer.colour[p] = o;
+                        layer.opacity[p] = 1;
+                        layer.id[p] = S.id;
+                    }
+                });
+            }
+        }
+        bool opaque = true;
+        for (std::size_t p = 0; p < n; ++p) {
+            if (mSamples[p].line) {
+                const Rgb lc = R.outline > 0 ? R.outlineColour : R.borderColour;
+                layer.colour[p] = lc;
+                layer.opacity[p] = 1;
+            }
+            opaque = opaque && layer.opacity[p] == 1;
+        }
+        if (opaque) layer.opacity.clear();
+        out = DrawList{};
+        out.width = PW;
+        out.height = PH;
+        out.background = background;
+        out.layers.emplace_back(std::move(layer));
+    }
+
+private:
+    std::vector<std::vector<ShardInfo>> mShards;
+    std::vector<LineAt> mLines;
+    std::vector<CutSample> mSamples;
+};
+
+void checkPlane(const volume::SliceGeometry& g, const char* style)
+{
+    if (g.width < 1 || g.height < 1)
+        throw ValueError(std::string(style) + " style: a cutting plane of " + std::to_string(g.width) + "x" +
+                         std::to_string(g.height) + " pixels (expected at least 1x1)");
+}
+
 class Shards final : public Style {
 public:
     const char* name() const override { return "shards"; }
@@ -109,10 +451,46 @@ public:
     DrawList frame(double T) override
     {
         DrawList d;
+        frameAtTime(mTime.at(T), T, d);
+        return d;
+    }
+
+    void frame(const volume::SliceGeometry& plane, double T, DrawList& out) override
+    {
+        checkPlane(plane, name());
+        double t = 0;
+        if (isTimePlane(plane, mW, mH, t)) return frameAtTime(t, T, out);
+        CutRules R;
+        R.W = mW;
+        R.H = mH;
+        R.timeShift = mTransform.timeShift;
+        R.lines = &mLines;
+        R.look = [this](const ShardInfo& s) {
+            ShardLook l;
+            l.zoom = mP.zoom * (1 + mP.zoomJitter * sym(s.id, 201));
+            l.offset = mP.timeOffset + mP.timeBySize * std::sqrt(s.area / (double(mW) * mH)) + mP.timeJitter * sym(s.id, 202);
+            l.source = mRingB && unit(s.id, 203) < mP.fractionB ? 1 : 0;
+            return l;
+        };
+        R.identityPose = mTransform.identity();
+        R.pose = [this](std::uint64_t id) { return poseOf(mTransform, id, mW, mH); };
+        R.saturation = float(mP.saturation);
+        R.modulate = mModulate;
+        R.modStrength = float(mP.textureStrength);
+        R.outline = mP.outline;
+        R.outlineColour = mP.outlineColour;
+        FrameWindow* w = windows();
+        mCut.draw(plane, R, w, mRingB ? 2 : 1, {0, 0, 0}, out);
+    }
+
+    void frameAtTime(double tBase, double T, DrawList& d) override
+    {
+        (void)T;
+        d = DrawList{};
         d.width = mW;
         d.height = mH;
         d.background = {0, 0, 0};
-        const double t = mTime.at(T) + mTransform.timeShift;
+        const double t = tBase + mTransform.timeShift;
         const int centre = int(std::lround(t));
         mRing->centre(centre);
         if (mRingB) mRingB->centre(centre);
@@ -154,7 +532,6 @@ public:
         }
         d.layers.emplace_back(std::move(layer));
         if (!outline.lines.empty()) d.layers.emplace_back(std::move(outline));
-        return d;
     }
 
     const FrameRing& ring() const { return *mRing; }
@@ -173,6 +550,18 @@ private:
     std::vector<CuttingSurface> mLines;
     std::unique_ptr<FrameRing> mRing, mRingB;
     TexturePtr mModulate;
+    ShardCut mCut;
+    FrameWindow mWindows[2];
+    FrameWindow* windows()
+    {
+        mWindows[0].source = &mRing->source();
+        mWindows[0].ring = mP.ring;
+        if (mRingB) {
+            mWindows[1].source = &mRingB->source();
+            mWindows[1].ring = mP.ring;
+        }
+        return mWindows;
+    }
 };
 
 class Mosaic final : public Style {
@@ -199,10 +588,49 @@ public:
     DrawList frame(double T) override
     {
         DrawList d;
+        frameAtTime(mTime.at(T), T, d);
+        return d;
+    }
+
+    void frame(const volume::SliceGeometry& plane, double T, DrawList& out) override
+    {
+        checkPlane(plane, name());
+        double t = 0;
+        if (isTimePlane(plane, mW, mH, t)) return frameAtTime(t, T, out);
+        CutRules R;
+        R.W = mW;
+        R.H = mH;
+        R.timeShift = mTransform.timeShift;
+        R.lines = &mLines;
+        R.staticLines = true;
+        R.look = [this](const ShardInfo& s) {
+            const std::uint64_t key = s.id * 31 + mP.seed;
+            ShardLook l;
+            l.angle = mP.rotateJitter * M_PI / 180 * sym(key, 301);
+            l.zoom = 1 + mP.zoomJitter * unit(key, 302);
+            l.offset = double(int(std::lround(mP.timeJitter * sym(key, 303))));
+            return l;
+        };
+        R.identityPose = mTransform.identity();
+        R.pose = [this](std::uint64_t id) { return poseOf(mTransform, id, mW, mH); };
+        R.saturation = float(mP.saturation);
+        R.border = mP.border;
+        R.cols = mP.cols;
+        R.rows = mP.rows;
+        R.borderColour = mP.borderColour;
+        mWindow.source = &mRing->source();
+        mWindow.ring = mP.ring;
+        mCut.draw(plane, R, &mWindow, 1, mP.borderColour, out);
+    }
+
+    void frameAtTime(double tBase, double T, DrawList& d) override
+    {
+        (void)T;
+        d = DrawList{};
         d.width = mW;
         d.height = mH;
         d.background = mP.borderColour;
-        const double t = mTime.at(T) + mTransform.timeShift;
+        const double t = tBase + mTransform.timeShift;
         mRing->centre(int(std::lround(t)));
         const auto eq = lineEquations(mLines, t);
         PolygonLayer layer;
@@ -234,7 +662,6 @@ public:
             }
             d.layers.emplace_back(std::move(lines));
         }
-        return d;
     }
 
 private:
@@ -244,6 +671,8 @@ private:
     int mW, mH;
     std::vector<CuttingSurface> mLines;
     std::unique_ptr<FrameRing> mRing;
+    ShardCut mCut;
+    FrameWindow mWindow;
 };
 
 } // namespace

@@ -7,6 +7,8 @@
 
 #include <cubist/core/error.h>
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -54,6 +56,14 @@ public:
         }
         if (mMaxDepth == 0 || !mCells[2]->hasTrack("r"))
             throw ValueError(solidsPrefix(s) + "tiles style: the kd-tree solids have no complete level with colour tracks r, g, b");
+        // the tracks a cut by a plane reads per pixel, found once
+        mTracks.resize(std::size_t(1) << (mMaxDepth + 1));
+        for (std::size_t n = 2; n < mTracks.size(); ++n) {
+            auto& k = mTracks[n];
+            k = {&mCells[n]->track("r"), &mCells[n]->track("g"), &mCells[n]->track("b"), nullptr};
+            if (n < (std::size_t(1) << mMaxDepth)) k[3] = &mCells[n]->track("cut");
+        }
+        if (mCells[2]->hasTrack("x1")) mTracks[1][3] = &mCells[2]->track("x1");
         double deepest = mP.depth;
         for (const auto& k : mP.depthKeys) deepest = std::max(deepest, k[1]);
         if (deepest > mMaxDepth)
@@ -64,10 +74,30 @@ public:
     DrawList frame(double T) override
     {
         DrawList d;
+        frameAtTime(mTime.at(T), T, d);
+        return d;
+    }
+
+    /// Any plane: each pixel's point (x, y, t) descends the kd-tree (the cells' rectangles and
+    /// cuts at that t) to its cell at the style's depth; the dividing lines are the cuts of the
+    /// point's ancestors, lineWidth voxels wide along x or y at t.
+    void frame(const volume::SliceGeometry& g, double T, DrawList& out) override
+    {
+        if (g.width < 1 || g.height < 1)
+            throw ValueError(std::string(name()) + " style: a cutting plane of " + std::to_string(g.width) + "x" +
+                             std::to_string(g.height) + " pixels (expected at least 1x1)");
+        double tp = 0;
+        if (isTimePlane(g, mW, mH, tp)) return frameAtTime(tp, T, out);
+        cutPlane(g, T, out);
+    }
+
+    void frameAtTime(double tBase, double T, DrawList& d) override
+    {
+        d = DrawList{};
         d.width = mW;
         d.height = mH;
         d.background = mP.lineColour;
-        const double t = mTime.at(T) + mTransform.timeShift;
+        const double t = tBase + mTransform.timeShift;
         const double depth = std::clamp(mP.depthAt(T), 0.0, double(mMaxDepth));
         const int d0 = int(std::floor(depth));
         const double f = d0 < mMaxDepth ? depth - d0 : 0.0;
@@ -110,10 +140,154 @@ public:
         if (f > 0) d.layers.emplace_back(level(d0 + 1, t, float(f)));
         if (!solidLines.lines.empty()) d.layers.emplace_back(std::move(solidLines));
         if (!fadeLines.lines.empty()) d.layers.emplace_back(std::move(fadeLines));
-        return d;
     }
 
 private:
+    /// Rectangles of every node below 2^(rectLevels + 1) at t, as frameAtTime makes them.
+    void rectsAt(double t, int rectLevels, Rect* r) const
+    {
+        r[1] = {0, 0, double(mW), double(mH)};
+        for (std::size_t n = 1; n < (std::size_t(1) << rectLevels); ++n) {
+            const int axis = int(std::log2(double(n))) % 2;
+            const double c = std::clamp(cutRaw(n, t), r[n][axis], r[n][axis + 2]);
+            r[2 * n] = r[n];
+            r[2 * n + 1] = r[n];
+            r[2 * n][axis + 2] = c;
+            r[2 * n + 1][axis] = c;
+        }
+    }
+    double cutRaw(std::size_t n, double t) const
+    {
+        return mTracks[n][3] ? mTracks[n][3]->at(t) : mCells[2]->track("x1").at(t); // the latter throws, naming it
+    }
+    Rgb cellColour(std::size_t n, double t) const
+    {
+        const auto& k = mTracks[n];
+        return saturate({float(k[0]->at(t)), float(k[1]->at(t)), float(k[2]->at(t))}, mP.saturation);
+    }
+
+    void cutPlane(const volume::SliceGeometry& g, double T, DrawList& out)
+    {
+        const int PW = g.width, PH = g.height;
+        const std::size_t np = std::size_t(PW) * PH;
+        const double depth = std::clamp(mP.depthAt(T), 0.0, double(mMaxDepth));
+        const int d0 = int(std::floor(depth));
+        const double f = d0 < mMaxDepth ? depth - d0 : 0.0;
+        const int levels = f > 0 ? d0 + 1 : d0;
+        const int rectLevels = std::max(levels, 1);
+        const std::size_t nodes = std::size_t(1) << (rectLevels + 1);
+        const bool posed = !mTransform.identity();
+        // Where t is constant along rows or columns, the rectangles once per row or column.
+        enum { Column, Row, General } mode = g.dv[2] == 0 ? Column : g.du[2] == 0 ? Row : General;
+        const int sections = mode == Column ? PW : mode == Row ? PH : 0;
+        mSecRects.resize(std::size_t(sections) * nodes);
+        tbb::parallel_for(0, sections, [&](int s) {
+            const Vec3 P = mode == Column ? g.pixelCenter(s, 0) : g.pixelCenter(0, s);
+            rectsAt(P[2] + mTransform.timeShift, rectLevels, &mSecRects[std::size_t(s) * nodes]);
+        });
+        std::vector<Pose> poses;
+        if (posed)
+            for (std::size_t n = 0; n < nodes; ++n) poses.push_back(poseOf(mTransform, n, mW, mH));
+        PixelLayer layer;
+        layer.colour.assign(np, Rgb{0, 0, 0});
+        layer.opacity.assign(np, 0.0f);
+        layer.id.assign(np, 0);
+        const double h = double(float(mP.lineWidth)) / 2; // the width a Line stores
+        const float ff = float(f);
+        tbb::parallel_for(0, PH, [&](int j) {
+            std::vector<Rect> own(posed && mode == General ? nodes : 0);
+            for (int i = 0; i < PW; ++i) {
+                const Vec3 P = g.pixelCenter(i, j);
+                const double x = P[0], y = P[1], t = P[2] + mTransform.timeShift;
+                const Rect* rects = mode == Column ? &mSecRects[std::size_t(i) * nodes]
+                                    : mode == Row  ? &mSecRects[std::size_t(j) * nodes]
+                                                   : nullptr;
+                if (posed && !rects) {
+                    rectsAt(t, rectLevels, own.data());
+                    rects = own.data();
+                }
+                const bool inFrame = x >= 0 && x < mW && y >= 0 && y < mH;
+                // descent: the cell at d0 and d0 + 1, and the lines of the ancestors' cuts
+                std::size_t n = 1, n0 = 1, n1 = 0;
+                Rect r{0, 0, double(mW), double(mH)}, ra{}, rb{};
+                bool solid = false, fade = false;
+                for (int level = 0; level < rectLevels && inFrame; ++level) {
+                    const int axis = level % 2;
+                    const double c = rects ? rects[2 * n][axis + 2] : std::clamp(cutRaw(n, t), r[axis], r[axis + 2]);
+                    if (level == 0) { // depth 0 colours from the two halves
+                        ra = rb = r;
+                        ra[2] = c;
+                        rb[0] = c;
+                    }
+                    if (h > 0 && level < levels) {
+                        const double lc = double(float(c));
+                        const bool on = axis == 0 ? x > lc - h && x <= lc + h : y >= lc - h && y < lc + h;
+                        if (on) (level < d0 ? solid : fade) = true;
+                    }
+                    const std::size_t child = (axis == 0 ? x : y) < c ? 2 * n : 2 * n + 1;
+                    if (child == 2 * n) r[axis + 2] = c;
+                    else r[axis] = c;
+                    n = child;
+                    if (level + 1 == d0) n0 = n;
+                    if (level + 1 == d0 + 1) n1 = n;
+                }
+                float acc[4] = {0, 0, 0, 0}; // premultiplied rgb, alpha: the layers "over" in order
+                auto over = [&](const Rgb& c, float a) {
+                    const float k = 1 - a;
+                    for (int q = 0; q < 3; ++q) acc[q] = c[q] * a + acc[q] * k;
+                    acc[3] = a + acc[3] * k;
+                };
+                std::uint32_t id = 0;
+                auto hold = [&](const Rect& q, double px, double py) { return px >= q[0] && px < q[2] && py >= q[1] && py < q[3]; };
+                // the last cell of a level whose posed rectangle holds the pixel
+                auto posedCell = [&](int lv) -> std::size_t {
+                    std::size_t hit = 0;
+                    for (std::size_t m = std::size_t(1) << lv; m < (std::size_t(1) << (lv + 1)); ++m) {
+                        double ox, oy;
+                        poses[m].invert(x, y, ox, oy);
+                        if (hold(rects[m], ox, oy)) hit = m;
+                    }
+                    return hit;
+                };
+                if (d0 == 0) {
+                    if (inFrame) {
+                        const double wa = (ra[2] - ra[0]) * (ra[3] - ra[1]), wb = (rb[2] - rb[0]) * (rb[3] - rb[1]);
+                        Rgb c;
+                        for (int k = 0; k < 3; ++k)
+                            c[k] = float((wa * mTracks[2][k]->at(t) + wb * mTracks[3][k]->at(t)) / (wa + wb));
+                        over(saturate(c, mP.saturation), 1);
+                    }
+                } else {
+                    const std::size_t m = posed ? posedCell(d0) : inFrame ? n0 : 0;
+                    if (m) {
+                        over(cellColour(m, t), 1);
+                        id = mIndex[m];
+                    }
+                }
+                if (f > 0) {
+                    const std::size_t m = posed ? posedCell(d0 + 1) : inFrame ? n1 : 0;
+                    if (m) {
+                        over(cellColour(m, t), ff);
+                        if (ff >= 0.5f) id = mIndex[m];
+                    }
+                }
+                if (solid) over(mP.lineColour, 1);
+                if (fade) over(mP.lineColour, ff);
+                const std::size_t p = std::size_t(j) * PW + i;
+                if (acc[3] > 0)
+                    for (int q = 0; q < 3; ++q) layer.colour[p][q] = acc[q] / acc[3];
+                layer.opacity[p] = acc[3];
+                layer.id[p] = id;
+            }
+        });
+        if (std::all_of(layer.opacity.begin(), layer.opacity.end(), [](float a) { return a == 1; })) layer.opacity.clear();
+        out = DrawList{};
+        out.width = PW;
+        out.height = PH;
+        out.background = mP.lineColour;
+        out.layers.emplace_back(std::move(layer));
+    }
+
     PolygonLayer level(int lv, double t, float opacity) const
     {
         PolygonLayer layer;
@@ -159,6 +333,8 @@ private:
     std::vector<std::uint32_t> mIndex;
     int mMaxDepth = 0;
     std::vector<Rect> mRects;
+    std::vector<Rect> mSecRects; ///< a cut's rectangles per row or column
+    std::vector<std::array<const solids::Track*, 4>> mTracks; ///< per node: r, g, b, and its cut (the root: cell 2's x1)
 };
 
 } // namespace
