@@ -12,7 +12,7 @@ endfunction()
 add_library(cubist_test_support STATIC support/test_support.cpp)
 target_include_directories(cubist_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
                                                       ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(cubist_test_support PUBLIC cubist::core GTest::gtest ${OpenCV_LIBS})
+target_link_libraries(cubist_test_support PUBLIC cubist::core GTest::gtest ${OpenCV_LIBS} OpenEXR::OpenEXR)
 target_compile_definitions(cubist_test_support PUBLIC
   CUBIST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CUBIST_EXE="$<TARGET_FILE:cubist>")

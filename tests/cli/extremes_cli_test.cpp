@@ -4,9 +4,6 @@
 
 #include "test_support.h"
 
-#include <ImfFrameBuffer.h>
-#include <ImfHeader.h>
-#include <ImfInputFile.h>
 #include <algorithm>
 #include <cmath>
 #include <functional>
@@ -96,12 +93,9 @@ TEST(ExtremesCli, IngestHalfRefusesWhatHalfCannotHoldAndRecordsWhatItStored)
     EXPECT_NE(r.out.find("range [0, 64992]"), std::string::npos) << r.out;
     r = runCubist({"slice", d / "h.vdb", "--time", "1", "--float", "-o", d / "s.exr"});
     ASSERT_EQ(r.status, 0) << r.err;
-    Imf::InputFile in((d / "s.exr").c_str());
-    std::vector<float> red(32 * 24);
-    Imf::FrameBuffer fb;
-    fb.insert("R", Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(red.data()), 4, 4 * 32));
-    in.setFrameBuffer(fb);
-    in.readPixels(0, 23);
+    int w = 0, h = 0;
+    const auto red = test::readExrChannel(d / "s.exr", "R", w, h);
+    ASSERT_EQ(w * h, 32 * 24);
     EXPECT_FLOAT_EQ(red[31], 64992.0f);
     EXPECT_FLOAT_EQ(red[0], 0.0f);
 }
@@ -129,17 +123,10 @@ std::pair<double, double> rgbRange(const fs::path& dir)
     for (const auto& f : test::listFiles(dir)) {
         if (fs::path(f).extension() != ".exr") continue;
         ++files;
-        Imf::InputFile in(f.c_str());
-        const auto dw = in.header().dataWindow();
-        const int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
-        std::vector<float> px(std::size_t(w) * h * 3);
-        Imf::FrameBuffer fb;
-        const char* names[3] = {"R", "G", "B"};
-        for (int c = 0; c < 3; ++c)
-            fb.insert(names[c], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data() + c), 12, 12 * std::size_t(w)));
-        in.setFrameBuffer(fb);
-        in.readPixels(dw.min.y, dw.max.y);
-        for (float v : px) lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
+        for (const char* c : {"R", "G", "B"}) {
+            int w = 0, h = 0;
+            for (float v : test::readExrChannel(f, c, w, h)) lo = std::min(lo, double(v)), hi = std::max(hi, double(v));
+        }
     }
     EXPECT_GT(files, 0) << dir;
     return {lo, hi};
@@ -150,14 +137,8 @@ namespace {
 /// [min, max] of one channel of an EXR file.
 std::pair<double, double> channelRange(const fs::path& file, const char* channel)
 {
-    Imf::InputFile in(file.c_str());
-    const auto dw = in.header().dataWindow();
-    const int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
-    std::vector<float> px(std::size_t(w) * h);
-    Imf::FrameBuffer fb;
-    fb.insert(channel, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data()), 4, 4 * std::size_t(w)));
-    in.setFrameBuffer(fb);
-    in.readPixels(dw.min.y, dw.max.y);
+    int w = 0, h = 0;
+    const auto px = test::readExrChannel(file, channel, w, h);
     const auto [lo, hi] = std::minmax_element(px.begin(), px.end());
     return {*lo, *hi};
 }

@@ -157,15 +157,8 @@ TEST(Golden, TheSliceStyleIsTheTimeSliceAtEveryPixel)
     r = runCubist({"slice", d / "box.vdb", "--time", "3", "--float", "-o", d / "cut.exr"});
     ASSERT_EQ(r.status, 0) << r.err;
     auto channel = [](const fs::path& f, const char* c) {
-        Imf::InputFile in(f.c_str());
-        const auto dw = in.header().dataWindow();
-        const int w = dw.max.x - dw.min.x + 1, h = dw.max.y - dw.min.y + 1;
-        std::vector<float> px(std::size_t(w) * h);
-        Imf::FrameBuffer fb;
-        fb.insert(c, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data()), 4, 4 * std::size_t(w)));
-        in.setFrameBuffer(fb);
-        in.readPixels(dw.min.y, dw.max.y);
-        return px;
+        int w = 0, h = 0;
+        return test::readExrChannel(f, c, w, h);
     };
     for (const char* c : {"R", "G", "B"}) {
         const auto a = channel(d / "style/slice.0004.exr", c), b = channel(d / "cut.exr", c);

@@ -2,9 +2,6 @@
 // style; without them, one time plane per output frame as before.
 #include "test_support.h"
 
-#include <ImfFrameBuffer.h>
-#include <ImfHeader.h>
-#include <ImfInputFile.h>
 #include <filesystem>
 #include <gtest/gtest.h>
 
@@ -13,19 +10,7 @@ using test::runCubist;
 namespace fs = std::filesystem;
 
 namespace {
-std::vector<float> channel(const fs::path& f, const char* c, int& w, int& h)
-{
-    Imf::InputFile in(f.c_str());
-    const auto dw = in.header().dataWindow();
-    w = dw.max.x - dw.min.x + 1;
-    h = dw.max.y - dw.min.y + 1;
-    std::vector<float> px(std::size_t(w) * h);
-    Imf::FrameBuffer fb;
-    fb.insert(c, Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(px.data()), 4, 4 * std::size_t(w)));
-    in.setFrameBuffer(fb);
-    in.readPixels(dw.min.y, dw.max.y);
-    return px;
-}
+std::vector<float> channel(const fs::path& f, const char* c, int& w, int& h) { return test::readExrChannel(f, c, w, h); }
 const std::string kSquare = test::sourcePath("data-samples/moving_square");
 } // namespace
 

@@ -2,6 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <ImfFrameBuffer.h>
+#include <ImfHeader.h>
+#include <ImfInputFile.h>
+
 #include <algorithm>
 #include <array>
 #include <cstdio>
@@ -114,6 +118,22 @@ std::string writePngSequence(const std::string& dir, int w, int h, int n, int de
         cv::imwrite(dir + name, m);
     }
     return dir + "/frame_%04d.png";
+}
+
+std::vector<float> readExrChannel(const std::string& path, const std::string& channel, int& width, int& height)
+{
+    Imf::InputFile in(path.c_str());
+    const auto dw = in.header().dataWindow();
+    width = dw.max.x - dw.min.x + 1;
+    height = dw.max.y - dw.min.y + 1;
+    std::vector<float> px(std::size_t(width) * height);
+    Imf::FrameBuffer fb;
+    // The slice's base points at pixel (0, 0) of the data window's coordinates.
+    char* base = reinterpret_cast<char*>(px.data()) - (std::ptrdiff_t(dw.min.x) + std::ptrdiff_t(dw.min.y) * width) * 4;
+    fb.insert(channel.c_str(), Imf::Slice(Imf::FLOAT, base, 4, 4 * std::size_t(width)));
+    in.setFrameBuffer(fb);
+    in.readPixels(dw.min.y, dw.max.y);
+    return px;
 }
 
 } // namespace cubist::test

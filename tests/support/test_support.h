@@ -56,6 +56,10 @@ void spit(const std::string& path, const std::string& bytes);
 /// Files (recursively) under a folder, sorted; empty if the folder is missing.
 std::vector<std::string> listFiles(const std::string& dir);
 
+/// One channel of an EXR file as float (half channels converted), row 0 at the top; `width`
+/// and `height` receive its data window's size. Throws what OpenEXR throws for a bad file.
+std::vector<float> readExrChannel(const std::string& path, const std::string& channel, int& width, int& height);
+
 /// Writes a synthetic 8-bit RGB PNG sequence frame_0000.png.. of w x h x n with known content
 /// (a gradient plus a moving square); returns the printf pattern.
 std::string writePngSequence(const std::string& dir, int w, int h, int n, int depthBits = 8);
