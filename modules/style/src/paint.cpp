@@ -4,6 +4,7 @@
 
 #include <cubist/core/error.h>
 #include <cubist/draw/brushes.h>
+#include <cubist/solids/curve_geometry.h>
 
 #include <algorithm>
 #include <cmath>
@@ -29,6 +30,11 @@ struct Worm {
     solids::BSplineLayout layout{0, 0, 4};
     std::size_t off = 0;
     std::size_t rangeOff = 0;
+    /// x and y through the pose (its affine map applied to the control points, exact for a
+    /// B-spline): the trajectory a cutting plane meets. Empty for the identity pose.
+    std::shared_ptr<const std::pair<solids::Track, solids::Track>> posed;
+    const solids::Track& px() const { return posed ? posed->first : *x; }
+    const solids::Track& py() const { return posed ? posed->second : *y; }
 };
 
 /// Packed tracks: x, y, r, g, b, orientation, importance.
@@ -57,7 +63,7 @@ public:
                    so->t0 > 0,
                    so->t1 < s.depth - 1,
                    poseOf(p.transform, so->id, s.width, s.height),
-                   std::uint32_t(so - s.solids->data()) + 1};
+                   std::uint32_t(so - s.solids->data()) + 1, false, solids::BSplineLayout{0, 0, 4}, 0, 0, nullptr};
             anyOri |= w.ori != nullptr;
             anyImp |= w.imp != nullptr;
             if (mP.fraction < 1 && unit(so->id, 102) >= mP.fraction) continue;
@@ -96,6 +102,31 @@ public:
                 mRanges.push_back(t[k] ? t[k]->hi : std::numeric_limits<double>::infinity());
             }
         }
+        for (Worm& w : mWorms) {
+            if (w.pose.identity) continue;
+            auto tr = std::make_shared<std::pair<solids::Track, solids::Track>>(*w.x, *w.y);
+            tr->first.lo = tr->second.lo = -std::numeric_limits<double>::infinity();
+            tr->first.hi = tr->second.hi = std::numeric_limits<double>::infinity();
+            // the pose maps each control point pair; x and y share a layout in grown worms,
+            // else the pose (a rotation mixes x and y) needs both at each knot of either
+            if (!(w.x->layout == w.y->layout) && w.pose.sinA != 0)
+                throw ValueError(solidsPrefix(s) + "paint: worm " + std::to_string(w.solid->id) +
+                                 " has x and y tracks of different layouts; a rotating transform on a cutting plane "
+                                 "needs one layout (regrow the worms)");
+            for (std::size_t j = 0; j < w.x->control.size(); ++j) {
+                const double yy = w.x->layout == w.y->layout ? w.y->control[j] : w.pose.cy;
+                double ox, oy;
+                w.pose.apply(w.x->control[j], yy, ox, oy);
+                tr->first.control[j] = ox;
+            }
+            for (std::size_t j = 0; j < w.y->control.size(); ++j) {
+                const double xx = w.x->layout == w.y->layout ? w.x->control[j] : w.pose.cx;
+                double ox, oy;
+                w.pose.apply(xx, w.y->control[j], ox, oy);
+                tr->second.control[j] = oy;
+            }
+            w.posed = tr;
+        }
         mOrient = mP.orientation == "track" ? Orient::Track : mP.orientation == "motion" ? Orient::Motion : Orient::Fixed;
         mSelect = mP.brushSelect == "random"        ? Select::Random
                   : mP.brushSelect == "size"        ? Select::Size
@@ -115,21 +146,15 @@ public:
         return d;
     }
 
-    void frame(double T, DrawList& d) override
+    void frame(double T, DrawList& d) override { frameAtTime(mTime.at(T), T, d); }
+
+    /// The time plane at source time t (what frame(T) draws when the time curve gives t).
+    void frameAtTime(double t, double, DrawList& d) override
     {
-        // keep the sprite layer's storage, drop everything else
-        SpriteLayer layer;
-        if (d.layers.size() == 1 && std::holds_alternative<SpriteLayer>(d.layers[0]))
-            layer.sprites.swap(std::get<SpriteLayer>(d.layers[0]).sprites);
-        d.layers.clear();
-        d.textures.clear();
-        d.width = mW;
-        d.height = mH;
-        d.background = mP.background;
+        SpriteLayer layer = begin(d, mW, mH);
         std::vector<int> maskIndex;
         for (const auto& m : mMasks) maskIndex.push_back(d.addTexture(m));
         const int mod = mModulate ? d.addTexture(mModulate) : -1;
-        const double t = mTime.at(T);
         const std::size_t n = mWorms.size();
         layer.sprites.resize(n);
         auto& out = layer.sprites;
@@ -147,21 +172,7 @@ public:
                 }
                 if (!(alpha > 0)) continue;
                 double v[kK], dx, dy;
-                if (w.packed) {
-                    const auto bw = w.layout.weights(ts), dw = w.layout.derivativeWeights(ts);
-                    const double* c = mCtrl.data() + w.off + std::size_t(bw.first) * kK;
-                    const double* range = mRanges.data() + w.rangeOff;
-                    for (int k = 0; k < kK; ++k)
-                        v[k] = std::clamp(bw.w[0] * c[k] + bw.w[1] * c[kK + k] + bw.w[2] * c[2 * kK + k] + bw.w[3] * c[3 * kK + k],
-                                          range[2 * k], range[2 * k + 1]);
-                    dx = dw.w[0] * c[0] + dw.w[1] * c[kK] + dw.w[2] * c[2 * kK] + dw.w[3] * c[3 * kK];
-                    dy = dw.w[0] * c[1] + dw.w[1] * c[kK + 1] + dw.w[2] * c[2 * kK + 1] + dw.w[3] * c[3 * kK + 1];
-                } else {
-                    const solids::Track* t[kK] = {w.x, w.y, w.r, w.g, w.b, w.ori, w.imp};
-                    for (int k = 0; k < kK; ++k) v[k] = t[k] ? t[k]->at(ts) : 0.0;
-                    dx = w.x->derivative(ts);
-                    dy = w.y->derivative(ts);
-                }
+                evaluate(w, ts, v, dx, dy);
                 double cx, cy, vx, vy;
                 w.pose.apply(v[0], v[1], cx, cy);
                 w.pose.applyVector(dx, dy, vx, vy);
@@ -190,18 +201,8 @@ public:
                     cx += dx * ext / 2;
                     cy += dy * ext / 2;
                 }
-                int m = 0;
                 const int nm = int(maskIndex.size());
-                if (mSelect == Select::Random)
-                    m = int(unit(w.solid->id, 103) * nm);
-                else if (mSelect == Select::Size) // the largest strokes take the last mask
-                    m = std::clamp(int(size / (1 + mP.sizeJitter) * nm), 0, nm - 1);
-                else if (mSelect == Select::Orientation) {
-                    double a = std::fmod(th, M_PI);
-                    if (a < 0) a += M_PI;
-                    m = std::min(nm - 1, int(a / M_PI * nm));
-                } else // time: each stroke steps through the atlas every 8 frames
-                    m = int((std::uint64_t(unit(w.solid->id, 103) * nm) + std::uint64_t(std::max(0.0, ts) / 8)) % nm);
+                const int m = maskOf(w, size, th, ts, nm);
                 Sprite& s = out[i];
                 s.cx = float(cx);
                 s.cy = float(cy);
@@ -224,7 +225,189 @@ public:
         d.layers.emplace_back(std::move(layer));
     }
 
+    /// Any plane: a stroke wherever a worm's (posed, time-shifted) trajectory crosses it.
+    void frame(const volume::SliceGeometry& plane, double T, DrawList& d) override
+    {
+        double t = 0;
+        if (isTimePlane(plane, mW, mH, t)) return frameAtTime(t, T, d);
+        if (plane.width < 1 || plane.height < 1)
+            throw ValueError(std::string("paint style: a cutting plane of ") + std::to_string(plane.width) + "x" +
+                             std::to_string(plane.height) + " pixels (expected at least 1x1)");
+        SpriteLayer layer = begin(d, plane.width, plane.height);
+        std::vector<int> maskIndex;
+        for (const auto& m : mMasks) maskIndex.push_back(d.addTexture(m));
+        const int mod = mModulate ? d.addTexture(mModulate) : -1;
+        const PlaneMap pm(plane);
+        const std::size_t n = mWorms.size();
+        mPerWorm.resize(n);
+        const double fixedAngle = mP.angle * M_PI / 180;
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 64), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t i = r.begin(); i != r.end(); ++i) {
+                const Worm& w = mWorms[i];
+                auto& strokes = mPerWorm[i];
+                strokes.clear();
+                // the worm at track time s lies at plane time s - dt: cut with the plane moved by dt
+                const Vec3 o{plane.origin[0], plane.origin[1], plane.origin[2] + w.pose.dt};
+                for (const double ts : solids::planeCrossings(w.px(), w.py(), w.solid->t0, w.solid->t1, o, pm.n)) {
+                    double alpha = mP.opacity;
+                    if (mP.fadeFrames > 0) {
+                        if (w.bornInside) alpha *= std::min(1.0, (ts - w.solid->t0) / mP.fadeFrames);
+                        if (w.endsInside) alpha *= std::min(1.0, (w.solid->t1 - ts) / mP.fadeFrames);
+                    }
+                    if (!(alpha > 0)) continue;
+                    double v[kK], dx, dy;
+                    evaluate(w, ts, v, dx, dy);
+                    double cx, cy, vx, vy;
+                    w.pose.apply(v[0], v[1], cx, cy);
+                    w.pose.applyVector(dx, dy, vx, vy);
+                    const double imp = w.imp ? std::clamp(v[6], 0.0, 1.0) : 0.0;
+                    const double size = w.sizeFactor * w.pose.scale * (1 - (1 - mP.importanceScale) * imp);
+                    const double speed = std::hypot(vx, vy);
+                    double th;
+                    if (mOrient == Orient::Track && w.ori)
+                        th = v[5] + w.pose.angle;
+                    else if (mOrient == Orient::Motion && speed > 1e-6)
+                        th = std::atan2(vy, vx);
+                    else
+                        th = fixedAngle + w.pose.angle;
+                    // The stroke axis in plane pixels: the frame's direction projected, else the
+                    // motion tangent (x', y', 1) projected, else the plane's x axis.
+                    double ea, eb;
+                    pm.project({std::cos(th), std::sin(th), 0}, ea, eb);
+                    if (!(std::hypot(ea, eb) > 1e-9)) pm.project({vx, vy, 1}, ea, eb);
+                    if (!(std::hypot(ea, eb) > 1e-9)) ea = 1, eb = 0;
+                    const double el = std::hypot(ea, eb);
+                    ea /= el;
+                    eb /= el;
+                    // sizes in frame pixels (voxels) over the voxels a plane pixel spans along each axis
+                    const double L = 0.5 * mP.length * size / pm.voxelsPerPixel(ea, eb);
+                    const double Wd = 0.5 * mP.width * size / pm.voxelsPerPixel(-eb, ea);
+                    double ux = ea * L, uy = eb * L, qx = -eb * Wd, qy = ea * Wd;
+                    double a, b;
+                    pm.locate({cx, cy, ts - w.pose.dt}, a, b);
+                    // anticipation: stretch * speed frame pixels ahead along the motion's projection
+                    double ma, mb;
+                    pm.project({vx, vy, 0}, ma, mb);
+                    const double ml = std::hypot(ma, mb);
+                    if (mP.stretch * speed > 1e-9 && ml > 1e-9) {
+                        const double dxp = ma / ml, dyp = mb / ml;
+                        const double ext = mP.stretch * speed / pm.voxelsPerPixel(dxp, dyp);
+                        const double h = std::abs(ux * dxp + uy * dyp) + std::abs(qx * dxp + qy * dyp);
+                        const double k = ext / (2 * h);
+                        const double pu = k * (ux * dxp + uy * dyp), pq = k * (qx * dxp + qy * dyp);
+                        ux += pu * dxp;
+                        uy += pu * dyp;
+                        qx += pq * dxp;
+                        qy += pq * dyp;
+                        a += dxp * ext / 2;
+                        b += dyp * ext / 2;
+                    }
+                    const int nm = int(maskIndex.size());
+                    const int m = maskOf(w, size, std::atan2(eb, ea), ts, nm);
+                    Sprite s;
+                    s.cx = float(a);
+                    s.cy = float(b);
+                    s.ux = float(ux);
+                    s.uy = float(uy);
+                    s.vx = float(qx);
+                    s.vy = float(qy);
+                    s.mask = maskIndex[std::min(m, nm - 1)];
+                    s.modulate = {mod, float(mP.textureStrength)};
+                    s.colour = saturate({float(v[2]), float(v[3]), float(v[4])}, mP.saturation);
+                    s.opacity = float(alpha);
+                    s.id = w.index;
+                    strokes.push_back(s);
+                }
+            }
+        });
+        for (const auto& strokes : mPerWorm) layer.sprites.insert(layer.sprites.end(), strokes.begin(), strokes.end());
+        d.layers.emplace_back(std::move(layer));
+    }
+
 private:
+    /// Plane pixel coordinates of index-space points and directions: point
+    /// origin + a du + b dv is at draw coordinates (a, b) (pixel (i, j) samples a = i + 0.5).
+    struct PlaneMap {
+        Vec3 o, du, dv, n;
+        double g00, g01, g11, det;
+        explicit PlaneMap(const volume::SliceGeometry& p) : o(p.origin), du(p.du), dv(p.dv)
+        {
+            n = {du[1] * dv[2] - du[2] * dv[1], du[2] * dv[0] - du[0] * dv[2], du[0] * dv[1] - du[1] * dv[0]};
+            g00 = dot(du, du);
+            g01 = dot(du, dv);
+            g11 = dot(dv, dv);
+            det = g00 * g11 - g01 * g01;
+            if (!(det > 0) || !std::isfinite(det))
+                throw ValueError("paint style: a cutting plane whose du and dv are parallel, zero or not finite");
+        }
+        static double dot(const Vec3& a, const Vec3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+        /// Least squares (exact for vectors in the plane): w ~ a du + b dv.
+        void project(const Vec3& w, double& a, double& b) const
+        {
+            const double r0 = dot(du, w), r1 = dot(dv, w);
+            a = (g11 * r0 - g01 * r1) / det;
+            b = (g00 * r1 - g01 * r0) / det;
+        }
+        void locate(const Vec3& p, double& a, double& b) const
+        {
+            project({p[0] - o[0], p[1] - o[1], p[2] - o[2]}, a, b);
+        }
+        /// Index-space length of one plane pixel along the unit pixel direction (ea, eb).
+        double voxelsPerPixel(double ea, double eb) const
+        {
+            return std::sqrt(ea * ea * g00 + 2 * ea * eb * g01 + eb * eb * g11);
+        }
+    };
+
+    /// Clears d for a frame of W x H, keeping the sprite layer's storage.
+    SpriteLayer begin(DrawList& d, int W, int H) const
+    {
+        SpriteLayer layer;
+        if (d.layers.size() == 1 && std::holds_alternative<SpriteLayer>(d.layers[0]))
+            layer.sprites.swap(std::get<SpriteLayer>(d.layers[0]).sprites);
+        layer.sprites.clear();
+        d.layers.clear();
+        d.textures.clear();
+        d.width = W;
+        d.height = H;
+        d.background = mP.background;
+        return layer;
+    }
+
+    /// The tracks at ts (range-clamped as Track::at clamps) and the velocity of x, y.
+    void evaluate(const Worm& w, double ts, double* v, double& dx, double& dy) const
+    {
+        if (w.packed) {
+            const auto bw = w.layout.weights(ts), dw = w.layout.derivativeWeights(ts);
+            const double* c = mCtrl.data() + w.off + std::size_t(bw.first) * kK;
+            const double* range = mRanges.data() + w.rangeOff;
+            for (int k = 0; k < kK; ++k)
+                v[k] = std::clamp(bw.w[0] * c[k] + bw.w[1] * c[kK + k] + bw.w[2] * c[2 * kK + k] + bw.w[3] * c[3 * kK + k],
+                                  range[2 * k], range[2 * k + 1]);
+            dx = dw.w[0] * c[0] + dw.w[1] * c[kK] + dw.w[2] * c[2 * kK] + dw.w[3] * c[3 * kK];
+            dy = dw.w[0] * c[1] + dw.w[1] * c[kK + 1] + dw.w[2] * c[2 * kK + 1] + dw.w[3] * c[3 * kK + 1];
+        } else {
+            const solids::Track* t[kK] = {w.x, w.y, w.r, w.g, w.b, w.ori, w.imp};
+            for (int k = 0; k < kK; ++k) v[k] = t[k] ? t[k]->at(ts) : 0.0;
+            dx = w.x->derivative(ts);
+            dy = w.y->derivative(ts);
+        }
+    }
+
+    /// The brush of a stroke of `size` at angle th (radians) and track time ts.
+    int maskOf(const Worm& w, double size, double th, double ts, int nm) const
+    {
+        if (mSelect == Select::Random) return int(unit(w.solid->id, 103) * nm);
+        if (mSelect == Select::Size) // the largest strokes take the last mask
+            return std::clamp(int(size / (1 + mP.sizeJitter) * nm), 0, nm - 1);
+        if (mSelect == Select::Orientation) {
+            double a = std::fmod(th, M_PI);
+            if (a < 0) a += M_PI;
+            return std::min(nm - 1, int(a / M_PI * nm));
+        } // time: each stroke steps through the atlas every 8 frames
+        return int((std::uint64_t(unit(w.solid->id, 103) * nm) + std::uint64_t(std::max(0.0, ts) / 8)) % nm);
+    }
+
     PaintParams mP;
     TimeParams mTime;
     int mW, mH;
@@ -236,6 +419,7 @@ private:
     std::vector<TexturePtr> mMasks;
     TexturePtr mModulate;
     std::vector<char> mLive;
+    std::vector<std::vector<Sprite>> mPerWorm; ///< a plane's strokes of each worm, in draw order
 };
 
 } // namespace

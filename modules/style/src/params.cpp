@@ -329,6 +329,7 @@ void visit(V& v, StyleParams& p)
         t.num("texture_strength", x.textureStrength, 0, 1);
         t.num("texture_scale", x.textureScale, 0, 1000, true);
         t.array("background", x.background, 0, kBig);
+        t.num("time_scale", x.timeScale, 0, kBig, true);
         t.finish();
     }
     {

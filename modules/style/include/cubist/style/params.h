@@ -70,6 +70,8 @@ struct VoronoiParams {
     double textureStrength = 0.3;
     double textureScale = 1;        ///< texels per pixel
     Rgb background{0, 0, 0};
+    double timeScale = 1;           ///< on planes other than time planes: pixels one frame of
+                                    ///< time counts as in the 3D distance to a trajectory
 };
 
 /// Shards (section 4.3): cross-sections of key-framed cutting lines, textured from the video.

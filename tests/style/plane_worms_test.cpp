@@ -1,0 +1,332 @@
+// Paint and Voronoi on cutting planes other than time planes (issue 11, item 3): strokes where
+// the trajectories cross the plane, cells of the nearest trajectory in 3D.
+#include "style_fixtures.h"
+
+#include <cubist/core/error.h>
+#include <cubist/solids/curve_geometry.h>
+#include <cubist/style/styles.h>
+#include <cubist/volume/plane.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <variant>
+
+namespace cubist {
+namespace {
+
+using test::sceneOf;
+using test::worm;
+
+constexpr int kW = 64, kH = 48, kD = 20;
+
+/// x-t plane at row y: pixel (i, j) shows (i, y, j).
+volume::SliceGeometry xtPlane(double y)
+{
+    volume::SliceGeometry g;
+    g.origin = {-0.5, y, -0.5};
+    g.du = {1, 0, 0};
+    g.dv = {0, 0, 1};
+    g.width = kW;
+    g.height = kD;
+    return g;
+}
+
+/// The oblique plane of normal (1, 0, 1) through c, one voxel a pixel: du = (1, 0, -1) / sqrt 2, dv = +y.
+volume::SliceGeometry obliquePlane(Vec3 c = {32, 24, 10}, int W = 48, int H = 48)
+{
+    const double s = 1 / std::sqrt(2.0);
+    volume::SliceGeometry g;
+    g.du = {s, 0, -s};
+    g.dv = {0, 1, 0};
+    g.origin = c - (W / 2.0) * g.du - (H / 2.0) * g.dv;
+    g.width = W;
+    g.height = H;
+    return g;
+}
+
+/// Draw coordinates (a, b) of an index-space point on the plane (du, dv orthogonal here).
+std::array<double, 2> planeCoords(const volume::SliceGeometry& g, Vec3 p)
+{
+    const Vec3 q = p - g.origin;
+    return {dot(q, g.du) / dot(g.du, g.du), dot(q, g.dv) / dot(g.dv, g.dv)};
+}
+
+style::StyleParams paintParams()
+{
+    style::StyleParams p;
+    p.style = "paint";
+    p.paint.sizeJitter = 0;
+    p.paint.importanceScale = 1;
+    p.paint.fadeFrames = 0;
+    return p;
+}
+
+const std::vector<draw::Sprite>& sprites(const draw::DrawList& d)
+{
+    return std::get<draw::SpriteLayer>(d.layers.at(0)).sprites;
+}
+
+TEST(PlanePaint, XtPlaneStrokeOnTheCrossing)
+{
+    // x = 4 + 0.5 t, y = 10 + t: the row y = 20.3 is crossed at t = 10.3, x = 9.15
+    const std::vector<solids::Solid> s{worm(1, 0, kD - 1, [](double t) { return std::array<double, 2>{4 + 0.5 * t, 10 + t}; })};
+    auto st = style::makeStyle(paintParams(), sceneOf(s, kW, kH, kD));
+    draw::DrawList d;
+    const auto g = xtPlane(20.3);
+    st->frame(g, 0, d);
+    EXPECT_EQ(d.width, kW);
+    EXPECT_EQ(d.height, kD);
+    ASSERT_EQ(sprites(d).size(), 1u);
+    const auto& sp = sprites(d)[0];
+    const auto e = planeCoords(g, {4 + 0.5 * 10.3, 20.3, 10.3});
+    EXPECT_NEAR(sp.cx, e[0], 1e-6);
+    EXPECT_NEAR(sp.cy, e[1], 1e-6);
+    EXPECT_NEAR(e[0], 9.65, 1e-12); // x + 0.5
+    EXPECT_NEAR(e[1], 10.8, 1e-12); // t + 0.5
+    // orientation 0 is +x, which the x-t plane shows as its own x axis, one voxel a pixel
+    EXPECT_NEAR(sp.ux, 7, 1e-5);
+    EXPECT_NEAR(sp.uy, 0, 1e-6);
+    EXPECT_NEAR(sp.vx, 0, 1e-6);
+    EXPECT_NEAR(sp.vy, 2.5, 1e-5);
+    EXPECT_EQ(sp.id, 1u);
+    EXPECT_NEAR(sp.colour[0], 0.5, 1e-6);
+}
+
+TEST(PlanePaint, ObliquePlaneStrokesOnTheCrossings)
+{
+    // straight constant-velocity worms; the plane (x - 32) + (t - 10) = 0
+    struct Path {
+        double x0, vx, y0, vy;
+    };
+    // each through a chosen point of the plane (x*, y*, t*) at velocity (vx, vy), so that the
+    // strokes land below 16 pixels, where a float sprite coordinate holds 1e-6 (half an ulp
+    // is 4.8e-7 there)
+    const double cross[4][5] = {{30, 22, 12, 0.5, 0.8}, {33, 26, 9, -0.3, -0.2}, {35, 20, 7, 0.1, 1.5}, {29, 28, 13, -1.5, 0}};
+    std::vector<Path> paths;
+    for (const auto& c : cross) paths.push_back({c[0] - c[3] * c[2], c[3], c[1] - c[4] * c[2], c[4]});
+    std::vector<solids::Solid> s;
+    for (std::size_t k = 0; k < paths.size(); ++k) {
+        const Path q = paths[k];
+        s.push_back(worm(k + 1, 0, kD - 1, [q](double t) { return std::array<double, 2>{q.x0 + q.vx * t, q.y0 + q.vy * t}; }));
+    }
+    auto st = style::makeStyle(paintParams(), sceneOf(s, kW, kH, kD));
+    draw::DrawList d;
+    const auto g = obliquePlane({32, 24, 10}, 16, 16);
+    st->frame(g, 0, d);
+    ASSERT_EQ(sprites(d).size(), paths.size());
+    for (std::size_t k = 0; k < paths.size(); ++k) {
+        const Path q = paths[k];
+        const double t = (32 - q.x0 + 10) / (q.vx + 1); // x(t) - 32 + t - 10 = 0
+        ASSERT_GE(t, 0);
+        ASSERT_LE(t, kD - 1);
+        const auto e = planeCoords(g, {q.x0 + q.vx * t, q.y0 + q.vy * t, t});
+        const auto& sp = sprites(d)[k]; // the same order as the solids: equal sizes, then by id
+        EXPECT_EQ(sp.id, k + 1);
+        EXPECT_NEAR(t, cross[k][2], 1e-12);
+        EXPECT_LT(std::max(e[0], e[1]), 16);
+        EXPECT_NEAR(sp.cx, e[0], 1e-6) << k;
+        EXPECT_NEAR(sp.cy, e[1], 1e-6) << k;
+        // +x projects onto du with length 1/sqrt 2 along one pixel of du (a unit vector):
+        // the stroke lies along the plane's x axis, 7 pixels half-length
+        EXPECT_NEAR(sp.ux, 7, 1e-5);
+        EXPECT_NEAR(sp.uy, 0, 1e-5);
+    }
+}
+
+TEST(PlanePaint, TwoCrossingsGiveTwoStrokes)
+{
+    // y = 5 + 0.25 (t - 10)^2 (reproduced exactly by the cubic fit) meets y = 14 at t = 4 and 16
+    const std::vector<solids::Solid> s{
+        worm(7, 0, kD - 1, [](double t) { return std::array<double, 2>{3 + 0.5 * t, 5 + 0.25 * (t - 10) * (t - 10)}; })};
+    auto st = style::makeStyle(paintParams(), sceneOf(s, kW, kH, kD));
+    draw::DrawList d;
+    const auto g = xtPlane(14);
+    st->frame(g, 0, d);
+    ASSERT_EQ(sprites(d).size(), 2u);
+    for (int k = 0; k < 2; ++k) {
+        const double t = k == 0 ? 4 : 16;
+        const auto e = planeCoords(g, {3 + 0.5 * t, 14, t});
+        EXPECT_NEAR(sprites(d)[k].cx, e[0], 1e-6);
+        EXPECT_NEAR(sprites(d)[k].cy, e[1], 1e-6);
+    }
+}
+
+TEST(PlanePaint, TangentWormAndVanishingAxisStayFinite)
+{
+    // touches y = 14 at t = 10 only (a double root): one stroke, at the contact point; its
+    // orientation (+y) is along the x-t plane's normal, so the axis falls back to the
+    // projected motion tangent (x', y', 1) = (0.5, 0, 1)
+    const std::vector<solids::Solid> s{worm(
+        3, 0, kD - 1, [](double t) { return std::array<double, 2>{3 + 0.5 * t, 14 + 0.25 * (t - 10) * (t - 10)}; },
+        {0.5, 0.2, 0.1}, M_PI / 2)};
+    auto st = style::makeStyle(paintParams(), sceneOf(s, kW, kH, kD));
+    draw::DrawList d;
+    const auto g = xtPlane(14);
+    st->frame(g, 0, d);
+    ASSERT_EQ(sprites(d).size(), 1u);
+    const auto& sp = sprites(d)[0];
+    for (float v : {sp.cx, sp.cy, sp.ux, sp.uy, sp.vx, sp.vy, sp.opacity}) EXPECT_TRUE(std::isfinite(v));
+    const auto e = planeCoords(g, {8, 14, 10});
+    EXPECT_NEAR(sp.cx, e[0], 1e-4); // a double root: accurate to about the square root of rounding
+    EXPECT_NEAR(sp.cy, e[1], 1e-4);
+    EXPECT_NEAR(std::hypot(sp.ux, sp.uy), 7, 1e-4);
+    EXPECT_NEAR(sp.ux * 1.0 - sp.uy * 0.5, 0, 1e-4); // along (0.5, 1)
+
+    // a straight worm lying in the plane y = 14: its two ends, finite
+    const std::vector<solids::Solid> s2{worm(4, 2, 12, [](double t) { return std::array<double, 2>{3 + 0.5 * t, 14}; })};
+    auto st2 = style::makeStyle(paintParams(), sceneOf(s2, kW, kH, kD));
+    st2->frame(g, 0, d);
+    for (const auto& q : sprites(d))
+        for (float v : {q.cx, q.cy, q.ux, q.uy, q.vx, q.vy, q.opacity}) EXPECT_TRUE(std::isfinite(v));
+}
+
+TEST(PlanePaint, TimePlaneIsTheTimePath)
+{
+    const std::vector<solids::Solid> s{worm(1, 0, kD - 1, [](double t) { return std::array<double, 2>{4 + 0.5 * t, 10 + t}; })};
+    auto st = style::makeStyle(paintParams(), sceneOf(s, kW, kH, kD));
+    volume::SliceGeometry g;
+    g.origin = {-0.5, -0.5, 6};
+    g.du = {1, 0, 0};
+    g.dv = {0, 1, 0};
+    g.width = kW;
+    g.height = kH;
+    draw::DrawList a, b;
+    st->frame(g, 0, a);
+    st->frameAtTime(6, 0, b);
+    ASSERT_EQ(sprites(a).size(), 1u);
+    EXPECT_EQ(sprites(a)[0].cx, sprites(b)[0].cx);
+    EXPECT_EQ(sprites(a)[0].cy, sprites(b)[0].cy);
+    EXPECT_NEAR(sprites(a)[0].cx, 4 + 3, 1e-5);
+}
+
+// --- Voronoi ---------------------------------------------------------------------------------
+
+std::vector<solids::Solid> voronoiWorms()
+{
+    std::vector<solids::Solid> s;
+    for (int k = 0; k < 14; ++k) {
+        const double x0 = 4 + 4.3 * k, y0 = 6 + std::fmod(17.0 * k, 36), vx = 0.7 * std::sin(1.3 * k),
+                     vy = 0.9 * std::cos(0.7 * k);
+        const int t0 = k % 3 == 0 ? 0 : k % 5, t1 = kD - 1 - k % 4;
+        s.push_back(worm(100 + k, t0, t1, [=](double t) { return std::array<double, 2>{x0 + vx * t, y0 + vy * t}; },
+                         {0.05 * k, 0.5, 1 - 0.05 * k}));
+    }
+    return s;
+}
+
+/// Brute force: every worm's exact nearest point, the lowest index winning ties.
+void expectBruteForce(const std::vector<solids::Solid>& s, const style::StyleParams& p, const volume::SliceGeometry& g,
+                      double dt = 0)
+{
+    auto st = style::makeStyle(p, sceneOf(s, kW, kH, kD));
+    draw::DrawList d;
+    st->frame(g, 0, d);
+    ASSERT_EQ(d.width, g.width);
+    ASSERT_EQ(d.height, g.height);
+    ASSERT_EQ(d.layers.size(), 1u);
+    const auto& l = std::get<draw::PixelLayer>(d.layers[0]);
+    const double R2 = p.voronoi.radius > 0 ? p.voronoi.radius * p.voronoi.radius : std::numeric_limits<double>::infinity();
+    int covered = 0, empty = 0;
+    for (int j = 0; j < g.height; ++j)
+        for (int i = 0; i < g.width; ++i) {
+            Vec3 q = g.pixelCenter(i, j);
+            q.z += dt;
+            double best = std::numeric_limits<double>::infinity(), bestT = 0;
+            int bi = -1;
+            for (std::size_t k = 0; k < s.size(); ++k) {
+                const auto c = solids::nearestOnCurve(s[k], q, p.voronoi.timeScale);
+                if (c.distance2 <= R2 && c.distance2 < best) best = c.distance2, bestT = c.t, bi = int(k);
+            }
+            const std::size_t at = std::size_t(j) * g.width + i;
+            if (bi < 0) {
+                ++empty;
+                EXPECT_EQ(l.id[at], 0u) << i << "," << j;
+                EXPECT_EQ(l.opacity[at], 0.0f);
+                continue;
+            }
+            ++covered;
+            ASSERT_EQ(l.id[at], std::uint32_t(bi + 1)) << "pixel " << i << "," << j;
+            EXPECT_EQ(l.opacity[at], 1.0f);
+            EXPECT_FLOAT_EQ(l.colour[at][0], float(s[bi].track("r").at(bestT)));
+        }
+    if (p.voronoi.radius > 0)
+        EXPECT_GT(empty, 0);
+    else
+        EXPECT_EQ(empty, 0);
+    EXPECT_GT(covered, 0);
+}
+
+style::StyleParams voronoiParams()
+{
+    style::StyleParams p;
+    p.style = "voronoi";
+    p.voronoi.jitter = 0; // the brute force takes the worms as they are
+    return p;
+}
+
+TEST(PlaneVoronoi, ObliqueEqualsBruteForceNearestCurve)
+{
+    const auto s = voronoiWorms();
+    expectBruteForce(s, voronoiParams(), obliquePlane({30, 24, 9}, 56, 48));
+}
+
+TEST(PlaneVoronoi, ObliqueWithRadiusAndTimeScale)
+{
+    const auto s = voronoiWorms();
+    auto p = voronoiParams();
+    p.voronoi.radius = 5;
+    p.voronoi.timeScale = 3;
+    expectBruteForce(s, p, obliquePlane({30, 24, 9}, 56, 48));
+    p.voronoi.radius = 0;
+    p.voronoi.timeScale = 0.2;
+    expectBruteForce(s, p, obliquePlane({30, 24, 9}, 56, 48));
+}
+
+TEST(PlaneVoronoi, XtPlaneEqualsBruteForce)
+{
+    const auto s = voronoiWorms();
+    expectBruteForce(s, voronoiParams(), xtPlane(23.5));
+}
+
+TEST(PlaneVoronoi, TimeShiftMovesTheSitesInTime)
+{
+    // transform.time_shift 2: plane time t shows the worms at t + 2
+    const auto s = voronoiWorms();
+    auto p = voronoiParams();
+    p.transform.timeShift = 2;
+    expectBruteForce(s, p, obliquePlane({30, 24, 9}, 56, 48), 2);
+}
+
+TEST(PlaneVoronoi, TimePlaneKeepsTheTangentCells)
+{
+    const auto s = voronoiWorms();
+    auto st = style::makeStyle(voronoiParams(), sceneOf(s, kW, kH, kD));
+    volume::SliceGeometry g;
+    g.origin = {-0.5, -0.5, 7};
+    g.du = {1, 0, 0};
+    g.dv = {0, 1, 0};
+    g.width = kW;
+    g.height = kH;
+    draw::DrawList a, b;
+    st->frame(g, 0, a);
+    st->frameAtTime(7, 0, b);
+    ASSERT_TRUE(std::holds_alternative<draw::CellLayer>(a.layers.at(0)));
+    const auto& ca = std::get<draw::CellLayer>(a.layers[0]).cells;
+    const auto& cb = std::get<draw::CellLayer>(b.layers[0]).cells;
+    ASSERT_EQ(ca.size(), cb.size());
+    for (std::size_t k = 0; k < ca.size(); ++k) EXPECT_EQ(ca[k].ax, cb[k].ax);
+}
+
+TEST(PlaneVoronoi, TimeScaleKeyIsValidated)
+{
+    auto p = style::StyleParams{};
+    EXPECT_EQ(p.voronoi.timeScale, 1);
+    EXPECT_THROW(style::parseStyleParams(R"({"style": "voronoi", "voronoi": {"time_scale": 0}})", "t.json"), Error);
+    EXPECT_NO_THROW(style::parseStyleParams(R"({"style": "voronoi", "voronoi": {"time_scale": 1e6}})", "t.json"));
+    EXPECT_THROW(style::parseStyleParams(R"({"style": "voronoi", "voronoi": {"time_scale": 1.5e6}})", "t.json"), Error);
+}
+
+} // namespace
+} // namespace cubist
