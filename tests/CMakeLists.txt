@@ -56,7 +56,7 @@ cubist_test(cubist_growth_tests
 target_include_directories(cubist_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                        ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_style_tests
-  SOURCES style/params_test.cpp style/styles_test.cpp style/hostile_params_test.cpp style/plane_cells_test.cpp
+  SOURCES style/params_test.cpp style/styles_test.cpp style/hostile_params_test.cpp style/plane_cells_test.cpp style/plane_worms_test.cpp
   LIBS cubist::style cubist::pipeline cubist::solids cubist::volume OpenVDB::openvdb)
 cubist_test(cubist_render_tests
   SOURCES render/rasteriser_test.cpp render/coherence_test.cpp
