@@ -58,6 +58,10 @@ target_include_directories(cubist_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/mod
 cubist_test(cubist_style_tests
   SOURCES style/params_test.cpp style/styles_test.cpp style/hostile_params_test.cpp style/plane_cells_test.cpp style/plane_worms_test.cpp
   LIBS cubist::style cubist::pipeline cubist::solids cubist::volume OpenVDB::openvdb)
+cubist_test(cubist_pipeline_tests
+  SOURCES pipeline/recipes_test.cpp
+  LIBS cubist::pipeline cubist::solids cubist::volume cubist::analysis)
+add_dependencies(cubist_pipeline_tests cubist)
 cubist_test(cubist_render_tests
   SOURCES render/rasteriser_test.cpp render/coherence_test.cpp
   LIBS cubist::render cubist::style cubist::pipeline cubist::solids cubist::analysis cubist::growth cubist::volume TBB::tbb)

@@ -163,8 +163,11 @@ void addRender(CLI::App& app)
         req.input = a->input;
         req.solids = a->solids;
         req.importanceLayer = layerImportance;
-        req.separation = a->separation;
-        req.minSeparation = a->minSeparation;
+        if (a->separation != 0 || a->minSeparation != 3) { // --separation, --min-separation: onto the style's recipe
+            req.worms = pipeline::defaultRecipe(p).worms;
+            if (a->separation != 0) req.worms->separation = a->separation;
+            req.worms->minSeparation = std::min(a->minSeparation, req.worms->separation);
+        }
         std::unique_ptr<ProgressBar> stageBar; // one bar per stage, finished when the next starts
         auto data = pipeline::buildScene(p, req, [&](const std::string& name) {
             if (stageBar) stageBar->finish();

@@ -25,6 +25,13 @@ std::string inCliWords(std::string message)
         {"GrowOptions::separation", "--separation"},
         {"GrowOptions::minSeparation", "--min-separation"},
         {"GrowOptions::step", "--step"},
+        {"GrowOptions::field", "--field"},
+        {"GrowOptions::integrator", "--integrator"},
+        {"makeWorms spacing", "--spacing"},
+        {"KdTreeOptions::depth", "--depth"},
+        {"KdTreeOptions::slabHalfWidth", "--slab"},
+        {"KdTreeOptions::spacing", "--spacing"},
+        {"shardSolids spacing", "--spacing"},
     };
     for (const auto& [option, flag] : kFlags)
         for (auto at = message.find(option); at != std::string::npos; at = message.find(option, at))

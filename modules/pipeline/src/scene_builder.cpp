@@ -4,10 +4,7 @@
 #include <cubist/pipeline/frame_sources.h>
 
 #include <cubist/analysis/cache.h>
-#include <cubist/analysis/sat.h>
 #include <cubist/core/error.h>
-#include <cubist/growth/grower.h>
-#include <cubist/solids/kdtree.h>
 #include <cubist/solids/shards.h>
 #include <cubist/solids/solids_file.h>
 #include <cubist/volume/io.h>
@@ -60,10 +57,10 @@ std::string metadataString(const std::string& metadata, const std::string& key, 
 
 /// Solids made from a cube are cached beside its derived fields, as
 /// <input>.cubist-cache/<kind>-<key>.cbs, keyed by the keys of the fields they were made from
-/// and by every parameter of how they were made; a file with another key, or one that cannot
+/// and by their recipe (cacheKey in recipes.h: its hash and the keys of those fields); a file with another key, or one that cannot
 /// be read, is remade (and `notes` says why).
 std::vector<solids::Solid> cachedSolids(const std::string& input, const std::string& kind, const std::string& key,
-                                        const std::function<std::vector<solids::Solid>()>& make,
+                                        const std::string& recipeJson, const std::function<std::vector<solids::Solid>()>& make,
                                         std::vector<std::string>& notes)
 {
     if (input.empty()) return make();
@@ -82,7 +79,8 @@ std::vector<solids::Solid> cachedSolids(const std::string& input, const std::str
     }
     solids::SolidsFile f;
     f.solids = make();
-    f.metadata = nlohmann::json{{"kind", kind}, {"input", input}, {"cache_key", key}}.dump(
+    f.metadata = nlohmann::json{{"kind", kind}, {"input", input}, {"cache_key", key},
+                                {"recipe", nlohmann::json::parse(recipeJson)}}.dump(
         -1, ' ', false, nlohmann::json::error_handler_t::replace);
     try {
         solids::writeSolids(f, file);
@@ -98,8 +96,6 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
 {
     auto progress = [&](const std::string& name) { return stage ? stage(name) : ProgressFn{}; };
     const Needs needs = needsOf(p);
-    const double separation = r.separation == 0 ? (p.style == "voronoi" ? 14.0 : 6.0) : r.separation;
-    if (!(separation > 0)) throw ValueError("separation " + std::to_string(separation) + ": must be positive");
     auto d = std::make_unique<SceneData>();
     Scene& scene = d->scene;
     const bool given = !r.solids.empty();
@@ -140,46 +136,30 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
         d->videoB = fileFrames(p.shards.videoB);
         scene.videoB = d->videoB.get();
     }
-    analysis::AnalysisRequest req;
-    req.importance = r.importanceLayer || (needs.importance && !given);
-    req.orientation = needs.orientation && !given;
-    req.flow = needs.worms && !given;
-    if (d->cube && (req.importance || req.orientation || req.flow)) {
+    if (d->cube && r.importanceLayer) { // the fields of solids to make: only when they are made
+        analysis::AnalysisRequest req;
+        req.importance = true;
         const auto rep = analysis::ensureFields(*d->cube, r.input, req, progress("analyze " + r.input));
         d->notes = rep.notes;
     }
-    // the cache key of a field group the solids are made from (default analysis parameters)
-    auto fieldKey = [&](const std::string& group) {
-        return analysis::cacheKey(*d->cube, r.input, group, analysis::parseFieldList(group));
-    };
     if (needs.worms && !given) {
-        growth::GrowOptions o;
-        o.separation = separation;
-        if (needs.importance) {
-            o.importance = d->cube.get();
-            o.minSeparation = std::min(r.minSeparation, separation);
-        }
-        std::string key = "worms v2|flow " + fieldKey("flow") + "|separation " + std::to_string(o.separation) +
-                          "|integrator rk2|step 1|spacing 4";
-        if (needs.importance)
-            key += "|importance " + fieldKey("importance") + "|min separation " + std::to_string(o.minSeparation);
-        if (needs.orientation) key += "|orientation " + fieldKey("orientation");
-        d->solids = cachedSolids(r.input, "worms", key, [&] {
-            auto field = growth::gridField(*d->cube, analysis::kFlowField);
-            const auto curves = growth::growCurves(*field, o, nullptr, progress("grow worms"));
-            return growth::makeWorms(curves, d->cube.get());
+        const WormRecipe recipe = r.worms ? *r.worms : defaultRecipe(p).worms;
+        validate(recipe); // before the key: a bad field is named, not hashed
+        d->solids = cachedSolids(r.input, "worms", cacheKey(recipe, *d->cube, r.input), toJson(recipe), [&] {
+            BuildReport rep;
+            auto w = buildWorms(*d->cube, r.input, recipe, stage, &rep);
+            d->notes.insert(d->notes.end(), rep.notes.begin(), rep.notes.end());
+            return w;
         }, d->notes);
     }
     if (needs.kdCells && !given) {
-        double deepest = p.tiles.depth;
-        for (const auto& k : p.tiles.depthKeys) deepest = std::max(deepest, k[1]);
-        solids::KdTreeOptions ko;
-        ko.depth = std::max(1, int(std::ceil(deepest)));
-        const std::string key = "kdtree v2|importance " + fieldKey("importance") + "|depth " + std::to_string(ko.depth) + "|slab quarter second|balance 0.1|spacing 4";
-        d->solids = cachedSolids(r.input, "kdtree", key, [&] {
-            const auto sat = analysis::SummedAreaTable::build(*d->cube, analysis::kImportanceField);
-            return solids::buildKdTree(sat, d->cube.get(), d->cube->info.fps, ko,
-                                       progress("kd-tree depth " + std::to_string(ko.depth)));
+        const KdTreeRecipe recipe = r.kdTree ? *r.kdTree : defaultRecipe(p).kdTree;
+        validate(recipe);
+        d->solids = cachedSolids(r.input, "kdtree", cacheKey(recipe, *d->cube, r.input), toJson(recipe), [&] {
+            BuildReport rep;
+            auto k = buildKdTree(*d->cube, r.input, recipe, stage, &rep);
+            d->notes.insert(d->notes.end(), rep.notes.begin(), rep.notes.end());
+            return k;
         }, d->notes);
     }
     scene.solids = &d->solids;

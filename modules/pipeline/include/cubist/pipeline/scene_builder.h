@@ -5,6 +5,7 @@
 // the cube for slices. Derived fields and the solids made from them are cached beside the
 // input (<input>.cubist-cache/). The CLI and, later, the viewer build their scenes here.
 #include <cubist/core/progress.h>
+#include <cubist/pipeline/recipes.h>
 #include <cubist/solids/solid.h>
 #include <cubist/style/params.h>
 #include <cubist/style/ring.h>
@@ -12,6 +13,7 @@
 
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,8 +27,10 @@ struct SceneRequest {
     std::string input;            ///< video, image or EXR sequence, or .vdb
     std::string solids;           ///< precomputed solids (.cbs); empty: grow or build them
     bool importanceLayer = false; ///< also load the cube and its importance (an EXR layer)
-    double separation = 0;        ///< d_sep of grown worms; 0: 6 for paint, 14 for Voronoi
-    double minSeparation = 3;     ///< where importance is highest (paint)
+    /// How the worms of paint and Voronoi are grown; none: the style's defaultRecipe.
+    std::optional<WormRecipe> worms;
+    /// How the kd-tree of tiles is built; none: the style's defaultRecipe.
+    std::optional<KdTreeRecipe> kdTree;
 };
 
 /// Owns everything a Scene points to.
@@ -42,12 +46,9 @@ struct SceneData {
     SceneData& operator=(const SceneData&) = delete;
 };
 
-/// Reports progress of one named stage ("load ...", "analyze ...", "grow worms", ...); the
-/// returned function is called with (done, total) until the next stage starts.
-using StageProgress = std::function<ProgressFn(const std::string& stage)>;
-
 /// Throws IoError/ValueError naming the file for unreadable input, missing cutting lines, a
-/// second video that cannot be read, or a non-positive separation.
+/// second video that cannot be read, or a recipe field outside its range (naming the option,
+/// e.g. GrowOptions::separation).
 std::unique_ptr<SceneData> buildScene(const StyleParams&, const SceneRequest&, const StageProgress& = {});
 
 } // namespace cubist::pipeline

@@ -1,0 +1,437 @@
+#include <cubist/pipeline/recipes.h>
+
+#include <cubist/analysis/cache.h>
+#include <cubist/analysis/sat.h>
+#include <cubist/core/error.h>
+#include <cubist/core/hash.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/json.h>
+#include <cubist/core/text.h>
+#include <cubist/growth/grower.h>
+#include <cubist/solids/kdtree.h>
+#include <cubist/style/styles.h>
+#include <cubist/volume/cube.h>
+#include <cubist/volume/slice.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <set>
+#include <sstream>
+
+namespace cubist::pipeline {
+
+using nlohmann::json;
+
+namespace {
+
+constexpr double kBig = 1e6;
+
+std::string fmtNum(double v)
+{
+    std::ostringstream s;
+    s << v;
+    return s.str();
+}
+
+std::string hex(std::uint64_t v)
+{
+    char s[17];
+    std::snprintf(s, sizeof s, "%016llx", static_cast<unsigned long long>(v));
+    return s;
+}
+
+/// A closed or half-open interval of a number field.
+struct Range {
+    double lo, hi;
+    bool lowOpen = false, highOpen = false;
+    bool contains(double x) const
+    {
+        return std::isfinite(x) && (lowOpen ? x > lo : x >= lo) && (highOpen ? x < hi : x <= hi);
+    }
+    std::string text() const
+    {
+        return std::string(lowOpen ? "(" : "[") + fmtNum(lo) + ", " + fmtNum(hi) + (highOpen ? ")" : "]");
+    }
+};
+
+/// What is wrong with a worm field name ("" when nothing is).
+std::string fieldProblem(const std::string& f)
+{
+    if (f.empty()) return "expected flow, constant:dx,dy, shards:LINES.json or a vec3 field's name";
+    if (f.rfind("constant:", 0) == 0) {
+        const auto parts = split(f.substr(9), ',');
+        if (parts.size() != 2) return "expected constant:dx,dy";
+        try {
+            parseVec3(parts[0] + "," + parts[1] + ",1", "constant");
+        } catch (const Error&) {
+            return "expected constant:dx,dy with finite numbers";
+        }
+    }
+    if (f.rfind("shards:", 0) == 0 && f.size() == 7) return "expected shards:LINES.json";
+    return "";
+}
+
+/// Every field of each recipe, once: JSON name, member, range, and the library option it
+/// sets (for messages). The defaults are the structs' initialisers. Readers, writers, the
+/// checker, the hash and the field list all walk these, so they cannot drift apart.
+template <class V>
+void visit(WormRecipe& r, V& v)
+{
+    v.text("field", r.field, "GrowOptions::field", fieldProblem);
+    v.num("separation", r.separation, {growth::kMinSeparation, kBig}, "GrowOptions::separation", " voxels");
+    v.num("min_separation", r.minSeparation, {growth::kMinSeparation, kBig}, "GrowOptions::minSeparation", " voxels");
+    v.flag("density", r.density, "GrowOptions::importance");
+    v.num("importance_ref", r.importanceRef, {0, kBig}, "GrowOptions::importanceRef", "");
+    v.num("test_ratio", r.testRatio, {0, 1, true}, "GrowOptions::testRatio", "");
+    v.num("step", r.step, {growth::kMinStep, 1}, "GrowOptions::step", " frames");
+    v.choice("integrator", r.integrator, {"euler", "rk2", "rk4"}, "GrowOptions::integrator");
+    v.integer("min_frames", r.minFrames, 1, 1000000, "GrowOptions::minFrames");
+    v.num("spacing", r.spacing, {0, kBig, true}, "makeWorms spacing", " frames");
+    v.flag("orientation", r.orientation, "AnalysisRequest::orientation");
+    v.flag("importance_track", r.importanceTrack, "AnalysisRequest::importance");
+}
+
+template <class V>
+void visit(KdTreeRecipe& r, V& v)
+{
+    v.integer("depth", r.depth, 1, 16, "KdTreeOptions::depth");
+    v.num("slab", r.slab, {-1, kBig}, "KdTreeOptions::slabHalfWidth", " frames");
+    v.num("balance", r.balance, {0, 0.5, false, true}, "KdTreeOptions::balance", "");
+    v.num("spacing", r.spacing, {0, kBig, true}, "KdTreeOptions::spacing", " frames");
+}
+
+template <class V>
+void visit(ShardRecipe& r, V& v)
+{
+    v.num("spacing", r.spacing, {0, kBig, true}, "shardSolids spacing", " frames");
+}
+
+using Check = std::string (*)(const std::string&);
+
+/// Reads a JSON object field by field, checking types and ranges; rejects unknown keys.
+class Reader {
+public:
+    Reader(const json& j, std::string name) : mJ(j), mName(std::move(name))
+    {
+        if (!mJ.is_object()) throw ValueError(mName + ": a recipe must be a JSON object");
+    }
+    void num(const char* key, double& v, Range r, const char*, const char*)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        if (!j->is_number() || !r.contains(j->get<double>())) fail(key, "expected a number in " + r.text());
+        v = j->get<double>();
+    }
+    void integer(const char* key, int& v, int lo, int hi, const char*)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        if (!j->is_number_integer() || j->get<long long>() < lo || j->get<long long>() > hi)
+            fail(key, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+        v = j->get<int>();
+    }
+    void flag(const char* key, bool& v, const char*)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        if (!j->is_boolean()) fail(key, "expected true or false");
+        v = j->get<bool>();
+    }
+    void choice(const char* key, std::string& v, const std::vector<std::string>& allowed, const char*)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        if (!j->is_string() || std::find(allowed.begin(), allowed.end(), j->get<std::string>()) == allowed.end())
+            fail(key, "expected " + list);
+        v = j->get<std::string>();
+    }
+    void text(const char* key, std::string& v, const char*, Check check)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        if (!j->is_string()) fail(key, "expected a string");
+        const std::string problem = check(j->get<std::string>());
+        if (!problem.empty()) fail(key, problem);
+        v = j->get<std::string>();
+    }
+    void finish() const
+    {
+        for (auto it = mJ.begin(); it != mJ.end(); ++it)
+            if (!mAllowed.count(it.key())) {
+                std::string list;
+                for (const auto& a : mAllowed) list += (list.empty() ? "" : ", ") + a;
+                throw ValueError(mName + ": unknown key " + printable(it.key().substr(0, 200)) + ": expected one of " + list);
+            }
+    }
+
+private:
+    const json* get(const char* key)
+    {
+        mAllowed.insert(key);
+        const auto it = mJ.find(key);
+        return it == mJ.end() ? nullptr : &*it;
+    }
+    [[noreturn]] void fail(const char* key, const std::string& what) const
+    {
+        std::string value = mJ.at(key).dump(-1, ' ', false, json::error_handler_t::replace);
+        if (value.size() > 40) value = value.substr(0, 40) + "...";
+        throw ValueError(mName + ": " + key + " = " + printable(value) + ": " + what);
+    }
+    const json& mJ;
+    std::string mName;
+    std::set<std::string> mAllowed;
+};
+
+class Writer {
+public:
+    json j = json::object();
+    void num(const char* key, double v, Range, const char*, const char*) { j[key] = v; }
+    void integer(const char* key, int v, int, int, const char*) { j[key] = v; }
+    void flag(const char* key, bool v, const char*) { j[key] = v; }
+    void choice(const char* key, const std::string& v, const std::vector<std::string>&, const char*) { j[key] = v; }
+    void text(const char* key, const std::string& v, const char*, Check) { j[key] = v; }
+};
+
+/// Checks every field's range, naming the library option ("GrowOptions::step 2 is outside ...").
+class Checker {
+public:
+    void num(const char*, double v, Range r, const char* option, const char* unit)
+    {
+        if (!r.contains(v)) throw ValueError(std::string(option) + " " + num_(v) + " is outside " + r.text() + unit);
+    }
+    void integer(const char*, int v, int lo, int hi, const char* option)
+    {
+        if (v < lo || v > hi)
+            throw ValueError(std::string(option) + " " + std::to_string(v) + " is outside [" + std::to_string(lo) + ", " +
+                             std::to_string(hi) + "]");
+    }
+    void flag(const char*, bool, const char*) {}
+    void choice(const char*, const std::string& v, const std::vector<std::string>& allowed, const char* option)
+    {
+        if (std::find(allowed.begin(), allowed.end(), v) != allowed.end()) return;
+        std::string list;
+        for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+        throw ValueError(std::string(option) + " '" + printable(v) + "': expected " + list);
+    }
+    void text(const char*, const std::string& v, const char* option, Check check)
+    {
+        const std::string problem = check(v);
+        if (!problem.empty()) throw ValueError(std::string(option) + " '" + printable(v) + "': " + problem);
+    }
+
+private:
+    static std::string num_(double v) { return fmtNum(v); }
+};
+
+class Lister {
+public:
+    std::vector<RecipeField> fields;
+    void num(const char* k, double, Range, const char* o, const char*) { fields.push_back({k, o}); }
+    void integer(const char* k, int, int, int, const char* o) { fields.push_back({k, o}); }
+    void flag(const char* k, bool, const char* o) { fields.push_back({k, o}); }
+    void choice(const char* k, const std::string&, const std::vector<std::string>&, const char* o) { fields.push_back({k, o}); }
+    void text(const char* k, const std::string&, const char* o, Check) { fields.push_back({k, o}); }
+};
+
+template <class R>
+std::string toJsonOf(const R& recipe)
+{
+    R r = recipe; // visit takes the recipe by reference, for the reader
+    Writer w;
+    visit(r, w);
+    return w.j.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
+template <class R>
+R fromJsonOf(const std::string& text, const std::string& name)
+{
+    json root;
+    try {
+        root = parseJson(text, name);
+    } catch (const IoError& e) {
+        throw ValueError(e.what());
+    }
+    R r;
+    try {
+        Reader reader(root, printable(name));
+        visit(r, reader);
+        reader.finish();
+    } catch (const json::exception& e) { // every access is checked first; this is a guard
+        throw ValueError(printable(name) + ": unexpected JSON (" + jsonMessage(e) + ")");
+    }
+    return r;
+}
+
+template <class R>
+std::vector<RecipeField> fieldsOfR(const R& recipe)
+{
+    R r = recipe;
+    Lister l;
+    visit(r, l);
+    return l.fields;
+}
+
+template <class R>
+void validateOf(const R& recipe)
+{
+    R r = recipe;
+    Checker c;
+    visit(r, c);
+}
+
+/// The key of one analysis field group of this cube (default analysis parameters).
+std::string fieldKey(const volume::Cube& cube, const std::string& input, const std::string& group)
+{
+    return analysis::cacheKey(cube, input, group, analysis::parseFieldList(group));
+}
+
+/// What buildWorms computes: the groups the recipe needs and the cube lacks.
+analysis::AnalysisRequest wormFields(const volume::Cube& cube, const WormRecipe& r)
+{
+    analysis::AnalysisRequest req;
+    req.flow = r.field == "flow" && !cube.hasField(analysis::kFlowField);
+    req.importance = (r.density || r.importanceTrack) && !cube.hasField(analysis::kImportanceField);
+    req.orientation = r.orientation && !cube.hasField(analysis::kOrientationField);
+    return req;
+}
+
+void ensure(volume::Cube& cube, const std::string& cachePath, const analysis::AnalysisRequest& req,
+            const StageProgress& stage, BuildReport* report)
+{
+    if (!(req.flow || req.importance || req.orientation)) return;
+    const auto rep = analysis::ensureFields(cube, cachePath, req, stage ? stage("analyze " + (cachePath.empty() ? cube.info.source : cachePath)) : ProgressFn{});
+    if (report) report->notes.insert(report->notes.end(), rep.notes.begin(), rep.notes.end());
+}
+
+} // namespace
+
+bool WormRecipe::operator==(const WormRecipe& o) const { return toJson(*this) == toJson(o); }
+bool KdTreeRecipe::operator==(const KdTreeRecipe& o) const { return toJson(*this) == toJson(o); }
+bool ShardRecipe::operator==(const ShardRecipe& o) const { return toJson(*this) == toJson(o); }
+
+std::vector<RecipeField> fieldsOf(const WormRecipe& r) { return fieldsOfR(r); }
+std::vector<RecipeField> fieldsOf(const KdTreeRecipe& r) { return fieldsOfR(r); }
+std::vector<RecipeField> fieldsOf(const ShardRecipe& r) { return fieldsOfR(r); }
+
+std::string toJson(const WormRecipe& r) { return toJsonOf(r); }
+std::string toJson(const KdTreeRecipe& r) { return toJsonOf(r); }
+std::string toJson(const ShardRecipe& r) { return toJsonOf(r); }
+
+WormRecipe wormRecipeFromJson(const std::string& j, const std::string& name) { return fromJsonOf<WormRecipe>(j, name); }
+KdTreeRecipe kdTreeRecipeFromJson(const std::string& j, const std::string& name) { return fromJsonOf<KdTreeRecipe>(j, name); }
+ShardRecipe shardRecipeFromJson(const std::string& j, const std::string& name) { return fromJsonOf<ShardRecipe>(j, name); }
+
+std::uint64_t hash(const WormRecipe& r) { return fnv1a64(toJson(r)); }
+std::uint64_t hash(const KdTreeRecipe& r) { return fnv1a64(toJson(r)); }
+std::uint64_t hash(const ShardRecipe& r) { return fnv1a64(toJson(r)); }
+
+void validate(const WormRecipe& r) { validateOf(r); }
+void validate(const KdTreeRecipe& r) { validateOf(r); }
+void validate(const ShardRecipe& r) { validateOf(r); }
+
+StyleRecipe defaultRecipe(const style::StyleParams& p)
+{
+    StyleRecipe s;
+    const style::Needs needs = style::needsOf(p);
+    if (p.style == "paint" || p.style == "voronoi") {
+        s.kind = StyleRecipe::Kind::Worms;
+        s.worms.separation = p.style == "voronoi" ? 14 : 6;
+        s.worms.minSeparation = 3;
+        s.worms.density = needs.importance;
+        s.worms.orientation = needs.orientation;
+    } else if (p.style == "tiles") {
+        s.kind = StyleRecipe::Kind::KdTree;
+        double deepest = p.tiles.depth;
+        for (const auto& k : p.tiles.depthKeys) deepest = std::max(deepest, k[1]);
+        s.kdTree.depth = std::max(1, int(std::ceil(deepest)));
+    } else if (p.style == "shards") {
+        s.kind = StyleRecipe::Kind::Shards;
+    }
+    return s;
+}
+
+std::string cacheKey(const WormRecipe& r, const volume::Cube& cube, const std::string& input)
+{
+    // The flow key holds the cube's identity (path, size, time, frames, scale): colour comes
+    // from the cube whatever the field.
+    std::string key = "worms recipe v1|" + hex(hash(r)) + "|cube " + fieldKey(cube, input, "flow");
+    if (r.density || r.importanceTrack) key += "|importance " + fieldKey(cube, input, "importance");
+    if (r.orientation) key += "|orientation " + fieldKey(cube, input, "orientation");
+    if (r.field.rfind("shards:", 0) == 0)
+        key += "|lines " + hex(fnv1a64(readInputFile(r.field.substr(7), std::size_t(16) << 20, "cutting lines")));
+    return key;
+}
+
+std::string cacheKey(const KdTreeRecipe& r, const volume::Cube& cube, const std::string& input)
+{
+    return "kdtree recipe v1|" + hex(hash(r)) + "|importance " + fieldKey(cube, input, "importance");
+}
+
+std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cachePath, const WormRecipe& r,
+                                      const StageProgress& stage, BuildReport* report)
+{
+    validate(r);
+    ensure(cube, cachePath, wormFields(cube, r), stage, report);
+    growth::GrowOptions o;
+    o.separation = r.separation;
+    o.testRatio = r.testRatio;
+    o.step = r.step;
+    o.integrator = growth::parseIntegrator(r.integrator);
+    o.minFrames = r.minFrames;
+    if (r.density) {
+        o.importance = &cube;
+        o.minSeparation = r.minSeparation;
+        o.importanceRef = r.importanceRef;
+    }
+    std::unique_ptr<growth::VectorField> field;
+    const int W = cube.info.width, H = cube.info.height, D = cube.info.depth;
+    if (r.field.rfind("shards:", 0) == 0) { // the paper's own source of worms
+        field = growth::shardFlowField(solids::readCuttingLines(r.field.substr(7), W, H), W, H, D);
+    } else if (r.field.rfind("constant:", 0) == 0) {
+        const auto parts = split(r.field.substr(9), ',');
+        field = growth::constantField(parseVec3(parts[0] + "," + parts[1] + ",1", "GrowOptions::field"), W, H, D);
+    } else {
+        field = growth::gridField(cube, r.field);
+    }
+    growth::GrowStats st;
+    const auto curves = growth::growCurves(*field, o, &st, stage ? stage("grow worms") : ProgressFn{});
+    if (report) {
+        report->born = st.born;
+        report->tooClose = st.tooClose;
+        report->leftVolume = st.leftVolume;
+        report->dropped = st.dropped;
+    }
+    return growth::makeWorms(curves, &cube, r.spacing);
+}
+
+std::vector<solids::Solid> buildKdTree(volume::Cube& cube, const std::string& cachePath, const KdTreeRecipe& r,
+                                       const StageProgress& stage, BuildReport* report)
+{
+    validate(r);
+    analysis::AnalysisRequest req;
+    req.importance = !cube.hasField(analysis::kImportanceField);
+    ensure(cube, cachePath, req, stage, report);
+    // Kd-tree cells balance the importance of quarter-second slabs (section 3.2).
+    const auto sat = analysis::SummedAreaTable::build(cube, analysis::kImportanceField);
+    solids::KdTreeOptions ko;
+    ko.depth = r.depth;
+    ko.slabHalfWidth = r.slab;
+    ko.balance = r.balance;
+    ko.spacing = r.spacing;
+    return solids::buildKdTree(sat, &cube, cube.info.fps, ko,
+                               stage ? stage("kd-tree depth " + std::to_string(ko.depth)) : ProgressFn{});
+}
+
+std::vector<solids::Solid> buildShardSolids(const volume::Cube& cube, const std::vector<solids::CuttingSurface>& lines,
+                                            const ShardRecipe& r)
+{
+    validate(r);
+    volume::FieldSampler colour(cube, cube.defaultField(), volume::Interp::Linear);
+    return solids::shardSolids(lines, cube.info.width, cube.info.height, cube.info.depth,
+                               [&](double x, double y, double t) { return colour.at({x, y, t}); }, r.spacing);
+}
+
+} // namespace cubist::pipeline
