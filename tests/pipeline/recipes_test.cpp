@@ -340,3 +340,21 @@ TEST_F(RecipesOnACube, OneRecipeGivesIdenticalWormsThroughGrowAndRender)
     test::expectErrorLine(r, {"--separation -1 is outside [0.5, "});
     EXPECT_FALSE(fs::exists(*dir / "b.cbs"));
 }
+
+TEST_F(RecipesOnACube, OneRecipeGivesIdenticalKdTreesThroughGrowAndRender)
+{
+    const std::string input = *dir / "box.vdb";
+    const KdTreeRecipe recipe = defaultRecipe(styleNamed("tiles")).kdTree;
+    test::spit(*dir / "kd-recipe.json", toJson(recipe));
+    auto r = runCubist({"grow", input, "--kind", "kdtree", "--recipe", *dir / "kd-recipe.json", "-o", *dir / "kd.cbs"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"render", "--style", "tiles", input, "--frames", "3:3", "-o", *dir / "tiles-out"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    const volume::Cube cube = volume::loadCube(input);
+    const std::string cached = *dir / ("box.vdb.cubist-cache/kdtree-" + hex(fnv1a64(cacheKey(recipe, cube, input))) + ".cbs");
+    ASSERT_TRUE(fs::exists(cached)) << cached;
+    const auto grown = solids::readSolids(*dir / "kd.cbs");
+    ASSERT_GT(grown.solids.size(), 60u);
+    expectSameSolids(grown.solids, solids::readSolids(cached).solids);
+    EXPECT_EQ(json::parse(grown.metadata)["recipe"], json::parse(toJson(recipe)));
+}
