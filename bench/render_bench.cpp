@@ -22,6 +22,7 @@
 #include <cubist/style/ring.h>
 #include <cubist/style/styles.h>
 #include <cubist/volume/cube.h>
+#include <cubist/volume/plane.h>
 
 #include <benchmark/benchmark.h>
 #include <algorithm>
@@ -467,6 +468,50 @@ void BM_Tiles(benchmark::State& state)
     state.counters["depth"] = depth;
 }
 
+/// Issue 11: a style on a cutting plane (0: the time plane at T, advancing as in fullFrames;
+/// 1: the oblique plane of normal (1, 0, 1) through the cube's centre, fitted to the cube;
+/// 2: the x-t plane at y = 240), frame(plane, T) + draw at 640x480. The still planes are
+/// drawn again each iteration: the frames they read are read again (loads_per_frame).
+void planeFrames(benchmark::State& state, Subject& s, int kind)
+{
+    volume::CubeInfo info;
+    info.width = kW;
+    info.height = kH;
+    info.depth = s.depth;
+    auto planeAt = [&](double T) {
+        if (kind == 1)
+            return volume::resolvePlane(volume::PlaneSpec::pointNormal({(kW - 1) / 2.0, (kH - 1) / 2.0, (s.depth - 1) / 2.0}, {1, 0, 1}),
+                                        info, kW, kH);
+        if (kind == 2) return volume::resolvePlane(volume::PlaneSpec::xt(kH / 2.0), info, kW, kH);
+        return volume::resolvePlane(volume::PlaneSpec::time(T), info, kW, kH);
+    };
+    render::Rasteriser r;
+    Image img;
+    draw::DrawList d;
+    s.style->frame(planeAt(s.at(s.step)), s.at(s.step), d);
+    r.draw(d, img);
+    const std::int64_t loads0 = s.video ? s.video->loads : 0;
+    const auto start = Clock::now();
+    for (auto _ : state) {
+        const double T = s.at(++s.step);
+        s.style->frame(planeAt(T), T, d);
+        r.draw(d, img);
+        benchmark::DoNotOptimize(img.data.data());
+        benchmark::ClobberMemory();
+    }
+    const double secs = std::chrono::duration<double>(Clock::now() - start).count();
+    const double n = double(state.iterations());
+    state.counters["fps"] = n / secs;
+    state.counters["plane"] = kind;
+    if (s.video) state.counters["loads_per_frame"] = double(s.video->loads - loads0) / n;
+}
+
+void BM_ShardsPlane(benchmark::State& state) { planeFrames(state, shards(8, false), int(state.range(0))); }
+void BM_MosaicPlane(benchmark::State& state) { planeFrames(state, mosaic(), int(state.range(0))); }
+void BM_TilesPlane(benchmark::State& state) { planeFrames(state, tiles(kKdDepth), int(state.range(0))); }
+void BM_PaintPlane(benchmark::State& state) { planeFrames(state, paint(20000), int(state.range(0))); }
+void BM_VoronoiPlane(benchmark::State& state) { planeFrames(state, voronoi(0), int(state.range(0))); }
+
 /// The two halves of a frame apart, for the targets' subjects.
 struct Split {
     std::string name;
@@ -600,6 +645,13 @@ int main(int argc, char** argv)
             if (n > 0 || !spread) reg("Shards", BM_Shards)->Args({n, spread}); // N 0 has no jitter
     reg("Mosaic", BM_Mosaic);
     for (int d10 : {20, 40, 60, 75, 80}) reg("Tiles", BM_Tiles)->Arg(d10);
+    for (int k : {0, 1, 2}) { // issue 11: time plane, oblique (1, 0, 1), x-t
+        reg("ShardsPlane", BM_ShardsPlane)->Arg(k);
+        reg("MosaicPlane", BM_MosaicPlane)->Arg(k);
+        reg("TilesPlane", BM_TilesPlane)->Arg(k);
+        reg("PaintPlane", BM_PaintPlane)->Arg(k);
+        reg("VoronoiPlane", BM_VoronoiPlane)->Arg(k);
+    }
     for (std::size_t k = 0; k < splits().size(); ++k) {
         reg("FrameOnly/" + splits()[k].name, [k](benchmark::State& s) { BM_FrameOnly(s, int(k)); });
         reg("DrawOnly/" + splits()[k].name, [k](benchmark::State& s) { BM_DrawOnly(s, int(k)); });

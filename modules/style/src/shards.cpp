@@ -205,9 +205,9 @@ struct CutSample {
 
 /// The cut of shards (or a mosaic's tiles) by a plane that is not a time plane: per pixel, its
 /// point (x, y, t); the shard is the bit code of which side of each cutting line at t the point
-/// lies on (exact: shardIdAt's arithmetic); its centroid and area come from the arrangement at
-/// t, cached per row or column where t is constant along them (exact), else at t rounded to a
-/// step of max(1/64, span / 1024) frames; the colour is the video at the point through the
+/// lies on (exact: shardIdAt's arithmetic, the lines evaluated once per row or column where t
+/// is constant along them); its centroid and area come from the arrangement at t rounded to a
+/// step of max(1/64, span / 64) frames (a shard absent there: its own point, area 0); the colour is the video at the point through the
 /// shard's map about that centroid, at t plus the shard's time offset, bilinear in x, y and
 /// linear between the two frames around that time, the frames limited to the ring's reach of
 /// t as in the time path. Frames are read in increasing order, each once per plane.
@@ -233,26 +233,24 @@ public:
                 tmin = std::min(tmin, tAt(i, j));
                 tmax = std::max(tmax, tAt(i, j));
             }
-        const double step = std::max(1.0 / 64, (tmax - tmin) / 1024);
-        int sections = 1;
-        if (mode == Column) sections = PW;
-        else if (mode == Row) sections = PH;
-        else if (mode == General) sections = int(std::floor((tmax - tmin) / step)) + 2;
-        auto sectionT = [&](int s) {
-            if (mode == Column) return tAt(s, 0);
-            if (mode == Row) return tAt(0, s);
-            if (mode == General) return tmin + s * step;
-            return tAt(0, 0);
-        };
+        // The arrangement (for centroids and areas) at t rounded to `step`: shardsAt costs about a
+        // millisecond for 32 lines, so a plane computes at most 66 of them; the ids stay exact.
+        const double step = std::max(1.0 / 64, (tmax - tmin) / 64);
+        const int sections = mode == Constant ? 1 : int(std::floor((tmax - tmin) / step)) + 2;
+        auto sectionT = [&](int s) { return mode == Constant ? tAt(0, 0) : tmin + s * step; };
+        // The lines at each row's or column's exact t (General: at each pixel's).
+        const int lineSections = mode == Column ? PW : mode == Row ? PH : mode == Constant ? 1 : 0;
         mShards.assign(sections, {});
-        mLines.assign(std::size_t(sections) * L, {});
+        mLines.assign(std::size_t(lineSections) * L, {});
         tbb::parallel_for(0, sections, [&](int s) {
-            const double ts = sectionT(s);
-            for (const auto& sp : solids::shardsAt(*R.lines, R.W, R.H, ts)) {
+            for (const auto& sp : solids::shardsAt(*R.lines, R.W, R.H, sectionT(s))) {
                 const auto c = centroid(sp.vertices);
                 mShards[s].push_back({sp.id, c[0], c[1], sp.area});
             }
             std::sort(mShards[s].begin(), mShards[s].end(), [](const ShardInfo& a, const ShardInfo& b) { return a.id < b.id; });
+        });
+        tbb::parallel_for(0, lineSections, [&](int s) {
+            const double ts = mode == Column ? tAt(s, 0) : mode == Row ? tAt(0, s) : tAt(0, 0);
             linesAt(*R.lines, ts, &mLines[std::size_t(s) * L]);
         });
         mSamples.assign(n, {});
@@ -263,9 +261,10 @@ public:
                 CutSample& S = mSamples[std::size_t(j) * PW + i];
                 const Vec3 P = g.pixelCenter(i, j);
                 const double x = P[0], y = P[1], t = P[2] + R.timeShift;
-                const int s = mode == Column ? i : mode == Row ? j : mode == General ? int(std::lround((t - tmin) / step)) : 0;
+                const int s = mode == Constant ? 0 : int(std::lround((t - tmin) / step));
                 const std::vector<ShardInfo>& shards = mShards[std::clamp(s, 0, sections - 1)];
-                const LineAt* lines = &mLines[std::size_t(std::clamp(s, 0, sections - 1)) * L];
+                const int ls = mode == Column ? i : mode == Row ? j : 0;
+                const LineAt* lines = mLines.empty() ? nullptr : &mLines[std::size_t(ls) * L];
                 if (mode == General) { // the lines at the pixel's own t: the id stays exact
                     linesAt(*R.lines, t, own.data());
                     lines = own.data();
