@@ -163,7 +163,7 @@ TEST(Recipes, DefaultRecipesKeepTodaysRenderDefaults)
     EXPECT_TRUE(paint.worms.orientation);
     auto flat = styleNamed("paint");
     flat.paint.importanceScale = 1;
-    flat.paint.orientation = "motion";
+    flat.paint.orientation = style::StrokeOrientation::Motion;
     EXPECT_FALSE(defaultRecipe(flat).worms.density);
     EXPECT_FALSE(defaultRecipe(flat).worms.orientation);
     const auto voronoi = defaultRecipe(styleNamed("voronoi"));

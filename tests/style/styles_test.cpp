@@ -248,7 +248,7 @@ TEST(Styles, NeedWhatTheInputLacks)
     std::vector<solids::Solid> ws = {w};
     EXPECT_THROW(makeStyle(p, sceneOf(ws)), ValueError);
     StyleParams q;
-    q.paint.orientation = "motion";
+    q.paint.orientation = StrokeOrientation::Motion;
     EXPECT_THROW(makeStyle(q, sceneOf(ws)), ValueError); // importance_scale 0.5 needs importance
     q.paint.importanceScale = 1;
     EXPECT_NO_THROW(makeStyle(q, sceneOf(ws)));
@@ -387,7 +387,7 @@ TEST(Paint, BrushesChosenByOrientationAndSize)
                          (i + 0.5) * M_PI / 8 - M_PI / 2));
     StyleParams p;
     p.paint.importanceScale = 1;
-    p.paint.brushSelect = "orientation";
+    p.paint.brushSelect = BrushSelect::Orientation;
     auto st = makeStyle(p, sceneOf(s));
     const auto d = st->frame(4);
     std::map<std::uint32_t, int> maskOf;
@@ -396,7 +396,7 @@ TEST(Paint, BrushesChosenByOrientationAndSize)
     std::set<int> used;
     for (const auto& [id, m] : maskOf) used.insert(m);
     EXPECT_EQ(used.size(), 4u);
-    p.paint.brushSelect = "size";
+    p.paint.brushSelect = BrushSelect::Size;
     p.paint.sizeJitter = 0.5;
     auto bySize = makeStyle(p, sceneOf(s));
     const DrawList sized = bySize->frame(4);

@@ -69,7 +69,7 @@ public:
             if (mP.fraction < 1 && unit(so->id, 102) >= mP.fraction) continue;
             mWorms.push_back(w);
         }
-        if (mP.orientation == "track" && !anyOri)
+        if (mP.orientation == StrokeOrientation::Track && !anyOri)
             throw ValueError(solidsPrefix(s) + "paint.orientation = \"track\" needs worms with an orientation track (cubist grow "
                              "--orientation); or set paint.orientation to motion or fixed");
         if (mP.importanceScale < 1 && !anyImp)
@@ -127,11 +127,13 @@ public:
             }
             w.posed = tr;
         }
-        mOrient = mP.orientation == "track" ? Orient::Track : mP.orientation == "motion" ? Orient::Motion : Orient::Fixed;
-        mSelect = mP.brushSelect == "random"        ? Select::Random
-                  : mP.brushSelect == "size"        ? Select::Size
-                  : mP.brushSelect == "orientation" ? Select::Orientation
-                                                    : Select::Time;
+        mOrient = mP.orientation == StrokeOrientation::Track    ? Orient::Track
+                  : mP.orientation == StrokeOrientation::Motion ? Orient::Motion
+                                                                : Orient::Fixed;
+        mSelect = mP.brushSelect == BrushSelect::Random        ? Select::Random
+                  : mP.brushSelect == BrushSelect::Size        ? Select::Size
+                  : mP.brushSelect == BrushSelect::Orientation ? Select::Orientation
+                                                               : Select::Time;
         if (mP.atlas.empty())
             mMasks = builtinBrushes();
         else

@@ -126,6 +126,19 @@ public:
         if (orFile && x.empty()) fail(key, "expected " + list);
         v = x;
     }
+    /// An enumeration spelled in JSON by `names` (value, spelling), in the order listed.
+    template <class E>
+    void choice(const std::string& key, E& v, const std::vector<std::pair<E, const char*>>& names)
+    {
+        std::vector<std::string> allowed;
+        for (const auto& [e, n] : names) allowed.push_back(n);
+        std::string s;
+        for (const auto& [e, n] : names)
+            if (e == v) s = n;
+        str(key, s, allowed);
+        for (const auto& [e, n] : names)
+            if (s == n) v = e;
+    }
     void strings(const std::string& key, std::vector<std::string>& v)
     {
         const json* j = get(key);
@@ -212,6 +225,12 @@ public:
         mJ[key] = v;
     }
     void strings(const std::string& key, const std::vector<std::string>& v) { mJ[key] = v; }
+    template <class E>
+    void choice(const std::string& key, const E& v, const std::vector<std::pair<E, const char*>>& names)
+    {
+        for (const auto& [e, n] : names)
+            if (e == v) mJ[key] = n;
+    }
     template <std::size_t N, class T>
     void array(const std::string& key, const std::array<T, N>& v, double, double)
     {
@@ -272,6 +291,22 @@ namespace {
 
 /// Every key of a style file, once: the reader (Section) checks and reads them, the writer
 /// (Writer) writes them, so the two cannot drift apart.
+const std::vector<std::pair<BrushSelect, const char*>> kBrushSelects = {
+    {BrushSelect::Random, "random"}, {BrushSelect::Size, "size"}, {BrushSelect::Orientation, "orientation"},
+    {BrushSelect::Time, "time"}};
+const std::vector<std::pair<StrokeOrientation, const char*>> kOrientations = {
+    {StrokeOrientation::Track, "track"}, {StrokeOrientation::Motion, "motion"}, {StrokeOrientation::Fixed, "fixed"}};
+const std::vector<std::pair<volume::Interp, const char*>> kInterps = {
+    {volume::Interp::Nearest, "nearest"}, {volume::Interp::Linear, "linear"}, {volume::Interp::Cubic, "cubic"}};
+
+template <class E>
+const char* nameOf(const std::vector<std::pair<E, const char*>>& names, E v)
+{
+    for (const auto& [e, n] : names)
+        if (e == v) return n;
+    return "?";
+}
+
 template <class V>
 void visit(V& v, StyleParams& p)
 {
@@ -307,11 +342,11 @@ void visit(V& v, StyleParams& p)
         t.num("fade_frames", x.fadeFrames, 0, 1000);
         t.num("opacity", x.opacity, 0, 1, true);
         t.num("saturation", x.saturation, 0, 10);
-        t.str("brush_select", x.brushSelect, {"random", "size", "orientation", "time"});
+        t.choice("brush_select", x.brushSelect, kBrushSelects);
         t.strings("atlas", x.atlas);
         t.str("texture", x.texture, kTextures, true);
         t.num("texture_strength", x.textureStrength, 0, 1);
-        t.str("orientation", x.orientation, {"track", "motion", "fixed"});
+        t.choice("orientation", x.orientation, kOrientations);
         t.num("angle", x.angle, -360, 360);
         t.array("background", x.background, 0, kBig);
         t.finish();
@@ -380,13 +415,16 @@ void visit(V& v, StyleParams& p)
         auto t = v.sub("slice");
         auto& x = p.slice;
         t.nonZero("normal", x.normal, -kBig, kBig);
-        t.str("interp", x.interp, {"nearest", "linear", "cubic"});
+        t.choice("interp", x.interp, kInterps);
         t.num("saturation", x.saturation, 0, 10);
         t.finish();
     }
 }
 
 } // namespace
+
+const char* toString(BrushSelect b) { return nameOf(kBrushSelects, b); }
+const char* toString(StrokeOrientation o) { return nameOf(kOrientations, o); }
 
 StyleParams parseStyleParams(const std::string& text, const std::string& name)
 {

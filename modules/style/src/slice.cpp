@@ -18,7 +18,7 @@ public:
     Slice(const StyleParams& p, const Scene& s) : mP(p.slice), mTime(p.time), mShift(p.transform.timeShift), mCube(s.cube)
     {
         if (!mCube) throw ValueError("slice style needs a cube to cut");
-        mInterp = volume::parseInterp(mP.interp);
+        mInterp = mP.interp;
     }
 
     DrawList frame(double T) override

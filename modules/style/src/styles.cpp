@@ -44,7 +44,7 @@ Needs needsOf(const StyleParams& p)
     if (p.style == "paint") {
         n.worms = true;
         n.importance = p.paint.importanceScale < 1;
-        n.orientation = p.paint.orientation == "track";
+        n.orientation = p.paint.orientation == StrokeOrientation::Track;
     } else if (p.style == "voronoi") {
         n.worms = true;
     } else if (p.style == "shards") {

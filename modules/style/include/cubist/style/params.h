@@ -3,6 +3,7 @@
 // file (the CLI and, later, the viewer edit the same file). Every key is listed in README.md;
 // unknown keys and out-of-range values are errors naming the file, the key and the range.
 #include <cubist/draw/drawlist.h>
+#include <cubist/volume/slice.h>
 
 #include <array>
 #include <cstddef>
@@ -13,6 +14,16 @@
 namespace cubist::style {
 
 using draw::Rgb;
+
+/// Which brush mask a stroke takes (paint.brush_select): by id, by size, by angle, or
+/// stepping through the atlas over time.
+enum class BrushSelect { Random, Size, Orientation, Time };
+/// Where a stroke's angle comes from (paint.orientation): the solids' orientation track, the
+/// direction of motion, or paint.angle.
+enum class StrokeOrientation { Track, Motion, Fixed };
+/// The JSON spellings (the only place strings stand for these).
+const char* toString(BrushSelect);
+const char* toString(StrokeOrientation);
 
 /// Output time T (frames of the output sequence) to sampling time t (frames of the source),
 /// Klein et al. 2002 section 4: piecewise linear through `keys` (T, t) sorted by T, which
@@ -48,11 +59,11 @@ struct PaintParams {
     double fadeFrames = 4;       ///< strokes born or ending inside the video fade over this many frames
     double opacity = 1;
     double saturation = 1;       ///< 0 grey, 1 as sampled, > 1 more saturated
-    std::string brushSelect = "random"; ///< random | size | orientation | time
+    BrushSelect brushSelect = BrushSelect::Random; ///< JSON: random | size | orientation | time
     std::vector<std::string> atlas;     ///< opacity-mask images; empty: the built-in brushes
     std::string texture = "edges";      ///< none | edges | stipple | an image file
     double textureStrength = 0.25;
-    std::string orientation = "track";  ///< track (the solids' orientation) | motion | fixed
+    StrokeOrientation orientation = StrokeOrientation::Track; ///< JSON: track | motion | fixed
     double angle = 0;                   ///< degrees, for orientation fixed (and where a track is missing)
     Rgb background{0.8f, 0.78f, 0.72f}; ///< the canvas, linear RGB
 };
@@ -119,7 +130,7 @@ struct TileParams {
 /// through the frame centre at time t with this normal (0, 0, 1: the frame itself).
 struct SliceParams {
     std::array<double, 3> normal{0, 0, 1};
-    std::string interp = "linear";  ///< nearest | linear | cubic
+    volume::Interp interp = volume::Interp::Linear; ///< JSON: nearest | linear | cubic
     double saturation = 1;
 };
 
