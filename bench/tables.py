@@ -540,6 +540,40 @@ def render_mosaic_tiles(ctx, runs):
     return "\n\n".join(out) if out else None
 
 
+def render_planes(ctx, runs):
+    styles = ["Paint", "Voronoi", "Shards", "Mosaic", "Tiles"]
+    rows = []
+    first = None
+    for st in styles:
+        e = {k: runs.get(f"{st}Plane/{k}") for k in (0, 1, 2)}
+        if not e[0]:
+            continue
+        first = first or e[0]
+        t0 = seconds(e[0])
+        row = [st.lower(), fmt_time(t0)]
+        ok = True
+        for k in (1, 2):
+            if e[k]:
+                r = seconds(e[k]) / t0
+                ok = ok and r <= 1.5
+                row += [fmt_time(seconds(e[k])), fmt_ratio(r)]
+            else:
+                row += ["", ""]
+        loads = e[1].get("loads_per_frame") if e[1] else None
+        row.append(f"{loads:.0f}" if loads is not None else "")
+        row.append(target(ok, "<= 1.5x"))
+        rows.append(row)
+    if not rows:
+        return None
+    return (f"### Every style on any plane (640x480, medians of {reps(first)})\n\n"
+            + table(["style", "time plane", "oblique (1,0,1)", "vs time", "x-t (y = 240)", "vs time",
+                     "frames read per oblique frame", "target"], rows)
+            + "\n\n`Style::frame(plane, T)` plus drawing, per frame, on the scenes of the tables above: paint 20,000 "
+            "worms, voronoi 2,000 worms (unbounded radius), shards 32 lines (ring 8), the mosaic, tiles at depth 8. "
+            "The time plane takes the style's time path; the others cut the solids: paint at each trajectory's "
+            "crossings, voronoi by the exact nearest trajectory in 3D, shards, mosaic and tiles per pixel.")
+
+
 def render_split(ctx, runs):
     names = [("paint_20000", "paint, 20,000 strokes", "Paint/20000"),
              ("paint_60000", "paint, 60,000 strokes", "Paint/60000"),
@@ -611,7 +645,7 @@ def main(paths):
                     f"{ctx.get('mhz_per_cpu')} MHz, load average {load_avg} at the start, "
                     f"{ctx.get('date')}")
         for make in (ingest, oblique, memory, interp, fields, sat, flow, scales, tracks, colour_fit, growth,
-                     render_paint, render_voronoi, render_shards, render_mosaic_tiles, render_split, coherence):
+                     render_paint, render_voronoi, render_shards, render_mosaic_tiles, render_planes, render_split, coherence):
             s = make(ctx, runs)
             if s:
                 sections.append(s)
