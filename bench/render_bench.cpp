@@ -232,6 +232,13 @@ public:
         ++loads;
         return tex;
     }
+    void readRegion(int t, int x0, int y0, int x1, int y1, std::vector<float>& out) override
+    {
+        const auto start = Clock::now();
+        mInner->readRegion(t, x0, y0, x1, y1, out);
+        seconds += std::chrono::duration<double>(Clock::now() - start).count();
+        ++loads;
+    }
     std::int64_t loads = 0;
     double seconds = 0;
 

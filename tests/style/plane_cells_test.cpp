@@ -5,13 +5,16 @@
 #include "style_fixtures.h"
 
 #include <cubist/core/error.h>
+#include <cubist/pipeline/frame_sources.h>
 #include <cubist/solids/shards.h>
 #include <cubist/style/ring.h>
 #include <cubist/style/styles.h>
+#include <cubist/volume/io.h>
 #include <cubist/volume/plane.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -503,4 +506,187 @@ TEST(PlaneTiles, LinesOnTheCutsOfTheAncestors)
             on += isLine;
         }
     EXPECT_GT(on, 0);
+}
+
+namespace {
+
+/// A source that can only read whole frames: readRegion is FrameSource's default.
+class WholeFrames final : public FrameSource {
+public:
+    explicit WholeFrames(FrameSource& s) : mS(s) {}
+    int width() const override { return mS.width(); }
+    int height() const override { return mS.height(); }
+    int frameCount() const override { return mS.frameCount(); }
+    std::string name() const override { return mS.name(); }
+    TexturePtr read(int t) override { return mS.read(t); }
+
+private:
+    FrameSource& mS;
+};
+
+void expectRegionOfFrame(FrameSource& s, int t, int x0, int y0, int x1, int y1)
+{
+    std::vector<float> r;
+    s.readRegion(t, x0, y0, x1, y1, r);
+    const TexturePtr f = s.read(t);
+    ASSERT_EQ(r.size(), std::size_t(x1 - x0) * (y1 - y0) * 3);
+    for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x)
+            for (int c = 0; c < 3; ++c)
+                ASSERT_EQ(r[(std::size_t(y - y0) * (x1 - x0) + (x - x0)) * 3 + c], f->data[(std::size_t(y) * f->width + x) * 3 + c])
+                    << s.name() << " frame " << t << " texel " << x << "," << y;
+}
+
+const volume::Cube& clipCube()
+{
+    static const volume::Cube cube = [] {
+        volume::LoadOptions lo;
+        lo.frames = {0, 23};
+        return volume::loadCube(std::string(CUBIST_SOURCE_DIR) + "/data-samples/box_320x240_150f.mp4", lo);
+    }();
+    return cube;
+}
+
+} // namespace
+
+TEST(PlaneShardsFrames, RegionsAreTheTexelsOfTheFrame)
+{
+    const volume::Cube& cube = clipCube();
+    auto fromCube = pipeline::cubeFrames(cube);
+    WholeFrames whole(*fromCube);
+    const std::string vdb = testing::TempDir() + "/cubist_plane_regions.vdb";
+    volume::saveVdb(cube, vdb);
+    auto fromVdb = pipeline::fileFrames(vdb);
+    const std::string seq = std::string(CUBIST_SOURCE_DIR) + "/data-samples/moving_square";
+    auto fromSeq = pipeline::fileFrames(seq);
+    for (FrameSource* s : {static_cast<FrameSource*>(fromCube.get()), static_cast<FrameSource*>(&whole), fromVdb.get()})
+        for (int t : {0, 7, 8, 23, 3}) {
+            expectRegionOfFrame(*s, t, 0, 0, 320, 240);
+            expectRegionOfFrame(*s, t, 5, 3, 6, 4);       // one texel inside a leaf
+            expectRegionOfFrame(*s, t, 7, 230, 170, 240); // across leaves, to the bottom edge
+            expectRegionOfFrame(*s, t, 313, 0, 320, 17);
+        }
+    for (int t : {0, 9, 15, 4}) expectRegionOfFrame(*fromSeq, t, 1, 2, fromSeq->width() - 3, fromSeq->height() - 1);
+    std::vector<float> r;
+    EXPECT_THROW(fromCube->readRegion(24, 0, 0, 1, 1, r), ValueError);
+    EXPECT_THROW(fromCube->readRegion(0, 3, 0, 3, 1, r), ValueError);   // empty
+    EXPECT_THROW(fromCube->readRegion(0, 0, 0, 321, 1, r), ValueError); // outside
+    EXPECT_THROW(fromVdb->readRegion(0, -1, 0, 1, 1, r), ValueError);
+    EXPECT_THROW(whole.readRegion(0, 0, 239, 1, 241, r), ValueError);
+}
+
+TEST(PlaneShardsFrames, CutsReadingRegionsEqualCutsReadingWholeFrames)
+{
+    // default shards (zoom and time jitter, outline) and a mosaic (rotation, zoom): the texels a
+    // cut reads through regions are those of whole frames, so every pixel is bit-identical
+    const volume::Cube& cube = clipCube();
+    auto fromCube = pipeline::cubeFrames(cube);
+    WholeFrames whole(*fromCube);
+    std::vector<solids::CuttingSurface> lines(3);
+    lines[0].keys = {{0, {100, 120}, {0.6, 0.8}}, {23, {200, 140}, {0.6, 0.8}}};
+    lines[1].keys = {{0, {160, 40}, {1, 0.1}}, {23, {150, 200}, {1, -0.3}}};
+    lines[2].keys = {{2, {250, 120}, {-0.2, 1}}, {20, {220, 100}, {0.4, 1}}};
+    std::vector<StyleParams> params(2);
+    params[0].style = "shards";
+    params[0].shards.ring = 4;
+    params[0].shards.zoomJitter = 0.3;
+    params[1].style = "mosaic";
+    params[1].mosaic.ring = 4;
+    params[1].mosaic.rotateJitter = 20;
+    params[1].mosaic.zoomJitter = 0.3;
+    params[1].mosaic.timeJitter = 2;
+    std::vector<volume::SliceGeometry> planes = {planeThrough({160, 120, 11}, {1, 0, 1}, 200, 150, 1.3),
+                                                 planeThrough({160, 120, 11}, {0.3, 1, 0.2}, 200, 150, 1.3)};
+    volume::SliceGeometry xt; // x across, t down
+    xt.width = 320;
+    xt.height = 20;
+    xt.origin = {-0.5, 117.3, 1.6};
+    xt.du = {1, 0, 0};
+    xt.dv = {0, 0, 1};
+    planes.push_back(xt);
+    for (const StyleParams& p : params) {
+        Scene a, b;
+        a.width = b.width = 320;
+        a.height = b.height = 240;
+        a.depth = b.depth = 24;
+        a.lines = b.lines = lines;
+        a.video = fromCube.get();
+        b.video = &whole;
+        auto sa = makeStyle(p, a), sb = makeStyle(p, b);
+        int k = 0;
+        for (const auto& g : planes) {
+            DrawList da, db;
+            sa->frame(g, 0, da);
+            sb->frame(g, 0, db);
+            const PixelLayer &la = pixelsOf(da), &lb = pixelsOf(db);
+            EXPECT_EQ(la.id, lb.id) << p.style << " plane " << k;
+            EXPECT_EQ(la.opacity, lb.opacity) << p.style << " plane " << k;
+            ASSERT_EQ(la.colour.size(), lb.colour.size());
+            int differ = 0;
+            for (std::size_t i = 0; i < la.colour.size(); ++i) differ += la.colour[i] != lb.colour[i];
+            EXPECT_EQ(differ, 0) << p.style << " plane " << k;
+            ++k;
+        }
+    }
+}
+
+namespace {
+
+/// Frames whose texel (x, y) of frame t is (x, y, t): bilinear sampling gives back the point.
+class RampFrames final : public FrameSource {
+public:
+    int width() const override { return kW; }
+    int height() const override { return kH; }
+    int frameCount() const override { return kD; }
+    std::string name() const override { return "ramp"; }
+    TexturePtr read(int t) override
+    {
+        auto x = std::make_shared<Texture>();
+        x->width = kW;
+        x->height = kH;
+        x->channels = 3;
+        x->data.resize(std::size_t(kW) * kH * 3);
+        for (int j = 0; j < kH; ++j)
+            for (int i = 0; i < kW; ++i) {
+                float* p = &x->data[(std::size_t(j) * kW + i) * 3];
+                p[0] = float(i);
+                p[1] = float(j);
+                p[2] = float(t);
+            }
+        return x;
+    }
+};
+
+} // namespace
+
+TEST(PlaneShardsFrames, CutReadsTheVideoAtThePoint)
+{
+    // each frame is read only in the box its pixels touch: every pixel still finds its texels
+    RampFrames video;
+    auto st = makeStyle(plainShards(), shardScene(video, movingLines()));
+    auto planes = obliquePlanes();
+    volume::SliceGeometry xt; // x across, t down
+    xt.width = kW;
+    xt.height = 12;
+    xt.origin = {-0.5, 20.3, 9.75};
+    xt.du = {1, 0, 0};
+    xt.dv = {0, 0, 1.5};
+    planes.push_back(xt);
+    planes.push_back(planeThrough({32, 24, 20}, {0.3, 1, 0.2}, 120, 90, 0.4)); // reaches the frame's edges
+    int k = 0;
+    for (const auto& g : planes) {
+        DrawList d;
+        st->frame(g, 0, d);
+        const PixelLayer& l = pixelsOf(d);
+        for (int j = 0; j < g.height; ++j)
+            for (int i = 0; i < g.width; ++i) {
+                const Vec3 P = g.pixelCenter(i, j);
+                if (P[0] < 0 || P[0] > kW || P[1] < 0 || P[1] > kH) continue;
+                const Rgb& c = l.colour[std::size_t(j) * g.width + i];
+                EXPECT_NEAR(c[0], std::clamp(P[0] - 0.5, 0.0, kW - 1.0), 1e-4) << "plane " << k << " " << i << "," << j;
+                EXPECT_NEAR(c[1], std::clamp(P[1] - 0.5, 0.0, kH - 1.0), 1e-4) << "plane " << k << " " << i << "," << j;
+                EXPECT_NEAR(c[2], std::clamp(P[2], 0.0, kD - 1.0), 1e-4) << "plane " << k << " " << i << "," << j;
+            }
+        ++k;
+    }
 }

@@ -5,6 +5,10 @@
 #include <cubist/volume/cube.h>
 #include <cubist/volume/frames.h>
 #include <cubist/volume/io.h>
+#include <cubist/volume/vdb.h>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -31,6 +35,57 @@ TexturePtr toTexture(const std::vector<float>& frame, int comps, int W, int H, s
     return t;
 }
 
+void checkRegion(const FrameSource& s, int t, int x0, int y0, int x1, int y1)
+{
+    if (t < 0 || t >= s.frameCount())
+        throw ValueError(s.name() + ": frame " + std::to_string(t) + " is outside 0.." + std::to_string(s.frameCount() - 1));
+    if (!(0 <= x0 && x0 < x1 && x1 <= s.width() && 0 <= y0 && y0 < y1 && y1 <= s.height()))
+        throw ValueError(s.name() + ": region [" + std::to_string(x0) + ", " + std::to_string(x1) + ") x [" +
+                         std::to_string(y0) + ", " + std::to_string(y1) + ") of frame " + std::to_string(t) +
+                         " (expected a non-empty box inside " + std::to_string(s.width()) + "x" +
+                         std::to_string(s.height()) + ")");
+}
+
+/// readFrame's voxels of frame t inside the box, leaf by leaf (8 x 8 columns of a leaf at a
+/// time, parallel over them), as 3 channels (a scalar field repeated, as toTexture does).
+template <typename GridT, int C>
+void copyRegion(const GridT& grid, int t, int x0, int y0, int x1, int y1, float* out)
+{
+    using LeafT = typename GridT::TreeType::LeafNodeType;
+    const int w = x1 - x0, bx0 = x0 >> 3, by0 = y0 >> 3, nbx = ((x1 - 1) >> 3) - bx0 + 1,
+              nby = ((y1 - 1) >> 3) - by0 + 1;
+    tbb::parallel_for(tbb::blocked_range<int>(0, nbx * nby, 16), [&](const tbb::blocked_range<int>& r) {
+        auto acc = grid.getConstAccessor();
+        for (int b = r.begin(); b != r.end(); ++b) {
+            const int X0 = (bx0 + b % nbx) * 8, Y0 = (by0 + b / nbx) * 8;
+            const LeafT* leaf = acc.probeConstLeaf(openvdb::Coord(X0, Y0, t));
+            for (int y = std::max(Y0, y0); y < std::min(Y0 + 8, y1); ++y)
+                for (int x = std::max(X0, x0); x < std::min(X0 + 8, x1); ++x) {
+                    const openvdb::Coord c(x, y, t);
+                    const auto v = leaf ? leaf->getValue(LeafT::coordToOffset(c)) : acc.getValue(c);
+                    float* d = out + (std::size_t(y - y0) * w + (x - x0)) * 3;
+                    if constexpr (C == 1) {
+                        d[0] = d[1] = d[2] = v;
+                    } else {
+                        d[0] = v[0];
+                        d[1] = v[1];
+                        d[2] = v[2];
+                    }
+                }
+        }
+    });
+}
+
+void cubeRegion(const volume::Cube& cube, const std::string& field, int t, int x0, int y0, int x1, int y1,
+                std::vector<float>& out)
+{
+    out.resize(std::size_t(x1 - x0) * (y1 - y0) * 3);
+    if (cube.fieldType(field) == volume::FieldType::Vec3)
+        copyRegion<openvdb::Vec3fGrid, 3>(*volume::vec3Grid(cube, field), t, x0, y0, x1, y1, out.data());
+    else
+        copyRegion<openvdb::FloatGrid, 1>(*volume::floatGrid(cube, field), t, x0, y0, x1, y1, out.data());
+}
+
 class CubeSource final : public FrameSource {
 public:
     explicit CubeSource(const volume::Cube& c) : mCube(c), mField(c.defaultField()) {}
@@ -44,6 +99,11 @@ public:
             throw ValueError(name() + ": frame " + std::to_string(t) + " is outside 0.." + std::to_string(frameCount() - 1));
         const int comps = volume::readFrame(mCube, mField, t, mBuf);
         return toTexture(mBuf, comps, width(), height(), name() + " frame " + std::to_string(t));
+    }
+    void readRegion(int t, int x0, int y0, int x1, int y1, std::vector<float>& out) override
+    {
+        checkRegion(*this, t, x0, y0, x1, y1);
+        cubeRegion(mCube, mField, t, x0, y0, x1, y1, out);
     }
 
 private:
@@ -93,33 +153,49 @@ public:
     {
         if (t < 0 || t >= mD)
             throw ValueError(mPath + ": frame " + std::to_string(t) + " is outside 0.." + std::to_string(mD - 1));
-        int local = t;
-        if (mVdb) {
-            const double frameBytes = double(mW) * mH * 12;
-            if ((mRead += frameBytes) > kVdbBudget) { // drop the leaves read so far
-                openVdb();
-                mRead = frameBytes;
-            }
-        } else {
-            const int c0 = t / kChunk * kChunk;
-            if (!mChunk || c0 != mChunkStart) {
-                volume::LoadOptions o;
-                o.scale = mScale;
-                o.frames.first = c0;
-                o.frames.last = std::min(mD, c0 + kChunk) - 1;
-                mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
-                mChunkStart = c0;
-            }
-            local = t - c0;
-        }
+        const int local = select(t, double(mW) * mH * 12);
         const int comps = volume::readFrame(*mChunk, mChunk->defaultField(), local, mBuf);
-        for (float v : mBuf)
-            if (!std::isfinite(v))
-                throw ValueError(mPath + ": frame " + std::to_string(t) + " holds NaN or Inf (expected finite colour)");
+        checkFinite(mBuf, t);
         return toTexture(mBuf, comps, mW, mH, mPath + " frame " + std::to_string(t));
+    }
+    /// Reads only the box (a .vdb: only the leaves under it); refuses NaN or Inf in the box.
+    void readRegion(int t, int x0, int y0, int x1, int y1, std::vector<float>& out) override
+    {
+        checkRegion(*this, t, x0, y0, x1, y1);
+        const int local = select(t, double(x1 - x0) * (y1 - y0) * 12);
+        cubeRegion(*mChunk, mChunk->defaultField(), local, x0, y0, x1, y1, out);
+        checkFinite(out, t);
     }
 
 private:
+    /// The cube that holds frame t (a .vdb reopened once `bytes` more would pass the budget;
+    /// else the chunk of t, loaded if it is not the one held) and t's index in it.
+    int select(int t, double bytes)
+    {
+        if (mVdb) {
+            if ((mRead += bytes) > kVdbBudget) { // drop the leaves read so far
+                openVdb();
+                mRead = bytes;
+            }
+            return t;
+        }
+        const int c0 = t / kChunk * kChunk;
+        if (!mChunk || c0 != mChunkStart) {
+            volume::LoadOptions o;
+            o.scale = mScale;
+            o.frames.first = c0;
+            o.frames.last = std::min(mD, c0 + kChunk) - 1;
+            mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
+            mChunkStart = c0;
+        }
+        return t - c0;
+    }
+    void checkFinite(const std::vector<float>& v, int t) const
+    {
+        for (float x : v)
+            if (!std::isfinite(x))
+                throw ValueError(mPath + ": frame " + std::to_string(t) + " holds NaN or Inf (expected finite colour)");
+    }
     void openVdb()
     {
         mChunk.reset();

@@ -7,6 +7,22 @@
 
 namespace cubist::style {
 
+void FrameSource::readRegion(int t, int x0, int y0, int x1, int y1, std::vector<float>& out)
+{
+    if (!(0 <= x0 && x0 < x1 && x1 <= width() && 0 <= y0 && y0 < y1 && y1 <= height()))
+        throw ValueError(name() + ": region [" + std::to_string(x0) + ", " + std::to_string(x1) + ") x [" +
+                         std::to_string(y0) + ", " + std::to_string(y1) + ") of frame " + std::to_string(t) +
+                         " (expected a non-empty box inside " + std::to_string(width()) + "x" +
+                         std::to_string(height()) + ")");
+    const TexturePtr f = read(t);
+    const int w = x1 - x0;
+    out.resize(std::size_t(w) * (y1 - y0) * 3);
+    for (int y = y0; y < y1; ++y) {
+        const float* src = &f->data[(std::size_t(y) * f->width + x0) * 3];
+        std::copy(src, src + std::size_t(w) * 3, &out[std::size_t(y - y0) * w * 3]);
+    }
+}
+
 FrameRing::FrameRing(FrameSource& s, int N) : mSource(s), mN(N)
 {
     if (N < 0) throw ValueError("ring N = " + std::to_string(N) + ": expected N >= 0");

@@ -179,19 +179,46 @@ struct CutRules {
     Rgb borderColour{0, 0, 0};
 };
 
-/// The frames one video source lends a cut: read in increasing order, at most two held, each
-/// frame read once per plane; the last ones are kept for the next plane.
+/// A video source a cut reads from.
 struct FrameWindow {
     FrameSource* source = nullptr;
     int ring = 0; ///< N: frames are read within the ring's reach of each pixel's t, as the time path reads
-    std::map<int, TexturePtr> held;
-    TexturePtr get(int f)
-    {
-        auto it = held.find(f);
-        if (it != held.end()) return it->second;
-        return held.emplace(f, source->read(f)).first->second;
-    }
 };
+
+/// The texels [x0, x1) x [y0, y1) of one frame (FrameSource::readRegion).
+struct FrameRegion {
+    int frame = -1;
+    int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+    std::vector<float> data;
+};
+
+/// sampleTexture's texels along one axis: the two around x, clamped to 0 .. n - 1, and the weight.
+inline void texelPair(double x, int n, int& i0, int& i1, float& a)
+{
+    x = std::clamp(x - 0.5, -1e9, 1e9);
+    const int f = int(std::floor(x));
+    a = float(x - f);
+    i0 = std::clamp(f, 0, n - 1);
+    i1 = std::clamp(f + 1, 0, n - 1);
+}
+
+/// sampleTexture<false> (clamp to edge) on a region holding every texel the sample touches:
+/// the same texels and arithmetic, so the same value.
+void sampleRegion(const FrameRegion& r, int W, int H, double x, double y, float* out)
+{
+    int x0, x1, y0, y1;
+    float ax, ay;
+    texelPair(x, W, x0, x1, ax);
+    texelPair(y, H, y0, y1, ay);
+    const int w = r.x1 - r.x0;
+    auto at = [&](int i, int j) { return &r.data[(std::size_t(j - r.y0) * w + (i - r.x0)) * 3]; };
+    const float *p00 = at(x0, y0), *p10 = at(x1, y0), *p01 = at(x0, y1), *p11 = at(x1, y1);
+    for (int k = 0; k < 3; ++k) {
+        const float top = p00[k] + ax * (p10[k] - p00[k]);
+        const float bot = p01[k] + ax * (p11[k] - p01[k]);
+        out[k] = top + ay * (bot - top);
+    }
+}
 
 /// One pixel of a cut: where it reads the video.
 struct CutSample {
@@ -338,23 +365,39 @@ public:
                 S.covered = true;
             }
         });
-        // Colour: per source, the pixels by their first frame, frames read in increasing order.
+        // Colour: per source, the pixels by their first frame, frames read in increasing order,
+        // each once, and of each only the box of texels its pixels touch.
         PixelLayer layer;
         layer.colour.assign(n, Rgb{0, 0, 0});
         layer.opacity.assign(n, 0.0f);
         layer.id.assign(n, 0);
+        const int FW = windows[0].source->width(), FH = windows[0].source->height();
         for (int src = 0; src < nWindows; ++src) {
             FrameWindow& win = windows[src];
             int amin = 1 << 30, amax = -1;
             for (const auto& S : mSamples)
                 if (S.covered && S.source == src) amin = std::min(amin, S.a), amax = std::max(amax, S.a);
             if (amax < 0) continue;
-            std::vector<std::size_t> start(std::size_t(amax - amin) + 2, 0);
-            std::vector<char> needsNext(std::size_t(amax - amin) + 1, 0);
+            const std::size_t frames = std::size_t(amax - amin) + 2;
+            std::vector<std::size_t> start(frames, 0);
+            std::vector<char> needsNext(frames - 1, 0);
+            std::vector<std::array<int, 4>> box(frames, {1 << 30, 1 << 30, -1, -1}); // x0, y0, x1, y1 (inclusive)
+            auto grow = [&](std::size_t f, const CutSample& S) {
+                int x0, x1, y0, y1;
+                float ax, ay;
+                texelPair(S.u, FW, x0, x1, ax);
+                texelPair(S.v, FH, y0, y1, ay);
+                auto& b = box[f];
+                b = {std::min(b[0], x0), std::min(b[1], y0), std::max(b[2], x1), std::max(b[3], y1)};
+            };
             for (const auto& S : mSamples)
                 if (S.covered && S.source == src) {
                     ++start[S.a - amin + 1];
-                    if (S.b > S.a) needsNext[S.a - amin] = 1;
+                    grow(S.a - amin, S);
+                    if (S.b > S.a) {
+                        needsNext[S.a - amin] = 1;
+                        grow(S.a - amin + 1, S);
+                    }
                 }
             for (std::size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
             std::vector<std::uint32_t> order(start.back());
@@ -363,23 +406,34 @@ public:
                 for (std::size_t p = 0; p < n; ++p)
                     if (mSamples[p].covered && mSamples[p].source == src) order[fill[mSamples[p].a - amin]++] = std::uint32_t(p);
             }
-            for (auto it = win.held.begin(); it != win.held.end();)
-                it = it->first < amin || it->first > amax + 1 ? win.held.erase(it) : std::next(it);
+            FrameRegion regions[2]; // frames f and f + 1 (regions[f & 1])
+            auto region = [&](int f) -> const FrameRegion& {
+                FrameRegion& r = regions[f & 1];
+                if (r.frame != f) {
+                    const auto& b = box[f - amin];
+                    r.frame = f;
+                    r.x0 = b[0];
+                    r.y0 = b[1];
+                    r.x1 = b[2] + 1;
+                    r.y1 = b[3] + 1;
+                    win.source->readRegion(f, r.x0, r.y0, r.x1, r.y1, r.data);
+                }
+                return r;
+            };
             for (int f = amin; f <= amax; ++f) {
                 const std::size_t b0 = start[f - amin], b1 = start[f - amin + 1];
                 if (b0 == b1) continue;
-                while (!win.held.empty() && win.held.begin()->first < f) win.held.erase(win.held.begin());
-                const TexturePtr A = win.get(f);
-                const TexturePtr B = needsNext[f - amin] ? win.get(f + 1) : nullptr;
+                const FrameRegion& A = region(f);
+                const FrameRegion* B = needsNext[f - amin] ? &region(f + 1) : nullptr;
                 tbb::parallel_for(tbb::blocked_range<std::size_t>(b0, b1, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
                     for (std::size_t k = r.begin(); k != r.end(); ++k) {
                         const std::size_t p = order[k];
                         const CutSample& S = mSamples[p];
                         float c[3];
-                        sampleTexture<false>(*A, S.u, S.v, c);
+                        sampleRegion(A, FW, FH, S.u, S.v, c);
                         if (S.b > S.a) {
                             float c2[3];
-                            sampleTexture<false>(*B, S.u, S.v, c2);
+                            sampleRegion(*B, FW, FH, S.u, S.v, c2);
                             for (int q = 0; q < 3; ++q) c[q] += S.mix * (c2[q] - c[q]);
                         }
                         Rgb o{c[0], c[1], c[2]};

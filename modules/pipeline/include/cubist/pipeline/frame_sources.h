@@ -14,13 +14,16 @@ namespace cubist::pipeline {
 
 using style::FrameSource;
 
-/// Frames of a cube already in memory (its default colour field; a scalar field is grey).
+/// Frames of a cube already in memory (its default colour field; a scalar field is grey);
+/// readRegion copies only the box.
 std::unique_ptr<FrameSource> cubeFrames(const volume::Cube&);
 /// Frames of any input `cubist ingest` reads, never the whole video in memory: a video is
 /// decoded frame by frame (volume::VideoReader; forwards, one decode a frame); a .vdb is
 /// opened with delayed loading (each frame's leaves read when it is first asked for; reopened
 /// after every 128 MB of frames so what it holds stays bounded); image and EXR sequences are
-/// loaded eight frames at a time. Frames holding NaN or Inf are refused, naming the file.
+/// loaded eight frames at a time. Frames holding NaN or Inf are refused, naming the file
+/// (readRegion: a box holding them). readRegion reads only the voxels (a .vdb: the leaves)
+/// under the box; from a video it decodes the whole frame.
 /// Throws like volume::loadCube for unreadable input.
 std::unique_ptr<FrameSource> fileFrames(const std::string& path, double scale = 1.0);
 

@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace cubist::style {
 
@@ -24,6 +25,12 @@ public:
     virtual std::string name() const = 0;
     /// Frame t (0 <= t < frameCount()). Throws ValueError for t out of range.
     virtual TexturePtr read(int t) = 0;
+    /// The texels x0 <= x < x1, y0 <= y < y1 of frame t, exactly what read(t) holds there:
+    /// 3 channels interleaved, row by row, into `out` (resized to (x1 - x0) (y1 - y0) 3). For
+    /// cuts by planes that need a thin part of many frames. The default reads the whole frame;
+    /// sources that can read less override it. Throws ValueError for t out of range or a box
+    /// that is empty or not inside the frame.
+    virtual void readRegion(int t, int x0, int y0, int x1, int y1, std::vector<float>& out);
 };
 
 /// The frames t - N .. t + N (clipped to the video) around a centre. centre(c) drops frames
