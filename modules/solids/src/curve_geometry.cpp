@@ -4,6 +4,8 @@
 #include <cubist/solids/curve_geometry.h>
 
 #include <algorithm>
+#include <cstdint>
+#include <utility>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -418,60 +420,7 @@ std::vector<double> planeCrossings(const Solid& worm, const Vec3& origin, const 
 CurvePoint nearestOnCurve(const Track& x, const Track& y, double t0, double t1, const Vec3& p, double timeScale)
 {
     checkCurve(x, y, t0, t1, "nearest point on curve");
-    if (!finite(p)) throw ValueError("nearest point on curve: point " + str(p) + " is not finite");
-    if (!(timeScale >= 0) || !std::isfinite(timeScale))
-        throw ValueError("nearest point on curve: time scale " + num(timeScale) + " must be finite and >= 0");
-    const double k = timeScale;
-    std::vector<Piece> pieces;
-    forEachPiece(x, y, t0, t1, [&](const Piece& pc) { pieces.push_back(pc); });
-
-    // Visit pieces nearest box first; stop at the first whose box is farther than the best.
-    std::vector<double> bound(pieces.size());
-    for (std::size_t i = 0; i < pieces.size(); ++i) {
-        const Piece& pc = pieces[i];
-        CurveBox b;
-        bernsteinRange(pc.x, b.lo.x, b.hi.x);
-        bernsteinRange(pc.y, b.lo.y, b.hi.y);
-        const double padX = kRoundingUlps * kEps * pc.magX, padY = kRoundingUlps * kEps * pc.magY;
-        b.lo = {b.lo.x - padX, b.lo.y - padY, pc.ta};
-        b.hi = {b.hi.x + padX, b.hi.y + padY, pc.tb};
-        bound[i] = boxDistance2(b, p, k);
-    }
-    std::vector<std::size_t> order(pieces.size());
-    std::iota(order.begin(), order.end(), std::size_t(0));
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return bound[a] < bound[b]; });
-
-    CurvePoint best{t0, std::numeric_limits<double>::infinity()};
-    for (std::size_t i : order) {
-        if (bound[i] > best.distance2) break;
-        const Piece& pc = pieces[i];
-        // Offsets from p: dX(s) = x(s) - p.x, dY likewise, dZ(s) = k (t(s) - p.z) (linear).
-        double dX[4], dY[4];
-        std::copy(pc.x, pc.x + 4, dX);
-        std::copy(pc.y, pc.y + 4, dY);
-        dX[0] -= p.x;
-        dY[0] -= p.y;
-        const double z0 = k * (pc.ta - p.z), z1 = k * (pc.tb - pc.ta);
-        // Half the derivative of the squared distance: dX dX' + dY dY' + dZ dZ' (degree 5).
-        const double ddX[3] = {dX[1], 2 * dX[2], 3 * dX[3]}, ddY[3] = {dY[1], 2 * dY[2], 3 * dY[3]};
-        double e[6] = {0, 0, 0, 0, 0, 0};
-        for (int a = 0; a < 4; ++a)
-            for (int b = 0; b < 3; ++b) e[a + b] += dX[a] * ddX[b] + dY[a] * ddY[b];
-        e[0] += z0 * z1;
-        e[1] += z1 * z1;
-        double cand[kRootRoom + 2];
-        int nc = rootsIn01(e, 5, cand);
-        cand[nc++] = 0;
-        cand[nc++] = 1;
-        for (int c = 0; c < nc; ++c) {
-            const double s = cand[c], t = pc.time(s);
-            const double dx = horner(dX, 3, s), dy = horner(dY, 3, s), dz = k * (t - p.z);
-            const double d2 = dx * dx + dy * dy + dz * dz;
-            if (d2 < best.distance2) best = {t, d2};
-        }
-    }
-    best.t = std::clamp(best.t, t0, t1);
-    return best;
+    return nearestOnSpans(curveSpans(x, y, t0, t1), p, timeScale);
 }
 
 CurvePoint nearestOnCurve(const Solid& worm, const Vec3& p, double timeScale)
@@ -479,10 +428,12 @@ CurvePoint nearestOnCurve(const Solid& worm, const Vec3& p, double timeScale)
     return nearestOnCurve(worm.track("x"), worm.track("y"), worm.t0, worm.t1, p, timeScale);
 }
 
-std::vector<CurveBox> spanBoxes(const Track& x, const Track& y, double t0, double t1)
+CurveSpans curveSpans(const Track& x, const Track& y, double t0, double t1)
 {
     checkCurve(x, y, t0, t1, "span boxes");
-    std::vector<CurveBox> out;
+    CurveSpans out;
+    out.t0 = t0;
+    out.t1 = t1;
     const auto range = [](const double* c, double mag, double& lo, double& hi) {
         const double d[3] = {c[1], 2 * c[2], 3 * c[3]};
         double s[kRootRoom + 2];
@@ -500,14 +451,153 @@ std::vector<CurveBox> spanBoxes(const Track& x, const Track& y, double t0, doubl
         hi += pad;
     };
     forEachPiece(x, y, t0, t1, [&](const Piece& pc) {
-        CurveBox b;
-        range(pc.x, pc.magX, b.lo.x, b.hi.x);
-        range(pc.y, pc.magY, b.lo.y, b.hi.y);
-        b.lo.z = pc.ta;
-        b.hi.z = pc.tb;
-        out.push_back(b);
+        CurveSpans::Span sp;
+        sp.ta = pc.ta;
+        sp.tb = pc.tb;
+        std::copy(pc.x, pc.x + 4, sp.x);
+        std::copy(pc.y, pc.y + 4, sp.y);
+        range(pc.x, pc.magX, sp.box.lo.x, sp.box.hi.x);
+        range(pc.y, pc.magY, sp.box.lo.y, sp.box.hi.y);
+        sp.box.lo.z = pc.ta;
+        sp.box.hi.z = pc.tb;
+        out.spans.push_back(sp);
     });
     return out;
+}
+
+std::vector<CurveBox> spanBoxes(const Track& x, const Track& y, double t0, double t1)
+{
+    const CurveSpans cs = curveSpans(x, y, t0, t1);
+    std::vector<CurveBox> out;
+    out.reserve(cs.spans.size());
+    for (const auto& sp : cs.spans) out.push_back(sp.box);
+    return out;
+}
+
+namespace {
+
+/// The candidates for the minimum of the squared distance on one span (the ends and the
+/// interior roots of its derivative), folded into best.
+void nearestOnSpan(const CurveSpans::Span& sp, const Vec3& p, double k, CurvePoint& best)
+{
+    // Offsets from p: dX(s) = x(s) - p.x, dY likewise, dZ(s) = k (t(s) - p.z) (linear).
+    double dX[4], dY[4];
+    std::copy(sp.x, sp.x + 4, dX);
+    std::copy(sp.y, sp.y + 4, dY);
+    dX[0] -= p.x;
+    dY[0] -= p.y;
+    const double z0 = k * (sp.ta - p.z), z1 = k * (sp.tb - sp.ta);
+    // Half the derivative of the squared distance: dX dX' + dY dY' + dZ dZ' (degree 5).
+    const double ddX[3] = {dX[1], 2 * dX[2], 3 * dX[3]}, ddY[3] = {dY[1], 2 * dY[2], 3 * dY[3]};
+    double e[6] = {0, 0, 0, 0, 0, 0};
+    for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 3; ++b) e[a + b] += dX[a] * ddX[b] + dY[a] * ddY[b];
+    e[0] += z0 * z1;
+    e[1] += z1 * z1;
+    double cand[kRootRoom + 2];
+    int nc = 0;
+    // Its Bernstein coefficients on [0, 1]: with every one clear of its rounding, their sign
+    // changes bound the roots in (0, 1) with the same parity (Descartes' rule in the Bernstein
+    // basis), so none or one sign change settles the roots without the recursive isolation.
+    const double b[6] = {e[0],
+                         e[0] + e[1] / 5,
+                         e[0] + 2 * e[1] / 5 + e[2] / 10,
+                         e[0] + 3 * e[1] / 5 + 3 * e[2] / 10 + e[3] / 10,
+                         e[0] + 4 * e[1] / 5 + 6 * e[2] / 10 + 4 * e[3] / 10 + e[4] / 5,
+                         e[0] + e[1] + e[2] + e[3] + e[4] + e[5]};
+    const double ae[6] = {std::abs(e[0]), std::abs(e[1]), std::abs(e[2]), std::abs(e[3]), std::abs(e[4]), std::abs(e[5])};
+    const double mag[6] = {ae[0],
+                           ae[0] + ae[1] / 5,
+                           ae[0] + 2 * ae[1] / 5 + ae[2] / 10,
+                           ae[0] + 3 * ae[1] / 5 + 3 * ae[2] / 10 + ae[3] / 10,
+                           ae[0] + 4 * ae[1] / 5 + 6 * ae[2] / 10 + 4 * ae[3] / 10 + ae[4] / 5,
+                           ae[0] + ae[1] + ae[2] + ae[3] + ae[4] + ae[5]};
+    bool clear = true;
+    int changes = 0;
+    for (int i = 0; i < 6; ++i) {
+        if (!(std::abs(b[i]) > 16 * kEps * mag[i])) clear = false;
+        if (i > 0 && (b[i] < 0) != (b[i - 1] < 0)) ++changes;
+    }
+    if (clear && changes == 0) {
+        // monotone: the ends only
+    } else if (clear && changes == 1) {
+        cand[nc++] = refineRoot(e, 5, 0, 1, b[0] < 0);
+    } else {
+        nc = rootsIn01(e, 5, cand);
+    }
+    cand[nc++] = 0;
+    cand[nc++] = 1;
+    for (int c = 0; c < nc; ++c) {
+        const double s = cand[c], t = s <= 0.5 ? sp.ta + s * (sp.tb - sp.ta) : sp.tb - (1 - s) * (sp.tb - sp.ta);
+        const double dx = horner(dX, 3, s), dy = horner(dY, 3, s), dz = k * (t - p.z);
+        const double d2 = dx * dx + dy * dy + dz * dz;
+        if (d2 < best.distance2) best = {t, d2};
+    }
+}
+
+} // namespace
+
+namespace {
+
+/// nearestOnSpans over the spans which(0) .. which(count - 1) (ascending indices).
+template <class Which>
+CurvePoint nearestOver(const CurveSpans& cs, Which which, std::size_t count, const Vec3& p, double timeScale,
+                       double cutoff)
+{
+    if (!finite(p)) throw ValueError("nearest point on curve: point " + str(p) + " is not finite");
+    if (!(timeScale >= 0) || !std::isfinite(timeScale))
+        throw ValueError("nearest point on curve: time scale " + num(timeScale) + " must be finite and >= 0");
+    const double k = timeScale;
+    // Visit spans nearest box first (ties in span order); stop at the first whose box is
+    // farther than the best so far. Spans beyond the cutoff are never visited.
+    constexpr std::size_t kLocal = 64;
+    std::pair<double, std::uint32_t> local[kLocal];
+    std::vector<std::pair<double, std::uint32_t>> heap;
+    std::pair<double, std::uint32_t>* order = local;
+    if (count > kLocal) {
+        heap.resize(count);
+        order = heap.data();
+    }
+    std::size_t n = 0;
+    for (std::size_t j = 0; j < count; ++j) {
+        const std::uint32_t i = which(j);
+        const double bound = boxDistance2(cs.spans[i].box, p, k);
+        if (bound <= cutoff) order[n++] = {bound, i};
+    }
+    if (n <= kLocal) { // insertion sort: few spans, mostly in order
+        for (std::size_t i = 1; i < n; ++i) {
+            const auto v = order[i];
+            std::size_t j = i;
+            for (; j > 0 && v < order[j - 1]; --j) order[j] = order[j - 1];
+            order[j] = v;
+        }
+    } else {
+        std::sort(order, order + n);
+    }
+    CurvePoint best{cs.t0, std::numeric_limits<double>::infinity()};
+    for (std::size_t i = 0; i < n; ++i) {
+        if (order[i].first > best.distance2) break;
+        nearestOnSpan(cs.spans[order[i].second], p, k, best);
+    }
+    best.t = std::clamp(best.t, cs.t0, cs.t1);
+    return best;
+}
+
+} // namespace
+
+CurvePoint nearestOnSpans(const CurveSpans& cs, const Vec3& p, double timeScale, double cutoff)
+{
+    return nearestOver(cs, [](std::size_t j) { return std::uint32_t(j); }, cs.spans.size(), p, timeScale, cutoff);
+}
+
+CurvePoint nearestOnSpans(const CurveSpans& cs, const std::uint32_t* which, std::size_t count, const Vec3& p,
+                          double timeScale, double cutoff)
+{
+    for (std::size_t j = 0; j < count; ++j)
+        if (which[j] >= cs.spans.size() || (j > 0 && which[j] <= which[j - 1]))
+            throw ValueError("nearest point on spans: span indices must be ascending and below " +
+                             std::to_string(cs.spans.size()));
+    return nearestOver(cs, [which](std::size_t j) { return which[j]; }, count, p, timeScale, cutoff);
 }
 
 double boxDistance2(const CurveBox& b, const Vec3& p, double timeScale)

@@ -4,7 +4,8 @@
 // radius (Hoff et al.'s cones, computed exactly on the CPU). On any other plane: every pixel
 // takes the worm whose whole trajectory (x(s), y(s), s) is nearest in 3D, time scaled by
 // voronoi.time_scale pixels per frame (the 3D Voronoi cells the cones approximate), computed
-// exactly against the curve (solids::nearestOnCurve) with a grid of span boxes for pruning.
+// exactly against the curve (solids::nearestOnSpans), per 8x8 tile only against the span
+// boxes that survive an exact corner test (tileSites), found in a grid of x/y columns.
 #include "detail/common.h"
 #include "detail/styles_impl.h"
 
@@ -133,45 +134,55 @@ public:
         tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
             const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
             const int x1 = std::min(PW, x0 + kTile), y1 = std::min(PH, y0 + kTile);
-            // the box of the tile's pixel centres (corners of a parallelogram), time scaled
+            // The tile's pixel centres span a parallelogram: its corners (time scaled), their
+            // box, and its centre (index space).
+            std::array<Vec3, 4> corner;
             Box tb{{kInf, kInf, kInf}, {-kInf, -kInf, -kInf}};
-            for (int cy : {y0, y1 - 1})
-                for (int cx : {x0, x1 - 1}) {
-                    const Vec3 p = plane.pixelCenter(cx, cy);
-                    const Vec3 q{p.x, p.y, k * p.z};
-                    for (int a = 0; a < 3; ++a) {
-                        tb.lo[a] = std::min(tb.lo[a], q[a]);
-                        tb.hi[a] = std::max(tb.hi[a], q[a]);
-                    }
-                }
-            const std::vector<std::uint32_t> cand = candidates(tb, R2);
-            std::vector<std::pair<double, std::uint32_t>> order;
-            for (int y = y0; y < y1; ++y)
-                for (int x = x0; x < x1; ++x) {
-                    const Vec3 p = plane.pixelCenter(x, y);
-                    const Vec3 ps{p.x, p.y, k * p.z};
-                    order.clear();
-                    for (std::uint32_t wi : cand) {
-                        double lb = kInf;
-                        for (std::uint32_t b = mBoxStart[wi]; b < mBoxStart[wi + 1]; ++b)
-                            lb = std::min(lb, gap2(mBoxes[b], ps));
-                        if (lb <= R2 * kSlack) order.push_back({lb, wi});
-                    }
-                    std::sort(order.begin(), order.end());
-                    double best = kInf, bestS = 0;
-                    std::int64_t bi = -1;
-                    for (const auto& [lb, wi] : order) {
-                        if (bi >= 0 && lb > best * kSlack) break;
-                        const W& w = mWorms[wi];
-                        const solids::CurvePoint c = solids::nearestOnCurve(
-                            w.px, w.py, w.solid->t0, w.solid->t1, {p.x, p.y, p.z + w.pose.dt}, k);
-                        if (!(c.distance2 <= R2)) continue;
-                        if (bi < 0 || c.distance2 < best || (c.distance2 == best && wi < bi)) {
-                            best = c.distance2;
-                            bestS = c.t;
-                            bi = wi;
+            Vec3 centre{0, 0, 0};
+            {
+                int c = 0;
+                for (int cy : {y0, y1 - 1})
+                    for (int cx : {x0, x1 - 1}) {
+                        const Vec3 p = plane.pixelCenter(cx, cy);
+                        centre = centre + 0.25 * p;
+                        corner[c++] = {p.x, p.y, k * p.z};
+                        for (int a = 0; a < 3; ++a) {
+                            tb.lo[a] = std::min(tb.lo[a], corner[c - 1][a]);
+                            tb.hi[a] = std::max(tb.hi[a], corner[c - 1][a]);
                         }
                     }
+            }
+            const std::vector<Site> sites = tileSites(corner, tb, centre, R2);
+            // Each pixel tries the previous pixel's site first (neighbours mostly share one),
+            // so that the bound it gives prunes the others' spans; the result does not depend
+            // on the order: every site that can be within the best (ties included) is solved
+            // exactly on every span that can hold its nearest point, and ties go to the lowest
+            // index.
+            std::int64_t prev = -1;
+            for (int y = y0; y < y1; ++y)
+                for (int xi = 0; xi < x1 - x0; ++xi) {
+                    const int x = (y - y0) % 2 ? x1 - 1 - xi : x0 + xi; // boustrophedon
+                    const Vec3 p = plane.pixelCenter(x, y);
+                    double best = kInf, bestS = 0;
+                    std::int64_t bi = -1, bsite = -1;
+                    const auto consider = [&](std::size_t si) {
+                        const Site& st = sites[si];
+                        const W& w = mWorms[st.worm];
+                        const double cut = std::min(best, R2) * kSlack;
+                        const solids::CurvePoint c = solids::nearestOnSpans(
+                            mSpans[st.worm], st.spans.data(), st.spans.size(), {p.x, p.y, p.z + w.pose.dt}, k, cut);
+                        if (!(c.distance2 <= R2)) return;
+                        if (bi < 0 || c.distance2 < best || (c.distance2 == best && st.worm < bi)) {
+                            best = c.distance2;
+                            bestS = c.t;
+                            bi = st.worm;
+                            bsite = std::int64_t(si);
+                        }
+                    };
+                    if (prev >= 0) consider(std::size_t(prev));
+                    for (std::size_t si = 0; si < sites.size(); ++si)
+                        if (std::int64_t(si) != prev) consider(si);
+                    prev = bsite;
                     if (bi < 0) continue;
                     const W& w = mWorms[std::size_t(bi)];
                     const std::size_t at = std::size_t(y) * PW + x;
@@ -217,7 +228,7 @@ private:
         }
         return s;
     }
-    /// Nearest and farthest squared distances between the points of two boxes.
+    /// The nearest squared distance between the points of two boxes.
     static double minDist2(const Box& a, const Box& b)
     {
         double s = 0;
@@ -227,27 +238,23 @@ private:
         }
         return s;
     }
-    static double maxDist2(const Box& a, const Box& b)
-    {
-        double s = 0;
-        for (int i = 0; i < 3; ++i) {
-            const double g = std::max(std::abs(a.hi[i] - b.lo[i]), std::abs(b.hi[i] - a.lo[i]));
-            s += g * g;
-        }
-        return s;
-    }
 
-    /// The span boxes of every site (time scaled) and a uniform grid over them, built once.
+    /// The span boxes of every site (time scaled) and a grid of x/y columns over them, built once.
     void prepareGrid()
     {
         std::call_once(mGridOnce, [this] {
             const double k = mP.timeScale;
             mBoxStart.assign(1, 0);
             for (const W& w : mWorms) {
-                for (const auto& b : solids::spanBoxes(w.px, w.py, w.solid->t0, w.solid->t1))
+                mSpans.push_back(solids::curveSpans(w.px, w.py, w.solid->t0, w.solid->t1));
+                for (const auto& sp : mSpans.back().spans) {
+                    const solids::CurveBox& b = sp.box;
                     mBoxes.push_back({{b.lo.x, b.lo.y, k * (b.lo.z - w.pose.dt)}, {b.hi.x, b.hi.y, k * (b.hi.z - w.pose.dt)}});
+                }
                 mBoxStart.push_back(std::uint32_t(mBoxes.size()));
             }
+            // x/y columns over the boxes' extent, about one site a column, at most 256 a side;
+            // the t slab of all boxes for the rings' bounds
             for (int a = 0; a < 3; ++a) {
                 mLo[a] = kInf;
                 double hi = -kInf;
@@ -256,81 +263,143 @@ private:
                     hi = std::max(hi, b.hi[a]);
                 }
                 mExt[a] = std::max(hi - mLo[a], 0.0);
+                if (a == 2) mSlab = {mLo[2], hi};
             }
-            // about two boxes a cell, at most 128 cells a side
-            double vol = 1;
+            double area = 1;
             int live = 0;
-            for (int a = 0; a < 3; ++a)
-                if (mExt[a] > 0) vol *= mExt[a], ++live;
-            mCell = live ? std::pow(vol / std::max<std::size_t>(1, mBoxes.size() / 2), 1.0 / live) : 1.0;
-            for (int a = 0; a < 3; ++a) {
-                if (mExt[a] > 0) mCell = std::max(mCell, mExt[a] / 128);
-            }
+            for (int a = 0; a < 2; ++a)
+                if (mExt[a] > 0) area *= mExt[a], ++live;
+            mCell = live ? std::pow(area / std::max<std::size_t>(1, mWorms.size()), 1.0 / live) : 1.0;
+            for (int a = 0; a < 2; ++a)
+                if (mExt[a] > 0) mCell = std::max(mCell, mExt[a] / 256);
             if (!(mCell > 0) || !std::isfinite(mCell)) mCell = 1;
-            for (int a = 0; a < 3; ++a) mN[a] = std::max(1, std::min(128, int(std::ceil(mExt[a] / mCell)) + 0));
-            mBins.assign(std::size_t(mN[0]) * mN[1] * mN[2], {});
-            for (std::uint32_t wi = 0; wi < mWorms.size(); ++wi)
-                for (std::uint32_t b = mBoxStart[wi]; b < mBoxStart[wi + 1]; ++b) {
-                    int c0[3], c1[3];
-                    cellRange(mBoxes[b], c0, c1);
-                    for (int z = c0[2]; z <= c1[2]; ++z)
-                        for (int y = c0[1]; y <= c1[1]; ++y)
-                            for (int x = c0[0]; x <= c1[0]; ++x) mBins[bin(x, y, z)].push_back(b);
-                }
+            for (int a = 0; a < 2; ++a) mN[a] = std::max(1, std::min(256, int(std::ceil(mExt[a] / mCell))));
+            mBins.assign(std::size_t(mN[0]) * mN[1], {});
+            const auto col = [&](double v, int a) {
+                return int(std::clamp(std::floor((v - mLo[a]) / mCell), 0.0, double(mN[a] - 1)));
+            };
+            for (std::uint32_t b = 0; b < mBoxes.size(); ++b)
+                for (int y = col(mBoxes[b].lo[1], 1); y <= col(mBoxes[b].hi[1], 1); ++y)
+                    for (int x = col(mBoxes[b].lo[0], 0); x <= col(mBoxes[b].hi[0], 0); ++x)
+                        mBins[std::size_t(y) * mN[0] + x].push_back(b);
             mBoxWorm.resize(mBoxes.size());
             for (std::uint32_t wi = 0; wi < mWorms.size(); ++wi)
                 for (std::uint32_t b = mBoxStart[wi]; b < mBoxStart[wi + 1]; ++b) mBoxWorm[b] = wi;
         });
     }
-    std::size_t bin(int x, int y, int z) const { return (std::size_t(z) * mN[1] + y) * mN[0] + x; }
-    void cellRange(const Box& b, int* c0, int* c1) const
+    /// A site that can be nearest to some pixel of a tile, with the spans that can hold that
+    /// nearest point (ascending).
+    struct Site {
+        std::uint32_t worm;
+        std::vector<std::uint32_t> spans;
+    };
+
+    /// Calls fn(box) for the boxes of the grid's columns in rings around the columns of x/y
+    /// range [lo, hi], ring r at least max(r - 1, 0) cells from that range, while
+    /// more(gap) says a box at x/y distance `gap` from it could still matter.
+    template <class More, class Fn>
+    void ringBoxes(double lox, double loy, double hix, double hiy, More&& more, Fn&& fn) const
     {
-        for (int a = 0; a < 3; ++a) {
-            const auto idx = [&](double v) {
-                const double f = std::floor((v - mLo[a]) / mCell);
-                return int(std::clamp(f, 0.0, double(mN[a] - 1)));
-            };
-            c0[a] = idx(b.lo[a]);
-            c1[a] = idx(b.hi[a]);
+        const auto col = [&](double v, int a) {
+            return int(std::clamp(std::floor((v - mLo[a]) / mCell), 0.0, double(mN[a] - 1)));
+        };
+        const int c0x = col(lox, 0), c0y = col(loy, 1), c1x = col(hix, 0), c1y = col(hiy, 1);
+        for (int r = 0;; ++r) {
+            const double gap = std::max(r - 1, 0) * mCell;
+            if (r > 0 && !more(gap)) break;
+            const int ax = c0x - r, bx = c1x + r, ay = c0y - r, by = c1y + r;
+            if (ax < 0 && ay < 0 && bx >= mN[0] && by >= mN[1] && r > 0) {
+                // this ring is wholly outside; the previous one covered the grid
+                break;
+            }
+            for (int y = std::max(0, ay); y <= std::min(mN[1] - 1, by); ++y)
+                for (int x = std::max(0, ax); x <= std::min(mN[0] - 1, bx); ++x) {
+                    if (r > 0 && x != ax && x != bx && y != ay && y != by) continue;
+                    for (std::uint32_t b : mBins[std::size_t(y) * mN[0] + x]) fn(b);
+                }
         }
     }
 
-    /// The sites that can be nearest (within R2) to some point of the tile box: every site
-    /// with a span box no farther than the least upper bound any box gives. Exact pruning: a
-    /// box outside the grid cells searched is at least (ring - 1) cells from the tile box.
-    std::vector<std::uint32_t> candidates(const Box& tb, double R2) const
+    /// The time-scaled gap from t to the slab of times of all boxes.
+    double slabGap(double t) const { return t < mSlab[0] ? mSlab[0] - t : (t > mSlab[1] ? t - mSlab[1] : 0.0); }
+
+    /// The sites that can be nearest (within R2) to some pixel of a tile. Exact pruning:
+    /// q, the point of a trajectory nearest the tile's centre, bounds every pixel's nearest
+    /// distance by |p - q|; a span box B can hold a pixel's nearest point only if
+    /// dist^2(p, B) - |p - q|^2 <= 0 somewhere on the tile, and that function is concave along
+    /// the plane (per axis: -(p - q)^2 inside the box's range, linear beyond, C1 at its ends), so
+    /// its least value is at a corner of the tile's parallelogram. A box is also dropped when
+    /// farther than the radius from the whole tile.
+    std::vector<Site> tileSites(const std::array<Vec3, 4>& corner, const Box& tb, const Vec3& centre, double R2) const
     {
-        std::vector<std::uint32_t> out;
+        std::vector<Site> out;
         if (mBoxes.empty()) return out;
-        int c0[3], c1[3];
-        cellRange(tb, c0, c1);
-        double bound = R2;
-        std::vector<std::uint32_t> seen;
-        const int maxRing = std::max({mN[0], mN[1], mN[2]});
-        for (int r = 0; r <= maxRing; ++r) {
-            const double reach = (r - 1) * mCell;
-            if (r > 0 && reach > 0 && reach * reach > bound * kSlack) break;
-            const int lo[3] = {c0[0] - r, c0[1] - r, c0[2] - r}, hi[3] = {c1[0] + r, c1[1] + r, c1[2] + r};
-            bool any = false;
-            for (int z = std::max(0, lo[2]); z <= std::min(mN[2] - 1, hi[2]); ++z)
-                for (int y = std::max(0, lo[1]); y <= std::min(mN[1] - 1, hi[1]); ++y)
-                    for (int x = std::max(0, lo[0]); x <= std::min(mN[0] - 1, hi[0]); ++x) {
-                        const bool shell = x == lo[0] || x == hi[0] || y == lo[1] || y == hi[1] || z == lo[2] || z == hi[2];
-                        if (r > 0 && !shell) continue;
-                        any = true;
-                        for (std::uint32_t b : mBins[bin(x, y, z)]) {
-                            seen.push_back(b);
-                            bound = std::min(bound, maxDist2(tb, mBoxes[b]));
-                        }
-                    }
-            if (!any && r > 0) break; // the rings have left the grid
+        const double k = mP.timeScale;
+        // 1. The trajectory point nearest the centre (within R2), by rings of columns.
+        const Vec3 cs{centre.x, centre.y, k * centre.z};
+        const double cgap = slabGap(cs.z);
+        double best = kInf, bestT = 0;
+        std::int64_t bw = -1;
+        std::vector<std::uint32_t> tried;
+        ringBoxes(cs.x, cs.y, cs.x, cs.y,
+                  [&](double gap) { return gap * gap + cgap * cgap <= std::min(best, R2) * kSlack; },
+                  [&](std::uint32_t b) {
+                      const std::uint32_t wi = mBoxWorm[b];
+                      const double cut = std::min(best, R2) * kSlack;
+                      if (gap2(mBoxes[b], cs) > cut) return;
+                      if (std::find(tried.begin(), tried.end(), wi) != tried.end()) return;
+                      tried.push_back(wi);
+                      const W& w = mWorms[wi];
+                      const solids::CurvePoint c =
+                          solids::nearestOnSpans(mSpans[wi], {centre.x, centre.y, centre.z + w.pose.dt}, k, cut);
+                      if (c.distance2 <= R2 && (bw < 0 || c.distance2 < best)) {
+                          best = c.distance2;
+                          bestT = c.t;
+                          bw = wi;
+                      }
+                  });
+        // 2. The boxes that survive the corner test against q (and the radius).
+        bool haveQ = bw >= 0;
+        Vec3 q{0, 0, 0};
+        double eq = 0; // room for q's rounding
+        if (haveQ) {
+            const W& w = mWorms[std::size_t(bw)];
+            q = {w.px.at(bestT), w.py.at(bestT), k * (bestT - w.pose.dt)};
+            eq = 1e-9 * (1 + std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)}));
+            haveQ = std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
         }
-        std::sort(seen.begin(), seen.end());
-        seen.erase(std::unique(seen.begin(), seen.end()), seen.end());
-        for (std::uint32_t b : seen)
-            if (minDist2(tb, mBoxes[b]) <= bound * kSlack) out.push_back(mBoxWorm[b]);
-        std::sort(out.begin(), out.end());
-        out.erase(std::unique(out.begin(), out.end()), out.end());
+        std::array<double, 4> qr2{kInf, kInf, kInf, kInf};
+        double reach = R2 * kSlack; // x/y reach beyond which every box is dead
+        if (haveQ) {
+            double m = 0;
+            for (int c = 0; c < 4; ++c) {
+                const double dq = length(corner[c] - q) + eq;
+                qr2[c] = dq * dq * kSlack;
+                const double g = slabGap(corner[c].z);
+                m = std::max(m, qr2[c] - g * g);
+            }
+            reach = std::min(reach, m);
+        }
+        std::vector<std::uint32_t> alive;
+        ringBoxes(tb.lo[0], tb.lo[1], tb.hi[0], tb.hi[1], [&](double gap) { return gap * gap <= reach; },
+                  [&](std::uint32_t b) {
+                      const Box& bx = mBoxes[b];
+                      if (minDist2(tb, bx) > R2 * kSlack) return;
+                      if (haveQ) {
+                          bool dead = true;
+                          for (int c = 0; c < 4 && dead; ++c) dead = gap2(bx, corner[c]) > qr2[c];
+                          if (dead) return;
+                      }
+                      alive.push_back(b);
+                  });
+        std::sort(alive.begin(), alive.end());
+        alive.erase(std::unique(alive.begin(), alive.end()), alive.end());
+        // boxes are numbered worm by worm, span by span: group them
+        for (std::uint32_t b : alive) {
+            const std::uint32_t wi = mBoxWorm[b];
+            if (out.empty() || out.back().worm != wi) out.push_back({wi, {}});
+            out.back().spans.push_back(b - mBoxStart[wi]);
+        }
         return out;
     }
 
@@ -357,12 +426,14 @@ private:
     TexturePtr mModulate;
     // the grid of span boxes (prepareGrid)
     std::once_flag mGridOnce;
+    std::vector<solids::CurveSpans> mSpans; ///< per site, its trajectory prepared for nearestOnSpans
     std::vector<Box> mBoxes;
     std::vector<std::uint32_t> mBoxStart, mBoxWorm;
     std::vector<std::vector<std::uint32_t>> mBins;
     std::array<double, 3> mLo{}, mExt{};
+    std::array<double, 2> mSlab{}; ///< the time-scaled t range of all boxes
     double mCell = 1;
-    int mN[3] = {1, 1, 1};
+    int mN[2] = {1, 1};
 };
 
 } // namespace

@@ -13,6 +13,9 @@
 #include <cubist/solids/bspline.h>
 #include <cubist/solids/solid.h>
 
+#include <cstddef>
+#include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace cubist::solids {
@@ -81,6 +84,36 @@ struct CurveBox {
 /// rounding; t spans the piece. Each box contains its piece of the curve. A one-frame solid
 /// gives one degenerate box. Same errors as planeCrossings for the interval and tracks.
 std::vector<CurveBox> spanBoxes(const Track& x, const Track& y, double t0, double t1);
+
+/// A trajectory prepared for many nearest-point queries: its pieces (as spanBoxes cuts them)
+/// in the power basis, each with its box. Build it once with curveSpans; nearestOnSpans then
+/// allocates nothing for curves of up to 64 pieces. Plain data, safe to share between threads.
+struct CurveSpans {
+    struct Span {
+        double ta = 0, tb = 0;                         ///< the piece's times: s in [0, 1] maps onto them
+        double x[4] = {0, 0, 0, 0}, y[4] = {0, 0, 0, 0}; ///< x(s), y(s) in the power basis
+        CurveBox box;                                  ///< as spanBoxes gives it
+    };
+    double t0 = 0, t1 = 0;
+    std::vector<Span> spans;
+};
+
+/// The pieces of (x(t), y(t), t) over [t0, t1]. Same errors as spanBoxes.
+CurveSpans curveSpans(const Track& x, const Track& y, double t0, double t1);
+
+/// nearestOnCurve on prepared spans: for the same curve, point and time scale, the same result
+/// bit for bit (nearestOnCurve is this on curveSpans). With a cutoff, spans whose box is
+/// farther than it are skipped: when the minimum is <= cutoff the result is still exactly
+/// nearestOnCurve's; otherwise its distance2 is > cutoff (infinity when every span was
+/// skipped, with t = t0). Throws ValueError for a non-finite point or a bad time scale.
+CurvePoint nearestOnSpans(const CurveSpans&, const Vec3& p, double timeScale,
+                          double cutoff = std::numeric_limits<double>::infinity());
+/// The same over the listed spans only (`count` indices into spans, ascending): the minimum
+/// over those spans, visited as the full form visits them. When every span left out is
+/// farther than the result would be (a caller's pruning), the result is the full one, bit for
+/// bit. Throws ValueError also for indices out of range or not ascending.
+CurvePoint nearestOnSpans(const CurveSpans&, const std::uint32_t* which, std::size_t count, const Vec3& p,
+                          double timeScale, double cutoff = std::numeric_limits<double>::infinity());
 
 /// The squared distance (metric of nearestOnCurve) from p to the nearest point of a box: a
 /// lower bound for every curve point inside it. 0 when p is inside.
