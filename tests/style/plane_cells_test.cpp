@@ -690,3 +690,29 @@ TEST(PlaneShardsFrames, CutReadsTheVideoAtThePoint)
         ++k;
     }
 }
+
+TEST(PlaneShardsFrames, OneShardIsTheFaceOfTheArrangement)
+{
+    // solids::shardAt (what a cut computes for the shards its pixels show) gives shardsAt's faces
+    // bit for bit, and nothing for a code shardsAt has no face of
+    const auto lines = movingLines();
+    for (double t : {0.0, 7.25, 19.5, 33.0}) {
+        const auto all = solids::shardsAt(lines, kW, kH, t);
+        ASSERT_GE(all.size(), 4u);
+        for (const auto& f : all) {
+            solids::ShardPolygon one;
+            ASSERT_TRUE(solids::shardAt(lines, kW, kH, t, f.id, one)) << t << " " << f.id;
+            EXPECT_EQ(one.id, f.id);
+            EXPECT_EQ(one.vertices, f.vertices);
+            EXPECT_EQ(one.edgeLine, f.edgeLine);
+            EXPECT_EQ(one.area, f.area);
+        }
+        for (std::uint64_t id = 0; id < 8; ++id) {
+            const bool present = std::any_of(all.begin(), all.end(), [&](const auto& f) { return f.id == id; });
+            solids::ShardPolygon one;
+            EXPECT_EQ(solids::shardAt(lines, kW, kH, t, id, one), present) << t << " " << id;
+        }
+        solids::ShardPolygon one;
+        EXPECT_FALSE(solids::shardAt(lines, kW, kH, t, 8, one)); // a bit beyond the three lines
+    }
+}

@@ -179,6 +179,25 @@ std::vector<ShardPolygon> shardsAt(const std::vector<CuttingSurface>& lines, dou
     return faces;
 }
 
+bool shardAt(const std::vector<CuttingSurface>& lines, double W, double H, double t, std::uint64_t id, ShardPolygon& out)
+{
+    if (lines.size() > 64) throw ValueError("shards: " + std::to_string(lines.size()) + " cutting lines; at most 64");
+    if (lines.size() < 64 && id >> lines.size() != 0) return false;
+    ShardPolygon face; // shardsAt's lineage of this face: the same clips in the same order
+    face.vertices = {{0, 0}, {0, H}, {W, H}, {W, 0}};
+    face.edgeLine = {-1, -1, -1, -1};
+    face.area = W * H;
+    const double minArea = 1e-9 * W * H;
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+        Point2 c, d;
+        lines[i].at(t, c, d);
+        face = clip(face, c, d, int(i), (id >> i & 1) != 0);
+        if (!(face.area > minArea)) return false;
+    }
+    out = std::move(face);
+    return true;
+}
+
 std::uint64_t shardIdAt(const std::vector<CuttingSurface>& lines, double t, Point2 p)
 {
     std::uint64_t id = 0;

@@ -132,6 +132,20 @@ struct ShardInfo {
     double cx, cy, area;
 };
 
+/// What the time path gives a shard: its texture map about the centroid, the time it reads
+/// and the video it reads from.
+struct ShardLook {
+    double zoom = 1, angle = 0, offset = 0;
+    int source = 0;
+};
+
+/// A shard at a section's time with its look and texel map, computed once per section.
+struct ShardAt {
+    ShardInfo info;
+    ShardLook look;
+    std::array<double, 6> map;
+};
+
 /// Lines at one time: centre and unit direction, as CuttingSurface::at gives them.
 using LineAt = std::array<double, 4>;
 
@@ -152,13 +166,6 @@ std::uint64_t idAt(const LineAt* l, std::size_t n, double x, double y)
         if (l[i][2] * (y - l[i][1]) - l[i][3] * (x - l[i][0]) > 0) id |= std::uint64_t(1) << i;
     return id;
 }
-
-/// What the time path gives a shard: its texture map about the centroid, the time it reads
-/// and the video it reads from.
-struct ShardLook {
-    double zoom = 1, angle = 0, offset = 0;
-    int source = 0;
-};
 
 /// What a style hands the cut: the rules of its time path, per shard.
 struct CutRules {
@@ -260,8 +267,8 @@ public:
                 tmin = std::min(tmin, tAt(i, j));
                 tmax = std::max(tmax, tAt(i, j));
             }
-        // The arrangement (for centroids and areas) at t rounded to `step`: shardsAt costs about a
-        // millisecond for 32 lines, so a plane computes at most 66 of them; the ids stay exact.
+        // The cross-sections (for centroids and areas) at t rounded to `step`, at most 66 times a
+        // plane (an arrangement of 32 lines costs about a millisecond); the ids stay exact.
         const double step = std::max(1.0 / 64, (tmax - tmin) / 64);
         const int sections = mode == Constant ? 1 : int(std::floor((tmax - tmin) / step)) + 2;
         auto sectionT = [&](int s) { return mode == Constant ? tAt(0, 0) : tmin + s * step; };
@@ -269,18 +276,26 @@ public:
         const int lineSections = mode == Column ? PW : mode == Row ? PH : mode == Constant ? 1 : 0;
         mShards.assign(sections, {});
         mLines.assign(std::size_t(lineSections) * L, {});
-        tbb::parallel_for(0, sections, [&](int s) {
-            for (const auto& sp : solids::shardsAt(*R.lines, R.W, R.H, sectionT(s))) {
-                const auto c = centroid(sp.vertices);
-                mShards[s].push_back({sp.id, c[0], c[1], sp.area});
-            }
-            std::sort(mShards[s].begin(), mShards[s].end(), [](const ShardInfo& a, const ShardInfo& b) { return a.id < b.id; });
-        });
         tbb::parallel_for(0, lineSections, [&](int s) {
             const double ts = mode == Column ? tAt(s, 0) : mode == Row ? tAt(0, s) : tAt(0, 0);
             linesAt(*R.lines, ts, &mLines[std::size_t(s) * L]);
         });
+        auto sectionOf = [&](double t) { return mode == Constant ? 0 : std::clamp(int(std::lround((t - tmin) / step)), 0, sections - 1); };
+        // The lines at a pixel: its row's or column's, or (General) evaluated at its own t into `own`.
+        auto linesOf = [&](int i, int j, double t, LineAt* own) -> const LineAt* {
+            if (mode == General) { // the lines at the pixel's own t: the id stays exact
+                linesAt(*R.lines, t, own);
+                return own;
+            }
+            const int ls = mode == Column ? i : mode == Row ? j : 0;
+            return &mLines[std::size_t(ls) * L];
+        };
+        auto inFrame = [&](double qx, double qy) { return qx >= 0 && qx <= R.W && qy >= 0 && qy <= R.H; };
+        // First pass: each pixel's shard id (idAt's arithmetic at its point, when unposed) and
+        // whether it lies on an outline or the mosaic's grid (not moved by the pose, as the
+        // time path draws them).
         mSamples.assign(n, {});
+        mIds.assign(n, 0);
         const double h = double(float(R.outline)) / 2, hb = double(float(R.border)) / 2; // the widths a Line stores
         tbb::parallel_for(0, PH, [&](int j) {
             std::vector<LineAt> own(L);
@@ -288,22 +303,17 @@ public:
                 CutSample& S = mSamples[std::size_t(j) * PW + i];
                 const Vec3 P = g.pixelCenter(i, j);
                 const double x = P[0], y = P[1], t = P[2] + R.timeShift;
-                const int s = mode == Constant ? 0 : int(std::lround((t - tmin) / step));
-                const std::vector<ShardInfo>& shards = mShards[std::clamp(s, 0, sections - 1)];
-                const int ls = mode == Column ? i : mode == Row ? j : 0;
-                const LineAt* lines = mLines.empty() ? nullptr : &mLines[std::size_t(ls) * L];
-                if (mode == General) { // the lines at the pixel's own t: the id stays exact
-                    linesAt(*R.lines, t, own.data());
-                    lines = own.data();
-                }
-                auto inFrame = [&](double qx, double qy) { return qx >= 0 && qx <= R.W && qy >= 0 && qy <= R.H; };
-                // outline along the cutting lines and the mosaic's grid: not moved by the pose,
-                // as the time path draws them
+                const LineAt* lines = linesOf(i, j, t, own.data());
                 if (inFrame(x, y)) {
-                    for (std::size_t k = 0; k < L && h > 0 && !S.line; ++k) {
+                    std::uint64_t id = 0;
+                    bool on = false;
+                    for (std::size_t k = 0; k < L; ++k) {
                         const double a = lines[k][2] * (y - lines[k][1]) - lines[k][3] * (x - lines[k][0]);
-                        S.line = a >= -h && a < h;
+                        if (a > 0) id |= std::uint64_t(1) << k;
+                        on = on || (a >= -h && a < h);
                     }
+                    S.line = on && h > 0;
+                    mIds[std::size_t(j) * PW + i] = id;
                 }
                 if (hb > 0) {
                     for (int c = 1; c < R.cols && !S.line; ++c) {
@@ -315,42 +325,85 @@ public:
                         S.line = y >= ly - hb && y < ly + hb && x >= -hb && x <= R.W + hb;
                     }
                 }
+            }
+        });
+        // The shards' cross-sections at the sections' times: unposed, only the shards some pixel
+        // shows (solids::shardAt, exactly the faces shardsAt gives); posed, every shard, as a
+        // pixel may show any.
+        if (R.identityPose) {
+            std::vector<std::vector<std::uint64_t>> wanted(sections);
+            for (int j = 0; j < PH; ++j)
+                for (int i = 0; i < PW; ++i) {
+                    const Vec3 P = g.pixelCenter(i, j);
+                    if (!inFrame(P[0], P[1])) continue;
+                    auto& w = wanted[sectionOf(P[2] + R.timeShift)];
+                    const std::uint64_t id = mIds[std::size_t(j) * PW + i];
+                    if (w.empty() || w.back() != id) w.push_back(id);
+                }
+            tbb::parallel_for(0, sections, [&](int s) {
+                auto& w = wanted[s];
+                std::sort(w.begin(), w.end());
+                w.erase(std::unique(w.begin(), w.end()), w.end());
+                solids::ShardPolygon sp;
+                for (std::uint64_t id : w)
+                    if (solids::shardAt(*R.lines, R.W, R.H, sectionT(s), id, sp)) {
+                        const auto c = centroid(sp.vertices);
+                        mShards[s].push_back(shardAt({sp.id, c[0], c[1], sp.area}, R));
+                    }
+            });
+        } else {
+            tbb::parallel_for(0, sections, [&](int s) {
+                for (const auto& sp : solids::shardsAt(*R.lines, R.W, R.H, sectionT(s))) {
+                    const auto c = centroid(sp.vertices);
+                    mShards[s].push_back(shardAt({sp.id, c[0], c[1], sp.area}, R));
+                }
+                std::sort(mShards[s].begin(), mShards[s].end(),
+                          [](const ShardAt& a, const ShardAt& b) { return a.info.id < b.info.id; });
+            });
+        }
+        // Second pass: the shard that shows at each pixel and where it reads the video.
+        tbb::parallel_for(0, PH, [&](int j) {
+            std::vector<LineAt> own(L);
+            for (int i = 0; i < PW; ++i) {
+                CutSample& S = mSamples[std::size_t(j) * PW + i];
+                const Vec3 P = g.pixelCenter(i, j);
+                const double x = P[0], y = P[1], t = P[2] + R.timeShift;
+                const std::vector<ShardAt>& shards = mShards[sectionOf(t)];
                 // the shard that shows at the pixel: the last whose posed cross-section holds it
-                const ShardInfo* hit = nullptr;
-                ShardInfo own1;
+                const ShardAt* hit = nullptr;
+                ShardAt own1;
                 double qx = x, qy = y;
-                Pose pose;
                 if (R.identityPose) {
                     if (inFrame(x, y)) {
-                        const std::uint64_t id = idAt(lines, L, x, y);
+                        const std::uint64_t id = mIds[std::size_t(j) * PW + i];
                         const auto it = std::lower_bound(shards.begin(), shards.end(), id,
-                                                         [](const ShardInfo& a, std::uint64_t v) { return a.id < v; });
-                        if (it != shards.end() && it->id == id) hit = &*it;
+                                                         [](const ShardAt& a, std::uint64_t v) { return a.info.id < v; });
+                        if (it != shards.end() && it->info.id == id) hit = &*it;
                         else { // a sliver the arrangement dropped, or one absent at the rounded t
-                            own1 = {id, x, y, 0};
+                            own1 = shardAt({id, x, y, 0}, R);
                             hit = &own1;
                         }
                     }
                 } else {
+                    const LineAt* lines = linesOf(i, j, t, own.data());
                     for (const auto& sh : shards) {
-                        const Pose p = R.pose(sh.id);
+                        const Pose p = R.pose(sh.info.id);
                         double ox, oy;
                         p.invert(x, y, ox, oy);
-                        if (inFrame(ox, oy) && idAt(lines, L, ox, oy) == sh.id) {
+                        if (inFrame(ox, oy) && idAt(lines, L, ox, oy) == sh.info.id) {
                             hit = &sh;
-                            pose = p;
                             qx = ox;
                             qy = oy;
                         }
                     }
                 }
                 if (!hit) continue;
-                const ShardLook look = R.look(*hit);
-                const auto M = zoomAbout({hit->cx, hit->cy}, look.zoom, look.angle);
+                const ShardLook& look = hit->look;
+                const auto& M = hit->map;
                 S.u = M[0] * qx + M[1] * qy + M[2];
                 S.v = M[3] * qx + M[4] * qy + M[5];
-                S.mu = qx - hit->cx + 32;
-                S.mv = qy - hit->cy + 32;
+                S.mu = qx - hit->info.cx + 32;
+                S.mv = qy - hit->info.cy + 32;
                 const double centre = std::clamp(std::round(t), 0.0, double(D - 1));
                 const double N = windows[look.source].ring;
                 const double lo = std::max(0.0, centre - N), hi = std::min(double(D - 1), centre + N);
@@ -360,7 +413,7 @@ public:
                     S.b = int(std::clamp(f0 + 1, lo, hi));
                     S.mix = float(w);
                 }
-                S.id = std::uint32_t(hit->id & 0xffffffu) + 1;
+                S.id = std::uint32_t(hit->info.id & 0xffffffu) + 1;
                 S.source = std::uint8_t(look.source);
                 S.covered = true;
             }
@@ -469,7 +522,16 @@ public:
     }
 
 private:
-    std::vector<std::vector<ShardInfo>> mShards;
+    static ShardAt shardAt(const ShardInfo& info, const CutRules& R)
+    {
+        ShardAt a;
+        a.info = info;
+        a.look = R.look(info);
+        a.map = zoomAbout({info.cx, info.cy}, a.look.zoom, a.look.angle);
+        return a;
+    }
+    std::vector<std::vector<ShardAt>> mShards;
+    std::vector<std::uint64_t> mIds;
     std::vector<LineAt> mLines;
     std::vector<CutSample> mSamples;
 };

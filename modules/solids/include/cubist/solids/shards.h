@@ -62,6 +62,10 @@ struct ShardPolygon {
 /// no slivers of negative area and no gaps. Deterministic.
 std::vector<ShardPolygon> shardsAt(const std::vector<CuttingSurface>&, double W, double H, double t);
 
+/// Shard `id`'s cross-section at t exactly as shardsAt gives it (the same clips in the same
+/// order), into `out`; false where shardsAt has none. One clip per line: for callers that need
+/// a few shards of many times.
+bool shardAt(const std::vector<CuttingSurface>&, double W, double H, double t, std::uint64_t id, ShardPolygon& out);
 /// The bit code of a point: which side of each line at time t it lies on.
 std::uint64_t shardIdAt(const std::vector<CuttingSurface>&, double t, Point2 p);
 
