@@ -603,6 +603,51 @@ TEST(CurveGeometryNearest, ExtremeScalesAndLayouts)
     EXPECT_EQ(viaSolid.distance2, ref.distance2);
 }
 
+TEST(CurveGeometryNearest, PreparedSpansAreNearestOnCurveBitForBit)
+{
+    // nearestOnSpans: the same result as nearestOnCurve; with a cutoff at or above the minimum
+    // still the same, below it something beyond the cutoff; over a subset of spans holding
+    // the minimiser's span and leaving out only farther spans, the same again.
+    std::mt19937_64 rng(77);
+    std::uniform_real_distribution<double> u01(0, 1);
+    for (int count : {4, 9, 20}) {
+        const Track x = randomTrack(rng, 0, 30, count, 0, 100), y = randomTrack(rng, 0, 30, count, 0, 60);
+        const CurveSpans cs = curveSpans(x, y, 0, 30);
+        const auto boxes = spanBoxes(x, y, 0, 30);
+        ASSERT_EQ(cs.spans.size(), boxes.size());
+        for (double k : {0.0, 1.0, 3.0}) {
+            for (int rep = 0; rep < 40; ++rep) {
+                const Vec3 p{120 * u01(rng) - 10, 80 * u01(rng) - 10, 50 * u01(rng) - 10};
+                const CurvePoint ref = nearestOnCurve(x, y, 0, 30, p, k);
+                const CurvePoint a = nearestOnSpans(cs, p, k);
+                EXPECT_EQ(a.t, ref.t);
+                EXPECT_EQ(a.distance2, ref.distance2);
+                const CurvePoint at = nearestOnSpans(cs, p, k, ref.distance2);
+                EXPECT_EQ(at.t, ref.t);
+                EXPECT_EQ(at.distance2, ref.distance2);
+                if (ref.distance2 > 0) EXPECT_GT(nearestOnSpans(cs, p, k, 0.5 * ref.distance2).distance2, 0.5 * ref.distance2);
+                // the spans whose box is within the minimum: every other one is farther
+                std::vector<std::uint32_t> near;
+                for (std::uint32_t i = 0; i < boxes.size(); ++i)
+                    if (boxDistance2(boxes[i], p, k) <= ref.distance2) near.push_back(i);
+                ASSERT_FALSE(near.empty());
+                const CurvePoint sub = nearestOnSpans(cs, near.data(), near.size(), p, k);
+                EXPECT_EQ(sub.t, ref.t);
+                EXPECT_EQ(sub.distance2, ref.distance2);
+                // a subset without them is never nearer
+                std::vector<std::uint32_t> far;
+                for (std::uint32_t i = 0; i < boxes.size(); ++i)
+                    if (boxDistance2(boxes[i], p, k) > ref.distance2) far.push_back(i);
+                if (!far.empty()) EXPECT_GT(nearestOnSpans(cs, far.data(), far.size(), p, k).distance2, ref.distance2);
+            }
+        }
+        const std::uint32_t bad[2] = {1, 0};
+        EXPECT_THROW(nearestOnSpans(cs, bad, 2, {1, 1, 1}, 1), ValueError);
+        const std::uint32_t out[1] = {std::uint32_t(cs.spans.size())};
+        EXPECT_THROW(nearestOnSpans(cs, out, 1, {1, 1, 1}, 1), ValueError);
+    }
+}
+
 // --- boxes, tangent, errors -----------------------------------------------------------------------
 
 TEST(CurveGeometryBoxes, ContainTheCurveAndAreTight)

@@ -299,6 +299,24 @@ TEST(PlaneVoronoi, TimeShiftMovesTheSitesInTime)
     expectBruteForce(s, p, obliquePlane({30, 24, 9}, 56, 48), 2);
 }
 
+TEST(PlaneVoronoi, PlaneBeyondTheWormsLifetimesEqualsBruteForce)
+{
+    // A wide oblique plane reaching far before and after every worm's life (t from about -40
+    // to 60 across it): most nearest points are the worms' ends, where the tiles' pruning by
+    // the slab of times and the corner test does most of its work; with and without a radius.
+    const auto s = voronoiWorms();
+    auto p = voronoiParams();
+    expectBruteForce(s, p, obliquePlane({32, 24, 9}, 140, 48));
+    p.voronoi.radius = 30;
+    p.voronoi.timeScale = 2;
+    expectBruteForce(s, p, obliquePlane({32, 24, 9}, 140, 48));
+    // a plane wholly after every worm (time_shift 40): the cells of their end points
+    p.voronoi.radius = 0;
+    p.voronoi.timeScale = 1;
+    p.transform.timeShift = 40;
+    expectBruteForce(s, p, xtPlane(23.5), 40);
+}
+
 TEST(PlaneVoronoi, TimePlaneKeepsTheTangentCells)
 {
     const auto s = voronoiWorms();

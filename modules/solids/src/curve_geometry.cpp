@@ -561,7 +561,11 @@ CurvePoint nearestOver(const CurveSpans& cs, Which which, std::size_t count, con
     std::size_t n = 0;
     for (std::size_t j = 0; j < count; ++j) {
         const std::uint32_t i = which(j);
-        const double bound = boxDistance2(cs.spans[i].box, p, k);
+        const CurveBox& b = cs.spans[i].box;
+        const double gx = p.x < b.lo.x ? b.lo.x - p.x : (p.x > b.hi.x ? p.x - b.hi.x : 0.0);
+        const double gy = p.y < b.lo.y ? b.lo.y - p.y : (p.y > b.hi.y ? p.y - b.hi.y : 0.0);
+        const double gz = k * (p.z < b.lo.z ? b.lo.z - p.z : (p.z > b.hi.z ? p.z - b.hi.z : 0.0));
+        const double bound = gx * gx + gy * gy + gz * gz; // boxDistance2, inline
         if (bound <= cutoff) order[n++] = {bound, i};
     }
     if (n <= kLocal) { // insertion sort: few spans, mostly in order
@@ -577,7 +581,8 @@ CurvePoint nearestOver(const CurveSpans& cs, Which which, std::size_t count, con
     CurvePoint best{cs.t0, std::numeric_limits<double>::infinity()};
     for (std::size_t i = 0; i < n; ++i) {
         if (order[i].first > best.distance2) break;
-        nearestOnSpan(cs.spans[order[i].second], p, k, best);
+        const CurveSpans::Span& sp = cs.spans[order[i].second];
+        nearestOnSpan(sp, p, k, best);
     }
     best.t = std::clamp(best.t, cs.t0, cs.t1);
     return best;

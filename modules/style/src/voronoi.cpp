@@ -18,6 +18,7 @@
 #include <limits>
 #include <mutex>
 #include <tbb/parallel_for.h>
+#include <variant>
 
 namespace cubist::style::detail {
 
@@ -102,11 +103,13 @@ public:
                              std::to_string(plane.height) + " pixels (expected at least 1x1)");
         prepareGrid();
         const int PW = plane.width, PH = plane.height;
+        PixelLayer layer; // the previous frame's buffers, when d holds them, are reused
+        if (!d.layers.empty())
+            if (auto* old = std::get_if<PixelLayer>(&d.layers.front())) layer = std::move(*old);
         d = DrawList{};
         d.width = PW;
         d.height = PH;
         d.background = mP.background;
-        PixelLayer layer;
         const std::size_t np = std::size_t(PW) * PH;
         layer.colour.assign(np, Rgb{0, 0, 0});
         layer.opacity.assign(np, 0.0f);
@@ -206,7 +209,7 @@ private:
     static constexpr double kInf = std::numeric_limits<double>::infinity();
     /// Lower bounds are compared with this slack, so that rounding never prunes a tie.
     static constexpr double kSlack = 1 + 1e-9;
-    static constexpr int kTile = 8;
+    static constexpr int kTile = 8; // 4 and 16 measured slower or no faster
 
     struct W {
         const solids::Solid* solid;
