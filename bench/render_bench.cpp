@@ -289,7 +289,7 @@ Subject& paint(int strokes)
 {
     return subject("paint/" + std::to_string(strokes), [strokes](Subject& s) {
         style::StyleParams p;
-        p.style = "paint";
+        p.style = style::StyleKind::Paint;
         p.paint.importanceScale = 1; // no importance track
         p.paint.length = kStrokeLength;
         p.paint.width = kStrokeWidth;
@@ -303,7 +303,7 @@ Subject& voronoi(double radius)
 {
     return subject("voronoi/" + std::to_string(radius), [radius](Subject& s) {
         style::StyleParams p;
-        p.style = "voronoi";
+        p.style = style::StyleKind::Voronoi;
         p.voronoi.radius = radius;
         style::Scene sc = frameScene(kFrames);
         sc.solids = &worms(kVoronoiWorms);
@@ -317,7 +317,7 @@ Subject& shards(int ring, bool spread)
 {
     return subject("shards/" + std::to_string(ring) + "/" + std::to_string(spread), [ring, spread](Subject& s) {
         style::StyleParams p;
-        p.style = "shards";
+        p.style = style::StyleKind::Shards;
         p.shards.ring = ring;
         if (spread) p.shards.timeJitter = ring;
         s.video = std::make_unique<CountingSource>(pipeline::cubeFrames(videoCube()));
@@ -332,7 +332,7 @@ Subject& mosaic()
 {
     return subject("mosaic", [](Subject& s) {
         style::StyleParams p;
-        p.style = "mosaic";
+        p.style = style::StyleKind::Mosaic;
         s.video = std::make_unique<CountingSource>(pipeline::cubeFrames(videoCube()));
         style::Scene sc = frameScene(kFrames);
         sc.video = s.video.get();
@@ -344,7 +344,7 @@ Subject& tiles(double depth)
 {
     return subject("tiles/" + std::to_string(depth), [depth](Subject& s) {
         style::StyleParams p;
-        p.style = "tiles";
+        p.style = style::StyleKind::Tiles;
         p.tiles.depth = depth;
         style::Scene sc = frameScene(kKdFrames);
         sc.solids = &kdCells();

@@ -116,10 +116,8 @@ void addRender(CLI::App& app)
     c->callback([a] {
         style::StyleParams p = a->params.empty() ? style::StyleParams{} : style::readStyleParams(a->params);
         if (!a->style.empty()) {
-            const auto& n = style::styleNames();
-            if (std::find(n.begin(), n.end(), a->style) == n.end())
+            if (!style::styleKindOf(a->style, p.style))
                 throw ValueError("--style " + printable(a->style) + ": expected paint, voronoi, shards, mosaic, tiles or slice");
-            p.style = a->style;
         }
         if (!a->lines.empty()) p.shards.lines = a->lines;
         // Every file this run reads; no output may be one of them.
@@ -201,7 +199,7 @@ void addRender(CLI::App& app)
         w.exrHalf = !a->exrFloat;
         w.startFrame = a->start + T0;
         w.fps = scene.fps;
-        const std::string base = a->output + "/" + p.style;
+        const std::string base = a->output + "/" + style::toString(p.style);
         output::FrameWriter exr(base + ".####.exr", count, w, inputs);
         std::unique_ptr<output::FrameWriter> png, mp4;
         if (a->png) png = std::make_unique<output::FrameWriter>(base + ".####.png", count, w, inputs);
@@ -213,7 +211,7 @@ void addRender(CLI::App& app)
             po.samplingTime = [&p](double T) { return p.time.at(T) + p.transform.timeShift; };
         }
         pipeline::Player player(*styleObj, *backend, po);
-        ProgressBar bar("render " + p.style);
+        ProgressBar bar("render " + std::string(style::toString(p.style)));
         pipeline::play(player, T0, count, planes, [&](int i, const Image& img) {
             exr.write(i, img);
             if (png || mp4) {

@@ -27,7 +27,7 @@ namespace {
 style::StyleParams styleNamed(const std::string& name)
 {
     style::StyleParams p;
-    p.style = name;
+    EXPECT_TRUE(style::styleKindOf(name, p.style)) << name;
     return p;
 }
 

@@ -108,7 +108,7 @@ TEST(Coverage, ShardsCoverEveryPixelOnce)
         diagonal.keys.push_back({0, {10.5, 10.5}, {1, 1}});
         for (const auto& l : {corner, edge, centres, diagonal}) sc.lines.push_back(l);
         StyleParams p;
-        p.style = "shards";
+        p.style = style::StyleKind::Shards;
         p.shards.ring = 2;
         auto st = makeStyle(p, sc);
         for (double T : {0.0, 4.5, 11.0}) {
@@ -129,7 +129,7 @@ TEST(Coverage, MosaicTilesCoverEveryPixelOnce)
     sc.depth = 12;
     sc.video = &src;
     StyleParams p;
-    p.style = "mosaic";
+    p.style = style::StyleKind::Mosaic;
     p.mosaic.ring = 2;
     p.mosaic.cols = 7;
     p.mosaic.rows = 3;
@@ -188,7 +188,7 @@ TEST(Coverage, KdTilesCoverEveryPixelOnceAtEveryDepth)
     const auto cells = kdTree(6, W, H, D);
     const Scene sc = sceneOf(cells, W, H, D);
     StyleParams p;
-    p.style = "tiles";
+    p.style = style::StyleKind::Tiles;
     for (double depth : {1.0, 3.0, 4.5, 6.0}) {
         p.tiles.depth = depth;
         auto st = makeStyle(p, sc);
@@ -214,7 +214,7 @@ TEST(Tiles, DepthChangesBlendWithoutPopping)
     const auto cells = kdTree(5, W, H, D);
     const Scene sc = sceneOf(cells, W, H, D);
     StyleParams p;
-    p.style = "tiles";
+    p.style = style::StyleKind::Tiles;
     p.tiles.lineWidth = 1;
     Rasteriser r;
     auto imageAt = [&](double depth) {
@@ -295,14 +295,14 @@ TEST(Voronoi, ExtendModesMakeLinesOrPoints)
     sc.depth = 20;
     sc.solids = &s;
     StyleParams p;
-    p.style = "voronoi";
+    p.style = style::StyleKind::Voronoi;
     p.voronoi.extent = 3;
     p.voronoi.jitter = 0;
-    for (const char* mode : {"both", "forward", "backward", "off"}) {
+    for (const auto mode : {VoronoiExtend::Both, VoronoiExtend::Forward, VoronoiExtend::Backward, VoronoiExtend::Off}) {
         p.voronoi.extend = mode;
         const auto d = makeStyle(p, sc)->frame(5);
         const Cell& c = std::get<CellLayer>(d.layers[0]).cells.at(0);
-        const std::string m = mode;
+        const std::string m = toString(mode);
         EXPECT_NEAR(c.ax, m == "both" || m == "backward" ? 20 - 6 : 20, 1e-3) << m;
         EXPECT_NEAR(c.bx, m == "both" || m == "forward" ? 20 + 6 : 20, 1e-3) << m;
     }

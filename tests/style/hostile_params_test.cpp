@@ -215,7 +215,7 @@ TEST(HostileTiles, DepthZeroIsOneTileOfTheFramesMeanColour)
         for (int k = 0; k < 3; ++k) EXPECT_NEAR(cols[0][k], mean[k], 1e-5) << what << " channel " << k;
     };
     StyleParams p;
-    p.style = "tiles";
+    p.style = style::StyleKind::Tiles;
     p.tiles.depth = 0;
     for (double lw : {0.0, 1.0}) { // with and without dividing lines
         p.tiles.lineWidth = lw;

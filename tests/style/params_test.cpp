@@ -12,7 +12,7 @@ using namespace cubist::draw;
 TEST(StyleParams, DefaultsRoundTripThroughJson)
 {
     StyleParams p;
-    p.style = "tiles";
+    p.style = style::StyleKind::Tiles;
     p.time.keys = {{0, 0}, {10, 20}, {20, 20}, {30, 5}};
     p.tiles.depthKeys = {{0, 2}, {30, 6.5}};
     p.paint.atlas = {"a.png", "b.png"};
@@ -20,7 +20,7 @@ TEST(StyleParams, DefaultsRoundTripThroughJson)
     p.mosaic.seed = 99;
     const StyleParams q = parseStyleParams(toJson(p), "mem.json");
     EXPECT_EQ(toJson(q), toJson(p));
-    EXPECT_EQ(q.style, "tiles");
+    EXPECT_EQ(q.style, StyleKind::Tiles);
     ASSERT_EQ(q.time.keys.size(), 4u);
     EXPECT_EQ(q.paint.atlas[1], "b.png");
     EXPECT_EQ(q.mosaic.seed, 99u);
@@ -31,7 +31,7 @@ TEST(StyleParams, KeysLeftOutKeepDefaults)
     const StyleParams q = parseStyleParams(R"({"paint": {"length": 20}})", "x.json");
     EXPECT_EQ(q.paint.length, 20);
     EXPECT_EQ(q.paint.width, PaintParams{}.width);
-    EXPECT_EQ(q.style, "paint");
+    EXPECT_EQ(q.style, StyleKind::Paint);
 }
 
 TEST(StyleParams, UnknownKeysAreNamed)

@@ -168,7 +168,7 @@ Scene shardScene(FrameSource& video, const std::vector<solids::CuttingSurface>& 
 StyleParams plainShards()
 {
     StyleParams p;
-    p.style = "shards";
+    p.style = style::StyleKind::Shards;
     p.shards.zoomJitter = 0;
     p.shards.timeJitter = 0;
     p.shards.outline = 0;
@@ -265,7 +265,7 @@ TEST(PlaneShards, TimePlaneDrawsWhatFrameDraws)
 {
     CountingFrames video;
     StyleParams p; // defaults: jitter, outline
-    p.style = "shards";
+    p.style = style::StyleKind::Shards;
     auto st = makeStyle(p, shardScene(video, movingLines()));
     for (double t : {3.0, 12.5, 30.25}) {
         DrawList a;
@@ -308,7 +308,7 @@ TEST(PlaneMosaic, EveryPixelTakesTheTileAtItsPoint)
 {
     CountingFrames video;
     StyleParams p;
-    p.style = "mosaic";
+    p.style = style::StyleKind::Mosaic;
     p.mosaic.border = 0;
     Scene sc;
     sc.width = kW;
@@ -353,7 +353,7 @@ TEST(PlaneMosaic, BorderOnTheGridLines)
 {
     CountingFrames video;
     StyleParams p;
-    p.style = "mosaic";
+    p.style = style::StyleKind::Mosaic;
     p.mosaic.border = 2;
     p.mosaic.borderColour = {-1, -1, -1};
     Scene sc;
@@ -439,7 +439,7 @@ TEST(PlaneTiles, EveryPixelTakesTheLeafAtItsPoint)
 {
     const auto cells = kdTree();
     StyleParams p;
-    p.style = "tiles";
+    p.style = style::StyleKind::Tiles;
     p.tiles.depth = 3;
     p.tiles.lineWidth = 0;
     auto st = makeStyle(p, test::sceneOf(cells, kW, kH, kD));
@@ -472,7 +472,7 @@ TEST(PlaneTiles, TimePlaneDrawsWhatFrameDraws)
 {
     const auto cells = kdTree();
     StyleParams p;
-    p.style = "tiles";
+    p.style = style::StyleKind::Tiles;
     p.tiles.depth = 2.4; // a blended level and fading lines
     auto st = makeStyle(p, test::sceneOf(cells, kW, kH, kD));
     for (double t : {0.0, 9.5, 33.0}) {
@@ -486,7 +486,7 @@ TEST(PlaneTiles, LinesOnTheCutsOfTheAncestors)
 {
     const auto cells = kdTree();
     StyleParams p;
-    p.style = "tiles";
+    p.style = style::StyleKind::Tiles;
     p.tiles.depth = 1;
     p.tiles.lineWidth = 2;
     p.tiles.lineColour = {-1, -1, -1};
@@ -587,10 +587,10 @@ TEST(PlaneShardsFrames, CutsReadingRegionsEqualCutsReadingWholeFrames)
     lines[1].keys = {{0, {160, 40}, {1, 0.1}}, {23, {150, 200}, {1, -0.3}}};
     lines[2].keys = {{2, {250, 120}, {-0.2, 1}}, {20, {220, 100}, {0.4, 1}}};
     std::vector<StyleParams> params(2);
-    params[0].style = "shards";
+    params[0].style = style::StyleKind::Shards;
     params[0].shards.ring = 4;
     params[0].shards.zoomJitter = 0.3;
-    params[1].style = "mosaic";
+    params[1].style = style::StyleKind::Mosaic;
     params[1].mosaic.ring = 4;
     params[1].mosaic.rotateJitter = 20;
     params[1].mosaic.zoomJitter = 0.3;
@@ -619,12 +619,12 @@ TEST(PlaneShardsFrames, CutsReadingRegionsEqualCutsReadingWholeFrames)
             sa->frame(g, 0, da);
             sb->frame(g, 0, db);
             const PixelLayer &la = pixelsOf(da), &lb = pixelsOf(db);
-            EXPECT_EQ(la.id, lb.id) << p.style << " plane " << k;
-            EXPECT_EQ(la.opacity, lb.opacity) << p.style << " plane " << k;
+            EXPECT_EQ(la.id, lb.id) << toString(p.style) << " plane " << k;
+            EXPECT_EQ(la.opacity, lb.opacity) << toString(p.style) << " plane " << k;
             ASSERT_EQ(la.colour.size(), lb.colour.size());
             int differ = 0;
             for (std::size_t i = 0; i < la.colour.size(); ++i) differ += la.colour[i] != lb.colour[i];
-            EXPECT_EQ(differ, 0) << p.style << " plane " << k;
+            EXPECT_EQ(differ, 0) << toString(p.style) << " plane " << k;
             ++k;
         }
     }

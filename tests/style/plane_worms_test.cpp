@@ -56,7 +56,7 @@ std::array<double, 2> planeCoords(const volume::SliceGeometry& g, Vec3 p)
 style::StyleParams paintParams()
 {
     style::StyleParams p;
-    p.style = "paint";
+    p.style = style::StyleKind::Paint;
     p.paint.sizeJitter = 0;
     p.paint.importanceScale = 1;
     p.paint.fadeFrames = 0;
@@ -261,7 +261,7 @@ void expectBruteForce(const std::vector<solids::Solid>& s, const style::StylePar
 style::StyleParams voronoiParams()
 {
     style::StyleParams p;
-    p.style = "voronoi";
+    p.style = style::StyleKind::Voronoi;
     p.voronoi.jitter = 0; // the brute force takes the worms as they are
     return p;
 }

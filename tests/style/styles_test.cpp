@@ -270,13 +270,13 @@ TEST(Styles, NeedWhatTheInputLacks)
     }
     // tiles deeper than the kd-tree, shards without lines or video
     StyleParams t;
-    t.style = "tiles";
+    t.style = style::StyleKind::Tiles;
     EXPECT_THROW(makeStyle(t, sceneOf(ws)), ValueError);
     StyleParams sh;
-    sh.style = "shards";
+    sh.style = style::StyleKind::Shards;
     EXPECT_THROW(makeStyle(sh, sceneOf(ws)), ValueError);
     StyleParams sl;
-    sl.style = "slice";
+    sl.style = style::StyleKind::Slice;
     EXPECT_THROW(makeStyle(sl, sceneOf(ws)), ValueError);
 }
 
@@ -285,7 +285,7 @@ TEST(Shards, TimeOffsetsComeFromTheRing)
     CountingSource src(30, 64, 48);
     Scene sc = shardScene(src);
     StyleParams p;
-    p.style = "shards";
+    p.style = style::StyleKind::Shards;
     p.shards.ring = 2;
     p.shards.timeJitter = 0;
     p.shards.zoomJitter = 0;
@@ -350,7 +350,7 @@ TEST(Shards, TwoVideosFillDifferentShards)
     Scene sc = shardScene(a, 6);
     sc.videoB = &b;
     StyleParams p;
-    p.style = "shards";
+    p.style = style::StyleKind::Shards;
     p.shards.ring = 2;
     p.shards.timeJitter = 0;
     for (double share : {0.0, 0.5, 1.0}) {
@@ -483,7 +483,7 @@ TEST(Shards, FractionalTimesBlendTheTwoFramesAround)
     CountingSource src(30, 64, 48);
     Scene sc = shardScene(src);
     StyleParams p;
-    p.style = "shards";
+    p.style = style::StyleKind::Shards;
     p.shards.ring = 3;
     p.shards.timeJitter = 0;
     p.shards.zoomJitter = 0;

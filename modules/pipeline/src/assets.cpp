@@ -195,12 +195,12 @@ std::map<std::string, TexturePtr> loadStyleTextures(const style::StyleParams& p)
 {
     // Only the chosen style's images: another style's keys in the same file are not read.
     std::vector<std::string> names;
-    if (p.style == "paint") {
+    if (p.style == style::StyleKind::Paint) {
         names = p.paint.atlas;
         names.push_back(p.paint.texture);
-    } else if (p.style == "voronoi") {
+    } else if (p.style == style::StyleKind::Voronoi) {
         names.push_back(p.voronoi.texture);
-    } else if (p.style == "shards") {
+    } else if (p.style == style::StyleKind::Shards) {
         names.push_back(p.shards.texture);
     }
     std::map<std::string, TexturePtr> out;

@@ -336,18 +336,18 @@ StyleRecipe defaultRecipe(const style::StyleParams& p)
 {
     StyleRecipe s;
     const style::Needs needs = style::needsOf(p);
-    if (p.style == "paint" || p.style == "voronoi") {
+    if (p.style == style::StyleKind::Paint || p.style == style::StyleKind::Voronoi) {
         s.kind = StyleRecipe::Kind::Worms;
-        s.worms.separation = p.style == "voronoi" ? 14 : 6;
+        s.worms.separation = p.style == style::StyleKind::Voronoi ? 14 : 6;
         s.worms.minSeparation = 3;
         s.worms.density = needs.importance;
         s.worms.orientation = needs.orientation;
-    } else if (p.style == "tiles") {
+    } else if (p.style == style::StyleKind::Tiles) {
         s.kind = StyleRecipe::Kind::KdTree;
         double deepest = p.tiles.depth;
         for (const auto& k : p.tiles.depthKeys) deepest = std::max(deepest, k[1]);
         s.kdTree.depth = std::max(1, int(std::ceil(deepest)));
-    } else if (p.style == "shards") {
+    } else if (p.style == style::StyleKind::Shards) {
         s.kind = StyleRecipe::Kind::Shards;
     }
     return s;

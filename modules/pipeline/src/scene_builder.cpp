@@ -117,7 +117,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
         if ((needs.worms || needs.kdCells) && !given && !d->cube->hasField(volume::kColorField)) {
             std::string names;
             for (const auto& f : d->cube->fields()) names += (names.empty() ? "" : ", ") + f.name;
-            throw ValueError(r.input + ": the " + p.style + " style grows its solids from colour video (a \"" +
+            throw ValueError(r.input + ": the " + std::string(toString(p.style)) + " style grows its solids from colour video (a \"" +
                              volume::kColorField + "\" field); this cube has " + names);
         }
     }
@@ -128,7 +128,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
         scene.depth = d->video->frameCount();
         if (needs.video) scene.video = d->video.get();
     }
-    if (p.style == "shards" && !p.shards.videoB.empty()) {
+    if (p.style == style::StyleKind::Shards && !p.shards.videoB.empty()) {
         // one file (not a sequence or a folder of frames): a regular file, never a FIFO or device
         std::error_code ec;
         if (!isSequencePattern(p.shards.videoB) && !std::filesystem::is_directory(p.shards.videoB, ec))

@@ -296,6 +296,12 @@ const std::vector<std::pair<BrushSelect, const char*>> kBrushSelects = {
     {BrushSelect::Time, "time"}};
 const std::vector<std::pair<StrokeOrientation, const char*>> kOrientations = {
     {StrokeOrientation::Track, "track"}, {StrokeOrientation::Motion, "motion"}, {StrokeOrientation::Fixed, "fixed"}};
+const std::vector<std::pair<StyleKind, const char*>> kStyles = {
+    {StyleKind::Paint, "paint"}, {StyleKind::Voronoi, "voronoi"}, {StyleKind::Shards, "shards"},
+    {StyleKind::Mosaic, "mosaic"}, {StyleKind::Tiles, "tiles"}, {StyleKind::Slice, "slice"}};
+const std::vector<std::pair<VoronoiExtend, const char*>> kExtends = {
+    {VoronoiExtend::Both, "both"}, {VoronoiExtend::Forward, "forward"}, {VoronoiExtend::Backward, "backward"},
+    {VoronoiExtend::Off, "off"}};
 const std::vector<std::pair<volume::Interp, const char*>> kInterps = {
     {volume::Interp::Nearest, "nearest"}, {volume::Interp::Linear, "linear"}, {volume::Interp::Cubic, "cubic"}};
 
@@ -310,7 +316,7 @@ const char* nameOf(const std::vector<std::pair<E, const char*>>& names, E v)
 template <class V>
 void visit(V& v, StyleParams& p)
 {
-    v.str("style", p.style, styleNames());
+    v.choice("style", p.style, kStyles);
     {
         auto t = v.sub("time");
         t.keys("keys", p.time.keys, -kBig, kBig);
@@ -355,7 +361,7 @@ void visit(V& v, StyleParams& p)
         auto t = v.sub("voronoi");
         auto& x = p.voronoi;
         t.num("radius", x.radius, 0, kBig);
-        t.str("extend", x.extend, {"both", "forward", "backward", "off"});
+        t.choice("extend", x.extend, kExtends);
         t.num("extent", x.extent, 0, 1000);
         t.num("jitter", x.jitter, 0, 1000);
         t.num("fraction", x.fraction, 0, 1, true);
@@ -425,6 +431,17 @@ void visit(V& v, StyleParams& p)
 
 const char* toString(BrushSelect b) { return nameOf(kBrushSelects, b); }
 const char* toString(StrokeOrientation o) { return nameOf(kOrientations, o); }
+const char* toString(StyleKind s) { return nameOf(kStyles, s); }
+const char* toString(VoronoiExtend e) { return nameOf(kExtends, e); }
+bool styleKindOf(const std::string& name, StyleKind& out)
+{
+    for (const auto& [e, n] : kStyles)
+        if (name == n) {
+            out = e;
+            return true;
+        }
+    return false;
+}
 
 StyleParams parseStyleParams(const std::string& text, const std::string& name)
 {

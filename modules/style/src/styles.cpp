@@ -41,23 +41,23 @@ void Style::frameAtTime(double, double, DrawList&)
 Needs needsOf(const StyleParams& p)
 {
     Needs n;
-    if (p.style == "paint") {
+    if (p.style == StyleKind::Paint) {
         n.worms = true;
         n.importance = p.paint.importanceScale < 1;
         n.orientation = p.paint.orientation == StrokeOrientation::Track;
-    } else if (p.style == "voronoi") {
+    } else if (p.style == StyleKind::Voronoi) {
         n.worms = true;
-    } else if (p.style == "shards") {
+    } else if (p.style == StyleKind::Shards) {
         n.shardLines = true;
         n.video = true;
         n.ring = p.shards.ring;
-    } else if (p.style == "mosaic") {
+    } else if (p.style == StyleKind::Mosaic) {
         n.video = true;
         n.ring = p.mosaic.ring;
-    } else if (p.style == "tiles") {
+    } else if (p.style == StyleKind::Tiles) {
         n.kdCells = true;
         n.importance = true;
-    } else if (p.style == "slice") {
+    } else if (p.style == StyleKind::Slice) {
         n.cube = true;
     }
     return n;
@@ -65,14 +65,14 @@ Needs needsOf(const StyleParams& p)
 
 std::unique_ptr<Style> makeStyle(const StyleParams& p, const Scene& s)
 {
-    if (s.width <= 0 || s.height <= 0) throw ValueError("style " + p.style + ": the scene has no frame size");
-    if (p.style == "paint") return detail::makePaint(p, s);
-    if (p.style == "voronoi") return detail::makeVoronoi(p, s);
-    if (p.style == "shards") return detail::makeShards(p, s);
-    if (p.style == "mosaic") return detail::makeMosaic(p, s);
-    if (p.style == "tiles") return detail::makeTiles(p, s);
-    if (p.style == "slice") return detail::makeSlice(p, s);
-    throw ValueError("style " + p.style + ": expected paint, voronoi, shards, mosaic, tiles or slice");
+    if (s.width <= 0 || s.height <= 0) throw ValueError("style " + std::string(toString(p.style)) + ": the scene has no frame size");
+    if (p.style == StyleKind::Paint) return detail::makePaint(p, s);
+    if (p.style == StyleKind::Voronoi) return detail::makeVoronoi(p, s);
+    if (p.style == StyleKind::Shards) return detail::makeShards(p, s);
+    if (p.style == StyleKind::Mosaic) return detail::makeMosaic(p, s);
+    if (p.style == StyleKind::Tiles) return detail::makeTiles(p, s);
+    if (p.style == StyleKind::Slice) return detail::makeSlice(p, s);
+    throw ValueError("style " + std::to_string(int(p.style)) + ": expected paint, voronoi, shards, mosaic, tiles or slice");
 }
 
 namespace detail {

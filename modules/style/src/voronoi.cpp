@@ -73,8 +73,8 @@ public:
         layer.radius = mP.radius;
         if (mModulate) layer.modulate = {d.addTexture(mModulate), float(mP.textureStrength)};
         layer.modScale = mP.textureScale;
-        const double back = mP.extend == "both" || mP.extend == "backward" ? mP.extent : 0;
-        const double fwd = mP.extend == "both" || mP.extend == "forward" ? mP.extent : 0;
+        const double back = mP.extend == VoronoiExtend::Both || mP.extend == VoronoiExtend::Backward ? mP.extent : 0;
+        const double fwd = mP.extend == VoronoiExtend::Both || mP.extend == VoronoiExtend::Forward ? mP.extent : 0;
         for (const W& w : mWorms) {
             const double ts = t + w.pose.dt;
             if (ts < w.solid->t0 || ts > w.solid->t1) continue;

@@ -21,9 +21,18 @@ enum class BrushSelect { Random, Size, Orientation, Time };
 /// Where a stroke's angle comes from (paint.orientation): the solids' orientation track, the
 /// direction of motion, or paint.angle.
 enum class StrokeOrientation { Track, Motion, Fixed };
+/// The styles (section 4 of the paper, and the plain cutting plane).
+enum class StyleKind { Paint, Voronoi, Shards, Mosaic, Tiles, Slice };
+/// Which way a Voronoi site's tangent segment reaches from the worm's point (voronoi.extend):
+/// both ways, forward or backward along the motion, or not at all (a point Voronoi diagram).
+enum class VoronoiExtend { Both, Forward, Backward, Off };
 /// The JSON spellings (the only place strings stand for these).
 const char* toString(BrushSelect);
 const char* toString(StrokeOrientation);
+const char* toString(StyleKind);
+const char* toString(VoronoiExtend);
+/// The style of a name ("paint", ...); false for another name.
+bool styleKindOf(const std::string& name, StyleKind& out);
 
 /// Output time T (frames of the output sequence) to sampling time t (frames of the source),
 /// Klein et al. 2002 section 4: piecewise linear through `keys` (T, t) sorted by T, which
@@ -71,7 +80,7 @@ struct PaintParams {
 /// Voronoi cells (section 4.2): the tangent line of each worm at t.
 struct VoronoiParams {
     double radius = 0;              ///< cone radius in pixels; 0: unbounded
-    std::string extend = "both";    ///< both | forward | backward | off (a point Voronoi diagram)
+    VoronoiExtend extend = VoronoiExtend::Both; ///< JSON: both | forward | backward | off
     double extent = 3;              ///< frames of motion the line extends each way
     double jitter = 4;              ///< pixels: each site's stable random offset (grown worms
                                     ///< start on a lattice, whose Voronoi cells are squares)
@@ -135,7 +144,7 @@ struct SliceParams {
 };
 
 struct StyleParams {
-    std::string style = "paint";    ///< paint | voronoi | shards | mosaic | tiles | slice
+    StyleKind style = StyleKind::Paint; ///< JSON: paint | voronoi | shards | mosaic | tiles | slice
     TimeParams time;
     TransformParams transform;
     PaintParams paint;
