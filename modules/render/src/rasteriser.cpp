@@ -1,5 +1,7 @@
 #include <cubist/render/rasteriser.h>
 
+#include <cubist/draw/sample.h>
+
 #include <cubist/core/error.h>
 
 #include <algorithm>
@@ -38,36 +40,12 @@ inline double pxClamp(double v) { return v > -1e8 ? (v < 1e8 ? v : 1e8) : -1e8; 
 inline int pxFloor(double v) { return ifloor(pxClamp(v)); }
 inline int pxCeil(double v) { return iceil(pxClamp(v)); }
 
-/// Bilinear sample at continuous texel coordinates (texel (i, j) centred at (i + .5, j + .5)).
+/// Bilinear sample at continuous texel coordinates (draw/sample.h: the rule the per-pixel
+/// cuts share).
 template <bool Wrap>
 inline void sample(const Texture& t, double x, double y, float* out)
 {
-    x = std::clamp(x - 0.5, -1e9, 1e9);
-    y = std::clamp(y - 0.5, -1e9, 1e9);
-    int x0 = ifloor(x), y0 = ifloor(y), x1 = x0 + 1, y1 = y0 + 1;
-    const float ax = float(x - x0), ay = float(y - y0);
-    if constexpr (Wrap) {
-        auto wrap = [](int v, int n) { v %= n; return v < 0 ? v + n : v; };
-        x0 = wrap(x0, t.width);
-        x1 = wrap(x1, t.width);
-        y0 = wrap(y0, t.height);
-        y1 = wrap(y1, t.height);
-    } else {
-        x0 = std::clamp(x0, 0, t.width - 1);
-        x1 = std::clamp(x1, 0, t.width - 1);
-        y0 = std::clamp(y0, 0, t.height - 1);
-        y1 = std::clamp(y1, 0, t.height - 1);
-    }
-    const int c = t.channels;
-    const float* p00 = &t.data[(std::size_t(y0) * t.width + x0) * c];
-    const float* p10 = &t.data[(std::size_t(y0) * t.width + x1) * c];
-    const float* p01 = &t.data[(std::size_t(y1) * t.width + x0) * c];
-    const float* p11 = &t.data[(std::size_t(y1) * t.width + x1) * c];
-    for (int k = 0; k < c; ++k) {
-        const float top = p00[k] + ax * (p10[k] - p00[k]);
-        const float bot = p01[k] + ax * (p11[k] - p01[k]);
-        out[k] = top + ay * (bot - top);
-    }
+    draw::sampleBilinear<Wrap>(t, x, y, out);
 }
 
 inline float modulation(const Texture* t, float strength, double x, double y)

@@ -6,6 +6,7 @@
 
 #include <cubist/core/error.h>
 #include <cubist/draw/brushes.h>
+#include <cubist/draw/sample.h>
 #include <cubist/style/ring.h>
 
 #include <tbb/parallel_for.h>
@@ -95,36 +96,6 @@ std::array<double, 6> repeatAt(std::array<double, 2> c) { return {1, 0, -c[0] + 
 /// Bilinear sample at continuous texel coordinates, the rasteriser's rule (texel (i, j)
 /// centred at (i + .5, j + .5); clamp to edge, or wrap for modulation textures), so that a
 /// pixel of a cut reads the video as a polygon of the time path does.
-template <bool Wrap>
-void sampleTexture(const Texture& t, double x, double y, float* out)
-{
-    x = std::clamp(x - 0.5, -1e9, 1e9);
-    y = std::clamp(y - 0.5, -1e9, 1e9);
-    int x0 = int(std::floor(x)), y0 = int(std::floor(y)), x1 = x0 + 1, y1 = y0 + 1;
-    const float ax = float(x - x0), ay = float(y - y0);
-    if constexpr (Wrap) {
-        auto wrap = [](int v, int n) { v %= n; return v < 0 ? v + n : v; };
-        x0 = wrap(x0, t.width);
-        x1 = wrap(x1, t.width);
-        y0 = wrap(y0, t.height);
-        y1 = wrap(y1, t.height);
-    } else {
-        x0 = std::clamp(x0, 0, t.width - 1);
-        x1 = std::clamp(x1, 0, t.width - 1);
-        y0 = std::clamp(y0, 0, t.height - 1);
-        y1 = std::clamp(y1, 0, t.height - 1);
-    }
-    const int c = t.channels;
-    const float* p00 = &t.data[(std::size_t(y0) * t.width + x0) * c];
-    const float* p10 = &t.data[(std::size_t(y0) * t.width + x1) * c];
-    const float* p01 = &t.data[(std::size_t(y1) * t.width + x0) * c];
-    const float* p11 = &t.data[(std::size_t(y1) * t.width + x1) * c];
-    for (int k = 0; k < std::min(c, 3); ++k) {
-        const float top = p00[k] + ax * (p10[k] - p00[k]);
-        const float bot = p01[k] + ax * (p11[k] - p01[k]);
-        out[k] = top + ay * (bot - top);
-    }
-}
 
 /// A shard's cross-section at a section's time: what its offsets need.
 struct ShardInfo {
@@ -199,7 +170,7 @@ struct FrameRegion {
     std::vector<float> data;
 };
 
-/// sampleTexture's texels along one axis: the two around x, clamped to 0 .. n - 1, and the weight.
+/// draw::sampleBilinear's texels along one axis: the two around x, clamped to 0 .. n - 1, and the weight.
 inline void texelPair(double x, int n, int& i0, int& i1, float& a)
 {
     x = std::clamp(x - 0.5, -1e9, 1e9);
@@ -209,7 +180,7 @@ inline void texelPair(double x, int n, int& i0, int& i1, float& a)
     i1 = std::clamp(f + 1, 0, n - 1);
 }
 
-/// sampleTexture<false> (clamp to edge) on a region holding every texel the sample touches:
+/// draw::sampleBilinear<false> (clamp to edge) on a region holding every texel the sample touches:
 /// the same texels and arithmetic, so the same value.
 void sampleRegion(const FrameRegion& r, int W, int H, double x, double y, float* out)
 {
@@ -493,7 +464,7 @@ public:
                         if (R.saturation != 1) o = saturate(o, R.saturation);
                         if (R.modulate) {
                             float m[3];
-                            sampleTexture<true>(*R.modulate, S.mu, S.mv, m);
+                            sampleBilinear<true>(*R.modulate, S.mu, S.mv, m, 3);
                             const float f = 1 - R.modStrength + R.modStrength * m[0];
                             for (float& v : o) v *= f;
                         }
