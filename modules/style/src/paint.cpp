@@ -167,11 +167,7 @@ public:
                 const Worm& w = mWorms[i];
                 const double ts = t + w.pose.dt;
                 if (ts < w.solid->t0 || ts > w.solid->t1) continue;
-                double alpha = mP.opacity;
-                if (mP.fadeFrames > 0) { // born or dying inside the video: fade, do not pop
-                    if (w.bornInside) alpha *= std::min(1.0, (ts - w.solid->t0) / mP.fadeFrames);
-                    if (w.endsInside) alpha *= std::min(1.0, (w.solid->t1 - ts) / mP.fadeFrames);
-                }
+                const double alpha = opacityAt(w, ts);
                 if (!(alpha > 0)) continue;
                 double v[kK], dx, dy;
                 evaluate(w, ts, v, dx, dy);
@@ -227,6 +223,18 @@ public:
         d.layers.emplace_back(std::move(layer));
     }
 
+    /// A stroke's opacity at track time ts: worms born or dying inside the video fade over
+    /// paint.fade_frames, so they do not pop.
+    double opacityAt(const Worm& w, double ts) const
+    {
+        double alpha = mP.opacity;
+        if (mP.fadeFrames > 0) {
+            if (w.bornInside) alpha *= std::min(1.0, (ts - w.solid->t0) / mP.fadeFrames);
+            if (w.endsInside) alpha *= std::min(1.0, (w.solid->t1 - ts) / mP.fadeFrames);
+        }
+        return alpha;
+    }
+
     /// Any plane: a stroke wherever a worm's (posed, time-shifted) trajectory crosses it.
     void frame(const volume::SliceGeometry& plane, double T, DrawList& d) override
     {
@@ -251,11 +259,7 @@ public:
                 // the worm at track time s lies at plane time s - dt: cut with the plane moved by dt
                 const Vec3 o{plane.origin[0], plane.origin[1], plane.origin[2] + w.pose.dt};
                 for (const double ts : solids::planeCrossings(w.px(), w.py(), w.solid->t0, w.solid->t1, o, pm.n)) {
-                    double alpha = mP.opacity;
-                    if (mP.fadeFrames > 0) {
-                        if (w.bornInside) alpha *= std::min(1.0, (ts - w.solid->t0) / mP.fadeFrames);
-                        if (w.endsInside) alpha *= std::min(1.0, (w.solid->t1 - ts) / mP.fadeFrames);
-                    }
+                    const double alpha = opacityAt(w, ts);
                     if (!(alpha > 0)) continue;
                     double v[kK], dx, dy;
                     evaluate(w, ts, v, dx, dy);
