@@ -13,6 +13,7 @@
 #include <array>
 #include <cmath>
 #include <sstream>
+#include <variant>
 
 namespace cubist::style::detail {
 
@@ -188,10 +189,13 @@ private:
         std::vector<Pose> poses;
         if (posed)
             for (std::size_t n = 0; n < nodes; ++n) poses.push_back(poseOf(mTransform, n, mW, mH));
+        // the previous frame's buffers when `out` holds them: every pixel is written below
         PixelLayer layer;
-        layer.colour.assign(np, Rgb{0, 0, 0});
-        layer.opacity.assign(np, 0.0f);
-        layer.id.assign(np, 0);
+        if (!out.layers.empty())
+            if (auto* old = std::get_if<PixelLayer>(&out.layers.front())) layer = std::move(*old);
+        layer.colour.resize(np);
+        layer.opacity.resize(np);
+        layer.id.resize(np);
         const double h = double(float(mP.lineWidth)) / 2; // the width a Line stores
         const float ff = float(f);
         tbb::parallel_for(0, PH, [&](int j) {
@@ -274,8 +278,7 @@ private:
                 if (solid) over(mP.lineColour, 1);
                 if (fade) over(mP.lineColour, ff);
                 const std::size_t p = std::size_t(j) * PW + i;
-                if (acc[3] > 0)
-                    for (int q = 0; q < 3; ++q) layer.colour[p][q] = acc[q] / acc[3];
+                for (int q = 0; q < 3; ++q) layer.colour[p][q] = acc[3] > 0 ? acc[q] / acc[3] : 0.0f;
                 layer.opacity[p] = acc[3];
                 layer.id[p] = id;
             }
