@@ -3,9 +3,11 @@
 
 # Generated inputs, process memory and the setup checks the programs share.
 add_library(cubist_bench_common STATIC
-  common/bench_env.cpp common/process_memory.cpp common/synthetic_video.cpp)
+  common/bench_env.cpp common/process_memory.cpp common/synthetic_video.cpp
+  # The generated clip with known flow (issue 12), shared with the tests.
+  ${PROJECT_SOURCE_DIR}/tests/support/static_clip.cpp)
 target_include_directories(cubist_bench_common
-  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/tests/support
   # SlabBuilder builds grids directly from frames, without files.
   PUBLIC ${PROJECT_SOURCE_DIR}/modules/volume/src
   PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -9,10 +9,12 @@ function(cubist_test NAME)
   gtest_discover_tests(${NAME} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "CUBIST_PROGRESS=0")
 endfunction()
 
-add_library(cubist_test_support STATIC support/test_support.cpp)
+add_library(cubist_test_support STATIC support/test_support.cpp support/static_clip.cpp)
 target_include_directories(cubist_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support
                                                       ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(cubist_test_support PUBLIC cubist::core GTest::gtest ${OpenCV_LIBS} OpenEXR::OpenEXR)
+# static_clip.cpp builds its cube with the volume module's internal SlabBuilder.
+target_include_directories(cubist_test_support PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src)
+target_link_libraries(cubist_test_support PUBLIC cubist::core cubist::volume GTest::gtest ${OpenCV_LIBS} OpenEXR::OpenEXR)
 target_compile_definitions(cubist_test_support PUBLIC
   CUBIST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CUBIST_EXE="$<TARGET_FILE:cubist>")
