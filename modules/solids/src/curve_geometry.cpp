@@ -550,10 +550,17 @@ CurvePoint nearestOver(const CurveSpans& cs, Which which, std::size_t count, con
     const double k = timeScale;
     // Visit spans nearest box first (ties in span order); stop at the first whose box is
     // farther than the best so far. Spans beyond the cutoff are never visited.
+    // (a trivial type, so that the local array is not zeroed on every call: that was half
+    // of this function's time in a Voronoi plane)
+    struct Ranked {
+        double first;
+        std::uint32_t second;
+        bool operator<(const Ranked& o) const { return first < o.first || (first == o.first && second < o.second); }
+    };
     constexpr std::size_t kLocal = 64;
-    std::pair<double, std::uint32_t> local[kLocal];
-    std::vector<std::pair<double, std::uint32_t>> heap;
-    std::pair<double, std::uint32_t>* order = local;
+    Ranked local[kLocal];
+    std::vector<Ranked> heap;
+    Ranked* order = local;
     if (count > kLocal) {
         heap.resize(count);
         order = heap.data();
@@ -561,11 +568,7 @@ CurvePoint nearestOver(const CurveSpans& cs, Which which, std::size_t count, con
     std::size_t n = 0;
     for (std::size_t j = 0; j < count; ++j) {
         const std::uint32_t i = which(j);
-        const CurveBox& b = cs.spans[i].box;
-        const double gx = p.x < b.lo.x ? b.lo.x - p.x : (p.x > b.hi.x ? p.x - b.hi.x : 0.0);
-        const double gy = p.y < b.lo.y ? b.lo.y - p.y : (p.y > b.hi.y ? p.y - b.hi.y : 0.0);
-        const double gz = k * (p.z < b.lo.z ? b.lo.z - p.z : (p.z > b.hi.z ? p.z - b.hi.z : 0.0));
-        const double bound = gx * gx + gy * gy + gz * gz; // boxDistance2, inline
+        const double bound = boxDistance2(cs.spans[i].box, p, k);
         if (bound <= cutoff) order[n++] = {bound, i};
     }
     if (n <= kLocal) { // insertion sort: few spans, mostly in order
@@ -603,14 +606,6 @@ CurvePoint nearestOnSpans(const CurveSpans& cs, const std::uint32_t* which, std:
             throw ValueError("nearest point on spans: span indices must be ascending and below " +
                              std::to_string(cs.spans.size()));
     return nearestOver(cs, [which](std::size_t j) { return which[j]; }, count, p, timeScale, cutoff);
-}
-
-double boxDistance2(const CurveBox& b, const Vec3& p, double timeScale)
-{
-    const auto gap = [](double v, double lo, double hi) { return v < lo ? lo - v : (v > hi ? v - hi : 0.0); };
-    const double dx = gap(p.x, b.lo.x, b.hi.x), dy = gap(p.y, b.lo.y, b.hi.y);
-    const double dz = timeScale * gap(p.z, b.lo.z, b.hi.z);
-    return dx * dx + dy * dy + dz * dz;
 }
 
 Vec3 curveTangent(const Track& x, const Track& y, double t) { return {x.derivative(t), y.derivative(t), 1.0}; }

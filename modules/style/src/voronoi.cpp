@@ -170,10 +170,20 @@ public:
                     std::int64_t bi = -1, bsite = -1;
                     const auto consider = [&](std::size_t si) {
                         const Site& st = sites[si];
-                        const W& w = mWorms[st.worm];
                         const double cut = std::min(best, R2) * kSlack;
-                        const solids::CurvePoint c = solids::nearestOnSpans(
-                            mSpans[st.worm], st.spans.data(), st.spans.size(), {p.x, p.y, p.z + w.pose.dt}, k, cut);
+                        const W& w = mWorms[st.worm];
+                        const Vec3 pw{p.x, p.y, p.z + w.pose.dt};
+                        // nearestOnSpans skips every span whose box is beyond the cut, by this
+                        // very bound: when all are, skip the call
+                        const solids::CurveSpans& cs = mSpans[st.worm];
+                        bool any = false;
+                        for (std::uint32_t sp : st.spans)
+                            if (solids::boxDistance2(cs.spans[sp].box, pw, k) <= cut) {
+                                any = true;
+                                break;
+                            }
+                        if (!any) return;
+                        const solids::CurvePoint c = solids::nearestOnSpans(cs, st.spans.data(), st.spans.size(), pw, k, cut);
                         if (!(c.distance2 <= R2)) return;
                         if (bi < 0 || c.distance2 < best || (c.distance2 == best && st.worm < bi)) {
                             best = c.distance2;

@@ -116,8 +116,16 @@ CurvePoint nearestOnSpans(const CurveSpans&, const std::uint32_t* which, std::si
                           double timeScale, double cutoff = std::numeric_limits<double>::infinity());
 
 /// The squared distance (metric of nearestOnCurve) from p to the nearest point of a box: a
-/// lower bound for every curve point inside it. 0 when p is inside.
-double boxDistance2(const CurveBox&, const Vec3& p, double timeScale);
+/// lower bound for every curve point inside it. 0 when p is inside. Inline: nearestOnSpans
+/// prunes with exactly this value, so a caller that skips a call when every box is beyond the
+/// cutoff by it gets what the call would give.
+inline double boxDistance2(const CurveBox& b, const Vec3& p, double timeScale)
+{
+    const double dx = p.x < b.lo.x ? b.lo.x - p.x : (p.x > b.hi.x ? p.x - b.hi.x : 0.0);
+    const double dy = p.y < b.lo.y ? b.lo.y - p.y : (p.y > b.hi.y ? p.y - b.hi.y : 0.0);
+    const double dz = timeScale * (p.z < b.lo.z ? b.lo.z - p.z : (p.z > b.hi.z ? p.z - b.hi.z : 0.0));
+    return dx * dx + dy * dy + dz * dz;
+}
 
 /// The trajectory's tangent at t: (x'(t), y'(t), 1) (index units per frame; x' and y' are 0
 /// outside the tracks' intervals, where they hold).
