@@ -155,7 +155,10 @@ public:
                         }
                     }
             }
-            const std::vector<Site> sites = tileSites(corner, tb, centre, R2);
+            thread_local TileScratch scratch; // buffers only, cleared by tileSites
+            tileSites(corner, tb, centre, R2, scratch);
+            const std::vector<Site>& sites = scratch.sites;
+            const std::uint32_t* siteSpans = scratch.spans.data();
             // Each pixel tries the previous pixel's site first (neighbours mostly share one),
             // so that the bound it gives prunes the others' spans; the result does not depend
             // on the order: every site that can be within the best (ties included) is solved
@@ -177,13 +180,14 @@ public:
                         // very bound: when all are, skip the call
                         const solids::CurveSpans& cs = mSpans[st.worm];
                         bool any = false;
-                        for (std::uint32_t sp : st.spans)
-                            if (solids::boxDistance2(cs.spans[sp].box, pw, k) <= cut) {
+                        const std::uint32_t* spans = siteSpans + st.first;
+                        for (std::uint32_t j = 0; j < st.count; ++j)
+                            if (solids::boxDistance2(cs.spans[spans[j]].box, pw, k) <= cut) {
                                 any = true;
                                 break;
                             }
                         if (!any) return;
-                        const solids::CurvePoint c = solids::nearestOnSpans(cs, st.spans.data(), st.spans.size(), pw, k, cut);
+                        const solids::CurvePoint c = solids::nearestOnSpans(cs, spans, st.count, pw, k, cut);
                         if (!(c.distance2 <= R2)) return;
                         if (bi < 0 || c.distance2 < best || (c.distance2 == best && st.worm < bi)) {
                             best = c.distance2;
@@ -304,7 +308,12 @@ private:
     /// nearest point (ascending).
     struct Site {
         std::uint32_t worm;
-        std::vector<std::uint32_t> spans;
+        std::uint32_t first, count; ///< its spans: TileScratch::spans[first, first + count)
+    };
+    /// A thread's buffers for tileSites, reused from tile to tile (no allocation per tile).
+    struct TileScratch {
+        std::vector<Site> sites;
+        std::vector<std::uint32_t> spans, tried, alive;
     };
 
     /// Calls fn(box) for the boxes of the grid's columns in rings around the columns of x/y
@@ -343,17 +352,21 @@ private:
     /// the plane (per axis: -(p - q)^2 inside the box's range, linear beyond, C1 at its ends), so
     /// its least value is at a corner of the tile's parallelogram. A box is also dropped when
     /// farther than the radius from the whole tile.
-    std::vector<Site> tileSites(const std::array<Vec3, 4>& corner, const Box& tb, const Vec3& centre, double R2) const
+    void tileSites(const std::array<Vec3, 4>& corner, const Box& tb, const Vec3& centre, double R2,
+                   TileScratch& scratch) const
     {
-        std::vector<Site> out;
-        if (mBoxes.empty()) return out;
+        std::vector<Site>& out = scratch.sites;
+        out.clear();
+        scratch.spans.clear();
+        if (mBoxes.empty()) return;
         const double k = mP.timeScale;
         // 1. The trajectory point nearest the centre (within R2), by rings of columns.
         const Vec3 cs{centre.x, centre.y, k * centre.z};
         const double cgap = slabGap(cs.z);
         double best = kInf, bestT = 0;
         std::int64_t bw = -1;
-        std::vector<std::uint32_t> tried;
+        std::vector<std::uint32_t>& tried = scratch.tried;
+        tried.clear();
         ringBoxes(cs.x, cs.y, cs.x, cs.y,
                   [&](double gap) { return gap * gap + cgap * cgap <= std::min(best, R2) * kSlack; },
                   [&](std::uint32_t b) {
@@ -393,7 +406,8 @@ private:
             }
             reach = std::min(reach, m);
         }
-        std::vector<std::uint32_t> alive;
+        std::vector<std::uint32_t>& alive = scratch.alive;
+        alive.clear();
         ringBoxes(tb.lo[0], tb.lo[1], tb.hi[0], tb.hi[1], [&](double gap) { return gap * gap <= reach; },
                   [&](std::uint32_t b) {
                       const Box& bx = mBoxes[b];
@@ -410,10 +424,10 @@ private:
         // boxes are numbered worm by worm, span by span: group them
         for (std::uint32_t b : alive) {
             const std::uint32_t wi = mBoxWorm[b];
-            if (out.empty() || out.back().worm != wi) out.push_back({wi, {}});
-            out.back().spans.push_back(b - mBoxStart[wi]);
+            if (out.empty() || out.back().worm != wi) out.push_back({wi, std::uint32_t(scratch.spans.size()), 0});
+            scratch.spans.push_back(b - mBoxStart[wi]);
+            ++out.back().count;
         }
-        return out;
     }
 
     /// The modulation factor at texel (x, y): bilinear, wrapping (as the rasteriser's cells).
