@@ -36,8 +36,12 @@ cubist_test(cubist_cli_tests
   SOURCES cli/cli_test.cpp cli/hostile_volume_cli_test.cpp cli/hostile_json_cli_test.cpp
           cli/output_safety_test.cpp cli/fault_test.cpp cli/full_disk_test.cpp cli/extremes_cli_test.cpp
           cli/golden_test.cpp cli/render_planes_test.cpp
-  LIBS cubist::volume cubist::output cubist::solids OpenEXR::OpenEXR)
+          cli/messages_test.cpp ${PROJECT_SOURCE_DIR}/apps/cubist/cli_words.cpp
+  LIBS cubist::volume cubist::output cubist::solids cubist::analysis cubist::growth cubist::style cubist::pipeline
+       OpenEXR::OpenEXR)
 add_dependencies(cubist_cli_tests cubist)
+# messages_test.cpp walks the command's table of library names and flags (apps/cubist/cli_words.h).
+target_include_directories(cubist_cli_tests PRIVATE ${PROJECT_SOURCE_DIR}/apps/cubist)
 # The volume tests build analytic grids with the module's internal SlabBuilder.
 target_include_directories(cubist_volume_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src)
 cubist_test(cubist_analysis_tests

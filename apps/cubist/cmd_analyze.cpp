@@ -59,7 +59,7 @@ void addAnalyze(CLI::App& app)
         ProgressBar load("load " + a->input);
         volume::LoadOptions o;
         o.progress = load.fn();
-        if (!a->frames.empty()) o.frames = parseFrameRange(a->frames);
+        if (!a->frames.empty()) o.frames = parseFrameRange(a->frames, "--frames");
         volume::Cube cube = volume::loadCube(a->input, o);
         load.finish();
         ProgressBar bar("analyze " + a->input);

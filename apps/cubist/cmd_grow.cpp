@@ -98,7 +98,7 @@ void addGrow(CLI::App& app)
         ProgressBar load("load " + a->input);
         volume::LoadOptions lo;
         lo.progress = load.fn();
-        if (!a->frames.empty()) lo.frames = parseFrameRange(a->frames);
+        if (!a->frames.empty()) lo.frames = parseFrameRange(a->frames, "--frames");
         volume::Cube cube = volume::loadCube(a->input, lo);
         load.finish();
         const std::string cachePath = a->frames.empty() ? a->input : "";

@@ -41,7 +41,7 @@ void addIngest(CLI::App& app)
     c->callback([a, fpsOpt] {
         checkFps(*fpsOpt, a->fps);
         volume::LoadOptions o;
-        if (!a->frames.empty()) o.frames = parseFrameRange(a->frames);
+        if (!a->frames.empty()) o.frames = parseFrameRange(a->frames, "--frames");
         o.scale = a->scale;
         o.fps = a->fps;
         o.fields = a->fields;

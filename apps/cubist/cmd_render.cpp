@@ -145,7 +145,7 @@ void addRender(CLI::App& app)
             else if (!l.empty()) throw ValueError("--layers " + printable(a->layers) + ": unknown layer " + printable(l) + " (expected id, importance)");
         }
         std::optional<FrameRange> frames;
-        if (!a->frames.empty()) frames = parseFrameRange(a->frames);
+        if (!a->frames.empty()) frames = parseFrameRange(a->frames, "--frames");
         if (frames && a->plane.given())
             throw ValueError("--frames " + printable(a->frames) + " with a plane option: the plane options choose the "
                              "output frames (a --time range, or one frame a key of --keys; expected one or the other)");

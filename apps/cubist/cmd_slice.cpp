@@ -46,7 +46,7 @@ void addSlice(CLI::App& app)
             ProgressBar bar("load " + a->input);
             LoadOptions o;
             o.progress = bar.fn();
-            if (!a->frames.empty()) o.frames = parseFrameRange(a->frames);
+            if (!a->frames.empty()) o.frames = parseFrameRange(a->frames, "--frames");
             header = loadCube(a->input, o);
         }
         const CubeInfo& dims = header.info;

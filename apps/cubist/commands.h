@@ -1,6 +1,8 @@
 #pragma once
 // The subcommands of `cubist`: each adds itself to the app, with a callback that runs when it
 // is chosen. Callbacks throw cubist::Error; main() turns that into a message and exit code 1.
+#include "cli_words.h"
+
 #include <CLI/CLI.hpp>
 
 #include <string>
@@ -49,9 +51,5 @@ void addPlaneOptions(CLI::App* c, PlaneArgs& a, bool required);
 /// give one a frame). Errors name the option and `input` where the plane leaves the cube.
 std::vector<volume::SliceGeometry> resolvePlanes(const PlaneArgs& a, const volume::CubeInfo& dims,
                                                  const std::string& input);
-
-/// Library errors name an option as the library knows it ("GrowOptions::separation"); the
-/// user of the command line knows the flag. One table of both, applied to every error line.
-std::string inCliWords(std::string message);
 
 } // namespace cubist::app

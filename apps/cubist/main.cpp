@@ -48,7 +48,7 @@ int main(int argc, char** argv)
     cubist::app::addRender(app);
     cubist::app::addBrushes(app);
     app.parse_complete_callback([&] {
-        if (!maxMemory.empty()) cubist::setMemoryLimit(cubist::parseMemorySize(maxMemory));
+        if (!maxMemory.empty()) cubist::setMemoryLimit(cubist::parseMemorySize(maxMemory, "--max-memory"));
     });
     try {
         app.parse(argc, argv); // runs the chosen subcommand's callback

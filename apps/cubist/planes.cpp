@@ -32,7 +32,7 @@ std::vector<volume::SliceGeometry> resolvePlanes(const PlaneArgs& a, const volum
 {
     using namespace volume;
     int outW = 0, outH = 0;
-    if (!a.size.empty()) std::tie(outW, outH) = parseSize(a.size);
+    if (!a.size.empty()) std::tie(outW, outH) = parseSize(a.size, "--size");
     std::vector<SliceGeometry> geoms;
     if (!a.time.empty()) {
         const FrameRange r = parseFrameRange(a.time, "--time");

@@ -63,7 +63,7 @@ TEST(ExtremesExr, BeyondHalfIsRefusedBeforeAnyFileExists)
             const std::string m = e.what();
             EXPECT_NE(m.find("frames/x.0001.exr"), std::string::npos) << m;
             EXPECT_NE(m.find("channel G at pixel 2,1"), std::string::npos) << m;
-            EXPECT_NE(m.find("--float"), std::string::npos) << m;
+            EXPECT_NE(m.find("WriteOptions::exrHalf = false"), std::string::npos) << m; // the CLI says --float
         }
         EXPECT_FALSE(fs::exists(d / "x.exr"));
     }

@@ -179,7 +179,7 @@ TEST(BadInput, BadScale)
 {
     LoadOptions o;
     o.scale = 0;
-    expectLoadError(test::sourcePath("data-samples/moving_square"), {"--scale"}, o);
+    expectLoadError(test::sourcePath("data-samples/moving_square"), {"LoadOptions::scale"}, o); // the CLI says --scale
 }
 
 TEST(BadInput, VdbWithoutUsableGridsOrNamedGridMissing)

@@ -123,7 +123,7 @@ AnalysisRequest parseFieldList(const std::string& list)
         else if (f == "flow") r.flow = true;
         else if (f == "all") r.importance = r.orientation = r.flow = true;
         else
-            throw ValueError("--fields '" + f + "': expected importance, orientation, flow or all");
+            throw ValueError("analysis::parseFieldList(list) '" + f + "': expected importance, orientation, flow or all");
     }
     return r;
 }

@@ -17,7 +17,7 @@ FlowMethod parseFlowMethod(const std::string& s)
 {
     if (s == "dis") return FlowMethod::Dis;
     if (s == "farneback") return FlowMethod::Farneback;
-    throw ValueError("--flow '" + s + "': expected dis or farneback");
+    throw ValueError("FlowOptions::method '" + s + "': expected dis or farneback");
 }
 
 const char* toString(FlowMethod m) { return m == FlowMethod::Dis ? "dis" : "farneback"; }
@@ -105,7 +105,7 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
             if (coarsest < 0) throw ValueError(what + ": no pyramid level fits (internal error)");
             if (coarsest > kDisMaxScale)
                 throw ValueError(what + ": frames too large for DIS (its pyramid holds at most " +
-                                 std::to_string(kDisMaxScale + 1) + " levels; use --flow farneback)");
+                                 std::to_string(kDisMaxScale + 1) + " levels; use FlowOptions::method farneback)");
             dis->setFinestScale(std::min(dis->getFinestScale(), coarsest));
         }
     } catch (const cv::Exception&) {

@@ -45,7 +45,7 @@ void checkMemory(double bytes, const std::string& what)
     const double limit = double(memoryLimit());
     if (!(bytes <= limit))
         throw ValueError(what + " needs " + formatBytes(bytes) + ", more than the memory limit of " +
-                         formatBytes(limit) + " (set --max-memory or CUBIST_MAX_MEMORY to allow it)");
+                         formatBytes(limit) + " (set setMemoryLimit or CUBIST_MAX_MEMORY to allow it)");
 }
 
 std::uint64_t parseMemorySize(const std::string& text, const std::string& what)

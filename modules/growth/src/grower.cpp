@@ -15,7 +15,7 @@ Integrator parseIntegrator(const std::string& s)
     if (s == "euler") return Integrator::Euler;
     if (s == "rk2") return Integrator::RK2;
     if (s == "rk4") return Integrator::RK4;
-    throw ValueError("--integrator '" + s + "': expected euler, rk2 or rk4");
+    throw ValueError("GrowOptions::integrator '" + s + "': expected euler, rk2 or rk4");
 }
 
 const char* toString(Integrator i)

@@ -88,7 +88,7 @@ void writeExr(const Image& img, const std::string& file, bool half, const std::s
                     throw ValueError(printable(shown) + ": value " + buf + " in channel " + printable(img.channels[c]) +
                                      " at pixel " + std::to_string(i % std::size_t(img.width)) + "," +
                                      std::to_string(i / std::size_t(img.width)) +
-                                     " is beyond half float's range of +-65504 (expected --float for 32-bit EXR)");
+                                     " is beyond half float's range of +-65504 (expected WriteOptions::exrHalf = false for 32-bit EXR)");
                 }
             }
         }

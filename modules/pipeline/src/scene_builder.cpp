@@ -170,8 +170,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
         else if (given && metadataString(d->solidsMetadata, "kind", r.solids) == "shards")
             scene.lines = solids::parseCuttingLines(d->solidsMetadata, r.solids, scene.width, scene.height);
         else
-            throw ValueError("shards style: no cutting lines (give --lines LINES.json, shards.lines, or --solids from "
-                             "cubist grow --kind shards)");
+            throw ValueError("shards style: no cutting lines (give ShardParams::lines, or SceneRequest::solids of kind shards)");
     }
     if (needs.cube) scene.cube = d->cube.get();
     scene.textures = loadStyleTextures(p);

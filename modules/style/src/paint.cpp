@@ -70,11 +70,11 @@ public:
             mWorms.push_back(w);
         }
         if (mP.orientation == StrokeOrientation::Track && !anyOri)
-            throw ValueError(solidsPrefix(s) + "paint.orientation = \"track\" needs worms with an orientation track (cubist grow "
-                             "--orientation); or set paint.orientation to motion or fixed");
+            throw ValueError(solidsPrefix(s) + "paint.orientation = \"track\" needs worms with an orientation track (pipeline::buildWorms "
+                             "with WormRecipe::orientation); or set paint.orientation to motion or fixed");
         if (mP.importanceScale < 1 && !anyImp)
             throw ValueError(solidsPrefix(s) + "paint.importance_scale = " + std::to_string(mP.importanceScale) +
-                             " needs worms with an importance track (cubist grow --density importance); or set it to 1");
+                             " needs worms with an importance track (pipeline::buildWorms with WormRecipe::density); or set it to 1");
         // A fixed drawing order that does not depend on the order of the solids file: larger
         // strokes first (underneath), then by id.
         std::sort(mWorms.begin(), mWorms.end(), [](const Worm& a, const Worm& b) {

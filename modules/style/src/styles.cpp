@@ -29,7 +29,7 @@ void Style::frame(const volume::SliceGeometry& plane, double T, DrawList& out)
     // Styles that cut only time planes draw those through frameAtTime; the frame size is the
     // plane's, so a time plane must cover the frame one voxel a pixel.
     if (!isTimePlane(plane, plane.width, plane.height, t))
-        throw ValueError(std::string(name()) + " style: cuts only time planes so far (expected --time, or no plane)");
+        throw ValueError(std::string(name()) + " style: cuts only time planes so far (expected PlaneSpec::time, or no plane)");
     frameAtTime(t, T, out);
 }
 
@@ -83,7 +83,7 @@ std::vector<const solids::Solid*> wormsOf(const Scene& s, const char* style)
 {
     const std::string at = solidsPrefix(s);
     if (!s.solids || s.solids->empty())
-        throw ValueError(at + style + " style: zero solids (expected worm solids from cubist grow --kind worms)");
+        throw ValueError(at + style + " style: zero solids (expected worm solids from pipeline::buildWorms)");
     std::vector<const solids::Solid*> w;
     std::map<std::string, int> kinds;
     for (const auto& so : *s.solids) {

@@ -89,7 +89,7 @@ std::string Cube::defaultField() const
     const auto names = fieldNames();
     if (names.size() == 1) return names[0];
     throw ValueError(printable(info.source) + ": several fields (" + printable(fieldList(*this)) +
-                     "); choose one with --field");
+                     "); choose one with the options' field");
 }
 
 std::vector<FieldInfo> Cube::fields() const

@@ -22,7 +22,7 @@ FrameAccumulator::FrameAccumulator(std::string path, const LoadOptions& opts)
     : mPath(std::move(path)), mOpts(opts)
 {
     if (!(opts.scale > 0.0 && opts.scale <= 4.0))
-        throw ValueError(printable(mPath) + ": --scale " + std::to_string(opts.scale) +
+        throw ValueError(printable(mPath) + ": LoadOptions::scale " + std::to_string(opts.scale) +
                          " is outside (0, 4]");
 }
 
@@ -73,7 +73,7 @@ void FrameAccumulator::add(int w, int h, const float* rgb, const float* alpha,
             }
         } catch (const cv::Exception&) {
             throw ValueError(printable(where) + ": cannot scale a " + std::to_string(w) + "x" + std::to_string(h) +
-                             " frame to " + std::to_string(mW) + "x" + std::to_string(mH) + " (--scale " +
+                             " frame to " + std::to_string(mW) + "x" + std::to_string(mH) + " (LoadOptions::scale " +
                              std::to_string(mOpts.scale) + ")");
         }
     }
@@ -160,7 +160,7 @@ std::pair<int, int> selectFrames(const FrameRange& r, int n, const std::string& 
     if (n <= 0) throw ValueError(printable(path) + ": has zero frames (expected at least one)");
     const int last = r.last < 0 ? n - 1 : r.last;
     if (r.first > n - 1 || last > n - 1)
-        throw ValueError(printable(path) + ": --frames " + std::to_string(r.first) + ":" +
+        throw ValueError(printable(path) + ": LoadOptions::frames " + std::to_string(r.first) + ":" +
                          (r.last < 0 ? std::string() : std::to_string(r.last)) +
                          " is out of range; the source has frames 0:" + std::to_string(n - 1));
     return {r.first, last};

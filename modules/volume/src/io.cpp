@@ -163,7 +163,7 @@ Cube loadCube(const std::string& path, const LoadOptions& opts)
     } catch (const Error&) {
         throw;
     } catch (const std::bad_alloc&) {
-        throw ValueError(printable(path) + ": not enough memory to load it (set a smaller --frames range, or "
+        throw ValueError(printable(path) + ": not enough memory to load it (set a smaller LoadOptions::frames range, or "
                                            "check the memory limit)");
     } catch (const std::exception&) {
         throw IoError(printable(path) + ": cannot read it as " + std::string(toString(kind)) +

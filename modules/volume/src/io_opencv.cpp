@@ -158,7 +158,7 @@ Cube loadVideo(const std::string& path, const LoadOptions& opts)
     const int decoded = index; // frames the stream delivered (up to the range end)
     if (decoded == 0) throw ValueError(printable(path) + ": video has zero frames (expected at least one)");
     if (first >= decoded || (wanted >= 0 && wanted >= decoded))
-        throw ValueError(printable(path) + ": --frames " + std::to_string(first) + ":" +
+        throw ValueError(printable(path) + ": LoadOptions::frames " + std::to_string(first) + ":" +
                          (wanted < 0 ? std::string() : std::to_string(wanted)) +
                          " is out of range; the video has frames 0:" + std::to_string(decoded - 1));
     if (wanted < 0 && reported > 1 && decoded < reported - 1)

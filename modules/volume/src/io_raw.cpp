@@ -37,7 +37,7 @@ RawType parseRawType(const std::string& t, const std::string& path)
     else if (s == "float32" || s == "float") r = {4, 'f', r.big};
     else if (s == "float64" || s == "double") r = {8, 'f', r.big};
     else
-        throw ValueError(path + ": --raw-type '" + t +
+        throw ValueError(path + ": RawLayout::type '" + t +
                          "' is not one of uint8 int8 uint16 int16 uint32 int32 float32 float64 "
                          "(with an optional le/be suffix)");
     return r;
@@ -68,7 +68,7 @@ double decode(const unsigned char* p, const RawType& t)
 Cube loadRaw(const std::string& path, const LoadOptions& opts)
 {
     initOpenVdb();
-    if (!opts.raw) throw ValueError(printable(path) + ": raw input needs --raw-shape and --raw-type");
+    if (!opts.raw) throw ValueError(printable(path) + ": raw input needs LoadOptions::raw");
     const RawLayout& L = *opts.raw;
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
@@ -106,7 +106,7 @@ Cube loadRaw(const std::string& path, const LoadOptions& opts)
     info.source = path;
     for (int a = 0; a < 3; ++a) {
         const double s = opts.spacing[a];
-        if (s < 0) throw ValueError(path + ": --spacing must be positive");
+        if (s < 0) throw ValueError(path + ": LoadOptions::spacing must be positive");
         info.spacing[a] = s > 0 ? s : 1.0;
     }
     info.origin.z = z0 * info.spacing.z;

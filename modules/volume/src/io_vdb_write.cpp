@@ -51,11 +51,11 @@ void checkHalfTyped(const GridT& g, const std::string& path, std::int64_t voxels
                 const auto p = it.getCoord();
                 char num[64];
                 std::snprintf(num, sizeof num, "%g", x);
-                throw ValueError(printable(path) + ": --half cannot store field '" + printable(g.getName()) +
+                throw ValueError(printable(path) + ": VdbWriteOptions::half cannot store field '" + printable(g.getName()) +
                                  "' value " + num + " at voxel (" + std::to_string(p.x()) + ", " +
                                  std::to_string(p.y()) + ", " + std::to_string(p.z()) + "): it would become " +
                                  (a >= kHalfInf ? "Inf" : "0") +
-                                 " (expected magnitudes within half's 3e-8..65504, or no --half for 32-bit float)");
+                                 " (expected magnitudes within half's 3e-8..65504, or VdbWriteOptions::half = false for 32-bit float)");
             }
             lo = std::min(lo, x);
             hi = std::max(hi, x);

@@ -138,7 +138,7 @@ Cube loadVtkImage(const std::string& path, const LoadOptions& opts)
     if (!std::filesystem::exists(path, ec)) throw IoError(file + ": no such file");
     requireRegularFile(path, "volume");
     if (opts.scale != 1.0)
-        throw ValueError(file + ": --scale applies to videos and image sequences; volumes "
+        throw ValueError(file + ": LoadOptions::scale applies to videos and image sequences; volumes "
                                 "load at their own resolution");
     const std::string ext = lowerExt(path);
     if (ext != ".vti" && ext != ".vtk" && ext != ".mha" && ext != ".mhd" && ext != ".nrrd" && ext != ".nhdr")

@@ -543,7 +543,7 @@ int rawTypeBytes(const std::string& t, const std::string& name)
                                                  {"float64", 8}, {"double", 8}};
     const auto it = m.find(s);
     if (it == m.end())
-        throw ValueError(printable(name) + ": --raw-type '" + printable(t.substr(0, 64)) +
+        throw ValueError(printable(name) + ": RawLayout::type '" + printable(t.substr(0, 64)) +
                          "' is not one of uint8 int8 uint16 int16 uint32 int32 float32 float64 "
                          "(with an optional le/be suffix)");
     return it->second;
@@ -555,10 +555,10 @@ void checkRawLayout(const RawLayout& L, std::uint64_t fileSize, const std::strin
     const std::string shape = std::to_string(L.shape[0]) + "x" + std::to_string(L.shape[1]) + "x" + std::to_string(L.shape[2]);
     for (int a = 0; a < 3; ++a)
         if (L.shape[a] < 1 || L.shape[a] > kMaxVolumeSide)
-            throw ValueError(file + ": --raw-shape " + shape + ": each size must be " + kSideRange);
+            throw ValueError(file + ": RawLayout::shape " + shape + ": each size must be " + kSideRange);
     const int bytes = rawTypeBytes(L.type, name);
     if (L.headerBytes < 0)
-        throw ValueError(file + ": --raw-header " + std::to_string(L.headerBytes) +
+        throw ValueError(file + ": RawLayout::headerBytes " + std::to_string(L.headerBytes) +
                          " is negative (expected 0 or more bytes to skip)");
     // at most 2^60 samples of 8 bytes plus a header below 2^63: exact in 128 bits
     const unsigned __int128 need = (unsigned __int128)std::uint64_t(L.shape[0]) * std::uint64_t(L.shape[1]) *
@@ -573,7 +573,7 @@ void checkRawLayout(const RawLayout& L, std::uint64_t fileSize, const std::strin
             } while (v);
             return s;
         };
-        throw ValueError(file + ": holds " + std::to_string(fileSize) + " bytes; --raw-shape " + shape + " of " +
+        throw ValueError(file + ": holds " + std::to_string(fileSize) + " bytes; RawLayout::shape " + shape + " of " +
                          printable(L.type) +
                          (L.headerBytes ? " after a " + std::to_string(L.headerBytes) + "-byte header" : std::string()) +
                          " needs " + text(need) + " (expected the file to hold exactly that)");

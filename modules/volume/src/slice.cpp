@@ -18,7 +18,7 @@ Interp parseInterp(const std::string& s)
     if (s == "nearest") return Interp::Nearest;
     if (s == "linear" || s == "trilinear") return Interp::Linear;
     if (s == "cubic" || s == "tricubic") return Interp::Cubic;
-    throw ValueError("--sample '" + s + "': expected nearest, linear or cubic");
+    throw ValueError("SliceOptions::interp '" + s + "': expected nearest, linear or cubic");
 }
 
 const char* toString(Interp i)

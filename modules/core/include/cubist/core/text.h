@@ -15,14 +15,16 @@ struct FrameRange {
     bool all() const { return first == 0 && last < 0; }
 };
 
-/// Parses "A:B", "A:", ":B" or "A" (one frame). Throws ValueError naming `what` and the text.
-FrameRange parseFrameRange(const std::string& text, const std::string& what = "--frames");
+/// Parses "A:B", "A:", ":B" or "A" (one frame). Throws ValueError naming `what` (the
+/// caller's name for the text, e.g. a command-line flag) and the text.
+FrameRange parseFrameRange(const std::string& text, const std::string& what = "frame range");
 
 /// Parses "x,y,z". Throws ValueError naming `what`.
 Vec3 parseVec3(const std::string& text, const std::string& what);
 
-/// Parses "WxH" (e.g. "640x480"); either side may be 0 meaning "choose". Throws ValueError.
-std::pair<int, int> parseSize(const std::string& text, const std::string& what = "--size");
+/// Parses "WxH" (e.g. "640x480"); either side may be 0 meaning "choose". Throws ValueError
+/// naming `what`.
+std::pair<int, int> parseSize(const std::string& text, const std::string& what = "size");
 
 /// `s` made safe to print on one line: control characters (newline, ESC, NUL, DEL...) become
 /// \n, \r, \t or \xNN, so that a file name or key from an input cannot spread a message
