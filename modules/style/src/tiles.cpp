@@ -65,6 +65,13 @@ public:
             if (n < (std::size_t(1) << mMaxDepth)) k[3] = &mCells[n]->track("cut");
         }
         if (mCells[2]->hasTrack("x1")) mTracks[1][3] = &mCells[2]->track("x1");
+        // one layout for all of them (kd-tree cells are fitted on one): one set of basis weights per t
+        const solids::Track* first = mTracks[1][3] ? mTracks[1][3] : mTracks[2][0];
+        mLayout = first->layout;
+        mShared = true;
+        for (std::size_t n = 1; n < mTracks.size(); ++n)
+            for (const solids::Track* k : mTracks[n])
+                if (k && !(k->layout == mLayout && k->control.size() == std::size_t(mLayout.count()))) mShared = false;
         double deepest = mP.depth;
         for (const auto& k : mP.depthKeys) deepest = std::max(deepest, k[1]);
         if (deepest > mMaxDepth)
@@ -144,8 +151,26 @@ public:
     }
 
 private:
+    /// The tracks at one t: Track::at's value, from basis weights computed once for every
+    /// track when they share a layout.
+    struct At {
+        double t;
+        bool shared;
+        solids::BasisWeights w;
+        double operator()(const solids::Track& k) const
+        {
+            return shared ? std::clamp(w.apply(k.control.data()), k.lo, k.hi) : k.at(t);
+        }
+    };
+    At at(double t) const
+    {
+        At a{t, mShared, {}};
+        if (mShared) a.w = mLayout.weights(t);
+        return a;
+    }
+
     /// Rectangles of every node below 2^(rectLevels + 1) at t, as frameAtTime makes them.
-    void rectsAt(double t, int rectLevels, Rect* r) const
+    void rectsAt(const At& t, int rectLevels, Rect* r) const
     {
         r[1] = {0, 0, double(mW), double(mH)};
         for (std::size_t n = 1; n < (std::size_t(1) << rectLevels); ++n) {
@@ -157,14 +182,14 @@ private:
             r[2 * n + 1][axis] = c;
         }
     }
-    double cutRaw(std::size_t n, double t) const
+    double cutRaw(std::size_t n, const At& t) const
     {
-        return mTracks[n][3] ? mTracks[n][3]->at(t) : mCells[2]->track("x1").at(t); // the latter throws, naming it
+        return mTracks[n][3] ? t(*mTracks[n][3]) : mCells[2]->track("x1").at(t.t); // the latter throws, naming it
     }
-    Rgb cellColour(std::size_t n, double t) const
+    Rgb cellColour(std::size_t n, const At& t) const
     {
         const auto& k = mTracks[n];
-        return saturate({float(k[0]->at(t)), float(k[1]->at(t)), float(k[2]->at(t))}, mP.saturation);
+        return saturate({float(t(*k[0])), float(t(*k[1])), float(t(*k[2]))}, mP.saturation);
     }
 
     void cutPlane(const volume::SliceGeometry& g, double T, DrawList& out)
@@ -184,7 +209,7 @@ private:
         mSecRects.resize(std::size_t(sections) * nodes);
         tbb::parallel_for(0, sections, [&](int s) {
             const Vec3 P = mode == Column ? g.pixelCenter(s, 0) : g.pixelCenter(0, s);
-            rectsAt(P[2] + mTransform.timeShift, rectLevels, &mSecRects[std::size_t(s) * nodes]);
+            rectsAt(at(P[2] + mTransform.timeShift), rectLevels, &mSecRects[std::size_t(s) * nodes]);
         });
         std::vector<Pose> poses;
         if (posed)
@@ -202,7 +227,8 @@ private:
             std::vector<Rect> own(posed && mode == General ? nodes : 0);
             for (int i = 0; i < PW; ++i) {
                 const Vec3 P = g.pixelCenter(i, j);
-                const double x = P[0], y = P[1], t = P[2] + mTransform.timeShift;
+                const double x = P[0], y = P[1];
+                const At t = at(P[2] + mTransform.timeShift);
                 const Rect* rects = mode == Column ? &mSecRects[std::size_t(i) * nodes]
                                     : mode == Row  ? &mSecRects[std::size_t(j) * nodes]
                                                    : nullptr;
@@ -258,7 +284,7 @@ private:
                         const double wa = (ra[2] - ra[0]) * (ra[3] - ra[1]), wb = (rb[2] - rb[0]) * (rb[3] - rb[1]);
                         Rgb c;
                         for (int k = 0; k < 3; ++k)
-                            c[k] = float((wa * mTracks[2][k]->at(t) + wb * mTracks[3][k]->at(t)) / (wa + wb));
+                            c[k] = float((wa * t(*mTracks[2][k]) + wb * t(*mTracks[3][k])) / (wa + wb));
                         over(saturate(c, mP.saturation), 1);
                     }
                 } else {
@@ -338,6 +364,8 @@ private:
     std::vector<Rect> mRects;
     std::vector<Rect> mSecRects; ///< a cut's rectangles per row or column
     std::vector<std::array<const solids::Track*, 4>> mTracks; ///< per node: r, g, b, and its cut (the root: cell 2's x1)
+    solids::BSplineLayout mLayout{0, 0, 4}; ///< the tracks' layout where they share one (mShared)
+    bool mShared = false;
 };
 
 } // namespace
