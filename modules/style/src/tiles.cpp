@@ -7,10 +7,12 @@
 
 #include <cubist/core/error.h>
 
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <sstream>
 #include <variant>
@@ -192,28 +194,193 @@ private:
         return saturate({float(t(*k[0])), float(t(*k[1])), float(t(*k[2]))}, mP.saturation);
     }
 
+    /// What one cut by a plane shares between its pixels.
+    struct Cut {
+        int d0, levels, rectLevels;
+        double f, h; ///< the blend of level d0 + 1, half the line width
+        float ff;
+    };
+    /// A pixel's descent to the cell at rectLevels: the cells at d0 and d0 + 1, whether it is
+    /// on a dividing line (of a level above d0: solid; of d0: fading), the two halves of the
+    /// root (depth 0's colour), and where in the cell (r) the same descent would touch no
+    /// line: x in (loX, hiX], y in [loY, hiY), the negations of the line tests below.
+    struct Descent {
+        std::size_t n = 1, n0 = 1, n1 = 0;
+        bool inFrame = false, solid = false, fade = false;
+        Rect r, ra{}, rb{};
+        double loX = -HUGE_VAL, hiX = HUGE_VAL, loY = -HUGE_VAL, hiY = HUGE_VAL;
+        bool lineFree(double x, double y) const
+        {
+            return x >= r[0] && x < r[2] && y >= r[1] && y < r[3] && x > loX && x <= hiX && y >= loY && y < hiY;
+        }
+    };
+    struct Pixel {
+        Rgb colour;
+        float opacity;
+        std::uint32_t id;
+    };
+    /// The colour of one cell at the t of a row or column: the last one asked for.
+    struct Memo {
+        std::size_t m = 0;
+        Rgb c;
+    };
+
+    /// One row or column at one t: the cuts its pixels have reached (as rectsAt makes them:
+    /// node n's cut clamped to its rectangle), and the last cell's line-free box, as
+    /// x in [bx0, bx1), y in [by0, by1), with its pixel.
+    struct Section {
+        At t{0, false, {}};
+        std::vector<double> cuts;
+        std::vector<char> known;
+        Memo memo[2];
+        bool haveBox = false, havePx = false;
+        double bx0 = 0, bx1 = 0, by0 = 0, by1 = 0;
+        std::size_t n0 = 0, n1 = 0;
+        Rect ra{}, rb{};
+        Pixel px{};
+        void start(const At& at, int rectLevels)
+        {
+            t = at;
+            known.assign(std::size_t(1) << rectLevels, 0);
+            cuts.resize(known.size());
+            memo[0] = memo[1] = Memo{};
+            haveBox = havePx = false;
+        }
+    };
+
+    /// The descent of (x, y) at t: cuts from `rects` (rectsAt), or evaluated along the way
+    /// (and kept in a section's cuts, where `known`).
+    Descent descend(const Cut& k, double x, double y, const At& t, const Rect* rects, double* cuts = nullptr,
+                    char* known = nullptr) const
+    {
+        Descent D;
+        D.inFrame = x >= 0 && x < mW && y >= 0 && y < mH;
+        Rect& r = D.r;
+        r = {0, 0, double(mW), double(mH)};
+        std::size_t n = 1;
+        for (int level = 0; level < k.rectLevels && D.inFrame; ++level) {
+            const int axis = level % 2;
+            double c;
+            if (rects)
+                c = rects[2 * n][axis + 2];
+            else if (known && known[n])
+                c = cuts[n];
+            else {
+                c = std::clamp(cutRaw(n, t), r[axis], r[axis + 2]);
+                if (known) known[n] = 1, cuts[n] = c;
+            }
+            if (level == 0) { // depth 0 colours from the two halves
+                D.ra = D.rb = r;
+                D.ra[2] = c;
+                D.rb[0] = c;
+            }
+            const bool low = (axis == 0 ? x : y) < c;
+            if (k.h > 0 && level < k.levels) {
+                const double lc = double(float(c)), lo = lc - k.h, hi = lc + k.h;
+                const bool on = axis == 0 ? x > lo && x <= hi : y >= lo && y < hi;
+                if (on) (level < k.d0 ? D.solid : D.fade) = true;
+                double& bound = axis == 0 ? (low ? D.hiX : D.loX) : (low ? D.hiY : D.loY);
+                bound = low ? std::min(bound, lo) : std::max(bound, hi);
+            }
+            const std::size_t child = low ? 2 * n : 2 * n + 1;
+            if (low) r[axis + 2] = c;
+            else r[axis] = c;
+            n = child;
+            if (level + 1 == k.d0) D.n0 = n;
+            if (level + 1 == k.d0 + 1) D.n1 = n;
+        }
+        D.n = n;
+        return D;
+    }
+
+    Rgb colourOf(std::size_t m, const At& t, Memo* memo) const
+    {
+        if (!memo) return cellColour(m, t);
+        if (memo->m != m) memo->m = m, memo->c = cellColour(m, t);
+        return memo->c;
+    }
+
+    /// A pixel's colour, opacity and id: cell m0 at d0 (depth 0: the frame's mean, where
+    /// inFrame), m1 at d0 + 1 over it, then the lines; the layers "over" in order.
+    Pixel shade(const Cut& k, std::size_t m0, std::size_t m1, bool inFrame, const Rect& ra, const Rect& rb, bool solid,
+                bool fade, const At& t, Memo* memo) const
+    {
+        float acc[4] = {0, 0, 0, 0}; // premultiplied rgb, alpha
+        auto over = [&](const Rgb& c, float a) {
+            const float q = 1 - a;
+            for (int i = 0; i < 3; ++i) acc[i] = c[i] * a + acc[i] * q;
+            acc[3] = a + acc[3] * q;
+        };
+        Pixel px;
+        px.id = 0;
+        if (k.d0 == 0) {
+            if (inFrame) {
+                const double wa = (ra[2] - ra[0]) * (ra[3] - ra[1]), wb = (rb[2] - rb[0]) * (rb[3] - rb[1]);
+                Rgb c;
+                for (int i = 0; i < 3; ++i) c[i] = float((wa * t(*mTracks[2][i]) + wb * t(*mTracks[3][i])) / (wa + wb));
+                over(saturate(c, mP.saturation), 1);
+            }
+        } else if (m0) {
+            over(colourOf(m0, t, memo), 1);
+            px.id = mIndex[m0];
+        }
+        if (k.f > 0 && m1) {
+            over(colourOf(m1, t, memo ? memo + 1 : nullptr), k.ff);
+            if (k.ff >= 0.5f) px.id = mIndex[m1];
+        }
+        if (solid) over(mP.lineColour, 1);
+        if (fade) over(mP.lineColour, k.ff);
+        for (int i = 0; i < 3; ++i) px.colour[i] = acc[3] > 0 ? acc[i] / acc[3] : 0.0f;
+        px.opacity = acc[3];
+        return px;
+    }
+
+    /// Pixel (x, y) of a section: the last cell's pixel while (x, y) is in its line-free
+    /// box, else its own descent.
+    Pixel sectionPixel(const Cut& k, Section& S, double x, double y, bool& translucent) const
+    {
+        if (S.haveBox && x >= S.bx0 && x < S.bx1 && y >= S.by0 && y < S.by1) {
+            if (!S.havePx) {
+                S.px = shade(k, S.n0, S.n1, true, S.ra, S.rb, false, false, S.t, S.memo);
+                S.havePx = true;
+                translucent |= S.px.opacity != 1;
+            }
+            return S.px;
+        }
+        const Descent D = descend(k, x, y, S.t, nullptr, S.cuts.data(), S.known.data());
+        const std::size_t m0 = D.inFrame ? D.n0 : 0, m1 = D.inFrame ? D.n1 : 0;
+        const Pixel px = shade(k, m0, m1, D.inFrame, D.ra, D.rb, D.solid, D.fade, S.t, S.memo);
+        translucent |= px.opacity != 1;
+        // the box: x >= r0 && x > loX is x >= max(r0, the next double above loX), and so on
+        const double up = HUGE_VAL;
+        S.bx0 = std::max(D.r[0], std::nextafter(D.loX, up));
+        S.bx1 = std::min(D.r[2], std::nextafter(D.hiX, up));
+        S.by0 = std::max(D.r[1], D.loY);
+        S.by1 = std::min(D.r[3], D.hiY);
+        S.haveBox = D.inFrame; // and no NaN cut, which max and min would drop
+        for (double v : {D.loX, D.hiX, D.loY, D.hiY, D.r[0], D.r[1], D.r[2], D.r[3]}) S.haveBox &= !std::isnan(v);
+        S.havePx = S.haveBox && !D.solid && !D.fade;
+        S.n0 = D.n0;
+        S.n1 = D.n1;
+        S.ra = D.ra;
+        S.rb = D.rb;
+        S.px = px;
+        return px;
+    }
+
     void cutPlane(const volume::SliceGeometry& g, double T, DrawList& out)
     {
         const int PW = g.width, PH = g.height;
         const std::size_t np = std::size_t(PW) * PH;
+        Cut k;
         const double depth = std::clamp(mP.depthAt(T), 0.0, double(mMaxDepth));
-        const int d0 = int(std::floor(depth));
-        const double f = d0 < mMaxDepth ? depth - d0 : 0.0;
-        const int levels = f > 0 ? d0 + 1 : d0;
-        const int rectLevels = std::max(levels, 1);
-        const std::size_t nodes = std::size_t(1) << (rectLevels + 1);
+        k.d0 = int(std::floor(depth));
+        k.f = k.d0 < mMaxDepth ? depth - k.d0 : 0.0;
+        k.levels = k.f > 0 ? k.d0 + 1 : k.d0;
+        k.rectLevels = std::max(k.levels, 1);
+        k.h = double(float(mP.lineWidth)) / 2; // the width a Line stores
+        k.ff = float(k.f);
         const bool posed = !mTransform.identity();
-        // Where t is constant along rows or columns, the rectangles once per row or column.
-        enum { Column, Row, General } mode = g.dv[2] == 0 ? Column : g.du[2] == 0 ? Row : General;
-        const int sections = mode == Column ? PW : mode == Row ? PH : 0;
-        mSecRects.resize(std::size_t(sections) * nodes);
-        tbb::parallel_for(0, sections, [&](int s) {
-            const Vec3 P = mode == Column ? g.pixelCenter(s, 0) : g.pixelCenter(0, s);
-            rectsAt(at(P[2] + mTransform.timeShift), rectLevels, &mSecRects[std::size_t(s) * nodes]);
-        });
-        std::vector<Pose> poses;
-        if (posed)
-            for (std::size_t n = 0; n < nodes; ++n) poses.push_back(poseOf(mTransform, n, mW, mH));
         // the previous frame's buffers when `out` holds them: every pixel is written below
         PixelLayer layer;
         if (!out.layers.empty())
@@ -221,53 +388,112 @@ private:
         layer.colour.resize(np);
         layer.opacity.resize(np);
         layer.id.resize(np);
-        const double h = double(float(mP.lineWidth)) / 2; // the width a Line stores
-        const float ff = float(f);
+        std::atomic<bool> translucent{false};
+        auto put = [&](std::size_t p, const Pixel& px) {
+            layer.colour[p] = px.colour;
+            layer.opacity[p] = px.opacity;
+            layer.id[p] = px.id;
+        };
+        // Where t is constant along rows or columns (a plane through the time axis, or one
+        // leaning along one image axis), each row or column is one section at one t.
+        enum { Column, Row, General } mode = g.dv[2] == 0 ? Column : g.du[2] == 0 ? Row : General;
+        const int sections = mode == Column ? PW : mode == Row ? PH : 0;
+        if (posed)
+            posedCut(g, k, mode == Column, sections, put, translucent);
+        else if (mode == General) {
+            tbb::parallel_for(0, PH, [&](int j) {
+                bool clear = false;
+                for (int i = 0; i < PW; ++i) {
+                    const Vec3 P = g.pixelCenter(i, j);
+                    const At t = at(P[2] + mTransform.timeShift);
+                    const Descent D = descend(k, P[0], P[1], t, nullptr);
+                    const Pixel px = shade(k, D.inFrame ? D.n0 : 0, D.inFrame ? D.n1 : 0, D.inFrame, D.ra, D.rb, D.solid,
+                                           D.fade, t, nullptr);
+                    clear |= px.opacity != 1;
+                    put(std::size_t(j) * PW + i, px);
+                }
+                if (clear) translucent = true;
+            });
+        } else {
+            // Along a section, one cell's pixels off its lines are one pixel. Columns go in
+            // blocks, a row of the block at a time, so that the writes stay together.
+            constexpr int kBlock = 16;
+            const int blocks = mode == Column ? (PW + kBlock - 1) / kBlock : PH;
+            tbb::parallel_for(tbb::blocked_range<int>(0, blocks), [&](const tbb::blocked_range<int>& range) {
+                std::vector<Section> secs(mode == Column ? kBlock : 1);
+                std::vector<Vec3> base(kBlock);
+                bool clear = false;
+                Rgb* colour = layer.colour.data();
+                float* opacity = layer.opacity.data();
+                std::uint32_t* id = layer.id.data();
+                for (int b = range.begin(); b != range.end(); ++b) {
+                    if (mode == Row) {
+                        Section& S = secs[0];
+                        S.start(at(g.pixelCenter(0, b)[2] + mTransform.timeShift), k.rectLevels);
+                        const Vec3 w = (b + 0.5) * g.dv; // pixelCenter: origin + (i + 0.5) du + (j + 0.5) dv
+                        const std::size_t row = std::size_t(b) * PW;
+                        for (int i = 0; i < PW; ++i) {
+                            const Vec3 P = g.origin + (i + 0.5) * g.du + w;
+                            const Pixel px = sectionPixel(k, S, P.x, P.y, clear);
+                            colour[row + i] = px.colour;
+                            opacity[row + i] = px.opacity;
+                            id[row + i] = px.id;
+                        }
+                        continue;
+                    }
+                    const int i0 = b * kBlock, i1 = std::min(PW, i0 + kBlock);
+                    for (int i = i0; i < i1; ++i) {
+                        secs[i - i0].start(at(g.pixelCenter(i, 0)[2] + mTransform.timeShift), k.rectLevels);
+                        base[i - i0] = g.origin + (i + 0.5) * g.du;
+                    }
+                    for (int j = 0; j < PH; ++j) {
+                        const Vec3 w = (j + 0.5) * g.dv;
+                        const std::size_t row = std::size_t(j) * PW;
+                        for (int i = i0; i < i1; ++i) {
+                            const Vec3 P = base[i - i0] + w;
+                            const Pixel px = sectionPixel(k, secs[i - i0], P.x, P.y, clear);
+                            colour[row + i] = px.colour;
+                            opacity[row + i] = px.opacity;
+                            id[row + i] = px.id;
+                        }
+                    }
+                }
+                if (clear) translucent = true;
+            });
+        }
+        if (!translucent) layer.opacity.clear();
+        out = DrawList{};
+        out.width = PW;
+        out.height = PH;
+        out.background = mP.lineColour;
+        out.layers.emplace_back(std::move(layer));
+    }
+
+    /// A posed cut (transform not the identity): each pixel takes, per level, the last cell
+    /// whose posed rectangle holds it, from the rectangles at its t.
+    template <class Put>
+    void posedCut(const volume::SliceGeometry& g, const Cut& k, bool columns, int sections, const Put& put,
+                  std::atomic<bool>& translucent)
+    {
+        const int PW = g.width, PH = g.height;
+        const std::size_t nodes = std::size_t(1) << (k.rectLevels + 1);
+        mSecRects.resize(std::size_t(sections) * nodes);
+        tbb::parallel_for(0, sections, [&](int s) {
+            const Vec3 P = columns ? g.pixelCenter(s, 0) : g.pixelCenter(0, s);
+            rectsAt(at(P[2] + mTransform.timeShift), k.rectLevels, &mSecRects[std::size_t(s) * nodes]);
+        });
+        std::vector<Pose> poses;
+        for (std::size_t n = 0; n < nodes; ++n) poses.push_back(poseOf(mTransform, n, mW, mH));
         tbb::parallel_for(0, PH, [&](int j) {
-            std::vector<Rect> own(posed && mode == General ? nodes : 0);
+            std::vector<Rect> own(sections ? 0 : nodes);
+            bool clear = false;
             for (int i = 0; i < PW; ++i) {
                 const Vec3 P = g.pixelCenter(i, j);
                 const double x = P[0], y = P[1];
                 const At t = at(P[2] + mTransform.timeShift);
-                const Rect* rects = mode == Column ? &mSecRects[std::size_t(i) * nodes]
-                                    : mode == Row  ? &mSecRects[std::size_t(j) * nodes]
-                                                   : nullptr;
-                if (posed && !rects) {
-                    rectsAt(t, rectLevels, own.data());
-                    rects = own.data();
-                }
-                const bool inFrame = x >= 0 && x < mW && y >= 0 && y < mH;
-                // descent: the cell at d0 and d0 + 1, and the lines of the ancestors' cuts
-                std::size_t n = 1, n0 = 1, n1 = 0;
-                Rect r{0, 0, double(mW), double(mH)}, ra{}, rb{};
-                bool solid = false, fade = false;
-                for (int level = 0; level < rectLevels && inFrame; ++level) {
-                    const int axis = level % 2;
-                    const double c = rects ? rects[2 * n][axis + 2] : std::clamp(cutRaw(n, t), r[axis], r[axis + 2]);
-                    if (level == 0) { // depth 0 colours from the two halves
-                        ra = rb = r;
-                        ra[2] = c;
-                        rb[0] = c;
-                    }
-                    if (h > 0 && level < levels) {
-                        const double lc = double(float(c));
-                        const bool on = axis == 0 ? x > lc - h && x <= lc + h : y >= lc - h && y < lc + h;
-                        if (on) (level < d0 ? solid : fade) = true;
-                    }
-                    const std::size_t child = (axis == 0 ? x : y) < c ? 2 * n : 2 * n + 1;
-                    if (child == 2 * n) r[axis + 2] = c;
-                    else r[axis] = c;
-                    n = child;
-                    if (level + 1 == d0) n0 = n;
-                    if (level + 1 == d0 + 1) n1 = n;
-                }
-                float acc[4] = {0, 0, 0, 0}; // premultiplied rgb, alpha: the layers "over" in order
-                auto over = [&](const Rgb& c, float a) {
-                    const float k = 1 - a;
-                    for (int q = 0; q < 3; ++q) acc[q] = c[q] * a + acc[q] * k;
-                    acc[3] = a + acc[3] * k;
-                };
-                std::uint32_t id = 0;
+                const Rect* rects = !sections ? own.data() : &mSecRects[std::size_t(columns ? i : j) * nodes];
+                if (!sections) rectsAt(t, k.rectLevels, own.data());
+                const Descent D = descend(k, x, y, t, rects);
                 auto hold = [&](const Rect& q, double px, double py) { return px >= q[0] && px < q[2] && py >= q[1] && py < q[3]; };
                 // the last cell of a level whose posed rectangle holds the pixel
                 auto posedCell = [&](int lv) -> std::size_t {
@@ -279,42 +505,13 @@ private:
                     }
                     return hit;
                 };
-                if (d0 == 0) {
-                    if (inFrame) {
-                        const double wa = (ra[2] - ra[0]) * (ra[3] - ra[1]), wb = (rb[2] - rb[0]) * (rb[3] - rb[1]);
-                        Rgb c;
-                        for (int k = 0; k < 3; ++k)
-                            c[k] = float((wa * t(*mTracks[2][k]) + wb * t(*mTracks[3][k])) / (wa + wb));
-                        over(saturate(c, mP.saturation), 1);
-                    }
-                } else {
-                    const std::size_t m = posed ? posedCell(d0) : inFrame ? n0 : 0;
-                    if (m) {
-                        over(cellColour(m, t), 1);
-                        id = mIndex[m];
-                    }
-                }
-                if (f > 0) {
-                    const std::size_t m = posed ? posedCell(d0 + 1) : inFrame ? n1 : 0;
-                    if (m) {
-                        over(cellColour(m, t), ff);
-                        if (ff >= 0.5f) id = mIndex[m];
-                    }
-                }
-                if (solid) over(mP.lineColour, 1);
-                if (fade) over(mP.lineColour, ff);
-                const std::size_t p = std::size_t(j) * PW + i;
-                for (int q = 0; q < 3; ++q) layer.colour[p][q] = acc[3] > 0 ? acc[q] / acc[3] : 0.0f;
-                layer.opacity[p] = acc[3];
-                layer.id[p] = id;
+                const std::size_t m0 = k.d0 > 0 ? posedCell(k.d0) : 0, m1 = k.f > 0 ? posedCell(k.d0 + 1) : 0;
+                const Pixel px = shade(k, m0, m1, D.inFrame, D.ra, D.rb, D.solid, D.fade, t, nullptr);
+                clear |= px.opacity != 1;
+                put(std::size_t(j) * PW + i, px);
             }
+            if (clear) translucent = true;
         });
-        if (std::all_of(layer.opacity.begin(), layer.opacity.end(), [](float a) { return a == 1; })) layer.opacity.clear();
-        out = DrawList{};
-        out.width = PW;
-        out.height = PH;
-        out.background = mP.lineColour;
-        out.layers.emplace_back(std::move(layer));
     }
 
     PolygonLayer level(int lv, double t, float opacity) const
