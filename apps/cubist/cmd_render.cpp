@@ -5,6 +5,7 @@
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
 #include <cubist/core/input_file.h>
+#include <cubist/core/json.h>
 #include <cubist/analysis/cache.h>
 #include <cubist/core/progress.h>
 #include <cubist/core/text.h>
@@ -83,8 +84,21 @@ void checkFramesInside(const style::TimeParams& time, int T0, int T1, int depth,
     }
 }
 
+/// A recipe file's keys over a style's default recipe: the file alone is read first, so that a
+/// bad key or value is named with the file (never a default's), then its keys replace the
+/// default's.
+template <class R>
+R recipeOver(const R& base, const std::string& text, const std::string& file,
+             R (*fromJson)(const std::string&, const std::string&))
+{
+    fromJson(text, file);
+    nlohmann::json merged = parseJson(pipeline::toJson(base), "default recipe");
+    merged.update(parseJson(text, file));
+    return fromJson(merged.dump(), file);
+}
+
 struct Args {
-    std::string input, output, style, params, saveParams, solids, lines, frames, layers;
+    std::string input, output, style, params, saveParams, solids, lines, frames, layers, recipe;
     bool png = false, mp4 = false, exrFloat = false;
     int start = 1;
     double separation = 0, minSeparation = 3;
@@ -112,8 +126,11 @@ void addRender(CLI::App& app)
     c->add_option("--start", a->start, "number of the first frame file");
     c->add_option("--separation", a->separation, "paint/voronoi: d_sep of the grown worms, voxels (default 6 for paint, 14 for voronoi)");
     c->add_option("--min-separation", a->minSeparation, "paint: d_sep where importance is highest");
+    c->add_option("--recipe", a->recipe, "JSON recipe of the solids the style makes (worms for paint and voronoi, a "
+                                         "kd-tree for tiles; keys as in grow --recipe): its keys override the style's "
+                                         "default recipe, --separation/--min-separation override the file");
     addPlaneOptions(c, a->plane, false); // none: one time plane per output frame, through the time curve
-    c->callback([a] {
+    c->callback([a, c] {
         style::StyleParams p = a->params.empty() ? style::StyleParams{} : style::readStyleParams(a->params);
         if (!a->style.empty()) {
             if (!style::styleKindOf(a->style, p.style))
@@ -128,6 +145,7 @@ void addRender(CLI::App& app)
         }
         inputs.add(a->params);
         inputs.add(a->solids);
+        inputs.add(a->recipe);
         inputs.add(a->plane.keys);
         inputs.add(styleInputFiles(p));
         if (!a->saveParams.empty()) inputs.check(a->saveParams);
@@ -149,6 +167,33 @@ void addRender(CLI::App& app)
         if (frames && a->plane.given())
             throw ValueError("--frames " + printable(a->frames) + " with a plane option: the plane options choose the "
                              "output frames (a --time range, or one frame a key of --keys; expected one or the other)");
+        pipeline::SceneRequest req;
+        req.input = a->input;
+        req.solids = a->solids;
+        req.importanceLayer = layerImportance;
+        // The solids' recipe: the style's default, under --recipe's keys, under the flags.
+        const auto given = [&](const char* flag) { return c->count(flag) > 0; };
+        const pipeline::StyleRecipe defaults = pipeline::defaultRecipe(p);
+        if (!a->recipe.empty()) {
+            const std::string file = printable(a->recipe);
+            if (!a->solids.empty())
+                throw ValueError("--recipe " + file + " with --solids: the solids are made already (expected one or the other)");
+            if (defaults.kind != pipeline::StyleRecipe::Kind::Worms && defaults.kind != pipeline::StyleRecipe::Kind::KdTree)
+                throw ValueError("--recipe " + file + ": the " + style::toString(p.style) +
+                                 " style makes no solids from a recipe (expected --style paint or voronoi for worms, "
+                                 "tiles for a kd-tree)");
+            const std::string text = readInputFile(a->recipe, std::size_t(1) << 20, "recipe");
+            if (defaults.kind == pipeline::StyleRecipe::Kind::Worms)
+                req.worms = recipeOver(defaults.worms, text, a->recipe, &pipeline::wormRecipeFromJson);
+            else
+                req.kdTree = recipeOver(defaults.kdTree, text, a->recipe, &pipeline::kdTreeRecipeFromJson);
+        }
+        if (given("--separation") || given("--min-separation")) { // onto the worms' recipe
+            if (!req.worms) req.worms = defaults.worms;
+            if (given("--separation")) req.worms->separation = a->separation;
+            if (given("--min-separation")) req.worms->minSeparation = a->minSeparation;
+            req.worms->minSeparation = std::min(req.worms->minSeparation, req.worms->separation);
+        }
         // The style file is written only after the frames are committed: a failed render
         // leaves no style file, and one that is written describes frames that exist.
         std::unique_ptr<AtomicFile> styleFile;
@@ -156,15 +201,6 @@ void addRender(CLI::App& app)
             styleFile = std::make_unique<AtomicFile>(a->saveParams);
             const std::string text = style::toJson(p);
             styleFile->writeBytes(text.data(), text.size());
-        }
-        pipeline::SceneRequest req;
-        req.input = a->input;
-        req.solids = a->solids;
-        req.importanceLayer = layerImportance;
-        if (a->separation != 0 || a->minSeparation != 3) { // --separation, --min-separation: onto the style's recipe
-            req.worms = pipeline::defaultRecipe(p).worms;
-            if (a->separation != 0) req.worms->separation = a->separation;
-            req.worms->minSeparation = std::min(a->minSeparation, req.worms->separation);
         }
         std::unique_ptr<ProgressBar> stageBar; // one bar per stage, finished when the next starts
         auto data = pipeline::buildScene(p, req, [&](const std::string& name) {

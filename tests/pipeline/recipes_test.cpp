@@ -358,3 +358,105 @@ TEST_F(RecipesOnACube, OneRecipeGivesIdenticalKdTreesThroughGrowAndRender)
     expectSameSolids(grown.solids, solids::readSolids(cached).solids);
     EXPECT_EQ(json::parse(grown.metadata)["recipe"], json::parse(toJson(recipe)));
 }
+
+TEST_F(RecipesOnACube, RenderReadsTheRecipeFileGrowReads)
+{
+    const std::string input = *dir / "box.vdb";
+    const volume::Cube cube = volume::loadCube(input);
+    auto cachedWorms = [&](const WormRecipe& r) {
+        return *dir / ("box.vdb.cubist-cache/worms-" + hex(fnv1a64(cacheKey(r, cube, input))) + ".cbs");
+    };
+    // voronoi: the file's keys over the style's default recipe; grow reads the same file over
+    // its own defaults, and the two agree wherever the file speaks
+    test::spit(*dir / "v.json", R"({"separation": 10, "step": 0.5, "integrator": "rk4", "spacing": 3, "test_ratio": 0.6})");
+    WormRecipe want = defaultRecipe(styleNamed("voronoi")).worms;
+    want.separation = 10;
+    want.step = 0.5;
+    want.integrator = "rk4";
+    want.spacing = 3;
+    want.testRatio = 0.6;
+    auto r = runCubist({"grow", input, "--recipe", *dir / "v.json", "-o", *dir / "v.cbs"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"render", "--style", "voronoi", input, "--recipe", *dir / "v.json", "--frames", "3:3", "-o", *dir / "v-out"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    ASSERT_TRUE(fs::exists(cachedWorms(want))) << "render did not grow the file's recipe";
+    const auto grown = solids::readSolids(*dir / "v.cbs");
+    const auto rendered = solids::readSolids(cachedWorms(want));
+    ASSERT_GT(grown.solids.size(), 10u);
+    EXPECT_EQ(json::parse(grown.metadata)["recipe"], json::parse(toJson(want)));
+    EXPECT_EQ(json::parse(rendered.metadata)["recipe"], json::parse(toJson(want)));
+    expectSameSolids(grown.solids, rendered.solids);
+
+    // paint: the same for a file that sets what paint's default and grow's differ in
+    test::spit(*dir / "p.json", R"({"separation": 7, "min_separation": 4, "density": true, "orientation": true, "spacing": 5})");
+    WormRecipe paint = defaultRecipe(styleNamed("paint")).worms;
+    paint.separation = 7;
+    paint.minSeparation = 4;
+    paint.spacing = 5;
+    ASSERT_TRUE(paint.density && paint.orientation);
+    r = runCubist({"grow", input, "--recipe", *dir / "p.json", "-o", *dir / "p.cbs"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"render", "--style", "paint", input, "--recipe", *dir / "p.json", "--frames", "3:3", "-o", *dir / "p-out"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    ASSERT_TRUE(fs::exists(cachedWorms(paint)));
+    const auto grownPaint = solids::readSolids(*dir / "p.cbs");
+    EXPECT_EQ(json::parse(grownPaint.metadata)["recipe"], json::parse(toJson(paint)));
+    expectSameSolids(grownPaint.solids, solids::readSolids(cachedWorms(paint)).solids);
+    // a key the file leaves out keeps the style's default (paint: density and orientation on)
+    test::spit(*dir / "p5.json", R"({"spacing": 5})");
+    WormRecipe paint5 = defaultRecipe(styleNamed("paint")).worms;
+    paint5.spacing = 5;
+    r = runCubist({"render", "--style", "paint", input, "--recipe", *dir / "p5.json", "--frames", "3:3", "-o", *dir / "p5-out"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_TRUE(fs::exists(cachedWorms(paint5)));
+    // a flag overrides the file
+    r = runCubist({"render", "--style", "paint", input, "--recipe", *dir / "p.json", "--separation", "9", "--frames",
+                   "3:3", "-o", *dir / "p9-out"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    WormRecipe paint9 = paint;
+    paint9.separation = 9;
+    EXPECT_TRUE(fs::exists(cachedWorms(paint9)));
+
+    // tiles: a kd-tree recipe
+    test::spit(*dir / "k.json", R"({"depth": 7, "balance": 0.2})");
+    KdTreeRecipe kd = defaultRecipe(styleNamed("tiles")).kdTree;
+    kd.depth = 7;
+    kd.balance = 0.2;
+    r = runCubist({"grow", input, "--kind", "kdtree", "--recipe", *dir / "k.json", "-o", *dir / "k.cbs"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"render", "--style", "tiles", input, "--recipe", *dir / "k.json", "--frames", "3:3", "-o", *dir / "k-out"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    const std::string cachedKd = *dir / ("box.vdb.cubist-cache/kdtree-" + hex(fnv1a64(cacheKey(kd, cube, input))) + ".cbs");
+    ASSERT_TRUE(fs::exists(cachedKd)) << cachedKd;
+    const auto grownKd = solids::readSolids(*dir / "k.cbs");
+    EXPECT_EQ(json::parse(grownKd.metadata)["recipe"], json::parse(toJson(kd)));
+    expectSameSolids(grownKd.solids, solids::readSolids(cachedKd).solids);
+}
+
+TEST_F(RecipesOnACube, RenderRefusesABadRecipeFileInOneLine)
+{
+    const std::string input = *dir / "box.vdb";
+    const std::string out = *dir / "bad-out";
+    auto render = [&](const std::string& style, const std::string& json, std::vector<std::string> more = {}) {
+        test::spit(*dir / "bad-recipe.json", json);
+        std::vector<std::string> args = {"render", "--style", style, input, "--recipe", *dir / "bad-recipe.json",
+                                         "--frames", "3:3", "-o", out};
+        args.insert(args.end(), more.begin(), more.end());
+        return runCubist(args);
+    };
+    test::expectErrorLine(render("voronoi", R"({"separaton": 10})"), {"bad-recipe.json", "unknown key separaton"});
+    test::expectErrorLine(render("paint", R"({"test_ratio": 2})"), {"bad-recipe.json", "test_ratio = 2", "(0, 1]"});
+    test::expectErrorLine(render("voronoi", R"({"depth": 7})"), {"bad-recipe.json", "unknown key depth"}); // a kd-tree key
+    test::expectErrorLine(render("tiles", R"({"separation": 7})"), {"bad-recipe.json", "unknown key separation"});
+    test::expectErrorLine(render("tiles", R"({"depth": 0})"), {"bad-recipe.json", "depth = 0", "[1, 16]"});
+    test::expectErrorLine(render("voronoi", R"([1, 2])"), {"bad-recipe.json", "a JSON object"});
+    test::expectErrorLine(render("voronoi", R"({"separation": )"), {"bad-recipe.json", "not valid JSON"});
+    for (const std::string style : {"slice", "mosaic", "shards"})
+        test::expectErrorLine(render(style, R"({"spacing": 3})"),
+                              {"--recipe", "bad-recipe.json", "the " + style + " style makes no solids from a recipe"});
+    ASSERT_EQ(runCubist({"grow", input, "-o", *dir / "w.cbs"}).status, 0);
+    test::expectErrorLine(render("voronoi", R"({"spacing": 3})", {"--solids", *dir / "w.cbs"}), {"--recipe", "with --solids"});
+    test::expectErrorLine(runCubist({"render", "--style", "voronoi", input, "--recipe", *dir / "none.json", "-o", out}),
+                          {"none.json"});
+    EXPECT_FALSE(fs::exists(out));
+}
