@@ -202,17 +202,14 @@ private:
     };
     /// A pixel's descent to the cell at rectLevels: the cells at d0 and d0 + 1, whether it is
     /// on a dividing line (of a level above d0: solid; of d0: fading), the two halves of the
-    /// root (depth 0's colour), and where in the cell (r) the same descent would touch no
-    /// line: x in (loX, hiX], y in [loY, hiY), the negations of the line tests below.
+    /// root (depth 0's colour), and where in the cell (r) every line test would come out as
+    /// it did: x in (loX, hiX], y in [loY, hiY) (a point of r there descends the same way and
+    /// meets the same lines, so it is the same pixel).
     struct Descent {
         std::size_t n = 1, n0 = 1, n1 = 0;
         bool inFrame = false, solid = false, fade = false;
         Rect r, ra{}, rb{};
         double loX = -HUGE_VAL, hiX = HUGE_VAL, loY = -HUGE_VAL, hiY = HUGE_VAL;
-        bool lineFree(double x, double y) const
-        {
-            return x >= r[0] && x < r[2] && y >= r[1] && y < r[3] && x > loX && x <= hiX && y >= loY && y < hiY;
-        }
     };
     struct Pixel {
         Rgb colour;
@@ -226,17 +223,15 @@ private:
     };
 
     /// One row or column at one t: the cuts its pixels have reached (as rectsAt makes them:
-    /// node n's cut clamped to its rectangle), and the last cell's line-free box, as
-    /// x in [bx0, bx1), y in [by0, by1), with its pixel.
+    /// node n's cut clamped to its rectangle), and the last descent's box, where every pixel
+    /// is the same, as x in [bx0, bx1), y in [by0, by1), with its pixel.
     struct Section {
         At t{0, false, {}};
         std::vector<double> cuts;
         std::vector<char> known;
         Memo memo[2];
-        bool haveBox = false, havePx = false;
+        bool haveBox = false;
         double bx0 = 0, bx1 = 0, by0 = 0, by1 = 0;
-        std::size_t n0 = 0, n1 = 0;
-        Rect ra{}, rb{};
         Pixel px{};
         void start(const At& at, int rectLevels)
         {
@@ -244,7 +239,7 @@ private:
             known.assign(std::size_t(1) << rectLevels, 0);
             cuts.resize(known.size());
             memo[0] = memo[1] = Memo{};
-            haveBox = havePx = false;
+            haveBox = false;
         }
     };
 
@@ -279,8 +274,12 @@ private:
                 const double lc = double(float(c)), lo = lc - k.h, hi = lc + k.h;
                 const bool on = axis == 0 ? x > lo && x <= hi : y >= lo && y < hi;
                 if (on) (level < k.d0 ? D.solid : D.fade) = true;
-                double& bound = axis == 0 ? (low ? D.hiX : D.loX) : (low ? D.hiY : D.loY);
-                bound = low ? std::min(bound, lo) : std::max(bound, hi);
+                // the same test on the same side: on the line, (lo, hi] along x or [lo, hi)
+                // along y; off it, the side of the cell (x <= lo, x > hi; y < lo, y >= hi)
+                double& loB = axis == 0 ? D.loX : D.loY;
+                double& hiB = axis == 0 ? D.hiX : D.hiY;
+                if (on || !low) loB = std::max(loB, on ? lo : hi);
+                if (on || low) hiB = std::min(hiB, on ? hi : lo);
             }
             const std::size_t child = low ? 2 * n : 2 * n + 1;
             if (low) r[axis + 2] = c;
@@ -335,18 +334,11 @@ private:
         return px;
     }
 
-    /// Pixel (x, y) of a section: the last cell's pixel while (x, y) is in its line-free
-    /// box, else its own descent.
+    /// Pixel (x, y) of a section: the last descent's pixel while (x, y) is in its box, else
+    /// its own descent.
     Pixel sectionPixel(const Cut& k, Section& S, double x, double y, bool& translucent) const
     {
-        if (S.haveBox && x >= S.bx0 && x < S.bx1 && y >= S.by0 && y < S.by1) {
-            if (!S.havePx) {
-                S.px = shade(k, S.n0, S.n1, true, S.ra, S.rb, false, false, S.t, S.memo);
-                S.havePx = true;
-                translucent |= S.px.opacity != 1;
-            }
-            return S.px;
-        }
+        if (S.haveBox && x >= S.bx0 && x < S.bx1 && y >= S.by0 && y < S.by1) return S.px;
         const Descent D = descend(k, x, y, S.t, nullptr, S.cuts.data(), S.known.data());
         const std::size_t m0 = D.inFrame ? D.n0 : 0, m1 = D.inFrame ? D.n1 : 0;
         const Pixel px = shade(k, m0, m1, D.inFrame, D.ra, D.rb, D.solid, D.fade, S.t, S.memo);
@@ -359,11 +351,6 @@ private:
         S.by1 = std::min(D.r[3], D.hiY);
         S.haveBox = D.inFrame; // and no NaN cut, which max and min would drop
         for (double v : {D.loX, D.hiX, D.loY, D.hiY, D.r[0], D.r[1], D.r[2], D.r[3]}) S.haveBox &= !std::isnan(v);
-        S.havePx = S.haveBox && !D.solid && !D.fade;
-        S.n0 = D.n0;
-        S.n1 = D.n1;
-        S.ra = D.ra;
-        S.rb = D.rb;
         S.px = px;
         return px;
     }
@@ -415,8 +402,8 @@ private:
                 if (clear) translucent = true;
             });
         } else {
-            // Along a section, one cell's pixels off its lines are one pixel. Columns go in
-            // blocks, a row of the block at a time, so that the writes stay together.
+            // Along a section, the pixels of one cell on the same lines are one pixel. Columns
+            // go in blocks, a row of the block at a time, so that the writes stay together.
             constexpr int kBlock = 16;
             const int blocks = mode == Column ? (PW + kBlock - 1) / kBlock : PH;
             tbb::parallel_for(tbb::blocked_range<int>(0, blocks), [&](const tbb::blocked_range<int>& range) {
