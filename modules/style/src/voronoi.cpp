@@ -299,6 +299,13 @@ private:
                 for (int y = col(mBoxes[b].lo[1], 1); y <= col(mBoxes[b].hi[1], 1); ++y)
                     for (int x = col(mBoxes[b].lo[0], 0); x <= col(mBoxes[b].hi[0], 0); ++x)
                         mBins[std::size_t(y) * mN[0] + x].push_back(b);
+            // each bin by box start time (ringBoxes' windows), and the longest box in time
+            for (auto& bin : mBins)
+                std::sort(bin.begin(), bin.end(), [this](std::uint32_t a, std::uint32_t b) {
+                    return mBoxes[a].lo[2] < mBoxes[b].lo[2] || (mBoxes[a].lo[2] == mBoxes[b].lo[2] && a < b);
+                });
+            mMaxLen = 0;
+            for (const Box& b : mBoxes) mMaxLen = std::max(mMaxLen, b.hi[2] - b.lo[2]);
             mBoxWorm.resize(mBoxes.size());
             for (std::uint32_t wi = 0; wi < mWorms.size(); ++wi)
                 for (std::uint32_t b = mBoxStart[wi]; b < mBoxStart[wi + 1]; ++b) mBoxWorm[b] = wi;
@@ -319,8 +326,11 @@ private:
     /// Calls fn(box) for the boxes of the grid's columns in rings around the columns of x/y
     /// range [lo, hi], ring r at least max(r - 1, 0) cells from that range, while
     /// more(gap) says a box at x/y distance `gap` from it could still matter.
-    template <class More, class Fn>
-    void ringBoxes(double lox, double loy, double hix, double hiy, More&& more, Fn&& fn) const
+    /// Only boxes whose time-scaled start lies in window() = [lo, hi] (a conservative range
+    /// the caller derives from its cut; boxes outside it would be rejected by fn) are visited:
+    /// the bins are sorted by start time.
+    template <class More, class Win, class Fn>
+    void ringBoxes(double lox, double loy, double hix, double hiy, More&& more, Win&& window, Fn&& fn) const
     {
         const auto col = [&](double v, int a) {
             return int(std::clamp(std::floor((v - mLo[a]) / mCell), 0.0, double(mN[a] - 1)));
@@ -337,9 +347,24 @@ private:
             for (int y = std::max(0, ay); y <= std::min(mN[1] - 1, by); ++y)
                 for (int x = std::max(0, ax); x <= std::min(mN[0] - 1, bx); ++x) {
                     if (r > 0 && x != ax && x != bx && y != ay && y != by) continue;
-                    for (std::uint32_t b : mBins[std::size_t(y) * mN[0] + x]) fn(b);
+                    const auto& bin = mBins[std::size_t(y) * mN[0] + x];
+                    const std::array<double, 2> w = window();
+                    const auto byStart = [this](std::uint32_t b, double v) { return mBoxes[b].lo[2] < v; };
+                    auto it = std::lower_bound(bin.begin(), bin.end(), w[0], byStart);
+                    for (; it != bin.end() && mBoxes[*it].lo[2] <= w[1]; ++it) fn(*it);
                 }
         }
+    }
+
+    /// The range of box starts (time scaled) that a box needs for its time gap to [tlo, thi]
+    /// to be within sqrt(cut2): [tlo - sqrt(cut2) - the longest box, thi + sqrt(cut2)], widened
+    /// for rounding. Boxes starting outside it are farther than the cut from every point there.
+    std::array<double, 2> startWindow(double tlo, double thi, double cut2) const
+    {
+        if (!(cut2 < kInf)) return {-kInf, kInf};
+        const double r = std::sqrt(cut2);
+        const double pad = 1e-9 * (1 + r + mMaxLen + std::abs(tlo) + std::abs(thi));
+        return {tlo - r - mMaxLen - pad, thi + r + pad};
     }
 
     /// The time-scaled gap from t to the slab of times of all boxes.
@@ -369,6 +394,7 @@ private:
         tried.clear();
         ringBoxes(cs.x, cs.y, cs.x, cs.y,
                   [&](double gap) { return gap * gap + cgap * cgap <= std::min(best, R2) * kSlack; },
+                  [&] { return startWindow(cs.z, cs.z, std::min(best, R2) * kSlack); },
                   [&](std::uint32_t b) {
                       const std::uint32_t wi = mBoxWorm[b];
                       const double cut = std::min(best, R2) * kSlack;
@@ -408,7 +434,10 @@ private:
         }
         std::vector<std::uint32_t>& alive = scratch.alive;
         alive.clear();
+        const std::array<double, 2> window2 =
+            startWindow(tb.lo[2], tb.hi[2], haveQ ? *std::max_element(qr2.begin(), qr2.end()) : R2 * kSlack);
         ringBoxes(tb.lo[0], tb.lo[1], tb.hi[0], tb.hi[1], [&](double gap) { return gap * gap <= reach; },
+                  [&] { return window2; },
                   [&](std::uint32_t b) {
                       const Box& bx = mBoxes[b];
                       if (minDist2(tb, bx) > R2 * kSlack) return;
@@ -460,6 +489,7 @@ private:
     std::array<double, 3> mLo{}, mExt{};
     std::array<double, 2> mSlab{}; ///< the time-scaled t range of all boxes
     double mCell = 1;
+    double mMaxLen = 0; ///< the longest box in (time-scaled) time
     int mN[2] = {1, 1};
 };
 
