@@ -355,6 +355,57 @@ private:
         return px;
     }
 
+    /// The pixels 0..len-1 of a section, pixel q at `at(q)` (its pixelCenter), as runs
+    /// `put(q0, q1, pixel)`. Where `monotone`, each coordinate of at(q) is monotone in q (a
+    /// rounded product of q + 0.5 and a step, added to a fixed point: each rounding is
+    /// monotone), so the pixels in a box are a run and its end is found by doubling and
+    /// halving; otherwise pixel by pixel.
+    template <class At_, class Put>
+    void sweep(const Cut& k, Section& S, int len, bool monotone, const At_& at, const Put& put, bool& translucent) const
+    {
+        auto in = [&](int q) {
+            const Vec3 P = at(q);
+            return P.x >= S.bx0 && P.x < S.bx1 && P.y >= S.by0 && P.y < S.by1;
+        };
+        for (int q = 0; q < len;) {
+            const Vec3 P = at(q);
+            const Pixel px = sectionPixel(k, S, P.x, P.y, translucent);
+            int good = q, bad = q + 1; // pixels q..good in the run, bad not (or the end)
+            if (S.haveBox && bad < len && in(bad)) {
+                good = bad;
+                bad = len;
+                if (monotone) {
+                    for (int step = 1; good + step < len; step *= 2) {
+                        if (!in(good + step)) {
+                            bad = good + step;
+                            break;
+                        }
+                        good += step;
+                    }
+                    while (bad - good > 1) {
+                        const int mid = good + (bad - good) / 2;
+                        (in(mid) ? good : bad) = mid;
+                    }
+                } else
+                    while (good + 1 < len && in(good + 1)) ++good;
+                bad = good + 1;
+            }
+            put(q, bad, px);
+            q = bad;
+        }
+    }
+
+    /// Whether every pixel centre of g, and every partial sum making it, is finite (no inf,
+    /// no NaN): the coordinates are then monotone along rows and columns.
+    static bool finiteLattice(const volume::SliceGeometry& g)
+    {
+        for (int c = 0; c < 3; ++c) {
+            const double bound = std::abs(g.origin[c]) + (g.width + 1.0) * std::abs(g.du[c]) + (g.height + 1.0) * std::abs(g.dv[c]);
+            if (!(bound < 1e300)) return false;
+        }
+        return true;
+    }
+
     void cutPlane(const volume::SliceGeometry& g, double T, DrawList& out)
     {
         const int PW = g.width, PH = g.height;
@@ -402,46 +453,59 @@ private:
                 if (clear) translucent = true;
             });
         } else {
-            // Along a section, the pixels of one cell on the same lines are one pixel. Columns
-            // go in blocks, a row of the block at a time, so that the writes stay together.
+            // Along a section, the pixels of one cell on the same lines are one pixel: a run,
+            // where each coordinate is monotone along the section (below). Columns go in
+            // blocks of 16, their runs written a row of the block at a time.
             constexpr int kBlock = 16;
             const int blocks = mode == Column ? (PW + kBlock - 1) / kBlock : PH;
+            const bool monotone = finiteLattice(g);
             tbb::parallel_for(tbb::blocked_range<int>(0, blocks), [&](const tbb::blocked_range<int>& range) {
-                std::vector<Section> secs(mode == Column ? kBlock : 1);
-                std::vector<Vec3> base(kBlock);
+                Section S;
+                struct Run {
+                    int end;
+                    Pixel px;
+                };
+                std::vector<Run> runs[kBlock];
+                std::size_t next[kBlock];
                 bool clear = false;
                 Rgb* colour = layer.colour.data();
                 float* opacity = layer.opacity.data();
                 std::uint32_t* id = layer.id.data();
+                auto fill = [&](std::size_t first, int q0, int q1, const Pixel& px) {
+                    for (int q = q0; q < q1; ++q) {
+                        colour[first + q] = px.colour;
+                        opacity[first + q] = px.opacity;
+                        id[first + q] = px.id;
+                    }
+                };
                 for (int b = range.begin(); b != range.end(); ++b) {
                     if (mode == Row) {
-                        Section& S = secs[0];
                         S.start(at(g.pixelCenter(0, b)[2] + mTransform.timeShift), k.rectLevels);
                         const Vec3 w = (b + 0.5) * g.dv; // pixelCenter: origin + (i + 0.5) du + (j + 0.5) dv
-                        const std::size_t row = std::size_t(b) * PW;
-                        for (int i = 0; i < PW; ++i) {
-                            const Vec3 P = g.origin + (i + 0.5) * g.du + w;
-                            const Pixel px = sectionPixel(k, S, P.x, P.y, clear);
-                            colour[row + i] = px.colour;
-                            opacity[row + i] = px.opacity;
-                            id[row + i] = px.id;
-                        }
+                        sweep(k, S, PW, monotone, [&](int i) { return g.origin + (i + 0.5) * g.du + w; },
+                              [&](int q0, int q1, const Pixel& px) { fill(std::size_t(b) * PW, q0, q1, px); }, clear);
                         continue;
                     }
+                    // each column's runs, then the block's rows from them
                     const int i0 = b * kBlock, i1 = std::min(PW, i0 + kBlock);
                     for (int i = i0; i < i1; ++i) {
-                        secs[i - i0].start(at(g.pixelCenter(i, 0)[2] + mTransform.timeShift), k.rectLevels);
-                        base[i - i0] = g.origin + (i + 0.5) * g.du;
+                        auto& rs = runs[i - i0];
+                        rs.clear();
+                        S.start(at(g.pixelCenter(i, 0)[2] + mTransform.timeShift), k.rectLevels);
+                        const Vec3 base = g.origin + (i + 0.5) * g.du;
+                        sweep(k, S, PH, monotone, [&](int j) { return base + (j + 0.5) * g.dv; },
+                              [&](int, int q1, const Pixel& px) { rs.push_back({q1, px}); }, clear);
+                        next[i - i0] = 0;
                     }
                     for (int j = 0; j < PH; ++j) {
-                        const Vec3 w = (j + 0.5) * g.dv;
                         const std::size_t row = std::size_t(j) * PW;
                         for (int i = i0; i < i1; ++i) {
-                            const Vec3 P = base[i - i0] + w;
-                            const Pixel px = sectionPixel(k, secs[i - i0], P.x, P.y, clear);
-                            colour[row + i] = px.colour;
-                            opacity[row + i] = px.opacity;
-                            id[row + i] = px.id;
+                            const auto& rs = runs[i - i0];
+                            std::size_t& r = next[i - i0];
+                            if (rs[r].end <= j) ++r;
+                            colour[row + i] = rs[r].px.colour;
+                            opacity[row + i] = rs[r].px.opacity;
+                            id[row + i] = rs[r].px.id;
                         }
                     }
                 }
