@@ -12,6 +12,7 @@ const std::vector<std::pair<std::string, std::string>>& cliWordTable()
         {"GrowOptions::separation", "--separation"},
         {"GrowOptions::minSeparation", "--min-separation"},
         {"GrowOptions::step", "--step"},
+        {"GrowOptions::minFrames", "the recipe's min_frames"},
         {"GrowOptions::field", "--field"},
         {"GrowOptions::integrator", "--integrator"},
         {"makeWorms spacing", "--spacing"},

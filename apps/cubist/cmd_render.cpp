@@ -197,11 +197,7 @@ void addRender(CLI::App& app)
         // The style file is written only after the frames are committed: a failed render
         // leaves no style file, and one that is written describes frames that exist.
         std::unique_ptr<AtomicFile> styleFile;
-        if (!a->saveParams.empty()) {
-            styleFile = std::make_unique<AtomicFile>(a->saveParams);
-            const std::string text = style::toJson(p);
-            styleFile->writeBytes(text.data(), text.size());
-        }
+        if (!a->saveParams.empty()) styleFile = std::make_unique<AtomicFile>(a->saveParams);
         std::unique_ptr<ProgressBar> stageBar; // one bar per stage, finished when the next starts
         auto data = pipeline::buildScene(p, req, [&](const std::string& name) {
             if (stageBar) stageBar->finish();
@@ -210,10 +206,14 @@ void addRender(CLI::App& app)
         });
         if (stageBar) stageBar->finish();
         stageBar.reset();
-        for (const auto& n : data->notes) std::cerr << "cubist: note: " << n << "\n";
+        for (const auto& n : data->notes) std::cerr << "cubist: note: " << inCliWords(n) << "\n";
+        if (styleFile) { // the parameters in effect: a default that shrank to fit the clip, shrunk
+            const std::string text = style::toJson(data->params);
+            styleFile->writeBytes(text.data(), text.size());
+        }
         const style::Scene& scene = data->scene;
         const volume::Cube* cube = data->cube.get();
-        auto styleObj = style::makeStyle(p, scene);
+        auto styleObj = style::makeStyle(data->params, scene);
 
         // Output frames: T = A..B on the style's own time planes, or one a cutting plane.
         std::vector<volume::SliceGeometry> planes;

@@ -36,6 +36,7 @@ const std::map<std::string, std::string> kExpected = {
     {"GrowOptions::separation", "--separation"},
     {"GrowOptions::minSeparation", "--min-separation"},
     {"GrowOptions::step", "--step"},
+    {"GrowOptions::minFrames", "the recipe's min_frames"},
     {"GrowOptions::field", "--field"},
     {"GrowOptions::integrator", "--integrator"},
     {"makeWorms spacing", "--spacing"},

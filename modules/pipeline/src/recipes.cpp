@@ -381,6 +381,13 @@ std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cac
     o.step = r.step;
     o.integrator = growth::parseIntegrator(r.integrator);
     o.minFrames = r.minFrames;
+    if (cube.info.depth >= 1 && o.minFrames > cube.info.depth) { // a still or a short clip: every worm would be dropped
+        o.minFrames = cube.info.depth;
+        if (report)
+            report->notes.push_back("GrowOptions::minFrames " + std::to_string(r.minFrames) + " shrank to " +
+                                    std::to_string(o.minFrames) + ": the clip has " + std::to_string(cube.info.depth) +
+                                    (cube.info.depth == 1 ? " frame" : " frames"));
+    }
     if (r.density) {
         o.importance = &cube;
         o.minSeparation = r.minSeparation;

@@ -92,11 +92,13 @@ std::vector<solids::Solid> cachedSolids(const std::string& input, const std::str
 
 } // namespace
 
-std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& r, const StageProgress& stage)
+std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequest& r, const StageProgress& stage)
 {
     auto progress = [&](const std::string& name) { return stage ? stage(name) : ProgressFn{}; };
-    const Needs needs = needsOf(p);
     auto d = std::make_unique<SceneData>();
+    d->params = given0;
+    const StyleParams& p = d->params; // shrunk below where the clip is short
+    const Needs needs = needsOf(p);
     Scene& scene = d->scene;
     const bool given = !r.solids.empty();
     if (given) {
@@ -127,6 +129,19 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& p, const SceneRequest& 
         scene.height = d->video->height();
         scene.depth = d->video->frameCount();
         if (needs.video) scene.video = d->video.get();
+        // A ring of 2N + 1 frames on a shorter clip: N shrinks to fit (a still: N = 0).
+        const int frames = d->video->frameCount();
+        for (auto [ring, key] : {std::pair<int*, const char*>{&d->params.shards.ring, "shards.ring"},
+                                 std::pair<int*, const char*>{&d->params.mosaic.ring, "mosaic.ring"}}) {
+            const bool used = (p.style == StyleKind::Shards && ring == &d->params.shards.ring) ||
+                              (p.style == StyleKind::Mosaic && ring == &d->params.mosaic.ring);
+            if (!used || frames < 1 || 2 * std::int64_t(*ring) + 1 <= frames) continue;
+            const int fit = (frames - 1) / 2;
+            d->notes.push_back(std::string(key) + " " + std::to_string(*ring) + " shrank to " + std::to_string(fit) +
+                               ": the clip has " + std::to_string(frames) + (frames == 1 ? " frame" : " frames") +
+                               " and the ring holds 2N + 1");
+            *ring = fit;
+        }
     }
     if (p.style == style::StyleKind::Shards && !p.shards.videoB.empty()) {
         // one file (not a sequence or a folder of frames): a regular file, never a FIFO or device

@@ -40,7 +40,11 @@ struct SceneData {
     std::unique_ptr<FrameSource> video, videoB;
     std::vector<solids::Solid> solids;
     std::string solidsMetadata;
-    std::vector<std::string> notes;              ///< why cached fields were recomputed
+    std::vector<std::string> notes;              ///< why cached fields were recomputed, and which defaults shrank
+    /// The parameters in effect: those given, with what had to shrink to fit a short clip
+    /// (the shards and mosaic rings hold at most the clip's frames; notes say so). Make the
+    /// style from these.
+    StyleParams params;
     SceneData() = default;
     SceneData(const SceneData&) = delete;
     SceneData& operator=(const SceneData&) = delete;
