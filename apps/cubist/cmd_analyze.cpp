@@ -17,9 +17,10 @@ void addAnalyze(CLI::App& app)
 {
     auto* c = app.add_subcommand("analyze", "Compute derived fields (importance, orientation, flow), cached beside the cube");
     struct Args {
-        std::string input, output, fields = "importance,orientation", flow = "dis", frames;
+        std::string input, output, fields = "importance,orientation", flow = "dis", flowConfidence = "change", frames;
         double sigmaD = 1.0, sigmaS = 2.0, sigmaT = 1.0;
         int disPreset = 1;
+        double flowNoise = 0;
         bool noCache = false;
     };
     auto a = std::make_shared<Args>();
@@ -31,6 +32,10 @@ void addAnalyze(CLI::App& app)
     c->add_option("--sigma-t", a->sigmaT, "temporal integration scale in frames");
     c->add_option("--flow", a->flow, "optical flow method: dis or farneback");
     c->add_option("--dis-preset", a->disPreset, "DIS preset: 0 ultrafast, 1 fast, 2 medium");
+    c->add_option("--flow-confidence", a->flowConfidence,
+                  "what the flow is multiplied by: none, change (default: 0 where the frames change no more than "
+                  "their noise) or change+structure (also 0 where the frame is flat)");
+    c->add_option("--flow-noise", a->flowNoise, "the frames' noise in 8-bit levels for the confidence (default 0: estimated)");
     c->add_option("--frames", a->frames, "source frames A:B to load");
     c->add_flag("--no-cache", a->noCache, "neither read nor write the cache");
     c->callback([a] {
@@ -42,6 +47,8 @@ void addAnalyze(CLI::App& app)
         r.fields.temporalSigma = a->sigmaT;
         r.flowOptions.method = analysis::parseFlowMethod(a->flow);
         r.flowOptions.disPreset = a->disPreset;
+        r.flowOptions.confidence = analysis::parseFlowConfidence(a->flowConfidence);
+        r.flowOptions.noiseLevel = a->flowNoise;
         if (!a->output.empty()) {
             if (a->output.size() < 4 || a->output.substr(a->output.size() - 4) != ".vdb")
                 throw ValueError(printable(a->output) + ": output must end in .vdb");

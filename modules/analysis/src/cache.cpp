@@ -30,13 +30,17 @@ std::string params(const std::string& group, const AnalysisRequest& r, const std
     if (group == "flow") {
         s << " method=" << toString(r.flowOptions.method);
         if (r.flowOptions.method == FlowMethod::Dis) s << " preset=" << r.flowOptions.disPreset;
+        s << " confidence=" << toString(r.flowOptions.confidence);
+        if (r.flowOptions.confidence != FlowConfidence::None)
+            s << " change_low=" << r.flowOptions.changeLow << " change_high=" << r.flowOptions.changeHigh
+              << " noise=" << r.flowOptions.noiseLevel;
     } else {
         s << " sigma_d=" << r.fields.derivativeSigma << " sigma_s=" << r.fields.spatialSigma
           << " sigma_t=" << r.fields.temporalSigma;
     }
     // Bump when a computation changes. Fields 2: gradients and tensors in double, flatness
-    // relative to the field's peak (issue 10).
-    s << " algorithm=" << (group == "flow" ? 1 : 2);
+    // relative to the field's peak (issue 10). Flow 2: times its confidence (issue 12).
+    s << " algorithm=" << 2;
     return s.str();
 }
 
@@ -167,6 +171,10 @@ AnalysisRequest requestFromParams(const std::string& text)
             else if (k == "sigma_t") r.fields.temporalSigma = std::stod(v);
             else if (k == "method") r.flowOptions.method = parseFlowMethod(v);
             else if (k == "preset") r.flowOptions.disPreset = std::stoi(v);
+            else if (k == "confidence") r.flowOptions.confidence = parseFlowConfidence(v);
+            else if (k == "change_low") r.flowOptions.changeLow = std::stod(v);
+            else if (k == "change_high") r.flowOptions.changeHigh = std::stod(v);
+            else if (k == "noise") r.flowOptions.noiseLevel = std::stod(v);
         } catch (const std::exception&) {
             // an unreadable parameter gives a request whose key cannot match: "stale"
         }

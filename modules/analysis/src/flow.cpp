@@ -1,14 +1,19 @@
 #include <cubist/analysis/flow.h>
 #include <cubist/core/error.h>
+#include <cubist/core/memory.h>
 #include <cubist/core/srgb.h>
 #include <cubist/core/text.h>
-#include <cubist/volume/frames.h>
+#include <cubist/volume/vdb.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
+#include <openvdb/tools/Prune.h>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 namespace cubist::analysis {
@@ -22,37 +27,71 @@ FlowMethod parseFlowMethod(const std::string& s)
 
 const char* toString(FlowMethod m) { return m == FlowMethod::Dis ? "dis" : "farneback"; }
 
-namespace {
-
-/// Linear values at which the nearest 8-bit sRGB code steps from c to c + 1: a binary search
-/// over them gives the nearest code (as encodeSrgb does, but for values within float rounding
-/// of a midpoint) without a pow per pixel.
-const std::vector<float>& srgbSteps()
+FlowConfidence parseFlowConfidence(const std::string& s)
 {
-    static const std::vector<float> steps = [] {
-        std::vector<float> s(255);
-        for (int c = 0; c < 255; ++c) s[c] = float(srgbToLinear((c + 0.5) / 255.0));
-        return s;
-    }();
-    return steps;
+    if (s == "none") return FlowConfidence::None;
+    if (s == "change") return FlowConfidence::Change;
+    if (s == "change+structure") return FlowConfidence::ChangeAndStructure;
+    throw ValueError("FlowOptions::confidence '" + printable(s) + "': expected none, change or change+structure");
 }
 
-/// sRGB-encoded Rec.709 luma of frame k as 8-bit grey (parallel over rows).
-cv::Mat grey8(const volume::Cube& c, const std::string& field, int k)
+const char* toString(FlowConfidence c)
 {
-    std::vector<float> buf;
-    const int comps = volume::readFrame(c, field, k, buf);
-    cv::Mat g(c.info.height, c.info.width, CV_8UC1);
-    const auto& steps = srgbSteps();
-    tbb::parallel_for(0, g.rows, [&](int y) {
-        std::uint8_t* row = g.ptr<std::uint8_t>(y);
-        for (int x = 0; x < g.cols; ++x) {
-            const float* p = &buf[(std::size_t(y) * g.cols + x) * comps];
-            const float lum = comps == 3 ? 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2] : p[0];
-            row[x] = std::uint8_t(std::upper_bound(steps.begin(), steps.end(), lum) - steps.begin());
-        }
-    });
-    return g;
+    switch (c) {
+    case FlowConfidence::None: return "none";
+    case FlowConfidence::Change: return "change";
+    case FlowConfidence::ChangeAndStructure: return "change+structure";
+    }
+    return "?";
+}
+
+namespace {
+
+/// Frames smaller than this in x or y are padded to it (edges repeated) before the flow is
+/// computed, and the flow is cropped back: DIS needs a patch (8 pixels) and a pyramid level
+/// of at least 12 pixels, Farneback a polynomial neighbourhood.
+constexpr int kMinFlowSide = 16;
+/// DIS keeps refinement state for ten pyramid levels (0..9).
+constexpr int kDisMaxScale = 9;
+/// The change confidence's box: the static background is the frame difference
+/// box-filtered over 15x15.
+constexpr int kChangeBox = 15;
+/// The noise estimate's windows and the fraction of them (the flattest) it reads.
+constexpr int kNoiseWindow = 16;
+constexpr double kNoiseQuantile = 0.1;
+/// Structure: the 15x15 mean of |grad|^2 (central differences, levels^2) against sigma^2:
+/// 0 below 2 sigma^2, 1 above 4 (white noise alone gives sigma^2).
+constexpr double kStructureLow = 2, kStructureHigh = 4;
+/// Frames read and flows stored together: one leaf (8 voxels) deep.
+constexpr int kSlab = 8;
+
+/// Linear values at which the nearest 8-bit sRGB code steps from c to c + 1, and for each of
+/// 4096 equal buckets of [0, 1) the code at its lower end: the bucket gives the code within
+/// two steps (as encodeSrgb does, but exact for values within float rounding of a midpoint)
+/// without a pow or a binary search per pixel.
+struct SrgbEncoder {
+    static constexpr int kBuckets = 4096;
+    std::array<float, 255> steps{};
+    std::array<std::uint8_t, kBuckets> start{};
+    SrgbEncoder()
+    {
+        for (int c = 0; c < 255; ++c) steps[c] = float(srgbToLinear((c + 0.5) / 255.0));
+        for (int i = 0; i < kBuckets; ++i)
+            start[i] = std::uint8_t(std::upper_bound(steps.begin(), steps.end(), float(i) / kBuckets) - steps.begin());
+    }
+    /// The number of steps at or below v: the nearest code (NaN and v >= 1 give 255).
+    std::uint8_t operator()(float v) const
+    {
+        if (!(v < 1.0f)) return 255;
+        int c = start[v > 0.0f ? std::size_t(v * kBuckets) : 0];
+        while (c < 255 && steps[c] <= v) ++c;
+        return std::uint8_t(c);
+    }
+};
+const SrgbEncoder& srgbEncoder()
+{
+    static const SrgbEncoder e;
+    return e;
 }
 
 /// The coarsest pyramid level OpenCV's DIS builds for a w x h frame (its own formula, the
@@ -66,37 +105,283 @@ int disCoarsestScale(int w, int h, int patch)
     return std::min(a, b);
 }
 
-/// Frames smaller than this in x or y are padded to it (edges repeated) before the flow is
-/// computed, and the flow is cropped back: DIS needs a patch (8 pixels) and a pyramid level
-/// of at least 12 pixels, Farneback a polynomial neighbourhood.
-constexpr int kMinFlowSide = 16;
-/// DIS keeps refinement state for ten pyramid levels (0..9).
-constexpr int kDisMaxScale = 9;
+/// Reads frames of a colour (Vec3) or scalar field as 8-bit sRGB-encoded luma, straight from
+/// the grid's leaves (no dense float frame), into PW x PH images whose pixels beyond W x H
+/// repeat the last column and row.
+class GreyReader {
+public:
+    GreyReader(const volume::Cube& cube, const std::string& field, int PW, int PH)
+        : mW(cube.info.width), mH(cube.info.height), mD(cube.info.depth), mPW(PW), mPH(PH)
+    {
+        const auto g = volume::findGrid(cube, field);
+        mVec = openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g);
+        mFloat = openvdb::gridConstPtrCast<openvdb::FloatGrid>(g);
+        if (!mVec && !mFloat)
+            throw ValueError(printable(cube.info.source) + ": field '" + printable(field) + "' is " + g->valueType() +
+                             "; expected a float or vec3 field");
+    }
 
-cv::Mat padded(const cv::Mat& m, int pw, int ph)
+    /// Frames t0 .. t0 + n - 1 (t0 a multiple of 8, n <= 8) into out[0 .. n-1].
+    void read(int t0, int n, cv::Mat* out) const
+    {
+        for (int i = 0; i < n; ++i) out[i].create(mPH, mPW, CV_8UC1);
+        if (mVec) readTyped(*mVec, t0, n, out);
+        else readTyped(*mFloat, t0, n, out);
+        if (mPW == mW && mPH == mH) return;
+        for (int i = 0; i < n; ++i) {
+            cv::Mat& g = out[i];
+            for (int y = 0; y < mH; ++y) {
+                std::uint8_t* row = g.ptr<std::uint8_t>(y);
+                std::fill(row + mW, row + mPW, row[mW - 1]);
+            }
+            for (int y = mH; y < mPH; ++y) g.row(mH - 1).copyTo(g.row(y));
+        }
+    }
+
+private:
+    int mW, mH, mD, mPW, mPH;
+    openvdb::Vec3fGrid::ConstPtr mVec;
+    openvdb::FloatGrid::ConstPtr mFloat;
+
+    static float luma(const openvdb::Vec3f& p) { return 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2]; }
+    static float luma(float v) { return v; }
+
+    template <typename GridT>
+    void readTyped(const GridT& grid, int t0, int n, cv::Mat* out) const
+    {
+        using LeafT = typename GridT::TreeType::LeafNodeType;
+        const auto& enc = srgbEncoder();
+        const int bx = (mW + 7) / 8, by = (mH + 7) / 8;
+        tbb::parallel_for(tbb::blocked_range<int>(0, bx * by, 8), [&](const tbb::blocked_range<int>& r) {
+            auto acc = grid.getConstAccessor();
+            for (int b = r.begin(); b != r.end(); ++b) {
+                const int x0 = (b % bx) * 8, y0 = (b / bx) * 8;
+                const int xe = std::min(x0 + 8, mW), ye = std::min(y0 + 8, mH);
+                const LeafT* leaf = acc.probeConstLeaf(openvdb::Coord(x0, y0, t0));
+                for (int z = 0; z < n; ++z)
+                    for (int y = y0; y < ye; ++y) {
+                        std::uint8_t* row = out[z].ptr<std::uint8_t>(y);
+                        for (int x = x0; x < xe; ++x) {
+                            const openvdb::Coord c(x, y, t0 + z);
+                            // A leaf holds its voxels; elsewhere a tile or the background does.
+                            row[x] = enc(luma(leaf ? leaf->getValue(LeafT::coordToOffset(c)) : acc.getValue(c)));
+                        }
+                    }
+            }
+        });
+    }
+};
+
+/// Immerkaer's noise estimate of the W x H part of an 8-bit frame: sqrt(pi/2) / 6 times the
+/// mean |Laplacian-difference| (1 -2 1 / -2 4 -2 / 1 -2 1) over each 16x16 window's interior
+/// pixels, at the window that kNoiseQuantile of the windows are flatter than; at least
+/// kMinNoiseLevel.
+double noiseLevel(const cv::Mat& g, int W, int H)
 {
-    if (pw == m.cols && ph == m.rows) return m;
-    cv::Mat out;
-    cv::copyMakeBorder(m, out, 0, ph - m.rows, 0, pw - m.cols, cv::BORDER_REPLICATE);
-    return out;
+    if (W < 3 || H < 3) return kMinNoiseLevel;
+    const int nx = (W + kNoiseWindow - 1) / kNoiseWindow, ny = (H + kNoiseWindow - 1) / kNoiseWindow;
+    std::vector<double> level(std::size_t(nx) * ny, -1.0);
+    tbb::parallel_for(0, ny, [&](int wy) {
+        const int y0 = std::max(1, wy * kNoiseWindow), y1 = std::min(H - 1, (wy + 1) * kNoiseWindow);
+        for (int wx = 0; wx < nx; ++wx) {
+            const int x0 = std::max(1, wx * kNoiseWindow), x1 = std::min(W - 1, (wx + 1) * kNoiseWindow);
+            if (x0 >= x1 || y0 >= y1) continue;
+            long sum = 0;
+            for (int y = y0; y < y1; ++y) {
+                const std::uint8_t *u = g.ptr<std::uint8_t>(y - 1), *m = g.ptr<std::uint8_t>(y),
+                                   *d = g.ptr<std::uint8_t>(y + 1);
+                for (int x = x0; x < x1; ++x) {
+                    const int v = int(u[x - 1]) - 2 * u[x] + u[x + 1] - 2 * (int(m[x - 1]) - 2 * m[x] + m[x + 1]) +
+                                  int(d[x - 1]) - 2 * d[x] + d[x + 1];
+                    sum += v < 0 ? -v : v;
+                }
+            }
+            level[std::size_t(wy) * nx + wx] = double(sum) / (double(x1 - x0) * (y1 - y0));
+        }
+    });
+    level.erase(std::remove(level.begin(), level.end(), -1.0), level.end());
+    if (level.empty()) return kMinNoiseLevel;
+    const auto q = level.begin() + std::ptrdiff_t(kNoiseQuantile * double(level.size()));
+    std::nth_element(level.begin(), q, level.end());
+    return std::max(kMinNoiseLevel, *q * std::sqrt(M_PI / 2) / 6);
+}
+
+/// The confidence of the flow from a to b (8-bit, PW x PH) at the W x H pixels, for noise
+/// sigma: one float per pixel into conf (row-major W x H).
+void confidenceMap(const cv::Mat& a, const cv::Mat& b, int W, int H, double sigma, const FlowOptions& o,
+                   cv::Mat& diff, cv::Mat& sum, float* conf)
+{
+    if (o.confidence == FlowConfidence::None) {
+        std::fill(conf, conf + std::size_t(W) * H, 1.0f);
+        return;
+    }
+    // The 15x15 sum of |b - a| (at most 225 * 255: exact in 16 bits), replicated edges.
+    cv::absdiff(a, b, diff);
+    cv::boxFilter(diff, sum, CV_16U, cv::Size(kChangeBox, kChangeBox), cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+    const double area = double(kChangeBox) * kChangeBox;
+    const float lo = float(o.changeLow * sigma * area), span = float((o.changeHigh - o.changeLow) * sigma * area);
+    tbb::parallel_for(0, H, [&](int y) {
+        const std::uint16_t* s = sum.ptr<std::uint16_t>(y);
+        float* c = conf + std::size_t(y) * W;
+        for (int x = 0; x < W; ++x) {
+            const float v = float(s[x]) - lo;
+            c[x] = v <= 0 ? 0.0f : (v >= span ? 1.0f : v / span);
+        }
+    });
+    if (o.confidence != FlowConfidence::ChangeAndStructure) return;
+    // The structure tensor's trace: 15x15 mean of (I_x^2 + I_y^2) of frame a, central
+    // differences (one-sided at the edges), in levels^2.
+    cv::Mat energy(a.rows, a.cols, CV_32F);
+    tbb::parallel_for(0, a.rows, [&](int y) {
+        const std::uint8_t *m = a.ptr<std::uint8_t>(y), *u = a.ptr<std::uint8_t>(std::max(0, y - 1)),
+                           *d = a.ptr<std::uint8_t>(std::min(a.rows - 1, y + 1));
+        const float sy = y == 0 || y == a.rows - 1 ? 1.0f : 0.5f;
+        float* e = energy.ptr<float>(y);
+        for (int x = 0; x < a.cols; ++x) {
+            const int xl = std::max(0, x - 1), xr = std::min(a.cols - 1, x + 1);
+            const float gx = (float(m[xr]) - m[xl]) * (xr - xl == 2 ? 0.5f : 1.0f);
+            const float gy = (float(d[x]) - u[x]) * (a.rows < 2 ? 0.0f : sy);
+            e[x] = gx * gx + gy * gy;
+        }
+    });
+    cv::boxFilter(energy, energy, CV_32F, cv::Size(kChangeBox, kChangeBox), cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
+    const float s2 = float(sigma * sigma), slo = float(kStructureLow) * s2, sspan = float(kStructureHigh - kStructureLow) * s2;
+    tbb::parallel_for(0, H, [&](int y) {
+        const float* e = energy.ptr<float>(y);
+        float* c = conf + std::size_t(y) * W;
+        for (int x = 0; x < W; ++x) {
+            const float v = e[x] - slo;
+            c[x] *= v <= 0 ? 0.0f : (v >= sspan ? 1.0f : v / sspan);
+        }
+    });
+}
+
+/// Stores flows slab by slab as a Vec3 grid (dx, dy, 1), as FieldWriter would after pruning,
+/// without building a leaf where a whole 8x8x8 block holds one value: such blocks (the static
+/// background, once its confidence is 0) become tiles at once, so their voxels are never
+/// allocated. Voxels inside the cube are active; value_min/value_max cover every component.
+class FlowGridWriter {
+public:
+    FlowGridWriter(int W, int H) : mW(W), mH(H), mGrid(openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f)))
+    {
+        mGrid->setName(kFlowField);
+    }
+
+    /// Frames t0 .. t0 + n - 1 (t0 a multiple of 8): n flows (CV_32FC2, at least W x H).
+    void add(int t0, int n, const cv::Mat* flow)
+    {
+        using LeafT = openvdb::Vec3fTree::LeafNodeType;
+        const int bx = (mW + 7) / 8, by = (mH + 7) / 8;
+        struct Block {
+            LeafT* leaf = nullptr;
+            bool tile = false;
+            openvdb::Vec3f value;
+            float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+        };
+        std::vector<Block> blocks(std::size_t(bx) * by);
+        tbb::parallel_for(tbb::blocked_range<int>(0, bx * by, 8), [&](const tbb::blocked_range<int>& r) {
+            for (int b = r.begin(); b != r.end(); ++b) {
+                const int x0 = (b % bx) * 8, y0 = (b / bx) * 8;
+                const int xe = std::min(x0 + 8, mW), ye = std::min(y0 + 8, mH);
+                Block& blk = blocks[b];
+                const cv::Vec2f first = flow[0].at<cv::Vec2f>(y0, x0);
+                bool same = true;
+                for (int z = 0; z < n && same; ++z)
+                    for (int y = y0; y < ye && same; ++y) {
+                        const cv::Vec2f* row = flow[z].ptr<cv::Vec2f>(y);
+                        for (int x = x0; x < xe; ++x)
+                            if (row[x][0] != first[0] || row[x][1] != first[1]) {
+                                same = false;
+                                break;
+                            }
+                    }
+                if (same) {
+                    blk.lo = std::min({first[0], first[1], 1.0f});
+                    blk.hi = std::max({first[0], first[1], 1.0f});
+                    blk.value = openvdb::Vec3f(first[0], first[1], 1.0f);
+                    // A tile covers all 512 voxels: only where they are all inside the cube.
+                    blk.tile = n == kSlab && xe - x0 == 8 && ye - y0 == 8;
+                    if (blk.tile) continue;
+                }
+                blk.leaf = new LeafT(openvdb::Coord(x0, y0, t0), openvdb::Vec3f(0.0f), false);
+                for (int z = 0; z < n; ++z)
+                    for (int y = y0; y < ye; ++y) {
+                        const cv::Vec2f* row = flow[z].ptr<cv::Vec2f>(y);
+                        for (int x = x0; x < xe; ++x) {
+                            const auto off = LeafT::coordToOffset(openvdb::Coord(x, y, t0 + z));
+                            blk.leaf->buffer().setValue(off, openvdb::Vec3f(row[x][0], row[x][1], 1.0f));
+                            blk.leaf->setActiveState(off, true);
+                            blk.lo = std::min({blk.lo, row[x][0], row[x][1]});
+                            blk.hi = std::max({blk.hi, row[x][0], row[x][1]});
+                        }
+                    }
+                blk.lo = std::min(blk.lo, 1.0f);
+                blk.hi = std::max(blk.hi, 1.0f);
+            }
+        });
+        auto& tree = mGrid->tree();
+        for (int b = 0; b < bx * by; ++b) {
+            Block& blk = blocks[b];
+            mMin = std::min(mMin, double(blk.lo));
+            mMax = std::max(mMax, double(blk.hi));
+            if (blk.leaf) tree.addLeaf(blk.leaf);
+            else tree.addTile(1, openvdb::Coord((b % bx) * 8, (b / bx) * 8, t0), blk.value, true);
+        }
+    }
+
+    void finishInto(volume::Cube& cube)
+    {
+        openvdb::tools::prune(mGrid->tree());
+        mGrid->insertMeta("value_min", openvdb::DoubleMetadata(mMin));
+        mGrid->insertMeta("value_max", openvdb::DoubleMetadata(mMax));
+        mGrid->setTransform(volume::cubeTransform(cube.info));
+        volume::setGrid(cube, mGrid);
+    }
+
+private:
+    int mW, mH;
+    openvdb::Vec3fGrid::Ptr mGrid;
+    double mMin = std::numeric_limits<double>::infinity(), mMax = -std::numeric_limits<double>::infinity();
+};
+
+struct Checked {
+    std::string field;
+    int PW = 0, PH = 0;
+    std::string what; ///< names the computation in errors
+};
+
+Checked check(const volume::Cube& cube, const FlowOptions& o)
+{
+    Checked c;
+    c.field = o.field.empty() ? cube.defaultField() : o.field;
+    const int W = cube.info.width, H = cube.info.height, D = cube.info.depth;
+    if (W < 1 || H < 1 || D < 1) throw ValueError(printable(cube.info.source) + ": cube is empty");
+    if (o.disPreset < 0 || o.disPreset > 2)
+        throw ValueError("DIS preset " + std::to_string(o.disPreset) + ": expected 0, 1 or 2");
+    if (!(o.changeLow >= 0 && o.changeHigh > o.changeLow && o.changeHigh <= 1000))
+        throw ValueError("FlowOptions::changeLow " + std::to_string(o.changeLow) + ", FlowOptions::changeHigh " +
+                         std::to_string(o.changeHigh) + " (noise sigmas): expected 0 <= low < high <= 1000");
+    if (!(o.noiseLevel >= 0 && o.noiseLevel <= 255))
+        throw ValueError("FlowOptions::noiseLevel " + std::to_string(o.noiseLevel) +
+                         ": expected 0 (estimate) to 255 levels");
+    // Every frame size gives a flow: small sides are padded, and DIS's finest pyramid level is
+    // never coarser than the coarsest one the size allows (OpenCV 4.6 crashes, or re-chooses
+    // its scales and fails, when the preset's finest level is coarser).
+    c.PW = std::max(W, kMinFlowSide);
+    c.PH = std::max(H, kMinFlowSide);
+    c.what = printable(cube.info.source) + ": optical flow (" + toString(o.method) +
+             (o.method == FlowMethod::Dis ? " preset " + std::to_string(o.disPreset) : "") + ") on " +
+             std::to_string(W) + "x" + std::to_string(H) + " frames";
+    return c;
 }
 
 } // namespace
 
 void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& progress)
 {
-    const std::string field = o.field.empty() ? cube.defaultField() : o.field;
-    const int W = cube.info.width, H = cube.info.height, D = cube.info.depth;
-    if (W < 1 || H < 1 || D < 1) throw ValueError(printable(cube.info.source) + ": cube is empty");
-    if (o.disPreset < 0 || o.disPreset > 2)
-        throw ValueError("DIS preset " + std::to_string(o.disPreset) + ": expected 0, 1 or 2");
-    // Every frame size gives a flow: small sides are padded, and DIS's finest pyramid level is
-    // never coarser than the coarsest one the size allows (OpenCV 4.6 crashes, or re-chooses
-    // its scales and fails, when the preset's finest level is coarser).
-    const int PW = std::max(W, kMinFlowSide), PH = std::max(H, kMinFlowSide);
-    const std::string what = printable(cube.info.source) + ": optical flow (" + toString(o.method) +
-                             (o.method == FlowMethod::Dis ? " preset " + std::to_string(o.disPreset) : "") +
-                             ") on " + std::to_string(W) + "x" + std::to_string(H) + " frames";
+    const Checked ck = check(cube, o);
+    const int W = cube.info.width, H = cube.info.height, D = cube.info.depth, PW = ck.PW, PH = ck.PH;
+    const std::string& what = ck.what;
     cv::Ptr<cv::DISOpticalFlow> dis;
     try {
         if (o.method == FlowMethod::Dis) {
@@ -111,40 +396,108 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
     } catch (const cv::Exception&) {
         throw ValueError(what + ": OpenCV could not set up DIS");
     }
-    volume::FieldWriter out(cube.info, 3, kFlowField);
-    std::vector<float> frame(std::size_t(W) * H * 3);
-    cv::Mat prev = padded(grey8(cube, field, 0), PW, PH), flow;
+    // Held at once: two slabs of grey frames, one of flows, the confidence and its sums.
+    checkMemory(double(PW) * PH * (2 * kSlab * 1 + kSlab * 8 + 4 + 3), what);
+    const GreyReader reader(cube, ck.field, PW, PH);
+    // Frame k's grey image and noise live in slot k % 16: the slab being used and the next.
+    std::vector<cv::Mat> grey(2 * kSlab);
+    std::vector<double> noise(2 * kSlab, o.noiseLevel);
+    int slabsRead = 0;
+    auto ensureRead = [&](int k) {
+        while (slabsRead * kSlab <= k) {
+            const int t0 = slabsRead * kSlab, n = std::min(kSlab, D - t0);
+            cv::Mat* slot = &grey[(t0 % (2 * kSlab))];
+            reader.read(t0, n, slot);
+            if (o.confidence != FlowConfidence::None && o.noiseLevel == 0)
+                for (int i = 0; i < n; ++i) noise[(t0 + i) % (2 * kSlab)] = noiseLevel(slot[i], W, H);
+            ++slabsRead;
+        }
+    };
+    // The method's own flow of the last pair (DIS starts from it: the flow it is given to
+    // fill, when of the frames' size, is its initial guess) and the slab of stored flows.
+    cv::Mat raw;
+    std::vector<cv::Mat> flows(kSlab);
+    std::vector<float> conf(std::size_t(W) * H);
+    cv::Mat diff, sums;
+    FlowGridWriter out(W, H);
+    // Along a side of one pixel there is no motion to see.
+    const bool moveX = W > 1, moveY = H > 1;
     for (int k = 0; k < D; ++k) {
+        cv::Mat& flow = flows[k % kSlab];
         if (k + 1 < D) {
-            const cv::Mat next = padded(grey8(cube, field, k + 1), PW, PH);
+            ensureRead(k + 1);
+            const cv::Mat &prev = grey[k % (2 * kSlab)], &next = grey[(k + 1) % (2 * kSlab)];
             try {
-                if (dis) dis->calc(prev, next, flow);
-                else cv::calcOpticalFlowFarneback(prev, next, flow, 0.5, 3, 15, 3, 5, 1.2, 0);
+                if (dis) dis->calc(prev, next, raw);
+                else cv::calcOpticalFlowFarneback(prev, next, raw, 0.5, 3, 15, 3, 5, 1.2, 0);
             } catch (const cv::Exception&) {
-                throw ValueError(what + ": OpenCV failed between frames " + std::to_string(k) +
-                                 " and " + std::to_string(k + 1));
+                throw ValueError(what + ": OpenCV failed between frames " + std::to_string(k) + " and " +
+                                 std::to_string(k + 1));
             }
-            if (flow.rows != PH || flow.cols != PW || flow.type() != CV_32FC2)
-                throw ValueError(what + ": OpenCV returned no flow between frames " +
-                                 std::to_string(k) + " and " + std::to_string(k + 1));
-            prev = next;
-        } else if (flow.empty()) {
+            if (raw.rows != PH || raw.cols != PW || raw.type() != CV_32FC2)
+                throw ValueError(what + ": OpenCV returned no flow between frames " + std::to_string(k) + " and " +
+                                 std::to_string(k + 1));
+            const double sigma = 0.5 * (noise[k % (2 * kSlab)] + noise[(k + 1) % (2 * kSlab)]);
+            confidenceMap(prev, next, W, H, sigma, o, diff, sums, conf.data());
+            flow.create(PH, PW, CV_32FC2);
+            tbb::parallel_for(0, H, [&](int y) {
+                const cv::Vec2f* in = raw.ptr<cv::Vec2f>(y);
+                cv::Vec2f* row = flow.ptr<cv::Vec2f>(y);
+                const float* c = conf.data() + std::size_t(y) * W;
+                for (int x = 0; x < W; ++x) {
+                    // Where the confidence is 0 the flow is exactly +0 (not -0): such blocks are tiles.
+                    const float dx = moveX && std::isfinite(in[x][0]) && c[x] > 0 ? in[x][0] * c[x] : 0.0f;
+                    const float dy = moveY && std::isfinite(in[x][1]) && c[x] > 0 ? in[x][1] * c[x] : 0.0f;
+                    row[x] = cv::Vec2f(dx + 0.0f, dy + 0.0f);
+                }
+            });
+        } else if (D == 1) {
             flow = cv::Mat::zeros(PH, PW, CV_32FC2); // one frame: no motion
-        } // else the last frame keeps the previous pair's flow
-        // Along a side of one pixel there is no motion to see.
-        const bool moveX = W > 1, moveY = H > 1;
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x) {
-                const cv::Vec2f f = flow.at<cv::Vec2f>(y, x);
-                float* p = &frame[(std::size_t(y) * W + x) * 3];
-                p[0] = moveX && std::isfinite(f[0]) ? f[0] : 0.0f;
-                p[1] = moveY && std::isfinite(f[1]) ? f[1] : 0.0f;
-                p[2] = 1.0f;
-            }
-        out.add(frame.data());
+        } else {
+            flows[(k - 1) % kSlab].copyTo(flow); // the last frame keeps the previous pair's flow
+        }
+        if (k % kSlab == kSlab - 1 || k == D - 1) {
+            const int t0 = k - k % kSlab;
+            out.add(t0, k - t0 + 1, flows.data());
+        }
         reportProgress(progress, k + 1, D);
     }
     out.finishInto(cube);
+}
+
+std::vector<float> flowConfidence(const volume::Cube& cube, int t, const FlowOptions& o)
+{
+    const Checked ck = check(cube, o);
+    const int W = cube.info.width, H = cube.info.height, D = cube.info.depth;
+    if (t < 0 || t + 1 >= D)
+        throw ValueError(ck.what + ": no frame pair at " + std::to_string(t) + " (expected 0:" + std::to_string(D - 2) +
+                         ")");
+    const GreyReader reader(cube, ck.field, ck.PW, ck.PH);
+    std::vector<cv::Mat> grey(2 * kSlab);
+    const int t0 = t - t % kSlab;
+    reader.read(t0, std::min(kSlab, D - t0), grey.data());
+    if (t + 1 - t0 >= kSlab) reader.read(t0 + kSlab, std::min(kSlab, D - t0 - kSlab), grey.data() + kSlab);
+    const cv::Mat &a = grey[t - t0], &b = grey[t + 1 - t0];
+    const double sigma = o.noiseLevel > 0 ? o.noiseLevel : 0.5 * (noiseLevel(a, W, H) + noiseLevel(b, W, H));
+    std::vector<float> conf(std::size_t(W) * H);
+    cv::Mat diff, sums;
+    confidenceMap(a, b, W, H, sigma, o, diff, sums, conf.data());
+    return conf;
+}
+
+double frameNoiseLevel(const volume::Cube& cube, int t, const std::string& field)
+{
+    FlowOptions o;
+    o.field = field;
+    const Checked ck = check(cube, o);
+    if (t < 0 || t >= cube.info.depth)
+        throw ValueError(printable(cube.info.source) + ": frame " + std::to_string(t) + " is outside 0:" +
+                         std::to_string(cube.info.depth - 1));
+    const GreyReader reader(cube, ck.field, ck.PW, ck.PH);
+    std::vector<cv::Mat> grey(kSlab);
+    const int t0 = t - t % kSlab;
+    reader.read(t0, std::min(kSlab, cube.info.depth - t0), grey.data());
+    return noiseLevel(grey[t - t0], cube.info.width, cube.info.height);
 }
 
 } // namespace cubist::analysis

@@ -5,6 +5,7 @@
 #include <cubist/volume/cube.h>
 
 #include <string>
+#include <vector>
 
 namespace cubist::analysis {
 
@@ -15,16 +16,50 @@ enum class FlowMethod { Dis, Farneback };
 FlowMethod parseFlowMethod(const std::string&);
 const char* toString(FlowMethod);
 
+/// What the method's flow is multiplied by before it is stored (issue 12): where nothing
+/// observable moves, the worms grown along the flow must hold still.
+enum class FlowConfidence {
+    None,   ///< the method's flow as it is
+    Change, ///< 0 where the two frames differ by no more than their noise (the default)
+    /// Change, times 0 where the frame has too little structure (gradient energy) to show
+    /// motion; measured to cost moving flat regions their motion (README's trade table).
+    ChangeAndStructure,
+};
+/// "none" | "change" | "change+structure"; throws ValueError.
+FlowConfidence parseFlowConfidence(const std::string&);
+const char* toString(FlowConfidence);
+
 struct FlowOptions {
     FlowMethod method = FlowMethod::Dis;
     int disPreset = 1;   ///< DIS: 0 ultrafast, 1 fast, 2 medium
+    FlowConfidence confidence = FlowConfidence::Change;
+    /// Change: the mean |difference| of the two frames' 8-bit luma over a 15x15 box (the
+    /// issue's measure of a static background), in units of the noise sigma: the confidence
+    /// is 0 below changeLow, 1 above changeHigh, linear between.
+    double changeLow = 1.5, changeHigh = 2.0;
+    /// The frames' noise (standard deviation, 8-bit levels). 0: estimated on every frame
+    /// (frameNoiseLevel), at least kMinNoiseLevel.
+    double noiseLevel = 0;
     std::string field;   ///< colour field (default: the cube's default field)
 };
 
+/// The least noise level the estimate reports: the rounding of 8-bit codes (0.29 levels) and
+/// a little more, so that frames without visible noise still gate differences of 1 level.
+inline constexpr double kMinNoiseLevel = 0.3;
+
 /// flow(x, y, t) is the forward motion from frame t to t + 1 of the pixel at (x, y), computed
-/// on the frames' sRGB-encoded luma (8-bit, as OpenCV's methods expect). The last frame
-/// repeats the flow of the one before (constant velocity); a one-frame cube gets (0, 0, 1).
-/// Adds the grid "flow" to `cube`.
+/// on the frames' sRGB-encoded luma (8-bit, as OpenCV's methods expect) and multiplied by
+/// flowConfidence. The last frame repeats the flow of the one before (constant velocity); a
+/// one-frame cube gets (0, 0, 1). Adds the grid "flow" to `cube`.
 void computeFlow(volume::Cube& cube, const FlowOptions& = {}, const ProgressFn& = {});
+
+/// The confidence computeFlow multiplies the flow from frame t to t + 1 by (t + 1 < depth):
+/// width*height values in [0, 1], row 0 at the top; all 1 for FlowConfidence::None.
+std::vector<float> flowConfidence(const volume::Cube& cube, int t, const FlowOptions& = {});
+
+/// The noise of frame t's 8-bit luma in levels (standard deviation), as computeFlow estimates
+/// it: Immerkaer's Laplacian estimate on the flattest tenth of the frame's 16x16 windows, at
+/// least kMinNoiseLevel. Spatial: codec flicker on frames without grain reads as low.
+double frameNoiseLevel(const volume::Cube& cube, int t, const std::string& field = "");
 
 } // namespace cubist::analysis
