@@ -72,3 +72,4 @@ cubist_test(cubist_render_tests
   SOURCES render/rasteriser_test.cpp render/coherence_test.cpp
   LIBS cubist::render cubist::style cubist::pipeline cubist::solids cubist::analysis cubist::growth cubist::volume TBB::tbb)
 target_include_directories(cubist_render_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/style)
+add_subdirectory(gl)
