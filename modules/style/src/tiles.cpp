@@ -223,15 +223,14 @@ private:
     };
 
     /// One row or column at one t: the cuts its pixels have reached (as rectsAt makes them:
-    /// node n's cut clamped to its rectangle), and the last descent's box, where every pixel
-    /// is the same, as x in [bx0, bx1), y in [by0, by1), with its pixel.
+    /// node n's cut clamped to its rectangle), and the last descent (its box, where every
+    /// pixel is the same, and its pixel).
     struct Section {
         At t{0, false, {}};
         std::vector<double> cuts;
         std::vector<char> known;
         Memo memo[2];
-        bool haveBox = false;
-        double bx0 = 0, bx1 = 0, by0 = 0, by1 = 0;
+        Descent last;
         Pixel px{};
         void start(const At& at, int rectLevels)
         {
@@ -239,7 +238,14 @@ private:
             known.assign(std::size_t(1) << rectLevels, 0);
             cuts.resize(known.size());
             memo[0] = memo[1] = Memo{};
-            haveBox = false;
+        }
+        /// In the box: in the cell, and each line test as it was. (A NaN cut sends every point
+        /// the same way, off its line: its bounds, NaN or dropped, lose no point that differs.)
+        bool holds(double x, double y) const
+        {
+            const Descent& D = last;
+            return D.inFrame && x >= D.r[0] && x < D.r[2] && x > D.loX && x <= D.hiX && y >= D.r[1] && y < D.r[3] &&
+                   y >= D.loY && y < D.hiY;
         }
     };
 
@@ -334,25 +340,15 @@ private:
         return px;
     }
 
-    /// Pixel (x, y) of a section: the last descent's pixel while (x, y) is in its box, else
-    /// its own descent.
-    Pixel sectionPixel(const Cut& k, Section& S, double x, double y, bool& translucent) const
+    /// Pixel (x, y) of a section by its descent, kept as the section's last.
+    const Pixel& sectionPixel(const Cut& k, Section& S, double x, double y, bool& translucent) const
     {
-        if (S.haveBox && x >= S.bx0 && x < S.bx1 && y >= S.by0 && y < S.by1) return S.px;
-        const Descent D = descend(k, x, y, S.t, nullptr, S.cuts.data(), S.known.data());
+        S.last = descend(k, x, y, S.t, nullptr, S.cuts.data(), S.known.data());
+        const Descent& D = S.last;
         const std::size_t m0 = D.inFrame ? D.n0 : 0, m1 = D.inFrame ? D.n1 : 0;
-        const Pixel px = shade(k, m0, m1, D.inFrame, D.ra, D.rb, D.solid, D.fade, S.t, S.memo);
-        translucent |= px.opacity != 1;
-        // the box: x >= r0 && x > loX is x >= max(r0, the next double above loX), and so on
-        const double up = HUGE_VAL;
-        S.bx0 = std::max(D.r[0], std::nextafter(D.loX, up));
-        S.bx1 = std::min(D.r[2], std::nextafter(D.hiX, up));
-        S.by0 = std::max(D.r[1], D.loY);
-        S.by1 = std::min(D.r[3], D.hiY);
-        S.haveBox = D.inFrame; // and no NaN cut, which max and min would drop
-        for (double v : {D.loX, D.hiX, D.loY, D.hiY, D.r[0], D.r[1], D.r[2], D.r[3]}) S.haveBox &= !std::isnan(v);
-        S.px = px;
-        return px;
+        S.px = shade(k, m0, m1, D.inFrame, D.ra, D.rb, D.solid, D.fade, S.t, S.memo);
+        translucent |= S.px.opacity != 1;
+        return S.px;
     }
 
     /// The pixels 0..len-1 of a section, pixel q at `at(q)` (its pixelCenter), as runs
@@ -365,13 +361,13 @@ private:
     {
         auto in = [&](int q) {
             const Vec3 P = at(q);
-            return P.x >= S.bx0 && P.x < S.bx1 && P.y >= S.by0 && P.y < S.by1;
+            return S.holds(P.x, P.y);
         };
         for (int q = 0; q < len;) {
             const Vec3 P = at(q);
             const Pixel px = sectionPixel(k, S, P.x, P.y, translucent);
             int good = q, bad = q + 1; // pixels q..good in the run, bad not (or the end)
-            if (S.haveBox && bad < len && in(bad)) {
+            if (bad < len && in(bad)) {
                 good = bad;
                 bad = len;
                 if (monotone) {
