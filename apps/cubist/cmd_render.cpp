@@ -12,6 +12,7 @@
 #include <cubist/analysis/fields.h>
 #include <cubist/output/writers.h>
 #include <cubist/draw/brushes.h>
+#include <cubist/gl/renderer.h>
 #include <cubist/pipeline/assets.h>
 #include <cubist/style/params.h>
 #include <cubist/pipeline/player.h>
@@ -97,8 +98,19 @@ R recipeOver(const R& base, const std::string& text, const std::string& file,
     return fromJson(merged.dump(), file);
 }
 
+/// The OpenGL back end (modules/gl) as the player's back end.
+class GlBackend final : public pipeline::Backend {
+public:
+    explicit GlBackend(bool idChannel) { mOptions.idChannel = idChannel; }
+    void draw(const draw::DrawList& d, Image& out) override { mRenderer.draw(d, out, mOptions); }
+
+private:
+    gl::Renderer mRenderer;
+    gl::DrawOptions mOptions;
+};
+
 struct Args {
-    std::string input, output, style, params, saveParams, solids, lines, frames, layers, recipe;
+    std::string input, output, style, params, saveParams, solids, lines, frames, layers, recipe, backend = "cpu";
     bool png = false, mp4 = false, exrFloat = false;
     int start = 1;
     double separation = 0, minSeparation = 3;
@@ -129,6 +141,8 @@ void addRender(CLI::App& app)
     c->add_option("--recipe", a->recipe, "JSON recipe of the solids the style makes (worms for paint and voronoi, a "
                                          "kd-tree for tiles; keys as in grow --recipe): its keys override the style's "
                                          "default recipe, --separation/--min-separation override the file");
+    c->add_option("--backend", a->backend, "cpu (the rasteriser, default) | gl (OpenGL offscreen: EGL, or GLX under "
+                                           "$DISPLAY; CUBIST_GL_PLATFORM picks the platform)");
     addPlaneOptions(c, a->plane, false); // none: one time plane per output frame, through the time curve
     c->callback([a, c] {
         style::StyleParams p = a->params.empty() ? style::StyleParams{} : style::readStyleParams(a->params);
@@ -153,6 +167,8 @@ void addRender(CLI::App& app)
             writeStyleFile(p, a->saveParams);
             return;
         }
+        if (a->backend != "cpu" && a->backend != "gl")
+            throw ValueError("--backend " + printable(a->backend) + ": expected cpu or gl");
         if (a->input.empty()) throw ValueError("render: no input (expected a video, sequence or .vdb)");
         if (a->output.empty()) throw ValueError("render: no output folder (-o DIR)");
         inputs.check(a->output);
@@ -161,6 +177,17 @@ void addRender(CLI::App& app)
             if (l == "id") layerId = true;
             else if (l == "importance") layerImportance = true;
             else if (!l.empty()) throw ValueError("--layers " + printable(a->layers) + ": unknown layer " + printable(l) + " (expected id, importance)");
+        }
+        // The back end first: a GL context that cannot be made fails before any work.
+        std::unique_ptr<pipeline::Backend> backend;
+        if (a->backend == "gl") {
+            try {
+                backend = std::make_unique<GlBackend>(layerId);
+            } catch (const ValueError& e) {
+                throw ValueError(std::string("--backend gl: ") + e.what() + " (--backend cpu needs no OpenGL)");
+            }
+        } else {
+            backend = pipeline::cpuBackend(layerId);
         }
         std::optional<FrameRange> frames;
         if (!a->frames.empty()) frames = parseFrameRange(a->frames, "--frames");
@@ -240,7 +267,6 @@ void addRender(CLI::App& app)
         std::unique_ptr<output::FrameWriter> png, mp4;
         if (a->png) png = std::make_unique<output::FrameWriter>(base + ".####.png", count, w, inputs);
         if (a->mp4) mp4 = std::make_unique<output::FrameWriter>(base + ".mp4", count, w, inputs);
-        auto backend = pipeline::cpuBackend(layerId);
         pipeline::PlayerOptions po;
         if (layerImportance) {
             po.importance = cube;
