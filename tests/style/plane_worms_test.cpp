@@ -212,11 +212,17 @@ std::vector<solids::Solid> voronoiWorms()
         const int t0 = k % 3 == 0 ? 0 : k % 5, t1 = kD - 1 - k % 4;
         s.push_back(worm(100 + k, t0, t1, [=](double t) { return std::array<double, 2>{x0 + vx * t, y0 + vy * t}; },
                          {0.05 * k, 0.5, 1 - 0.05 * k}));
+        // red changes along the worm's life, so that the colour's time is checked
+        std::vector<double> r;
+        for (int t = t0; t <= t1; ++t) r.push_back(0.05 * k + 0.03 * t);
+        for (auto& [name, track] : s.back().tracks)
+            if (name == "r") track = solids::fitFrames(t0, r);
     }
     return s;
 }
 
-/// Brute force: every worm's exact nearest point, the lowest index winning ties.
+/// Brute force: every worm's exact nearest point, the lowest index winning ties; the cell's
+/// colour is its worm's at the pixel's time, held beyond the worm's life.
 void expectBruteForce(const std::vector<solids::Solid>& s, const style::StyleParams& p, const volume::SliceGeometry& g,
                       double dt = 0)
 {
@@ -249,7 +255,9 @@ void expectBruteForce(const std::vector<solids::Solid>& s, const style::StylePar
             ++covered;
             ASSERT_EQ(l.id[at], std::uint32_t(bi + 1)) << "pixel " << i << "," << j;
             EXPECT_EQ(l.opacity[at], 1.0f);
-            EXPECT_FLOAT_EQ(l.colour[at][0], float(s[bi].track("r").at(bestT)));
+            (void)bestT;
+            const double tc = std::clamp(q.z, s[bi].t0, s[bi].t1);
+            EXPECT_FLOAT_EQ(l.colour[at][0], float(s[bi].track("r").at(tc))) << "pixel " << i << "," << j;
         }
     if (p.voronoi.radius > 0)
         EXPECT_GT(empty, 0);

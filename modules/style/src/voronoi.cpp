@@ -159,52 +159,81 @@ public:
             tileSites(corner, tb, centre, R2, scratch);
             const std::vector<Site>& sites = scratch.sites;
             const std::uint32_t* siteSpans = scratch.spans.data();
-            // Each pixel tries the previous pixel's site first (neighbours mostly share one),
-            // so that the bound it gives prunes the others' spans; the result does not depend
-            // on the order: every site that can be within the best (ties included) is solved
-            // exactly on every span that can hold its nearest point, and ties go to the lowest
-            // index.
+            // Each pixel first tries to certify the previous pixel's site with bounds alone
+            // (certify: an upper bound on its distance, from a point of its curve near the
+            // last nearest one, below a lower bound on every other site's); where that fails,
+            // the exact search: it tries the previous site first (neighbours mostly share
+            // one), so that the bound it gives prunes the others' spans; its result does not
+            // depend on the order: every site that can be within the best (ties included) is
+            // solved exactly on every span that can hold its nearest point, and ties go to the
+            // lowest index. Either way the owner is the exact nearest site.
+            std::vector<Ref>& refs = scratch.refs;
+            refs.assign(sites.size(), Ref{});
             std::int64_t prev = -1;
+            std::uint32_t prevSpan = 0; // the previous owner's span and parameter there
+            double prevU = 0;
             for (int y = y0; y < y1; ++y)
                 for (int xi = 0; xi < x1 - x0; ++xi) {
                     const int x = (y - y0) % 2 ? x1 - 1 - xi : x0 + xi; // boustrophedon
                     const Vec3 p = plane.pixelCenter(x, y);
-                    double best = kInf, bestS = 0;
+                    const Vec3 ps{p.x, p.y, k * p.z}; // time scaled (a worm's shift cancels in differences)
                     std::int64_t bi = -1, bsite = -1;
-                    const auto consider = [&](std::size_t si) {
-                        const Site& st = sites[si];
-                        const double cut = std::min(best, R2) * kSlack;
-                        const W& w = mWorms[st.worm];
-                        const Vec3 pw{p.x, p.y, p.z + w.pose.dt};
-                        // nearestOnSpans skips every span whose box is beyond the cut, by this
-                        // very bound: when all are, skip the call
-                        const solids::CurveSpans& cs = mSpans[st.worm];
-                        bool any = false;
-                        const std::uint32_t* spans = siteSpans + st.first;
-                        for (std::uint32_t j = 0; j < st.count; ++j)
-                            if (solids::boxDistance2(cs.spans[spans[j]].box, pw, k) <= cut) {
-                                any = true;
-                                break;
+                    if (prev >= 0 &&
+                        certify(sites, siteSpans, refs, std::size_t(prev), prevSpan, prevU, p, ps, k, R2)) {
+                        bsite = prev;
+                        bi = sites[std::size_t(prev)].worm;
+                    } else {
+                        double best = kInf, bestS = 0;
+                        const auto consider = [&](std::size_t si) {
+                            const Site& st = sites[si];
+                            const double cut = std::min(best, R2) * kSlack;
+                            const W& w = mWorms[st.worm];
+                            const Vec3 pw{p.x, p.y, p.z + w.pose.dt};
+                            // nearestOnSpans skips every span whose box is beyond the cut, by
+                            // this very bound: when all are, skip the call
+                            const solids::CurveSpans& cs = mSpans[st.worm];
+                            bool any = false;
+                            const std::uint32_t* spans = siteSpans + st.first;
+                            for (std::uint32_t j = 0; j < st.count; ++j)
+                                if (solids::boxDistance2(cs.spans[spans[j]].box, pw, k) <= cut) {
+                                    any = true;
+                                    break;
+                                }
+                            if (!any) {
+                                refs[si] = {ps, std::sqrt(cut)}; // all beyond the cut
+                                return;
                             }
-                        if (!any) return;
-                        const solids::CurvePoint c = solids::nearestOnSpans(cs, spans, st.count, pw, k, cut);
-                        if (!(c.distance2 <= R2)) return;
-                        if (bi < 0 || c.distance2 < best || (c.distance2 == best && st.worm < bi)) {
-                            best = c.distance2;
-                            bestS = c.t;
-                            bi = st.worm;
-                            bsite = std::int64_t(si);
+                            const solids::CurvePoint c = solids::nearestOnSpans(cs, spans, st.count, pw, k, cut);
+                            // exact within the cut; beyond it, the cut bounds it from below
+                            refs[si] = {ps, std::sqrt(std::min(c.distance2, cut))};
+                            if (!(c.distance2 <= R2)) return;
+                            if (bi < 0 || c.distance2 < best || (c.distance2 == best && st.worm < bi)) {
+                                best = c.distance2;
+                                bestS = c.t;
+                                bi = st.worm;
+                                bsite = std::int64_t(si);
+                            }
+                        };
+                        if (prev >= 0) consider(std::size_t(prev));
+                        for (std::size_t si = 0; si < sites.size(); ++si)
+                            if (std::int64_t(si) != prev) consider(si);
+                        if (bsite >= 0) { // the owner's span at its nearest point, for the next pixel
+                            const solids::CurveSpans& cs = mSpans[std::size_t(bi)];
+                            std::uint32_t j = 0;
+                            while (j + 1 < cs.spans.size() && cs.spans[j].tb < bestS) ++j;
+                            const auto& sp = cs.spans[j];
+                            prevSpan = j;
+                            prevU = sp.tb > sp.ta ? std::clamp((bestS - sp.ta) / (sp.tb - sp.ta), 0.0, 1.0) : 0.0;
                         }
-                    };
-                    if (prev >= 0) consider(std::size_t(prev));
-                    for (std::size_t si = 0; si < sites.size(); ++si)
-                        if (std::int64_t(si) != prev) consider(si);
+                    }
                     prev = bsite;
                     if (bi < 0) continue;
                     const W& w = mWorms[std::size_t(bi)];
                     const std::size_t at = std::size_t(y) * PW + x;
-                    Rgb col = saturate({float(w.r->at(bestS)), float(w.g->at(bestS)), float(w.b->at(bestS))},
-                                       mP.saturation);
+                    // the worm's colour at the pixel's time, held beyond its life (as a time
+                    // plane colours a cell: the worm at the plane's time)
+                    const double tc = std::clamp(p.z + w.pose.dt, w.solid->t0, w.solid->t1);
+                    Rgb col = saturate({float(w.r->at(tc)), float(w.g->at(tc)), float(w.b->at(tc))}, mP.saturation);
                     if (mModulate) {
                         const auto& an = anchor[std::size_t(bi)];
                         const float f = modulation((x + 0.5 - an[0]) * mP.textureScale + mModulate->width / 2.0,
@@ -318,10 +347,85 @@ private:
         std::uint32_t first, count; ///< its spans: TileScratch::spans[first, first + count)
     };
     /// A thread's buffers for tileSites, reused from tile to tile (no allocation per tile).
+    /// A lower bound on a site's distance at a pixel: at point p (time scaled), distance >= d,
+    /// so at any q, distance >= d - |q - p| (the triangle inequality). d < 0: none yet.
+    struct Ref {
+        Vec3 p{0, 0, 0};
+        double d = -1;
+    };
     struct TileScratch {
         std::vector<Site> sites;
         std::vector<std::uint32_t> spans, tried, alive;
+        std::vector<Ref> refs;
     };
+
+    /// Whether site `a` (the previous pixel's owner) is provably the one nearest p, strictly,
+    /// within R2, by bounds: an upper bound U on its squared distance from its curve's point
+    /// one Newton step from the previous nearest one (span `span`, parameter `u`, both moved
+    /// along), and for every other site a lower bound above U (its refs, its span boxes, or an
+    /// exact solve cut at U, which then becomes its ref), with room for rounding.
+    __attribute__((noinline)) bool certify(const std::vector<Site>& sites, const std::uint32_t* siteSpans, std::vector<Ref>& refs, std::size_t a,
+                 std::uint32_t& span, double& u, const Vec3& p, const Vec3& ps, double k, double R2) const
+    {
+        const W& wa = mWorms[sites[a].worm];
+        const solids::CurveSpans& ca = mSpans[sites[a].worm];
+        const auto& sp = ca.spans[span];
+        const double px = p.x, py = p.y, pz = p.z + wa.pose.dt, L = sp.tb - sp.ta;
+        // squared distance at parameter v of the span, and its first two derivatives' halves
+        const auto at = [&](double v, double& f, double& fp) {
+            const double X = ((sp.x[3] * v + sp.x[2]) * v + sp.x[1]) * v + sp.x[0] - px;
+            const double Y = ((sp.y[3] * v + sp.y[2]) * v + sp.y[1]) * v + sp.y[0] - py;
+            const double Z = k * (sp.ta + v * L - pz);
+            const double X1 = (3 * sp.x[3] * v + 2 * sp.x[2]) * v + sp.x[1], Y1 = (3 * sp.y[3] * v + 2 * sp.y[2]) * v + sp.y[1];
+            const double X2 = 6 * sp.x[3] * v + 2 * sp.x[2], Y2 = 6 * sp.y[3] * v + 2 * sp.y[2], Z1 = k * L;
+            f = X * X1 + Y * Y1 + Z * Z1;
+            fp = X1 * X1 + X * X2 + Y1 * Y1 + Y * Y2 + Z1 * Z1;
+            return X * X + Y * Y + Z * Z;
+        };
+        double f, fp;
+        double U = at(u, f, fp), best = u;
+        if (fp > 0) {
+            const double v = std::clamp(u - f / fp, 0.0, 1.0);
+            double f2, fp2;
+            const double U2 = at(v, f2, fp2);
+            if (U2 < U) U = U2, best = v;
+        }
+        if (!(U <= R2) || !std::isfinite(U)) return false;
+        const double magA = px * px + py * py + (k * pz) * (k * pz);
+        for (std::size_t j = 0; j < sites.size(); ++j) {
+            if (j == a) continue;
+            const Site& st = sites[j];
+            const W& w = mWorms[st.worm];
+            const Vec3 pw{px, py, p.z + w.pose.dt};
+            const double need = U + 1e-9 * (U + magA + pw.x * pw.x + pw.y * pw.y + (k * pw.z) * (k * pw.z));
+            Ref& r = refs[j];
+            if (r.d >= 0) {
+                const double g = r.d - length(ps - r.p);
+                if (g > 0 && g * g > need) continue;
+            }
+            const solids::CurveSpans& cs = mSpans[st.worm];
+            const std::uint32_t* spans = siteSpans + st.first;
+            bool any = false;
+            for (std::uint32_t i = 0; i < st.count; ++i)
+                if (solids::boxDistance2(cs.spans[spans[i]].box, pw, k) <= need) {
+                    any = true;
+                    break;
+                }
+            if (any) {
+                const solids::CurvePoint c = solids::nearestOnSpans(cs, spans, st.count, pw, k, need);
+                if (c.distance2 <= need) {
+                    r = {ps, std::sqrt(c.distance2)};
+                    return false; // as near as a, or nearly: the exact search decides
+                }
+            }
+            r = {ps, std::sqrt(need)}; // beyond the cut: at least this far
+        }
+        // the next pixel starts from here, on the next span where this one's end is reached
+        u = best;
+        if (u >= 1 && span + 1 < ca.spans.size()) ++span, u = 0;
+        else if (u <= 0 && span > 0) --span, u = 1;
+        return true;
+    }
 
     /// Calls fn(box) for the boxes of the grid's columns in rings around the columns of x/y
     /// range [lo, hi], ring r at least max(r - 1, 0) cells from that range, while
@@ -377,7 +481,7 @@ private:
     /// the plane (per axis: -(p - q)^2 inside the box's range, linear beyond, C1 at its ends), so
     /// its least value is at a corner of the tile's parallelogram. A box is also dropped when
     /// farther than the radius from the whole tile.
-    void tileSites(const std::array<Vec3, 4>& corner, const Box& tb, const Vec3& centre, double R2,
+    __attribute__((noinline)) void tileSites(const std::array<Vec3, 4>& corner, const Box& tb, const Vec3& centre, double R2,
                    TileScratch& scratch) const
     {
         std::vector<Site>& out = scratch.sites;
