@@ -167,6 +167,12 @@ public:
             // depend on the order: every site that can be within the best (ties included) is
             // solved exactly on every span that can hold its nearest point, and ties go to the
             // lowest index. Either way the owner is the exact nearest site.
+            struct ColourMemo {
+                std::int64_t worm = -1;
+                double t = 0;
+                Rgb colour{0, 0, 0};
+            };
+            std::array<ColourMemo, kTile> memos{};
             std::vector<Ref>& refs = scratch.refs;
             refs.assign(sites.size(), Ref{});
             std::int64_t prev = -1;
@@ -233,7 +239,13 @@ public:
                     // the worm's colour at the pixel's time, held beyond its life (as a time
                     // plane colours a cell: the worm at the plane's time)
                     const double tc = std::clamp(p.z + w.pose.dt, w.solid->t0, w.solid->t1);
-                    Rgb col = saturate({float(w.r->at(tc)), float(w.g->at(tc)), float(w.b->at(tc))}, mP.saturation);
+                    // a pixel's column of the tile remembers its last colour: where t is constant
+                    // along columns (planes through the y axis), rows below reuse it
+                    ColourMemo& memo = memos[std::size_t(x - x0)];
+                    if (memo.worm != bi || memo.t != tc) {
+                        memo = {bi, tc, saturate({float(w.r->at(tc)), float(w.g->at(tc)), float(w.b->at(tc))}, mP.saturation)};
+                    }
+                    Rgb col = memo.colour;
                     if (mModulate) {
                         const auto& an = anchor[std::size_t(bi)];
                         const float f = modulation((x + 0.5 - an[0]) * mP.textureScale + mModulate->width / 2.0,
