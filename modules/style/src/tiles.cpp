@@ -14,7 +14,9 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <sstream>
+#include <type_traits>
 #include <variant>
 
 namespace cubist::style::detail {
@@ -227,16 +229,14 @@ private:
     /// pixel is the same, and its pixel).
     struct Section {
         At t{0, false, {}};
-        std::vector<double> cuts;
-        std::vector<char> known;
+        std::vector<double> cuts; ///< NaN: not reached yet
         Memo memo[2];
         Descent last;
         Pixel px{};
         void start(const At& at, int rectLevels)
         {
             t = at;
-            known.assign(std::size_t(1) << rectLevels, 0);
-            cuts.resize(known.size());
+            cuts.assign(std::size_t(1) << rectLevels, std::numeric_limits<double>::quiet_NaN());
             memo[0] = memo[1] = Memo{};
         }
         /// In the box: in the cell, and each line test as it was. (A NaN cut sends every point
@@ -250,51 +250,66 @@ private:
     };
 
     /// The descent of (x, y) at t: cuts from `rects` (rectsAt), or evaluated along the way
-    /// (and kept in a section's cuts, where `known`).
-    Descent descend(const Cut& k, double x, double y, const At& t, const Rect* rects, double* cuts = nullptr,
-                    char* known = nullptr) const
+    /// (and kept in a section's `cuts`, NaN until reached). In locals, so that the stores
+    /// to `cuts` alias nothing.
+    Descent descend(const Cut& k, double x, double y, const At& t, const Rect* rects, double* cuts = nullptr) const
     {
         Descent D;
         D.inFrame = x >= 0 && x < mW && y >= 0 && y < mH;
-        Rect& r = D.r;
-        r = {0, 0, double(mW), double(mH)};
+        D.r = {0, 0, double(mW), double(mH)};
+        if (!D.inFrame) return D;
+        double r[4] = {0, 0, double(mW), double(mH)};
+        double lo[2] = {-HUGE_VAL, -HUGE_VAL}, hi[2] = {HUGE_VAL, HUGE_VAL}; // per axis
+        bool solid = false, fade = false;
+        const int lined = k.h > 0 ? k.levels : 0; // the levels whose cuts draw lines
         std::size_t n = 1;
-        for (int level = 0; level < k.rectLevels && D.inFrame; ++level) {
-            const int axis = level % 2;
+        // one level: x cuts on even levels, y cuts on odd ones
+        auto step = [&](auto axisOf, int level) {
+            constexpr int axis = decltype(axisOf)::value;
             double c;
             if (rects)
                 c = rects[2 * n][axis + 2];
-            else if (known && known[n])
+            else if (cuts && cuts[n] == cuts[n])
                 c = cuts[n];
             else {
                 c = std::clamp(cutRaw(n, t), r[axis], r[axis + 2]);
-                if (known) known[n] = 1, cuts[n] = c;
+                if (cuts) cuts[n] = c; // (a NaN cut is evaluated again, to the same NaN)
             }
-            if (level == 0) { // depth 0 colours from the two halves
-                D.ra = D.rb = r;
+            if (axis == 0 && level == 0) { // depth 0 colours from the two halves
+                D.ra = D.rb = D.r;
                 D.ra[2] = c;
                 D.rb[0] = c;
             }
-            const bool low = (axis == 0 ? x : y) < c;
-            if (k.h > 0 && level < k.levels) {
-                const double lc = double(float(c)), lo = lc - k.h, hi = lc + k.h;
-                const bool on = axis == 0 ? x > lo && x <= hi : y >= lo && y < hi;
-                if (on) (level < k.d0 ? D.solid : D.fade) = true;
-                // the same test on the same side: on the line, (lo, hi] along x or [lo, hi)
-                // along y; off it, the side of the cell (x <= lo, x > hi; y < lo, y >= hi)
-                double& loB = axis == 0 ? D.loX : D.loY;
-                double& hiB = axis == 0 ? D.hiX : D.hiY;
-                if (on || !low) loB = std::max(loB, on ? lo : hi);
-                if (on || low) hiB = std::min(hiB, on ? hi : lo);
+            const double v = axis == 0 ? x : y;
+            const bool low = v < c;
+            if (level < lined) {
+                const double lc = double(float(c)), l = lc - k.h, h = lc + k.h;
+                const bool on = axis == 0 ? v > l && v <= h : v >= l && v < h;
+                if (on) (level < k.d0 ? solid : fade) = true;
+                // the same test on the same side: on the line, (l, h] along x or [l, h)
+                // along y; off it, the side of the cell (x <= l, x > h; y < l, y >= h)
+                if (on || !low) lo[axis] = std::max(lo[axis], on ? l : h);
+                if (on || low) hi[axis] = std::min(hi[axis], on ? h : l);
             }
-            const std::size_t child = low ? 2 * n : 2 * n + 1;
-            if (low) r[axis + 2] = c;
-            else r[axis] = c;
-            n = child;
-            if (level + 1 == k.d0) D.n0 = n;
-            if (level + 1 == k.d0 + 1) D.n1 = n;
+            r[low ? axis + 2 : axis] = c;
+            n = low ? 2 * n : 2 * n + 1;
+        };
+        for (int level = 0; level < k.rectLevels; level += 2) {
+            step(std::integral_constant<int, 0>{}, level);
+            if (level + 1 < k.rectLevels) step(std::integral_constant<int, 1>{}, level + 1);
         }
+        // the ancestors at d0 and d0 + 1 (heap order: n's ancestor m levels up is n >> m)
+        const std::size_t n0 = n >> (k.rectLevels - k.d0), n1 = k.d0 < k.rectLevels ? n >> (k.rectLevels - k.d0 - 1) : 0;
         D.n = n;
+        D.n0 = n0;
+        D.n1 = n1;
+        D.solid = solid;
+        D.fade = fade;
+        D.r = {r[0], r[1], r[2], r[3]};
+        D.loX = lo[0];
+        D.hiX = hi[0];
+        D.loY = lo[1];
+        D.hiY = hi[1];
         return D;
     }
 
@@ -343,7 +358,7 @@ private:
     /// Pixel (x, y) of a section by its descent, kept as the section's last.
     const Pixel& sectionPixel(const Cut& k, Section& S, double x, double y, bool& translucent) const
     {
-        S.last = descend(k, x, y, S.t, nullptr, S.cuts.data(), S.known.data());
+        S.last = descend(k, x, y, S.t, nullptr, S.cuts.data());
         const Descent& D = S.last;
         const std::size_t m0 = D.inFrame ? D.n0 : 0, m1 = D.inFrame ? D.n1 : 0;
         S.px = shade(k, m0, m1, D.inFrame, D.ra, D.rb, D.solid, D.fade, S.t, S.memo);
