@@ -173,6 +173,7 @@ public:
                 Rgb colour{0, 0, 0};
             };
             std::array<ColourMemo, kTile> memos{};
+            ColourMemo last;
             std::vector<Ref>& refs = scratch.refs;
             refs.assign(sites.size(), Ref{});
             std::int64_t prev = -1;
@@ -241,10 +242,15 @@ public:
                     const double tc = std::clamp(p.z + w.pose.dt, w.solid->t0, w.solid->t1);
                     // a pixel's column of the tile remembers its last colour: where t is constant
                     // along columns (planes through the y axis), rows below reuse it
+                    // (and along rows, the previous pixel's)
                     ColourMemo& memo = memos[std::size_t(x - x0)];
                     if (memo.worm != bi || memo.t != tc) {
-                        memo = {bi, tc, saturate({float(w.r->at(tc)), float(w.g->at(tc)), float(w.b->at(tc))}, mP.saturation)};
+                        if (last.worm == bi && last.t == tc)
+                            memo = last;
+                        else
+                            memo = {bi, tc, saturate({float(w.r->at(tc)), float(w.g->at(tc)), float(w.b->at(tc))}, mP.saturation)};
                     }
+                    last = memo;
                     Rgb col = memo.colour;
                     if (mModulate) {
                         const auto& an = anchor[std::size_t(bi)];
