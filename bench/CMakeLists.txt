@@ -39,6 +39,8 @@ target_compile_definitions(bench_memory PRIVATE CUBIST_CLI="$<TARGET_FILE:cubist
 add_dependencies(bench_memory cubist)
 cubist_bench(analysis cubist::analysis ${OpenCV_LIBS})
 target_include_directories(bench_analysis PRIVATE ${OpenCV_INCLUDE_DIRS})
+# The Sintel frames of the flow trade table are read from ../shared/data beside the tree.
+target_compile_definitions(bench_analysis PRIVATE CUBIST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 cubist_bench(solids cubist::solids cubist::analysis)
 cubist_bench(growth cubist::growth)
 cubist_bench(render cubist::pipeline cubist::style cubist::render cubist::solids cubist::analysis cubist::volume)

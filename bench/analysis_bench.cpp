@@ -10,6 +10,15 @@
 //  - Flow/*: computeFlow per frame pair on a short cube against OpenCV's DISOpticalFlow::calc
 //    (same preset) and calcOpticalFlowFarneback (same parameters as modules/analysis/src/
 //    flow.cpp) on the same 8-bit grey frames; the setup checks that both see the same frames.
+//    Flow/*_change: the default, DIS times its change confidence, against the same method in
+//    OpenCV calls on the same grey frames (absdiff, boxFilter, the Laplacian noise estimate
+//    through filter2D and integral); the setup checks that the two flows are equal.
+//  - FlowTrade/<method>/<confidence>: each flow method and confidence on the generated clip
+//    with known flow (tests/support/static_clip.h, 640x480x20): time per pair, mean |flow| on
+//    its static background (the issue's mask and the true one), the error on the moving disc,
+//    and the EPE on Sintel alley_1 (../shared/data/flow, when present).
+//  - Fields/importance+orientation+flow: what `cubist analyze --fields all` computes (the
+//    issue's 10 s for 640x480x300).
 //  - Scale/<spatialSigma>: importance plus orientation at spatialSigma 1, 2, 4 on a shorter
 //    cube, with the effect of the scale on analytic fields (a rotated grating's orientation
 //    error, clean and noisy; a moving edge's importance concentration).
@@ -19,7 +28,9 @@
 #include "common/bench_env.h"
 #include "common/synthetic_video.h"
 #include "detail/grid_builder.h"
+#include "static_clip.h"
 
+#include <cubist/analysis/cache.h>
 #include <cubist/analysis/fields.h>
 #include <cubist/analysis/flow.h>
 #include <cubist/analysis/sat.h>
@@ -33,11 +44,15 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <malloc.h>
 #include <map>
 #include <memory>
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <optional>
 #include <random>
@@ -80,12 +95,23 @@ struct ScaleEffect {
     double edge90 = 0;      ///< half-width (voxels) holding 90% of it
 };
 
+/// The generated clip's masks: per pair, the issue's static background, the true one, and
+/// the disc 3 px inside its edge; and Sintel alley_1 (frames 2 and 3, ground truth of 2).
+struct ClipTruth {
+    test::StaticClipOptions options;
+    volume::Cube cube;
+    std::vector<std::vector<std::uint8_t>> issueStatic, trueStatic, object;
+    volume::Cube sintel; ///< empty when the data is absent
+    cv::Mat sintelTruth; ///< CV_32FC2
+};
+
 struct Setup {
     volume::Cube cube;       ///< the full-size colour cube
     volume::Cube importance; ///< the same colour grid plus "importance" (default options)
     SummedAreaTable fullSat; ///< the reference for the coarse tables
     volume::Cube flowCube;
     std::vector<cv::Mat> grey; ///< the flow cube's frames as computeFlow sees them
+    ClipTruth clip;
     volume::Cube scaleCube;
     std::map<double, ScaleEffect> scaleEffects;
 };
@@ -340,41 +366,103 @@ void opencvFlow(analysis::FlowMethod m, const cv::Mat& a, const cv::Mat& b, cv::
         cv::calcOpticalFlowFarneback(a, b, flow, 0.5, 3, 15, 3, 5, 1.2, 0);
 }
 
-/// Fails unless computeFlow's flow of frame 0 is OpenCV's on our grey frames 0 and 1: the
-/// peer then does the same work on the same input.
+/// computeFlow's change confidence in OpenCV calls, for the peer that does the chosen method's
+/// work without cubist: buffers reused between frames, as computeFlow reuses its own.
+struct OpenCvChange {
+    cv::Mat lap, sum, diff, box;
+    /// The noise estimate of flow.h (frameNoiseLevel): the mean |Laplacian-difference| over
+    /// each 16x16 window's interior pixels (filter2D, then window sums from integral), at the
+    /// flattest tenth, times sqrt(pi/2) / 6, at least kMinNoiseLevel.
+    double noise(const cv::Mat& g)
+    {
+        static const cv::Mat k = (cv::Mat_<float>(3, 3) << 1, -2, 1, -2, 4, -2, 1, -2, 1);
+        cv::filter2D(g, lap, CV_32F, k, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE); // exact integers
+        lap = cv::abs(lap);
+        cv::integral(lap, sum, CV_64F);
+        const int W = g.cols, H = g.rows;
+        std::vector<double> level;
+        for (int y0 = 0; y0 < H; y0 += 16)
+            for (int x0 = 0; x0 < W; x0 += 16) {
+                const int xa = std::max(1, x0), xb = std::min(W - 1, x0 + 16), ya = std::max(1, y0),
+                          yb = std::min(H - 1, y0 + 16);
+                if (xa >= xb || ya >= yb) continue;
+                const double s = sum.at<double>(yb, xb) - sum.at<double>(ya, xb) - sum.at<double>(yb, xa) + sum.at<double>(ya, xa);
+                level.push_back(s / (double(xb - xa) * (yb - ya)));
+            }
+        const auto q = level.begin() + std::ptrdiff_t(0.1 * double(level.size()));
+        std::nth_element(level.begin(), q, level.end());
+        return std::max(analysis::kMinNoiseLevel, *q * std::sqrt(M_PI / 2) / 6);
+    }
+    /// out = flow times the confidence of a -> b at noise sigma (FlowOptions' defaults).
+    void apply(const cv::Mat& a, const cv::Mat& b, double sigma, const cv::Mat& flow, cv::Mat& out)
+    {
+        const analysis::FlowOptions o;
+        cv::absdiff(a, b, diff);
+        cv::boxFilter(diff, box, CV_16U, cv::Size(15, 15), cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
+        const float lo = float(o.changeLow * sigma * 225.0), span = float((o.changeHigh - o.changeLow) * sigma * 225.0);
+        out.create(flow.size(), CV_32FC2);
+        cv::parallel_for_(cv::Range(0, flow.rows), [&](const cv::Range& r) {
+            for (int y = r.start; y < r.end; ++y) {
+                const std::uint16_t* s = box.ptr<std::uint16_t>(y);
+                const cv::Vec2f* in = flow.ptr<cv::Vec2f>(y);
+                cv::Vec2f* o2 = out.ptr<cv::Vec2f>(y);
+                for (int x = 0; x < flow.cols; ++x) {
+                    const float v = float(s[x]) - lo, c = v <= 0 ? 0.0f : (v >= span ? 1.0f : v / span);
+                    o2[x] = c > 0 ? in[x] * c : cv::Vec2f(0, 0);
+                }
+            }
+        });
+    }
+};
+
+/// Fails unless computeFlow's flow of frame 0 is OpenCV's on our grey frames 0 and 1 (without
+/// the confidence, and with the default one against OpenCvChange): the peers then do the same
+/// work on the same input.
 void checkSameFlow(const Setup& s)
 {
-    for (auto m : {analysis::FlowMethod::Dis, analysis::FlowMethod::Farneback}) {
+    for (int variant = 0; variant < 3; ++variant) {
+        const auto m = variant == 2 ? analysis::FlowMethod::Farneback : analysis::FlowMethod::Dis;
+        const bool change = variant == 1;
         volume::Cube two;
         two.info = s.flowCube.info;
         two.info.depth = 2;
         volume::setGrid(two, volume::findGrid(s.flowCube, volume::kColorField));
         analysis::FlowOptions o;
         o.method = m;
+        if (!change) o.confidence = analysis::FlowConfidence::None;
         analysis::computeFlow(two, o);
         const auto mine = frameOf(two, analysis::kFlowField, 0);
-        cv::Mat flow;
+        cv::Mat flow, gated;
         auto dis = cv::DISOpticalFlow::create(o.disPreset);
         opencvFlow(m, s.grey[0], s.grey[1], flow, dis);
-        double worst = 0, moving = 0;
+        if (change) {
+            OpenCvChange c;
+            c.apply(s.grey[0], s.grey[1], 0.5 * (c.noise(s.grey[0]) + c.noise(s.grey[1])), flow, gated);
+            flow = gated;
+        }
+        double worst = 0, moving = 0, still = 0;
         for (int y = 0; y < flow.rows; ++y)
             for (int x = 0; x < flow.cols; ++x) {
                 const cv::Vec2f f = flow.at<cv::Vec2f>(y, x);
                 const float* p = &mine[(std::size_t(y) * flow.cols + x) * 3];
                 worst = std::max({worst, double(std::fabs(p[0] - f[0])), double(std::fabs(p[1] - f[1]))});
                 moving += std::hypot(f[0], f[1]) > 0.5;
+                still += f[0] == 0 && f[1] == 0;
             }
+        const std::string name = std::string(analysis::toString(m)) + (change ? " with its change confidence" : "");
         if (worst > 1e-3)
-            fail(std::string("computeFlow (") + analysis::toString(m) + ") and OpenCV on the same grey frames differ by " +
-                 std::to_string(worst) + " px: they are not given the same frames or parameters");
-        if (moving < 100) fail(std::string(analysis::toString(m)) + " finds no motion between frames 0 and 1");
+            fail("computeFlow (" + name + ") and OpenCV on the same grey frames differ by " + std::to_string(worst) +
+                 " px: they are not given the same frames or parameters");
+        if (moving < 100) fail(name + " finds no motion between frames 0 and 1");
+        if (change && still < 1000) fail(name + " holds nothing still between frames 0 and 1");
     }
 }
 
-void BM_FlowCubist(benchmark::State& state, analysis::FlowMethod m)
+void BM_FlowCubist(benchmark::State& state, analysis::FlowMethod m, analysis::FlowConfidence conf)
 {
     analysis::FlowOptions o;
     o.method = m;
+    o.confidence = conf;
     std::optional<volume::Cube> work;
     std::int64_t faults = 0;
     for (auto _ : state) {
@@ -386,23 +474,208 @@ void BM_FlowCubist(benchmark::State& state, analysis::FlowMethod m)
         analysis::computeFlow(*work, o);
         faults += minorFaults() - f0;
     }
+    state.counters["flow_MB"] = double(volume::findGrid(*work, analysis::kFlowField)->memUsage()) / 1e6;
     work.reset();
     state.counters["page_faults"] = benchmark::Counter(double(faults), benchmark::Counter::kAvgIterations);
     state.counters["pairs"] = gSetup->flowCube.info.depth - 1;
 }
 
-void BM_FlowOpenCv(benchmark::State& state, analysis::FlowMethod m)
+void BM_FlowOpenCv(benchmark::State& state, analysis::FlowMethod m, bool change)
 {
     const auto& g = gSetup->grey;
-    cv::Mat flow;
+    cv::Mat flow, gated;
+    OpenCvChange c;
+    std::vector<double> noise(g.size());
     for (auto _ : state) {
         auto dis = cv::DISOpticalFlow::create(analysis::FlowOptions{}.disPreset);
+        if (change) noise[0] = c.noise(g[0]);
         for (std::size_t k = 0; k + 1 < g.size(); ++k) {
             opencvFlow(m, g[k], g[k + 1], flow, dis);
+            if (change) {
+                noise[k + 1] = c.noise(g[k + 1]);
+                c.apply(g[k], g[k + 1], 0.5 * (noise[k] + noise[k + 1]), flow, gated);
+                benchmark::DoNotOptimize(gated.data);
+            }
             benchmark::DoNotOptimize(flow.data);
         }
     }
     state.counters["pairs"] = double(g.size() - 1);
+}
+
+// --- Flow methods and confidences on the generated clip (the trade table) --------------------
+
+struct FlowConfig {
+    analysis::FlowMethod method;
+    int preset;
+    analysis::FlowConfidence confidence;
+    std::string name() const
+    {
+        return std::string(analysis::toString(method)) + (method == analysis::FlowMethod::Dis ? std::to_string(preset) : "") +
+               "/" + analysis::toString(confidence);
+    }
+    analysis::FlowOptions options() const
+    {
+        analysis::FlowOptions o;
+        o.method = method;
+        o.disPreset = method == analysis::FlowMethod::Dis ? preset : o.disPreset;
+        o.confidence = confidence;
+        return o;
+    }
+};
+
+/// Reads a Middlebury .flo file (tag 202021.25, int32 width and height, float u, v).
+cv::Mat readFlo(const std::string& path)
+{
+    std::ifstream in(path, std::ios::binary);
+    float tag = 0;
+    std::int32_t w = 0, h = 0;
+    in.read(reinterpret_cast<char*>(&tag), 4).read(reinterpret_cast<char*>(&w), 4).read(reinterpret_cast<char*>(&h), 4);
+    if (!in || tag != 202021.25f || w < 1 || h < 1 || w > 10000 || h > 10000)
+        fail(path + ": not a Middlebury .flo file (expected tag 202021.25 and a size up to 10000x10000)");
+    cv::Mat m(h, w, CV_32FC2);
+    in.read(reinterpret_cast<char*>(m.data), std::streamsize(w) * h * 8);
+    if (!in) fail(path + ": truncated (expected " + std::to_string(std::int64_t(w) * h * 8) + " bytes of flow)");
+    return m;
+}
+
+/// A colour cube of PNG frames, decoded as loadCube decodes them (8-bit sRGB to linear).
+volume::Cube pngCube(const std::vector<std::string>& files)
+{
+    volume::Cube cube;
+    std::vector<float> rgb;
+    std::optional<volume::detail::SlabBuilder> b;
+    const auto& lut = srgbDecodeTable(8);
+    for (const auto& f : files) {
+        const cv::Mat bgr = cv::imread(f, cv::IMREAD_COLOR);
+        if (bgr.empty() || bgr.depth() != CV_8U) fail(f + ": cannot read as an 8-bit colour image");
+        if (!b) {
+            cube.info.kind = "video";
+            cube.info.width = bgr.cols;
+            cube.info.height = bgr.rows;
+            cube.info.fps = 24;
+            cube.info.colorSpace = "linear-srgb";
+            cube.info.source = f;
+            b.emplace(bgr.cols, bgr.rows, 3, volume::kColorField, f);
+        } else if (bgr.cols != cube.info.width || bgr.rows != cube.info.height) {
+            fail(f + ": size differs from the first frame's");
+        }
+        rgb.resize(std::size_t(bgr.cols) * bgr.rows * 3);
+        for (int y = 0; y < bgr.rows; ++y)
+            for (int x = 0; x < bgr.cols; ++x) {
+                const cv::Vec3b p = bgr.at<cv::Vec3b>(y, x);
+                float* o = &rgb[(std::size_t(y) * bgr.cols + x) * 3];
+                o[0] = lut[p[2]];
+                o[1] = lut[p[1]];
+                o[2] = lut[p[0]];
+            }
+        b->addSlice(rgb.data());
+    }
+    cube.info.depth = cube.info.sourceFrames = int(files.size());
+    auto g = b->finish();
+    g->setTransform(volume::cubeTransform(cube.info));
+    volume::setGrid(cube, g);
+    return cube;
+}
+
+void setupClip(ClipTruth& c, int frames)
+{
+    c.options.frames = frames;
+    c.cube = test::staticClipCube(c.options);
+    const auto images = test::staticClipFrames(c.options);
+    const auto& o = c.options;
+    const double r = test::staticClipRadius(o) - 3;
+    for (int t = 0; t + 1 < frames; ++t) {
+        c.issueStatic.push_back(test::staticBackgroundMask(images[t], images[t + 1]));
+        c.trueStatic.push_back(test::staticClipTrueStatic(o, t));
+        std::vector<std::uint8_t> disc(std::size_t(o.width) * o.height, 0);
+        double cx, cy;
+        test::staticClipCentre(o, t, cx, cy);
+        for (int y = 0; y < o.height; ++y)
+            for (int x = 0; x < o.width; ++x) disc[std::size_t(y) * o.width + x] = std::hypot(x + 0.5 - cx, y + 0.5 - cy) < r;
+        c.object.push_back(std::move(disc));
+    }
+    const std::string dir = std::string(CUBIST_SOURCE_DIR) + "/../shared/data/flow/sintel_alley_1_clean";
+    if (!std::filesystem::exists(dir + "/gt/frame_0002.flo")) {
+        std::fprintf(stderr, "bench: note: %s/gt/frame_0002.flo not found: no Sintel EPE in the trade table\n", dir.c_str());
+        return;
+    }
+    c.sintel = pngCube({dir + "/frame_0002.png", dir + "/frame_0003.png"});
+    c.sintelTruth = readFlo(dir + "/gt/frame_0002.flo");
+    if (c.sintelTruth.cols != c.sintel.info.width || c.sintelTruth.rows != c.sintel.info.height)
+        fail(dir + ": the ground truth's size differs from the frames'");
+}
+
+void BM_FlowTrade(benchmark::State& state, FlowConfig cfg)
+{
+    const analysis::FlowOptions o = cfg.options();
+    const ClipTruth& clip = gSetup->clip;
+    std::optional<volume::Cube> work;
+    std::int64_t faults = 0;
+    for (auto _ : state) {
+        state.PauseTiming();
+        freshStart(work);
+        work.emplace(colourOnly(clip.cube));
+        state.ResumeTiming();
+        const std::int64_t f0 = minorFaults();
+        analysis::computeFlow(*work, o);
+        faults += minorFaults() - f0;
+    }
+    // What it buys, from the last run's flow.
+    double staticIssue = 0, staticTrue = 0, object = 0;
+    std::int64_t nIssue = 0, nTrue = 0, nObject = 0;
+    const int W = clip.options.width, H = clip.options.height;
+    for (int t = 0; t + 1 < clip.options.frames; ++t) {
+        const auto f = frameOf(*work, analysis::kFlowField, t);
+        for (std::size_t i = 0; i < std::size_t(W) * H; ++i) {
+            const double m = std::hypot(f[i * 3], f[i * 3 + 1]);
+            if (clip.issueStatic[t][i]) staticIssue += m, ++nIssue;
+            if (clip.trueStatic[t][i]) staticTrue += m, ++nTrue;
+            if (clip.object[t][i])
+                object += std::hypot(f[i * 3] - clip.options.vx, f[i * 3 + 1] - clip.options.vy), ++nObject;
+        }
+    }
+    if (nIssue == 0 || nTrue == 0 || nObject == 0) fail("the generated clip has no static background or no object");
+    work.reset();
+    state.counters["pairs"] = clip.options.frames - 1;
+    state.counters["page_faults"] = benchmark::Counter(double(faults), benchmark::Counter::kAvgIterations);
+    state.counters["static_flow"] = staticIssue / double(nIssue);
+    state.counters["static_flow_true"] = staticTrue / double(nTrue);
+    state.counters["object_epe"] = object / double(nObject);
+    if (clip.sintel.info.depth == 2) {
+        volume::Cube s = colourOnly(clip.sintel);
+        analysis::computeFlow(s, o);
+        const auto f = frameOf(s, analysis::kFlowField, 0);
+        double epe = 0;
+        for (int y = 0; y < clip.sintelTruth.rows; ++y)
+            for (int x = 0; x < clip.sintelTruth.cols; ++x) {
+                const cv::Vec2f g = clip.sintelTruth.at<cv::Vec2f>(y, x);
+                const float* p = &f[(std::size_t(y) * clip.sintelTruth.cols + x) * 3];
+                epe += std::hypot(p[0] - g[0], p[1] - g[1]);
+            }
+        state.counters["sintel_epe"] = epe / double(clip.sintelTruth.total());
+    }
+}
+
+/// What `cubist analyze --fields all` computes, without the cache.
+void BM_AnalyzeAll(benchmark::State& state)
+{
+    const analysis::AnalysisRequest r = analysis::parseFieldList("all");
+    std::optional<volume::Cube> work;
+    std::int64_t faults = 0;
+    for (auto _ : state) {
+        state.PauseTiming();
+        freshStart(work);
+        work.emplace(colourOnly(gSetup->cube));
+        state.ResumeTiming();
+        const std::int64_t f0 = minorFaults();
+        analysis::ensureFields(*work, "", r);
+        faults += minorFaults() - f0;
+    }
+    if (work->grids()->grids.size() != 5)
+        fail("analyze --fields all added " + std::to_string(work->grids()->grids.size() - 1) + " grids, expected 4");
+    work.reset();
+    state.counters["frames"] = gSetup->cube.info.depth;
+    state.counters["page_faults"] = benchmark::Counter(double(faults), benchmark::Counter::kAvgIterations);
 }
 
 // --- Smoothing scales ------------------------------------------------------------------------
@@ -545,6 +818,7 @@ int main(int argc, char** argv)
     setup.flowCube = syntheticColorCube(w, h, std::min(kFlowFrames, n));
     for (int k = 0; k < setup.flowCube.info.depth; ++k) setup.grey.push_back(greyFrame(setup.flowCube, k));
     checkSameFlow(setup);
+    setupClip(setup.clip, std::min(kFlowFrames, n));
 
     setup.scaleCube = syntheticColorCube(w, h, std::min(kScaleFrames, n));
     for (double s : kScales) {
@@ -581,12 +855,31 @@ int main(int argc, char** argv)
     reg("Fields/importance+orientation", BM_Fields, Which::Both)->Iterations(1);
     reg("Fields/importance", BM_Fields, Which::Importance)->Iterations(1);
     reg("Fields/orientation", BM_Fields, Which::Orientation)->Iterations(1);
+    benchmark::RegisterBenchmark("Fields/importance+orientation+flow", BM_AnalyzeAll)
+        ->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(1);
     for (int f : kCoarsenings) reg("Sat/" + std::to_string(f), BM_Sat, f)->Iterations(1);
+    using analysis::FlowConfidence;
     using analysis::FlowMethod;
-    reg("Flow/cubist_dis", BM_FlowCubist, FlowMethod::Dis)->Iterations(1);
-    reg("Flow/opencv_dis", BM_FlowOpenCv, FlowMethod::Dis)->Iterations(1);
-    reg("Flow/cubist_farneback", BM_FlowCubist, FlowMethod::Farneback)->Iterations(1);
-    reg("Flow/opencv_farneback", BM_FlowOpenCv, FlowMethod::Farneback)->Iterations(1);
+    auto reg2 = [](const std::string& name, auto fn, auto a, auto b) {
+        return benchmark::RegisterBenchmark(name.c_str(), fn, a, b)->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(1);
+    };
+    reg2("Flow/cubist_dis", BM_FlowCubist, FlowMethod::Dis, FlowConfidence::None);
+    reg2("Flow/opencv_dis", BM_FlowOpenCv, FlowMethod::Dis, false);
+    reg2("Flow/cubist_dis_change", BM_FlowCubist, FlowMethod::Dis, FlowConfidence::Change);
+    reg2("Flow/opencv_dis_change", BM_FlowOpenCv, FlowMethod::Dis, true);
+    reg2("Flow/cubist_farneback", BM_FlowCubist, FlowMethod::Farneback, FlowConfidence::None);
+    reg2("Flow/opencv_farneback", BM_FlowOpenCv, FlowMethod::Farneback, false);
+    for (const FlowConfig& c : std::vector<FlowConfig>{
+             {FlowMethod::Dis, 0, FlowConfidence::None},
+             {FlowMethod::Dis, 0, FlowConfidence::Change},
+             {FlowMethod::Dis, 1, FlowConfidence::None},
+             {FlowMethod::Dis, 1, FlowConfidence::Change},
+             {FlowMethod::Dis, 1, FlowConfidence::ChangeAndStructure},
+             {FlowMethod::Dis, 2, FlowConfidence::None},
+             {FlowMethod::Dis, 2, FlowConfidence::Change},
+             {FlowMethod::Farneback, 0, FlowConfidence::None},
+             {FlowMethod::Farneback, 0, FlowConfidence::Change}})
+        reg("FlowTrade/" + c.name(), BM_FlowTrade, c)->Iterations(1);
     for (double s : kScales) reg("Scale/" + std::to_string(int(s)), BM_Scale, s)->Iterations(1);
     benchmark::RunSpecifiedBenchmarks();
     benchmark::Shutdown();

@@ -250,6 +250,48 @@ TEST(FlowGrid, StoresEveryVoxelOfOddSizesAndNothingOutside)
     }
 }
 
+// The stored flow is the method's flow times the confidence, voxel for voxel, in the blocks
+// that became tiles (the static background) and in the leaves alike.
+TEST(FlowGrid, StoresTheMethodsFlowTimesTheConfidence)
+{
+    auto o = smallClip(11);
+    o.width = 100;
+    o.height = 70;
+    o.radius = 15;
+    o.x0 = 40;
+    o.y0 = 30;
+    auto gated = test::staticClipCube(o), raw = gated;
+    FlowOptions none;
+    none.confidence = FlowConfidence::None;
+    computeFlow(gated);
+    volume::Cube plain;
+    plain.info = raw.info;
+    volume::setGrid(plain, volume::findGrid(raw, volume::kColorField));
+    computeFlow(plain, none);
+    std::int64_t zero = 0, moving = 0;
+    for (int t = 0; t < o.frames; ++t) {
+        std::vector<float> g, p;
+        volume::readFrame(gated, kFlowField, t, g);
+        volume::readFrame(plain, kFlowField, t, p);
+        const auto c = flowConfidence(gated, std::min(t, o.frames - 2));
+        for (std::size_t i = 0; i < c.size(); ++i) {
+            const float dx = c[i] > 0 ? p[i * 3] * c[i] : 0.0f, dy = c[i] > 0 ? p[i * 3 + 1] * c[i] : 0.0f;
+            ASSERT_EQ(g[i * 3], dx + 0.0f) << "frame " << t << " voxel " << i;
+            ASSERT_EQ(g[i * 3 + 1], dy + 0.0f) << "frame " << t << " voxel " << i;
+            ASSERT_EQ(g[i * 3 + 2], 1.0f);
+            zero += c[i] == 0;
+            moving += std::hypot(g[i * 3], g[i * 3 + 1]) > 1;
+        }
+    }
+    EXPECT_GT(zero, 11 * 100 * 70 / 2); // mostly static
+    EXPECT_GT(moving, 11 * 300);        // the disc moves
+    // The static blocks of the first 8 frames are tiles (the last 3 frames, a partial slab,
+    // are leaves either way): the gated grid holds fewer leaves.
+    const auto& gt = volume::vec3Grid(gated, kFlowField)->tree();
+    EXPECT_GT(gt.activeTileCount(), 0u);
+    EXPECT_LT(gt.leafCount(), volume::vec3Grid(plain, kFlowField)->tree().leafCount());
+}
+
 // computeFlow reads scalar fields as well as colour: a scalar field's values are the luma, so
 // it moves as the grey colour video of the same values does.
 TEST(FlowGrid, AScalarFieldGivesTheSameMotion)

@@ -66,11 +66,11 @@ constexpr double kStructureLow = 2, kStructureHigh = 4;
 constexpr int kSlab = 8;
 
 /// Linear values at which the nearest 8-bit sRGB code steps from c to c + 1, and for each of
-/// 4096 equal buckets of [0, 1) the code at its lower end: the bucket gives the code within
-/// two steps (as encodeSrgb does, but exact for values within float rounding of a midpoint)
-/// without a pow or a binary search per pixel.
+/// 16384 equal buckets of [0, 1) the code at its lower end: the codes step at least 3e-4
+/// apart, so the bucket gives the code within one step (as encodeSrgb does, but exact for
+/// values within float rounding of a midpoint) without a pow or a binary search per pixel.
 struct SrgbEncoder {
-    static constexpr int kBuckets = 4096;
+    static constexpr int kBuckets = 16384;
     std::array<float, 255> steps{};
     std::array<std::uint8_t, kBuckets> start{};
     SrgbEncoder()
@@ -158,15 +158,24 @@ private:
                 const int x0 = (b % bx) * 8, y0 = (b / bx) * 8;
                 const int xe = std::min(x0 + 8, mW), ye = std::min(y0 + 8, mH);
                 const LeafT* leaf = acc.probeConstLeaf(openvdb::Coord(x0, y0, t0));
-                for (int z = 0; z < n; ++z)
+                // A leaf holds its voxels (z fastest: offset x * 64 + y * 8 + z); elsewhere a
+                // tile or the background does.
+                if (const auto* data = leaf ? leaf->buffer().data() : nullptr) {
                     for (int y = y0; y < ye; ++y) {
-                        std::uint8_t* row = out[z].ptr<std::uint8_t>(y);
+                        std::uint8_t* rows[kSlab];
+                        for (int z = 0; z < n; ++z) rows[z] = out[z].ptr<std::uint8_t>(y);
                         for (int x = x0; x < xe; ++x) {
-                            const openvdb::Coord c(x, y, t0 + z);
-                            // A leaf holds its voxels; elsewhere a tile or the background does.
-                            row[x] = enc(luma(leaf ? leaf->getValue(LeafT::coordToOffset(c)) : acc.getValue(c)));
+                            const auto* v = data + (((x - x0) << 6) | ((y - y0) << 3)); // 8 voxels in z
+                            for (int z = 0; z < n; ++z) rows[z][x] = enc(luma(v[z]));
                         }
                     }
+                } else {
+                    for (int z = 0; z < n; ++z)
+                        for (int y = y0; y < ye; ++y) {
+                            std::uint8_t* row = out[z].ptr<std::uint8_t>(y);
+                            for (int x = x0; x < xe; ++x) row[x] = enc(luma(acc.getValue(openvdb::Coord(x, y, t0 + z))));
+                        }
+                }
             }
         });
     }
@@ -256,77 +265,68 @@ void confidenceMap(const cv::Mat& a, const cv::Mat& b, int W, int H, double sigm
     });
 }
 
-/// Stores flows slab by slab as a Vec3 grid (dx, dy, 1), as FieldWriter would after pruning,
-/// without building a leaf where a whole 8x8x8 block holds one value: such blocks (the static
-/// background, once its confidence is 0) become tiles at once, so their voxels are never
-/// allocated. Voxels inside the cube are active; value_min/value_max cover every component.
+/// Stores flows frame by frame as a Vec3 grid (dx, dy, 1), as FieldWriter would after
+/// pruning, but without building a leaf where a whole 8x8x8 block holds one value: a block
+/// gets its leaf only when a frame differs from the block's first value (earlier frames are
+/// then filled in), and a block that never does becomes a tile, so that the static background,
+/// once its confidence is 0, is never allocated voxel by voxel. Frames are written straight
+/// into the leaves (no slab of dense flows). Voxels inside the cube are active;
+/// value_min/value_max cover every component of every voxel.
 class FlowGridWriter {
 public:
-    FlowGridWriter(int W, int H) : mW(W), mH(H), mGrid(openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f)))
+    using LeafT = openvdb::Vec3fTree::LeafNodeType;
+
+    FlowGridWriter(int W, int H, int D)
+        : mW(W), mH(H), mD(D), mBx((W + 7) / 8), mBy((H + 7) / 8), mBlocks(std::size_t(mBx) * mBy),
+          mGrid(openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f)))
     {
         mGrid->setName(kFlowField);
     }
 
-    /// Frames t0 .. t0 + n - 1 (t0 a multiple of 8): n flows (CV_32FC2, at least W x H).
-    void add(int t0, int n, const cv::Mat* flow)
+    /// Frame t (t = 0, 1, ... in order): a CV_32FC2 flow of at least W x H.
+    void add(int t, const cv::Mat& flow)
     {
-        using LeafT = openvdb::Vec3fTree::LeafNodeType;
-        const int bx = (mW + 7) / 8, by = (mH + 7) / 8;
-        struct Block {
-            LeafT* leaf = nullptr;
-            bool tile = false;
-            openvdb::Vec3f value;
-            float lo = std::numeric_limits<float>::infinity(), hi = -lo;
-        };
-        std::vector<Block> blocks(std::size_t(bx) * by);
-        tbb::parallel_for(tbb::blocked_range<int>(0, bx * by, 8), [&](const tbb::blocked_range<int>& r) {
+        const int z = t % kSlab, t0 = t - z, n = std::min(kSlab, mD - t0);
+        tbb::parallel_for(tbb::blocked_range<int>(0, mBx * mBy, 8), [&](const tbb::blocked_range<int>& r) {
             for (int b = r.begin(); b != r.end(); ++b) {
-                const int x0 = (b % bx) * 8, y0 = (b / bx) * 8;
+                const int x0 = (b % mBx) * 8, y0 = (b / mBx) * 8;
                 const int xe = std::min(x0 + 8, mW), ye = std::min(y0 + 8, mH);
-                Block& blk = blocks[b];
-                const cv::Vec2f first = flow[0].at<cv::Vec2f>(y0, x0);
-                bool same = true;
-                for (int z = 0; z < n && same; ++z)
+                Block& blk = mBlocks[b];
+                if (z == 0) {
+                    blk = Block{};
+                    blk.first = flow.at<cv::Vec2f>(y0, x0);
+                    blk.lo = std::min({blk.first[0], blk.first[1], 1.0f});
+                    blk.hi = std::max({blk.first[0], blk.first[1], 1.0f});
+                }
+                if (!blk.leaf) {
+                    bool same = true;
                     for (int y = y0; y < ye && same; ++y) {
-                        const cv::Vec2f* row = flow[z].ptr<cv::Vec2f>(y);
+                        const cv::Vec2f* row = flow.ptr<cv::Vec2f>(y);
                         for (int x = x0; x < xe; ++x)
-                            if (row[x][0] != first[0] || row[x][1] != first[1]) {
+                            if (row[x][0] != blk.first[0] || row[x][1] != blk.first[1]) {
                                 same = false;
                                 break;
                             }
                     }
-                if (same) {
-                    blk.lo = std::min({first[0], first[1], 1.0f});
-                    blk.hi = std::max({first[0], first[1], 1.0f});
-                    blk.value = openvdb::Vec3f(first[0], first[1], 1.0f);
-                    // A tile covers all 512 voxels: only where they are all inside the cube.
-                    blk.tile = n == kSlab && xe - x0 == 8 && ye - y0 == 8;
-                    if (blk.tile) continue;
+                    if (same) continue;
+                    makeLeaf(blk, x0, y0, xe, ye, t0, n, z); // frames before z: the first value
                 }
-                blk.leaf = new LeafT(openvdb::Coord(x0, y0, t0), openvdb::Vec3f(0.0f), false);
-                for (int z = 0; z < n; ++z)
-                    for (int y = y0; y < ye; ++y) {
-                        const cv::Vec2f* row = flow[z].ptr<cv::Vec2f>(y);
-                        for (int x = x0; x < xe; ++x) {
-                            const auto off = LeafT::coordToOffset(openvdb::Coord(x, y, t0 + z));
-                            blk.leaf->buffer().setValue(off, openvdb::Vec3f(row[x][0], row[x][1], 1.0f));
-                            blk.leaf->setActiveState(off, true);
-                            blk.lo = std::min({blk.lo, row[x][0], row[x][1]});
-                            blk.hi = std::max({blk.hi, row[x][0], row[x][1]});
-                        }
+                openvdb::Vec3f* data = blk.leaf->buffer().data();
+                float lo = blk.lo, hi = blk.hi;
+                for (int y = y0; y < ye; ++y) {
+                    const cv::Vec2f* row = flow.ptr<cv::Vec2f>(y);
+                    for (int x = x0; x < xe; ++x) {
+                        const float dx = row[x][0], dy = row[x][1];
+                        data[((x - x0) << 6) | ((y - y0) << 3) | z] = openvdb::Vec3f(dx, dy, 1.0f);
+                        lo = std::min(lo, std::min(dx, dy));
+                        hi = std::max(hi, std::max(dx, dy));
                     }
-                blk.lo = std::min(blk.lo, 1.0f);
-                blk.hi = std::max(blk.hi, 1.0f);
+                }
+                blk.lo = lo;
+                blk.hi = hi;
             }
         });
-        auto& tree = mGrid->tree();
-        for (int b = 0; b < bx * by; ++b) {
-            Block& blk = blocks[b];
-            mMin = std::min(mMin, double(blk.lo));
-            mMax = std::max(mMax, double(blk.hi));
-            if (blk.leaf) tree.addLeaf(blk.leaf);
-            else tree.addTile(1, openvdb::Coord((b % bx) * 8, (b / bx) * 8, t0), blk.value, true);
-        }
+        if (z == n - 1) finishSlab(t0, n);
     }
 
     void finishInto(volume::Cube& cube)
@@ -339,9 +339,52 @@ public:
     }
 
 private:
-    int mW, mH;
+    struct Block {
+        LeafT* leaf = nullptr;
+        cv::Vec2f first;
+        float lo = 0, hi = 0;
+    };
+    int mW, mH, mD, mBx, mBy;
+    std::vector<Block> mBlocks;
     openvdb::Vec3fGrid::Ptr mGrid;
     double mMin = std::numeric_limits<double>::infinity(), mMax = -std::numeric_limits<double>::infinity();
+
+    /// A leaf for the block whose frames t0 .. t0 + z - 1 held its first value; the voxels of
+    /// the slab's n frames inside the cube active, the rest inactive background.
+    void makeLeaf(Block& blk, int x0, int y0, int xe, int ye, int t0, int n, int z) const
+    {
+        const bool full = n == kSlab && xe - x0 == 8 && ye - y0 == 8;
+        blk.leaf = new LeafT(openvdb::Coord(x0, y0, t0), openvdb::Vec3f(0.0f), full);
+        openvdb::Vec3f* data = blk.leaf->buffer().data();
+        const openvdb::Vec3f v(blk.first[0], blk.first[1], 1.0f);
+        for (int x = x0; x < xe; ++x)
+            for (int y = y0; y < ye; ++y) {
+                const int off = ((x - x0) << 6) | ((y - y0) << 3);
+                for (int k = 0; k < z; ++k) data[off | k] = v;
+                if (!full)
+                    for (int k = 0; k < n; ++k) blk.leaf->setActiveState(off | k, true);
+            }
+    }
+
+    void finishSlab(int t0, int n)
+    {
+        auto& tree = mGrid->tree();
+        for (int b = 0; b < mBx * mBy; ++b) {
+            Block& blk = mBlocks[b];
+            const int x0 = (b % mBx) * 8, y0 = (b / mBx) * 8;
+            const int xe = std::min(x0 + 8, mW), ye = std::min(y0 + 8, mH);
+            mMin = std::min(mMin, double(blk.lo));
+            mMax = std::max(mMax, double(blk.hi));
+            if (!blk.leaf && n == kSlab && xe - x0 == 8 && ye - y0 == 8) {
+                // One value in all 512 voxels, all inside the cube: a tile.
+                tree.addTile(1, openvdb::Coord(x0, y0, t0), openvdb::Vec3f(blk.first[0], blk.first[1], 1.0f), true);
+                continue;
+            }
+            if (!blk.leaf) makeLeaf(blk, x0, y0, xe, ye, t0, n, n); // one value, at the cube's edge
+            tree.addLeaf(blk.leaf);
+            blk.leaf = nullptr;
+        }
+    }
 };
 
 struct Checked {
@@ -396,8 +439,8 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
     } catch (const cv::Exception&) {
         throw ValueError(what + ": OpenCV could not set up DIS");
     }
-    // Held at once: two slabs of grey frames, one of flows, the confidence and its sums.
-    checkMemory(double(PW) * PH * (2 * kSlab * 1 + kSlab * 8 + 4 + 3), what);
+    // Held at once: two slabs of grey frames, three flows, the confidence and its sums.
+    checkMemory(double(PW) * PH * (2 * kSlab * 1 + 3 * 8 + 4 + 3), what);
     const GreyReader reader(cube, ck.field, PW, PH);
     // Frame k's grey image and noise live in slot k % 16: the slab being used and the next.
     std::vector<cv::Mat> grey(2 * kSlab);
@@ -414,16 +457,14 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
         }
     };
     // The method's own flow of the last pair (DIS starts from it: the flow it is given to
-    // fill, when of the frames' size, is its initial guess) and the slab of stored flows.
-    cv::Mat raw;
-    std::vector<cv::Mat> flows(kSlab);
+    // fill, when of the frames' size, is its initial guess) and the flow stored for it.
+    cv::Mat raw, flow;
     std::vector<float> conf(std::size_t(W) * H);
     cv::Mat diff, sums;
-    FlowGridWriter out(W, H);
+    FlowGridWriter out(W, H, D);
     // Along a side of one pixel there is no motion to see.
     const bool moveX = W > 1, moveY = H > 1;
     for (int k = 0; k < D; ++k) {
-        cv::Mat& flow = flows[k % kSlab];
         if (k + 1 < D) {
             ensureRead(k + 1);
             const cv::Mat &prev = grey[k % (2 * kSlab)], &next = grey[(k + 1) % (2 * kSlab)];
@@ -439,7 +480,7 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
                                  std::to_string(k + 1));
             const double sigma = 0.5 * (noise[k % (2 * kSlab)] + noise[(k + 1) % (2 * kSlab)]);
             confidenceMap(prev, next, W, H, sigma, o, diff, sums, conf.data());
-            flow.create(PH, PW, CV_32FC2);
+            flow.create(H, W, CV_32FC2);
             tbb::parallel_for(0, H, [&](int y) {
                 const cv::Vec2f* in = raw.ptr<cv::Vec2f>(y);
                 cv::Vec2f* row = flow.ptr<cv::Vec2f>(y);
@@ -452,14 +493,9 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
                 }
             });
         } else if (D == 1) {
-            flow = cv::Mat::zeros(PH, PW, CV_32FC2); // one frame: no motion
-        } else {
-            flows[(k - 1) % kSlab].copyTo(flow); // the last frame keeps the previous pair's flow
-        }
-        if (k % kSlab == kSlab - 1 || k == D - 1) {
-            const int t0 = k - k % kSlab;
-            out.add(t0, k - t0 + 1, flows.data());
-        }
+            flow = cv::Mat::zeros(H, W, CV_32FC2); // one frame: no motion
+        } // else the last frame keeps the previous pair's flow
+        out.add(k, flow);
         reportProgress(progress, k + 1, D);
     }
     out.finishInto(cube);
