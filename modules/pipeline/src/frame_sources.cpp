@@ -47,11 +47,15 @@ void checkRegion(const FrameSource& s, int t, int x0, int y0, int x1, int y1)
 }
 
 /// readFrame's voxels of frame t inside the box, leaf by leaf (8 x 8 columns of a leaf at a
-/// time, parallel over them), as 3 channels (a scalar field repeated, as toTexture does).
+/// time, parallel over them), as 3 channels (a scalar field repeated, as toTexture does). A
+/// leaf's values are read from its buffer, loaded once per leaf, not voxel by voxel through
+/// getValue; where there is no leaf, its whole 8 x 8 x 8 block holds one value (a tile's or
+/// the background).
 template <typename GridT, int C>
 void copyRegion(const GridT& grid, int t, int x0, int y0, int x1, int y1, float* out)
 {
     using LeafT = typename GridT::TreeType::LeafNodeType;
+    using ValueT = typename GridT::ValueType;
     const int w = x1 - x0, bx0 = x0 >> 3, by0 = y0 >> 3, nbx = ((x1 - 1) >> 3) - bx0 + 1,
               nby = ((y1 - 1) >> 3) - by0 + 1;
     tbb::parallel_for(tbb::blocked_range<int>(0, nbx * nby, 16), [&](const tbb::blocked_range<int>& r) {
@@ -59,10 +63,17 @@ void copyRegion(const GridT& grid, int t, int x0, int y0, int x1, int y1, float*
         for (int b = r.begin(); b != r.end(); ++b) {
             const int X0 = (bx0 + b % nbx) * 8, Y0 = (by0 + b / nbx) * 8;
             const LeafT* leaf = acc.probeConstLeaf(openvdb::Coord(X0, Y0, t));
-            for (int y = std::max(Y0, y0); y < std::min(Y0 + 8, y1); ++y)
-                for (int x = std::max(X0, x0); x < std::min(X0 + 8, x1); ++x) {
-                    const openvdb::Coord c(x, y, t);
-                    const auto v = leaf ? leaf->getValue(LeafT::coordToOffset(c)) : acc.getValue(c);
+            const ValueT* values = nullptr;
+            ValueT tile = openvdb::zeroVal<ValueT>(); // what getValue reads from an unallocated buffer
+            if (leaf) {
+                (void)leaf->getValue(0); // loads a delayed-loading leaf's values
+                if (!leaf->buffer().empty()) values = leaf->buffer().data();
+            } else {
+                tile = acc.getValue(openvdb::Coord(X0, Y0, t));
+            }
+            for (int x = std::max(X0, x0); x < std::min(X0 + 8, x1); ++x) // a leaf's values in memory order
+                for (int y = std::max(Y0, y0); y < std::min(Y0 + 8, y1); ++y) {
+                    const ValueT& v = values ? values[LeafT::coordToOffset(openvdb::Coord(x, y, t))] : tile;
                     float* d = out + (std::size_t(y - y0) * w + (x - x0)) * 3;
                     if constexpr (C == 1) {
                         d[0] = d[1] = d[2] = v;
