@@ -38,7 +38,7 @@ find_package(TBB CONFIG REQUIRED)
 find_package(jsoncpp CONFIG REQUIRED)
 find_package(MPI REQUIRED COMPONENTS C)
 find_package(VTK REQUIRED COMPONENTS
-  CommonCore CommonDataModel IOImage IOXML IOLegacy ImagingCore)
+  CommonCore CommonDataModel IOImage IOXML IOLegacy ImagingCore IOParallel FiltersCore)
 list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB)
 find_package(OpenVDB REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio video)

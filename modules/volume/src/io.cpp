@@ -2,6 +2,7 @@
 
 #include <cubist/core/error.h>
 #include <cubist/core/input_file.h>
+#include <cubist/volume/precheck.h>
 #include <cubist/volume/vdb.h>
 
 #include <algorithm>
@@ -22,14 +23,106 @@ const char* toString(SourceKind k)
     case SourceKind::Vdb: return "OpenVDB";
     case SourceKind::VtkImage: return "VTK image";
     case SourceKind::Raw: return "raw";
+    case SourceKind::Slc: return "SLC";
+    case SourceKind::VtkGrid: return "VTK grid";
+    case SourceKind::Plot3d: return "PLOT3D";
+    case SourceKind::Unknown: return "unknown";
     }
     return "unknown";
+}
+
+const std::string& supportedFormats()
+{
+    static const std::string s =
+        "videos (.mp4 .mov .avi .mkv .webm .m4v .mpg .mpeg .ts .mts .wmv .flv .ogv .3gp .mxf .y4m .gif), "
+        "image sequences (.png .jpg .jpeg .tif .tiff .bmp: a file, a folder or a frame_%04d/#### pattern), "
+        "EXR (.exr), OpenVDB (.vdb), VTK images (.vti, legacy .vtk STRUCTURED_POINTS), MetaImage (.mha .mhd), "
+        "NRRD (.nrrd .nhdr), SLC (.slc), VTK grids resampled onto an image (.vtr .vts, legacy .vtk "
+        "RECTILINEAR_GRID and STRUCTURED_GRID), binary PLOT3D grids with their q file (.xyz .x .g .grd .p3d, "
+        "NAMExyz.bin) and raw samples (.raw, or LoadOptions::raw)";
+    return s;
 }
 
 static std::string lower(std::string s)
 {
     std::transform(s.begin(), s.end(), s.begin(), ::tolower);
     return s;
+}
+
+namespace {
+
+const std::vector<std::string>& videoExtensions()
+{
+    static const std::vector<std::string> v = {".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg",
+                                               ".mpeg", ".ts",  ".mts", ".m2ts", ".wmv", ".flv", ".ogv",
+                                               ".3gp", ".mxf", ".y4m", ".gif", ".mjpeg", ".mjpg", ".nut", ".dv"};
+    return v;
+}
+
+/// Formats cubist knows and does not read: the refusal names them.
+const char* knownUnsupported(const std::string& ext)
+{
+    static const std::vector<std::pair<std::string, const char*>> m = {
+        {".vtu", "a VTK XML unstructured grid (.vtu)"},   {".vtp", "VTK XML polygonal data (.vtp)"},
+        {".vtm", "a VTK XML multiblock set (.vtm)"},      {".vthb", "a VTK XML hierarchical box set (.vthb)"},
+        {".pvti", "a VTK parallel image (.pvti)"},        {".pvtr", "a VTK parallel rectilinear grid (.pvtr)"},
+        {".pvts", "a VTK parallel structured grid (.pvts)"}, {".pvtu", "a VTK parallel unstructured grid (.pvtu)"},
+        {".pvtp", "VTK parallel polygonal data (.pvtp)"}, {".stl", "an STL surface mesh (.stl)"},
+        {".ply", "a PLY mesh (.ply)"},                    {".obj", "an OBJ mesh (.obj)"},
+        {".dcm", "a DICOM file (.dcm)"},                  {".nii", "a NIfTI image (.nii)"},
+        {".gz", "a gzip-compressed file (.gz)"},          {".h5", "an HDF5 file (.h5)"},
+        {".hdf5", "an HDF5 file (.hdf5)"},                {".nc", "a netCDF file (.nc)"},
+        {".cbs", "a cubist solids file (.cbs: give it to render --solids)"},
+        {".json", "a JSON file (.json)"}};
+    for (const auto& [e, what] : m)
+        if (e == ext) return what;
+    return nullptr;
+}
+
+bool plot3dGridName(const fs::path& p)
+{
+    std::string ext = p.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+    std::string stem = p.stem().string();
+    std::transform(stem.begin(), stem.end(), stem.begin(), ::tolower);
+    if (ext == ".xyz" || ext == ".x" || ext == ".g" || ext == ".grd" || ext == ".p3d") return true;
+    return ext == ".bin" && stem.size() >= 3 && stem.compare(stem.size() - 3, 3, "xyz") == 0;
+}
+
+} // namespace
+
+namespace detail {
+bool plot3dSolutionName(const std::string& path)
+{
+    const fs::path p(path);
+    std::string ext = p.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+    if (ext == ".q") return true;
+    const std::string stem = p.stem().string();
+    if (ext != ".bin" || stem.empty() || (stem.back() != 'q' && stem.back() != 'Q')) return false;
+    std::error_code ec;
+    return fs::exists(p.parent_path() / (stem.substr(0, stem.size() - 1) + (stem.back() == 'Q' ? "XYZ" : "xyz") +
+                                         p.extension().string()),
+                      ec);
+}
+} // namespace detail
+
+std::string plot3dSolutionFor(const std::string& grid)
+{
+    const fs::path p(grid);
+    const std::string name = p.filename().string();
+    std::string low = name;
+    std::transform(low.begin(), low.end(), low.begin(), ::tolower);
+    std::vector<std::string> tries;
+    const auto at = low.rfind("xyz");
+    if (at != std::string::npos) tries.push_back(name.substr(0, at) + "q" + name.substr(at + 3));
+    tries.push_back(p.stem().string() + ".q");
+    std::error_code ec;
+    for (const auto& t : tries) {
+        const fs::path q = p.parent_path() / t;
+        if (t != name && fs::exists(q, ec)) return q.string();
+    }
+    return {};
 }
 
 SourceKind detectSource(const std::string& path, bool rawGiven)
@@ -43,15 +136,29 @@ SourceKind detectSource(const std::string& path, bool rawGiven)
     }
     const std::string ext = lower(fs::path(path).extension().string());
     if (ext == ".vdb") return SourceKind::Vdb;
+    if (ext == ".vtk" && fs::is_regular_file(path, ec)) {
+        // a legacy file says what it holds on its DATASET line (after a title of at most 256)
+        std::ifstream in(path, std::ios::binary);
+        std::string head(1024, '\0');
+        in.read(head.data(), std::streamsize(head.size()));
+        head.resize(std::size_t(std::max<std::streamsize>(in.gcount(), 0)));
+        const std::string ds = legacyVtkDataset(head);
+        if (ds == "RECTILINEAR_GRID" || ds == "STRUCTURED_GRID") return SourceKind::VtkGrid;
+    }
     if (ext == ".vti" || ext == ".vtk" || ext == ".mha" || ext == ".mhd" || ext == ".nrrd" ||
         ext == ".nhdr")
         return SourceKind::VtkImage;
+    if (ext == ".vtr" || ext == ".vts") return SourceKind::VtkGrid;
+    if (ext == ".slc") return SourceKind::Slc;
+    if (plot3dGridName(path) || detail::plot3dSolutionName(path)) return SourceKind::Plot3d;
     if (ext == ".exr") return SourceKind::ExrSequence; // a single EXR is a one-frame sequence
     if (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff" ||
         ext == ".bmp")
         return SourceKind::ImageSequence;
     if (ext == ".raw") return SourceKind::Raw;
-    return SourceKind::Video;
+    if (std::find(videoExtensions().begin(), videoExtensions().end(), ext) != videoExtensions().end())
+        return SourceKind::Video;
+    return SourceKind::Unknown;
 }
 
 namespace {
@@ -135,6 +242,10 @@ std::vector<std::string> inputFiles(const std::string& input)
             return {input};
         return {input, beside(data)};
     }
+    if (detectSource(input) == SourceKind::Plot3d && !detail::plot3dSolutionName(input)) {
+        const std::string q = plot3dSolutionFor(input);
+        if (!q.empty()) return {input, q};
+    }
     return {input};
 }
 
@@ -148,9 +259,32 @@ Cube loadCube(const std::string& path, const LoadOptions& opts)
     // which must be a regular file: a FIFO would block and a device read forever.
     if (!sequence || (!fs::is_directory(path, ec) && !isSequencePattern(path))) {
         if (!fs::exists(path, ec)) throw IoError(printable(path) + ": no such file");
-        static const char* what[] = {"video", "image", "EXR image", ".vdb", "volume", "raw data"};
+        static const char* what[] = {"video", "image", "EXR image", ".vdb", "volume", "raw data",
+                                     "SLC volume", "VTK grid", "PLOT3D grid", "input"};
         requireRegularFile(path, what[int(kind)]);
     }
+    const std::string file = printable(path);
+    if (kind == SourceKind::Unknown) {
+        std::string ext = fs::path(path).extension().string();
+        std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+        const char* known = knownUnsupported(ext);
+        throw ValueError(file + ": " +
+                         (known ? std::string(known) + " is not an input cubist reads"
+                          : ext.empty() ? std::string("no extension names its format")
+                                        : "extension '" + printable(ext) + "' names no input format") +
+                         " (cubist reads " + supportedFormats() + ")");
+    }
+    const bool grid = kind == SourceKind::VtkGrid || kind == SourceKind::Plot3d;
+    if (opts.resample != std::array<int, 3>{0, 0, 0} && !grid)
+        throw ValueError(file + ": LoadOptions::resample " + std::to_string(opts.resample[0]) + "x" +
+                         std::to_string(opts.resample[1]) + "x" + std::to_string(opts.resample[2]) +
+                         " applies to rectilinear and structured grids and PLOT3D; this is " +
+                         (kind == SourceKind::Video ? std::string("a video") : "a " + std::string(toString(kind)) + " input") +
+                         ", read at its own samples");
+    if (!opts.plot3dQ.empty() && kind != SourceKind::Plot3d)
+        throw ValueError(file + ": LoadOptions::plot3dQ " + printable(opts.plot3dQ) +
+                         " applies to PLOT3D grids; this is " +
+                         (kind == SourceKind::Video ? std::string("a video") : "a " + std::string(toString(kind)) + " input"));
     try {
         switch (kind) {
         case SourceKind::Video: return detail::loadVideo(path, opts);
@@ -159,6 +293,10 @@ Cube loadCube(const std::string& path, const LoadOptions& opts)
         case SourceKind::Vdb: return detail::loadVdb(path, opts);
         case SourceKind::VtkImage: return detail::loadVtkImage(path, opts);
         case SourceKind::Raw: return detail::loadRaw(path, opts);
+        case SourceKind::Slc: return detail::loadSlc(path, opts);
+        case SourceKind::VtkGrid: return detail::loadVtkGrid(path, opts);
+        case SourceKind::Plot3d: return detail::loadPlot3d(path, opts);
+        case SourceKind::Unknown: break;
         }
     } catch (const Error&) {
         throw;

@@ -2,6 +2,7 @@
 // .nrrd/.nhdr), and .vti output for ParaView.
 #include "detail/loaders.h"
 #include "detail/quiet.h"
+#include "detail/vtk_image.h"
 #include "detail/vtk_errors.h"
 
 #include <cubist/core/atomic_file.h>
@@ -129,6 +130,93 @@ Declared precheck(const std::string& path, const std::string& ext)
 
 namespace detail {
 
+Cube imageToCube(vtkImageData* img, const std::string& path, const LoadOptions& opts,
+                 const std::vector<std::string>& always, const std::vector<std::string>& skip)
+{
+    const std::string file = printable(path);
+    int dims[3];
+    img->GetDimensions(dims);
+    const vtkIdType points = img->GetNumberOfPoints();
+    for (int a = 0; a < img->GetPointData()->GetNumberOfArrays(); ++a)
+        if (vtkDataArray* arr = img->GetPointData()->GetArray(a); arr && arr->GetNumberOfTuples() != points)
+            throw IoError(file + ": array '" + printable(arr->GetName() ? arr->GetName() : "scalars") + "' holds " +
+                          std::to_string(arr->GetNumberOfTuples()) + " values for the " + std::to_string(dims[0]) +
+                          "x" + std::to_string(dims[1]) + "x" + std::to_string(dims[2]) + " = " +
+                          std::to_string(points) + " points declared");
+    double sp[3], org[3];
+    img->GetSpacing(sp);
+    img->GetOrigin(org);
+    vtkPointData* pd = img->GetPointData();
+    auto listed = [](const std::vector<std::string>& v, const std::string& n) {
+        return std::find(v.begin(), v.end(), n) != v.end();
+    };
+    std::vector<vtkDataArray*> arrays;
+    for (int a = 0; a < pd->GetNumberOfArrays(); ++a) {
+        vtkDataArray* arr = pd->GetArray(a);
+        if (!arr) continue;
+        const std::string name = arr->GetName() ? arr->GetName() : "scalars";
+        if (listed(skip, name)) continue;
+        const bool wanted = opts.fields.empty() || listed(opts.fields, name) || listed(always, name);
+        if (!wanted) continue;
+        const int nc = arr->GetNumberOfComponents();
+        if (nc != 1 && nc != 3) {
+            if (!opts.fields.empty())
+                throw ValueError(file + ": array '" + printable(name) + "' has " + std::to_string(nc) +
+                                 " components; expected 1 or 3");
+            continue;
+        }
+        arrays.push_back(arr);
+    }
+    for (const auto& f : opts.fields) {
+        bool found = false;
+        for (auto* a : arrays) found |= (a->GetName() ? a->GetName() : "scalars") == f;
+        if (!found) {
+            std::string names;
+            for (int a = 0; a < pd->GetNumberOfArrays(); ++a)
+                if (!listed(skip, pd->GetArrayName(a) ? pd->GetArrayName(a) : "scalars"))
+                    names += std::string(names.empty() ? "" : ", ") +
+                             (pd->GetArrayName(a) ? pd->GetArrayName(a) : "scalars");
+            throw ValueError(file + ": no point array '" + printable(f) + "' (arrays: " + printable(names) + ")");
+        }
+    }
+    bool data = false; // an array beyond the ones always kept (a validity mask)
+    for (auto* a : arrays) data |= !listed(always, a->GetName() ? a->GetName() : "scalars");
+    if (!data)
+        throw ValueError(file + ": no point array with 1 or 3 components (cell data is not read)");
+    const auto [z0, z1] = selectFrames(opts.frames, dims[2], path);
+    Cube cube;
+    cube.info.kind = "volume";
+    cube.info.width = dims[0];
+    cube.info.height = dims[1];
+    cube.info.depth = z1 - z0 + 1;
+    cube.info.firstFrame = z0;
+    cube.info.sourceFrames = dims[2];
+    cube.info.source = path;
+    cube.info.spacing = {sp[0], sp[1], sp[2]};
+    cube.info.origin = {org[0], org[1], org[2] + z0 * sp[2]};
+    if (sp[0] <= 0 || sp[1] <= 0 || sp[2] <= 0)
+        throw ValueError(file + ": spacing " + std::to_string(sp[0]) + "," + std::to_string(sp[1]) +
+                         "," + std::to_string(sp[2]) + " is not positive");
+    auto xf = cubeTransform(cube.info);
+    const std::size_t slice = std::size_t(dims[0]) * dims[1];
+    for (auto* arr : arrays) {
+        const int nc = arr->GetNumberOfComponents();
+        SlabBuilder b(dims[0], dims[1], nc, arr->GetName() ? arr->GetName() : "scalars", path);
+        std::vector<float> buf(slice * nc);
+        for (int z = z0; z <= z1; ++z) {
+            const vtkIdType base = vtkIdType(z) * vtkIdType(slice);
+            for (std::size_t i = 0; i < slice; ++i)
+                for (int c = 0; c < nc; ++c)
+                    buf[i * nc + c] = float(arr->GetComponent(base + vtkIdType(i), c));
+            b.addSlice(buf.data());
+        }
+        auto g = b.finish();
+        g->setTransform(xf);
+        setGrid(cube, g);
+    }
+    return cube;
+}
+
 Cube loadVtkImage(const std::string& path, const LoadOptions& opts)
 {
     initOpenVdb();
@@ -194,78 +282,7 @@ Cube loadVtkImage(const std::string& path, const LoadOptions& opts)
     if (double(points) > declared.voxels)
         throw IoError(file + ": holds " + std::to_string(points) + " points, more than the " +
                       dimsText(declared.dims) + " its header declares");
-    for (int a = 0; a < img->GetPointData()->GetNumberOfArrays(); ++a)
-        if (vtkDataArray* arr = img->GetPointData()->GetArray(a); arr && arr->GetNumberOfTuples() != points)
-            throw IoError(file + ": array '" + printable(arr->GetName() ? arr->GetName() : "scalars") + "' holds " +
-                          std::to_string(arr->GetNumberOfTuples()) + " values for the " + std::to_string(dims[0]) +
-                          "x" + std::to_string(dims[1]) + "x" + std::to_string(dims[2]) + " = " +
-                          std::to_string(points) + " points declared");
-    double sp[3], org[3];
-    img->GetSpacing(sp);
-    img->GetOrigin(org);
-    vtkPointData* pd = img->GetPointData();
-    std::vector<vtkDataArray*> arrays;
-    for (int a = 0; a < pd->GetNumberOfArrays(); ++a) {
-        vtkDataArray* arr = pd->GetArray(a);
-        if (!arr) continue;
-        const std::string name = arr->GetName() ? arr->GetName() : "scalars";
-        const bool wanted = opts.fields.empty() ||
-                            std::find(opts.fields.begin(), opts.fields.end(), name) != opts.fields.end();
-        if (!wanted) continue;
-        const int nc = arr->GetNumberOfComponents();
-        if (nc != 1 && nc != 3) {
-            if (!opts.fields.empty())
-                throw ValueError(file + ": array '" + printable(name) + "' has " + std::to_string(nc) +
-                                 " components; expected 1 or 3");
-            continue;
-        }
-        arrays.push_back(arr);
-    }
-    for (const auto& f : opts.fields) {
-        bool found = false;
-        for (auto* a : arrays) found |= (a->GetName() ? a->GetName() : "scalars") == f;
-        if (!found) {
-            std::string names;
-            for (int a = 0; a < pd->GetNumberOfArrays(); ++a)
-                names += std::string(names.empty() ? "" : ", ") +
-                         (pd->GetArrayName(a) ? pd->GetArrayName(a) : "scalars");
-            throw ValueError(file + ": no point array '" + printable(f) + "' (arrays: " + printable(names) + ")");
-        }
-    }
-    if (arrays.empty())
-        throw ValueError(file + ": no point array with 1 or 3 components (cell data is not read)");
-    const auto [z0, z1] = selectFrames(opts.frames, dims[2], path);
-    Cube cube;
-    cube.info.kind = "volume";
-    cube.info.width = dims[0];
-    cube.info.height = dims[1];
-    cube.info.depth = z1 - z0 + 1;
-    cube.info.firstFrame = z0;
-    cube.info.sourceFrames = dims[2];
-    cube.info.source = path;
-    cube.info.spacing = {sp[0], sp[1], sp[2]};
-    cube.info.origin = {org[0], org[1], org[2] + z0 * sp[2]};
-    if (sp[0] <= 0 || sp[1] <= 0 || sp[2] <= 0)
-        throw ValueError(file + ": spacing " + std::to_string(sp[0]) + "," + std::to_string(sp[1]) +
-                         "," + std::to_string(sp[2]) + " is not positive");
-    auto xf = cubeTransform(cube.info);
-    const std::size_t slice = std::size_t(dims[0]) * dims[1];
-    for (auto* arr : arrays) {
-        const int nc = arr->GetNumberOfComponents();
-        SlabBuilder b(dims[0], dims[1], nc, arr->GetName() ? arr->GetName() : "scalars", path);
-        std::vector<float> buf(slice * nc);
-        for (int z = z0; z <= z1; ++z) {
-            const vtkIdType base = vtkIdType(z) * vtkIdType(slice);
-            for (std::size_t i = 0; i < slice; ++i)
-                for (int c = 0; c < nc; ++c)
-                    buf[i * nc + c] = float(arr->GetComponent(base + vtkIdType(i), c));
-            b.addSlice(buf.data());
-        }
-        auto g = b.finish();
-        g->setTransform(xf);
-        setGrid(cube, g);
-    }
-    return cube;
+    return imageToCube(img, path, opts);
 }
 
 } // namespace detail

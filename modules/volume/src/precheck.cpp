@@ -346,8 +346,16 @@ LegacyVtkHeader checkLegacyVtkHeader(const std::string& text, const std::string&
     };
     std::string tok;
     if (!next(tok) || lower(tok) != "dataset") throw ValueError(file + ": no DATASET line after the format line");
-    if (!next(tok) || lower(tok) != "structured_points")
-        throw ValueError(file + ": DATASET " + printable(tok.substr(0, 40)) + " (expected STRUCTURED_POINTS)");
+    if (!next(tok) || lower(tok) != "structured_points") {
+        const std::string l = lower(tok);
+        const std::string what = l == "polydata"            ? " (polygonal data, not a volume)"
+                                 : l == "unstructured_grid" ? " (an unstructured grid, which cubist does not resample)"
+                                 : l == "field"             ? " (field data only, not a volume)"
+                                                            : std::string();
+        throw ValueError(file + ": legacy VTK DATASET " + printable(tok.substr(0, 40)) + what +
+                         " (expected STRUCTURED_POINTS here; cubist reads legacy VTK STRUCTURED_POINTS, "
+                         "RECTILINEAR_GRID and STRUCTURED_GRID)");
+    }
     bool haveDims = false;
     while (next(tok)) {
         const std::string k = lower(tok);

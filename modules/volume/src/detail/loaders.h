@@ -70,5 +70,11 @@ Cube loadExrSequence(const std::string& path, const LoadOptions&);
 Cube loadVdb(const std::string& path, const LoadOptions&);
 Cube loadVtkImage(const std::string& path, const LoadOptions&);
 Cube loadRaw(const std::string& path, const LoadOptions&);
+/// A PLOT3D solution file by its name: NAME.q, or NAMEq.bin beside a NAMExyz.bin.
+bool plot3dSolutionName(const std::string& path);
+
+Cube loadSlc(const std::string& path, const LoadOptions&);
+Cube loadVtkGrid(const std::string& path, const LoadOptions&);
+Cube loadPlot3d(const std::string& path, const LoadOptions&);
 
 } // namespace cubist::volume::detail

@@ -6,6 +6,7 @@
 #include <cubist/volume/cube.h>
 
 #include <array>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -19,21 +20,36 @@ enum class SourceKind {
     ExrSequence,   ///< OpenEXR frames (half or float, RGB/RGBA/Y) by pattern or folder
     Vdb,           ///< OpenVDB file
     VtkImage,      ///< .vti, legacy .vtk structured points, .mha/.mhd, .nrrd/.nhdr
-    Raw            ///< headerless samples: shape and type given in LoadOptions
+    Raw,           ///< headerless samples: shape and type given in LoadOptions
+    Slc,           ///< .slc (8-bit SLC volume, vtkSLCReader)
+    VtkGrid,       ///< .vtr, .vts, legacy .vtk rectilinear or structured grid: resampled onto an image
+    Plot3d,        ///< binary PLOT3D grid (.xyz .x .g .grd .p3d, or NAMExyz.bin) and its q file: resampled
+    Unknown        ///< none of these: loadCube refuses it, naming the formats it reads
 };
 const char* toString(SourceKind);
+
+/// Every input format loadCube reads, in one line (for refusals).
+const std::string& supportedFormats();
+
+/// The PLOT3D solution (q) file beside a grid file by name, or empty when none exists: in the
+/// grid's file name the last "xyz" becomes "q" (bluntfinxyz.bin: bluntfinq.bin; grid.xyz:
+/// grid.q), else NAME.q for NAME.x, .g, .grd or .p3d.
+std::string plot3dSolutionFor(const std::string& grid);
 
 /// Keeps third-party libraries (OpenCV, FFmpeg through OpenCV, VTK, OpenVDB) from printing on
 /// stderr: errors reach the user as cubist's one line. Called by every loader; idempotent.
 void silenceLibraryLogs();
 
-/// Guesses the kind from the path (extension, pattern, folder contents, LoadOptions::raw).
+/// Guesses the kind from the path (extension, pattern, folder contents, LoadOptions::raw, and
+/// for a legacy .vtk file the DATASET its header names). Never blocks: only regular files are
+/// opened. An extension of no format read is Unknown (a video needs a video extension).
 SourceKind detectSource(const std::string& path, bool rawGiven = false);
 
 /// Every file that loading `input` would read, cheaply (no decoding): for a sequence pattern
 /// (frame_%04d.png, f.####.exr) the existing files it matches, in frame order; for a folder
 /// its frame files (image and EXR extensions); for a MetaImage .mhd the header and its data
-/// file; otherwise the path itself. Never throws for a missing or unreadable input (it lists
+/// file; for a PLOT3D grid the grid and its q file beside it (plot3dSolutionFor); otherwise
+/// the path itself. Never throws for a missing or unreadable input (it lists
 /// what exists), so a command can protect its inputs before it validates them.
 std::vector<std::string> inputFiles(const std::string& input);
 
@@ -64,11 +80,26 @@ struct LoadOptions {
     /// (OpenVDB's delayed loading from a mapped file), so reading a few frames of a long cube
     /// costs those frames. The NaN/Inf check is then the reader's (see readFrame).
     bool delayLoad = false;
+    /// Rectilinear and structured grids and PLOT3D: the image they are resampled onto, points
+    /// along x, y, z (vtkResampleToImage, linear). {0, 0, 0}: the grid's own point counts (for
+    /// several blocks, the most along each axis). Each 1..kMaxVolumeSide; 1 along an axis on
+    /// which the grid is flat. Other inputs refuse it.
+    std::array<int, 3> resample{0, 0, 0};
+    /// PLOT3D: the solution (q) file of the grid; empty: the one beside it (plot3dSolutionFor).
+    std::string plot3dQ;
+    /// Receives what the user should know about how the input was read (a grid resampled onto
+    /// an image, and how many of its points lie outside the grid's domain). Called from the
+    /// loading thread; without it nothing is said.
+    std::function<void(const std::string&)> note;
     ProgressFn progress;
 };
 
 /// Loads a cube. Video and image colour become a Vec3 "color" grid in linear light (sRGB
-/// decoded exactly); EXR is taken as linear. Voxels equal to a grid's background (0) are not
+/// decoded exactly); EXR is taken as linear. Grids (rectilinear, structured, PLOT3D) are
+/// resampled onto an image (LoadOptions::resample) whose points outside the grid's domain are
+/// 0 in every field; their "vtkValidPointMask" field (1 inside, 0 outside) is always loaded.
+/// PLOT3D gives Density, Momentum, StagnationEnergy and VTK's derived Temperature (function
+/// 120), Pressure (110) and Velocity (200). Voxels equal to a grid's background (0) are not
 /// stored. Throws IoError/ValueError naming the path on any bad input (missing, corrupt,
 /// truncated, zero frames, changing frame size, unsupported pixel type, NaN/Inf voxels,
 /// frames out of range).

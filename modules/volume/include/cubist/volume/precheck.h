@@ -134,4 +134,103 @@ VdbHeaderInfo checkVdbHeader(const VdbReadFn& read, std::uint64_t fileSize, cons
 VdbHeaderInfo checkVdbHeader(const unsigned char* bytes, std::size_t n, std::uint64_t fileSize,
                              const std::string& name);
 
+// ---- byte access for the checks that walk a whole file ----
+
+/// Reads `len` bytes at `offset` into `buf`; returns how many it could (fewer at the end).
+/// The same as VdbReadFn: the walks below read through it, the loaders from the file.
+using ByteReadFn = VdbReadFn;
+
+/// A ByteReadFn over `n` bytes in memory (for tests and fuzzers).
+ByteReadFn memoryReader(const unsigned char* bytes, std::size_t n);
+
+// ---- SLC (.slc) ----
+
+struct SlcHeader {
+    std::array<std::int64_t, 3> dims{0, 0, 0};
+    int bits = 0;
+    std::array<double, 3> spacing{1, 1, 1};
+    int compression = 0; ///< 0: none, 1: run-length encoded slices
+    std::int64_t iconWidth = 0, iconHeight = 0;
+    std::uint64_t dataOffset = 0; ///< the first slice's first byte
+    double voxels() const { return double(dims[0]) * double(dims[1]) * double(dims[2]); }
+};
+
+/// The whole of an SLC file as VTK's vtkSLCReader reads it (it trusts every field and decodes
+/// run-length data without bounds): magic 11111, three sizes each of 1..kMaxVolumeSide with a
+/// slice of fewer than 2^31 voxels, 8 bits per voxel (the only depth it reads), positive
+/// finite spacing, compression 0 or 1, an icon of 1x1 or more that the file holds, then every
+/// slice: raw slices need their bytes; each run-length slice needs its declared bytes, runs
+/// that stay inside them and end with a zero count, and exactly one slice of voxels decoded.
+SlcHeader checkSlcFile(const ByteReadFn& read, std::uint64_t fileSize, const std::string& name);
+
+// ---- legacy VTK rectilinear and structured grids (.vtk) ----
+
+/// The DATASET type a legacy VTK file's start names, upper case ("STRUCTURED_POINTS",
+/// "RECTILINEAR_GRID", ...); empty when `head` is not a legacy VTK header with a DATASET line.
+std::string legacyVtkDataset(const std::string& head);
+
+struct LegacyVtkGridHeader {
+    std::string dataset; ///< RECTILINEAR_GRID or STRUCTURED_GRID
+    std::array<std::int64_t, 3> dims{0, 0, 0};
+    bool binary = false;
+    double points() const { return double(dims[0]) * double(dims[1]) * double(dims[2]); }
+    /// Bytes VTK's arrays take for what the file declares (coordinates or points, every
+    /// attribute and field array), as counted by the walk.
+    double vtkBytes = 0;
+};
+
+/// Walks a legacy RECTILINEAR_GRID or STRUCTURED_GRID file as VTK's readers read it, every
+/// count checked before VTK allocates by it: DIMENSIONS each of 1..kMaxVolumeSide,
+/// X_/Y_/Z_COORDINATES counts equal to them (POINTS equal to their product), POINT_DATA and
+/// CELL_DATA equal to the points and cells, every attribute (SCALARS with 1 to 4 components,
+/// VECTORS, NORMALS, TENSORS, TEXTURE_COORDINATES, COLOR_SCALARS, LOOKUP_TABLE, FIELD arrays,
+/// GLOBAL_IDS, PEDIGREE_IDS, METADATA) of a numeric type with the values it declares really
+/// there (binary: the bytes; ASCII: that many numbers).
+LegacyVtkGridHeader checkLegacyVtkGrid(const ByteReadFn& read, std::uint64_t fileSize, const std::string& name);
+
+// ---- VTK XML rectilinear and structured grids (.vtr, .vts) ----
+
+struct XmlGridHeader {
+    std::string type; ///< RectilinearGrid or StructuredGrid
+    std::array<std::int64_t, 3> dims{0, 0, 0}; ///< points of the WholeExtent
+    double vtkBytes = 0; ///< bytes VTK's arrays take for every DataArray declared
+    double points() const { return double(dims[0]) * double(dims[1]) * double(dims[2]); }
+};
+
+/// Walks a VTK XML RectilinearGrid or StructuredGrid file: its WholeExtent and each Piece's
+/// Extent (inside it) of 1..kMaxVolumeSide points per axis, then every DataArray of a numeric
+/// type with 1 to kMaxChannels components: the values it holds (ASCII numbers, or the byte
+/// count of its inline or appended binary block, compressed or not) must be exactly what its
+/// place needs: each coordinate array the points along its axis, Points three per point,
+/// PointData one tuple per point, CellData one per cell. VTK's own reader pads or drops the
+/// difference without a word.
+XmlGridHeader checkXmlGrid(const ByteReadFn& read, std::uint64_t fileSize, const std::string& name);
+
+// ---- PLOT3D (binary grid and solution files) ----
+
+struct Plot3dLayout {
+    bool bigEndian = false;
+    bool byteCounts = false; ///< Fortran record markers around each record
+    bool multiGrid = false;
+    int dimensions = 3;      ///< 2 or 3
+    int precision = 4;       ///< bytes of a real: 4 or 8
+    bool iblank = false;
+    std::vector<std::array<std::int64_t, 3>> blocks; ///< point counts of each block (2D: z = 1)
+    double points() const;
+    /// "big-endian, no record markers, one block, 3D, 4-byte reals, no IBLANK"
+    std::string describe() const;
+};
+
+/// The layout of a binary PLOT3D grid (xyz) file as vtkMultiBlockPLOT3DReader's automatic
+/// detection finds it, found here first with every count bounded (the reader sizes vectors by
+/// the block count it reads): binary, byte order, record markers, blocks (1 to 65536), 2D/3D,
+/// precision and IBLANK, each block of 1..kMaxVolumeSide points per axis, and the file at
+/// least as long as the layout needs (exactly, without record markers, as the detection asks).
+Plot3dLayout checkPlot3dGrid(const ByteReadFn& read, std::uint64_t fileSize, const std::string& name);
+
+/// A solution (q) file against its grid's layout: the same block count and point counts, and
+/// enough bytes for the four reals of each block's header and its (dimensions + 2) values a point.
+void checkPlot3dSolution(const Plot3dLayout& grid, const ByteReadFn& read, std::uint64_t fileSize,
+                         const std::string& qName, const std::string& gridName);
+
 } // namespace cubist::volume
