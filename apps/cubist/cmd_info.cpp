@@ -4,7 +4,9 @@
 #include <cubist/core/progress.h>
 #include <cubist/solids/solids_file.h>
 #include <cubist/core/text.h>
+#include <cubist/core/error.h>
 #include <cubist/volume/io.h>
+#include <cubist/volume/precheck.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -69,8 +71,12 @@ void addInfo(CLI::App& app)
 {
     auto* c = app.add_subcommand("info", "Print what a cube (or any loadable input) holds");
     auto path = std::make_shared<std::string>();
+    auto resample = std::make_shared<std::string>();
+    auto q = std::make_shared<std::string>();
     c->add_option("input", *path, ".vdb cube (header only, no voxels read), or any input ingest takes")->required();
-    c->callback([path] {
+    c->add_option("--resample", *resample, "grids (.vtr .vts, legacy .vtk grids, PLOT3D): image points WxHxD to resample onto (default: the grid's point counts)");
+    c->add_option("--q", *q, "PLOT3D: the solution (q) file (default: the one beside the grid by name)");
+    c->callback([path, resample, q] {
         if (path->size() > 4 && path->substr(path->size() - 4) == ".cbs") {
             const auto f = solids::readSolids(*path);
             double t0 = 1e300, t1 = -1e300;
@@ -93,15 +99,26 @@ void addInfo(CLI::App& app)
             std::printf("made with   %s\n", printable(f.metadata).c_str()); // metadata is input: no raw control characters
             return;
         }
-        if (volume::detectSource(*path) == volume::SourceKind::Vdb) {
+        if (volume::detectSource(*path) == volume::SourceKind::Vdb && resample->empty() && q->empty()) {
             printCube(*path, volume::readVdbHeader(*path));
             return;
         }
-        ProgressBar bar("load " + *path);
         volume::LoadOptions o;
+        if (!resample->empty()) {
+            const auto parts = split(*resample, 'x');
+            if (parts.size() != 3) throw ValueError("--resample " + printable(*resample) + ": expected WxHxD (three sizes)");
+            for (int i = 0; i < 3; ++i)
+                o.resample[std::size_t(i)] = int(parseInteger(parts[std::size_t(i)], "--resample " + printable(*resample) +
+                                                 ": size", 1, volume::kMaxVolumeSide));
+        }
+        o.plot3dQ = *q;
+        std::vector<std::string> notes;
+        o.note = [&notes](const std::string& n) { notes.push_back(n); };
+        ProgressBar bar("load " + *path);
         o.progress = bar.fn();
         const auto cube = volume::loadCube(*path, o);
         bar.finish();
+        for (const auto& n : notes) std::cerr << "cubist: note: " << inCliWords(n) << "\n";
         printCube(*path, cube);
     });
 }

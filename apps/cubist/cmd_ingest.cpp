@@ -18,13 +18,13 @@ void addIngest(CLI::App& app)
     auto* c = app.add_subcommand("ingest", "Turn a video, image/EXR sequence or volume into a .vdb (or .vti) cube");
     struct Args {
         std::string input, output, frames, rawShape, rawType, rawName = "value", spacing,
-            compression = "blosc", rawHeader;
+            compression = "blosc", rawHeader, resample, q;
         std::vector<std::string> fields;
         double scale = 1, fps = 0;
         bool half = false, noAlpha = false;
     };
     auto a = std::make_shared<Args>();
-    c->add_option("input", a->input, "video, image or EXR sequence (folder or frame.%04d.png), .vdb, .vti, .vtk, .mha/.mhd, .nrrd, or raw")->required();
+    c->add_option("input", a->input, "video, image or EXR sequence (folder or frame.%04d.png), .vdb, .vti, .vtk, .mha/.mhd, .nrrd, .slc, .vtr, .vts, PLOT3D grid (.xyz, NAMExyz.bin), or raw")->required();
     c->add_option("-o,--output", a->output, "output cube: .vdb (OpenVDB) or .vti (ParaView)")->required();
     c->add_option("--frames", a->frames, "source frames (or z slices) A:B to load, inclusive");
     c->add_option("--scale", a->scale, "spatial scale of video frames, in (0, 4]");
@@ -38,6 +38,8 @@ void addIngest(CLI::App& app)
     c->add_option("--compression", a->compression, "vdb compression: none, zip, blosc");
     c->add_flag("--half", a->half, "store floats as 16-bit half in the .vdb");
     c->add_flag("--no-alpha", a->noAlpha, "do not keep an alpha channel from RGBA sources");
+    c->add_option("--resample", a->resample, "grids (.vtr .vts, legacy .vtk grids, PLOT3D): image points WxHxD to resample onto (default: the grid's point counts)");
+    c->add_option("--q", a->q, "PLOT3D: the solution (q) file (default: the one beside the grid by name, NAMExyz.bin -> NAMEq.bin)");
     c->callback([a, fpsOpt] {
         checkFps(*fpsOpt, a->fps);
         volume::LoadOptions o;
@@ -46,6 +48,17 @@ void addIngest(CLI::App& app)
         o.fps = a->fps;
         o.fields = a->fields;
         o.keepAlpha = !a->noAlpha;
+        if (!a->resample.empty()) {
+            const auto parts = split(a->resample, 'x');
+            if (parts.size() != 3)
+                throw ValueError("--resample " + printable(a->resample) + ": expected WxHxD (three sizes)");
+            for (int i = 0; i < 3; ++i)
+                o.resample[std::size_t(i)] = int(parseInteger(parts[std::size_t(i)], "--resample " + printable(a->resample) +
+                                                 ": size", 1, volume::kMaxVolumeSide));
+        }
+        o.plot3dQ = a->q;
+        std::vector<std::string> notes;
+        o.note = [&notes](const std::string& n) { notes.push_back(n); };
         if (!a->rawShape.empty() || !a->rawType.empty()) {
             volume::RawLayout L;
             const auto parts = split(a->rawShape, 'x');
@@ -66,6 +79,7 @@ void addIngest(CLI::App& app)
             throw ValueError(a->output + ": output must end in .vdb or .vti");
         InputSet inputs; // every file the input reads (a sequence's frames, a header's data file)
         inputs.add(volume::inputFiles(a->input));
+        if (!a->q.empty()) inputs.add({a->q});
         inputs.check(a->output);
         volume::VdbWriteOptions w;
         w.half = a->half;
@@ -77,6 +91,7 @@ void addIngest(CLI::App& app)
         o.progress = bar.fn();
         const volume::Cube cube = volume::loadCube(a->input, o);
         bar.finish();
+        for (const auto& n : notes) std::cerr << "cubist: note: " << inCliWords(n) << "\n";
         if (ext == ".vdb") {
             volume::saveVdb(cube, a->output, w);
         } else {
