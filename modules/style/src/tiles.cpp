@@ -508,16 +508,28 @@ private:
                               [&](int, int q1, const Pixel& px) { rs.push_back({q1, px}); }, clear);
                         next[i - i0] = 0;
                     }
+                    // the block's row as it stands, copied to each row; a column's pixel
+                    // changes where its run ends
+                    const int wide = i1 - i0;
+                    Rgb rowColour[kBlock];
+                    float rowOpacity[kBlock];
+                    std::uint32_t rowId[kBlock];
+                    int until[kBlock];
+                    auto take = [&](int c) {
+                        const Run& r = runs[c][next[c]++];
+                        rowColour[c] = r.px.colour;
+                        rowOpacity[c] = r.px.opacity;
+                        rowId[c] = r.px.id;
+                        until[c] = r.end;
+                    };
+                    for (int c = 0; c < wide; ++c) take(c);
                     for (int j = 0; j < PH; ++j) {
-                        const std::size_t row = std::size_t(j) * PW;
-                        for (int i = i0; i < i1; ++i) {
-                            const auto& rs = runs[i - i0];
-                            std::size_t& r = next[i - i0];
-                            if (rs[r].end <= j) ++r;
-                            colour[row + i] = rs[r].px.colour;
-                            opacity[row + i] = rs[r].px.opacity;
-                            id[row + i] = rs[r].px.id;
-                        }
+                        for (int c = 0; c < wide; ++c)
+                            if (until[c] == j) take(c);
+                        const std::size_t row = std::size_t(j) * PW + i0;
+                        std::copy(rowColour, rowColour + wide, colour + row);
+                        std::copy(rowOpacity, rowOpacity + wide, opacity + row);
+                        std::copy(rowId, rowId + wide, id + row);
                     }
                 }
                 if (clear) translucent = true;
