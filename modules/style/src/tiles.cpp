@@ -633,7 +633,7 @@ private:
     std::vector<std::uint32_t> mIndex;
     int mMaxDepth = 0;
     std::vector<Rect> mRects;
-    std::vector<Rect> mSecRects; ///< a cut's rectangles per row or column
+    std::vector<Rect> mSecRects; ///< a posed cut's rectangles per row or column
     std::vector<std::array<const solids::Track*, 4>> mTracks; ///< per node: r, g, b, and its cut (the root: cell 2's x1)
     solids::BSplineLayout mLayout{0, 0, 4}; ///< the tracks' layout where they share one (mShared)
     bool mShared = false;
