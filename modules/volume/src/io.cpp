@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 
@@ -275,16 +276,17 @@ Cube loadCube(const std::string& path, const LoadOptions& opts)
                          " (cubist reads " + supportedFormats() + ")");
     }
     const bool grid = kind == SourceKind::VtkGrid || kind == SourceKind::Plot3d;
+    const std::string kindName = toString(kind);
+    const std::string isA = kind == SourceKind::Video ? std::string("a video")
+                            : std::string(std::strchr("AEIOUSaeiou", kindName[0]) ? "an " : "a ") + kindName + " input";
     if (opts.resample != std::array<int, 3>{0, 0, 0} && !grid)
         throw ValueError(file + ": LoadOptions::resample " + std::to_string(opts.resample[0]) + "x" +
                          std::to_string(opts.resample[1]) + "x" + std::to_string(opts.resample[2]) +
-                         " applies to rectilinear and structured grids and PLOT3D; this is " +
-                         (kind == SourceKind::Video ? std::string("a video") : "a " + std::string(toString(kind)) + " input") +
+                         " applies to rectilinear and structured grids and PLOT3D; this is " + isA +
                          ", read at its own samples");
     if (!opts.plot3dQ.empty() && kind != SourceKind::Plot3d)
         throw ValueError(file + ": LoadOptions::plot3dQ " + printable(opts.plot3dQ) +
-                         " applies to PLOT3D grids; this is " +
-                         (kind == SourceKind::Video ? std::string("a video") : "a " + std::string(toString(kind)) + " input"));
+                         " applies to PLOT3D grids; this is " + isA);
     try {
         switch (kind) {
         case SourceKind::Video: return detail::loadVideo(path, opts);
