@@ -33,9 +33,10 @@ inline double pxClamp(double v) { return v > -1e8 ? (v < 1e8 ? v : 1e8) : -1e8; 
 inline int pxFloor(double v) { return int(std::floor(pxClamp(v))); }
 inline int pxCeil(double v) { return int(std::ceil(pxClamp(v))); }
 
-/// Texture units: pools 0..5 (shaders.h's uPool), the sprite atlas, the pixel layer's three.
-constexpr int kPoolUnits = 6;
-constexpr int kAtlasUnit = 6, kPixelColourUnit = 7, kPixelOpacityUnit = 8, kPixelIdUnit = 9;
+/// Texture units: the pools of the three roles (shaders.h's uTexA, uTexB, uTexM), the sprite
+/// atlas, the pixel layer's three.
+constexpr int kRoles = 3;
+constexpr int kAtlasUnit = 3, kPixelColourUnit = 4, kPixelOpacityUnit = 5, kPixelIdUnit = 6;
 /// Cell layers: the (cell, tile) pairs are found per tile of this many pixels.
 constexpr int kCellTile = 16;
 /// A pooled texture not used by the last this many draws may give its slot to another.
@@ -263,23 +264,15 @@ struct Renderer::Impl {
         slotOf[t.get()] = {pi, layer};
         return {pi, layer};
     }
-    /// Pools bound to units 0..5 for the current batch.
-    std::vector<int> bound;
-    /// The unit of `pool` in the current batch, binding it if there is room; -1: no room.
-    int unitOf(int pool)
+    /// The pool of each role (texture, second texture, modulation) bound to units 0, 1, 2.
+    using Roles = std::array<int, kRoles>;
+    void bindRoles(const Roles& roles)
     {
-        for (std::size_t u = 0; u < bound.size(); ++u)
-            if (bound[u] == pool) return int(u);
-        if (int(bound.size()) >= kPoolUnits) return -1;
-        bound.push_back(pool);
-        return int(bound.size()) - 1;
-    }
-    void bindPools()
-    {
-        for (std::size_t u = 0; u < bound.size(); ++u) {
-            glActiveTexture(GLenum(GL_TEXTURE0 + u));
-            glBindTexture(GL_TEXTURE_2D_ARRAY, pools[std::size_t(bound[u])].tex);
-        }
+        for (int r = 0; r < kRoles; ++r)
+            if (roles[std::size_t(r)] >= 0) {
+                glActiveTexture(GLenum(GL_TEXTURE0 + r));
+                glBindTexture(GL_TEXTURE_2D_ARRAY, pools[std::size_t(roles[std::size_t(r)])].tex);
+            }
         glActiveTexture(GL_TEXTURE0);
     }
 
@@ -425,8 +418,8 @@ struct Renderer::Impl {
         progPixel = program(common + detail::kFrameVertex, plain + detail::kPixelFragment, "pixel");
         for (GLuint p : {progPolygon, progCell, progImage}) {
             glUseProgram(p);
-            for (int u = 0; u < kPoolUnits; ++u)
-                glUniform1i(glGetUniformLocation(p, ("uPool[" + std::to_string(u) + "]").c_str()), u);
+            const char* names[kRoles] = {"uTexA", "uTexB", "uTexM"};
+            for (int r = 0; r < kRoles; ++r) glUniform1i(glGetUniformLocation(p, names[r]), r);
         }
         glUseProgram(progSprite);
         glUniform1i(glGetUniformLocation(progSprite, "uAtlas"), kAtlasUnit);
@@ -542,12 +535,9 @@ struct Renderer::Impl {
     void image(const DrawList& d, const ImageLayer& l)
     {
         if (!checkedTexture(d, l.texture, 3, "image layer")) return;
-        bound.clear();
         const Slot s = slot(d, l.texture);
-        const int unit = unitOf(s.pool);
-        bindPools();
+        bindRoles({s.pool, -1, -1});
         use(progImage);
-        glUniform1i(glGetUniformLocation(progImage, "uUnit"), unit);
         glUniform1i(glGetUniformLocation(progImage, "uLayer"), s.layer);
         glUniform1f(glGetUniformLocation(progImage, "uOpacity"), l.opacity);
         drawQuads(1);
@@ -612,13 +602,12 @@ struct Renderer::Impl {
         polyD.clear();
         polyF.clear();
         planeD.clear();
-        // batches: runs of polygons whose textures' pools fit the units together
+        // batches: runs of polygons whose textures of each role share a pool
         struct Batch {
             int first = 0, count = 0;
-            std::vector<int> pools;
+            Roles roles{-1, -1, -1};
         };
         std::vector<Batch> batches(1);
-        bound.clear();
         int drawn = 0;
         for (std::size_t i = 0; i < n; ++i) {
             const auto& p = l.polygons[i];
@@ -636,22 +625,17 @@ struct Renderer::Impl {
             Slot s[3];
             for (int k = 0; k < 3; ++k)
                 if (texIdx[i][k] >= 0) s[k] = slot(d, texIdx[i][k]);
-            int units[3] = {-1, -1, -1};
-            auto fit = [&] {
-                const auto saved = bound;
-                for (int k = 0; k < 3; ++k)
-                    if (texIdx[i][k] >= 0 && (units[k] = unitOf(s[k].pool)) < 0) {
-                        bound = saved;
-                        return false;
-                    }
-                return true;
-            };
-            if (!fit()) { // a new batch with its own units
-                batches.back().pools = bound;
-                batches.push_back({drawn, 0, {}});
-                bound.clear();
-                fit();
-            }
+            int has[3] = {-1, -1, -1};
+            bool conflict = false;
+            for (int k = 0; k < 3; ++k)
+                if (texIdx[i][k] >= 0) {
+                    has[k] = 1;
+                    const int cur = batches.back().roles[std::size_t(k)];
+                    conflict = conflict || (cur >= 0 && cur != s[k].pool);
+                }
+            if (conflict) batches.push_back({drawn, 0, {-1, -1, -1}});
+            for (int k = 0; k < 3; ++k)
+                if (has[k] > 0) batches.back().roles[std::size_t(k)] = s[k].pool;
             const int first = int(planeD.size() / 4);
             for (const auto& h : p.planes) {
                 planeD.push_back(h.a);
@@ -659,8 +643,8 @@ struct Renderer::Impl {
                 planeD.push_back(h.c);
                 planeD.push_back(h.inclusive ? 1.0 : 0.0);
             }
-            polyI.insert(polyI.end(), {x0, y0, x1, y1, first, int(p.planes.size()), units[0], s[0].layer, units[1],
-                                       s[1].layer, units[2], s[2].layer});
+            polyI.insert(polyI.end(), {x0, y0, x1, y1, first, int(p.planes.size()), has[0], s[0].layer, has[1],
+                                       s[1].layer, has[2], s[2].layer});
             polyD.insert(polyD.end(), p.texel.begin(), p.texel.end());
             polyD.insert(polyD.end(), p.modTexel.begin(), p.modTexel.end());
             polyF.insert(polyF.end(), {p.colour[0], p.colour[1], p.colour[2], p.opacity, p.mix, p.saturation,
@@ -668,7 +652,6 @@ struct Renderer::Impl {
             ++batches.back().count;
             ++drawn;
         }
-        batches.back().pools = bound;
         if (drawn == 0) return;
         ssbo[0].upload(polyI, 0);
         ssbo[1].upload(polyD, 1);
@@ -678,8 +661,7 @@ struct Renderer::Impl {
         const GLint first = glGetUniformLocation(progPolygon, "uFirst");
         for (const auto& b : batches) {
             if (b.count == 0) continue;
-            bound = b.pools;
-            bindPools();
+            bindRoles(b.roles);
             glUniform1i(first, b.first);
             drawQuads(b.count);
         }
@@ -745,8 +727,8 @@ struct Renderer::Impl {
         const Atlas& a = atlas(pairs);
         std::vector<int> si;
         std::vector<float> sf;
-        si.reserve(l.sprites.size() * 8);
-        sf.reserve(l.sprites.size() * 20);
+        si.reserve(l.sprites.size() * 4);
+        sf.reserve(l.sprites.size() * 24);
         for (std::size_t i = 0; i < l.sprites.size(); ++i) {
             const Sprite& s = l.sprites[i];
             // the rasteriser's per-stroke set-up, in the same float arithmetic
@@ -769,9 +751,13 @@ struct Renderer::Impl {
             const float su = 0.5f * lev.W, sv = 0.5f * lev.H;
             const float strength = s.modulate.texture >= 0 ? s.modulate.strength : 0.0f;
             const float r00 = i00 != 0 ? 1 / i00 : 0, r10 = i10 != 0 ? 1 / i10 : 0;
-            si.insert(si.end(), {x0, y0, x1, y1, lev.ox, lev.oy, 0, 0});
+            // the quad: sides a pixel outside the stroke's (distance |det| / |v| from the
+            // centre to the sides along v, |det| / |u| to those along u)
+            const double ad = std::abs(double(det)), ku = 1 + std::hypot(s.vx, s.vy) / ad, kv = 1 + std::hypot(s.ux, s.uy) / ad;
+            si.insert(si.end(), {y0, y1, lev.ox, lev.oy});
             sf.insert(sf.end(), {s.cx, s.cy, i00, i01, i10, i11, r00, r10, su, sv, i00 * su, i10 * sv, s.opacity,
-                                 strength, s.colour[0], s.colour[1], s.colour[2], float(s.id), 0.0f, 0.0f});
+                                 strength, s.colour[0], s.colour[1], s.colour[2], float(s.id), float(s.ux * ku),
+                                 float(s.uy * ku), float(s.vx * kv), float(s.vy * kv), 0.0f, 0.0f});
         }
         if (si.empty()) return;
         ssbo[0].upload(si, 0);
@@ -780,7 +766,7 @@ struct Renderer::Impl {
         glBindTexture(GL_TEXTURE_2D, a.tex);
         glActiveTexture(GL_TEXTURE0);
         use(progSprite);
-        drawQuads(GLsizei(si.size() / 8));
+        drawQuads(GLsizei(si.size() / 4));
     }
 
     void cells(const DrawList& d, const CellLayer& l)
@@ -863,21 +849,17 @@ struct Renderer::Impl {
         ssbo[0].upload(pi, 0);
         ssbo[1].upload(cd, 1);
         ssbo[2].upload(cf, 2);
-        bound.clear();
-        int modUnit = -1;
         Slot ms;
         if (mod) {
             ms = slot(d, l.modulate.texture);
-            modUnit = unitOf(ms.pool);
-            bindPools();
+            bindRoles({-1, -1, ms.pool});
         }
         use(progCell);
         glUniform1i(glGetUniformLocation(progCell, "uTile"), T);
         glUniform1i(glGetUniformLocation(progCell, "uTilesX"), tilesX);
         glUniform1d(glGetUniformLocation(progCell, "uR2"), l.radius > 0 ? l.radius * l.radius : 1e300);
-        glUniform1d(glGetUniformLocation(progCell, "uScale"), std::max(1.0, maxBound * maxBound));
+        glUniform1d(glGetUniformLocation(progCell, "uDepthScale"), 0.5 / std::max(1.0, maxBound * maxBound));
         glUniform1d(glGetUniformLocation(progCell, "uModScale"), l.modScale);
-        glUniform1i(glGetUniformLocation(progCell, "uModUnit"), modUnit);
         glUniform1i(glGetUniformLocation(progCell, "uModLayer"), ms.layer);
         glUniform1f(glGetUniformLocation(progCell, "uStrength"), l.modulate.strength);
         // opaque: the nearest cell's fragment replaces the pixel, through the depth test
