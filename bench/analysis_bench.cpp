@@ -861,7 +861,12 @@ int main(int argc, char** argv)
     using analysis::FlowConfidence;
     using analysis::FlowMethod;
     auto reg2 = [](const std::string& name, auto fn, auto a, auto b) {
-        return benchmark::RegisterBenchmark(name.c_str(), fn, a, b)->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(1);
+        // CPU time of all threads beside the real time: on a loaded machine it is the steadier.
+        return benchmark::RegisterBenchmark(name.c_str(), fn, a, b)
+            ->UseRealTime()
+            ->MeasureProcessCPUTime()
+            ->Unit(benchmark::kMillisecond)
+            ->Iterations(1);
     };
     reg2("Flow/cubist_dis", BM_FlowCubist, FlowMethod::Dis, FlowConfidence::None);
     reg2("Flow/opencv_dis", BM_FlowOpenCv, FlowMethod::Dis, false);
@@ -879,7 +884,7 @@ int main(int argc, char** argv)
              {FlowMethod::Dis, 2, FlowConfidence::Change},
              {FlowMethod::Farneback, 0, FlowConfidence::None},
              {FlowMethod::Farneback, 0, FlowConfidence::Change}})
-        reg("FlowTrade/" + c.name(), BM_FlowTrade, c)->Iterations(1);
+        reg("FlowTrade/" + c.name(), BM_FlowTrade, c)->MeasureProcessCPUTime()->Iterations(1);
     for (double s : kScales) reg("Scale/" + std::to_string(int(s)), BM_Scale, s)->Iterations(1);
     benchmark::RunSpecifiedBenchmarks();
     benchmark::Shutdown();
