@@ -32,6 +32,8 @@ const std::vector<std::pair<std::string, std::string>>& cliWordTable()
         // volume loaders and slices
         {"LoadOptions::frames", "--frames"},
         {"LoadOptions::scale", "--scale"},
+        {"LoadOptions::resample", "--resample"},
+        {"LoadOptions::plot3dQ", "--q"},
         {"LoadOptions::spacing", "--spacing"},
         {"LoadOptions::raw", "--raw-shape and --raw-type"},
         {"RawLayout::type", "--raw-type"},

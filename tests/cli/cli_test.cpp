@@ -265,8 +265,16 @@ TEST(Cli, RenderBadInputsFailCleanly)
     expectCleanFailure(runCubist({"render", d / "sq.vdb", "--params", style(R"({"paint": {"atlas": ["/no/brush.png"]}})"), "-o", out}),
                        "/no/brush.png", out);
     expectCleanFailure(runCubist({"render", "--style", "shards", d / "sq.vdb", "-o", out}), "no cutting lines", out);
-    expectCleanFailure(runCubist({"render", "--style", "mosaic", d / "sq.vdb", "--params", style(R"({"mosaic": {"ring": 8}})"), "-o", out}),
-                       "ring N = 8", out); // 17 frames > 16
+    // a ring longer than the clip (17 frames > 16) shrinks to fit, saying so (issue 12; it was
+    // refused before); a ring out of range is still refused
+    {
+        const auto r = runCubist({"render", "--style", "mosaic", d / "sq.vdb", "--params", style(R"({"mosaic": {"ring": 8}})"),
+                                  "--frames", "0:0", "-o", d / "ring"});
+        EXPECT_EQ(r.status, 0) << r.err;
+        EXPECT_NE(r.err.find("mosaic.ring 8 shrank to 7: the clip has 16 frames"), std::string::npos) << r.err;
+    }
+    expectCleanFailure(runCubist({"render", "--style", "mosaic", d / "sq.vdb", "--params", style(R"({"mosaic": {"ring": -1}})"), "-o", out}),
+                       "mosaic.ring = -1", out);
     ASSERT_EQ(runCubist({"grow", d / "sq.vdb", "--kind", "kdtree", "--depth", "3", "-o", d / "k.cbs"}).status, 0);
     expectCleanFailure(runCubist({"render", "--style", "paint", d / "sq.vdb", "--solids", d / "k.cbs", "-o", out}),
                        "k.cbs: paint style needs worm solids", out);

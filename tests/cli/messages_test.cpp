@@ -52,6 +52,8 @@ const std::map<std::string, std::string> kExpected = {
     {"VdbWriteOptions::half = false", "no --half"},
     {"LoadOptions::frames", "--frames"},
     {"LoadOptions::scale", "--scale"},
+    {"LoadOptions::resample", "--resample"},
+    {"LoadOptions::plot3dQ", "--q"},
     {"LoadOptions::spacing", "--spacing"},
     {"LoadOptions::raw", "--raw-shape and --raw-type"},
     {"RawLayout::type", "--raw-type"},
