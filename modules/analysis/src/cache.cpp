@@ -132,12 +132,6 @@ AnalysisRequest parseFieldList(const std::string& list)
     return r;
 }
 
-std::string cacheDir(const std::string& inputPath)
-{
-    const fs::path p(inputPath);
-    return (p.parent_path() / (p.filename().string() + ".cubist-cache")).string();
-}
-
 namespace {
 std::string resolvedParams(const volume::Cube& c, const std::string& group, const AnalysisRequest& r)
 {
@@ -205,6 +199,7 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
                     lo.fields = grids;
                     const volume::Cube cached = volume::loadCube(file, lo);
                     for (const auto& name : grids) volume::setGrid(cube, volume::findGrid(cached, name));
+                    touchCacheFile(file); // its last use, for eviction
                     report.reused.push_back(group);
                     continue;
                 }
@@ -223,6 +218,7 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
         }
         report.computed.push_back(group);
         if (file.empty()) continue;
+        const std::string target = cacheDir(inputPath, CacheUse::Write) + "/" + group + ".vdb";
         volume::Cube out;
         out.info = cube.info;
         for (const auto& name : grids) {
@@ -232,7 +228,8 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
             volume::setGrid(out, g);
         }
         try {
-            volume::saveVdb(out, file);
+            volume::saveVdb(out, target);
+            for (auto& n : cacheFileWritten(inputPath, target)) report.notes.push_back(std::move(n));
         } catch (const Error& e) {
             report.uncached.push_back(group);
             report.notes.push_back(group + ": computed but not cached (" + e.what() + ")");

@@ -55,8 +55,8 @@ std::string metadataString(const std::string& metadata, const std::string& key, 
     return it->get<std::string>();
 }
 
-/// Solids made from a cube are cached beside its derived fields, as
-/// <input>.cubist-cache/<kind>-<key>.cbs, keyed by the keys of the fields they were made from
+/// Solids made from a cube are cached beside its derived fields (analysis::locateCache), as
+/// <cache folder>/<kind>-<key>.cbs, keyed by the keys of the fields they were made from
 /// and by their recipe (cacheKey in recipes.h: its hash and the keys of those fields); a file with another key, or one that cannot
 /// be read, is remade (and `notes` says why).
 std::vector<solids::Solid> cachedSolids(const std::string& input, const std::string& kind, const std::string& key,
@@ -66,12 +66,15 @@ std::vector<solids::Solid> cachedSolids(const std::string& input, const std::str
     if (input.empty()) return make();
     char hexKey[17];
     std::snprintf(hexKey, sizeof hexKey, "%016llx", static_cast<unsigned long long>(fnv1a64(key)));
-    const std::string file = analysis::cacheDir(input) + "/" + kind + "-" + hexKey + ".cbs";
+    const std::string file = analysis::cacheDir(input, analysis::CacheUse::Write) + "/" + kind + "-" + hexKey + ".cbs";
     std::error_code ec;
     if (std::filesystem::exists(file, ec)) {
         try {
             auto f = solids::readSolids(file);
-            if (metadataString(f.metadata, "cache_key", file) == key) return std::move(f.solids);
+            if (metadataString(f.metadata, "cache_key", file) == key) {
+                analysis::touchCacheFile(file); // its last use, for eviction
+                return std::move(f.solids);
+            }
             notes.push_back(printable(file) + ": made with other parameters; remade");
         } catch (const Error& e) {
             notes.push_back(std::string(e.what()) + "; remade");
@@ -84,6 +87,7 @@ std::vector<solids::Solid> cachedSolids(const std::string& input, const std::str
         -1, ' ', false, nlohmann::json::error_handler_t::replace);
     try {
         solids::writeSolids(f, file);
+        for (auto& n : analysis::cacheFileWritten(input, file)) notes.push_back(std::move(n));
     } catch (const Error& e) { // a read-only folder: render anyway, without the cache
         notes.push_back(std::string(e.what()) + " (solids not cached)");
     }

@@ -1,14 +1,15 @@
 #pragma once
-// Derived fields cached beside their cube: <cube>.cubist-cache/<name>.vdb, each keyed by the
-// input's identity (path, size, modification time, frames and scale loaded) and by every
-// parameter of the computation. A field is recomputed only when its key changes; a cache file
-// with another key, or one that cannot be read (truncated, corrupt), is recomputed and
-// replaced, never used.
+// Derived fields cached in the input's cache folder (see locateCache): <folder>/<name>.vdb,
+// each keyed by the input's identity (path, size, modification time, frames and scale loaded)
+// and by every parameter of the computation, never by the folder. A field is recomputed only
+// when its key changes; a cache file with another key, or one that cannot be read (truncated,
+// corrupt), is recomputed and replaced, never used.
 #include <cubist/analysis/fields.h>
 #include <cubist/analysis/flow.h>
 #include <cubist/core/progress.h>
 #include <cubist/volume/cube.h>
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -40,8 +41,112 @@ struct CacheReport {
     }
 };
 
-/// The cache folder of a cube loaded from `inputPath`.
-std::string cacheDir(const std::string& inputPath);
+// ---- Placement -------------------------------------------------------------------------
+// An input's cache folder is, in this order:
+//  1. under the cache root, when one is set (setCacheRoot, else CUBIST_CACHE_DIR):
+//     ROOT/<file name>-<16 hex digits of the hash of the input's absolute, canonical path>;
+//  2. beside the input, <input>.cubist-cache, when its folder is writable (decided by trying:
+//     creating the folder, or a probe file in it when it exists);
+//  3. otherwise under the fallback root, $XDG_CACHE_HOME/cubist (~/.cache/cubist when
+//     XDG_CACHE_HOME is unset), named as in 1. The first write there adds a note saying so.
+// Keys never depend on the folder: a root moved elsewhere still hits.
+
+/// The cache root: `dir` (made absolute); "" returns to CUBIST_CACHE_DIR, else none.
+void setCacheRoot(const std::string& dir);
+/// setCacheRoot's folder, else CUBIST_CACHE_DIR, else "" (caches go beside their inputs).
+std::string cacheRoot();
+/// $XDG_CACHE_HOME/cubist (an absolute XDG_CACHE_HOME only), else $HOME/.cache/cubist; "" when
+/// neither is known.
+std::string fallbackCacheRoot();
+/// The root that a size cap and `cubist cache list|clear` without an input act on:
+/// cacheRoot(), else fallbackCacheRoot().
+std::string managedCacheRoot();
+
+/// The cap in bytes on cubist's files in the managed root's input folders: setCacheMax's
+/// value (0 returns to the default), else CUBIST_CACHE_MAX (parsed by parseCacheSize), else 0
+/// (none). Throws ValueError naming CUBIST_CACHE_MAX when it does not parse.
+void setCacheMax(std::uint64_t bytes);
+std::uint64_t cacheMax();
+/// A cap's text, "20G", "512M" (parseMemorySize's forms but a percentage, which is of memory).
+/// Throws ValueError naming `what`.
+std::uint64_t parseCacheSize(const std::string& text, const std::string& what);
+
+/// "<file name>-<16 hex>": the name of an input's folder under a root.
+std::string cacheFolderName(const std::string& inputPath);
+
+enum class CacheUse {
+    Read,  ///< only find the folder: nothing is created (info, list, the lookup of a hit)
+    Write, ///< about to write: writability is tried (a created probe folder is removed again)
+};
+struct CacheLocation {
+    std::string dir;    ///< the input's cache folder (it may not exist yet)
+    std::string root;   ///< the root holding it; "" beside the input (outside any root)
+    std::string reason; ///< why there, in words ("--cache-dir or CUBIST_CACHE_DIR", ...)
+    bool beside = false;
+    bool fallback = false; ///< the fallback root, because the input's folder is not writable
+};
+CacheLocation locateCache(const std::string& inputPath, CacheUse use = CacheUse::Read);
+
+/// The cache folder of a cube loaded from `inputPath`: locateCache(inputPath, use).dir.
+std::string cacheDir(const std::string& inputPath, CacheUse use = CacheUse::Read);
+
+/// A cache hit: records `file`'s last use as now (its access time; the modification time
+/// stays the time it was written). Errors (a read-only folder) are ignored.
+void touchCacheFile(const std::string& file);
+
+/// Call after a cache file of `inputPath` was written: tags its folder (CACHEDIR.TAG, naming
+/// the input), and when the folder is in the managed root and a cap is set, evicts the least
+/// recently used other folders of that root until the root is under the cap (never the
+/// folder just written). Caches beside inputs are outside any root and never evicted.
+/// Returns notes: the first write into the fallback root, and each folder evicted.
+std::vector<std::string> cacheFileWritten(const std::string& inputPath, const std::string& file);
+
+// ---- Listing and clearing ---------------------------------------------------------------
+
+/// Whether `name` is a file name cubist writes in a cache folder: importance.vdb,
+/// orientation.vdb, flow.vdb, KIND-<16 hex>.cbs or .vdb, CACHEDIR.TAG, or a temporary of one.
+bool isCacheFileName(const std::string& name);
+
+struct CacheFileInfo {
+    std::string path;
+    std::uint64_t bytes = 0;
+    std::int64_t lastUseNs = 0; ///< the later of access and modification time, ns since 1970
+};
+struct CacheFolderInfo {
+    std::string dir;
+    std::string input;                 ///< from its CACHEDIR.TAG ("" when unknown)
+    std::vector<CacheFileInfo> files;  ///< cubist's files (regular files only), by name
+    std::vector<std::string> temporaries; ///< cubist's temporaries (of writes in progress, or killed)
+    std::vector<std::string> others;   ///< anything else in it (never removed)
+    std::uint64_t bytes = 0;           ///< of `files`
+    std::int64_t lastUseNs = 0;        ///< the latest of `files` but the tag
+    bool cubist = false;               ///< it holds cubist's files: it looks like a cubist cache
+    bool link = false;                 ///< `dir` is a symbolic link (not read, never cleared)
+};
+/// What a folder holds, without following symbolic links (a link is one of `others`).
+CacheFolderInfo inspectCacheFolder(const std::string& dir);
+/// The existing cache folders of an input: under the cache root when set, beside it, and under
+/// the fallback root (each once).
+std::vector<CacheFolderInfo> cacheFoldersOf(const std::string& inputPath);
+/// The cache folders in a root (sub-folders named NAME-<16 hex> that look like cubist caches,
+/// links not followed);
+/// `skipped` receives the other entries.
+std::vector<CacheFolderInfo> cacheFoldersIn(const std::string& root, std::vector<std::string>* skipped = nullptr);
+
+struct ClearReport {
+    int files = 0;
+    std::uint64_t bytes = 0;
+    std::vector<std::string> kept; ///< what was left in the folder (not cubist's, or in use)
+    bool folderRemoved = false;
+};
+/// Removes cubist's files from one cache folder (temporaries only of processes that are gone)
+/// and the folder when that empties it. Never removes anything else, never follows a link.
+/// Throws ValueError naming `dir` when it is a link or does not look like a cubist cache.
+ClearReport clearCacheFolder(const std::string& dir);
+
+/// Evicts least recently used cache folders of `root` other than `keep` until their total is
+/// at most `maxBytes`. Returns a note per folder evicted (and one if `keep` alone is over).
+std::vector<std::string> evictCache(const std::string& root, std::uint64_t maxBytes, const std::string& keep = "");
 
 /// The key of one field group for this cube and request (hex string).
 std::string cacheKey(const volume::Cube&, const std::string& inputPath, const std::string& group,
@@ -56,8 +161,8 @@ AnalysisRequest requestFromParams(const std::string& params);
 CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const AnalysisRequest&,
                          const ProgressFn& = {});
 
-/// Summaries of the cached groups beside a cube: name, key, parameters, and whether the
-/// key matches the given request (for `cubist info`).
+/// Summaries of the cached groups in a cube's cache folder: name, key, parameters, and
+/// whether the key matches the given request (for `cubist info`).
 struct CachedGroup {
     std::string group, key, params, file;
     std::vector<std::string> grids;
