@@ -1,12 +1,14 @@
 // cubist: space-time cubes from video and volumes. Only this file turns errors into exit codes.
 #include "commands.h"
 
+#include <cubist/analysis/cache.h>
 #include <cubist/core/cleanup.h>
 #include <cubist/core/error.h>
 #include <cubist/core/memory.h>
 #include <cubist/core/text.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <malloc.h>
 #include <new>
@@ -35,11 +37,18 @@ int main(int argc, char** argv)
     mallopt(M_TRIM_THRESHOLD, 1024 << 20);
     CLI::App app{"cubist: video and scientific volumes as space-time cubes (Klein et al. 2002)"};
     app.require_subcommand(1);
-    app.fallthrough(); // --max-memory may follow the subcommand
-    std::string maxMemory;
+    app.fallthrough(); // --max-memory, --cache-dir and --cache-max may follow the subcommand
+    std::string maxMemory, cacheDir, cacheMax;
     app.add_option("--max-memory", maxMemory,
                    "memory budget checked before large allocations: 4G, 512M, 50% (default: half of "
                    "physical memory, or CUBIST_MAX_MEMORY)");
+    app.add_option("--cache-dir", cacheDir,
+                   "cache root: each input's derived fields and solids in DIR/NAME-HASH (default: "
+                   "CUBIST_CACHE_DIR, else beside the input, else $XDG_CACHE_HOME/cubist when the "
+                   "input's folder is not writable)");
+    app.add_option("--cache-max", cacheMax,
+                   "size cap of the cache root (20G, 512M; also CUBIST_CACHE_MAX): least recently used "
+                   "input folders are evicted after a write (default: no cap)");
     cubist::app::addIngest(app);
     cubist::app::addInfo(app);
     cubist::app::addSlice(app);
@@ -47,8 +56,18 @@ int main(int argc, char** argv)
     cubist::app::addGrow(app);
     cubist::app::addRender(app);
     cubist::app::addBrushes(app);
+    cubist::app::addCache(app);
     app.parse_complete_callback([&] {
         if (!maxMemory.empty()) cubist::setMemoryLimit(cubist::parseMemorySize(maxMemory, "--max-memory"));
+        if (!cacheDir.empty()) {
+            std::error_code ec;
+            const auto st = std::filesystem::status(cacheDir, ec);
+            if (std::filesystem::exists(st) && !std::filesystem::is_directory(st))
+                throw cubist::ValueError("--cache-dir " + cubist::printable(cacheDir) + ": not a folder (expected a folder for the caches)");
+            cubist::analysis::setCacheRoot(cacheDir);
+        }
+        if (!cacheMax.empty()) cubist::analysis::setCacheMax(cubist::analysis::parseCacheSize(cacheMax, "--cache-max"));
+        else cubist::analysis::cacheMax(); // a CUBIST_CACHE_MAX that does not parse is an error now, not after the work
     });
     try {
         app.parse(argc, argv); // runs the chosen subcommand's callback
