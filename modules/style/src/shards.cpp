@@ -420,7 +420,11 @@ public:
         const bool byIntervals = R.identityPose && stripT && finite;
         tbb::parallel_for(tbb::blocked_range<int>(0, nStrips), [&](const tbb::blocked_range<int>& range) {
             bool allOpaque = true;
-            std::vector<Event> events;
+            // per k (0 .. len): the line bits that flip there, the outline and grid lines entered (+)
+            // or left (-) there, and a bit for each k where something changes
+            std::vector<std::uint64_t> flips(len + 1), marks(len / 64 + 1);
+            std::vector<int> outlines(len + 1), grids(len + 1);
+            auto mark = [&](int k) { marks[k >> 6] |= std::uint64_t(1) << (k & 63); };
             std::vector<double> xs, ys, ts;
             std::vector<std::uint64_t> ids;
             std::vector<std::uint8_t> in, on;
@@ -433,7 +437,6 @@ public:
                     const double t = pointOf(s, 0)[2] + R.timeShift;
                     auto X = [&](int k) { return pointOf(s, k)[0]; };
                     auto Y = [&](int k) { return pointOf(s, k)[1]; };
-                    events.clear();
                     // in the frame: [f0, f1)
                     const double x0 = X(0), x1 = X(len - 1), y0 = Y(0), y1 = Y(len - 1);
                     auto xWhere = [&](auto test, double c) { return where(X, x0, x1, len, test, c); };
@@ -455,16 +458,20 @@ public:
                             const double s0 = side(0), s1 = side(len - 1);
                             const auto pos = where(side, s0, s1, len, [](double a) { return a > 0; }, 0);
                             if (pos.first < pos.second) {
-                                events.push_back({pos.first, 0, bit});
-                                events.push_back({pos.second, 0, bit});
+                                flips[pos.first] ^= bit;
+                                flips[pos.second] ^= bit;
+                                mark(pos.first);
+                                mark(pos.second);
                             }
                             if (h > 0) {
                                 const auto lo = where(side, s0, s1, len, [&](double a) { return a >= -h; }, -h);
                                 const auto hi = where(side, s0, s1, len, [&](double a) { return a < h; }, h);
                                 const int a = std::max(lo.first, hi.first), b = std::min(lo.second, hi.second);
                                 if (a < b) {
-                                    events.push_back({a, 1, 0});
-                                    events.push_back({b, -1, 0});
+                                    ++outlines[a];
+                                    --outlines[b];
+                                    mark(a);
+                                    mark(b);
                                 }
                             }
                         } else { // pixel by pixel
@@ -472,8 +479,8 @@ public:
                             for (int k = 0; k < len; ++k) {
                                 const double a = side(k);
                                 const bool isPos = a > 0, isOn = h > 0 && a >= -h && a < h;
-                                if (isPos != wasPos) events.push_back({k, 0, bit});
-                                if (isOn != wasOn) events.push_back({k, isOn ? 1 : -1, 0});
+                                if (isPos != wasPos) flips[k] ^= bit, mark(k);
+                                if (isOn != wasOn) outlines[k] += isOn ? 1 : -1, mark(k);
                                 wasPos = isPos;
                                 wasOn = isOn;
                             }
@@ -484,8 +491,10 @@ public:
                             int g0 = 0, g1 = len;
                             for (const auto& r : {a, b, c, d}) g0 = std::max(g0, r.first), g1 = std::min(g1, r.second);
                             if (g0 < g1) {
-                                events.push_back({g0, 2, 0});
-                                events.push_back({g1, -2, 0});
+                                ++grids[g0];
+                                --grids[g1];
+                                mark(g0);
+                                mark(g1);
                             }
                         };
                         for (double lx : gridX)
@@ -499,27 +508,38 @@ public:
                                  xWhere([&](double x) { return x >= -hb; }, -hb),
                                  xWhere([&](double x) { return x <= R.W + hb; }, R.W + hb));
                     }
-                    events.push_back({f0, 0, 0});
-                    events.push_back({f1, 0, 0});
-                    std::sort(events.begin(), events.end(), [](const Event& a, const Event& b) { return a.k < b.k; });
-                    // the strip's segments between events
-                    std::uint64_t id = 0;
-                    int outline = 0, onGridLine = 0;
-                    std::size_t e = 0;
-                    for (int k = 0; k < len;) {
-                        for (; e < events.size() && events[e].k <= k; ++e) {
-                            id ^= events[e].bit;
-                            if (std::abs(events[e].kind) == 1) outline += events[e].kind;
-                            else if (events[e].kind != 0) onGridLine += events[e].kind / 2;
+                    // the strip's runs: one shard, on a line or not, from one change to the next
+                    mark(0);
+                    mark(f0);
+                    mark(f1);
+                    std::uint64_t id = 0, runId = 0;
+                    int outline = 0, grid = 0, start = 0;
+                    bool runLine = false, runIn = false;
+                    auto run = [&](int end) {
+                        if (runIn) extend(spans, s, start, end, runId, nullptr, runLine, t, true);
+                        else
+                            for (int q = start; q < end; ++q) uncovered(s, q, runLine, allOpaque);
+                    };
+                    for (std::size_t w = 0; w < marks.size(); ++w)
+                        for (std::uint64_t bits = marks[w]; bits; bits &= bits - 1) {
+                            const int k = int(w * 64) + __builtin_ctzll(bits);
+                            id ^= flips[k];
+                            outline += outlines[k];
+                            grid += grids[k];
+                            flips[k] = 0;
+                            outlines[k] = grids[k] = 0;
+                            if (k == len) break;
+                            const bool in = k >= f0 && k < f1, line = (in && outline > 0) || grid > 0;
+                            if (k == 0 || id != runId || line != runLine || in != runIn) {
+                                if (k > 0) run(k);
+                                start = k;
+                                runId = id;
+                                runLine = line;
+                                runIn = in;
+                            }
                         }
-                        const int next = e < events.size() ? std::min(events[e].k, len) : len;
-                        if (k >= f0 && k < f1) {
-                            extend(spans, s, k, next, id, nullptr, outline > 0 || onGridLine > 0, t, true);
-                        } else {
-                            for (int q = k; q < next; ++q) uncovered(s, q, onGridLine > 0, allOpaque);
-                        }
-                        k = next;
-                    }
+                    std::fill(marks.begin(), marks.end(), 0);
+                    run(len);
                     continue;
                 }
                 // Pixel by pixel: the lines at each pixel's own t, or posed shards.
@@ -775,13 +795,6 @@ private:
         std::uint8_t source = 0;
         bool line = false;      ///< on an outline or the grid: drawn in its colour
         std::array<int, 4> box; ///< texels it touches: x0, y0, x1, y1 (inclusive)
-    };
-    /// A change along a strip at k: line bits flipped, entering (1) or leaving (-1) an outline,
-    /// entering (2) or leaving (-2) the grid.
-    struct Event {
-        int k;
-        int kind;
-        std::uint64_t bit;
     };
     static int sgn(double v) { return v > 0 ? 1 : v < 0 ? -1 : 0; }
     /// The direction of a x + b y (a, b constant; x, y moving as `dir` says) along a strip, when
