@@ -2,8 +2,9 @@
 // What a style is drawn from, built from files: loads, computes and caches only what the
 // chosen style needs (needsOf): worms grown along the optical flow for paint and Voronoi, the
 // kd-tree from importance for tiles, the video streamed through a ring for shards and mosaics,
-// the cube for slices. Derived fields and the solids made from them are cached beside the
-// input (<input>.cubist-cache/). The CLI and, later, the viewer build their scenes here.
+// the cube for slices. Derived fields and the solids made from them are cached in the input's
+// cache folder (analysis::cacheDir: <input>.cubist-cache/ by default). The CLI and, later, the
+// viewer build their scenes here.
 #include <cubist/core/progress.h>
 #include <cubist/pipeline/recipes.h>
 #include <cubist/solids/solid.h>
