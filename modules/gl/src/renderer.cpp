@@ -821,10 +821,16 @@ struct Renderer::Impl {
                 if (pointSegD(cs[i], tcx, tcy) - rt <= bound) pairs.push_back({i, std::uint32_t(tile)});
         }
         std::sort(pairs.begin(), pairs.end()); // by cell: equal depths keep the lower index
-        std::vector<int> pi(pairs.size() * 2);
-        for (std::size_t k = 0; k < pairs.size(); ++k) {
-            pi[2 * k] = int(pairs[k].first);
-            pi[2 * k + 1] = int(pairs[k].second);
+        // one quad per run of a cell's tiles along a row of tiles: (cell, first tile, count)
+        std::vector<int> pi;
+        pi.reserve(pairs.size());
+        for (std::size_t k = 0; k < pairs.size();) {
+            std::size_t e = k + 1;
+            while (e < pairs.size() && pairs[e].first == pairs[k].first && pairs[e].second == pairs[e - 1].second + 1 &&
+                   pairs[e].second % std::uint32_t(tilesX) != 0)
+                ++e;
+            pi.insert(pi.end(), {int(pairs[k].first), int(pairs[k].second), int(e - k)});
+            k = e;
         }
         std::vector<double> cd(cs.size() * 8);
         std::vector<float> cf(cs.size() * 4);
@@ -844,7 +850,7 @@ struct Renderer::Impl {
             cf[i * 4 + 2] = c.colour[2];
             cf[i * 4 + 3] = float(c.id);
         }
-        if (stats) stats->cellInstances += std::int64_t(pairs.size());
+        if (stats) stats->cellInstances += std::int64_t(pi.size() / 3);
         if (pairs.empty()) return;
         ssbo[0].upload(pi, 0);
         ssbo[1].upload(cd, 1);
@@ -869,7 +875,7 @@ struct Renderer::Impl {
         glDepthMask(GL_TRUE);
         const GLfloat one = 1.0f;
         glClearBufferfv(GL_DEPTH, 0, &one);
-        drawQuads(GLsizei(pairs.size()));
+        drawQuads(GLsizei(pi.size() / 3));
         blending();
     }
 

@@ -247,11 +247,12 @@ void main()
 }
 )";
 
-// --- Voronoi cells: one instance per (cell, tile) pair, sorted by cell; the squared distance to
+// --- Voronoi cells: one instance per run of (cell, tile) pairs along a row of tiles, sorted by
+// cell; the squared distance to
 // the segment in double as the CPU's segDist2, into the depth buffer scaled so that every
 // possible winner is at most 0.5 (LESS: on equal depth the lower index, drawn first, stays).
-// cellD (8 doubles): ax ay dx dy invL2 midx midy pad; cellF (4 floats): r g b id; pairs (2
-// ints): cell, tile.
+// cellD (8 doubles): ax ay dx dy invL2 midx midy pad; cellF (4 floats): r g b id; runs (3
+// ints): cell, first tile, tiles.
 inline const char* kCellVertex = R"(
 layout(std430, binding = 0) readonly buffer Pairs { int pairs[]; };
 layout(std430, binding = 1) readonly buffer CellD { double cellD[]; };
@@ -262,9 +263,9 @@ flat out dvec3 vMid;
 flat out vec4 vColour;
 void main()
 {
-    int cell = pairs[gl_InstanceID * 2], tile = pairs[gl_InstanceID * 2 + 1];
+    int cell = pairs[gl_InstanceID * 3], tile = pairs[gl_InstanceID * 3 + 1], run = pairs[gl_InstanceID * 3 + 2];
     int tx = tile % uTilesX, ty = tile / uTilesX;
-    int x0 = tx * uTile, y0 = ty * uTile, x1 = min(uSize.x, x0 + uTile), y1 = min(uSize.y, y0 + uTile);
+    int x0 = tx * uTile, y0 = ty * uTile, x1 = min(uSize.x, x0 + run * uTile), y1 = min(uSize.y, y0 + uTile);
     gl_Position = corner((gl_VertexID & 1) != 0 ? x1 : x0, (gl_VertexID & 2) != 0 ? y1 : y0);
     int b = cell * 8;
     vSeg = dvec4(cellD[b], cellD[b + 1], cellD[b + 2], cellD[b + 3]);

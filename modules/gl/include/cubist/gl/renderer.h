@@ -30,11 +30,13 @@ struct DrawOptions {
 };
 
 struct DrawStats {
-    double uploadMs = 0; ///< CPU time preparing and uploading textures and primitive buffers
-    double drawMs = 0;   ///< issuing the draws and waiting for them (glFinish)
+    double uploadMs = 0; ///< the layers on the calling thread: checks, the cells' tile search,
+                         ///< buffers and texture uploads, issuing the draws (llvmpipe runs its
+                         ///< vertex stage here too)
+    double drawMs = 0;   ///< waiting for the frame to be drawn (glFinish)
     double readMs = 0;   ///< reading the framebuffer back into the image
     int drawCalls = 0;
-    std::int64_t cellInstances = 0; ///< cell layers: (cell, tile) quads drawn
+    std::int64_t cellInstances = 0; ///< cell layers: quads drawn (a cell's run of tiles in a row)
 };
 
 /// An OpenGL 4.3 core context and the framebuffer, shaders, textures and buffers that draw
