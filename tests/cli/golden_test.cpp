@@ -80,17 +80,20 @@ std::string hex(std::uint64_t v)
 
 // Recorded at commit "tests: golden hashes" (before the split), Release build. Changed since:
 // slice/* when the slice style's half-voxel shift was fixed (it now equals `cubist slice
-// --time`, TheSliceStyleIsTheTimeSliceAtEveryPixel).
+// --time`, TheSliceStyleIsTheTimeSliceAtEveryPixel); grow/worms, paint/* and voronoi/* with
+// issue 12: the flow's default confidence (flow zero where the frames differ by noise only)
+// and worms that hold still where the video does (growth::StillMask: no births or ends there,
+// colour, orientation and importance held).
 const std::map<std::string, std::string> kGolden = {
     {"grow/kdtree", "251ac96ce3e6c15d"},
     {"grow/shards", "5fde8b6de9c40d6d"},
-    {"grow/worms", "22b178d284b985e7"},
+    {"grow/worms", "faccbc41c38bb518"},
     {"mosaic/mosaic.0011.exr", "de366bb932f58f21"},
     {"mosaic/mosaic.0012.exr", "f75387b806ebfc1a"},
     {"mosaic/mosaic.0013.exr", "c7cfd04723298d1b"},
-    {"paint/paint.0011.exr", "f448501dc4611f40"},
-    {"paint/paint.0012.exr", "eb06d7662865d639"},
-    {"paint/paint.0013.exr", "378888d04857c2cd"},
+    {"paint/paint.0011.exr", "5c0efc908dbd462d"},
+    {"paint/paint.0012.exr", "45bf0b08615b4063"},
+    {"paint/paint.0013.exr", "ae69319ee0839eab"},
     {"shards/shards.0011.exr", "942349a8aabe0cf7"},
     {"shards/shards.0012.exr", "33dbb297ead0ef9b"},
     {"shards/shards.0013.exr", "09f764f848c7ff7b"},
@@ -100,9 +103,9 @@ const std::map<std::string, std::string> kGolden = {
     {"tiles/tiles.0011.exr", "619e74f5d4af166e"},
     {"tiles/tiles.0012.exr", "8576df4f2181f015"},
     {"tiles/tiles.0013.exr", "becd6ecd8b451819"},
-    {"voronoi/voronoi.0011.exr", "061cc977cd0c9fa3"},
-    {"voronoi/voronoi.0012.exr", "6cf96fd443d8d0f9"},
-    {"voronoi/voronoi.0013.exr", "f2c5e67af468db98"},
+    {"voronoi/voronoi.0011.exr", "a5c9f2df19791647"},
+    {"voronoi/voronoi.0012.exr", "1c4884c096676700"},
+    {"voronoi/voronoi.0013.exr", "60e11f43a6d6e3bc"},
 };
 
 } // namespace

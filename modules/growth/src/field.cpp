@@ -30,7 +30,7 @@ private:
 class Grid : public VectorField {
 public:
     Grid(const volume::Cube& c, const std::string& name)
-        : mSampler(c, name, volume::Interp::Linear), mExt{c.info.width, c.info.height, c.info.depth}
+        : mCube(c), mSampler(c, name, volume::Interp::Linear), mExt{c.info.width, c.info.height, c.info.depth}
     {
         if (c.fieldType(name) != volume::FieldType::Vec3)
             throw ValueError(c.info.source + ": field '" + name + "' is not a vec3 field; growth needs one");
@@ -41,8 +41,10 @@ public:
         return {v[0], v[1], v[2]};
     }
     std::array<int, 3> extent() const override { return mExt; }
+    const volume::Cube* cube() const override { return &mCube; }
 
 private:
+    const volume::Cube& mCube;
     volume::FieldSampler mSampler;
     std::array<int, 3> mExt;
 };

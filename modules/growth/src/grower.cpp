@@ -1,6 +1,7 @@
 #include <cubist/core/error.h>
 #include <cubist/core/memory.h>
 #include <cubist/growth/grower.h>
+#include <cubist/growth/still.h>
 #include <cubist/volume/slice.h>
 
 #include <algorithm>
@@ -188,6 +189,18 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
         return o.separation + (minSep - o.separation) * s;
     };
 
+    std::unique_ptr<StillMask> ownStill;
+    const StillMask* still = o.still;
+    if (!still && field.cube() && field.cube()->hasField(volume::kColorField)) {
+        ownStill = std::make_unique<StillMask>(*field.cube());
+        still = ownStill.get();
+    }
+    if (still && still->empty()) still = nullptr;
+    if (still && (still->width() != W || still->height() != H || still->depth() != D))
+        throw ValueError("GrowOptions::still is " + std::to_string(still->width()) + "x" + std::to_string(still->height()) +
+                         "x" + std::to_string(still->depth()) + "; expected the field's " + std::to_string(W) + "x" +
+                         std::to_string(H) + "x" + std::to_string(D));
+
     GrowStats stats;
     std::vector<Curve> done;
     std::vector<Live> live;
@@ -222,7 +235,10 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
         for (std::size_t k = 0; k < live.size(); ++k) {
             if (alive[k]) {
                 const double x = pos[k][0], y = pos[k][1];
-                if (!grid.anyWithin(x, y, o.testRatio * sepAt(x, y, t))) {
+                const bool close = grid.anyWithin(x, y, o.testRatio * sepAt(x, y, t));
+                const auto& from = live[k].xy.back();
+                if (!close || (still && std::hypot(x - from[0], y - from[1]) <= kStillSpeed && still->at(x, y, t))) {
+                    stats.keptStill += close;
                     grid.insert(x, y);
                     live[k].xy.push_back(pos[k]);
                     next.push_back(std::move(live[k]));
@@ -237,6 +253,13 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
         for (double y = lattice / 2 - 0.5; y < H - 0.5; y += lattice)
             for (double x = lattice / 2 - 0.5; x < W - 0.5; x += lattice) {
                 if (grid.anyWithin(x, y, sepAt(x, y, t))) continue;
+                if (still && still->at(x, y, t)) {
+                    const auto v = velocity(field, x, y, t);
+                    if (std::hypot(v[0], v[1]) <= kStillSpeed) {
+                        ++stats.seedsStill;
+                        continue;
+                    }
+                }
                 grid.insert(x, y);
                 live.push_back({nextId++, t, {{x, y}}});
                 ++stats.born;
@@ -281,10 +304,17 @@ Curve keyframedCurve(std::vector<std::array<double, 3>> keys, int t0, int t1, st
     return c;
 }
 
-std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const volume::Cube* colour, double spacing)
+std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const volume::Cube* colour, double spacing,
+                                     const StillMask* still)
 {
     std::vector<solids::Solid> out;
     out.reserve(curves.size());
+    std::unique_ptr<StillMask> ownStill;
+    if (colour && !still) {
+        ownStill = std::make_unique<StillMask>(*colour);
+        still = ownStill.get();
+    }
+    if (still && still->empty()) still = nullptr;
     std::unique_ptr<volume::FieldSampler> col, ori, imp;
     double impScale = 1;
     if (colour) {
@@ -313,7 +343,21 @@ std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const vol
         s.tracks.emplace_back("y", solids::fitFrames(c.t0, ys, spacing));
         if (col) {
             std::vector<double> r(n), g(n), b(n), a(n), im(n);
+            std::size_t anchor = 0; // the point whose samples are held
             for (std::size_t i = 0; i < n; ++i) {
+                // Where the video holds still and the worm has not moved from the point it last
+                // sampled at, it keeps that point's colour, orientation and importance (new
+                // samples would differ by noise only, and the stroke would flicker).
+                if (i > 0 && still && std::hypot(xs[i] - xs[anchor], ys[i] - ys[anchor]) <= kStillDrift &&
+                    still->at(xs[i], ys[i], c.t0 + int(i))) {
+                    r[i] = r[i - 1];
+                    g[i] = g[i - 1];
+                    b[i] = b[i - 1];
+                    im[i] = im[i - 1];
+                    a[i] = a[i - 1];
+                    continue;
+                }
+                anchor = i;
                 const auto v = col->at({xs[i], ys[i], double(c.t0 + int(i))});
                 r[i] = v[0];
                 g[i] = v[1];

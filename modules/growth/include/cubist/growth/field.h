@@ -19,6 +19,9 @@ public:
     virtual ~VectorField() = default;
     virtual Vec3 at(const Vec3& p) = 0;
     virtual std::array<int, 3> extent() const = 0;
+    /// The cube the field is a grid of (gridField), else null: the grower reads where its
+    /// video holds still from the cube's colour (GrowOptions::still).
+    virtual const volume::Cube* cube() const { return nullptr; }
 };
 
 /// The same vector everywhere in a W x H x D box.

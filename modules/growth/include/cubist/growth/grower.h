@@ -16,6 +16,8 @@
 
 namespace cubist::growth {
 
+class StillMask;
+
 enum class Integrator { Euler, RK2, RK4 };
 /// "euler" | "rk2" | "rk4"; throws ValueError.
 Integrator parseIntegrator(const std::string&);
@@ -25,6 +27,11 @@ const char* toString(Integrator);
 /// no more detail to follow, and the work grows without bound.
 inline constexpr double kMinSeparation = 0.5;
 inline constexpr double kMinStep = 0.01;
+/// Where the video holds still (StillMask): a curve that moves by at most kStillSpeed voxels
+/// in a frame (a lattice point where the field does) is held (GrowOptions::still); a worm
+/// within kStillDrift voxels of the point it last sampled keeps that point's look (makeWorms).
+inline constexpr double kStillSpeed = 0.1;
+inline constexpr double kStillDrift = 0.5;
 
 struct GrowOptions {
     double separation = 8;   ///< d_sep: new curves start at least this far (voxels) from others
@@ -38,6 +45,11 @@ struct GrowOptions {
     std::string importanceField = "importance";
     double minSeparation = 0;
     double importanceRef = 0; ///< 0: the field's stored maximum
+    /// Where the video holds still (issue 12) and the field moves by at most kStillSpeed, no
+    /// curve is born and none ends for coming too close (it may still leave the frame): on a
+    /// static background the worms of frame 0 stay. Null: a StillMask of the field's cube
+    /// (VectorField::cube) when it has a "color" field, else none; an empty mask: none.
+    const StillMask* still = nullptr;
 };
 
 /// A grown curve: positions (x, y) at frames t0, t0 + 1, ...
@@ -50,6 +62,8 @@ struct Curve {
 
 struct GrowStats {
     std::int64_t born = 0, tooClose = 0, leftVolume = 0, dropped = 0;
+    std::int64_t keptStill = 0;  ///< curves too close to an older one, kept where the video holds still
+    std::int64_t seedsStill = 0; ///< free lattice points not seeded because the video holds still there
 };
 
 /// Grows curves through the whole extent of the field. Deterministic. Throws ValueError for
@@ -69,8 +83,12 @@ Curve keyframedCurve(std::vector<std::array<double, 3>> keys, int t0, int t1, st
 /// Worm solids from curves: tracks "x", "y" fitted with control points every `spacing`
 /// frames, plus "r", "g", "b" sampled from the cube's colour along the curve and, when the
 /// cube has it, "orientation" (unwrapped along the curve so that the track is continuous) and
-/// "importance" (divided by the field's stored maximum, so in [0, 1]).
+/// "importance" (divided by the field's stored maximum, so in [0, 1]). Where `still` says the
+/// video holds still at a curve's point (frames after its first) and the curve lies within
+/// kStillDrift of the point it last sampled at, the point takes the previous point's colour,
+/// orientation and importance instead of sampling noise. `still` null: computed from
+/// `colour` (StillMask(*colour), defaults); an empty mask holds nothing.
 std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const volume::Cube* colour,
-                                     double spacing = 4.0);
+                                     double spacing = 4.0, const StillMask* still = nullptr);
 
 } // namespace cubist::growth
