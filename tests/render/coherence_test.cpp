@@ -1,6 +1,7 @@
 // The coherence measures on hand-computed 3-frame examples (issue 12), and the paint style's
 // temporal coherence on the real clip against strokes re-seeded on every frame (issue 5: at
 // most a third of the flickering baseline's warping error).
+#include "static_clip.h"
 #include "style_fixtures.h"
 
 #include <cubist/analysis/cache.h>
@@ -9,6 +10,8 @@
 #include <cubist/core/error.h>
 #include <cubist/core/srgb.h>
 #include <cubist/growth/grower.h>
+#include <cubist/growth/still.h>
+#include <cubist/pipeline/recipes.h>
 #include <cubist/render/rasteriser.h>
 #include <cubist/style/styles.h>
 #include <cubist/volume/frames.h>
@@ -227,4 +230,83 @@ TEST(Coherence, PaintIsSteadierThanReseededStrokesOnTheRealClip)
     std::cout << "warping error: paint " << ours << ", re-seeded " << flicker << ", ratio " << ours / flicker << "\n";
     EXPECT_GT(flicker, 0);
     EXPECT_LE(ours, flicker / 3);
+}
+
+TEST(Coherence, WormsOnTheStaticBackgroundOfTheGeneratedClipHoldStill)
+{
+    // Issue 12: on the generated clip (a flat, noisy, static background; a textured disc
+    // moving at 1.37, 0.61 px a frame), the paint style's default worms (the pipeline's
+    // recipe, along the default optical flow) that stay on the truly static background for
+    // their whole life move by no more than 0.05 px over it, and none is born or ends there.
+    test::StaticClipOptions so;
+    so.width = 320;
+    so.height = 240;
+    so.frames = 20;
+    volume::Cube cube = test::staticClipCube(so);
+    style::StyleParams p; // paint
+    const auto worms = pipeline::buildWorms(cube, "", pipeline::defaultRecipe(p).worms);
+    ASSERT_GT(worms.size(), 1000u);
+    const int D = so.frames;
+    double cx[64], cy[64];
+    for (int t = 0; t < D; ++t) test::staticClipCentre(so, t, cx[t], cy[t]);
+    const double margin = test::staticClipRadius(so) + 2 + 15; // past the disc's edge and the 15x15 box
+    auto onStatic = [&](double x, double y, int t) { return std::hypot(x - cx[t], y - cy[t]) > margin; };
+    std::size_t still = 0, bornOrEnded = 0;
+    double worst = 0, flowSum = 0, flowMax = 0;
+    std::array<double, 2> worstAt{0, 0};
+    std::size_t flowCount = 0, movers = 0;
+    volume::FieldSampler flow(cube, "flow", volume::Interp::Linear);
+    for (const auto& w : worms) {
+        const auto &X = w.track("x"), &Y = w.track("y");
+        bool all = true;
+        for (int t = w.t0; t <= w.t1 && all; ++t) all = onStatic(X.at(t), Y.at(t), t);
+        if (!all) continue;
+        ++still;
+        bornOrEnded += (w.t0 > 0) + (w.t1 < D - 1);
+        for (int t = w.t0; t <= w.t1; ++t) {
+            const double moved = std::hypot(X.at(t) - X.at(w.t0), Y.at(t) - Y.at(w.t0));
+            if (moved > worst) {
+                worst = moved;
+                worstAt = {X.at(w.t0), Y.at(w.t0)};
+            }
+            movers += moved > 0.05 && t == w.t1;
+            const auto f = flow.at({X.at(t), Y.at(t), double(t)});
+            const double m = std::hypot(double(f[0]), double(f[1]));
+            flowSum += m;
+            flowMax = std::max(flowMax, m);
+            ++flowCount;
+        }
+    }
+    // The worms follow the flow: its size where they are says whether a failure is the flow's.
+    std::cout << still << " of " << worms.size() << " worms on the static background; the farthest moved " << worst
+              << " px (from " << worstAt[0] << ", " << worstAt[1] << "); " << movers
+              << " ended more than 0.05 px from where they began; " << bornOrEnded << " births and ends there; |flow| at them: mean "
+              << flowSum / std::max<std::size_t>(1, flowCount) << ", max " << flowMax << " px/frame\n";
+    EXPECT_GT(still, worms.size() / 2);
+    EXPECT_LE(worst, 0.05);
+    EXPECT_EQ(bornOrEnded, 0u);
+}
+
+TEST(Coherence, TheGrowersStillMaskIsTheMeasuresStaticBackground)
+{
+    // growth::StillMask (what the grower and makeWorms hold on) and the static background of
+    // analysis::staticBackgroundChange are one definition, computed twice: equal bit for bit.
+    test::StaticClipOptions so;
+    so.width = 160;
+    so.height = 120;
+    so.frames = 6;
+    const volume::Cube cube = test::staticClipCube(so);
+    const auto src = sourceFrames(cube);
+    const analysis::CoherenceReference ref(src, false);
+    const growth::StillMask still(cube);
+    std::size_t on = 0;
+    for (int t = 1; t < so.frames; ++t)
+        for (int y = 0; y < so.height; ++y)
+            for (int x = 0; x < so.width; ++x) {
+                const bool a = still.at(x, y, t), b = ref.staticMask(std::size_t(t - 1))[std::size_t(y) * so.width + x] != 0;
+                ASSERT_EQ(a, b) << x << "," << y << " frame " << t;
+                on += a;
+            }
+    EXPECT_GT(on, std::size_t(so.width * so.height)); // both parts occur
+    EXPECT_LT(on, std::size_t(so.width * so.height * (so.frames - 1)));
 }

@@ -49,22 +49,22 @@ std::vector<std::uint8_t> codes8(const Image& im)
     return out;
 }
 
-/// (1/3) sum_c |a - b| per pixel, in levels.
-void meanAbsDiff(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b, std::vector<double>& out)
+/// sum_c |a - b| per pixel: three times the mean over the channels, in levels (an integer,
+/// so that sums over boxes and frames are exact).
+void channelAbsDiff(const std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b, std::vector<int>& out)
 {
     out.resize(a.size() / 3);
     for (std::size_t i = 0; i < out.size(); ++i)
-        out[i] = (std::abs(int(a[3 * i]) - int(b[3 * i])) + std::abs(int(a[3 * i + 1]) - int(b[3 * i + 1])) +
-                  std::abs(int(a[3 * i + 2]) - int(b[3 * i + 2]))) / 3.0;
+        out[i] = std::abs(int(a[3 * i]) - int(b[3 * i])) + std::abs(int(a[3 * i + 1]) - int(b[3 * i + 1])) +
+                 std::abs(int(a[3 * i + 2]) - int(b[3 * i + 2]));
 }
 
-/// 1 where the kStaticBox box mean of d (clipped to the frame) is below kStaticLevels.
-std::vector<std::uint8_t> stillMask(const std::vector<double>& d, int W, int H)
+/// 1 where the kStaticBox box mean of d / 3 (clipped to the frame) is below kStaticLevels.
+std::vector<std::uint8_t> stillMask(const std::vector<int>& d, int W, int H)
 {
-    // Sums of integer thirds: exact in double whatever the frame size.
-    std::vector<double> I(std::size_t(W + 1) * (H + 1), 0.0);
+    std::vector<std::int64_t> I(std::size_t(W + 1) * (H + 1), 0);
     for (int y = 0; y < H; ++y) {
-        double row = 0;
+        std::int64_t row = 0;
         for (int x = 0; x < W; ++x) {
             row += d[std::size_t(y) * W + x];
             I[std::size_t(y + 1) * (W + 1) + x + 1] = I[std::size_t(y) * (W + 1) + x + 1] + row;
@@ -76,9 +76,9 @@ std::vector<std::uint8_t> stillMask(const std::vector<double>& d, int W, int H)
         const int y0 = std::max(0, y - r), y1 = std::min(H, y + r + 1);
         for (int x = 0; x < W; ++x) {
             const int x0 = std::max(0, x - r), x1 = std::min(W, x + r + 1);
-            const double s = I[std::size_t(y1) * (W + 1) + x1] - I[std::size_t(y0) * (W + 1) + x1] -
-                             I[std::size_t(y1) * (W + 1) + x0] + I[std::size_t(y0) * (W + 1) + x0];
-            m[std::size_t(y) * W + x] = s < kStaticLevels * double(x1 - x0) * double(y1 - y0);
+            const std::int64_t s = I[std::size_t(y1) * (W + 1) + x1] - I[std::size_t(y0) * (W + 1) + x1] -
+                                   I[std::size_t(y1) * (W + 1) + x0] + I[std::size_t(y0) * (W + 1) + x0];
+            m[std::size_t(y) * W + x] = double(s) < 3.0 * kStaticLevels * double(x1 - x0) * double(y1 - y0);
         }
     }
     return m;
@@ -113,8 +113,8 @@ CoherenceReference::CoherenceReference(const std::vector<Image>& sources, bool f
     std::atomic<std::int64_t> done{0};
     tbb::parallel_for(std::size_t(0), n - 1, [&](std::size_t t) {
         Pair& p = mPairs[t];
-        std::vector<double> d;
-        meanAbsDiff(codes8(sources[t]), codes8(sources[t + 1]), d);
+        std::vector<int> d;
+        channelAbsDiff(codes8(sources[t]), codes8(sources[t + 1]), d);
         p.still = stillMask(d, W, H);
         if (flow) {
             const cv::Mat s0 = luma8(srgb(sources[t])), s1 = luma8(srgb(sources[t + 1]));
@@ -199,14 +199,12 @@ StaticChange CoherenceReference::staticChange(const std::vector<Image>& outputs)
     StaticChange r;
     r.perPair.assign(n - 1, 0);
     r.staticShare.assign(n - 1, 0);
-    std::vector<double> sums(n - 1, 0);
-    std::vector<std::int64_t> counts(n - 1, 0);
+    std::vector<std::int64_t> sums(n - 1, 0), counts(n - 1, 0); // sums of 3 C_t: integers
     tbb::parallel_for(std::size_t(0), n - 1, [&](std::size_t t) {
-        std::vector<double> c;
-        meanAbsDiff(codes8(outputs[t]), codes8(outputs[t + 1]), c);
+        std::vector<int> c;
+        channelAbsDiff(codes8(outputs[t]), codes8(outputs[t + 1]), c);
         const auto& m = mPairs[t].still;
-        double sum = 0;
-        std::int64_t count = 0;
+        std::int64_t sum = 0, count = 0;
         for (std::size_t i = 0; i < m.size(); ++i)
             if (m[i]) {
                 sum += c[i];
@@ -214,16 +212,15 @@ StaticChange CoherenceReference::staticChange(const std::vector<Image>& outputs)
             }
         sums[t] = sum;
         counts[t] = count;
-        r.perPair[t] = count ? sum / double(count) : 0;
+        r.perPair[t] = count ? double(sum) / (3.0 * double(count)) : 0;
         r.staticShare[t] = double(count) / double(m.size());
     });
-    double sum = 0;
-    std::int64_t count = 0;
+    std::int64_t sum = 0, count = 0;
     for (std::size_t t = 0; t + 1 < n; ++t) {
         sum += sums[t];
         count += counts[t];
     }
-    r.mean = count ? sum / double(count) : 0;
+    r.mean = count ? double(sum) / (3.0 * double(count)) : 0;
     r.staticFraction = double(count) / (double(n - 1) * double(mW) * mH);
     return r;
 }
