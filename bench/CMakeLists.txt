@@ -46,3 +46,5 @@ cubist_bench(growth cubist::growth)
 cubist_bench(render cubist::pipeline cubist::style cubist::render cubist::solids cubist::analysis cubist::volume)
 cubist_bench(coherence cubist::pipeline cubist::style cubist::render cubist::growth cubist::analysis cubist::solids cubist::volume)
 target_compile_definitions(bench_coherence PRIVATE CUBIST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The OpenGL back end against the CPU rasteriser on the same draw lists (issue 13).
+cubist_bench(gl cubist::gl cubist::pipeline cubist::style cubist::render cubist::solids cubist::analysis cubist::volume)
