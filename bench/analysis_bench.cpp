@@ -852,11 +852,14 @@ int main(int argc, char** argv)
     auto reg = [](const std::string& name, auto fn, auto arg) {
         return benchmark::RegisterBenchmark(name.c_str(), fn, arg)->UseRealTime()->Unit(benchmark::kMillisecond);
     };
-    reg("Fields/importance+orientation", BM_Fields, Which::Both)->Iterations(1);
+    reg("Fields/importance+orientation", BM_Fields, Which::Both)->MeasureProcessCPUTime()->Iterations(1);
     reg("Fields/importance", BM_Fields, Which::Importance)->Iterations(1);
     reg("Fields/orientation", BM_Fields, Which::Orientation)->Iterations(1);
     benchmark::RegisterBenchmark("Fields/importance+orientation+flow", BM_AnalyzeAll)
-        ->UseRealTime()->Unit(benchmark::kMillisecond)->Iterations(1);
+        ->UseRealTime()
+        ->MeasureProcessCPUTime()
+        ->Unit(benchmark::kMillisecond)
+        ->Iterations(1);
     for (int f : kCoarsenings) reg("Sat/" + std::to_string(f), BM_Sat, f)->Iterations(1);
     using analysis::FlowConfidence;
     using analysis::FlowMethod;
