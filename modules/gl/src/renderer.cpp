@@ -156,12 +156,9 @@ struct Ssbo {
         if (!name) glGenBuffers(1, &name);
         glBindBuffer(GL_SHADER_STORAGE_BUFFER, name);
         const GLsizeiptr bytes = GLsizeiptr(std::max<std::size_t>(v.size(), 1) * sizeof(T));
-        if (bytes > capacity) {
-            capacity = std::max(bytes, capacity * 2);
-            glBufferData(GL_SHADER_STORAGE_BUFFER, capacity, nullptr, GL_STREAM_DRAW);
-        } else {
-            glBufferData(GL_SHADER_STORAGE_BUFFER, capacity, nullptr, GL_STREAM_DRAW); // orphan
-        }
+        if (bytes > capacity) capacity = std::max(bytes, capacity * 2);
+        // new storage each time (orphaning): a draw still queued keeps reading the old
+        glBufferData(GL_SHADER_STORAGE_BUFFER, capacity, nullptr, GL_STREAM_DRAW);
         if (!v.empty()) glBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, GLsizeiptr(v.size() * sizeof(T)), v.data());
         glBindBufferBase(GL_SHADER_STORAGE_BUFFER, binding, name);
     }
