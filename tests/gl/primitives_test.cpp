@@ -326,3 +326,61 @@ TEST(GlPrimitives, ExtremeCoordinatesAreSafe)
     const auto b = both(d);
     EXPECT_EQ(b.p.idDiffer, 0u) << b.p.text();
 }
+
+TEST(GlPrimitives, PolygonsWithManyPlanesReadThePlanesPastEightFromTheBuffer)
+{
+    DrawList d = frame(160, 120, {0, 0, 0});
+    PolygonLayer l;
+    std::mt19937 rng(12);
+    std::uniform_real_distribution<double> u(0, 1);
+    for (int n = 3; n <= 20; ++n) {
+        // a regular n-gon, rotated, one plane per edge, strictness alternating
+        Polygon p;
+        const double cx = 160 * u(rng), cy = 120 * u(rng), r = 8 + 25 * u(rng), a0 = 2 * M_PI * u(rng);
+        for (int k = 0; k < n; ++k)
+            p.vertices.push_back({cx + r * std::cos(a0 + 2 * M_PI * k / n), cy + r * std::sin(a0 + 2 * M_PI * k / n)});
+        for (int k = 0; k < n; ++k) {
+            const auto& A = p.vertices[std::size_t(k)];
+            const auto& B = p.vertices[std::size_t((k + 1) % n)];
+            HalfPlane h{-(B[1] - A[1]), B[0] - A[0], 0, k % 2 == 0};
+            h.c = -(h.a * A[0] + h.b * A[1]);
+            if (h.a * cx + h.b * cy + h.c < 0) h = {-h.a, -h.b, -h.c, h.inclusive};
+            p.planes.push_back(h);
+        }
+        p.colour = {float(u(rng)), float(u(rng)), float(u(rng))};
+        p.opacity = 0.7f;
+        p.id = std::uint32_t(n);
+        l.polygons.push_back(p);
+    }
+    d.layers.emplace_back(l);
+    const auto b = both(d);
+    expectParity(b, "n-gons of 3 to 20 planes");
+    // the 20-gon is drawn at all (its planes past the eighth decide its edge)
+    std::size_t covered = 0;
+    for (std::size_t i = 0; i < std::size_t(160) * 120; ++i) covered += b.gl.data[i * 5 + 4] == 20.0f;
+    EXPECT_GT(covered, 100u);
+}
+
+TEST(GlPrimitives, TexturesComeAndGoAcrossDraws)
+{
+    // more textures of one size than a pool starts with, some kept from draw to draw and some
+    // new: the pool grows, reuses layers of textures no longer drawn, and never shows a stale one
+    std::vector<TexturePtr> all;
+    for (int k = 0; k < 30; ++k) all.push_back(noiseTexture(24, 16, 3, std::uint32_t(100 + k), "t" + std::to_string(k)));
+    for (int draw = 0; draw < 6; ++draw) {
+        DrawList d = frame(96, 64);
+        PolygonLayer l;
+        for (int k = 0; k < 12; ++k) {
+            Polygon p;
+            const double x0 = (k % 4) * 24, y0 = (k / 4) * 21;
+            p.vertices = {{x0, y0}, {x0 + 24, y0}, {x0 + 24, y0 + 21}, {x0, y0 + 21}};
+            p.planes = {{1, 0, -x0, true}, {-1, 0, x0 + 24, false}, {0, 1, -y0, true}, {0, -1, y0 + 21, false}};
+            p.texture = d.addTexture(all[std::size_t((draw * 5 + k) % 30)]);
+            p.texel = {0.25, 0, 0, 0, 0.25, 0};
+            p.id = std::uint32_t(k + 1);
+            l.polygons.push_back(p);
+        }
+        d.layers.emplace_back(l);
+        expectParity(both(d), ("draw " + std::to_string(draw) + " of 12 textures").c_str());
+    }
+}
