@@ -38,7 +38,7 @@ public:
     Tiles(const StyleParams& p, const Scene& s) : mP(p.tiles), mTime(p.time), mTransform(p.transform), mW(s.width), mH(s.height)
     {
         if (!s.solids || s.solids->empty())
-            throw ValueError(solidsPrefix(s) + "tiles style: zero solids (expected kd-tree solids from cubist grow --kind kdtree)");
+            throw ValueError(solidsPrefix(s) + "tiles style: zero solids (expected kd-tree solids from pipeline::buildKdTree)");
         for (std::size_t i = 0; i < s.solids->size(); ++i) {
             const auto& so = (*s.solids)[i];
             if (so.kind != solids::SolidKind::KdCell) continue;
@@ -48,7 +48,7 @@ public:
             mCells[so.id] = &so;
             mIndex[so.id] = std::uint32_t(i) + 1;
         }
-        if (mCells.empty()) throw ValueError(solidsPrefix(s) + "tiles style needs kd-tree solids; the solids have none (cubist grow --kind kdtree)");
+        if (mCells.empty()) throw ValueError(solidsPrefix(s) + "tiles style needs kd-tree solids; the solids have none (pipeline::buildKdTree)");
         // the deepest complete level: every cell of it and a cut for each of its parents
         mMaxDepth = 0;
         for (int d = 1; d <= 16; ++d) {
@@ -80,7 +80,7 @@ public:
         for (const auto& k : mP.depthKeys) deepest = std::max(deepest, k[1]);
         if (deepest > mMaxDepth)
             throw ValueError(solidsPrefix(s) + "tiles.depth = " + fmtNumber(deepest) + " but the kd-tree solids have depth " +
-                             std::to_string(mMaxDepth) + " (grow with --depth " + std::to_string(int(std::ceil(deepest))) + ")");
+                             std::to_string(mMaxDepth) + " (grow with KdTreeOptions::depth " + std::to_string(int(std::ceil(deepest))) + ")");
     }
 
     DrawList frame(double T) override
