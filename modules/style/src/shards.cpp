@@ -407,7 +407,6 @@ public:
             sp.id = id;
             sp.shard = shard;
             sp.line = line;
-            sp.t = t;
             sp.strip = s;
             sp.k0 = k0;
             sp.k1 = k1;
@@ -432,6 +431,7 @@ public:
             for (int s = range.begin(); s != range.end(); ++s) {
                 auto& spans = mStripSpans[s];
                 spans.clear();
+                if (!stripT) spans.reserve(len); // a run per pixel: no more room than that
                 if (byIntervals) {
                     const LineAt* lines = stripLines(s);
                     const double t = pointOf(s, 0)[2] + R.timeShift;
@@ -595,15 +595,16 @@ public:
         });
         // All runs in strip order.
         mSpans.clear();
-        for (const auto& v : mStripSpans) mSpans.insert(mSpans.end(), v.begin(), v.end());
+        for (auto& v : mStripSpans)
+            for (Span& sp : v) mSpans.push_back(&sp);
         // Unposed: the cross-sections of only the shards some pixel shows (solids::shardAt's
         // faces, on the lines evaluated once per section).
         if (R.identityPose) {
             mWanted.resize(sections);
             for (auto& w : mWanted) w.clear();
-            for (const Span& sp : mSpans) {
-                auto& w = mWanted[sp.section];
-                if (w.empty() || w.back() != sp.id) w.push_back(sp.id);
+            for (const Span* sp : mSpans) {
+                auto& w = mWanted[sp->section];
+                if (w.empty() || w.back() != sp->id) w.push_back(sp->id);
             }
             tbb::parallel_for(0, sections, [&](int s) {
                 auto& w = mWanted[s];
@@ -634,7 +635,8 @@ public:
                 mu = qx - sp.shard->info.cx + 32;
                 mv = qy - sp.shard->info.cy + 32;
             } else {
-                const auto M = zoomAbout({qx, qy}, sp.look.zoom, sp.look.angle);
+                const ShardLook look = R.look({sp.id, 0, 0, 0}); // a look is a function of the id and area only
+                const auto M = zoomAbout({qx, qy}, look.zoom, look.angle);
                 u = M[0] * qx + M[1] * qy + M[2];
                 v = M[3] * qx + M[4] * qy + M[5];
                 mu = qx - qx + 32;
@@ -647,15 +649,15 @@ public:
         // map is monotone along the strip).
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mSpans.size(), 64), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t q = r.begin(); q != r.end(); ++q) {
-                Span& sp = mSpans[q];
+                Span& sp = *mSpans[q];
                 if (R.identityPose) {
                     const auto& shards = mShards[sp.section];
                     const auto it = std::lower_bound(shards.begin(), shards.end(), sp.id,
                                                      [](const ShardAt& a, std::uint64_t v) { return a.info.id < v; });
                     if (it != shards.end() && it->info.id == sp.id) sp.shard = &*it;
                 }
-                const ShardLook look = sp.shard ? sp.shard->look : R.look({sp.id, 0, 0, 0}); // a look: of the id and area only
-                const double t = sp.t;
+                const ShardLook look = sp.shard ? sp.shard->look : R.look({sp.id, 0, 0, 0});
+                const double t = pointOf(sp.strip, sp.k0)[2] + R.timeShift; // constant along the run
                 const double centre = std::clamp(std::round(t), 0.0, double(D - 1));
                 const double N = windows[look.source].ring;
                 const double lo = std::max(0.0, centre - N), hi = std::min(double(D - 1), centre + N);
@@ -666,7 +668,6 @@ public:
                     sp.mix = float(w);
                 }
                 sp.source = std::uint8_t(look.source);
-                sp.look = look;
                 std::array<int, 4> b{1 << 30, 1 << 30, -1, -1};
                 auto grow = [&](int k) {
                     double u, v, mu, mv;
@@ -694,8 +695,8 @@ public:
         for (int src = 0; src < nWindows; ++src) {
             FrameWindow& win = windows[src];
             int amin = 1 << 30, amax = -1;
-            for (const Span& sp : mSpans)
-                if (sp.source == src) amin = std::min(amin, sp.a), amax = std::max(amax, sp.a);
+            for (const Span* sp : mSpans)
+                if (sp->source == src) amin = std::min(amin, sp->a), amax = std::max(amax, sp->a);
             if (amax < 0) continue;
             const std::size_t frames = std::size_t(amax - amin) + 2;
             std::vector<std::size_t> start(frames, 0);
@@ -705,13 +706,13 @@ public:
                 auto& b = box[f];
                 b = {std::min(b[0], s[0]), std::min(b[1], s[1]), std::max(b[2], s[2]), std::max(b[3], s[3])};
             };
-            for (const Span& sp : mSpans) {
-                if (sp.source != src) continue;
-                ++start[sp.a - amin + 1];
-                grow(sp.a - amin, sp.box);
-                if (sp.b > sp.a) {
-                    needsNext[sp.a - amin] = 1;
-                    grow(sp.a - amin + 1, sp.box);
+            for (const Span* sp : mSpans) {
+                if (sp->source != src) continue;
+                ++start[sp->a - amin + 1];
+                grow(sp->a - amin, sp->box);
+                if (sp->b > sp->a) {
+                    needsNext[sp->a - amin] = 1;
+                    grow(sp->a - amin + 1, sp->box);
                 }
             }
             for (std::size_t k = 1; k < start.size(); ++k) start[k] += start[k - 1];
@@ -719,7 +720,7 @@ public:
             {
                 std::vector<std::size_t> fill(start.begin(), start.end() - 1);
                 for (std::size_t q = 0; q < mSpans.size(); ++q)
-                    if (mSpans[q].source == src) mOrder[fill[mSpans[q].a - amin]++] = std::uint32_t(q);
+                    if (mSpans[q]->source == src) mOrder[fill[mSpans[q]->a - amin]++] = std::uint32_t(q);
             }
             // The frames' regions, held until the runs that read them are coloured: at most a
             // ring's worth of texels (2N + 1 frames) at a time, besides the frame a batch carries on.
@@ -746,7 +747,7 @@ public:
                 const FrameRegion* B = needsNext[f - amin] ? &mRegions[f + 1 - amin] : nullptr;
                 colouring.run([&, A, B, b0, b1] {
                     tbb::parallel_for(tbb::blocked_range<std::size_t>(b0, b1, 4), [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t o = r.begin(); o != r.end(); ++o) colourSpan(mSpans[mOrder[o]], *A, B, R, FW, FH, texelOf, pixelOf, lc, layer);
+                        for (std::size_t o = r.begin(); o != r.end(); ++o) colourSpan(*mSpans[mOrder[o]], *A, B, R, FW, FH, texelOf, pixelOf, lc, layer);
                     });
                 });
             };
@@ -787,8 +788,6 @@ private:
     struct Span {
         std::uint64_t id = 0;
         const ShardAt* shard = nullptr; ///< null: absent from the section (unposed only)
-        ShardLook look;
-        double t = 0;
         int strip = 0, k0 = 0, k1 = 0, section = 0;
         int a = -1, b = -1; ///< frames around the time it reads (b: -1 or a + 1)
         float mix = 0;
@@ -879,7 +878,7 @@ private:
     std::vector<LineAt> mLines;
     std::vector<std::vector<Span>> mStripSpans;
     std::vector<Vec3> mAlongU, mAlongV;
-    std::vector<Span> mSpans;
+    std::vector<Span*> mSpans; ///< the runs of all strips, in strip order
     std::vector<std::uint32_t> mOrder;
     std::vector<FrameRegion> mRegions;
 };
