@@ -398,16 +398,20 @@ struct OpenCvChange {
     {
         const analysis::FlowOptions o;
         cv::absdiff(a, b, diff);
-        cv::boxFilter(diff, box, CV_16U, cv::Size(15, 15), cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
-        const float lo = float(o.changeLow * sigma * 225.0), span = float((o.changeHigh - o.changeLow) * sigma * 225.0);
+        // Sums over the window's pixels inside the frame, as means over those pixels.
+        cv::boxFilter(diff, box, CV_16U, cv::Size(15, 15), cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+        auto inside = [](int i, int n) { return std::min(i + 7, n - 1) - std::max(i - 7, 0) + 1; };
+        const float lo = float(o.changeLow * sigma), span = float((o.changeHigh - o.changeLow) * sigma);
         out.create(flow.size(), CV_32FC2);
         cv::parallel_for_(cv::Range(0, flow.rows), [&](const cv::Range& r) {
             for (int y = r.start; y < r.end; ++y) {
                 const std::uint16_t* s = box.ptr<std::uint16_t>(y);
                 const cv::Vec2f* in = flow.ptr<cv::Vec2f>(y);
                 cv::Vec2f* o2 = out.ptr<cv::Vec2f>(y);
+                const int ny = inside(y, flow.rows);
                 for (int x = 0; x < flow.cols; ++x) {
-                    const float v = float(s[x]) - lo, c = v <= 0 ? 0.0f : (v >= span ? 1.0f : v / span);
+                    const float v = float(s[x]) / float(ny * inside(x, flow.cols)) - lo,
+                                c = v <= 0 ? 0.0f : (v >= span ? 1.0f : v / span);
                     o2[x] = c > 0 ? in[x] * c : cv::Vec2f(0, 0);
                 }
             }

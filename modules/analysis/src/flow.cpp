@@ -224,16 +224,21 @@ void confidenceMap(const cv::Mat& a, const cv::Mat& b, int W, int H, double sigm
         std::fill(conf, conf + std::size_t(W) * H, 1.0f);
         return;
     }
-    // The 15x15 sum of |b - a| (at most 225 * 255: exact in 16 bits), replicated edges.
-    cv::absdiff(a, b, diff);
-    cv::boxFilter(diff, sum, CV_16U, cv::Size(kChangeBox, kChangeBox), cv::Point(-1, -1), false, cv::BORDER_REPLICATE);
-    const double area = double(kChangeBox) * kChangeBox;
-    const float lo = float(o.changeLow * sigma * area), span = float((o.changeHigh - o.changeLow) * sigma * area);
+    // The 15x15 sum of |b - a| over the window's pixels inside the W x H frame (at most
+    // 225 * 255: exact in 16 bits), compared as a mean over those pixels: at the frame's edges
+    // the window is clipped, as in the static-background measure (replicating the edge
+    // would weigh one pixel's noise up to 64 times).
+    cv::absdiff(a(cv::Rect(0, 0, W, H)), b(cv::Rect(0, 0, W, H)), diff);
+    cv::boxFilter(diff, sum, CV_16U, cv::Size(kChangeBox, kChangeBox), cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+    const int half = kChangeBox / 2;
+    auto inside = [half](int i, int n) { return std::min(i + half, n - 1) - std::max(i - half, 0) + 1; };
+    const float lo = float(o.changeLow * sigma), span = float((o.changeHigh - o.changeLow) * sigma);
     tbb::parallel_for(0, H, [&](int y) {
         const std::uint16_t* s = sum.ptr<std::uint16_t>(y);
         float* c = conf + std::size_t(y) * W;
+        const int ny = inside(y, H);
         for (int x = 0; x < W; ++x) {
-            const float v = float(s[x]) - lo;
+            const float v = float(s[x]) / float(ny * inside(x, W)) - lo;
             c[x] = v <= 0 ? 0.0f : (v >= span ? 1.0f : v / span);
         }
     });
