@@ -87,13 +87,13 @@ std::string hex(std::uint64_t v)
 const std::map<std::string, std::string> kGolden = {
     {"grow/kdtree", "251ac96ce3e6c15d"},
     {"grow/shards", "5fde8b6de9c40d6d"},
-    {"grow/worms", "faccbc41c38bb518"},
+    {"grow/worms", "c5ff6d42d4af2d1a"},
     {"mosaic/mosaic.0011.exr", "de366bb932f58f21"},
     {"mosaic/mosaic.0012.exr", "f75387b806ebfc1a"},
     {"mosaic/mosaic.0013.exr", "c7cfd04723298d1b"},
-    {"paint/paint.0011.exr", "5c0efc908dbd462d"},
-    {"paint/paint.0012.exr", "45bf0b08615b4063"},
-    {"paint/paint.0013.exr", "ae69319ee0839eab"},
+    {"paint/paint.0011.exr", "5143e98696d3eb3d"},
+    {"paint/paint.0012.exr", "db0d3785cbc6a280"},
+    {"paint/paint.0013.exr", "b5c424a6b1963c44"},
     {"shards/shards.0011.exr", "942349a8aabe0cf7"},
     {"shards/shards.0012.exr", "33dbb297ead0ef9b"},
     {"shards/shards.0013.exr", "09f764f848c7ff7b"},
@@ -103,9 +103,9 @@ const std::map<std::string, std::string> kGolden = {
     {"tiles/tiles.0011.exr", "619e74f5d4af166e"},
     {"tiles/tiles.0012.exr", "8576df4f2181f015"},
     {"tiles/tiles.0013.exr", "becd6ecd8b451819"},
-    {"voronoi/voronoi.0011.exr", "a5c9f2df19791647"},
-    {"voronoi/voronoi.0012.exr", "1c4884c096676700"},
-    {"voronoi/voronoi.0013.exr", "60e11f43a6d6e3bc"},
+    {"voronoi/voronoi.0011.exr", "9b6f4a8640b21856"},
+    {"voronoi/voronoi.0012.exr", "bcab3eeb19515948"},
+    {"voronoi/voronoi.0013.exr", "9a21c41137b7f0a3"},
 };
 
 } // namespace

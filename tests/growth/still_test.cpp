@@ -119,14 +119,31 @@ TEST(Grower, NoCurveIsBornOrEndsWhereTheVideoHoldsStill)
         // sparse first: the seeds of the dense frames are refused; dense first: the curves
         // too close in the sparse frames are kept
         EXPECT_GT(denseFirst ? st.keptStill : st.seedsStill, 0);
-        // A field that moves holds nothing: curves sliding over a static video are not the video's.
-        auto moving = constantField({0.5, 0, 1}, W, H, D);
+        // By default (no mask given) a grid field of the video holds as the video's own mask
+        // does; a field that is no grid of a video (constant, function, shards) holds nothing.
+        o.still = nullptr;
+        GrowStats sd, sc;
+        {
+            // a vec3 grid (0, 0, 1) in the video's cube, named "flow"
+            volume::Cube ones = test::greyVideo(W, H, D, [](double, double, double) { return 1.0; });
+            auto g = volume::findGrid(ones, volume::kColorField)->deepCopyGrid();
+            auto vg = openvdb::gridPtrCast<openvdb::Vec3fGrid>(g);
+            for (auto it = vg->beginValueOn(); it; ++it) it.setValue({0, 0, 1});
+            vg->setName("flow");
+            volume::setGrid(video, vg);
+        }
+        auto grid = gridField(video, "flow");
+        const auto viaGrid = growCurves(*grid, o, &sd);
         o.still = &still;
-        GrowStats sm;
-        growCurves(*moving, o, &sm);
-        EXPECT_EQ(sm.seedsStill, 0);
-        EXPECT_EQ(sm.keptStill, 0);
-        EXPECT_GT(sm.born + sm.tooClose, 0);
+        const auto viaMask = growCurves(*field, o, &sc);
+        EXPECT_EQ(sd.seedsStill, sc.seedsStill);
+        EXPECT_EQ(sd.keptStill, sc.keptStill);
+        ASSERT_EQ(viaGrid.size(), viaMask.size());
+        for (std::size_t i = 0; i < viaGrid.size(); ++i) EXPECT_EQ(viaGrid[i].xy, viaMask[i].xy) << i;
+        o.still = nullptr;
+        GrowStats sn;
+        growCurves(*field, o, &sn); // constant field: no mask
+        EXPECT_EQ(sn.seedsStill + sn.keptStill, 0);
     }
     // A mask of another size is refused, naming the option.
     const StillMask small(test::greyVideo(8, 8, 2, [](double, double, double) { return 0.5; }));

@@ -236,8 +236,7 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
             if (alive[k]) {
                 const double x = pos[k][0], y = pos[k][1];
                 const bool close = grid.anyWithin(x, y, o.testRatio * sepAt(x, y, t));
-                const auto& from = live[k].xy.back();
-                if (!close || (still && std::hypot(x - from[0], y - from[1]) <= kStillSpeed && still->at(x, y, t))) {
+                if (!close || (still && still->at(x, y, t))) {
                     stats.keptStill += close;
                     grid.insert(x, y);
                     live[k].xy.push_back(pos[k]);
@@ -254,11 +253,8 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
             for (double x = lattice / 2 - 0.5; x < W - 0.5; x += lattice) {
                 if (grid.anyWithin(x, y, sepAt(x, y, t))) continue;
                 if (still && still->at(x, y, t)) {
-                    const auto v = velocity(field, x, y, t);
-                    if (std::hypot(v[0], v[1]) <= kStillSpeed) {
-                        ++stats.seedsStill;
-                        continue;
-                    }
+                    ++stats.seedsStill;
+                    continue;
                 }
                 grid.insert(x, y);
                 live.push_back({nextId++, t, {{x, y}}});

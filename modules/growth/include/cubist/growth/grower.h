@@ -27,10 +27,8 @@ const char* toString(Integrator);
 /// no more detail to follow, and the work grows without bound.
 inline constexpr double kMinSeparation = 0.5;
 inline constexpr double kMinStep = 0.01;
-/// Where the video holds still (StillMask): a curve that moves by at most kStillSpeed voxels
-/// in a frame (a lattice point where the field does) is held (GrowOptions::still); a worm
-/// within kStillDrift voxels of the point it last sampled keeps that point's look (makeWorms).
-inline constexpr double kStillSpeed = 0.1;
+/// Where the video holds still (StillMask), a worm within kStillDrift voxels of the point it
+/// last sampled at keeps that point's look (makeWorms).
 inline constexpr double kStillDrift = 0.5;
 
 struct GrowOptions {
@@ -45,10 +43,12 @@ struct GrowOptions {
     std::string importanceField = "importance";
     double minSeparation = 0;
     double importanceRef = 0; ///< 0: the field's stored maximum
-    /// Where the video holds still (issue 12) and the field moves by at most kStillSpeed, no
-    /// curve is born and none ends for coming too close (it may still leave the frame): on a
-    /// static background the worms of frame 0 stay. Null: a StillMask of the field's cube
-    /// (VectorField::cube) when it has a "color" field, else none; an empty mask: none.
+    /// Where the mask holds (issue 12) no curve is born and none ends for coming too close (it
+    /// may still leave the frame): on a static background the worms of frame 0 stay, whatever
+    /// the field says there (where the video does not change, motion is not observable: a
+    /// flow's vectors there are its noise). Null: a StillMask of the field's cube
+    /// (VectorField::cube, a grid of it such as its optical flow) when the cube has a "color"
+    /// field, else none (constant, function and shard fields); an empty mask: none.
     const StillMask* still = nullptr;
 };
 
