@@ -71,10 +71,14 @@ void copyRegion(const GridT& grid, int t, int x0, int y0, int x1, int y1, float*
             } else {
                 tile = acc.getValue(openvdb::Coord(X0, Y0, t));
             }
-            for (int x = std::max(X0, x0); x < std::min(X0 + 8, x1); ++x) // a leaf's values in memory order
-                for (int y = std::max(Y0, y0); y < std::min(Y0 + 8, y1); ++y) {
-                    const ValueT& v = values ? values[LeafT::coordToOffset(openvdb::Coord(x, y, t))] : tile;
-                    float* d = out + (std::size_t(y - y0) * w + (x - x0)) * 3;
+            const int ya = std::max(Y0, y0), yb = std::min(Y0 + 8, y1);
+            for (int x = std::max(X0, x0); x < std::min(X0 + 8, x1); ++x) { // a leaf's values in memory order
+                // voxel (x, y, t) of the leaf at offset coordToOffset: x, y and t's low 3 bits, x slowest
+                const ValueT* column = values ? values + LeafT::coordToOffset(openvdb::Coord(x, ya, t)) : &tile;
+                const std::size_t step = values ? std::size_t(1) << LeafT::LOG2DIM : 0;
+                float* d = out + (std::size_t(ya - y0) * w + (x - x0)) * 3;
+                for (int y = ya; y < yb; ++y, column += step, d += std::size_t(w) * 3) {
+                    const ValueT& v = *column;
                     if constexpr (C == 1) {
                         d[0] = d[1] = d[2] = v;
                     } else {
@@ -83,6 +87,7 @@ void copyRegion(const GridT& grid, int t, int x0, int y0, int x1, int y1, float*
                         d[2] = v[2];
                     }
                 }
+            }
         }
     });
 }
