@@ -22,6 +22,8 @@ const std::vector<std::pair<std::string, std::string>>& cliWordTable()
         {"shardSolids spacing", "--spacing"},
         // analysis
         {"FlowOptions::method", "--flow"},
+        {"FlowOptions::confidence", "--flow-confidence"},
+        {"FlowOptions::noiseLevel", "--flow-noise"},
         {"analysis::parseFieldList(list)", "--fields"},
         // core
         {"setMemoryLimit", "--max-memory"},

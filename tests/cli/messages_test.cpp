@@ -45,6 +45,8 @@ const std::map<std::string, std::string> kExpected = {
     {"KdTreeOptions::spacing", "--spacing"},
     {"shardSolids spacing", "--spacing"},
     {"FlowOptions::method", "--flow"},
+    {"FlowOptions::confidence", "--flow-confidence"},
+    {"FlowOptions::noiseLevel", "--flow-noise"},
     {"analysis::parseFieldList(list)", "--fields"},
     {"setMemoryLimit", "--max-memory"},
     {"WriteOptions::exrHalf = false", "--float"},
