@@ -613,26 +613,70 @@ def render_split(ctx, runs):
 
 
 def coherence(ctx, runs):
-    entries = sorted((e for k, e in runs.items() if k.startswith("PaintWarpingError/") and "warp_paint" in e),
-                     key=lambda e: (e["width"], e["fade_frames"]))
-    if not entries:
+    entries = [e for k, e in runs.items() if k.startswith("StyleCoherence/") and "warp_style" in e]
+    skipped = sorted(e.get("error_message", k) for k, e in runs.items()
+                     if k.startswith("StyleCoherence/") and "warp_style" not in e)
+    if not entries and not skipped:
         return None
-    rows = []
+    clips = {0: "box.mp4", 1: "vtest", 2: "generated"}
+    styles = {0: "paint", 1: "voronoi", 2: "tiles"}
+    variants = {0: "", 1: ", fade_frames 0", 2: ", not held still (before)"}
+    entries.sort(key=lambda e: (e["clip"], e["style"], e["variant"]))
+    rows, sizes = [], {}
     for e in entries:
-        clip = ("embedded clip" if e["width"] < 640 else "shared box.mp4") + f", {int(e['width'])} px, {int(e['frames'])} frames"
-        rows.append([clip, f"{e['fade_frames']:g}" + (" (default)" if e["fade_frames"] == 4 else ""),
-                     f"{e['strokes_per_frame']:,.0f}", f"{e['warp_paint']:.2e}", f"{e['warp_reseeded']:.2e}",
-                     f"{e['ratio']:.3f}", target(e["ratio"] <= 0.1, "<= 0.1")])
-    skipped = [k for k, e in runs.items() if k.startswith("PaintWarpingError/") and "warp_paint" not in e]
-    return ("### Temporal coherence: warping error of the paint style against re-seeded strokes\n\n"
-            + table(["clip", "paint.fade_frames", "strokes per frame", "warping error, paint",
-                     "warping error, re-seeded", "ratio", "target"], rows)
-            + "\n\nWarping error (Lai et al. 2018): each output frame warped to the previous along the source's "
-            "DIS optical flow, occlusions masked by a forward-backward check, mean squared sRGB difference over "
-            "the unmasked pixels, averaged over the sequence. Paint: the default style on worms grown along the "
-            "flow (d_sep 6, 3 where importance is highest). Re-seeded: as many strokes on every frame, placed "
-            "afresh at random, coloured and oriented from the video at that frame, alive for that frame only."
-            + (f" Skipped (input absent): {len(skipped)} rows." if skipped else ""))
+        c, st, v = int(e["clip"]), int(e["style"]), int(e["variant"])
+        sizes[c] = f"{clips[c]}: {int(e['width'])}x{int(e['height'])}, {int(e['frames'])} frames, " \
+                   f"{e['static_fraction'] * 100:.0f}% of pixels static"
+        warp_ratio = e["warp_style"] / e["warp_reseeded"]
+        static_ratio = e["static_style"] / e["static_source"] if e["static_source"] > 0 else float("nan")
+        worms = st in (0, 1)
+        rows.append([clips[c], styles[st] + variants[v],
+                     fmt_sci(e["warp_style"]), fmt_sci(e["warp_reseeded"]), fmt_sci(e["warp_source"]),
+                     f"{warp_ratio:.3f}", target(warp_ratio <= 0.1, "<= 0.1") if st == 0 else "",
+                     f"{e['static_style']:.2f}", f"{e['static_reseeded']:.1f}", f"{e['static_source']:.2f}",
+                     fmt_ratio(static_ratio),
+                     target(static_ratio <= 1.5, "<= 1.5x") if st == 0 and v != 2 and c in (1, 2) else "",
+                     f"{int(e['births_static'])} / {int(e['deaths_static'])} of "
+                     f"{int(e['births'])} / {int(e['deaths'])}" if worms else "",
+                     f"{int(e['short_lived'])}" if worms else ""])
+    out = ("### Temporal coherence: the styles against re-seeded strokes and the source (issues 5 and 12)\n\n"
+           + table(["clip", "style", "warping error", "re-seeded", "source", "ratio", "target",
+                    "static-background change (levels)", "re-seeded", "source", "vs source", "target",
+                    "births / ends on the static background, of all", "born and ended inside 8 frames"], rows)
+           + "\n\nClips, cut to stay quick: " + "; ".join(sizes[c] for c in sorted(sizes)) + " (generated: "
+           "tests/support/static_clip.h, a flat static background with block and sensor noise before a moving "
+           "textured disc). Each style with its defaults (the pipeline's recipe: paint's worms d_sep 6 down to 3 "
+           "with importance, voronoi's 14; tiles' kd-tree of depth 6). Warping error (Lai et al. 2018): each output "
+           "frame warped to the previous along the source's DIS (medium) optical flow, occlusions masked by a "
+           "forward-backward check, mean squared sRGB difference over the unmasked pixels, averaged over the "
+           "pairs; source: the source warped the same way (the floor). Static-background change "
+           "(analysis::staticBackgroundChange): the output's mean |change| per frame in 8-bit sRGB levels on "
+           "the pixels where the source's frame difference, box-filtered over 15x15, is below 2 levels; source: "
+           "the source's own (its noise). Re-seeded (the flickering baseline of the same look): paint and "
+           "voronoi, as many one-frame strokes as the style has alive, placed afresh at random on every frame, "
+           "coloured, oriented and weighted from the video there; tiles, a kd-tree of the same depth whose cuts "
+           "are drawn afresh at random on every frame, each cell its mean colour. Not held still: the worms "
+           "grown and fitted with an empty growth::StillMask (births, ends and samples on the static background "
+           "as before issue 12, item 2), same flow. Births / ends: worms that start after the first frame (end "
+           "before the last) whose first (last) point lies on the static background of that frame pair; born and "
+           "ended inside 8 frames: worms that do both within twice the default fade (they never reach full "
+           "opacity: a blink at most). Targets: the warping error of paint at most a tenth of the re-seeded "
+           "baseline's (issue 5), paint's static-background change at most 1.5x the source's on vtest and the "
+           "generated clip (issue 12)."
+           + (" Skipped: " + "; ".join(skipped) + "." if skipped else ""))
+    cost = {int(e["held"]): e for k, e in runs.items() if k.startswith("GrowStillCost/") and "held" in e}
+    if 0 in cost and 1 in cost:
+        e0, e1 = cost[0], cost[1]
+        out += (f"\n\n### What holding still costs the growth ({int(e1['width'])}x{int(e1['height'])}, "
+                f"{int(e1['frames'])} frames of vtest, paint's recipe, medians of {reps(e1)})\n\n"
+                + table(["growth", "time", "ratio"],
+                        [["growCurves + makeWorms, no still mask", fmt_time(seconds(e0)), fmt_ratio(1.0)],
+                         ["buildWorms with the defaults (the mask computed by growCurves and by makeWorms)",
+                          fmt_time(seconds(e1)), fmt_ratio(seconds(e1) / seconds(e0))]]
+                        + ([["one growth::StillMask alone", fmt_time(seconds(cost[2])),
+                             fmt_ratio(seconds(cost[2]) / seconds(e0))]] if 2 in cost else []))
+                + "\n\nThe fields (flow, importance, orientation) are in the cube before either is timed.")
+    return out
 
 
 def main(paths):
