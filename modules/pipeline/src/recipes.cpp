@@ -8,6 +8,7 @@
 #include <cubist/core/json.h>
 #include <cubist/core/text.h>
 #include <cubist/growth/grower.h>
+#include <cubist/growth/still.h>
 #include <cubist/solids/kdtree.h>
 #include <cubist/style/styles.h>
 #include <cubist/volume/cube.h>
@@ -403,6 +404,13 @@ std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cac
     } else {
         field = growth::gridField(cube, r.field);
     }
+    // Where the video holds still: computed once for the grower and the fit (each would make
+    // the same mask of this cube), only for a field of the cube (the others take none here)
+    std::unique_ptr<growth::StillMask> still;
+    if (r.field.rfind("shards:", 0) != 0 && r.field.rfind("constant:", 0) != 0) {
+        still = std::make_unique<growth::StillMask>(cube);
+        o.still = still.get();
+    }
     growth::GrowStats st;
     const auto curves = growth::growCurves(*field, o, &st, stage ? stage("grow worms") : ProgressFn{});
     if (report) {
@@ -411,7 +419,7 @@ std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cac
         report->leftVolume = st.leftVolume;
         report->dropped = st.dropped;
     }
-    return growth::makeWorms(curves, &cube, r.spacing);
+    return growth::makeWorms(curves, &cube, r.spacing, still.get());
 }
 
 std::vector<solids::Solid> buildKdTree(volume::Cube& cube, const std::string& cachePath, const KdTreeRecipe& r,
