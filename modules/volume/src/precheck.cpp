@@ -2,6 +2,8 @@
 // in proportion to what a header claims, every count bounded by the bytes really there.
 #include <cubist/volume/precheck.h>
 
+#include "detail/strict_int.h"
+
 #include <cubist/core/error.h>
 #include <cubist/core/text.h>
 
@@ -44,21 +46,7 @@ std::vector<std::string> tokens(const std::string& s)
     return out;
 }
 
-/// A strict decimal integer (optional sign, digits only, no wrap); false otherwise.
-bool toInt(const std::string& t, std::int64_t& v)
-{
-    std::size_t i = 0;
-    bool neg = false;
-    if (i < t.size() && (t[i] == '+' || t[i] == '-')) neg = t[i++] == '-';
-    if (i == t.size() || t.size() - i > 18) return false;
-    std::int64_t r = 0;
-    for (; i < t.size(); ++i) {
-        if (t[i] < '0' || t[i] > '9') return false;
-        r = r * 10 + (t[i] - '0');
-    }
-    v = neg ? -r : r;
-    return true;
-}
+using detail::toInt;
 
 /// A finite decimal number; false otherwise.
 bool toDouble(const std::string& t, double& v)

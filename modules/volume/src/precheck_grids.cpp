@@ -3,6 +3,8 @@
 // the bytes really there before VTK allocates by it. No allocation in proportion to a count.
 #include <cubist/volume/precheck.h>
 
+#include "detail/strict_int.h"
+
 #include <cubist/core/error.h>
 #include <cubist/core/text.h>
 
@@ -39,21 +41,7 @@ std::string dimsText(const std::array<std::int64_t, 3>& d, int n = 3)
     return s;
 }
 
-/// A strict decimal integer (optional sign, 1 to 18 digits); false otherwise.
-bool toInt(const std::string& t, std::int64_t& v)
-{
-    std::size_t i = 0;
-    bool neg = false;
-    if (i < t.size() && (t[i] == '+' || t[i] == '-')) neg = t[i++] == '-';
-    if (i == t.size() || t.size() - i > 18) return false;
-    std::int64_t r = 0;
-    for (; i < t.size(); ++i) {
-        if (t[i] < '0' || t[i] > '9') return false;
-        r = r * 10 + (t[i] - '0');
-    }
-    v = neg ? -r : r;
-    return true;
-}
+using detail::toInt;
 
 /// A number as VTK's ASCII readers take it (stream extraction): starts like a number.
 bool numberLike(const std::string& t)
