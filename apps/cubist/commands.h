@@ -23,6 +23,7 @@ void addGrow(CLI::App& app);
 void addRender(CLI::App& app);
 void addBrushes(CLI::App& app);
 void addCache(CLI::App& app);
+void addView(CLI::App& app);
 
 /// An --fps given on the command line must be a frame rate in (0, 10^6]: NaN, 0 or a negative
 /// value is an error, never a silent default.

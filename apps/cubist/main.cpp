@@ -57,6 +57,7 @@ int main(int argc, char** argv)
     cubist::app::addRender(app);
     cubist::app::addBrushes(app);
     cubist::app::addCache(app);
+    cubist::app::addView(app);
     app.parse_complete_callback([&] {
         if (!maxMemory.empty()) cubist::setMemoryLimit(cubist::parseMemorySize(maxMemory, "--max-memory"));
         if (!cacheDir.empty()) {

@@ -1,0 +1,169 @@
+#pragma once
+// The viewer's state and work, without VTK (Klein et al. 2002, Figure 3 and section 4,
+// @cite klein2002): the cutting plane and the output clock, the style and its parameters, the
+// plane keys and the cutting lines being authored, and the rendering of the current plane
+// (style -> draw list -> back end). The VTK window (window.h) only shows what this holds.
+#include <cubist/core/image.h>
+#include <cubist/core/vec3.h>
+#include <cubist/pipeline/scene_builder.h>
+#include <cubist/solids/shards.h>
+#include <cubist/style/params.h>
+#include <cubist/volume/plane.h>
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace cubist::viewer {
+
+struct ViewerOptions {
+    std::string input;            ///< video, sequence or .vdb
+    std::string style;            ///< paint | voronoi | ... ; empty: the style file's, else paint
+    std::string params;           ///< style file
+    std::string solids;           ///< precomputed solids (.cbs)
+    std::string lines;            ///< cutting-line JSON: the lines being edited start from it
+    std::string backend = "cpu";  ///< cpu | gl
+    /// Where the save keys write (the window's K, L, S keys).
+    std::string saveKeys = "view_keys.json", saveLines = "view_lines.json", saveParams = "view_style.json";
+};
+
+/// A slider: a continuous key of the style file, by its JSON path ("paint.fraction").
+struct Slider {
+    std::string key;
+    double min = 0, max = 1;
+};
+
+/// Milliseconds of the last render: the style's draw list, and the back end drawing it.
+struct FrameTimes {
+    double styleMs = 0, drawMs = 0;
+};
+
+/// The cutting plane: a point and a unit normal in index space (x, y, t), as
+/// PlaneSpec::pointNormal takes them; its lattice fits the cube (resolvePlane).
+struct PlaneState {
+    Vec3 center, normal{0, 0, 1};
+};
+
+class ViewerModel {
+public:
+    /// Checks every file first (input, style file, lines, solids): throws IoError/ValueError
+    /// naming the file, before anything is built. Then builds the scene of the first style;
+    /// `progress` reports its stages.
+    explicit ViewerModel(const ViewerOptions&, const pipeline::StageProgress& progress = {});
+    ~ViewerModel();
+    ViewerModel(const ViewerModel&) = delete;
+    ViewerModel& operator=(const ViewerModel&) = delete;
+
+    const volume::CubeInfo& dims() const { return mDims; }
+    const ViewerOptions& options() const { return mOpt; }
+
+    // --- plane and clock ---------------------------------------------------------------
+    const PlaneState& plane() const { return mPlane; }
+    /// Moves the plane (the normal is normalised; a zero normal is refused). The centre is
+    /// kept inside the cube.
+    void setPlane(Vec3 center, Vec3 normal);
+    /// The time plane through the current frame.
+    void resetPlane();
+    /// The output frame (0 .. depth - 1): step moves it and the plane's centre along t by
+    /// `frames`, wrapping at the ends.
+    int frame() const { return mFrame; }
+    void step(int frames);
+    /// The lattice shown: the plane as a plane key resolves it (the path `slice --keys` and
+    /// `render --keys` take), at `scale` times one pixel per voxel (1: full resolution).
+    volume::SliceGeometry geometry(double scale = 1) const;
+    /// The plane as the key file holds it: centre, normal, up and extent of the lattice.
+    volume::PlaneKey currentKey() const;
+
+    // --- style and parameters ----------------------------------------------------------
+    style::StyleKind style() const { return mParams.style; }
+    /// Builds (first time) the style's scene and makes the style. Throws what buildScene and
+    /// makeStyle throw (e.g. shards without cutting lines); the previous style stays then.
+    void setStyle(style::StyleKind);
+    /// The next style that can be made (skipping those that fail, whose errors go to
+    /// message()); false if none other can.
+    bool cycleStyle();
+    const style::StyleParams& params() const { return mParams; }
+    /// The current style's solids (worms, kd cells, shards), or null.
+    const std::vector<solids::Solid>* solids() const;
+    /// The main continuous keys of the current style, then the global time shift and jitter.
+    std::vector<Slider> sliders() const;
+    /// A numeric key of the style file by JSON path ("voronoi.radius"); setParam checks it as
+    /// the style file's reader does (ValueError naming the key and its range) and remakes the
+    /// style.
+    double param(const std::string& key) const;
+    void setParam(const std::string& key, double value);
+    void saveParams(const std::string& path) const;
+
+    // --- rendering ---------------------------------------------------------------------
+    /// The current plane drawn by the current style and back end: R, G, B, A, premultiplied,
+    /// linear, row 0 at the top.
+    const Image& render(double scale = 1);
+    const Image& image() const { return mImage; }
+    /// The lattice of image().
+    const volume::SliceGeometry& shownGeometry() const { return mShown; }
+    FrameTimes lastTimes() const { return mTimes; }
+    const std::string& backendDescription() const { return mBackendName; }
+
+    // --- plane keys --------------------------------------------------------------------
+    /// Records the current plane as a key at the current frame (replacing one there), with
+    /// the image shown for it.
+    void addKey();
+    std::size_t keyCount() const { return mKeys.size(); }
+    /// {"keys": [{"frame", "center", "normal", "up", "extent"}...]}, sorted by frame: what
+    /// `cubist slice --keys` and `cubist render --keys` read.
+    std::string keysJson() const;
+    void saveKeys(const std::string& path) const;
+    /// The images shown when each key was recorded, in key order.
+    std::vector<Image> keyImages() const;
+
+    // --- cutting lines (Figure 3) ------------------------------------------------------
+    /// A click on the 2D view at pixel (u, v) of the current image (continuous, 0..width
+    /// from the left, 0..height from the top). The first click is a line's centre, the second
+    /// its direction: a key of the selected line at the clicked point's frame (replacing one
+    /// there), or a new line after newLine() or when there is none.
+    void clickLine(double u, double v);
+    void newLine();
+    bool lineCentrePending() const { return mPendingCentre; }
+    const std::vector<solids::CuttingSurface>& lines() const { return mLines; }
+    int selectedLine() const { return mSelected; }
+    void selectLine(int i);
+    /// {"lines": [{"keys": [{"frame", "center", "direction"}]}]}: what readCuttingLines reads.
+    std::string linesJson() const;
+    /// Writes the lines; from then on shards can be drawn from them (shards.lines = path).
+    void saveLines(const std::string& path);
+
+    /// The last note for the status line (a style that could not be made, a file written).
+    const std::string& message() const { return mMessage; }
+
+private:
+    void makeStyle();
+    pipeline::SceneData& scene(style::StyleKind);
+
+    ViewerOptions mOpt;
+    volume::CubeInfo mDims;
+    style::StyleParams mParams;
+    std::map<style::StyleKind, std::unique_ptr<pipeline::SceneData>> mScenes;
+    std::unique_ptr<style::Style> mStyle;
+    struct BackendHolder;
+    std::unique_ptr<BackendHolder> mBackend;
+    std::string mBackendName;
+    PlaneState mPlane;
+    int mFrame = 0;
+    Image mImage;
+    volume::SliceGeometry mShown; ///< the lattice of mImage
+    draw::DrawList mList;
+    FrameTimes mTimes;
+    struct Key {
+        volume::PlaneKey key;
+        Image shown;
+    };
+    std::vector<Key> mKeys;
+    std::vector<solids::CuttingSurface> mLines;
+    int mSelected = -1;
+    bool mPendingCentre = false, mNewLine = false;
+    double mCentreX = 0, mCentreY = 0, mCentreFrame = 0;
+    std::string mMessage;
+};
+
+} // namespace cubist::viewer

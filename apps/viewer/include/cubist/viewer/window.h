@@ -1,0 +1,73 @@
+#pragma once
+// The viewer's VTK window (cubist view): a 3D view of the cube with the cutting plane as a
+// widget, textured with the stylized image, and a 2D view of that image, with sliders, keys
+// and a help overlay. It shows what a ViewerModel renders; no VTK header is included here.
+#include <cubist/viewer/model.h>
+
+#include <array>
+#include <memory>
+#include <string>
+
+namespace cubist::viewer {
+
+struct WindowOptions {
+    int width = 1280, height = 640;
+    bool offscreen = false;           ///< no window on screen (benchmarks); still needs a display
+    /// Speed-accuracy knob: while the plane is dragged the style draws at this fraction of
+    /// full resolution, and refines to full resolution when the drag ends (1: always full).
+    double dragScale = 0.5;
+    std::string screenshot = "view_%04d.png"; ///< printf pattern of the p key's PNG files
+};
+
+/// Milliseconds per frame of the --benchmark sweep (medians over the frames).
+struct BenchReport {
+    int frames = 0, width = 0, height = 0;
+    double styleMs = 0, drawMs = 0, uploadMs = 0, presentMs = 0, totalMs = 0;
+    double fps() const { return totalMs > 0 ? 1000.0 / totalMs : 0; }
+};
+
+/// Throws ValueError when no X display can be opened ($DISPLAY unset or refusing): the
+/// window needs one (xvfb-run gives one headless).
+void checkDisplay();
+
+class ViewerWindow {
+public:
+    /// Builds the window, renderers, widgets and callbacks and shows the first frame. Throws
+    /// ValueError when no OpenGL window can be made (no display).
+    ViewerWindow(ViewerModel&, const WindowOptions& = {});
+    ~ViewerWindow();
+    ViewerWindow(const ViewerWindow&) = delete;
+    ViewerWindow& operator=(const ViewerWindow&) = delete;
+
+    /// The interactive loop, until q or Escape or the window closes.
+    void run();
+    /// Plays a vtkInteractorEventRecorder log (text: "# StreamVersion 1.1" then lines
+    /// "EventName X Y ctrl shift keycode repeatCount keySym") through the window's
+    /// interactor: the same callbacks as a user's events.
+    void playEvents(const std::string& log);
+    /// Renders the model's plane (at `scale` of full resolution) and shows it.
+    void refresh(double scale = 1);
+    /// Writes the window as PNG.
+    void screenshot(const std::string& path);
+
+    /// Display coordinates (pixels from the bottom left) of a point of index space in the 3D
+    /// view, of image pixel (u, v) (from the top left) in the 2D view, and of a slider's value.
+    std::array<double, 2> displayOf3d(Vec3 p);
+    std::array<double, 2> displayOf2d(double u, double v);
+    std::array<double, 2> sliderDisplay(int slider, double value);
+    /// The style keys the sliders now show (model.sliders()), in order.
+    std::vector<std::string> sliderKeys() const;
+    bool helpShown() const;
+    bool lineMode() const;
+    bool playing() const;
+
+    /// Sweeps the plane over `frames` frames offscreen (time planes through the clip, or
+    /// `oblique` planes tilted about the x axis) and times each part.
+    BenchReport benchmark(int frames, bool oblique);
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
+
+} // namespace cubist::viewer

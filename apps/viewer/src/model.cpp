@@ -1,0 +1,445 @@
+// The viewer's model: plane, clock, style, parameters, keys and cutting lines, and the
+// rendering of the current plane. No VTK here.
+#include <cubist/viewer/model.h>
+
+#include <cubist/core/atomic_file.h>
+#include <cubist/core/error.h>
+#include <cubist/core/input_file.h>
+#include <cubist/core/json.h>
+#include <cubist/core/text.h>
+#include <cubist/gl/renderer.h>
+#include <cubist/pipeline/player.h>
+#include <cubist/style/styles.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+namespace cubist::viewer {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0)
+{
+    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+class GlBackend final : public pipeline::Backend {
+public:
+    void draw(const draw::DrawList& d, Image& out) override { mRenderer.draw(d, out); }
+    gl::Renderer mRenderer;
+};
+
+void writeText(const std::string& path, const std::string& text)
+{
+    AtomicFile f(path);
+    f.writeBytes(text.data(), text.size());
+    f.commit();
+}
+
+/// A file the viewer reads must be there before any window or work: IoError naming it.
+void checkReadable(const std::string& path, const std::string& what)
+{
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec))
+        throw IoError(printable(path) + ": " + what + " not found (expected a readable file)");
+}
+
+nlohmann::json* lookup(nlohmann::json& j, const std::string& key)
+{
+    nlohmann::json* at = &j;
+    for (const auto& part : split(key, '.')) {
+        if (!at->is_object() || !at->contains(part)) return nullptr;
+        at = &(*at)[part];
+    }
+    return at;
+}
+
+Vec3 normalised(Vec3 v)
+{
+    const double l = length(v);
+    return l > 0 ? (1.0 / l) * v : Vec3{0, 0, 1};
+}
+
+const std::vector<style::StyleKind> kCycle = {style::StyleKind::Paint, style::StyleKind::Voronoi,
+                                              style::StyleKind::Shards, style::StyleKind::Mosaic,
+                                              style::StyleKind::Tiles, style::StyleKind::Slice};
+
+} // namespace
+
+struct ViewerModel::BackendHolder {
+    std::unique_ptr<pipeline::Backend> backend;
+};
+
+ViewerModel::ViewerModel(const ViewerOptions& o, const pipeline::StageProgress& progress) : mOpt(o)
+{
+    if (mOpt.input.empty()) throw ValueError("view: no input (expected a video, sequence or .vdb)");
+    if (mOpt.backend != "cpu" && mOpt.backend != "gl")
+        throw ValueError("--backend " + printable(mOpt.backend) + ": expected cpu or gl");
+    // Every file first, each error naming its file: nothing is built for a run that fails.
+    mParams = mOpt.params.empty() ? style::StyleParams{} : style::readStyleParams(mOpt.params);
+    if (!mOpt.style.empty() && !style::styleKindOf(mOpt.style, mParams.style))
+        throw ValueError("--style " + printable(mOpt.style) + ": expected paint, voronoi, shards, mosaic, tiles or slice");
+    if (!mOpt.lines.empty()) {
+        mLines = solids::readCuttingLines(mOpt.lines, 0, 0);
+        mParams.shards.lines = mOpt.lines;
+        mSelected = int(mLines.size()) - 1;
+    }
+    if (!mOpt.solids.empty()) checkReadable(mOpt.solids, "solids file");
+    for (const auto& f : volume::inputFiles(mOpt.input)) checkReadable(f, "input");
+    mBackend = std::make_unique<BackendHolder>();
+    if (mOpt.backend == "gl") {
+        try {
+            auto b = std::make_unique<GlBackend>();
+            mBackendName = "gl: " + b->mRenderer.description();
+            mBackend->backend = std::move(b);
+        } catch (const ValueError& e) {
+            throw ValueError(std::string("--backend gl: ") + e.what() + " (--backend cpu needs no OpenGL)");
+        }
+    } else {
+        mBackend->backend = pipeline::cpuBackend(false);
+        mBackendName = "cpu rasteriser";
+    }
+    pipeline::SceneRequest req;
+    req.input = mOpt.input;
+    req.solids = mOpt.solids;
+    auto data = pipeline::buildScene(mParams, req, progress);
+    mDims.width = data->scene.width;
+    mDims.height = data->scene.height;
+    mDims.depth = data->scene.depth;
+    mDims.fps = data->scene.fps;
+    mDims.source = mOpt.input;
+    const auto kind = mParams.style;
+    mParams = data->params; // rings shrunk to a short clip
+    mParams.style = kind;
+    mScenes[kind] = std::move(data);
+    makeStyle();
+    resetPlane();
+}
+
+ViewerModel::~ViewerModel() = default;
+
+pipeline::SceneData& ViewerModel::scene(style::StyleKind k)
+{
+    auto& s = mScenes[k];
+    if (!s) {
+        style::StyleParams p = mParams;
+        p.style = k;
+        pipeline::SceneRequest req;
+        req.input = mOpt.input;
+        // precomputed solids serve the style they were made for; others build their own
+        if (!mOpt.solids.empty() && mScenes.empty()) req.solids = mOpt.solids;
+        try {
+            s = pipeline::buildScene(p, req);
+        } catch (...) {
+            mScenes.erase(k);
+            throw;
+        }
+        if (k == style::StyleKind::Shards) mParams.shards.ring = s->params.shards.ring;
+        if (k == style::StyleKind::Mosaic) mParams.mosaic.ring = s->params.mosaic.ring;
+    }
+    return *s;
+}
+
+void ViewerModel::makeStyle()
+{
+    auto& data = scene(mParams.style);
+    if (mParams.style == style::StyleKind::Shards && !mLines.empty()) data.scene.lines = mLines;
+    mStyle = style::makeStyle(mParams, data.scene);
+}
+
+const std::vector<solids::Solid>* ViewerModel::solids() const
+{
+    const auto it = mScenes.find(mParams.style);
+    return it == mScenes.end() || !it->second ? nullptr : it->second->scene.solids;
+}
+
+void ViewerModel::setStyle(style::StyleKind k)
+{
+    const style::StyleKind old = mParams.style;
+    mParams.style = k;
+    try {
+        makeStyle();
+    } catch (...) {
+        mParams.style = old;
+        throw;
+    }
+    mMessage = std::string("style ") + style::toString(k);
+}
+
+bool ViewerModel::cycleStyle()
+{
+    const auto at = std::find(kCycle.begin(), kCycle.end(), mParams.style) - kCycle.begin();
+    std::string errors;
+    for (std::size_t i = 1; i < kCycle.size(); ++i) {
+        const auto k = kCycle[(at + i) % kCycle.size()];
+        try {
+            setStyle(k);
+            if (!errors.empty()) mMessage += " (skipped: " + errors + ")";
+            return true;
+        } catch (const Error& e) {
+            errors += (errors.empty() ? "" : "; ") + std::string(e.what());
+        }
+    }
+    mMessage = "no other style can be made: " + errors;
+    return false;
+}
+
+// --- plane ------------------------------------------------------------------------------
+
+void ViewerModel::setPlane(Vec3 c, Vec3 n)
+{
+    if (!(length(n) > 0)) throw ValueError("viewer plane: zero normal (expected a non-zero vector)");
+    c.x = std::clamp(c.x, -0.5, mDims.width - 0.5);
+    c.y = std::clamp(c.y, -0.5, mDims.height - 0.5);
+    c.z = std::clamp(c.z, -0.5, mDims.depth - 0.5);
+    mPlane.center = c;
+    mPlane.normal = normalised(n);
+}
+
+void ViewerModel::resetPlane()
+{
+    mPlane.center = {(mDims.width - 1) / 2.0, (mDims.height - 1) / 2.0, double(mFrame)};
+    mPlane.normal = {0, 0, 1};
+}
+
+void ViewerModel::step(int frames)
+{
+    const int D = mDims.depth;
+    const int f = ((mFrame + frames) % D + D) % D;
+    mPlane.center.z += f - mFrame;
+    mPlane.center.z = std::clamp(mPlane.center.z, -0.5, D - 0.5);
+    mFrame = f;
+}
+
+volume::SliceGeometry ViewerModel::geometry(double scale) const
+{
+    volume::PlaneKey k = currentKey();
+    const volume::SliceGeometry full = volume::resolvePlane(k.plane, mDims);
+    if (scale >= 1) return volume::interpolatePlane({k}, 0, mDims, full.width, full.height);
+    const int w = std::max(1, int(std::lround(full.width * scale))), h = std::max(1, int(std::lround(full.height * scale)));
+    return volume::interpolatePlane({k}, 0, mDims, w, h);
+}
+
+volume::PlaneKey ViewerModel::currentKey() const
+{
+    volume::PlaneKey k;
+    k.frame = mFrame;
+    const bool timePlane = mPlane.normal.x == 0 && mPlane.normal.y == 0;
+    if (timePlane) { // the frame itself, exactly as --time cuts it
+        k.plane = volume::PlaneSpec::pointNormal({(mDims.width - 1) / 2.0, (mDims.height - 1) / 2.0, mPlane.center.z},
+                                                 {0, 0, 1});
+        k.plane.extentW = mDims.width;
+        k.plane.extentH = mDims.height;
+    } else {
+        // the fitted lattice's own centre and extent, so that the key holds what is shown
+        const auto g = volume::resolvePlane(volume::PlaneSpec::pointNormal(mPlane.center, mPlane.normal), mDims);
+        const Vec3 U = double(g.width) * g.du, V = double(g.height) * g.dv;
+        k.plane = volume::PlaneSpec::pointNormal(g.origin + 0.5 * U + 0.5 * V, mPlane.normal,
+                                                 -1.0 * normalised(V));
+        k.plane.extentW = length(U);
+        k.plane.extentH = length(V);
+    }
+    return k;
+}
+
+// --- parameters ---------------------------------------------------------------------------
+
+std::vector<Slider> ViewerModel::sliders() const
+{
+    using K = style::StyleKind;
+    std::vector<Slider> s;
+    switch (mParams.style) {
+    case K::Paint: s = {{"paint.fraction", 0.01, 1}, {"paint.length", 1, 60}, {"paint.width", 1, 30}}; break;
+    case K::Voronoi: s = {{"voronoi.radius", 0, 100}, {"voronoi.time_scale", 0.1, 20}}; break;
+    case K::Shards: {
+        const double r = std::max(1, mParams.shards.ring);
+        s = {{"shards.zoom", 0.25, 4}, {"shards.time_offset", -r, r}, {"shards.time_jitter", 0, r}};
+        break;
+    }
+    case K::Mosaic: s = {{"mosaic.time_jitter", 0, double(std::max(1, mParams.mosaic.ring))}, {"mosaic.rotate_jitter", 0, 30}}; break;
+    case K::Tiles: {
+        const auto& data = *mScenes.at(K::Tiles);
+        s = {{"tiles.depth", 0, std::max(1.0, data.params.tiles.depth)}, {"tiles.line_width", 0, 4}};
+        break;
+    }
+    case K::Slice: s = {{"slice.saturation", 0, 3}}; break;
+    }
+    s.push_back({"transform.time_shift", -8, 8});
+    s.push_back({"transform.jitter_time", 0, 8});
+    return s;
+}
+
+double ViewerModel::param(const std::string& key) const
+{
+    nlohmann::json j = nlohmann::json::parse(style::toJson(mParams));
+    const auto* v = lookup(j, key);
+    if (!v || !v->is_number()) throw ValueError("viewer: no numeric style key " + printable(key));
+    return v->get<double>();
+}
+
+void ViewerModel::setParam(const std::string& key, double value)
+{
+    nlohmann::json j = nlohmann::json::parse(style::toJson(mParams));
+    auto* v = lookup(j, key);
+    if (!v || !v->is_number()) throw ValueError("viewer: no numeric style key " + printable(key));
+    if (v->is_number_integer()) *v = std::lround(value);
+    else *v = value;
+    // the style file's own reader checks the value (its key and range named)
+    style::StyleParams p = style::parseStyleParams(j.dump(), "slider " + key);
+    const style::StyleParams old = mParams;
+    mParams = p;
+    try {
+        makeStyle();
+    } catch (...) {
+        mParams = old;
+        makeStyle();
+        throw;
+    }
+}
+
+void ViewerModel::saveParams(const std::string& path) const { writeText(path, style::toJson(mParams)); }
+
+// --- rendering ---------------------------------------------------------------------------
+
+const Image& ViewerModel::render(double scale)
+{
+    const auto g = geometry(scale);
+    auto t0 = Clock::now();
+    mStyle->frame(g, mFrame, mList);
+    mTimes.styleMs = msSince(t0);
+    t0 = Clock::now();
+    mBackend->backend->draw(mList, mImage);
+    mTimes.drawMs = msSince(t0);
+    mShown = g;
+    return mImage;
+}
+
+// --- keys --------------------------------------------------------------------------------
+
+void ViewerModel::addKey()
+{
+    Key k{currentKey(), mImage};
+    auto it = std::find_if(mKeys.begin(), mKeys.end(), [&](const Key& x) { return x.key.frame == k.key.frame; });
+    if (it != mKeys.end()) *it = k;
+    else mKeys.push_back(k);
+    std::stable_sort(mKeys.begin(), mKeys.end(), [](const Key& a, const Key& b) { return a.key.frame < b.key.frame; });
+    mMessage = "plane key at frame " + std::to_string(mFrame) + " (" + std::to_string(mKeys.size()) + " keys)";
+}
+
+std::string ViewerModel::keysJson() const
+{
+    nlohmann::json keys = nlohmann::json::array();
+    for (const auto& k : mKeys) {
+        const auto& p = k.key.plane;
+        keys.push_back({{"frame", k.key.frame},
+                        {"center", {p.center.x, p.center.y, p.center.z}},
+                        {"normal", {p.normal.x, p.normal.y, p.normal.z}},
+                        {"up", {p.up.x, p.up.y, p.up.z}},
+                        {"extent", {p.extentW, p.extentH}}});
+    }
+    return nlohmann::json{{"keys", keys}}.dump(1) + "\n";
+}
+
+void ViewerModel::saveKeys(const std::string& path) const
+{
+    if (mKeys.empty()) throw ValueError(printable(path) + ": no plane keys recorded (expected at least one: key k)");
+    writeText(path, keysJson());
+}
+
+std::vector<Image> ViewerModel::keyImages() const
+{
+    std::vector<Image> out;
+    for (const auto& k : mKeys) out.push_back(k.shown);
+    return out;
+}
+
+// --- cutting lines -----------------------------------------------------------------------
+
+void ViewerModel::newLine()
+{
+    mNewLine = true;
+    mPendingCentre = false;
+    mMessage = "new line: click its centre, then its direction";
+}
+
+void ViewerModel::selectLine(int i)
+{
+    if (mLines.empty()) return;
+    const int n = int(mLines.size());
+    mSelected = ((i % n) + n) % n;
+}
+
+void ViewerModel::clickLine(double u, double v)
+{
+    // The clicked point in index space, then in the frame's coordinates (pixel centres at
+    // +0.5, as the cutting lines have them).
+    const auto& g = mShown;
+    const Vec3 p = g.origin + u * g.du + v * g.dv;
+    const double x = p.x + 0.5, y = p.y + 0.5;
+    if (!mPendingCentre) {
+        mCentreX = x;
+        mCentreY = y;
+        mCentreFrame = std::round(p.z);
+        mPendingCentre = true;
+        mMessage = "line centre at (" + std::to_string(x) + ", " + std::to_string(y) + "), frame " +
+                   std::to_string(int(mCentreFrame)) + ": click its direction";
+        return;
+    }
+    mPendingCentre = false;
+    double dx = x - mCentreX, dy = y - mCentreY;
+    if (!(std::hypot(dx, dy) > 1e-9)) {
+        mMessage = "line direction of zero length: click a point away from the centre";
+        return;
+    }
+    solids::CuttingLineKey key;
+    key.frame = mCentreFrame;
+    key.center = {mCentreX, mCentreY};
+    key.direction = {dx, dy};
+    if (mNewLine || mSelected < 0 || mSelected >= int(mLines.size())) {
+        if (mLines.size() >= 64) {
+            mMessage = "at most 64 cutting lines";
+            return;
+        }
+        mLines.push_back({});
+        mSelected = int(mLines.size()) - 1;
+    }
+    mNewLine = false;
+    auto& keys = mLines[mSelected].keys;
+    auto it = std::find_if(keys.begin(), keys.end(), [&](const solids::CuttingLineKey& k) { return k.frame == key.frame; });
+    if (it != keys.end()) *it = key;
+    else keys.push_back(key);
+    std::stable_sort(keys.begin(), keys.end(), [](const auto& a, const auto& b) { return a.frame < b.frame; });
+    mMessage = "line " + std::to_string(mSelected) + ": key at frame " + std::to_string(int(key.frame)) + " (" +
+               std::to_string(keys.size()) + " keys)";
+    if (mParams.style == style::StyleKind::Shards) makeStyle();
+}
+
+std::string ViewerModel::linesJson() const
+{
+    nlohmann::json lines = nlohmann::json::array();
+    for (const auto& l : mLines) {
+        nlohmann::json keys = nlohmann::json::array();
+        for (const auto& k : l.keys)
+            keys.push_back({{"frame", k.frame},
+                            {"center", {k.center[0], k.center[1]}},
+                            {"direction", {k.direction[0], k.direction[1]}}});
+        lines.push_back({{"keys", keys}});
+    }
+    return nlohmann::json{{"lines", lines}}.dump(1) + "\n";
+}
+
+void ViewerModel::saveLines(const std::string& path)
+{
+    if (mLines.empty()) throw ValueError(printable(path) + ": no cutting lines placed (expected at least one: l, then two clicks)");
+    writeText(path, linesJson());
+    mParams.shards.lines = path;
+    mScenes.erase(style::StyleKind::Shards); // rebuilt from the file when next shown
+    if (mParams.style == style::StyleKind::Shards) makeStyle();
+}
+
+} // namespace cubist::viewer

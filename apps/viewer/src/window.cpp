@@ -1,0 +1,696 @@
+// The viewer's VTK window: renderers, widgets, callbacks. Everything it draws comes from the
+// ViewerModel; the callbacks only change the model and show the result.
+#include <cubist/viewer/window.h>
+
+#include <cubist/core/error.h>
+#include <cubist/core/srgb.h>
+#include <cubist/core/text.h>
+
+#include <vtkActor.h>
+#include <vtkCallbackCommand.h>
+#include <vtkCamera.h>
+#include <vtkCellArray.h>
+#include <vtkCommand.h>
+#include <vtkCubeAxesActor.h>
+#include <vtkImageActor.h>
+#include <vtkImageData.h>
+#include <vtkImageMapper3D.h>
+#include <vtkImplicitPlaneRepresentation.h>
+#include <vtkImplicitPlaneWidget2.h>
+#include <vtkInteractorEventRecorder.h>
+#include <vtkInteractorStyleTrackballCamera.h>
+#include <vtkNew.h>
+#include <vtkObjectFactory.h>
+#include <vtkOutlineSource.h>
+#include <vtkPNGWriter.h>
+#include <vtkPlaneSource.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkPolyDataMapper.h>
+#include <vtkProperty.h>
+#include <vtkProperty2D.h>
+#include <vtkRenderWindow.h>
+#include <vtkRenderWindowInteractor.h>
+#include <vtkRenderer.h>
+#include <vtkSliderRepresentation2D.h>
+#include <vtkSliderWidget.h>
+#include <vtkSmartPointer.h>
+#include <vtkTextActor.h>
+#include <vtkTextProperty.h>
+#include <vtkTexture.h>
+#include <vtkUnsignedCharArray.h>
+#include <vtkPointData.h>
+#include <vtkWindowToImageFilter.h>
+#include <vtkAutoInit.h>
+
+#include <X11/Xlib.h>
+#include <cstdlib>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <iostream>
+#include <sstream>
+
+VTK_MODULE_INIT(vtkRenderingOpenGL2);
+VTK_MODULE_INIT(vtkInteractionStyle);
+VTK_MODULE_INIT(vtkRenderingFreeType);
+
+namespace cubist::viewer {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+double median(std::vector<double> v)
+{
+    if (v.empty()) return 0;
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+const char* kHelp =
+    "cubist view\n"
+    "drag the plane: translate along its normal\n"
+    "drag the arrow: tilt the normal\n"
+    "space  play / pause      . ,  step +1 / -1 frame\n"
+    "c  next style            r  time plane at this frame\n"
+    "k  record a plane key    K  save keys\n"
+    "l  line mode: two clicks in the 2D view = centre, direction\n"
+    "n  new line    [ ]  select line    L  save lines\n"
+    "S  save the style file   p  screenshot (PNG)\n"
+    "h  this help             q  quit\n"
+    "sliders: the style's main keys, time shift, time jitter";
+
+/// Key presses reach the viewer here; the trackball's own keys (w, s, e, 3, ...) are off.
+class ViewerStyle : public vtkInteractorStyleTrackballCamera {
+public:
+    static ViewerStyle* New();
+    vtkTypeMacro(ViewerStyle, vtkInteractorStyleTrackballCamera);
+    std::function<void(const std::string& keysym, char code)> onKey;
+    std::function<bool(int x, int y)> onClick; ///< true: the click was the viewer's
+    vtkRenderer* view3d = nullptr;
+
+    void OnChar() override
+    {
+        auto* i = this->Interactor;
+        if (onKey) onKey(i->GetKeySym() ? i->GetKeySym() : "", i->GetKeyCode());
+    }
+    void OnKeyPress() override {}
+    void OnLeftButtonDown() override
+    {
+        const int* p = this->Interactor->GetEventPosition();
+        if (onClick && onClick(p[0], p[1])) return;
+        this->FindPokedRenderer(p[0], p[1]);
+        if (this->CurrentRenderer != view3d) return; // the 2D view does not turn
+        vtkInteractorStyleTrackballCamera::OnLeftButtonDown();
+    }
+    void OnMouseWheelForward() override
+    {
+        const int* p = this->Interactor->GetEventPosition();
+        this->FindPokedRenderer(p[0], p[1]);
+        vtkInteractorStyleTrackballCamera::OnMouseWheelForward();
+    }
+};
+vtkStandardNewMacro(ViewerStyle);
+
+} // namespace
+
+struct ViewerWindow::Impl {
+    ViewerModel& model;
+    WindowOptions opt;
+    vtkNew<vtkRenderWindow> window;
+    vtkNew<vtkRenderWindowInteractor> interactor;
+    vtkNew<ViewerStyle> style;
+    vtkNew<vtkRenderer> view3d, view2d;
+    vtkNew<vtkImageData> picture;       ///< the stylized image, 8-bit sRGB, rows bottom-up
+    vtkNew<vtkImageActor> imageActor;   ///< the 2D view
+    vtkNew<vtkPlaneSource> planeSource; ///< the textured plane in the 3D view
+    vtkNew<vtkTexture> texture;
+    vtkNew<vtkActor> planeActor;
+    vtkNew<vtkOutlineSource> outline;
+    vtkNew<vtkActor> outlineActor;
+    vtkNew<vtkCubeAxesActor> axes;
+    vtkNew<vtkImplicitPlaneRepresentation> planeRep;
+    vtkNew<vtkImplicitPlaneWidget2> planeWidget;
+    vtkNew<vtkTextActor> help, status;
+    vtkNew<vtkActor> wormActor;
+    std::vector<vtkSmartPointer<vtkSliderWidget>> sliders;
+    std::vector<std::string> sliderKeys;
+    bool playing = false, lineMode = false, dragging = false;
+    int shots = 0, shownW = -1, shownH = -1;
+    int timer = -1;
+    bool quit = false;
+    double uploadMs = 0, presentMs = 0;
+
+    Impl(ViewerModel& m, const WindowOptions& o) : model(m), opt(o) {}
+
+    void build()
+    {
+        const auto& d = model.dims();
+        window->SetSize(opt.width, opt.height);
+        window->SetOffScreenRendering(opt.offscreen ? 1 : 0);
+        window->SetWindowName("cubist view");
+        view3d->SetViewport(0, 0, 0.5, 1);
+        view2d->SetViewport(0.5, 0, 1, 1);
+        view3d->SetBackground(0.12, 0.12, 0.14);
+        view2d->SetBackground(0.05, 0.05, 0.05);
+        window->AddRenderer(view3d);
+        window->AddRenderer(view2d);
+        interactor->SetRenderWindow(window);
+        style->view3d = view3d;
+        style->SetDefaultRenderer(view3d);
+        interactor->SetInteractorStyle(style);
+
+        const double b[6] = {-0.5, d.width - 0.5, -0.5, d.height - 0.5, -0.5, d.depth - 0.5};
+        outline->SetBounds(b[0], b[1], b[2], b[3], b[4], b[5]);
+        vtkNew<vtkPolyDataMapper> om;
+        om->SetInputConnection(outline->GetOutputPort());
+        outlineActor->SetMapper(om);
+        outlineActor->GetProperty()->SetColor(0.8, 0.8, 0.8);
+        view3d->AddActor(outlineActor);
+        axes->SetBounds(b[0], b[1], b[2], b[3], b[4], b[5]);
+        axes->SetCamera(view3d->GetActiveCamera());
+        axes->SetXTitle("x");
+        axes->SetYTitle("y");
+        axes->SetZTitle("t");
+        axes->SetFlyModeToStaticEdges();
+        view3d->AddActor(axes);
+
+        picture->SetDimensions(1, 1, 1);
+        picture->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
+        imageActor->GetMapper()->SetInputData(picture);
+        imageActor->InterpolateOff();
+        view2d->AddActor(imageActor);
+        texture->SetInputData(picture);
+        texture->InterpolateOff();
+        vtkNew<vtkPolyDataMapper> pm;
+        pm->SetInputConnection(planeSource->GetOutputPort());
+        planeActor->SetMapper(pm);
+        planeActor->SetTexture(texture);
+        planeActor->GetProperty()->LightingOff();
+        view3d->AddActor(planeActor);
+
+        planeRep->SetPlaceFactor(1.0);
+        planeRep->PlaceWidget(const_cast<double*>(b));
+        planeRep->SetOutlineTranslation(0);
+        planeRep->SetScaleEnabled(0);
+        planeRep->SetTubing(0);
+        planeRep->GetPlaneProperty()->SetOpacity(0.02);
+        planeRep->GetSelectedPlaneProperty()->SetOpacity(0.1);
+        planeRep->SetDrawOutline(0);
+        planeWidget->SetInteractor(interactor);
+        planeWidget->SetRepresentation(planeRep);
+        planeWidget->SetDefaultRenderer(view3d);
+        planeWidget->SetCurrentRenderer(view3d);
+        syncWidget();
+
+        vtkNew<vtkCallbackCommand> moved;
+        moved->SetClientData(this);
+        moved->SetCallback([](vtkObject*, unsigned long ev, void* self, void*) {
+            static_cast<Impl*>(self)->planeMoved(ev == vtkCommand::EndInteractionEvent);
+        });
+        planeWidget->AddObserver(vtkCommand::InteractionEvent, moved);
+        planeWidget->AddObserver(vtkCommand::EndInteractionEvent, moved);
+
+        help->SetInput(kHelp);
+        help->GetTextProperty()->SetFontSize(14);
+        help->GetTextProperty()->SetColor(1, 1, 0.8);
+        help->GetTextProperty()->SetBackgroundColor(0, 0, 0);
+        help->GetTextProperty()->SetBackgroundOpacity(0.7);
+        help->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+        help->GetPositionCoordinate()->SetValue(0.01, 0.6);
+        help->SetVisibility(0);
+        view3d->AddViewProp(help);
+        status->GetTextProperty()->SetFontSize(13);
+        status->GetTextProperty()->SetColor(0.9, 0.9, 0.9);
+        status->GetPositionCoordinate()->SetCoordinateSystemToNormalizedViewport();
+        status->GetPositionCoordinate()->SetValue(0.01, 0.01);
+        view2d->AddViewProp(status);
+
+        wormActor->GetProperty()->SetColor(1.0, 0.6, 0.2);
+        wormActor->SetVisibility(0);
+        view3d->AddActor(wormActor);
+
+        style->onKey = [this](const std::string& sym, char code) { key(sym, code); };
+        style->onClick = [this](int x, int y) { return click(x, y); };
+
+        vtkNew<vtkCallbackCommand> tick;
+        tick->SetClientData(this);
+        tick->SetCallback([](vtkObject*, unsigned long, void* self, void*) { static_cast<Impl*>(self)->onTimer(); });
+        interactor->AddObserver(vtkCommand::TimerEvent, tick);
+
+        interactor->Initialize();
+        buildSliders();
+        refresh(1);
+        auto* cam = view3d->GetActiveCamera();
+        cam->SetFocalPoint((d.width - 1) / 2.0, (d.height - 1) / 2.0, (d.depth - 1) / 2.0);
+        cam->SetPosition(d.width * 1.6, -d.height * 1.2, -d.depth * 1.5);
+        cam->SetViewUp(0, -1, 0);
+        view3d->ResetCamera();
+        view3d->ResetCameraClippingRange();
+        window->Render();
+    }
+
+    // --- showing -------------------------------------------------------------------------
+
+    /// The model's image into the picture (8-bit sRGB over black, rows bottom-up for VTK).
+    void upload(const Image& img)
+    {
+        const auto t0 = Clock::now();
+        if (img.width != picture->GetDimensions()[0] || img.height != picture->GetDimensions()[1]) {
+            picture->SetDimensions(img.width, img.height, 1);
+            picture->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
+        }
+        auto* px = static_cast<unsigned char*>(picture->GetScalarPointer());
+        const int nc = img.numChannels();
+        for (int j = 0; j < img.height; ++j) {
+            const float* src = img.data.data() + std::size_t(j) * img.width * nc;
+            unsigned char* dst = px + std::size_t(img.height - 1 - j) * img.width * 3;
+            for (int i = 0; i < img.width; ++i)
+                for (int c = 0; c < 3; ++c) dst[i * 3 + c] = std::uint8_t(encodeSrgb(src[i * nc + c], 8));
+        }
+        picture->Modified();
+        // The 2D view: pixel (i, j) covers a square of the full-resolution image.
+        const auto& g = model.shownGeometry();
+        const auto full = model.geometry(1);
+        const double sx = double(full.width) / img.width, sy = double(full.height) / img.height;
+        picture->SetSpacing(sx, sy, 1);
+        picture->SetOrigin(0.5 * sx - 0.5, 0.5 * sy - 0.5, 0);
+        // The 3D plane: texture coordinate t = 0 at the image's last row.
+        const Vec3 U = double(g.width) * g.du, V = double(g.height) * g.dv;
+        const Vec3 o = g.origin + V, p1 = g.origin + V + U, p2 = g.origin;
+        planeSource->SetOrigin(o.x, o.y, o.z);
+        planeSource->SetPoint1(p1.x, p1.y, p1.z);
+        planeSource->SetPoint2(p2.x, p2.y, p2.z);
+        if (full.width != shownW || full.height != shownH) {
+            shownW = full.width;
+            shownH = full.height;
+            fit2d();
+        }
+        uploadMs = msSince(t0);
+    }
+
+    void fit2d()
+    {
+        auto* cam = view2d->GetActiveCamera();
+        cam->ParallelProjectionOn();
+        const double cx = (shownW - 1) / 2.0, cy = (shownH - 1) / 2.0;
+        cam->SetFocalPoint(cx, cy, 0);
+        cam->SetPosition(cx, cy, 1000);
+        cam->SetViewUp(0, 1, 0);
+        const int* size = window->GetSize();
+        const double aspect = (0.5 * size[0]) / std::max(1, size[1]);
+        cam->SetParallelScale(0.52 * std::max(double(shownH), shownW / aspect));
+        view2d->ResetCameraClippingRange();
+    }
+
+    void showStatus()
+    {
+        std::ostringstream s;
+        const auto& p = model.plane();
+        s << style::toString(model.style()) << "  frame " << model.frame() << "/" << model.dims().depth - 1
+          << "  plane (" << p.center.x << ", " << p.center.y << ", " << p.center.z << ") n (" << p.normal.x << ", "
+          << p.normal.y << ", " << p.normal.z << ")" << (playing ? "  playing" : "") << (lineMode ? "  LINES" : "")
+          << "\n" << model.lines().size() << " lines, " << model.keyCount() << " keys";
+        const auto t = model.lastTimes();
+        s << "  style " << std::lround(t.styleMs) << " ms, draw " << std::lround(t.drawMs) << " ms";
+        if (!model.message().empty()) s << "\n" << model.message();
+        status->SetInput(s.str().c_str());
+    }
+
+    void render()
+    {
+        const auto t0 = Clock::now();
+        window->Render();
+        presentMs = msSince(t0);
+    }
+
+    void refresh(double scale)
+    {
+        try {
+            upload(model.render(scale));
+        } catch (const Error& e) {
+            say(std::string("could not draw: ") + e.what());
+        }
+        showStatus();
+        render();
+    }
+
+    void say(const std::string& m)
+    {
+        std::cerr << "cubist view: " << printable(m) << "\n";
+        status->SetInput(m.c_str());
+    }
+
+    void syncWidget()
+    {
+        const auto& p = model.plane();
+        planeRep->SetOrigin(p.center.x, p.center.y, p.center.z);
+        planeRep->SetNormal(p.normal.x, p.normal.y, p.normal.z);
+        planeWidget->On();
+    }
+
+    void planeMoved(bool end)
+    {
+        double o[3], n[3];
+        planeRep->GetOrigin(o);
+        planeRep->GetNormal(n);
+        try {
+            model.setPlane({o[0], o[1], o[2]}, {n[0], n[1], n[2]});
+        } catch (const Error& e) {
+            say(e.what());
+        }
+        refresh(end ? 1.0 : opt.dragScale);
+    }
+
+    // --- sliders -------------------------------------------------------------------------
+
+    void buildSliders()
+    {
+        for (auto& s : sliders) s->Off();
+        sliders.clear();
+        sliderKeys.clear();
+        const auto list = model.sliders();
+        for (std::size_t k = 0; k < list.size(); ++k) {
+            const auto& sl = list[k];
+            vtkNew<vtkSliderRepresentation2D> rep;
+            rep->SetMinimumValue(sl.min);
+            rep->SetMaximumValue(sl.max);
+            double v = 0;
+            try {
+                v = model.param(sl.key);
+            } catch (const Error&) {
+            }
+            rep->SetValue(std::clamp(v, sl.min, sl.max));
+            rep->SetTitleText(sl.key.c_str());
+            const double y = 0.06 + 0.075 * double(k);
+            rep->GetPoint1Coordinate()->SetCoordinateSystemToNormalizedDisplay();
+            rep->GetPoint1Coordinate()->SetValue(0.02, y);
+            rep->GetPoint2Coordinate()->SetCoordinateSystemToNormalizedDisplay();
+            rep->GetPoint2Coordinate()->SetValue(0.22, y);
+            rep->SetSliderLength(0.02);
+            rep->SetSliderWidth(0.025);
+            rep->SetEndCapLength(0.005);
+            rep->SetTubeWidth(0.006);
+            rep->SetTitleHeight(0.018);
+            rep->SetLabelHeight(0.018);
+            rep->GetTitleProperty()->SetShadow(0);
+            rep->GetLabelProperty()->SetShadow(0);
+            vtkSmartPointer<vtkSliderWidget> w = vtkSmartPointer<vtkSliderWidget>::New();
+            w->SetInteractor(interactor);
+            w->SetRepresentation(rep);
+            w->SetDefaultRenderer(view3d);
+            w->SetCurrentRenderer(view3d);
+            w->SetAnimationModeToJump();
+            vtkNew<vtkCallbackCommand> cb;
+            cb->SetClientData(this);
+            cb->SetCallback([](vtkObject* caller, unsigned long ev, void* self, void*) {
+                static_cast<Impl*>(self)->sliderMoved(static_cast<vtkSliderWidget*>(caller),
+                                                      ev == vtkCommand::EndInteractionEvent);
+            });
+            w->AddObserver(vtkCommand::InteractionEvent, cb);
+            w->AddObserver(vtkCommand::EndInteractionEvent, cb);
+            w->On();
+            sliders.push_back(w);
+            sliderKeys.push_back(sl.key);
+        }
+    }
+
+    void sliderMoved(vtkSliderWidget* w, bool end)
+    {
+        const auto it = std::find(sliders.begin(), sliders.end(), w);
+        if (it == sliders.end()) return;
+        const std::string& key = sliderKeys[std::size_t(it - sliders.begin())];
+        const double v = static_cast<vtkSliderRepresentation*>(w->GetRepresentation())->GetValue();
+        try {
+            model.setParam(key, v);
+        } catch (const Error& e) {
+            say(e.what());
+            return;
+        }
+        refresh(end ? 1.0 : opt.dragScale);
+    }
+
+    // --- worms ---------------------------------------------------------------------------
+
+    void showWorms(bool on)
+    {
+        if (!on) {
+            wormActor->SetVisibility(0);
+            return;
+        }
+        const auto* s = model.solids();
+        vtkNew<vtkPoints> pts;
+        vtkNew<vtkCellArray> cells;
+        if (s)
+            for (const auto& w : *s) {
+                if (w.kind != solids::SolidKind::Worm || !w.hasTrack("x") || !w.hasTrack("y")) continue;
+                const auto& x = w.track("x");
+                const auto& y = w.track("y");
+                std::vector<vtkIdType> ids;
+                for (double t = w.t0; t <= w.t1 + 1e-9; t += 1.0)
+                    ids.push_back(pts->InsertNextPoint(x.at(t), y.at(t), t));
+                if (ids.size() >= 2) cells->InsertNextCell(vtkIdType(ids.size()), ids.data());
+            }
+        vtkNew<vtkPolyData> pd;
+        pd->SetPoints(pts);
+        pd->SetLines(cells);
+        vtkNew<vtkPolyDataMapper> m;
+        m->SetInputData(pd);
+        wormActor->SetMapper(m);
+        wormActor->SetVisibility(1);
+    }
+
+    // --- input ---------------------------------------------------------------------------
+
+    /// A left click: in line mode, in the 2D view, a cutting-line click at the pixel under it.
+    bool click(int x, int y)
+    {
+        if (!lineMode) return false;
+        if (interactor->FindPokedRenderer(x, y) != view2d) return false;
+        view2d->SetDisplayPoint(x, y, 0);
+        view2d->DisplayToWorld();
+        const double* w = view2d->GetWorldPoint();
+        const double hw = w[3] != 0 ? w[3] : 1;
+        const double wx = w[0] / hw, wy = w[1] / hw;
+        // world (x, y) of the full-resolution image: pixel centres at integers, rows bottom-up
+        const auto& g = model.shownGeometry();
+        const double u = (wx + 0.5) / shownW * g.width, v = (shownH - 0.5 - wy) / shownH * g.height;
+        model.clickLine(u, v);
+        refresh(1);
+        return true;
+    }
+
+    void key(const std::string& sym, char code)
+    {
+        try {
+            if (sym == "space") {
+                playing = !playing;
+                if (playing && timer < 0) timer = interactor->CreateRepeatingTimer(40);
+            } else if (sym == "period" || sym == "Right" || code == '.') {
+                step(1);
+                return;
+            } else if (sym == "comma" || sym == "Left" || code == ',') {
+                step(-1);
+                return;
+            } else if (code == 'c') {
+                model.cycleStyle();
+                buildSliders();
+            } else if (code == 'r') {
+                model.resetPlane();
+                syncWidget();
+            } else if (code == 'h') {
+                help->SetVisibility(!help->GetVisibility());
+            } else if (code == 'k') {
+                model.addKey();
+            } else if (code == 'K') {
+                model.saveKeys(model.options().saveKeys);
+                say("wrote " + model.options().saveKeys);
+            } else if (code == 'l') {
+                lineMode = !lineMode;
+            } else if (code == 'n') {
+                lineMode = true;
+                model.newLine();
+            } else if (code == '[' || code == ']') {
+                model.selectLine(model.selectedLine() + (code == ']' ? 1 : -1));
+            } else if (code == 'L') {
+                model.saveLines(model.options().saveLines);
+                say("wrote " + model.options().saveLines);
+            } else if (code == 'S') {
+                model.saveParams(model.options().saveParams);
+                say("wrote " + model.options().saveParams);
+            } else if (code == 'w') {
+                showWorms(!wormActor->GetVisibility());
+            } else if (code == 'p') {
+                char name[4096];
+                std::snprintf(name, sizeof name, opt.screenshot.c_str(), shots++);
+                screenshot(name);
+                say(std::string("wrote ") + name);
+            } else if (code == 'q' || sym == "Escape") {
+                quit = true;
+                interactor->TerminateApp();
+                return;
+            } else {
+                return;
+            }
+        } catch (const Error& e) {
+            say(e.what());
+            render();
+            return;
+        }
+        refresh(1);
+    }
+
+    void step(int frames)
+    {
+        model.step(frames);
+        syncWidget();
+        refresh(1);
+    }
+
+    void onTimer()
+    {
+        if (playing) step(1);
+    }
+
+    void screenshot(const std::string& path)
+    {
+        window->Render();
+        vtkNew<vtkWindowToImageFilter> grab;
+        grab->SetInput(window);
+        grab->ReadFrontBufferOff();
+        grab->Update();
+        vtkNew<vtkPNGWriter> png;
+        png->SetFileName(path.c_str());
+        png->SetInputConnection(grab->GetOutputPort());
+        png->Write();
+    }
+};
+
+void checkDisplay()
+{
+    const char* name = std::getenv("DISPLAY");
+    if (!name || !*name)
+        throw ValueError("view: no display ($DISPLAY is not set; expected an X display: run under xvfb-run -a, "
+                         "or --benchmark under xvfb-run)");
+    Display* d = XOpenDisplay(nullptr);
+    if (!d) throw ValueError(std::string("view: cannot open the X display ") + printable(name) + " (expected a running X server)");
+    XCloseDisplay(d);
+}
+
+ViewerWindow::ViewerWindow(ViewerModel& m, const WindowOptions& o) : mImpl(std::make_unique<Impl>(m, o))
+{
+    mImpl->build();
+}
+
+ViewerWindow::~ViewerWindow()
+{
+    if (mImpl) {
+        for (auto& s : mImpl->sliders) s->Off();
+        mImpl->planeWidget->Off();
+        mImpl->window->Finalize();
+    }
+}
+
+void ViewerWindow::run()
+{
+    mImpl->interactor->Start();
+}
+
+void ViewerWindow::playEvents(const std::string& log)
+{
+    vtkNew<vtkInteractorEventRecorder> rec;
+    rec->SetInteractor(mImpl->interactor);
+    rec->ReadFromInputStringOn();
+    rec->SetInputString(log.c_str());
+    rec->On();
+    rec->Play();
+    rec->Off();
+}
+
+void ViewerWindow::refresh(double scale) { mImpl->refresh(scale); }
+void ViewerWindow::screenshot(const std::string& path) { mImpl->screenshot(path); }
+
+std::array<double, 2> ViewerWindow::displayOf3d(Vec3 p)
+{
+    auto* r = mImpl->view3d.Get();
+    r->SetWorldPoint(p.x, p.y, p.z, 1);
+    r->WorldToDisplay();
+    const double* d = r->GetDisplayPoint();
+    return {d[0], d[1]};
+}
+
+std::array<double, 2> ViewerWindow::displayOf2d(double u, double v)
+{
+    auto* r = mImpl->view2d.Get();
+    const double wx = u - 0.5, wy = mImpl->shownH - 0.5 - v;
+    r->SetWorldPoint(wx, wy, 0, 1);
+    r->WorldToDisplay();
+    const double* d = r->GetDisplayPoint();
+    return {d[0], d[1]};
+}
+
+std::array<double, 2> ViewerWindow::sliderDisplay(int k, double value)
+{
+    auto* rep = static_cast<vtkSliderRepresentation2D*>(mImpl->sliders.at(std::size_t(k))->GetRepresentation());
+    auto* r = mImpl->view3d.Get();
+    const double* a = rep->GetPoint1Coordinate()->GetComputedDoubleDisplayValue(r);
+    const double ax = a[0], ay = a[1];
+    const double* b = rep->GetPoint2Coordinate()->GetComputedDoubleDisplayValue(r);
+    const double bx = b[0], by = b[1];
+    // the slider runs between the end caps
+    const double len = std::hypot(bx - ax, by - ay);
+    const double cap = rep->GetEndCapLength() * len, slider = rep->GetSliderLength() * len;
+    const double f = (value - rep->GetMinimumValue()) / (rep->GetMaximumValue() - rep->GetMinimumValue());
+    const double s0 = cap + slider / 2, s1 = len - cap - slider / 2;
+    const double s = s0 + f * (s1 - s0);
+    return {ax + s / len * (bx - ax), ay + s / len * (by - ay)};
+}
+
+std::vector<std::string> ViewerWindow::sliderKeys() const { return mImpl->sliderKeys; }
+bool ViewerWindow::helpShown() const { return mImpl->help->GetVisibility() != 0; }
+bool ViewerWindow::lineMode() const { return mImpl->lineMode; }
+bool ViewerWindow::playing() const { return mImpl->playing; }
+
+BenchReport ViewerWindow::benchmark(int frames, bool oblique)
+{
+    auto& m = mImpl->model;
+    const auto& d = m.dims();
+    std::vector<double> st, dr, up, pr, tot;
+    BenchReport r;
+    for (int i = 0; i < frames; ++i) {
+        const double t = d.depth > 1 ? std::fmod(double(i), double(d.depth)) : 0;
+        if (oblique) {
+            const double a = 0.3 + 0.2 * std::sin(i * 0.1);
+            m.setPlane({(d.width - 1) / 2.0, (d.height - 1) / 2.0, std::min(t, d.depth - 1.0)},
+                       {0, std::sin(a), std::cos(a)});
+        } else {
+            m.setPlane({(d.width - 1) / 2.0, (d.height - 1) / 2.0, std::min(t, d.depth - 1.0)}, {0, 0, 1});
+        }
+        mImpl->syncWidget();
+        const auto t0 = Clock::now();
+        mImpl->upload(m.render(1));
+        mImpl->render();
+        tot.push_back(msSince(t0));
+        st.push_back(m.lastTimes().styleMs);
+        dr.push_back(m.lastTimes().drawMs);
+        up.push_back(mImpl->uploadMs);
+        pr.push_back(mImpl->presentMs);
+        r.width = m.image().width;
+        r.height = m.image().height;
+    }
+    r.frames = frames;
+    r.styleMs = median(st);
+    r.drawMs = median(dr);
+    r.uploadMs = median(up);
+    r.presentMs = median(pr);
+    r.totalMs = median(tot);
+    return r;
+}
+
+} // namespace cubist::viewer
