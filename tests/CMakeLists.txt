@@ -73,3 +73,4 @@ cubist_test(cubist_render_tests
   LIBS cubist::render cubist::style cubist::pipeline cubist::solids cubist::analysis cubist::growth cubist::volume TBB::tbb)
 target_include_directories(cubist_render_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/style)
 add_subdirectory(gl)
+add_subdirectory(viewer)

@@ -52,7 +52,8 @@ void addView(CLI::App& app)
         if (a->benchmark < 0) throw ValueError("--benchmark " + std::to_string(a->benchmark) + ": expected a frame count >= 1");
         std::string log;
         if (!a->events.empty()) log = readInputFile(a->events, std::size_t(16) << 20, "event log");
-        // The display first: no window, nothing built, when none can be opened.
+        // The files first, then the display: no window, nothing built, when either fails.
+        viewer::ViewerModel::checkInputs(a->model);
         viewer::checkDisplay();
         std::unique_ptr<ProgressBar> stageBar;
         viewer::ViewerModel model(a->model, [&](const std::string& name) {

@@ -10,6 +10,7 @@
 #include <cubist/gl/renderer.h>
 #include <cubist/pipeline/player.h>
 #include <cubist/style/styles.h>
+#include <cubist/volume/io.h>
 
 #include <nlohmann/json.hpp>
 
@@ -75,11 +76,23 @@ struct ViewerModel::BackendHolder {
     std::unique_ptr<pipeline::Backend> backend;
 };
 
+void ViewerModel::checkInputs(const ViewerOptions& o)
+{
+    if (o.input.empty()) throw ValueError("view: no input (expected a video, sequence or .vdb)");
+    if (o.backend != "cpu" && o.backend != "gl") throw ValueError("--backend " + printable(o.backend) + ": expected cpu or gl");
+    style::StyleParams p = o.params.empty() ? style::StyleParams{} : style::readStyleParams(o.params);
+    if (!o.style.empty() && !style::styleKindOf(o.style, p.style))
+        throw ValueError("--style " + printable(o.style) + ": expected paint, voronoi, shards, mosaic, tiles or slice");
+    if (!o.lines.empty()) solids::readCuttingLines(o.lines, 0, 0);
+    if (!o.solids.empty()) checkReadable(o.solids, "solids file");
+    checkReadable(o.input, "input");
+    volume::detectSource(o.input); // an input of no known kind: IoError naming it
+    for (const auto& f : volume::inputFiles(o.input)) checkReadable(f, "input");
+}
+
 ViewerModel::ViewerModel(const ViewerOptions& o, const pipeline::StageProgress& progress) : mOpt(o)
 {
-    if (mOpt.input.empty()) throw ValueError("view: no input (expected a video, sequence or .vdb)");
-    if (mOpt.backend != "cpu" && mOpt.backend != "gl")
-        throw ValueError("--backend " + printable(mOpt.backend) + ": expected cpu or gl");
+    checkInputs(mOpt);
     // Every file first, each error naming its file: nothing is built for a run that fails.
     mParams = mOpt.params.empty() ? style::StyleParams{} : style::readStyleParams(mOpt.params);
     if (!mOpt.style.empty() && !style::styleKindOf(mOpt.style, mParams.style))
@@ -89,8 +102,6 @@ ViewerModel::ViewerModel(const ViewerOptions& o, const pipeline::StageProgress& 
         mParams.shards.lines = mOpt.lines;
         mSelected = int(mLines.size()) - 1;
     }
-    if (!mOpt.solids.empty()) checkReadable(mOpt.solids, "solids file");
-    for (const auto& f : volume::inputFiles(mOpt.input)) checkReadable(f, "input");
     mBackend = std::make_unique<BackendHolder>();
     if (mOpt.backend == "gl") {
         try {
@@ -264,7 +275,9 @@ std::vector<Slider> ViewerModel::sliders() const
     case K::Mosaic: s = {{"mosaic.time_jitter", 0, double(std::max(1, mParams.mosaic.ring))}, {"mosaic.rotate_jitter", 0, 30}}; break;
     case K::Tiles: {
         const auto& data = *mScenes.at(K::Tiles);
-        s = {{"tiles.depth", 0, std::max(1.0, data.params.tiles.depth)}, {"tiles.line_width", 0, 4}};
+        // no deeper than the kd-tree that was built
+        s = {{"tiles.depth", 0, double(std::max(1, pipeline::defaultRecipe(data.params).kdTree.depth))},
+             {"tiles.line_width", 0, 4}};
         break;
     }
     case K::Slice: s = {{"slice.saturation", 0, 3}}; break;

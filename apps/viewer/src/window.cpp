@@ -652,6 +652,15 @@ std::array<double, 2> ViewerWindow::sliderDisplay(int k, double value)
     return {ax + s / len * (bx - ax), ay + s / len * (by - ay)};
 }
 
+Vec3 ViewerWindow::normalTip() const
+{
+    // vtkImplicitPlaneRepresentation draws the arrow to origin + 0.3 * diagonal * normal
+    const auto& d = mImpl->model.dims();
+    const double diag = std::sqrt(double(d.width) * d.width + double(d.height) * d.height + double(d.depth) * d.depth);
+    const auto& p = mImpl->model.plane();
+    return p.center + (0.3 * diag) * p.normal;
+}
+
 std::vector<std::string> ViewerWindow::sliderKeys() const { return mImpl->sliderKeys; }
 bool ViewerWindow::helpShown() const { return mImpl->help->GetVisibility() != 0; }
 bool ViewerWindow::lineMode() const { return mImpl->lineMode; }

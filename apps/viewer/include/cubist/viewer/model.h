@@ -51,6 +51,9 @@ public:
     /// naming the file, before anything is built. Then builds the scene of the first style;
     /// `progress` reports its stages.
     explicit ViewerModel(const ViewerOptions&, const pipeline::StageProgress& progress = {});
+    /// The same checks of the options and files alone, reading only the small files (style,
+    /// lines): what `cubist view` does before it opens a display.
+    static void checkInputs(const ViewerOptions&);
     ~ViewerModel();
     ViewerModel(const ViewerModel&) = delete;
     ViewerModel& operator=(const ViewerModel&) = delete;

@@ -55,6 +55,8 @@ public:
     std::array<double, 2> displayOf3d(Vec3 p);
     std::array<double, 2> displayOf2d(double u, double v);
     std::array<double, 2> sliderDisplay(int slider, double value);
+    /// Where the plane widget's normal arrow ends, in index space (grab it to tilt the plane).
+    Vec3 normalTip() const;
     /// The style keys the sliders now show (model.sliders()), in order.
     std::vector<std::string> sliderKeys() const;
     bool helpShown() const;

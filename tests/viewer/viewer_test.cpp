@@ -1,0 +1,366 @@
+// cubist view (apps/viewer), through the real window: interaction logs played back through
+// vtkInteractorEventRecorder into the window's interactor (the callbacks a user's events
+// reach), then the model's state and the files it saved checked. The logs are generated here
+// from the window's own geometry (where the plane, a pixel or a slider value is on screen), in
+// the recorder's text format, and written beside the test's outputs. Runs under xvfb-run.
+#include "test_support.h"
+
+#include <cubist/core/error.h>
+#include <cubist/solids/shards.h>
+#include <cubist/style/params.h>
+#include <cubist/viewer/model.h>
+#include <cubist/viewer/window.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <filesystem>
+#include <sstream>
+
+using namespace cubist;
+using namespace cubist::test;
+
+namespace {
+
+/// A vtkInteractorEventRecorder log (VTK 9.1: "EventName X Y modifiers keyCode repeatCount
+/// keySym", modifiers 1 shift, 2 control).
+class Log {
+public:
+    Log() { mS << "# StreamVersion 1.1\n"; }
+    Log& move(double x, double y) { return ev("MouseMoveEvent", x, y); }
+    Log& press(double x, double y) { return ev("LeftButtonPressEvent", x, y); }
+    Log& release(double x, double y) { return ev("LeftButtonReleaseEvent", x, y); }
+    Log& click(std::array<double, 2> p)
+    {
+        return move(p[0], p[1]).press(p[0], p[1]).release(p[0], p[1]);
+    }
+    /// A drag in `steps` moves.
+    Log& drag(std::array<double, 2> a, std::array<double, 2> b, int steps = 8)
+    {
+        move(a[0], a[1]).press(a[0], a[1]);
+        for (int k = 1; k <= steps; ++k) move(a[0] + (b[0] - a[0]) * k / steps, a[1] + (b[1] - a[1]) * k / steps);
+        return release(b[0], b[1]);
+    }
+    Log& key(char c)
+    {
+        const bool shift = c >= 'A' && c <= 'Z';
+        std::string sym(1, c);
+        if (c == '.') sym = "period";
+        if (c == ',') sym = "comma";
+        if (c == ' ') sym = "space";
+        mS << "KeyPressEvent 5 5 " << (shift ? 1 : 0) << " " << int(c) << " 1 " << sym << "\n";
+        mS << "CharEvent 5 5 " << (shift ? 1 : 0) << " " << int(c) << " 1 " << sym << "\n";
+        mS << "KeyReleaseEvent 5 5 " << (shift ? 1 : 0) << " " << int(c) << " 1 " << sym << "\n";
+        return *this;
+    }
+    std::string str() const { return mS.str(); }
+
+private:
+    Log& ev(const char* name, double x, double y)
+    {
+        mS << name << " " << std::lround(x) << " " << std::lround(y) << " 0 0 0 0\n";
+        return *this;
+    }
+    std::ostringstream mS;
+};
+
+struct Viewer {
+    TempDir dir;
+    viewer::ViewerOptions opt;
+    std::unique_ptr<viewer::ViewerModel> model;
+    std::unique_ptr<viewer::ViewerWindow> window;
+    explicit Viewer(const std::string& style, const std::string& lines = "")
+    {
+        opt.input = dir / "clip";
+        // a copy of the embedded clip: its cache goes into the temporary folder
+        std::filesystem::copy(sourcePath("data-samples/moving_square"), opt.input);
+        opt.style = style;
+        opt.lines = lines;
+        opt.saveKeys = dir / "keys.json";
+        opt.saveLines = dir / "lines.json";
+        opt.saveParams = dir / "style.json";
+        model = std::make_unique<viewer::ViewerModel>(opt);
+        viewer::WindowOptions w;
+        w.width = 1000;
+        w.height = 500;
+        w.screenshot = dir / "shot_%04d.png";
+        window = std::make_unique<viewer::ViewerWindow>(*model, w);
+    }
+    void play(const Log& log, const std::string& name)
+    {
+        spit(dir / (name + ".log"), log.str());
+        window->playEvents(log.str());
+    }
+};
+
+double maxRgbDifference(const Image& a, const Image& b)
+{
+    EXPECT_EQ(a.width, b.width);
+    EXPECT_EQ(a.height, b.height);
+    if (a.width != b.width || a.height != b.height) return 1e9;
+    double m = 0;
+    for (int y = 0; y < a.height; ++y)
+        for (int x = 0; x < a.width; ++x)
+            for (int c = 0; c < 3; ++c) m = std::max(m, double(std::fabs(a.at(x, y, c) - b.at(x, y, c))));
+    return m;
+}
+
+bool haveDisplay() { return std::getenv("DISPLAY") && *std::getenv("DISPLAY"); }
+
+#define NEED_DISPLAY()                                                                       \
+    if (!haveDisplay()) GTEST_SKIP() << "no $DISPLAY: ctest runs this under xvfb-run"
+
+} // namespace
+
+TEST(ViewerWindow, DragPushesThePlaneAlongItsNormal)
+{
+    NEED_DISPLAY();
+    Viewer v("slice");
+    const auto& d = v.model->dims();
+    ASSERT_EQ(d.width, 64);
+    ASSERT_EQ(d.depth, 16);
+    EXPECT_EQ(v.model->plane().center.z, 0);
+    // grab the plane away from its origin handle, and drag along the normal's screen direction
+    const Vec3 p{8, 40, 0};
+    const auto a = v.window->displayOf3d(p), b = v.window->displayOf3d({p.x, p.y, 6});
+    v.play(Log().drag(a, b), "drag");
+    const auto& pl = v.model->plane();
+    EXPECT_GT(pl.center.z, 2.0) << "the plane moved along t";
+    EXPECT_LT(pl.center.z, 12.0);
+    EXPECT_NEAR(pl.normal.x, 0, 1e-9);
+    EXPECT_NEAR(pl.normal.y, 0, 1e-9);
+    EXPECT_NEAR(pl.normal.z, 1, 1e-9);
+    // the shown image is the full-resolution lattice of the plane where the drag ended
+    const auto g = v.model->shownGeometry(), want = v.model->geometry(1);
+    EXPECT_EQ(g.width, 64);
+    EXPECT_EQ(g.height, 48);
+    EXPECT_NEAR(g.origin.z, pl.center.z, 1e-9);
+    EXPECT_NEAR(g.origin.z, want.origin.z, 1e-12);
+}
+
+TEST(ViewerWindow, DragTheArrowTiltsTheNormal)
+{
+    NEED_DISPLAY();
+    Viewer v("slice");
+    const auto tip = v.window->normalTip();
+    const auto a = v.window->displayOf3d(tip);
+    v.play(Log().drag(a, {a[0] + 60, a[1] + 40}), "tilt");
+    const auto& n = v.model->plane().normal;
+    EXPECT_NEAR(std::sqrt(n.x * n.x + n.y * n.y + n.z * n.z), 1, 1e-9);
+    EXPECT_LT(n.z, 0.999) << "normal (" << n.x << ", " << n.y << ", " << n.z << ") did not tilt";
+    // an oblique plane: the lattice is the fitted one, through the model's centre
+    const auto g = v.model->shownGeometry();
+    const Vec3 c = g.origin + (0.5 * g.width) * g.du + (0.5 * g.height) * g.dv;
+    const Vec3 nn = cross(g.du, g.dv);
+    EXPECT_NEAR(dot(c - v.model->plane().center, (1 / length(nn)) * nn), 0, 1e-6);
+}
+
+TEST(ViewerWindow, KeysSwitchStylesAndSliders)
+{
+    NEED_DISPLAY();
+    Viewer v("mosaic");
+    EXPECT_EQ(v.model->style(), style::StyleKind::Mosaic);
+    EXPECT_EQ(v.window->sliderKeys().front(), "mosaic.time_jitter");
+    v.play(Log().key('c'), "style1");
+    EXPECT_EQ(v.model->style(), style::StyleKind::Tiles);
+    EXPECT_EQ(v.window->sliderKeys().front(), "tiles.depth");
+    v.play(Log().key('c'), "style2");
+    EXPECT_EQ(v.model->style(), style::StyleKind::Slice);
+    EXPECT_EQ(v.window->sliderKeys().front(), "slice.saturation");
+    EXPECT_EQ(v.window->sliderKeys().back(), "transform.jitter_time");
+    EXPECT_FALSE(v.window->helpShown());
+    v.play(Log().key('h'), "help");
+    EXPECT_TRUE(v.window->helpShown());
+}
+
+TEST(ViewerWindow, TwoClicksPlaceCuttingLinesOnKeyFrames)
+{
+    NEED_DISPLAY();
+    Viewer v("slice");
+    Log log;
+    log.key('l');
+    log.click(v.window->displayOf2d(10.5, 20.5)).click(v.window->displayOf2d(40.5, 30.5)); // line 0, frame 0
+    for (int k = 0; k < 5; ++k) log.key('.');
+    log.click(v.window->displayOf2d(20.5, 10.5)).click(v.window->displayOf2d(20.5, 40.5)); // line 0, frame 5
+    log.key('n');
+    log.click(v.window->displayOf2d(32.5, 24.5)).click(v.window->displayOf2d(50.5, 4.5)); // line 1, frame 5
+    log.key('L');
+    v.play(log, "lines");
+    ASSERT_EQ(v.model->frame(), 5);
+    const std::string saved = v.dir / "lines.json";
+    const auto got = nlohmann::json::parse(slurp(saved));
+    const auto want = nlohmann::json::parse(slurp(sourcePath("tests/viewer/expected_lines.json")));
+    ASSERT_EQ(got["lines"].size(), want["lines"].size()) << got.dump();
+    for (std::size_t l = 0; l < want["lines"].size(); ++l) {
+        const auto& gk = got["lines"][l]["keys"];
+        const auto& wk = want["lines"][l]["keys"];
+        ASSERT_EQ(gk.size(), wk.size()) << got.dump();
+        for (std::size_t k = 0; k < wk.size(); ++k) {
+            EXPECT_EQ(gk[k]["frame"], wk[k]["frame"]);
+            // clicks land on whole screen pixels, about 7 to an image pixel here: a centre within
+            // half a screen pixel (0.08 image pixels), a direction (two clicks) within twice that
+            for (int c = 0; c < 2; ++c) {
+                EXPECT_NEAR(gk[k]["center"][c].get<double>(), wk[k]["center"][c].get<double>(), 0.08) << got.dump();
+                EXPECT_NEAR(gk[k]["direction"][c].get<double>(), wk[k]["direction"][c].get<double>(), 0.16) << got.dump();
+            }
+        }
+    }
+    // what grow --kind shards reads
+    const auto lines = solids::readCuttingLines(saved, 64, 48);
+    EXPECT_EQ(lines.size(), 2u);
+    const auto r = runCubist({"grow", v.opt.input, "--kind", "shards", "--lines", saved, "-o", v.dir / "shards.cbs"});
+    EXPECT_EQ(r.status, 0) << r.err;
+    // and the shards style draws from them now
+    v.model->setStyle(style::StyleKind::Shards);
+    v.window->refresh();
+    EXPECT_EQ(v.model->style(), style::StyleKind::Shards);
+    EXPECT_EQ(v.model->image().width, 64);
+}
+
+TEST(ViewerWindow, PlaneKeysReproduceTheFramesShown)
+{
+    NEED_DISPLAY();
+    Viewer v("slice");
+    // key 0 at frame 0, key 1 at frame 3, key 2 at frame 7 after a drag along t
+    Log log;
+    log.key('k');
+    for (int k = 0; k < 3; ++k) log.key('.');
+    log.key('k');
+    for (int k = 0; k < 4; ++k) log.key('.');
+    v.play(log, "keys1");
+    const Vec3 p{8, 40, v.model->plane().center.z};
+    v.play(Log().drag(v.window->displayOf3d(p), v.window->displayOf3d({p.x, p.y, p.z + 3})).key('k').key('K'), "keys2");
+    ASSERT_EQ(v.model->keyCount(), 3u);
+    const auto shown = v.model->keyImages();
+    const std::string keys = v.dir / "keys.json";
+    const auto j = nlohmann::json::parse(slurp(keys));
+    ASSERT_EQ(j["keys"].size(), 3u);
+    EXPECT_EQ(j["keys"][0]["frame"], 0);
+    EXPECT_EQ(j["keys"][1]["frame"], 3);
+    EXPECT_EQ(j["keys"][2]["frame"], 7);
+    EXPECT_GT(j["keys"][2]["center"][2].get<double>(), 7.5) << "the drag moved the third key's plane";
+    const auto r = runCubist({"slice", v.opt.input, "--keys", keys, "--float", "-o", v.dir / "out.####.exr"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    const int frames[3] = {0, 3, 7};
+    for (int k = 0; k < 3; ++k) {
+        char name[64];
+        std::snprintf(name, sizeof name, "out.%04d.exr", frames[k] + 1);
+        int w = 0, h = 0;
+        Image img(0, 0, {});
+        img.channels = {"R", "G", "B"};
+        std::vector<float> ch[3];
+        for (int c = 0; c < 3; ++c) ch[c] = readExrChannel(v.dir / name, img.channels[c], w, h);
+        img.width = w;
+        img.height = h;
+        img.data.resize(std::size_t(w) * h * 3);
+        for (std::size_t i = 0; i < std::size_t(w) * h; ++i)
+            for (int c = 0; c < 3; ++c) img.data[i * 3 + c] = ch[c][i];
+        // the same lattice sampled the same way: equal to float rounding of the plane's corners
+        EXPECT_LT(maxRgbDifference(shown[k], img), 1e-4) << "key " << k;
+    }
+}
+
+TEST(ViewerWindow, SliderChangesTheSavedStyleFile)
+{
+    NEED_DISPLAY();
+    Viewer v("slice");
+    ASSERT_EQ(v.window->sliderKeys().front(), "slice.saturation");
+    const double before = v.model->param("slice.saturation");
+    EXPECT_EQ(before, 1);
+    v.play(Log().drag(v.window->sliderDisplay(0, before), v.window->sliderDisplay(0, 2.4)).key('S'), "slider");
+    const auto p = style::readStyleParams(v.dir / "style.json");
+    EXPECT_NEAR(p.slice.saturation, 2.4, 0.05);
+    EXPECT_EQ(p.style, style::StyleKind::Slice);
+}
+
+TEST(ViewerWindow, ScreenshotMatchesTheBaseline)
+{
+    NEED_DISPLAY();
+    Viewer v("slice");
+    v.play(Log().key('.').key('.').key('p'), "shot");
+    const cv::Mat got = cv::imread(v.dir / "shot_0000.png", cv::IMREAD_COLOR);
+    const cv::Mat want = cv::imread(sourcePath("tests/viewer/baseline_slice.png"), cv::IMREAD_COLOR);
+    ASSERT_FALSE(got.empty());
+    ASSERT_FALSE(want.empty()) << "tests/viewer/baseline_slice.png";
+    cv::Mat small;
+    cv::resize(got, small, want.size(), 0, 0, cv::INTER_AREA);
+    // Tolerance: at most 0.1% of the half-size pixels (125) differ by more than 24/255 in a
+    // channel: text and line edges may move by a pixel between Mesa versions, while the
+    // square one frame off (2 px right, 1 down) changes about 570 of them.
+    int bad = 0;
+    for (int y = 0; y < want.rows; ++y)
+        for (int x = 0; x < want.cols; ++x)
+            for (int c = 0; c < 3; ++c)
+                if (std::abs(int(small.at<cv::Vec3b>(y, x)[c]) - int(want.at<cv::Vec3b>(y, x)[c])) > 24) {
+                    ++bad;
+                    break;
+                }
+    EXPECT_LE(bad, want.rows * want.cols / 1000) << bad << " pixels differ";
+}
+
+TEST(ViewerWindow, DragAtReducedResolutionRefinesWhenItEnds)
+{
+    NEED_DISPLAY();
+    Viewer v("slice");
+    const Vec3 p{8, 40, 0};
+    const auto a = v.window->displayOf3d(p), b = v.window->displayOf3d({p.x, p.y, 6});
+    Log log;
+    log.move(a[0], a[1]).press(a[0], a[1]).move((a[0] + b[0]) / 2, (a[1] + b[1]) / 2);
+    v.play(log, "half-drag");
+    EXPECT_EQ(v.model->image().width, 32) << "while dragging: half resolution";
+    v.play(Log().release(b[0], b[1]), "drop");
+    EXPECT_EQ(v.model->image().width, 64) << "after the drag: full resolution";
+}
+
+// --- bad input: no window, one line naming the file, exit 1 (DISPLAY unset: the files are
+// checked before any display is asked for) ---------------------------------------------------
+
+namespace {
+RunResult viewWithoutDisplay(std::vector<std::string> args)
+{
+    const char* d = std::getenv("DISPLAY");
+    const std::string saved = d ? d : "";
+    unsetenv("DISPLAY");
+    args.insert(args.begin(), "view");
+    auto r = runCubistFor(60, args);
+    if (d) setenv("DISPLAY", saved.c_str(), 1);
+    return r;
+}
+} // namespace
+
+TEST(ViewerCli, BadInputOpensNoWindow)
+{
+    TempDir dir;
+    const std::string clip = sourcePath("data-samples/moving_square");
+    expectErrorLine(viewWithoutDisplay({dir / "missing.mp4"}), {"missing.mp4"});
+    expectErrorLine(viewWithoutDisplay({clip, "--params", dir / "nostyle.json"}), {"nostyle.json"});
+    spit(dir / "bad_style.json", "{\"paint\": {\"fraction\": 7}}");
+    expectErrorLine(viewWithoutDisplay({clip, "--params", dir / "bad_style.json"}), {"bad_style.json", "fraction"});
+    expectErrorLine(viewWithoutDisplay({clip, "--lines", dir / "nolines.json"}), {"nolines.json"});
+    spit(dir / "bad_lines.json", "{\"lines\": [{\"keys\": []}]}");
+    expectErrorLine(viewWithoutDisplay({clip, "--lines", dir / "bad_lines.json"}), {"bad_lines.json"});
+    std::filesystem::create_directory(dir / "a_folder.json");
+    expectErrorLine(viewWithoutDisplay({clip, "--lines", dir / "a_folder.json"}), {"a_folder.json"});
+    expectErrorLine(viewWithoutDisplay({clip, "--style", "cubes"}), {"--style", "cubes"});
+    // good files and no display: the display named, still one line
+    expectErrorLine(viewWithoutDisplay({clip, "--style", "slice"}), {"display"});
+}
+
+TEST(ViewerCli, GlContextThatCannotBeMadeIsOneLine)
+{
+    NEED_DISPLAY();
+    TempDir dir;
+    std::filesystem::copy(sourcePath("data-samples/moving_square"), dir / "clip");
+    setenv("CUBIST_GL_PLATFORM", "device:99", 1);
+    const auto r = runCubistFor(120, {"view", dir / "clip", "--style", "slice", "--backend", "gl", "--benchmark", "2"});
+    unsetenv("CUBIST_GL_PLATFORM");
+    expectErrorLine(r, {"--backend gl", "device:99", "--backend cpu"});
+    const auto ok = runCubistFor(120, {"view", dir / "clip", "--style", "slice", "--backend", "cpu", "--benchmark", "2"});
+    EXPECT_EQ(ok.status, 0) << ok.err;
+    EXPECT_NE(ok.out.find("frames/s"), std::string::npos) << ok.out;
+}
