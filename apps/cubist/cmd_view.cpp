@@ -67,12 +67,15 @@ void addView(CLI::App& app)
         viewer::ViewerWindow window(model, a->window);
         if (a->benchmark > 0) {
             const auto r = window.benchmark(a->benchmark, a->oblique);
-            std::printf("view benchmark: %s, %s planes, %d frames of %dx%d, backend %s\n",
+            std::printf("view benchmark: %s, %s planes, %d frames of %dx%d (%zu primitives), backend %s\n",
                         style::toString(model.style()), a->oblique ? "oblique" : "time", r.frames, r.width, r.height,
-                        model.backendDescription().c_str());
+                        r.primitives, model.backendDescription().c_str());
             std::printf("  %.1f frames/s; per frame (medians): style %.1f ms, draw %.1f ms, upload %.1f ms, "
                         "present %.1f ms, total %.1f ms\n",
                         r.fps(), r.styleMs, r.drawMs, r.uploadMs, r.presentMs, r.totalMs);
+            std::printf("  offline renderer (pipeline::Player, CPU) on the same planes: %.1f ms; style + draw / offline "
+                        "%.2fx; plane event to image shown: %.1f ms\n",
+                        r.offlineMs, r.offlineMs > 0 ? (r.styleMs + r.drawMs) / r.offlineMs : 0.0, r.totalMs);
             return;
         }
         if (!log.empty()) {

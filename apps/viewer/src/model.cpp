@@ -15,6 +15,8 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <type_traits>
+#include <variant>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -330,6 +332,34 @@ const Image& ViewerModel::render(double scale)
     mTimes.drawMs = msSince(t0);
     mShown = g;
     return mImage;
+}
+
+double ViewerModel::renderOffline(double scale)
+{
+    if (!mOffline) {
+        mOffline = std::make_unique<BackendHolder>();
+        mOffline->backend = pipeline::cpuBackend(false);
+    }
+    const auto g = geometry(scale);
+    const auto t0 = Clock::now();
+    pipeline::Player player(*mStyle, *mOffline->backend);
+    player.frame(mFrame, g, mOfflineImage);
+    return msSince(t0);
+}
+
+std::size_t ViewerModel::primitives() const
+{
+    std::size_t n = 0;
+    for (const auto& l : mList.layers)
+        std::visit([&](const auto& x) {
+            using T = std::decay_t<decltype(x)>;
+            if constexpr (std::is_same_v<T, draw::SpriteLayer>) n += x.sprites.size();
+            else if constexpr (std::is_same_v<T, draw::PolygonLayer>) n += x.polygons.size();
+            else if constexpr (std::is_same_v<T, draw::CellLayer>) n += x.cells.size();
+            else if constexpr (std::is_same_v<T, draw::LineLayer>) n += x.lines.size();
+            else n += 1;
+        }, l);
+    return n;
 }
 
 // --- keys --------------------------------------------------------------------------------

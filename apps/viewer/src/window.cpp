@@ -86,6 +86,27 @@ const char* kHelp =
     "h  this help             q  quit\n"
     "sliders: the style's main keys, time shift, time jitter";
 
+/// encodeSrgb(v, 8) without a pow per value: the code whose interval of linear values holds v,
+/// by binary search over the 255 interval ends (the same code but at exact interval ends).
+struct Srgb8 {
+    float ends[256];
+    std::uint8_t start[4097]; ///< the code at linear k / 4096, where the walk up starts
+    Srgb8()
+    {
+        for (int c = 0; c < 255; ++c) ends[c] = float(srgbToLinear((c + 0.5) / 255.0));
+        ends[255] = 2; // past every clamped value
+        for (int k = 0; k <= 4096; ++k)
+            start[k] = std::uint8_t(std::upper_bound(ends, ends + 255, float(k / 4096.0)) - ends);
+    }
+    std::uint8_t operator()(float v) const
+    {
+        v = v > 0 ? (v < 1 ? v : 1) : 0;
+        int c = start[int(v * 4096.0f)];
+        while (v >= ends[c]) ++c; // a few steps at most: codes are denser than 1/4096 only in the darks
+        return std::uint8_t(c);
+    }
+};
+
 /// Key presses reach the viewer here; the trackball's own keys (w, s, e, 3, ...) are off.
 class ViewerStyle : public vtkInteractorStyleTrackballCamera {
 public:
@@ -155,6 +176,9 @@ struct ViewerWindow::Impl {
         window->SetSize(opt.width, opt.height);
         window->SetOffScreenRendering(opt.offscreen ? 1 : 0);
         window->SetWindowName("cubist view");
+        // No multisampling: on Mesa's llvmpipe 8 samples a pixel cost more than the frame's
+        // style and draw together; the images are drawn pixel for pixel anyway.
+        window->SetMultiSamples(0);
         view3d->SetViewport(0, 0, 0.5, 1);
         view2d->SetViewport(0.5, 0, 1, 1);
         view3d->SetBackground(0.12, 0.12, 0.14);
@@ -267,12 +291,13 @@ struct ViewerWindow::Impl {
             picture->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
         }
         auto* px = static_cast<unsigned char*>(picture->GetScalarPointer());
+        static const Srgb8 encode;
         const int nc = img.numChannels();
         for (int j = 0; j < img.height; ++j) {
             const float* src = img.data.data() + std::size_t(j) * img.width * nc;
             unsigned char* dst = px + std::size_t(img.height - 1 - j) * img.width * 3;
             for (int i = 0; i < img.width; ++i)
-                for (int c = 0; c < 3; ++c) dst[i * 3 + c] = std::uint8_t(encodeSrgb(src[i * nc + c], 8));
+                for (int c = 0; c < 3; ++c) dst[i * 3 + c] = encode(src[i * nc + c]);
         }
         picture->Modified();
         // The 2D view: pixel (i, j) covers a square of the full-resolution image.
@@ -670,7 +695,7 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
 {
     auto& m = mImpl->model;
     const auto& d = m.dims();
-    std::vector<double> st, dr, up, pr, tot;
+    std::vector<double> st, dr, up, pr, tot, off;
     BenchReport r;
     for (int i = 0; i < frames; ++i) {
         const double t = d.depth > 1 ? std::fmod(double(i), double(d.depth)) : 0;
@@ -682,10 +707,15 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
             m.setPlane({(d.width - 1) / 2.0, (d.height - 1) / 2.0, std::min(t, d.depth - 1.0)}, {0, 0, 1});
         }
         mImpl->syncWidget();
+        // The first of the two on a new plane may read its frames (shards, mosaic): who goes
+        // first alternates, so that both medians see the same mix.
+        if (i % 2) off.push_back(m.renderOffline(1));
         const auto t0 = Clock::now();
         mImpl->upload(m.render(1));
         mImpl->render();
         tot.push_back(msSince(t0));
+        if (i % 2 == 0) off.push_back(m.renderOffline(1));
+        r.primitives = m.primitives();
         st.push_back(m.lastTimes().styleMs);
         dr.push_back(m.lastTimes().drawMs);
         up.push_back(mImpl->uploadMs);
@@ -699,6 +729,7 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
     r.uploadMs = median(up);
     r.presentMs = median(pr);
     r.totalMs = median(tot);
+    r.offlineMs = median(off);
     return r;
 }
 

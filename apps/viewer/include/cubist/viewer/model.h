@@ -103,6 +103,11 @@ public:
     /// linear, row 0 at the top.
     const Image& render(double scale = 1);
     const Image& image() const { return mImage; }
+    /// The offline renderer's path for the same plane (pipeline::Player, what `cubist render`
+    /// calls, with its own CPU rasteriser), for the benchmark's baseline: milliseconds.
+    double renderOffline(double scale = 1);
+    /// Primitives in the last draw list (all layers).
+    std::size_t primitives() const;
     /// The lattice of image().
     const volume::SliceGeometry& shownGeometry() const { return mShown; }
     FrameTimes lastTimes() const { return mTimes; }
@@ -149,7 +154,8 @@ private:
     std::map<style::StyleKind, std::unique_ptr<pipeline::SceneData>> mScenes;
     std::unique_ptr<style::Style> mStyle;
     struct BackendHolder;
-    std::unique_ptr<BackendHolder> mBackend;
+    std::unique_ptr<BackendHolder> mBackend, mOffline;
+    Image mOfflineImage;
     std::string mBackendName;
     PlaneState mPlane;
     int mFrame = 0;

@@ -23,6 +23,9 @@ struct WindowOptions {
 struct BenchReport {
     int frames = 0, width = 0, height = 0;
     double styleMs = 0, drawMs = 0, uploadMs = 0, presentMs = 0, totalMs = 0;
+    /// The offline renderer (pipeline::Player) on the same planes, interleaved frame by frame.
+    double offlineMs = 0;
+    std::size_t primitives = 0; ///< in the last frame's draw list
     double fps() const { return totalMs > 0 ? 1000.0 / totalMs : 0; }
 };
 
