@@ -8,13 +8,21 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <openvdb/tools/Prune.h>
+#include <openvdb/tree/ValueAccessor.h>
+#include <stdexcept>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
+
+#include <sys/mman.h>
 
 namespace cubist::analysis {
 
@@ -64,28 +72,48 @@ constexpr double kNoiseQuantile = 0.1;
 constexpr double kStructureLow = 2, kStructureHigh = 4;
 /// Frames read and flows stored together: one leaf (8 voxels) deep.
 constexpr int kSlab = 8;
+constexpr float kMaxFloat = std::numeric_limits<float>::max();
 
-/// Linear values at which the nearest 8-bit sRGB code steps from c to c + 1, and for each of
-/// 16384 equal buckets of [0, 1) the code at its lower end: the codes step at least 3e-4
-/// apart, so the bucket gives the code within one step (as encodeSrgb does, but exact for
-/// values within float rounding of a midpoint) without a pow or a binary search per pixel.
+/// m ? a : b on the bit patterns, without a branch: the loops below vectorise with it, where
+/// under the default -ftrapping-math a float ?: keeps them scalar. The same values.
+inline float pick(bool m, float a, float b)
+{
+    std::uint32_t ua, ub;
+    std::memcpy(&ua, &a, 4);
+    std::memcpy(&ub, &b, 4);
+    const std::uint32_t k = 0u - std::uint32_t(m), r = (ua & k) | (ub & ~k);
+    float f;
+    std::memcpy(&f, &r, 4);
+    return f;
+}
+
+/// Linear values at which the nearest 8-bit sRGB code steps from c to c + 1 (and +inf after
+/// 255), and for each of 16384 equal buckets of [0, 1) the code at its lower end: the codes
+/// step at least 3e-4 apart (checked), more than a bucket, so a bucket holds at most one step
+/// and one comparison gives the code (as encodeSrgb does, but exact for values within float
+/// rounding of a midpoint), without a pow, a search or a data-dependent branch per pixel.
 struct SrgbEncoder {
     static constexpr int kBuckets = 16384;
-    std::array<float, 255> steps{};
+    std::array<float, 256> steps{};
     std::array<std::uint8_t, kBuckets> start{};
     SrgbEncoder()
     {
         for (int c = 0; c < 255; ++c) steps[c] = float(srgbToLinear((c + 0.5) / 255.0));
+        steps[255] = std::numeric_limits<float>::infinity();
+        for (int c = 1; c < 255; ++c)
+            if (!(steps[c] - steps[c - 1] >= 1.0f / kBuckets))
+                throw std::logic_error("sRGB encoder: codes " + std::to_string(c - 1) + " and " + std::to_string(c) +
+                                       " step within one bucket; expected at most one step per bucket");
         for (int i = 0; i < kBuckets; ++i)
-            start[i] = std::uint8_t(std::upper_bound(steps.begin(), steps.end(), float(i) / kBuckets) - steps.begin());
+            start[i] = std::uint8_t(std::upper_bound(steps.begin(), steps.begin() + 255, float(i) / kBuckets) - steps.begin());
     }
-    /// The number of steps at or below v: the nearest code (NaN and v >= 1 give 255).
+    /// The number of steps at or below v: the nearest code (NaN and v >= 1 give 255). v * 16384
+    /// is exact, so the bucket is exact.
     std::uint8_t operator()(float v) const
     {
         if (!(v < 1.0f)) return 255;
-        int c = start[v > 0.0f ? std::size_t(v * kBuckets) : 0];
-        while (c < 255 && steps[c] <= v) ++c;
-        return std::uint8_t(c);
+        const int c = start[v > 0.0f ? std::size_t(v * kBuckets) : 0];
+        return std::uint8_t(c + (steps[c] <= v));
     }
 };
 const SrgbEncoder& srgbEncoder()
@@ -161,14 +189,16 @@ private:
                 // A leaf holds its voxels (z fastest: offset x * 64 + y * 8 + z); elsewhere a
                 // tile or the background does.
                 if (const auto* data = leaf ? leaf->buffer().data() : nullptr) {
-                    for (int y = y0; y < ye; ++y) {
-                        std::uint8_t* rows[kSlab];
-                        for (int z = 0; z < n; ++z) rows[z] = out[z].ptr<std::uint8_t>(y);
-                        for (int x = x0; x < xe; ++x) {
-                            const auto* v = data + (((x - x0) << 6) | ((y - y0) << 3)); // 8 voxels in z
-                            for (int z = 0; z < n; ++z) rows[z][x] = enc(luma(v[z]));
+                    // In the leaf's order (x, then y, then the n frames): one pass over it.
+                    const std::size_t step = out[0].step;
+                    std::uint8_t* base[kSlab];
+                    for (int z = 0; z < n; ++z) base[z] = out[z].ptr<std::uint8_t>(y0) + x0;
+                    for (int x = 0; x < xe - x0; ++x)
+                        for (int y = 0; y < ye - y0; ++y) {
+                            const auto* v = data + ((x << 6) | (y << 3)); // 8 voxels in z
+                            const std::size_t o = std::size_t(y) * step + std::size_t(x);
+                            for (int z = 0; z < n; ++z) base[z][o] = enc(luma(v[z]));
                         }
-                    }
                 } else {
                     for (int z = 0; z < n; ++z)
                         for (int y = y0; y < ye; ++y) {
@@ -216,67 +246,99 @@ double noiseLevel(const cv::Mat& g, int W, int H)
 }
 
 /// The confidence of the flow from a to b (8-bit, PW x PH) at the W x H pixels, for noise
-/// sigma: one float per pixel into conf (row-major W x H).
-void confidenceMap(const cv::Mat& a, const cv::Mat& b, int W, int H, double sigma, const FlowOptions& o,
-                   cv::Mat& diff, cv::Mat& sum, float* conf)
-{
-    if (o.confidence == FlowConfidence::None) {
-        std::fill(conf, conf + std::size_t(W) * H, 1.0f);
-        return;
-    }
-    // The 15x15 sum of |b - a| over the window's pixels inside the W x H frame (at most
-    // 225 * 255: exact in 16 bits), compared as a mean over those pixels: at the frame's edges
-    // the window is clipped, as in the static-background measure (replicating the edge
-    // would weigh one pixel's noise up to 64 times).
-    cv::absdiff(a(cv::Rect(0, 0, W, H)), b(cv::Rect(0, 0, W, H)), diff);
-    cv::boxFilter(diff, sum, CV_16U, cv::Size(kChangeBox, kChangeBox), cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
-    const int half = kChangeBox / 2;
-    auto inside = [half](int i, int n) { return std::min(i + half, n - 1) - std::max(i - half, 0) + 1; };
-    const float lo = float(o.changeLow * sigma), span = float((o.changeHigh - o.changeLow) * sigma);
-    tbb::parallel_for(0, H, [&](int y) {
-        const std::uint16_t* s = sum.ptr<std::uint16_t>(y);
-        float* c = conf + std::size_t(y) * W;
-        const int ny = inside(y, H);
-        for (int x = 0; x < W; ++x) {
-            const float v = float(s[x]) / float(ny * inside(x, W)) - lo;
-            c[x] = v <= 0 ? 0.0f : (v >= span ? 1.0f : v / span);
-        }
-    });
-    if (o.confidence != FlowConfidence::ChangeAndStructure) return;
-    // The structure tensor's trace: 15x15 mean of (I_x^2 + I_y^2) of frame a, central
-    // differences (one-sided at the edges), in levels^2.
-    cv::Mat energy(a.rows, a.cols, CV_32F);
-    tbb::parallel_for(0, a.rows, [&](int y) {
-        const std::uint8_t *m = a.ptr<std::uint8_t>(y), *u = a.ptr<std::uint8_t>(std::max(0, y - 1)),
-                           *d = a.ptr<std::uint8_t>(std::min(a.rows - 1, y + 1));
-        const float sy = y == 0 || y == a.rows - 1 ? 1.0f : 0.5f;
-        float* e = energy.ptr<float>(y);
-        for (int x = 0; x < a.cols; ++x) {
-            const int xl = std::max(0, x - 1), xr = std::min(a.cols - 1, x + 1);
-            const float gx = (float(m[xr]) - m[xl]) * (xr - xl == 2 ? 0.5f : 1.0f);
-            const float gy = (float(d[x]) - u[x]) * (a.rows < 2 ? 0.0f : sy);
-            e[x] = gx * gx + gy * gy;
-        }
-    });
-    cv::boxFilter(energy, energy, CV_32F, cv::Size(kChangeBox, kChangeBox), cv::Point(-1, -1), true, cv::BORDER_REPLICATE);
-    const float s2 = float(sigma * sigma), slo = float(kStructureLow) * s2, sspan = float(kStructureHigh - kStructureLow) * s2;
-    tbb::parallel_for(0, H, [&](int y) {
-        const float* e = energy.ptr<float>(y);
-        float* c = conf + std::size_t(y) * W;
-        for (int x = 0; x < W; ++x) {
-            const float v = e[x] - slo;
-            c[x] *= v <= 0 ? 0.0f : (v >= sspan ? 1.0f : v / sspan);
-        }
-    });
-}
+/// sigma, row by row: prepare() does the whole-frame filtering, row() the per-pixel part, so
+/// that computeFlow applies it to the flow as it goes (no frame of confidences).
+class Confidence {
+public:
+    explicit Confidence(const FlowOptions& o) : mO(o) {}
 
-/// Stores flows frame by frame as a Vec3 grid (dx, dy, 1), as FieldWriter would after
-/// pruning, but without building a leaf where a whole 8x8x8 block holds one value: a block
-/// gets its leaf only when a frame differs from the block's first value (earlier frames are
-/// then filled in), and a block that never does becomes a tile, so that the static background,
-/// once its confidence is 0, is never allocated voxel by voxel. Frames are written straight
-/// into the leaves (no slab of dense flows). Voxels inside the cube are active;
-/// value_min/value_max cover every component of every voxel.
+    void prepare(const cv::Mat& a, const cv::Mat& b, int W, int H, double sigma)
+    {
+        mW = W;
+        mH = H;
+        if (mO.confidence == FlowConfidence::None) return;
+        // The 15x15 sum of |b - a| over the window's pixels inside the W x H frame (at most
+        // 225 * 255: exact in 16 bits), compared as a mean over those pixels: at the frame's
+        // edges the window is clipped, as in the static-background measure (replicating
+        // the edge would weigh one pixel's noise up to 64 times).
+        cv::absdiff(a(cv::Rect(0, 0, W, H)), b(cv::Rect(0, 0, W, H)), mDiff);
+        cv::boxFilter(mDiff, mSum, CV_16U, cv::Size(kChangeBox, kChangeBox), cv::Point(-1, -1), false,
+                      cv::BORDER_CONSTANT);
+        if (int(mInsideX.size()) != W) {
+            mInsideX.resize(std::size_t(W));
+            for (int x = 0; x < W; ++x) mInsideX[std::size_t(x)] = inside(x, W);
+        }
+        mLo = float(mO.changeLow * sigma);
+        mSpan = float((mO.changeHigh - mO.changeLow) * sigma);
+        if (mO.confidence != FlowConfidence::ChangeAndStructure) return;
+        // The structure tensor's trace: 15x15 mean of (I_x^2 + I_y^2) of frame a, central
+        // differences (one-sided at the edges), in levels^2.
+        mEnergy.create(a.rows, a.cols, CV_32F);
+        tbb::parallel_for(0, a.rows, [&](int y) {
+            const std::uint8_t *m = a.ptr<std::uint8_t>(y), *u = a.ptr<std::uint8_t>(std::max(0, y - 1)),
+                               *d = a.ptr<std::uint8_t>(std::min(a.rows - 1, y + 1));
+            const float sy = y == 0 || y == a.rows - 1 ? 1.0f : 0.5f;
+            float* e = mEnergy.ptr<float>(y);
+            for (int x = 0; x < a.cols; ++x) {
+                const int xl = std::max(0, x - 1), xr = std::min(a.cols - 1, x + 1);
+                const float gx = (float(m[xr]) - m[xl]) * (xr - xl == 2 ? 0.5f : 1.0f);
+                const float gy = (float(d[x]) - u[x]) * (a.rows < 2 ? 0.0f : sy);
+                e[x] = gx * gx + gy * gy;
+            }
+        });
+        cv::boxFilter(mEnergy, mEnergy, CV_32F, cv::Size(kChangeBox, kChangeBox), cv::Point(-1, -1), true,
+                      cv::BORDER_REPLICATE);
+        const float s2 = float(sigma * sigma);
+        mSlo = float(kStructureLow) * s2;
+        mSspan = float(kStructureHigh - kStructureLow) * s2;
+    }
+
+    bool none() const { return mO.confidence == FlowConfidence::None; }
+
+    /// Row y's W confidences into c (thread-safe after prepare). Loops of plain arithmetic, so
+    /// that the compiler vectorises them (IEEE division and blends: the same values).
+    void row(int y, float* c) const
+    {
+        if (none()) {
+            std::fill(c, c + mW, 1.0f);
+            return;
+        }
+        const std::uint16_t* s = mSum.ptr<std::uint16_t>(y);
+        const int ny = inside(y, mH);
+        const int* nx = mInsideX.data();
+        const float lo = mLo, span = mSpan;
+        for (int x = 0; x < mW; ++x) c[x] = float(s[x]) / float(ny * nx[x]) - lo;
+        for (int x = 0; x < mW; ++x) {
+            const float v = c[x], r = v / span;
+            c[x] = pick(v <= 0, 0.0f, pick(v >= span, 1.0f, r));
+        }
+        if (mO.confidence != FlowConfidence::ChangeAndStructure) return;
+        const float* e = mEnergy.ptr<float>(y);
+        const float slo = mSlo, sspan = mSspan;
+        for (int x = 0; x < mW; ++x) {
+            const float v = e[x] - slo, r = v / sspan;
+            c[x] *= pick(v <= 0, 0.0f, pick(v >= sspan, 1.0f, r));
+        }
+    }
+
+private:
+    const FlowOptions& mO;
+    int mW = 0, mH = 0;
+    std::vector<int> mInsideX; ///< pixels of the box inside the frame along x, per column
+    cv::Mat mDiff, mSum, mEnergy;
+
+    /// Pixels of the box centred at i that lie inside 0 .. n-1.
+    static int inside(int i, int n) { return std::min(i + kChangeBox / 2, n - 1) - std::max(i - kChangeBox / 2, 0) + 1; }
+    float mLo = 0, mSpan = 1, mSlo = 0, mSspan = 1;
+};
+
+/// Stores flows a slab of 8 frames at a time as a Vec3 grid (dx, dy, 1), as FieldWriter would
+/// after pruning, but without building a leaf where a whole 8x8x8 block holds one value: such
+/// a block becomes a tile, so that the static background, once its confidence is 0, is never
+/// allocated voxel by voxel. Every other block's leaf is written once, in its own order (x,
+/// then y, then the 8 frames), from the slab's dense flows: no fill before, no pass per frame
+/// over the slab's leaves. Voxels inside the cube are active; value_min/value_max cover every
+/// component of every voxel.
 class FlowGridWriter {
 public:
     using LeafT = openvdb::Vec3fTree::LeafNodeType;
@@ -288,50 +350,23 @@ public:
         mGrid->setName(kFlowField);
     }
 
-    /// Frame t (t = 0, 1, ... in order): a CV_32FC2 flow of at least W x H.
-    void add(int t, const cv::Mat& flow)
+    /// Frames t0 .. t0 + n - 1 (t0 a multiple of 8, n <= 8, in order): flows[z] is frame
+    /// t0 + z's, a CV_32FC2 flow of at least W x H.
+    void addSlab(int t0, int n, const cv::Mat* const* flows)
     {
-        const int z = t % kSlab, t0 = t - z, n = std::min(kSlab, mD - t0);
         tbb::parallel_for(tbb::blocked_range<int>(0, mBx * mBy, 8), [&](const tbb::blocked_range<int>& r) {
-            for (int b = r.begin(); b != r.end(); ++b) {
-                const int x0 = (b % mBx) * 8, y0 = (b / mBx) * 8;
-                const int xe = std::min(x0 + 8, mW), ye = std::min(y0 + 8, mH);
-                Block& blk = mBlocks[b];
-                if (z == 0) {
-                    blk = Block{};
-                    blk.first = flow.at<cv::Vec2f>(y0, x0);
-                    blk.lo = std::min({blk.first[0], blk.first[1], 1.0f});
-                    blk.hi = std::max({blk.first[0], blk.first[1], 1.0f});
-                }
-                if (!blk.leaf) {
-                    bool same = true;
-                    for (int y = y0; y < ye && same; ++y) {
-                        const cv::Vec2f* row = flow.ptr<cv::Vec2f>(y);
-                        for (int x = x0; x < xe; ++x)
-                            if (row[x][0] != blk.first[0] || row[x][1] != blk.first[1]) {
-                                same = false;
-                                break;
-                            }
-                    }
-                    if (same) continue;
-                    makeLeaf(blk, x0, y0, xe, ye, t0, n, z); // frames before z: the first value
-                }
-                openvdb::Vec3f* data = blk.leaf->buffer().data();
-                float lo = blk.lo, hi = blk.hi;
-                for (int y = y0; y < ye; ++y) {
-                    const cv::Vec2f* row = flow.ptr<cv::Vec2f>(y);
-                    for (int x = x0; x < xe; ++x) {
-                        const float dx = row[x][0], dy = row[x][1];
-                        data[((x - x0) << 6) | ((y - y0) << 3) | z] = openvdb::Vec3f(dx, dy, 1.0f);
-                        lo = std::min(lo, std::min(dx, dy));
-                        hi = std::max(hi, std::max(dx, dy));
-                    }
-                }
-                blk.lo = lo;
-                blk.hi = hi;
-            }
+            for (int b = r.begin(); b != r.end(); ++b) store(mBlocks[b], b, t0, n, flows);
         });
-        if (z == n - 1) finishSlab(t0, n);
+        openvdb::tree::ValueAccessor<openvdb::Vec3fTree> acc(mGrid->tree());
+        for (int b = 0; b < mBx * mBy; ++b) {
+            Block& blk = mBlocks[b];
+            mMin = std::min(mMin, double(blk.lo));
+            mMax = std::max(mMax, double(blk.hi));
+            if (blk.leaf) acc.addLeaf(blk.leaf.release());
+            else // one value in all 512 voxels, all inside the cube
+                acc.addTile(1, openvdb::Coord((b % mBx) * 8, (b / mBx) * 8, t0),
+                            openvdb::Vec3f(blk.first[0], blk.first[1], 1.0f), true);
+        }
     }
 
     void finishInto(volume::Cube& cube)
@@ -345,7 +380,7 @@ public:
 
 private:
     struct Block {
-        LeafT* leaf = nullptr;
+        std::unique_ptr<LeafT> leaf; ///< null: a tile of `first`
         cv::Vec2f first;
         float lo = 0, hi = 0;
     };
@@ -354,42 +389,91 @@ private:
     openvdb::Vec3fGrid::Ptr mGrid;
     double mMin = std::numeric_limits<double>::infinity(), mMax = -std::numeric_limits<double>::infinity();
 
-    /// A leaf for the block whose frames t0 .. t0 + z - 1 held its first value; the voxels of
-    /// the slab's n frames inside the cube active, the rest inactive background.
-    void makeLeaf(Block& blk, int x0, int y0, int xe, int ye, int t0, int n, int z) const
+    void store(Block& blk, int b, int t0, int n, const cv::Mat* const* flows) const
     {
-        const bool full = n == kSlab && xe - x0 == 8 && ye - y0 == 8;
-        blk.leaf = new LeafT(openvdb::Coord(x0, y0, t0), openvdb::Vec3f(0.0f), full);
-        openvdb::Vec3f* data = blk.leaf->buffer().data();
-        const openvdb::Vec3f v(blk.first[0], blk.first[1], 1.0f);
-        for (int x = x0; x < xe; ++x)
-            for (int y = y0; y < ye; ++y) {
-                const int off = ((x - x0) << 6) | ((y - y0) << 3);
-                for (int k = 0; k < z; ++k) data[off | k] = v;
-                if (!full)
-                    for (int k = 0; k < n; ++k) blk.leaf->setActiveState(off | k, true);
+        const int x0 = (b % mBx) * 8, y0 = (b / mBx) * 8;
+        const int w = std::min(8, mW - x0), h = std::min(8, mH - y0);
+        // Frame z's pixel (x0 + x, y0 + y) is at[z][y * step + x].
+        const cv::Vec2f* at[kSlab];
+        for (int z = 0; z < n; ++z) at[z] = flows[z]->ptr<cv::Vec2f>(y0) + x0;
+        const std::size_t step = flows[0]->step / sizeof(cv::Vec2f);
+        const cv::Vec2f first = at[0][0];
+        blk.first = first;
+        blk.lo = std::min({first[0], first[1], 1.0f});
+        blk.hi = std::max({first[0], first[1], 1.0f});
+        const bool full = n == kSlab && w == 8 && h == 8;
+        bool same = true;
+        for (int z = 0; z < n && same; ++z)
+            for (int y = 0; y < h && same; ++y) {
+                const cv::Vec2f* row = at[z] + std::size_t(y) * step;
+                for (int x = 0; x < w; ++x)
+                    if (row[x][0] != first[0] || row[x][1] != first[1]) {
+                        same = false;
+                        break;
+                    }
             }
-    }
-
-    void finishSlab(int t0, int n)
-    {
-        auto& tree = mGrid->tree();
-        for (int b = 0; b < mBx * mBy; ++b) {
-            Block& blk = mBlocks[b];
-            const int x0 = (b % mBx) * 8, y0 = (b / mBx) * 8;
-            const int xe = std::min(x0 + 8, mW), ye = std::min(y0 + 8, mH);
-            mMin = std::min(mMin, double(blk.lo));
-            mMax = std::max(mMax, double(blk.hi));
-            if (!blk.leaf && n == kSlab && xe - x0 == 8 && ye - y0 == 8) {
-                // One value in all 512 voxels, all inside the cube: a tile.
-                tree.addTile(1, openvdb::Coord(x0, y0, t0), openvdb::Vec3f(blk.first[0], blk.first[1], 1.0f), true);
-                continue;
-            }
-            if (!blk.leaf) makeLeaf(blk, x0, y0, xe, ye, t0, n, n); // one value, at the cube's edge
-            tree.addLeaf(blk.leaf);
-            blk.leaf = nullptr;
+        if (same && full) {
+            blk.leaf.reset();
+            return;
         }
+        // Voxel values are not filled first: every one is written below.
+        blk.leaf.reset(new LeafT(openvdb::PartialCreate(), openvdb::Coord(x0, y0, t0), openvdb::Vec3f(0.0f), full));
+        blk.leaf->buffer().allocate();
+        openvdb::Vec3f* data = blk.leaf->buffer().data();
+        float lo = blk.lo, hi = blk.hi;
+        if (full) {
+            for (int x = 0; x < 8; ++x)
+                for (int y = 0; y < 8; ++y) {
+                    const std::size_t o = std::size_t(y) * step + std::size_t(x);
+                    for (int z = 0; z < kSlab; ++z, ++data) {
+                        const cv::Vec2f f = at[z][o];
+                        *data = openvdb::Vec3f(f[0], f[1], 1.0f);
+                        lo = std::min(lo, std::min(f[0], f[1]));
+                        hi = std::max(hi, std::max(f[0], f[1]));
+                    }
+                }
+        } else {
+            // At the cube's edge: voxels outside it are inactive background.
+            for (int x = 0; x < 8; ++x)
+                for (int y = 0; y < 8; ++y) {
+                    const std::size_t o = std::size_t(y) * step + std::size_t(x);
+                    for (int z = 0; z < kSlab; ++z, ++data) {
+                        if (x >= w || y >= h || z >= n) {
+                            *data = openvdb::Vec3f(0.0f);
+                            continue;
+                        }
+                        const cv::Vec2f f = at[z][o];
+                        *data = openvdb::Vec3f(f[0], f[1], 1.0f);
+                        lo = std::min(lo, std::min(f[0], f[1]));
+                        hi = std::max(hi, std::max(f[0], f[1]));
+                        blk.leaf->setActiveState((x << 6) | (y << 3) | z, true);
+                    }
+                }
+        }
+        blk.lo = lo;
+        blk.hi = hi;
     }
+};
+
+/// Frames of flow (CV_32FC2, W x H) in memory of their own, 2 MiB-aligned and advised to the
+/// kernel as transparent huge pages (a hint): they are written once a run, and on virtual
+/// machines faulting fresh memory in 4 KiB pages one by one costs more than filling it.
+class FlowFrames {
+public:
+    FlowFrames(int W, int H, int count) : mFrameBytes((std::size_t(W) * H * sizeof(cv::Vec2f) + 63) & ~std::size_t(63))
+    {
+        const std::size_t huge = std::size_t(2) << 20, bytes = mFrameBytes * std::size_t(count);
+        mStorage.reset(new char[bytes + huge]);
+        char* p = reinterpret_cast<char*>((reinterpret_cast<std::uintptr_t>(mStorage.get()) + huge - 1) & ~(huge - 1));
+        if (bytes >= huge) ::madvise(p, (bytes + huge - 1) & ~(huge - 1), MADV_HUGEPAGE); // advice only
+        for (int i = 0; i < count; ++i) mFrames.emplace_back(H, W, CV_32FC2, p + mFrameBytes * std::size_t(i));
+    }
+    cv::Mat& operator[](int i) { return mFrames[std::size_t(i)]; }
+
+private:
+    std::size_t mFrameBytes;
+    std::unique_ptr<char[]> mStorage;
+    std::vector<cv::Mat> mFrames;
 };
 
 struct Checked {
@@ -444,8 +528,9 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
     } catch (const cv::Exception&) {
         throw ValueError(what + ": OpenCV could not set up DIS");
     }
-    // Held at once: two slabs of grey frames, three flows, the confidence and its sums.
-    checkMemory(double(PW) * PH * (2 * kSlab * 1 + 3 * 8 + 4 + 3), what);
+    // Held at once: two slabs of grey frames, the method's flow, two slabs of stored flows, the
+    // confidence's difference, sums and (with structure) energy.
+    checkMemory(double(PW) * PH * (2 * kSlab * 1 + 8 + 2 * kSlab * 8 + 1 + 2 + 4), what);
     const GreyReader reader(cube, ck.field, PW, PH);
     // Frame k's grey image and noise live in slot k % 16: the slab being used and the next.
     std::vector<cv::Mat> grey(2 * kSlab);
@@ -462,47 +547,71 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
         }
     };
     // The method's own flow of the last pair (DIS starts from it: the flow it is given to
-    // fill, when of the frames' size, is its initial guess) and the flow stored for it.
-    cv::Mat raw, flow;
-    std::vector<float> conf(std::size_t(W) * H);
-    cv::Mat diff, sums;
+    // fill, when of the frames' size, is its initial guess), and the flows stored for two
+    // slabs' frames: slab s + 1's are computed while slab s's are stored.
+    cv::Mat raw;
+    FlowFrames flowFrames(W, H, std::min(D, 2 * kSlab));
+    Confidence conf(o);
     FlowGridWriter out(W, H, D);
+    tbb::task_group storing; // after what it uses: waited for before they go
+    const cv::Mat* slabs[2][kSlab];
     // Along a side of one pixel there is no motion to see.
     const bool moveX = W > 1, moveY = H > 1;
-    for (int k = 0; k < D; ++k) {
-        if (k + 1 < D) {
-            ensureRead(k + 1);
-            const cv::Mat &prev = grey[k % (2 * kSlab)], &next = grey[(k + 1) % (2 * kSlab)];
-            try {
-                if (dis) dis->calc(prev, next, raw);
-                else cv::calcOpticalFlowFarneback(prev, next, raw, 0.5, 3, 15, 3, 5, 1.2, 0);
-            } catch (const cv::Exception&) {
-                throw ValueError(what + ": OpenCV failed between frames " + std::to_string(k) + " and " +
-                                 std::to_string(k + 1));
-            }
-            if (raw.rows != PH || raw.cols != PW || raw.type() != CV_32FC2)
-                throw ValueError(what + ": OpenCV returned no flow between frames " + std::to_string(k) + " and " +
-                                 std::to_string(k + 1));
-            const double sigma = 0.5 * (noise[k % (2 * kSlab)] + noise[(k + 1) % (2 * kSlab)]);
-            confidenceMap(prev, next, W, H, sigma, o, diff, sums, conf.data());
-            flow.create(H, W, CV_32FC2);
-            tbb::parallel_for(0, H, [&](int y) {
-                const cv::Vec2f* in = raw.ptr<cv::Vec2f>(y);
-                cv::Vec2f* row = flow.ptr<cv::Vec2f>(y);
-                const float* c = conf.data() + std::size_t(y) * W;
-                for (int x = 0; x < W; ++x) {
-                    // Where the confidence is 0 the flow is exactly +0 (not -0): such blocks are tiles.
-                    const float dx = moveX && std::isfinite(in[x][0]) && c[x] > 0 ? in[x][0] * c[x] : 0.0f;
-                    const float dy = moveY && std::isfinite(in[x][1]) && c[x] > 0 ? in[x][1] * c[x] : 0.0f;
-                    row[x] = cv::Vec2f(dx + 0.0f, dy + 0.0f);
+    for (int t0 = 0; t0 < D; t0 += kSlab) {
+        const int n = std::min(kSlab, D - t0), set = (t0 / kSlab) % 2;
+        const cv::Mat** slab = slabs[set];
+        for (int z = 0; z < n; ++z) {
+            const int k = t0 + z;
+            if (k + 1 < D) {
+                ensureRead(k + 1);
+                const cv::Mat &prev = grey[k % (2 * kSlab)], &next = grey[(k + 1) % (2 * kSlab)];
+                try {
+                    if (dis) dis->calc(prev, next, raw);
+                    else cv::calcOpticalFlowFarneback(prev, next, raw, 0.5, 3, 15, 3, 5, 1.2, 0);
+                } catch (const cv::Exception&) {
+                    throw ValueError(what + ": OpenCV failed between frames " + std::to_string(k) + " and " +
+                                     std::to_string(k + 1));
                 }
-            });
-        } else if (D == 1) {
-            flow = cv::Mat::zeros(H, W, CV_32FC2); // one frame: no motion
-        } // else the last frame keeps the previous pair's flow
-        out.add(k, flow);
-        reportProgress(progress, k + 1, D);
+                if (raw.rows != PH || raw.cols != PW || raw.type() != CV_32FC2)
+                    throw ValueError(what + ": OpenCV returned no flow between frames " + std::to_string(k) + " and " +
+                                     std::to_string(k + 1));
+                conf.prepare(prev, next, W, H, 0.5 * (noise[k % (2 * kSlab)] + noise[(k + 1) % (2 * kSlab)]));
+                cv::Mat& flow = flowFrames[set * kSlab + z];
+                tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
+                    std::vector<float> c(std::size_t(W), 1.0f);
+                    for (int y = r.begin(); y != r.end(); ++y) {
+                        const float* in = raw.ptr<float>(y); // dx, dy interleaved
+                        float* row = flow.ptr<float>(y);
+                        if (!conf.none()) conf.row(y, c.data());
+                        // Non-finite components and those where the confidence is 0 are stored
+                        // as exactly +0 (not -0): such blocks are tiles. Branch-free, so that it
+                        // vectorises.
+                        for (int x = 0; x < W; ++x) {
+                            const float cx = c[x], dx = in[2 * x], dy = in[2 * x + 1];
+                            const float gx = dx * cx + 0.0f, gy = dy * cx + 0.0f;
+                            const bool on = cx > 0;
+                            row[2 * x] = pick(on & (std::fabs(dx) <= kMaxFloat), gx, 0.0f);
+                            row[2 * x + 1] = pick(on & (std::fabs(dy) <= kMaxFloat), gy, 0.0f);
+                        }
+                        for (int x = 0; x < W && !moveX; ++x) row[2 * x] = 0.0f;
+                        for (int x = 0; x < W && !moveY; ++x) row[2 * x + 1] = 0.0f;
+                    }
+                });
+                slab[z] = &flow;
+            } else if (D == 1) {
+                flowFrames[0].setTo(cv::Scalar::all(0)); // one frame: no motion
+                slab[0] = &flowFrames[0];
+            } else {
+                // The last frame keeps the previous pair's flow (the previous slab's last when
+                // it starts a slab of its own).
+                slab[z] = z > 0 ? slab[z - 1] : slabs[1 - set][kSlab - 1];
+            }
+            reportProgress(progress, k + 1, D);
+        }
+        storing.wait(); // the previous slab stored: one store at a time, in order
+        storing.run([&out, t0, n, slab] { out.addSlab(t0, n, slab); });
     }
+    storing.wait();
     out.finishInto(cube);
 }
 
@@ -520,9 +629,10 @@ std::vector<float> flowConfidence(const volume::Cube& cube, int t, const FlowOpt
     if (t + 1 - t0 >= kSlab) reader.read(t0 + kSlab, std::min(kSlab, D - t0 - kSlab), grey.data() + kSlab);
     const cv::Mat &a = grey[t - t0], &b = grey[t + 1 - t0];
     const double sigma = o.noiseLevel > 0 ? o.noiseLevel : 0.5 * (noiseLevel(a, W, H) + noiseLevel(b, W, H));
+    Confidence c(o);
+    c.prepare(a, b, W, H, sigma);
     std::vector<float> conf(std::size_t(W) * H);
-    cv::Mat diff, sums;
-    confidenceMap(a, b, W, H, sigma, o, diff, sums, conf.data());
+    tbb::parallel_for(0, H, [&](int y) { c.row(y, conf.data() + std::size_t(y) * W); });
     return conf;
 }
 
