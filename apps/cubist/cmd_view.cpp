@@ -23,7 +23,7 @@ void addView(CLI::App& app)
         viewer::WindowOptions window;
         std::string size, events;
         int benchmark = 0;
-        bool oblique = false;
+        bool oblique = false, sync = false;
     };
     auto a = std::make_shared<Args>();
     c->add_option("input", a->model.input, "video, image or EXR sequence, or .vdb cube")->required();
@@ -40,6 +40,8 @@ void addView(CLI::App& app)
     c->add_option("--drag-scale", a->window.dragScale, "resolution while dragging, a fraction of full (default 0.5; 1: always full)");
     c->add_option("--events", a->events, "play this vtkInteractorEventRecorder log, then quit");
     c->add_option("--benchmark", a->benchmark, "sweep the plane over N frames offscreen, print frames per second and the split");
+    c->add_flag("--sync", a->sync, "draw each frame before answering the next event (default: on a render thread, "
+                                   "stale requests dropped)");
     c->add_flag("--oblique", a->oblique, "benchmark: oblique planes (tilted about x) instead of time planes");
     c->callback([a] {
         if (!a->size.empty()) {
@@ -64,6 +66,7 @@ void addView(CLI::App& app)
         if (stageBar) stageBar->finish();
         stageBar.reset();
         if (a->benchmark > 0) a->window.offscreen = true;
+        a->window.background = !a->sync && a->benchmark == 0;
         viewer::ViewerWindow window(model, a->window);
         if (a->benchmark > 0) {
             const auto r = window.benchmark(a->benchmark, a->oblique);
@@ -80,6 +83,7 @@ void addView(CLI::App& app)
         }
         if (!log.empty()) {
             window.playEvents(log);
+            window.settle();
             return;
         }
         window.run();

@@ -74,7 +74,7 @@ struct Viewer {
     viewer::ViewerOptions opt;
     std::unique_ptr<viewer::ViewerModel> model;
     std::unique_ptr<viewer::ViewerWindow> window;
-    explicit Viewer(const std::string& style, const std::string& lines = "")
+    explicit Viewer(const std::string& style, const std::string& lines = "", bool background = false)
     {
         opt.input = dir / "clip";
         // a copy of the embedded clip: its cache goes into the temporary folder
@@ -89,6 +89,7 @@ struct Viewer {
         w.width = 1000;
         w.height = 500;
         w.screenshot = dir / "shot_%04d.png";
+        w.background = background;
         window = std::make_unique<viewer::ViewerWindow>(*model, w);
     }
     void play(const Log& log, const std::string& name)
@@ -315,6 +316,51 @@ TEST(ViewerWindow, DragAtReducedResolutionRefinesWhenItEnds)
     EXPECT_EQ(v.model->image().width, 32) << "while dragging: half resolution";
     v.play(Log().release(b[0], b[1]), "drop");
     EXPECT_EQ(v.model->image().width, 64) << "after the drag: full resolution";
+}
+
+TEST(ViewerWindow, BackgroundRenderingShowsTheLastPlaneAsked)
+{
+    NEED_DISPLAY();
+    Viewer v("slice", "", true);
+    const Vec3 p{8, 40, 0};
+    const auto a = v.window->displayOf3d(p), b = v.window->displayOf3d({p.x, p.y, 6});
+    v.play(Log().drag(a, b, 20).key('.'), "drag-async");
+    v.window->settle();
+    const auto s = v.model->asyncStats();
+    EXPECT_GE(s.requested, 21); // a frame per drag event, the end of the drag, the step
+    EXPECT_EQ(s.requested, s.drawn + s.dropped) << "every request drawn or dropped as stale";
+    // what is shown is the last plane asked for, at full resolution, as drawn in the foreground
+    const Image shown = v.model->image();
+    const auto g = v.model->shownGeometry(), want = v.model->geometry(1);
+    EXPECT_EQ(shown.width, 64);
+    EXPECT_EQ(g.origin.z, want.origin.z);
+    EXPECT_GT(g.origin.z, 3.0);
+    const Image& again = v.model->render(1);
+    EXPECT_EQ(again.data, shown.data);
+}
+
+TEST(ViewerModel, GlBackendShowsWhatTheCpuShows)
+{
+    // modules/gl on its own thread (its EGL context never current where VTK's is): the same
+    // image as the CPU rasteriser, on a time plane and a tilted one
+    TempDir dir;
+    viewer::ViewerOptions o;
+    o.input = dir / "clip";
+    std::filesystem::copy(sourcePath("data-samples/moving_square"), o.input);
+    o.style = "mosaic";
+    viewer::ViewerModel cpu(o);
+    o.backend = "gl";
+    std::unique_ptr<viewer::ViewerModel> gl;
+    try {
+        gl = std::make_unique<viewer::ViewerModel>(o);
+    } catch (const Error& e) {
+        GTEST_SKIP() << "no OpenGL here: " << e.what();
+    }
+    for (const Vec3 n : {Vec3{0, 0, 1}, Vec3{0, 0.3, 1}}) {
+        cpu.setPlane({31.5, 23.5, 7}, n);
+        gl->setPlane({31.5, 23.5, 7}, n);
+        EXPECT_LE(maxRgbDifference(cpu.render(), gl->render()), 1e-6) << n.y;
+    }
 }
 
 // --- bad input: no window, one line naming the file, exit 1 (DISPLAY unset: the files are

@@ -15,6 +15,12 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <condition_variable>
+#include <future>
+#include <optional>
+#include <functional>
+#include <mutex>
+#include <thread>
 #include <type_traits>
 #include <variant>
 #include <chrono>
@@ -31,10 +37,77 @@ double msSince(Clock::time_point t0)
     return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
+/// Runs jobs one at a time on a thread of its own, the caller waiting for each.
+class Worker {
+public:
+    Worker() : mThread([this] { loop(); }) {}
+    ~Worker()
+    {
+        {
+            std::lock_guard<std::mutex> l(mMutex);
+            mStop = true;
+        }
+        mCv.notify_all();
+        mThread.join();
+    }
+    /// Runs `job` there and returns when it is done, rethrowing what it threw.
+    void run(std::function<void()> job)
+    {
+        std::packaged_task<void()> task(std::move(job));
+        auto done = task.get_future();
+        {
+            std::lock_guard<std::mutex> l(mMutex);
+            mJob = [&task] { task(); };
+        }
+        mCv.notify_all();
+        done.get(); // rethrows what the job threw
+    }
+
+private:
+    void loop()
+    {
+        std::unique_lock<std::mutex> l(mMutex);
+        for (;;) {
+            mCv.wait(l, [&] { return mStop || mJob; });
+            if (mJob) {
+                auto job = std::move(mJob);
+                mJob = nullptr;
+                l.unlock();
+                job();
+                l.lock();
+            } else if (mStop) {
+                return;
+            }
+        }
+    }
+    std::mutex mMutex;
+    std::condition_variable mCv;
+    std::function<void()> mJob;
+    bool mStop = false;
+    std::thread mThread;
+};
+
+/// The OpenGL back end on a thread of its own: its EGL context is never current on the
+/// window's thread, where VTK's GLX context is.
 class GlBackend final : public pipeline::Backend {
 public:
-    void draw(const draw::DrawList& d, Image& out) override { mRenderer.draw(d, out); }
-    gl::Renderer mRenderer;
+    GlBackend()
+    {
+        mThread.run([this] { mRenderer = std::make_unique<gl::Renderer>(); });
+    }
+    ~GlBackend() override
+    {
+        mThread.run([this] { mRenderer.reset(); });
+    }
+    void draw(const draw::DrawList& d, Image& out) override
+    {
+        mThread.run([&] { mRenderer->draw(d, out); });
+    }
+    const std::string& description() const { return mRenderer->description(); }
+
+private:
+    Worker mThread;
+    std::unique_ptr<gl::Renderer> mRenderer;
 };
 
 void writeText(const std::string& path, const std::string& text)
@@ -78,6 +151,93 @@ struct ViewerModel::BackendHolder {
     std::unique_ptr<pipeline::Backend> backend;
 };
 
+/// The render thread: one request pending at most (a newer one replaces it), one drawn at a
+/// time, the newest finished frame kept for the window's thread to take.
+struct ViewerModel::Async {
+    struct Job {
+        volume::SliceGeometry plane;
+        double T = 0;
+        std::shared_ptr<style::Style> style;
+        std::shared_ptr<pipeline::SceneData> scene; ///< keeps what the style points to
+        Clock::time_point asked;
+    };
+    struct Done {
+        Image image;
+        volume::SliceGeometry plane;
+        FrameTimes times;
+        Clock::time_point asked;
+    };
+    pipeline::Backend& backend;
+    std::mutex mutex;
+    std::condition_variable cv;
+    std::optional<Job> pending;
+    std::optional<Done> done;
+    bool busy = false, stop = false;
+    AsyncStats stats;
+    draw::DrawList list;
+    std::thread thread;
+
+    explicit Async(pipeline::Backend& b) : backend(b), thread([this] { loop(); }) {}
+    ~Async()
+    {
+        {
+            std::lock_guard<std::mutex> l(mutex);
+            stop = true;
+        }
+        cv.notify_all();
+        thread.join();
+    }
+    void request(Job j)
+    {
+        {
+            std::lock_guard<std::mutex> l(mutex);
+            ++stats.requested;
+            if (pending) ++stats.dropped; // never started: stale
+            pending = std::move(j);
+        }
+        cv.notify_all();
+    }
+    void waitIdle()
+    {
+        std::unique_lock<std::mutex> l(mutex);
+        cv.wait(l, [&] { return !pending && !busy; });
+    }
+    void loop()
+    {
+        std::unique_lock<std::mutex> l(mutex);
+        for (;;) {
+            cv.wait(l, [&] { return stop || pending; });
+            if (stop) return;
+            Job job = std::move(*pending);
+            pending.reset();
+            busy = true;
+            l.unlock();
+            Done d;
+            d.plane = job.plane;
+            d.asked = job.asked;
+            bool ok = true;
+            try {
+                auto t0 = Clock::now();
+                job.style->frame(job.plane, job.T, list);
+                d.times.styleMs = msSince(t0);
+                t0 = Clock::now();
+                backend.draw(list, d.image);
+                d.times.drawMs = msSince(t0);
+            } catch (const std::exception&) {
+                ok = false; // the window's thread draws the same plane in its own time and says why
+            }
+            job = Job{};
+            l.lock();
+            if (ok) {
+                done = std::move(d);
+                ++stats.drawn;
+            }
+            busy = false;
+            cv.notify_all();
+        }
+    }
+};
+
 void ViewerModel::checkInputs(const ViewerOptions& o)
 {
     if (o.input.empty()) throw ValueError("view: no input (expected a video, sequence or .vdb)");
@@ -108,7 +268,7 @@ ViewerModel::ViewerModel(const ViewerOptions& o, const pipeline::StageProgress& 
     if (mOpt.backend == "gl") {
         try {
             auto b = std::make_unique<GlBackend>();
-            mBackendName = "gl: " + b->mRenderer.description();
+            mBackendName = "gl: " + b->description();
             mBackend->backend = std::move(b);
         } catch (const ValueError& e) {
             throw ValueError(std::string("--backend gl: ") + e.what() + " (--backend cpu needs no OpenGL)");
@@ -134,7 +294,7 @@ ViewerModel::ViewerModel(const ViewerOptions& o, const pipeline::StageProgress& 
     resetPlane();
 }
 
-ViewerModel::~ViewerModel() = default;
+ViewerModel::~ViewerModel() { mAsync.reset(); } // the render thread first: it uses the back end
 
 pipeline::SceneData& ViewerModel::scene(style::StyleKind k)
 {
@@ -160,6 +320,7 @@ pipeline::SceneData& ViewerModel::scene(style::StyleKind k)
 
 void ViewerModel::makeStyle()
 {
+    if (mAsync) mAsync->waitIdle(); // the scene's lines may change under a frame being drawn
     auto& data = scene(mParams.style);
     if (mParams.style == style::StyleKind::Shards && !mLines.empty()) data.scene.lines = mLines;
     mStyle = style::makeStyle(mParams, data.scene);
@@ -321,8 +482,49 @@ void ViewerModel::saveParams(const std::string& path) const { writeText(path, st
 
 // --- rendering ---------------------------------------------------------------------------
 
+void ViewerModel::requestFrame(double scale)
+{
+    if (!mAsync) mAsync = std::make_unique<Async>(*mBackend->backend);
+    Async::Job j;
+    j.plane = geometry(scale);
+    j.T = mFrame;
+    j.style = mStyle;
+    j.scene = mScenes.at(mParams.style);
+    j.asked = Clock::now();
+    mAsync->request(std::move(j));
+}
+
+bool ViewerModel::takeFrame(double* latencyMs)
+{
+    if (!mAsync) return false;
+    std::lock_guard<std::mutex> l(mAsync->mutex);
+    if (!mAsync->done) return false;
+    auto& d = *mAsync->done;
+    mImage = std::move(d.image);
+    mShown = d.plane;
+    mTimes = d.times;
+    if (latencyMs) *latencyMs = msSince(d.asked);
+    mAsync->done.reset();
+    return true;
+}
+
+void ViewerModel::waitIdle()
+{
+    if (!mAsync) return;
+    mAsync->waitIdle();
+    takeFrame();
+}
+
+ViewerModel::AsyncStats ViewerModel::asyncStats() const
+{
+    if (!mAsync) return {};
+    std::lock_guard<std::mutex> l(mAsync->mutex);
+    return mAsync->stats;
+}
+
 const Image& ViewerModel::render(double scale)
 {
+    if (mAsync) waitIdle(); // one back end: never two frames at once
     const auto g = geometry(scale);
     auto t0 = Clock::now();
     mStyle->frame(g, mFrame, mList);

@@ -166,7 +166,8 @@ struct ViewerWindow::Impl {
     int shots = 0, shownW = -1, shownH = -1;
     int timer = -1;
     bool quit = false;
-    double uploadMs = 0, presentMs = 0;
+    double uploadMs = 0, presentMs = 0, latencyMs = 0;
+    Clock::time_point lastStep = Clock::now();
 
     Impl(ViewerModel& m, const WindowOptions& o) : model(m), opt(o) {}
 
@@ -269,8 +270,10 @@ struct ViewerWindow::Impl {
         interactor->AddObserver(vtkCommand::TimerEvent, tick);
 
         interactor->Initialize();
+        if (opt.background) interactor->CreateRepeatingTimer(15);
         buildSliders();
         refresh(1);
+        settle();
         auto* cam = view3d->GetActiveCamera();
         cam->SetFocalPoint((d.width - 1) / 2.0, (d.height - 1) / 2.0, (d.depth - 1) / 2.0);
         cam->SetPosition(d.width * 1.6, -d.height * 1.2, -d.depth * 1.5);
@@ -357,11 +360,38 @@ struct ViewerWindow::Impl {
 
     void refresh(double scale)
     {
+        if (opt.background) {
+            model.requestFrame(scale);
+            showStatus();
+            render(); // the widget where it is now; the image follows when drawn
+            return;
+        }
         try {
             upload(model.render(scale));
         } catch (const Error& e) {
             say(std::string("could not draw: ") + e.what());
         }
+        showStatus();
+        render();
+    }
+
+    /// Background: shows a finished frame if there is one.
+    bool take()
+    {
+        double ms = 0;
+        if (!model.takeFrame(&ms)) return false;
+        latencyMs = ms;
+        upload(model.image());
+        showStatus();
+        render();
+        return true;
+    }
+
+    void settle()
+    {
+        if (!opt.background) return;
+        model.waitIdle();
+        upload(model.image());
         showStatus();
         render();
     }
@@ -516,7 +546,7 @@ struct ViewerWindow::Impl {
         try {
             if (sym == "space") {
                 playing = !playing;
-                if (playing && timer < 0) timer = interactor->CreateRepeatingTimer(40);
+                if (playing && timer < 0 && !opt.background) timer = interactor->CreateRepeatingTimer(40);
             } else if (sym == "period" || sym == "Right" || code == '.') {
                 step(1);
                 return;
@@ -532,6 +562,7 @@ struct ViewerWindow::Impl {
             } else if (code == 'h') {
                 help->SetVisibility(!help->GetVisibility());
             } else if (code == 'k') {
+                settle();
                 model.addKey();
             } else if (code == 'K') {
                 model.saveKeys(model.options().saveKeys);
@@ -552,6 +583,7 @@ struct ViewerWindow::Impl {
             } else if (code == 'w') {
                 showWorms(!wormActor->GetVisibility());
             } else if (code == 'p') {
+                settle();
                 char name[4096];
                 std::snprintf(name, sizeof name, opt.screenshot.c_str(), shots++);
                 screenshot(name);
@@ -580,6 +612,16 @@ struct ViewerWindow::Impl {
 
     void onTimer()
     {
+        if (opt.background) {
+            take();
+            // play no faster than frames are drawn: the next step once the last is shown
+            const auto s = model.asyncStats();
+            if (playing && s.drawn + s.dropped >= s.requested && msSince(lastStep) >= 40) {
+                lastStep = Clock::now();
+                step(1);
+            }
+            return;
+        }
         if (playing) step(1);
     }
 
@@ -639,6 +681,8 @@ void ViewerWindow::playEvents(const std::string& log)
 }
 
 void ViewerWindow::refresh(double scale) { mImpl->refresh(scale); }
+void ViewerWindow::settle() { mImpl->settle(); }
+double ViewerWindow::lastLatencyMs() const { return mImpl->latencyMs; }
 void ViewerWindow::screenshot(const std::string& path) { mImpl->screenshot(path); }
 
 std::array<double, 2> ViewerWindow::displayOf3d(Vec3 p)

@@ -10,6 +10,7 @@
 #include <cubist/style/params.h>
 #include <cubist/volume/plane.h>
 
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
@@ -103,6 +104,22 @@ public:
     /// linear, row 0 at the top.
     const Image& render(double scale = 1);
     const Image& image() const { return mImage; }
+    // --- rendering off the window's thread ---------------------------------------------
+    /// Asks for the current plane at `scale` on the render thread and returns at once. A
+    /// request that has not started when a newer one comes is dropped (stale work is never
+    /// done); the frame being drawn is finished. Takes what it needs (lattice, frame, style)
+    /// now: later changes to the model do not reach it.
+    void requestFrame(double scale = 1);
+    /// On the window's thread: adopts the newest finished frame as image() (true if there was
+    /// one). `latencyMs` receives the time from its request to now.
+    bool takeFrame(double* latencyMs = nullptr);
+    /// Waits until no request is pending or being drawn, then takeFrame().
+    void waitIdle();
+    struct AsyncStats {
+        std::int64_t requested = 0, drawn = 0, dropped = 0;
+    };
+    AsyncStats asyncStats() const;
+
     /// The offline renderer's path for the same plane (pipeline::Player, what `cubist render`
     /// calls, with its own CPU rasteriser), for the benchmark's baseline: milliseconds.
     double renderOffline(double scale = 1);
@@ -147,12 +164,15 @@ public:
 private:
     void makeStyle();
     pipeline::SceneData& scene(style::StyleKind);
+    struct Async;
+    std::unique_ptr<Async> mAsync;
 
     ViewerOptions mOpt;
     volume::CubeInfo mDims;
     style::StyleParams mParams;
-    std::map<style::StyleKind, std::unique_ptr<pipeline::SceneData>> mScenes;
-    std::unique_ptr<style::Style> mStyle;
+    /// Shared: a frame on the render thread keeps its style and scene alive.
+    std::map<style::StyleKind, std::shared_ptr<pipeline::SceneData>> mScenes;
+    std::shared_ptr<style::Style> mStyle;
     struct BackendHolder;
     std::unique_ptr<BackendHolder> mBackend, mOffline;
     Image mOfflineImage;

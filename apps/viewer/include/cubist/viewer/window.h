@@ -17,6 +17,10 @@ struct WindowOptions {
     /// full resolution, and refines to full resolution when the drag ends (1: always full).
     double dragScale = 0.5;
     std::string screenshot = "view_%04d.png"; ///< printf pattern of the p key's PNG files
+    /// Render on the model's render thread (requestFrame), the window taking finished frames
+    /// on a 15 ms timer, so that events are answered while a frame is drawn; false: each
+    /// event draws its frame before it returns (tests, benchmarks).
+    bool background = false;
 };
 
 /// Milliseconds per frame of the --benchmark sweep (medians over the frames).
@@ -48,8 +52,13 @@ public:
     /// "EventName X Y ctrl shift keycode repeatCount keySym") through the window's
     /// interactor: the same callbacks as a user's events.
     void playEvents(const std::string& log);
-    /// Renders the model's plane (at `scale` of full resolution) and shows it.
+    /// Renders the model's plane (at `scale` of full resolution) and shows it (background:
+    /// asks for it; see settle).
     void refresh(double scale = 1);
+    /// Background rendering: waits for the frames asked for and shows the last.
+    void settle();
+    /// Milliseconds from a frame's request to its being shown, the last one (background).
+    double lastLatencyMs() const;
     /// Writes the window as PNG.
     void screenshot(const std::string& path);
 
