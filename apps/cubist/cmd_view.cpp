@@ -79,6 +79,11 @@ void addView(CLI::App& app)
             std::printf("  offline renderer (pipeline::Player, CPU) on the same planes: %.1f ms; style + draw / offline "
                         "%.2fx; plane event to image shown: %.1f ms\n",
                         r.offlineMs, r.offlineMs > 0 ? (r.styleMs + r.drawMs) / r.offlineMs : 0.0, r.totalMs);
+            if (r.dragWidth > 0)
+                std::printf("  while dragging (--drag-scale %g, %d pixels wide): style + draw %.1f ms, %.2f of full "
+                            "resolution's\n",
+                            a->window.dragScale, r.dragWidth, r.dragMs,
+                            r.styleMs + r.drawMs > 0 ? r.dragMs / (r.styleMs + r.drawMs) : 0.0);
             return;
         }
         if (!log.empty()) {

@@ -179,6 +179,18 @@ TEST(ViewerWindow, KeysSwitchStylesAndSliders)
     EXPECT_TRUE(v.window->helpShown());
 }
 
+TEST(ViewerWindow, CheckedInLogSwitchesStyles)
+{
+    NEED_DISPLAY();
+    Viewer v("mosaic");
+    const std::string log = slurp(sourcePath("tests/viewer/switch_styles.log"));
+    ASSERT_FALSE(log.empty());
+    v.window->playEvents(log);
+    EXPECT_EQ(v.model->style(), style::StyleKind::Slice);
+    EXPECT_EQ(v.window->sliderKeys().front(), "slice.saturation");
+    EXPECT_TRUE(v.window->helpShown());
+}
+
 TEST(ViewerWindow, TwoClicksPlaceCuttingLinesOnKeyFrames)
 {
     NEED_DISPLAY();

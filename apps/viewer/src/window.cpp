@@ -739,7 +739,7 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
 {
     auto& m = mImpl->model;
     const auto& d = m.dims();
-    std::vector<double> st, dr, up, pr, tot, off;
+    std::vector<double> st, dr, up, pr, tot, off, drag;
     BenchReport r;
     for (int i = 0; i < frames; ++i) {
         const double t = d.depth > 1 ? std::fmod(double(i), double(d.depth)) : 0;
@@ -766,7 +766,13 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
         pr.push_back(mImpl->presentMs);
         r.width = m.image().width;
         r.height = m.image().height;
+        if (mImpl->opt.dragScale < 1) {
+            m.render(mImpl->opt.dragScale);
+            drag.push_back(m.lastTimes().styleMs + m.lastTimes().drawMs);
+            r.dragWidth = m.image().width;
+        }
     }
+    r.dragMs = median(drag);
     r.frames = frames;
     r.styleMs = median(st);
     r.drawMs = median(dr);

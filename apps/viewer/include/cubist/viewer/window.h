@@ -30,6 +30,10 @@ struct BenchReport {
     /// The offline renderer (pipeline::Player) on the same planes, interleaved frame by frame.
     double offlineMs = 0;
     std::size_t primitives = 0; ///< in the last frame's draw list
+    /// Style plus draw at WindowOptions::dragScale on the same planes (what a drag costs),
+    /// and that frame's width.
+    double dragMs = 0;
+    int dragWidth = 0;
     double fps() const { return totalMs > 0 ? 1000.0 / totalMs : 0; }
 };
 
