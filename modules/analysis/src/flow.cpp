@@ -360,8 +360,6 @@ public:
         openvdb::tree::ValueAccessor<openvdb::Vec3fTree> acc(mGrid->tree());
         for (int b = 0; b < mBx * mBy; ++b) {
             Block& blk = mBlocks[b];
-            mMin = std::min(mMin, double(blk.lo));
-            mMax = std::max(mMax, double(blk.hi));
             if (blk.leaf) acc.addLeaf(blk.leaf.release());
             else // one value in all 512 voxels, all inside the cube
                 acc.addTile(1, openvdb::Coord((b % mBx) * 8, (b / mBx) * 8, t0),
@@ -369,11 +367,13 @@ public:
         }
     }
 
-    void finishInto(volume::Cube& cube)
+    /// lo, hi: the least and greatest component of every voxel stored (the caller's: it has
+    /// seen every flow).
+    void finishInto(volume::Cube& cube, double lo, double hi)
     {
         openvdb::tools::prune(mGrid->tree());
-        mGrid->insertMeta("value_min", openvdb::DoubleMetadata(mMin));
-        mGrid->insertMeta("value_max", openvdb::DoubleMetadata(mMax));
+        mGrid->insertMeta("value_min", openvdb::DoubleMetadata(lo));
+        mGrid->insertMeta("value_max", openvdb::DoubleMetadata(hi));
         mGrid->setTransform(volume::cubeTransform(cube.info));
         volume::setGrid(cube, mGrid);
     }
@@ -382,25 +382,21 @@ private:
     struct Block {
         std::unique_ptr<LeafT> leaf; ///< null: a tile of `first`
         cv::Vec2f first;
-        float lo = 0, hi = 0;
     };
     int mW, mH, mD, mBx, mBy;
     std::vector<Block> mBlocks;
     openvdb::Vec3fGrid::Ptr mGrid;
-    double mMin = std::numeric_limits<double>::infinity(), mMax = -std::numeric_limits<double>::infinity();
 
     void store(Block& blk, int b, int t0, int n, const cv::Mat* const* flows) const
     {
         const int x0 = (b % mBx) * 8, y0 = (b / mBx) * 8;
         const int w = std::min(8, mW - x0), h = std::min(8, mH - y0);
         // Frame z's pixel (x0 + x, y0 + y) is at[z][y * step + x].
-        const cv::Vec2f* at[kSlab];
+        const cv::Vec2f* at[kSlab] = {};
         for (int z = 0; z < n; ++z) at[z] = flows[z]->ptr<cv::Vec2f>(y0) + x0;
         const std::size_t step = flows[0]->step / sizeof(cv::Vec2f);
         const cv::Vec2f first = at[0][0];
         blk.first = first;
-        blk.lo = std::min({first[0], first[1], 1.0f});
-        blk.hi = std::max({first[0], first[1], 1.0f});
         const bool full = n == kSlab && w == 8 && h == 8;
         bool same = true;
         for (int z = 0; z < n && same; ++z)
@@ -420,7 +416,6 @@ private:
         blk.leaf.reset(new LeafT(openvdb::PartialCreate(), openvdb::Coord(x0, y0, t0), openvdb::Vec3f(0.0f), full));
         blk.leaf->buffer().allocate();
         openvdb::Vec3f* data = blk.leaf->buffer().data();
-        float lo = blk.lo, hi = blk.hi;
         if (full) {
             for (int x = 0; x < 8; ++x)
                 for (int y = 0; y < 8; ++y) {
@@ -428,8 +423,6 @@ private:
                     for (int z = 0; z < kSlab; ++z, ++data) {
                         const cv::Vec2f f = at[z][o];
                         *data = openvdb::Vec3f(f[0], f[1], 1.0f);
-                        lo = std::min(lo, std::min(f[0], f[1]));
-                        hi = std::max(hi, std::max(f[0], f[1]));
                     }
                 }
         } else {
@@ -444,34 +437,31 @@ private:
                         }
                         const cv::Vec2f f = at[z][o];
                         *data = openvdb::Vec3f(f[0], f[1], 1.0f);
-                        lo = std::min(lo, std::min(f[0], f[1]));
-                        hi = std::max(hi, std::max(f[0], f[1]));
                         blk.leaf->setActiveState((x << 6) | (y << 3) | z, true);
                     }
                 }
         }
-        blk.lo = lo;
-        blk.hi = hi;
     }
 };
 
-/// Frames of flow (CV_32FC2, W x H) in memory of their own, 2 MiB-aligned and advised to the
-/// kernel as transparent huge pages (a hint): they are written once a run, and on virtual
-/// machines faulting fresh memory in 4 KiB pages one by one costs more than filling it.
-class FlowFrames {
+/// Frames (rows x cols of one OpenCV type) in memory of their own, 2 MiB-aligned and advised
+/// to the kernel as transparent huge pages (a hint): computeFlow writes them once a run, and on
+/// virtual machines faulting fresh memory in 4 KiB pages one by one costs more than filling it.
+class Frames {
 public:
-    FlowFrames(int W, int H, int count) : mFrameBytes((std::size_t(W) * H * sizeof(cv::Vec2f) + 63) & ~std::size_t(63))
+    Frames(int rows, int cols, int type, int count)
     {
-        const std::size_t huge = std::size_t(2) << 20, bytes = mFrameBytes * std::size_t(count);
+        const std::size_t frame = (std::size_t(rows) * cols * CV_ELEM_SIZE(type) + 63) & ~std::size_t(63);
+        const std::size_t huge = std::size_t(2) << 20, bytes = frame * std::size_t(count);
         mStorage.reset(new char[bytes + huge]);
         char* p = reinterpret_cast<char*>((reinterpret_cast<std::uintptr_t>(mStorage.get()) + huge - 1) & ~(huge - 1));
         if (bytes >= huge) ::madvise(p, (bytes + huge - 1) & ~(huge - 1), MADV_HUGEPAGE); // advice only
-        for (int i = 0; i < count; ++i) mFrames.emplace_back(H, W, CV_32FC2, p + mFrameBytes * std::size_t(i));
+        for (int i = 0; i < count; ++i) mFrames.emplace_back(rows, cols, type, p + frame * std::size_t(i));
     }
     cv::Mat& operator[](int i) { return mFrames[std::size_t(i)]; }
+    cv::Mat* data() { return mFrames.data(); }
 
 private:
-    std::size_t mFrameBytes;
     std::unique_ptr<char[]> mStorage;
     std::vector<cv::Mat> mFrames;
 };
@@ -533,13 +523,13 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
     checkMemory(double(PW) * PH * (2 * kSlab * 1 + 8 + 2 * kSlab * 8 + 1 + 2 + 4), what);
     const GreyReader reader(cube, ck.field, PW, PH);
     // Frame k's grey image and noise live in slot k % 16: the slab being used and the next.
-    std::vector<cv::Mat> grey(2 * kSlab);
+    Frames grey(PH, PW, CV_8UC1, 2 * kSlab);
     std::vector<double> noise(2 * kSlab, o.noiseLevel);
     int slabsRead = 0;
     auto ensureRead = [&](int k) {
         while (slabsRead * kSlab <= k) {
             const int t0 = slabsRead * kSlab, n = std::min(kSlab, D - t0);
-            cv::Mat* slot = &grey[(t0 % (2 * kSlab))];
+            cv::Mat* slot = grey.data() + t0 % (2 * kSlab);
             reader.read(t0, n, slot);
             if (o.confidence != FlowConfidence::None && o.noiseLevel == 0)
                 for (int i = 0; i < n; ++i) noise[(t0 + i) % (2 * kSlab)] = noiseLevel(slot[i], W, H);
@@ -550,7 +540,9 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
     // fill, when of the frames' size, is its initial guess), and the flows stored for two
     // slabs' frames: slab s + 1's are computed while slab s's are stored.
     cv::Mat raw;
-    FlowFrames flowFrames(W, H, std::min(D, 2 * kSlab));
+    Frames flowFrames(H, W, CV_32FC2, std::min(D, 2 * kSlab));
+    // The least and greatest component stored (value_min, value_max): dy = 1 is one.
+    double lo = 1, hi = 1;
     Confidence conf(o);
     FlowGridWriter out(W, H, D);
     tbb::task_group storing; // after what it uses: waited for before they go
@@ -597,9 +589,14 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
                         for (int x = 0; x < W && !moveY; ++x) row[2 * x + 1] = 0.0f;
                     }
                 });
+                double l = 0, h = 0;
+                cv::minMaxLoc(flow.reshape(1), &l, &h); // finite, no -0
+                lo = std::min(lo, l);
+                hi = std::max(hi, h);
                 slab[z] = &flow;
             } else if (D == 1) {
                 flowFrames[0].setTo(cv::Scalar::all(0)); // one frame: no motion
+                lo = 0;
                 slab[0] = &flowFrames[0];
             } else {
                 // The last frame keeps the previous pair's flow (the previous slab's last when
@@ -612,7 +609,7 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
         storing.run([&out, t0, n, slab] { out.addSlab(t0, n, slab); });
     }
     storing.wait();
-    out.finishInto(cube);
+    out.finishInto(cube, lo, hi);
 }
 
 std::vector<float> flowConfidence(const volume::Cube& cube, int t, const FlowOptions& o)
