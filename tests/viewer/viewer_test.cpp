@@ -320,14 +320,21 @@ TEST(ViewerWindow, DragAtReducedResolutionRefinesWhenItEnds)
 {
     NEED_DISPLAY();
     Viewer v("slice");
-    const Vec3 p{8, 40, 0};
-    const auto a = v.window->displayOf3d(p), b = v.window->displayOf3d({p.x, p.y, 6});
+    // a tilted plane (a time plane stays at full resolution: its fast path is there)
+    v.model->setPlane({31.5, 23.5, 6}, {0, 0.3, 1});
+    v.window->refresh();
+    const int full = v.model->image().width;
+    ASSERT_GT(full, 32);
+    // grab it 20 voxels along x from its centre (x lies in the plane), push along the normal
+    const Vec3 p{11.5, 23.5, 6}, n = v.model->plane().normal;
+    const auto a = v.window->displayOf3d(p), b = v.window->displayOf3d(p + 4.0 * n);
     Log log;
     log.move(a[0], a[1]).press(a[0], a[1]).move((a[0] + b[0]) / 2, (a[1] + b[1]) / 2);
     v.play(log, "half-drag");
-    EXPECT_EQ(v.model->image().width, 32) << "while dragging: half resolution";
+    EXPECT_EQ(v.model->image().width, (full + 1) / 2) << "while dragging: half resolution";
     v.play(Log().release(b[0], b[1]), "drop");
-    EXPECT_EQ(v.model->image().width, 64) << "after the drag: full resolution";
+    EXPECT_EQ(v.model->image().width, v.model->geometry(1).width) << "after the drag: full resolution";
+    EXPECT_GT(v.model->plane().center.z, 6.5) << "the drag pushed the plane";
 }
 
 TEST(ViewerWindow, BackgroundRenderingShowsTheLastPlaneAsked)

@@ -394,7 +394,10 @@ volume::SliceGeometry ViewerModel::geometry(double scale) const
 {
     volume::PlaneKey k = currentKey();
     const volume::SliceGeometry full = volume::resolvePlane(k.plane, mDims);
-    if (scale >= 1) return volume::interpolatePlane({k}, 0, mDims, full.width, full.height);
+    // A time plane stays at full resolution: at another it would not be a time plane, and the
+    // styles' general path costs 1x to 17x their time-plane path there (README, cubist view).
+    const bool timePlane = mPlane.normal.x == 0 && mPlane.normal.y == 0;
+    if (scale >= 1 || timePlane) return volume::interpolatePlane({k}, 0, mDims, full.width, full.height);
     const int w = std::max(1, int(std::lround(full.width * scale))), h = std::max(1, int(std::lround(full.height * scale)));
     return volume::interpolatePlane({k}, 0, mDims, w, h);
 }

@@ -680,7 +680,11 @@ void ViewerWindow::playEvents(const std::string& log)
     rec->Off();
 }
 
-void ViewerWindow::refresh(double scale) { mImpl->refresh(scale); }
+void ViewerWindow::refresh(double scale)
+{
+    mImpl->syncWidget(); // the model's plane may have been set directly
+    mImpl->refresh(scale);
+}
 void ViewerWindow::settle() { mImpl->settle(); }
 double ViewerWindow::lastLatencyMs() const { return mImpl->latencyMs; }
 void ViewerWindow::screenshot(const std::string& path) { mImpl->screenshot(path); }

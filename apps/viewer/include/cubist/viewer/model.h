@@ -74,7 +74,8 @@ public:
     int frame() const { return mFrame; }
     void step(int frames);
     /// The lattice shown: the plane as a plane key resolves it (the path `slice --keys` and
-    /// `render --keys` take), at `scale` times one pixel per voxel (1: full resolution).
+    /// `render --keys` take), at `scale` times one pixel per voxel (1: full resolution; a
+    /// time plane is always at full resolution, where the styles' fast path is).
     volume::SliceGeometry geometry(double scale = 1) const;
     /// The plane as the key file holds it: centre, normal, up and extent of the lattice.
     volume::PlaneKey currentKey() const;

@@ -56,8 +56,8 @@ public:
     /// "EventName X Y ctrl shift keycode repeatCount keySym") through the window's
     /// interactor: the same callbacks as a user's events.
     void playEvents(const std::string& log);
-    /// Renders the model's plane (at `scale` of full resolution) and shows it (background:
-    /// asks for it; see settle).
+    /// Moves the plane widget to the model's plane, renders it (at `scale` of full
+    /// resolution) and shows it (background: asks for it; see settle).
     void refresh(double scale = 1);
     /// Background rendering: waits for the frames asked for and shows the last.
     void settle();
