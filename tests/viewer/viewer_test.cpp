@@ -46,6 +46,14 @@ public:
         for (int k = 1; k <= steps; ++k) move(a[0] + (b[0] - a[0]) * k / steps, a[1] + (b[1] - a[1]) * k / steps);
         return release(b[0], b[1]);
     }
+    /// A click with shift (1) or control (2) held.
+    Log& clickWith(std::array<double, 2> p, int modifiers)
+    {
+        mS << "MouseMoveEvent " << std::lround(p[0]) << " " << std::lround(p[1]) << " " << modifiers << " 0 0 0\n";
+        mS << "LeftButtonPressEvent " << std::lround(p[0]) << " " << std::lround(p[1]) << " " << modifiers << " 0 0 0\n";
+        mS << "LeftButtonReleaseEvent " << std::lround(p[0]) << " " << std::lround(p[1]) << " " << modifiers << " 0 0 0\n";
+        return *this;
+    }
     Log& key(char c)
     {
         const bool shift = c >= 'A' && c <= 'Z';
@@ -233,6 +241,31 @@ TEST(ViewerWindow, TwoClicksPlaceCuttingLinesOnKeyFrames)
     v.window->refresh();
     EXPECT_EQ(v.model->style(), style::StyleKind::Shards);
     EXPECT_EQ(v.model->image().width, 64);
+}
+
+TEST(ViewerWindow, ShiftAndControlClicksMoveOnePointOfALine)
+{
+    NEED_DISPLAY();
+    Viewer v("slice");
+    Log log;
+    log.key('l');
+    log.click(v.window->displayOf2d(10.5, 20.5)).click(v.window->displayOf2d(40.5, 20.5)); // frame 0: horizontal
+    for (int k = 0; k < 4; ++k) log.key('.');
+    log.clickWith(v.window->displayOf2d(30.5, 30.5), 1); // frame 4: the centre moves, the direction stays
+    for (int k = 0; k < 4; ++k) log.key('.');
+    log.clickWith(v.window->displayOf2d(30.5, 0.5), 2); // frame 8: the direction turns up from (30.5, 30.5)
+    v.play(log, "move-line");
+    ASSERT_EQ(v.model->lines().size(), 1u);
+    const auto& keys = v.model->lines()[0].keys;
+    ASSERT_EQ(keys.size(), 3u);
+    EXPECT_EQ(keys[1].frame, 4);
+    EXPECT_NEAR(keys[1].center[0], 30.5, 0.08);
+    EXPECT_NEAR(keys[1].center[1], 30.5, 0.08);
+    EXPECT_NEAR(keys[1].direction[1] / keys[1].direction[0], 0, 1e-3); // still horizontal
+    EXPECT_EQ(keys[2].frame, 8);
+    EXPECT_NEAR(keys[2].center[0], 30.5, 0.08); // held from frame 4
+    EXPECT_NEAR(keys[2].direction[0], 0, 0.1);
+    EXPECT_NEAR(keys[2].direction[1], -30, 0.16);
 }
 
 TEST(ViewerWindow, PlaneKeysReproduceTheFramesShown)

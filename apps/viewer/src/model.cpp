@@ -667,6 +667,36 @@ void ViewerModel::clickLine(double u, double v)
     if (mParams.style == style::StyleKind::Shards) makeStyle();
 }
 
+void ViewerModel::moveLine(double u, double v, bool centre)
+{
+    if (mSelected < 0 || mSelected >= int(mLines.size())) {
+        mMessage = "no line selected: place one with two clicks first";
+        return;
+    }
+    mPendingCentre = false;
+    const Vec3 p = mShown.origin + u * mShown.du + v * mShown.dv;
+    const double x = p.x + 0.5, y = p.y + 0.5, frame = std::round(p.z);
+    auto& line = mLines[mSelected];
+    solids::Point2 c, d;
+    line.at(frame, c, d);
+    solids::CuttingLineKey key;
+    key.frame = frame;
+    key.center = centre ? solids::Point2{x, y} : c;
+    key.direction = centre ? d : solids::Point2{x - c[0], y - c[1]};
+    if (!(std::hypot(key.direction[0], key.direction[1]) > 1e-9)) {
+        mMessage = "line direction of zero length: click a point away from the centre";
+        return;
+    }
+    auto& keys = line.keys;
+    auto it = std::find_if(keys.begin(), keys.end(), [&](const solids::CuttingLineKey& k) { return k.frame == frame; });
+    if (it != keys.end()) *it = key;
+    else keys.push_back(key);
+    std::stable_sort(keys.begin(), keys.end(), [](const auto& a, const auto& b) { return a.frame < b.frame; });
+    mMessage = "line " + std::to_string(mSelected) + ": " + (centre ? "centre" : "direction") + " moved, key at frame " +
+               std::to_string(int(frame)) + " (" + std::to_string(keys.size()) + " keys)";
+    if (mParams.style == style::StyleKind::Shards) makeStyle();
+}
+
 std::string ViewerModel::linesJson() const
 {
     nlohmann::json lines = nlohmann::json::array();

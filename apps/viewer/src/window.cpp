@@ -81,6 +81,7 @@ const char* kHelp =
     "c  next style            r  time plane at this frame\n"
     "k  record a plane key    K  save keys\n"
     "l  line mode: two clicks in the 2D view = centre, direction\n"
+    "   shift-click: move the selected line's centre, ctrl-click: its direction\n"
     "n  new line    [ ]  select line    L  save lines\n"
     "S  save the style file   p  screenshot (PNG)\n"
     "h  this help             q  quit\n"
@@ -160,6 +161,9 @@ struct ViewerWindow::Impl {
     vtkNew<vtkImplicitPlaneWidget2> planeWidget;
     vtkNew<vtkTextActor> help, status;
     vtkNew<vtkActor> wormActor;
+    vtkNew<vtkPolyData> lineData;  ///< the cutting lines at the shown frame, in the 2D view
+    vtkNew<vtkActor> lineActor, selectedActor;
+    vtkNew<vtkPolyData> selectedData;
     std::vector<vtkSmartPointer<vtkSliderWidget>> sliders;
     std::vector<std::string> sliderKeys;
     bool playing = false, lineMode = false, dragging = false;
@@ -257,6 +261,17 @@ struct ViewerWindow::Impl {
         status->GetPositionCoordinate()->SetValue(0.01, 0.01);
         view2d->AddViewProp(status);
 
+        for (auto* a : {lineActor.Get(), selectedActor.Get()}) {
+            vtkNew<vtkPolyDataMapper> m;
+            m->SetInputData(a == lineActor.Get() ? lineData.Get() : selectedData.Get());
+            a->SetMapper(m);
+            a->GetProperty()->SetLineWidth(2);
+            a->SetPosition(0, 0, 1); // above the image
+            view2d->AddActor(a);
+        }
+        lineActor->GetProperty()->SetColor(1, 0.9, 0.2);
+        selectedActor->GetProperty()->SetColor(1, 0.2, 0.2);
+
         wormActor->GetProperty()->SetColor(1.0, 0.6, 0.2);
         wormActor->SetVisibility(0);
         view3d->AddActor(wormActor);
@@ -337,8 +352,51 @@ struct ViewerWindow::Impl {
         view2d->ResetCameraClippingRange();
     }
 
+    /// The cutting lines at the frame shown, in the 2D view's world (pixel centres at
+    /// integers, rows bottom-up): yellow, the selected one red. On a time plane only.
+    void showLines()
+    {
+        for (auto* pd : {lineData.Get(), selectedData.Get()}) {
+            vtkNew<vtkPoints> pts;
+            vtkNew<vtkCellArray> cells;
+            pd->SetPoints(pts);
+            pd->SetLines(cells);
+        }
+        const auto& g = model.shownGeometry();
+        const bool timePlane = g.du.z == 0 && g.dv.z == 0;
+        const auto& d = model.dims();
+        if (timePlane && shownH > 0) {
+            const double t = g.origin.z, len = std::hypot(double(d.width), double(d.height));
+            for (std::size_t i = 0; i < model.lines().size(); ++i) {
+                solids::Point2 c, dir;
+                model.lines()[i].at(t, c, dir);
+                auto* pd = int(i) == model.selectedLine() ? selectedData.Get() : lineData.Get();
+                // frame coordinates (pixel centres at +0.5) to the view's world
+                auto wx = [&](double x) { return x - 0.5; };
+                auto wy = [&](double y) { return shownH - 0.5 - y; };
+                // the line c + s dir clipped to the frame [0, W] x [0, H] (Liang-Barsky)
+                double s0 = -len, s1 = len;
+                const double p[4] = {-dir[0], dir[0], -dir[1], dir[1]};
+                const double q[4] = {c[0], d.width - c[0], c[1], d.height - c[1]};
+                bool inside = true;
+                for (int k = 0; k < 4 && inside; ++k) {
+                    if (p[k] == 0) inside = q[k] >= 0;
+                    else if (p[k] < 0) s0 = std::max(s0, q[k] / p[k]);
+                    else s1 = std::min(s1, q[k] / p[k]);
+                }
+                if (!inside || s0 >= s1) continue;
+                const vtkIdType a = pd->GetPoints()->InsertNextPoint(wx(c[0] + s0 * dir[0]), wy(c[1] + s0 * dir[1]), 0);
+                const vtkIdType b = pd->GetPoints()->InsertNextPoint(wx(c[0] + s1 * dir[0]), wy(c[1] + s1 * dir[1]), 0);
+                const vtkIdType ids[2] = {a, b};
+                pd->GetLines()->InsertNextCell(2, ids);
+            }
+        }
+        for (auto* pd : {lineData.Get(), selectedData.Get()}) pd->Modified();
+    }
+
     void showStatus()
     {
+        showLines();
         std::ostringstream s;
         const auto& p = model.plane();
         s << style::toString(model.style()) << "  frame " << model.frame() << "/" << model.dims().depth - 1
@@ -536,7 +594,10 @@ struct ViewerWindow::Impl {
         // world (x, y) of the full-resolution image: pixel centres at integers, rows bottom-up
         const auto& g = model.shownGeometry();
         const double u = (wx + 0.5) / shownW * g.width, v = (shownH - 0.5 - wy) / shownH * g.height;
-        model.clickLine(u, v);
+        // shift: move the selected line's centre only; control: its direction only
+        if (interactor->GetShiftKey()) model.moveLine(u, v, true);
+        else if (interactor->GetControlKey()) model.moveLine(u, v, false);
+        else model.clickLine(u, v);
         refresh(1);
         return true;
     }

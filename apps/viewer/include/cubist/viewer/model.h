@@ -149,6 +149,10 @@ public:
     /// its direction: a key of the selected line at the clicked point's frame (replacing one
     /// there), or a new line after newLine() or when there is none.
     void clickLine(double u, double v);
+    /// One click that moves only the selected line's centre (`centre`) or only its direction
+    /// (towards the point, from its centre), as interpolated at the clicked point's frame: a
+    /// key there (the paper's "modifies either its centre point or direction").
+    void moveLine(double u, double v, bool centre);
     void newLine();
     bool lineCentrePending() const { return mPendingCentre; }
     const std::vector<solids::CuttingSurface>& lines() const { return mLines; }
