@@ -431,6 +431,14 @@ RunResult viewWithoutDisplay(std::vector<std::string> args)
 }
 } // namespace
 
+TEST(ViewerCli, Help)
+{
+    const auto r = viewWithoutDisplay({"--help"});
+    EXPECT_EQ(r.status, 0) << r.err;
+    for (const char* w : {"Usage:", "input", "--style", "--lines", "--backend", "--benchmark", "--events", "--drag-scale"})
+        EXPECT_NE(r.out.find(w), std::string::npos) << w << "\n" << r.out;
+}
+
 TEST(ViewerCli, BadInputOpensNoWindow)
 {
     TempDir dir;
