@@ -84,6 +84,7 @@ const char* kHelp =
     "   shift-click: move the selected line's centre, ctrl-click: its direction\n"
     "n  new line    [ ]  select line    L  save lines\n"
     "S  save the style file   p  screenshot (PNG)\n"
+    "w  worms as polylines    v  cutting surfaces (the lines swept over t)\n"
     "h  this help             q  quit\n"
     "sliders: the style's main keys, time shift, time jitter";
 
@@ -164,6 +165,8 @@ struct ViewerWindow::Impl {
     vtkNew<vtkPolyData> lineData;  ///< the cutting lines at the shown frame, in the 2D view
     vtkNew<vtkActor> lineActor, selectedActor;
     vtkNew<vtkPolyData> selectedData;
+    vtkNew<vtkPolyData> surfaceData; ///< the cutting lines swept over t, in the 3D view (v)
+    vtkNew<vtkActor> surfaceActor;
     std::vector<vtkSmartPointer<vtkSliderWidget>> sliders;
     std::vector<std::string> sliderKeys;
     bool playing = false, lineMode = false, dragging = false;
@@ -213,6 +216,7 @@ struct ViewerWindow::Impl {
         picture->SetDimensions(1, 1, 1);
         picture->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
         imageActor->GetMapper()->SetInputData(picture);
+        imageActor->GetMapper()->BorderOn(); // whole pixels to their edges, not to the edge pixels' centres
         imageActor->InterpolateOff();
         view2d->AddActor(imageActor);
         texture->SetInputData(picture);
@@ -271,6 +275,16 @@ struct ViewerWindow::Impl {
         }
         lineActor->GetProperty()->SetColor(1, 0.9, 0.2);
         selectedActor->GetProperty()->SetColor(1, 0.2, 0.2);
+
+        {
+            vtkNew<vtkPolyDataMapper> m;
+            m->SetInputData(surfaceData);
+            surfaceActor->SetMapper(m);
+            surfaceActor->GetProperty()->SetColor(1, 0.85, 0.3);
+            surfaceActor->GetProperty()->SetOpacity(0.35);
+            surfaceActor->SetVisibility(0);
+            view3d->AddActor(surfaceActor);
+        }
 
         wormActor->GetProperty()->SetColor(1.0, 0.6, 0.2);
         wormActor->SetVisibility(0);
@@ -394,9 +408,52 @@ struct ViewerWindow::Impl {
         for (auto* pd : {lineData.Get(), selectedData.Get()}) pd->Modified();
     }
 
+    /// Each cutting line's segment inside the frame at every frame, joined into a ribbon from
+    /// one frame to the next: the swept surfaces that cut the cube into shards.
+    void showSurfaces()
+    {
+        vtkNew<vtkPoints> pts;
+        vtkNew<vtkCellArray> quads;
+        const auto& d = model.dims();
+        const double len = std::hypot(double(d.width), double(d.height));
+        for (const auto& line : model.lines()) {
+            vtkIdType prev[2] = {-1, -1};
+            for (int t = 0; t < d.depth; ++t) {
+                solids::Point2 c, dir;
+                line.at(t, c, dir);
+                double s0 = -len, s1 = len;
+                const double p[4] = {-dir[0], dir[0], -dir[1], dir[1]};
+                const double q[4] = {c[0], d.width - c[0], c[1], d.height - c[1]};
+                bool inside = true;
+                for (int k = 0; k < 4 && inside; ++k) {
+                    if (p[k] == 0) inside = q[k] >= 0;
+                    else if (p[k] < 0) s0 = std::max(s0, q[k] / p[k]);
+                    else s1 = std::min(s1, q[k] / p[k]);
+                }
+                if (!inside || s0 >= s1) {
+                    prev[0] = prev[1] = -1;
+                    continue;
+                }
+                // frame coordinates to index space: pixel centres at +0.5
+                const vtkIdType a = pts->InsertNextPoint(c[0] + s0 * dir[0] - 0.5, c[1] + s0 * dir[1] - 0.5, t);
+                const vtkIdType b = pts->InsertNextPoint(c[0] + s1 * dir[0] - 0.5, c[1] + s1 * dir[1] - 0.5, t);
+                if (prev[0] >= 0) {
+                    const vtkIdType quad[4] = {prev[0], prev[1], b, a};
+                    quads->InsertNextCell(4, quad);
+                }
+                prev[0] = a;
+                prev[1] = b;
+            }
+        }
+        surfaceData->SetPoints(pts);
+        surfaceData->SetPolys(quads);
+        surfaceData->Modified();
+    }
+
     void showStatus()
     {
         showLines();
+        if (surfaceActor->GetVisibility()) showSurfaces();
         std::ostringstream s;
         const auto& p = model.plane();
         s << style::toString(model.style()) << "  frame " << model.frame() << "/" << model.dims().depth - 1
@@ -641,6 +698,8 @@ struct ViewerWindow::Impl {
             } else if (code == 'S') {
                 model.saveParams(model.options().saveParams);
                 say("wrote " + model.options().saveParams);
+            } else if (code == 'v') {
+                surfaceActor->SetVisibility(!surfaceActor->GetVisibility());
             } else if (code == 'w') {
                 showWorms(!wormActor->GetVisibility());
             } else if (code == 'p') {
