@@ -378,16 +378,33 @@ def sat(ctx, runs):
             "kd-tree cell). Page faults as in the importance table.")
 
 
+def cpu_seconds(entry):
+    scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[entry["time_unit"]]
+    return entry["cpu_time"] * scale
+
+
 def flow(ctx, runs):
+    """computeFlow against the method alone in OpenCV (and, for the default confidence, against
+    the method plus the confidence in OpenCV calls): real time and CPU time of all threads."""
     rows = []
-    for m, label in (("dis", f"DIS, preset {ctx.get('dis_preset')} (PRESET_FAST)"),
-                     ("farneback", "Farneback (0.5, 3, 15, 3, 5, 1.2, 0)")):
-        mine, cv = runs.get(f"Flow/cubist_{m}"), runs.get(f"Flow/opencv_{m}")
+    per_pair = lambda e: (seconds(e) / e["pairs"], cpu_seconds(e) / e["pairs"])
+    both = lambda t: f"{fmt_time(t[0])} (CPU {fmt_time(t[1])})"
+    ratio = lambda a, b: f"{fmt_ratio(a[0] / b[0])} (CPU {fmt_ratio(a[1] / b[1])})"
+    for m, conf, peer, label in (
+            ("dis", "", "dis", f"DIS, preset {ctx.get('dis_preset')} (PRESET_FAST), confidence none"),
+            ("dis", "_change", "dis_change", f"DIS, preset {ctx.get('dis_preset')}, confidence change (the default)"),
+            ("farneback", "", "farneback", "Farneback (0.5, 3, 15, 3, 5, 1.2, 0), confidence none")):
+        mine, cv = runs.get(f"Flow/cubist_{m}{conf}"), runs.get(f"Flow/opencv_{peer}")
         if not mine or not cv:
             continue
-        a, b = seconds(mine) / mine["pairs"], seconds(cv) / cv["pairs"]
-        rows.append([label, fmt_time(a), fmt_time(b), fmt_ratio(a / b), fmt_time(a - b),
-                     fmt_faults(ctx, mine)])
+        a, b = per_pair(mine), per_pair(cv)
+        cv_text, vs = both(b), ratio(a, b)
+        alone = runs.get("Flow/opencv_dis") if conf else None
+        if alone:
+            c = per_pair(alone)
+            cv_text = f"DIS and the confidence: {both(b)}; DIS alone: {both(c)}"
+            vs += f"; against DIS alone {ratio(a, c)}"
+        rows.append([label, both(a), cv_text, vs, fmt_time(a[0] - b[0]), fmt_faults(ctx, mine)])
     if not rows:
         return None
     first = runs.get("Flow/cubist_dis") or runs.get("Flow/cubist_farneback")
@@ -396,10 +413,14 @@ def flow(ctx, runs):
             + table(["method", "cubist computeFlow", f"OpenCV {ctx.get('opencv_version')} alone",
                      "cubist / OpenCV", "cubist's overhead", "cubist's page faults (run)"], rows)
             + "\n\ncubist: `computeFlow` of the whole cube divided by its frame pairs (it reads "
-            "each frame, converts it to 8-bit sRGB luma and stores the \"flow\" grid). OpenCV: "
-            "`DISOpticalFlow::calc` / `calcOpticalFlowFarneback` alone on the same 8-bit grey "
-            "frames, converted before timing; checked before timing: the two give the same flow "
-            f"of frame 0 (within 1e-3 px). OpenCV threads: {ctx.get('opencv_threads')}. "
+            "each frame's luma straight from the colour grid's leaves, 8-bit sRGB, and stores the "
+            "\"flow\" grid a slab of 8 frames at a time, blocks of one value as tiles, the store of a "
+            "slab overlapped with the next slab's flows). OpenCV: `DISOpticalFlow::calc` / "
+            "`calcOpticalFlowFarneback` alone on the same 8-bit grey frames, converted before timing; "
+            "for the default, DIS plus the change confidence in OpenCV calls (absdiff, boxFilter, the "
+            "noise estimate through filter2D and integral). Checked before timing: the two give the "
+            "same flow of frame 0 (within 1e-3 px; with the confidence too). "
+            f"OpenCV threads: {ctx.get('opencv_threads')}. Real time, and CPU time of all threads. "
             "Page faults as in the importance table.")
 
 
@@ -676,7 +697,43 @@ def coherence(ctx, runs):
                         + ([["one growth::StillMask alone", fmt_time(seconds(cost[2])),
                              fmt_ratio(seconds(cost[2]) / seconds(e0))]] if 2 in cost else []))
                 + "\n\nThe fields (flow, importance, orientation) are in the cube before either is timed.")
+    trade = flow_coherence(ctx, runs)
+    if trade:
+        out += "\n\n" + trade
     return out
+
+
+def flow_coherence(ctx, runs):
+    """Paint along each flow method and confidence (FlowCoherence/<clip>/<setting>)."""
+    entries = [e for k, e in runs.items() if k.startswith("FlowCoherence/") and "warp_style" in e]
+    if not entries:
+        return None
+    clips = {0: "box.mp4", 1: "vtest", 2: "generated"}
+    presets = {0: "ultrafast", 1: "fast", 2: "medium"}
+    confidences = {0: "none", 1: "change", 2: "change+structure"}
+    entries.sort(key=lambda e: (e["clip"], e["method"], e["preset"] if e["method"] == 0 else 0, e["confidence"]))
+    rows = []
+    for e in entries:
+        method = f"DIS {presets[int(e['preset'])]}" if e["method"] == 0 else "Farneback"
+        default = e["method"] == 0 and e["preset"] == 1 and e["confidence"] == 1
+        warp_ratio = e["warp_style"] / e["warp_reseeded"]
+        static_ratio = e["static_style"] / e["static_source"] if e["static_source"] > 0 else float("nan")
+        name = f"{method}, {confidences[int(e['confidence'])]}"
+        rows.append([clips[int(e["clip"])], f"**{name} (default)**" if default else name,
+                     fmt_time(e["flow_pair_s"]), f"{e['static_flow']:.3f} px",
+                     fmt_sci(e["warp_style"]), f"{warp_ratio:.3f}",
+                     f"{e['static_style']:.2f}", fmt_ratio(static_ratio),
+                     f"{int(e['births_static'])} / {int(e['deaths_static'])} of "
+                     f"{int(e['births'])} / {int(e['deaths'])}"])
+    return ("### Temporal coherence: paint along each flow method and confidence (issue 12, the trade)\n\n"
+            + table(["clip", "flow", "flow time per pair", "mean |flow| on the static background",
+                     "paint's warping error", "vs re-seeded", "static-background change (levels)", "vs source",
+                     "births / ends on the static background, of all"], rows)
+            + "\n\nPaint with its defaults along the flow of each setting (FlowOptions otherwise the "
+            "defaults), the clip's importance and orientation unchanged; clips, measures and re-seeded baseline as "
+            "in the coherence table above (its paint rows are the default flow's). Flow time: one `computeFlow` of "
+            "the clip, real time per frame pair (one run: the load moves it); mean |flow|: over the issue's static "
+            "background of every pair.")
 
 
 def main(paths):
