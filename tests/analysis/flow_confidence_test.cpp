@@ -3,6 +3,7 @@
 // grid the flow is stored in, and the extremes.
 #include <cubist/analysis/cache.h>
 #include <cubist/analysis/flow.h>
+#include <cubist/core/srgb.h>
 #include <cubist/volume/frames.h>
 #include <cubist/volume/vdb.h>
 
@@ -13,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <gtest/gtest.h>
+#include <opencv2/video/tracking.hpp>
 
 using namespace cubist;
 using namespace cubist::analysis;
@@ -290,6 +292,58 @@ TEST(FlowGrid, StoresTheMethodsFlowTimesTheConfidence)
     const auto& gt = volume::vec3Grid(gated, kFlowField)->tree();
     EXPECT_GT(gt.activeTileCount(), 0u);
     EXPECT_LT(gt.leafCount(), volume::vec3Grid(plain, kFlowField)->tree().leafCount());
+}
+
+// Long cubes: the flows of a slab are stored together (two sets of slab frames in turn, the
+// store of one overlapping the next one's flows) and the last frame repeats the last pair's
+// flow, also when it starts a slab of its own (25 frames). Each frame must hold DIS's own
+// flow of its pair, DIS chained as computeFlow chains it (each pair starts from the one
+// before), bit for bit: grey frames of exact sRGB codes, so that both see the same 8-bit frames.
+TEST(FlowGrid, LongCubesStoreEveryPairsOwnFlow)
+{
+    const int W = 160, H = 120; // DIS fast's finest level fits: no change of scales
+    auto code = [](int x, int y, int t) {
+        const double u = x - 1.3 * t, v = y + 0.7 * t;
+        return int(std::lround(128 + 60 * std::sin(0.21 * u) * std::cos(0.17 * v) + 30 * std::sin(0.05 * (u + v))));
+    };
+    for (int D : {25, 26}) {
+        auto c = test::greyVideo(W, H, D, [&](double x, double y, double t) {
+            return srgbToLinear(code(int(x), int(y), int(t)) / 255.0);
+        });
+        FlowOptions o;
+        o.confidence = FlowConfidence::None;
+        computeFlow(c, o);
+        auto dis = cv::DISOpticalFlow::create(o.disPreset);
+        cv::Mat a(H, W, CV_8UC1), b(H, W, CV_8UC1), flow;
+        double lo = 1, hi = 1;
+        for (int t = 0; t < D; ++t) {
+            if (t + 1 < D) {
+                for (int y = 0; y < H; ++y)
+                    for (int x = 0; x < W; ++x) {
+                        a.at<std::uint8_t>(y, x) = std::uint8_t(code(x, y, t));
+                        b.at<std::uint8_t>(y, x) = std::uint8_t(code(x, y, t + 1));
+                    }
+                dis->calc(a, b, flow); // from the previous pair's flow, as computeFlow
+            }
+            std::vector<float> f;
+            volume::readFrame(c, kFlowField, t, f);
+            for (int y = 0; y < H; ++y)
+                for (int x = 0; x < W; ++x) {
+                    const cv::Vec2f v = flow.at<cv::Vec2f>(y, x);
+                    const float* p = &f[(std::size_t(y) * W + x) * 3];
+                    ASSERT_EQ(p[0], v[0] + 0.0f) << D << " frames, frame " << t << " at " << x << "," << y;
+                    ASSERT_EQ(p[1], v[1] + 0.0f) << D << " frames, frame " << t << " at " << x << "," << y;
+                    ASSERT_EQ(p[2], 1.0f);
+                    lo = std::min({lo, double(p[0]), double(p[1])});
+                    hi = std::max({hi, double(p[0]), double(p[1])});
+                }
+        }
+        const auto g = volume::vec3Grid(c, kFlowField);
+        EXPECT_EQ(g->activeVoxelCount(), openvdb::Index64(W) * H * D);
+        EXPECT_EQ(g->metaValue<double>("value_min"), lo);
+        EXPECT_EQ(g->metaValue<double>("value_max"), hi);
+        EXPECT_LT(lo, -0.5); // it moves
+    }
 }
 
 // computeFlow reads scalar fields as well as colour: a scalar field's values are the luma, so
