@@ -11,6 +11,10 @@
 // worms not held still (growth::StillMask empty: the growth before issue 12, item 2), with the
 // births and ends that fall on the static background; and what holding still costs the growth
 // (GrowStillCost, timed).
+// The flow trade (issue 12, FlowCoherence): paint with its defaults on vtest and the generated
+// clip along the flow of each method and confidence setting (the clip's importance and
+// orientation kept): the flow's time per pair and its mean |flow| on the static background
+// beside paint's warping error, static-background change, births and ends.
 // Clips (bounded, so that the suite stays short): ../shared/data's box.mp4 (first 40 frames,
 // 640x480) and vtest_first12s_streamcopy.avi (first 60 frames, 768x576), each skipped with a
 // message when absent, and the generated clip of tests/support/static_clip.h (a flat, noisy,
@@ -21,6 +25,7 @@
 #include <cubist/analysis/cache.h>
 #include <cubist/analysis/coherence.h>
 #include <cubist/analysis/fields.h>
+#include <cubist/analysis/flow.h>
 #include <cubist/growth/grower.h>
 #include <cubist/growth/still.h>
 #include <cubist/pipeline/recipes.h>
@@ -30,11 +35,15 @@
 #include <cubist/volume/frames.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/slice.h>
+#include <cubist/volume/vdb.h>
 
 #include <benchmark/benchmark.h>
+#include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <malloc.h>
 #include <map>
 #include <memory>
 #include <random>
@@ -363,6 +372,125 @@ void StyleCoherence(benchmark::State& state)
 BENCHMARK(StyleCoherence)
     ->ArgsProduct({{0, 1, 2}, {0, 1, 2}, {kDefaults}})
     ->ArgsProduct({{0, 1, 2}, {0}, {kNoFade, kNotHeld}})
+    ->Iterations(1)
+    ->Repetitions(1)
+    ->Unit(benchmark::kSecond);
+
+/// The flow methods and confidence settings of the trade rows (FlowOptions otherwise the
+/// defaults; index 1 is the default flow).
+struct FlowSetting {
+    analysis::FlowMethod method;
+    int preset;
+    analysis::FlowConfidence confidence;
+};
+constexpr int kFlowRuns = 3;
+constexpr FlowSetting kFlowSettings[] = {
+    {analysis::FlowMethod::Dis, 1, analysis::FlowConfidence::None},
+    {analysis::FlowMethod::Dis, 1, analysis::FlowConfidence::Change},
+    {analysis::FlowMethod::Dis, 1, analysis::FlowConfidence::ChangeAndStructure},
+    {analysis::FlowMethod::Dis, 0, analysis::FlowConfidence::Change},
+    {analysis::FlowMethod::Dis, 2, analysis::FlowConfidence::Change},
+    {analysis::FlowMethod::Farneback, 0, analysis::FlowConfidence::None},
+    {analysis::FlowMethod::Farneback, 0, analysis::FlowConfidence::Change},
+};
+
+/// range(0): clip (1 vtest, 2 generated); range(1): index into kFlowSettings. Paint with its
+/// defaults along that flow: the clip's cube with its colour, importance and orientation and
+/// the flow computed afresh (timed: the median of 3 runs).
+void FlowCoherence(benchmark::State& state)
+{
+    const ClipSpec spec = clipSpec(int(state.range(0)));
+    if (!spec.path.empty() && !std::filesystem::exists(spec.path)) {
+        state.SkipWithError(("skipped: " + spec.path + " is absent").c_str());
+        return;
+    }
+    Clip* c = loadClip(int(state.range(0)));
+    const FlowSetting& f = kFlowSettings[state.range(1)];
+    analysis::FlowOptions fo;
+    fo.method = f.method;
+    fo.disPreset = f.preset;
+    fo.confidence = f.confidence;
+    volume::Cube cube;
+    cube.info = c->cube->info;
+    for (const char* g : {volume::kColorField, analysis::kImportanceField, analysis::kOrientationField})
+        volume::setGrid(cube, volume::findGrid(*c->cube, c->cube->hasField(g) ? g : c->cube->defaultField()));
+    // The flow's time: the median of 3 runs, real and process CPU (all threads).
+    auto cpuNow = [] {
+        timespec ts{};
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+        return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+    };
+    std::vector<double> real, cpu;
+    for (int run = 0; run < kFlowRuns; ++run) {
+        if (run > 0) { // the previous run's flow freed and the heap trimmed, as for a fresh process
+            auto& grids = cube.grids()->grids;
+            grids.erase(std::remove_if(grids.begin(), grids.end(),
+                                       [](const auto& g) { return g->getName() == analysis::kFlowField; }),
+                        grids.end());
+            malloc_trim(0);
+        }
+        const auto t0 = std::chrono::steady_clock::now();
+        const double c0 = cpuNow();
+        analysis::computeFlow(cube, fo);
+        cpu.push_back(cpuNow() - c0);
+        real.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    std::sort(real.begin(), real.end());
+    std::sort(cpu.begin(), cpu.end());
+    // Mean |flow| on the issue's static background (the reference's mask of each pair).
+    const int W = cube.info.width, H = cube.info.height, D = cube.info.depth;
+    double still = 0;
+    std::int64_t nStill = 0;
+    std::vector<float> fl;
+    for (int t = 0; t + 1 < D; ++t) {
+        volume::readFrame(cube, analysis::kFlowField, t, fl);
+        const auto& m = c->ref->staticMask(std::size_t(t));
+        for (std::size_t i = 0; i < std::size_t(W) * H; ++i)
+            if (m[i]) still += std::hypot(fl[i * 3], fl[i * 3 + 1]), ++nStill;
+    }
+    style::StyleParams p;
+    p.style = style::StyleKind::Paint;
+    const pipeline::StyleRecipe recipe = pipeline::defaultRecipe(p);
+    const auto worms = pipeline::buildWorms(cube, "", recipe.worms);
+    const auto baseline = reseededWorms(cube, worms);
+    style::StyleParams q = p;
+    q.paint.fadeFrames = 0; // one-frame strokes would otherwise never show
+    const Events ev = events(*c, worms);
+    analysis::WarpingError ws, wb;
+    analysis::StaticChange ss;
+    for (auto _ : state) {
+        const auto out = render(*c, worms, p);
+        ws = c->ref->warpingError(out);
+        ss = c->ref->staticChange(out);
+        wb = c->ref->warpingError(render(*c, baseline, q));
+    }
+    state.SetLabel(std::string(spec.name) + " paint, flow " + analysis::toString(f.method) +
+                   (f.method == analysis::FlowMethod::Dis ? std::to_string(f.preset) : "") + " " +
+                   analysis::toString(f.confidence));
+    state.counters["clip"] = double(state.range(0));
+    state.counters["method"] = f.method == analysis::FlowMethod::Dis ? 0 : 1;
+    state.counters["preset"] = f.preset;
+    state.counters["confidence"] = double(int(f.confidence));
+    state.counters["width"] = W;
+    state.counters["height"] = H;
+    state.counters["frames"] = D;
+    state.counters["flow_pair_s"] = real[kFlowRuns / 2] / std::max(1, D - 1);
+    state.counters["flow_pair_cpu_s"] = cpu[kFlowRuns / 2] / std::max(1, D - 1);
+    state.counters["static_flow"] = nStill ? still / double(nStill) : 0.0;
+    state.counters["solids"] = double(worms.size());
+    state.counters["warp_style"] = ws.mean;
+    state.counters["warp_reseeded"] = wb.mean;
+    state.counters["warp_source"] = c->warpSource;
+    state.counters["static_style"] = ss.mean;
+    state.counters["static_source"] = c->staticSource;
+    state.counters["births"] = ev.births;
+    state.counters["deaths"] = ev.deaths;
+    state.counters["births_static"] = ev.birthsStatic;
+    state.counters["deaths_static"] = ev.deathsStatic;
+}
+// Deterministic figures but the flow's time: one run each.
+BENCHMARK(FlowCoherence)
+    ->ArgsProduct({{1, 2}, {0, 1, 2, 3, 4, 5, 6}})
     ->Iterations(1)
     ->Repetitions(1)
     ->Unit(benchmark::kSecond);

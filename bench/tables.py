@@ -720,20 +720,22 @@ def flow_coherence(ctx, runs):
         static_ratio = e["static_style"] / e["static_source"] if e["static_source"] > 0 else float("nan")
         name = f"{method}, {confidences[int(e['confidence'])]}"
         rows.append([clips[int(e["clip"])], f"**{name} (default)**" if default else name,
-                     fmt_time(e["flow_pair_s"]), f"{e['static_flow']:.3f} px",
+                     f"{fmt_time(e['flow_pair_s'])} (CPU {fmt_time(e['flow_pair_cpu_s'])})",
+                     f"{e['static_flow']:.3f} px",
                      fmt_sci(e["warp_style"]), f"{warp_ratio:.3f}",
                      f"{e['static_style']:.2f}", fmt_ratio(static_ratio),
                      f"{int(e['births_static'])} / {int(e['deaths_static'])} of "
                      f"{int(e['births'])} / {int(e['deaths'])}"])
     return ("### Temporal coherence: paint along each flow method and confidence (issue 12, the trade)\n\n"
-            + table(["clip", "flow", "flow time per pair", "mean |flow| on the static background",
+            + table(["clip", "flow", "flow time per pair", "mean \\|flow\\| on the static background",
                      "paint's warping error", "vs re-seeded", "static-background change (levels)", "vs source",
                      "births / ends on the static background, of all"], rows)
             + "\n\nPaint with its defaults along the flow of each setting (FlowOptions otherwise the "
             "defaults), the clip's importance and orientation unchanged; clips, measures and re-seeded baseline as "
-            "in the coherence table above (its paint rows are the default flow's). Flow time: one `computeFlow` of "
-            "the clip, real time per frame pair (one run: the load moves it); mean |flow|: over the issue's static "
-            "background of every pair.")
+            "in the coherence table above (its paint rows are the default flow's). Flow time: `computeFlow` of "
+            "the clip per frame pair, the median of 3 runs, real time and CPU time of all threads (the load moves "
+            "them; the flow tables above time the methods with more repetitions); mean |flow|: over the issue's "
+            "static background of every pair.")
 
 
 def main(paths):
