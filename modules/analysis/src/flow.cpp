@@ -343,8 +343,8 @@ class FlowGridWriter {
 public:
     using LeafT = openvdb::Vec3fTree::LeafNodeType;
 
-    FlowGridWriter(int W, int H, int D)
-        : mW(W), mH(H), mD(D), mBx((W + 7) / 8), mBy((H + 7) / 8), mBlocks(std::size_t(mBx) * mBy),
+    FlowGridWriter(int W, int H)
+        : mW(W), mH(H), mBx((W + 7) / 8), mBy((H + 7) / 8), mBlocks(std::size_t(mBx) * mBy),
           mGrid(openvdb::Vec3fGrid::create(openvdb::Vec3f(0.0f)))
     {
         mGrid->setName(kFlowField);
@@ -383,7 +383,7 @@ private:
         std::unique_ptr<LeafT> leaf; ///< null: a tile of `first`
         cv::Vec2f first;
     };
-    int mW, mH, mD, mBx, mBy;
+    int mW, mH, mBx, mBy;
     std::vector<Block> mBlocks;
     openvdb::Vec3fGrid::Ptr mGrid;
 
@@ -544,7 +544,7 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
     // The least and greatest component stored (value_min, value_max): dy = 1 is one.
     double lo = 1, hi = 1;
     Confidence conf(o);
-    FlowGridWriter out(W, H, D);
+    FlowGridWriter out(W, H);
     tbb::task_group storing; // after what it uses: waited for before they go
     const cv::Mat* slabs[2][kSlab];
     // Along a side of one pixel there is no motion to see.
