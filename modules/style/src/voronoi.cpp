@@ -4,8 +4,12 @@
 // radius (Hoff et al.'s cones, computed exactly on the CPU). On any other plane: every pixel
 // takes the worm whose whole trajectory (x(s), y(s), s) is nearest in 3D, time scaled by
 // voronoi.time_scale pixels per frame (the 3D Voronoi cells the cones approximate), computed
-// exactly against the curve (solids::nearestOnSpans), per 8x8 tile only against the span
-// boxes that survive an exact corner test (tileSites), found in a grid of x/y columns.
+// exactly against the curve (solids::nearestOnSpans), per tile (about 8x8 time-scaled units,
+// whatever the pixel steps) only against the span boxes that survive an exact corner test
+// (tileSites), found in a grid of x/y columns. Most pixels never solve: each span is also cut
+// into chords within 0.02 of it, whose distances bound the curve's on both sides, and a
+// pixel whose owner is certified by those bounds lends the certificate to the pixels within
+// half its margin.
 #include "detail/common.h"
 #include "detail/styles_impl.h"
 
@@ -133,10 +137,20 @@ public:
                 anchor[i] = {(g11 * r0 - g01 * r1) / det, (g00 * r1 - g01 * r0) / det};
             });
         }
-        const int tilesX = (PW + kTile - 1) / kTile, tilesY = (PH + kTile - 1) / kTile;
+        // Tiles about kTile units of time-scaled index space a side, whatever the pixel steps
+        // (an oblique plane's row may step a tenth of a voxel), walked along the finer axis
+        // first: a site's lower bound then decays the least from pixel to pixel.
+        const double su = length(Vec3{plane.du.x, plane.du.y, k * plane.du.z});
+        const double sv = length(Vec3{plane.dv.x, plane.dv.y, k * plane.dv.z});
+        const auto tileSide = [](double step) {
+            return step > 0 && std::isfinite(step) ? int(std::clamp(std::round(kTile / step), 1.0, double(kMaxTileSide))) : kTile;
+        };
+        const int TX = tileSide(su), TY = tileSide(sv);
+        const bool alongRows = su <= sv; // the fast axis: x (rows) or y (columns)
+        const int tilesX = (PW + TX - 1) / TX, tilesY = (PH + TY - 1) / TY;
         tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
-            const int x0 = (tile % tilesX) * kTile, y0 = (tile / tilesX) * kTile;
-            const int x1 = std::min(PW, x0 + kTile), y1 = std::min(PH, y0 + kTile);
+            const int x0 = (tile % tilesX) * TX, y0 = (tile / tilesX) * TY;
+            const int x1 = std::min(PW, x0 + TX), y1 = std::min(PH, y0 + TY);
             // The tile's pixel centres span a parallelogram: its corners (time scaled), their
             // box, and its centre (index space).
             std::array<Vec3, 4> corner;
@@ -167,29 +181,35 @@ public:
             // depend on the order: every site that can be within the best (ties included) is
             // solved exactly on every span that can hold its nearest point, and ties go to the
             // lowest index. Either way the owner is the exact nearest site.
-            struct ColourMemo {
-                std::int64_t worm = -1;
-                double t = 0;
-                Rgb colour{0, 0, 0};
-            };
-            std::array<ColourMemo, kTile> memos{};
+            // indexed by the pixel's place along the fast axis (t is often constant across it)
+            std::vector<ColourMemo>& memos = scratch.memos;
+            memos.assign(std::size_t(alongRows ? x1 - x0 : y1 - y0), ColourMemo{});
             ColourMemo last;
             std::vector<Ref>& refs = scratch.refs;
             refs.assign(sites.size(), Ref{});
             std::int64_t prev = -1;
+            Certificate& cert = scratch.cert;
+            cert.valid = false;
             std::uint32_t prevSpan = 0; // the previous owner's span and parameter there
             double prevU = 0;
-            for (int y = y0; y < y1; ++y)
-                for (int xi = 0; xi < x1 - x0; ++xi) {
-                    const int x = (y - y0) % 2 ? x1 - 1 - xi : x0 + xi; // boustrophedon
+            const int nFast = alongRows ? x1 - x0 : y1 - y0, nSlow = alongRows ? y1 - y0 : x1 - x0;
+            for (int si = 0; si < nSlow; ++si)
+                for (int fi0 = 0; fi0 < nFast; ++fi0) {
+                    const int fi = si % 2 ? nFast - 1 - fi0 : fi0; // boustrophedon
+                    const int x = alongRows ? x0 + fi : x0 + si, y = alongRows ? y0 + si : y0 + fi;
                     const Vec3 p = plane.pixelCenter(x, y);
                     const Vec3 ps{p.x, p.y, k * p.z}; // time scaled (a worm's shift cancels in differences)
                     std::int64_t bi = -1, bsite = -1;
-                    if (prev >= 0 &&
-                        certify(sites, siteSpans, refs, std::size_t(prev), prevSpan, prevU, p, ps, k, R2)) {
+                    // within the ball where the last certificate holds (see Certificate) the owner
+                    // is the same without a test; else certify here
+                    const bool owned =
+                        prev >= 0 && ((cert.valid && 2 * length(ps - cert.p) < cert.margin) ||
+                                      certify(sites, siteSpans, refs, std::size_t(prev), prevSpan, prevU, p, ps, k, R2, cert));
+                    if (owned) {
                         bsite = prev;
                         bi = sites[std::size_t(prev)].worm;
                     } else {
+                        cert.valid = false;
                         double best = kInf, bestS = 0;
                         const auto consider = [&](std::size_t si) {
                             const Site& st = sites[si];
@@ -207,12 +227,19 @@ public:
                                     break;
                                 }
                             if (!any) {
-                                refs[si] = {ps, std::sqrt(cut)}; // all beyond the cut
+                                refs[si] = Ref::triangle(ps, std::sqrt(cut)); // all beyond the cut
+                                return;
+                            }
+                            // the chords' bound, nearly exact, skips most of the rest
+                            const Ref cr = chordRef(st.worm, spans, st.count, ps);
+                            const double lb = cr.d[0] - mChordEps[st.worm];
+                            if (lb > 0 && lb * lb > cut) {
+                                refs[si] = cr;
                                 return;
                             }
                             const solids::CurvePoint c = solids::nearestOnSpans(cs, spans, st.count, pw, k, cut);
                             // exact within the cut; beyond it, the cut bounds it from below
-                            refs[si] = {ps, std::sqrt(std::min(c.distance2, cut))};
+                            refs[si] = Ref::triangle(ps, std::sqrt(std::min(c.distance2, cut)));
                             if (!(c.distance2 <= R2)) return;
                             if (bi < 0 || c.distance2 < best || (c.distance2 == best && st.worm < bi)) {
                                 best = c.distance2;
@@ -240,10 +267,10 @@ public:
                     // the worm's colour at the pixel's time, held beyond its life (as a time
                     // plane colours a cell: the worm at the plane's time)
                     const double tc = std::clamp(p.z + w.pose.dt, w.solid->t0, w.solid->t1);
-                    // a pixel's column of the tile remembers its last colour: where t is constant
-                    // along columns (planes through the y axis), rows below reuse it
-                    // (and along rows, the previous pixel's)
-                    ColourMemo& memo = memos[std::size_t(x - x0)];
+                    // each place along the fast axis remembers its last colour: where t is
+                    // constant across that axis, the next row (or column) reuses it (and along
+                    // it, the previous pixel's)
+                    ColourMemo& memo = memos[std::size_t(fi)];
                     if (memo.worm != bi || memo.t != tc) {
                         if (last.worm == bi && last.t == tc)
                             memo = last;
@@ -270,7 +297,10 @@ private:
     static constexpr double kInf = std::numeric_limits<double>::infinity();
     /// Lower bounds are compared with this slack, so that rounding never prunes a tie.
     static constexpr double kSlack = 1 + 1e-9;
-    static constexpr int kTile = 8; // 4 and 16 measured slower or no faster
+    /// A tile's side in time-scaled index units (8x8 pixels at unit steps; 4 and 16 measured
+    /// slower or no faster), and the most pixels a side.
+    static constexpr int kTile = 8;
+    static constexpr int kMaxTileSide = 128;
 
     struct W {
         const solids::Solid* solid;
@@ -356,8 +386,10 @@ private:
             mBoxWorm.resize(mBoxes.size());
             for (std::uint32_t wi = 0; wi < mWorms.size(); ++wi)
                 for (std::uint32_t b = mBoxStart[wi]; b < mBoxStart[wi + 1]; ++b) mBoxWorm[b] = wi;
+            prepareChords();
         });
     }
+
     /// A site that can be nearest to some pixel of a tile, with the spans that can hold that
     /// nearest point (ascending).
     struct Site {
@@ -367,23 +399,144 @@ private:
     /// A thread's buffers for tileSites, reused from tile to tile (no allocation per tile).
     /// A lower bound on a site's distance at a pixel: at point p (time scaled), distance >= d,
     /// so at any q, distance >= d - |q - p| (the triangle inequality). d < 0: none yet.
+    /// From the chords (prepareChords), made at p: the distance d[i] to each of the three
+    /// nearest chords and its gradient g[i] there (the unit vector from the chord's nearest
+    /// point; zero on the chord), and `rest`, the distance to the nearest other chord. A
+    /// chord's distance is convex, so at any q it is at least d[i] + g[i].(q - p), and the
+    /// others' at least rest - |q - p|; the site's distance at least the least of these less
+    /// its chords' deviation. From an exact solve only: d[i] infinite, rest the bound at p.
     struct Ref {
         Vec3 p{0, 0, 0};
-        double d = -1;
+        double rest = -1; ///< < 0: none yet
+        std::array<double, 3> d{kInf, kInf, kInf};
+        std::array<Vec3, 3> g{};
+        /// A bound that only holds by the triangle inequality (an exact solve's).
+        static Ref triangle(const Vec3& p, double d) { return {p, d, {kInf, kInf, kInf}, {}}; }
+        bool valid() const { return rest >= 0; }
+        /// The lower bound at q, before the chords' deviation is taken off.
+        double at(const Vec3& q) const
+        {
+            const Vec3 dq = q - p;
+            double b = rest - length(dq);
+            for (int i = 0; i < 3; ++i) b = std::min(b, d[i] + dot(g[i], dq));
+            return b;
+        }
+    };
+    /// Where the last certificate was made (time scaled) and its margin: the least of the
+    /// other sites' slacks there (a lower bound on the site's distance less the owner's upper
+    /// bound). Every distance moves by at most the distance moved, so at a point q with
+    /// 2 |q - p| < margin the certified site is still strictly the nearest.
+    struct Certificate {
+        Vec3 p{0, 0, 0};
+        double margin = 0;
+        bool valid = false;
+    };
+    /// How near chords follow their span (time-scaled index units), and the most a span.
+    static constexpr double kChordTolerance = 0.02;
+    static constexpr int kMaxChords = 16;
+    /// A worm's colour at a time, remembered.
+    struct ColourMemo {
+        std::int64_t worm = -1;
+        double t = 0;
+        Rgb colour{0, 0, 0};
     };
     struct TileScratch {
         std::vector<Site> sites;
         std::vector<std::uint32_t> spans, tried, alive;
         std::vector<Ref> refs;
+        std::vector<ColourMemo> memos;
+        Certificate cert;
     };
+
+    /// A straight piece of a span (time scaled, global time): from a along e, and 1 / |e|^2
+    /// (0 for a point).
+    struct Chord {
+        double ax, ay, az, ex, ey, ez, inv;
+    };
+    /// Each span cut into chords within kChordTolerance of it (at most kMaxChords), and per
+    /// site the largest deviation of its curve from its chords (rounding included), so that
+    /// for any point p: distance to the chords - eps <= distance to the curve <= that + eps.
+    void prepareChords()
+    {
+        const double k = mP.timeScale;
+        mSpanChord.assign(1, 0);
+        mChords.clear();
+        mChordEps.assign(mWorms.size(), 0);
+        for (std::uint32_t wi = 0; wi < mWorms.size(); ++wi) {
+            const double dt = mWorms[wi].pose.dt;
+            double eps = 0;
+            for (const auto& sp : mSpans[wi].spans) {
+                const auto dev = [](const double* c, double h0, double h) {
+                    // the cubic on [h0, h0 + h], as a cubic in w in [0, 1]: its coefficients
+                    // c2 and c3 bound the distance from the chord, |w (w - 1)| (c2 + c3 (1 + w))
+                    const double c2 = h * h * (c[2] + 3 * c[3] * h0), c3 = h * h * h * c[3];
+                    return 0.25 * std::max(std::abs(c2 + c3), std::abs(c2 + 2 * c3));
+                };
+                const double e1 = std::hypot(dev(sp.x, 0, 1), dev(sp.y, 0, 1));
+                // pieces shrink the deviation with the square of their number
+                const int m = int(std::clamp(std::ceil(std::sqrt(e1 / kChordTolerance)), 1.0, double(kMaxChords)));
+                const auto at = [](const double* c, double v) { return ((c[3] * v + c[2]) * v + c[1]) * v + c[0]; };
+                for (int i = 0; i < m; ++i) {
+                    const double v0 = double(i) / m, v1 = double(i + 1) / m;
+                    const double ax = at(sp.x, v0), ay = at(sp.y, v0), az = k * (sp.ta + v0 * (sp.tb - sp.ta) - dt);
+                    const double bx = at(sp.x, v1), by = at(sp.y, v1), bz = k * (sp.ta + v1 * (sp.tb - sp.ta) - dt);
+                    Chord c{ax, ay, az, bx - ax, by - ay, bz - az, 0};
+                    const double l2 = c.ex * c.ex + c.ey * c.ey + c.ez * c.ez;
+                    c.inv = l2 > 0 ? 1 / l2 : 0;
+                    mChords.push_back(c);
+                    const double mag = 1 + std::max({std::abs(ax), std::abs(ay), std::abs(az), std::abs(bx), std::abs(by), std::abs(bz)});
+                    eps = std::max(eps, std::hypot(dev(sp.x, v0, v1 - v0), dev(sp.y, v0, v1 - v0)) + 1e-9 * mag);
+                }
+                mSpanChord.push_back(std::uint32_t(mChords.size()));
+            }
+            mChordEps[wi] = eps;
+        }
+    }
+
+    /// A tile's site's chords seen from ps: the Ref of its three nearest and the rest.
+    Ref chordRef(std::uint32_t worm, const std::uint32_t* spans, std::uint32_t count, const Vec3& ps) const
+    {
+        // the four least squared distances and, for the first three, the offsets from the chord
+        std::array<double, 4> d2{kInf, kInf, kInf, kInf};
+        std::array<Vec3, 3> off{};
+        const std::uint32_t base = mBoxStart[worm];
+        for (std::uint32_t i = 0; i < count; ++i) {
+            const std::uint32_t b = base + spans[i];
+            for (std::uint32_t j = mSpanChord[b]; j < mSpanChord[b + 1]; ++j) {
+                const Chord& c = mChords[j];
+                const double dx = ps.x - c.ax, dy = ps.y - c.ay, dz = ps.z - c.az;
+                const double u = std::clamp((dx * c.ex + dy * c.ey + dz * c.ez) * c.inv, 0.0, 1.0);
+                const double rx = dx - u * c.ex, ry = dy - u * c.ey, rz = dz - u * c.ez;
+                const double e = rx * rx + ry * ry + rz * rz;
+                if (!(e < d2[3])) continue;
+                int at = 3;
+                while (at > 0 && e < d2[at - 1]) {
+                    d2[at] = d2[at - 1];
+                    if (at < 3) off[at] = off[at - 1];
+                    --at;
+                }
+                d2[at] = e;
+                if (at < 3) off[at] = {rx, ry, rz};
+            }
+        }
+        Ref r;
+        r.p = ps;
+        r.rest = std::sqrt(d2[3]);
+        for (int i = 0; i < 3; ++i) {
+            r.d[i] = std::sqrt(d2[i]);
+            r.g[i] = r.d[i] > 0 && r.d[i] < kInf ? (1 / r.d[i]) * off[i] : Vec3{0, 0, 0};
+        }
+        return r;
+    }
 
     /// Whether site `a` (the previous pixel's owner) is provably the one nearest p, strictly,
     /// within R2, by bounds: an upper bound U on its squared distance from its curve's point
     /// one Newton step from the previous nearest one (span `span`, parameter `u`, both moved
     /// along), and for every other site a lower bound above U (its refs, its span boxes, or an
     /// exact solve cut at U, which then becomes its ref), with room for rounding.
-    __attribute__((noinline)) bool certify(const std::vector<Site>& sites, const std::uint32_t* siteSpans, std::vector<Ref>& refs, std::size_t a,
-                 std::uint32_t& span, double& u, const Vec3& p, const Vec3& ps, double k, double R2) const
+    bool certify(const std::vector<Site>& sites, const std::uint32_t* siteSpans, std::vector<Ref>& refs, std::size_t a,
+                 std::uint32_t& span, double& u, const Vec3& p, const Vec3& ps, double k, double R2,
+                 Certificate& cert) const
     {
         const W& wa = mWorms[sites[a].worm];
         const solids::CurveSpans& ca = mSpans[sites[a].worm];
@@ -402,14 +555,17 @@ private:
         };
         double f, fp;
         double U = at(u, f, fp), best = u;
-        if (fp > 0) {
-            const double v = std::clamp(u - f / fp, 0.0, 1.0);
+        for (int it = 0; it < 2 && fp > 0; ++it) { // Newton steps from the last nearest point
+            const double v = std::clamp(best - f / fp, 0.0, 1.0);
             double f2, fp2;
             const double U2 = at(v, f2, fp2);
-            if (U2 < U) U = U2, best = v;
+            if (!(U2 < U)) break;
+            U = U2, best = v, f = f2, fp = fp2;
         }
         if (!(U <= R2) || !std::isfinite(U)) return false;
         const double magA = px * px + py * py + (k * pz) * (k * pz);
+        const double rootU = std::sqrt(U);
+        double minL = kInf; // the least lower bound on another site's distance
         for (std::size_t j = 0; j < sites.size(); ++j) {
             if (j == a) continue;
             const Site& st = sites[j];
@@ -417,27 +573,26 @@ private:
             const Vec3 pw{px, py, p.z + w.pose.dt};
             const double need = U + 1e-9 * (U + magA + pw.x * pw.x + pw.y * pw.y + (k * pw.z) * (k * pw.z));
             Ref& r = refs[j];
-            if (r.d >= 0) {
-                const double g = r.d - length(ps - r.p);
-                if (g > 0 && g * g > need) continue;
-            }
-            const solids::CurveSpans& cs = mSpans[st.worm];
-            const std::uint32_t* spans = siteSpans + st.first;
-            bool any = false;
-            for (std::uint32_t i = 0; i < st.count; ++i)
-                if (solids::boxDistance2(cs.spans[spans[i]].box, pw, k) <= need) {
-                    any = true;
-                    break;
-                }
-            if (any) {
-                const solids::CurvePoint c = solids::nearestOnSpans(cs, spans, st.count, pw, k, need);
-                if (c.distance2 <= need) {
-                    r = {ps, std::sqrt(c.distance2)};
-                    return false; // as near as a, or nearly: the exact search decides
+            const double eps = mChordEps[st.worm];
+            if (r.valid()) { // a bound carried from an earlier pixel
+                const double g = r.at(ps) - eps;
+                if (g > 0 && g * g > need) {
+                    minL = std::min(minL, g);
+                    continue;
                 }
             }
-            r = {ps, std::sqrt(need)}; // beyond the cut: at least this far
+            r = chordRef(st.worm, siteSpans + st.first, st.count, ps); // fresh, within the chords' deviation
+            const double g = r.d[0] - eps;
+            if (!(g > 0 && g * g > need)) return false; // as near as a, or nearly: the exact search decides
+            minL = std::min(minL, g);
         }
+        // the ball's room for rounding, and within the radius
+        const double room = 1e-7 * (1 + rootU + std::sqrt(magA));
+        double m = minL - rootU - room;
+        if (R2 < kInf) m = std::min(m, 2 * (std::sqrt(R2) - rootU) - room);
+        cert.p = ps;
+        cert.margin = m > 0 ? m : 0; // NaN: none
+        cert.valid = cert.margin > 0;
         // the next pixel starts from here, on the next span where this one's end is reached
         u = best;
         if (u >= 1 && span + 1 < ca.spans.size()) ++span, u = 0;
@@ -607,6 +762,9 @@ private:
     std::vector<solids::CurveSpans> mSpans; ///< per site, its trajectory prepared for nearestOnSpans
     std::vector<Box> mBoxes;
     std::vector<std::uint32_t> mBoxStart, mBoxWorm;
+    std::vector<Chord> mChords;
+    std::vector<std::uint32_t> mSpanChord; ///< box b's chords: mChords[mSpanChord[b], mSpanChord[b + 1])
+    std::vector<double> mChordEps;         ///< per site
     std::vector<std::vector<std::uint32_t>> mBins;
     std::array<double, 3> mLo{}, mExt{};
     std::array<double, 2> mSlab{}; ///< the time-scaled t range of all boxes
