@@ -63,6 +63,24 @@ namespace cubist::viewer {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+/// The line c + s dir, s in [-len, len], clipped to the frame [0, W] x [0, H] (Liang-Barsky):
+/// false when no part of it is inside, else its ends' parameters.
+bool clipToFrame(const solids::Point2& c, const solids::Point2& dir, int W, int H, double len, double& s0, double& s1)
+{
+    s0 = -len;
+    s1 = len;
+    const double p[4] = {-dir[0], dir[0], -dir[1], dir[1]};
+    const double q[4] = {c[0], W - c[0], c[1], H - c[1]};
+    for (int k = 0; k < 4; ++k) {
+        if (p[k] == 0) {
+            if (q[k] < 0) return false;
+        } else if (p[k] < 0) s0 = std::max(s0, q[k] / p[k]);
+        else s1 = std::min(s1, q[k] / p[k]);
+    }
+    return s0 < s1;
+}
+
 double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 double median(std::vector<double> v)
@@ -388,17 +406,8 @@ struct ViewerWindow::Impl {
                 // frame coordinates (pixel centres at +0.5) to the view's world
                 auto wx = [&](double x) { return x - 0.5; };
                 auto wy = [&](double y) { return shownH - 0.5 - y; };
-                // the line c + s dir clipped to the frame [0, W] x [0, H] (Liang-Barsky)
-                double s0 = -len, s1 = len;
-                const double p[4] = {-dir[0], dir[0], -dir[1], dir[1]};
-                const double q[4] = {c[0], d.width - c[0], c[1], d.height - c[1]};
-                bool inside = true;
-                for (int k = 0; k < 4 && inside; ++k) {
-                    if (p[k] == 0) inside = q[k] >= 0;
-                    else if (p[k] < 0) s0 = std::max(s0, q[k] / p[k]);
-                    else s1 = std::min(s1, q[k] / p[k]);
-                }
-                if (!inside || s0 >= s1) continue;
+                double s0, s1;
+                if (!clipToFrame(c, dir, d.width, d.height, len, s0, s1)) continue;
                 const vtkIdType a = pd->GetPoints()->InsertNextPoint(wx(c[0] + s0 * dir[0]), wy(c[1] + s0 * dir[1]), 0);
                 const vtkIdType b = pd->GetPoints()->InsertNextPoint(wx(c[0] + s1 * dir[0]), wy(c[1] + s1 * dir[1]), 0);
                 const vtkIdType ids[2] = {a, b};
@@ -421,16 +430,8 @@ struct ViewerWindow::Impl {
             for (int t = 0; t < d.depth; ++t) {
                 solids::Point2 c, dir;
                 line.at(t, c, dir);
-                double s0 = -len, s1 = len;
-                const double p[4] = {-dir[0], dir[0], -dir[1], dir[1]};
-                const double q[4] = {c[0], d.width - c[0], c[1], d.height - c[1]};
-                bool inside = true;
-                for (int k = 0; k < 4 && inside; ++k) {
-                    if (p[k] == 0) inside = q[k] >= 0;
-                    else if (p[k] < 0) s0 = std::max(s0, q[k] / p[k]);
-                    else s1 = std::min(s1, q[k] / p[k]);
-                }
-                if (!inside || s0 >= s1) {
+                double s0, s1;
+                if (!clipToFrame(c, dir, d.width, d.height, len, s0, s1)) {
                     prev[0] = prev[1] = -1;
                     continue;
                 }
