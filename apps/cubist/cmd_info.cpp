@@ -15,7 +15,9 @@
 
 namespace cubist::app {
 
-static void printCube(const std::string& path, const volume::Cube& cube)
+/// `decoded`: false for a video's header (volume::readVideoHeader): its frame count is the
+/// container's word, and its fields are not read.
+static void printCube(const std::string& path, const volume::Cube& cube, bool decoded = true)
 {
     const auto& i = cube.info;
     std::printf("file        %s\n", printable(path).c_str());
@@ -24,8 +26,11 @@ static void printCube(const std::string& path, const volume::Cube& cube)
     std::printf("size        %d x %d x %d voxels (x, y, %s)\n", i.width, i.height, i.depth,
                 i.kind == "video" ? "t" : "z");
     if (i.kind == "video") {
-        std::printf("frames      %d (source frames %d..%d of %d)\n", i.depth, i.firstFrame,
-                    i.firstFrame + i.depth - 1, i.sourceFrames);
+        if (decoded)
+            std::printf("frames      %d (source frames %d..%d of %d)\n", i.depth, i.firstFrame,
+                        i.firstFrame + i.depth - 1, i.sourceFrames);
+        else
+            std::printf("frames      %d (as the container's header says; not decoded: ingest checks them)\n", i.depth);
         std::printf("fps         %g (%.3f s)\n", i.fps, i.fps > 0 ? i.depth / i.fps : 0.0);
         if (i.scale != 1) std::printf("scale       %g\n", i.scale);
     } else {
@@ -38,6 +43,10 @@ static void printCube(const std::string& path, const volume::Cube& cube)
     std::printf("fields\n");
     for (const auto& f : cube.fields()) {
         std::printf("  %-12s %-5s", printable(f.name).c_str(), volume::toString(f.type));
+        if (!decoded) {
+            std::printf("  not decoded\n");
+            continue;
+        }
         if (f.rangeKnown) std::printf("  range [%g, %g]", f.min, f.max);
         else std::printf("  range unknown");
         std::printf("  active %lld voxels", static_cast<long long>(f.activeVoxels));
@@ -101,6 +110,10 @@ void addInfo(CLI::App& app)
         }
         if (volume::detectSource(*path) == volume::SourceKind::Vdb && resample->empty() && q->empty()) {
             printCube(*path, volume::readVdbHeader(*path));
+            return;
+        }
+        if (volume::detectSource(*path) == volume::SourceKind::Video) { // the header, not the frames
+            printCube(*path, volume::readVideoHeader(*path), false);
             return;
         }
         volume::LoadOptions o;

@@ -49,6 +49,27 @@ TEST(Cli, HelpForEverySubcommand)
     EXPECT_NE(runCubist({"nonsense"}).status, 0);
 }
 
+TEST(Cli, InfoOnAVideoReadsItsHeaderOnly)
+{
+    // issue 15: info reads the container's header (and the first and last claimed frames),
+    // not the stream; the cube it describes is the one a decode gives, down to the cache key
+    test::TempDir d;
+    auto r = runCubist({"--cache-dir", d / "cache", "info", kClip});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("size        320 x 240 x 150 voxels (x, y, t)"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("frames      150 (as the container's header says; not decoded"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("fps         29.97"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("color        vec3   not decoded"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("range"), std::string::npos) << "no field was read: " << r.out;
+    // a field computed from the decoded cube is current for the header's cube too
+    r = runCubist({"--cache-dir", d / "cache", "analyze", kClip, "--fields", "importance"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = runCubist({"--cache-dir", d / "cache", "info", kClip});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("[current]"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("stale"), std::string::npos) << r.out;
+}
+
 TEST(Cli, IngestInfoSliceOnTheRealSample)
 {
     test::TempDir d;

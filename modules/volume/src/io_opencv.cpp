@@ -8,6 +8,7 @@
 #include <cubist/core/memory.h>
 #include <cubist/core/srgb.h>
 #include <cubist/volume/precheck.h>
+#include <cubist/volume/vdb.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -274,6 +275,28 @@ void VideoReader::read(int t, std::vector<float>& rgb)
                          std::to_string(m.frame.rows) + ", expected " + std::to_string(m.W) + "x" + std::to_string(m.H));
     bool hasAlpha = false;
     detail::decodePixels(m.frame, rgb, m.alpha, hasAlpha, m.path);
+}
+
+Cube readVideoHeader(const std::string& path)
+{
+    VideoReader r(path); // the container's header, the first frame and the last it claims
+    CubeInfo info;
+    info.kind = "video";
+    info.colorSpace = "linear-srgb";
+    info.width = r.width();
+    info.height = r.height();
+    info.depth = r.frameCount();
+    info.firstFrame = 0;
+    info.sourceFrames = r.frameCount();
+    info.fps = r.fps();
+    info.source = path;
+    Cube cube;
+    cube.info = info;
+    auto g = openvdb::Vec3SGrid::create(); // named, empty: the field a decode would hold
+    g->setName(kColorField);
+    g->setTransform(cubeTransform(info));
+    setGrid(cube, g);
+    return cube;
 }
 
 } // namespace cubist::volume

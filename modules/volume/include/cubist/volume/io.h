@@ -128,6 +128,12 @@ private:
     std::unique_ptr<Impl> mImpl;
 };
 
+/// A video's cube as its container describes it, decoding only the first frame and the last
+/// frame the container claims (as VideoReader does): its info (the size, the frame count the
+/// header gives, fps) and an empty colour grid, for `cubist info` and cache keys. The stream
+/// itself is not checked: loadCube may still find it shorter. Same errors as VideoReader.
+Cube readVideoHeader(const std::string& path);
+
 /// Reads only the header of a .vdb written by cubist (or any .vdb): the cube's info and its
 /// fields' names, types and stored ranges. No voxel data is read.
 Cube readVdbHeader(const std::string& path);
