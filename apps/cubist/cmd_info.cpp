@@ -108,11 +108,12 @@ void addInfo(CLI::App& app)
             std::printf("made with   %s\n", printable(f.metadata).c_str()); // metadata is input: no raw control characters
             return;
         }
-        if (volume::detectSource(*path) == volume::SourceKind::Vdb && resample->empty() && q->empty()) {
+        const volume::SourceKind kind = volume::detectSource(*path);
+        if (kind == volume::SourceKind::Vdb && resample->empty() && q->empty()) {
             printCube(*path, volume::readVdbHeader(*path));
             return;
         }
-        if (volume::detectSource(*path) == volume::SourceKind::Video) { // the header, not the frames
+        if (kind == volume::SourceKind::Video) { // the header, not the frames
             printCube(*path, volume::readVideoHeader(*path), false);
             return;
         }

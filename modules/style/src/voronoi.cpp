@@ -189,7 +189,7 @@ public:
             refs.assign(sites.size(), Ref{});
             std::int64_t prev = -1;
             Certificate& cert = scratch.cert;
-            cert.valid = false;
+            cert.margin = 0;
             std::uint32_t prevSpan = 0; // the previous owner's span and parameter there
             double prevU = 0;
             const int nFast = alongRows ? x1 - x0 : y1 - y0, nSlow = alongRows ? y1 - y0 : x1 - x0;
@@ -203,13 +203,13 @@ public:
                     // within the ball where the last certificate holds (see Certificate) the owner
                     // is the same without a test; else certify here
                     const bool owned =
-                        prev >= 0 && ((cert.valid && 2 * length(ps - cert.p) < cert.margin) ||
+                        prev >= 0 && (2 * length(ps - cert.p) < cert.margin ||
                                       certify(sites, siteSpans, refs, std::size_t(prev), prevSpan, prevU, p, ps, k, R2, cert));
                     if (owned) {
                         bsite = prev;
                         bi = sites[std::size_t(prev)].worm;
                     } else {
-                        cert.valid = false;
+                        cert.margin = 0;
                         double best = kInf, bestS = 0;
                         const auto consider = [&](std::size_t si) {
                             const Site& st = sites[si];
@@ -396,10 +396,7 @@ private:
         std::uint32_t worm;
         std::uint32_t first, count; ///< its spans: TileScratch::spans[first, first + count)
     };
-    /// A thread's buffers for tileSites, reused from tile to tile (no allocation per tile).
-    /// A lower bound on a site's distance at a pixel: at point p (time scaled), distance >= d,
-    /// so at any q, distance >= d - |q - p| (the triangle inequality). d < 0: none yet.
-    /// From the chords (prepareChords), made at p: the distance d[i] to each of the three
+    /// A lower bound on a site's distance, carried from pixel to pixel. From the chords (prepareChords), made at p: the distance d[i] to each of the three
     /// nearest chords and its gradient g[i] there (the unit vector from the chord's nearest
     /// point; zero on the chord), and `rest`, the distance to the nearest other chord. A
     /// chord's distance is convex, so at any q it is at least d[i] + g[i].(q - p), and the
@@ -425,11 +422,10 @@ private:
     /// Where the last certificate was made (time scaled) and its margin: the least of the
     /// other sites' slacks there (a lower bound on the site's distance less the owner's upper
     /// bound). Every distance moves by at most the distance moved, so at a point q with
-    /// 2 |q - p| < margin the certified site is still strictly the nearest.
+    /// 2 |q - p| < margin the certified site is still strictly the nearest. 0: none.
     struct Certificate {
         Vec3 p{0, 0, 0};
         double margin = 0;
-        bool valid = false;
     };
     /// How near chords follow their span (time-scaled index units), and the most a span.
     static constexpr double kChordTolerance = 0.02;
@@ -440,6 +436,8 @@ private:
         double t = 0;
         Rgb colour{0, 0, 0};
     };
+    /// A thread's buffers for tileSites and the pixel loop, reused from tile to tile (no
+    /// allocation per tile).
     struct TileScratch {
         std::vector<Site> sites;
         std::vector<std::uint32_t> spans, tried, alive;
@@ -531,9 +529,10 @@ private:
 
     /// Whether site `a` (the previous pixel's owner) is provably the one nearest p, strictly,
     /// within R2, by bounds: an upper bound U on its squared distance from its curve's point
-    /// one Newton step from the previous nearest one (span `span`, parameter `u`, both moved
-    /// along), and for every other site a lower bound above U (its refs, its span boxes, or an
-    /// exact solve cut at U, which then becomes its ref), with room for rounding.
+    /// up to two Newton steps from the previous nearest one (span `span`, parameter `u`, both
+    /// moved along), and for every other site a lower bound above U (its carried Ref, else a
+    /// fresh one from its chords, which then becomes its Ref), with room for rounding. On
+    /// success `cert` holds the ball around p where a stays the owner.
     bool certify(const std::vector<Site>& sites, const std::uint32_t* siteSpans, std::vector<Ref>& refs, std::size_t a,
                  std::uint32_t& span, double& u, const Vec3& p, const Vec3& ps, double k, double R2,
                  Certificate& cert) const
@@ -592,7 +591,6 @@ private:
         if (R2 < kInf) m = std::min(m, 2 * (std::sqrt(R2) - rootU) - room);
         cert.p = ps;
         cert.margin = m > 0 ? m : 0; // NaN: none
-        cert.valid = cert.margin > 0;
         // the next pixel starts from here, on the next span where this one's end is reached
         u = best;
         if (u >= 1 && span + 1 < ca.spans.size()) ++span, u = 0;
