@@ -29,6 +29,9 @@ endif()
 if(CUBIST_SANITIZE)
   add_compile_options(-fsanitize=${CUBIST_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
   add_link_options(-fsanitize=${CUBIST_SANITIZE})
+  # -O1 -g1 after the build type's flags: line tables are enough for the reports' stacks, and
+  # the sanitizer build (CI's second half) compiles in about 60% of -O2 -g's time.
+  add_compile_options(-O1 -g1)
 endif()
 
 # --- Dependencies, all found here, in the order that Debian 12's packages need
