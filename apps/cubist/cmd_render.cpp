@@ -85,19 +85,6 @@ void checkFramesInside(const style::TimeParams& time, int T0, int T1, int depth,
     }
 }
 
-/// A recipe file's keys over a style's default recipe: the file alone is read first, so that a
-/// bad key or value is named with the file (never a default's), then its keys replace the
-/// default's.
-template <class R>
-R recipeOver(const R& base, const std::string& text, const std::string& file,
-             R (*fromJson)(const std::string&, const std::string&))
-{
-    fromJson(text, file);
-    nlohmann::json merged = parseJson(pipeline::toJson(base), "default recipe");
-    merged.update(parseJson(text, file));
-    return fromJson(merged.dump(), file);
-}
-
 /// The OpenGL back end (modules/gl) as the player's back end.
 class GlBackend final : public pipeline::Backend {
 public:
@@ -201,20 +188,7 @@ void addRender(CLI::App& app)
         // The solids' recipe: the style's default, under --recipe's keys, under the flags.
         const auto given = [&](const char* flag) { return c->count(flag) > 0; };
         const pipeline::StyleRecipe defaults = pipeline::defaultRecipe(p);
-        if (!a->recipe.empty()) {
-            const std::string file = printable(a->recipe);
-            if (!a->solids.empty())
-                throw ValueError("--recipe " + file + " with --solids: the solids are made already (expected one or the other)");
-            if (defaults.kind != pipeline::StyleRecipe::Kind::Worms && defaults.kind != pipeline::StyleRecipe::Kind::KdTree)
-                throw ValueError("--recipe " + file + ": the " + style::toString(p.style) +
-                                 " style makes no solids from a recipe (expected --style paint or voronoi for worms, "
-                                 "tiles for a kd-tree)");
-            const std::string text = readInputFile(a->recipe, std::size_t(1) << 20, "recipe");
-            if (defaults.kind == pipeline::StyleRecipe::Kind::Worms)
-                req.worms = recipeOver(defaults.worms, text, a->recipe, &pipeline::wormRecipeFromJson);
-            else
-                req.kdTree = recipeOver(defaults.kdTree, text, a->recipe, &pipeline::kdTreeRecipeFromJson);
-        }
+        if (!a->recipe.empty()) pipeline::applyRecipeFile(p, a->recipe, req);
         if (given("--separation") || given("--min-separation")) { // onto the worms' recipe
             if (!req.worms) req.worms = defaults.worms;
             if (given("--separation")) req.worms->separation = a->separation;

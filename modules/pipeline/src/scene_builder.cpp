@@ -197,4 +197,33 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
     return d;
 }
 
+namespace {
+template <class R>
+R recipeOver(const R& base, const std::string& text, const std::string& file,
+             R (*fromJson)(const std::string&, const std::string&))
+{
+    fromJson(text, file);
+    nlohmann::json merged = parseJson(toJson(base), "default recipe");
+    merged.update(parseJson(text, file));
+    return fromJson(merged.dump(), file);
+}
+} // namespace
+
+void applyRecipeFile(const StyleParams& p, const std::string& file, SceneRequest& req)
+{
+    const std::string name = printable(file);
+    if (!req.solids.empty())
+        throw ValueError("--recipe " + name + " with --solids: the solids are made already (expected one or the other)");
+    const StyleRecipe defaults = defaultRecipe(p);
+    if (defaults.kind != StyleRecipe::Kind::Worms && defaults.kind != StyleRecipe::Kind::KdTree)
+        throw ValueError("--recipe " + name + ": the " + style::toString(p.style) +
+                         " style makes no solids from a recipe (expected --style paint or voronoi for worms, "
+                         "tiles for a kd-tree)");
+    const std::string text = readInputFile(file, std::size_t(1) << 20, "recipe");
+    if (defaults.kind == StyleRecipe::Kind::Worms)
+        req.worms = recipeOver(defaults.worms, text, file, &wormRecipeFromJson);
+    else
+        req.kdTree = recipeOver(defaults.kdTree, text, file, &kdTreeRecipeFromJson);
+}
+
 } // namespace cubist::pipeline

@@ -56,4 +56,11 @@ struct SceneData {
 /// e.g. GrowOptions::separation).
 std::unique_ptr<SceneData> buildScene(const StyleParams&, const SceneRequest&, const StageProgress& = {});
 
+/// `--recipe FILE` of `cubist render` and `cubist view`: the file's keys over the style's
+/// default recipe (defaultRecipe) into `req.worms` (paint, voronoi) or `req.kdTree` (tiles).
+/// The file alone is read first, so that a bad key or value is named with the file (never a
+/// default's). Throws IoError naming an unreadable file, ValueError for a style that makes no
+/// solids from a recipe, or for a request that has precomputed solids already.
+void applyRecipeFile(const StyleParams&, const std::string& file, SceneRequest& req);
+
 } // namespace cubist::pipeline
