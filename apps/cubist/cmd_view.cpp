@@ -30,6 +30,8 @@ void addView(CLI::App& app)
     c->add_option("--style", a->model.style, "paint | voronoi | shards | mosaic | tiles | slice (overrides the style file's)");
     c->add_option("--params", a->model.params, "style file (JSON, as render reads it)");
     c->add_option("--solids", a->model.solids, "precomputed solids (.cbs from cubist grow) for the first style");
+    c->add_option("--recipe", a->model.recipe, "JSON recipe of the first style's solids (worms for paint and voronoi, a "
+                                               "kd-tree for tiles; as render --recipe reads it)");
     c->add_option("--lines", a->model.lines, "cutting-line JSON to start from (shards; edited with l, saved with L)");
     c->add_option("--backend", a->model.backend, "cpu (the rasteriser, default) | gl (modules/gl, offscreen, shown as a texture)");
     c->add_option("--save-keys", a->model.saveKeys, "where K writes the plane keys (default view_keys.json)");
@@ -70,7 +72,7 @@ void addView(CLI::App& app)
         viewer::ViewerWindow window(model, a->window);
         if (a->benchmark > 0) {
             const auto r = window.benchmark(a->benchmark, a->oblique);
-            std::printf("view benchmark: %s, %s planes, %d frames of %dx%d (%zu primitives), backend %s\n",
+            std::printf("view benchmark: %s, %s planes, %d frames of %dx%d (%zu primitives a frame), backend %s\n",
                         style::toString(model.style()), a->oblique ? "oblique" : "time", r.frames, r.width, r.height,
                         r.primitives, model.backendDescription().c_str());
             std::printf("  %.1f frames/s; per frame (medians): style %.1f ms, draw %.1f ms, upload %.1f ms, "

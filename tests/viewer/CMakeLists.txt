@@ -2,8 +2,8 @@
 # saved files, a screenshot against a baseline, and bad input. The window needs an X display:
 # ctest runs the program under xvfb-run (scripts/setup installs it) with Mesa's llvmpipe.
 add_executable(cubist_viewer_tests viewer_test.cpp)
-target_link_libraries(cubist_viewer_tests PRIVATE cubist::viewer cubist::solids cubist::style
-                      nlohmann_json::nlohmann_json cubist_test_support GTest::gtest_main)
+target_link_libraries(cubist_viewer_tests PRIVATE cubist::viewer cubist::solids cubist::style cubist::output
+                      VTK::IOXML VTK::CommonDataModel nlohmann_json::nlohmann_json cubist_test_support GTest::gtest_main)
 target_compile_options(cubist_viewer_tests PRIVATE -Wall -Wextra -Wno-deprecated-declarations)
 add_dependencies(cubist_viewer_tests cubist)
 find_program(CUBIST_XVFB_RUN xvfb-run)

@@ -16,8 +16,19 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <vtkIdList.h>
+#include <vtkNew.h>
+#include <vtkPolyData.h>
+#include <vtkXMLPolyDataReader.h>
+
+#include <cubist/output/solids_vtp.h>
+
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <future>
+#include <thread>
 #include <fstream>
 #include <filesystem>
 #include <sstream>
@@ -82,7 +93,8 @@ struct Viewer {
     viewer::ViewerOptions opt;
     std::unique_ptr<viewer::ViewerModel> model;
     std::unique_ptr<viewer::ViewerWindow> window;
-    explicit Viewer(const std::string& style, const std::string& lines = "", bool background = false)
+    explicit Viewer(const std::string& style, const std::string& lines = "", bool background = false,
+                    double showEveryMs = 100)
     {
         opt.input = dir / "clip";
         // a copy of the embedded clip: its cache goes into the temporary folder
@@ -92,6 +104,7 @@ struct Viewer {
         opt.saveKeys = dir / "keys.json";
         opt.saveLines = dir / "lines.json";
         opt.saveParams = dir / "style.json";
+        opt.showEveryMs = showEveryMs;
         model = std::make_unique<viewer::ViewerModel>(opt);
         viewer::WindowOptions w;
         w.width = 1000;
@@ -380,7 +393,8 @@ TEST(ViewerWindow, BackgroundRenderingShowsTheLastPlaneAsked)
     v.window->settle();
     const auto s = v.model->asyncStats();
     EXPECT_GE(s.requested, 21); // a frame per drag event, the end of the drag, the step
-    EXPECT_EQ(s.requested, s.drawn + s.dropped) << "every request drawn or dropped as stale";
+    EXPECT_EQ(s.requested, s.drawn + s.dropped + s.cancelled + s.failed) << "every request drawn, dropped or cancelled";
+    EXPECT_EQ(s.failed, 0);
     // what is shown is the last plane asked for, at full resolution, as drawn in the foreground
     const Image shown = v.model->image();
     const auto g = v.model->shownGeometry(), want = v.model->geometry(1);
@@ -389,6 +403,216 @@ TEST(ViewerWindow, BackgroundRenderingShowsTheLastPlaneAsked)
     EXPECT_GT(g.origin.z, 3.0);
     const Image& again = v.model->render(1);
     EXPECT_EQ(again.data, shown.data);
+}
+
+namespace {
+
+/// Holds the render thread at the start of its requests (ViewerModel::setRenderHook) until
+/// release(); a watchdog releases it after `limit` if the test has not, and says so: a window
+/// event that waited for the frame in flight would otherwise hang the test. The limit is a
+/// liveness bound, not a timing: the events under test do no rendering of their own.
+class Latch {
+public:
+    explicit Latch(viewer::ViewerModel& m, std::chrono::seconds limit = std::chrono::seconds(120))
+        : mReleased(mPromise.get_future().share())
+    {
+        m.setRenderHook([this] {
+            ++mEntered;
+            mReleased.wait();
+        });
+        mWatchdog = std::thread([this, limit] {
+            std::unique_lock<std::mutex> l(mMutex);
+            if (!mCv.wait_for(l, limit, [&] { return mDone; })) {
+                mFired = true;
+                releaseLocked();
+            }
+        });
+    }
+    ~Latch()
+    {
+        release();
+        mWatchdog.join();
+    }
+    /// Waits (bounded) until the render thread holds a request here.
+    bool waitHeld(int n = 1)
+    {
+        for (int i = 0; i < 120000 && mEntered < n; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        return mEntered >= n;
+    }
+    void release()
+    {
+        std::lock_guard<std::mutex> l(mMutex);
+        mDone = true;
+        releaseLocked();
+        mCv.notify_all();
+    }
+    bool fired() const { return mFired; }
+    int entered() const { return mEntered; }
+
+private:
+    void releaseLocked()
+    {
+        if (!mSet) mPromise.set_value();
+        mSet = true;
+    }
+    std::promise<void> mPromise;
+    std::shared_future<void> mReleased;
+    std::atomic<int> mEntered{0};
+    std::atomic<bool> mFired{false};
+    std::mutex mMutex;
+    std::condition_variable mCv;
+    bool mDone = false, mSet = false;
+    std::thread mWatchdog;
+};
+
+} // namespace
+
+TEST(ViewerWindow, SliderAnswersWhileAFrameIsInFlightAndCancelsIt)
+{
+    NEED_DISPLAY();
+    // showEveryMs huge: a frame in flight that a newer request makes stale is always abandoned
+    Viewer v("slice", "", true, 1e12);
+    v.window->settle();
+    ASSERT_EQ(v.window->sliderKeys().at(1), "transform.time_shift"); // the clip is grey: saturation shows nothing
+    ASSERT_EQ(v.model->param("transform.time_shift"), 0);
+    const Image before = v.model->image();
+    const auto s0 = v.model->asyncStats();
+    Latch latch(*v.model);
+    v.window->refresh(); // a frame the render thread starts and the latch holds
+    ASSERT_TRUE(latch.waitHeld()) << "the render thread did not start the frame";
+    // the slider dragged while that frame is in flight: the events change the model and ask
+    // for frames, and return without waiting for the frame held
+    v.play(Log().drag(v.window->sliderDisplay(1, 0.0), v.window->sliderDisplay(1, 3.0)), "slider-held");
+    EXPECT_FALSE(latch.fired()) << "the slider's events waited for the frame in flight";
+    EXPECT_NEAR(v.model->param("transform.time_shift"), 3, 0.2);
+    const auto s1 = v.model->asyncStats();
+    EXPECT_EQ(s1.drawn, s0.drawn) << "the held frame is not finished yet";
+    EXPECT_GT(s1.requested, s0.requested + 1);
+    latch.release();
+    v.window->settle();
+    const auto s = v.model->asyncStats();
+    EXPECT_EQ(s.cancelled, 1) << "the frame held was stale when released: abandoned";
+    EXPECT_EQ(s.requested, s.drawn + s.dropped + s.cancelled + s.failed);
+    EXPECT_EQ(s.drawn, s0.drawn + 1) << "then only the newest request drawn";
+    // what is shown is the shifted time's frame, as drawn in the foreground
+    const Image shown = v.model->image();
+    EXPECT_GT(maxRgbDifference(shown, before), 0.1) << "the time shift moved the square";
+    EXPECT_EQ(v.model->render(1).data, shown.data);
+}
+
+TEST(ViewerWindow, FrameInFlightIsFinishedWhenNoneWasShownForLong)
+{
+    NEED_DISPLAY();
+    // showEveryMs 0: a frame in flight is never abandoned, only requests not started
+    Viewer v("slice", "", true, 0);
+    v.window->settle();
+    const auto s0 = v.model->asyncStats();
+    Latch latch(*v.model);
+    v.window->refresh();
+    ASSERT_TRUE(latch.waitHeld());
+    v.play(Log().key('.').key('.'), "steps-held"); // two requests: the first replaced unstarted
+    latch.release();
+    v.window->settle();
+    const auto s = v.model->asyncStats();
+    EXPECT_EQ(s.cancelled, 0);
+    EXPECT_EQ(s.dropped, s0.dropped + 1);
+    EXPECT_EQ(s.drawn, s0.drawn + 2) << "the held frame and the newest";
+    EXPECT_EQ(v.model->shownGeometry().origin.z, 2);
+}
+
+TEST(ViewerWindow, FirstSwitchToAStyleBuildsItsSceneOffTheWindowThread)
+{
+    NEED_DISPLAY();
+    Viewer v("mosaic", "", true);
+    v.window->settle();
+    ASSERT_FALSE(v.model->sceneReady(style::StyleKind::Tiles));
+    Latch latch(*v.model);
+    v.window->refresh();
+    ASSERT_TRUE(latch.waitHeld());
+    v.play(Log().key('c'), "switch-held"); // mosaic -> tiles, whose kd-tree is not built yet
+    EXPECT_FALSE(latch.fired()) << "the switch waited for the render thread";
+    EXPECT_EQ(v.model->style(), style::StyleKind::Tiles);
+    EXPECT_EQ(v.window->sliderKeys().front(), "tiles.depth");
+    EXPECT_FALSE(v.model->sceneReady(style::StyleKind::Tiles)) << "built on the window's thread";
+    latch.release();
+    v.window->settle();
+    EXPECT_TRUE(v.model->sceneReady(style::StyleKind::Tiles));
+    EXPECT_EQ(v.model->style(), style::StyleKind::Tiles);
+    const Image shown = v.model->image();
+    EXPECT_EQ(v.model->render(1).data, shown.data) << "the tiles frame shown";
+}
+
+TEST(ViewerWindow, StyleThatCannotBeMadeOnTheRenderThreadComesBack)
+{
+    NEED_DISPLAY();
+    Viewer v("voronoi", "", true); // shards, next, has no cutting lines
+    v.window->settle();
+    v.play(Log().key('c'), "to-shards");
+    EXPECT_EQ(v.model->style(), style::StyleKind::Shards) << "asked for; made on the render thread";
+    v.window->settle();
+    EXPECT_EQ(v.model->style(), style::StyleKind::Voronoi) << "shards could not be made: the style before";
+    EXPECT_NE(v.model->message().find("cutting lines"), std::string::npos) << v.model->message();
+    EXPECT_EQ(v.window->sliderKeys().front(), "voronoi.radius");
+    EXPECT_EQ(v.model->asyncStats().failed, 1);
+    v.play(Log().key('c'), "skip-shards");
+    EXPECT_EQ(v.model->style(), style::StyleKind::Mosaic) << "shards skipped from then on";
+    v.window->settle();
+    EXPECT_EQ(v.model->style(), style::StyleKind::Mosaic);
+}
+
+TEST(ViewerWindow, KdSurfacesAreWhatGrowVtpWrites)
+{
+    NEED_DISPLAY();
+    Viewer v("tiles");
+    EXPECT_TRUE(v.window->kdSurfaceQuads().empty()) << "hidden until v";
+    v.play(Log().key('v'), "kd");
+    const auto quads = v.window->kdSurfaceQuads();
+    ASSERT_FALSE(quads.empty());
+    // the same solids through output::writeSolidsVtp, what grow --vtp calls, read back
+    const auto solids = v.model->solids();
+    ASSERT_TRUE(solids);
+    const std::string vtp = v.dir / "kd.vtp";
+    output::writeSolidsVtp(*solids, vtp);
+    vtkNew<vtkXMLPolyDataReader> reader;
+    reader->SetFileName(vtp.c_str());
+    reader->Update();
+    vtkPolyData* pd = reader->GetOutput();
+    ASSERT_EQ(pd->GetNumberOfPolys(), vtkIdType(quads.size()));
+    vtkNew<vtkIdList> ids;
+    auto* polys = pd->GetPolys();
+    polys->InitTraversal();
+    double worst = 0;
+    for (std::size_t q = 0; polys->GetNextCell(ids); ++q) {
+        ASSERT_EQ(ids->GetNumberOfIds(), 4);
+        for (int k = 0; k < 4; ++k) {
+            double p[3];
+            pd->GetPoint(ids->GetId(k), p);
+            worst = std::max({worst, std::fabs(p[0] - quads[q][k].x), std::fabs(p[1] - quads[q][k].y),
+                              std::fabs(p[2] - quads[q][k].z)});
+        }
+    }
+    EXPECT_LT(worst, 1e-9);
+    v.play(Log().key('v'), "kd-off");
+    EXPECT_TRUE(v.window->kdSurfaceQuads().empty());
+}
+
+TEST(ViewerModel, RecipeSetsTheFirstStylesSolids)
+{
+    // paint's worms with a smaller separation than its default (6): more strokes on the plane
+    TempDir dir;
+    viewer::ViewerOptions o;
+    o.input = dir / "clip";
+    std::filesystem::copy(sourcePath("data-samples/moving_square"), o.input);
+    o.style = "paint";
+    viewer::ViewerModel plain(o);
+    plain.render();
+    spit(dir / "recipe.json", "{\"separation\": 3, \"min_separation\": 2}");
+    o.recipe = dir / "recipe.json";
+    viewer::ViewerModel dense(o);
+    dense.render();
+    EXPECT_GT(dense.primitives(), plain.primitives() + plain.primitives() / 2)
+        << dense.primitives() << " strokes against " << plain.primitives();
+    EXPECT_GT(dense.solids()->size(), plain.solids()->size());
 }
 
 TEST(ViewerModel, GlBackendShowsWhatTheCpuShows)
@@ -435,7 +659,7 @@ TEST(ViewerCli, Help)
 {
     const auto r = viewWithoutDisplay({"--help"});
     EXPECT_EQ(r.status, 0) << r.err;
-    for (const char* w : {"Usage:", "input", "--style", "--lines", "--backend", "--benchmark", "--events", "--drag-scale"})
+    for (const char* w : {"Usage:", "input", "--style", "--lines", "--recipe", "--backend", "--benchmark", "--events", "--drag-scale"})
         EXPECT_NE(r.out.find(w), std::string::npos) << w << "\n" << r.out;
 }
 
@@ -453,6 +677,13 @@ TEST(ViewerCli, BadInputOpensNoWindow)
     std::filesystem::create_directory(dir / "a_folder.json");
     expectErrorLine(viewWithoutDisplay({clip, "--lines", dir / "a_folder.json"}), {"a_folder.json"});
     expectErrorLine(viewWithoutDisplay({clip, "--style", "cubes"}), {"--style", "cubes"});
+    expectErrorLine(viewWithoutDisplay({clip, "--style", "paint", "--recipe", dir / "norecipe.json"}), {"norecipe.json"});
+    spit(dir / "bad_recipe.json", "{\"separation\": -1}");
+    expectErrorLine(viewWithoutDisplay({clip, "--style", "paint", "--recipe", dir / "bad_recipe.json"}),
+                    {"bad_recipe.json", "separation"});
+    spit(dir / "recipe.json", "{\"separation\": 4}");
+    expectErrorLine(viewWithoutDisplay({clip, "--style", "mosaic", "--recipe", dir / "recipe.json"}),
+                    {"recipe.json", "mosaic", "no solids"});
     // good files and no display: the display named, still one line
     expectErrorLine(viewWithoutDisplay({clip, "--style", "slice"}), {"display"});
 }

@@ -151,14 +151,88 @@ struct ViewerModel::BackendHolder {
     std::unique_ptr<pipeline::Backend> backend;
 };
 
-/// The render thread: one request pending at most (a newer one replaces it), one drawn at a
-/// time, the newest finished frame kept for the window's thread to take.
+struct ViewerModel::Spec {
+    style::StyleParams params;
+    std::vector<solids::CuttingSurface> lines; ///< shards: the lines being edited (empty: the scene's)
+    std::uint64_t version = 0;
+};
+
+ViewerModel::Spec ViewerModel::spec() const { return Spec{mParams, mLines, mVersion}; }
+
+/// The scenes (built per style when first shown, kept) and the style made from one: used by
+/// one thread at a time (the window's before there is a render thread, or while it is idle;
+/// else the render thread). The window's thread reads the scenes under `mutex` only.
+struct ViewerModel::Styles {
+    ViewerOptions opt;
+    pipeline::SceneRequest first; ///< the first style's request: --solids, --recipe
+    style::StyleKind firstKind = style::StyleKind::Paint;
+    bool firstBuilt = false;
+    struct Entry {
+        std::shared_ptr<pipeline::SceneData> data;
+        std::string linesFile; ///< shards: the lines file it was built from
+        int kdDepth = 0;       ///< tiles: the kd-tree's depth
+    };
+    mutable std::mutex mutex; ///< guards `scenes` (the window reads them)
+    std::map<style::StyleKind, Entry> scenes;
+    std::shared_ptr<style::Style> style; ///< made from `made` at `version`
+    std::shared_ptr<pipeline::SceneData> styleScene; ///< keeps what the style points to
+    style::StyleParams made;
+    std::uint64_t version = 0;
+
+    /// The style's scene, built the first time (or again for shards when its lines file
+    /// changed). Throws what buildScene throws.
+    std::shared_ptr<pipeline::SceneData> scene(const style::StyleParams& p0, const pipeline::StageProgress& progress = {})
+    {
+        const auto k = p0.style;
+        {
+            std::lock_guard<std::mutex> l(mutex);
+            const auto it = scenes.find(k);
+            if (it != scenes.end() && (k != style::StyleKind::Shards || it->second.linesFile == p0.shards.lines))
+                return it->second.data;
+        }
+        pipeline::SceneRequest req;
+        // precomputed solids and the recipe serve the style they were given for; the others
+        // build their own
+        if (!firstBuilt && k == firstKind) req = first;
+        req.input = opt.input;
+        Entry e;
+        e.data = pipeline::buildScene(p0, req, progress);
+        e.linesFile = p0.shards.lines;
+        e.kdDepth = req.kdTree ? req.kdTree->depth : pipeline::defaultRecipe(e.data->params).kdTree.depth;
+        firstBuilt = true;
+        std::lock_guard<std::mutex> l(mutex);
+        scenes[k] = e;
+        return e.data;
+    }
+
+    /// The style of `s`, made unless made at its version already. Throws what buildScene and
+    /// makeStyle throw; the style made before stays then.
+    const std::shared_ptr<style::Style>& make(const Spec& s)
+    {
+        if (style && s.version == version) return style;
+        auto data = scene(s.params);
+        style::StyleParams p = s.params;
+        // rings shrunk to a short clip, as the scene was built
+        if (p.style == style::StyleKind::Shards) p.shards.ring = data->params.shards.ring;
+        if (p.style == style::StyleKind::Mosaic) p.mosaic.ring = data->params.mosaic.ring;
+        style::Scene sc = data->scene; // pointers into `data`; the edited lines replace the file's
+        if (p.style == style::StyleKind::Shards && !s.lines.empty()) sc.lines = s.lines;
+        auto made1 = std::shared_ptr<style::Style>(style::makeStyle(p, sc));
+        style = std::move(made1);
+        styleScene = std::move(data);
+        made = p;
+        version = s.version;
+        return style;
+    }
+};
+
+/// The render thread: one request pending at most (a newer one replaces it), one in flight,
+/// the newest finished frame (or failure) kept for the window's thread to take.
 struct ViewerModel::Async {
     struct Job {
         volume::SliceGeometry plane;
         double T = 0;
-        std::shared_ptr<style::Style> style;
-        std::shared_ptr<pipeline::SceneData> scene; ///< keeps what the style points to
+        Spec spec;
         Clock::time_point asked;
     };
     struct Done {
@@ -166,18 +240,29 @@ struct ViewerModel::Async {
         volume::SliceGeometry plane;
         FrameTimes times;
         Clock::time_point asked;
+        std::string error;            ///< not empty: the request failed
+        std::uint64_t version = 0;    ///< of the request's spec
+        style::StyleParams made;      ///< what the style in effect was made from (after the request)
+        bool made1 = false;           ///< a style was made at all
     };
+    Styles& styles;
     pipeline::Backend& backend;
+    double showEveryMs;
     std::mutex mutex;
     std::condition_variable cv;
     std::optional<Job> pending;
     std::optional<Done> done;
     bool busy = false, stop = false;
     AsyncStats stats;
+    Clock::time_point lastFinished = Clock::now();
+    std::function<void()> hook;
     draw::DrawList list;
     std::thread thread;
 
-    explicit Async(pipeline::Backend& b) : backend(b), thread([this] { loop(); }) {}
+    Async(Styles& s, pipeline::Backend& b, double every)
+        : styles(s), backend(b), showEveryMs(every), thread([this] { loop(); })
+    {
+    }
     ~Async()
     {
         {
@@ -202,6 +287,16 @@ struct ViewerModel::Async {
         std::unique_lock<std::mutex> l(mutex);
         cv.wait(l, [&] { return !pending && !busy; });
     }
+    /// Between two stages of the request in flight: true (and counted) when a newer request
+    /// makes it stale and a frame was finished recently enough to abandon this one.
+    bool abandon()
+    {
+        std::lock_guard<std::mutex> l(mutex);
+        if (!pending || stop) return stop;
+        if (!(msSince(lastFinished) < showEveryMs)) return false;
+        ++stats.cancelled;
+        return true;
+    }
     void loop()
     {
         std::unique_lock<std::mutex> l(mutex);
@@ -211,30 +306,49 @@ struct ViewerModel::Async {
             Job job = std::move(*pending);
             pending.reset();
             busy = true;
+            const auto h = hook;
             l.unlock();
-            Done d;
-            d.plane = job.plane;
-            d.asked = job.asked;
-            bool ok = true;
-            try {
-                auto t0 = Clock::now();
-                job.style->frame(job.plane, job.T, list);
-                d.times.styleMs = msSince(t0);
-                t0 = Clock::now();
-                backend.draw(list, d.image);
-                d.times.drawMs = msSince(t0);
-            } catch (const std::exception&) {
-                ok = false; // the window's thread draws the same plane in its own time and says why
-            }
-            job = Job{};
+            if (h) h();
+            std::optional<Done> d = work(job);
             l.lock();
-            if (ok) {
+            if (d) {
+                if (d->error.empty()) ++stats.drawn;
+                else ++stats.failed;
+                lastFinished = Clock::now();
                 done = std::move(d);
-                ++stats.drawn;
             }
             busy = false;
             cv.notify_all();
         }
+    }
+    /// The request's style (made here when it changed), its draw list, the back end: nothing
+    /// when abandoned as stale between two of them.
+    std::optional<Done> work(const Job& job)
+    {
+        Done d;
+        d.plane = job.plane;
+        d.asked = job.asked;
+        d.version = job.spec.version;
+        try {
+            if (abandon()) return std::nullopt;
+            auto t0 = Clock::now();
+            const auto style = styles.make(job.spec);
+            d.times.styleMs = msSince(t0);
+            if (abandon()) return std::nullopt;
+            t0 = Clock::now();
+            style->frame(job.plane, job.T, list);
+            d.times.styleMs += msSince(t0);
+            if (abandon()) return std::nullopt;
+            t0 = Clock::now();
+            backend.draw(list, d.image);
+            d.times.drawMs = msSince(t0);
+        } catch (const std::exception& e) {
+            d.error = e.what();
+            d.image = Image(0, 0, {});
+        }
+        d.made = styles.made;
+        d.made1 = bool(styles.style);
+        return d;
     }
 };
 
@@ -247,6 +361,11 @@ void ViewerModel::checkInputs(const ViewerOptions& o)
         throw ValueError("--style " + printable(o.style) + ": expected paint, voronoi, shards, mosaic, tiles or slice");
     if (!o.lines.empty()) solids::readCuttingLines(o.lines, 0, 0);
     if (!o.solids.empty()) checkReadable(o.solids, "solids file");
+    if (!o.recipe.empty()) { // read and checked against the first style's recipe
+        pipeline::SceneRequest req;
+        req.solids = o.solids;
+        pipeline::applyRecipeFile(p, o.recipe, req);
+    }
     checkReadable(o.input, "input");
     volume::detectSource(o.input); // an input of no known kind: IoError naming it
     for (const auto& f : volume::inputFiles(o.input)) checkReadable(f, "input");
@@ -277,10 +396,12 @@ ViewerModel::ViewerModel(const ViewerOptions& o, const pipeline::StageProgress& 
         mBackend->backend = pipeline::cpuBackend(false);
         mBackendName = "cpu rasteriser";
     }
-    pipeline::SceneRequest req;
-    req.input = mOpt.input;
-    req.solids = mOpt.solids;
-    auto data = pipeline::buildScene(mParams, req, progress);
+    mStyles = std::make_unique<Styles>();
+    mStyles->opt = mOpt;
+    mStyles->firstKind = mParams.style;
+    mStyles->first.solids = mOpt.solids;
+    if (!mOpt.recipe.empty()) pipeline::applyRecipeFile(mParams, mOpt.recipe, mStyles->first);
+    auto data = mStyles->scene(mParams, progress);
     mDims.width = data->scene.width;
     mDims.height = data->scene.height;
     mDims.depth = data->scene.depth;
@@ -289,60 +410,48 @@ ViewerModel::ViewerModel(const ViewerOptions& o, const pipeline::StageProgress& 
     const auto kind = mParams.style;
     mParams = data->params; // rings shrunk to a short clip
     mParams.style = kind;
-    mScenes[kind] = std::move(data);
-    makeStyle();
+    mStyles->make(spec());
     resetPlane();
 }
 
-ViewerModel::~ViewerModel() { mAsync.reset(); } // the render thread first: it uses the back end
+ViewerModel::~ViewerModel() { mAsync.reset(); } // the render thread first: it uses the back end and the styles
 
-pipeline::SceneData& ViewerModel::scene(style::StyleKind k)
+void ViewerModel::changed(const style::StyleParams& before)
 {
-    auto& s = mScenes[k];
-    if (!s) {
-        style::StyleParams p = mParams;
-        p.style = k;
-        pipeline::SceneRequest req;
-        req.input = mOpt.input;
-        // precomputed solids serve the style they were made for; others build their own
-        if (!mOpt.solids.empty() && mScenes.empty()) req.solids = mOpt.solids;
-        try {
-            s = pipeline::buildScene(p, req);
-        } catch (...) {
-            mScenes.erase(k);
-            throw;
-        }
-        if (k == style::StyleKind::Shards) mParams.shards.ring = s->params.shards.ring;
-        if (k == style::StyleKind::Mosaic) mParams.mosaic.ring = s->params.mosaic.ring;
+    const auto old = mVersion++;
+    if (mAsync) return; // the render thread makes it with the next frame
+    try {
+        mStyles->make(spec());
+    } catch (...) {
+        mParams = before;
+        mVersion = old; // the style made at it is still there
+        throw;
     }
-    return *s;
+    // what the style was made from: a ring shrunk to the clip
+    mParams.shards.ring = mStyles->made.style == style::StyleKind::Shards ? mStyles->made.shards.ring : mParams.shards.ring;
+    mParams.mosaic.ring = mStyles->made.style == style::StyleKind::Mosaic ? mStyles->made.mosaic.ring : mParams.mosaic.ring;
 }
 
-void ViewerModel::makeStyle()
+std::shared_ptr<const std::vector<solids::Solid>> ViewerModel::solids() const
 {
-    if (mAsync) mAsync->waitIdle(); // the scene's lines may change under a frame being drawn
-    auto& data = scene(mParams.style);
-    if (mParams.style == style::StyleKind::Shards && !mLines.empty()) data.scene.lines = mLines;
-    mStyle = style::makeStyle(mParams, data.scene);
+    std::lock_guard<std::mutex> l(mStyles->mutex);
+    const auto it = mStyles->scenes.find(mParams.style);
+    if (it == mStyles->scenes.end() || !it->second.data || !it->second.data->scene.solids) return nullptr;
+    return std::shared_ptr<const std::vector<solids::Solid>>(it->second.data, it->second.data->scene.solids);
 }
 
-const std::vector<solids::Solid>* ViewerModel::solids() const
+bool ViewerModel::sceneReady(style::StyleKind k) const
 {
-    const auto it = mScenes.find(mParams.style);
-    return it == mScenes.end() || !it->second ? nullptr : it->second->scene.solids;
+    std::lock_guard<std::mutex> l(mStyles->mutex);
+    return mStyles->scenes.count(k) > 0;
 }
 
 void ViewerModel::setStyle(style::StyleKind k)
 {
-    const style::StyleKind old = mParams.style;
+    const style::StyleParams before = mParams;
     mParams.style = k;
-    try {
-        makeStyle();
-    } catch (...) {
-        mParams.style = old;
-        throw;
-    }
-    mMessage = std::string("style ") + style::toString(k);
+    changed(before);
+    mMessage = std::string("style ") + style::toString(k) + (mAsync && !sceneReady(k) ? " (building its scene)" : "");
 }
 
 bool ViewerModel::cycleStyle()
@@ -351,6 +460,11 @@ bool ViewerModel::cycleStyle()
     std::string errors;
     for (std::size_t i = 1; i < kCycle.size(); ++i) {
         const auto k = kCycle[(at + i) % kCycle.size()];
+        const auto failed = mFailed.find(k);
+        if (failed != mFailed.end()) { // known not to be made (render thread)
+            errors += (errors.empty() ? "" : "; ") + failed->second;
+            continue;
+        }
         try {
             setStyle(k);
             if (!errors.empty()) mMessage += " (skipped: " + errors + ")";
@@ -440,10 +554,15 @@ std::vector<Slider> ViewerModel::sliders() const
     }
     case K::Mosaic: s = {{"mosaic.time_jitter", 0, double(std::max(1, mParams.mosaic.ring))}, {"mosaic.rotate_jitter", 0, 30}}; break;
     case K::Tiles: {
-        const auto& data = *mScenes.at(K::Tiles);
-        // no deeper than the kd-tree that was built
-        s = {{"tiles.depth", 0, double(std::max(1, pipeline::defaultRecipe(data.params).kdTree.depth))},
-             {"tiles.line_width", 0, 4}};
+        // no deeper than the kd-tree that was built (or will be, while it is built)
+        int depth = pipeline::defaultRecipe(mParams).kdTree.depth;
+        {
+            std::lock_guard<std::mutex> l(mStyles->mutex);
+            const auto it = mStyles->scenes.find(K::Tiles);
+            if (it != mStyles->scenes.end()) depth = it->second.kdDepth;
+            else if (mStyles->firstKind == K::Tiles && mStyles->first.kdTree) depth = mStyles->first.kdTree->depth;
+        }
+        s = {{"tiles.depth", 0, double(std::max(1, depth))}, {"tiles.line_width", 0, 4}};
         break;
     }
     case K::Slice: s = {{"slice.saturation", 0, 3}}; break;
@@ -470,15 +589,9 @@ void ViewerModel::setParam(const std::string& key, double value)
     else *v = value;
     // the style file's own reader checks the value (its key and range named)
     style::StyleParams p = style::parseStyleParams(j.dump(), "slider " + key);
-    const style::StyleParams old = mParams;
+    const style::StyleParams before = mParams;
     mParams = p;
-    try {
-        makeStyle();
-    } catch (...) {
-        mParams = old;
-        makeStyle();
-        throw;
-    }
+    changed(before);
 }
 
 void ViewerModel::saveParams(const std::string& path) const { writeText(path, style::toJson(mParams)); }
@@ -487,35 +600,58 @@ void ViewerModel::saveParams(const std::string& path) const { writeText(path, st
 
 void ViewerModel::requestFrame(double scale)
 {
-    if (!mAsync) mAsync = std::make_unique<Async>(*mBackend->backend);
+    if (!mAsync) mAsync = std::make_unique<Async>(*mStyles, *mBackend->backend, mOpt.showEveryMs);
     Async::Job j;
     j.plane = geometry(scale);
     j.T = mFrame;
-    j.style = mStyle;
-    j.scene = mScenes.at(mParams.style);
+    j.spec = spec();
     j.asked = Clock::now();
     mAsync->request(std::move(j));
 }
 
-bool ViewerModel::takeFrame(double* latencyMs)
+ViewerModel::Taken ViewerModel::takeFrame(double* latencyMs)
 {
-    if (!mAsync) return false;
-    std::lock_guard<std::mutex> l(mAsync->mutex);
-    if (!mAsync->done) return false;
-    auto& d = *mAsync->done;
+    if (!mAsync) return Taken::Nothing;
+    std::optional<Async::Done> got;
+    {
+        std::lock_guard<std::mutex> l(mAsync->mutex);
+        if (!mAsync->done) return Taken::Nothing;
+        got = std::move(mAsync->done);
+        mAsync->done.reset();
+    }
+    auto& d = *got;
+    if (latencyMs) *latencyMs = msSince(d.asked);
+    if (!d.error.empty()) {
+        mMessage = "could not draw: " + d.error;
+        // The parameters of the request that failed, still in effect: back to those the style
+        // was last made from (a style that could not be made is skipped by cycleStyle).
+        if (d.version == mVersion && d.made1) {
+            if (d.made.style != mParams.style) {
+                mFailed[mParams.style] = d.error;
+                mMessage = std::string("style ") + style::toString(mParams.style) + " cannot be made: " + d.error;
+                mParams.style = d.made.style;
+            } else {
+                mParams = d.made;
+            }
+            ++mVersion;
+        }
+        return Taken::Failed;
+    }
     mImage = std::move(d.image);
     mShown = d.plane;
     mTimes = d.times;
-    if (latencyMs) *latencyMs = msSince(d.asked);
-    mAsync->done.reset();
-    return true;
+    if (d.made1 && d.made.style == mParams.style) { // a ring shrunk to the clip when its scene was built
+        if (d.made.style == style::StyleKind::Shards) mParams.shards.ring = d.made.shards.ring;
+        if (d.made.style == style::StyleKind::Mosaic) mParams.mosaic.ring = d.made.mosaic.ring;
+    }
+    return Taken::Frame;
 }
 
-void ViewerModel::waitIdle()
+ViewerModel::Taken ViewerModel::waitIdle()
 {
-    if (!mAsync) return;
+    if (!mAsync) return Taken::Nothing;
     mAsync->waitIdle();
-    takeFrame();
+    return takeFrame();
 }
 
 ViewerModel::AsyncStats ViewerModel::asyncStats() const
@@ -525,12 +661,20 @@ ViewerModel::AsyncStats ViewerModel::asyncStats() const
     return mAsync->stats;
 }
 
+void ViewerModel::setRenderHook(std::function<void()> h)
+{
+    if (!mAsync) mAsync = std::make_unique<Async>(*mStyles, *mBackend->backend, mOpt.showEveryMs);
+    std::lock_guard<std::mutex> l(mAsync->mutex);
+    mAsync->hook = std::move(h);
+}
+
 const Image& ViewerModel::render(double scale)
 {
-    if (mAsync) waitIdle(); // one back end: never two frames at once
+    if (mAsync) waitIdle(); // one back end and one style maker: never two frames at once
     const auto g = geometry(scale);
     auto t0 = Clock::now();
-    mStyle->frame(g, mFrame, mList);
+    const auto style = mStyles->make(spec());
+    style->frame(g, mFrame, mList);
     mTimes.styleMs = msSince(t0);
     t0 = Clock::now();
     mBackend->backend->draw(mList, mImage);
@@ -541,13 +685,15 @@ const Image& ViewerModel::render(double scale)
 
 double ViewerModel::renderOffline(double scale)
 {
+    if (mAsync) waitIdle();
     if (!mOffline) {
         mOffline = std::make_unique<BackendHolder>();
         mOffline->backend = pipeline::cpuBackend(false);
     }
+    const auto style = mStyles->make(spec());
     const auto g = geometry(scale);
     const auto t0 = Clock::now();
-    pipeline::Player player(*mStyle, *mOffline->backend);
+    pipeline::Player player(*style, *mOffline->backend);
     player.frame(mFrame, g, mOfflineImage);
     return msSince(t0);
 }
@@ -664,7 +810,7 @@ void ViewerModel::clickLine(double u, double v)
     std::stable_sort(keys.begin(), keys.end(), [](const auto& a, const auto& b) { return a.frame < b.frame; });
     mMessage = "line " + std::to_string(mSelected) + ": key at frame " + std::to_string(int(key.frame)) + " (" +
                std::to_string(keys.size()) + " keys)";
-    if (mParams.style == style::StyleKind::Shards) makeStyle();
+    linesChanged();
 }
 
 void ViewerModel::moveLine(double u, double v, bool centre)
@@ -694,7 +840,13 @@ void ViewerModel::moveLine(double u, double v, bool centre)
     std::stable_sort(keys.begin(), keys.end(), [](const auto& a, const auto& b) { return a.frame < b.frame; });
     mMessage = "line " + std::to_string(mSelected) + ": " + (centre ? "centre" : "direction") + " moved, key at frame " +
                std::to_string(int(frame)) + " (" + std::to_string(keys.size()) + " keys)";
-    if (mParams.style == style::StyleKind::Shards) makeStyle();
+    linesChanged();
+}
+
+void ViewerModel::linesChanged()
+{
+    mFailed.erase(style::StyleKind::Shards);
+    if (mParams.style == style::StyleKind::Shards) changed(mParams);
 }
 
 std::string ViewerModel::linesJson() const
@@ -715,9 +867,10 @@ void ViewerModel::saveLines(const std::string& path)
 {
     if (mLines.empty()) throw ValueError(printable(path) + ": no cutting lines placed (expected at least one: l, then two clicks)");
     writeText(path, linesJson());
-    mParams.shards.lines = path;
-    mScenes.erase(style::StyleKind::Shards); // rebuilt from the file when next shown
-    if (mParams.style == style::StyleKind::Shards) makeStyle();
+    const style::StyleParams before = mParams;
+    mParams.shards.lines = path; // its scene is built again from the file when next shown
+    mFailed.erase(style::StyleKind::Shards);
+    if (mParams.style == style::StyleKind::Shards) changed(before);
 }
 
 } // namespace cubist::viewer

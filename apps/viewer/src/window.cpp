@@ -12,6 +12,7 @@
 #include <vtkCellArray.h>
 #include <vtkCommand.h>
 #include <vtkCubeAxesActor.h>
+#include <vtkIdList.h>
 #include <vtkImageActor.h>
 #include <vtkImageData.h>
 #include <vtkImageMapper3D.h>
@@ -102,7 +103,7 @@ const char* kHelp =
     "   shift-click: move the selected line's centre, ctrl-click: its direction\n"
     "n  new line    [ ]  select line    L  save lines\n"
     "S  save the style file   p  screenshot (PNG)\n"
-    "w  worms as polylines    v  cutting surfaces (the lines swept over t)\n"
+    "w  worms as polylines    v  cutting surfaces (the lines swept over t; tiles: the kd-tree's cuts)\n"
     "h  this help             q  quit\n"
     "sliders: the style's main keys, time shift, time jitter";
 
@@ -185,6 +186,11 @@ struct ViewerWindow::Impl {
     vtkNew<vtkPolyData> selectedData;
     vtkNew<vtkPolyData> surfaceData; ///< the cutting lines swept over t, in the 3D view (v)
     vtkNew<vtkActor> surfaceActor;
+    vtkNew<vtkPolyData> kdData; ///< the kd-tree's cuts swept over t, in the 3D view (v, tiles)
+    vtkNew<vtkActor> kdActor;
+    const void* kdShown = nullptr; ///< the solids kdData was made from
+    style::StyleKind sliderStyle = style::StyleKind::Paint; ///< the style the sliders are for
+    bool sliderDragging = false;
     std::vector<vtkSmartPointer<vtkSliderWidget>> sliders;
     std::vector<std::string> sliderKeys;
     bool playing = false, lineMode = false, dragging = false;
@@ -302,6 +308,15 @@ struct ViewerWindow::Impl {
             surfaceActor->GetProperty()->SetOpacity(0.35);
             surfaceActor->SetVisibility(0);
             view3d->AddActor(surfaceActor);
+        }
+        {
+            vtkNew<vtkPolyDataMapper> m;
+            m->SetInputData(kdData);
+            kdActor->SetMapper(m);
+            kdActor->GetProperty()->SetColor(0.3, 0.85, 1);
+            kdActor->GetProperty()->SetOpacity(0.3);
+            kdActor->SetVisibility(0);
+            view3d->AddActor(kdActor);
         }
 
         wormActor->GetProperty()->SetColor(1.0, 0.6, 0.2);
@@ -451,10 +466,55 @@ struct ViewerWindow::Impl {
         surfaceData->Modified();
     }
 
+    /// The kd-tree's cuts as swept surfaces, as `grow --vtp` writes them (output::writeSolidsVtp):
+    /// for each cell with a cut, the cut's segment across the cell at every frame of its
+    /// interval, joined into a ribbon of quads. Empty when the style's solids hold no kd cells.
+    void showKdCuts()
+    {
+        const auto s = model.solids();
+        if (s.get() == kdShown && kdData->GetPoints()) return;
+        kdShown = s.get();
+        vtkNew<vtkPoints> pts;
+        pts->SetDataTypeToDouble();
+        vtkNew<vtkCellArray> quads;
+        if (s)
+            for (const auto& c : *s) {
+                if (c.kind != solids::SolidKind::KdCell || !c.hasTrack("cut")) continue;
+                // the cut's axis alternates with the depth: x at even depths, y at odd (id: heap order)
+                const int axis = int(std::log2(double(c.id))) % 2;
+                const auto &x0 = c.track("x0"), &y0 = c.track("y0"), &x1 = c.track("x1"), &y1 = c.track("y1");
+                const auto& cut = c.track("cut");
+                vtkIdType prev[2] = {-1, -1};
+                for (int t = int(c.t0); t <= int(c.t1); ++t) {
+                    const double v = cut.at(t);
+                    vtkIdType q[2];
+                    if (axis == 0) {
+                        q[0] = pts->InsertNextPoint(v, y0.at(t), t);
+                        q[1] = pts->InsertNextPoint(v, y1.at(t), t);
+                    } else {
+                        q[0] = pts->InsertNextPoint(x0.at(t), v, t);
+                        q[1] = pts->InsertNextPoint(x1.at(t), v, t);
+                    }
+                    if (prev[0] >= 0) {
+                        const vtkIdType quad[4] = {prev[0], prev[1], q[1], q[0]};
+                        quads->InsertNextCell(4, quad);
+                    }
+                    prev[0] = q[0];
+                    prev[1] = q[1];
+                }
+            }
+        kdData->SetPoints(pts);
+        kdData->SetPolys(quads);
+        kdData->Modified();
+    }
+
     void showStatus()
     {
         showLines();
-        if (surfaceActor->GetVisibility()) showSurfaces();
+        if (surfaceActor->GetVisibility()) {
+            showSurfaces();
+            showKdCuts();
+        }
         std::ostringstream s;
         const auto& p = model.plane();
         s << style::toString(model.style()) << "  frame " << model.frame() << "/" << model.dims().depth - 1
@@ -495,21 +555,52 @@ struct ViewerWindow::Impl {
     bool take()
     {
         double ms = 0;
-        if (!model.takeFrame(&ms)) return false;
-        latencyMs = ms;
+        const auto t = model.takeFrame(&ms);
+        if (t == ViewerModel::Taken::Nothing) return false;
+        if (t == ViewerModel::Taken::Frame) latencyMs = ms;
+        absorb(t);
+        return true;
+    }
+
+    /// After takeFrame: a frame shown; a failure said, and when it brought the style before
+    /// back (one that could not be made), its sliders and a frame of it asked for.
+    void absorb(ViewerModel::Taken t)
+    {
+        if (t == ViewerModel::Taken::Failed && model.style() != sliderStyle) {
+            buildSliders();
+            model.requestFrame(1);
+        } else if (!sliderDragging && slidersDiffer()) {
+            buildSliders(); // a range that followed the scene built (a ring shrunk to the clip)
+        }
+        if (t == ViewerModel::Taken::Failed) std::cerr << "cubist view: " << printable(model.message()) << "\n";
         upload(model.image());
         showStatus();
         render();
-        return true;
     }
 
     void settle()
     {
         if (!opt.background) return;
-        model.waitIdle();
+        if (model.waitIdle() == ViewerModel::Taken::Failed) {
+            absorb(ViewerModel::Taken::Failed); // may ask for a frame of the style before
+            model.waitIdle();
+        }
+        if (!sliderDragging && slidersDiffer()) buildSliders();
         upload(model.image());
         showStatus();
         render();
+    }
+
+    bool slidersDiffer()
+    {
+        const auto list = model.sliders();
+        if (list.size() != sliders.size()) return true;
+        for (std::size_t k = 0; k < list.size(); ++k) {
+            auto* rep = static_cast<vtkSliderRepresentation*>(sliders[k]->GetRepresentation());
+            if (list[k].key != sliderKeys[k] || list[k].min != rep->GetMinimumValue() || list[k].max != rep->GetMaximumValue())
+                return true;
+        }
+        return false;
     }
 
     void say(const std::string& m)
@@ -546,6 +637,7 @@ struct ViewerWindow::Impl {
         for (auto& s : sliders) s->Off();
         sliders.clear();
         sliderKeys.clear();
+        sliderStyle = model.style();
         const auto list = model.sliders();
         for (std::size_t k = 0; k < list.size(); ++k) {
             const auto& sl = list[k];
@@ -598,6 +690,7 @@ struct ViewerWindow::Impl {
         if (it == sliders.end()) return;
         const std::string& key = sliderKeys[std::size_t(it - sliders.begin())];
         const double v = static_cast<vtkSliderRepresentation*>(w->GetRepresentation())->GetValue();
+        sliderDragging = !end;
         try {
             model.setParam(key, v);
         } catch (const Error& e) {
@@ -615,7 +708,7 @@ struct ViewerWindow::Impl {
             wormActor->SetVisibility(0);
             return;
         }
-        const auto* s = model.solids();
+        const auto s = model.solids();
         vtkNew<vtkPoints> pts;
         vtkNew<vtkCellArray> cells;
         if (s)
@@ -700,7 +793,9 @@ struct ViewerWindow::Impl {
                 model.saveParams(model.options().saveParams);
                 say("wrote " + model.options().saveParams);
             } else if (code == 'v') {
-                surfaceActor->SetVisibility(!surfaceActor->GetVisibility());
+                const int on = !surfaceActor->GetVisibility();
+                surfaceActor->SetVisibility(on);
+                kdActor->SetVisibility(on);
             } else if (code == 'w') {
                 showWorms(!wormActor->GetVisibility());
             } else if (code == 'p') {
@@ -856,6 +951,27 @@ Vec3 ViewerWindow::normalTip() const
 }
 
 std::vector<std::string> ViewerWindow::sliderKeys() const { return mImpl->sliderKeys; }
+std::vector<std::array<Vec3, 4>> ViewerWindow::kdSurfaceQuads() const
+{
+    std::vector<std::array<Vec3, 4>> out;
+    auto* pd = mImpl->kdData.Get();
+    if (!mImpl->kdActor->GetVisibility() || !pd->GetPolys()) return out;
+    vtkNew<vtkIdList> ids;
+    auto* polys = pd->GetPolys();
+    polys->InitTraversal();
+    while (polys->GetNextCell(ids)) {
+        if (ids->GetNumberOfIds() != 4) continue;
+        std::array<Vec3, 4> q;
+        for (int k = 0; k < 4; ++k) {
+            double p[3];
+            pd->GetPoint(ids->GetId(k), p);
+            q[std::size_t(k)] = {p[0], p[1], p[2]};
+        }
+        out.push_back(q);
+    }
+    return out;
+}
+
 bool ViewerWindow::helpShown() const { return mImpl->help->GetVisibility() != 0; }
 bool ViewerWindow::lineMode() const { return mImpl->lineMode; }
 bool ViewerWindow::playing() const { return mImpl->playing; }
@@ -864,7 +980,7 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
 {
     auto& m = mImpl->model;
     const auto& d = m.dims();
-    std::vector<double> st, dr, up, pr, tot, off, drag;
+    std::vector<double> st, dr, up, pr, tot, off, drag, prims;
     BenchReport r;
     for (int i = 0; i < frames; ++i) {
         const double t = d.depth > 1 ? std::fmod(double(i), double(d.depth)) : 0;
@@ -884,7 +1000,7 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
         mImpl->render();
         tot.push_back(msSince(t0));
         if (i % 2 == 0) off.push_back(m.renderOffline(1));
-        r.primitives = m.primitives();
+        prims.push_back(double(m.primitives()));
         st.push_back(m.lastTimes().styleMs);
         dr.push_back(m.lastTimes().drawMs);
         up.push_back(mImpl->uploadMs);
@@ -898,6 +1014,7 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
         }
     }
     r.dragMs = median(drag);
+    r.primitives = std::size_t(std::lround(median(prims)));
     r.frames = frames;
     r.styleMs = median(st);
     r.drawMs = median(dr);

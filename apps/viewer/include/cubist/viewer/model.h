@@ -11,6 +11,7 @@
 #include <cubist/volume/plane.h>
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -23,10 +24,18 @@ struct ViewerOptions {
     std::string style;            ///< paint | voronoi | ... ; empty: the style file's, else paint
     std::string params;           ///< style file
     std::string solids;           ///< precomputed solids (.cbs)
+    /// Recipe of the first style's solids (worms for paint and voronoi, a kd-tree for tiles):
+    /// its keys over the style's default recipe, as `cubist render --recipe` reads it.
+    std::string recipe;
     std::string lines;            ///< cutting-line JSON: the lines being edited start from it
     std::string backend = "cpu";  ///< cpu | gl
     /// Where the save keys write (the window's K, L, S keys).
     std::string saveKeys = "view_keys.json", saveLines = "view_lines.json", saveParams = "view_style.json";
+    /// Render thread: a frame in flight that a newer request makes stale is abandoned at its
+    /// next stage (style made, frame's draw list made), unless no frame has been finished for
+    /// this long, so that a continuous drag still shows frames. 0: never abandon a frame in
+    /// flight (only requests not started are dropped); huge: always abandon.
+    double showEveryMs = 100;
 };
 
 /// A slider: a continuous key of the style file, by its JSON path ("paint.fraction").
@@ -84,18 +93,25 @@ public:
     style::StyleKind style() const { return mParams.style; }
     /// Builds (first time) the style's scene and makes the style. Throws what buildScene and
     /// makeStyle throw (e.g. shards without cutting lines); the previous style stays then.
+    /// Once frames are drawn on the render thread (requestFrame), the scene is built and the
+    /// style made there, with the next frame: this returns at once, and a style that cannot be
+    /// made is reported by takeFrame (the previous style comes back, the error in message(),
+    /// and cycleStyle skips it from then on).
     void setStyle(style::StyleKind);
     /// The next style that can be made (skipping those that fail, whose errors go to
     /// message()); false if none other can.
     bool cycleStyle();
     const style::StyleParams& params() const { return mParams; }
-    /// The current style's solids (worms, kd cells, shards), or null.
-    const std::vector<solids::Solid>* solids() const;
+    /// The current style's solids (worms, kd cells, shards), or null (also while its scene is
+    /// being built on the render thread).
+    std::shared_ptr<const std::vector<solids::Solid>> solids() const;
+    /// Whether the style's scene is built (scenes are built when a style is first shown).
+    bool sceneReady(style::StyleKind) const;
     /// The main continuous keys of the current style, then the global time shift and jitter.
     std::vector<Slider> sliders() const;
     /// A numeric key of the style file by JSON path ("voronoi.radius"); setParam checks it as
     /// the style file's reader does (ValueError naming the key and its range) and remakes the
-    /// style.
+    /// style (on the render thread once frames are drawn there, as setStyle).
     double param(const std::string& key) const;
     void setParam(const std::string& key, double value);
     void saveParams(const std::string& path) const;
@@ -107,19 +123,30 @@ public:
     const Image& image() const { return mImage; }
     // --- rendering off the window's thread ---------------------------------------------
     /// Asks for the current plane at `scale` on the render thread and returns at once. A
-    /// request that has not started when a newer one comes is dropped (stale work is never
-    /// done); the frame being drawn is finished. Takes what it needs (lattice, frame, style)
-    /// now: later changes to the model do not reach it.
+    /// request that has not started when a newer one comes is dropped; one in flight is
+    /// abandoned at its next stage (see ViewerOptions::showEveryMs). The render thread makes
+    /// the style the request needs (building its scene the first time), then the frame. Takes
+    /// what it needs (lattice, frame, style parameters, lines) now: later changes to the model
+    /// do not reach it.
     void requestFrame(double scale = 1);
-    /// On the window's thread: adopts the newest finished frame as image() (true if there was
-    /// one). `latencyMs` receives the time from its request to now.
-    bool takeFrame(double* latencyMs = nullptr);
+    /// What takeFrame found.
+    enum class Taken { Nothing, Frame, Failed };
+    /// On the window's thread: adopts the newest finished frame as image() (Frame), or the
+    /// error of a request that failed (Failed: message() says why; a style that could not be
+    /// made is replaced by the one before it, so style() may have changed). `latencyMs`
+    /// receives the time from its request to now.
+    Taken takeFrame(double* latencyMs = nullptr);
     /// Waits until no request is pending or being drawn, then takeFrame().
-    void waitIdle();
+    Taken waitIdle();
     struct AsyncStats {
-        std::int64_t requested = 0, drawn = 0, dropped = 0;
+        /// dropped: replaced before they started; cancelled: abandoned in flight, stale;
+        /// requested = drawn + dropped + cancelled + failed once idle.
+        std::int64_t requested = 0, drawn = 0, dropped = 0, cancelled = 0, failed = 0;
     };
     AsyncStats asyncStats() const;
+    /// Tests: called on the render thread as it starts each request, before any of its work
+    /// (a latch there holds a frame in flight). Set it while no frame is asked for.
+    void setRenderHook(std::function<void()>);
 
     /// The offline renderer's path for the same plane (pipeline::Player, what `cubist render`
     /// calls, with its own CPU rasteriser), for the benchmark's baseline: milliseconds.
@@ -167,17 +194,24 @@ public:
     const std::string& message() const { return mMessage; }
 
 private:
-    void makeStyle();
-    pipeline::SceneData& scene(style::StyleKind);
+    /// The style as the window's thread has set it: what a frame is drawn with.
+    struct Spec;
+    Spec spec() const;
+    /// After mParams or mLines changed: makes the style now (no render thread yet), or
+    /// restores `before` and rethrows; with a render thread, the next frame makes it there.
+    void changed(const style::StyleParams& before);
+    /// After mLines changed: the shards style is made again from them.
+    void linesChanged();
+    struct Styles;
+    std::unique_ptr<Styles> mStyles; ///< scenes and the style, used by one thread at a time
     struct Async;
     std::unique_ptr<Async> mAsync;
 
     ViewerOptions mOpt;
     volume::CubeInfo mDims;
     style::StyleParams mParams;
-    /// Shared: a frame on the render thread keeps its style and scene alive.
-    std::map<style::StyleKind, std::shared_ptr<pipeline::SceneData>> mScenes;
-    std::shared_ptr<style::Style> mStyle;
+    std::uint64_t mVersion = 1; ///< of mParams and mLines: bumped at each change
+    std::map<style::StyleKind, std::string> mFailed; ///< styles that could not be made, why
     struct BackendHolder;
     std::unique_ptr<BackendHolder> mBackend, mOffline;
     Image mOfflineImage;

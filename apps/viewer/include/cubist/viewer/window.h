@@ -7,6 +7,7 @@
 #include <array>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace cubist::viewer {
 
@@ -29,7 +30,7 @@ struct BenchReport {
     double styleMs = 0, drawMs = 0, uploadMs = 0, presentMs = 0, totalMs = 0;
     /// The offline renderer (pipeline::Player) on the same planes, interleaved frame by frame.
     double offlineMs = 0;
-    std::size_t primitives = 0; ///< in the last frame's draw list
+    std::size_t primitives = 0; ///< in a frame's draw list (median over the frames)
     /// Style plus draw at WindowOptions::dragScale on the same planes (what a drag costs),
     /// and that frame's width.
     double dragMs = 0;
@@ -76,6 +77,9 @@ public:
     /// The style keys the sliders now show (model.sliders()), in order.
     std::vector<std::string> sliderKeys() const;
     bool helpShown() const;
+    /// The kd-tree's cuts swept over t as the 3D view shows them (key v, tiles): each quad's
+    /// corners in index space, in the order `grow --vtp` writes them; empty while hidden.
+    std::vector<std::array<Vec3, 4>> kdSurfaceQuads() const;
     bool lineMode() const;
     bool playing() const;
 
