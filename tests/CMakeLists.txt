@@ -61,6 +61,11 @@ cubist_test(cubist_growth_tests
   LIBS cubist::growth cubist::volume OpenVDB::openvdb)
 target_include_directories(cubist_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                        ${PROJECT_SOURCE_DIR}/tests/volume)
+cubist_test(cubist_volume_growth_tests
+  SOURCES volume_growth/isodensity_test.cpp
+  LIBS cubist::pipeline cubist::analysis cubist::growth cubist::volume OpenVDB::openvdb)
+target_include_directories(cubist_volume_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
+                                                              ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_style_tests
   SOURCES style/params_test.cpp style/styles_test.cpp style/hostile_params_test.cpp style/plane_cells_test.cpp style/plane_worms_test.cpp
   LIBS cubist::style cubist::pipeline cubist::solids cubist::volume OpenVDB::openvdb)

@@ -6,6 +6,7 @@
 #include <cubist/core/input_file.h>
 #include <cubist/core/progress.h>
 #include <cubist/core/text.h>
+#include <cubist/pipeline/sweep.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/vdb.h>
 
@@ -17,7 +18,9 @@ void addAnalyze(CLI::App& app)
 {
     auto* c = app.add_subcommand("analyze", "Compute derived fields (importance, orientation, flow), cached beside the cube");
     struct Args {
-        std::string input, output, fields = "importance,orientation", flow = "dis", flowConfidence = "change", frames;
+        std::string input, output, fields = "importance,orientation", flow = "dis", flowConfidence = "change", frames, field,
+            sweep = "z";
+        double eps = analysis::kDefaultIsoEps;
         double sigmaD = 1.0, sigmaS = 2.0, sigmaT = 1.0;
         int disPreset = 1;
         double flowNoise = 0;
@@ -30,16 +33,21 @@ void addAnalyze(CLI::App& app)
     c->add_option("--sigma-d", a->sigmaD, "derivative (pre-smoothing) scale in voxels");
     c->add_option("--sigma-s", a->sigmaS, "spatial integration scale in voxels");
     c->add_option("--sigma-t", a->sigmaT, "temporal integration scale in frames");
-    c->add_option("--flow", a->flow, "optical flow method: dis or farneback");
+    c->add_option("--flow", a->flow, "flow method: dis or farneback (optical flow), or isodensity (the field along "
+                                     "which --field stays constant as z advances)");
+    c->add_option("--field", a->field, "the field to analyse (default: the colour, or the only field)");
+    c->add_option("--eps", a->eps, "isodensity: regulariser, in units of the field's range per voxel");
     c->add_option("--dis-preset", a->disPreset, "DIS preset: 0 ultrafast, 1 fast, 2 medium");
     c->add_option("--flow-confidence", a->flowConfidence,
                   "what the flow is multiplied by: none, change (default: 0 where the frames change no more than "
                   "their noise) or change+structure (also 0 where the frame is flat)");
     c->add_option("--flow-noise", a->flowNoise, "the frames' noise in 8-bit levels for the confidence (default 0: estimated)");
     c->add_option("--frames", a->frames, "source frames A:B to load");
+    c->add_option("--sweep", a->sweep, "volumes: the axis (x, y or z) swept like t (see ingest --sweep); not z: needs -o");
     c->add_flag("--no-cache", a->noCache, "neither read nor write the cache");
     c->callback([a] {
         analysis::AnalysisRequest r = analysis::parseFieldList(a->fields);
+        const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
         for (double s : {a->sigmaD, a->sigmaS, a->sigmaT})
             if (!(s >= 0 && s <= 100)) throw ValueError("--sigma-*: " + std::to_string(s) + " is outside [0, 100]");
         r.fields.derivativeSigma = a->sigmaD;
@@ -49,6 +57,8 @@ void addAnalyze(CLI::App& app)
         r.flowOptions.disPreset = a->disPreset;
         r.flowOptions.confidence = analysis::parseFlowConfidence(a->flowConfidence);
         r.flowOptions.noiseLevel = a->flowNoise;
+        r.flowOptions.eps = a->eps;
+        r.fields.field = r.flowOptions.field = a->field;
         if (!a->output.empty()) {
             if (a->output.size() < 4 || a->output.substr(a->output.size() - 4) != ".vdb")
                 throw ValueError(printable(a->output) + ": output must end in .vdb");
@@ -62,15 +72,18 @@ void addAnalyze(CLI::App& app)
                              " without -o: nothing would be kept (" +
                              (a->noCache ? "the cache is off" : "results for part of the frames are not cached") +
                              "; expected -o FILE.vdb)");
+        } else if (a->sweep != "z") {
+            throw ValueError("--sweep " + printable(a->sweep) +
+                             " without -o: nothing would be kept (the fields of a turned cube are not cached; expected -o FILE.vdb)");
         }
         ProgressBar load("load " + a->input);
         volume::LoadOptions o;
         o.progress = load.fn();
         if (!a->frames.empty()) o.frames = parseFrameRange(a->frames, "--frames");
-        volume::Cube cube = volume::loadCube(a->input, o);
+        volume::Cube cube = pipeline::sweepCube(volume::loadCube(a->input, o), sweep);
         load.finish();
         ProgressBar bar("analyze " + a->input);
-        const bool useCache = !a->noCache && a->frames.empty();
+        const bool useCache = !a->noCache && a->frames.empty() && sweep == pipeline::SweepAxis::Z;
         const auto report = analysis::ensureFields(cube, useCache ? a->input : "", r, bar.fn());
         bar.finish();
         for (const auto& g : report.reused) std::cout << g << ": reused from " << analysis::cacheDir(a->input) << "\n";

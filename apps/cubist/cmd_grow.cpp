@@ -8,6 +8,7 @@
 #include <cubist/core/progress.h>
 #include <cubist/output/solids_vtp.h>
 #include <cubist/pipeline/recipes.h>
+#include <cubist/pipeline/sweep.h>
 #include <cubist/solids/solids_file.h>
 #include <cubist/solids/shards.h>
 #include <cubist/volume/io.h>
@@ -23,19 +24,27 @@ void addGrow(CLI::App& app)
     struct Args {
         std::string input, output, kind = "worms", field = "flow", density, integrator = "rk2", vtp, frames;
         double separation = 8, minSeparation = 3, step = 1, spacing = 4;
-        bool orientation = false;
+        bool orientation = false, noKeepLevel = false;
         int depth = 6;
-        std::string lines, recipe;
+        std::string lines, recipe, flowField, colour, sweep = "z";
+        double eps = 1e-3;
         double slab = -1;
     };
     auto a = std::make_shared<Args>();
-    c->add_option("input", a->input, "a .vdb cube (or any input ingest takes) with colour")->required();
+    c->add_option("input", a->input, "a .vdb cube (or any input ingest takes) with colour, or a scalar volume with --colour")->required();
     c->add_option("-o,--output", a->output, "solids file (.cbs)")->required();
     c->add_option("--kind", a->kind, "worms | kdtree | shards");
     c->add_option("--lines", a->lines, "shards: JSON key-framed cutting lines (see README)");
     c->add_option("--depth", a->depth, "kdtree: levels (the paper: 6)");
     c->add_option("--slab", a->slab, "kdtree: slab half-width in frames (default a quarter second)");
-    c->add_option("--field", a->field, "flow (optical flow, computed and cached), a vec3 field of the cube, shards:LINES.json (the shard flow) or constant:dx,dy");
+    c->add_option("--field", a->field, "flow (optical flow, computed and cached), isodensity:NAME (where the float field NAME "
+                                       "stays constant as z advances; computed and cached), a vec3 field of the cube, "
+                                       "shards:LINES.json (the shard flow) or constant:dx,dy");
+    c->add_option("--flow-field", a->flowField, "--field flow: the field the optical flow is computed from (default: the colour)");
+    c->add_option("--eps", a->eps, "--field isodensity:NAME: regulariser, in units of NAME's range per voxel");
+    c->add_flag("--no-keep-level", a->noKeepLevel, "--field isodensity:NAME: do not move the worms back onto their density after each step");
+    c->add_option("--colour", a->colour, "a scalar volume: [MAP:]FIELD, the float field the worms record (a \"value\" track) "
+                                         "and are coloured by through MAP (viridis, the default, or grey)");
     c->add_option("--separation", a->separation, "d_sep in voxels");
     c->add_option("--density", a->density, "importance: denser where importance is high");
     c->add_option("--min-separation", a->minSeparation, "d_sep where importance is highest (with --density)");
@@ -45,6 +54,7 @@ void addGrow(CLI::App& app)
     c->add_flag("--orientation", a->orientation, "also record stroke orientation (computed and cached)");
     c->add_option("--vtp", a->vtp, "also write VTK PolyData for ParaView: worm polylines, kd-tree cut or cutting-line swept surfaces");
     c->add_option("--frames", a->frames, "source frames A:B to load");
+    c->add_option("--sweep", a->sweep, "volumes: the axis (x, y or z) swept like t (see ingest --sweep); not z: nothing is cached");
     c->add_option("--recipe", a->recipe, "JSON recipe of the solids (keys as in a solids file's \"recipe\"); flags override it");
     c->callback([a, c] {
         if (a->kind != "worms" && a->kind != "kdtree" && a->kind != "shards")
@@ -71,6 +81,10 @@ void addGrow(CLI::App& app)
             if (given("--integrator")) wr.integrator = a->integrator;
             if (given("--spacing")) wr.spacing = a->spacing;
             if (given("--orientation")) wr.orientation = a->orientation;
+            if (given("--flow-field")) wr.flowField = a->flowField;
+            if (given("--eps")) wr.eps = a->eps;
+            if (given("--colour")) wr.colour = a->colour;
+            if (given("--no-keep-level")) wr.keepLevel = false;
             pipeline::validate(wr);
         } else if (a->kind == "kdtree") {
             kr = pipeline::kdTreeRecipeFromJson(recipeText, a->recipe.empty() ? "--recipe" : a->recipe);
@@ -99,9 +113,11 @@ void addGrow(CLI::App& app)
         volume::LoadOptions lo;
         lo.progress = load.fn();
         if (!a->frames.empty()) lo.frames = parseFrameRange(a->frames, "--frames");
-        volume::Cube cube = volume::loadCube(a->input, lo);
+        const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
+        volume::Cube cube = pipeline::sweepCube(volume::loadCube(a->input, lo), sweep);
         load.finish();
-        const std::string cachePath = a->frames.empty() ? a->input : "";
+        // A turned cube's fields are not the input's: the cache (keyed by the input) is not used.
+        const std::string cachePath = a->frames.empty() && sweep == pipeline::SweepAxis::Z ? a->input : "";
         const nlohmann::json frames = {cube.info.firstFrame, cube.info.firstFrame + cube.info.depth - 1};
         if (a->kind == "shards") {
             const auto lines = solids::readCuttingLines(a->lines, cube.info.width, cube.info.height);
@@ -140,9 +156,10 @@ void addGrow(CLI::App& app)
                              .dump();
         } else {
             f.solids = pipeline::buildWorms(cube, cachePath, wr, stage, &rep);
-            f.metadata = nlohmann::json{{"kind", "worms"}, {"input", a->input},
-                                        {"recipe", nlohmann::json::parse(pipeline::toJson(wr))}, {"frames", frames}}
-                             .dump();
+            nlohmann::json m{{"kind", "worms"}, {"input", a->input},
+                             {"recipe", nlohmann::json::parse(pipeline::toJson(wr))}, {"frames", frames}};
+            if (sweep != pipeline::SweepAxis::Z) m["sweep"] = pipeline::toString(sweep); // the worms' t is that axis
+            f.metadata = m.dump();
         }
         if (stageBar) stageBar->finish();
         stageBar.reset();

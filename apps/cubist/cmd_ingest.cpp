@@ -1,5 +1,7 @@
 #include "commands.h"
 
+#include <cubist/pipeline/sweep.h>
+
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
 #include <cubist/core/input_file.h>
@@ -18,7 +20,7 @@ void addIngest(CLI::App& app)
     auto* c = app.add_subcommand("ingest", "Turn a video, image/EXR sequence or volume into a .vdb (or .vti) cube");
     struct Args {
         std::string input, output, frames, rawShape, rawType, rawName = "value", spacing,
-            compression = "blosc", rawHeader, resample, q;
+            compression = "blosc", rawHeader, resample, q, sweep = "z";
         std::vector<std::string> fields;
         double scale = 1, fps = 0;
         bool half = false, noAlpha = false;
@@ -39,6 +41,8 @@ void addIngest(CLI::App& app)
     c->add_flag("--half", a->half, "store floats as 16-bit half in the .vdb");
     c->add_flag("--no-alpha", a->noAlpha, "do not keep an alpha channel from RGBA sources");
     c->add_option("--resample", a->resample, "grids (.vtr .vts, legacy .vtk grids, PLOT3D): image points WxHxD to resample onto (default: the grid's point counts)");
+    c->add_option("--sweep", a->sweep, "volumes: the axis (x, y or z) that becomes the cube's depth, swept like a video's t "
+                                       "(the index axes turned cyclically: x gives (y, z, x)); default z");
     c->add_option("--q", a->q, "PLOT3D: the solution (q) file (default: the one beside the grid by name, NAMExyz.bin -> NAMEq.bin)");
     c->callback([a, fpsOpt] {
         checkFps(*fpsOpt, a->fps);
@@ -89,7 +93,8 @@ void addIngest(CLI::App& app)
         else throw ValueError("--compression " + a->compression + ": expected none, zip or blosc");
         ProgressBar bar("ingest " + a->input);
         o.progress = bar.fn();
-        const volume::Cube cube = volume::loadCube(a->input, o);
+        const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
+        const volume::Cube cube = pipeline::sweepCube(volume::loadCube(a->input, o), sweep);
         bar.finish();
         for (const auto& n : notes) std::cerr << "cubist: note: " << inCliWords(n) << "\n";
         if (ext == ".vdb") {

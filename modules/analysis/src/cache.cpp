@@ -22,18 +22,23 @@ std::string hex(std::uint64_t v)
 }
 
 /// The parameters a group depends on, as readable text (stored beside the key).
-std::string params(const std::string& group, const AnalysisRequest& r, const std::string& field)
+std::string params(const std::string& group, const AnalysisRequest& r, const std::string& field,
+                   const std::array<double, 2>& grey = {0, 1})
 {
     std::ostringstream s;
     s.precision(17);
     s << group << " field=" << field;
-    if (group == "flow") {
+    if (group == "flow" && r.flowOptions.method == FlowMethod::IsoDensity) {
+        s << " method=" << toString(r.flowOptions.method) << " eps=" << r.flowOptions.eps;
+    } else if (group == "flow") {
         s << " method=" << toString(r.flowOptions.method);
         if (r.flowOptions.method == FlowMethod::Dis) s << " preset=" << r.flowOptions.disPreset;
         s << " confidence=" << toString(r.flowOptions.confidence);
         if (r.flowOptions.confidence != FlowConfidence::None)
             s << " change_low=" << r.flowOptions.changeLow << " change_high=" << r.flowOptions.changeHigh
               << " noise=" << r.flowOptions.noiseLevel;
+        // A scalar's slices are mapped from its range onto [0, 1] first (greyRange).
+        if (grey[0] != 0 || grey[1] != 1) s << " grey=" << grey[0] << "," << grey[1];
     } else {
         s << " sigma_d=" << r.fields.derivativeSigma << " sigma_s=" << r.fields.spatialSigma
           << " sigma_t=" << r.fields.temporalSigma;
@@ -136,7 +141,10 @@ namespace {
 std::string resolvedParams(const volume::Cube& c, const std::string& group, const AnalysisRequest& r)
 {
     const std::string field = group == "flow" ? r.flowOptions.field : r.fields.field;
-    return params(group, r, field.empty() ? c.defaultField() : field);
+    const std::string f = field.empty() ? c.defaultField() : field;
+    std::array<double, 2> grey{0, 1};
+    if (group == "flow" && r.flowOptions.method != FlowMethod::IsoDensity && c.hasField(f)) grey = greyRange(c, f);
+    return params(group, r, f, grey);
 }
 } // namespace
 
@@ -169,6 +177,7 @@ AnalysisRequest requestFromParams(const std::string& text)
             else if (k == "change_low") r.flowOptions.changeLow = std::stod(v);
             else if (k == "change_high") r.flowOptions.changeHigh = std::stod(v);
             else if (k == "noise") r.flowOptions.noiseLevel = std::stod(v);
+            else if (k == "eps") r.flowOptions.eps = std::stod(v);
         } catch (const std::exception&) {
             // an unreadable parameter gives a request whose key cannot match: "stale"
         }

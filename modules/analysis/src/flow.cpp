@@ -3,6 +3,7 @@
 #include <cubist/core/memory.h>
 #include <cubist/core/srgb.h>
 #include <cubist/core/text.h>
+#include <cubist/volume/frames.h>
 #include <cubist/volume/vdb.h>
 
 #include <algorithm>
@@ -16,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 #include <openvdb/tools/Prune.h>
+#include <openvdb/tools/Statistics.h>
 #include <openvdb/tree/ValueAccessor.h>
 #include <stdexcept>
 #include <tbb/blocked_range.h>
@@ -30,10 +32,19 @@ FlowMethod parseFlowMethod(const std::string& s)
 {
     if (s == "dis") return FlowMethod::Dis;
     if (s == "farneback") return FlowMethod::Farneback;
-    throw ValueError("FlowOptions::method '" + s + "': expected dis or farneback");
+    if (s == "isodensity") return FlowMethod::IsoDensity;
+    throw ValueError("FlowOptions::method '" + printable(s) + "': expected dis, farneback or isodensity");
 }
 
-const char* toString(FlowMethod m) { return m == FlowMethod::Dis ? "dis" : "farneback"; }
+const char* toString(FlowMethod m)
+{
+    switch (m) {
+    case FlowMethod::Dis: return "dis";
+    case FlowMethod::Farneback: return "farneback";
+    case FlowMethod::IsoDensity: return "isodensity";
+    }
+    return "?";
+}
 
 FlowConfidence parseFlowConfidence(const std::string& s)
 {
@@ -133,6 +144,29 @@ int disCoarsestScale(int w, int h, int patch)
     return std::min(a, b);
 }
 
+} // namespace
+
+namespace {
+/// A float field's stored range (value_min, value_max), else its voxels' and background's.
+std::array<double, 2> floatRange(const volume::Cube& cube, const std::string& field)
+{
+    const auto g = volume::floatGrid(cube, field);
+    if (auto m = g->getMetadata<openvdb::DoubleMetadata>("value_min")) return {m->value(), g->metaValue<double>("value_max")};
+    const auto ex = openvdb::tools::minMax(g->tree());
+    return {std::min<double>(ex.min(), g->background()), std::max<double>(ex.max(), g->background())};
+}
+} // namespace
+
+std::array<double, 2> greyRange(const volume::Cube& cube, const std::string& field)
+{
+    if (cube.fieldType(field) != volume::FieldType::Float) return {0, 1};
+    const auto r = floatRange(cube, field);
+    if (std::isfinite(r[0]) && std::isfinite(r[1]) && r[1] > r[0] && (r[0] < 0 || r[1] > 1)) return r;
+    return {0, 1};
+}
+
+namespace {
+
 /// Reads frames of a colour (Vec3) or scalar field as 8-bit sRGB-encoded luma, straight from
 /// the grid's leaves (no dense float frame), into PW x PH images whose pixels beyond W x H
 /// repeat the last column and row.
@@ -147,6 +181,11 @@ public:
         if (!mVec && !mFloat)
             throw ValueError(printable(cube.info.source) + ": field '" + printable(field) + "' is " + g->valueType() +
                              "; expected a float or vec3 field");
+        if (mFloat) {
+            const auto r = greyRange(cube, field);
+            mOffset = float(r[0]);
+            mScale = float(1.0 / (r[1] - r[0]));
+        }
     }
 
     /// Frames t0 .. t0 + n - 1 (t0 a multiple of 8, n <= 8) into out[0 .. n-1].
@@ -170,9 +209,10 @@ private:
     int mW, mH, mD, mPW, mPH;
     openvdb::Vec3fGrid::ConstPtr mVec;
     openvdb::FloatGrid::ConstPtr mFloat;
+    float mOffset = 0, mScale = 1; ///< float fields: (v - offset) * scale
 
     static float luma(const openvdb::Vec3f& p) { return 0.2126f * p[0] + 0.7152f * p[1] + 0.0722f * p[2]; }
-    static float luma(float v) { return v; }
+    float luma(float v) const { return (v - mOffset) * mScale; }
 
     template <typename GridT>
     void readTyped(const GridT& grid, int t0, int n, cv::Mat* out) const
@@ -501,6 +541,7 @@ Checked check(const volume::Cube& cube, const FlowOptions& o)
 
 void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& progress)
 {
+    if (o.method == FlowMethod::IsoDensity) return computeIsoDensityFlow(cube, o, progress);
     const Checked ck = check(cube, o);
     const int W = cube.info.width, H = cube.info.height, D = cube.info.depth, PW = ck.PW, PH = ck.PH;
     const std::string& what = ck.what;
@@ -609,6 +650,84 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
         storing.run([&out, t0, n, slab] { out.addSlab(t0, n, slab); });
     }
     storing.wait();
+    out.finishInto(cube, lo, hi);
+}
+
+void computeIsoDensityFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& progress)
+{
+    const int W = cube.info.width, H = cube.info.height, D = cube.info.depth;
+    if (W < 1 || H < 1 || D < 1) throw ValueError(printable(cube.info.source) + ": cube is empty");
+    const std::string field = o.field.empty() ? cube.defaultField() : o.field;
+    if (cube.fieldType(field) != volume::FieldType::Float) // fieldType lists the fields when absent
+        throw ValueError(printable(cube.info.source) + ": field '" + printable(field) +
+                         "' is vec3; the constant-density flow needs a float field (FlowOptions::field)");
+    if (!(o.eps >= 0 && o.eps <= 1e6))
+        throw ValueError("FlowOptions::eps " + std::to_string(o.eps) + " is outside [0, 1e6] (the scalar's range per voxel)");
+    const auto fr = floatRange(cube, field);
+    const double range = std::isfinite(fr[1] - fr[0]) ? fr[1] - fr[0] : 0.0;
+    const double e = o.eps * range, e2 = e * e;
+    // Held at once: three dense slices of the scalar, two slabs of flows.
+    checkMemory(double(W) * H * (3 * 4 + 2 * kSlab * 8), printable(cube.info.source) + ": constant-density flow of '" +
+                                                             printable(field) + "'");
+    // Slices s - 1, s, s + 1 (clamped to the cube) in a ring of three.
+    std::vector<float> ring[3];
+    int held[3] = {-1, -1, -1};
+    auto slice = [&](int s) -> const std::vector<float>& {
+        s = std::clamp(s, 0, D - 1);
+        const int k = s % 3;
+        if (held[k] != s) {
+            volume::readFrame(cube, field, s, ring[k]);
+            held[k] = s;
+        }
+        return ring[k];
+    };
+    Frames flowFrames(H, W, CV_32FC2, std::min(D, 2 * kSlab));
+    double lo = 1, hi = 1;
+    FlowGridWriter out(W, H);
+    const cv::Mat* slabs[2][kSlab];
+    for (int t0 = 0; t0 < D; t0 += kSlab) {
+        const int n = std::min(kSlab, D - t0), set = (t0 / kSlab) % 2;
+        for (int z = 0; z < n; ++z) {
+            const int s = t0 + z;
+            const std::vector<float>& prev = slice(s - 1);
+            const std::vector<float>& next = slice(s + 1);
+            const std::vector<float>& cur = slice(s);
+            // One-sided at the first and last slice; central between.
+            const double ds = D == 1 ? 0.0 : 1.0 / (std::min(s + 1, D - 1) - std::max(s - 1, 0));
+            cv::Mat& flow = flowFrames[set * kSlab + z];
+            tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
+                for (int y = r.begin(); y != r.end(); ++y) {
+                    const int yu = std::max(y - 1, 0), yd = std::min(y + 1, H - 1);
+                    const double dy = yd > yu ? 1.0 / (yd - yu) : 0.0;
+                    float* row = flow.ptr<float>(y);
+                    for (int x = 0; x < W; ++x) {
+                        const int xl = std::max(x - 1, 0), xr = std::min(x + 1, W - 1);
+                        const double dx = xr > xl ? 1.0 / (xr - xl) : 0.0;
+                        const std::size_t p = std::size_t(y) * W + x;
+                        const double gx = (double(cur[std::size_t(y) * W + xr]) - cur[std::size_t(y) * W + xl]) * dx;
+                        const double gy = (double(cur[std::size_t(yd) * W + x]) - cur[std::size_t(yu) * W + x]) * dy;
+                        const double gs = (double(next[p]) - prev[p]) * ds;
+                        const double den = gx * gx + gy * gy + e2;
+                        double vx = 0, vy = 0;
+                        if (den > 0 && std::isfinite(gx) && std::isfinite(gy) && std::isfinite(gs)) {
+                            vx = -gs * gx / den;
+                            vy = -gs * gy / den;
+                            if (!(std::fabs(vx) <= kMaxFloat && std::fabs(vy) <= kMaxFloat)) vx = vy = 0;
+                        }
+                        row[2 * x] = float(vx) + 0.0f; // no -0: blocks of one value are tiles
+                        row[2 * x + 1] = float(vy) + 0.0f;
+                    }
+                }
+            });
+            double l = 0, h = 0;
+            cv::minMaxLoc(flow.reshape(1), &l, &h);
+            lo = std::min(lo, l);
+            hi = std::max(hi, h);
+            slabs[set][z] = &flow;
+            reportProgress(progress, s + 1, D);
+        }
+        out.addSlab(t0, n, slabs[set]);
+    }
     out.finishInto(cube, lo, hi);
 }
 

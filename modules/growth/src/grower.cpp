@@ -2,6 +2,7 @@
 #include <cubist/core/memory.h>
 #include <cubist/growth/grower.h>
 #include <cubist/growth/still.h>
+#include <cubist/volume/frames.h>
 #include <cubist/volume/slice.h>
 
 #include <algorithm>
@@ -35,6 +36,43 @@ struct Live {
     std::uint64_t id;
     int t0;
     std::vector<std::array<double, 2>> xy;
+    double level = 0; ///< GrowOptions::level's value where the curve was born
+};
+
+/// GrowOptions::level: moves (x, y) at frame t onto the level `value` of the field.
+class LevelKeeper {
+public:
+    LevelKeeper(const volume::Cube& cube, const std::string& field) : mS(cube, field, volume::Interp::Linear)
+    {
+        if (cube.fieldType(field) != volume::FieldType::Float)
+            throw ValueError(cube.info.source + ": GrowOptions::levelField '" + field + "' is vec3; expected a float field");
+        double range = 0;
+        for (const auto& f : cube.fields())
+            if (f.name == field) range = f.max - f.min;
+        mTiny = 1e-12 * range * range;
+    }
+    double at(double x, double y, double t) { return mS.at({x, y, t})[0]; }
+    void project(double& x, double& y, double t, double value)
+    {
+        for (int k = 0; k < kLevelIterations; ++k) {
+            const double v = at(x, y, t) - value;
+            const double gx = 0.5 * (at(x + 1, y, t) - at(x - 1, y, t)), gy = 0.5 * (at(x, y + 1, t) - at(x, y - 1, t));
+            const double g2 = gx * gx + gy * gy;
+            if (!(g2 > mTiny) || !std::isfinite(v)) return;
+            double dx = -v * gx / g2, dy = -v * gy / g2;
+            const double len = std::hypot(dx, dy);
+            if (len > kLevelStep) {
+                dx *= kLevelStep / len;
+                dy *= kLevelStep / len;
+            }
+            x += dx;
+            y += dy;
+        }
+    }
+
+private:
+    volume::FieldSampler mS;
+    double mTiny = 0;
 };
 
 inline bool inFrame(double x, double y, int W, int H)
@@ -201,6 +239,15 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
                          "x" + std::to_string(still->depth()) + "; expected the field's " + std::to_string(W) + "x" +
                          std::to_string(H) + "x" + std::to_string(D));
 
+    std::unique_ptr<LevelKeeper> level;
+    if (o.level) {
+        if (o.level->info.width != W || o.level->info.height != H || o.level->info.depth != D)
+            throw ValueError("GrowOptions::level is " + std::to_string(o.level->info.width) + "x" +
+                             std::to_string(o.level->info.height) + "x" + std::to_string(o.level->info.depth) +
+                             "; expected the field's " + std::to_string(W) + "x" + std::to_string(H) + "x" + std::to_string(D));
+        level = std::make_unique<LevelKeeper>(*o.level, o.levelField);
+    }
+
     GrowStats stats;
     std::vector<Curve> done;
     std::vector<Live> live;
@@ -222,7 +269,12 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
         if (t > 0)
             for (std::size_t k = 0; k < live.size(); ++k) {
                 double x = live[k].xy.back()[0], y = live[k].xy.back()[1];
-                if (!advance(field, o, W, H, t - 1, x, y)) {
+                bool in = advance(field, o, W, H, t - 1, x, y);
+                if (in && level) {
+                    level->project(x, y, t, live[k].level);
+                    in = inFrame(x, y, W, H);
+                }
+                if (!in) {
                     alive[k] = false;
                     ++stats.leftVolume;
                 }
@@ -257,7 +309,7 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
                     continue;
                 }
                 grid.insert(x, y);
-                live.push_back({nextId++, t, {{x, y}}});
+                live.push_back({nextId++, t, {{x, y}}, level ? level->at(x, y, t) : 0.0});
                 ++stats.born;
             }
         reportProgress(progress, t + 1, D);
@@ -378,6 +430,85 @@ std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const vol
         out.push_back(std::move(s));
     }
     return out;
+}
+
+std::vector<solids::Solid> makeValueWorms(const std::vector<Curve>& curves, const volume::Cube& cube,
+                                          const ValueLook& look, double spacing)
+{
+    if (cube.fieldType(look.field) != volume::FieldType::Float) // fieldType lists the fields when absent
+        throw ValueError(cube.info.source + ": field '" + look.field + "' is vec3; a worm's value track needs a float field");
+    if (!look.colour) throw ValueError("ValueLook::colour: no colour map");
+    volume::FieldSampler val(cube, look.field, volume::Interp::Linear);
+    std::vector<solids::Solid> out;
+    out.reserve(curves.size());
+    for (const Curve& c : curves) {
+        const std::size_t n = c.xy.size();
+        std::vector<double> xs(n), ys(n), v(n), r(n), g(n), b(n), a(n), im(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            xs[i] = c.xy[i][0];
+            ys[i] = c.xy[i][1];
+            const double t = double(c.t0 + int(i));
+            v[i] = val.at({xs[i], ys[i], t})[0];
+            // Along the level line: the in-plane gradient (central differences one voxel apart)
+            // turned by pi/2, unwrapped along the curve; where it vanishes, the last direction.
+            const double gx = double(val.at({xs[i] + 1, ys[i], t})[0]) - val.at({xs[i] - 1, ys[i], t})[0];
+            const double gy = double(val.at({xs[i], ys[i] + 1, t})[0]) - val.at({xs[i], ys[i] - 1, t})[0];
+            double th = gx == 0 && gy == 0 ? (i > 0 ? a[i - 1] : 0.0) : std::atan2(gy, gx) + M_PI / 2;
+            if (i > 0) {
+                while (th - a[i - 1] > M_PI / 2) th -= M_PI;
+                while (th - a[i - 1] < -M_PI / 2) th += M_PI;
+            }
+            a[i] = th;
+            if (look.gradientRef > 0) im[i] = std::clamp(0.5 * std::hypot(gx, gy) / look.gradientRef, 0.0, 1.0);
+            const auto rgb = look.colour(v[i]);
+            r[i] = rgb[0];
+            g[i] = rgb[1];
+            b[i] = rgb[2];
+        }
+        solids::Solid s;
+        s.kind = solids::SolidKind::Worm;
+        s.id = c.id;
+        s.t0 = c.t0;
+        s.t1 = c.t1();
+        s.tracks.emplace_back("x", solids::fitFrames(c.t0, xs, spacing));
+        s.tracks.emplace_back("y", solids::fitFrames(c.t0, ys, spacing));
+        s.tracks.emplace_back("value", solids::fitFrames(c.t0, v, spacing));
+        s.tracks.emplace_back("r", solids::fitFrames(c.t0, r, spacing, solids::kColourFit));
+        s.tracks.emplace_back("g", solids::fitFrames(c.t0, g, spacing, solids::kColourFit));
+        s.tracks.emplace_back("b", solids::fitFrames(c.t0, b, spacing, solids::kColourFit));
+        s.tracks.emplace_back("orientation", solids::fitFrames(c.t0, a, spacing));
+        if (look.gradientRef > 0) s.tracks.emplace_back("importance", solids::fitFrames(c.t0, im, spacing, solids::kColourFit));
+        out.push_back(std::move(s));
+    }
+    return out;
+}
+
+double gradientQuantile(const volume::Cube& cube, const std::string& field, double q)
+{
+    if (cube.fieldType(field) != volume::FieldType::Float)
+        throw ValueError(cube.info.source + ": field '" + field + "' is vec3; expected a float field");
+    const int W = cube.info.width, H = cube.info.height, D = cube.info.depth;
+    const std::size_t plane = std::size_t(W) * H;
+    checkMemory(4.0 * double(plane) * D + 8.0 * double(plane), "the gradient of '" + field + "'");
+    std::vector<float> mags(plane * std::size_t(std::max(0, D)));
+    std::vector<float> s;
+    for (int z = 0; z < D; ++z) {
+        volume::readFrame(cube, field, z, s);
+        for (int y = 0; y < H; ++y) {
+            const int yu = std::max(y - 1, 0), yd = std::min(y + 1, H - 1);
+            for (int x = 0; x < W; ++x) {
+                const int xl = std::max(x - 1, 0), xr = std::min(x + 1, W - 1);
+                const double gx = xr > xl ? (double(s[std::size_t(y) * W + xr]) - s[std::size_t(y) * W + xl]) / (xr - xl) : 0.0;
+                const double gy = yd > yu ? (double(s[std::size_t(yd) * W + x]) - s[std::size_t(yu) * W + x]) / (yd - yu) : 0.0;
+                const double m = std::hypot(gx, gy);
+                mags[std::size_t(z) * plane + std::size_t(y) * W + x] = std::isfinite(m) ? float(m) : 0.0f;
+            }
+        }
+    }
+    if (mags.empty()) return 0;
+    const auto k = mags.begin() + std::ptrdiff_t(std::clamp(q, 0.0, 1.0) * double(mags.size() - 1));
+    std::nth_element(mags.begin(), k, mags.end());
+    return *k;
 }
 
 } // namespace cubist::growth

@@ -1,5 +1,7 @@
 #include <cubist/pipeline/recipes.h>
 
+#include <cubist/pipeline/colour_map.h>
+
 #include <cubist/analysis/cache.h>
 #include <cubist/analysis/sat.h>
 #include <cubist/core/error.h>
@@ -59,7 +61,7 @@ struct Range {
 /// What is wrong with a worm field name ("" when nothing is).
 std::string fieldProblem(const std::string& f)
 {
-    if (f.empty()) return "expected flow, constant:dx,dy, shards:LINES.json or a vec3 field's name";
+    if (f.empty()) return "expected flow, isodensity:NAME, constant:dx,dy, shards:LINES.json or a vec3 field's name";
     if (f.rfind("constant:", 0) == 0) {
         const auto parts = split(f.substr(9), ',');
         if (parts.size() != 2) return "expected constant:dx,dy";
@@ -70,7 +72,24 @@ std::string fieldProblem(const std::string& f)
         }
     }
     if (f.rfind("shards:", 0) == 0 && f.size() == 7) return "expected shards:LINES.json";
+    if (f.rfind("isodensity:", 0) == 0 && f.size() == 11) return "expected isodensity:NAME, a float field's name";
     return "";
+}
+
+std::string anyText(const std::string&) { return ""; }
+
+/// What is wrong with a recipe's "colour" ("" when nothing is): "", FIELD or MAP:FIELD.
+std::string colourProblem(const std::string& c)
+{
+    const auto colon = c.find(':');
+    if (colon == std::string::npos) return "";
+    const std::string map = c.substr(0, colon);
+    std::string list;
+    for (const auto& n : ColourMap::names()) {
+        if (n == map) return colon + 1 < c.size() ? "" : "expected MAP:FIELD with a field's name";
+        list += (list.empty() ? "" : ", ") + n;
+    }
+    return "expected FIELD or MAP:FIELD with MAP one of " + list;
 }
 
 /// Every field of each recipe, once: JSON name, member, range, and the library option it
@@ -91,6 +110,12 @@ void visit(WormRecipe& r, V& v)
     v.num("spacing", r.spacing, {0, kBig, true}, "makeWorms spacing", " frames");
     v.flag("orientation", r.orientation, "AnalysisRequest::orientation");
     v.flag("importance_track", r.importanceTrack, "AnalysisRequest::importance");
+    v.text("flow_field", r.flowField, "FlowOptions::field", anyText);
+    v.num("eps", r.eps, {0, kBig}, "FlowOptions::eps", " of the field's range per voxel");
+    v.flag("keep_level", r.keepLevel, "GrowOptions::level");
+    v.text("colour", r.colour, "ValueLook::field", colourProblem);
+    v.num("colour_min", r.colourMin, {-1e30, 1e30}, "ColourMap::lo", "");
+    v.num("colour_max", r.colourMax, {-1e30, 1e30}, "ColourMap::hi", "");
 }
 
 template <class V>
@@ -289,12 +314,46 @@ std::string fieldKey(const volume::Cube& cube, const std::string& input, const s
     return analysis::cacheKey(cube, input, group, analysis::parseFieldList(group));
 }
 
+bool isIsoDensity(const WormRecipe& r) { return r.field.rfind("isodensity:", 0) == 0; }
+
+/// The flow a worm recipe grows along (field "flow"): its method, field and regulariser, the
+/// other options at their defaults.
+analysis::AnalysisRequest flowRequest(const volume::Cube& cube, const WormRecipe& r)
+{
+    analysis::AnalysisRequest req = analysis::parseFieldList("flow");
+    if (isIsoDensity(r)) req.flowOptions.method = analysis::FlowMethod::IsoDensity;
+    req.flowOptions.field = flowFieldOf(r, cube);
+    req.flowOptions.eps = r.eps;
+    return req;
+}
+
+/// The recipe as it is built on this cube: without colour (a scalar volume) there is no
+/// importance or orientation field to compute (analysis reads colour; issue 14 item 3). The
+/// worms' orientation and importance tracks come from the colour field's gradient instead
+/// (makeValueWorms); density, which needs an importance field to seed by, is off (a note).
+WormRecipe effective(const WormRecipe& r, const volume::Cube& cube, std::vector<std::string>* notes)
+{
+    if (cube.hasField(volume::kColorField) || !(r.density || r.orientation || r.importanceTrack)) return r;
+    WormRecipe e = r;
+    e.orientation = false; // recorded by makeValueWorms
+    e.importanceTrack = r.density || r.importanceTrack;
+    if (!r.density) return e;
+    e.density = false;
+    if (notes)
+        notes->push_back(cube.info.source +
+                         ": no colour field: worms are spaced evenly (importance-driven density needs an importance "
+                         "field, computed from colour only); their importance track is the colour field's gradient");
+    return e;
+}
+
 /// What buildWorms computes: the groups the recipe needs and the cube lacks.
 analysis::AnalysisRequest wormFields(const volume::Cube& cube, const WormRecipe& r)
 {
-    analysis::AnalysisRequest req;
-    req.flow = r.field == "flow" && !cube.hasField(analysis::kFlowField);
-    req.importance = (r.density || r.importanceTrack) && !cube.hasField(analysis::kImportanceField);
+    analysis::AnalysisRequest req = flowRequest(cube, r);
+    // The cube's own "flow" is used as it is; isodensity's is always this recipe's own.
+    req.flow = (r.field == "flow" && !cube.hasField(analysis::kFlowField)) || isIsoDensity(r);
+    const bool colour = cube.hasField(volume::kColorField) && r.colour.empty();
+    req.importance = colour && (r.density || r.importanceTrack) && !cube.hasField(analysis::kImportanceField);
     req.orientation = r.orientation && !cube.hasField(analysis::kOrientationField);
     return req;
 }
@@ -354,12 +413,38 @@ StyleRecipe defaultRecipe(const style::StyleParams& p)
     return s;
 }
 
-std::string cacheKey(const WormRecipe& r, const volume::Cube& cube, const std::string& input)
+ColourSpec colourOf(const WormRecipe& r)
 {
+    const auto colon = r.colour.find(':');
+    if (colon == std::string::npos) return {"viridis", r.colour};
+    return {r.colour.substr(0, colon), r.colour.substr(colon + 1)};
+}
+
+std::string flowFieldOf(const WormRecipe& r, const volume::Cube& cube)
+{
+    if (isIsoDensity(r)) return r.field.substr(11);
+    if (!r.flowField.empty()) return r.flowField;
+    if (cube.hasField(volume::kColorField)) return volume::kColorField;
+    if (!colourOf(r).field.empty()) return colourOf(r).field;
+    const auto names = cube.fieldNames();
+    if (names.size() == 1) return names[0];
+    std::string list;
+    for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+    throw ValueError(printable(cube.info.source) + ": WormRecipe flow_field is not set and the cube has no colour (fields: " +
+                     printable(list.empty() ? "none" : list) + "); expected the field to compute the flow from");
+}
+
+std::string cacheKey(const WormRecipe& recipe, const volume::Cube& cube, const std::string& input)
+{
+    const WormRecipe r = effective(recipe, cube, nullptr);
     // The flow key holds the cube's identity (path, size, time, frames, scale): colour comes
     // from the cube whatever the field.
-    std::string key = "worms recipe v1|" + hex(hash(r)) + "|cube " + fieldKey(cube, input, "flow");
-    if (r.density || r.importanceTrack) key += "|importance " + fieldKey(cube, input, "importance");
+    std::string key = "worms recipe v1|" + hex(hash(r)) + "|cube " +
+                      analysis::cacheKey(cube, input, "flow", flowRequest(cube, r));
+    // Worms coloured by a field take their importance from its gradient, not from analysis.
+    const bool byValue = !r.colour.empty() || !cube.hasField(volume::kColorField);
+    if (byValue) key += "|value worms v1";
+    else if (r.density || r.importanceTrack) key += "|importance " + fieldKey(cube, input, "importance");
     if (r.orientation) key += "|orientation " + fieldKey(cube, input, "orientation");
     if (r.field.rfind("shards:", 0) == 0)
         key += "|lines " + hex(fnv1a64(readInputFile(r.field.substr(7), std::size_t(16) << 20, "cutting lines")));
@@ -371,10 +456,41 @@ std::string cacheKey(const KdTreeRecipe& r, const volume::Cube& cube, const std:
     return "kdtree recipe v1|" + hex(hash(r)) + "|importance " + fieldKey(cube, input, "importance");
 }
 
-std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cachePath, const WormRecipe& r,
+std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cachePath, const WormRecipe& recipe,
                                       const StageProgress& stage, BuildReport* report)
 {
-    validate(r);
+    validate(recipe);
+    const WormRecipe r = effective(recipe, cube, report ? &report->notes : nullptr);
+    // A scalar volume's look: its value, through a colour map (checked before any work).
+    const ColourSpec colour = colourOf(r);
+    const bool byValue = !colour.field.empty() || !cube.hasField(volume::kColorField);
+    growth::ValueLook look;
+    if (byValue) {
+        if (colour.field.empty()) {
+            std::string list;
+            for (const auto& n : cube.fieldNames()) list += (list.empty() ? "" : ", ") + n;
+            throw ValueError(printable(cube.info.source) + ": no colour field (fields: " + printable(list) +
+                             "); expected WormRecipe colour, a float field to colour the worms by");
+        }
+        if (cube.fieldType(colour.field) != volume::FieldType::Float)
+            throw ValueError(printable(cube.info.source) + ": WormRecipe colour '" + printable(colour.field) +
+                             "' is a vec3 field; expected a float field");
+        auto map = std::make_shared<ColourMap>(ColourMap::named(colour.map));
+        double lo = r.colourMin, hi = r.colourMax;
+        if (lo == 0 && hi == 0)
+            for (const auto& f : cube.fields())
+                if (f.name == colour.field) {
+                    lo = f.min;
+                    hi = f.max > f.min ? f.max : f.min + 1; // a constant field: its value at the low end
+                }
+        map->setRange(lo, hi);
+        look.field = colour.field;
+        look.colour = [map](double v) { return map->linear(v); };
+        if (r.importanceTrack) {
+            look.gradientRef = growth::gradientQuantile(cube, colour.field, 0.99);
+            if (!(look.gradientRef > 0)) look.gradientRef = 1; // a constant field: importance 0
+        }
+    }
     ensure(cube, cachePath, wormFields(cube, r), stage, report);
     growth::GrowOptions o;
     o.separation = r.separation;
@@ -389,6 +505,10 @@ std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cac
                                     std::to_string(o.minFrames) + ": the clip has " + std::to_string(cube.info.depth) +
                                     (cube.info.depth == 1 ? " frame" : " frames"));
     }
+    if (isIsoDensity(r) && r.keepLevel) {
+        o.level = &cube;
+        o.levelField = flowFieldOf(r, cube);
+    }
     if (r.density) {
         o.importance = &cube;
         o.minSeparation = r.minSeparation;
@@ -402,12 +522,12 @@ std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cac
         const auto parts = split(r.field.substr(9), ',');
         field = growth::constantField(parseVec3(parts[0] + "," + parts[1] + ",1", "GrowOptions::field"), W, H, D);
     } else {
-        field = growth::gridField(cube, r.field);
+        field = growth::gridField(cube, isIsoDensity(r) ? std::string(analysis::kFlowField) : r.field);
     }
     // Where the video holds still: computed once for the grower and the fit (each would make
     // the same mask of this cube), only for a field of the cube (the others take none here)
     std::unique_ptr<growth::StillMask> still;
-    if (r.field.rfind("shards:", 0) != 0 && r.field.rfind("constant:", 0) != 0) {
+    if (r.field.rfind("shards:", 0) != 0 && r.field.rfind("constant:", 0) != 0 && cube.hasField(volume::kColorField)) {
         still = std::make_unique<growth::StillMask>(cube);
         o.still = still.get();
     }
@@ -419,6 +539,7 @@ std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cac
         report->leftVolume = st.leftVolume;
         report->dropped = st.dropped;
     }
+    if (byValue) return growth::makeValueWorms(curves, cube, look, r.spacing);
     return growth::makeWorms(curves, &cube, r.spacing, still.get());
 }
 

@@ -120,11 +120,15 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
         scene.height = d->cube->info.height;
         scene.depth = d->cube->info.depth;
         scene.fps = d->cube->info.fps;
-        if ((needs.worms || needs.kdCells) && !given && !d->cube->hasField(volume::kColorField)) {
+        // Worms on a scalar volume take their colour from a field through a colour map (the
+        // recipe's colour); kd-tree cells need colour.
+        const bool byValue = needs.worms && r.worms && !colourOf(*r.worms).field.empty();
+        if ((needs.worms || needs.kdCells) && !given && !byValue && !d->cube->hasField(volume::kColorField)) {
             std::string names;
             for (const auto& f : d->cube->fields()) names += (names.empty() ? "" : ", ") + f.name;
             throw ValueError(r.input + ": the " + std::string(toString(p.style)) + " style grows its solids from colour video (a \"" +
-                             volume::kColorField + "\" field); this cube has " + names);
+                             volume::kColorField + "\" field); this cube has " + names +
+                             (needs.worms ? " (for a scalar volume give the worms' recipe a colour)" : ""));
         }
     }
     if (needs.video || !d->cube) { // frames streamed (or, with the cube loaded, read from it)

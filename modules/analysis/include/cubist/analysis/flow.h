@@ -4,6 +4,7 @@
 #include <cubist/core/progress.h>
 #include <cubist/volume/cube.h>
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -11,8 +12,10 @@ namespace cubist::analysis {
 
 inline constexpr const char* kFlowField = "flow"; ///< Vec3 (dx, dy, 1)
 
-enum class FlowMethod { Dis, Farneback };
-/// "dis" | "farneback"; throws ValueError.
+/// Dis and Farneback: optical flow of the frames (or of a scalar's slices). IsoDensity: the
+/// motion that keeps a scalar field constant as the sweep advances (computeIsoDensityFlow).
+enum class FlowMethod { Dis, Farneback, IsoDensity };
+/// "dis" | "farneback" | "isodensity"; throws ValueError.
 FlowMethod parseFlowMethod(const std::string&);
 const char* toString(FlowMethod);
 
@@ -29,6 +32,9 @@ enum class FlowConfidence {
 FlowConfidence parseFlowConfidence(const std::string&);
 const char* toString(FlowConfidence);
 
+/// IsoDensity's default regulariser (README's eps trade table).
+inline constexpr double kDefaultIsoEps = 1e-3;
+
 struct FlowOptions {
     FlowMethod method = FlowMethod::Dis;
     int disPreset = 1;   ///< DIS: 0 ultrafast, 1 fast, 2 medium
@@ -40,7 +46,10 @@ struct FlowOptions {
     /// The frames' noise (standard deviation, 8-bit levels). 0: estimated on every frame
     /// (frameNoiseLevel), at least kMinNoiseLevel.
     double noiseLevel = 0;
-    std::string field;   ///< colour field (default: the cube's default field)
+    std::string field;   ///< colour field (default: the cube's default field); IsoDensity: the scalar
+    /// IsoDensity's regulariser, in units of the scalar's range (max - min) per voxel: the
+    /// flow is -rho_s grad rho / (|grad rho|^2 + (eps * range)^2).
+    double eps = kDefaultIsoEps;
 };
 
 /// The least noise level the estimate reports: the rounding of 8-bit codes (0.29 levels) and
@@ -50,8 +59,25 @@ inline constexpr double kMinNoiseLevel = 0.3;
 /// flow(x, y, t) is the forward motion from frame t to t + 1 of the pixel at (x, y), computed
 /// on the frames' sRGB-encoded luma (8-bit, as OpenCV's methods expect) and multiplied by
 /// flowConfidence. The last frame repeats the flow of the one before (constant velocity); a
-/// one-frame cube gets (0, 0, 1). Adds the grid "flow" to `cube`.
+/// one-frame cube gets (0, 0, 1). Adds the grid "flow" to `cube`. Float fields whose range
+/// leaves [0, 1] (scalar volumes) are first mapped linearly from their range onto [0, 1].
+/// FlowMethod::IsoDensity is computeIsoDensityFlow's.
 void computeFlow(volume::Cube& cube, const FlowOptions& = {}, const ProgressFn& = {});
+
+/// The range a field's values are mapped from onto [0, 1] before they are encoded as 8-bit
+/// grey for optical flow: a float field's (min, max) when it leaves [0, 1], else (0, 1).
+std::array<double, 2> greyRange(const volume::Cube& cube, const std::string& field);
+
+/// The constant-density field of a scalar (the paper's future work: rendering solids grown
+/// "along fields of constant density"): with s the sweep axis (z, the cube's depth) and rho
+/// the scalar `o.field` (a float field; default: the cube's default field), flow(x, y, s) =
+/// (vx, vy, 1) with (vx, vy) = -rho_s grad_xy rho / (|grad_xy rho|^2 + (eps * range)^2), the
+/// normal flow of rho's level sets in the plane: to first order rho(p + v ds) = rho(p). The
+/// derivatives are central differences in index space (one-sided at the cube's faces); a
+/// voxel whose stencil holds a non-finite value gets (0, 0, 1). computeFlow calls it for
+/// FlowMethod::IsoDensity. Throws ValueError naming the field and listing the cube's fields
+/// when it is absent, and naming it when it is not a float field or eps is outside [0, 1e6].
+void computeIsoDensityFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& = {});
 
 /// The confidence computeFlow multiplies the flow from frame t to t + 1 by (t + 1 < depth):
 /// width*height values in [0, 1], row 0 at the top; all 1 for FlowConfidence::None.

@@ -11,6 +11,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -50,7 +51,18 @@ struct GrowOptions {
     /// (VectorField::cube, a grid of it such as its optical flow) when the cube has a "color"
     /// field, else none (constant, function and shard fields); an empty mask: none.
     const StillMask* still = nullptr;
+    /// Level keeping (issue 14): when set, a float field of a cube of the field's extent; each
+    /// curve keeps the value the field had where it was born. After each frame's step it moves
+    /// along the field's in-plane gradient (central differences one voxel apart) onto that
+    /// value: Newton steps, at most kLevelIterations, each at most kLevelStep voxels, none
+    /// where the gradient's square is below 1e-12 of the field's range squared. A corrector
+    /// for integrating a constant-density field, whose steps drift off the level set.
+    const volume::Cube* level = nullptr;
+    std::string levelField;
 };
+
+inline constexpr int kLevelIterations = 2;
+inline constexpr double kLevelStep = 0.5;
 
 /// A grown curve: positions (x, y) at frames t0, t0 + 1, ...
 struct Curve {
@@ -90,5 +102,28 @@ Curve keyframedCurve(std::vector<std::array<double, 3>> keys, int t0, int t1, st
 /// `colour` (StillMask(*colour), defaults); an empty mask holds nothing.
 std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const volume::Cube* colour,
                                      double spacing = 4.0, const StillMask* still = nullptr);
+
+/// A scalar volume's look (issue 14): the worms record the data of a float field and take
+/// their colour from it.
+struct ValueLook {
+    std::string field;                                  ///< a float field of the cube
+    std::function<std::array<double, 3>(double)> colour; ///< the value's linear-light colour
+    /// > 0: an "importance" track, |grad_xy field| / gradientRef clamped to [0, 1] (the
+    /// gradient as the orientation's); 0: none.
+    double gradientRef = 0;
+};
+
+/// The q-quantile (in [0, 1]) of |grad_xy field| over a float field's voxels, central
+/// differences in index space (one-sided at the faces): a scale for ValueLook::gradientRef.
+double gradientQuantile(const volume::Cube& cube, const std::string& field, double q = 0.99);
+
+/// Worm solids on a scalar volume: tracks "x", "y", "value" (the field sampled trilinearly
+/// along the curve, the data as it is), "r", "g", "b" (look.colour of each sample) and
+/// "orientation" (along the field's level line in the plane: its gradient, by central
+/// differences one voxel apart, turned by pi/2; unwrapped) and, with look.gradientRef, an
+/// "importance" track, fitted as makeWorms fits them. Throws ValueError naming the field and listing the cube's fields
+/// when it is absent, and naming it when it is not a float field.
+std::vector<solids::Solid> makeValueWorms(const std::vector<Curve>& curves, const volume::Cube& cube,
+                                          const ValueLook& look, double spacing = 4.0);
 
 } // namespace cubist::growth

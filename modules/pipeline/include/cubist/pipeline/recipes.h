@@ -26,9 +26,10 @@ using StageProgress = std::function<ProgressFn(const std::string& stage)>;
 
 /// Worms grown along a vector field (growth::growCurves, growth::makeWorms).
 struct WormRecipe {
-    /// "flow" (optical flow, computed and cached), "constant:dx,dy", "shards:LINES.json" (the
-    /// shard flow of cutting lines; the file is an input, hashed by content) or the name of
-    /// a vec3 field of the cube.
+    /// "flow" (optical flow, computed and cached), "isodensity:NAME" (the constant-density
+    /// field of the float field NAME, analysis::computeIsoDensityFlow, computed and cached as
+    /// the cube's "flow"), "constant:dx,dy", "shards:LINES.json" (the shard flow of cutting
+    /// lines; the file is an input, hashed by content) or the name of a vec3 field of the cube.
     std::string field = "flow";
     double separation = 8;        ///< d_sep, voxels
     double minSeparation = 3;     ///< d_sep where importance is highest (with density)
@@ -41,6 +42,18 @@ struct WormRecipe {
     double spacing = 4;           ///< B-spline control points every `spacing` frames
     bool orientation = false;     ///< compute orientation: the worms get an "orientation" track
     bool importanceTrack = false; ///< compute importance (also without density): an "importance" track
+    /// The field that "flow" is computed from (optical flow, when the cube has no "flow");
+    /// "": see flowFieldOf. ("isodensity:NAME" names its own field.)
+    std::string flowField;
+    double eps = 1e-3;            ///< "isodensity:NAME"'s regulariser (FlowOptions::eps)
+    /// "isodensity:NAME" only: each worm is moved back onto the density it was born at after
+    /// each frame's step (GrowOptions::level).
+    bool keepLevel = true;
+    /// "[MAP:]FIELD": a float field whose value the worms record ("value" track) and take
+    /// their colour from through the colour map MAP (ColourMap::named; default viridis), as
+    /// on a scalar volume (issue 14); "": the cube's colour. Needed on a cube without colour.
+    std::string colour;
+    double colourMin = 0, colourMax = 0; ///< the map's range; both 0: the field's range
     bool operator==(const WormRecipe&) const;
     bool operator!=(const WormRecipe& o) const { return !(*this == o); }
 };
@@ -89,6 +102,19 @@ std::uint64_t hash(const ShardRecipe&);
 void validate(const WormRecipe&);
 void validate(const KdTreeRecipe&);
 void validate(const ShardRecipe&);
+
+/// The field a worm recipe's flow is computed from: NAME of "isodensity:NAME", else flowField
+/// when set, else the cube's colour, else the colour's field when set, else the cube's only
+/// field. Throws ValueError naming WormRecipe flow_field and listing the cube's fields when
+/// none of these is there.
+std::string flowFieldOf(const WormRecipe&, const volume::Cube&);
+
+/// A recipe's "colour" split: the map's name (viridis when not given) and the field ("" when
+/// the worms take the cube's colour).
+struct ColourSpec {
+    std::string map, field;
+};
+ColourSpec colourOf(const WormRecipe&);
 
 /// What a style's solids are made from, in one place.
 struct StyleRecipe {
