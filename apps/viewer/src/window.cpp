@@ -832,7 +832,7 @@ struct ViewerWindow::Impl {
             take();
             // play no faster than frames are drawn: the next step once the last is shown
             const auto s = model.asyncStats();
-            if (playing && s.drawn + s.dropped >= s.requested && msSince(lastStep) >= 40) {
+            if (playing && s.drawn + s.dropped + s.cancelled + s.failed >= s.requested && msSince(lastStep) >= 40) {
                 lastStep = Clock::now();
                 step(1);
             }
