@@ -79,3 +79,4 @@ cubist_test(cubist_render_tests
 target_include_directories(cubist_render_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/style)
 add_subdirectory(gl)
 add_subdirectory(viewer)
+add_subdirectory(slurm)
