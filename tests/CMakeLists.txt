@@ -66,6 +66,12 @@ cubist_test(cubist_volume_growth_tests
   LIBS cubist::pipeline cubist::analysis cubist::growth cubist::volume OpenVDB::openvdb)
 target_include_directories(cubist_volume_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                               ${PROJECT_SOURCE_DIR}/tests/volume)
+cubist_test(cubist_data_map_tests
+  SOURCES data_map/data_map_test.cpp
+  LIBS cubist::style cubist::pipeline cubist::volume OpenVDB::openvdb ${OpenCV_LIBS})
+target_include_directories(cubist_data_map_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
+                                                         ${PROJECT_SOURCE_DIR}/tests/volume ${PROJECT_SOURCE_DIR}/tests/style)
+add_dependencies(cubist_data_map_tests cubist)
 cubist_test(cubist_style_tests
   SOURCES style/params_test.cpp style/styles_test.cpp style/hostile_params_test.cpp style/plane_cells_test.cpp style/plane_worms_test.cpp
   LIBS cubist::style cubist::pipeline cubist::solids cubist::volume OpenVDB::openvdb)

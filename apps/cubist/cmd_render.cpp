@@ -14,6 +14,7 @@
 #include <cubist/draw/brushes.h>
 #include <cubist/gl/renderer.h>
 #include <cubist/pipeline/assets.h>
+#include <cubist/pipeline/data_map.h>
 #include <cubist/style/params.h>
 #include <cubist/pipeline/player.h>
 #include <cubist/pipeline/scene_builder.h>
@@ -246,6 +247,29 @@ void addRender(CLI::App& app)
             po.importance = cube;
             po.samplingTime = [&p](double T) { return p.time.at(T) + p.transform.timeShift; };
         }
+        // Data mapped at render time: the fields behind each pixel as "data.<field>" layers,
+        // and the colour legend beside the frames (committed with them).
+        const style::DataParams& dp = data->params.data;
+        AtomicFileSet legend;
+        if (!dp.fields().empty() && cube) {
+            po.dataCube = cube;
+            for (const auto& f : dp.fields())
+                if (cube->hasField(f)) po.dataFields.push_back(f);
+            po.samplingTime = [&p](double T) { return p.time.at(T) + p.transform.timeShift; };
+        }
+        if (!dp.colour.field.empty() && dp.colour.legend) {
+            const Image img = pipeline::legendImage(dp.colour);
+            const std::string exrPath = base + ".legend.exr", pngPath = base + ".legend.png";
+            inputs.check(exrPath);
+            inputs.check(pngPath);
+            AtomicFile& e = legend.add(exrPath);
+            output::writeExr(img, e.tempPath(), false, exrPath);
+            Image rgba(img.width, img.height, {"R", "G", "B", "A"});
+            for (std::size_t k = 0; k < std::size_t(img.width) * img.height; ++k)
+                for (int c = 0; c < 4; ++c) rgba.data[k * 4 + c] = img.data[k * 5 + c];
+            const auto bytes = output::encodePng(rgba, w);
+            legend.add(pngPath).writeBytes(bytes.data(), bytes.size());
+        }
         pipeline::Player player(*styleObj, *backend, po);
         ProgressBar bar("render " + std::string(style::toString(p.style)));
         pipeline::play(player, T0, count, planes, [&](int i, const Image& img) {
@@ -271,6 +295,11 @@ void addRender(CLI::App& app)
             std::cout << "wrote " << pp.size() << " PNG frames: " << pp.front() << " .. " << pp.back() << "\n";
         }
         if (mp4) std::cout << "wrote " << mp4->commit().front() << "\n";
+        if (legend.size()) {
+            legend.commit();
+            std::cout << "wrote the legend of " << dp.colour.field << " [" << dp.colour.range[0] << ", " << dp.colour.range[1]
+                      << "]: " << base << ".legend.png, " << base << ".legend.exr\n";
+        }
         if (styleFile) {
             styleFile->commit();
             std::cout << "wrote " << a->saveParams << "\n";

@@ -135,7 +135,7 @@ TEST(LibraryMessages, NameTheOptionNotAFlag)
 {
     test::TempDir d;
     expectNamed(messageOf([] { analysis::parseFlowMethod("lk"); }), "FlowOptions::method",
-                "--flow 'lk': expected dis or farneback");
+                "--flow 'lk': expected dis, farneback or isodensity");
     expectNamed(messageOf([] { analysis::parseFieldList("importance,colour"); }), "analysis::parseFieldList(list)",
                 "--fields 'colour': expected importance, orientation, flow or all");
     expectNamed(messageOf([] { growth::parseIntegrator("rk3"); }), "GrowOptions::integrator",
@@ -219,7 +219,7 @@ TEST(LibraryMessages, TheCommandLineSaysTheFlag)
                           {"moving_square: --scale 5.000000 is outside (0, 4]"});
     test::expectErrorLine(test::runCubist({"ingest", square, "--frames", "3:99", "-o", d / "c.vdb"}),
                           {"moving_square: --frames 3:99 is out of range"});
-    test::expectErrorLine(test::runCubist({"analyze", square, "--flow", "lk"}), {"--flow 'lk': expected dis or farneback"});
+    test::expectErrorLine(test::runCubist({"analyze", square, "--flow", "lk"}), {"--flow 'lk': expected dis, farneback or isodensity"});
     test::expectErrorLine(test::runCubist({"analyze", square, "--fields", "colour"}),
                           {"--fields 'colour': expected importance, orientation, flow or all"});
     test::expectErrorLine(test::runCubist({"slice", square, "--time", "1", "--sample", "bicubic", "-o", d / "s.png"}),

@@ -31,13 +31,15 @@ void Player::frame(double T, const std::optional<volume::SliceGeometry>& plane, 
 {
     if (plane) mStyle.frame(*plane, T, mList);
     else mStyle.frame(T, mList);
-    if (!mOpt.importance) {
+    const bool data = mOpt.dataCube && !mOpt.dataFields.empty();
+    if (!mOpt.importance && !data) {
         mBackend.draw(mList, out);
         return;
     }
-    // The importance field on the same plane, as one more channel.
+    // The importance field and the data fields on the same plane, as more channels.
     mBackend.draw(mList, mImage);
-    const auto& info = mOpt.importance->info;
+    const volume::Cube& cube = mOpt.importance ? *mOpt.importance : *mOpt.dataCube;
+    const auto& info = cube.info;
     volume::SliceGeometry g;
     if (plane) {
         g = *plane;
@@ -46,20 +48,27 @@ void Player::frame(double T, const std::optional<volume::SliceGeometry>& plane, 
         g = volume::resolvePlane(volume::PlaneSpec::time(std::clamp(t, 0.0, double(info.depth - 1))), info,
                                  mImage.width, mImage.height);
     }
-    volume::SliceOptions so;
-    so.field = analysis::kImportanceField;
-    const Image imp = volume::sliceCube(*mOpt.importance, g, so);
-    if (imp.width != mImage.width || imp.height != mImage.height)
-        throw ValueError("importance layer of " + std::to_string(imp.width) + "x" + std::to_string(imp.height) +
-                         " for a frame of " + std::to_string(mImage.width) + "x" + std::to_string(mImage.height));
+    std::vector<Image> extra;
     auto names = mImage.channels;
-    names.push_back("importance");
+    const auto add = [&](const volume::Cube& c, const std::string& field, const std::string& channel) {
+        volume::SliceOptions so;
+        so.field = field;
+        extra.push_back(volume::sliceCube(c, g, so));
+        const Image& img = extra.back();
+        if (img.width != mImage.width || img.height != mImage.height)
+            throw ValueError(channel + " layer of " + std::to_string(img.width) + "x" + std::to_string(img.height) +
+                             " for a frame of " + std::to_string(mImage.width) + "x" + std::to_string(mImage.height));
+        names.push_back(channel);
+    };
+    if (mOpt.importance) add(*mOpt.importance, analysis::kImportanceField, "importance");
+    if (data)
+        for (const auto& f : mOpt.dataFields) add(*mOpt.dataCube, f, "data." + f);
     if (out.width != mImage.width || out.height != mImage.height || out.channels != names)
         out = Image(mImage.width, mImage.height, names);
-    const int nc = mImage.numChannels(), oc = nc + 1;
+    const int nc = mImage.numChannels(), oc = int(names.size());
     for (std::size_t k = 0; k < std::size_t(mImage.width) * mImage.height; ++k) {
         for (int c = 0; c < nc; ++c) out.data[k * oc + c] = mImage.data[k * nc + c];
-        out.data[k * oc + nc] = imp.data[k * imp.numChannels()];
+        for (std::size_t e = 0; e < extra.size(); ++e) out.data[k * oc + nc + e] = extra[e].data[k * extra[e].numChannels()];
     }
 }
 

@@ -1,6 +1,7 @@
 #include <cubist/pipeline/scene_builder.h>
 
 #include <cubist/pipeline/assets.h>
+#include <cubist/pipeline/data_map.h>
 #include <cubist/pipeline/frame_sources.h>
 
 #include <cubist/analysis/cache.h>
@@ -111,7 +112,8 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
         d->solidsMetadata = f.metadata;
     }
     // The whole cube only where it is needed: slicing, an importance layer, or solids to make.
-    const bool loadWhole = needs.cube || r.importanceLayer || ((needs.worms || needs.kdCells) && !given);
+    // Data mapped at render time (StyleParams::data) is sampled from the cube.
+    const bool loadWhole = needs.cube || r.importanceLayer || ((needs.worms || needs.kdCells) && !given) || !needs.fields.empty();
     if (loadWhole) {
         volume::LoadOptions lo;
         lo.progress = progress("load " + r.input);
@@ -184,6 +186,10 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
             d->notes.insert(d->notes.end(), rep.notes.begin(), rep.notes.end());
             return k;
         }, d->notes);
+    }
+    if (!needs.fields.empty()) { // fields the style maps, along the worms that lack them
+        sampleDataTracks(d->solids, *d->cube, needs.fields);
+        resolveDataRanges(d->params.data, d->cube.get(), d->solids);
     }
     scene.solids = &d->solids;
     scene.solidsName = r.solids;

@@ -3,8 +3,10 @@
 #include "detail/styles_impl.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/text.h>
 #include <cubist/draw/brushes.h>
 #include <cubist/solids/curve_geometry.h>
+#include <cubist/style/transfer.h>
 
 #include <algorithm>
 #include <cmath>
@@ -35,7 +37,32 @@ struct Worm {
     std::shared_ptr<const std::pair<solids::Track, solids::Track>> posed;
     const solids::Track& px() const { return posed ? posed->first : *x; }
     const solids::Track& py() const { return posed ? posed->second : *y; }
+    /// The data tracks of StyleParams::data (null where off): colour, size, opacity.
+    const solids::Track *dataColour = nullptr, *dataSize = nullptr, *dataOpacity = nullptr;
 };
+
+/// data.size / data.opacity: the factor at a value (out[0] for NaN).
+struct ScalarMap {
+    ScalarByParams p;
+    double at(double v) const
+    {
+        const double u = rangePosition(v, p.range[0], p.range[1], p.scale == DataScale::Log);
+        return std::isnan(u) ? p.out[0] : p.out[0] + u * (p.out[1] - p.out[0]);
+    }
+};
+
+/// The range of a data track over the worms' control points: where data.*.range is unset and
+/// the pipeline did not fill it in (a style made from solids alone).
+std::array<double, 2> trackRange(const std::vector<const solids::Solid*>& worms, const std::string& field, bool log)
+{
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const auto* so : worms)
+        for (double c : so->track(field).control)
+            if (std::isfinite(c) && (!log || c > 0)) lo = std::min(lo, c), hi = std::max(hi, c);
+    if (!(lo <= hi)) return {log ? 1.0 : 0.0, log ? 10.0 : 1.0};
+    if (!(hi > lo)) hi = log ? lo * 10 : lo + 1; // a constant: its value at the low end
+    return {lo, hi};
+}
 
 /// Packed tracks: x, y, r, g, b, orientation, importance.
 constexpr int kK = 7;
@@ -49,6 +76,35 @@ public:
     Paint(const StyleParams& p, const Scene& s) : mP(p.paint), mTime(p.time), mW(s.width), mH(s.height)
     {
         const auto worms = wormsOf(s, "paint");
+        // Data mapped at render time (StyleParams::data): every worm needs the named tracks.
+        const DataParams& dp = p.data;
+        for (const std::string& f : dp.fields())
+            for (const auto* so : worms)
+                if (!so->hasTrack(f)) {
+                    std::string list;
+                    for (const auto& [n, t] : so->tracks) list += (list.empty() ? "" : ", ") + n;
+                    throw ValueError(solidsPrefix(s) + "data field '" + printable(f) + "': worm " + std::to_string(so->id) +
+                                     " has no track of that name (tracks: " + list +
+                                     "); the pipeline samples a float field of the cube along the worms");
+                }
+        const auto rangeOf = [&](const std::string& f, std::array<double, 2> r, DataScale sc) {
+            return r[0] == 0 && r[1] == 0 ? trackRange(worms, f, sc == DataScale::Log) : r;
+        };
+        if (!dp.colour.field.empty()) {
+            const auto& c = dp.colour;
+            const auto r = rangeOf(c.field, c.range, c.scale);
+            mColourBy = std::make_unique<TransferFunction>(c.points.empty() ? TransferFunction::preset(c.map) : c.points, r[0],
+                                                           r[1], c.scale == DataScale::Log,
+                                                           std::array<double, 3>{c.nanColour[0], c.nanColour[1], c.nanColour[2]});
+        }
+        if (!dp.size.field.empty()) {
+            mSizeBy = std::make_unique<ScalarMap>(ScalarMap{dp.size});
+            mSizeBy->p.range = rangeOf(dp.size.field, dp.size.range, dp.size.scale);
+        }
+        if (!dp.opacity.field.empty()) {
+            mOpacityBy = std::make_unique<ScalarMap>(ScalarMap{dp.opacity});
+            mOpacityBy->p.range = rangeOf(dp.opacity.field, dp.opacity.range, dp.opacity.scale);
+        }
         bool anyOri = false, anyImp = false;
         for (const auto* so : worms) {
             Worm w{so,
@@ -64,6 +120,9 @@ public:
                    so->t1 < s.depth - 1,
                    poseOf(p.transform, so->id, s.width, s.height),
                    std::uint32_t(so - s.solids->data()) + 1, false, solids::BSplineLayout{0, 0, 4}, 0, 0, nullptr};
+            if (mColourBy) w.dataColour = &so->track(dp.colour.field);
+            if (mSizeBy) w.dataSize = &so->track(dp.size.field);
+            if (mOpacityBy) w.dataOpacity = &so->track(dp.opacity.field);
             anyOri |= w.ori != nullptr;
             anyImp |= w.imp != nullptr;
             if (mP.fraction < 1 && unit(so->id, 102) >= mP.fraction) continue;
@@ -175,7 +234,8 @@ public:
                 w.pose.apply(v[0], v[1], cx, cy);
                 w.pose.applyVector(dx, dy, vx, vy);
                 const double imp = w.imp ? std::clamp(v[6], 0.0, 1.0) : 0.0;
-                const double size = w.sizeFactor * w.pose.scale * (1 - (1 - mP.importanceScale) * imp);
+                const double size = w.sizeFactor * w.pose.scale * (1 - (1 - mP.importanceScale) * imp) *
+                                      (w.dataSize ? mSizeBy->at(w.dataSize->at(ts)) : 1.0);
                 const double L = 0.5 * mP.length * size, Wd = 0.5 * mP.width * size;
                 const double speed = std::hypot(vx, vy);
                 double th;
@@ -210,7 +270,7 @@ public:
                 s.vy = float(qy);
                 s.mask = maskIndex[std::min(m, nm - 1)];
                 s.modulate = {mod, float(mP.textureStrength)};
-                s.colour = saturate({float(v[2]), float(v[3]), float(v[4])}, mP.saturation);
+                s.colour = saturate(colourOf(w, ts, v), mP.saturation);
                 s.opacity = float(alpha);
                 s.id = w.index;
                 mLive[i] = 1;
@@ -228,6 +288,7 @@ public:
     double opacityAt(const Worm& w, double ts) const
     {
         double alpha = mP.opacity;
+        if (w.dataOpacity) alpha *= mOpacityBy->at(w.dataOpacity->at(ts));
         if (mP.fadeFrames > 0) {
             if (w.bornInside) alpha *= std::min(1.0, (ts - w.solid->t0) / mP.fadeFrames);
             if (w.endsInside) alpha *= std::min(1.0, (w.solid->t1 - ts) / mP.fadeFrames);
@@ -267,7 +328,8 @@ public:
                     w.pose.apply(v[0], v[1], cx, cy);
                     w.pose.applyVector(dx, dy, vx, vy);
                     const double imp = w.imp ? std::clamp(v[6], 0.0, 1.0) : 0.0;
-                    const double size = w.sizeFactor * w.pose.scale * (1 - (1 - mP.importanceScale) * imp);
+                    const double size = w.sizeFactor * w.pose.scale * (1 - (1 - mP.importanceScale) * imp) *
+                                      (w.dataSize ? mSizeBy->at(w.dataSize->at(ts)) : 1.0);
                     const double speed = std::hypot(vx, vy);
                     double th;
                     if (mOrient == Orient::Track && w.ori)
@@ -319,7 +381,7 @@ public:
                     s.vy = float(qy);
                     s.mask = maskIndex[std::min(m, nm - 1)];
                     s.modulate = {mod, float(mP.textureStrength)};
-                    s.colour = saturate({float(v[2]), float(v[3]), float(v[4])}, mP.saturation);
+                    s.colour = saturate(colourOf(w, ts, v), mP.saturation);
                     s.opacity = float(alpha);
                     s.id = w.index;
                     strokes.push_back(s);
@@ -400,6 +462,14 @@ private:
         }
     }
 
+    /// A stroke's colour: its r, g, b tracks, or data.colour's field through the transfer function.
+    Rgb colourOf(const Worm& w, double ts, const double* v) const
+    {
+        if (!w.dataColour) return {float(v[2]), float(v[3]), float(v[4])};
+        const auto c = mColourBy->linear(w.dataColour->at(ts));
+        return {float(c[0]), float(c[1]), float(c[2])};
+    }
+
     /// The brush of a stroke of `size` at angle th (radians) and track time ts.
     int maskOf(const Worm& w, double size, double th, double ts, int nm) const
     {
@@ -424,6 +494,8 @@ private:
     Select mSelect = Select::Random;
     std::vector<TexturePtr> mMasks;
     TexturePtr mModulate;
+    std::unique_ptr<TransferFunction> mColourBy;
+    std::unique_ptr<ScalarMap> mSizeBy, mOpacityBy;
     std::vector<char> mLive;
     std::vector<std::vector<Sprite>> mPerWorm; ///< a plane's strokes of each worm, in draw order
 };

@@ -4,6 +4,7 @@
 #include <cubist/core/input_file.h>
 #include <cubist/core/json.h>
 #include <cubist/core/text.h>
+#include <cubist/style/transfer.h>
 
 #include <algorithm>
 #include <cmath>
@@ -190,6 +191,40 @@ public:
         }
         v = out;
     }
+    void boolean(const std::string& key, bool& v)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        if (!j->is_boolean()) fail(key, "expected true or false");
+        v = j->get<bool>();
+    }
+    /// [[u, r, g, b], ...]: at least two, u strictly increasing from 0 to 1, all in [0, 1].
+    void points(const std::string& key, std::vector<std::array<double, 4>>& v)
+    {
+        const json* j = get(key);
+        if (!j) return;
+        const std::string what = "expected [] or [[u, r, g, b], ...] (sRGB, all in [0, 1]) with u rising from 0 to 1";
+        if (!j->is_array() || j->size() == 1) fail(key, what);
+        std::vector<std::array<double, 4>> out;
+        for (const auto& e : *j) {
+            if (!e.is_array() || e.size() != 4) fail(key, what);
+            std::array<double, 4> q;
+            for (int k = 0; k < 4; ++k) {
+                if (!e[k].is_number()) fail(key, what);
+                q[k] = e[k].get<double>();
+                if (!(q[k] >= 0 && q[k] <= 1)) fail(key, what);
+            }
+            if (!out.empty() && !(q[0] > out.back()[0])) fail(key, what);
+            out.push_back(q);
+        }
+        if (!out.empty() && (out.front()[0] != 0 || out.back()[0] != 1)) fail(key, what);
+        v = out;
+    }
+    /// Fails with `what` on `key` unless `ok` (a check across values just read).
+    void check(const std::string& key, bool ok, const std::string& what) const
+    {
+        if (!ok) fail(key, what);
+    }
     Section sub(const std::string& key)
     {
         static const json empty = json::object();
@@ -243,6 +278,14 @@ public:
         for (const auto& e : v) a.push_back({e[0], e[1]});
         mJ[key] = a;
     }
+    void boolean(const std::string& key, bool v) { mJ[key] = v; }
+    void points(const std::string& key, const std::vector<std::array<double, 4>>& v)
+    {
+        json a = json::array();
+        for (const auto& e : v) a.push_back({e[0], e[1], e[2], e[3]});
+        mJ[key] = a;
+    }
+    void check(const std::string&, bool, const std::string&) const {}
     Writer sub(const std::string& key) { return Writer(mJ[key]); }
     void finish() const {}
 
@@ -304,6 +347,17 @@ const std::vector<std::pair<VoronoiExtend, const char*>> kExtends = {
     {VoronoiExtend::Off, "off"}};
 const std::vector<std::pair<volume::Interp, const char*>> kInterps = {
     {volume::Interp::Nearest, "nearest"}, {volume::Interp::Linear, "linear"}, {volume::Interp::Cubic, "cubic"}};
+const std::vector<std::pair<DataScale, const char*>> kScales = {{DataScale::Linear, "linear"}, {DataScale::Log, "log"}};
+
+/// data.*.range: [0, 0] (the field's range) or lo < hi, and lo > 0 on a log scale.
+template <class S>
+void dataRange(S& t, std::array<double, 2>& range, DataScale scale)
+{
+    t.array("range", range, -1e30, 1e30);
+    const bool unset = range[0] == 0 && range[1] == 0;
+    t.check("range", unset || range[0] < range[1], "expected [lo, hi] with lo < hi, or [0, 0] for the field's range");
+    t.check("range", unset || scale != DataScale::Log || range[0] > 0, "expected lo > 0 on a log scale");
+}
 
 template <class E>
 const char* nameOf(const std::vector<std::pair<E, const char*>>& names, E v)
@@ -425,6 +479,30 @@ void visit(V& v, StyleParams& p)
         t.num("saturation", x.saturation, 0, 10);
         t.finish();
     }
+    {
+        auto t = v.sub("data");
+        {
+            auto c = t.sub("colour");
+            auto& x = p.data.colour;
+            c.str("field", x.field);
+            c.str("map", x.map, TransferFunction::names());
+            c.points("points", x.points);
+            c.choice("scale", x.scale, kScales);
+            dataRange(c, x.range, x.scale);
+            c.array("nan_colour", x.nanColour, 0, kBig);
+            c.boolean("legend", x.legend);
+            c.finish();
+        }
+        for (auto [key, x] : {std::pair<const char*, ScalarByParams*>{"size", &p.data.size}, {"opacity", &p.data.opacity}}) {
+            auto c = t.sub(key);
+            c.str("field", x->field);
+            c.choice("scale", x->scale, kScales);
+            dataRange(c, x->range, x->scale);
+            c.array("out", x->out, 0, std::string(key) == "opacity" ? 1 : 100);
+            c.finish();
+        }
+        t.finish();
+    }
 }
 
 } // namespace
@@ -433,6 +511,15 @@ const char* toString(BrushSelect b) { return nameOf(kBrushSelects, b); }
 const char* toString(StrokeOrientation o) { return nameOf(kOrientations, o); }
 const char* toString(StyleKind s) { return nameOf(kStyles, s); }
 const char* toString(VoronoiExtend e) { return nameOf(kExtends, e); }
+const char* toString(DataScale e) { return nameOf(kScales, e); }
+
+std::vector<std::string> DataParams::fields() const
+{
+    std::vector<std::string> f;
+    for (const std::string* n : {&colour.field, &size.field, &opacity.field})
+        if (!n->empty() && std::find(f.begin(), f.end(), *n) == f.end()) f.push_back(*n);
+    return f;
+}
 bool styleKindOf(const std::string& name, StyleKind& out)
 {
     for (const auto& [e, n] : kStyles)

@@ -45,6 +45,7 @@ Needs needsOf(const StyleParams& p)
         n.worms = true;
         n.importance = p.paint.importanceScale < 1;
         n.orientation = p.paint.orientation == StrokeOrientation::Track;
+        n.fields = p.data.fields();
     } else if (p.style == StyleKind::Voronoi) {
         n.worms = true;
     } else if (p.style == StyleKind::Shards) {

@@ -37,6 +37,10 @@ struct PlayerOptions {
     /// The source time of output frame T on the style's own planes (the time curve plus the
     /// style's time shift): where the importance layer is cut.
     std::function<double(double T)> samplingTime;
+    /// Also slice these float fields of `dataCube` on each frame's plane into channels
+    /// "data.<field>" (data_map.h's dataChannel): the data behind each pixel (issue 14).
+    const volume::Cube* dataCube = nullptr;
+    std::vector<std::string> dataFields;
 };
 
 class Player {

@@ -143,6 +143,41 @@ struct SliceParams {
     double saturation = 1;
 };
 
+/// How a data value maps onto a range (data.*.scale): linearly or by its logarithm.
+enum class DataScale { Linear, Log };
+const char* toString(DataScale);
+
+/// Colour from a field at render time (issue 14, item 4): the value of `field` along each
+/// solid (a track of that name; the pipeline samples the cube's float field along the worms
+/// when the solids lack one) through a transfer function. Empty field: off (r, g, b tracks).
+struct ColourByParams {
+    std::string field;              ///< a float field of the cube (or a track of the solids)
+    std::string map = "viridis";    ///< viridis | cool_to_warm | grey (unused when points are given)
+    std::vector<std::array<double, 4>> points; ///< [[u, r, g, b], ...] sRGB control points, u from 0 to 1
+    std::array<double, 2> range{0, 0}; ///< [lo, hi]; [0, 0]: the field's range (the pipeline fills it in)
+    DataScale scale = DataScale::Linear;
+    Rgb nanColour{1, 0, 1};         ///< NaN's colour, linear RGB
+    bool legend = true;             ///< render writes <style>.legend.png and .exr beside the frames
+};
+
+/// A stroke parameter from a field: the value's place u in `range` (clamped, as colour) sets
+/// the factor out[0] + u (out[1] - out[0]) applied to the parameter. Empty field: off.
+struct ScalarByParams {
+    std::string field;
+    std::array<double, 2> range{0, 0}; ///< [0, 0]: the field's range
+    DataScale scale = DataScale::Linear;
+    std::array<double, 2> out{1, 1};   ///< factor at lo and at hi
+};
+
+/// Data mapped to rendering parameters at render time (paint; issue 14, item 4).
+struct DataParams {
+    ColourByParams colour;
+    ScalarByParams size{"", {0, 0}, DataScale::Linear, {0.5, 1.5}};
+    ScalarByParams opacity{"", {0, 0}, DataScale::Linear, {0.2, 1}};
+    /// The fields named above, each once, in the order colour, size, opacity.
+    std::vector<std::string> fields() const;
+};
+
 struct StyleParams {
     StyleKind style = StyleKind::Paint; ///< JSON: paint | voronoi | shards | mosaic | tiles | slice
     TimeParams time;
@@ -153,6 +188,7 @@ struct StyleParams {
     MosaicParams mosaic;
     TileParams tiles;
     SliceParams slice;
+    DataParams data;
 };
 
 /// The style names, in the order above.
