@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Slurm, for real (issue 15): a single-node Slurm cluster on this machine (tests/slurm/
 # cluster.sh) runs scripts/submit's jobs. A 4-task array renders 40 frames of paint from the
-# embedded clip (its first 40 frames at 160x120); the frames must be bit-identical to one
-# local `cubist render`. One task is cancelled (scancel, while the array waits for the
+# embedded clip (its first 40 frames at 160x120) with --mp4; the EXR and PNG frames must be
+# bit-identical to one local `cubist render`, and the finishing job's MP4 must hold all 40
+# frames. One task is cancelled (scancel, while the array waits for the
 # preparing job): the finishing job must fail naming that chunk, and resubmitting it alone
 # must complete the sequence. The chunks must compute nothing: the preparing job fills the
 # cache, and no cache file is written after it.
@@ -45,7 +46,7 @@ export CUBIST_PROGRESS=0
 step "the input: the embedded clip's first 40 frames at 160x120"
 "$cubist" ingest "$src/data-samples/box_320x240_150f.mp4" --frames 0:39 --scale 0.5 -o "$tmp/clip.vdb" >/dev/null
 step "the reference: one local cubist render (its own cache)"
-"$cubist" render "$tmp/clip.vdb" --style paint --cache-dir "$tmp/cache-local" -o "$tmp/ref" >/dev/null
+"$cubist" render "$tmp/clip.vdb" --style paint --cache-dir "$tmp/cache-local" --png -o "$tmp/ref" >/dev/null
 nref=$(ls "$tmp/ref" | grep -c '^paint\.[0-9]*\.exr$')
 [ "$nref" = 40 ] || fail "$tmp/ref: $nref frames (expected 40)"
 
@@ -54,7 +55,7 @@ slurm_cluster_start "$tmp/cluster" || fail "the cluster did not start"
 
 step "submitting 4 chunks"
 jobs=$("$src/scripts/submit" --slurm --tasks 4 --cubist "$cubist" -- \
-  "$tmp/clip.vdb" -o "$tmp/out" --style paint --cache-dir "$tmp/cache")
+  "$tmp/clip.vdb" -o "$tmp/out" --style paint --cache-dir "$tmp/cache" --mp4)
 read -r -d '' prep array finish <<<"$jobs" || true
 [ -n "$prep" ] && [ -n "$array" ] && [ -n "$finish" ] || fail "submit printed '$jobs' (expected three job ids)"
 jobdir=$tmp/out/cubist-slurm
@@ -91,9 +92,12 @@ state=$(slurm_wait_job "$finish2" 60) || fail "the second finishing job $finish2
 step "comparing the frames with the local render"
 n=$(ls "$tmp/out" | grep -c '^paint\.[0-9]*\.exr$')
 [ "$n" = 40 ] || fail "$tmp/out: $n frames (expected 40)"
-for f in "$tmp"/ref/paint.*.exr; do
+for f in "$tmp"/ref/paint.*.exr "$tmp"/ref/paint.*.png; do
   cmp -s "$f" "$tmp/out/$(basename "$f")" || fail "$tmp/out/$(basename "$f"): differs from the local render's frame"
 done
+# The finishing job's MP4: all 40 frames (cubist reads its header).
+mp4=$("$cubist" info "$tmp/out/paint.mp4" 2>&1 | sed -n 's/^frames *\([0-9]*\).*/\1/p')
+[ "$mp4" = 40 ] || fail "$tmp/out/paint.mp4: '$mp4' frames (expected 40, assembled by the finishing job)"
 # The chunks read the cache the preparing job wrote: no cache file is newer than its marker.
 newer=$(find "$tmp/cache" -type f -newer "$jobdir/prepared" -printf '%P ')
 [ -z "$newer" ] || fail "$tmp/cache: written after the preparing job: $newer (expected the chunks to compute nothing)"
