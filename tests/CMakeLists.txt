@@ -72,6 +72,11 @@ cubist_test(cubist_data_map_tests
 target_include_directories(cubist_data_map_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                          ${PROJECT_SOURCE_DIR}/tests/volume ${PROJECT_SOURCE_DIR}/tests/style)
 add_dependencies(cubist_data_map_tests cubist)
+cubist_test(cubist_world_tests
+  SOURCES world/world_placement_test.cpp
+  LIBS cubist::pipeline cubist::output cubist::volume OpenVDB::openvdb VTK::IOXML VTK::CommonDataModel)
+target_include_directories(cubist_world_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src ${PROJECT_SOURCE_DIR}/tests/volume)
+add_dependencies(cubist_world_tests cubist)
 cubist_test(cubist_style_tests
   SOURCES style/params_test.cpp style/styles_test.cpp style/hostile_params_test.cpp style/plane_cells_test.cpp style/plane_worms_test.cpp
   LIBS cubist::style cubist::pipeline cubist::solids cubist::volume OpenVDB::openvdb)

@@ -135,7 +135,7 @@ void addGrow(CLI::App& app)
                              .dump();
             solids::writeSolids(f, a->output);
             if (!a->vtp.empty())
-                output::writeCuttingSurfacesVtp(lines, cube.info.width, cube.info.height, cube.info.depth, a->vtp);
+                output::writeCuttingSurfacesVtp(lines, cube.info.width, cube.info.height, cube.info.depth, a->vtp, &cube.info);
             std::cout << "wrote " << a->output << ": " << f.solids.size() << " shards from " << lines.size()
                       << " cutting lines\n";
             return;
@@ -165,7 +165,7 @@ void addGrow(CLI::App& app)
         stageBar.reset();
         for (const auto& n : rep.notes) std::cerr << "cubist: note: " << n << "\n";
         solids::writeSolids(f, a->output);
-        if (!a->vtp.empty()) output::writeSolidsVtp(f.solids, a->vtp);
+        if (!a->vtp.empty()) output::writeSolidsVtp(f.solids, a->vtp, &cube.info); // in the dataset's world
         if (a->kind == "kdtree") {
             std::cout << "wrote " << a->output << ": " << f.solids.size() << " kd-tree cells, depths 1.." << kr.depth << "\n";
             return;

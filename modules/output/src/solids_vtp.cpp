@@ -33,6 +33,14 @@ public:
     bool failed = false;
 };
 
+/// Inserts index-space point (x, y, t), placed in the dataset's world when `world` is given.
+vtkIdType insertPoint(vtkPoints* points, const volume::CubeInfo* world, double x, double y, double t)
+{
+    if (!world) return points->InsertNextPoint(x, y, t);
+    const Vec3 w = world->toWorld({x, y, t});
+    return points->InsertNextPoint(w.x, w.y, w.z);
+}
+
 /// VTK XML PolyData (zlib, appended raw), written atomically. VTK builds it in memory (solids
 /// are small) and the bytes are written here, so that a failed write is told in the system's
 /// words: vtkXMLWriter's own error codes on a full disk depend on where it failed.
@@ -58,7 +66,7 @@ void writePolyData(vtkPolyData* pd, const std::string& path)
 }
 } // namespace
 
-void writeSolidsVtp(const std::vector<solids::Solid>& list, const std::string& path)
+void writeSolidsVtp(const std::vector<solids::Solid>& list, const std::string& path, const volume::CubeInfo* world)
 {
     vtkNew<vtkPoints> points;
     points->SetDataTypeToDouble();
@@ -82,7 +90,7 @@ void writeSolidsVtp(const std::vector<solids::Solid>& list, const std::string& p
         lines->InsertNextCell(n);
         for (int i = 0; i < n; ++i) {
             const double t = s.t0 + i;
-            lines->InsertCellPoint(points->InsertNextPoint(x.at(t), y.at(t), t));
+            lines->InsertCellPoint(insertPoint(points, world, x.at(t), y.at(t), t));
             for (std::size_t a = 0; a < names.size(); ++a)
                 attrs[a]->InsertNextValue(s.hasTrack(names[a]) ? s.track(names[a]).at(t) : 0.0);
         }
@@ -100,11 +108,11 @@ void writeSolidsVtp(const std::vector<solids::Solid>& list, const std::string& p
             const double c = cut.at(t);
             vtkIdType p[2];
             if (axis == 0) {
-                p[0] = points->InsertNextPoint(c, y0.at(t), t);
-                p[1] = points->InsertNextPoint(c, y1.at(t), t);
+                p[0] = insertPoint(points, world, c, y0.at(t), t);
+                p[1] = insertPoint(points, world, c, y1.at(t), t);
             } else {
-                p[0] = points->InsertNextPoint(x0.at(t), c, t);
-                p[1] = points->InsertNextPoint(x1.at(t), c, t);
+                p[0] = insertPoint(points, world, x0.at(t), c, t);
+                p[1] = insertPoint(points, world, x1.at(t), c, t);
             }
             for (auto& a : attrs) a->InsertNextValue(0.0), a->InsertNextValue(0.0);
             if (prev[0] >= 0) {
@@ -149,7 +157,8 @@ bool clipLine(const solids::Point2& c, const solids::Point2& d, double W, double
 }
 } // namespace
 
-void writeCuttingSurfacesVtp(const std::vector<solids::CuttingSurface>& lines, int W, int H, int D, const std::string& path)
+void writeCuttingSurfacesVtp(const std::vector<solids::CuttingSurface>& lines, int W, int H, int D, const std::string& path,
+                             const volume::CubeInfo* world)
 {
     vtkNew<vtkPoints> points;
     points->SetDataTypeToDouble();
@@ -165,7 +174,7 @@ void writeCuttingSurfacesVtp(const std::vector<solids::CuttingSurface>& lines, i
                 prev[0] = prev[1] = -1;
                 continue;
             }
-            const vtkIdType p[2] = {points->InsertNextPoint(a[0], a[1], t), points->InsertNextPoint(b[0], b[1], t)};
+            const vtkIdType p[2] = {insertPoint(points, world, a[0], a[1], t), insertPoint(points, world, b[0], b[1], t)};
             if (prev[0] >= 0) {
                 const vtkIdType q[4] = {prev[0], prev[1], p[1], p[0]};
                 quads->InsertNextCell(4, q);

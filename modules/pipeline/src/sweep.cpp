@@ -48,6 +48,7 @@ volume::Cube sweepCube(const volume::Cube& cube, SweepAxis axis)
     out.info.firstFrame = 0;
     out.info.spacing = {sp[from[0]], sp[from[1]], sp[from[2]]};
     out.info.origin = {og[from[0]], og[from[1]], og[from[2]]};
+    out.info.axes = {cube.info.axes[from[0]], cube.info.axes[from[1]], cube.info.axes[from[2]]};
     const std::size_t voxels = std::size_t(n[0]) * n[1] * n[2];
     for (const auto& f : cube.fields()) {
         const int comps = f.type == volume::FieldType::Vec3 ? 3 : 1;

@@ -151,6 +151,9 @@ void writeInfoMetadata(const CubeInfo& i, openvdb::MetaMap& m)
     m.insertMeta("scale", openvdb::DoubleMetadata(i.scale));
     m.insertMeta("source", openvdb::StringMetadata(i.madeFrom.empty() ? i.source : i.madeFrom));
     m.insertMeta("color_space", openvdb::StringMetadata(i.colorSpace));
+    if (i.turned())
+        m.insertMeta("world_axes", openvdb::StringMetadata(std::to_string(i.axes[0]) + "," + std::to_string(i.axes[1]) + "," +
+                                                           std::to_string(i.axes[2])));
 }
 
 CubeInfo readInfoMetadata(const openvdb::MetaMap& m, const std::string& path)
@@ -203,6 +206,14 @@ CubeInfo readInfoMetadata(const openvdb::MetaMap& m, const std::string& path)
     i.source = path;               // the file read: what errors name
     i.madeFrom = gets("source", ""); // what it was made from
     i.colorSpace = gets("color_space", "");
+    const std::string axes = gets("world_axes", "0,1,2");
+    const bool ok = axes.size() == 5 && axes[1] == ',' && axes[3] == ',' && axes[0] >= '0' && axes[0] <= '2' &&
+                    axes[2] >= '0' && axes[2] <= '2' && axes[4] >= '0' && axes[4] <= '2' && axes[0] != axes[2] &&
+                    axes[0] != axes[4] && axes[2] != axes[4];
+    if (!ok)
+        throw ValueError(file + ": metadata world_axes '" + printable(axes.substr(0, 40)) +
+                         "' (expected a permutation of 0,1,2 such as 1,2,0)");
+    i.axes = {axes[0] - '0', axes[2] - '0', axes[4] - '0'};
     return i;
 }
 

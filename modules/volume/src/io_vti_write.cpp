@@ -50,7 +50,15 @@ void saveVti(const Cube& cube, const std::string& path, const ProgressFn& progre
     vtkNew<vtkImageData> img;
     img->SetDimensions(i.width, i.height, i.depth);
     img->SetSpacing(i.spacing.x, i.spacing.y, i.spacing.z);
-    img->SetOrigin(i.origin.x, i.origin.y, i.origin.z);
+    if (i.turned()) { // world = origin + D (spacing * index): D's column a is world axis axes[a]
+        const Vec3 o = i.toWorld({0, 0, 0});
+        img->SetOrigin(o.x, o.y, o.z);
+        double d[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+        for (int a = 0; a < 3; ++a) d[3 * i.axes[a] + a] = 1;
+        img->SetDirectionMatrix(d);
+    } else {
+        img->SetOrigin(i.origin.x, i.origin.y, i.origin.z);
+    }
     const auto names = cube.fieldNames();
     std::int64_t done = 0;
     const std::int64_t total = std::int64_t(names.size()) * i.depth;

@@ -18,10 +18,10 @@ const char* toString(SweepAxis);
 /// of the source's (i, j, k), sweep y (k, i, j), sweep z the cube itself. Every float and
 /// vec3 field is permuted (vec3 components stay the source's: a velocity's x is still the
 /// dataset's x), as are width/height/depth, spacing and origin, so that voxel (i', j', k')
-/// keeps the world spacing of the source axis it came from. The source's world position of a
-/// voxel is origin + spacing * (the source index); the turned cube's CubeInfo cannot say the
-/// permutation (it holds an axis-aligned spacing and origin only), so world placement of its
-/// outputs is left to the caller (README: what is left). Voxels are read densely: checks the
+/// keeps the world spacing of the source axis it came from; CubeInfo::axes records the
+/// permutation (composed with the source's), so CubeInfo::toWorld gives the dataset's world
+/// position of any index-space point, and the .vti (a direction matrix) and .vtp outputs land
+/// on the original dataset. Voxels are read densely: checks the
 /// memory budget. Throws ValueError for a video (its t is time already).
 volume::Cube sweepCube(const volume::Cube& cube, SweepAxis axis);
 

@@ -3,6 +3,7 @@
 // This header is light (no OpenVDB); include <cubist/volume/vdb.h> to reach the grids.
 #include <cubist/core/vec3.h>
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -26,6 +27,21 @@ struct CubeInfo {
                           ///< otherwise. Saved as the "source" metadata when set.
     std::string colorSpace; ///< "linear-srgb" for video colour, empty for data
     Vec3 spacing{1, 1, 1}, origin{0, 0, 0};
+    /// Index to world (issue 14): index axis a (x, y, t) runs along world axis axes[a] of the
+    /// dataset, so world[axes[a]] = origin[a] + spacing[a] index[a]. {0, 1, 2} except for a
+    /// turned (swept) cube (pipeline::sweepCube), whose spacing and origin are permuted with
+    /// its axes; saved in a .vdb's metadata ("world_axes") when not the identity.
+    std::array<int, 3> axes{0, 1, 2};
+
+    bool turned() const { return axes[0] != 0 || axes[1] != 1 || axes[2] != 2; }
+    /// The dataset's world position of index-space point p (x, y, t).
+    Vec3 toWorld(const Vec3& p) const
+    {
+        const double idx[3] = {p.x, p.y, p.z}, sp[3] = {spacing.x, spacing.y, spacing.z}, og[3] = {origin.x, origin.y, origin.z};
+        double w[3];
+        for (int a = 0; a < 3; ++a) w[axes[a]] = og[a] + sp[a] * idx[a];
+        return {w[0], w[1], w[2]};
+    }
 
     std::int64_t voxelCount() const { return std::int64_t(width) * height * depth; }
 };
