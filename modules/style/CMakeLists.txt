@@ -4,3 +4,6 @@
 cubist_module(style
   PUBLIC cubist::core cubist::draw cubist::solids cubist::volume
   PRIVATE TBB::tbb nlohmann_json::nlohmann_json)
+# Voronoi's chord loops over a tile's pixels vectorise only when comparisons may be
+# if-converted (no floating-point exception flags are read anywhere; values are unchanged).
+set_source_files_properties(src/voronoi.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)

@@ -5,11 +5,13 @@
 // takes the worm whose whole trajectory (x(s), y(s), s) is nearest in 3D, time scaled by
 // voronoi.time_scale pixels per frame (the 3D Voronoi cells the cones approximate), computed
 // exactly against the curve (solids::nearestOnSpans), per tile (about 8x8 time-scaled units,
-// whatever the pixel steps) only against the span boxes that survive an exact corner test
-// (tileSites), found in a grid of x/y columns. Most pixels never solve: each span is also cut
-// into chords within 0.02 of it, whose distances bound the curve's on both sides, and a
-// pixel whose owner is certified by those bounds lends the certificate to the pixels within
-// half its margin.
+// whatever the pixel steps, split in four where its sites crowd) only against the span boxes
+// that survive an exact corner test (tileSites), found in a grid of x/y columns. Most pixels
+// never solve: each span is also cut into chords within 0.02 of it, whose distances bound the
+// curve's on both sides; a tile's pixels take those bounds for every site in one vectorised
+// pass (chordBounds), and a pixel whose least bound's site is below every other's is owned
+// without a solve. A whole tile is owned at once where its centre's owner is certified at its
+// corners (certifyTile).
 #include "detail/common.h"
 #include "detail/styles_impl.h"
 
@@ -139,7 +141,7 @@ public:
         }
         // Tiles about kTile units of time-scaled index space a side, whatever the pixel steps
         // (an oblique plane's row may step a tenth of a voxel), walked along the finer axis
-        // first: a site's lower bound then decays the least from pixel to pixel.
+        // first: neighbours share sites and colours.
         const double su = length(Vec3{plane.du.x, plane.du.y, k * plane.du.z});
         const double sv = length(Vec3{plane.dv.x, plane.dv.y, k * plane.dv.z});
         const auto tileSide = [](double step) {
@@ -148,9 +150,7 @@ public:
         const int TX = tileSide(su), TY = tileSide(sv);
         const bool alongRows = su <= sv; // the fast axis: x (rows) or y (columns)
         const int tilesX = (PW + TX - 1) / TX, tilesY = (PH + TY - 1) / TY;
-        tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
-            const int x0 = (tile % tilesX) * TX, y0 = (tile / tilesX) * TY;
-            const int x1 = std::min(PW, x0 + TX), y1 = std::min(PH, y0 + TY);
+        const auto drawTile = [&](auto& self, int x0, int y0, int x1, int y1) -> void {
             // The tile's pixel centres span a parallelogram: its corners (time scaled), their
             // box, and its centre (index space).
             std::array<Vec3, 4> corner;
@@ -173,122 +173,132 @@ public:
             tileSites(corner, tb, centre, R2, scratch);
             const std::vector<Site>& sites = scratch.sites;
             const std::uint32_t* siteSpans = scratch.spans.data();
-            // Each pixel first tries to certify the previous pixel's site with bounds alone
-            // (certify: an upper bound on its distance, from a point of its curve near the
-            // last nearest one, below a lower bound on every other site's); where that fails,
-            // the exact search: it tries the previous site first (neighbours mostly share
-            // one), so that the bound it gives prunes the others' spans; its result does not
-            // depend on the order: every site that can be within the best (ties included) is
-            // solved exactly on every span that can hold its nearest point, and ties go to the
-            // lowest index. Either way the owner is the exact nearest site.
-            // indexed by the pixel's place along the fast axis (t is often constant across it)
-            std::vector<ColourMemo>& memos = scratch.memos;
-            memos.assign(std::size_t(alongRows ? x1 - x0 : y1 - y0), ColourMemo{});
-            ColourMemo last;
-            std::vector<Ref>& refs = scratch.refs;
-            refs.assign(sites.size(), Ref{});
-            std::int64_t prev = -1;
-            Certificate& cert = scratch.cert;
-            cert.margin = 0;
-            std::uint32_t prevSpan = 0; // the previous owner's span and parameter there
-            double prevU = 0;
             const int nFast = alongRows ? x1 - x0 : y1 - y0, nSlow = alongRows ? y1 - y0 : x1 - x0;
-            for (int si = 0; si < nSlow; ++si)
-                for (int fi0 = 0; fi0 < nFast; ++fi0) {
-                    const int fi = si % 2 ? nFast - 1 - fi0 : fi0; // boustrophedon
+            const std::size_t n = std::size_t(nFast) * nSlow, ns = sites.size();
+            // A tile whose chords' work (pixels x chords) is large, as near the trajectories
+            // where sites crowd, is split in four, each with its own (fewer) sites.
+            if (n > 1) {
+                std::size_t chords = 0;
+                for (const Site& st : sites)
+                    for (std::uint32_t c = 0; c < st.count; ++c) {
+                        const std::uint32_t b = mBoxStart[st.worm] + siteSpans[st.first + c];
+                        chords += mSpanChord[b + 1] - mSpanChord[b];
+                    }
+                if (n * chords > kSplitWork) {
+                    const int xm = x1 - x0 > 1 ? (x0 + x1) / 2 : x1, ym = y1 - y0 > 1 ? (y0 + y1) / 2 : y1;
+                    for (const auto& [a0, b0, a1, b1] : {std::array<int, 4>{x0, y0, xm, ym}, {xm, y0, x1, ym}, {x0, ym, xm, y1}, {xm, ym, x1, y1}})
+                        if (a0 < a1 && b0 < b1) self(self, a0, b0, a1, b1);
+                    return;
+                }
+            }
+            // The pixels in walk order: along the fast axis, boustrophedon (neighbours share
+            // sites and colours), and their centres time scaled (a worm's shift cancels in
+            // differences).
+            TileScratch& S = scratch;
+            S.pix.resize(n);
+            S.px.resize(n), S.py.resize(n), S.pz.resize(n), S.pt.resize(n);
+            double mag = 0; // the largest coordinate, for rounding
+            for (int si = 0, i = 0; si < nSlow; ++si)
+                for (int fi0 = 0; fi0 < nFast; ++fi0, ++i) {
+                    const int fi = si % 2 ? nFast - 1 - fi0 : fi0;
                     const int x = alongRows ? x0 + fi : x0 + si, y = alongRows ? y0 + si : y0 + fi;
                     const Vec3 p = plane.pixelCenter(x, y);
-                    const Vec3 ps{p.x, p.y, k * p.z}; // time scaled (a worm's shift cancels in differences)
-                    std::int64_t bi = -1, bsite = -1;
-                    // within the ball where the last certificate holds (see Certificate) the owner
-                    // is the same without a test; else certify here
-                    const bool owned =
-                        prev >= 0 && (2 * length(ps - cert.p) < cert.margin ||
-                                      certify(sites, siteSpans, refs, std::size_t(prev), prevSpan, prevU, p, ps, k, R2, cert));
-                    if (owned) {
-                        bsite = prev;
-                        bi = sites[std::size_t(prev)].worm;
-                    } else {
-                        cert.margin = 0;
-                        double best = kInf, bestS = 0;
-                        const auto consider = [&](std::size_t si) {
-                            const Site& st = sites[si];
-                            const double cut = std::min(best, R2) * kSlack;
-                            const W& w = mWorms[st.worm];
-                            const Vec3 pw{p.x, p.y, p.z + w.pose.dt};
-                            // nearestOnSpans skips every span whose box is beyond the cut, by
-                            // this very bound: when all are, skip the call
-                            const solids::CurveSpans& cs = mSpans[st.worm];
-                            bool any = false;
-                            const std::uint32_t* spans = siteSpans + st.first;
-                            for (std::uint32_t j = 0; j < st.count; ++j)
-                                if (solids::boxDistance2(cs.spans[spans[j]].box, pw, k) <= cut) {
-                                    any = true;
-                                    break;
-                                }
-                            if (!any) {
-                                refs[si] = Ref::triangle(ps, std::sqrt(cut)); // all beyond the cut
-                                return;
-                            }
-                            // the chords' bound, nearly exact, skips most of the rest
-                            const Ref cr = chordRef(st.worm, spans, st.count, ps);
-                            const double lb = cr.d[0] - mChordEps[st.worm];
-                            if (lb > 0 && lb * lb > cut) {
-                                refs[si] = cr;
-                                return;
-                            }
-                            const solids::CurvePoint c = solids::nearestOnSpans(cs, spans, st.count, pw, k, cut);
-                            // exact within the cut; beyond it, the cut bounds it from below
-                            refs[si] = Ref::triangle(ps, std::sqrt(std::min(c.distance2, cut)));
-                            if (!(c.distance2 <= R2)) return;
-                            if (bi < 0 || c.distance2 < best || (c.distance2 == best && st.worm < bi)) {
-                                best = c.distance2;
-                                bestS = c.t;
-                                bi = st.worm;
-                                bsite = std::int64_t(si);
-                            }
-                        };
-                        if (prev >= 0) consider(std::size_t(prev));
-                        for (std::size_t si = 0; si < sites.size(); ++si)
-                            if (std::int64_t(si) != prev) consider(si);
-                        if (bsite >= 0) { // the owner's span at its nearest point, for the next pixel
-                            const solids::CurveSpans& cs = mSpans[std::size_t(bi)];
-                            std::uint32_t j = 0;
-                            while (j + 1 < cs.spans.size() && cs.spans[j].tb < bestS) ++j;
-                            const auto& sp = cs.spans[j];
-                            prevSpan = j;
-                            prevU = sp.tb > sp.ta ? std::clamp((bestS - sp.ta) / (sp.tb - sp.ta), 0.0, 1.0) : 0.0;
-                        }
-                    }
-                    prev = bsite;
-                    if (bi < 0) continue;
-                    const W& w = mWorms[std::size_t(bi)];
-                    const std::size_t at = std::size_t(y) * PW + x;
-                    // the worm's colour at the pixel's time, held beyond its life (as a time
-                    // plane colours a cell: the worm at the plane's time)
-                    const double tc = std::clamp(p.z + w.pose.dt, w.solid->t0, w.solid->t1);
-                    // each place along the fast axis remembers its last colour: where t is
-                    // constant across that axis, the next row (or column) reuses it (and along
-                    // it, the previous pixel's)
-                    ColourMemo& memo = memos[std::size_t(fi)];
-                    if (memo.worm != bi || memo.t != tc) {
-                        if (last.worm == bi && last.t == tc)
-                            memo = last;
-                        else
-                            memo = {bi, tc, saturate({float(w.r->at(tc)), float(w.g->at(tc)), float(w.b->at(tc))}, mP.saturation)};
-                    }
-                    last = memo;
-                    Rgb col = memo.colour;
-                    if (mModulate) {
-                        const auto& an = anchor[std::size_t(bi)];
-                        const float f = modulation((x + 0.5 - an[0]) * mP.textureScale + mModulate->width / 2.0,
-                                                   (y + 0.5 - an[1]) * mP.textureScale + mModulate->height / 2.0);
-                        for (float& v : col) v *= f;
-                    }
-                    layer.colour[at] = col;
-                    layer.opacity[at] = 1;
-                    layer.id[at] = w.index;
+                    S.pix[std::size_t(i)] = {x, y, fi};
+                    S.px[std::size_t(i)] = p.x, S.py[std::size_t(i)] = p.y, S.pz[std::size_t(i)] = k * p.z, S.pt[std::size_t(i)] = p.z;
+                    mag = std::max({mag, std::abs(p.x), std::abs(p.y), std::abs(k * p.z)});
                 }
+            const double room = 1e-8 * (1 + mag);
+            const double radius = std::sqrt(R2); // infinite without one
+            // Each pixel's owner is decided by the chords (prepareChords) wherever they can:
+            // a site's distance lies within its chords' deviation eps of its chords' distance,
+            // so where the site of the least lower bound (chord distance - eps) has an upper
+            // bound (+ eps) below every other site's lower bound, it is strictly the nearest.
+            // The whole tile at once where the centre's owner is certified at its corners
+            // (certifyTile). Elsewhere, the exact search.
+            std::int64_t whole = -1;
+            if (S.owner >= 0)
+                for (std::size_t a = 0; a < ns && whole < 0; ++a)
+                    if (sites[a].worm == std::uint32_t(S.owner) && certifyTile(corner, sites, siteSpans, a, S.q, R2))
+                        whole = std::int64_t(a);
+            if (whole < 0 && ns > 0) {
+                chordBounds(sites, siteSpans, n, S);
+            }
+            std::vector<ColourMemo>& memos = S.memos; // indexed by the pixel's place along the fast axis
+            memos.assign(std::size_t(nFast), ColourMemo{});
+            ColourMemo last;
+            for (std::size_t i = 0; i < n; ++i) {
+                const PixelAt& pa = S.pix[i];
+                std::int64_t bsite = -1;
+                if (whole >= 0) {
+                    bsite = whole;
+                } else if (ns == 0) {
+                    continue; // no site within the radius of any pixel here
+                } else if (S.up1[i] + room < S.lo2[i] && S.up1[i] + room <= radius) {
+                    bsite = S.a1[i]; // certified by the chords
+                } else if (S.lo1[i] > radius + room) {
+                    continue; // every site is beyond the radius
+                } else {
+                    // The exact search: the chords' least first, so that its distance prunes the
+                    // others; the result does not depend on the order: every site that can be
+                    // within the best (ties included) is solved exactly on every span that can
+                    // hold its nearest point, and ties go to the lowest index.
+                    const Vec3 p = plane.pixelCenter(pa.x, pa.y);
+                    double best = kInf;
+                    std::int64_t bi = -1;
+                    const auto consider = [&](std::size_t j) {
+                        const Site& st = sites[j];
+                        const double cut = std::min(best, R2) * kSlack;
+                        const double lo = S.lb[j * n + i];
+                        if (lo > 0 && lo * lo > cut) return; // farther than the best, by its chords
+                        const W& w = mWorms[st.worm];
+                        const solids::CurvePoint c =
+                            solids::nearestOnSpans(mSpans[st.worm], siteSpans + st.first, st.count, {p.x, p.y, p.z + w.pose.dt}, k, cut);
+                        if (!(c.distance2 <= R2)) return;
+                        if (bi < 0 || c.distance2 < best || (c.distance2 == best && st.worm < bi)) {
+                            best = c.distance2;
+                            bi = st.worm;
+                            bsite = std::int64_t(j);
+                        }
+                    };
+                    const std::size_t first = std::size_t(S.a1[i]);
+                    consider(first);
+                    for (std::size_t j = 0; j < ns; ++j)
+                        if (j != first) consider(j);
+                    if (bsite < 0) continue;
+                }
+                const std::size_t bi = sites[std::size_t(bsite)].worm;
+                const W& w = mWorms[bi];
+                const int x = pa.x, y = pa.y;
+                const std::size_t at = std::size_t(y) * PW + x;
+                // the worm's colour at the pixel's time, held beyond its life (as a time
+                // plane colours a cell: the worm at the plane's time)
+                const double tc = std::clamp(S.pt[i] + w.pose.dt, w.solid->t0, w.solid->t1);
+                // each place along the fast axis remembers its last colour: where t is
+                // constant across that axis, the next row (or column) reuses it (and along
+                // it, the previous pixel's)
+                ColourMemo& memo = memos[std::size_t(pa.fi)];
+                if (memo.worm != std::int64_t(bi) || memo.t != tc) {
+                    if (last.worm == std::int64_t(bi) && last.t == tc)
+                        memo = last;
+                    else
+                        memo = {std::int64_t(bi), tc, saturate({float(w.r->at(tc)), float(w.g->at(tc)), float(w.b->at(tc))}, mP.saturation)};
+                }
+                last = memo;
+                Rgb col = memo.colour;
+                if (mModulate) {
+                    const auto& an = anchor[bi];
+                    const float f = modulation((x + 0.5 - an[0]) * mP.textureScale + mModulate->width / 2.0,
+                                               (y + 0.5 - an[1]) * mP.textureScale + mModulate->height / 2.0);
+                    for (float& v : col) v *= f;
+                }
+                layer.colour[at] = col;
+                layer.opacity[at] = 1;
+                layer.id[at] = w.index;
+            }
+        };
+        tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
+            const int x0 = (tile % tilesX) * TX, y0 = (tile / tilesX) * TY;
+            drawTile(drawTile, x0, y0, std::min(PW, x0 + TX), std::min(PH, y0 + TY));
         });
         d.layers.emplace_back(std::move(layer));
     }
@@ -300,6 +310,9 @@ private:
     /// A tile's side in time-scaled index units (8x8 pixels at unit steps; 4 and 16 measured
     /// slower or no faster), and the most pixels a side.
     static constexpr int kTile = 8;
+    /// A tile is split in four where its pixels times its sites' chords exceed this (12,000
+    /// and 24,000 measured slower on x-t planes, and no faster on oblique ones).
+    static constexpr std::size_t kSplitWork = 6000;
     static constexpr int kMaxTileSide = 128;
 
     struct W {
@@ -396,37 +409,6 @@ private:
         std::uint32_t worm;
         std::uint32_t first, count; ///< its spans: TileScratch::spans[first, first + count)
     };
-    /// A lower bound on a site's distance, carried from pixel to pixel. From the chords (prepareChords), made at p: the distance d[i] to each of the three
-    /// nearest chords and its gradient g[i] there (the unit vector from the chord's nearest
-    /// point; zero on the chord), and `rest`, the distance to the nearest other chord. A
-    /// chord's distance is convex, so at any q it is at least d[i] + g[i].(q - p), and the
-    /// others' at least rest - |q - p|; the site's distance at least the least of these less
-    /// its chords' deviation. From an exact solve only: d[i] infinite, rest the bound at p.
-    struct Ref {
-        Vec3 p{0, 0, 0};
-        double rest = -1; ///< < 0: none yet
-        std::array<double, 3> d{kInf, kInf, kInf};
-        std::array<Vec3, 3> g{};
-        /// A bound that only holds by the triangle inequality (an exact solve's).
-        static Ref triangle(const Vec3& p, double d) { return {p, d, {kInf, kInf, kInf}, {}}; }
-        bool valid() const { return rest >= 0; }
-        /// The lower bound at q, before the chords' deviation is taken off.
-        double at(const Vec3& q) const
-        {
-            const Vec3 dq = q - p;
-            double b = rest - length(dq);
-            for (int i = 0; i < 3; ++i) b = std::min(b, d[i] + dot(g[i], dq));
-            return b;
-        }
-    };
-    /// Where the last certificate was made (time scaled) and its margin: the least of the
-    /// other sites' slacks there (a lower bound on the site's distance less the owner's upper
-    /// bound). Every distance moves by at most the distance moved, so at a point q with
-    /// 2 |q - p| < margin the certified site is still strictly the nearest. 0: none.
-    struct Certificate {
-        Vec3 p{0, 0, 0};
-        double margin = 0;
-    };
     /// How near chords follow their span (time-scaled index units), and the most a span.
     static constexpr double kChordTolerance = 0.02;
     static constexpr int kMaxChords = 16;
@@ -438,12 +420,22 @@ private:
     };
     /// A thread's buffers for tileSites and the pixel loop, reused from tile to tile (no
     /// allocation per tile).
+    /// A tile's pixel in walk order: its place, and along the fast axis.
+    struct PixelAt {
+        int x, y, fi;
+    };
     struct TileScratch {
         std::vector<Site> sites;
         std::vector<std::uint32_t> spans, tried, alive;
-        std::vector<Ref> refs;
         std::vector<ColourMemo> memos;
-        Certificate cert;
+        std::vector<PixelAt> pix;
+        std::vector<double> px, py, pz, pt; ///< the pixels' centres, time scaled (pz) and not (pt)
+        /// per pixel: the least and second least lower bound over the sites, the first's
+        /// upper bound and site (a1), and each site's lower bound (lb, site by site)
+        std::vector<double> lo1, lo2, up1, lb, m;
+        std::vector<std::int64_t> a1;
+        std::int64_t owner = -1; ///< tileSites: the worm nearest the tile's centre (-1: none), and
+        Vec3 q{0, 0, 0};         ///< its point nearest the centre (time scaled)
     };
 
     /// A straight piece of a span (time scaled, global time): from a along e, and 1 / |e|^2
@@ -489,113 +481,6 @@ private:
             }
             mChordEps[wi] = eps;
         }
-    }
-
-    /// A tile's site's chords seen from ps: the Ref of its three nearest and the rest.
-    Ref chordRef(std::uint32_t worm, const std::uint32_t* spans, std::uint32_t count, const Vec3& ps) const
-    {
-        // the four least squared distances and, for the first three, the offsets from the chord
-        std::array<double, 4> d2{kInf, kInf, kInf, kInf};
-        std::array<Vec3, 3> off{};
-        const std::uint32_t base = mBoxStart[worm];
-        for (std::uint32_t i = 0; i < count; ++i) {
-            const std::uint32_t b = base + spans[i];
-            for (std::uint32_t j = mSpanChord[b]; j < mSpanChord[b + 1]; ++j) {
-                const Chord& c = mChords[j];
-                const double dx = ps.x - c.ax, dy = ps.y - c.ay, dz = ps.z - c.az;
-                const double u = std::clamp((dx * c.ex + dy * c.ey + dz * c.ez) * c.inv, 0.0, 1.0);
-                const double rx = dx - u * c.ex, ry = dy - u * c.ey, rz = dz - u * c.ez;
-                const double e = rx * rx + ry * ry + rz * rz;
-                if (!(e < d2[3])) continue;
-                int at = 3;
-                while (at > 0 && e < d2[at - 1]) {
-                    d2[at] = d2[at - 1];
-                    if (at < 3) off[at] = off[at - 1];
-                    --at;
-                }
-                d2[at] = e;
-                if (at < 3) off[at] = {rx, ry, rz};
-            }
-        }
-        Ref r;
-        r.p = ps;
-        r.rest = std::sqrt(d2[3]);
-        for (int i = 0; i < 3; ++i) {
-            r.d[i] = std::sqrt(d2[i]);
-            r.g[i] = r.d[i] > 0 && r.d[i] < kInf ? (1 / r.d[i]) * off[i] : Vec3{0, 0, 0};
-        }
-        return r;
-    }
-
-    /// Whether site `a` (the previous pixel's owner) is provably the one nearest p, strictly,
-    /// within R2, by bounds: an upper bound U on its squared distance from its curve's point
-    /// up to two Newton steps from the previous nearest one (span `span`, parameter `u`, both
-    /// moved along), and for every other site a lower bound above U (its carried Ref, else a
-    /// fresh one from its chords, which then becomes its Ref), with room for rounding. On
-    /// success `cert` holds the ball around p where a stays the owner.
-    bool certify(const std::vector<Site>& sites, const std::uint32_t* siteSpans, std::vector<Ref>& refs, std::size_t a,
-                 std::uint32_t& span, double& u, const Vec3& p, const Vec3& ps, double k, double R2,
-                 Certificate& cert) const
-    {
-        const W& wa = mWorms[sites[a].worm];
-        const solids::CurveSpans& ca = mSpans[sites[a].worm];
-        const auto& sp = ca.spans[span];
-        const double px = p.x, py = p.y, pz = p.z + wa.pose.dt, L = sp.tb - sp.ta;
-        // squared distance at parameter v of the span, and its first two derivatives' halves
-        const auto at = [&](double v, double& f, double& fp) {
-            const double X = ((sp.x[3] * v + sp.x[2]) * v + sp.x[1]) * v + sp.x[0] - px;
-            const double Y = ((sp.y[3] * v + sp.y[2]) * v + sp.y[1]) * v + sp.y[0] - py;
-            const double Z = k * (sp.ta + v * L - pz);
-            const double X1 = (3 * sp.x[3] * v + 2 * sp.x[2]) * v + sp.x[1], Y1 = (3 * sp.y[3] * v + 2 * sp.y[2]) * v + sp.y[1];
-            const double X2 = 6 * sp.x[3] * v + 2 * sp.x[2], Y2 = 6 * sp.y[3] * v + 2 * sp.y[2], Z1 = k * L;
-            f = X * X1 + Y * Y1 + Z * Z1;
-            fp = X1 * X1 + X * X2 + Y1 * Y1 + Y * Y2 + Z1 * Z1;
-            return X * X + Y * Y + Z * Z;
-        };
-        double f, fp;
-        double U = at(u, f, fp), best = u;
-        for (int it = 0; it < 2 && fp > 0; ++it) { // Newton steps from the last nearest point
-            const double v = std::clamp(best - f / fp, 0.0, 1.0);
-            double f2, fp2;
-            const double U2 = at(v, f2, fp2);
-            if (!(U2 < U)) break;
-            U = U2, best = v, f = f2, fp = fp2;
-        }
-        if (!(U <= R2) || !std::isfinite(U)) return false;
-        const double magA = px * px + py * py + (k * pz) * (k * pz);
-        const double rootU = std::sqrt(U);
-        double minL = kInf; // the least lower bound on another site's distance
-        for (std::size_t j = 0; j < sites.size(); ++j) {
-            if (j == a) continue;
-            const Site& st = sites[j];
-            const W& w = mWorms[st.worm];
-            const Vec3 pw{px, py, p.z + w.pose.dt};
-            const double need = U + 1e-9 * (U + magA + pw.x * pw.x + pw.y * pw.y + (k * pw.z) * (k * pw.z));
-            Ref& r = refs[j];
-            const double eps = mChordEps[st.worm];
-            if (r.valid()) { // a bound carried from an earlier pixel
-                const double g = r.at(ps) - eps;
-                if (g > 0 && g * g > need) {
-                    minL = std::min(minL, g);
-                    continue;
-                }
-            }
-            r = chordRef(st.worm, siteSpans + st.first, st.count, ps); // fresh, within the chords' deviation
-            const double g = r.d[0] - eps;
-            if (!(g > 0 && g * g > need)) return false; // as near as a, or nearly: the exact search decides
-            minL = std::min(minL, g);
-        }
-        // the ball's room for rounding, and within the radius
-        const double room = 1e-7 * (1 + rootU + std::sqrt(magA));
-        double m = minL - rootU - room;
-        if (R2 < kInf) m = std::min(m, 2 * (std::sqrt(R2) - rootU) - room);
-        cert.p = ps;
-        cert.margin = m > 0 ? m : 0; // NaN: none
-        // the next pixel starts from here, on the next span where this one's end is reached
-        u = best;
-        if (u >= 1 && span + 1 < ca.spans.size()) ++span, u = 0;
-        else if (u <= 0 && span > 0) --span, u = 1;
-        return true;
     }
 
     /// Calls fn(box) for the boxes of the grid's columns in rings around the columns of x/y
@@ -645,6 +530,100 @@ private:
     /// The time-scaled gap from t to the slab of times of all boxes.
     double slabGap(double t) const { return t < mSlab[0] ? mSlab[0] - t : (t > mSlab[1] ? t - mSlab[1] : 0.0); }
 
+    /// Per pixel of the tile (S's centres), each site's lower bound from its chords (distance
+    /// less eps), the least two over the sites, and the upper bound (+ eps) of the least's site.
+    __attribute__((noinline)) void chordBounds(const std::vector<Site>& sites, const std::uint32_t* siteSpans, std::size_t n,
+                                               TileScratch& S) const
+    {
+        const std::size_t ns = sites.size();
+        S.lo1.assign(n, kInf), S.lo2.assign(n, kInf), S.up1.assign(n, kInf), S.a1.assign(n, -1);
+        S.lb.resize(ns * n);
+        S.m.resize(n);
+        for (std::size_t j = 0; j < ns; ++j) {
+            const Site& st = sites[j];
+            double* m = S.m.data();
+            std::fill(m, m + n, kInf);
+            const double* px = S.px.data();
+            const double* py = S.py.data();
+            const double* pz = S.pz.data();
+            const std::uint32_t base = mBoxStart[st.worm];
+            for (std::uint32_t c = 0; c < st.count; ++c) {
+                const std::uint32_t b = base + siteSpans[st.first + c];
+                for (std::uint32_t h = mSpanChord[b]; h < mSpanChord[b + 1]; ++h) {
+                    const Chord ch = mChords[h];
+                    for (std::size_t i = 0; i < n; ++i) {
+                        const double dx = px[i] - ch.ax, dy = py[i] - ch.ay, dz = pz[i] - ch.az;
+                        // by value, branch free: the loop vectorises
+                        const double u0 = (dx * ch.ex + dy * ch.ey + dz * ch.ez) * ch.inv;
+                        const double u1 = u0 > 0 ? u0 : 0.0;
+                        const double u = u1 < 1 ? u1 : 1.0;
+                        const double rx = dx - u * ch.ex, ry = dy - u * ch.ey, rz = dz - u * ch.ez;
+                        const double e = rx * rx + ry * ry + rz * rz, mi = m[i];
+                        m[i] = e < mi ? e : mi;
+                    }
+                }
+            }
+            const double eps = mChordEps[st.worm];
+            double* lb = S.lb.data() + j * n;
+            for (std::size_t i = 0; i < n; ++i) {
+                const double dd = std::sqrt(m[i]);
+                const double lo = dd - eps;
+                lb[i] = lo;
+                if (lo < S.lo1[i]) {
+                    S.lo2[i] = S.lo1[i], S.lo1[i] = lo, S.up1[i] = dd + eps, S.a1[i] = std::int64_t(j);
+                } else if (lo < S.lo2[i]) {
+                    S.lo2[i] = lo;
+                }
+            }
+        }
+    }
+
+    /// Whether site `a` is provably the one nearest every pixel of a tile, strictly, within R2,
+    /// from q (a point of its curve) alone: |p - q| bounds its distance from above, and for
+    /// every other site the function dist^2(p, chord) - |p - q|^2 is, for each point of the
+    /// chord, linear in p, so their least over the chord is concave along the plane and least
+    /// at a corner of the tile's parallelogram. Where it exceeds 2 eps Umax + eps^2 at every
+    /// corner (eps the site's chord deviation, Umax the largest |corner - q|), the site is
+    /// farther than |p - q| + eps from its chords, so farther than q, at every pixel. The
+    /// sites' spans that tileSites dropped are farther than q already.
+    bool certifyTile(const std::array<Vec3, 4>& corner, const std::vector<Site>& sites, const std::uint32_t* siteSpans,
+                     std::size_t a, const Vec3& q, double R2) const
+    {
+        std::array<double, 4> u2{};
+        double umax2 = 0, mag2 = dot(q, q);
+        for (int c = 0; c < 4; ++c) {
+            const Vec3 d = corner[c] - q;
+            u2[c] = dot(d, d);
+            umax2 = std::max(umax2, u2[c]);
+            mag2 = std::max(mag2, dot(corner[c], corner[c]));
+        }
+        if (!(umax2 * kSlack <= R2) || !std::isfinite(umax2)) return false;
+        const double umax = std::sqrt(umax2);
+        const double room = 1e-9 * (1 + mag2 + umax2); // rounding of the squares below
+        for (std::size_t j = 0; j < sites.size(); ++j) {
+            if (j == a) continue;
+            const Site& st = sites[j];
+            const double eps = mChordEps[st.worm];
+            std::array<double, 4> need;
+            for (int c = 0; c < 4; ++c) need[c] = u2[c] + 2 * eps * umax + eps * eps + room;
+            const std::uint32_t base = mBoxStart[st.worm];
+            const std::uint32_t* spans = siteSpans + st.first;
+            for (std::uint32_t i = 0; i < st.count; ++i) {
+                const std::uint32_t b = base + spans[i];
+                for (std::uint32_t h = mSpanChord[b]; h < mSpanChord[b + 1]; ++h) {
+                    const Chord& ch = mChords[h];
+                    for (int c = 0; c < 4; ++c) {
+                        const double dx = corner[c].x - ch.ax, dy = corner[c].y - ch.ay, dz = corner[c].z - ch.az;
+                        const double u = std::clamp((dx * ch.ex + dy * ch.ey + dz * ch.ez) * ch.inv, 0.0, 1.0);
+                        const double rx = dx - u * ch.ex, ry = dy - u * ch.ey, rz = dz - u * ch.ez;
+                        if (!(rx * rx + ry * ry + rz * rz > need[c])) return false;
+                    }
+                }
+            }
+        }
+        return true;
+    }
+
     /// The sites that can be nearest (within R2) to some pixel of a tile. Exact pruning:
     /// q, the point of a trajectory nearest the tile's centre, bounds every pixel's nearest
     /// distance by |p - q|; a span box B can hold a pixel's nearest point only if
@@ -658,6 +637,8 @@ private:
         std::vector<Site>& out = scratch.sites;
         out.clear();
         scratch.spans.clear();
+        const std::int64_t seed = scratch.owner; // the thread's previous tile's, most often a neighbour
+        scratch.owner = -1;
         if (mBoxes.empty()) return;
         const double k = mP.timeScale;
         // 1. The trajectory point nearest the centre (within R2), by rings of columns.
@@ -667,6 +648,14 @@ private:
         std::int64_t bw = -1;
         std::vector<std::uint32_t>& tried = scratch.tried;
         tried.clear();
+        // seeded with the previous tile's owner: its distance prunes the rings from the start
+        // (any point of any trajectory bounds the pixels' distances; the nearest, the tightest)
+        if (seed >= 0 && std::size_t(seed) < mWorms.size()) {
+            const W& w = mWorms[std::size_t(seed)];
+            const solids::CurvePoint c = solids::nearestOnSpans(mSpans[std::size_t(seed)], {centre.x, centre.y, centre.z + w.pose.dt}, k, R2 * kSlack);
+            tried.push_back(std::uint32_t(seed));
+            if (c.distance2 <= R2) best = c.distance2, bestT = c.t, bw = seed;
+        }
         ringBoxes(cs.x, cs.y, cs.x, cs.y,
                   [&](double gap) { return gap * gap + cgap * cgap <= std::min(best, R2) * kSlack; },
                   [&] { return startWindow(cs.z, cs.z, std::min(best, R2) * kSlack); },
@@ -695,6 +684,7 @@ private:
             eq = 1e-9 * (1 + std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)}));
             haveQ = std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
         }
+        if (haveQ) scratch.owner = bw, scratch.q = q;
         std::array<double, 4> qr2{kInf, kInf, kInf, kInf};
         double reach = R2 * kSlack; // x/y reach beyond which every box is dead
         if (haveQ) {
