@@ -24,6 +24,7 @@ const std::vector<std::pair<std::string, std::string>>& cliWordTable()
         {"FlowOptions::method", "--flow"},
         {"FlowOptions::confidence", "--flow-confidence"},
         {"FlowOptions::noiseLevel", "--flow-noise"},
+        {"FlowOptions::eps", "--eps"},
         {"analysis::parseFieldList(list)", "--fields"},
         // core
         {"setMemoryLimit", "--max-memory"},

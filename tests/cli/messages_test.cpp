@@ -47,6 +47,7 @@ const std::map<std::string, std::string> kExpected = {
     {"FlowOptions::method", "--flow"},
     {"FlowOptions::confidence", "--flow-confidence"},
     {"FlowOptions::noiseLevel", "--flow-noise"},
+    {"FlowOptions::eps", "--eps"},
     {"analysis::parseFieldList(list)", "--fields"},
     {"setMemoryLimit", "--max-memory"},
     {"WriteOptions::exrHalf = false", "--float"},
