@@ -352,6 +352,31 @@ Curve keyframedCurve(std::vector<std::array<double, 3>> keys, int t0, int t1, st
     return c;
 }
 
+namespace {
+
+/// An orientation (defined modulo pi) unwrapped against the previous one along a curve.
+double unwrapHalfTurn(double th, double prev)
+{
+    while (th - prev > M_PI / 2) th -= M_PI;
+    while (th - prev < -M_PI / 2) th += M_PI;
+    return th;
+}
+
+/// A worm of a curve: its id, life and x and y tracks, fitted at `spacing`.
+solids::Solid wormOf(const Curve& c, const std::vector<double>& xs, const std::vector<double>& ys, double spacing)
+{
+    solids::Solid s;
+    s.kind = solids::SolidKind::Worm;
+    s.id = c.id;
+    s.t0 = c.t0;
+    s.t1 = c.t1();
+    s.tracks.emplace_back("x", solids::fitFrames(c.t0, xs, spacing));
+    s.tracks.emplace_back("y", solids::fitFrames(c.t0, ys, spacing));
+    return s;
+}
+
+} // namespace
+
 std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const volume::Cube* colour, double spacing,
                                      const StillMask* still)
 {
@@ -382,13 +407,7 @@ std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const vol
             xs[i] = c.xy[i][0];
             ys[i] = c.xy[i][1];
         }
-        solids::Solid s;
-        s.kind = solids::SolidKind::Worm;
-        s.id = c.id;
-        s.t0 = c.t0;
-        s.t1 = c.t1();
-        s.tracks.emplace_back("x", solids::fitFrames(c.t0, xs, spacing));
-        s.tracks.emplace_back("y", solids::fitFrames(c.t0, ys, spacing));
+        solids::Solid s = wormOf(c, xs, ys, spacing);
         if (col) {
             std::vector<double> r(n), g(n), b(n), a(n), im(n);
             std::size_t anchor = 0; // the point whose samples are held
@@ -413,12 +432,7 @@ std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const vol
                 if (imp) im[i] = std::clamp(imp->at({xs[i], ys[i], double(c.t0 + int(i))})[0] * impScale, 0.0, 1.0);
                 if (ori) {
                     double th = ori->at({xs[i], ys[i], double(c.t0 + int(i))})[0];
-                    // Orientations are defined modulo pi: unwrap along the curve.
-                    if (i > 0) {
-                        while (th - a[i - 1] > M_PI / 2) th -= M_PI;
-                        while (th - a[i - 1] < -M_PI / 2) th += M_PI;
-                    }
-                    a[i] = th;
+                    a[i] = i > 0 ? unwrapHalfTurn(th, a[i - 1]) : th;
                 }
             }
             s.tracks.emplace_back("r", solids::fitFrames(c.t0, r, spacing, solids::kColourFit));
@@ -453,25 +467,15 @@ std::vector<solids::Solid> makeValueWorms(const std::vector<Curve>& curves, cons
             // turned by pi/2, unwrapped along the curve; where it vanishes, the last direction.
             const double gx = double(val.at({xs[i] + 1, ys[i], t})[0]) - val.at({xs[i] - 1, ys[i], t})[0];
             const double gy = double(val.at({xs[i], ys[i] + 1, t})[0]) - val.at({xs[i], ys[i] - 1, t})[0];
-            double th = gx == 0 && gy == 0 ? (i > 0 ? a[i - 1] : 0.0) : std::atan2(gy, gx) + M_PI / 2;
-            if (i > 0) {
-                while (th - a[i - 1] > M_PI / 2) th -= M_PI;
-                while (th - a[i - 1] < -M_PI / 2) th += M_PI;
-            }
-            a[i] = th;
+            const double th = gx == 0 && gy == 0 ? (i > 0 ? a[i - 1] : 0.0) : std::atan2(gy, gx) + M_PI / 2;
+            a[i] = i > 0 ? unwrapHalfTurn(th, a[i - 1]) : th;
             if (look.gradientRef > 0) im[i] = std::clamp(0.5 * std::hypot(gx, gy) / look.gradientRef, 0.0, 1.0);
             const auto rgb = look.colour(v[i]);
             r[i] = rgb[0];
             g[i] = rgb[1];
             b[i] = rgb[2];
         }
-        solids::Solid s;
-        s.kind = solids::SolidKind::Worm;
-        s.id = c.id;
-        s.t0 = c.t0;
-        s.t1 = c.t1();
-        s.tracks.emplace_back("x", solids::fitFrames(c.t0, xs, spacing));
-        s.tracks.emplace_back("y", solids::fitFrames(c.t0, ys, spacing));
+        solids::Solid s = wormOf(c, xs, ys, spacing);
         s.tracks.emplace_back("value", solids::fitFrames(c.t0, v, spacing));
         s.tracks.emplace_back("r", solids::fitFrames(c.t0, r, spacing, solids::kColourFit));
         s.tracks.emplace_back("g", solids::fitFrames(c.t0, g, spacing, solids::kColourFit));

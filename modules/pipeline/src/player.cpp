@@ -2,6 +2,7 @@
 
 #include <cubist/analysis/fields.h>
 #include <cubist/core/error.h>
+#include <cubist/pipeline/data_map.h>
 #include <cubist/render/rasteriser.h>
 #include <cubist/volume/cube.h>
 #include <cubist/volume/slice.h>
@@ -62,7 +63,7 @@ void Player::frame(double T, const std::optional<volume::SliceGeometry>& plane, 
     };
     if (mOpt.importance) add(*mOpt.importance, analysis::kImportanceField, "importance");
     if (data)
-        for (const auto& f : mOpt.dataFields) add(*mOpt.dataCube, f, "data." + f);
+        for (const auto& f : mOpt.dataFields) add(*mOpt.dataCube, f, dataChannel(f));
     if (out.width != mImage.width || out.height != mImage.height || out.channels != names)
         out = Image(mImage.width, mImage.height, names);
     const int nc = mImage.numChannels(), oc = int(names.size());

@@ -20,8 +20,9 @@ std::vector<ColourPoint> spaced(const std::vector<std::array<double, 3>>& c)
 }
 
 /// viridis (Nathaniel J. Smith and Stefan van der Walt, CC0): entries 0, 8, ..., 248 and 255
-/// of matplotlib 3.6.3's _viridis_data (Debian python3-matplotlib 3.6.3-1, _cm_listed.py), as
-/// pipeline::ColourMap holds them: linear between them within 0.0066 of all 256 entries.
+/// of matplotlib 3.6.3's _viridis_data (Debian python3-matplotlib 3.6.3-1, _cm_listed.py):
+/// linear between them within 0.0066 of all 256 entries. pipeline::ColourMap takes its viridis
+/// from here.
 const std::vector<std::array<double, 3>> kViridis = {
     {0.267004, 0.004874, 0.329415}, {0.277018, 0.050344, 0.375715}, {0.282327, 0.094955, 0.417331},
     {0.282884, 0.135920, 0.453427}, {0.278826, 0.175490, 0.483397}, {0.270595, 0.214069, 0.507052},

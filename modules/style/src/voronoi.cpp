@@ -23,6 +23,7 @@
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <utility>
 #include <tbb/parallel_for.h>
 #include <variant>
 
@@ -181,8 +182,8 @@ public:
                 std::size_t chords = 0;
                 for (const Site& st : sites)
                     for (std::uint32_t c = 0; c < st.count; ++c) {
-                        const std::uint32_t b = mBoxStart[st.worm] + siteSpans[st.first + c];
-                        chords += mSpanChord[b + 1] - mSpanChord[b];
+                        const auto [h0, h1] = chordsOf(st.worm, siteSpans[st.first + c]);
+                        chords += h1 - h0;
                     }
                 if (n * chords > kSplitWork) {
                     const int xm = x1 - x0 > 1 ? (x0 + x1) / 2 : x1, ym = y1 - y0 > 1 ? (y0 + y1) / 2 : y1;
@@ -307,8 +308,8 @@ private:
     static constexpr double kInf = std::numeric_limits<double>::infinity();
     /// Lower bounds are compared with this slack, so that rounding never prunes a tie.
     static constexpr double kSlack = 1 + 1e-9;
-    /// A tile's side in time-scaled index units (8x8 pixels at unit steps; 4 and 16 measured
-    /// slower or no faster), and the most pixels a side.
+    /// A tile's side in time-scaled index units (8x8 pixels at unit steps; 6 and 12 measured
+    /// slower on the oblique plane), and the most pixels a side.
     static constexpr int kTile = 8;
     /// A tile is split in four where its pixels times its sites' chords exceed this (12,000
     /// and 24,000 measured slower on x-t planes, and no faster on oblique ones).
@@ -418,12 +419,12 @@ private:
         double t = 0;
         Rgb colour{0, 0, 0};
     };
-    /// A thread's buffers for tileSites and the pixel loop, reused from tile to tile (no
-    /// allocation per tile).
     /// A tile's pixel in walk order: its place, and along the fast axis.
     struct PixelAt {
         int x, y, fi;
     };
+    /// A thread's buffers for tileSites and the pixel loop, reused from tile to tile (no
+    /// allocation per tile).
     struct TileScratch {
         std::vector<Site> sites;
         std::vector<std::uint32_t> spans, tried, alive;
@@ -442,7 +443,24 @@ private:
     /// (0 for a point).
     struct Chord {
         double ax, ay, az, ex, ey, ez, inv;
+        /// The squared distance from (x, y, z) (time scaled). By value and branch free, so
+        /// that chordBounds' loop over a tile's pixels vectorises.
+        double distance2(double x, double y, double z) const
+        {
+            const double dx = x - ax, dy = y - ay, dz = z - az;
+            const double u0 = (dx * ex + dy * ey + dz * ez) * inv;
+            const double u1 = u0 > 0 ? u0 : 0.0;
+            const double u = u1 < 1 ? u1 : 1.0;
+            const double rx = dx - u * ex, ry = dy - u * ey, rz = dz - u * ez;
+            return rx * rx + ry * ry + rz * rz;
+        }
     };
+    /// The chords of span `span` of worm `worm`: mChords[first, second).
+    std::pair<std::uint32_t, std::uint32_t> chordsOf(std::uint32_t worm, std::uint32_t span) const
+    {
+        const std::uint32_t b = mBoxStart[worm] + span;
+        return {mSpanChord[b], mSpanChord[b + 1]};
+    }
     /// Each span cut into chords within kChordTolerance of it (at most kMaxChords), and per
     /// site the largest deviation of its curve from its chords (rounding included), so that
     /// for any point p: distance to the chords - eps <= distance to the curve <= that + eps.
@@ -546,19 +564,12 @@ private:
             const double* px = S.px.data();
             const double* py = S.py.data();
             const double* pz = S.pz.data();
-            const std::uint32_t base = mBoxStart[st.worm];
             for (std::uint32_t c = 0; c < st.count; ++c) {
-                const std::uint32_t b = base + siteSpans[st.first + c];
-                for (std::uint32_t h = mSpanChord[b]; h < mSpanChord[b + 1]; ++h) {
+                const auto [h0, h1] = chordsOf(st.worm, siteSpans[st.first + c]);
+                for (std::uint32_t h = h0; h < h1; ++h) {
                     const Chord ch = mChords[h];
                     for (std::size_t i = 0; i < n; ++i) {
-                        const double dx = px[i] - ch.ax, dy = py[i] - ch.ay, dz = pz[i] - ch.az;
-                        // by value, branch free: the loop vectorises
-                        const double u0 = (dx * ch.ex + dy * ch.ey + dz * ch.ez) * ch.inv;
-                        const double u1 = u0 > 0 ? u0 : 0.0;
-                        const double u = u1 < 1 ? u1 : 1.0;
-                        const double rx = dx - u * ch.ex, ry = dy - u * ch.ey, rz = dz - u * ch.ez;
-                        const double e = rx * rx + ry * ry + rz * rz, mi = m[i];
+                        const double e = ch.distance2(px[i], py[i], pz[i]), mi = m[i];
                         m[i] = e < mi ? e : mi;
                     }
                 }
@@ -606,19 +617,11 @@ private:
             const double eps = mChordEps[st.worm];
             std::array<double, 4> need;
             for (int c = 0; c < 4; ++c) need[c] = u2[c] + 2 * eps * umax + eps * eps + room;
-            const std::uint32_t base = mBoxStart[st.worm];
-            const std::uint32_t* spans = siteSpans + st.first;
             for (std::uint32_t i = 0; i < st.count; ++i) {
-                const std::uint32_t b = base + spans[i];
-                for (std::uint32_t h = mSpanChord[b]; h < mSpanChord[b + 1]; ++h) {
-                    const Chord& ch = mChords[h];
-                    for (int c = 0; c < 4; ++c) {
-                        const double dx = corner[c].x - ch.ax, dy = corner[c].y - ch.ay, dz = corner[c].z - ch.az;
-                        const double u = std::clamp((dx * ch.ex + dy * ch.ey + dz * ch.ez) * ch.inv, 0.0, 1.0);
-                        const double rx = dx - u * ch.ex, ry = dy - u * ch.ey, rz = dz - u * ch.ez;
-                        if (!(rx * rx + ry * ry + rz * rz > need[c])) return false;
-                    }
-                }
+                const auto [h0, h1] = chordsOf(st.worm, siteSpans[st.first + i]);
+                for (std::uint32_t h = h0; h < h1; ++h)
+                    for (int c = 0; c < 4; ++c)
+                        if (!(mChords[h].distance2(corner[c].x, corner[c].y, corner[c].z) > need[c])) return false;
             }
         }
         return true;
