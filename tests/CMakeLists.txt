@@ -84,6 +84,12 @@ cubist_test(cubist_pipeline_tests
   SOURCES pipeline/recipes_test.cpp
   LIBS cubist::pipeline cubist::solids cubist::volume cubist::analysis)
 add_dependencies(cubist_pipeline_tests cubist)
+# Cache hits decided from headers (issue 15, item 2): analyze's and a cached render's reads.
+cubist_test(cubist_cache_hit_tests
+  SOURCES analysis/cache_hit_test.cpp
+  LIBS cubist::pipeline cubist::analysis cubist::solids cubist::volume OpenVDB::openvdb)
+target_include_directories(cubist_cache_hit_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
+                                                          ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_render_tests
   SOURCES render/rasteriser_test.cpp render/coherence_test.cpp
   LIBS cubist::render cubist::style cubist::pipeline cubist::solids cubist::analysis cubist::growth cubist::volume TBB::tbb)

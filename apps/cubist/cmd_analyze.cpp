@@ -76,6 +76,32 @@ void addAnalyze(CLI::App& app)
             throw ValueError("--sweep " + printable(a->sweep) +
                              " without -o: nothing would be kept (the fields of a turned cube are not cached; expected -o FILE.vdb)");
         }
+        const bool useCache = !a->noCache && a->frames.empty() && sweep == pipeline::SweepAxis::Z;
+        // A hit decided from headers (the input's and the cache files'): no voxel is read but
+        // what -o writes, the cached grids. An input with fields of its own (a scalar volume)
+        // is loaded, as -o writes them too.
+        analysis::CacheReport hit;
+        if (useCache && analysis::cacheHits(a->input, r, &hit)) {
+            const auto head = analysis::keyCube(a->input);
+            bool own = false;
+            for (const auto& name : head->fieldNames())
+                own = own || (name != volume::kColorField && name != volume::kAlphaField);
+            if (a->output.empty() || !own) {
+                for (const auto& g : hit.reused) std::cout << g << ": reused from " << analysis::cacheDir(a->input) << "\n";
+                if (a->output.empty()) return;
+                volume::Cube out;
+                out.info = head->info;
+                for (const auto& g : hit.reused) {
+                    volume::LoadOptions lo;
+                    lo.fields = analysis::cacheGridsOf(g);
+                    const volume::Cube cached = volume::loadCube(analysis::cacheFileOf(a->input, g), lo);
+                    for (const auto& name : lo.fields) volume::setGrid(out, volume::findGrid(cached, name));
+                }
+                volume::saveVdb(out, a->output);
+                std::cout << "wrote " << a->output << "\n";
+                return;
+            }
+        }
         ProgressBar load("load " + a->input);
         volume::LoadOptions o;
         o.progress = load.fn();
@@ -83,7 +109,6 @@ void addAnalyze(CLI::App& app)
         volume::Cube cube = pipeline::sweepCube(volume::loadCube(a->input, o), sweep);
         load.finish();
         ProgressBar bar("analyze " + a->input);
-        const bool useCache = !a->noCache && a->frames.empty() && sweep == pipeline::SweepAxis::Z;
         const auto report = analysis::ensureFields(cube, useCache ? a->input : "", r, bar.fn());
         bar.finish();
         for (const auto& g : report.reused) std::cout << g << ": reused from " << analysis::cacheDir(a->input) << "\n";

@@ -247,6 +247,45 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
     return report;
 }
 
+std::optional<volume::Cube> keyCube(const std::string& inputPath)
+{
+    try {
+        switch (volume::detectSource(inputPath)) {
+        case volume::SourceKind::Vdb: return volume::readVdbHeader(inputPath);
+        case volume::SourceKind::Video: return volume::readVideoHeader(inputPath);
+        default: return std::nullopt; // sequences and volumes: the key is the loaded cube's
+        }
+    } catch (const Error&) {
+        return std::nullopt; // loading says what is wrong
+    }
+}
+
+bool cacheHits(const std::string& inputPath, const AnalysisRequest& r, CacheReport* report)
+{
+    std::vector<std::string> groups;
+    if (r.importance) groups.push_back("importance");
+    if (r.orientation) groups.push_back("orientation");
+    if (r.flow) groups.push_back("flow");
+    if (inputPath.empty() || groups.empty()) return false;
+    std::error_code ec;
+    for (const auto& g : groups) // the cheapest miss first: a file that is not there
+        if (!fs::is_regular_file(cacheFile(inputPath, g), ec)) return false;
+    const auto head = keyCube(inputPath);
+    if (!head) return false;
+    try {
+        for (const auto& g : groups)
+            if (readStored(cacheFile(inputPath, g), g).key != cacheKey(*head, inputPath, g, r)) return false;
+    } catch (const Error&) {
+        return false; // an unreadable header or a request the cube cannot key: ensureFields says why
+    }
+    for (const auto& g : groups) touchCacheFile(cacheFile(inputPath, g));
+    if (report) report->reused = groups;
+    return true;
+}
+
+std::string cacheFileOf(const std::string& inputPath, const std::string& group) { return cacheFile(inputPath, group); }
+std::vector<std::string> cacheGridsOf(const std::string& group) { return gridsOf(group); }
+
 std::vector<CachedGroup> listCache(const std::string& inputPath)
 {
     std::vector<CachedGroup> out;

@@ -16,8 +16,9 @@
 #include <cubist/core/text.h>
 
 #include <cmath>
-#include <filesystem>
 #include <cstdio>
+#include <filesystem>
+#include <optional>
 
 namespace cubist::pipeline {
 
@@ -56,6 +57,30 @@ std::string metadataString(const std::string& metadata, const std::string& key, 
     return it->get<std::string>();
 }
 
+std::string solidsFile(const std::string& input, const std::string& kind, const std::string& key, analysis::CacheUse use)
+{
+    char hexKey[17];
+    std::snprintf(hexKey, sizeof hexKey, "%016llx", static_cast<unsigned long long>(fnv1a64(key)));
+    return analysis::cacheDir(input, use) + "/" + kind + "-" + hexKey + ".cbs";
+}
+
+/// The cached solids of `kind` under `key`, when its file holds them; nothing otherwise (no
+/// file, another key, unreadable: cachedSolids, on the loaded cube, says why and remakes them).
+std::optional<solids::SolidsFile> probeSolids(const std::string& input, const std::string& kind, const std::string& key)
+{
+    const std::string file = solidsFile(input, kind, key, analysis::CacheUse::Read);
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(file, ec)) return std::nullopt;
+    try {
+        auto f = solids::readSolids(file);
+        if (metadataString(f.metadata, "cache_key", file) != key) return std::nullopt;
+        analysis::touchCacheFile(file); // its last use, for eviction
+        return f;
+    } catch (const Error&) {
+        return std::nullopt;
+    }
+}
+
 /// Solids made from a cube are cached beside its derived fields (analysis::locateCache), as
 /// <cache folder>/<kind>-<key>.cbs, keyed by the keys of the fields they were made from
 /// and by their recipe (cacheKey in recipes.h: its hash and the keys of those fields); a file with another key, or one that cannot
@@ -65,9 +90,7 @@ std::vector<solids::Solid> cachedSolids(const std::string& input, const std::str
                                         std::vector<std::string>& notes)
 {
     if (input.empty()) return make();
-    char hexKey[17];
-    std::snprintf(hexKey, sizeof hexKey, "%016llx", static_cast<unsigned long long>(fnv1a64(key)));
-    const std::string file = analysis::cacheDir(input, analysis::CacheUse::Write) + "/" + kind + "-" + hexKey + ".cbs";
+    const std::string file = solidsFile(input, kind, key, analysis::CacheUse::Write);
     std::error_code ec;
     if (std::filesystem::exists(file, ec)) {
         try {
@@ -111,9 +134,55 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
         d->solids = std::move(f.solids);
         d->solidsMetadata = f.metadata;
     }
+    // Solids cached under the key that the input's header gives (analysis::keyCube: the keys
+    // of the fields they are made from come from headers and parameters, not voxels): then
+    // neither the cube nor its fields are read, only the solids file, and of the cube only
+    // the fields the style maps, if any. Any miss (no file, another key, a header that cannot
+    // key them) is decided again below on the loaded cube, which says why.
+    bool hit = false;
+    if (!given && (needs.worms || needs.kdCells) && !needs.cube && !needs.video && !r.importanceLayer) {
+        if (const auto head = analysis::keyCube(r.input)) {
+            try {
+                std::optional<solids::SolidsFile> f;
+                if (needs.worms) {
+                    const WormRecipe recipe = r.worms ? *r.worms : defaultRecipe(p).worms;
+                    validate(recipe);
+                    f = probeSolids(r.input, "worms", cacheKey(recipe, *head, r.input));
+                } else {
+                    const KdTreeRecipe recipe = r.kdTree ? *r.kdTree : defaultRecipe(p).kdTree;
+                    validate(recipe);
+                    f = probeSolids(r.input, "kdtree", cacheKey(recipe, *head, r.input));
+                }
+                if (f) {
+                    hit = true;
+                    d->solids = std::move(f->solids);
+                    scene.width = head->info.width;
+                    scene.height = head->info.height;
+                    scene.depth = head->info.depth;
+                    scene.fps = head->info.fps;
+                }
+            } catch (const Error&) {
+                // decided on the loaded cube, whose path names what is wrong
+            }
+            if (hit && !needs.fields.empty()) { // the mapped fields alone, where the file holds each
+                volume::LoadOptions lo;
+                lo.progress = progress("load " + r.input);
+                bool all = volume::detectSource(r.input) == volume::SourceKind::Vdb;
+                for (const auto& f : needs.fields) all = all && head->hasField(f);
+                if (all) lo.fields = needs.fields;
+                d->cube = std::make_unique<volume::Cube>(volume::loadCube(r.input, lo));
+                const auto& i = d->cube->info; // a file without cubist's metadata sizes itself by the grids read
+                if (all && (i.width != scene.width || i.height != scene.height || i.depth != scene.depth)) {
+                    lo.fields.clear();
+                    d->cube = std::make_unique<volume::Cube>(volume::loadCube(r.input, lo));
+                }
+            }
+        }
+    }
     // The whole cube only where it is needed: slicing, an importance layer, or solids to make.
     // Data mapped at render time (StyleParams::data) is sampled from the cube.
-    const bool loadWhole = needs.cube || r.importanceLayer || ((needs.worms || needs.kdCells) && !given) || !needs.fields.empty();
+    const bool loadWhole =
+        !hit && (needs.cube || r.importanceLayer || ((needs.worms || needs.kdCells) && !given) || !needs.fields.empty());
     if (loadWhole) {
         volume::LoadOptions lo;
         lo.progress = progress("load " + r.input);
@@ -133,7 +202,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
                              (needs.worms ? " (for a scalar volume give the worms' recipe a colour)" : ""));
         }
     }
-    if (needs.video || !d->cube) { // frames streamed (or, with the cube loaded, read from it)
+    if (needs.video || (!d->cube && !hit)) { // frames streamed (or, with the cube loaded, read from it)
         d->video = d->cube ? cubeFrames(*d->cube) : fileFrames(r.input);
         scene.width = d->video->width();
         scene.height = d->video->height();
@@ -167,7 +236,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
         const auto rep = analysis::ensureFields(*d->cube, r.input, req, progress("analyze " + r.input));
         d->notes = rep.notes;
     }
-    if (needs.worms && !given) {
+    if (needs.worms && !given && !hit) {
         const WormRecipe recipe = r.worms ? *r.worms : defaultRecipe(p).worms;
         validate(recipe); // before the key: a bad field is named, not hashed
         d->solids = cachedSolids(r.input, "worms", cacheKey(recipe, *d->cube, r.input), toJson(recipe), [&] {
@@ -177,7 +246,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
             return w;
         }, d->notes);
     }
-    if (needs.kdCells && !given) {
+    if (needs.kdCells && !given && !hit) {
         const KdTreeRecipe recipe = r.kdTree ? *r.kdTree : defaultRecipe(p).kdTree;
         validate(recipe);
         d->solids = cachedSolids(r.input, "kdtree", cacheKey(recipe, *d->cube, r.input), toJson(recipe), [&] {

@@ -10,6 +10,7 @@
 #include <cubist/volume/cube.h>
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -160,6 +161,27 @@ AnalysisRequest requestFromParams(const std::string& params);
 /// empty disables the cache. Only what is requested is computed or loaded.
 CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const AnalysisRequest&,
                          const ProgressFn& = {});
+
+// ---- Hits from headers (issue 15, item 2) ------------------------------------------------
+
+/// The cube that an input's cache keys are computed from, without its voxels: a .vdb's header
+/// (volume::readVdbHeader) or a video's (volume::readVideoHeader); nothing for other inputs
+/// or an unreadable header. Its keys equal those of the loaded cube (the same path, size,
+/// time, size in voxels, first frame, scale, fields and stored ranges) or differ (a container
+/// that miscounts its frames, a float field without a stored range): a miss, then decided on
+/// the loaded cube, never a stale hit.
+std::optional<volume::Cube> keyCube(const std::string& inputPath);
+
+/// Whether every group `r` asks for is cached for `inputPath` under its current key, decided
+/// from headers alone (keyCube and the cache files' metadata): no voxel is read. False for an
+/// empty request, an input keyCube cannot describe, or any group missing, stale or
+/// unreadable: ensureFields on the loaded cube then decides (and says why). On true each file
+/// is touched (its last use) and `report`, when given, lists the groups as reused.
+bool cacheHits(const std::string& inputPath, const AnalysisRequest& r, CacheReport* report = nullptr);
+
+/// The cache file of a group ("importance", "orientation", "flow") and the grids it holds.
+std::string cacheFileOf(const std::string& inputPath, const std::string& group);
+std::vector<std::string> cacheGridsOf(const std::string& group);
 
 /// Summaries of the cached groups in a cube's cache folder: name, key, parameters, and
 /// whether the key matches the given request (for `cubist info`).

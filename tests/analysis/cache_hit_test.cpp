@@ -1,0 +1,284 @@
+// Cache hits that cost next to nothing (issue 15, item 2): a hit is decided from headers and
+// metadata, and reads no voxel data. What a call reads is counted by the kernel: rchar of
+// /proc/self/io, every byte that read(2) and pread(2) hand the process (OpenVDB, FFmpeg and
+// the solids reader all read through them). Each test first checks that the counter sees a
+// voxel load (so that a small count means nothing was loaded, not that nothing was counted).
+#include <cubist/analysis/cache.h>
+#include <cubist/core/error.h>
+#include <cubist/pipeline/scene_builder.h>
+#include <cubist/style/params.h>
+#include <cubist/volume/io.h>
+#include <cubist/volume/vdb.h>
+
+#include "color_fixtures.h"
+#include "cube_fixtures.h"
+#include "test_support.h"
+
+#include <chrono>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <gtest/gtest.h>
+#include <set>
+#include <string>
+
+using namespace cubist;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// Bytes this process has read so far (rchar of /proc/self/io).
+std::uint64_t bytesRead()
+{
+    std::ifstream in("/proc/self/io");
+    std::string key;
+    std::uint64_t v = 0;
+    while (in >> key >> v)
+        if (key == "rchar:") return v;
+    ADD_FAILURE() << "/proc/self/io has no rchar line";
+    return 0;
+}
+
+/// Bytes that `f` reads.
+template <class F>
+std::uint64_t readBy(F&& f)
+{
+    const std::uint64_t before = bytesRead();
+    f();
+    return bytesRead() - before;
+}
+
+std::uint64_t sizeOf(const std::string& file) { return std::uint64_t(fs::file_size(file)); }
+
+/// What a header costs at most: OpenVDB's stream buffer and the precheck's reads of a
+/// file's descriptors, metadata and transforms.
+constexpr std::uint64_t kHeaderSlack = 64 << 10;
+
+/// A grey clip of texture that does not compress away (a hash per voxel, plus an edge that
+/// moves, for the flow): its voxels and fields are megabytes, its headers kilobytes.
+volume::Cube noiseClip(int W, int H, int D, int seed = 0)
+{
+    return test::greyVideo(W, H, D, [seed](double x, double y, double t) {
+        std::uint32_t h = std::uint32_t(x) * 73856093u ^ std::uint32_t(y) * 19349663u ^ std::uint32_t(t) * 83492791u ^
+                          std::uint32_t(seed) * 2654435761u;
+        h ^= h >> 13;
+        h *= 0x5bd1e995u;
+        h ^= h >> 15;
+        const double edge = x >= 20 + 2 * t ? 0.7 : 0.2;
+        return edge + 0.25 * double(h & 0xffff) / 65535.0;
+    });
+}
+
+struct Clip {
+    test::TempDir dir;
+    std::string path = dir / "clip.vdb";
+    explicit Clip(int seed = 0) { volume::saveVdb(noiseClip(112, 80, 24, seed), path); }
+    std::string cacheFile(const std::string& group) const { return analysis::cacheFileOf(path, group); }
+};
+
+} // namespace
+
+TEST(CacheHit, AnalyzeHitReadsHeadersOnly)
+{
+    Clip c;
+    const auto r = analysis::parseFieldList("all");
+    {
+        auto cube = volume::loadCube(c.path);
+        const auto rep = analysis::ensureFields(cube, c.path, r);
+        ASSERT_EQ(rep.computed, (std::vector<std::string>{"importance", "orientation", "flow"}));
+    }
+    const std::uint64_t fields =
+        sizeOf(c.cacheFile("importance")) + sizeOf(c.cacheFile("orientation")) + sizeOf(c.cacheFile("flow"));
+    // The counter sees a voxel load: the input's, and a cached field's.
+    EXPECT_GE(readBy([&] { volume::loadCube(c.path); }), sizeOf(c.path));
+    EXPECT_GE(readBy([&] { volume::loadCube(c.cacheFile("orientation")); }), sizeOf(c.cacheFile("orientation")));
+    ASSERT_GT(sizeOf(c.path) + fields, 40 * kHeaderSlack) << "the clip is too small to tell headers from voxels";
+
+    analysis::CacheReport rep;
+    bool hit = false;
+    const std::uint64_t n = readBy([&] { hit = analysis::cacheHits(c.path, r, &rep); });
+    EXPECT_TRUE(hit);
+    std::cout << "[ info     ] the hit read " << n << " bytes; the input and its fields hold " << sizeOf(c.path) + fields
+              << "\n";
+    EXPECT_EQ(rep.reused, (std::vector<std::string>{"importance", "orientation", "flow"}));
+    EXPECT_TRUE(rep.computed.empty());
+    // Four headers (the input and three cache files), no voxels.
+    EXPECT_LT(n, 4 * kHeaderSlack) << "a hit read " << n << " bytes; the input and its fields hold "
+                                   << sizeOf(c.path) + fields;
+
+    // The hit is the key ensureFields uses: a loaded cube finds the same groups cached.
+    auto cube = volume::loadCube(c.path);
+    EXPECT_EQ(analysis::ensureFields(cube, c.path, r).reused, rep.reused);
+}
+
+TEST(CacheHit, AStaleKeyIsAMissAndRecomputes)
+{
+    Clip c;
+    analysis::AnalysisRequest r;
+    r.importance = true;
+    {
+        auto cube = volume::loadCube(c.path);
+        analysis::ensureFields(cube, c.path, r);
+    }
+    ASSERT_TRUE(analysis::cacheHits(c.path, r));
+    // Other parameters: no hit; ensureFields then recomputes, saying why.
+    analysis::AnalysisRequest other = r;
+    other.fields.spatialSigma = 3.5;
+    EXPECT_FALSE(analysis::cacheHits(c.path, other));
+    // Groups that were never cached: no hit, even with importance cached.
+    analysis::AnalysisRequest more = r;
+    more.flow = true;
+    EXPECT_FALSE(analysis::cacheHits(c.path, more));
+    // Another input under the same name (its size or time differs): no hit.
+    fs::remove(c.path);
+    volume::saveVdb(noiseClip(112, 80, 24, 7), c.path);
+    fs::last_write_time(c.path, fs::last_write_time(c.path) + std::chrono::seconds(5));
+    EXPECT_FALSE(analysis::cacheHits(c.path, r));
+    auto cube = volume::loadCube(c.path);
+    const auto rep = analysis::ensureFields(cube, c.path, r);
+    EXPECT_EQ(rep.computed, std::vector<std::string>{"importance"});
+    ASSERT_EQ(rep.notes.size(), 1u);
+    EXPECT_NE(rep.notes[0].find("other parameters or input"), std::string::npos) << rep.notes[0];
+    EXPECT_TRUE(analysis::cacheHits(c.path, r)); // and the next run hits again
+    // A cache file that cannot be read: no hit (ensureFields recomputes it, tested in Cache).
+    test::spit(c.cacheFile("importance"), "not a vdb");
+    EXPECT_FALSE(analysis::cacheHits(c.path, r));
+}
+
+TEST(CacheHit, AVideosHeaderKeysAsItsDecodedCube)
+{
+    // keyCube of a video is its container's header: its keys must be those of the decoded cube.
+    test::TempDir dir;
+    const std::string video = dir / "box.mp4";
+    fs::copy_file(test::sourcePath("data-samples/box_320x240_150f.mp4"), video);
+    const auto head = analysis::keyCube(video);
+    ASSERT_TRUE(head.has_value());
+    const auto cube = volume::loadCube(video);
+    for (const char* g : {"importance", "orientation", "flow"}) {
+        const auto r = analysis::parseFieldList(g);
+        EXPECT_EQ(analysis::cacheKey(*head, video, g, r), analysis::cacheKey(cube, video, g, r)) << g;
+    }
+    EXPECT_EQ(head->info.fps, cube.info.fps);
+    // and a .vdb's header those of its loaded cube
+    Clip c;
+    const auto vhead = analysis::keyCube(c.path);
+    ASSERT_TRUE(vhead.has_value());
+    const auto vcube = volume::loadCube(c.path);
+    EXPECT_EQ(analysis::cacheKey(*vhead, c.path, "flow", analysis::parseFieldList("flow")),
+              analysis::cacheKey(vcube, c.path, "flow", analysis::parseFieldList("flow")));
+    // inputs that have no header to key from: nothing (the loaded cube keys them)
+    EXPECT_FALSE(analysis::keyCube(dir / "missing.vdb").has_value());
+}
+
+namespace {
+style::StyleParams styleOf(style::StyleKind k)
+{
+    style::StyleParams p;
+    p.style = k;
+    return p;
+}
+} // namespace
+
+TEST(CacheHit, ACachedRenderReadsOnlyItsSolids)
+{
+    Clip c;
+    for (const auto kind : {style::StyleKind::Paint, style::StyleKind::Voronoi, style::StyleKind::Tiles}) {
+        SCOPED_TRACE(style::toString(kind));
+        const auto p = styleOf(kind);
+        pipeline::SceneRequest req;
+        req.input = c.path;
+        auto solidsFiles = [&] {
+            std::set<std::string> out;
+            std::error_code ec;
+            for (const auto& e : fs::directory_iterator(analysis::cacheDir(c.path), ec))
+                if (e.path().extension() == ".cbs") out.insert(e.path().string());
+            return out;
+        };
+        const auto before = solidsFiles();
+        const auto made = pipeline::buildScene(p, req); // computes the fields and the solids
+        ASSERT_TRUE(made->cube != nullptr);
+        std::string solidsFile; // the one this style's scene wrote
+        for (const auto& f : solidsFiles())
+            if (!before.count(f)) solidsFile = f;
+        ASSERT_FALSE(solidsFile.empty());
+
+        std::unique_ptr<pipeline::SceneData> hit;
+        const std::uint64_t n = readBy([&] { hit = pipeline::buildScene(p, req); });
+        EXPECT_EQ(hit->cube, nullptr) << "the cube was loaded";
+        EXPECT_EQ(hit->video, nullptr) << "frames were opened";
+        EXPECT_TRUE(hit->notes.empty());
+        std::cout << "[ info     ] " << style::toString(kind) << ": the hit read " << n << " bytes, its solids "
+                  << sizeOf(solidsFile) << ", the input " << sizeOf(c.path) << "\n";
+        // the solids file and headers; not the input (nor a field)
+        EXPECT_GE(n, sizeOf(solidsFile));
+        EXPECT_LT(n, sizeOf(solidsFile) + 4 * kHeaderSlack)
+            << "a hit read " << n << " bytes; the solids are " << sizeOf(solidsFile) << ", the input " << sizeOf(c.path);
+        ASSERT_GT(sizeOf(c.path), 8 * kHeaderSlack);
+        // the same scene as the one made
+        EXPECT_EQ(hit->scene.width, made->scene.width);
+        EXPECT_EQ(hit->scene.height, made->scene.height);
+        EXPECT_EQ(hit->scene.depth, made->scene.depth);
+        EXPECT_EQ(hit->scene.fps, made->scene.fps);
+        ASSERT_EQ(hit->solids.size(), made->solids.size());
+        for (std::size_t i = 0; i < hit->solids.size(); ++i) {
+            ASSERT_EQ(hit->solids[i].tracks.size(), made->solids[i].tracks.size());
+            for (std::size_t k = 0; k < hit->solids[i].tracks.size(); ++k) {
+                EXPECT_EQ(hit->solids[i].tracks[k].first, made->solids[i].tracks[k].first) << i;
+                EXPECT_EQ(hit->solids[i].tracks[k].second.control, made->solids[i].tracks[k].second.control) << i;
+            }
+        }
+    }
+}
+
+TEST(CacheHit, ASceneOnAChangedInputIsRemade)
+{
+    Clip c;
+    const auto p = styleOf(style::StyleKind::Paint);
+    pipeline::SceneRequest req;
+    req.input = c.path;
+    pipeline::buildScene(p, req);
+    ASSERT_EQ(pipeline::buildScene(p, req)->cube, nullptr); // a hit
+    // Other recipe: loaded and grown again.
+    pipeline::SceneRequest other = req;
+    other.worms = pipeline::defaultRecipe(p).worms;
+    other.worms->separation += 2;
+    EXPECT_NE(pipeline::buildScene(p, other)->cube, nullptr);
+    // Other content under the same name: loaded and grown again, never the old worms.
+    fs::remove(c.path);
+    volume::saveVdb(noiseClip(112, 80, 24, 9), c.path);
+    fs::last_write_time(c.path, fs::last_write_time(c.path) + std::chrono::seconds(5));
+    const auto remade = pipeline::buildScene(p, req);
+    EXPECT_NE(remade->cube, nullptr);
+    EXPECT_EQ(pipeline::buildScene(p, req)->cube, nullptr); // then hits again
+}
+
+TEST(CacheHit, ACachedRenderLoadsOnlyTheFieldsItMaps)
+{
+    // A scalar volume's worms coloured by one field and painted by another (data mapped at
+    // render time): on a hit the cube is read for the mapped fields alone, not the third.
+    test::TempDir d;
+    auto rho = [](double x, double y, double) { return std::hypot(x - 15.5, y - 11.5); };
+    volume::Cube cube = test::analyticCube(32, 24, 8, rho, "density");
+    for (const char* name : {"temp", "pressure"}) {
+        const double k = name[0] == 't' ? 1 : 5;
+        auto f = test::analyticCube(32, 24, 8, [k](double x, double y, double z) { return 100 + k * x + 2 * y + 3 * z; }, name);
+        volume::setGrid(cube, volume::findGrid(f, name));
+    }
+    volume::saveVdb(cube, d / "v.vdb");
+    auto p = style::parseStyleParams(R"({"paint": {"importance_scale": 1}, "data": {"colour": {"field": "temp"}}})", "style");
+    pipeline::SceneRequest req;
+    req.input = d / "v.vdb";
+    req.worms = pipeline::wormRecipeFromJson(R"({"colour": "density", "field": "isodensity:density", "separation": 4})", "recipe");
+    const auto made = pipeline::buildScene(p, req);
+    ASSERT_NE(made->cube, nullptr);
+    const auto hit = pipeline::buildScene(p, req);
+    ASSERT_NE(hit->cube, nullptr);
+    EXPECT_EQ(hit->cube->fieldNames(), std::vector<std::string>{"temp"});
+    EXPECT_EQ(hit->params.data.colour.range, made->params.data.colour.range);
+    ASSERT_EQ(hit->solids.size(), made->solids.size());
+    for (std::size_t i = 0; i < hit->solids.size(); ++i) {
+        ASSERT_TRUE(hit->solids[i].hasTrack("temp"));
+        EXPECT_EQ(hit->solids[i].track("temp").control, made->solids[i].track("temp").control) << i;
+    }
+}
