@@ -67,7 +67,7 @@ cubist_test(cubist_volume_growth_tests
 target_include_directories(cubist_volume_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                               ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_data_map_tests
-  SOURCES data_map/data_map_test.cpp
+  SOURCES data_map/data_map_test.cpp data_map/data_styles_test.cpp
   LIBS cubist::style cubist::pipeline cubist::volume OpenVDB::openvdb ${OpenCV_LIBS})
 target_include_directories(cubist_data_map_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                          ${PROJECT_SOURCE_DIR}/tests/volume ${PROJECT_SOURCE_DIR}/tests/style)

@@ -203,7 +203,9 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
         }
     }
     if (needs.video || (!d->cube && !hit)) { // frames streamed (or, with the cube loaded, read from it)
-        d->video = d->cube ? cubeFrames(*d->cube) : fileFrames(r.input);
+        // shards with data.colour texture from the field's values (the style maps each sample)
+        const bool byField = p.style == StyleKind::Shards && !p.data.colour.field.empty() && d->cube;
+        d->video = byField ? fieldFrames(*d->cube, p.data.colour.field) : d->cube ? cubeFrames(*d->cube) : fileFrames(r.input);
         scene.width = d->video->width();
         scene.height = d->video->height();
         scene.depth = d->video->frameCount();

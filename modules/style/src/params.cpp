@@ -520,6 +520,29 @@ std::vector<std::string> DataParams::fields() const
         if (!n->empty() && std::find(f.begin(), f.end(), *n) == f.end()) f.push_back(*n);
     return f;
 }
+void checkDataUse(const StyleParams& p, const std::string& file)
+{
+    const DataParams& d = p.data;
+    const std::string style = toString(p.style);
+    const auto refuse = [&](const char* key, const std::string& field, const std::string& why) {
+        throw ValueError(printable(file) + ": data." + key + ".field = \"" + printable(field) + "\": " + why);
+    };
+    if (p.style == StyleKind::Mosaic || p.style == StyleKind::Slice) {
+        for (auto [key, f] : {std::pair<const char*, const std::string*>{"colour", &d.colour.field}, {"size", &d.size.field},
+                              {"opacity", &d.opacity.field}})
+            if (!f->empty())
+                refuse(key, *f, "the " + style + " style maps no data field (expected paint, voronoi, tiles or shards, or no data section)");
+        return;
+    }
+    if (p.style != StyleKind::Paint)
+        for (auto [key, f] : {std::pair<const char*, const std::string*>{"size", &d.size.field}, {"opacity", &d.opacity.field}})
+            if (!f->empty())
+                refuse(key, *f, "the " + style + " style has no stroke " + key +
+                                    " to map (data.size and data.opacity are paint's; expected data.colour only)");
+    if (p.style == StyleKind::Shards && !d.colour.field.empty() && !p.shards.videoB.empty())
+        refuse("colour", d.colour.field, "with shards.video_b the second video's shards would show no data (expected one or the other)");
+}
+
 bool styleKindOf(const std::string& name, StyleKind& out)
 {
     for (const auto& [e, n] : kStyles)
@@ -546,6 +569,7 @@ StyleParams parseStyleParams(const std::string& text, const std::string& name)
     } catch (const json::exception& e) { // every access is checked first; this is a guard
         throw ValueError(printable(name) + ": unexpected JSON (" + jsonMessage(e) + ")");
     }
+    checkDataUse(p, name);
     return p;
 }
 

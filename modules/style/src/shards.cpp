@@ -1,6 +1,8 @@
 // Shards and Hockney-like mosaics (Klein et al. 2002, section 4.3, @cite klein2002): the
 // cross-sections of the cutting surfaces at t, each textured from the video with its own zoom,
-// time offset and, optionally, a second video or a multiplying texture.
+// time offset and, optionally, a second video or a multiplying texture. With a style file's
+// data.colour the frames hold a field's value, and each pixel shows the colour of the value
+// it samples (at the shard's texel and time) through the transfer function.
 #include "detail/common.h"
 #include "detail/styles_impl.h"
 
@@ -161,6 +163,10 @@ struct CutRules {
     double border = 0;                                 ///< mosaic: width of the grid lines
     int cols = 0, rows = 0;
     Rgb borderColour{0, 0, 0};
+    /// shards with data.colour: the frames hold a field's value (each channel), sampled like
+    /// colour (at the texel of the shard's map of the index-space point, where voxel i's
+    /// centre is index i) and then mapped through this (null: the frames are colour)
+    const TransferFunction* colourBy = nullptr;
 };
 
 /// A video source a cut reads from.
@@ -642,6 +648,10 @@ public:
                 mu = qx - qx + 32;
                 mv = qy - qy + 32;
             }
+            if (R.colourBy) { // a field's value at the index-space point itself: voxel i's centre is texel i + 0.5
+                u += 0.5;
+                v += 0.5;
+            }
         };
         // Each run's shard (unposed: null where the section has none: a sliver the arrangement
         // dropped, or one absent at the rounded t; each pixel then maps about its own point),
@@ -853,6 +863,10 @@ private:
             float c[3];
             sampleRegions(A, sp.b > sp.a ? B : nullptr, sp.mix, FW, FH, u, v, c);
             Rgb o{c[0], c[1], c[2]};
+            if (R.colourBy) {
+                const auto m = R.colourBy->linear(c[0]);
+                o = {float(m[0]), float(m[1]), float(m[2])};
+            }
             if (R.saturation != 1) o = saturate(o, R.saturation);
             if (R.modulate) {
                 float m[3];
@@ -908,6 +922,9 @@ public:
             mRingB = std::make_unique<FrameRing>(*s.videoB, mP.ring);
         }
         mModulate = sceneTexture(s, mP.texture, "shards.texture");
+        // data.colour: the scene's frames hold the field's value (the pipeline streams them
+        // from the field), mapped per pixel after sampling; every plane is then cut per pixel
+        mColourBy = givenColour(p, "shards");
     }
 
     DrawList frame(double T) override
@@ -922,6 +939,12 @@ public:
         checkPlane(plane, name());
         double t = 0;
         if (isTimePlane(plane, mW, mH, t)) return frameAtTime(t, T, out);
+        cut(plane, out);
+    }
+
+    /// The cut by any plane, per pixel (ShardCut).
+    void cut(const volume::SliceGeometry& plane, DrawList& out)
+    {
         CutRules R;
         R.W = mW;
         R.H = mH;
@@ -941,6 +964,7 @@ public:
         R.modStrength = float(mP.textureStrength);
         R.outline = mP.outline;
         R.outlineColour = mP.outlineColour;
+        R.colourBy = mColourBy.get();
         FrameWindow* w = windows();
         mCut.draw(plane, R, w, mRingB ? 2 : 1, {0, 0, 0}, out);
     }
@@ -948,6 +972,15 @@ public:
     void frameAtTime(double tBase, double T, DrawList& d) override
     {
         (void)T;
+        if (mColourBy) { // a value per texel: mapped after sampling, so the time plane is cut per pixel too
+            volume::SliceGeometry g;
+            g.origin = {-0.5, -0.5, tBase};
+            g.du = {1, 0, 0};
+            g.dv = {0, 1, 0};
+            g.width = mW;
+            g.height = mH;
+            return cut(g, d);
+        }
         d = DrawList{};
         d.width = mW;
         d.height = mH;
@@ -1012,6 +1045,7 @@ private:
     std::vector<CuttingSurface> mLines;
     std::unique_ptr<FrameRing> mRing, mRingB;
     TexturePtr mModulate;
+    std::unique_ptr<TransferFunction> mColourBy; ///< data.colour (null: off)
     ShardCut mCut;
     FrameWindow mWindows[2];
     FrameWindow* windows()

@@ -3,8 +3,11 @@
 #include "detail/styles_impl.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/text.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <map>
 
 namespace cubist::style {
@@ -48,16 +51,19 @@ Needs needsOf(const StyleParams& p)
         n.fields = p.data.fields();
     } else if (p.style == StyleKind::Voronoi) {
         n.worms = true;
+        n.fields = p.data.fields();
     } else if (p.style == StyleKind::Shards) {
         n.shardLines = true;
         n.video = true;
         n.ring = p.shards.ring;
+        n.fields = p.data.fields();
     } else if (p.style == StyleKind::Mosaic) {
         n.video = true;
         n.ring = p.mosaic.ring;
     } else if (p.style == StyleKind::Tiles) {
         n.kdCells = true;
         n.importance = true;
+        n.fields = p.data.fields();
     } else if (p.style == StyleKind::Slice) {
         n.cube = true;
     }
@@ -67,6 +73,7 @@ Needs needsOf(const StyleParams& p)
 std::unique_ptr<Style> makeStyle(const StyleParams& p, const Scene& s)
 {
     if (s.width <= 0 || s.height <= 0) throw ValueError("style " + std::string(toString(p.style)) + ": the scene has no frame size");
+    checkDataUse(p, "the style parameters");
     if (p.style == StyleKind::Paint) return detail::makePaint(p, s);
     if (p.style == StyleKind::Voronoi) return detail::makeVoronoi(p, s);
     if (p.style == StyleKind::Shards) return detail::makeShards(p, s);
@@ -102,6 +109,51 @@ std::vector<const solids::Solid*> wormsOf(const Scene& s, const char* style)
                 throw ValueError(at + style + " style: worm " + std::to_string(so->id) + " has no track \"" + t +
                                  "\" (grow the worms from a colour cube)");
     return w;
+}
+
+namespace {
+TransferFunction transferOf(const ColourByParams& c, std::array<double, 2> r)
+{
+    return TransferFunction(c.points.empty() ? TransferFunction::preset(c.map) : c.points, r[0], r[1],
+                            c.scale == DataScale::Log, {c.nanColour[0], c.nanColour[1], c.nanColour[2]});
+}
+} // namespace
+
+std::unique_ptr<TransferFunction> trackColour(const StyleParams& p, const std::vector<const solids::Solid*>& solids,
+                                              const Scene& s, const char* style)
+{
+    const ColourByParams& c = p.data.colour;
+    if (c.field.empty()) return nullptr;
+    for (const auto* so : solids)
+        if (!so->hasTrack(c.field)) {
+            std::string list;
+            for (const auto& [n, t] : so->tracks) list += (list.empty() ? "" : ", ") + n;
+            throw ValueError(solidsPrefix(s) + style + " style: data field '" + printable(c.field) + "': " +
+                             solids::toString(so->kind) + " " + std::to_string(so->id) + " has no track of that name (tracks: " +
+                             list + "); the pipeline samples a float field of the cube into it");
+        }
+    std::array<double, 2> r = c.range;
+    if (r[0] == 0 && r[1] == 0) {
+        const bool log = c.scale == DataScale::Log;
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        for (const auto* so : solids)
+            for (double v : so->track(c.field).control)
+                if (std::isfinite(v) && (!log || v > 0)) lo = std::min(lo, v), hi = std::max(hi, v);
+        if (!(lo <= hi)) lo = log ? 1 : 0, hi = log ? 10 : 1;
+        if (!(hi > lo)) hi = log ? lo * 10 : lo + 1; // a constant: its value at the low end
+        r = {lo, hi};
+    }
+    return std::make_unique<TransferFunction>(transferOf(c, r));
+}
+
+std::unique_ptr<TransferFunction> givenColour(const StyleParams& p, const char* style)
+{
+    const ColourByParams& c = p.data.colour;
+    if (c.field.empty()) return nullptr;
+    if (c.range[0] == 0 && c.range[1] == 0)
+        throw ValueError(std::string(style) + " style: data.colour.range of '" + printable(c.field) +
+                         "' is unset (expected a range, or the pipeline's from the field: pipeline::resolveDataRanges)");
+    return std::make_unique<TransferFunction>(transferOf(c, c.range));
 }
 
 } // namespace detail

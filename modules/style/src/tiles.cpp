@@ -1,7 +1,8 @@
 // Abstract tiles (Klein et al. 2002, section 4.4, @cite klein2002): the kd-tree cells of one
 // depth filled with their mean colour, with dividing lines; a fractional depth blends the
 // next level's cells (and their dividing lines) over their parents, so that moving between
-// depths never pops.
+// depths never pops. A style file's data.colour fills each cell with the colour of a field's
+// mean over the cell (a track of that name) through the transfer function instead.
 #include "detail/common.h"
 #include "detail/styles_impl.h"
 
@@ -49,23 +50,37 @@ public:
             mIndex[so.id] = std::uint32_t(i) + 1;
         }
         if (mCells.empty()) throw ValueError(solidsPrefix(s) + "tiles style needs kd-tree solids; the solids have none (pipeline::buildKdTree)");
+        // data.colour: each cell takes the field's mean over it (a track of that name, the
+        // pipeline's sampleDataTracks) through the transfer function, instead of its r, g, b
+        const std::string& field = p.data.colour.field;
+        const std::array<std::string, 3> colour =
+            field.empty() ? std::array<std::string, 3>{"r", "g", "b"} : std::array<std::string, 3>{field, field, field};
         // the deepest complete level: every cell of it and a cut for each of its parents
         mMaxDepth = 0;
         for (int d = 1; d <= 16; ++d) {
             bool ok = (std::size_t(1) << (d + 1)) <= mCells.size();
             for (std::size_t n = std::size_t(1) << d; ok && n < (std::size_t(1) << (d + 1)); ++n)
-                ok = mCells[n] && mCells[n]->hasTrack("r") && mCells[n]->hasTrack("g") && mCells[n]->hasTrack("b") &&
-                     (n < 4 || mCells[n / 2]->hasTrack("cut"));
+                ok = mCells[n] && mCells[n]->hasTrack(colour[0]) && mCells[n]->hasTrack(colour[1]) &&
+                     mCells[n]->hasTrack(colour[2]) && (n < 4 || mCells[n / 2]->hasTrack("cut"));
             if (!ok) break;
             mMaxDepth = d;
         }
-        if (mMaxDepth == 0 || !mCells[2]->hasTrack("r"))
-            throw ValueError(solidsPrefix(s) + "tiles style: the kd-tree solids have no complete level with colour tracks r, g, b");
+        if (mMaxDepth == 0 || !mCells[2]->hasTrack(colour[0])) {
+            if (!field.empty() && mCells.size() > 2 && mCells[2]) // names the field and the tracks there are
+                trackColour(p, {mCells[2]}, s, "tiles");
+            throw ValueError(solidsPrefix(s) + "tiles style: the kd-tree solids have no complete level with colour tracks r, g, b" +
+                             (s.solids->empty() || (*s.solids)[0].hasTrack("r") ? "" : " (a scalar volume's cells: colour them by a field, data.colour.field)"));
+        }
+        {
+            std::vector<const solids::Solid*> used;
+            for (std::size_t n = 2; n < (std::size_t(1) << (mMaxDepth + 1)); ++n) used.push_back(mCells[n]);
+            mColourBy = trackColour(p, used, s, "tiles");
+        }
         // the tracks a cut by a plane reads per pixel, found once
         mTracks.resize(std::size_t(1) << (mMaxDepth + 1));
         for (std::size_t n = 2; n < mTracks.size(); ++n) {
             auto& k = mTracks[n];
-            k = {&mCells[n]->track("r"), &mCells[n]->track("g"), &mCells[n]->track("b"), nullptr};
+            k = {&mCells[n]->track(colour[0]), &mCells[n]->track(colour[1]), &mCells[n]->track(colour[2]), nullptr};
             if (n < (std::size_t(1) << mMaxDepth)) k[3] = &mCells[n]->track("cut");
         }
         if (mCells[2]->hasTrack("x1")) mTracks[1][3] = &mCells[2]->track("x1");
@@ -193,7 +208,14 @@ private:
     Rgb cellColour(std::size_t n, const At& t) const
     {
         const auto& k = mTracks[n];
+        if (mColourBy) return saturate(mapped(t(*k[0])), mP.saturation);
         return saturate({float(t(*k[0])), float(t(*k[1])), float(t(*k[2]))}, mP.saturation);
+    }
+    /// A data value's colour through data.colour's transfer function.
+    Rgb mapped(double v) const
+    {
+        const auto c = mColourBy->linear(v);
+        return {float(c[0]), float(c[1]), float(c[2])};
     }
 
     /// What one cut by a plane shares between its pixels.
@@ -337,7 +359,10 @@ private:
             if (inFrame) {
                 const double wa = (ra[2] - ra[0]) * (ra[3] - ra[1]), wb = (rb[2] - rb[0]) * (rb[3] - rb[1]);
                 Rgb c;
-                for (int i = 0; i < 3; ++i) c[i] = float((wa * t(*mTracks[2][i]) + wb * t(*mTracks[3][i])) / (wa + wb));
+                if (mColourBy) // the frame's mean of the field: the halves' means by area
+                    c = mapped((wa * t(*mTracks[2][0]) + wb * t(*mTracks[3][0])) / (wa + wb));
+                else
+                    for (int i = 0; i < 3; ++i) c[i] = float((wa * t(*mTracks[2][i]) + wb * t(*mTracks[3][i])) / (wa + wb));
                 over(saturate(c, mP.saturation), 1);
             }
         } else if (m0) {
@@ -597,14 +622,18 @@ private:
             const double wa = (a[2] - a[0]) * (a[3] - a[1]), wb = (b[2] - b[0]) * (b[3] - b[1]);
             Rgb c;
             const char* ch[3] = {"r", "g", "b"};
-            for (int k = 0; k < 3; ++k)
-                c[k] = float((wa * mCells[2]->track(ch[k]).at(t) + wb * mCells[3]->track(ch[k]).at(t)) / (wa + wb));
+            if (mColourBy)
+                c = mapped((wa * mTracks[2][0]->at(t) + wb * mTracks[3][0]->at(t)) / (wa + wb));
+            else
+                for (int k = 0; k < 3; ++k)
+                    c[k] = float((wa * mCells[2]->track(ch[k]).at(t) + wb * mCells[3]->track(ch[k]).at(t)) / (wa + wb));
             layer.polygons.push_back(rect({0, 0, double(mW), double(mH)}, saturate(c, mP.saturation), opacity, 0));
             return layer;
         }
         for (std::size_t n = std::size_t(1) << lv; n < (std::size_t(1) << (lv + 1)); ++n) {
             const auto& so = *mCells[n];
-            const Rgb c{float(so.track("r").at(t)), float(so.track("g").at(t)), float(so.track("b").at(t))};
+            const Rgb c = mColourBy ? mapped(mTracks[n][0]->at(t))
+                                    : Rgb{float(so.track("r").at(t)), float(so.track("g").at(t)), float(so.track("b").at(t))};
             Polygon p = rect(mRects[n], saturate(c, mP.saturation), opacity, mIndex[n]);
             transform(p, poseOf(mTransform, n, mW, mH));
             layer.polygons.push_back(std::move(p));
@@ -637,6 +666,7 @@ private:
     std::vector<std::array<const solids::Track*, 4>> mTracks; ///< per node: r, g, b, and its cut (the root: cell 2's x1)
     solids::BSplineLayout mLayout{0, 0, 4}; ///< the tracks' layout where they share one (mShared)
     bool mShared = false;
+    std::unique_ptr<TransferFunction> mColourBy; ///< data.colour (null: off)
 };
 
 } // namespace

@@ -11,7 +11,9 @@
 // curve's on both sides; a tile's pixels take those bounds for every site in one vectorised
 // pass (chordBounds), and a pixel whose least bound's site is below every other's is owned
 // without a solve. A whole tile is owned at once where its centre's owner is certified at its
-// corners (certifyTile).
+// corners (certifyTile). A style file's data.colour colours each cell by a field along its worm
+// (a track of that name) through the transfer function: at the worm's point at the plane's
+// time on a time plane, at the pixel's time (held within the worm's life) on any other.
 #include "detail/common.h"
 #include "detail/styles_impl.h"
 
@@ -36,11 +38,16 @@ public:
     const char* name() const override { return "voronoi"; }
     Voronoi(const StyleParams& p, const Scene& s) : mP(p.voronoi), mTime(p.time), mW(s.width), mH(s.height)
     {
-        for (const auto* so : wormsOf(s, "voronoi")) {
+        const auto worms = wormsOf(s, "voronoi");
+        // data.colour: each cell takes the field's value along its worm (a track of that name)
+        // through the transfer function, where it would take the worm's r, g, b
+        mColourBy = trackColour(p, worms, s, "voronoi");
+        for (const auto* so : worms) {
             if (mP.fraction < 1 && unit(so->id, 102) >= mP.fraction) continue;
             mWorms.push_back({so, &so->track("x"), &so->track("y"), &so->track("r"), &so->track("g"), &so->track("b"),
                               poseOf(p.transform, so->id, s.width, s.height),
-                              std::uint32_t(so - s.solids->data()) + 1, {}, {}});
+                              std::uint32_t(so - s.solids->data()) + 1, {}, {},
+                              mColourBy ? &so->track(p.data.colour.field) : nullptr});
         }
         std::sort(mWorms.begin(), mWorms.end(), [](const W& a, const W& b) { return a.solid->id < b.solid->id; });
         // The sites' trajectories as a plane meets them: jitter and pose applied to the control
@@ -93,7 +100,7 @@ public:
             c.ay = float(y - back * vy);
             c.bx = float(x + fwd * vx);
             c.by = float(y + fwd * vy);
-            c.colour = saturate({float(w.r->at(ts)), float(w.g->at(ts)), float(w.b->at(ts))}, mP.saturation);
+            c.colour = saturate(colourAt(w, ts), mP.saturation);
             c.id = w.index;
             layer.cells.push_back(c);
         }
@@ -282,7 +289,7 @@ public:
                     if (last.worm == std::int64_t(bi) && last.t == tc)
                         memo = last;
                     else
-                        memo = {std::int64_t(bi), tc, saturate({float(w.r->at(tc)), float(w.g->at(tc)), float(w.b->at(tc))}, mP.saturation)};
+                        memo = {std::int64_t(bi), tc, saturate(colourAt(w, tc), mP.saturation)};
                 }
                 last = memo;
                 Rgb col = memo.colour;
@@ -322,7 +329,16 @@ private:
         Pose pose;
         std::uint32_t index;
         solids::Track px{}, py{}; ///< x and y with jitter and pose
+        const solids::Track* data = nullptr; ///< data.colour's field along the worm (null: off)
     };
+    /// A worm's colour at track time t: its r, g, b, or data.colour's field through the
+    /// transfer function.
+    Rgb colourAt(const W& w, double t) const
+    {
+        if (!w.data) return {float(w.r->at(t)), float(w.g->at(t)), float(w.b->at(t))};
+        const auto c = mColourBy->linear(w.data->at(t));
+        return {float(c[0]), float(c[1]), float(c[2])};
+    }
     /// A span box in time-scaled index space (x, y, time_scale * plane time).
     struct Box {
         std::array<double, 3> lo, hi;
@@ -748,6 +764,7 @@ private:
     int mW, mH;
     std::vector<W> mWorms;
     TexturePtr mModulate;
+    std::unique_ptr<TransferFunction> mColourBy; ///< data.colour (null: off)
     // the grid of span boxes (prepareGrid)
     std::once_flag mGridOnce;
     std::vector<solids::CurveSpans> mSpans; ///< per site, its trajectory prepared for nearestOnSpans

@@ -6,8 +6,10 @@
 #include <cubist/core/image.h>
 #include <cubist/solids/solid.h>
 #include <cubist/style/params.h>
+#include <cubist/style/ring.h>
 #include <cubist/style/transfer.h>
 
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -17,12 +19,20 @@ class Cube;
 
 namespace cubist::pipeline {
 
-/// Each of `fields` sampled trilinearly along every worm that lacks a track of that name, at
-/// its frames t0, t0 + 1, ..., t1 (x and y from its tracks), into a track of that name fitted
-/// as colour tracks are (control points every 4 frames, within the samples' range). Returns
-/// how many tracks were added. Throws ValueError naming a field the cube lacks (listing those
-/// it has) or one that is not a float field, only when some worm needs it.
+/// Each of `fields` into a track of that name of every solid that lacks one: along each worm,
+/// sampled trilinearly at its frames t0, t0 + 1, ..., t1 (x and y from its tracks), fitted as
+/// colour tracks are (control points every 4 frames, within the samples' range); for each
+/// kd-tree cell, its mean per frame over the pixels whose centres lie in its rectangle (its
+/// x0, y0, x1, y1 tracks at t), fitted on its x0 track's layout within the means' range (a
+/// frame whose mean is not finite makes the track NaN: the NaN colour). Returns how many
+/// tracks were added. Throws ValueError naming a field the cube lacks (listing those it has)
+/// or one that is not a float field, only when some solid needs it.
 std::size_t sampleDataTracks(std::vector<solids::Solid>&, const volume::Cube&, const std::vector<std::string>& fields);
+
+/// A float field's frames as a frame source, each texel's three channels its value: what
+/// shards texture from with data.colour (the style maps the sampled value). Throws ValueError
+/// naming a field the cube lacks (listing those it has) or a vec3 field.
+std::unique_ptr<style::FrameSource> fieldFrames(const volume::Cube&, const std::string& field);
 
 /// data.colour/size/opacity ranges left at [0, 0] filled in: the cube's range of the field
 /// (its stored min and max) when the cube has it, else the range of the solids' control points

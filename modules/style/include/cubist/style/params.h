@@ -169,7 +169,9 @@ struct ScalarByParams {
     std::array<double, 2> out{1, 1};   ///< factor at lo and at hi
 };
 
-/// Data mapped to rendering parameters at render time (paint; issue 14, item 4).
+/// Data mapped to rendering parameters at render time (issue 14, item 4): paint maps colour,
+/// stroke size and opacity; voronoi, tiles and shards map colour only (a cell's, a tile's, a
+/// shard pixel's); mosaic and slice map none (checkDataUse).
 struct DataParams {
     ColourByParams colour;
     ScalarByParams size{"", {0, 0}, DataScale::Linear, {0.5, 1.5}};
@@ -208,5 +210,13 @@ StyleParams parseStyleParams(const std::string& json, const std::string& name);
 StyleParams readStyleParams(const std::string& path);
 /// Every parameter, defaults included, as JSON (what --save-params writes).
 std::string toJson(const StyleParams&);
+
+/// Refuses a data section the style cannot give a meaning to (issue 14): data.size and
+/// data.opacity outside paint (voronoi's cells, tiles and shards have no stroke size or
+/// opacity), any data field for mosaic and slice, and data.colour with shards.video_b (the
+/// second video's shards would show no data). Throws ValueError "FILE: data.KEY.field =
+/// "NAME": why (expected ...)"; `file` names the style file (or the option that set the style).
+/// parseStyleParams and makeStyle call it.
+void checkDataUse(const StyleParams&, const std::string& file);
 
 } // namespace cubist::style

@@ -47,9 +47,10 @@ struct Needs {
     bool importance = false;   ///< worms with an "importance" track / kd-tree from importance
     bool orientation = false;  ///< worms with an "orientation" track
     int ring = 0;              ///< N of the ring buffer
-    /// Float fields of the cube sampled along the worms into tracks of their names (paint's
-    /// StyleParams::data), where the solids lack them: the pipeline does it, the style only
-    /// reads the tracks.
+    /// Float fields of the cube the style maps (StyleParams::data), where the solids lack them:
+    /// the pipeline samples them along the worms (paint, voronoi) and as each kd-tree cell's
+    /// mean per frame (tiles) into tracks of their names, and streams shards' frames from the
+    /// field (each texel its value) instead of the colour; the style only reads them.
     std::vector<std::string> fields;
 };
 Needs needsOf(const StyleParams&);
