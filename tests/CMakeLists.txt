@@ -73,7 +73,7 @@ target_include_directories(cubist_data_map_tests PRIVATE ${PROJECT_SOURCE_DIR}/m
                                                          ${PROJECT_SOURCE_DIR}/tests/volume ${PROJECT_SOURCE_DIR}/tests/style)
 add_dependencies(cubist_data_map_tests cubist)
 cubist_test(cubist_world_tests
-  SOURCES world/world_placement_test.cpp
+  SOURCES world/world_placement_test.cpp world/sweep_render_test.cpp
   LIBS cubist::pipeline cubist::output cubist::volume OpenVDB::openvdb VTK::IOXML VTK::CommonDataModel)
 target_include_directories(cubist_world_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src ${PROJECT_SOURCE_DIR}/tests/volume)
 add_dependencies(cubist_world_tests cubist)

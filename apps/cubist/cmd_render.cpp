@@ -15,6 +15,7 @@
 #include <cubist/gl/renderer.h>
 #include <cubist/pipeline/assets.h>
 #include <cubist/pipeline/data_map.h>
+#include <cubist/pipeline/sweep.h>
 #include <cubist/style/params.h>
 #include <cubist/pipeline/player.h>
 #include <cubist/pipeline/scene_builder.h>
@@ -98,7 +99,7 @@ private:
 };
 
 struct Args {
-    std::string input, output, style, params, saveParams, solids, lines, frames, layers, recipe, backend = "cpu";
+    std::string input, output, style, params, saveParams, solids, lines, frames, layers, recipe, backend = "cpu", sweep = "z";
     bool png = false, mp4 = false, exrFloat = false;
     int start = 1;
     double separation = 0, minSeparation = 3;
@@ -131,13 +132,17 @@ void addRender(CLI::App& app)
                                          "default recipe, --separation/--min-separation override the file");
     c->add_option("--backend", a->backend, "cpu (the rasteriser, default) | gl (OpenGL offscreen: EGL, or GLX under "
                                            "$DISPLAY; CUBIST_GL_PLATFORM picks the platform)");
+    c->add_option("--sweep", a->sweep, "volumes: the axis (x, y or z) swept like t (the cube turned first, as ingest "
+                                       "--sweep turns it; nothing cached)");
     addPlaneOptions(c, a->plane, false); // none: one time plane per output frame, through the time curve
     c->callback([a, c] {
         style::StyleParams p = a->params.empty() ? style::StyleParams{} : style::readStyleParams(a->params);
         if (!a->style.empty()) {
             if (!style::styleKindOf(a->style, p.style))
                 throw ValueError("--style " + printable(a->style) + ": expected paint, voronoi, shards, mosaic, tiles or slice");
+            style::checkDataUse(p, a->params.empty() ? "--style " + a->style : a->params); // the data section for this style
         }
+        const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
         if (!a->lines.empty()) p.shards.lines = a->lines;
         // Every file this run reads; no output may be one of them.
         InputSet inputs;
@@ -186,6 +191,7 @@ void addRender(CLI::App& app)
         req.input = a->input;
         req.solids = a->solids;
         req.importanceLayer = layerImportance;
+        req.sweep = sweep;
         // The solids' recipe: the style's default, under --recipe's keys, under the flags.
         const auto given = [&](const char* flag) { return c->count(flag) > 0; };
         const pipeline::StyleRecipe defaults = pipeline::defaultRecipe(p);

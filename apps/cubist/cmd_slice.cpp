@@ -4,6 +4,7 @@
 #include <cubist/core/input_file.h>
 #include <cubist/core/progress.h>
 #include <cubist/output/writers.h>
+#include <cubist/pipeline/sweep.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/slice.h>
 
@@ -15,7 +16,7 @@ void addSlice(CLI::App& app)
 {
     auto* c = app.add_subcommand("slice", "Cut planes through a cube into EXR, PNG or MP4");
     struct Args {
-        std::string input, output, sample = "linear", field, range, frames;
+        std::string input, output, sample = "linear", field, range, frames, sweep = "z";
         PlaneArgs plane;
         std::vector<std::string> extra;
         bool alpha = false, floatExr = false;
@@ -35,10 +36,14 @@ void addSlice(CLI::App& app)
     auto* fpsOpt = c->add_option("--fps", a->fps, "frame rate of a video output (default: the cube's)");
     c->add_option("--range", a->range, "lo:hi mapped to black..white in PNG/MP4 previews of data fields");
     c->add_option("--frames", a->frames, "non-.vdb inputs: source frames A:B to load");
+    c->add_option("--sweep", a->sweep, "volumes: the axis (x, y or z) swept like t: the planes cut the cube turned as ingest "
+                                       "--sweep turns it (loaded whole)");
     c->callback([a, fpsOpt] {
         checkFps(*fpsOpt, a->fps);
         using namespace volume;
-        const bool vdb = detectSource(a->input) == SourceKind::Vdb;
+        const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
+        // a turned cube is read whole (its planes' voxels are not a box of the file's)
+        const bool vdb = detectSource(a->input) == SourceKind::Vdb && sweep == pipeline::SweepAxis::Z;
         Cube header;
         if (vdb) {
             header = readVdbHeader(a->input);
@@ -47,7 +52,7 @@ void addSlice(CLI::App& app)
             LoadOptions o;
             o.progress = bar.fn();
             if (!a->frames.empty()) o.frames = parseFrameRange(a->frames, "--frames");
-            header = loadCube(a->input, o);
+            header = pipeline::sweepCube(loadCube(a->input, o), sweep);
         }
         const CubeInfo& dims = header.info;
         const Interp interp = parseInterp(a->sample);

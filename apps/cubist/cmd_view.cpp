@@ -33,6 +33,7 @@ void addView(CLI::App& app)
     c->add_option("--recipe", a->model.recipe, "JSON recipe of the first style's solids (worms for paint and voronoi, a "
                                                "kd-tree for tiles; as render --recipe reads it)");
     c->add_option("--lines", a->model.lines, "cutting-line JSON to start from (shards; edited with l, saved with L)");
+    c->add_option("--sweep", a->model.sweep, "volumes: the axis (x, y or z) swept like t (as render --sweep)");
     c->add_option("--backend", a->model.backend, "cpu (the rasteriser, default) | gl (modules/gl, offscreen, shown as a texture)");
     c->add_option("--save-keys", a->model.saveKeys, "where K writes the plane keys (default view_keys.json)");
     c->add_option("--save-lines", a->model.saveLines, "where L writes the cutting lines (default view_lines.json)");

@@ -9,6 +9,7 @@
 #include <cubist/core/text.h>
 #include <cubist/gl/renderer.h>
 #include <cubist/pipeline/player.h>
+#include <cubist/pipeline/sweep.h>
 #include <cubist/style/styles.h>
 #include <cubist/volume/io.h>
 
@@ -195,6 +196,7 @@ struct ViewerModel::Styles {
         // build their own
         if (!firstBuilt && k == firstKind) req = first;
         req.input = opt.input;
+        req.sweep = pipeline::parseSweepAxis(opt.sweep, "--sweep");
         Entry e;
         e.data = pipeline::buildScene(p0, req, progress);
         e.linesFile = p0.shards.lines;
@@ -356,6 +358,7 @@ void ViewerModel::checkInputs(const ViewerOptions& o)
 {
     if (o.input.empty()) throw ValueError("view: no input (expected a video, sequence or .vdb)");
     if (o.backend != "cpu" && o.backend != "gl") throw ValueError("--backend " + printable(o.backend) + ": expected cpu or gl");
+    pipeline::parseSweepAxis(o.sweep, "--sweep");
     style::StyleParams p = o.params.empty() ? style::StyleParams{} : style::readStyleParams(o.params);
     if (!o.style.empty() && !style::styleKindOf(o.style, p.style))
         throw ValueError("--style " + printable(o.style) + ": expected paint, voronoi, shards, mosaic, tiles or slice");

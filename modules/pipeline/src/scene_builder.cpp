@@ -140,7 +140,10 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
     // the fields the style maps, if any. Any miss (no file, another key, a header that cannot
     // key them) is decided again below on the loaded cube, which says why.
     bool hit = false;
-    if (!given && (needs.worms || needs.kdCells) && !needs.cube && !needs.video && !r.importanceLayer) {
+    // A turned volume (SceneRequest::sweep) is made from the whole cube and caches nothing.
+    const bool turned = r.sweep != SweepAxis::Z;
+    const std::string cacheInput = turned ? std::string() : r.input;
+    if (!turned && !given && (needs.worms || needs.kdCells) && !needs.cube && !needs.video && !r.importanceLayer) {
         if (const auto head = analysis::keyCube(r.input)) {
             try {
                 std::optional<solids::SolidsFile> f;
@@ -182,11 +185,11 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
     // The whole cube only where it is needed: slicing, an importance layer, or solids to make.
     // Data mapped at render time (StyleParams::data) is sampled from the cube.
     const bool loadWhole =
-        !hit && (needs.cube || r.importanceLayer || ((needs.worms || needs.kdCells) && !given) || !needs.fields.empty());
+        !hit && (turned || needs.cube || r.importanceLayer || ((needs.worms || needs.kdCells) && !given) || !needs.fields.empty());
     if (loadWhole) {
         volume::LoadOptions lo;
         lo.progress = progress("load " + r.input);
-        d->cube = std::make_unique<volume::Cube>(volume::loadCube(r.input, lo));
+        d->cube = std::make_unique<volume::Cube>(sweepCube(volume::loadCube(r.input, lo), r.sweep));
         scene.width = d->cube->info.width;
         scene.height = d->cube->info.height;
         scene.depth = d->cube->info.depth;
@@ -235,15 +238,15 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
     if (d->cube && r.importanceLayer) { // the fields of solids to make: only when they are made
         analysis::AnalysisRequest req;
         req.importance = true;
-        const auto rep = analysis::ensureFields(*d->cube, r.input, req, progress("analyze " + r.input));
+        const auto rep = analysis::ensureFields(*d->cube, cacheInput, req, progress("analyze " + r.input));
         d->notes = rep.notes;
     }
     if (needs.worms && !given && !hit) {
         const WormRecipe recipe = r.worms ? *r.worms : defaultRecipe(p).worms;
         validate(recipe); // before the key: a bad field is named, not hashed
-        d->solids = cachedSolids(r.input, "worms", cacheKey(recipe, *d->cube, r.input), toJson(recipe), [&] {
+        d->solids = cachedSolids(cacheInput, "worms", cacheKey(recipe, *d->cube, r.input), toJson(recipe), [&] {
             BuildReport rep;
-            auto w = buildWorms(*d->cube, r.input, recipe, stage, &rep);
+            auto w = buildWorms(*d->cube, cacheInput, recipe, stage, &rep);
             d->notes.insert(d->notes.end(), rep.notes.begin(), rep.notes.end());
             return w;
         }, d->notes);
@@ -251,9 +254,9 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
     if (needs.kdCells && !given && !hit) {
         const KdTreeRecipe recipe = r.kdTree ? *r.kdTree : defaultRecipe(p).kdTree;
         validate(recipe);
-        d->solids = cachedSolids(r.input, "kdtree", cacheKey(recipe, *d->cube, r.input), toJson(recipe), [&] {
+        d->solids = cachedSolids(cacheInput, "kdtree", cacheKey(recipe, *d->cube, r.input), toJson(recipe), [&] {
             BuildReport rep;
-            auto k = buildKdTree(*d->cube, r.input, recipe, stage, &rep);
+            auto k = buildKdTree(*d->cube, cacheInput, recipe, stage, &rep);
             d->notes.insert(d->notes.end(), rep.notes.begin(), rep.notes.end());
             return k;
         }, d->notes);

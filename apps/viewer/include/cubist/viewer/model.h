@@ -29,6 +29,9 @@ struct ViewerOptions {
     std::string recipe;
     std::string lines;            ///< cutting-line JSON: the lines being edited start from it
     std::string backend = "cpu";  ///< cpu | gl
+    /// A volume's axis swept like t: x, y or z (pipeline::sweepCube; every style's scene is
+    /// built from the turned cube, as `cubist render --sweep` builds it).
+    std::string sweep = "z";
     /// Where the save keys write (the window's K, L, S keys).
     std::string saveKeys = "view_keys.json", saveLines = "view_lines.json", saveParams = "view_style.json";
     /// Render thread: a frame in flight that a newer request makes stale is abandoned at its

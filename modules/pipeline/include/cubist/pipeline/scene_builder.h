@@ -7,6 +7,7 @@
 // viewer build their scenes here.
 #include <cubist/core/progress.h>
 #include <cubist/pipeline/recipes.h>
+#include <cubist/pipeline/sweep.h>
 #include <cubist/solids/solid.h>
 #include <cubist/style/params.h>
 #include <cubist/style/ring.h>
@@ -32,6 +33,10 @@ struct SceneRequest {
     std::optional<WormRecipe> worms;
     /// How the kd-tree of tiles is built; none: the style's defaultRecipe.
     std::optional<KdTreeRecipe> kdTree;
+    /// A volume turned so that this axis is swept like t (sweepCube) before anything is made
+    /// from it: the cube is loaded whole, and neither its fields nor its solids are cached (as
+    /// grow --sweep). A video refuses any axis but z.
+    SweepAxis sweep = SweepAxis::Z;
 };
 
 /// Owns everything a Scene points to.
