@@ -1,13 +1,19 @@
 #include <cubist/analysis/fields.h>
 #include <cubist/core/error.h>
+#include <cubist/core/memory.h> // checkMemory
+#include <cubist/core/text.h>
 #include <cubist/volume/frames.h>
+#include <cubist/volume/vdb.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <functional>
 #include <limits>
 #include <map>
 #include <memory>
 #include <opencv2/imgproc.hpp>
+#include <openvdb/tools/Prune.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
@@ -30,43 +36,214 @@ void blur(cv::Mat& m, double sigma)
     if (sigma > 0) cv::GaussianBlur(m, m, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
 }
 
-/// Frames produced in order k = 0..D-1 by `produce` (CV_64F, any channel count), smoothed
-/// over time with Gaussian weights renormalised at the cube's ends, handed to `consume` in
-/// order. Holds 2R+1 frames. Double precision: the channels are squared gradients, which
-/// overflow or underflow float for fields scaled far from [0, 1] (issue 10).
-void temporalSweep(int D, double sigmaT, const std::function<cv::Mat(int)>& produce,
-                   const std::function<void(int, const cv::Mat&)>& consume)
+/// Frames produced in order k = 0..D-1 by `produce` (into a CV_64F frame it is handed, any
+/// channel count; the frames are recycled, so no frame is allocated after the first 2R+1),
+/// smoothed over time with Gaussian weights renormalised at the cube's ends: `consume` gets, for
+/// each j in order, the window's frames and their weights (summing to 1), and forms
+/// acc = sum_k w_k m_k itself, in that order, fused with its own per-pixel work (one pass
+/// instead of a pass writing acc and one reading it). Holds 2R+1 frames. Double precision:
+/// the channels are squared gradients, which overflow or underflow float for fields scaled
+/// far from [0, 1] (issue 10).
+void temporalSweep(int D, double sigmaT, const std::function<void(int, cv::Mat&)>& produce,
+                   const std::function<void(int, const std::vector<const double*>&, const std::vector<double>&)>& consume)
 {
     int R = 0;
     const auto w = gaussianWeights(sigmaT, R);
     std::map<int, cv::Mat> window;
+    std::vector<cv::Mat> spare;
     int next = 0;
+    std::vector<const double*> src;
+    std::vector<double> wk;
     for (int j = 0; j < D; ++j) {
-        while (next < D && next <= j + R) window[next] = produce(next), ++next;
-        while (!window.empty() && window.begin()->first < j - R) window.erase(window.begin());
-        // One fused, parallel pass: acc = sum_k w_k m_k / sum_k w_k (fixed order: deterministic).
-        std::vector<const double*> src;
-        std::vector<double> wk;
+        while (!window.empty() && window.begin()->first < j - R) {
+            spare.push_back(window.begin()->second);
+            window.erase(window.begin());
+        }
+        while (next < D && next <= j + R) {
+            cv::Mat m;
+            if (!spare.empty()) m = spare.back(), spare.pop_back();
+            produce(next, m);
+            window[next] = m;
+            ++next;
+        }
+        // Fixed order: deterministic.
+        src.clear();
+        wk.clear();
         double wsum = 0;
         for (const auto& [k, m] : window) wsum += w[k - j + R];
         for (const auto& [k, m] : window) {
             src.push_back(m.ptr<double>());
             wk.push_back(w[k - j + R] / wsum);
         }
-        const cv::Mat& first = window.begin()->second;
-        cv::Mat acc(first.size(), first.type());
-        const std::size_t n = first.total() * first.channels();
-        double* dst = acc.ptr<double>();
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1 << 14), [&](const tbb::blocked_range<std::size_t>& r) {
-            for (std::size_t i = r.begin(); i != r.end(); ++i) {
-                double s = 0;
-                for (std::size_t q = 0; q < src.size(); ++q) s += wk[q] * src[q][i];
-                dst[i] = s;
-            }
-        });
-        consume(j, acc);
+        consume(j, src, wk);
     }
 }
+
+/// Float grids built from frames given in order, eight (one leaf deep) at a time: the grids
+/// volume::FieldWriter builds (the same leaves, values, active states, tiles after pruning,
+/// value_min/value_max and errors), for several fields of the same frames at once. The
+/// caller writes each frame's values straight into the slab (frame()), and one parallel pass
+/// per slab writes every field's leaf of a block in the leaf's own order (x, then y, then the
+/// 8 frames; no fill before, no per-voxel tree call) and its mask word by word. Leaves are
+/// allocated up front on the calling thread; a block with no non-zero voxel keeps its leaf
+/// for the next slab.
+class FloatFieldsWriter {
+public:
+    using LeafT = openvdb::FloatTree::LeafNodeType;
+
+    FloatFieldsWriter(const volume::CubeInfo& info, std::vector<std::string> names)
+        : mInfo(info), mW(info.width), mH(info.height), mBx((mW + 7) / 8), mBy((mH + 7) / 8), mNames(std::move(names))
+    {
+        const std::size_t frame = std::size_t(mW) * mH;
+        checkMemory(double(frame) * double(mNames.size()) * 8 * sizeof(float),
+                    printable(mInfo.source) + ": eight " + std::to_string(mW) + "x" + std::to_string(mH) +
+                        " frames of " + std::to_string(mNames.size()) + " field(s)");
+        for (const auto& n : mNames) {
+            mSlabs.emplace_back(frame * 8);
+            mGrids.push_back(openvdb::FloatGrid::create(0.0f));
+            mGrids.back()->setName(n);
+        }
+        mMin.assign(mNames.size(), std::numeric_limits<double>::infinity());
+        mMax.assign(mNames.size(), -std::numeric_limits<double>::infinity());
+        mPool.resize(std::size_t(mBx) * mBy * mNames.size());
+    }
+
+    /// Where field f's values of the next frame go (width*height floats, row-major).
+    float* frame(std::size_t f) { return mSlabs[f].data() + std::size_t(mInSlab) * mW * mH; }
+
+    /// The next frame's values are written.
+    void commit()
+    {
+        ++mInSlab;
+        ++mAdded;
+        if (mInSlab == 8) flush();
+    }
+
+    /// Adds the finished grids (with the cube's transform) to `cube`.
+    void finishInto(volume::Cube& cube)
+    {
+        flush();
+        for (std::size_t f = 0; f < mGrids.size(); ++f) {
+            auto& g = mGrids[f];
+            openvdb::tools::prune(g->tree());
+            if (mAdded == 0) mMin[f] = mMax[f] = 0;
+            g->insertMeta("value_min", openvdb::DoubleMetadata(mMin[f]));
+            g->insertMeta("value_max", openvdb::DoubleMetadata(mMax[f]));
+            g->setTransform(volume::cubeTransform(mInfo));
+            volume::setGrid(cube, g);
+        }
+    }
+
+private:
+    struct BlockResult {
+        double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+        long bad = -1; ///< index (z, y, x order) of the first non-finite value, or -1
+        bool any = false; ///< a non-zero voxel: the leaf is kept
+    };
+    volume::CubeInfo mInfo;
+    int mW, mH, mBx, mBy;
+    std::vector<std::string> mNames;
+    std::vector<std::vector<float>> mSlabs; ///< per field: 8 frames
+    std::vector<openvdb::FloatGrid::Ptr> mGrids;
+    std::vector<double> mMin, mMax;
+    std::vector<std::unique_ptr<LeafT>> mPool; ///< per block and field: a leaf to fill, or null
+    int mInSlab = 0, mAdded = 0;
+
+    /// Fills `leaf` (origin set) from field f's slab at block (x0, y0): every voxel written,
+    /// zero voxels inactive (and +0), as SlabBuilder does.
+    void fill(std::size_t f, int x0, int y0, int n, LeafT& leaf, BlockResult& res) const
+    {
+        const std::size_t frameSize = std::size_t(mW) * mH;
+        const float* slab = mSlabs[f].data();
+        const int w = std::min(8, mW - x0), h = std::min(8, mH - y0);
+        float* data = leaf.buffer().data();
+        auto& mask = leaf.getValueMask();
+        double lo = res.lo, hi = res.hi;
+        bool any = false;
+        long bad = -1;
+        for (int x = 0; x < 8; ++x) {
+            std::uint64_t word = 0;
+            for (int y = 0; y < 8; ++y) {
+                float* d = data + ((x << 6) | (y << 3));
+                if (x >= w || y >= h) {
+                    std::fill(d, d + 8, 0.0f);
+                    continue;
+                }
+                const float* v = slab + std::size_t(y0 + y) * mW + std::size_t(x0 + x);
+                int z = 0;
+                for (; z < n; ++z) {
+                    const float a = v[std::size_t(z) * frameSize];
+                    if (!std::isfinite(a)) {
+                        const long at = (long(z) * mH + (y0 + y)) * mW + (x0 + x);
+                        if (bad < 0 || at < bad) bad = at;
+                    }
+                    lo = std::min<double>(lo, a);
+                    hi = std::max<double>(hi, a);
+                    const bool on = a != 0.0f;
+                    d[z] = on ? a : 0.0f;
+                    word |= std::uint64_t(on) << ((y << 3) | z);
+                    any = any || on;
+                }
+                for (; z < 8; ++z) d[z] = 0.0f;
+            }
+            mask.template getWord<std::uint64_t>(x) = word;
+        }
+        res.lo = lo;
+        res.hi = hi;
+        res.bad = bad;
+        res.any = any;
+    }
+
+    void flush()
+    {
+        if (mInSlab == 0) return;
+        const int z0 = mAdded - mInSlab, n = mInSlab;
+        const std::size_t F = mNames.size(), B = std::size_t(mBx) * mBy;
+        // Leaves for the blocks whose last one went into a grid, allocated here on the calling
+        // thread: from its malloc arena (with GLIBC_TUNABLES=glibc.malloc.hugetlb=1, heap that
+        // glibc advises as huge pages; TBB's worker threads allocate from arenas of their own).
+        for (auto& leaf : mPool) {
+            if (leaf) continue;
+            leaf.reset(new LeafT(openvdb::PartialCreate(), openvdb::Coord(0), 0.0f, false));
+            leaf->buffer().allocate();
+        }
+        std::vector<BlockResult> results(B * F);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, B, 4), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t b = r.begin(); b != r.end(); ++b) {
+                const int x0 = int(b % std::size_t(mBx)) * 8, y0 = int(b / std::size_t(mBx)) * 8;
+                for (std::size_t f = 0; f < F; ++f) {
+                    LeafT& leaf = *mPool[b * F + f];
+                    leaf.setOrigin(openvdb::Coord(x0, y0, z0));
+                    fill(f, x0, y0, n, leaf, results[b * F + f]);
+                }
+            }
+        });
+        // Reduce in block order (deterministic); report the first bad voxel in (z, y, x) order
+        // of the first field that has one.
+        for (std::size_t f = 0; f < F; ++f) {
+            long bad = -1;
+            for (std::size_t b = 0; b < B; ++b) {
+                const BlockResult& res = results[b * F + f];
+                if (res.bad >= 0 && (bad < 0 || res.bad < bad)) bad = res.bad;
+                mMin[f] = std::min(mMin[f], res.lo);
+                mMax[f] = std::max(mMax[f], res.hi);
+            }
+            if (bad >= 0) {
+                const int x = int(bad % mW), y = int((bad / mW) % mH), z = int(bad / (long(mW) * mH));
+                const float v = mSlabs[f][std::size_t(z) * mW * mH + std::size_t(y) * mW + x];
+                throw ValueError(printable(mInfo.source) + ": " + (std::isnan(v) ? "NaN" : "Inf") + " in field '" +
+                                 mNames[f] + "' at voxel (" + std::to_string(x) + ", " + std::to_string(y) + ", " +
+                                 std::to_string(z0 + z) + "); expected finite values");
+            }
+        }
+        for (std::size_t f = 0; f < F; ++f) {
+            auto& tree = mGrids[f]->tree();
+            for (std::size_t b = 0; b < B; ++b)
+                if (results[b * F + f].any) tree.addLeaf(mPool[b * F + f].release());
+        }
+        mInSlab = 0;
+    }
+};
 
 /// Frame k of the colour field, linear RGB pre-smoothed in x and y, as CV_32FC3.
 class SmoothedFrames {
@@ -137,19 +314,22 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
     // not depend on the units of the field (issue 10).
     const double peak = frames.peakMagnitude();
     const double flatTrace = 1e-10 * peak * peak;
-    std::unique_ptr<volume::FieldWriter> impOut, angleOut, cohOut;
-    if (importance) impOut = std::make_unique<volume::FieldWriter>(cube.info, 1, kImportanceField);
+    // The grids in the order they are added to the cube: importance, orientation, coherence.
+    std::vector<std::string> names;
+    if (importance) names.push_back(kImportanceField);
     if (orientation) {
-        angleOut = std::make_unique<volume::FieldWriter>(cube.info, 1, kOrientationField);
-        cohOut = std::make_unique<volume::FieldWriter>(cube.info, 1, kCoherenceField);
+        names.push_back(kOrientationField);
+        names.push_back(kCoherenceField);
     }
-    auto produce = [&](int k) {
+    FloatFieldsWriter out(cube.info, names);
+    const std::size_t fImp = 0, fAngle = importance ? 1 : 0, fCoh = fAngle + 1;
+    auto produce = [&](int k, cv::Mat& all) {
         const int a = std::max(0, k - 1), b = std::min(D - 1, k + 1);
         const cv::Mat sa = frames.get(a), s = frames.get(k), sb = frames.get(b);
         const double dt = b > a ? 1.0 / double(b - a) : 0.0;
         // One fused pass per frame: central differences (one-sided at the faces, 0 across a
         // single sample) of the three channels, then [|grad|, Jxx, Jxy, Jyy].
-        cv::Mat all(H, W, CV_64FC4);
+        all.create(H, W, CV_64FC4); // a recycled frame keeps its memory
         tbb::parallel_for(0, H, [&](int y) {
             const int yu = std::max(0, y - 1), yd = std::min(H - 1, y + 1);
             const double dy = yd > yu ? 1.0 / double(yd - yu) : 0.0;
@@ -179,18 +359,27 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
             }
         });
         blur(all, o.spatialSigma);
-        return all;
     };
-    std::vector<float> imp(std::size_t(W) * H), angle(imp.size()), coh(imp.size());
-    temporalSweep(D, o.temporalSigma, produce, [&](int t, const cv::Mat& all) {
+    temporalSweep(D, o.temporalSigma, produce, [&](int t, const std::vector<const double*>& src, const std::vector<double>& wk) {
+        float* imp = importance ? out.frame(fImp) : nullptr;
+        float* angle = orientation ? out.frame(fAngle) : nullptr;
+        float* coh = orientation ? out.frame(fCoh) : nullptr;
+        const std::size_t nsrc = src.size();
         tbb::parallel_for(0, H, [&](int y) {
-            const cv::Vec4d* row = all.ptr<cv::Vec4d>(y);
             for (int x = 0; x < W; ++x) {
                 const std::size_t i = std::size_t(y) * W + x;
+                // The temporal smoothing of the four channels: sum_k w_k m_k in window order.
+                double ch[4];
+                for (int c = 0; c < 4; ++c) {
+                    double s = 0;
+                    for (std::size_t q = 0; q < nsrc; ++q) s += wk[q] * src[q][4 * i + c];
+                    ch[c] = s;
+                }
                 // Rounding must not make importance negative; a gradient beyond float (only
                 // for fields near FLT_MAX) is held at FLT_MAX rather than written as Inf.
-                imp[i] = float(std::clamp(row[x][0], 0.0, double(std::numeric_limits<float>::max())));
-                const double a = row[x][1], b = row[x][2], c = row[x][3];
+                if (imp) imp[i] = float(std::clamp(ch[0], 0.0, double(std::numeric_limits<float>::max())));
+                if (!angle) continue;
+                const double a = ch[1], b = ch[2], c = ch[3];
                 const double trace = a + c;
                 if (!(trace > flatTrace)) {
                     angle[i] = 0;
@@ -205,18 +394,10 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
                 coh[i] = float(std::clamp(diff / trace, 0.0, 1.0));
             }
         });
-        if (impOut) impOut->add(imp.data());
-        if (angleOut) {
-            angleOut->add(angle.data());
-            cohOut->add(coh.data());
-        }
+        out.commit();
         reportProgress(progress, t + 1, D);
     });
-    if (impOut) impOut->finishInto(cube);
-    if (angleOut) {
-        angleOut->finishInto(cube);
-        cohOut->finishInto(cube);
-    }
+    out.finishInto(cube);
 }
 
 } // namespace
