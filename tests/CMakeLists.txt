@@ -90,6 +90,7 @@ cubist_test(cubist_cache_hit_tests
   LIBS cubist::pipeline cubist::analysis cubist::solids cubist::volume OpenVDB::openvdb)
 target_include_directories(cubist_cache_hit_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                           ${PROJECT_SOURCE_DIR}/tests/volume)
+add_dependencies(cubist_cache_hit_tests cubist)
 cubist_test(cubist_render_tests
   SOURCES render/rasteriser_test.cpp render/coherence_test.cpp
   LIBS cubist::render cubist::style cubist::pipeline cubist::solids cubist::analysis cubist::growth cubist::volume TBB::tbb)

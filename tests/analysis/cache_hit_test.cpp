@@ -282,3 +282,45 @@ TEST(CacheHit, ACachedRenderLoadsOnlyTheFieldsItMaps)
         EXPECT_EQ(hit->solids[i].track("temp").control, made->solids[i].track("temp").control) << i;
     }
 }
+
+// The same through the CLI: a child's reads count in its parent's rchar once it is reaped,
+// so the bytes that one `cubist` run reads are the test's count across it. The shell's and
+// the program's start (its shared libraries' headers, a re-exec) are measured apart, by the
+// same command on an input that does not exist (it fails before reading anything else).
+TEST(CacheHitCli, AnalyzeAndRenderOnAHitReadNoVoxels)
+{
+    Clip c;
+    ASSERT_EQ(test::runCubist({"analyze", c.path, "--fields", "all"}).status, 0);
+    const std::uint64_t fields =
+        sizeOf(c.cacheFile("importance")) + sizeOf(c.cacheFile("orientation")) + sizeOf(c.cacheFile("flow"));
+    const std::string missing = c.dir / "missing.vdb";
+    const std::uint64_t start = readBy([&] { EXPECT_EQ(test::runCubist({"analyze", missing, "--fields", "all"}).status, 1); });
+    // the count sees a child's voxel reads: -o on a hit reads the cached grids it writes
+    test::RunResult r;
+    const std::uint64_t withOutput = readBy([&] { r = test::runCubist({"analyze", c.path, "--fields", "all", "-o", c.dir / "f.vdb"}); });
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_GE(withOutput, fields);
+    const std::uint64_t hit = readBy([&] { r = test::runCubist({"analyze", c.path, "--fields", "all"}); });
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("flow: reused"), std::string::npos) << r.out;
+    std::cout << "[ info     ] analyze: the start read " << start << " bytes, a hit " << hit << ", -o on a hit " << withOutput
+              << "\n";
+    EXPECT_LT(hit, start + 4 * kHeaderSlack) << "the input and its fields hold " << sizeOf(c.path) + fields;
+
+    ASSERT_EQ(test::runCubist({"render", c.path, "--style", "paint", "--frames", "0:1", "-o", c.dir / "a"}).status, 0);
+    std::uint64_t worms = 0;
+    for (const auto& e : fs::directory_iterator(analysis::cacheDir(c.path)))
+        if (e.path().filename().string().rfind("worms-", 0) == 0) worms += sizeOf(e.path().string());
+    ASSERT_GT(worms, 0u);
+    const std::uint64_t renderStart = readBy([&] {
+        EXPECT_EQ(test::runCubist({"render", missing, "--style", "paint", "--frames", "0:1", "-o", c.dir / "c"}).status, 1);
+    });
+    const std::uint64_t render = readBy([&] { r = test::runCubist({"render", c.path, "--style", "paint", "--frames", "0:1", "-o", c.dir / "b"}); });
+    ASSERT_EQ(r.status, 0) << r.err;
+    std::cout << "[ info     ] paint: the start read " << renderStart << " bytes, a hit " << render << ", its worms " << worms
+              << ", the input " << sizeOf(c.path) << "\n";
+    EXPECT_GE(render, worms);
+    // headers, and what a render reads besides its solids (its style's images); not the input
+    ASSERT_GT(sizeOf(c.path), 16 * kHeaderSlack);
+    EXPECT_LT(render, renderStart + worms + 8 * kHeaderSlack) << "the input holds " << sizeOf(c.path);
+}
