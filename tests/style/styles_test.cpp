@@ -12,6 +12,7 @@
 #include <openvdb/openvdb.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -452,6 +453,54 @@ TEST(FrameSources, StreamedVideoFramesEqualTheLoadedCube)
     EXPECT_EQ(part->frameCount(), 12);
     for (int t : {0, 8, 11, 3}) EXPECT_EQ(part->read(t)->data, whole->read(t)->data) << t;
     EXPECT_THROW(part->read(12), ValueError);
+}
+
+TEST(FrameSources, FramesReadAgainComeFromTheCacheWithinItsBudget)
+{
+    // Planes that cut the same frames again (a viewer's sweep) decode them once: once frames
+    // are revisited, the files gone, the frames read come back, equal to the cube. Read only
+    // forwards (a render along time), or with a budget of 0, a source holds only the last
+    // chunk (a video: frame), so an earlier one must be read again and fails.
+    namespace fs = std::filesystem;
+    const fs::path dir = fs::path(testing::TempDir()) / "cubist_frame_cache";
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    const fs::path seq = dir / "seq", clip = dir / "clip.mp4";
+    fs::copy(std::string(CUBIST_SOURCE_DIR) + "/data-samples/moving_square", seq);
+    fs::copy_file(std::string(CUBIST_SOURCE_DIR) + "/data-samples/box_320x240_150f.mp4", clip);
+    const volume::Cube sq = volume::loadCube(seq.string());
+    volume::LoadOptions lo;
+    lo.frames = {0, 11};
+    const volume::Cube box = volume::loadCube(clip.string(), lo);
+    auto sqForwards = fileFrames(seq.string()), sqTwice = fileFrames(seq.string()), sqNone = fileFrames(seq.string(), 1.0, 0);
+    auto boxForwards = fileFrames(clip.string()), boxTwice = fileFrames(clip.string()),
+         boxNone = fileFrames(clip.string(), 1.0, 0);
+    for (int pass = 0; pass < 2; ++pass) {
+        for (int t = 0; t < 16; ++t) {
+            if (pass == 0) sqForwards->read(t);
+            sqTwice->read(t);
+            sqNone->read(t);
+        }
+        for (int t = 0; t < 12; ++t) {
+            if (pass == 0) boxForwards->read(t);
+            boxTwice->read(t);
+            boxNone->read(t);
+        }
+    }
+    fs::remove_all(seq);
+    fs::remove(clip);
+    for (int t : {3, 12, 0, 15, 7}) EXPECT_EQ(sqTwice->read(t)->data, cubeFrames(sq)->read(t)->data) << t;
+    for (int t : {2, 11, 0, 5}) EXPECT_EQ(boxTwice->read(t)->data, cubeFrames(box)->read(t)->data) << t;
+    for (auto* s : {sqForwards.get(), sqNone.get()}) {
+        EXPECT_EQ(s->read(15)->data, cubeFrames(sq)->read(15)->data); // the chunk held
+        EXPECT_THROW(s->read(3), Error);
+    }
+    for (auto* s : {boxForwards.get(), boxNone.get()}) {
+        EXPECT_EQ(s->read(11)->data, cubeFrames(box)->read(11)->data); // the frame held
+        EXPECT_THROW(s->read(2), Error);
+    }
+    EXPECT_THROW(fileFrames(std::string(CUBIST_SOURCE_DIR) + "/data-samples/moving_square", 1.0, -1), ValueError);
+    fs::remove_all(dir);
 }
 
 TEST(FrameSources, StreamedVdbRefusesNaNFrames)

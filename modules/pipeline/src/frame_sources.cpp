@@ -12,6 +12,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <list>
+#include <set>
+#include <utility>
 
 namespace cubist::pipeline {
 
@@ -128,38 +131,42 @@ private:
     std::vector<float> mBuf;
 };
 
-/// Loads chunks of kChunk frames through loadCube and keeps only the last chunk; a .vdb is
-/// opened once with delayed loading instead (topology only, each leaf's voxels read when a
-/// frame first needs them) and reopened after every kVdbBudget bytes of frames read, so that
-/// what it holds stays bounded.
+/// Loads chunks of kChunk frames through loadCube and holds the last one read; once a chunk
+/// is asked for again after it was dropped (planes that cut the same frames again, as a
+/// viewer's do), it keeps the chunks read most recently within `cacheBytes`, so that they
+/// are decoded once. Reading forwards, as a render along time does, holds one. A .vdb is opened once with delayed loading instead
+/// (topology only, each leaf's voxels read when a frame first needs them) and reopened after
+/// every kVdbBudget bytes of frames read, so that what it holds stays bounded.
 class FileSource final : public FrameSource {
 public:
     static constexpr int kChunk = 8;
     static constexpr double kVdbBudget = 128e6;
-    FileSource(std::string path, double scale) : mPath(std::move(path)), mScale(scale)
+    FileSource(std::string path, double scale, double cacheBytes)
+        : mPath(std::move(path)), mScale(scale), mBudget(cacheBytes)
     {
         mVdb = volume::detectSource(mPath) == volume::SourceKind::Vdb && scale == 1.0;
         if (mVdb) {
             openVdb();
-            mW = mChunk->info.width;
-            mH = mChunk->info.height;
-            mD = mChunk->info.depth;
+            mW = mVdbCube->info.width;
+            mH = mVdbCube->info.height;
+            mD = mVdbCube->info.depth;
             return;
         }
         // The first chunk tells the frame size and the source's frame count.
         volume::LoadOptions o;
         o.scale = mScale;
         o.frames.last = kChunk - 1;
+        std::unique_ptr<volume::Cube> first;
         try {
-            mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
+            first = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
         } catch (const ValueError&) { // fewer than kChunk frames
             o.frames.last = -1;
-            mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
+            first = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
         }
-        mChunkStart = 0;
-        mW = mChunk->info.width;
-        mH = mChunk->info.height;
-        mD = std::max(mChunk->info.depth, mChunk->info.sourceFrames); // a sequence's file count
+        mW = first->info.width;
+        mH = first->info.height;
+        mD = std::max(first->info.depth, first->info.sourceFrames); // a sequence's file count
+        keep(0, std::move(first));
     }
     int width() const override { return mW; }
     int height() const override { return mH; }
@@ -169,8 +176,8 @@ public:
     {
         if (t < 0 || t >= mD)
             throw ValueError(mPath + ": frame " + std::to_string(t) + " is outside 0.." + std::to_string(mD - 1));
-        const int local = select(t, double(mW) * mH * 12);
-        const int comps = volume::readFrame(*mChunk, mChunk->defaultField(), local, mBuf);
+        const auto [cube, local] = select(t, double(mW) * mH * 12);
+        const int comps = volume::readFrame(*cube, cube->defaultField(), local, mBuf);
         checkFinite(mBuf, t);
         return toTexture(mBuf, comps, mW, mH, mPath + " frame " + std::to_string(t));
     }
@@ -178,33 +185,54 @@ public:
     void readRegion(int t, int x0, int y0, int x1, int y1, std::vector<float>& out) override
     {
         checkRegion(*this, t, x0, y0, x1, y1);
-        const int local = select(t, double(x1 - x0) * (y1 - y0) * 12);
-        cubeRegion(*mChunk, mChunk->defaultField(), local, x0, y0, x1, y1, out);
+        const auto [cube, local] = select(t, double(x1 - x0) * (y1 - y0) * 12);
+        cubeRegion(*cube, cube->defaultField(), local, x0, y0, x1, y1, out);
         checkFinite(out, t);
     }
 
 private:
+    struct Chunk {
+        int start;
+        std::unique_ptr<volume::Cube> cube;
+        double bytes;
+    };
     /// The cube that holds frame t (a .vdb reopened once `bytes` more would pass the budget;
-    /// else the chunk of t, loaded if it is not the one held) and t's index in it.
-    int select(int t, double bytes)
+    /// else the chunk of t, loaded if it is not held) and t's index in it.
+    std::pair<const volume::Cube*, int> select(int t, double bytes)
     {
         if (mVdb) {
             if ((mRead += bytes) > kVdbBudget) { // drop the leaves read so far
                 openVdb();
                 mRead = bytes;
             }
-            return t;
+            return {mVdbCube.get(), t};
         }
         const int c0 = t / kChunk * kChunk;
-        if (!mChunk || c0 != mChunkStart) {
+        auto it = std::find_if(mChunks.begin(), mChunks.end(), [c0](const Chunk& c) { return c.start == c0; });
+        if (it == mChunks.end()) {
+            if (!mSeen.insert(c0).second) mRetain = true; // read before: the frames are revisited
             volume::LoadOptions o;
             o.scale = mScale;
             o.frames.first = c0;
             o.frames.last = std::min(mD, c0 + kChunk) - 1;
-            mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
-            mChunkStart = c0;
+            keep(c0, std::make_unique<volume::Cube>(volume::loadCube(mPath, o)));
+        } else if (it != mChunks.begin()) {
+            mChunks.splice(mChunks.begin(), mChunks, it); // the most recent first
         }
-        return t - c0;
+        return {mChunks.front().cube.get(), t - c0};
+    }
+    /// Holds a loaded chunk as the most recent, then drops the least recent ones while those
+    /// held pass the budget (0 until frames are revisited; never the one just loaded).
+    void keep(int start, std::unique_ptr<volume::Cube> cube)
+    {
+        const double bytes = double(cube->info.width) * cube->info.height * cube->info.depth * 12;
+        mSeen.insert(start);
+        mChunks.push_front({start, std::move(cube), bytes});
+        mHeld += bytes;
+        while (mHeld > (mRetain ? mBudget : 0) && mChunks.size() > 1) {
+            mHeld -= mChunks.back().bytes;
+            mChunks.pop_back();
+        }
     }
     void checkFinite(const std::vector<float>& v, int t) const
     {
@@ -214,48 +242,68 @@ private:
     }
     void openVdb()
     {
-        mChunk.reset();
+        mVdbCube.reset();
         volume::LoadOptions o;
         o.delayLoad = true;
-        mChunk = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
+        mVdbCube = std::make_unique<volume::Cube>(volume::loadCube(mPath, o));
     }
     std::string mPath;
-    double mScale;
+    double mScale, mBudget;
     bool mVdb = false;
     int mW = 0, mH = 0, mD = 0;
-    std::unique_ptr<volume::Cube> mChunk;
-    int mChunkStart = -1;
-    double mRead = 0;
+    std::unique_ptr<volume::Cube> mVdbCube;
+    std::list<Chunk> mChunks; ///< the most recently read first
+    std::set<int> mSeen;      ///< the chunks ever loaded
+    bool mRetain = false;     ///< a chunk was loaded again: keep them within the budget
+    double mHeld = 0, mRead = 0;
     std::vector<float> mBuf;
 };
 
-/// A video decoded frame by frame (forwards one decode each), never as a whole cube.
+/// A video decoded frame by frame (forwards one decode each), never as a whole cube; once a
+/// frame is asked for again, the frames read most recently are kept within `cacheBytes`.
 class VideoSource final : public FrameSource {
 public:
-    explicit VideoSource(const std::string& path) : mPath(path), mReader(path) {}
+    VideoSource(const std::string& path, double cacheBytes) : mPath(path), mReader(path), mBudget(cacheBytes) {}
     int width() const override { return mReader.width(); }
     int height() const override { return mReader.height(); }
     int frameCount() const override { return mReader.frameCount(); }
     std::string name() const override { return mPath; }
     TexturePtr read(int t) override
     {
+        auto it = std::find_if(mFrames.begin(), mFrames.end(), [t](const auto& f) { return f.first == t; });
+        if (it != mFrames.end()) {
+            mFrames.splice(mFrames.begin(), mFrames, it);
+            return mFrames.front().second;
+        }
+        if (!mSeen.insert(t).second) mRetain = true;
         mReader.read(t, mBuf);
-        return toTexture(mBuf, 3, width(), height(), mPath + " frame " + std::to_string(t));
+        TexturePtr tex = toTexture(mBuf, 3, width(), height(), mPath + " frame " + std::to_string(t));
+        const double bytes = double(tex->data.size()) * sizeof(float);
+        mFrames.emplace_front(t, tex);
+        while (double(mFrames.size()) * bytes > (mRetain ? mBudget : 0) && mFrames.size() > 1) mFrames.pop_back();
+        return tex;
     }
 
 private:
     std::string mPath;
     volume::VideoReader mReader;
+    double mBudget;
+    std::list<std::pair<int, TexturePtr>> mFrames; ///< the most recently read first
+    std::set<int> mSeen;                           ///< the frames ever decoded
+    bool mRetain = false;                          ///< a frame was decoded again
     std::vector<float> mBuf;
 };
 
 } // namespace
 
 std::unique_ptr<FrameSource> cubeFrames(const volume::Cube& c) { return std::make_unique<CubeSource>(c); }
-std::unique_ptr<FrameSource> fileFrames(const std::string& path, double scale)
+std::unique_ptr<FrameSource> fileFrames(const std::string& path, double scale, double cacheBytes)
 {
-    if (scale == 1.0 && volume::detectSource(path) == volume::SourceKind::Video) return std::make_unique<VideoSource>(path);
-    return std::make_unique<FileSource>(path, scale);
+    if (!(cacheBytes >= 0))
+        throw ValueError(path + ": frame cache of " + std::to_string(cacheBytes) + " bytes (expected 0 or more)");
+    if (scale == 1.0 && volume::detectSource(path) == volume::SourceKind::Video)
+        return std::make_unique<VideoSource>(path, cacheBytes);
+    return std::make_unique<FileSource>(path, scale, cacheBytes);
 }
 
 } // namespace cubist::pipeline

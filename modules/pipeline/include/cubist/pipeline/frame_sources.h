@@ -24,7 +24,13 @@ std::unique_ptr<FrameSource> cubeFrames(const volume::Cube&);
 /// loaded eight frames at a time. Frames holding NaN or Inf are refused, naming the file
 /// (readRegion: a box holding them). readRegion reads only the voxels (a .vdb: the leaves)
 /// under the box; from a video it decodes the whole frame.
+/// Read forwards, they hold one frame (a sequence: one chunk). Once one is asked for again
+/// after it was dropped (planes cutting the same frames again: a viewer's, a render's planes
+/// in turn), the frames (chunks) read most recently are kept within `cacheBytes` (12 bytes
+/// a pixel), so that they are decoded once.
 /// Throws like volume::loadCube for unreadable input.
-std::unique_ptr<FrameSource> fileFrames(const std::string& path, double scale = 1.0);
+inline constexpr double kFrameCacheBytes = 256e6;
+std::unique_ptr<FrameSource> fileFrames(const std::string& path, double scale = 1.0,
+                                        double cacheBytes = kFrameCacheBytes);
 
 } // namespace cubist::pipeline
