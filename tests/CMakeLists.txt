@@ -62,10 +62,11 @@ cubist_test(cubist_growth_tests
 target_include_directories(cubist_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                        ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_volume_growth_tests
-  SOURCES volume_growth/isodensity_test.cpp
+  SOURCES volume_growth/isodensity_test.cpp volume_growth/kd_importance_test.cpp
   LIBS cubist::pipeline cubist::analysis cubist::growth cubist::volume OpenVDB::openvdb)
 target_include_directories(cubist_volume_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                               ${PROJECT_SOURCE_DIR}/tests/volume)
+add_dependencies(cubist_volume_growth_tests cubist) # kd_importance_test.cpp runs cubist render
 cubist_test(cubist_data_map_tests
   SOURCES data_map/data_map_test.cpp data_map/data_styles_test.cpp
   LIBS cubist::style cubist::pipeline cubist::volume OpenVDB::openvdb ${OpenCV_LIBS})

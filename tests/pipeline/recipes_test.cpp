@@ -46,7 +46,7 @@ std::vector<json> otherValues(const json& v, std::mt19937& rng)
         std::uniform_real_distribution<double> u01(0.0, 1.0), u(0.5, 20.0);
         for (double c : {u01(rng), u(rng), x * 1.5, x + 0.25, x / 2, x - 0.25, 1.0, 0.3, 7.0}) out.push_back(c);
     } else if (v.is_string()) {
-        for (const char* c : {"rk4", "euler", "rk2", "constant:1.5,-0.5", "flow", "some_vec3"}) out.push_back(c);
+        for (const char* c : {"rk4", "euler", "rk2", "constant:1.5,-0.5", "flow", "some_vec3", "gradient:some_float"}) out.push_back(c);
     }
     std::vector<json> different;
     for (const auto& o : out)

@@ -2,6 +2,7 @@
 
 #include <cubist/pipeline/colour_map.h>
 
+#include <cubist/analysis/scalar_importance.h>
 #include <cubist/analysis/cache.h>
 #include <cubist/analysis/sat.h>
 #include <cubist/core/error.h>
@@ -78,6 +79,13 @@ std::string fieldProblem(const std::string& f)
 
 std::string anyText(const std::string&) { return ""; }
 
+/// What is wrong with a kd-tree recipe's "importance" ("" when nothing is).
+std::string importanceProblem(const std::string& i)
+{
+    if (i == "colour" || (i.rfind("gradient:", 0) == 0 && i.size() > 9)) return "";
+    return "expected colour or gradient:NAME, a float field's name";
+}
+
 /// What is wrong with a recipe's "colour" ("" when nothing is): "", FIELD or MAP:FIELD.
 std::string colourProblem(const std::string& c)
 {
@@ -125,6 +133,7 @@ void visit(KdTreeRecipe& r, V& v)
     v.num("slab", r.slab, {-1, kBig}, "KdTreeOptions::slabHalfWidth", " frames");
     v.num("balance", r.balance, {0, 0.5, false, true}, "KdTreeOptions::balance", "");
     v.num("spacing", r.spacing, {0, kBig, true}, "KdTreeOptions::spacing", " frames");
+    v.text("importance", r.importance, "KdTreeRecipe::importance", importanceProblem);
 }
 
 template <class V>
@@ -453,6 +462,13 @@ std::string cacheKey(const WormRecipe& recipe, const volume::Cube& cube, const s
 
 std::string cacheKey(const KdTreeRecipe& r, const volume::Cube& cube, const std::string& input)
 {
+    // a field's gradient is computed from the cube itself: the key of that field's importance
+    // group holds the cube's identity and the field
+    if (r.importance != "colour") {
+        analysis::AnalysisRequest req = analysis::parseFieldList("importance");
+        req.fields.field = r.importance.substr(9);
+        return "kdtree recipe v1|" + hex(hash(r)) + "|gradient " + analysis::cacheKey(cube, input, "importance", req);
+    }
     return "kdtree recipe v1|" + hex(hash(r)) + "|importance " + fieldKey(cube, input, "importance");
 }
 
@@ -547,17 +563,30 @@ std::vector<solids::Solid> buildKdTree(volume::Cube& cube, const std::string& ca
                                        const StageProgress& stage, BuildReport* report)
 {
     validate(r);
-    analysis::AnalysisRequest req;
-    req.importance = !cube.hasField(analysis::kImportanceField);
-    ensure(cube, cachePath, req, stage, report);
+    analysis::SummedAreaTable sat;
+    const volume::Cube* colour = &cube;
+    if (r.importance != "colour") { // a float field's gradient (issue 14, item 3)
+        const std::string field = r.importance.substr(9);
+        if (stage) stage("importance of " + field);
+        const std::vector<float> imp = analysis::scalarImportance(cube, field);
+        const std::size_t plane = std::size_t(cube.info.width) * cube.info.height;
+        sat = analysis::SummedAreaTable::build(cube.info.width, cube.info.height, cube.info.depth, [&](int t, float* out) {
+            std::copy(imp.begin() + std::ptrdiff_t(plane * t), imp.begin() + std::ptrdiff_t(plane * (t + 1)), out);
+        });
+        if (!cube.hasField(volume::kColorField)) colour = nullptr; // cells without r, g, b
+    } else {
+        analysis::AnalysisRequest req;
+        req.importance = !cube.hasField(analysis::kImportanceField);
+        ensure(cube, cachePath, req, stage, report);
+        sat = analysis::SummedAreaTable::build(cube, analysis::kImportanceField);
+    }
     // Kd-tree cells balance the importance of quarter-second slabs (section 3.2).
-    const auto sat = analysis::SummedAreaTable::build(cube, analysis::kImportanceField);
     solids::KdTreeOptions ko;
     ko.depth = r.depth;
     ko.slabHalfWidth = r.slab;
     ko.balance = r.balance;
     ko.spacing = r.spacing;
-    return solids::buildKdTree(sat, &cube, cube.info.fps, ko,
+    return solids::buildKdTree(sat, colour, cube.info.fps, ko,
                                stage ? stage("kd-tree depth " + std::to_string(ko.depth)) : ProgressFn{});
 }
 

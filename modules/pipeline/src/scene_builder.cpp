@@ -195,14 +195,18 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
         scene.depth = d->cube->info.depth;
         scene.fps = d->cube->info.fps;
         // Worms on a scalar volume take their colour from a field through a colour map (the
-        // recipe's colour); kd-tree cells need colour.
-        const bool byValue = needs.worms && r.worms && !colourOf(*r.worms).field.empty();
+        // recipe's colour); kd-tree cells balance a field's gradient and take a field's colour
+        // (the recipe's importance "gradient:NAME" and data.colour), or need colour.
+        const bool byValue = (needs.worms && r.worms && !colourOf(*r.worms).field.empty()) ||
+                             (needs.kdCells && r.kdTree && r.kdTree->importance != "colour" && !p.data.colour.field.empty());
         if ((needs.worms || needs.kdCells) && !given && !byValue && !d->cube->hasField(volume::kColorField)) {
             std::string names;
             for (const auto& f : d->cube->fields()) names += (names.empty() ? "" : ", ") + f.name;
             throw ValueError(r.input + ": the " + std::string(toString(p.style)) + " style grows its solids from colour video (a \"" +
                              volume::kColorField + "\" field); this cube has " + names +
-                             (needs.worms ? " (for a scalar volume give the worms' recipe a colour)" : ""));
+                             (needs.worms ? " (for a scalar volume give the worms' recipe a colour)"
+                                          : " (for a scalar volume give the kd-tree's recipe importance \"gradient:FIELD\" and "
+                                            "the style file data.colour.field)"));
         }
     }
     if (needs.video || (!d->cube && !hit)) { // frames streamed (or, with the cube loaded, read from it)

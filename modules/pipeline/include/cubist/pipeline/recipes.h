@@ -64,6 +64,12 @@ struct KdTreeRecipe {
     double slab = -1;     ///< slab half-width, frames; < 0: a quarter second at the cube's fps
     double balance = 0.1;
     double spacing = 4;
+    /// What the cuts balance: "colour" (the colour's importance, analysis::computeImportance,
+    /// computed and cached) or "gradient:NAME" (the importance of the float field NAME,
+    /// analysis::scalarImportance, computed each build; issue 14 item 3). Cells get r, g, b
+    /// tracks only from a cube with colour: on a scalar volume colour them by a field
+    /// (the style file's data.colour).
+    std::string importance = "colour";
     bool operator==(const KdTreeRecipe&) const;
     bool operator!=(const KdTreeRecipe& o) const { return !(*this == o); }
 };
