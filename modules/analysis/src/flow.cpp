@@ -390,18 +390,33 @@ public:
         mGrid->setName(kFlowField);
     }
 
+    /// Gives every block a leaf to fill, allocating those whose last one went into the grid,
+    /// here on the calling thread: computeFlow calls it from its own thread between stores, so
+    /// that the leaves come from that thread's malloc arena (with GLIBC_TUNABLES=
+    /// glibc.malloc.hugetlb=1, heap that glibc advises as huge pages), not from TBB workers'.
+    /// addSlab calls it too, for callers that do not.
+    void refill()
+    {
+        for (Block& blk : mBlocks)
+            if (!blk.leaf) {
+                blk.leaf.reset(new LeafT(openvdb::PartialCreate(), openvdb::Coord(0), openvdb::Vec3f(0.0f), false));
+                blk.leaf->buffer().allocate();
+            }
+    }
+
     /// Frames t0 .. t0 + n - 1 (t0 a multiple of 8, n <= 8, in order): flows[z] is frame
     /// t0 + z's, a CV_32FC2 flow of at least W x H.
     void addSlab(int t0, int n, const cv::Mat* const* flows)
     {
+        refill();
         tbb::parallel_for(tbb::blocked_range<int>(0, mBx * mBy, 8), [&](const tbb::blocked_range<int>& r) {
             for (int b = r.begin(); b != r.end(); ++b) store(mBlocks[b], b, t0, n, flows);
         });
         openvdb::tree::ValueAccessor<openvdb::Vec3fTree> acc(mGrid->tree());
         for (int b = 0; b < mBx * mBy; ++b) {
             Block& blk = mBlocks[b];
-            if (blk.leaf) acc.addLeaf(blk.leaf.release());
-            else // one value in all 512 voxels, all inside the cube
+            if (!blk.tile) acc.addLeaf(blk.leaf.release());
+            else // one value in all 512 voxels, all inside the cube (the leaf waits for the next slab)
                 acc.addTile(1, openvdb::Coord((b % mBx) * 8, (b / mBx) * 8, t0),
                             openvdb::Vec3f(blk.first[0], blk.first[1], 1.0f), true);
         }
@@ -420,7 +435,8 @@ public:
 
 private:
     struct Block {
-        std::unique_ptr<LeafT> leaf; ///< null: a tile of `first`
+        std::unique_ptr<LeafT> leaf; ///< the leaf to fill (refill), kept when the block is a tile
+        bool tile = false;           ///< the block is a tile of `first`
         cv::Vec2f first;
     };
     int mW, mH, mBx, mBy;
@@ -448,13 +464,12 @@ private:
                         break;
                     }
             }
-        if (same && full) {
-            blk.leaf.reset();
-            return;
-        }
+        blk.tile = same && full;
+        if (blk.tile) return;
         // Voxel values are not filled first: every one is written below.
-        blk.leaf.reset(new LeafT(openvdb::PartialCreate(), openvdb::Coord(x0, y0, t0), openvdb::Vec3f(0.0f), full));
-        blk.leaf->buffer().allocate();
+        blk.leaf->setOrigin(openvdb::Coord(x0, y0, t0));
+        if (full) blk.leaf->getValueMask().setOn();
+        else blk.leaf->getValueMask().setOff();
         openvdb::Vec3f* data = blk.leaf->buffer().data();
         if (full) {
             for (int x = 0; x < 8; ++x)
@@ -647,6 +662,7 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
             reportProgress(progress, k + 1, D);
         }
         storing.wait(); // the previous slab stored: one store at a time, in order
+        out.refill();   // its leaves allocated here, on this thread
         storing.run([&out, t0, n, slab] { out.addSlab(t0, n, slab); });
     }
     storing.wait();
