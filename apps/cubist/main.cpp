@@ -28,6 +28,15 @@ int fail(const std::string& what)
 
 int main(int argc, char** argv)
 {
+    // `cubist analyze` first runs itself again with glibc's malloc on transparent huge pages
+    // (reexecWithHugePageHeap; CUBIST_HUGE_PAGES=0 turns it off): the page faults of the grids
+    // it builds cost more than one more start. (Any argument spelled "analyze" counts: at worst
+    // a start is spent.)
+    for (int i = 1; i < argc; ++i)
+        if (std::string(argv[i]) == "analyze") {
+            cubist::reexecWithHugePageHeap(argv);
+            break;
+        }
     // Before any thread exists: SIGINT/SIGTERM/SIGHUP remove the temporaries and exit 128+N.
     cubist::installInterruptCleanup();
     // Frame-sized temporaries (a few MB each) come and go thousands of times: keep them on

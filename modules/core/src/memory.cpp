@@ -6,11 +6,35 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <string>
 #include <unistd.h>
 
 namespace cubist {
 namespace {
 std::atomic<std::uint64_t> gLimit{0};
+}
+
+void reexecWithHugePageHeap(char** argv)
+{
+    if (std::getenv("CUBIST_HUGE_PAGES_EXEC")) {
+        ::unsetenv("CUBIST_HUGE_PAGES_EXEC"); // done: the children of this process start clean
+        return;
+    }
+    if (const char* e = std::getenv("CUBIST_HUGE_PAGES"); e && std::strcmp(e, "0") == 0) return;
+    const char* old = std::getenv("GLIBC_TUNABLES");
+    if (old && std::strstr(old, "glibc.malloc.hugetlb")) return;
+    std::string mode;
+    std::getline(std::ifstream("/sys/kernel/mm/transparent_hugepage/enabled"), mode);
+    if (mode.empty() || mode.find("[never]") != std::string::npos) return;
+    const std::string tunables = std::string(old && *old ? std::string(old) + ":" : "") + "glibc.malloc.hugetlb=1";
+    if (::setenv("GLIBC_TUNABLES", tunables.c_str(), 1) != 0 || ::setenv("CUBIST_HUGE_PAGES_EXEC", "1", 1) != 0) return;
+    ::execv("/proc/self/exe", argv);
+    // The exec failed: go on as before.
+    if (old) ::setenv("GLIBC_TUNABLES", old, 1);
+    else ::unsetenv("GLIBC_TUNABLES");
+    ::unsetenv("CUBIST_HUGE_PAGES_EXEC");
 }
 
 std::uint64_t physicalMemory()

@@ -27,4 +27,17 @@ std::string formatBytes(double bytes);
 /// Physical memory of the machine in bytes.
 std::uint64_t physicalMemory();
 
+/// Runs this program again (execv of /proc/self/exe: the same arguments, environment and
+/// process id) with glibc.malloc.hugetlb=1 added to GLIBC_TUNABLES, so that glibc's malloc
+/// advises its heap to the kernel as transparent huge pages: the grids' leaf buffers (OpenVDB
+/// allocates each with `new`) then fault in 2 MiB at a time instead of 4 KiB, and on virtual
+/// machines each fault costs microseconds. Glibc reads the tunable only at start-up, hence
+/// the exec (it costs one more start of the program). Returns, changing nothing, when
+/// GLIBC_TUNABLES already names glibc.malloc.hugetlb (the user's choice, or this process
+/// after the exec), when CUBIST_HUGE_PAGES is 0, when the kernel has transparent huge pages
+/// off ("never") or does not say, after an exec made by this function (CUBIST_HUGE_PAGES_EXEC
+/// marks it, so that it cannot loop even if the loader drops the tunable), or when the exec
+/// fails. Call first thing in main, before any thread exists.
+void reexecWithHugePageHeap(char** argv);
+
 } // namespace cubist
