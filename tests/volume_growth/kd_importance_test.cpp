@@ -104,3 +104,33 @@ TEST(KdImportanceCli, TilesRenderAScalarVolumeByItsGradientAndAFieldsColour)
     r = test::runCubist({"render", d / "v.vdb", "--params", d / "tiles.json", "-o", d / "out2"});
     test::expectErrorLine(r, {"v.vdb", "colour", "gradient:FIELD", "data.colour.field"});
 }
+
+TEST(ScalarDensity, WormsCrowdWhereTheColourFieldsImportanceIsHigh)
+{
+    // rho steps at x = 12; worms coloured by rho with importance-driven density gather there
+    const int W = 64, H = 32, D = 6;
+    volume::Cube cube = test::analyticCube(W, H, D, [](double x, double, double) { return std::tanh((x - 12) / 1.5); }, "rho");
+    pipeline::WormRecipe r;
+    r.field = "constant:0,0";
+    r.colour = "rho";
+    r.separation = 8;
+    r.minSeparation = 2;
+    const auto countNear = [](const std::vector<solids::Solid>& worms, double x0, double x1) {
+        int n = 0;
+        for (const auto& w : worms) {
+            const double x = w.track("x").at(w.t0);
+            n += x >= x0 && x < x1;
+        }
+        return n;
+    };
+    const auto even = pipeline::buildWorms(cube, "", r);
+    r.density = true;
+    pipeline::BuildReport rep;
+    const auto dense = pipeline::buildWorms(cube, "", r, {}, &rep);
+    EXPECT_TRUE(cube.hasField("importance.rho")) << "the seeding importance, kept on the cube";
+    for (const auto& n : rep.notes) EXPECT_EQ(n.find("spaced evenly"), std::string::npos) << n;
+    const int nearEven = countNear(even, 8, 16), nearDense = countNear(dense, 8, 16), farDense = countNear(dense, 40, 48);
+    EXPECT_GT(nearDense, 2 * nearEven) << nearDense << " worms by the step with density, " << nearEven << " without";
+    EXPECT_GT(nearDense, 2 * farDense) << nearDense << " by the step, " << farDense << " as far off";
+    for (const auto& w : dense) EXPECT_TRUE(w.hasTrack("importance")) << "value worms' importance track";
+}

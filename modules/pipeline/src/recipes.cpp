@@ -15,6 +15,7 @@
 #include <cubist/solids/kdtree.h>
 #include <cubist/style/styles.h>
 #include <cubist/volume/cube.h>
+#include <cubist/volume/frames.h>
 #include <cubist/volume/slice.h>
 
 #include <algorithm>
@@ -337,21 +338,16 @@ analysis::AnalysisRequest flowRequest(const volume::Cube& cube, const WormRecipe
 }
 
 /// The recipe as it is built on this cube: without colour (a scalar volume) there is no
-/// importance or orientation field to compute (analysis reads colour; issue 14 item 3). The
-/// worms' orientation and importance tracks come from the colour field's gradient instead
-/// (makeValueWorms); density, which needs an importance field to seed by, is off (a note).
-WormRecipe effective(const WormRecipe& r, const volume::Cube& cube, std::vector<std::string>* notes)
+/// importance or orientation field for analysis to compute (it reads colour). The worms'
+/// orientation and importance tracks come from the colour field's gradient instead
+/// (makeValueWorms), and density seeds by that field's importance (analysis::scalarImportance,
+/// issue 14 item 3; buildWorms computes it, uncached).
+WormRecipe effective(const WormRecipe& r, const volume::Cube& cube, std::vector<std::string>*)
 {
     if (cube.hasField(volume::kColorField) || !(r.density || r.orientation || r.importanceTrack)) return r;
     WormRecipe e = r;
     e.orientation = false; // recorded by makeValueWorms
     e.importanceTrack = r.density || r.importanceTrack;
-    if (!r.density) return e;
-    e.density = false;
-    if (notes)
-        notes->push_back(cube.info.source +
-                         ": no colour field: worms are spaced evenly (importance-driven density needs an importance "
-                         "field, computed from colour only); their importance track is the colour field's gradient");
     return e;
 }
 
@@ -529,6 +525,18 @@ std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cac
         o.importance = &cube;
         o.minSeparation = r.minSeparation;
         o.importanceRef = r.importanceRef;
+        if (byValue && !cube.hasField(analysis::kImportanceField)) {
+            // a scalar volume: seeded by the importance of the field the worms are coloured by
+            o.importanceField = "importance." + colour.field;
+            if (!cube.hasField(o.importanceField)) {
+                if (stage) stage("importance of " + colour.field);
+                const std::vector<float> imp = analysis::scalarImportance(cube, colour.field);
+                volume::FieldWriter w(cube.info, 1, o.importanceField);
+                const std::size_t plane = std::size_t(cube.info.width) * cube.info.height;
+                for (int t = 0; t < cube.info.depth; ++t) w.add(imp.data() + plane * std::size_t(t));
+                w.finishInto(cube);
+            }
+        }
     }
     std::unique_ptr<growth::VectorField> field;
     const int W = cube.info.width, H = cube.info.height, D = cube.info.depth;
