@@ -43,10 +43,16 @@ void addSlice(CLI::App& app)
         using namespace volume;
         const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
         // a turned cube is read whole (its planes' voxels are not a box of the file's)
-        const bool vdb = detectSource(a->input) == SourceKind::Vdb && sweep == pipeline::SweepAxis::Z;
+        const SourceKind kind = detectSource(a->input);
+        const bool vdb = kind == SourceKind::Vdb && sweep == pipeline::SweepAxis::Z;
+        // A video without --frames: the container's header first, then only the frames the
+        // planes' window spans (decoded up to its end, held from its start).
+        const bool video = kind == SourceKind::Video && sweep == pipeline::SweepAxis::Z && a->frames.empty();
         Cube header;
         if (vdb) {
             header = readVdbHeader(a->input);
+        } else if (video) {
+            header = readVideoHeader(a->input);
         } else {
             ProgressBar bar("load " + a->input);
             LoadOptions o;
@@ -58,7 +64,7 @@ void addSlice(CLI::App& app)
         const Interp interp = parseInterp(a->sample);
 
         // Resolve every output frame's lattice first: they decide which voxels to read.
-        const std::vector<SliceGeometry> geoms = resolvePlanes(a->plane, dims, a->input);
+        std::vector<SliceGeometry> geoms = resolvePlanes(a->plane, dims, a->input);
 
         // Validate the output before reading any voxel data.
         output::WriteOptions w;
@@ -97,6 +103,28 @@ void addSlice(CLI::App& app)
             for (const auto& e : a->extra) o.fields.push_back(e);
             if (a->alpha && header.hasField(kAlphaField)) o.fields.push_back(kAlphaField);
             cube = loadCube(a->input, o);
+        } else if (video) {
+            ProgressBar bar("load " + a->input);
+            LoadOptions o;
+            o.progress = bar.fn();
+            o.frames = {window.min[2], window.max[2]};
+            try {
+                cube = loadCube(a->input, o);
+            } catch (const ValueError&) { // the stream is shorter than its header says
+                cube = Cube();
+            }
+            bar.finish();
+            if (cube.info.depth == window.max[2] - window.min[2] + 1 && cube.info.sourceFrames == dims.depth) {
+                for (auto& g : geoms) g.origin.z -= window.min[2]; // frame window.min[2] is the cube's 0
+            } else { // the header's frame count was not the stream's: the whole video, as before
+                cube = loadCube(a->input, LoadOptions());
+                auto whole = resolvePlanes(a->plane, cube.info, a->input);
+                if (whole.size() != geoms.size())
+                    throw ValueError(a->input + ": the container says " + std::to_string(dims.depth) + " frames but holds " +
+                                     std::to_string(cube.info.depth) + ", which changes the planes asked for (expected a "
+                                     "header that counts its frames; pick them with --frames A:B)");
+                geoms = std::move(whole);
+            }
         } else {
             cube = header;
         }

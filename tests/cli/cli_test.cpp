@@ -8,6 +8,9 @@
 #include <filesystem>
 #include <fstream>
 #include <gtest/gtest.h>
+#include <unistd.h>
+#include <sys/wait.h>
+#include <sys/resource.h>
 
 using namespace cubist;
 using test::runCubist;
@@ -109,6 +112,53 @@ TEST(Cli, SliceAVideoDirectlyAndAKeyedPlane)
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_EQ(test::listFiles(d / "k").size(), 6u);
     EXPECT_TRUE(fs::exists(d / "k/s.0005.png"));
+}
+
+namespace {
+
+/// Runs the built cubist with `args` (no shell) and returns its exit status and its own peak
+/// resident set (wait4's rusage of that child alone), in KB.
+std::pair<int, long> runMeasured(const std::vector<std::string>& args)
+{
+    std::vector<char*> argv{const_cast<char*>(CUBIST_EXE)};
+    for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    const pid_t pid = fork();
+    if (pid == 0) {
+        std::freopen("/dev/null", "w", stdout);
+        execv(CUBIST_EXE, argv.data());
+        _exit(127);
+    }
+    int status = 0;
+    struct rusage ru {};
+    if (pid < 0 || wait4(pid, &status, 0, &ru) != pid) return {-1, 0};
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ru.ru_maxrss};
+}
+
+} // namespace
+
+TEST(Cli, SliceOfAVideoHoldsOnlyTheFramesItsPlanesSpan)
+{
+    // Without --frames, a video's slice reads the container's header, then decodes only up
+    // to the planes' last frame and holds from their first: the same pixels as the whole
+    // video loaded (--frames over all of it), held in a fraction of the memory.
+    test::TempDir d;
+    const std::vector<std::vector<std::string>> planes = {
+        {"--time", "100"}, {"--center", "160,120,147.6", "--normal", "0,0,1", "--sample", "cubic"}, {"--center", "160,120,75", "--normal", "1,0,3"},
+        {"--center", "100,90,20.25", "--normal", "0,1,4", "--sample", "nearest"}};
+    for (std::size_t k = 0; k < planes.size(); ++k) {
+        const std::string a = d / ("a" + std::to_string(k) + ".exr"), b = d / ("b" + std::to_string(k) + ".exr");
+        std::vector<std::string> win = {"slice", kClip, "-o", a, "--float"}, whole = {"slice", kClip, "--frames", "0:149", "-o", b, "--float"};
+        win.insert(win.end(), planes[k].begin(), planes[k].end());
+        whole.insert(whole.end(), planes[k].begin(), planes[k].end());
+        const auto [sw, rssWin] = runMeasured(win);
+        const auto [sh, rssWhole] = runMeasured(whole);
+        ASSERT_EQ(sw, 0) << k;
+        ASSERT_EQ(sh, 0) << k;
+        EXPECT_EQ(test::slurp(a), test::slurp(b)) << "plane " << k;
+        // 150 frames of 320x240 colour are 138 MB as floats; a time plane spans 2 to 4 frames
+        if (k < 2) EXPECT_LT(rssWin, rssWhole - 80 * 1024) << "plane " << k << ": " << rssWin << " KB against " << rssWhole << " KB";
+    }
 }
 
 TEST(Cli, IngestVolumeToVdbAndVti)
