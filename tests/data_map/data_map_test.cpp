@@ -26,15 +26,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string errorOf(const std::function<void()>& f)
-{
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
-}
+using cubist::test::errorOf;
 
 void expectRgb(const std::array<double, 3>& got, std::array<double, 3> want, double tol = 1e-12)
 {

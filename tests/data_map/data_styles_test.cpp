@@ -28,15 +28,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string errorOf(const std::function<void()>& f)
-{
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
-}
+using cubist::test::errorOf;
 
 void expectColour(const draw::Rgb& got, const std::array<double, 3>& want, double tol, const std::string& what)
 {

@@ -1,5 +1,7 @@
 #include "test_support.h"
 
+#include <cubist/core/error.h>
+
 #include <gtest/gtest.h>
 
 #include <ImfFrameBuffer.h>
@@ -134,6 +136,16 @@ std::vector<float> readExrChannel(const std::string& path, const std::string& ch
     in.setFrameBuffer(fb);
     in.readPixels(dw.min.y, dw.max.y);
     return px;
+}
+
+std::string errorOf(const std::function<void()>& f)
+{
+    try {
+        f();
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "(no error)";
 }
 
 } // namespace cubist::test

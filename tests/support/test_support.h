@@ -1,6 +1,7 @@
 #pragma once
 // Shared helpers for the tests: temporary folders, paths into the source tree, running the CLI.
 #include <cstring>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -63,5 +64,8 @@ std::vector<float> readExrChannel(const std::string& path, const std::string& ch
 /// Writes a synthetic 8-bit RGB PNG sequence frame_0000.png.. of w x h x n with known content
 /// (a gradient plus a moving square); returns the printf pattern.
 std::string writePngSequence(const std::string& dir, int w, int h, int n, int depthBits = 8);
+
+/// What f throws as a cubist::Error, or "(no error)" when it returns.
+std::string errorOf(const std::function<void()>& f);
 
 } // namespace cubist::test

@@ -12,6 +12,7 @@
 #include <cubist/volume/slice.h>
 
 #include "cube_fixtures.h"
+#include "test_support.h"
 
 #include <cmath>
 #include <gtest/gtest.h>
@@ -38,15 +39,7 @@ std::vector<growth::Curve> growAlongFlow(const volume::Cube& cube, double separa
     return growth::growCurves(*f, g);
 }
 
-std::string errorOf(const std::function<void()>& f)
-{
-    try {
-        f();
-    } catch (const Error& e) {
-        return e.what();
-    }
-    return "(no error)";
-}
+using cubist::test::errorOf;
 
 } // namespace
 
