@@ -28,6 +28,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <functional>
 #include <map>
 #include <memory>
@@ -386,6 +388,18 @@ void fullFrames(benchmark::State& state, Subject& s)
     }
 }
 
+/// The memory floor of a frame (issue 16): writing one 640x480 RGBA float image once, 4.9 MB
+/// at this machine's 19.5 GB/s, 0.25 ms.
+constexpr double kMemoryBandwidth = 19.5e9;
+double floorSeconds() { return double(kW) * kH * 4 * sizeof(float) / kMemoryBandwidth; }
+
+/// The floor over the measured time per frame (the loop's wall time over its iterations).
+double floorShare(const benchmark::State& state)
+{
+    const double perFrame = state.counters.at("fps") > 0 ? 1 / double(state.counters.at("fps")) : 0;
+    return perFrame > 0 ? floorSeconds() / perFrame : 0;
+}
+
 void BM_Paint(benchmark::State& state)
 {
     const int n = int(state.range(0));
@@ -400,6 +414,7 @@ void BM_Paint(benchmark::State& state)
     fullFrames(state, s);
     state.counters["strokes"] = n;
     state.counters["footprint_frames"] = footprint / (double(kW) * kH);
+    state.counters["floor_pct"] = 100 * floorShare(state);
 }
 
 /// Pixels of `img` whose RGB differ from the exact unbounded Voronoi diagram at
@@ -559,11 +574,14 @@ void BM_DrawOnly(benchmark::State& state, int which)
     render::Rasteriser r;
     Image img;
     int i = 0;
+    const auto start = Clock::now();
     for (auto _ : state) {
         r.draw(lists[i++ % kDrawLists], img);
         benchmark::DoNotOptimize(img.data.data());
         benchmark::ClobberMemory();
     }
+    const double secs = std::chrono::duration<double>(Clock::now() - start).count();
+    state.counters["floor_pct"] = secs > 0 ? 100 * floorSeconds() * double(state.iterations()) / secs : 0;
 }
 
 /// What a stroke's pixels cost: DrawOnly of the 20,000-stroke lists as drawn (0), without the
@@ -645,7 +663,16 @@ int main(int argc, char** argv)
     auto reg = [](const std::string& name, auto fn) {
         return benchmark::RegisterBenchmark(name.c_str(), fn)->UseRealTime()->Unit(benchmark::kMillisecond);
     };
-    for (int n : {5000, 10000, 20000, 40000, 60000}) reg("Paint", BM_Paint)->Arg(n);
+    // CUBIST_BENCH_ITERATIONS=n: the paint and draw benchmarks run exactly n iterations, so
+    // that two instruction counts (callgrind) differ by the frames alone
+    const char* iterEnv = std::getenv("CUBIST_BENCH_ITERATIONS");
+    const long fixedIters = iterEnv ? std::atol(iterEnv) : 0;
+    auto paintReg = [&](const std::string& name, auto fn) {
+        auto* b = reg(name, fn);
+        if (fixedIters > 0) b->Iterations(fixedIters);
+        return b;
+    };
+    for (int n : {5000, 10000, 20000, 40000, 60000}) paintReg("Paint", BM_Paint)->Arg(n);
     for (int r : {4, 8, 16, 32, 0}) reg("Voronoi", BM_Voronoi)->Arg(r);
     for (int n : {0, 2, 8, 16})
         for (int spread : {0, 1})
@@ -660,11 +687,11 @@ int main(int argc, char** argv)
         reg("VoronoiPlane", BM_VoronoiPlane)->Arg(k);
     }
     for (std::size_t k = 0; k < splits().size(); ++k) {
-        reg("FrameOnly/" + splits()[k].name, [k](benchmark::State& s) { BM_FrameOnly(s, int(k)); });
-        reg("DrawOnly/" + splits()[k].name, [k](benchmark::State& s) { BM_DrawOnly(s, int(k)); });
+        paintReg("FrameOnly/" + splits()[k].name, [k](benchmark::State& s) { BM_FrameOnly(s, int(k)); });
+        paintReg("DrawOnly/" + splits()[k].name, [k](benchmark::State& s) { BM_DrawOnly(s, int(k)); });
     }
-    for (int v : {0, 1, 2}) reg("PaintDraw", BM_PaintDraw)->Arg(v);
-    reg("DrawOnly/empty", BM_DrawEmpty);
+    for (int v : {0, 1, 2}) paintReg("PaintDraw", BM_PaintDraw)->Arg(v);
+    paintReg("DrawOnly/empty", BM_DrawEmpty);
     benchmark::RunSpecifiedBenchmarks();
     benchmark::Shutdown();
     return 0;

@@ -8,8 +8,13 @@
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <array>
 #include <tbb/parallel_for.h>
 #include <type_traits>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#include <xmmintrin.h>
+#endif
 
 namespace cubist::render {
 
@@ -91,7 +96,15 @@ struct Rasteriser::Impl {
         tilesX = (W + t - 1) / t;
         tilesY = (H + t - 1) / t;
     }
-    std::vector<float> rgba;         // premultiplied
+    std::vector<float> rgba;         // premultiplied, when the output has an id channel
+    float* px = nullptr;             // premultiplied R, G, B, A: rgba, or the output image itself
+    float bg[4] = {0, 0, 0, 0};      // the premultiplied background
+    // sprites: per-tile lists of sprite indices in list order (binStart: nT + 1 offsets into
+    // binItems), binned in parallel by fixed chunks of the list
+    std::vector<std::uint32_t> binItems;
+    std::vector<std::size_t> binStart, chunkCursor;
+    std::vector<std::array<std::int16_t, 4>> spriteTiles; // tx0, tx1, ty0, ty1 (tx0 > tx1: none)
+    std::vector<std::uint16_t> spritePair;                 // index into the layer's (mask, mod) pairs
     std::vector<std::uint32_t> ids;
     std::vector<std::vector<std::uint32_t>> bins;
     std::vector<std::vector<std::uint32_t>> gridBins; // cells by grid bin
@@ -126,7 +139,7 @@ struct Rasteriser::Impl {
 
     inline void over(int x, int y, const float* c, float a, std::uint32_t id, bool withId)
     {
-        float* d = &rgba[(std::size_t(y) * W + x) * 4];
+        float* d = &px[(std::size_t(y) * W + x) * 4];
         const float k = 1 - a;
         d[0] = c[0] * a + d[0] * k;
         d[1] = c[1] * a + d[1] * k;
@@ -355,12 +368,34 @@ struct Rasteriser::Impl {
         return combined.back();
     }
 
-    void sprites(const DrawList& d, const SpriteLayer& l, bool withId, RasterStats* stats)
+    /// The premultiplied background over pixels [x0, x1) x [y0, y1).
+    void fillRect(int x0, int y0, int x1, int y1)
     {
-        tileTests.assign(std::size_t(tilesX) * tilesY, 0);
-        clearBins();
+        for (int y = y0; y < y1; ++y) {
+            float* p = &px[(std::size_t(y) * W + x0) * 4];
+            for (int x = x0; x < x1; ++x, p += 4) {
+                p[0] = bg[0];
+                p[1] = bg[1];
+                p[2] = bg[2];
+                p[3] = bg[3];
+            }
+        }
+    }
+
+    /// |(x, y)| as std::hypot gives it for floats (glibc: the double sum's square root,
+    /// rounded), without the call.
+    static inline float length(float x, float y) { return float(std::sqrt(double(x) * x + double(y) * y)); }
+
+    /// `fill`: the layer is the list's first, and fills each tile with the background before
+    /// drawing into it (one pass over the frame instead of two).
+    void sprites(const DrawList& d, const SpriteLayer& l, bool withId, RasterStats* stats, bool fill)
+    {
+        const int nT = tilesX * tilesY;
+        tileTests.assign(std::size_t(nT), 0);
         if (combined.size() > 64) combined.clear();
-        // each texture checked once; each (mask, modulation) pair combined once
+        const std::size_t n = l.sprites.size();
+        // Each texture checked once, each (mask, modulation) pair combined once, in list order
+        // (so the first bad index is the one reported). Strokes mostly share their pair.
         std::vector<char> checked(d.textures.size(), 0);
         auto use = [&](int t, const char* what) {
             if (t < 0) return;
@@ -369,27 +404,92 @@ struct Rasteriser::Impl {
                 checked[t] = 1;
             }
         };
-        std::vector<const Combined*> comb(l.sprites.size());
         std::vector<std::pair<int, int>> pairs;
         std::vector<const Combined*> pairComb;
-        for (std::uint32_t i = 0; i < l.sprites.size(); ++i) {
+        spritePair.resize(n);
+        std::pair<int, int> last{-2, -2};
+        std::uint16_t lastK = 0;
+        for (std::size_t i = 0; i < n; ++i) {
             const Sprite& s = l.sprites[i];
-            use(s.mask, "sprite mask");
-            use(s.modulate.texture, "sprite modulation");
             const std::pair<int, int> key{s.mask, s.modulate.texture};
-            std::size_t k = 0;
-            while (k < pairs.size() && pairs[k] != key) ++k;
-            if (k == pairs.size()) {
-                pairs.push_back(key);
-                pairComb.push_back(&combine(d, s.mask, s.modulate.texture));
+            if (key != last) {
+                use(s.mask, "sprite mask");
+                use(s.modulate.texture, "sprite modulation");
+                std::size_t k = 0;
+                while (k < pairs.size() && pairs[k] != key) ++k;
+                if (k == pairs.size()) {
+                    if (k > 65535) throw ValueError("sprite layer with more than 65536 (mask, modulation) pairs");
+                    pairs.push_back(key);
+                    pairComb.push_back(&combine(d, s.mask, s.modulate.texture));
+                }
+                last = key;
+                lastK = std::uint16_t(k);
             }
-            comb[i] = pairComb[k];
-            const float ex = std::abs(s.ux) + std::abs(s.vx), ey = std::abs(s.uy) + std::abs(s.vy);
-            bin(i, s.cx - ex, s.cy - ey, s.cx + ex, s.cy + ey);
+            spritePair[i] = lastK;
         }
+        // Bin in parallel by fixed chunks of the list (not by thread): count each chunk's
+        // sprites per tile, lay the tiles' lists out chunk after chunk, then scatter, so that
+        // each tile's list is in list order whatever the threads.
+        constexpr std::size_t kChunk = 4096;
+        const std::size_t nChunks = (n + kChunk - 1) / kChunk;
+        spriteTiles.resize(n);
+        chunkCursor.assign(nChunks * nT, 0);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t c = r.begin(); c != r.end(); ++c) {
+                std::size_t* count = &chunkCursor[c * nT];
+                for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e; ++i) {
+                    const Sprite& s = l.sprites[i];
+                    const float ex = std::abs(s.ux) + std::abs(s.vx), ey = std::abs(s.uy) + std::abs(s.vy);
+                    // the tiles the pixel box [x0, x1) x [y0, y1) meets, as bin() finds them
+                    const double x0 = s.cx - ex, y0 = s.cy - ey, x1 = s.cx + ex, y1 = s.cy + ey;
+                    auto& t = spriteTiles[i];
+                    if (!(x1 > 0 && y1 > 0 && x0 < W && y0 < H)) {
+                        t = {1, 0, 1, 0};
+                        continue;
+                    }
+                    t = {std::int16_t(std::max(0, pxFloor(x0) / tile)), std::int16_t(std::min(tilesX - 1, pxCeil(x1) / tile)),
+                         std::int16_t(std::max(0, pxFloor(y0) / tile)), std::int16_t(std::min(tilesY - 1, pxCeil(y1) / tile))};
+                    for (int ty = t[2]; ty <= t[3]; ++ty)
+                        for (int tx = t[0]; tx <= t[1]; ++tx) ++count[std::size_t(ty) * tilesX + tx];
+                }
+            }
+        });
+        binStart.resize(std::size_t(nT) + 1);
+        std::size_t total = 0;
+        for (int t = 0; t < nT; ++t) {
+            binStart[t] = total;
+            for (std::size_t c = 0; c < nChunks; ++c) {
+                const std::size_t k = chunkCursor[c * nT + t];
+                chunkCursor[c * nT + t] = total;
+                total += k;
+            }
+        }
+        binStart[nT] = total;
+        binItems.resize(total);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t c = r.begin(); c != r.end(); ++c) {
+                std::size_t* cursor = &chunkCursor[c * nT];
+                for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e; ++i) {
+                    const auto& t = spriteTiles[i];
+                    for (int ty = t[2]; ty <= t[3]; ++ty)
+                        for (int tx = t[0]; tx <= t[1]; ++tx) binItems[cursor[std::size_t(ty) * tilesX + tx]++] = std::uint32_t(i);
+                }
+            }
+        });
         forTiles([&](int tile, int tx0, int ty0, int tx1, int ty1) {
+            if (fill) fillRect(tx0, ty0, tx1, ty1);
             std::int64_t composites = 0;
-            for (std::uint32_t i : bins[tile]) {
+            const std::uint32_t* items = binItems.data() + binStart[tile];
+            const std::size_t count = binStart[tile + 1] - binStart[tile];
+            for (std::size_t k = 0; k < count; ++k) {
+                // the list's sprites are scattered over the frame: fetch a few ahead
+                constexpr std::size_t kAhead = 4;
+                if (k + kAhead < count) {
+                    const char* p = reinterpret_cast<const char*>(&l.sprites[items[k + kAhead]]);
+                    __builtin_prefetch(p);
+                    __builtin_prefetch(p + sizeof(Sprite) - 1);
+                }
+                const std::uint32_t i = items[k];
                 const Sprite& s = l.sprites[i];
                 const float det = s.ux * s.vy - s.vx * s.uy;
                 if (!(std::abs(det) > 1e-12f)) continue;
@@ -398,8 +498,8 @@ struct Rasteriser::Impl {
                 const float ey = std::abs(s.uy) + std::abs(s.vy);
                 const int ya = std::max(ty0, pxFloor(s.cy - ey)), yb = std::min(ty1, pxCeil(s.cy + ey));
                 // the level whose texels are about one pixel along the stroke's shorter side
-                const Combined& cb = *comb[i];
-                const float lu = std::hypot(s.ux, s.uy), lv = std::hypot(s.vx, s.vy);
+                const Combined& cb = *pairComb[spritePair[i]];
+                const float lu = length(s.ux, s.uy), lv = length(s.vx, s.vy);
                 float ratio = std::min(cb.levels[0].W / (2 * lu + 1e-6f), cb.levels[0].H / (2 * lv + 1e-6f));
                 std::size_t li = 0;
                 while (ratio >= 2 && li + 1 < cb.levels.size()) {
@@ -411,6 +511,7 @@ struct Rasteriser::Impl {
                 const int PW = lev.W + 2;
                 const float su = 0.5f * lev.W, sv = 0.5f * lev.H;
                 const float strength = s.modulate.texture >= 0 ? s.modulate.strength : 0.0f;
+                const float base = 1 - strength; // the modulation factor is base + strength * m
                 const float opacity = s.opacity, cr = s.colour[0], cg = s.colour[1], cbl = s.colour[2];
                 const std::uint32_t id = s.id;
                 const float r00 = i00 != 0 ? 1 / i00 : 0, r10 = i10 != 0 ? 1 / i10 : 0;
@@ -440,10 +541,88 @@ struct Rasteriser::Impl {
                     // U = (a + 1) su - 0.5 + 1 (the border), in [0.5, W + 0.5] up to rounding
                     const float Ub = (0.5f - s.cx) * dU + i01 * dy * su + su + 0.5f;
                     const float Vb = (0.5f - s.cx) * dV + i11 * dy * sv + sv + 0.5f;
-                    float* __restrict dst = &rgba[(std::size_t(y) * W + xa) * 4];
+                    float* __restrict dst = &px[(std::size_t(y) * W + xa) * 4];
                     const float* __restrict tex = tx;
                     auto run = [&](auto withIdTag) {
                         constexpr bool kId = decltype(withIdTag)::value;
+#if defined(__SSE2__)
+                        // The scalar arithmetic below, four lanes at a time, each lane's
+                        // operations in the same order (the same bits): the two rows' texel
+                        // pairs (coverage, modulation) interpolated in x together, then in y,
+                        // and R, G, B, A composited as one vector.
+                        const __m128 col = _mm_setr_ps(cr, cg, cbl, 1.0f);
+                        int x = xa;
+                        if constexpr (!kId) {
+                            // Four pixels at a time: the same operations per lane, the texels
+                            // of the four gathered and transposed to coverage and modulation
+                            // of each corner.
+                            const __m128 vdU = _mm_set1_ps(dU), vdV = _mm_set1_ps(dV), vUb = _mm_set1_ps(Ub),
+                                         vVb = _mm_set1_ps(Vb), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f),
+                                         vop = _mm_set1_ps(opacity), vbase = _mm_set1_ps(base),
+                                         vstr = _mm_set1_ps(strength);
+                            const __m128i step = _mm_setr_epi32(0, 1, 2, 3);
+                            alignas(16) int au[4], av[4];
+                            for (; x + 4 <= xb; x += 4, dst += 16) {
+                                const __m128 fx = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(x), step));
+                                const __m128 U = _mm_max_ps(_mm_add_ps(vUb, _mm_mul_ps(fx, vdU)), zero);
+                                const __m128 V = _mm_max_ps(_mm_add_ps(vVb, _mm_mul_ps(fx, vdV)), zero);
+                                const __m128i iu = _mm_cvttps_epi32(U), iv = _mm_cvttps_epi32(V);
+                                const __m128 wu = _mm_sub_ps(U, _mm_cvtepi32_ps(iu)), wv = _mm_sub_ps(V, _mm_cvtepi32_ps(iv));
+                                _mm_store_si128(reinterpret_cast<__m128i*>(au), iu);
+                                _mm_store_si128(reinterpret_cast<__m128i*>(av), iv);
+                                const float* q0 = tex + (av[0] * PW + au[0]) * 2;
+                                const float* q1 = tex + (av[1] * PW + au[1]) * 2;
+                                const float* q2 = tex + (av[2] * PW + au[2]) * 2;
+                                const float* q3 = tex + (av[3] * PW + au[3]) * 2;
+                                __m128 t00 = _mm_loadu_ps(q0), m00 = _mm_loadu_ps(q1), t10 = _mm_loadu_ps(q2),
+                                       m10 = _mm_loadu_ps(q3);
+                                __m128 t01 = _mm_loadu_ps(q0 + PW * 2), m01 = _mm_loadu_ps(q1 + PW * 2),
+                                       t11 = _mm_loadu_ps(q2 + PW * 2), m11 = _mm_loadu_ps(q3 + PW * 2);
+                                _MM_TRANSPOSE4_PS(t00, m00, t10, m10); // upper row: t00 m00 t10 m10 of each pixel
+                                _MM_TRANSPOSE4_PS(t01, m01, t11, m11); // lower row
+                                const __m128 t0 = _mm_add_ps(t00, _mm_mul_ps(wu, _mm_sub_ps(t10, t00)));
+                                const __m128 m0 = _mm_add_ps(m00, _mm_mul_ps(wu, _mm_sub_ps(m10, m00)));
+                                const __m128 t1 = _mm_add_ps(t01, _mm_mul_ps(wu, _mm_sub_ps(t11, t01)));
+                                const __m128 m1 = _mm_add_ps(m01, _mm_mul_ps(wu, _mm_sub_ps(m11, m01)));
+                                const __m128 alpha = _mm_mul_ps(_mm_add_ps(t0, _mm_mul_ps(wv, _mm_sub_ps(t1, t0))), vop);
+                                const __m128 mw = _mm_add_ps(m0, _mm_mul_ps(wv, _mm_sub_ps(m1, m0)));
+                                const __m128 f = _mm_mul_ps(_mm_add_ps(vbase, _mm_mul_ps(vstr, mw)), alpha);
+                                const __m128 k = _mm_sub_ps(one, alpha);
+                                const __m128 fa0 = _mm_unpacklo_ps(f, alpha), fa1 = _mm_unpackhi_ps(f, alpha);
+                                const __m128 fac[4] = {_mm_shuffle_ps(fa0, fa0, _MM_SHUFFLE(1, 0, 0, 0)),
+                                                       _mm_shuffle_ps(fa0, fa0, _MM_SHUFFLE(3, 2, 2, 2)),
+                                                       _mm_shuffle_ps(fa1, fa1, _MM_SHUFFLE(1, 0, 0, 0)),
+                                                       _mm_shuffle_ps(fa1, fa1, _MM_SHUFFLE(3, 2, 2, 2))};
+                                const __m128 ks[4] = {_mm_shuffle_ps(k, k, _MM_SHUFFLE(0, 0, 0, 0)),
+                                                      _mm_shuffle_ps(k, k, _MM_SHUFFLE(1, 1, 1, 1)),
+                                                      _mm_shuffle_ps(k, k, _MM_SHUFFLE(2, 2, 2, 2)),
+                                                      _mm_shuffle_ps(k, k, _MM_SHUFFLE(3, 3, 3, 3))};
+                                for (int j = 0; j < 4; ++j) {
+                                    const __m128 D = _mm_loadu_ps(dst + 4 * j);
+                                    _mm_storeu_ps(dst + 4 * j, _mm_add_ps(_mm_mul_ps(col, fac[j]), _mm_mul_ps(D, ks[j])));
+                                }
+                            }
+                        }
+                        for (; x < xb; ++x, dst += 4) {
+                            const float U = std::max(0.0f, Ub + float(x) * dU), V = std::max(0.0f, Vb + float(x) * dV);
+                            const int iu = int(U), iv = int(V);
+                            const float wu = U - float(iu), wv = V - float(iv);
+                            const float* p00 = tex + (iv * PW + iu) * 2;
+                            const __m128 A = _mm_loadu_ps(p00), B = _mm_loadu_ps(p00 + PW * 2);
+                            const __m128 X = _mm_movelh_ps(A, B);  // t00 m00 t01 m01 (left texels)
+                            const __m128 Y = _mm_movehl_ps(B, A);  // the right texels
+                            const __m128 L = _mm_add_ps(X, _mm_mul_ps(_mm_set1_ps(wu), _mm_sub_ps(Y, X))); // t0 m0 t1 m1
+                            const __m128 L1 = _mm_movehl_ps(L, L); // t1 m1
+                            const __m128 R = _mm_add_ps(L, _mm_mul_ps(_mm_set1_ps(wv), _mm_sub_ps(L1, L)));
+                            const float alpha = _mm_cvtss_f32(R) * opacity;
+                            const float f = (base + strength * _mm_cvtss_f32(_mm_shuffle_ps(R, R, 1))) * alpha;
+                            const __m128 fac = _mm_setr_ps(f, f, f, alpha);
+                            const __m128 D = _mm_loadu_ps(dst);
+                            _mm_storeu_ps(dst, _mm_add_ps(_mm_mul_ps(col, fac), _mm_mul_ps(D, _mm_set1_ps(1 - alpha))));
+                            if constexpr (kId)
+                                if (alpha >= 0.5f) ids[std::size_t(y) * W + x] = id;
+                        }
+#else
                         for (int x = xa; x < xb; ++x, dst += 4) {
                             const float U = std::max(0.0f, Ub + float(x) * dU), V = std::max(0.0f, Vb + float(x) * dV);
                             const int iu = int(U), iv = int(V);
@@ -453,7 +632,7 @@ struct Rasteriser::Impl {
                             const float t0 = p00[0] + wu * (p00[2] - p00[0]), t1 = p01[0] + wu * (p01[2] - p01[0]);
                             const float m0 = p00[1] + wu * (p00[3] - p00[1]), m1 = p01[1] + wu * (p01[3] - p01[1]);
                             const float alpha = (t0 + wv * (t1 - t0)) * opacity;
-                            const float f = (1 - strength + strength * (m0 + wv * (m1 - m0))) * alpha;
+                            const float f = (base + strength * (m0 + wv * (m1 - m0))) * alpha;
                             const float k = 1 - alpha;
                             dst[0] = cr * f + dst[0] * k;
                             dst[1] = cg * f + dst[1] * k;
@@ -462,6 +641,7 @@ struct Rasteriser::Impl {
                             if constexpr (kId)
                                 if (alpha >= 0.5f) ids[std::size_t(y) * W + x] = id;
                         }
+#endif
                     };
                     if (withId) run(std::true_type{});
                     else run(std::false_type{});
@@ -633,36 +813,42 @@ void Rasteriser::draw(const DrawList& d, Image& out, const RasterOptions& o, Ras
     m.H = d.height;
     m.setTile(kTile);
     const std::size_t n = std::size_t(m.W) * m.H;
-    m.rgba.resize(n * 4);
+    std::vector<std::string> ch = {"R", "G", "B", "A"};
+    if (o.idChannel) ch.push_back("id");
+    if (out.width != m.W || out.height != m.H || out.channels != ch) out = Image(m.W, m.H, ch);
+    // Without ids the output is R, G, B, A interleaved: composite into it, with no copy.
+    if (o.idChannel) m.rgba.resize(n * 4);
+    m.px = o.idChannel ? m.rgba.data() : out.data.data();
     const float a = d.backgroundAlpha;
-    for (std::size_t i = 0; i < n; ++i) {
-        m.rgba[i * 4 + 0] = d.background[0] * a;
-        m.rgba[i * 4 + 1] = d.background[1] * a;
-        m.rgba[i * 4 + 2] = d.background[2] * a;
-        m.rgba[i * 4 + 3] = a;
-    }
+    m.bg[0] = d.background[0] * a;
+    m.bg[1] = d.background[1] * a;
+    m.bg[2] = d.background[2] * a;
+    m.bg[3] = a;
+    // A first sprite layer fills each tile with the background as it draws it; else fill now.
+    const bool fillInSprites = !d.layers.empty() && std::holds_alternative<SpriteLayer>(d.layers[0]);
+    if (!fillInSprites)
+        tbb::parallel_for(tbb::blocked_range<int>(0, m.H, 16),
+                          [&](const tbb::blocked_range<int>& r) { m.fillRect(0, r.begin(), m.W, r.end()); });
     if (o.idChannel) m.ids.assign(n, 0);
     if (stats) *stats = {};
-    for (const auto& layer : d.layers)
+    for (std::size_t k = 0; k < d.layers.size(); ++k)
         std::visit(
             [&](const auto& l) {
                 using T = std::decay_t<decltype(l)>;
                 if constexpr (std::is_same_v<T, ImageLayer>) m.image(d, l, o.idChannel);
                 else if constexpr (std::is_same_v<T, PolygonLayer>) m.polygons(d, l, o.idChannel);
                 else if constexpr (std::is_same_v<T, CellLayer>) m.cells(d, l, o.idChannel, stats);
-                else if constexpr (std::is_same_v<T, SpriteLayer>) m.sprites(d, l, o.idChannel, stats);
+                else if constexpr (std::is_same_v<T, SpriteLayer>) m.sprites(d, l, o.idChannel, stats, k == 0);
                 else if constexpr (std::is_same_v<T, PixelLayer>) m.pixels(l, o.idChannel);
                 else m.lines(l, o.idChannel);
             },
-            layer);
-    std::vector<std::string> ch = {"R", "G", "B", "A"};
-    if (o.idChannel) ch.push_back("id");
-    if (out.width != m.W || out.height != m.H || out.channels != ch) out = Image(m.W, m.H, ch);
+            d.layers[k]);
+    if (!o.idChannel) return;
     const int nc = out.numChannels();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 16384), [&](const tbb::blocked_range<std::size_t>& r) {
         for (std::size_t i = r.begin(); i != r.end(); ++i) {
             for (int k = 0; k < 4; ++k) out.data[i * nc + k] = m.rgba[i * 4 + k];
-            if (o.idChannel) out.data[i * nc + 4] = float(m.ids[i]);
+            out.data[i * nc + 4] = float(m.ids[i]);
         }
     });
 }

@@ -222,6 +222,7 @@ public:
         mLive.assign(n, 0);
         const double fixedAngle = mP.angle * M_PI / 180;
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 512), [&](const tbb::blocked_range<std::size_t>& r) {
+            Basis memo; // worms of one layout at one time share the basis (grown worms mostly do)
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
                 const Worm& w = mWorms[i];
                 const double ts = t + w.pose.dt;
@@ -229,7 +230,7 @@ public:
                 const double alpha = opacityAt(w, ts);
                 if (!(alpha > 0)) continue;
                 double v[kK], dx, dy;
-                evaluate(w, ts, v, dx, dy);
+                evaluate(w, ts, v, dx, dy, &memo);
                 double cx, cy, vx, vy;
                 w.pose.apply(v[0], v[1], cx, cy);
                 w.pose.applyVector(dx, dy, vx, vy);
@@ -276,9 +277,12 @@ public:
                 mLive[i] = 1;
             }
         });
-        std::size_t m = 0; // compact in place, in order
+        std::size_t m = 0; // compact in place, in order (no copies while every stroke is live)
         for (std::size_t i = 0; i < n; ++i)
-            if (mLive[i]) out[m++] = out[i];
+            if (mLive[i]) {
+                if (m != i) out[m] = out[i];
+                ++m;
+            }
         out.resize(m);
         d.layers.emplace_back(std::move(layer));
     }
@@ -442,11 +446,29 @@ private:
         return layer;
     }
 
-    /// The tracks at ts (range-clamped as Track::at clamps) and the velocity of x, y.
-    void evaluate(const Worm& w, double ts, double* v, double& dx, double& dy) const
+    /// The B-spline basis and its derivative at one time for one layout.
+    struct Basis {
+        bool valid = false;
+        solids::BSplineLayout layout{0, 0, 4};
+        double ts = 0;
+        solids::BasisWeights bw, dw;
+    };
+
+    /// The tracks at ts (range-clamped as Track::at clamps) and the velocity of x, y; `memo`
+    /// keeps the last packed worm's basis, reused while the layout and ts are the same.
+    void evaluate(const Worm& w, double ts, double* v, double& dx, double& dy, Basis* memo = nullptr) const
     {
         if (w.packed) {
-            const auto bw = w.layout.weights(ts), dw = w.layout.derivativeWeights(ts);
+            Basis local;
+            Basis& b = memo ? *memo : local;
+            if (!(b.valid && b.ts == ts && b.layout == w.layout)) {
+                b.valid = true;
+                b.ts = ts;
+                b.layout = w.layout;
+                b.bw = w.layout.weights(ts);
+                b.dw = w.layout.derivativeWeights(ts);
+            }
+            const solids::BasisWeights &bw = b.bw, &dw = b.dw;
             const double* c = mCtrl.data() + w.off + std::size_t(bw.first) * kK;
             const double* range = mRanges.data() + w.rangeOff;
             for (int k = 0; k < kK; ++k)
