@@ -4,6 +4,7 @@
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
 #include <cubist/core/input_file.h>
+#include <cubist/core/memory.h>
 #include <cubist/core/progress.h>
 #include <cubist/core/text.h>
 #include <cubist/pipeline/sweep.h>
@@ -102,6 +103,11 @@ void addAnalyze(CLI::App& app)
                 return;
             }
         }
+        // A miss: the grids are computed. With CUBIST_HUGE_PAGES=1, run again with glibc's malloc
+        // on transparent huge pages first (reexecWithHugePageHeap): 39x fewer page faults, but
+        // no time saved where it was measured (README). Nothing is written yet, and the run
+        // again decides the same miss (a hit costs one start, never two).
+        reexecWithHugePageHeap(programArgv());
         ProgressBar load("load " + a->input);
         volume::LoadOptions o;
         o.progress = load.fn();

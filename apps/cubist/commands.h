@@ -19,6 +19,8 @@ void addIngest(CLI::App& app);
 void addInfo(CLI::App& app);
 void addSlice(CLI::App& app);
 void addAnalyze(CLI::App& app);
+/// main's argv: the command line to run this program again with (analyze's huge-page heap).
+char** programArgv();
 void addGrow(CLI::App& app);
 void addRender(CLI::App& app);
 void addBrushes(CLI::App& app);

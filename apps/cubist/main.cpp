@@ -24,19 +24,15 @@ int fail(const std::string& what)
     return 1;
 }
 
+char** gArgv = nullptr;
+
 } // namespace
+
+char** cubist::app::programArgv() { return gArgv; }
 
 int main(int argc, char** argv)
 {
-    // `cubist analyze` first runs itself again with glibc's malloc on transparent huge pages
-    // (reexecWithHugePageHeap; CUBIST_HUGE_PAGES=0 turns it off): the page faults of the grids
-    // it builds cost more than one more start. (Any argument spelled "analyze" counts: at worst
-    // a start is spent.)
-    for (int i = 1; i < argc; ++i)
-        if (std::string(argv[i]) == "analyze") {
-            cubist::reexecWithHugePageHeap(argv);
-            break;
-        }
+    gArgv = argv; // `cubist analyze` may run itself again (programArgv)
     // Before any thread exists: SIGINT/SIGTERM/SIGHUP remove the temporaries and exit 128+N.
     cubist::installInterruptCleanup();
     // Frame-sized temporaries (a few MB each) come and go thousands of times: keep them on

@@ -22,7 +22,7 @@ void reexecWithHugePageHeap(char** argv)
         ::unsetenv("CUBIST_HUGE_PAGES_EXEC"); // done: the children of this process start clean
         return;
     }
-    if (const char* e = std::getenv("CUBIST_HUGE_PAGES"); e && std::strcmp(e, "0") == 0) return;
+    if (const char* e = std::getenv("CUBIST_HUGE_PAGES"); !e || std::strcmp(e, "1") != 0) return; // opt-in
     const char* old = std::getenv("GLIBC_TUNABLES");
     if (old && std::strstr(old, "glibc.malloc.hugetlb")) return;
     std::string mode;

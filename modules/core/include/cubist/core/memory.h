@@ -34,10 +34,10 @@ std::uint64_t physicalMemory();
 /// machines each fault costs microseconds. Glibc reads the tunable only at start-up, hence
 /// the exec (it costs one more start of the program). Returns, changing nothing, when
 /// GLIBC_TUNABLES already names glibc.malloc.hugetlb (the user's choice, or this process
-/// after the exec), when CUBIST_HUGE_PAGES is 0, when the kernel has transparent huge pages
+/// after the exec), unless CUBIST_HUGE_PAGES is 1 (opt-in: measured, it cut the page faults 39x but not the time), when the kernel has transparent huge pages
 /// off ("never") or does not say, after an exec made by this function (CUBIST_HUGE_PAGES_EXEC
 /// marks it, so that it cannot loop even if the loader drops the tunable), or when the exec
-/// fails. Call first thing in main, before any thread exists.
+/// fails. Call before the work starts (nothing written, nothing held that the run again would miss).
 void reexecWithHugePageHeap(char** argv);
 
 } // namespace cubist
