@@ -459,16 +459,18 @@ private:
     void evaluate(const Worm& w, double ts, double* v, double& dx, double& dy, Basis* memo = nullptr) const
     {
         if (w.packed) {
-            Basis local;
-            Basis& b = memo ? *memo : local;
-            if (!(b.valid && b.ts == ts && b.layout == w.layout)) {
-                b.valid = true;
-                b.ts = ts;
-                b.layout = w.layout;
-                b.bw = w.layout.weights(ts);
-                b.dw = w.layout.derivativeWeights(ts);
+            solids::BasisWeights bwOwn, dwOwn;
+            if (memo && !(memo->valid && memo->ts == ts && memo->layout == w.layout)) {
+                memo->valid = true;
+                memo->ts = ts;
+                memo->layout = w.layout;
+                memo->bw = w.layout.weights(ts);
+                memo->dw = w.layout.derivativeWeights(ts);
+            } else if (!memo) {
+                bwOwn = w.layout.weights(ts);
+                dwOwn = w.layout.derivativeWeights(ts);
             }
-            const solids::BasisWeights &bw = b.bw, &dw = b.dw;
+            const solids::BasisWeights &bw = memo ? memo->bw : bwOwn, &dw = memo ? memo->dw : dwOwn;
             const double* c = mCtrl.data() + w.off + std::size_t(bw.first) * kK;
             const double* range = mRanges.data() + w.rangeOff;
             for (int k = 0; k < kK; ++k)
