@@ -108,11 +108,18 @@ TEST(Fields, DegenerateCubesGiveFiniteResults)
     }
 }
 
-TEST(Fields, NeedAColourField)
+TEST(Fields, OrientationNeedsAColourFieldImportanceTakesAFloatOne)
 {
+    // Importance is defined for any float field too (issue 14: scalarImportance's frames);
+    // orientation needs colour, and a field the cube lacks is refused.
     auto c = test::greyVideo(8, 8, 2, [](double, double, double) { return 1; });
     computeImportance(c);
     FieldOptions o;
     o.field = kImportanceField;
+    EXPECT_THROW(computeOrientation(c, o), ValueError);
+    EXPECT_THROW(computeImportanceAndOrientation(c, o), ValueError);
+    computeImportance(c, o); // the importance of the (constant 0) importance: 0
+    for (float v : frame(c, kImportanceField, 1)) EXPECT_EQ(v, 0.0f);
+    o.field = "nothing";
     EXPECT_THROW(computeImportance(c, o), ValueError);
 }

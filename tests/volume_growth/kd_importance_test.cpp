@@ -2,10 +2,12 @@
 // importance (analysis::scalarImportance) is its gradient magnitude, smoothed as the colour's
 // is; kd-tree cuts built from it (KdTreeRecipe importance "gradient:NAME") balance that
 // field's gradient on a volume without colour, and tiles render such a volume by data.colour.
+#include <cubist/analysis/cache.h>
 #include <cubist/analysis/sat.h>
 #include <cubist/analysis/scalar_importance.h>
 #include <cubist/core/error.h>
 #include <cubist/pipeline/recipes.h>
+#include <cubist/volume/frames.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/vdb.h>
 
@@ -42,6 +44,38 @@ TEST(ScalarImportance, ALinearFieldGivesItsGradientAndAConstantNone)
         EXPECT_NE(std::string(e.what()).find("temp"), std::string::npos) << e.what();
         EXPECT_NE(std::string(e.what()).find("rho"), std::string::npos) << e.what();
     }
+}
+
+TEST(ScalarImportance, AnalyzeComputesAndCachesAFloatFieldsImportance)
+{
+    // ensureFields (what `cubist analyze --fields importance` runs) on a volume with one
+    // float field: the "importance" grid is scalarImportance's frames, and a second run reads
+    // it from the cache (the field named before the grid made a second one); orientation of
+    // a float field is refused, naming it.
+    const int W = 40, H = 32, D = 10;
+    const volume::Cube made = test::analyticCube(W, H, D, [](double x, double y, double t) { return std::sin(0.3 * x) * y + t; }, "rho");
+    test::TempDir dir;
+    const std::string input = dir / "rho.vdb";
+    volume::saveVdb(made, input);
+    analysis::AnalysisRequest r;
+    r.importance = true;
+    volume::Cube cube = volume::loadCube(input);
+    const auto first = analysis::ensureFields(cube, input, r);
+    ASSERT_EQ(first.computed, std::vector<std::string>{"importance"});
+    const auto want = analysis::scalarImportance(made, "rho");
+    std::vector<float> got;
+    ASSERT_EQ(volume::readFrames(cube, analysis::kImportanceField, 0, D, got), 1);
+    ASSERT_EQ(got.size(), want.size());
+    for (std::size_t i = 0; i < want.size(); ++i) ASSERT_EQ(got[i], want[i]) << i;
+    volume::Cube again = volume::loadCube(input);
+    const auto second = analysis::ensureFields(again, input, r);
+    EXPECT_EQ(second.reused, std::vector<std::string>{"importance"});
+    EXPECT_TRUE(second.computed.empty());
+    analysis::AnalysisRequest o;
+    o.orientation = true;
+    volume::Cube third = volume::loadCube(input);
+    const std::string e = test::errorOf([&] { analysis::ensureFields(third, "", o); });
+    EXPECT_NE(e.find("'rho' is not a colour"), std::string::npos) << e;
 }
 
 TEST(KdImportance, CutsBalanceTheGradientOfANamedField)

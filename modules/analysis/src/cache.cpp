@@ -185,9 +185,14 @@ AnalysisRequest requestFromParams(const std::string& text)
     return r;
 }
 
-CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const AnalysisRequest& r,
+CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const AnalysisRequest& request,
                          const ProgressFn& progress)
 {
+    // The field analysed, named before any grid is added: a scalar volume's only field stops
+    // being the default once its importance is there.
+    AnalysisRequest r = request;
+    if (r.fields.field.empty() && cube.fieldNames().size() == 1) r.fields.field = cube.defaultField();
+    if (r.flowOptions.field.empty() && cube.fieldNames().size() == 1) r.flowOptions.field = cube.defaultField();
     CacheReport report;
     std::vector<std::string> groups;
     if (r.importance) groups.push_back("importance");

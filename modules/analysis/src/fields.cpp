@@ -1,4 +1,5 @@
 #include <cubist/analysis/fields.h>
+#include <cubist/analysis/scalar_importance.h>
 #include <cubist/core/error.h>
 #include <cubist/core/memory.h> // checkMemory
 #include <cubist/core/text.h>
@@ -252,7 +253,8 @@ public:
         : mCube(c), mField(o.field.empty() ? c.defaultField() : o.field), mSigma(o.derivativeSigma)
     {
         if (c.fieldType(mField) != volume::FieldType::Vec3)
-            throw ValueError(c.info.source + ": field '" + mField + "' is not a colour (vec3) field");
+            throw ValueError(c.info.source + ": field '" + mField + "' is not a colour (vec3) field (orientation "
+                             "needs colour; importance alone takes a float field: --fields importance)");
     }
     /// The largest |component| of the field (its recorded range), 1 for an all-zero field.
     double peakMagnitude() const
@@ -404,6 +406,20 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
 
 void computeImportance(Cube& cube, const FieldOptions& o, const ProgressFn& progress)
 {
+    const std::string field = o.field.empty() ? cube.defaultField() : o.field;
+    if (cube.hasField(field) && cube.fieldType(field) == volume::FieldType::Float) {
+        // a scalar (a volume's density): the same definition for its one channel (issue 14)
+        checkCube(cube);
+        const std::vector<float> imp = scalarImportance(cube, field, o);
+        volume::FieldWriter w(cube.info, 1, kImportanceField);
+        const std::size_t plane = std::size_t(cube.info.width) * cube.info.height;
+        for (int t = 0; t < cube.info.depth; ++t) {
+            w.add(imp.data() + plane * std::size_t(t));
+            reportProgress(progress, t + 1, cube.info.depth);
+        }
+        w.finishInto(cube);
+        return;
+    }
     computeFields(cube, true, false, o, progress);
 }
 
