@@ -2,8 +2,10 @@
 # saved files, a screenshot against a baseline, and bad input. The window needs an X display:
 # ctest runs the program under xvfb-run (scripts/setup installs it) with Mesa's llvmpipe.
 add_executable(cubist_viewer_tests viewer_test.cpp viewer_sweep_test.cpp)
-# viewer_sweep_test.cpp builds its volume with the volume module's internal SlabBuilder
-target_include_directories(cubist_viewer_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src)
+# viewer_sweep_test.cpp builds its volume with tests/volume's analyticCube (the volume
+# module's internal SlabBuilder)
+target_include_directories(cubist_viewer_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
+                                                       ${PROJECT_SOURCE_DIR}/tests/volume)
 target_link_libraries(cubist_viewer_tests PRIVATE cubist::viewer cubist::solids cubist::style cubist::output
                       VTK::IOXML VTK::CommonDataModel nlohmann_json::nlohmann_json cubist_test_support GTest::gtest_main)
 target_compile_options(cubist_viewer_tests PRIVATE -Wall -Wextra -Wno-deprecated-declarations)

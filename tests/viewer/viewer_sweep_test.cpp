@@ -9,7 +9,7 @@
 
 #include "test_support.h"
 
-#include "detail/grid_builder.h"
+#include "cube_fixtures.h"
 
 #include <cmath>
 #include <cstring>
@@ -22,22 +22,8 @@ namespace {
 
 volume::Cube density(int W, int H, int D)
 {
-    volume::Cube cube;
-    cube.info.width = W;
-    cube.info.height = H;
-    cube.info.depth = cube.info.sourceFrames = D;
-    cube.info.source = "analytic";
-    volume::detail::SlabBuilder b(W, H, 1, "density", "analytic");
-    std::vector<float> s(std::size_t(W) * H);
-    for (int z = 0; z < D; ++z) {
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x) s[std::size_t(y) * W + x] = float(std::hypot(x - 7.3, 1.4 * (y - 5.1)) + 0.2 * z * x);
-        b.addSlice(s.data());
-    }
-    auto g = b.finish();
-    g->setTransform(volume::cubeTransform(cube.info));
-    volume::setGrid(cube, g);
-    return cube;
+    return analyticCube(W, H, D, [](double x, double y, double z) { return std::hypot(x - 7.3, 1.4 * (y - 5.1)) + 0.2 * z * x; },
+                        "density");
 }
 
 } // namespace
