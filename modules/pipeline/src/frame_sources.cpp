@@ -210,7 +210,7 @@ private:
         const int c0 = t / kChunk * kChunk;
         auto it = std::find_if(mChunks.begin(), mChunks.end(), [c0](const Chunk& c) { return c.start == c0; });
         if (it == mChunks.end()) {
-            if (!mSeen.insert(c0).second) mRetain = true; // read before: the frames are revisited
+            if (mSeen.count(c0)) mRetain = true; // read before: the frames are revisited (keep notes it)
             volume::LoadOptions o;
             o.scale = mScale;
             o.frames.first = c0;
