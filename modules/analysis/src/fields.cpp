@@ -1,3 +1,5 @@
+#include "detail/gaussian_blur.h"
+
 #include <cubist/analysis/fields.h>
 #include <cubist/analysis/scalar_importance.h>
 #include <cubist/core/error.h>
@@ -13,6 +15,7 @@
 #include <limits>
 #include <map>
 #include <memory>
+#include <stdexcept>
 #include <opencv2/imgproc.hpp>
 #include <openvdb/tools/Prune.h>
 #include <tbb/blocked_range.h>
@@ -32,51 +35,65 @@ std::vector<double> gaussianWeights(double sigma, int& radius)
     return w;
 }
 
-void blur(cv::Mat& m, double sigma)
-{
-    if (sigma > 0) cv::GaussianBlur(m, m, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
-}
+/// The window of one output frame j: its frames' pixels and Gaussian weights (summing to 1),
+/// in frame order.
+struct Window {
+    std::vector<const double*> src;
+    std::vector<double> w;
+};
+
+/// Outputs are formed kBatch at a time (aligned to multiples of kBatch, so that a batch never
+/// straddles the writer's slab of 8 frames): one pass over the batch's 2R+kBatch frames, row
+/// by row, forms all of them, reading each frame's row once from memory for the batch (a row
+/// of 2R+kBatch frames, 200 KB at 640 wide, stays in L2) instead of once per output frame.
+constexpr int kBatch = 4;
 
 /// Frames produced in order k = 0..D-1 by `produce` (into a CV_64F frame it is handed, any
-/// channel count; the frames are recycled, so no frame is allocated after the first 2R+1),
-/// smoothed over time with Gaussian weights renormalised at the cube's ends: `consume` gets, for
-/// each j in order, the window's frames and their weights (summing to 1), and forms
-/// acc = sum_k w_k m_k itself, in that order, fused with its own per-pixel work (one pass
-/// instead of a pass writing acc and one reading it). Holds 2R+1 frames. Double precision:
-/// the channels are squared gradients, which overflow or underflow float for fields scaled
-/// far from [0, 1] (issue 10).
+/// channel count; the frames are recycled, so no frame is allocated after the first
+/// 2R+kBatch), smoothed over time with Gaussian weights renormalised at the cube's ends:
+/// `consume` gets a batch of output frames j0..j0+n-1 (n <= kBatch) and each one's window,
+/// and forms acc = sum_k w_k m_k itself, in window order, fused with its own per-pixel work
+/// (one pass instead of a pass writing acc and one reading it). Double precision: the
+/// channels are squared gradients, which overflow or underflow float for fields scaled far
+/// from [0, 1] (issue 10).
 void temporalSweep(int D, double sigmaT, const std::function<void(int, cv::Mat&)>& produce,
-                   const std::function<void(int, const std::vector<const double*>&, const std::vector<double>&)>& consume)
+                   const std::function<void(int, int, const std::vector<Window>&)>& consume)
 {
     int R = 0;
     const auto w = gaussianWeights(sigmaT, R);
     std::map<int, cv::Mat> window;
     std::vector<cv::Mat> spare;
     int next = 0;
-    std::vector<const double*> src;
-    std::vector<double> wk;
-    for (int j = 0; j < D; ++j) {
-        while (!window.empty() && window.begin()->first < j - R) {
+    std::vector<Window> batch(kBatch);
+    for (int j0 = 0; j0 < D; j0 += kBatch) {
+        const int n = std::min(kBatch, D - j0);
+        while (!window.empty() && window.begin()->first < j0 - R) {
             spare.push_back(window.begin()->second);
             window.erase(window.begin());
         }
-        while (next < D && next <= j + R) {
+        while (next < D && next <= j0 + n - 1 + R) {
             cv::Mat m;
             if (!spare.empty()) m = spare.back(), spare.pop_back();
             produce(next, m);
             window[next] = m;
             ++next;
         }
-        // Fixed order: deterministic.
-        src.clear();
-        wk.clear();
-        double wsum = 0;
-        for (const auto& [k, m] : window) wsum += w[k - j + R];
-        for (const auto& [k, m] : window) {
-            src.push_back(m.ptr<double>());
-            wk.push_back(w[k - j + R] / wsum);
+        // Fixed order: deterministic, and each output's the same as one frame at a time.
+        for (int b = 0; b < n; ++b) {
+            const int j = j0 + b;
+            Window& win = batch[std::size_t(b)];
+            win.src.clear();
+            win.w.clear();
+            double wsum = 0;
+            for (const auto& [k, m] : window)
+                if (k >= j - R && k <= j + R) wsum += w[k - j + R];
+            for (const auto& [k, m] : window)
+                if (k >= j - R && k <= j + R) {
+                    win.src.push_back(m.ptr<double>());
+                    win.w.push_back(w[k - j + R] / wsum);
+                }
         }
-        consume(j, src, wk);
+        consume(j0, n, batch);
     }
 }
 
@@ -109,8 +126,13 @@ public:
         mPool.resize(std::size_t(mBx) * mBy * mNames.size());
     }
 
-    /// Where field f's values of the next frame go (width*height floats, row-major).
-    float* frame(std::size_t f) { return mSlabs[f].data() + std::size_t(mInSlab) * mW * mH; }
+    /// Where field f's values of the frame `ahead` frames after the next go (width*height
+    /// floats, row-major); the next frame and those ahead must lie in one slab of 8.
+    float* frame(std::size_t f, int ahead = 0)
+    {
+        if (mInSlab + ahead >= 8) throw std::logic_error("FloatFieldsWriter::frame: beyond the slab");
+        return mSlabs[f].data() + std::size_t(mInSlab + ahead) * mW * mH;
+    }
 
     /// The next frame's values are written.
     void commit()
@@ -276,8 +298,9 @@ public:
             volume::readFrames(mCube, mField, slab, 8, mSlab);
             mSlabStart = slab;
         }
-        cv::Mat m = cv::Mat(H, W, CV_32FC3, mSlab.data() + std::size_t(k - slab) * W * H * 3).clone();
-        blur(m, mSigma);
+        // Blurred straight from the slab (a copy where the sigma is 0), in bands on both cores.
+        cv::Mat m;
+        detail::gaussianBlur(cv::Mat(H, W, CV_32FC3, mSlab.data() + std::size_t(k - slab) * W * H * 3), m, mSigma);
         // Frames are asked for in increasing order; keep the last three. (Callers hold
         // cv::Mat copies, which share the pixels, so an evicted frame stays valid for them.)
         while (mCache.size() >= 3) mCache.erase(mCache.begin());
@@ -325,13 +348,15 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
     }
     FloatFieldsWriter out(cube.info, names);
     const std::size_t fImp = 0, fAngle = importance ? 1 : 0, fCoh = fAngle + 1;
+    cv::Mat raw; // the frame being produced, before its spatial blur
     auto produce = [&](int k, cv::Mat& all) {
         const int a = std::max(0, k - 1), b = std::min(D - 1, k + 1);
         const cv::Mat sa = frames.get(a), s = frames.get(k), sb = frames.get(b);
         const double dt = b > a ? 1.0 / double(b - a) : 0.0;
         // One fused pass per frame: central differences (one-sided at the faces, 0 across a
-        // single sample) of the three channels, then [|grad|, Jxx, Jxy, Jyy].
-        all.create(H, W, CV_64FC4); // a recycled frame keeps its memory
+        // single sample) of the three channels, then [|grad|, Jxx, Jxy, Jyy], into `raw`;
+        // blurred into `all` (a recycled frame keeps its memory, as `raw` does).
+        raw.create(H, W, CV_64FC4);
         tbb::parallel_for(0, H, [&](int y) {
             const int yu = std::max(0, y - 1), yd = std::min(H - 1, y + 1);
             const double dy = yd > yu ? 1.0 / double(yd - yu) : 0.0;
@@ -340,7 +365,7 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
             const float* dn = s.ptr<float>(yd);
             const float* ra = sa.ptr<float>(y);
             const float* rb = sb.ptr<float>(y);
-            cv::Vec4d* out = all.ptr<cv::Vec4d>(y);
+            cv::Vec4d* out = raw.ptr<cv::Vec4d>(y);
             for (int x = 0; x < W; ++x) {
                 const int il = std::max(0, x - 1), ir = std::min(W - 1, x + 1);
                 const int xl = il * 3, xr = ir * 3, xc = x * 3;
@@ -360,44 +385,54 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
                 out[x] = cv::Vec4d(std::sqrt(g2), jxx, jxy, jyy);
             }
         });
-        blur(all, o.spatialSigma);
+        detail::gaussianBlur(raw, all, o.spatialSigma);
     };
-    temporalSweep(D, o.temporalSigma, produce, [&](int t, const std::vector<const double*>& src, const std::vector<double>& wk) {
-        float* imp = importance ? out.frame(fImp) : nullptr;
-        float* angle = orientation ? out.frame(fAngle) : nullptr;
-        float* coh = orientation ? out.frame(fCoh) : nullptr;
-        const std::size_t nsrc = src.size();
+    temporalSweep(D, o.temporalSigma, produce, [&](int j0, int n, const std::vector<Window>& batch) {
+        float* imp[kBatch] = {};
+        float* angle[kBatch] = {};
+        float* coh[kBatch] = {};
+        for (int b = 0; b < n; ++b) {
+            if (importance) imp[b] = out.frame(fImp, b);
+            if (orientation) angle[b] = out.frame(fAngle, b), coh[b] = out.frame(fCoh, b);
+        }
         tbb::parallel_for(0, H, [&](int y) {
-            for (int x = 0; x < W; ++x) {
-                const std::size_t i = std::size_t(y) * W + x;
-                // The temporal smoothing of the four channels: sum_k w_k m_k in window order.
-                double ch[4];
-                for (int c = 0; c < 4; ++c) {
-                    double s = 0;
-                    for (std::size_t q = 0; q < nsrc; ++q) s += wk[q] * src[q][4 * i + c];
-                    ch[c] = s;
+            for (int b = 0; b < n; ++b) {
+                const std::vector<const double*>& src = batch[std::size_t(b)].src;
+                const std::vector<double>& wk = batch[std::size_t(b)].w;
+                const std::size_t nsrc = src.size();
+                for (int x = 0; x < W; ++x) {
+                    const std::size_t i = std::size_t(y) * W + x;
+                    // The temporal smoothing of the four channels: sum_k w_k m_k in window order.
+                    double ch[4];
+                    for (int c = 0; c < 4; ++c) {
+                        double s = 0;
+                        for (std::size_t q = 0; q < nsrc; ++q) s += wk[q] * src[q][4 * i + c];
+                        ch[c] = s;
+                    }
+                    // Rounding must not make importance negative; a gradient beyond float (only
+                    // for fields near FLT_MAX) is held at FLT_MAX rather than written as Inf.
+                    if (imp[b]) imp[b][i] = float(std::clamp(ch[0], 0.0, double(std::numeric_limits<float>::max())));
+                    if (!angle[b]) continue;
+                    const double a = ch[1], bb = ch[2], c = ch[3];
+                    const double trace = a + c;
+                    if (!(trace > flatTrace)) {
+                        angle[b][i] = 0;
+                        coh[b][i] = 0;
+                        continue;
+                    }
+                    const double diff = std::sqrt((a - c) * (a - c) + 4 * bb * bb);
+                    // Dominant gradient direction, then the edge (stroke) direction across it.
+                    double theta = 0.5 * std::atan2(2 * bb, a - c) + M_PI / 2;
+                    if (theta > M_PI / 2) theta -= M_PI;
+                    angle[b][i] = float(theta);
+                    coh[b][i] = float(std::clamp(diff / trace, 0.0, 1.0));
                 }
-                // Rounding must not make importance negative; a gradient beyond float (only
-                // for fields near FLT_MAX) is held at FLT_MAX rather than written as Inf.
-                if (imp) imp[i] = float(std::clamp(ch[0], 0.0, double(std::numeric_limits<float>::max())));
-                if (!angle) continue;
-                const double a = ch[1], b = ch[2], c = ch[3];
-                const double trace = a + c;
-                if (!(trace > flatTrace)) {
-                    angle[i] = 0;
-                    coh[i] = 0;
-                    continue;
-                }
-                const double diff = std::sqrt((a - c) * (a - c) + 4 * b * b);
-                // Dominant gradient direction, then the edge (stroke) direction across it.
-                double theta = 0.5 * std::atan2(2 * b, a - c) + M_PI / 2;
-                if (theta > M_PI / 2) theta -= M_PI;
-                angle[i] = float(theta);
-                coh[i] = float(std::clamp(diff / trace, 0.0, 1.0));
             }
         });
-        out.commit();
-        reportProgress(progress, t + 1, D);
+        for (int b = 0; b < n; ++b) {
+            out.commit();
+            reportProgress(progress, j0 + b + 1, D);
+        }
     });
     out.finishInto(cube);
 }
