@@ -107,3 +107,48 @@ TEST(Cache, FieldListParsing)
     const auto all = parseFieldList("all");
     EXPECT_TRUE(all.importance && all.orientation && all.flow);
 }
+
+TEST(Cache, FlowBesideTheSweepEqualsEachAloneAndStopsWithIt)
+{
+    Fixture f;
+    AnalysisRequest r = parseFieldList("all");
+    // No input path: nothing cached, so the sweep and the flow both run, side by side.
+    auto together = f.load();
+    std::int64_t last = -1, total = 0;
+    bool backwards = false;
+    const auto rep = ensureFields(together, "", r, [&](std::int64_t done, std::int64_t t) {
+        backwards = backwards || done < last || (total != 0 && t != total);
+        last = done;
+        total = t;
+        return true;
+    });
+    EXPECT_EQ(rep.computed, (std::vector<std::string>{"importance", "orientation", "flow"}));
+    EXPECT_FALSE(backwards);
+    EXPECT_EQ(last, total); // the bar ends full
+    auto alone = f.load();
+    computeImportanceAndOrientation(alone, r.fields);
+    computeFlow(alone, r.flowOptions);
+    for (const char* name : {kImportanceField, kOrientationField, kCoherenceField, kFlowField}) {
+        std::vector<float> a, b;
+        for (int t = 0; t < together.info.depth; ++t) {
+            volume::readFrame(together, name, t, a);
+            volume::readFrame(alone, name, t, b);
+            ASSERT_EQ(a, b) << name << " frame " << t;
+        }
+    }
+    EXPECT_EQ(together.fieldNames(), alone.fieldNames());
+
+    // A cancel stops both (no hang, no grid added); an error of the flow's reaches the caller.
+    auto cancelled = f.load();
+    int calls = 0;
+    EXPECT_THROW(ensureFields(cancelled, "", r, [&](std::int64_t, std::int64_t) { return ++calls < 3; }), Cancelled);
+    EXPECT_FALSE(cancelled.hasField(kFlowField));
+    auto broken = f.load();
+    r.flowOptions.field = "no_such_field";
+    try {
+        ensureFields(broken, "", r);
+        ADD_FAILURE() << "the flow's error was lost";
+    } catch (const ValueError& e) {
+        EXPECT_NE(std::string(e.what()).find("no_such_field"), std::string::npos) << e.what();
+    }
+}
