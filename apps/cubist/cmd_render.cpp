@@ -242,7 +242,7 @@ void addRender(CLI::App& app)
         output::WriteOptions w;
         w.exrHalf = !a->exrFloat;
         w.startFrame = a->start + T0;
-        w.fps = scene.fps;
+        w.fps = scene.fps > 0 ? scene.fps : 24; // a volume has no frame rate: 24, as slice takes
         const std::string base = a->output + "/" + style::toString(p.style);
         output::FrameWriter exr(base + ".####.exr", count, w, inputs);
         std::unique_ptr<output::FrameWriter> png, mp4;

@@ -8,6 +8,7 @@
 #include <ImfFrameBuffer.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <gtest/gtest.h>
@@ -118,6 +119,15 @@ TEST(FrameWriter, RefusesBadTargets)
     EXPECT_THROW(FrameWriter(d / "in.png", 1, {}, {d / "in.png"}), ValueError);
     { std::ofstream(d / "file") << "x"; }
     EXPECT_THROW(FrameWriter(d / "file/a.exr", 1, {}), IoError);
+    // A video's rate is checked before anything is written (a volume has none: 0).
+    for (const double fps : {0.0, -24.0, 2e6, std::nan("")}) {
+        WriteOptions o;
+        o.fps = fps;
+        const std::string err = test::errorOf([&] { FrameWriter(d / "rate.mp4", 1, o); });
+        EXPECT_NE(err.find("rate.mp4: frame rate"), std::string::npos) << err;
+        EXPECT_NE(err.find("expected a frame rate in (0, 1000000]"), std::string::npos) << err;
+        EXPECT_FALSE(fs::exists(d / "rate.mp4"));
+    }
 }
 
 TEST(FrameWriter, Mp4ReadsBackWithItsFramesAndRate)

@@ -107,3 +107,17 @@ TEST(SweepCli, RenderAndSliceWithSweepEqualTheCubeTurnedBeforehand)
     bad = test::runCubist({"render", d / "v.vdb", "--sweep", "q", "--style", "slice", "-o", d / "bad"});
     test::expectErrorLine(bad, {"--sweep", "'q'", "expected x, y or z"});
 }
+
+TEST(SweepCli, AVolumeRendersToAnMp4)
+{
+    // A volume has no frame rate (0): render's MP4 takes 24 frames a second, as slice's does;
+    // it once failed with "cannot open a video writer".
+    test::TempDir d;
+    volume::saveVdb(test::analyticCube(20, 16, 6, [](double x, double y, double z) { return 0.1 * x + 0.05 * y + 0.02 * z; }, "density"),
+                    d / "v.vdb");
+    const auto r = test::runCubist({"render", d / "v.vdb", "--style", "slice", "-o", d / "out", "--mp4"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    const std::string mp4 = test::slurp(d / "out/slice.mp4");
+    ASSERT_GT(mp4.size(), 8u);
+    EXPECT_EQ(mp4.substr(4, 4), "ftyp"); // an ISO media file
+}

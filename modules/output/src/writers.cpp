@@ -19,6 +19,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <sstream>
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -206,6 +207,11 @@ FrameWriter::FrameWriter(std::string pattern, int count, WriteOptions opts, cons
     const bool seq = isSequencePattern(mPattern);
     if (mFormat == Format::Video) {
         if (seq) throw ValueError(printable(mPattern) + ": a video file takes no frame counter");
+        // Checked before anything is written: FFmpeg refuses a rate of 0 (a volume's) only
+        // when the first frame arrives, as "cannot open a video writer".
+        if (!(opts.fps > 0 && opts.fps <= 1e6))
+            throw ValueError(printable(mPattern) + ": frame rate " + (std::ostringstream() << opts.fps).str() +
+                             " (expected a frame rate in (0, 1000000])");
         quietVideoLibraries();
         inputs.check(mPattern);
         mFiles.add(mPattern);
