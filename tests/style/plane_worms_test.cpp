@@ -298,6 +298,32 @@ TEST(PlaneVoronoi, XtPlaneEqualsBruteForce)
     expectBruteForce(s, voronoiParams(), xtPlane(23.5));
 }
 
+TEST(PlaneVoronoi, FinePixelsEqualBruteForce)
+{
+    // Pixels much finer than a time-scaled unit (as the benchmark's x-t plane, 480 rows over
+    // 64 frames): most take their owner from the bounds of pixels a unit apart along the tile,
+    // widened by the distance between them; near every cell boundary they must not.
+    const auto s = voronoiWorms();
+    auto p = voronoiParams();
+    volume::SliceGeometry xt = xtPlane(23.5);
+    xt.dv = {0, 0, 0.125};
+    xt.height = 8 * kD;
+    expectBruteForce(s, p, xt);
+    xt.du = {0.125, 0, 0}; // the fine axis along rows
+    xt.dv = {0, 0, 1};
+    xt.width = 8 * kW;
+    xt.height = kD;
+    expectBruteForce(s, p, xt);
+    volume::SliceGeometry ob = obliquePlane({30, 24, 9}, 56, 48);
+    ob.du = 0.2 * ob.du;
+    ob.origin = Vec3{30, 24, 9} - (56 * 5 / 2.0) * ob.du - 24.0 * ob.dv;
+    ob.width = 56 * 5;
+    expectBruteForce(s, p, ob);
+    p.voronoi.radius = 4;
+    p.voronoi.timeScale = 3;
+    expectBruteForce(s, p, ob);
+}
+
 TEST(PlaneVoronoi, TimeShiftMovesTheSitesInTime)
 {
     // transform.time_shift 2: plane time t shows the worms at t + 2
@@ -352,6 +378,119 @@ TEST(PlaneVoronoi, TimeScaleKeyIsValidated)
     EXPECT_THROW(style::parseStyleParams(R"({"style": "voronoi", "voronoi": {"time_scale": 0}})", "t.json"), Error);
     EXPECT_NO_THROW(style::parseStyleParams(R"({"style": "voronoi", "voronoi": {"time_scale": 1e6}})", "t.json"));
     EXPECT_THROW(style::parseStyleParams(R"({"style": "voronoi", "voronoi": {"time_scale": 1.5e6}})", "t.json"), Error);
+}
+
+// Beyond a worm's life its nearest point is often its end (or start): the style takes that
+// end's distance as exact where the trajectory's speed bound puts every other point farther
+// (the cone of that slope from the end). The worms and planes here reach that certificate's
+// edges: a fast hairpin whose nearest point to pixels just past its end is its turning point,
+// a still pair whose ends tie exactly on x = 25, one-frame worms, short and long lives.
+
+std::vector<solids::Solid> farWorms()
+{
+    std::vector<solids::Solid> s;
+    const auto add = [&](int t0, int t1, std::function<std::array<double, 2>(double)> f) {
+        s.push_back(worm(200 + s.size(), t0, t1, std::move(f), {0.1 + 0.05 * double(s.size()), 0.5, 0.5}));
+        std::vector<double> r; // red changes along the life: the colour's time is checked
+        for (int t = t0; t <= t1; ++t) r.push_back(0.1 + 0.05 * double(s.size()) + 0.02 * t);
+        for (auto& [name, track] : s.back().tracks)
+            if (name == "r") track = solids::fitFrames(t0, r);
+    };
+    // x from 12 out to 52 and back over t 2..14 (about 10 px a frame at its fastest)
+    add(2, 14, [](double t) { return std::array<double, 2>{12 + 40 * std::sin(M_PI * (t - 2) / 12), 10}; });
+    add(3, 9, [](double) { return std::array<double, 2>{20, 40}; }); // the tie pair
+    add(3, 9, [](double) { return std::array<double, 2>{30, 40}; });
+    add(6, 6, [](double) { return std::array<double, 2>{44, 30}; }); // one frame each
+    add(12, 12, [](double) { return std::array<double, 2>{18, 24}; });
+    for (int k = 0; k < 7; ++k) { // slow worms, lives of 3 to 19 frames
+        const double x0 = 6 + 8.3 * k, y0 = 4 + std::fmod(13.0 * k, 40), vx = 0.4 * std::sin(2.1 * k), vy = 0.3 * std::cos(1.1 * k);
+        add(k % 4, std::min(kD - 1, 2 + k % 4 + 2 * k + (k % 2) * 5),
+            [=](double t) { return std::array<double, 2>{x0 + vx * t + 0.8 * std::sin(0.9 * t), y0 + vy * t}; });
+    }
+    return s;
+}
+
+/// A plane whose rows step `dt` frames and `dx` pixels in x (nearly parallel to t when dx is
+/// small), one pixel in y a row; centred on c.
+volume::SliceGeometry steepPlane(Vec3 c, double dx, double dt, int W, int H)
+{
+    volume::SliceGeometry g;
+    g.du = {dx, 0, dt};
+    g.dv = {0, 1, 0};
+    g.origin = c - (W / 2.0) * g.du - (H / 2.0) * g.dv;
+    g.width = W;
+    g.height = H;
+    return g;
+}
+
+TEST(PlaneVoronoi, BeyondTheLivesEndsAreExactOnlyWhereTheyAreNearest)
+{
+    const auto s = farWorms();
+    auto p = voronoiParams();
+    // t from about -40 to 60 across it: most pixels beyond most lives
+    expectBruteForce(s, p, obliquePlane({32, 24, 9}, 140, 48));
+    // just past the hairpin's end, beside its turning point (x 52 at t 8): the turning point
+    // is nearer than the end until about t 90, the end beyond
+    expectBruteForce(s, p, steepPlane({50, 12, 40}, 0.02, 1.2, 120, 8));
+    // nearly parallel to t through the tie pair's bisector x = 25 (and a pixel of each row on it)
+    expectBruteForce(s, p, xtPlane(40));
+    expectBruteForce(s, p, steepPlane({25, 40, 6}, 0, 0.9, 100, 12));
+    expectBruteForce(s, p, steepPlane({25.3, 40, 6}, 0.004, 0.9, 100, 12));
+    // with a radius: the cells end
+    p.voronoi.radius = 12;
+    expectBruteForce(s, p, obliquePlane({32, 24, 9}, 140, 48));
+}
+
+TEST(PlaneVoronoi, BeyondAStraightWormsEndTheConeIsTight)
+{
+    // A straight worm at speed V, x = 30 + V (t - 10) over t 0..10: past its end, the end is
+    // nearest exactly where V (30 - x) <= time_scale^2 (t - 10). Just outside, its line is
+    // nearer than its end, by up to a few tenths of a pixel here. A still worm a little ahead
+    // of the end (x = 30 + 0.85 V) and one frame longer is nearer than that end but farther
+    // than the line across a band there: an end taken as nearest a little too far out hands
+    // that band to the wrong worm.
+    for (const double V : {1.0, 2.0})
+        for (const double k : {1.0, 0.8}) {
+            SCOPED_TRACE("speed " + std::to_string(V) + ", time_scale " + std::to_string(k));
+            std::vector<solids::Solid> s;
+            s.push_back(worm(400, 0, 10, [V](double t) { return std::array<double, 2>{30 + V * (t - 10), 24}; }));
+            s.push_back(worm(401, 0, 11, [V](double) { return std::array<double, 2>{30 + 0.85 * V, 24}; }, {0.9, 0.1, 0.1}));
+            volume::SliceGeometry g; // x-t at y = 24, a quarter pixel by half a frame, after the end
+            g.origin = {-30, 24, 10.2};
+            g.du = {0.25, 0, 0};
+            g.dv = {0, 0, 0.5};
+            g.width = 280;
+            g.height = 80;
+            auto p = voronoiParams();
+            p.voronoi.timeScale = k;
+            expectBruteForce(s, p, g);
+        }
+}
+
+TEST(PlaneVoronoi, BeyondTheLivesAtExtremeTimeScales)
+{
+    const auto s = farWorms();
+    auto p = voronoiParams();
+    for (double k : {1e-3, 0.05, 20.0, 1e6}) {
+        SCOPED_TRACE("time_scale " + std::to_string(k));
+        p.voronoi.timeScale = k;
+        expectBruteForce(s, p, obliquePlane({32, 24, 9}, 140, 48));
+        expectBruteForce(s, p, steepPlane({25.3, 40, 6}, 0.004, 0.9, 100, 12));
+    }
+}
+
+TEST(PlaneVoronoi, OneFrameWormsAlone)
+{
+    // only points: every pixel's nearest is a worm's single point, ties on the bisectors
+    std::vector<solids::Solid> s;
+    for (int k = 0; k < 6; ++k)
+        s.push_back(worm(300 + k, 2 + 3 * k, 2 + 3 * k, [k](double) { return std::array<double, 2>{16.0 + 8 * (k % 3), 16.0 + 16 * (k / 3)}; },
+                         {0.1 * k, 0.5, 0.5}));
+    auto p = voronoiParams();
+    expectBruteForce(s, p, obliquePlane({32, 24, 9}, 140, 48));
+    expectBruteForce(s, p, xtPlane(24));
+    p.voronoi.timeScale = 0.1;
+    expectBruteForce(s, p, obliquePlane({32, 24, 9}, 140, 48));
 }
 
 } // namespace

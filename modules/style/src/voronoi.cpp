@@ -183,15 +183,25 @@ public:
             const std::uint32_t* siteSpans = scratch.spans.data();
             const int nFast = alongRows ? x1 - x0 : y1 - y0, nSlow = alongRows ? y1 - y0 : x1 - x0;
             const std::size_t n = std::size_t(nFast) * nSlow, ns = sites.size();
+            // Sites whose nearest point is their end (or start) at every pixel here (apexOf)
+            // are bounded exactly by that point instead of their chords.
+            scratch.apex.resize(ns);
+            for (std::size_t j = 0; j < ns; ++j) scratch.apex[j] = std::int8_t(apexOf(sites[j].worm, corner));
             // A tile whose chords' work (pixels x chords) is large, as near the trajectories
             // where sites crowd, is split in four, each with its own (fewer) sites.
             if (n > 1) {
                 std::size_t chords = 0;
-                for (const Site& st : sites)
+                for (std::size_t j = 0; j < ns; ++j) {
+                    const Site& st = sites[j];
+                    if (scratch.apex[j] >= 0) {
+                        ++chords;
+                        continue;
+                    }
                     for (std::uint32_t c = 0; c < st.count; ++c) {
                         const auto [h0, h1] = chordsOf(st.worm, siteSpans[st.first + c]);
                         chords += h1 - h0;
                     }
+                }
                 if (n * chords > kSplitWork) {
                     const int xm = x1 - x0 > 1 ? (x0 + x1) / 2 : x1, ym = y1 - y0 > 1 ? (y0 + y1) / 2 : y1;
                     for (const auto& [a0, b0, a1, b1] : {std::array<int, 4>{x0, y0, xm, ym}, {xm, y0, x1, ym}, {x0, ym, xm, y1}, {xm, ym, x1, y1}})
@@ -216,6 +226,7 @@ public:
                     mag = std::max({mag, std::abs(p.x), std::abs(p.y), std::abs(k * p.z)});
                 }
             const double room = 1e-8 * (1 + mag);
+            S.mag = mag;
             const double radius = std::sqrt(R2); // infinite without one
             // Each pixel's owner is decided by the chords (prepareChords) wherever they can:
             // a site's distance lies within its chords' deviation eps of its chords' distance,
@@ -226,10 +237,51 @@ public:
             std::int64_t whole = -1;
             if (S.owner >= 0)
                 for (std::size_t a = 0; a < ns && whole < 0; ++a)
-                    if (sites[a].worm == std::uint32_t(S.owner) && certifyTile(corner, sites, siteSpans, a, S.q, R2))
+                    if (sites[a].worm == std::uint32_t(S.owner) && certifyTile(corner, sites, siteSpans, S.apex, a, S.q, R2))
                         whole = std::int64_t(a);
             if (whole < 0 && ns > 0) {
-                chordBounds(sites, siteSpans, n, S);
+                S.lo1.assign(n, kInf), S.lo2.assign(n, kInf), S.up1.assign(n, kInf), S.a1.assign(n, -1);
+                S.lb.resize(ns * n);
+                // The chords' bounds first at every step-th pixel along the fast axis (and each
+                // row's last). A site's distance changes by at most |p - c| from pixel c to p, so
+                // a pixel between two of them takes bounds from the nearer-certified one and is
+                // owned where those still separate; only the rest take the chords' bounds too.
+                const double fastStep = alongRows ? su : sv;
+                const int step = nFast >= 3 && fastStep > 0 ? int(std::clamp(std::floor(kLattice / fastStep), 1.0, double(nFast))) : 1;
+                S.idx.clear();
+                for (std::size_t i = 0; i < n; ++i) {
+                    const int fi0 = int(i % std::size_t(nFast));
+                    if (step == 1 || fi0 % step == 0 || fi0 == nFast - 1) S.idx.push_back(std::uint32_t(i));
+                }
+                chordBounds(sites, siteSpans, n, S.idx.data(), S.idx.size(), S);
+                if (S.idx.size() < n) {
+                    S.idx.clear();
+                    for (std::size_t i = 0; i < n; ++i) {
+                        const int fi0 = int(i % std::size_t(nFast));
+                        if (fi0 % step == 0 || fi0 == nFast - 1) continue;
+                        const std::size_t c0 = i - std::size_t(fi0 % step), c1 = std::min(c0 + std::size_t(step), i - fi0 + std::size_t(nFast) - 1);
+                        double bestGap = -kInf;
+                        bool none = false;
+                        for (const std::size_t c : {c0, c1}) {
+                            const double dx = S.px[i] - S.px[c], dy = S.py[i] - S.py[c], dz = S.pz[i] - S.pz[c];
+                            const double dd = std::sqrt(dx * dx + dy * dy + dz * dz);
+                            const double up = S.up1[c] + dd, lo2 = S.lo2[c] - dd, lo1 = S.lo1[c] - dd;
+                            if (lo2 - up > bestGap) {
+                                bestGap = lo2 - up;
+                                S.up1[i] = up, S.lo2[i] = lo2, S.lo1[i] = lo1, S.a1[i] = S.a1[c];
+                            }
+                            if (lo1 > radius + room) { // every site beyond the radius
+                                S.up1[i] = S.lo2[i] = kInf, S.lo1[i] = lo1;
+                                none = true;
+                                break;
+                            }
+                        }
+                        if (none || (S.up1[i] + room < S.lo2[i] && S.up1[i] + room <= radius)) continue;
+                        S.lo1[i] = S.lo2[i] = S.up1[i] = kInf, S.a1[i] = -1;
+                        S.idx.push_back(std::uint32_t(i));
+                    }
+                    if (!S.idx.empty()) chordBounds(sites, siteSpans, n, S.idx.data(), S.idx.size(), S);
+                }
             }
             std::vector<ColourMemo>& memos = S.memos; // indexed by the pixel's place along the fast axis
             memos.assign(std::size_t(nFast), ColourMemo{});
@@ -322,6 +374,9 @@ private:
     /// and 24,000 measured slower on x-t planes, and no faster on oblique ones).
     static constexpr std::size_t kSplitWork = 6000;
     static constexpr int kMaxTileSide = 128;
+    /// The chords' bounds are taken first every this many time-scaled units along a tile's
+    /// fast axis (0: at every pixel).
+    static constexpr double kLattice = 1.0;
 
     struct W {
         const solids::Solid* solid;
@@ -450,7 +505,11 @@ private:
         /// per pixel: the least and second least lower bound over the sites, the first's
         /// upper bound and site (a1), and each site's lower bound (lb, site by site)
         std::vector<double> lo1, lo2, up1, lb, m;
+        std::vector<double> gx, gy, gz;  ///< chordBounds' pixels, gathered
+        std::vector<std::uint32_t> idx;  ///< the pixels chordBounds takes
         std::vector<std::int64_t> a1;
+        std::vector<std::int8_t> apex; ///< per site: apexOf on the tile
+        double mag = 0;                ///< the pixels' largest coordinate
         std::int64_t owner = -1; ///< tileSites: the worm nearest the tile's centre (-1: none), and
         Vec3 q{0, 0, 0};         ///< its point nearest the centre (time scaled)
     };
@@ -470,6 +529,13 @@ private:
             const double rx = dx - u * ex, ry = dy - u * ey, rz = dz - u * ez;
             return rx * rx + ry * ry + rz * rz;
         }
+    };
+    /// A site's ends (time scaled: e[0] its start, e[1] its end) and the slope v of the cones
+    /// from them that hold its trajectory (x/y units per time-scaled unit; infinite: none).
+    struct Cone {
+        Vec3 e[2];
+        double v = kInf;
+        double mag = 1; ///< 1 + the largest coordinate of e, for rounding
     };
     /// The chords of span `span` of worm `worm`: mChords[first, second).
     std::pair<std::uint32_t, std::uint32_t> chordsOf(std::uint32_t worm, std::uint32_t span) const
@@ -515,6 +581,65 @@ private:
             }
             mChordEps[wi] = eps;
         }
+        prepareCones();
+    }
+
+    /// Per site, its trajectory's two ends (time scaled, plane time) and a bound on its speed
+    /// over its whole life, in x/y units per time-scaled unit: the trajectory lies inside the
+    /// cone of that slope opening backward in time from its end, and forward from its start.
+    void prepareCones()
+    {
+        const double k = mP.timeScale;
+        mCones.assign(mWorms.size(), Cone{});
+        for (std::uint32_t wi = 0; wi < mWorms.size(); ++wi) {
+            const auto& spans = mSpans[wi].spans;
+            Cone& c = mCones[wi];
+            if (spans.empty()) {
+                c.v = kInf;
+                continue;
+            }
+            const double dt = mWorms[wi].pose.dt;
+            const auto at = [](const double* q, double s) { return ((q[3] * s + q[2]) * s + q[1]) * s + q[0]; };
+            const auto& a = spans.front();
+            const auto& b = spans.back();
+            c.e[0] = {at(a.x, 0), at(a.y, 0), k * (a.ta - dt)};
+            c.e[1] = {at(b.x, 1), at(b.y, 1), k * (b.tb - dt)};
+            double v = 0; // the largest speed, in index units per frame
+            for (const auto& sp : spans) {
+                // the derivative in s, a quadratic, is bounded by its Bernstein coefficients
+                const auto most = [](const double* q) {
+                    return std::max({std::abs(q[1]), std::abs(q[1] + q[2]), std::abs(q[1] + 2 * q[2] + 3 * q[3])});
+                };
+                const double mx = most(sp.x), my = most(sp.y), h = sp.tb - sp.ta;
+                if (mx == 0 && my == 0) continue; // a still piece (a one-frame worm's point)
+                v = std::max(v, h > 0 ? std::sqrt(mx * mx + my * my) / h : kInf);
+            }
+            // per time-scaled unit, widened for rounding
+            c.v = v > 0 ? v / k * (1 + 1e-9) : 0.0;
+            for (const Vec3& e : c.e) c.mag = std::max({c.mag, 1 + std::abs(e.x), 1 + std::abs(e.y), 1 + std::abs(e.z)});
+            if (!std::isfinite(c.v) || !finite3(c.e[0]) || !finite3(c.e[1])) c.v = kInf;
+        }
+    }
+
+    static bool finite3(const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+    /// Whether every point of a tile (the parallelogram of its corners) lies where site `w`'s
+    /// nearest point is provably the end (1) or the start (0) of its trajectory (-1: neither).
+    /// For the end: with slope v the trajectory lies in the cone {|xy - e_xy| <= v (e_z - z)},
+    /// so a point p with dz = p_z - e_z >= 0 is at least its distance to that cone from every
+    /// trajectory point; where v |p_xy - e_xy| <= dz the cone's nearest point is its apex e,
+    /// a point of the trajectory: e is nearest. v |p_xy - e_xy| - dz is convex along the
+    /// plane, so it holds on the whole tile when it holds at the corners.
+    int apexOf(std::uint32_t w, const std::array<Vec3, 4>& corner) const
+    {
+        const Cone& c = mCones[w];
+        bool end = true, start = true;
+        for (const Vec3& p : corner) {
+            const double x1 = p.x - c.e[1].x, y1 = p.y - c.e[1].y, x0 = p.x - c.e[0].x, y0 = p.y - c.e[0].y;
+            end = end && c.v * std::sqrt(x1 * x1 + y1 * y1) <= p.z - c.e[1].z;
+            start = start && c.v * std::sqrt(x0 * x0 + y0 * y0) <= c.e[0].z - p.z;
+        }
+        return end ? 1 : (start ? 0 : -1);
     }
 
     /// Calls fn(box) for the boxes of the grid's columns in rings around the columns of x/y
@@ -564,42 +689,53 @@ private:
     /// The time-scaled gap from t to the slab of times of all boxes.
     double slabGap(double t) const { return t < mSlab[0] ? mSlab[0] - t : (t > mSlab[1] ? t - mSlab[1] : 0.0); }
 
-    /// Per pixel of the tile (S's centres), each site's lower bound from its chords (distance
-    /// less eps), the least two over the sites, and the upper bound (+ eps) of the least's site.
+    /// For the tile's pixels idx[0, count) (S's centres), each site's lower bound from its
+    /// chords (distance less eps; an apex site's distance, apexOf), the least two over the sites,
+    /// and the upper bound (+ eps) of the least's site, at each pixel's place in S (n pixels).
     __attribute__((noinline)) void chordBounds(const std::vector<Site>& sites, const std::uint32_t* siteSpans, std::size_t n,
-                                               TileScratch& S) const
+                                               const std::uint32_t* idx, std::size_t count, TileScratch& S) const
     {
         const std::size_t ns = sites.size();
-        S.lo1.assign(n, kInf), S.lo2.assign(n, kInf), S.up1.assign(n, kInf), S.a1.assign(n, -1);
-        S.lb.resize(ns * n);
-        S.m.resize(n);
+        // the pixels' centres gathered, so that the loops over them vectorise
+        S.gx.resize(count), S.gy.resize(count), S.gz.resize(count), S.m.resize(count);
+        for (std::size_t i = 0; i < count; ++i) S.gx[i] = S.px[idx[i]], S.gy[i] = S.py[idx[i]], S.gz[i] = S.pz[idx[i]];
+        const double* px = S.gx.data();
+        const double* py = S.gy.data();
+        const double* pz = S.gz.data();
+        double* m = S.m.data();
         for (std::size_t j = 0; j < ns; ++j) {
             const Site& st = sites[j];
-            double* m = S.m.data();
-            std::fill(m, m + n, kInf);
-            const double* px = S.px.data();
-            const double* py = S.py.data();
-            const double* pz = S.pz.data();
-            for (std::uint32_t c = 0; c < st.count; ++c) {
-                const auto [h0, h1] = chordsOf(st.worm, siteSpans[st.first + c]);
-                for (std::uint32_t h = h0; h < h1; ++h) {
-                    const Chord ch = mChords[h];
-                    for (std::size_t i = 0; i < n; ++i) {
-                        const double e = ch.distance2(px[i], py[i], pz[i]), mi = m[i];
-                        m[i] = e < mi ? e : mi;
+            if (S.apex[j] >= 0) { // exactly its apex's distance (apexOf)
+                const Vec3 e = mCones[st.worm].e[S.apex[j]];
+                for (std::size_t i = 0; i < count; ++i) {
+                    const double dx = px[i] - e.x, dy = py[i] - e.y, dz = pz[i] - e.z;
+                    m[i] = dx * dx + dy * dy + dz * dz;
+                }
+            } else {
+                std::fill(m, m + count, kInf);
+                for (std::uint32_t c = 0; c < st.count; ++c) {
+                    const auto [h0, h1] = chordsOf(st.worm, siteSpans[st.first + c]);
+                    for (std::uint32_t h = h0; h < h1; ++h) {
+                        const Chord ch = mChords[h];
+                        for (std::size_t i = 0; i < count; ++i) {
+                            const double e = ch.distance2(px[i], py[i], pz[i]), mi = m[i];
+                            m[i] = e < mi ? e : mi;
+                        }
                     }
                 }
             }
-            const double eps = mChordEps[st.worm];
+            // an apex's distance is exact but for rounding, which is of the coordinates' size
+            const double eps = S.apex[j] >= 0 ? 1e-9 * (mCones[st.worm].mag + S.mag) : mChordEps[st.worm];
             double* lb = S.lb.data() + j * n;
-            for (std::size_t i = 0; i < n; ++i) {
+            for (std::size_t i = 0; i < count; ++i) {
+                const std::size_t at = idx[i];
                 const double dd = std::sqrt(m[i]);
                 const double lo = dd - eps;
-                lb[i] = lo;
-                if (lo < S.lo1[i]) {
-                    S.lo2[i] = S.lo1[i], S.lo1[i] = lo, S.up1[i] = dd + eps, S.a1[i] = std::int64_t(j);
-                } else if (lo < S.lo2[i]) {
-                    S.lo2[i] = lo;
+                lb[at] = lo;
+                if (lo < S.lo1[at]) {
+                    S.lo2[at] = S.lo1[at], S.lo1[at] = lo, S.up1[at] = dd + eps, S.a1[at] = std::int64_t(j);
+                } else if (lo < S.lo2[at]) {
+                    S.lo2[at] = lo;
                 }
             }
         }
@@ -614,7 +750,7 @@ private:
     /// farther than |p - q| + eps from its chords, so farther than q, at every pixel. The
     /// sites' spans that tileSites dropped are farther than q already.
     bool certifyTile(const std::array<Vec3, 4>& corner, const std::vector<Site>& sites, const std::uint32_t* siteSpans,
-                     std::size_t a, const Vec3& q, double R2) const
+                     const std::vector<std::int8_t>& apex, std::size_t a, const Vec3& q, double R2) const
     {
         std::array<double, 4> u2{};
         double umax2 = 0, mag2 = dot(q, q);
@@ -630,6 +766,16 @@ private:
         for (std::size_t j = 0; j < sites.size(); ++j) {
             if (j == a) continue;
             const Site& st = sites[j];
+            if (apex[j] >= 0) {
+                // its distance is exactly to its apex e: dist^2(p, e) - |p - q|^2 is linear in p
+                const Vec3& e = mCones[st.worm].e[apex[j]];
+                const double roomE = room + 1e-9 * dot(e, e);
+                for (int c = 0; c < 4; ++c) {
+                    const Vec3 d = corner[c] - e;
+                    if (!(dot(d, d) > u2[c] + roomE)) return false;
+                }
+                continue;
+            }
             const double eps = mChordEps[st.worm];
             std::array<double, 4> need;
             for (int c = 0; c < 4; ++c) need[c] = u2[c] + 2 * eps * umax + eps * eps + room;
@@ -773,6 +919,7 @@ private:
     std::vector<Chord> mChords;
     std::vector<std::uint32_t> mSpanChord; ///< box b's chords: mChords[mSpanChord[b], mSpanChord[b + 1])
     std::vector<double> mChordEps;         ///< per site
+    std::vector<Cone> mCones;              ///< per site (prepareCones)
     std::vector<std::vector<std::uint32_t>> mBins;
     std::array<double, 3> mLo{}, mExt{};
     std::array<double, 2> mSlab{}; ///< the time-scaled t range of all boxes
