@@ -201,5 +201,39 @@ int main()
                         dirtyKept.mean);
         }
     }
+    // Speed at 256^3 (issue 14, "Measures": growth within 5 s): the blunt-fin PLOT3D resampled
+    // onto 256^3 image points (VTK, as `cubist ingest --resample 256x256x256` does), Density only.
+    std::printf("\nSpeed at 256^3: blunt-fin resampled onto 256x256x256 (Density), constant-density field and worms grown "
+                "along it with the level kept (the default), RK2, medians of 3 (s); worms: those kept\n\n");
+    std::printf("| stage | d_sep | time | worms | target |\n|---|---|---|---|---|\n");
+    {
+        volume::LoadOptions lo;
+        lo.fields = {"Density"};
+        lo.resample = {256, 256, 256};
+        const auto t0 = std::chrono::steady_clock::now();
+        volume::Cube cube = volume::loadCube(data[0].path, lo);
+        const double loadS = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::printf("| resample the PLOT3D grid onto 256^3 (once) | | %.2f s | | |\n", loadS);
+        analysis::FlowOptions iso;
+        iso.method = analysis::FlowMethod::IsoDensity;
+        iso.field = "Density";
+        const double flowS = medianMs(3, [&] { analysis::computeFlow(cube, iso); }) / 1000;
+        std::printf("| constant-density field | | %.2f s | | |\n", flowS);
+        for (double d : {8.0, 6.0, 3.0}) {
+            std::size_t worms = 0;
+            const double growS = medianMs(3, [&] {
+                                     auto f = growth::gridField(cube, analysis::kFlowField);
+                                     growth::GrowOptions o;
+                                     o.separation = d;
+                                     o.level = &cube;
+                                     o.levelField = "Density";
+                                     worms = growth::growCurves(*f, o).size();
+                                 }) / 1000;
+            std::printf("| grow worms (level kept) | %g | %.2f s | %zu | within 5 s: %s |\n", d, growS, worms,
+                        growS <= 5 ? "met" : "MISSED");
+            std::printf("| field + growth | %g | %.2f s | | within 5 s: %s |\n", d, flowS + growS,
+                        flowS + growS <= 5 ? "met" : "MISSED");
+        }
+    }
     return 0;
 }
