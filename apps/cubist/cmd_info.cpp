@@ -1,111 +1,51 @@
+// `cubist info` in the heavy half: every input (the light executable prints a .cbs and a .vdb
+// header whose cache holds no derived fields itself, with info.cpp's same code).
 #include "commands.h"
+#include "info.h"
 
 #include <cubist/analysis/cache.h>
 #include <cubist/core/progress.h>
-#include <cubist/solids/solids_file.h>
 #include <cubist/core/text.h>
 #include <cubist/core/error.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/precheck.h>
 
-#include <algorithm>
 #include <cstdio>
-#include <filesystem>
 #include <iostream>
+#include <memory>
 
 namespace cubist::app {
 
-/// `decoded`: false for a video's header (volume::readVideoHeader): its frame count is the
-/// container's word, and its fields are not read.
+/// The derived fields cached for `path`, each with whether its key matches the cube now.
+static void printDerived(const std::string& path, const volume::Cube& cube)
+{
+    const auto cached = analysis::listCache(path);
+    if (cached.empty()) return;
+    std::printf("derived (cached in %s)\n", analysis::cacheDir(path).c_str());
+    for (const auto& g : cached) {
+        std::string grids;
+        for (const auto& n : g.grids) grids += (grids.empty() ? "" : ", ") + n;
+        const bool fresh = g.key == analysis::cacheKey(cube, path, g.group, analysis::requestFromParams(g.params));
+        std::printf("  %-12s %s  [%s]  %s\n", g.group.c_str(), grids.c_str(),
+                    fresh ? "current" : "stale: input changed", g.params.c_str());
+    }
+}
+
 static void printCube(const std::string& path, const volume::Cube& cube, bool decoded = true)
 {
-    const auto& i = cube.info;
-    std::printf("file        %s\n", printable(path).c_str());
-    std::printf("kind        %s%s%s\n", i.kind.c_str(), i.colorSpace.empty() ? "" : ", ",
-                i.colorSpace.c_str());
-    std::printf("size        %d x %d x %d voxels (x, y, %s)\n", i.width, i.height, i.depth,
-                i.kind == "video" ? "t" : "z");
-    if (i.kind == "video") {
-        if (decoded)
-            std::printf("frames      %d (source frames %d..%d of %d)\n", i.depth, i.firstFrame,
-                        i.firstFrame + i.depth - 1, i.sourceFrames);
-        else
-            std::printf("frames      %d (as the container's header says; not decoded: ingest checks them)\n", i.depth);
-        std::printf("fps         %g (%.3f s)\n", i.fps, i.fps > 0 ? i.depth / i.fps : 0.0);
-        if (i.scale != 1) std::printf("scale       %g\n", i.scale);
-    } else {
-        std::printf("slices      %d (source slices %d..%d of %d)\n", i.depth, i.firstFrame,
-                    i.firstFrame + i.depth - 1, i.sourceFrames);
-    }
-    std::printf("spacing     %g %g %g\n", i.spacing.x, i.spacing.y, i.spacing.z);
-    std::printf("origin      %g %g %g\n", i.origin.x, i.origin.y, i.origin.z);
-    std::printf("source      %s\n", printable(i.madeFrom.empty() ? i.source : i.madeFrom).c_str());
-    std::printf("fields\n");
-    for (const auto& f : cube.fields()) {
-        std::printf("  %-12s %-5s", printable(f.name).c_str(), volume::toString(f.type));
-        if (!decoded) {
-            std::printf("  not decoded\n");
-            continue;
-        }
-        if (f.rangeKnown) std::printf("  range [%g, %g]", f.min, f.max);
-        else std::printf("  range unknown");
-        std::printf("  active %lld voxels", static_cast<long long>(f.activeVoxels));
-        if (f.memoryBytes > 0) std::printf("  %.1f MiB", f.memoryBytes / 1048576.0);
-        std::printf("\n");
-    }
-    const auto cached = analysis::listCache(path);
-    if (!cached.empty()) {
-        std::printf("derived (cached in %s)\n", analysis::cacheDir(path).c_str());
-        for (const auto& g : cached) {
-            std::string grids;
-            for (const auto& n : g.grids) grids += (grids.empty() ? "" : ", ") + n;
-            const bool fresh = g.key == analysis::cacheKey(cube, path, g.group, analysis::requestFromParams(g.params));
-            std::printf("  %-12s %s  [%s]  %s\n", g.group.c_str(), grids.c_str(),
-                        fresh ? "current" : "stale: input changed", g.params.c_str());
-        }
-    }
-    // solids that `cubist render` made from this cube (keyed in their names and metadata)
-    std::vector<std::pair<std::string, std::uintmax_t>> solidsFiles;
-    std::error_code ec;
-    for (const auto& e : std::filesystem::directory_iterator(analysis::cacheDir(path), ec))
-        if (e.path().extension() == ".cbs") solidsFiles.emplace_back(e.path().filename().string(), e.file_size(ec));
-    std::sort(solidsFiles.begin(), solidsFiles.end());
-    if (!solidsFiles.empty()) {
-        std::printf("solids (cached in %s)\n", analysis::cacheDir(path).c_str());
-        for (const auto& [name, size] : solidsFiles) std::printf("  %s  %.1f MiB\n", name.c_str(), size / 1048576.0);
-    }
+    printCube(path, cube, decoded, [&] { printDerived(path, cube); });
 }
 
 void addInfo(CLI::App& app)
 {
-    auto* c = app.add_subcommand("info", "Print what a cube (or any loadable input) holds");
-    auto path = std::make_shared<std::string>();
-    auto resample = std::make_shared<std::string>();
-    auto q = std::make_shared<std::string>();
-    c->add_option("input", *path, ".vdb cube (header only, no voxels read), or any input ingest takes")->required();
-    c->add_option("--resample", *resample, "grids (.vtr .vts, legacy .vtk grids, PLOT3D): image points WxHxD to resample onto (default: the grid's point counts)");
-    c->add_option("--q", *q, "PLOT3D: the solution (q) file (default: the one beside the grid by name)");
-    c->callback([path, resample, q] {
-        if (path->size() > 4 && path->substr(path->size() - 4) == ".cbs") {
-            const auto f = solids::readSolids(*path);
-            double t0 = 1e300, t1 = -1e300;
-            std::size_t tracks = 0;
-            for (const auto& s : f.solids) {
-                t0 = std::min(t0, s.t0);
-                t1 = std::max(t1, s.t1);
-                tracks += s.tracks.size();
-            }
-            std::printf("file        %s\n", printable(*path).c_str());
-            std::printf("solids      %zu (format version %u)\n", f.solids.size(), solids::kSolidsFormatVersion);
-            if (!f.solids.empty()) {
-                std::printf("kind        %s\n", solids::toString(f.solids.front().kind));
-                std::printf("frames      %g..%g\n", t0, t1);
-                std::printf("tracks      %zu (", tracks);
-                for (std::size_t k = 0; k < f.solids.front().tracks.size(); ++k)
-                    std::printf("%s%s", k ? ", " : "", printable(f.solids.front().tracks[k].first).c_str());
-                std::printf(" per solid)\n");
-            }
-            std::printf("made with   %s\n", printable(f.metadata).c_str()); // metadata is input: no raw control characters
+    auto a = std::make_shared<InfoArgs>();
+    auto* c = addInfoOptions(app, *a);
+    c->callback([a] {
+        const std::string* path = &a->input;
+        const std::string* resample = &a->resample;
+        const std::string* q = &a->q;
+        if (isSolidsFile(*path)) {
+            printSolidsInfo(*path);
             return;
         }
         const volume::SourceKind kind = volume::detectSource(*path);

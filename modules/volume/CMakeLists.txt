@@ -8,3 +8,7 @@ cubist_module(volume
           VTK::IOParallel VTK::FiltersCore)
 target_include_directories(cubist_volume PRIVATE ${OpenCV_INCLUDE_DIRS})
 # OpenVDB is public only through cubist/volume/vdb.h; the light headers do not include it.
+# The light `cubist info` (apps/cubist/main.cpp) links this archive's .vdb reader and input
+# kinds alone: io.cpp, io_vdb.cpp, frame_range.cpp, quiet_vdb.cpp, cube.cpp, precheck*.cpp and
+# grid_builder.cpp name no OpenCV, VTK or OpenEXR symbol (loadCube and the loaders are in
+# io_load.cpp and io_*.cpp). tests/cli/light_process_test.cpp fails when one does.

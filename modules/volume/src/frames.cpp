@@ -155,17 +155,6 @@ Cube loadSequence(const std::string& path, const std::vector<std::string>& exts,
     return acc.finish(info);
 }
 
-std::pair<int, int> selectFrames(const FrameRange& r, int n, const std::string& path)
-{
-    if (n <= 0) throw ValueError(printable(path) + ": has zero frames (expected at least one)");
-    const int last = r.last < 0 ? n - 1 : r.last;
-    if (r.first > n - 1 || last > n - 1)
-        throw ValueError(printable(path) + ": LoadOptions::frames " + std::to_string(r.first) + ":" +
-                         (r.last < 0 ? std::string() : std::to_string(r.last)) +
-                         " is out of range; the source has frames 0:" + std::to_string(n - 1));
-    return {r.first, last};
-}
-
 const std::vector<std::string>& imageExtensions()
 {
     static const std::vector<std::string> e{".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp"};

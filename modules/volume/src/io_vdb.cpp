@@ -1,5 +1,6 @@
 // .vdb files: reading whole, clipped to a window (bounded memory), header-only; writing.
 #include "detail/loaders.h"
+#include "detail/quiet.h"
 
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
@@ -189,7 +190,7 @@ namespace detail {
 Cube loadVdb(const std::string& path, const LoadOptions& opts)
 {
     initOpenVdb();
-    silenceLibraryLogs();
+    silenceVdbLogs(); // OpenVDB's only: silenceLibraryLogs would link VTK and OpenCV
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
     precheckVdb(path);
@@ -255,7 +256,7 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
 Cube readVdbHeader(const std::string& path)
 {
     initOpenVdb();
-    silenceLibraryLogs();
+    detail::silenceVdbLogs(); // OpenVDB's only: silenceLibraryLogs would link VTK and OpenCV
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
     precheckVdb(path);

@@ -5,6 +5,11 @@
 
 namespace cubist::volume::detail {
 
+/// OpenVDB's log silenced (silenceLibraryLogs' part for OpenVDB), for the .vdb reader: it
+/// needs no VTK or OpenCV, so the light `cubist info` links neither. The cubist command's
+/// heavy half calls silenceLibraryLogs at its start.
+void silenceVdbLogs();
+
 /// Points file descriptor 2 at /dev/null while alive (nested and concurrent uses share one
 /// redirection): for C libraries that print with fprintf, such as libpng inside OpenCV's
 /// imread. Only around third-party decoding, never around cubist's own output.
