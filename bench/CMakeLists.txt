@@ -21,6 +21,9 @@ add_executable(bench_peak_rss tools/peak_rss.cpp)
 target_compile_definitions(cubist_bench_common PRIVATE
   CUBIST_PEAK_RSS_TOOL="$<TARGET_FILE:bench_peak_rss>")
 add_dependencies(cubist_bench_common bench_peak_rss)
+# A .vdb's header read by OpenVDB alone: the peer of the light `cubist info` (light_bench.sh).
+add_executable(bench_vdb_header tools/vdb_header.cpp)
+target_link_libraries(bench_vdb_header PRIVATE OpenVDB::openvdb)
 
 # cubist_bench(NAME [libraries...]): bench_NAME from NAME_bench.cpp.
 function(cubist_bench NAME)
