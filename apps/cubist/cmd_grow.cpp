@@ -38,7 +38,9 @@ void addGrow(CLI::App& app)
     c->add_option("--depth", a->depth, "kdtree: levels (the paper: 6)");
     c->add_option("--slab", a->slab, "kdtree: slab half-width in frames (default a quarter second)");
     c->add_option("--field", a->field, "flow (optical flow, computed and cached), isodensity:NAME (where the float field NAME "
-                                       "stays constant as z advances; computed and cached), a vec3 field of the cube, "
+                                       "stays constant as z advances; computed and cached), a vec3 field of the cube (a flow: (dx, dy, dt), dt > 0), "
+                                       "projected:NAME[:SPEED] (a dataset's vector field, a velocity say, projected into the "
+                                       "plane, its fastest point SPEED voxels a slice, default 1), "
                                        "shards:LINES.json (the shard flow) or constant:dx,dy");
     c->add_option("--flow-field", a->flowField, "--field flow: the field the optical flow is computed from (default: the colour)");
     c->add_option("--eps", a->eps, "--field isodensity:NAME: regulariser, in units of NAME's range per voxel");

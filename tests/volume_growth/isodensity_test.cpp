@@ -5,7 +5,9 @@
 #include <cubist/analysis/flow.h>
 #include <cubist/core/error.h>
 #include <cubist/core/srgb.h>
+#include <cubist/growth/field.h>
 #include <cubist/growth/grower.h>
+#include <cubist/volume/frames.h>
 #include <cubist/pipeline/colour_map.h>
 #include <cubist/pipeline/recipes.h>
 #include <cubist/pipeline/sweep.h>
@@ -14,7 +16,9 @@
 #include "cube_fixtures.h"
 #include "test_support.h"
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
 #include <gtest/gtest.h>
 
 using namespace cubist;
@@ -361,4 +365,91 @@ TEST(SweepAxis, TurnsTheVolumeAndGrowsTheSameSolids)
     }
     EXPECT_NE(errorOf([] { pipeline::parseSweepAxis("w", "--sweep"); }).find("--sweep 'w': expected x, y or z"),
               std::string::npos);
+}
+
+namespace {
+/// A vec3 field v(x, y, z) (world components) added to `cube` as `name`.
+void addVectorField(volume::Cube& cube, const std::string& name, const std::function<Vec3(double, double, double)>& v)
+{
+    const int W = cube.info.width, H = cube.info.height;
+    volume::FieldWriter w(cube.info, 3, name);
+    std::vector<float> s(std::size_t(W) * H * 3);
+    for (int z = 0; z < cube.info.depth; ++z) {
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const Vec3 a = v(x, y, z);
+                float* p = s.data() + 3 * (std::size_t(y) * W + x);
+                p[0] = float(a.x), p[1] = float(a.y), p[2] = float(a.z);
+            }
+        w.add(s.data());
+    }
+    w.finishInto(cube);
+}
+} // namespace
+
+TEST(ProjectedField, ADatasetsVelocityMovesWormsInThePlaneAtTheChosenSpeed)
+{
+    // A uniform velocity in world units with a negative component along the sweep (which a
+    // flow grid may not have) and anisotropic spacing: in voxels (2/2, 0.5/0.5) = (1, 1) a
+    // unit, normalised so that the fastest in-plane motion is `speed` voxels a slice.
+    volume::Cube cube = test::analyticCube(40, 30, 10, [](double, double, double) { return 1.0; }, "density");
+    cube.info.spacing = {2, 0.5, 1};
+    addVectorField(cube, "velocity", [](double, double, double) { return Vec3{2, 0.5, -3}; });
+    for (const double speed : {1.0, 0.25}) {
+        auto f = growth::projectedField(cube, "velocity", speed);
+        const Vec3 v = f->at({10.3, 7.7, 4.5});
+        EXPECT_NEAR(v.x, speed / std::sqrt(2.0), 1e-12);
+        EXPECT_NEAR(v.y, speed / std::sqrt(2.0), 1e-12);
+        EXPECT_EQ(v.z, 1.0);
+        growth::GrowOptions o;
+        o.separation = 6;
+        const auto curves = growth::growCurves(*f, o);
+        ASSERT_FALSE(curves.empty());
+        for (const auto& c : curves)
+            for (std::size_t i = 1; i < c.xy.size(); ++i) {
+                ASSERT_NEAR(c.xy[i][0] - c.xy[i - 1][0], speed / std::sqrt(2.0), 1e-5);
+                ASSERT_NEAR(c.xy[i][1] - c.xy[i - 1][1], speed / std::sqrt(2.0), 1e-5);
+            }
+    }
+    // A turned cube (sweep x: index axes (y, z, x)) takes the world components of its own
+    // plane's axes: here world y and z.
+    volume::Cube turned = test::analyticCube(8, 8, 8, [](double, double, double) { return 1.0; }, "density");
+    turned.info.axes = {1, 2, 0};
+    addVectorField(turned, "velocity", [](double, double, double) { return Vec3{5, 0, 0.5}; });
+    const Vec3 t = growth::projectedField(turned, "velocity", 1.0)->at({3, 3, 3});
+    EXPECT_NEAR(t.x, 0.0, 1e-12);
+    EXPECT_NEAR(t.y, 1.0, 1e-12);
+}
+
+TEST(ProjectedField, ARotationGivesCirclesAndZeroStandsStill)
+{
+    // v = (-(y - c), x - c) about the centre: worms turn on circles (RK2, step 1/8 of a slice).
+    const double c = 31.5;
+    volume::Cube cube = test::analyticCube(64, 64, 40, [](double, double, double) { return 1.0; }, "density");
+    addVectorField(cube, "velocity", [&](double x, double y, double) { return Vec3{-(y - c), x - c, 0}; });
+    auto f = growth::projectedField(cube, "velocity", 1.0);
+    growth::GrowOptions o;
+    o.separation = 8;
+    o.step = 0.125;
+    const auto curves = growth::growCurves(*f, o);
+    ASSERT_FALSE(curves.empty());
+    for (const auto& cv : curves) {
+        const double r0 = std::hypot(cv.xy[0][0] - c, cv.xy[0][1] - c);
+        for (const auto& p : cv.xy) EXPECT_NEAR(std::hypot(p[0] - c, p[1] - c), r0, 0.02 * std::max(r0, 1.0));
+    }
+    volume::Cube still = test::analyticCube(8, 8, 4, [](double, double, double) { return 1.0; }, "density");
+    addVectorField(still, "velocity", [](double, double, double) { return Vec3{0, 0, 0}; });
+    const Vec3 z = growth::projectedField(still, "velocity")->at({2, 2, 1});
+    EXPECT_EQ(z.x, 0.0);
+    EXPECT_EQ(z.y, 0.0);
+    EXPECT_EQ(z.z, 1.0);
+}
+
+TEST(ProjectedField, RefusesWhatItCannotProject)
+{
+    volume::Cube cube = test::analyticCube(8, 8, 4, [](double, double, double) { return 1.0; }, "density");
+    addVectorField(cube, "velocity", [](double, double, double) { return Vec3{1, 0, 0}; });
+    EXPECT_NE(test::errorOf([&] { growth::projectedField(cube, "density"); }).find("a float field (expected a vec3 field"), std::string::npos);
+    EXPECT_NE(test::errorOf([&] { growth::projectedField(cube, "velocity", 0.0); }).find("speed 0 (expected more than 0"), std::string::npos);
+    EXPECT_NE(test::errorOf([&] { growth::projectedField(cube, "nothing"); }).find("nothing"), std::string::npos);
 }

@@ -1,6 +1,13 @@
 #include <cubist/core/error.h>
+#include <cubist/core/text.h>
 #include <cubist/growth/field.h>
+#include <cubist/volume/frames.h>
 #include <cubist/volume/slice.h>
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <vector>
 
 namespace cubist::growth {
 namespace {
@@ -47,6 +54,56 @@ private:
     const volume::Cube& mCube;
     volume::FieldSampler mSampler;
     std::array<int, 3> mExt;
+};
+
+class Projected : public VectorField {
+public:
+    Projected(const volume::Cube& c, const std::string& name, double speed)
+        : mCube(c), mSampler(c, name, volume::Interp::Linear), mExt{c.info.width, c.info.height, c.info.depth},
+          mA(c.info.axes[0]), mB(c.info.axes[1])
+    {
+        const auto what = [&] { return printable(c.info.source) + ": --field projected:" + printable(name); };
+        if (c.fieldType(name) != volume::FieldType::Vec3)
+            throw ValueError(what() + ": a float field (expected a vec3 field, a velocity say)");
+        if (!(speed > 0 && speed <= 1e6)) {
+            std::ostringstream s;
+            s << speed;
+            throw ValueError(what() + ": speed " + s.str() + " (expected more than 0 and at most 10^6 voxels a slice)");
+        }
+        const double sx = c.info.spacing.x, sy = c.info.spacing.y;
+        if (!(sx > 0 && sy > 0 && std::isfinite(sx) && std::isfinite(sy)))
+            throw ValueError(what() + ": the cube's spacing is not positive and finite");
+        mSx = 1 / sx;
+        mSy = 1 / sy;
+        // The fastest in-plane motion over the grid's voxels, in voxels (the trilinear samples
+        // lie in their convex hull, so none is faster).
+        double peak = 0;
+        std::vector<float> f;
+        for (int t = 0; t < c.info.depth; ++t) {
+            volume::readFrame(c, name, t, f);
+            for (std::size_t i = 0; i + 2 < f.size(); i += 3) {
+                const double u = f[i + std::size_t(mA)] * mSx, v = f[i + std::size_t(mB)] * mSy;
+                if (!std::isfinite(f[i]) || !std::isfinite(f[i + 1]) || !std::isfinite(f[i + 2]))
+                    throw ValueError(what() + ": a non-finite value in slice " + std::to_string(t) + " (expected finite vectors)");
+                peak = std::max(peak, std::hypot(u, v));
+            }
+        }
+        mK = peak > 0 ? speed / peak : 0;
+    }
+    Vec3 at(const Vec3& p) override
+    {
+        const auto v = mSampler.at(p);
+        return {mK * v[std::size_t(mA)] * mSx, mK * v[std::size_t(mB)] * mSy, 1.0};
+    }
+    std::array<int, 3> extent() const override { return mExt; }
+    const volume::Cube* cube() const override { return &mCube; }
+
+private:
+    const volume::Cube& mCube;
+    volume::FieldSampler mSampler;
+    std::array<int, 3> mExt;
+    int mA, mB;
+    double mSx = 1, mSy = 1, mK = 0;
 };
 
 class ShardFlow : public VectorField {
@@ -106,6 +163,11 @@ std::unique_ptr<VectorField> shardFlowField(std::vector<solids::CuttingSurface> 
 std::unique_ptr<VectorField> gridField(const volume::Cube& c, const std::string& name)
 {
     return std::make_unique<Grid>(c, name);
+}
+
+std::unique_ptr<VectorField> projectedField(const volume::Cube& c, const std::string& name, double speed)
+{
+    return std::make_unique<Projected>(c, name, speed);
 }
 
 } // namespace cubist::growth

@@ -87,7 +87,8 @@ inline std::array<double, 2> velocity(VectorField& f, double x, double y, double
     if (!(v.z > 0) || !std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) {
         std::ostringstream s;
         s << "vector field at (" << x << ", " << y << ", " << t << ") is (" << v.x << ", " << v.y << ", " << v.z
-          << "); growth needs a finite field with a positive time component";
+          << "); growth needs a finite field with a positive time component (a dataset's vector field, a velocity "
+             "say, grows projected into the plane: projected:NAME)";
         throw ValueError(s.str());
     }
     return {v.x / v.z, v.y / v.z};

@@ -63,7 +63,22 @@ struct Range {
 /// What is wrong with a worm field name ("" when nothing is).
 std::string fieldProblem(const std::string& f)
 {
-    if (f.empty()) return "expected flow, isodensity:NAME, constant:dx,dy, shards:LINES.json or a vec3 field's name";
+    if (f.empty())
+        return "expected flow, isodensity:NAME, projected:NAME[:SPEED], constant:dx,dy, shards:LINES.json or a vec3 "
+               "field's name";
+    if (f.rfind("projected:", 0) == 0) {
+        const auto parts = split(f.substr(10), ':');
+        if (parts.empty() || parts[0].empty() || parts.size() > 2)
+            return "expected projected:NAME or projected:NAME:SPEED, NAME a vec3 field's";
+        if (parts.size() == 2) {
+            try {
+                const double v = parseVec3(parts[1] + ",0,0", "speed").x;
+                if (!(v > 0 && v <= 1e6)) return "expected projected:NAME:SPEED with SPEED in (0, 10^6] voxels a slice";
+            } catch (const Error&) {
+                return "expected projected:NAME:SPEED with SPEED a number of voxels a slice";
+            }
+        }
+    }
     if (f.rfind("constant:", 0) == 0) {
         const auto parts = split(f.substr(9), ',');
         if (parts.size() != 2) return "expected constant:dx,dy";
@@ -545,6 +560,9 @@ std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cac
     } else if (r.field.rfind("constant:", 0) == 0) {
         const auto parts = split(r.field.substr(9), ',');
         field = growth::constantField(parseVec3(parts[0] + "," + parts[1] + ",1", "GrowOptions::field"), W, H, D);
+    } else if (r.field.rfind("projected:", 0) == 0) { // a dataset's vector field (issue 14)
+        const auto parts = split(r.field.substr(10), ':');
+        field = growth::projectedField(cube, parts[0], parts.size() > 1 ? parseVec3(parts[1] + ",0,0", "GrowOptions::field").x : 1.0);
     } else {
         field = growth::gridField(cube, isIsoDensity(r) ? std::string(analysis::kFlowField) : r.field);
     }

@@ -32,6 +32,16 @@ std::unique_ptr<VectorField> functionField(std::function<Vec3(const Vec3&)> f, i
 /// must outlive the field. Throws ValueError when the field is missing or not vec3.
 std::unique_ptr<VectorField> gridField(const volume::Cube&, const std::string& name);
 
+/// A dataset's vector field (a velocity, say: world components, any sign along the sweep)
+/// projected into the sweep's plane: its two in-plane world components (the cube's axes:
+/// x and y index axes run along world axes info.axes[0] and [1]) in voxels (divided by the
+/// spacing), scaled so that the fastest in-plane motion anywhere in the grid is `speed`
+/// voxels a slice, and one slice along the sweep: (k vx / sx, k vy / sy, 1). Where the field
+/// is 0 (outside a resampled domain) worms stand still; an all-zero field gives k = 0. The
+/// cube must outlive the field. Throws ValueError when the field is missing or not vec3,
+/// holds a non-finite value, or speed is not in (0, 10^6].
+std::unique_ptr<VectorField> projectedField(const volume::Cube&, const std::string& name, double speed = 1.0);
+
 /// The shard flow of key-framed cutting lines over a W x H frame and D frames (section 3.2:
 /// the paper grows its worms along it), (dx, dy, 1). Cross-sections are cached per time.
 std::unique_ptr<VectorField> shardFlowField(std::vector<solids::CuttingSurface> lines, int W, int H, int D,
