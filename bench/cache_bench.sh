@@ -18,8 +18,9 @@ log() { echo "cache_bench: $*" >&2; }
 
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/cubist-cache-bench.XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
-# A copy of the binary: every run uses the same one, whatever is rebuilt meanwhile.
-cp "$1" "$tmp/cubist"
+# A copy of the binary and its commands library (the two halves, issue 16 item 4): every run
+# uses the same ones, whatever is rebuilt meanwhile.
+cp "$1" "$(dirname "$1")/libcubist_commands.so" "$tmp/"
 cubist=$tmp/cubist
 export CUBIST_PROGRESS=0
 now() { date +%s.%N; }
