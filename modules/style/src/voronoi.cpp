@@ -5,15 +5,19 @@
 // takes the worm whose whole trajectory (x(s), y(s), s) is nearest in 3D, time scaled by
 // voronoi.time_scale pixels per frame (the 3D Voronoi cells the cones approximate), computed
 // exactly against the curve (solids::nearestOnSpans), per tile (about 8x8 time-scaled units,
-// whatever the pixel steps, split in four where its sites crowd) only against the span boxes
-// that survive an exact corner test (tileSites), found in a grid of x/y columns. Most pixels
-// never solve: each span is also cut into chords within 0.02 of it, whose distances bound the
-// curve's on both sides; a tile's pixels take those bounds for every site in one vectorised
-// pass (chordBounds), and a pixel whose least bound's site is below every other's is owned
-// without a solve. A whole tile is owned at once where its centre's owner is certified at its
-// corners (certifyTile). A style file's data.colour colours each cell by a field along its worm
-// (a track of that name) through the transfer function: at the worm's point at the plane's
-// time on a time plane, at the pixel's time (held within the worm's life) on any other.
+// whatever the pixel steps) only against the span boxes that survive an exact corner test
+// (tileSites), found in a grid of x/y columns. Most pixels never solve: each span is also cut
+// into chords within 0.02 of it, whose distances bound the curve's on both sides, and a site
+// whose tile lies wholly where its end (or start) is provably nearest (apexOf: the cone of its
+// speed bound from that end) is bounded by that point exactly. A whole tile is owned at once
+// where its centre's owner is certified at its corners (certifyTile); else it is halved into
+// blocks, each owned whole where the site nearest its centre by the bounds is certified at its
+// corners, and only the pixels of the smallest blocks that fail take every site's bounds in one
+// vectorised pass (chordBounds): a pixel whose least bound's site is below every other's is
+// owned without a solve, the rest solve. A style file's data.colour colours each cell by a
+// field along its worm (a track of that name) through the transfer function: at the worm's
+// point at the plane's time on a time plane, at the pixel's time (held within the worm's
+// life) on any other.
 #include "detail/common.h"
 #include "detail/styles_impl.h"
 
@@ -158,7 +162,7 @@ public:
         const int TX = tileSide(su), TY = tileSide(sv);
         const bool alongRows = su <= sv; // the fast axis: x (rows) or y (columns)
         const int tilesX = (PW + TX - 1) / TX, tilesY = (PH + TY - 1) / TY;
-        const auto drawTile = [&](auto& self, int x0, int y0, int x1, int y1) -> void {
+        const auto drawTile = [&](int x0, int y0, int x1, int y1) {
             // The tile's pixel centres span a parallelogram: its corners (time scaled), their
             // box, and its centre (index space).
             std::array<Vec3, 4> corner;
@@ -187,28 +191,6 @@ public:
             // are bounded exactly by that point instead of their chords.
             scratch.apex.resize(ns);
             for (std::size_t j = 0; j < ns; ++j) scratch.apex[j] = std::int8_t(apexOf(sites[j].worm, corner));
-            // A tile whose chords' work (pixels x chords) is large, as near the trajectories
-            // where sites crowd, is split in four, each with its own (fewer) sites.
-            if (n > 1) {
-                std::size_t chords = 0;
-                for (std::size_t j = 0; j < ns; ++j) {
-                    const Site& st = sites[j];
-                    if (scratch.apex[j] >= 0) {
-                        ++chords;
-                        continue;
-                    }
-                    for (std::uint32_t c = 0; c < st.count; ++c) {
-                        const auto [h0, h1] = chordsOf(st.worm, siteSpans[st.first + c]);
-                        chords += h1 - h0;
-                    }
-                }
-                if (n * chords > kSplitWork) {
-                    const int xm = x1 - x0 > 1 ? (x0 + x1) / 2 : x1, ym = y1 - y0 > 1 ? (y0 + y1) / 2 : y1;
-                    for (const auto& [a0, b0, a1, b1] : {std::array<int, 4>{x0, y0, xm, ym}, {xm, y0, x1, ym}, {x0, ym, xm, y1}, {xm, ym, x1, y1}})
-                        if (a0 < a1 && b0 < b1) self(self, a0, b0, a1, b1);
-                    return;
-                }
-            }
             // The pixels in walk order: along the fast axis, boustrophedon (neighbours share
             // sites and colours), and their centres time scaled (a worm's shift cancels in
             // differences).
@@ -237,51 +219,61 @@ public:
             std::int64_t whole = -1;
             if (S.owner >= 0)
                 for (std::size_t a = 0; a < ns && whole < 0; ++a)
-                    if (sites[a].worm == std::uint32_t(S.owner) && certifyTile(corner, sites, siteSpans, S.apex, a, S.q, R2))
+                    if (sites[a].worm == std::uint32_t(S.owner) && certifyTile(corner, sites, siteSpans, S.apex, a, S.q, 0, R2))
                         whole = std::int64_t(a);
             if (whole < 0 && ns > 0) {
                 S.lo1.assign(n, kInf), S.lo2.assign(n, kInf), S.up1.assign(n, kInf), S.a1.assign(n, -1);
                 S.lb.resize(ns * n);
-                // The chords' bounds first at every step-th pixel along the fast axis (and each
-                // row's last). A site's distance changes by at most |p - c| from pixel c to p, so
-                // a pixel between two of them takes bounds from the nearer-certified one and is
-                // owned where those still separate; only the rest take the chords' bounds too.
-                const double fastStep = alongRows ? su : sv;
-                const int step = nFast >= 3 && fastStep > 0 ? int(std::clamp(std::floor(kLattice / fastStep), 1.0, double(nFast))) : 1;
+                // Blocks of the tile, halved while they fail: a block is owned whole where
+                // the site of the least upper bound at its centre is certified at its corners
+                // (certifyTile, from that site's nearest chord point or its apex); blocks of at
+                // most kLeaf pixels that fail take every pixel's chord bounds.
+                S.own.assign(n, -1);
                 S.idx.clear();
-                for (std::size_t i = 0; i < n; ++i) {
-                    const int fi0 = int(i % std::size_t(nFast));
-                    if (step == 1 || fi0 % step == 0 || fi0 == nFast - 1) S.idx.push_back(std::uint32_t(i));
-                }
-                chordBounds(sites, siteSpans, n, S.idx.data(), S.idx.size(), S);
-                if (S.idx.size() < n) {
-                    S.idx.clear();
-                    for (std::size_t i = 0; i < n; ++i) {
-                        const int fi0 = int(i % std::size_t(nFast));
-                        if (fi0 % step == 0 || fi0 == nFast - 1) continue;
-                        const std::size_t c0 = i - std::size_t(fi0 % step), c1 = std::min(c0 + std::size_t(step), i - fi0 + std::size_t(nFast) - 1);
-                        double bestGap = -kInf;
-                        bool none = false;
-                        for (const std::size_t c : {c0, c1}) {
-                            const double dx = S.px[i] - S.px[c], dy = S.py[i] - S.py[c], dz = S.pz[i] - S.pz[c];
-                            const double dd = std::sqrt(dx * dx + dy * dy + dz * dz);
-                            const double up = S.up1[c] + dd, lo2 = S.lo2[c] - dd, lo1 = S.lo1[c] - dd;
-                            if (lo2 - up > bestGap) {
-                                bestGap = lo2 - up;
-                                S.up1[i] = up, S.lo2[i] = lo2, S.lo1[i] = lo1, S.a1[i] = S.a1[c];
-                            }
-                            if (lo1 > radius + room) { // every site beyond the radius
-                                S.up1[i] = S.lo2[i] = kInf, S.lo1[i] = lo1;
-                                none = true;
-                                break;
-                            }
-                        }
-                        if (none || (S.up1[i] + room < S.lo2[i] && S.up1[i] + room <= radius)) continue;
-                        S.lo1[i] = S.lo2[i] = S.up1[i] = kInf, S.a1[i] = -1;
-                        S.idx.push_back(std::uint32_t(i));
+                const auto at = [&](int si, int fi) { return std::size_t(si) * nFast + std::size_t(si % 2 ? nFast - 1 - fi : fi); };
+                const auto block = [&](auto& me, int f0, int f1, int s0, int s1) -> void {
+                    if ((f1 - f0) * (s1 - s0) <= kLeaf) {
+                        for (int si = s0; si < s1; ++si)
+                            for (int fi = f0; fi < f1; ++fi) S.idx.push_back(std::uint32_t(at(si, fi)));
+                        return;
                     }
-                    if (!S.idx.empty()) chordBounds(sites, siteSpans, n, S.idx.data(), S.idx.size(), S);
-                }
+                    std::array<Vec3, 4> bc;
+                    {
+                        int c = 0;
+                        for (int si : {s0, s1 - 1})
+                            for (int fi : {f0, f1 - 1}) {
+                                const std::size_t i = at(si, fi);
+                                bc[c++] = {S.px[i], S.py[i], S.pz[i]};
+                            }
+                    }
+                    const Vec3 mid = 0.25 * (bc[0] + bc[1] + bc[2] + bc[3]);
+                    double bestUp = kInf, epsA = 0;
+                    std::size_t a = 0;
+                    Vec3 q{0, 0, 0};
+                    for (std::size_t j = 0; j < ns; ++j) {
+                        Vec3 qj;
+                        double eps = 0, d2;
+                        if (S.apex[j] >= 0) {
+                            qj = mCones[sites[j].worm].e[S.apex[j]];
+                            d2 = dot(mid - qj, mid - qj);
+                        } else {
+                            eps = mChordEps[sites[j].worm];
+                            d2 = nearestChordPoint(sites[j], siteSpans, mid, qj);
+                        }
+                        const double up = std::sqrt(d2) + eps;
+                        if (up < bestUp) bestUp = up, a = j, q = qj, epsA = eps;
+                    }
+                    if (certifyTile(bc, sites, siteSpans, S.apex, a, q, epsA, R2)) {
+                        for (int si = s0; si < s1; ++si)
+                            for (int fi = f0; fi < f1; ++fi) S.own[at(si, fi)] = std::int64_t(a);
+                        return;
+                    }
+                    const int fm = f1 - f0 > 1 ? (f0 + f1) / 2 : f1, sm = s1 - s0 > 1 ? (s0 + s1) / 2 : s1;
+                    for (const auto& [a0, b0, a1, b1] : {std::array<int, 4>{f0, s0, fm, sm}, {fm, s0, f1, sm}, {f0, sm, fm, s1}, {fm, sm, f1, s1}})
+                        if (a0 < a1 && b0 < b1) me(me, a0, a1, b0, b1);
+                };
+                block(block, 0, nFast, 0, nSlow);
+                if (!S.idx.empty()) chordBounds(sites, siteSpans, n, S.idx.data(), S.idx.size(), S);
             }
             std::vector<ColourMemo>& memos = S.memos; // indexed by the pixel's place along the fast axis
             memos.assign(std::size_t(nFast), ColourMemo{});
@@ -293,6 +285,8 @@ public:
                     bsite = whole;
                 } else if (ns == 0) {
                     continue; // no site within the radius of any pixel here
+                } else if (S.own[i] >= 0) {
+                    bsite = S.own[i]; // its block's
                 } else if (S.up1[i] + room < S.lo2[i] && S.up1[i] + room <= radius) {
                     bsite = S.a1[i]; // certified by the chords
                 } else if (S.lo1[i] > radius + room) {
@@ -358,7 +352,7 @@ public:
         };
         tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
             const int x0 = (tile % tilesX) * TX, y0 = (tile / tilesX) * TY;
-            drawTile(drawTile, x0, y0, std::min(PW, x0 + TX), std::min(PH, y0 + TY));
+            drawTile(x0, y0, std::min(PW, x0 + TX), std::min(PH, y0 + TY));
         });
         d.layers.emplace_back(std::move(layer));
     }
@@ -370,13 +364,10 @@ private:
     /// A tile's side in time-scaled index units (8x8 pixels at unit steps; 6 and 12 measured
     /// slower on the oblique plane), and the most pixels a side.
     static constexpr int kTile = 8;
-    /// A tile is split in four where its pixels times its sites' chords exceed this (12,000
-    /// and 24,000 measured slower on x-t planes, and no faster on oblique ones).
-    static constexpr std::size_t kSplitWork = 6000;
     static constexpr int kMaxTileSide = 128;
-    /// The chords' bounds are taken first every this many time-scaled units along a tile's
-    /// fast axis (0: at every pixel).
-    static constexpr double kLattice = 1.0;
+    /// A tile that its centre's site does not own whole is halved into blocks down to this
+    /// many pixels, whose failures take every pixel's chord bounds.
+    static constexpr int kLeaf = 8;
 
     struct W {
         const solids::Solid* solid;
@@ -506,7 +497,9 @@ private:
         /// upper bound and site (a1), and each site's lower bound (lb, site by site)
         std::vector<double> lo1, lo2, up1, lb, m;
         std::vector<double> gx, gy, gz;  ///< chordBounds' pixels, gathered
+        std::vector<double> g1, g2, gu, ga, gl; ///< and their lo1, lo2, up1, a1 and a site's bound
         std::vector<std::uint32_t> idx;  ///< the pixels chordBounds takes
+        std::vector<std::int64_t> own;   ///< per pixel: its block's site (-1: none)
         std::vector<std::int64_t> a1;
         std::vector<std::int8_t> apex; ///< per site: apexOf on the tile
         double mag = 0;                ///< the pixels' largest coordinate
@@ -698,6 +691,7 @@ private:
         const std::size_t ns = sites.size();
         // the pixels' centres gathered, so that the loops over them vectorise
         S.gx.resize(count), S.gy.resize(count), S.gz.resize(count), S.m.resize(count);
+        S.g1.assign(count, kInf), S.g2.assign(count, kInf), S.gu.assign(count, kInf), S.ga.assign(count, -1.0), S.gl.resize(count);
         for (std::size_t i = 0; i < count; ++i) S.gx[i] = S.px[idx[i]], S.gy[i] = S.py[idx[i]], S.gz[i] = S.pz[idx[i]];
         const double* px = S.gx.data();
         const double* py = S.gy.data();
@@ -727,18 +721,44 @@ private:
             // an apex's distance is exact but for rounding, which is of the coordinates' size
             const double eps = S.apex[j] >= 0 ? 1e-9 * (mCones[st.worm].mag + S.mag) : mChordEps[st.worm];
             double* lb = S.lb.data() + j * n;
-            for (std::size_t i = 0; i < count; ++i) {
-                const std::size_t at = idx[i];
+            double *g1 = S.g1.data(), *g2 = S.g2.data(), *gu = S.gu.data(), *ga = S.ga.data(), *gl = S.gl.data();
+            const double jd = double(j);
+            for (std::size_t i = 0; i < count; ++i) { // branch free, so that it vectorises
                 const double dd = std::sqrt(m[i]);
-                const double lo = dd - eps;
-                lb[at] = lo;
-                if (lo < S.lo1[at]) {
-                    S.lo2[at] = S.lo1[at], S.lo1[at] = lo, S.up1[at] = dd + eps, S.a1[at] = std::int64_t(j);
-                } else if (lo < S.lo2[at]) {
-                    S.lo2[at] = lo;
-                }
+                const double lo = dd - eps, l1 = g1[i], l2 = g2[i];
+                const bool first = lo < l1;
+                const double mx = lo < l1 ? l1 : lo;
+                g2[i] = mx < l2 ? mx : l2;
+                g1[i] = first ? lo : l1;
+                gu[i] = first ? dd + eps : gu[i];
+                ga[i] = first ? jd : ga[i];
+                gl[i] = lo;
+            }
+            for (std::size_t i = 0; i < count; ++i) lb[idx[i]] = gl[i];
+        }
+        for (std::size_t i = 0; i < count; ++i) {
+            const std::size_t at = idx[i];
+            S.lo1[at] = S.g1[i], S.lo2[at] = S.g2[i], S.up1[at] = S.gu[i], S.a1[at] = std::int64_t(S.ga[i]);
+        }
+    }
+
+    /// The squared distance from p to the site's chords on its listed spans, and in q the
+    /// chord point nearest p (within the site's chord deviation of its curve).
+    double nearestChordPoint(const Site& st, const std::uint32_t* siteSpans, const Vec3& p, Vec3& q) const
+    {
+        double best = kInf;
+        for (std::uint32_t c = 0; c < st.count; ++c) {
+            const auto [h0, h1] = chordsOf(st.worm, siteSpans[st.first + c]);
+            for (std::uint32_t h = h0; h < h1; ++h) {
+                const Chord& ch = mChords[h];
+                const double dx = p.x - ch.ax, dy = p.y - ch.ay, dz = p.z - ch.az;
+                const double u = std::clamp((dx * ch.ex + dy * ch.ey + dz * ch.ez) * ch.inv, 0.0, 1.0);
+                const Vec3 r{ch.ax + u * ch.ex, ch.ay + u * ch.ey, ch.az + u * ch.ez};
+                const double d2 = dot(p - r, p - r);
+                if (d2 < best) best = d2, q = r;
             }
         }
+        return best;
     }
 
     /// Whether site `a` is provably the one nearest every pixel of a tile, strictly, within R2,
@@ -750,7 +770,7 @@ private:
     /// farther than |p - q| + eps from its chords, so farther than q, at every pixel. The
     /// sites' spans that tileSites dropped are farther than q already.
     bool certifyTile(const std::array<Vec3, 4>& corner, const std::vector<Site>& sites, const std::uint32_t* siteSpans,
-                     const std::vector<std::int8_t>& apex, std::size_t a, const Vec3& q, double R2) const
+                     const std::vector<std::int8_t>& apex, std::size_t a, const Vec3& q, double epsA, double R2) const
     {
         std::array<double, 4> u2{};
         double umax2 = 0, mag2 = dot(q, q);
@@ -760,8 +780,8 @@ private:
             umax2 = std::max(umax2, u2[c]);
             mag2 = std::max(mag2, dot(corner[c], corner[c]));
         }
-        if (!(umax2 * kSlack <= R2) || !std::isfinite(umax2)) return false;
         const double umax = std::sqrt(umax2);
+        if (!((umax + epsA) * (umax + epsA) * kSlack <= R2) || !std::isfinite(umax2)) return false;
         const double room = 1e-9 * (1 + mag2 + umax2); // rounding of the squares below
         for (std::size_t j = 0; j < sites.size(); ++j) {
             if (j == a) continue;
@@ -769,14 +789,14 @@ private:
             if (apex[j] >= 0) {
                 // its distance is exactly to its apex e: dist^2(p, e) - |p - q|^2 is linear in p
                 const Vec3& e = mCones[st.worm].e[apex[j]];
-                const double roomE = room + 1e-9 * dot(e, e);
+                const double roomE = room + 1e-9 * dot(e, e) + 2 * epsA * umax + epsA * epsA;
                 for (int c = 0; c < 4; ++c) {
                     const Vec3 d = corner[c] - e;
                     if (!(dot(d, d) > u2[c] + roomE)) return false;
                 }
                 continue;
             }
-            const double eps = mChordEps[st.worm];
+            const double eps = mChordEps[st.worm] + epsA;
             std::array<double, 4> need;
             for (int c = 0; c < 4; ++c) need[c] = u2[c] + 2 * eps * umax + eps * eps + room;
             for (std::uint32_t i = 0; i < st.count; ++i) {
