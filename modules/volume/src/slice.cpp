@@ -222,6 +222,30 @@ public:
         }
     }
 
+    /// Nearest along a row segment of n <= 16 samples, p stepping by du as sliceCube does:
+    /// first every sample's voxel address (prefetched), then the copies, so that the misses
+    /// overlap and the address is worked out once. src[k] = nullptr where p lies outside.
+    void nearestRow(Vec3 p, const Vec3& du, int n, const V* src[], V cst[])
+    {
+        for (int k = 0; k < n; ++k, p = p + du) {
+            if (!inside(p, mW, mH, mD)) {
+                src[k] = nullptr;
+                continue;
+            }
+            const int x = std::clamp(floorInt(p.x + 0.5), 0, mW - 1);
+            const int y = std::clamp(floorInt(p.y + 0.5), 0, mH - 1);
+            const int z = std::clamp(floorInt(p.z + 0.5), 0, mD - 1);
+            need(x >> 3, y >> 3, z >> 3, 1);
+            if (mB.mask[0]) {
+                src[k] = mB.ptr[0] + (unsigned(x & 7) << 6 | unsigned(y & 7) << 3 | unsigned(z & 7));
+                __builtin_prefetch(src[k]);
+            } else {
+                cst[k] = mB.ptr[0][0]; // the block's constant may change before the copy
+                src[k] = &cst[k];
+            }
+        }
+    }
+
 private:
     struct Slot {
         openvdb::Coord key;       ///< leaf coordinates (voxel >> 3)
@@ -451,12 +475,28 @@ void sliceGridAs(const GridT& grid, const CubeInfo& info, const SliceGeometry& g
             }
             const int i1 = std::min(i0 + kTile, g.width);
             for (int j = j0; j < std::min(j0 + kTile, g.height); ++j) {
+                float* out = &img.data[(std::size_t(j) * g.width + i0) * nc + c0];
+                if constexpr (M == Interp::Nearest) {
+                    const typename GridT::ValueType* src[kTile];
+                    typename GridT::ValueType cst[kTile];
+                    s.nearestRow(g.pixelCenter(i0, j), g.du, i1 - i0, src, cst);
+                    for (int k = 0; k < i1 - i0; ++k, out += nc) {
+                        if (!src[k]) continue; // stays 0
+                        if constexpr (std::is_same_v<typename GridT::ValueType, float>) {
+                            out[0] = *src[k];
+                        } else {
+                            out[0] = (*src[k])[0];
+                            out[1] = (*src[k])[1];
+                            out[2] = (*src[k])[2];
+                        }
+                    }
+                    continue;
+                }
                 // Step along the row instead of recomputing each pixel centre.
                 Vec3 p = g.pixelCenter(i0, j);
                 for (int i = i0; i < i1; ++i, p = p + g.du)
                     if (inside(p, W, H, D)) s.template prefetch<M>(p);
                 p = g.pixelCenter(i0, j);
-                float* out = &img.data[(std::size_t(j) * g.width + i0) * nc + c0];
                 for (int i = i0; i < i1; ++i, p = p + g.du, out += nc) {
                     if (!inside(p, W, H, D)) continue; // stays 0
                     const auto v = s.template sample<M>(p);
