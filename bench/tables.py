@@ -94,23 +94,37 @@ def ingest(ctx, runs):
 
 
 def oblique(ctx, runs):
-    mine, vtk = runs.get("ObliqueSlice/cubist"), runs.get("ObliqueSlice/vtkImageReslice")
-    if not mine or not vtk:
+    rows, first = [], None
+    for mode in ("nearest", "linear", "cubic"):
+        suffix = "" if mode == "linear" else "/" + mode  # linear keeps its old names
+        mine, vtk = runs.get("ObliqueSlice/cubist" + suffix), runs.get("ObliqueSlice/vtkImageReslice" + suffix)
+        if not mine or not vtk:
+            continue
+        first = first or mine
+        r = seconds(mine) / seconds(vtk)
+        rows.append([mode, fmt_time(seconds(mine)), fmt_time(seconds(vtk)), fmt_ratio(r),
+                     target(r <= 0.6, "<= 0.6x")])
+    if not rows:
         return None
-    r = seconds(mine) / seconds(vtk)
-    rows = [["cubist sliceCube, Vec3 grid", ctx.get("cubist_threading"), fmt_time(seconds(mine)),
-             fmt_ratio(r), target(r <= 1.0, "<= 1.0x")],
-            ["vtkImageReslice, 3-component float vtkImageData", ctx.get("vtk_threading"),
-             fmt_time(seconds(vtk)), fmt_ratio(1.0), ""]]
-    inside = mine.get("inside", 0) * 100
-    return (f"### Oblique 640x480 trilinear slice ({ctx.get('cube')} colour cube, "
-            f"medians of {reps(mine)})\n\n"
-            + table(["implementation", "threads", "time per slice", "vs vtkImageReslice",
-                     "target"], rows)
+    inside = first.get("inside", 0) * 100
+
+    def agree(mode):
+        key = "" if mode == "linear" else "_" + mode
+        d = ctx.get("max_abs_difference" + key)
+        if d is None:
+            return None
+        return f"{mode} within {float(d):.1e} at {ctx.get('checked_pixels' + key)} pixels"
+    checks = "; ".join(a for a in (agree(m) for m in ("nearest", "linear", "cubic")) if a)
+    ties = ctx.get("tie_pixels_differing_nearest")
+    return (f"### Oblique 640x480 slice against vtkImageReslice ({ctx.get('cube')} colour cube, "
+            f"medians of {reps(first)})\n\n"
+            + table(["interpolation", "cubist sliceCube, Vec3 grid", "vtkImageReslice, 3-component float",
+                     "ratio", "target"], rows)
             + f"\n\nPlane: {ctx.get('plane')}; {inside:.0f}% of its pixels lie inside the cube. "
-            f"Checked before timing: the two agree within {float(ctx.get('max_abs_difference', 'nan')):.1e} "
-            f"at all {ctx.get('checked_pixels')} pixels at least one voxel inside. "
-            "VTK's threading is its default.")
+            f"cubist: {ctx.get('cubist_threading')}; VTK: {ctx.get('vtk_threading')} (its default). "
+            f"Checked before timing, at the pixels whose taps all lie inside: {checks}"
+            + (f" (nearest: {ties} pixels within 1e-4 voxel of a rounding tie pick the other voxel)" if ties else "")
+            + ".")
 
 
 def memory(ctx, runs):
