@@ -5,13 +5,8 @@
 #include <cubist/volume/io.h>
 #include <cubist/volume/vdb.h>
 
-#include <algorithm>
-#include <atomic>
-#include <chrono>
 #include <cstdio>
-#include <exception>
 #include <filesystem>
-#include <future>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -126,50 +121,6 @@ bool cacheMatches(const volume::Cube& cube, const std::string& inputPath, const 
         return false;
     }
 }
-
-/// Importance and orientation (one sweep) on the calling thread, and the flow beside them on
-/// a thread of its own: the sweep keeps about 1.5 of the two cores busy (its serial parts:
-/// reading and blurring each colour frame, the writer's leaves), and the flow fills the rest.
-/// The flow reads a cube of its own that shares the grids `cube` holds now (read-only; a
-/// delay-loaded grid's leaves load under OpenVDB's own lock), so it sees exactly what it would
-/// after the sweep, less the sweep's grids, which it does not read; its grids are added to
-/// `cube` when both are done. Progress: the two counts together, on the calling thread; a
-/// cancel or an error in either stops the other before it is reported.
-void computeFusedBesideFlow(volume::Cube& cube, const AnalysisRequest& r, const ProgressFn& progress)
-{
-    volume::Cube flowCube;
-    flowCube.info = cube.info;
-    const std::vector<std::string> before = cube.fieldNames();
-    for (const auto& name : before) volume::setGrid(flowCube, volume::findGrid(cube, name));
-    const std::int64_t D = cube.info.depth;
-    std::atomic<std::int64_t> flowDone{0};
-    std::atomic<bool> stop{false};
-    const ProgressFn flowProgress = [&](std::int64_t done, std::int64_t) {
-        flowDone.store(done);
-        return !stop.load();
-    };
-    std::future<void> flow = std::async(std::launch::async, [&] { computeFlow(flowCube, r.flowOptions, flowProgress); });
-    const auto both = [&](std::int64_t fieldsDone) { reportProgress(progress, fieldsDone + flowDone.load(), 2 * D); };
-    try {
-        computeImportanceAndOrientation(cube, r.fields, [&](std::int64_t done, std::int64_t) {
-            both(done);
-            return true;
-        });
-        while (flow.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) both(D);
-    } catch (...) {
-        stop.store(true);
-        try {
-            flow.get();
-        } catch (...) {
-        }
-        throw;
-    }
-    flow.get(); // the flow's own error, if any
-    for (const auto& name : flowCube.fieldNames())
-        if (std::find(before.begin(), before.end(), name) == before.end())
-            volume::setGrid(cube, volume::findGrid(flowCube, name));
-    both(D);
-}
 } // namespace
 
 AnalysisRequest parseFieldList(const std::string& list)
@@ -247,9 +198,8 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
     if (r.importance) groups.push_back("importance");
     if (r.orientation) groups.push_back("orientation");
     if (r.flow) groups.push_back("flow");
-    // Importance and orientation share one sweep when both must be computed, and the flow,
-    // when it must be computed too, runs beside that sweep.
-    bool fusedDone = false, flowDone = false;
+    // Importance and orientation share one sweep when both must be computed.
+    bool fusedDone = false;
     for (const auto& group : groups) {
         const auto grids = gridsOf(group);
         const std::string key = inputPath.empty() ? "" : cacheKey(cube, inputPath, group, r);
@@ -271,16 +221,11 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
                 report.notes.push_back(std::string(e.what()) + "; recomputing");
             }
         }
-        if ((fusedDone && group == "orientation") || (flowDone && group == "flow")) {
+        if (fusedDone && group == "orientation") {
             // computed with importance below
         } else if (group == "importance" && r.orientation && !cube.hasField(kOrientationField) &&
                    !cacheMatches(cube, inputPath, "orientation", r)) {
-            if (r.flow && !cube.hasField(kFlowField) && !cacheMatches(cube, inputPath, "flow", r)) {
-                computeFusedBesideFlow(cube, r, progress);
-                flowDone = true;
-            } else {
-                computeImportanceAndOrientation(cube, r.fields, progress);
-            }
+            computeImportanceAndOrientation(cube, r.fields, progress);
             fusedDone = true;
         } else {
             compute(cube, group, r, progress);
