@@ -9,6 +9,7 @@
 #include <optional>
 #include <type_traits>
 #include <cmath>
+#include <cstring>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #if defined(__SSE2__)
@@ -76,7 +77,11 @@ struct Lanes<openvdb::Vec3f> {
     static T load(const openvdb::Vec3f& v)
     {
         const float* f = v.asPointer();
-        const __m128 xy = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(f)));
+        // x and y as one 8-byte load (movsd): through memcpy, since a float's address need not
+        // be a double's (UBSan flags _mm_load_sd's double* dereference there).
+        double d;
+        std::memcpy(&d, f, sizeof d);
+        const __m128 xy = _mm_castpd_ps(_mm_set_sd(d));
         return {_mm_movelh_ps(xy, _mm_load_ss(f + 2))}; // 12 bytes read, not 16
     }
     static T zero() { return {_mm_setzero_ps()}; }
