@@ -62,7 +62,7 @@ public:
         : mCube(c), mSampler(c, name, volume::Interp::Linear), mExt{c.info.width, c.info.height, c.info.depth},
           mA(c.info.axes[0]), mB(c.info.axes[1])
     {
-        const auto what = [&] { return printable(c.info.source) + ": --field projected:" + printable(name); };
+        const auto what = [&] { return printable(c.info.source) + ": projected:" + printable(name); }; // library errors name no CLI flag
         if (c.fieldType(name) != volume::FieldType::Vec3)
             throw ValueError(what() + ": a float field (expected a vec3 field, a velocity say)");
         if (!(speed > 0 && speed <= 1e6)) {
