@@ -162,18 +162,23 @@ void clearRoot()
 
 } // namespace
 
-void addCache(CLI::App& app)
+void addCache(CLI::App& app, bool run)
 {
     auto* c = app.add_subcommand("cache", "List or clear the caches of derived fields and solids");
     c->require_subcommand(1);
     auto listed = std::make_shared<std::string>();
     auto* list = c->add_subcommand("list", "The cache folder(s) of INPUT, or of the cache root: each file with its size and last use, and the total");
     list->add_option("input", *listed, "the input whose caches to list (default: the cache root's folders)");
-    list->callback([listed] { listed->empty() ? listRoot() : listInput(*listed); });
+    // The callbacks own what the options write: a probe (run false) keeps them and does nothing.
+    list->callback([listed, run] {
+        if (run) listed->empty() ? listRoot() : listInput(*listed);
+    });
     auto cleared = std::make_shared<std::string>();
     auto* clear = c->add_subcommand("clear", "Remove the cache files of INPUT, or of the cache root (only files cubist writes)");
     clear->add_option("input", *cleared, "the input whose caches to remove (default: every input folder of the cache root)");
-    clear->callback([cleared] { cleared->empty() ? clearRoot() : clearInput(*cleared); });
+    clear->callback([cleared, run] {
+        if (run) cleared->empty() ? clearRoot() : clearInput(*cleared);
+    });
 }
 
 } // namespace cubist::app

@@ -24,7 +24,8 @@ char** programArgv();
 void addGrow(CLI::App& app);
 void addRender(CLI::App& app);
 void addBrushes(CLI::App& app);
-void addCache(CLI::App& app);
+/// `cache list|clear`; run false: the options parse and nothing runs (main.cpp's probe).
+void addCache(CLI::App& app, bool run = true);
 void addView(CLI::App& app);
 
 /// An --fps given on the command line must be a frame rate in (0, 10^6]: NaN, 0 or a negative

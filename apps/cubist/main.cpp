@@ -22,13 +22,6 @@ namespace {
 
 using cubist::app::InfoArgs;
 
-/// No callback anywhere in `app`'s tree: the probe only parses.
-void noCallbacks(CLI::App* app)
-{
-    app->callback(nullptr);
-    for (CLI::App* sub : app->get_subcommands([](CLI::App*) { return true; })) noCallbacks(sub);
-}
-
 /// Whether this command line is `cache`, or `info` on what the light half prints (info.h's
 /// infoIsLight), parsed by the same options as the real run; anything else (another subcommand,
 /// --help, a line that does not parse, a global option whose value is wrong) is the heavy
@@ -40,9 +33,10 @@ bool lightCommand(int argc, char** argv, InfoArgs& args)
         cubist::app::GlobalArgs g;
         cubist::app::addGlobalOptions(app, g);
         CLI::App* info = cubist::app::addInfoOptions(app, args);
-        cubist::app::addCache(app);
+        // Only parses: the callbacks must stay, since they own the strings the options write
+        // (removing them freed those strings under the parse: a use after free, CI's segfault).
+        cubist::app::addCache(app, false);
         CLI::App* cache = app.get_subcommand("cache");
-        noCallbacks(cache);
         app.parse(argc, argv);
         if (!info->parsed() && !cache->parsed()) return false;
         cubist::app::applyGlobalOptions(g); // --cache-dir decides where the cache folder is

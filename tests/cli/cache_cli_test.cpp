@@ -256,6 +256,29 @@ TEST_F(CacheCli, ListShowsEachFileWithItsSizeAndTheTotal)
     EXPECT_NE(none.out.find("no cache of"), std::string::npos) << none.out;
 }
 
+// The light executable parses `cache` twice: first in a probe that decides whether it runs the
+// command itself. The probe once dropped the callbacks that own the strings its options write, and
+// parsing then wrote INPUT into freed memory (CI's intermittent segfault of `cache clear`). A
+// short relative INPUT fits in the string itself, so AddressSanitizer sees that write (a long one
+// is written by libstdc++, which it does not instrument).
+TEST_F(CacheCli, ShortRelativeInputsAreParsedIntoLiveStrings)
+{
+    ASSERT_EQ(runCubist({"analyze", d / "sq.vdb", "--fields", "importance"}).status, 0);
+    const fs::path was = fs::current_path();
+    fs::current_path(d.path());
+    const auto list = runCubist({"cache", "list", "sq.vdb"});
+    const auto clear = runCubist({"cache", "clear", "sq.vdb"});
+    const auto again = runCubist({"cache", "list", "sq.vdb"});
+    fs::current_path(was);
+    ASSERT_EQ(list.status, 0) << list.err;
+    EXPECT_NE(list.out.find("importance.vdb"), std::string::npos) << list.out;
+    ASSERT_EQ(clear.status, 0) << clear.err;
+    EXPECT_NE(clear.out.find("removed 2 files"), std::string::npos) << clear.out; // importance, the tag
+    EXPECT_FALSE(fs::exists(d / "sq.vdb.cubist-cache/importance.vdb"));
+    ASSERT_EQ(again.status, 0) << again.err;
+    EXPECT_EQ(again.out.find("importance.vdb"), std::string::npos) << again.out;
+}
+
 TEST_F(CacheCli, ClearRemovesOnlyCubistsFilesAndRefusesOtherFolders)
 {
     // beside the input (the default), with a file of the user's and a link out of the folder
