@@ -88,6 +88,11 @@ cubist_test(cubist_pipeline_tests
   SOURCES pipeline/recipes_test.cpp
   LIBS cubist::pipeline cubist::solids cubist::volume cubist::analysis)
 add_dependencies(cubist_pipeline_tests cubist)
+# A window of frames against the whole clip (issue 15, item 1): fields, solids, frames.
+cubist_test(cubist_window_tests
+  SOURCES pipeline/window_test.cpp
+  LIBS cubist::pipeline cubist::style cubist::render cubist::solids cubist::analysis cubist::volume OpenVDB::openvdb)
+add_dependencies(cubist_window_tests cubist)
 # Cache hits decided from headers (issue 15, item 2): analyze's and a cached render's reads.
 cubist_test(cubist_cache_hit_tests
   SOURCES analysis/cache_hit_test.cpp
