@@ -49,6 +49,16 @@ cubist_bench(growth cubist::growth)
 # Iso-density adherence on scalar volumes (issue 14): data-samples/ and ../shared/data beside the tree.
 cubist_bench(isodensity cubist::analysis cubist::growth cubist::volume)
 target_compile_definitions(bench_isodensity PRIVATE CUBIST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Against VTK's streamlines (issue 14): vtkStreamTracer and vtkEvenlySpacedStreamlines2D, a
+# module only this benchmark links.
+find_package(VTK COMPONENTS FiltersFlowPaths)
+if(TARGET VTK::FiltersFlowPaths)
+  cubist_bench(streamlines cubist::analysis cubist::growth cubist::volume VTK::FiltersFlowPaths VTK::CommonDataModel VTK::CommonCore)
+  target_compile_definitions(bench_streamlines PRIVATE CUBIST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  vtk_module_autoinit(TARGETS bench_streamlines MODULES VTK::FiltersFlowPaths VTK::CommonDataModel)
+else()
+  message(STATUS "VTK's FiltersFlowPaths is absent: bench_streamlines is not built")
+endif()
 cubist_bench(render cubist::pipeline cubist::style cubist::render cubist::solids cubist::analysis cubist::volume)
 cubist_bench(coherence cubist::pipeline cubist::style cubist::render cubist::growth cubist::analysis cubist::solids cubist::volume)
 target_compile_definitions(bench_coherence PRIVATE CUBIST_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -6,7 +6,10 @@
 #include <cubist/core/memory.h>
 #include <cubist/growth/grower.h>
 
+#include <array>
 #include <cmath>
+#include <map>
+#include <vector>
 #include <gtest/gtest.h>
 
 using namespace cubist;
@@ -62,4 +65,72 @@ TEST(ExtremesGrowth, TheWorkIsEstimatedBeforeItStarts)
     // The same budget holds the default separation on a normal video.
     auto small = constantField({0.5, 0, 1}, 64, 48, 30);
     EXPECT_FALSE(growCurves(*small, GrowOptions{}).empty());
+}
+
+namespace {
+/// The least distance, over every frame, between points of two different curves on that
+/// frame, where it is below `near`; INFINITY where no two come nearer (a grid of cells of side
+/// `near`: every pair nearer than that lies in neighbouring cells).
+double nearestPairBelow(const std::vector<Curve>& curves, int depth, double near)
+{
+    double best = INFINITY;
+    for (int t = 0; t < depth; ++t) {
+        std::map<std::pair<long long, long long>, std::vector<std::array<double, 2>>> grid;
+        auto cell = [&](double v) { return (long long)std::floor(v / near); };
+        for (const auto& c : curves)
+            if (t >= c.t0 && t <= c.t1()) {
+                const auto& q = c.xy[std::size_t(t - c.t0)];
+                grid[{cell(q[0]), cell(q[1])}].push_back(q);
+            }
+        for (const auto& [k, pts] : grid)
+            for (long long dx = -1; dx <= 1; ++dx)
+                for (long long dy = -1; dy <= 1; ++dy) {
+                    const auto it = grid.find({k.first + dx, k.second + dy});
+                    if (it == grid.end()) continue;
+                    for (std::size_t i = 0; i < pts.size(); ++i)
+                        for (std::size_t j = 0; j < it->second.size(); ++j) {
+                            if (it == grid.find(k) && j <= i) continue; // a pair once, never a point with itself
+                            best = std::min(best, std::hypot(pts[i][0] - it->second[j][0], pts[i][1] - it->second[j][1]));
+                        }
+                }
+    }
+    return best < near ? best : INFINITY;
+}
+} // namespace
+
+// Issue 14 ("Against VTK's streamlines"): VTK 9.1's vtkEvenlySpacedStreamlines2D crashed at
+// 160x120 with separation 8, and at 640x480. The grower, on a swirling, time-varying field at
+// those sizes and at separations from the floor to most of the frame, grows finite curves and
+// holds what Jobard-Lefer promises: no two curves nearer on any frame than the test distance
+// (testRatio x d_sep) at which one of them ends.
+TEST(ExtremesGrowth, EverySeparationHoldsItsTestDistanceAt160x120And640x480)
+{
+    struct Case {
+        int w, h, d;
+        std::vector<double> seps;
+    };
+    int nearerThanDSep = 0; // cases whose curves come nearer than d_sep itself: the check sees pairs
+    for (const Case& c : {Case{160, 120, 6, {kMinSeparation, 1.0, 3.0, 8.0, 40.0, 119.0}},
+                          Case{640, 480, 3, {2.0, 8.0, 50.0, 479.0}}}) {
+        SCOPED_TRACE(std::to_string(c.w) + "x" + std::to_string(c.h));
+        auto f = functionField(
+            [&](const Vec3& p) {
+                return Vec3{2.5 * std::sin(p[1] / 17.0 + p[2] / 3.0), 2.5 * std::cos(p[0] / 13.0 - p[2] / 2.0), 1.0};
+            },
+            c.w, c.h, c.d);
+        for (double sep : c.seps) {
+            GrowOptions o;
+            o.separation = sep;
+            const auto curves = growCurves(*f, o);
+            ASSERT_FALSE(curves.empty()) << c.w << "x" << c.h << " d_sep " << sep;
+            for (const auto& cv : curves)
+                for (const auto& p : cv.xy) ASSERT_TRUE(std::isfinite(p[0]) && std::isfinite(p[1]));
+            if (curves.size() > 1) {
+                EXPECT_GE(nearestPairBelow(curves, c.d, o.testRatio * sep), o.testRatio * sep - 1e-9)
+                    << c.w << "x" << c.h << " d_sep " << sep << ", " << curves.size() << " curves";
+                nearerThanDSep += std::isfinite(nearestPairBelow(curves, c.d, sep));
+            }
+        }
+    }
+    EXPECT_GE(nearerThanDSep, 4); // the swirl brings curves together until the test distance ends them
 }
