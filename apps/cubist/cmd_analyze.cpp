@@ -95,7 +95,7 @@ void addAnalyze(CLI::App& app)
                 for (const auto& g : hit.reused) {
                     volume::LoadOptions lo;
                     lo.fields = analysis::cacheGridsOf(g);
-                    const volume::Cube cached = volume::loadCube(analysis::cacheFileOf(a->input, g), lo);
+                    const volume::Cube cached = volume::loadCube(analysis::cacheFileOf(*head, a->input, g, r), lo);
                     for (const auto& name : lo.fields) volume::setGrid(out, volume::findGrid(cached, name));
                 }
                 volume::saveVdb(out, a->output);

@@ -123,7 +123,7 @@ void clearInput(const std::string& input)
             throw ValueError(printable(f.dir) + ": a symbolic link, not followed (expected a cubist cache folder); nothing removed");
         if (!f.cubist)
             throw ValueError(printable(f.dir) + ": not a cubist cache folder (it holds none of the files cubist writes: "
-                             "CACHEDIR.TAG, importance.vdb, orientation.vdb, flow.vdb, KIND-KEY.cbs); nothing removed");
+                             "CACHEDIR.TAG, GROUP-KEY.vdb, KIND-KEY.cbs, importance.vdb, orientation.vdb, flow.vdb); nothing removed");
     }
     for (const auto& f : folders) report(f, analysis::clearCacheFolder(f.dir));
 }

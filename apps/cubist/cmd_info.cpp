@@ -27,7 +27,8 @@ static void printDerived(const std::string& path, const volume::Cube& cube)
         for (const auto& n : g.grids) grids += (grids.empty() ? "" : ", ") + n;
         const bool fresh = g.key == analysis::cacheKey(cube, path, g.group, analysis::requestFromParams(g.params));
         std::printf("  %-12s %s  [%s]  %s\n", g.group.c_str(), grids.c_str(),
-                    fresh ? "current" : "stale: input changed", g.params.c_str());
+                    g.legacy ? "not read: an older cubist's plain name" : fresh ? "current" : "stale: input changed",
+                    g.params.c_str());
     }
 }
 

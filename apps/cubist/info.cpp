@@ -29,14 +29,9 @@ bool infoIsLight(const InfoArgs& a)
         if (isSolidsFile(a.input)) return true;
         if (!a.resample.empty() || !a.q.empty() || volume::detectSource(a.input) != volume::SourceKind::Vdb)
             return false;
-        // analysis::listCache's files (analysis/cache.cpp's cacheFile): any of them, and the
+        // analysis::listCache's files (any variant of a derived field): any of them, and the
         // heavy half prints the cube, with them and their keys.
-        const std::string dir = analysis::cacheDir(a.input);
-        std::error_code ec;
-        if (!std::filesystem::is_directory(dir, ec)) return true;
-        for (const char* group : {"importance", "orientation", "flow"})
-            if (std::filesystem::exists(dir + "/" + group + ".vdb", ec) || ec) return false;
-        return true;
+        return !analysis::hasCachedFields(a.input);
     } catch (...) {
         return false;
     }

@@ -74,7 +74,11 @@ struct Clip {
     test::TempDir dir;
     std::string path = dir / "clip.vdb";
     explicit Clip(int seed = 0) { volume::saveVdb(noiseClip(112, 80, 24, seed), path); }
-    std::string cacheFile(const std::string& group) const { return analysis::cacheFileOf(path, group); }
+    /// The group's file for the default request (its variant: GROUP-<16 hex>.vdb).
+    std::string cacheFile(const std::string& group) const
+    {
+        return analysis::cacheFileOf(*analysis::keyCube(path), path, group, analysis::parseFieldList(group));
+    }
 };
 
 } // namespace

@@ -27,6 +27,20 @@ namespace fs = std::filesystem;
 
 namespace {
 
+/// The one cache file of `group` in `dir`, GROUP-<16 hex>.vdb (the default request's variant);
+/// a path that does not exist when there is none, "<several>" when there are more.
+std::string fieldFile(const std::string& dir, const std::string& group)
+{
+    std::string found;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec)) {
+        const std::string name = e.path().filename().string();
+        if (name.rfind(group + "-", 0) == 0 && name.size() == group.size() + 21 && isCacheFileName(name))
+            found = found.empty() ? e.path().string() : "<several>";
+    }
+    return found.empty() ? dir + "/" + group + "-(none).vdb" : found;
+}
+
 /// Sets (or unsets) an environment variable for one test, restoring it after.
 class EnvGuard {
 public:
@@ -108,7 +122,7 @@ TEST_F(CachePlacement, TheRootFromTheSetterAndFromTheEnvironment)
     auto rep = analyse(input);
     EXPECT_EQ(rep.computed, std::vector<std::string>{"importance"});
     EXPECT_TRUE(rep.notes.empty()) << rep.notes.front();
-    EXPECT_TRUE(fs::is_regular_file(where.dir + "/importance.vdb"));
+    EXPECT_TRUE(fs::is_regular_file(fieldFile(where.dir, "importance")));
     EXPECT_TRUE(fs::is_regular_file(where.dir + "/CACHEDIR.TAG"));
     EXPECT_TRUE(fs::is_regular_file(mTmp / "root/CACHEDIR.TAG"));
     EXPECT_FALSE(fs::exists(input + ".cubist-cache")) << "nothing beside the input";
@@ -128,7 +142,7 @@ TEST_F(CachePlacement, TheRootFromTheSetterAndFromTheEnvironment)
     EXPECT_EQ(cacheDir(input), mTmp / ("envroot/" + name));
     rep = analyse(input);
     EXPECT_EQ(rep.computed, std::vector<std::string>{"importance"});
-    EXPECT_TRUE(fs::is_regular_file(mTmp / ("envroot/" + name + "/importance.vdb")));
+    EXPECT_TRUE(fs::is_regular_file(fieldFile(mTmp / ("envroot/" + name), "importance")));
     EXPECT_FALSE(fs::exists(input + ".cubist-cache"));
     // the setter wins over the environment
     setCacheRoot(mTmp / "root");
@@ -202,7 +216,7 @@ TEST_F(CachePlacement, FallsBackToTheXdgFolderWhenTheInputsFolderIsReadOnly)
     const auto where = locateCache(input);
     EXPECT_TRUE(where.fallback);
     EXPECT_EQ(fs::path(where.dir).parent_path(), fs::path(mTmp / "xdg/cubist"));
-    EXPECT_TRUE(fs::is_regular_file(where.dir + "/importance.vdb"));
+    EXPECT_TRUE(fs::is_regular_file(fieldFile(where.dir, "importance")));
     ASSERT_EQ(rep.notes.size(), 1u) << "one note, the first time";
     EXPECT_NE(rep.notes[0].find("not writable"), std::string::npos) << rep.notes[0];
     EXPECT_NE(rep.notes[0].find(mounted ? "Read-only file system" : "Permission denied"), std::string::npos) << rep.notes[0];
@@ -218,7 +232,7 @@ TEST_F(CachePlacement, FallsBackToTheXdgFolderWhenTheInputsFolderIsReadOnly)
     rep = ensureFields(c, input, flow);
     EXPECT_EQ(rep.computed, std::vector<std::string>{"flow"});
     EXPECT_TRUE(rep.notes.empty()) << rep.notes.front();
-    EXPECT_TRUE(fs::is_regular_file(where.dir + "/flow.vdb"));
+    EXPECT_TRUE(fs::is_regular_file(fieldFile(where.dir, "flow")));
 }
 
 TEST_F(CachePlacement, TheFallbackRootFollowsXdgThenHome)
@@ -252,7 +266,7 @@ TEST_F(CachePlacement, WritableFoldersKeepTheCacheBesideTheInput)
     EXPECT_FALSE(fs::exists(write.dir)) << "the probe folder is not left behind";
     const auto rep = analyse(input);
     EXPECT_TRUE(rep.notes.empty());
-    EXPECT_TRUE(fs::is_regular_file(input + ".cubist-cache/importance.vdb"));
+    EXPECT_TRUE(fs::is_regular_file(fieldFile(input + ".cubist-cache", "importance")));
     EXPECT_FALSE(fs::exists(mTmp / "xdg"));
     for (const auto& e : fs::directory_iterator(input + ".cubist-cache"))
         EXPECT_EQ(e.path().filename().string().find("cubist-tmp"), std::string::npos) << "probe left: " << e.path();
@@ -274,20 +288,20 @@ TEST_F(CachePlacement, ClearRemovesOnlyCubistsFiles)
     test::spit(dir + "/.importance.cubist-tmp-999999999-0.vdb", "a killed write's temporary"); // no such process
     const auto info = inspectCacheFolder(dir);
     EXPECT_TRUE(info.cubist);
-    EXPECT_EQ(info.files.size(), 3u); // CACHEDIR.TAG, importance.vdb, orientation.vdb
+    EXPECT_EQ(info.files.size(), 3u); // CACHEDIR.TAG, importance-KEY.vdb, orientation-KEY.vdb
     EXPECT_EQ(info.others.size(), 3u); // notes.txt, the link, sub
     EXPECT_EQ(info.input, fs::weakly_canonical(input).string());
     std::uint64_t sum = 0;
     for (const auto& f : info.files) sum += f.bytes;
     EXPECT_EQ(info.bytes, sum);
-    EXPECT_GT(info.bytes, fs::file_size(dir + "/importance.vdb"));
+    EXPECT_GT(info.bytes, fs::file_size(fieldFile(dir, "importance")));
 
     const auto rep = clearCacheFolder(dir);
     EXPECT_EQ(rep.files, 4); // and the temporary
     EXPECT_FALSE(rep.folderRemoved);
     EXPECT_EQ(rep.kept.size(), 3u);
-    EXPECT_FALSE(fs::exists(dir + "/importance.vdb"));
-    EXPECT_FALSE(fs::exists(dir + "/orientation.vdb"));
+    EXPECT_FALSE(fs::exists(fieldFile(dir, "importance")));
+    EXPECT_FALSE(fs::exists(fieldFile(dir, "orientation")));
     EXPECT_FALSE(fs::exists(dir + "/CACHEDIR.TAG"));
     EXPECT_EQ(test::slurp(dir + "/notes.txt"), "mine too");
     EXPECT_TRUE(fs::is_symlink(dir + "/flow.vdb"));
@@ -308,7 +322,7 @@ TEST_F(CachePlacement, ClearRemovesOnlyCubistsFiles)
     ensureFields(c, input, r);
     fs::create_directory_symlink(dir, mTmp / "link.cubist-cache");
     EXPECT_THROW(clearCacheFolder(mTmp / "link.cubist-cache"), ValueError);
-    EXPECT_TRUE(fs::exists(dir + "/importance.vdb"));
+    EXPECT_TRUE(fs::exists(fieldFile(dir, "importance")));
     // an emptied folder goes too
     fs::remove(dir + "/notes.txt");
     fs::remove(dir + "/flow.vdb");
@@ -352,8 +366,8 @@ TEST_F(CachePlacement, TheCapEvictsTheLeastRecentlyUsedFolders)
     ASSERT_EQ(rep.notes.size(), 1u);
     EXPECT_NE(rep.notes[0].find("evicted " + cacheDir(in[1])), std::string::npos) << rep.notes[0];
     EXPECT_FALSE(fs::exists(cacheDir(in[1]))) << "b, the least recently used, went";
-    EXPECT_TRUE(fs::exists(cacheDir(in[0]) + "/importance.vdb")) << "a was used more recently";
-    EXPECT_TRUE(fs::exists(cacheDir(in[2]) + "/importance.vdb"));
+    EXPECT_TRUE(fs::exists(fieldFile(cacheDir(in[0]), "importance"))) << "a was used more recently";
+    EXPECT_TRUE(fs::exists(fieldFile(cacheDir(in[2]), "importance")));
     std::uint64_t total = 0;
     for (const auto& f : cacheFoldersIn(mTmp / "root")) total += f.bytes;
     EXPECT_LE(total, cacheMax());
@@ -363,7 +377,7 @@ TEST_F(CachePlacement, TheCapEvictsTheLeastRecentlyUsedFolders)
     // a cap under one folder: everything else goes, never the folder just written
     setCacheMax(size / 2);
     rep = analyse(in[3]);
-    EXPECT_TRUE(fs::exists(cacheDir(in[3]) + "/importance.vdb"));
+    EXPECT_TRUE(fs::exists(fieldFile(cacheDir(in[3]), "importance")));
     EXPECT_EQ(cacheFoldersIn(mTmp / "root").size(), 1u);
     ASSERT_FALSE(rep.notes.empty());
     EXPECT_NE(rep.notes.back().find("over its cap"), std::string::npos) << rep.notes.back();
@@ -377,13 +391,13 @@ TEST_F(CachePlacement, CachesBesideInputsAreNeverEvicted)
     const std::string a = clip(mTmp / "a.vdb"), b = clip(mTmp / "b.vdb");
     EXPECT_TRUE(analyse(a).notes.empty());
     EXPECT_TRUE(analyse(b).notes.empty());
-    EXPECT_TRUE(fs::exists(a + ".cubist-cache/importance.vdb"));
-    EXPECT_TRUE(fs::exists(b + ".cubist-cache/importance.vdb"));
+    EXPECT_TRUE(fs::exists(fieldFile(a + ".cubist-cache", "importance")));
+    EXPECT_TRUE(fs::exists(fieldFile(b + ".cubist-cache", "importance")));
     // a cache root holding a beside-style folder: not one of its input folders, never evicted
     setCacheRoot(mTmp.path());
     EXPECT_EQ(analyse(a).computed.size(), 1u);
-    EXPECT_TRUE(fs::exists(a + ".cubist-cache/importance.vdb"));
-    EXPECT_TRUE(fs::exists(b + ".cubist-cache/importance.vdb"));
+    EXPECT_TRUE(fs::exists(fieldFile(a + ".cubist-cache", "importance")));
+    EXPECT_TRUE(fs::exists(fieldFile(b + ".cubist-cache", "importance")));
 }
 
 TEST_F(CachePlacement, CapSizes)

@@ -3,6 +3,7 @@
 // --cache-max's least-recently-used eviction.
 #include "test_support.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -56,6 +57,23 @@ std::string folderOf(const std::string& root, const std::string& name)
     return found;
 }
 
+/// The one cache file of a derived field's `group` in `dir`, GROUP-<16 hex>.vdb (the file of one
+/// variant: the default field and parameters); a path that does not exist when there is none.
+std::string fieldFile(const std::string& dir, const std::string& group)
+{
+    std::string found;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(dir, ec)) {
+        const std::string n = e.path().filename().string();
+        if (n.rfind(group + "-", 0) == 0 && n.size() == group.size() + 21 && e.path().extension() == ".vdb" &&
+            n.find_first_not_of("0123456789abcdef", group.size() + 1) == group.size() + 17) {
+            EXPECT_TRUE(found.empty()) << "two " << group << " files in " << dir;
+            found = e.path().string();
+        }
+    }
+    return found.empty() ? dir + "/" + group + "-(none).vdb" : found;
+}
+
 std::uint64_t cubistBytes(const std::string& dir)
 {
     std::uint64_t n = 0;
@@ -103,7 +121,7 @@ TEST_F(CacheCli, CacheDirPlacesEveryCacheUnderTheRoot)
     const std::string dir = folderOf(root, "sq.vdb");
     ASSERT_FALSE(dir.empty()) << test::listFiles(root).size();
     EXPECT_NE(r.out.find("importance: computed, cached in " + dir), std::string::npos) << r.out;
-    EXPECT_TRUE(fs::is_regular_file(dir + "/importance.vdb"));
+    EXPECT_TRUE(fs::is_regular_file(fieldFile(dir, "importance")));
     EXPECT_FALSE(fs::exists(d / "sq.vdb.cubist-cache")) << "nothing beside the input";
     EXPECT_TRUE(r.err.empty()) << r.err;
     // the option after the subcommand too; a hit
@@ -122,7 +140,7 @@ TEST_F(CacheCli, CacheDirPlacesEveryCacheUnderTheRoot)
     EXPECT_NE(r.out.find("derived (cached in " + dir + ")"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("solids (cached in " + dir + ")"), std::string::npos) << r.out;
     // -o may not overwrite a cache file there either
-    test::expectErrorLine(runCubist({"--cache-dir", root, "analyze", d / "sq.vdb", "--fields", "importance", "-o", dir + "/importance.vdb"}),
+    test::expectErrorLine(runCubist({"--cache-dir", root, "analyze", d / "sq.vdb", "--fields", "importance", "-o", fieldFile(dir, "importance")}),
                           {"would overwrite the input"});
 }
 
@@ -134,7 +152,7 @@ TEST_F(CacheCli, TheEnvironmentVariableSetsTheRoot)
     ASSERT_EQ(r.status, 0) << r.err;
     const std::string dir = folderOf(root, "sq.vdb");
     ASSERT_FALSE(dir.empty());
-    EXPECT_TRUE(fs::is_regular_file(dir + "/flow.vdb"));
+    EXPECT_TRUE(fs::is_regular_file(fieldFile(dir, "flow")));
     EXPECT_FALSE(fs::exists(d / "sq.vdb.cubist-cache"));
     // --cache-dir wins over it
     r = runCubist({"--cache-dir", d / "other", "analyze", d / "sq.vdb", "--fields", "flow"});
@@ -201,7 +219,7 @@ TEST_F(CacheCli, AReadOnlyFolderFallsBackToTheXdgCache)
     const std::string dir = folderOf(d / "xdg/cubist", "sq.vdb");
     ASSERT_FALSE(dir.empty()) << r.out << r.err;
     EXPECT_NE(r.out.find("importance: computed, cached in " + dir), std::string::npos) << r.out;
-    EXPECT_TRUE(fs::is_regular_file(dir + "/importance.vdb"));
+    EXPECT_TRUE(fs::is_regular_file(fieldFile(dir, "importance")));
     // a note on stderr, the first time: why, and where
     EXPECT_EQ(r.err.rfind("cubist: note: ", 0), 0u) << r.err;
     EXPECT_NE(r.err.find("not writable"), std::string::npos) << r.err;
@@ -237,8 +255,9 @@ TEST_F(CacheCli, ListShowsEachFileWithItsSizeAndTheTotal)
         ASSERT_EQ(r.status, 0) << r.err;
         EXPECT_TRUE(r.err.empty()) << r.err;
         EXPECT_NE(r.out.find(dir), std::string::npos) << r.out;
-        for (const char* f : {"importance.vdb", "flow.vdb"}) {
-            const auto at = r.out.find(std::string(f) + " ");
+        for (const char* g : {"importance", "flow"}) {
+            const std::string f = fs::path(fieldFile(dir, g)).filename().string();
+            const auto at = r.out.find(f + " ");
             ASSERT_NE(at, std::string::npos) << f << " not listed:\n" << r.out;
             const std::string line = r.out.substr(at, r.out.find('\n', at) - at);
             EXPECT_NE(line.find(sizeText(fs::file_size(dir + "/" + f))), std::string::npos) << line;
@@ -264,6 +283,8 @@ TEST_F(CacheCli, ListShowsEachFileWithItsSizeAndTheTotal)
 TEST_F(CacheCli, ShortRelativeInputsAreParsedIntoLiveStrings)
 {
     ASSERT_EQ(runCubist({"analyze", d / "sq.vdb", "--fields", "importance"}).status, 0);
+    const std::string file = fieldFile(d / "sq.vdb.cubist-cache", "importance"), name = fs::path(file).filename().string();
+    ASSERT_TRUE(fs::is_regular_file(file));
     const fs::path was = fs::current_path();
     fs::current_path(d.path());
     const auto list = runCubist({"cache", "list", "sq.vdb"});
@@ -271,12 +292,12 @@ TEST_F(CacheCli, ShortRelativeInputsAreParsedIntoLiveStrings)
     const auto again = runCubist({"cache", "list", "sq.vdb"});
     fs::current_path(was);
     ASSERT_EQ(list.status, 0) << list.err;
-    EXPECT_NE(list.out.find("importance.vdb"), std::string::npos) << list.out;
+    EXPECT_NE(list.out.find(name), std::string::npos) << list.out;
     ASSERT_EQ(clear.status, 0) << clear.err;
     EXPECT_NE(clear.out.find("removed 2 files"), std::string::npos) << clear.out; // importance, the tag
-    EXPECT_FALSE(fs::exists(d / "sq.vdb.cubist-cache/importance.vdb"));
+    EXPECT_FALSE(fs::exists(file));
     ASSERT_EQ(again.status, 0) << again.err;
-    EXPECT_EQ(again.out.find("importance.vdb"), std::string::npos) << again.out;
+    EXPECT_EQ(again.out.find(name), std::string::npos) << again.out;
 }
 
 TEST_F(CacheCli, ClearRemovesOnlyCubistsFilesAndRefusesOtherFolders)
@@ -284,7 +305,9 @@ TEST_F(CacheCli, ClearRemovesOnlyCubistsFilesAndRefusesOtherFolders)
     // beside the input (the default), with a file of the user's and a link out of the folder
     ASSERT_EQ(runCubist({"analyze", d / "sq.vdb", "--fields", "importance,orientation"}).status, 0);
     const std::string dir = d / "sq.vdb.cubist-cache";
-    ASSERT_TRUE(fs::is_regular_file(dir + "/importance.vdb"));
+    const std::string importance = fieldFile(dir, "importance"), orientation = fieldFile(dir, "orientation");
+    ASSERT_TRUE(fs::is_regular_file(importance));
+    ASSERT_TRUE(fs::is_regular_file(orientation));
     test::spit(d / "precious.vdb", "keep me");
     test::spit(dir + "/my-notes.txt", "mine");
     fs::create_symlink(d / "precious.vdb", dir + "/flow.vdb");
@@ -292,8 +315,8 @@ TEST_F(CacheCli, ClearRemovesOnlyCubistsFilesAndRefusesOtherFolders)
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.out.find("removed 3 files"), std::string::npos) << r.out; // importance, orientation, the tag
     EXPECT_NE(r.err.find("kept"), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(dir + "/importance.vdb"));
-    EXPECT_FALSE(fs::exists(dir + "/orientation.vdb"));
+    EXPECT_FALSE(fs::exists(importance));
+    EXPECT_FALSE(fs::exists(orientation));
     EXPECT_EQ(test::slurp(dir + "/my-notes.txt"), "mine");
     EXPECT_TRUE(fs::is_symlink(dir + "/flow.vdb"));
     EXPECT_EQ(test::slurp(d / "precious.vdb"), "keep me");
@@ -405,4 +428,129 @@ TEST_F(CacheCli, AMovedRootStillHits)
     EXPECT_EQ(fs::last_write_time(worms), stamp) << "the worms were read, not remade";
     EXPECT_EQ(test::slurp(d / "v1/voronoi.0004.exr"), test::slurp(d / "v2/voronoi.0004.exr"));
     EXPECT_FALSE(fs::exists(d / "r1"));
+}
+
+// ---- Variants side by side (issue 14's leftovers): GROUP-<16 hex>.vdb per field and method ----
+
+namespace {
+/// The names of the derived fields' files in `dir` (GROUP-<16 hex>.vdb and any plain name).
+std::vector<std::string> fieldFiles(const std::string& dir)
+{
+    std::vector<std::string> out;
+    for (const auto& f : test::listFiles(dir))
+        if (fs::path(f).extension() == ".vdb") out.push_back(fs::path(f).filename().string());
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+/// A small scientific volume (the blunt fin on 40x30x8 image points: Density, Temperature ...).
+std::string smallVolume(const test::TempDir& d)
+{
+    const std::string v = d / "fin.vdb";
+    const auto r = runCubist({"ingest", test::sourcePath("data-samples/bluntfin/bluntfinxyz.bin"), "--resample", "40x30x8", "-o", v});
+    EXPECT_EQ(r.status, 0) << r.err;
+    return v;
+}
+
+void setWriteTime(const std::string& file, std::int64_t secondsAgo)
+{
+    const std::time_t t = std::time(nullptr) - secondsAgo;
+    const struct timespec ts[2] = {{t, 0}, {t, 0}};
+    ASSERT_EQ(::utimensat(AT_FDCWD, file.c_str(), ts, 0), 0) << file;
+}
+} // namespace
+
+TEST_F(CacheCli, AlternatingTwoFlowsOfAVolumeHitsEachOnTheSecondRound)
+{
+    const std::string v = smallVolume(d);
+    const std::vector<std::string> dis = {"analyze", v, "--fields", "flow", "--field", "Density"};
+    std::vector<std::string> iso = dis;
+    iso.insert(iso.end(), {"--flow", "isodensity"});
+    const std::vector<std::string>* both[] = {&dis, &iso};
+    for (int round = 0; round < 2; ++round)
+        for (const auto* args : both) {
+            const auto r = runCubist(*args);
+            ASSERT_EQ(r.status, 0) << r.err;
+            EXPECT_NE(r.out.find(round == 0 ? "flow: computed" : "flow: reused"), std::string::npos)
+                << "round " << round << ", " << (args == &dis ? "DIS" : "isodensity") << ":\n" << r.out;
+            EXPECT_EQ(r.err.find("recomputing"), std::string::npos) << r.err;
+        }
+    const auto files = fieldFiles(v + ".cubist-cache");
+    ASSERT_EQ(files.size(), 2u);
+    EXPECT_EQ(files[0].rfind("flow-", 0), 0u) << files[0];
+    EXPECT_EQ(files[1].rfind("flow-", 0), 0u) << files[1];
+    // info lists both, each current
+    const auto info = runCubist({"info", v});
+    ASSERT_EQ(info.status, 0) << info.err;
+    EXPECT_NE(info.out.find("method=dis"), std::string::npos) << info.out;
+    EXPECT_NE(info.out.find("method=isodensity"), std::string::npos) << info.out;
+    EXPECT_EQ(info.out.find("stale"), std::string::npos) << info.out;
+}
+
+TEST_F(CacheCli, AVolumesFieldImportanceIsReusedByTheNextRender)
+{
+    const std::string v = smallVolume(d);
+    const std::string dir = v + ".cubist-cache";
+    auto recipe = [&](int separation) {
+        const std::string f = d / ("recipe" + std::to_string(separation) + ".json");
+        test::spit(f, R"({"field": "isodensity:Density", "colour": "Temperature", "separation": )" + std::to_string(separation) + "}");
+        return f;
+    };
+    auto r = runCubist({"render", v, "--style", "paint", "--recipe", recipe(6), "-o", d / "p6"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    // paint's density seeds by the colour field's importance ("importance.Temperature"): cached
+    const std::string imp = fieldFile(dir, "importance");
+    ASSERT_TRUE(fs::is_regular_file(imp)) << "no importance-KEY.vdb in " << dir;
+    const std::string flow = fieldFile(dir, "flow");
+    ASSERT_TRUE(fs::is_regular_file(flow));
+    setWriteTime(imp, 1000);
+    setWriteTime(flow, 1000);
+    const auto impStamp = fs::last_write_time(imp), flowStamp = fs::last_write_time(flow);
+    // other worms (another separation): grown again from the cached flow and importance
+    r = runCubist({"render", v, "--style", "paint", "--recipe", recipe(7), "-o", d / "p7"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_TRUE(r.err.empty()) << r.err;
+    EXPECT_EQ(fs::last_write_time(imp), impStamp) << "the importance was computed again";
+    EXPECT_EQ(fs::last_write_time(flow), flowStamp) << "the flow was computed again";
+    std::size_t worms = 0;
+    for (const auto& f : test::listFiles(dir)) worms += fs::path(f).filename().string().rfind("worms-", 0) == 0;
+    EXPECT_EQ(worms, 2u) << "two recipes, two solids files";
+    EXPECT_EQ(fieldFiles(dir).size(), 2u); // the importance and the flow, once each
+    // the same file as analyze's importance of that field
+    r = runCubist({"analyze", v, "--fields", "importance", "--field", "Temperature"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("importance: reused"), std::string::npos) << r.out;
+    // and the render from the cached importance is the render that computed it
+    fs::remove(imp);
+    for (const auto& f : test::listFiles(dir))
+        if (fs::path(f).filename().string().rfind("worms-", 0) == 0) fs::remove(f);
+    r = runCubist({"render", v, "--style", "paint", "--recipe", recipe(7), "-o", d / "p7b"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(test::slurp(d / "p7/paint.0005.exr"), test::slurp(d / "p7b/paint.0005.exr"));
+}
+
+TEST_F(CacheCli, AnOlderCubistsPlainFileIsNotReadAndIsClearedAsCubists)
+{
+    ASSERT_EQ(runCubist({"analyze", d / "sq.vdb", "--fields", "importance"}).status, 0);
+    const std::string dir = d / "sq.vdb.cubist-cache";
+    const std::string file = fieldFile(dir, "importance");
+    // the previous binary's name for the same field, key and all
+    fs::rename(file, dir + "/importance.vdb");
+    auto r = runCubist({"info", d / "sq.vdb"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("not read: an older cubist's plain name"), std::string::npos) << r.out;
+    r = runCubist({"cache", "list", d / "sq.vdb"});
+    EXPECT_NE(r.out.find("importance.vdb"), std::string::npos) << r.out;
+    r = runCubist({"analyze", d / "sq.vdb", "--fields", "importance"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("importance: computed"), std::string::npos) << r.out;
+    EXPECT_NE(r.err.find("older cubist"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir + "/importance.vdb"));
+    EXPECT_TRUE(fs::is_regular_file(file));
+    // a plain name left there (another group's) goes with `cache clear`
+    fs::copy_file(file, dir + "/flow.vdb");
+    r = runCubist({"cache", "clear", d / "sq.vdb"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("removed 3 files"), std::string::npos) << r.out; // the variant, the plain one, the tag
+    EXPECT_FALSE(fs::exists(dir));
 }

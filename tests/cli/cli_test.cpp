@@ -185,7 +185,10 @@ TEST(Cli, AnalyzeComputesCachesAndReuses)
     EXPECT_NE(r.out.find("importance: computed"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("flow: computed"), std::string::npos) << r.out;
     EXPECT_EQ(r.out.find("orientation"), std::string::npos) << r.out; // not asked, not computed
-    EXPECT_TRUE(fs::exists(d / "sq.vdb.cubist-cache/importance.vdb"));
+    std::string importance; // importance-<16 hex>.vdb: the file of this field and its parameters
+    for (const auto& f : test::listFiles(d / "sq.vdb.cubist-cache"))
+        if (fs::path(f).filename().string().rfind("importance-", 0) == 0) importance = f;
+    EXPECT_TRUE(fs::exists(importance));
     r = runCubist({"info", d / "derived.vdb"});
     EXPECT_NE(r.out.find("importance"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("flow"), std::string::npos) << r.out;
@@ -195,7 +198,7 @@ TEST(Cli, AnalyzeComputesCachesAndReuses)
     EXPECT_NE(r.out.find("derived (cached in"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("[current]"), std::string::npos) << r.out;
     // The importance of the moving square slices like any field.
-    r = runCubist({"slice", d / "sq.vdb.cubist-cache/importance.vdb", "--time", "5", "-o", d / "imp.exr"});
+    r = runCubist({"slice", importance, "--time", "5", "-o", d / "imp.exr"});
     EXPECT_EQ(r.status, 0) << r.err;
 }
 

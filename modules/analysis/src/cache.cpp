@@ -1,10 +1,13 @@
 #include <cubist/analysis/cache.h>
+#include <cubist/analysis/scalar_importance.h>
 #include <cubist/core/error.h>
 #include <cubist/core/hash.h>
 #include <cubist/core/text.h>
+#include <cubist/volume/frames.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/vdb.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -49,6 +52,15 @@ std::string params(const std::string& group, const AnalysisRequest& r, const std
     return s.str();
 }
 
+/// What of the cube a field depends on besides the input's identity: the frames and scale loaded.
+std::string window(const volume::Cube& c)
+{
+    std::ostringstream s;
+    const auto& i = c.info;
+    s << "dims=" << i.width << "x" << i.height << "x" << i.depth << " first=" << i.firstFrame << " scale=" << i.scale;
+    return s.str();
+}
+
 std::string identity(const volume::Cube& c, const std::string& inputPath)
 {
     std::ostringstream s;
@@ -59,9 +71,7 @@ std::string identity(const volume::Cube& c, const std::string& inputPath)
         s << " size=" << fs::file_size(inputPath, ec)
           << " mtime=" << fs::last_write_time(inputPath, ec).time_since_epoch().count();
     }
-    const auto& i = c.info;
-    s << " dims=" << i.width << "x" << i.height << "x" << i.depth << " first=" << i.firstFrame
-      << " scale=" << i.scale;
+    s << " " << window(c);
     return s.str();
 }
 
@@ -102,9 +112,21 @@ Stored readStored(const std::string& file, const std::string& group)
     return s;
 }
 
-std::string cacheFile(const std::string& inputPath, const std::string& group)
+std::string resolvedParams(const volume::Cube& c, const std::string& group, const AnalysisRequest& r);
+
+/// GROUP-<16 hex>.vdb: the hash of what varies within one input's folder, the parameters
+/// (the field, the method and its options) and the frames and scale loaded, so that each
+/// variant has a file of its own. The input's identity (path, size, time) is left out: a
+/// changed input replaces its variants' files instead of adding more.
+std::string variantName(const volume::Cube& c, const std::string& group, const AnalysisRequest& r)
 {
-    return cacheDir(inputPath) + "/" + group + ".vdb";
+    return group + "-" + hex(fnv1a64(resolvedParams(c, group, r) + "|" + window(c))) + ".vdb";
+}
+
+std::string cacheFile(const volume::Cube& c, const std::string& inputPath, const std::string& group,
+                      const AnalysisRequest& r)
+{
+    return cacheDir(inputPath) + "/" + variantName(c, group, r);
 }
 
 /// Whether the cache holds this group under the current key.
@@ -112,13 +134,75 @@ bool cacheMatches(const volume::Cube& cube, const std::string& inputPath, const 
                   const AnalysisRequest& r)
 {
     if (inputPath.empty()) return false;
-    const std::string file = cacheFile(inputPath, group);
-    std::error_code ec;
-    if (!fs::exists(file, ec)) return false;
     try {
+        const std::string file = cacheFile(cube, inputPath, group, r);
+        std::error_code ec;
+        if (!fs::exists(file, ec)) return false;
         return readStored(file, group).key == cacheKey(cube, inputPath, group, r);
     } catch (const Error&) {
         return false;
+    }
+}
+
+/// Loads the grids of `group` from `file` into `cube` when its key is `key` (named `names`,
+/// else as stored); true on a hit. A file with another key or an unreadable one is a miss,
+/// with a note saying why.
+bool loadCached(volume::Cube& cube, const std::string& file, const std::string& key, const std::string& group,
+                CacheReport& report, const std::vector<std::string>& names = {})
+{
+    std::error_code ec;
+    if (file.empty() || !fs::exists(file, ec)) return false;
+    try {
+        if (readStored(file, group).key != key) {
+            report.notes.push_back(file + ": written with other parameters or input; recomputing");
+            return false;
+        }
+        const auto grids = gridsOf(group);
+        volume::LoadOptions lo;
+        lo.fields = grids;
+        const volume::Cube cached = volume::loadCube(file, lo);
+        for (std::size_t i = 0; i < grids.size(); ++i) {
+            auto g = volume::findGrid(cached, grids[i]);
+            if (i < names.size()) g->setName(names[i]);
+            volume::setGrid(cube, g);
+        }
+        touchCacheFile(file); // its last use, for eviction
+        return true;
+    } catch (const Error& e) {
+        report.notes.push_back(std::string(e.what()) + "; recomputing");
+        return false;
+    }
+}
+
+/// Writes the cube's grids `names` (stored as `group`'s grids) to the group's variant file,
+/// atomically, and removes the group's plain-named file of an older cubist from that folder
+/// (never read: its name says nothing of the variant).
+void writeCached(const volume::Cube& cube, const std::string& inputPath, const std::string& group,
+                 const AnalysisRequest& r, const std::string& file, const std::string& key,
+                 const std::vector<std::string>& names, CacheReport& report)
+{
+    const auto grids = gridsOf(group);
+    try {
+        const std::string dir = cacheDir(inputPath, CacheUse::Write);
+        const std::string target = dir + "/" + fs::path(file).filename().string(); // named before computing
+        volume::Cube out;
+        out.info = cube.info;
+        for (std::size_t i = 0; i < grids.size(); ++i) {
+            auto g = volume::findGrid(cube, i < names.size() ? names[i] : grids[i])->copyGrid();
+            g->setName(grids[i]);
+            g->insertMeta("cache_key", openvdb::StringMetadata(key));
+            g->insertMeta("cache_params", openvdb::StringMetadata(resolvedParams(cube, group, r)));
+            volume::setGrid(out, g);
+        }
+        volume::saveVdb(out, target);
+        for (auto& n : cacheFileWritten(inputPath, target)) report.notes.push_back(std::move(n));
+        const std::string legacy = dir + "/" + group + ".vdb";
+        std::error_code ec;
+        if (fs::is_regular_file(fs::symlink_status(legacy, ec)) && fs::remove(legacy, ec))
+            report.notes.push_back(legacy + ": an older cubist's cache file (never read by this one); removed");
+    } catch (const Error& e) {
+        report.uncached.push_back(group);
+        report.notes.push_back(group + ": computed but not cached (" + e.what() + ")");
     }
 }
 } // namespace
@@ -201,25 +285,11 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
     // Importance and orientation share one sweep when both must be computed.
     bool fusedDone = false;
     for (const auto& group : groups) {
-        const auto grids = gridsOf(group);
         const std::string key = inputPath.empty() ? "" : cacheKey(cube, inputPath, group, r);
-        const std::string file = inputPath.empty() ? "" : cacheFile(inputPath, group);
-        if (!file.empty() && fs::exists(file)) {
-            try {
-                if (readStored(file, group).key != key) {
-                    report.notes.push_back(file + ": written with other parameters or input; recomputing");
-                } else {
-                    volume::LoadOptions lo;
-                    lo.fields = grids;
-                    const volume::Cube cached = volume::loadCube(file, lo);
-                    for (const auto& name : grids) volume::setGrid(cube, volume::findGrid(cached, name));
-                    touchCacheFile(file); // its last use, for eviction
-                    report.reused.push_back(group);
-                    continue;
-                }
-            } catch (const Error& e) {
-                report.notes.push_back(std::string(e.what()) + "; recomputing");
-            }
+        const std::string file = inputPath.empty() ? "" : cacheFile(cube, inputPath, group, r);
+        if (loadCached(cube, file, key, group, report)) {
+            report.reused.push_back(group);
+            continue;
         }
         if (fusedDone && group == "orientation") {
             // computed with importance below
@@ -231,24 +301,35 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
             compute(cube, group, r, progress);
         }
         report.computed.push_back(group);
-        if (file.empty()) continue;
-        const std::string target = cacheDir(inputPath, CacheUse::Write) + "/" + group + ".vdb";
-        volume::Cube out;
-        out.info = cube.info;
-        for (const auto& name : grids) {
-            auto g = volume::findGrid(cube, name)->copyGrid();
-            g->insertMeta("cache_key", openvdb::StringMetadata(key));
-            g->insertMeta("cache_params", openvdb::StringMetadata(resolvedParams(cube, group, r)));
-            volume::setGrid(out, g);
-        }
-        try {
-            volume::saveVdb(out, target);
-            for (auto& n : cacheFileWritten(inputPath, target)) report.notes.push_back(std::move(n));
-        } catch (const Error& e) {
-            report.uncached.push_back(group);
-            report.notes.push_back(group + ": computed but not cached (" + e.what() + ")");
-        }
+        if (!file.empty()) writeCached(cube, inputPath, group, r, file, key, gridsOf(group), report);
     }
+    return report;
+}
+
+CacheReport ensureImportanceOf(volume::Cube& cube, const std::string& inputPath, const std::string& field,
+                               const std::string& grid, const FieldOptions& options, const ProgressFn& progress)
+{
+    AnalysisRequest r;
+    r.importance = true;
+    r.fields = options;
+    r.fields.field = field;
+    CacheReport report;
+    const std::string key = inputPath.empty() ? "" : cacheKey(cube, inputPath, "importance", r);
+    const std::string file = inputPath.empty() ? "" : cacheFile(cube, inputPath, "importance", r);
+    if (loadCached(cube, file, key, "importance", report, {grid})) {
+        report.reused.push_back("importance");
+        return report;
+    }
+    const std::vector<float> imp = scalarImportance(cube, field, options);
+    volume::FieldWriter w(cube.info, 1, grid);
+    const std::size_t plane = std::size_t(cube.info.width) * cube.info.height;
+    for (int t = 0; t < cube.info.depth; ++t) {
+        w.add(imp.data() + plane * std::size_t(t));
+        reportProgress(progress, t + 1, cube.info.depth);
+    }
+    w.finishInto(cube);
+    report.computed.push_back("importance");
+    if (!file.empty()) writeCached(cube, inputPath, "importance", r, file, key, {grid}, report);
     return report;
 }
 
@@ -273,22 +354,28 @@ bool cacheHits(const std::string& inputPath, const AnalysisRequest& r, CacheRepo
     if (r.flow) groups.push_back("flow");
     if (inputPath.empty() || groups.empty()) return false;
     std::error_code ec;
-    for (const auto& g : groups) // the cheapest miss first: a file that is not there
-        if (!fs::is_regular_file(cacheFile(inputPath, g), ec)) return false;
+    if (!fs::is_directory(cacheDir(inputPath), ec)) return false; // the cheapest miss: no folder
     const auto head = keyCube(inputPath);
     if (!head) return false;
+    std::vector<std::string> files;
     try {
-        for (const auto& g : groups)
-            if (readStored(cacheFile(inputPath, g), g).key != cacheKey(*head, inputPath, g, r)) return false;
+        for (const auto& g : groups) // the cheapest miss first: a file that is not there
+            if (files.push_back(cacheFile(*head, inputPath, g, r)); !fs::is_regular_file(files.back(), ec)) return false;
+        for (std::size_t i = 0; i < groups.size(); ++i)
+            if (readStored(files[i], groups[i]).key != cacheKey(*head, inputPath, groups[i], r)) return false;
     } catch (const Error&) {
         return false; // an unreadable header or a request the cube cannot key: ensureFields says why
     }
-    for (const auto& g : groups) touchCacheFile(cacheFile(inputPath, g));
+    for (const auto& f : files) touchCacheFile(f);
     if (report) report->reused = groups;
     return true;
 }
 
-std::string cacheFileOf(const std::string& inputPath, const std::string& group) { return cacheFile(inputPath, group); }
+std::string cacheFileOf(const volume::Cube& cube, const std::string& inputPath, const std::string& group,
+                        const AnalysisRequest& r)
+{
+    return cacheFile(cube, inputPath, group, r);
+}
 std::vector<std::string> cacheGridsOf(const std::string& group) { return gridsOf(group); }
 
 std::vector<CachedGroup> listCache(const std::string& inputPath)
@@ -297,21 +384,33 @@ std::vector<CachedGroup> listCache(const std::string& inputPath)
     const std::string dir = cacheDir(inputPath);
     std::error_code ec;
     if (!fs::is_directory(dir, ec)) return out;
+    std::vector<std::string> names;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+        names.push_back(it->path().filename().string());
+    std::sort(names.begin(), names.end());
     for (const char* group : {"importance", "orientation", "flow"}) {
-        const std::string file = cacheFile(inputPath, group);
-        if (!fs::exists(file, ec)) continue;
-        CachedGroup g;
-        g.group = group;
-        g.file = file;
-        try {
-            Stored s = readStored(file, group);
-            g.key = std::move(s.key);
-            g.params = std::move(s.params);
-            g.grids = std::move(s.grids);
-        } catch (const Error& e) {
-            g.params = std::string("unreadable: ") + e.what();
+        const std::string plain = std::string(group) + ".vdb";
+        for (const auto& name : names) {
+            const bool legacy = name == plain;
+            if (!legacy && !(isCacheFileName(name) && name.rfind(std::string(group) + "-", 0) == 0 &&
+                             name.size() == plain.size() + 17))
+                continue;
+            const std::string file = dir + "/" + name;
+            if (!fs::is_regular_file(fs::symlink_status(file, ec))) continue;
+            CachedGroup g;
+            g.group = group;
+            g.file = file;
+            g.legacy = legacy;
+            try {
+                Stored s = readStored(file, group);
+                g.key = std::move(s.key);
+                g.params = std::move(s.params);
+                g.grids = std::move(s.grids);
+            } catch (const Error& e) {
+                g.params = std::string("unreadable: ") + e.what();
+            }
+            out.push_back(g);
         }
-        out.push_back(g);
     }
     return out;
 }

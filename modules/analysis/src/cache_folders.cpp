@@ -126,7 +126,8 @@ bool isLowerHex(char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'
 bool isDigit(char c) { return c >= '0' && c <= '9'; }
 bool isWordChar(char c) { return (c >= 'a' && c <= 'z') || isDigit(c) || c == '_'; }
 
-/// importance, orientation, flow, or KIND-<16 hex> (KIND lower-case letters, digits, _).
+/// KIND-<16 hex> (KIND lower-case letters, digits, _: a derived field's variant, GROUP-KEY.vdb,
+/// or solids, KIND-KEY.cbs), or the plain importance, orientation, flow of older caches.
 bool isCacheStem(const std::string& stem)
 {
     if (stem == "importance" || stem == "orientation" || stem == "flow") return true;
@@ -451,6 +452,22 @@ bool isCacheFileName(const std::string& name)
     return name == kTag || isFinalName(name) || temporaryPid(name) > 0;
 }
 
+bool hasCachedFields(const std::string& inputPath)
+{
+    const std::string dir = cacheDir(inputPath);
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) return false;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        if (name.size() < 4 || name.compare(name.size() - 4, 4, ".vdb") != 0 || !isFinalName(name)) continue;
+        for (const char* group : {"importance", "orientation", "flow"}) {
+            const std::string g = group;
+            if (name == g + ".vdb" || (name.rfind(g + "-", 0) == 0 && name.size() == g.size() + 21)) return true;
+        }
+    }
+    return bool(ec);
+}
+
 CacheFolderInfo inspectCacheFolder(const std::string& dir)
 {
     CacheFolderInfo info;
@@ -541,7 +558,7 @@ ClearReport clearCacheFolder(const std::string& dir)
         throw ValueError(printable(dir) + ": not a folder (expected a cubist cache folder)");
     if (!info.cubist)
         throw ValueError(printable(dir) + ": not a cubist cache folder (it holds none of the files cubist writes: " +
-                         kTag + ", importance.vdb, orientation.vdb, flow.vdb, KIND-KEY.cbs); nothing removed");
+                         kTag + ", GROUP-KEY.vdb, KIND-KEY.cbs, importance.vdb, orientation.vdb, flow.vdb); nothing removed");
     return clearInspected(info);
 }
 

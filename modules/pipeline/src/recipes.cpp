@@ -356,7 +356,7 @@ analysis::AnalysisRequest flowRequest(const volume::Cube& cube, const WormRecipe
 /// importance or orientation field for analysis to compute (it reads colour). The worms'
 /// orientation and importance tracks come from the colour field's gradient instead
 /// (makeValueWorms), and density seeds by that field's importance (analysis::scalarImportance,
-/// issue 14 item 3; buildWorms computes it, uncached).
+/// issue 14 item 3; buildWorms takes it from the cache, ensureImportance).
 WormRecipe effective(const WormRecipe& r, const volume::Cube& cube, std::vector<std::string>*)
 {
     if (cube.hasField(volume::kColorField) || !(r.density || r.orientation || r.importanceTrack)) return r;
@@ -383,6 +383,17 @@ void ensure(volume::Cube& cube, const std::string& cachePath, const analysis::An
 {
     if (!(req.flow || req.importance || req.orientation)) return;
     const auto rep = analysis::ensureFields(cube, cachePath, req, stage ? stage("analyze " + (cachePath.empty() ? cube.info.source : cachePath)) : ProgressFn{});
+    if (report) report->notes.insert(report->notes.end(), rep.notes.begin(), rep.notes.end());
+}
+
+/// The importance of the float field `field` as the grid `grid` ("importance.FIELD"), cached
+/// as that field's importance group (analysis::ensureImportanceOf: `cubist analyze --fields
+/// importance --field FIELD` makes and reads the same file).
+void ensureImportance(volume::Cube& cube, const std::string& cachePath, const std::string& field,
+                      const std::string& grid, const StageProgress& stage, BuildReport* report)
+{
+    const auto rep = analysis::ensureImportanceOf(cube, cachePath, field, grid, {},
+                                                  stage ? stage("importance of " + field) : ProgressFn{});
     if (report) report->notes.insert(report->notes.end(), rep.notes.begin(), rep.notes.end());
 }
 
@@ -543,14 +554,8 @@ std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cac
         if (byValue && !cube.hasField(analysis::kImportanceField)) {
             // a scalar volume: seeded by the importance of the field the worms are coloured by
             o.importanceField = "importance." + colour.field;
-            if (!cube.hasField(o.importanceField)) {
-                if (stage) stage("importance of " + colour.field);
-                const std::vector<float> imp = analysis::scalarImportance(cube, colour.field);
-                volume::FieldWriter w(cube.info, 1, o.importanceField);
-                const std::size_t plane = std::size_t(cube.info.width) * cube.info.height;
-                for (int t = 0; t < cube.info.depth; ++t) w.add(imp.data() + plane * std::size_t(t));
-                w.finishInto(cube);
-            }
+            if (!cube.hasField(o.importanceField)) // cached as that field's importance group
+                ensureImportance(cube, cachePath, colour.field, o.importanceField, stage, report);
         }
     }
     std::unique_ptr<growth::VectorField> field;
@@ -592,12 +597,14 @@ std::vector<solids::Solid> buildKdTree(volume::Cube& cube, const std::string& ca
     analysis::SummedAreaTable sat;
     const volume::Cube* colour = &cube;
     if (r.importance != "colour") { // a float field's gradient (issue 14, item 3)
-        const std::string field = r.importance.substr(9);
-        if (stage) stage("importance of " + field);
-        const std::vector<float> imp = analysis::scalarImportance(cube, field);
-        const std::size_t plane = std::size_t(cube.info.width) * cube.info.height;
+        const std::string field = r.importance.substr(9), grid = "importance." + field;
+        if (!cube.hasField(grid)) ensureImportance(cube, cachePath, field, grid, stage, report);
+        // frame by frame with the default options, as from the computed frames (not
+        // SummedAreaTable::build(cube, ...), whose bound from the stored range differs)
+        std::vector<float> frame;
         sat = analysis::SummedAreaTable::build(cube.info.width, cube.info.height, cube.info.depth, [&](int t, float* out) {
-            std::copy(imp.begin() + std::ptrdiff_t(plane * t), imp.begin() + std::ptrdiff_t(plane * (t + 1)), out);
+            volume::readFrame(cube, grid, t, frame);
+            std::copy(frame.begin(), frame.end(), out);
         });
         if (!cube.hasField(volume::kColorField)) colour = nullptr; // cells without r, g, b
     } else {

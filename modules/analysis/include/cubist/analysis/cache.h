@@ -1,9 +1,14 @@
 #pragma once
-// Derived fields cached in the input's cache folder (see locateCache): <folder>/<name>.vdb,
-// each keyed by the input's identity (path, size, modification time, frames and scale loaded)
-// and by every parameter of the computation, never by the folder. A field is recomputed only
-// when its key changes; a cache file with another key, or one that cannot be read (truncated,
-// corrupt), is recomputed and replaced, never used.
+// Derived fields cached in the input's cache folder (see locateCache): one file per variant,
+// <folder>/<group>-<16 hex>.vdb, the hex digits hashing what varies within the folder (the
+// field, the method and every option, the frames and scale loaded), so that variants (DIS and
+// iso-density flow, two fields' importance, a frame window and the whole) live side by side.
+// Each is keyed inside by the input's identity (path, size, modification time, frames and
+// scale loaded) and by every parameter of the computation, never by the folder. A field is
+// recomputed only when its key changes; a cache file with another key, or one that cannot be
+// read (truncated, corrupt), is recomputed and replaced, never used. The plain names of older
+// caches (importance.vdb, orientation.vdb, flow.vdb) are never read: a miss, and writing the
+// group's file in that folder removes its plain one (cubist cache list|clear handle them).
 #include <cubist/analysis/fields.h>
 #include <cubist/analysis/flow.h>
 #include <cubist/core/progress.h>
@@ -104,8 +109,9 @@ std::vector<std::string> cacheFileWritten(const std::string& inputPath, const st
 
 // ---- Listing and clearing ---------------------------------------------------------------
 
-/// Whether `name` is a file name cubist writes in a cache folder: importance.vdb,
-/// orientation.vdb, flow.vdb, KIND-<16 hex>.cbs or .vdb, CACHEDIR.TAG, or a temporary of one.
+/// Whether `name` is a file name cubist writes in a cache folder: GROUP-<16 hex>.vdb (a derived
+/// field), KIND-<16 hex>.cbs (solids), CACHEDIR.TAG, the plain importance.vdb, orientation.vdb
+/// and flow.vdb of older caches, or a temporary of one.
 bool isCacheFileName(const std::string& name);
 
 struct CacheFileInfo {
@@ -162,6 +168,14 @@ AnalysisRequest requestFromParams(const std::string& params);
 CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const AnalysisRequest&,
                          const ProgressFn& = {});
 
+/// Adds the importance of the float field `field` (scalarImportance with `options`) to `cube`
+/// as the grid `grid` (the pipeline's "importance.FIELD"), cached as the importance group of
+/// that field and options: the file and key of `cubist analyze --fields importance --field
+/// FIELD`, whose grid is stored as "importance" and renamed on loading. The report names the
+/// group "importance". Throws as scalarImportance does.
+CacheReport ensureImportanceOf(volume::Cube& cube, const std::string& inputPath, const std::string& field,
+                               const std::string& grid, const FieldOptions& options = {}, const ProgressFn& = {});
+
 // ---- Hits from headers (issue 15, item 2) ------------------------------------------------
 
 /// The cube that an input's cache keys are computed from, without its voxels: a .vdb's header
@@ -179,15 +193,22 @@ std::optional<volume::Cube> keyCube(const std::string& inputPath);
 /// is touched (its last use) and `report`, when given, lists the groups as reused.
 bool cacheHits(const std::string& inputPath, const AnalysisRequest& r, CacheReport* report = nullptr);
 
-/// The cache file of a group ("importance", "orientation", "flow") and the grids it holds.
-std::string cacheFileOf(const std::string& inputPath, const std::string& group);
+/// The cache file of a group ("importance", "orientation", "flow") for this cube (or keyCube's)
+/// and request, GROUP-<16 hex>.vdb in cacheDir(inputPath); and the grids it holds.
+std::string cacheFileOf(const volume::Cube&, const std::string& inputPath, const std::string& group,
+                        const AnalysisRequest&);
 std::vector<std::string> cacheGridsOf(const std::string& group);
 
-/// Summaries of the cached groups in a cube's cache folder: name, key, parameters, and
-/// whether the key matches the given request (for `cubist info`).
+/// Whether the input's cache folder holds a derived field's file (any variant, or an older
+/// plain name), or cannot be read to say; for the light `cubist info` (no OpenVDB read).
+bool hasCachedFields(const std::string& inputPath);
+
+/// Summaries of the cached fields in a cube's cache folder, each variant's file by group and
+/// name: group, key, parameters (for `cubist info`).
 struct CachedGroup {
     std::string group, key, params, file;
     std::vector<std::string> grids;
+    bool legacy = false; ///< an older cubist's plain name (importance.vdb ...): never read
 };
 std::vector<CachedGroup> listCache(const std::string& inputPath);
 

@@ -66,7 +66,7 @@ struct KdTreeRecipe {
     double spacing = 4;
     /// What the cuts balance: "colour" (the colour's importance, analysis::computeImportance,
     /// computed and cached) or "gradient:NAME" (the importance of the float field NAME,
-    /// analysis::scalarImportance, computed each build; issue 14 item 3). Cells get r, g, b
+    /// analysis::scalarImportance, cached as that field's importance; issue 14 item 3). Cells get r, g, b
     /// tracks only from a cube with colour: on a scalar volume colour them by a field
     /// (the style file's data.colour).
     std::string importance = "colour";
