@@ -202,6 +202,16 @@ void addRender(CLI::App& app)
             if (given("--min-separation")) req.worms->minSeparation = a->minSeparation;
             req.worms->minSeparation = std::min(req.worms->minSeparation, req.worms->separation);
         }
+        // --frames A:B: only the source frames that A..B sample, and the margins each stage
+        // needs, are loaded and computed from (SceneRequest::sourceTimes; for paint, voronoi
+        // and tiles). The range is checked against the input's header first, before any work.
+        if (frames && !a->plane.given() && sweep == pipeline::SweepAxis::Z) {
+            if (const auto head = analysis::keyCube(a->input); head && head->info.depth > 0) {
+                const int last = frames->last < 0 ? head->info.depth - 1 : frames->last;
+                checkFramesInside(p.time, frames->first, last, head->info.depth, a->frames, a->input);
+                req.sourceTimes = pipeline::sourceTimesOf(p, frames->first, last);
+            }
+        }
         // The style file is written only after the frames are committed: a failed render
         // leaves no style file, and one that is written describes frames that exist.
         std::unique_ptr<AtomicFile> styleFile;

@@ -195,3 +195,204 @@ TEST(WindowEqualsWhole, DisFlowWithinABoundAfterALookBack)
     EXPECT_LE(disDifference(whole, out, 8), 0.01);
     EXPECT_GT(disDifference(whole, out, 0), 0.01); // the look-back is what brings it down
 }
+
+// ---- Styles: render --frames A:B against the whole clip --------------------------------
+
+#include <cubist/pipeline/player.h>
+#include <cubist/pipeline/scene_builder.h>
+#include <cubist/style/styles.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A folder of its own holding a copy of the clip (caches land beside it), removed after.
+struct ClipCopy {
+    fs::path dir, clip;
+    explicit ClipCopy(const std::string& name)
+    {
+        dir = fs::temp_directory_path() / ("cubist-window-" + name + "-" + std::to_string(::getpid()));
+        fs::remove_all(dir);
+        fs::create_directories(dir);
+        clip = dir / "box.mp4";
+        fs::copy_file(kClip, clip);
+    }
+    ~ClipCopy() { std::error_code ec; fs::remove_all(dir, ec); }
+};
+
+struct Frames {
+    std::vector<Image> images;
+    pipeline::FrameWindow window;
+    std::vector<solids::Solid> solids;
+    int depth = 0;
+};
+
+/// Output frames T0..T1 of the style, from the whole clip (window false) or from the window
+/// that render --frames T0:T1 loads.
+Frames renderFrames(const style::StyleParams& p, const std::string& input, int T0, int T1, bool window)
+{
+    pipeline::SceneRequest req;
+    req.input = input;
+    if (window) req.sourceTimes = pipeline::sourceTimesOf(p, T0, T1);
+    auto d = pipeline::buildScene(p, req);
+    auto st = style::makeStyle(d->params, d->scene);
+    auto backend = pipeline::cpuBackend(false);
+    pipeline::Player player(*st, *backend);
+    Frames f;
+    pipeline::play(player, T0, T1 - T0 + 1, {}, [&](int, const Image& img) { f.images.push_back(img); });
+    f.window = d->window;
+    f.solids = d->solids;
+    f.depth = d->scene.depth;
+    return f;
+}
+
+struct Difference {
+    double pixels = 0; ///< share of pixels where a channel differs
+    double mean = 0;   ///< mean |difference| over pixels and channels (linear light)
+    double tone = 0;   ///< the largest |difference| of a frame's mean of a channel
+};
+
+Difference compare(const std::vector<Image>& a, const std::vector<Image>& b)
+{
+    EXPECT_EQ(a.size(), b.size());
+    double differ = 0, sum = 0, n = 0, values = 0, tone = 0;
+    for (std::size_t k = 0; k < std::min(a.size(), b.size()); ++k) {
+        EXPECT_EQ(a[k].data.size(), b[k].data.size());
+        const int C = a[k].numChannels();
+        std::vector<double> ma(std::size_t(C), 0), mb(std::size_t(C), 0);
+        for (std::size_t i = 0; i + C <= std::min(a[k].data.size(), b[k].data.size()); i += C) {
+            bool any = false;
+            for (int c = 0; c < C; ++c) {
+                ma[std::size_t(c)] += a[k].data[i + c];
+                mb[std::size_t(c)] += b[k].data[i + c];
+                const double d = std::fabs(double(a[k].data[i + c]) - b[k].data[i + c]);
+                any = any || d > 0;
+                sum += d;
+                ++values;
+            }
+            differ += any;
+            ++n;
+        }
+        const double px = double(a[k].width) * a[k].height;
+        for (int c = 0; c < C; ++c) tone = std::max(tone, std::fabs(ma[std::size_t(c)] - mb[std::size_t(c)]) / px);
+    }
+    return {n > 0 ? differ / n : 0, values > 0 ? sum / values : 0, tone};
+}
+
+style::StyleParams styleOf(style::StyleKind k)
+{
+    style::StyleParams p;
+    p.style = k;
+    return p;
+}
+
+constexpr int kT0 = 100, kT1 = 104; // of the clip's 150 frames
+
+} // namespace
+
+// The bounds below are the measured differences (README, "render --frames: the window and
+// its margins") with about a third of slack; the reasons are those the README gives: worm
+// ids are their birth order in the sweep, so a sweep that starts at the window numbers every
+// worm apart, and ids pick each stroke's size jitter, brush and drawing order; importance is
+// scaled by the window's maximum, not the clip's; a track's B-spline knots span its life.
+
+TEST(WindowRender, PaintWithinTheStatedBound)
+{
+    ClipCopy c("paint");
+    const auto p = styleOf(style::StyleKind::Paint);
+    const Frames whole = renderFrames(p, c.clip, kT0, kT1, false);
+    const Frames win = renderFrames(p, c.clip, kT0, kT1, true);
+    EXPECT_TRUE(whole.window.empty());
+    // 24 frames of look-back and look-ahead, 4 more for importance: frames 72..132.
+    EXPECT_EQ(win.window.first, 72);
+    EXPECT_EQ(win.window.last, 132);
+    EXPECT_EQ(win.depth, 150); // the clip's frame numbers
+    ASSERT_FALSE(win.solids.empty());
+    for (const auto& s : win.solids) {
+        EXPECT_GE(s.t0, win.window.first);
+        EXPECT_LE(s.t1, win.window.last);
+    }
+    const Difference d = compare(whole.images, win.images);
+    std::printf("paint %d:%d: %.4f of pixels differ, mean |difference| %.5f, tone %.5f\n", kT0, kT1, d.pixels, d.mean, d.tone);
+    EXPECT_LE(d.mean, 0.15);  // measured 0.118
+    EXPECT_LE(d.tone, 0.012); // measured 0.0080
+}
+
+TEST(WindowRender, VoronoiWithinTheStatedBound)
+{
+    ClipCopy c("voronoi");
+    const auto p = styleOf(style::StyleKind::Voronoi);
+    const Frames whole = renderFrames(p, c.clip, kT0, kT1, false);
+    const Frames win = renderFrames(p, c.clip, kT0, kT1, true);
+    EXPECT_EQ(win.window.first, 76); // 24 frames of look-back, flow's pair after
+    EXPECT_EQ(win.window.last, 129);
+    const Difference d = compare(whole.images, win.images);
+    std::printf("voronoi %d:%d: %.4f of pixels differ, mean |difference| %.5f, tone %.5f\n", kT0, kT1, d.pixels, d.mean, d.tone);
+    EXPECT_LE(d.mean, 0.045); // measured 0.032
+    EXPECT_LE(d.tone, 0.008); // measured 0.0050
+}
+
+TEST(WindowRender, TilesCoverEveryPixelAndStayClose)
+{
+    // Nothing of a kd-tree can be made equal: its cuts balance importance over the slab of the
+    // cube they are given and its tracks are fitted over the cells' whole life. What holds:
+    // every pixel is covered (opaque), the cells are built only from the window's frames, the
+    // frames are those of T (closer to the whole's T than the whole's T + 1 is), and close.
+    ClipCopy c("tiles");
+    const auto p = styleOf(style::StyleKind::Tiles);
+    const Frames whole = renderFrames(p, c.clip, kT0, kT1 + 1, false);
+    const Frames win = renderFrames(p, c.clip, kT0, kT1, true);
+    EXPECT_EQ(win.window.first, 65); // slab 8 (a quarter second at 30 fps) + 24 + importance's 4
+    EXPECT_EQ(win.window.last, 139);
+    ASSERT_FALSE(win.solids.empty());
+    for (const auto& s : win.solids) {
+        EXPECT_GE(s.t0, win.window.first);
+        EXPECT_LE(s.t1, win.window.last);
+    }
+    for (const auto& img : win.images) {
+        const int C = img.numChannels();
+        ASSERT_EQ(img.channels.at(3), "A");
+        long open = 0;
+        for (std::size_t i = 3; i < img.data.size(); i += std::size_t(C)) open += img.data[i] != 1.0f;
+        EXPECT_EQ(open, 0) << "pixels not covered";
+    }
+    const std::vector<Image> at(whole.images.begin(), whole.images.end() - 1), next(whole.images.begin() + 1, whole.images.end());
+    const Difference d = compare(at, win.images), shifted = compare(next, win.images);
+    std::printf("tiles %d:%d: %.4f of pixels differ, mean |difference| %.5f, tone %.5f (against T + 1: %.5f)\n", kT0, kT1,
+                d.pixels, d.mean, d.tone, shifted.mean);
+    EXPECT_LE(d.mean, 0.003);  // measured 0.0018
+    EXPECT_LE(d.tone, 0.001);  // measured 0.00048
+    EXPECT_LT(d.mean, shifted.mean / 2);
+}
+
+TEST(WindowRender, DISABLED_MeasureLookBack)
+{
+    ClipCopy c("measure");
+    for (auto k : {style::StyleKind::Paint, style::StyleKind::Voronoi, style::StyleKind::Tiles}) {
+        const auto p = styleOf(k);
+        const Frames whole = renderFrames(p, c.clip, kT0 - 10, kT1 + 10, false);
+        const std::vector<Image> at(whole.images.begin() + 10, whole.images.begin() + 15);
+        const std::vector<Image> later(whole.images.begin() + 11, whole.images.begin() + 16);
+        const std::vector<Image> later10(whole.images.begin() + 20, whole.images.begin() + 25);
+        auto d1 = compare(at, later), d10 = compare(at, later10);
+        std::printf("%s whole T vs T+1: %.4f %.5f tone %.5f; T vs T+10: %.4f %.5f tone %.5f\n", style::toString(k), d1.pixels, d1.mean, d1.tone, d10.pixels, d10.mean, d10.tone);
+        for (int L : {0, 8, 24, 48}) {
+            pipeline::SceneRequest req;
+            req.input = c.clip;
+            req.sourceTimes = pipeline::sourceTimesOf(p, kT0, kT1);
+            req.wormLookBack = req.kdLookBack = L;
+            auto d = pipeline::buildScene(p, req);
+            auto st = style::makeStyle(d->params, d->scene);
+            auto backend = pipeline::cpuBackend(false);
+            pipeline::Player player(*st, *backend);
+            std::vector<Image> imgs;
+            pipeline::play(player, kT0, kT1 - kT0 + 1, {}, [&](int, const Image& img) { imgs.push_back(img); });
+            const auto dd = compare(at, imgs);
+            std::printf("%s L=%d window %d..%d: %.4f %.5f tone %.5f\n", style::toString(k), L, d->window.first, d->window.last, dd.pixels, dd.mean, dd.tone);
+        }
+    }
+}

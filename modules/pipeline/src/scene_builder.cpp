@@ -5,6 +5,7 @@
 #include <cubist/pipeline/frame_sources.h>
 
 #include <cubist/analysis/cache.h>
+#include <cubist/analysis/margins.h>
 #include <cubist/core/error.h>
 #include <cubist/solids/shards.h>
 #include <cubist/solids/solids_file.h>
@@ -15,6 +16,7 @@
 #include <cubist/core/json.h>
 #include <cubist/core/text.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -118,7 +120,68 @@ std::vector<solids::Solid> cachedSolids(const std::string& input, const std::str
     return std::move(f.solids);
 }
 
+/// Solids made on a window whose frame 0 is the input's frame `by`, moved into the input's
+/// frame numbers: intervals and every track's knots shifted by `by` frames (exact: integers).
+void shiftSolids(std::vector<solids::Solid>& all, int by)
+{
+    if (by == 0) return;
+    for (auto& s : all) {
+        s.t0 += by;
+        s.t1 += by;
+        for (auto& [name, t] : s.tracks)
+            t.layout = solids::BSplineLayout(t.layout.t0() + by, t.layout.t1() + by, t.layout.count());
+    }
+}
+
 } // namespace
+
+std::array<double, 2> sourceTimesOf(const StyleParams& p, int T0, int T1)
+{
+    double lo = p.time.at(T0), hi = lo;
+    auto take = [&](double t) { lo = std::min(lo, t), hi = std::max(hi, t); };
+    take(p.time.at(T1));
+    for (const auto& k : p.time.keys) // the curve is piecewise linear: extremes at its keys
+        if (k[0] > T0 && k[0] < T1) take(p.time.at(k[0]));
+    const double j = std::abs(p.transform.jitterTime);
+    return {lo + p.transform.timeShift - j, hi + p.transform.timeShift + j};
+}
+
+FrameWindow windowFrames(const StyleParams& p, const SceneRequest& r, int D, double fps)
+{
+    if (!r.sourceTimes || D < 1 || !r.solids.empty() || r.importanceLayer || r.sweep != SweepAxis::Z) return {};
+    const Needs needs = needsOf(p);
+    if (!(needs.worms || needs.kdCells) || needs.cube || needs.video || !needs.fields.empty()) return {};
+    const double lo = (*r.sourceTimes)[0], hi = (*r.sourceTimes)[1];
+    if (!(std::isfinite(lo) && std::isfinite(hi) && lo <= hi)) return {};
+    // The frames the times fall between (times outside the input: render refuses them).
+    const int a = int(std::clamp(std::floor(lo), 0.0, double(D - 1)));
+    const int b = int(std::clamp(std::ceil(hi), 0.0, double(D - 1)));
+    analysis::FrameMargin fields; // what the fields at the grown frames read
+    int look = 0;
+    bool flow = false;
+    if (needs.worms) {
+        const WormRecipe w = r.worms ? *r.worms : defaultRecipe(p).worms;
+        look = std::max(0, r.wormLookBack);
+        analysis::FlowOptions fo;
+        if (w.field.rfind("isodensity:", 0) == 0) fo.method = analysis::FlowMethod::IsoDensity;
+        if (w.field == "flow" || fo.method == analysis::FlowMethod::IsoDensity) {
+            flow = true;
+            fields = analysis::widest(fields, analysis::flowMargin(fo));
+        }
+        if (w.density || w.importanceTrack) fields = analysis::widest(fields, analysis::importanceMargin());
+        if (w.orientation) fields = analysis::widest(fields, analysis::orientationMargin());
+    } else {
+        // The cuts at t balance the importance of the slab [t - s, t + s] (solids::buildKdTree).
+        const KdTreeRecipe k = r.kdTree ? *r.kdTree : defaultRecipe(p).kdTree;
+        const double s = k.slab >= 0 ? k.slab : std::max(1.0, std::round(0.25 * (fps > 0 ? fps : 24)));
+        look = std::max(0, r.kdLookBack) + int(std::ceil(s));
+        fields = analysis::importanceMargin(); // colour's or a float field's (the same support)
+    }
+    const analysis::FrameSpan grown{std::max(0, a - look), std::min(D - 1, b + look)};
+    const analysis::FrameSpan s = analysis::framesToLoad(grown, fields, D, flow);
+    if (s.first == 0 && s.last == D - 1) return {}; // the whole input: as without a window
+    return {s.first, s.last};
+}
 
 std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequest& r, const StageProgress& stage)
 {
@@ -143,8 +206,19 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
     // A turned volume (SceneRequest::sweep) is made from the whole cube and caches nothing.
     const bool turned = r.sweep != SweepAxis::Z;
     const std::string cacheInput = turned ? std::string() : r.input;
+    // A window of the input (SceneRequest::sourceTimes): its frames, from the header.
+    std::optional<volume::Cube> head0;
+    if (r.sourceTimes && !given) head0 = analysis::keyCube(r.input);
+    if (head0) d->window = windowFrames(p, r, head0->info.depth, head0->info.fps);
+    const FrameWindow win = d->window;
+    const int sourceDepth = head0 ? head0->info.depth : 0;
     if (!turned && !given && (needs.worms || needs.kdCells) && !needs.cube && !needs.video && !r.importanceLayer) {
-        if (const auto head = analysis::keyCube(r.input)) {
+        std::optional<volume::Cube> head = head0 ? head0 : analysis::keyCube(r.input);
+        if (head && !win.empty()) { // the window's key: its frames (as the loaded window's)
+            head->info.firstFrame += win.first;
+            head->info.depth = win.count();
+        }
+        if (head) {
             try {
                 std::optional<solids::SolidsFile> f;
                 if (needs.worms) {
@@ -189,6 +263,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
     if (loadWhole) {
         volume::LoadOptions lo;
         lo.progress = progress("load " + r.input);
+        if (!win.empty()) lo.frames = FrameRange{win.first, win.last == sourceDepth - 1 ? -1 : win.last};
         d->cube = std::make_unique<volume::Cube>(sweepCube(volume::loadCube(r.input, lo), r.sweep));
         scene.width = d->cube->info.width;
         scene.height = d->cube->info.height;
@@ -264,6 +339,12 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
             d->notes.insert(d->notes.end(), rep.notes.begin(), rep.notes.end());
             return k;
         }, d->notes);
+    }
+    if (!win.empty()) { // into the input's frame numbers
+        shiftSolids(d->solids, win.first);
+        scene.depth = sourceDepth;
+        d->notes.push_back(r.input + ": frames " + std::to_string(win.first) + ".." + std::to_string(win.last) + " of " +
+                           std::to_string(sourceDepth) + " loaded (the output's window and its margins)");
     }
     if (!needs.fields.empty()) { // fields the style maps, along the worms that lack them
         sampleDataTracks(d->solids, *d->cube, needs.fields);

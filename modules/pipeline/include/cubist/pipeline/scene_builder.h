@@ -13,6 +13,7 @@
 #include <cubist/style/ring.h>
 #include <cubist/style/styles.h>
 
+#include <array>
 #include <functional>
 #include <memory>
 #include <optional>
@@ -24,6 +25,13 @@ namespace cubist::pipeline {
 using style::FrameSource;
 using style::Scene;
 using style::StyleParams;
+
+/// Frames first..last of an input (inclusive); empty when last < first.
+struct FrameWindow {
+    int first = 0, last = -1;
+    bool empty() const { return last < first; }
+    int count() const { return empty() ? 0 : last - first + 1; }
+};
 
 struct SceneRequest {
     std::string input;            ///< video, image or EXR sequence, or .vdb
@@ -37,6 +45,19 @@ struct SceneRequest {
     /// from it: the cube is loaded whole, and neither its fields nor its solids are cached (as
     /// grow --sweep). A video refuses any axis but z.
     SweepAxis sweep = SweepAxis::Z;
+    /// The source times the output samples (render --frames A:B: sourceTimesOf), in frames of
+    /// the input; none: all. Paint, voronoi and tiles then load, analyse and grow only the
+    /// frames of windowFrames (the window plus the margins of each stage), and shift the solids
+    /// so that the style draws source frame t where the whole run draws it. Only for solids
+    /// made here from an input whose header gives its frame count (a video, a .vdb), with no
+    /// importance layer, no data mapped, no sweep; otherwise, and where the window with its
+    /// margins covers the whole input, the whole input as before.
+    std::optional<std::array<double, 2>> sourceTimes;
+    /// Frames of the worms grown before the window and after it (the grower's look-back and
+    /// look-ahead; README, "render --frames: the window and its margins").
+    int wormLookBack = 24;
+    /// Frames of the kd-tree's cells built before and after the window, beyond its slab.
+    int kdLookBack = 24;
 };
 
 /// Owns everything a Scene points to.
@@ -47,6 +68,11 @@ struct SceneData {
     std::vector<solids::Solid> solids;
     std::string solidsMetadata;
     std::vector<std::string> notes;              ///< why cached fields were recomputed, and which defaults shrank
+    /// The input's frames loaded, analysed and grown over (SceneRequest::sourceTimes); empty:
+    /// all of them. The cube (when kept) holds these, its frame 0 being window.first; the
+    /// solids are shifted by window.first into the input's frame numbers, and scene.depth is
+    /// the input's frame count.
+    FrameWindow window;
     /// The parameters in effect: those given, with what had to shrink to fit a short clip
     /// (the shards and mosaic rings hold at most the clip's frames; notes say so). Make the
     /// style from these.
@@ -55,6 +81,18 @@ struct SceneData {
     SceneData(const SceneData&) = delete;
     SceneData& operator=(const SceneData&) = delete;
 };
+
+/// The least and greatest source time that output frames T0..T1 sample through the style's
+/// time curve (StyleParams::time, piecewise linear: its ends and keys) shifted by
+/// transform.timeShift, widened by the solids' time jitter (transform.jitterTime).
+std::array<double, 2> sourceTimesOf(const StyleParams&, int T0, int T1);
+
+/// The frames buildScene loads for `r.sourceTimes` out of `sourceFrames`: the frames the
+/// times fall between, grown by the grower's look-back (paint, voronoi: r.wormLookBack either
+/// side) or the kd-tree's slab and look-back (tiles), then by the fields' margins
+/// (analysis/margins.h: framesToLoad with the recipe's fields: flow, importance, orientation). Empty
+/// when the request takes the whole input (no times, another style, given solids).
+FrameWindow windowFrames(const StyleParams&, const SceneRequest& r, int sourceFrames, double fps);
 
 /// Throws IoError/ValueError naming the file for unreadable input, missing cutting lines, a
 /// second video that cannot be read, or a recipe field outside its range (naming the option,
