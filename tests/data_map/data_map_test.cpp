@@ -197,6 +197,66 @@ TEST(DataPaint, StrokesTakeTheirColourSizeAndOpacityFromTheField)
               std::string::npos);
 }
 
+// Issue 14, item 4: "the texture from other fields". data.texture scales the strength of
+// paint's modulation texture by the field's place in its range, clamped to the draw list's
+// [0, 1], on time planes and on cutting planes (the stroke-at-crossing path) alike.
+TEST(DataPaint, TheTextureStrengthFollowsTheField)
+{
+    DataScene ds({10, 15, 20, 40, std::nan("")});
+    auto p = dataPaint();
+    p.paint.texture = "edges";
+    p.paint.textureStrength = 0.4;
+    p.data.texture.field = "temp";
+    p.data.texture.range = {10, 20};
+    ASSERT_EQ(p.data.texture.out[0], 0); // the default: a smooth stroke at the low end ...
+    ASSERT_EQ(p.data.texture.out[1], 2); // ... twice the texture at the high end
+    EXPECT_EQ(p.data.fields(), (std::vector<std::string>{"temp"}));
+    EXPECT_EQ(style::needsOf(p).fields, (std::vector<std::string>{"temp"}));
+    const struct { std::uint32_t id; double strength; } want[] = {
+        {1, 0}, {2, 0.4}, {3, 0.8}, {4, 0.8}, {5, 0}}; // 40 is clamped to 20; NaN takes out[0]
+    auto st = style::makeStyle(p, ds.scene);
+    // a plane tilted off the time plane: each worm (at rest) is met once, at t = 5 + 0.01 (x + 0.5)
+    volume::SliceGeometry tilted;
+    tilted.origin = {-0.5, -0.5, 5};
+    tilted.du = {1, 0, 0.01};
+    tilted.dv = {0, 1, 0};
+    tilted.width = 64;
+    tilted.height = 48;
+    draw::DrawList onPlane;
+    st->frame(tilted, 5, onPlane);
+    draw::DrawList onTime = st->frame(5);
+    for (const draw::DrawList* d : {&onTime, &onPlane})
+        for (const auto& w : want) {
+            const draw::Sprite* s = spriteOf(*d, w.id);
+            ASSERT_TRUE(s) << w.id;
+            EXPECT_GE(s->modulate.texture, 0) << "worm " << w.id;
+            EXPECT_NEAR(s->modulate.strength, w.strength, 1e-6) << "worm " << w.id;
+        }
+    // past 1 it is clamped; without data.texture every stroke takes paint.texture_strength
+    p.paint.textureStrength = 0.8;
+    EXPECT_NEAR(spriteOf(style::makeStyle(p, ds.scene)->frame(5), 3)->modulate.strength, 1.0, 1e-6);
+    auto plain = p;
+    plain.data.texture.field.clear();
+    for (std::uint32_t id = 1; id <= 5; ++id)
+        EXPECT_NEAR(spriteOf(style::makeStyle(plain, ds.scene)->frame(5), id)->modulate.strength, 0.8, 1e-6);
+    // nothing to vary, or a style without strokes: refused by name
+    auto none = p;
+    none.paint.texture = "none";
+    EXPECT_NE(errorOf([&] { style::checkDataUse(none, "look.json"); })
+                  .find("look.json: data.texture.field = \"temp\": paint.texture is \"none\""),
+              std::string::npos);
+    EXPECT_NE(errorOf([&] { style::parseStyleParams(R"({"style": "voronoi", "data": {"texture": {"field": "rho"}}})", "v.json"); })
+                  .find("v.json: data.texture.field = \"rho\": the voronoi style has no stroke texture to map"),
+              std::string::npos);
+    EXPECT_NE(errorOf([&] { style::parseStyleParams(R"({"data": {"texture": {"field": "rho", "out": [0, 11]}}})", "o.json"); })
+                  .find("data.texture.out"),
+              std::string::npos);
+    // read and written with the rest of the data section
+    const auto q = style::parseStyleParams(style::toJson(p), "saved.json");
+    EXPECT_EQ(q.data.texture.field, "temp");
+    EXPECT_EQ(style::toJson(q), style::toJson(p));
+}
+
 TEST(DataPipeline, FieldsAreSampledAlongWormsAndRangesFilledIn)
 {
     // temp = x + 2y + 3z: trilinear sampling is exact on it.

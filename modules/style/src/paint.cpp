@@ -37,11 +37,11 @@ struct Worm {
     std::shared_ptr<const std::pair<solids::Track, solids::Track>> posed;
     const solids::Track& px() const { return posed ? posed->first : *x; }
     const solids::Track& py() const { return posed ? posed->second : *y; }
-    /// The data tracks of StyleParams::data (null where off): colour, size, opacity.
-    const solids::Track *dataColour = nullptr, *dataSize = nullptr, *dataOpacity = nullptr;
+    /// The data tracks of StyleParams::data (null where off): colour, size, opacity, texture.
+    const solids::Track *dataColour = nullptr, *dataSize = nullptr, *dataOpacity = nullptr, *dataTexture = nullptr;
 };
 
-/// data.size / data.opacity: the factor at a value (out[0] for NaN).
+/// data.size / data.opacity / data.texture: the factor at a value (out[0] for NaN).
 struct ScalarMap {
     ScalarByParams p;
     double at(double v) const
@@ -105,6 +105,10 @@ public:
             mOpacityBy = std::make_unique<ScalarMap>(ScalarMap{dp.opacity});
             mOpacityBy->p.range = rangeOf(dp.opacity.field, dp.opacity.range, dp.opacity.scale);
         }
+        if (!dp.texture.field.empty()) {
+            mTextureBy = std::make_unique<ScalarMap>(ScalarMap{dp.texture});
+            mTextureBy->p.range = rangeOf(dp.texture.field, dp.texture.range, dp.texture.scale);
+        }
         bool anyOri = false, anyImp = false;
         for (const auto* so : worms) {
             Worm w{so,
@@ -123,6 +127,7 @@ public:
             if (mColourBy) w.dataColour = &so->track(dp.colour.field);
             if (mSizeBy) w.dataSize = &so->track(dp.size.field);
             if (mOpacityBy) w.dataOpacity = &so->track(dp.opacity.field);
+            if (mTextureBy) w.dataTexture = &so->track(dp.texture.field);
             anyOri |= w.ori != nullptr;
             anyImp |= w.imp != nullptr;
             if (mP.fraction < 1 && unit(so->id, 102) >= mP.fraction) continue;
@@ -270,7 +275,7 @@ public:
                 s.vx = float(qx);
                 s.vy = float(qy);
                 s.mask = maskIndex[std::min(m, nm - 1)];
-                s.modulate = {mod, float(mP.textureStrength)};
+                s.modulate = {mod, textureStrengthAt(w, ts)};
                 s.colour = saturate(colourOf(w, ts, v), mP.saturation);
                 s.opacity = float(alpha);
                 s.id = w.index;
@@ -298,6 +303,14 @@ public:
             if (w.endsInside) alpha *= std::min(1.0, (w.solid->t1 - ts) / mP.fadeFrames);
         }
         return alpha;
+    }
+
+    /// The modulation texture's strength at track time ts: paint.texture_strength, times
+    /// data.texture's factor where a field sets it, within [0, 1] (the draw list's range).
+    float textureStrengthAt(const Worm& w, double ts) const
+    {
+        if (!w.dataTexture) return float(mP.textureStrength);
+        return float(std::clamp(mP.textureStrength * mTextureBy->at(w.dataTexture->at(ts)), 0.0, 1.0));
     }
 
     /// Any plane: a stroke wherever a worm's (posed, time-shifted) trajectory crosses it.
@@ -384,7 +397,7 @@ public:
                     s.vx = float(qx);
                     s.vy = float(qy);
                     s.mask = maskIndex[std::min(m, nm - 1)];
-                    s.modulate = {mod, float(mP.textureStrength)};
+                    s.modulate = {mod, textureStrengthAt(w, ts)};
                     s.colour = saturate(colourOf(w, ts, v), mP.saturation);
                     s.opacity = float(alpha);
                     s.id = w.index;
@@ -519,7 +532,7 @@ private:
     std::vector<TexturePtr> mMasks;
     TexturePtr mModulate;
     std::unique_ptr<TransferFunction> mColourBy;
-    std::unique_ptr<ScalarMap> mSizeBy, mOpacityBy;
+    std::unique_ptr<ScalarMap> mSizeBy, mOpacityBy, mTextureBy;
     std::vector<char> mLive;
     std::vector<std::vector<Sprite>> mPerWorm; ///< a plane's strokes of each worm, in draw order
 };

@@ -493,12 +493,13 @@ void visit(V& v, StyleParams& p)
             c.boolean("legend", x.legend);
             c.finish();
         }
-        for (auto [key, x] : {std::pair<const char*, ScalarByParams*>{"size", &p.data.size}, {"opacity", &p.data.opacity}}) {
+        for (auto [key, x] : {std::pair<const char*, ScalarByParams*>{"size", &p.data.size}, {"opacity", &p.data.opacity},
+                              {"texture", &p.data.texture}}) {
             auto c = t.sub(key);
             c.str("field", x->field);
             c.choice("scale", x->scale, kScales);
             dataRange(c, x->range, x->scale);
-            c.array("out", x->out, 0, std::string(key) == "opacity" ? 1 : 100);
+            c.array("out", x->out, 0, std::string(key) == "opacity" ? 1 : std::string(key) == "texture" ? 10 : 100);
             c.finish();
         }
         t.finish();
@@ -516,7 +517,7 @@ const char* toString(DataScale e) { return nameOf(kScales, e); }
 std::vector<std::string> DataParams::fields() const
 {
     std::vector<std::string> f;
-    for (const std::string* n : {&colour.field, &size.field, &opacity.field})
+    for (const std::string* n : {&colour.field, &size.field, &opacity.field, &texture.field})
         if (!n->empty() && std::find(f.begin(), f.end(), *n) == f.end()) f.push_back(*n);
     return f;
 }
@@ -529,16 +530,23 @@ void checkDataUse(const StyleParams& p, const std::string& file)
     };
     if (p.style == StyleKind::Mosaic || p.style == StyleKind::Slice) {
         for (auto [key, f] : {std::pair<const char*, const std::string*>{"colour", &d.colour.field}, {"size", &d.size.field},
-                              {"opacity", &d.opacity.field}})
+                              {"opacity", &d.opacity.field}, {"texture", &d.texture.field}})
             if (!f->empty())
                 refuse(key, *f, "the " + style + " style maps no data field (expected paint, voronoi, tiles or shards, or no data section)");
         return;
     }
     if (p.style != StyleKind::Paint)
-        for (auto [key, f] : {std::pair<const char*, const std::string*>{"size", &d.size.field}, {"opacity", &d.opacity.field}})
+        for (auto [key, f] : {std::pair<const char*, const std::string*>{"size", &d.size.field}, {"opacity", &d.opacity.field},
+                              {"texture", &d.texture.field}})
             if (!f->empty())
                 refuse(key, *f, "the " + style + " style has no stroke " + key +
-                                    " to map (data.size and data.opacity are paint's; expected data.colour only)");
+                                    " to map (data.size, data.opacity and data.texture are paint's; expected data.colour only)");
+    if (p.style == StyleKind::Paint && !d.texture.field.empty() && (p.paint.texture == "none" || !(p.paint.textureStrength > 0))) {
+        std::ostringstream why;
+        why << "paint.texture is \"" << printable(p.paint.texture) << "\" with texture_strength " << p.paint.textureStrength
+            << ": no texture to vary (expected paint.texture edges, stipple or an image, and paint.texture_strength above 0)";
+        refuse("texture", d.texture.field, why.str());
+    }
     if (p.style == StyleKind::Shards && !d.colour.field.empty() && !p.shards.videoB.empty())
         refuse("colour", d.colour.field, "with shards.video_b the second video's shards would show no data (expected one or the other)");
 }

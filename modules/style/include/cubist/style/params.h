@@ -170,13 +170,17 @@ struct ScalarByParams {
 };
 
 /// Data mapped to rendering parameters at render time (issue 14, item 4): paint maps colour,
-/// stroke size and opacity; voronoi, tiles and shards map colour only (a cell's, a tile's, a
-/// shard pixel's); mosaic and slice map none (checkDataUse).
+/// stroke size, opacity and the strength of its modulation texture (paint.texture); voronoi,
+/// tiles and shards map colour only (a cell's, a tile's, a shard pixel's); mosaic and slice
+/// map none (checkDataUse).
 struct DataParams {
     ColourByParams colour;
     ScalarByParams size{"", {0, 0}, DataScale::Linear, {0.5, 1.5}};
     ScalarByParams opacity{"", {0, 0}, DataScale::Linear, {0.2, 1}};
-    /// The fields named above, each once, in the order colour, size, opacity.
+    /// paint.texture_strength times the factor, clamped to [0, 1]: from a smooth stroke at 0
+    /// to twice the texture at the top of the range by default.
+    ScalarByParams texture{"", {0, 0}, DataScale::Linear, {0, 2}};
+    /// The fields named above, each once, in the order colour, size, opacity, texture.
     std::vector<std::string> fields() const;
 };
 
