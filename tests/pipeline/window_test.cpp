@@ -396,3 +396,76 @@ TEST(WindowRender, DISABLED_MeasureLookBack)
         }
     }
 }
+
+// ---- Caches: a window's fields and solids are keyed apart from the whole's ---------------
+
+namespace {
+
+bool sameSolids(const std::vector<solids::Solid>& a, const std::vector<solids::Solid>& b)
+{
+    if (a.size() != b.size()) return false;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+        const auto &x = a[i], &y = b[i];
+        if (x.id != y.id || x.t0 != y.t0 || x.t1 != y.t1 || x.tracks.size() != y.tracks.size()) return false;
+        for (std::size_t k = 0; k < x.tracks.size(); ++k) {
+            const auto &s = x.tracks[k], &t = y.tracks[k];
+            if (s.first != t.first || !(s.second.layout == t.second.layout) || s.second.control != t.second.control) return false;
+        }
+    }
+    return true;
+}
+
+struct Built {
+    std::vector<solids::Solid> solids;
+    bool loaded = false; ///< the cube was loaded (no hit from headers)
+    pipeline::FrameWindow window;
+};
+
+Built build(const style::StyleParams& p, const fs::path& clip, bool window)
+{
+    pipeline::SceneRequest req;
+    req.input = clip.string();
+    if (window) req.sourceTimes = pipeline::sourceTimesOf(p, kT0, kT1);
+    auto d = pipeline::buildScene(p, req);
+    return {d->solids, d->cube != nullptr, d->window};
+}
+
+int solidsFiles(const fs::path& dir)
+{
+    int n = 0;
+    for (const auto& e : fs::recursive_directory_iterator(dir))
+        if (e.path().extension() == ".cbs") ++n;
+    return n;
+}
+
+} // namespace
+
+TEST(WindowCache, AWindowAfterTheWholeAndTheReverseReuseNothingOfTheOther)
+{
+    const auto p = styleOf(style::StyleKind::Voronoi);
+    ClipCopy fresh("cache-fresh"), wholeFirst("cache-whole-first"), windowFirst("cache-window-first");
+    const Built wholeAlone = build(p, fresh.clip, false);
+    // Each alone, in folders of their own.
+    ClipCopy freshWindow("cache-fresh-window");
+    const Built winAlone = build(p, freshWindow.clip, true);
+    ASSERT_FALSE(winAlone.window.empty());
+    ASSERT_FALSE(sameSolids(wholeAlone.solids, winAlone.solids)); // the test can tell them apart
+    // The whole, then the window, in one cache folder: the window's are its own.
+    build(p, wholeFirst.clip, false);
+    const Built w2 = build(p, wholeFirst.clip, true);
+    EXPECT_TRUE(w2.loaded); // the whole's cache is no hit for the window
+    EXPECT_TRUE(sameSolids(w2.solids, winAlone.solids));
+    // The window, then the whole.
+    build(p, windowFirst.clip, true);
+    const Built h2 = build(p, windowFirst.clip, false);
+    EXPECT_TRUE(h2.loaded);
+    EXPECT_TRUE(sameSolids(h2.solids, wholeAlone.solids));
+    // Both are held, each under its key: the next of either is a hit from headers, which reads
+    // no cube, and gives the same solids.
+    EXPECT_EQ(solidsFiles(windowFirst.dir), 2);
+    const Built w3 = build(p, windowFirst.clip, true), h3 = build(p, windowFirst.clip, false);
+    EXPECT_FALSE(w3.loaded);
+    EXPECT_FALSE(h3.loaded);
+    EXPECT_TRUE(sameSolids(w3.solids, winAlone.solids));
+    EXPECT_TRUE(sameSolids(h3.solids, wholeAlone.solids));
+}
