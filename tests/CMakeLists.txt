@@ -37,6 +37,7 @@ cubist_test(cubist_cli_tests
           cli/output_safety_test.cpp cli/fault_test.cpp cli/full_disk_test.cpp cli/extremes_cli_test.cpp
           cli/golden_test.cpp cli/render_planes_test.cpp cli/short_clips_test.cpp
           cli/messages_test.cpp cli/volume_readers_cli_test.cpp cli/cache_cli_test.cpp cli/light_process_test.cpp
+          cli/compose_cli_test.cpp
           ${PROJECT_SOURCE_DIR}/apps/cubist/cli_words.cpp
   LIBS cubist::volume cubist::output cubist::solids cubist::analysis cubist::growth cubist::style cubist::pipeline
        OpenEXR::OpenEXR)
@@ -85,7 +86,7 @@ cubist_test(cubist_style_tests
   SOURCES style/params_test.cpp style/styles_test.cpp style/hostile_params_test.cpp style/plane_cells_test.cpp style/plane_worms_test.cpp
   LIBS cubist::style cubist::pipeline cubist::solids cubist::volume OpenVDB::openvdb)
 cubist_test(cubist_pipeline_tests
-  SOURCES pipeline/recipes_test.cpp
+  SOURCES pipeline/recipes_test.cpp pipeline/compose_test.cpp
   LIBS cubist::pipeline cubist::solids cubist::volume cubist::analysis)
 add_dependencies(cubist_pipeline_tests cubist)
 # A window of frames against the whole clip (issue 15, item 1): fields, solids, frames.

@@ -14,6 +14,7 @@
 #include <cubist/draw/brushes.h>
 #include <cubist/gl/renderer.h>
 #include <cubist/pipeline/assets.h>
+#include <cubist/pipeline/compose.h>
 #include <cubist/pipeline/data_map.h>
 #include <cubist/pipeline/sweep.h>
 #include <cubist/style/params.h>
@@ -28,6 +29,7 @@
 #include <cmath>
 #include <optional>
 #include <iostream>
+#include <sstream>
 
 namespace cubist::app {
 
@@ -100,6 +102,7 @@ private:
 
 struct Args {
     std::string input, output, style, params, saveParams, solids, lines, frames, layers, recipe, backend = "cpu", sweep = "z";
+    std::string with, withParams, compose = "beside"; ///< several cubes at once (issue 14, item 5)
     bool png = false, mp4 = false, exrFloat = false;
     int start = 1;
     double separation = 0, minSeparation = 3;
@@ -134,6 +137,10 @@ void addRender(CLI::App& app)
                                            "$DISPLAY; CUBIST_GL_PLATFORM picks the platform)");
     c->add_option("--sweep", a->sweep, "volumes: the axis (x, y or z) swept like t (the cube turned first, as ingest "
                                        "--sweep turns it; nothing cached)");
+    c->add_option("--with", a->with, "a second input drawn by the same style beside (or blended with) the first: "
+                                     "two time steps of a simulation, two fields of one dataset (--with-params)");
+    c->add_option("--with-params", a->withParams, "the second input's style file (default: the first's; the same style)");
+    c->add_option("--compose", a->compose, "with --with: beside (default), above, blend or blend:W (W the second's share)");
     addPlaneOptions(c, a->plane, false); // none: one time plane per output frame, through the time curve
     c->callback([a, c] {
         style::StyleParams p = a->params.empty() ? style::StyleParams{} : style::readStyleParams(a->params);
@@ -155,6 +162,32 @@ void addRender(CLI::App& app)
         inputs.add(a->recipe);
         inputs.add(a->plane.keys);
         inputs.add(styleInputFiles(p));
+        // Several cubes at once: the second input, its own style file (or the first's) and caches.
+        std::optional<style::StyleParams> pB;
+        std::optional<pipeline::ComposeOptions> composed;
+        if (!a->with.empty()) {
+            composed = pipeline::parseCompose(a->compose, "--compose");
+            if (!a->solids.empty())
+                throw ValueError("--with " + printable(a->with) + " with --solids " + printable(a->solids) +
+                                 ": each input grows its own solids (expected one or the other)");
+            pB = a->withParams.empty() ? p : style::readStyleParams(a->withParams);
+            if (!a->withParams.empty() && !a->style.empty()) {
+                style::styleKindOf(a->style, pB->style);
+                style::checkDataUse(*pB, a->withParams);
+            }
+            if (!a->lines.empty()) pB->shards.lines = a->lines;
+            if (pB->style != p.style)
+                throw ValueError("--with-params " + printable(a->withParams) + ": style " + style::toString(pB->style) +
+                                 ", the first input's is " + style::toString(p.style) +
+                                 " (expected one style for both; --style sets it for both)");
+            inputs.add(inputFilesOf(a->with));
+            inputs.add(analysis::cacheDir(a->with));
+            inputs.add(a->withParams);
+            inputs.add(styleInputFiles(*pB));
+        } else if (!a->withParams.empty() || c->count("--compose") > 0) {
+            throw ValueError(std::string(a->withParams.empty() ? "--compose " + printable(a->compose) : "--with-params " + printable(a->withParams)) +
+                             " without --with (expected a second input to compose with)");
+        }
         if (!a->saveParams.empty()) inputs.check(a->saveParams);
         if (a->input.empty() && a->output.empty() && !a->saveParams.empty()) { // only the style file
             writeStyleFile(p, a->saveParams);
@@ -232,6 +265,32 @@ void addRender(CLI::App& app)
         const style::Scene& scene = data->scene;
         const volume::Cube* cube = data->cube.get();
         auto styleObj = style::makeStyle(data->params, scene);
+        // The second input (--with): its own scene from the same request (recipe, window, sweep).
+        std::unique_ptr<pipeline::SceneData> dataB;
+        std::unique_ptr<style::Style> styleB;
+        if (pB) {
+            pipeline::SceneRequest reqB = req;
+            reqB.input = a->with;
+            if (reqB.sourceTimes) { // the window only where the second input's header allows it
+                const auto head = analysis::keyCube(a->with);
+                if (!head || head->info.depth <= 0) reqB.sourceTimes.reset();
+            }
+            dataB = pipeline::buildScene(*pB, reqB, [&](const std::string& name) {
+                if (stageBar) stageBar->finish();
+                stageBar = std::make_unique<ProgressBar>(name + " (--with)");
+                return stageBar->fn();
+            });
+            if (stageBar) stageBar->finish();
+            stageBar.reset();
+            for (const auto& n : dataB->notes) std::cerr << "cubist: note: " << printable(a->with) << ": " << inCliWords(n) << "\n";
+            styleB = style::makeStyle(dataB->params, dataB->scene);
+            const style::Scene& sb = dataB->scene;
+            if (a->plane.given() && (sb.width != scene.width || sb.height != scene.height || sb.depth != scene.depth))
+                throw ValueError("--with " + printable(a->with) + ": " + std::to_string(sb.width) + "x" + std::to_string(sb.height) +
+                                 "x" + std::to_string(sb.depth) + ", the first input " + std::to_string(scene.width) + "x" +
+                                 std::to_string(scene.height) + "x" + std::to_string(scene.depth) +
+                                 " (expected the same size to cut both by one plane)");
+        }
 
         // Output frames: T = A..B on the style's own time planes, or one a cutting plane.
         std::vector<volume::SliceGeometry> planes;
@@ -248,6 +307,8 @@ void addRender(CLI::App& app)
             T1 = frames->last < 0 ? scene.depth - 1 : frames->last;
             checkFramesInside(p.time, T0, T1, scene.depth, a->frames, a->input);
         }
+        if (dataB && planes.empty()) // every output frame must sample the second input too
+            checkFramesInside(pB->time, T0, T1, dataB->scene.depth, frames ? a->frames : std::to_string(T0) + ":" + std::to_string(T1) + " (the first input's frames)", a->with);
         const int count = T1 - T0 + 1;
         output::WriteOptions w;
         w.exrHalf = !a->exrFloat;
@@ -273,9 +334,10 @@ void addRender(CLI::App& app)
                 if (cube->hasField(f)) po.dataFields.push_back(f);
             po.samplingTime = [&p](double T) { return p.time.at(T) + p.transform.timeShift; };
         }
-        if (!dp.colour.field.empty() && dp.colour.legend) {
-            const Image img = pipeline::legendImage(dp.colour);
-            const std::string exrPath = base + ".legend.exr", pngPath = base + ".legend.png";
+        std::vector<std::string> legendNotes; // what `wrote` says of each legend
+        const auto addLegend = [&](const style::ColourByParams& colour, const std::string& stem) {
+            const Image img = pipeline::legendImage(colour);
+            const std::string exrPath = stem + ".legend.exr", pngPath = stem + ".legend.png";
             inputs.check(exrPath);
             inputs.check(pngPath);
             AtomicFile& e = legend.add(exrPath);
@@ -285,10 +347,45 @@ void addRender(CLI::App& app)
                 for (int c = 0; c < 4; ++c) rgba.data[k * 4 + c] = img.data[k * 5 + c];
             const auto bytes = output::encodePng(rgba, w);
             legend.add(pngPath).writeBytes(bytes.data(), bytes.size());
-        }
+            std::ostringstream note;
+            note << "wrote the legend of " << colour.field << " [" << colour.range[0] << ", " << colour.range[1] << "]: " << pngPath
+                 << ", " << exrPath;
+            legendNotes.push_back(note.str());
+        };
+        if (!dp.colour.field.empty() && dp.colour.legend) addLegend(dp.colour, base);
         pipeline::Player player(*styleObj, *backend, po);
+        std::unique_ptr<pipeline::Player> playerB;
+        if (dataB) {
+            pipeline::PlayerOptions pob;
+            const volume::Cube* cubeB = dataB->cube.get();
+            if (layerImportance) {
+                pob.importance = cubeB;
+                pob.samplingTime = [&pB](double T) { return pB->time.at(T) + pB->transform.timeShift; };
+            }
+            const style::DataParams& dpb = dataB->params.data;
+            if (!dpb.fields().empty() && cubeB) {
+                pob.dataCube = cubeB;
+                for (const auto& f : dpb.fields())
+                    if (cubeB->hasField(f)) pob.dataFields.push_back(f);
+                pob.samplingTime = [&pB](double T) { return pB->time.at(T) + pB->transform.timeShift; };
+            }
+            // the second input's own legend, where its map is not the first's
+            const style::ColourByParams &ca = dp.colour, &cb = dpb.colour;
+            if (!cb.field.empty() && cb.legend &&
+                (!ca.legend || cb.field != ca.field || cb.range != ca.range || cb.map != ca.map || cb.points != ca.points ||
+                 cb.scale != ca.scale))
+                addLegend(cb, base + ".b"); // each input's range is its own unless the style file sets one
+            playerB = std::make_unique<pipeline::Player>(*styleB, *backend, pob);
+        }
+        Image imgB;
         ProgressBar bar("render " + std::string(style::toString(p.style)));
-        pipeline::play(player, T0, count, planes, [&](int i, const Image& img) {
+        pipeline::play(player, T0, count, planes, [&](int i, const Image& drawn) {
+            Image both;
+            if (playerB) { // the second input on the same output frame and plane, composed with the first
+                playerB->frame(double(T0 + i), planes.empty() ? std::nullopt : std::optional<volume::SliceGeometry>(planes[std::size_t(i)]), imgB);
+                both = pipeline::compose(drawn, imgB, *composed, "--with " + printable(a->with));
+            }
+            const Image& img = playerB ? both : drawn;
             exr.write(i, img);
             if (png || mp4) {
                 // Previews show colour and alpha only.
@@ -313,8 +410,7 @@ void addRender(CLI::App& app)
         if (mp4) std::cout << "wrote " << mp4->commit().front() << "\n";
         if (legend.size()) {
             legend.commit();
-            std::cout << "wrote the legend of " << dp.colour.field << " [" << dp.colour.range[0] << ", " << dp.colour.range[1]
-                      << "]: " << base << ".legend.png, " << base << ".legend.exr\n";
+            for (const auto& n : legendNotes) std::cout << n << "\n";
         }
         if (styleFile) {
             styleFile->commit();
