@@ -7,6 +7,8 @@
 // Adherence of one worm: the mean over its frames after the first of |rho(curve) - rho(start)|,
 // over the field's range (max - min), with rho sampled trilinearly at the grown points (not
 // the fitted tracks). A table row gives the mean and median over the worms.
+#include "common/median_time.h"
+
 #include <cubist/analysis/flow.h>
 #include <cubist/core/error.h>
 #include <cubist/growth/grower.h>
@@ -86,18 +88,7 @@ Result grow(volume::Cube& cube, const volume::Cube& truth, const std::string& fi
     return r;
 }
 
-template <class F>
-double medianMs(int reps, F&& f)
-{
-    std::vector<double> t;
-    for (int i = 0; i < reps; ++i) {
-        const auto a = std::chrono::steady_clock::now();
-        f();
-        t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
-    }
-    std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
-}
+using bench::medianMs;
 
 /// The cube with Gaussian noise of sigma (in the field's units) added to `field` (seeded).
 volume::Cube noisy(const volume::Cube& c, const std::string& field, double sigma)

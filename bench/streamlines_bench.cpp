@@ -21,6 +21,7 @@
 // saw it at 160x120 with separation 8 and at 640x480): it runs in a child process (this
 // program again, with --evenly2d), so a crash is a row that says so, not a lost table.
 #include "common/bench_env.h"
+#include "common/median_time.h"
 
 #include <cubist/analysis/flow.h>
 #include <cubist/core/error.h>
@@ -135,18 +136,7 @@ std::string minText(double min, double sep)
     return b;
 }
 
-template <class F>
-double medianMs(int reps, F&& f)
-{
-    std::vector<double> t;
-    for (int i = 0; i < reps; ++i) {
-        const auto a = std::chrono::steady_clock::now();
-        f();
-        t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count());
-    }
-    std::sort(t.begin(), t.end());
-    return t[t.size() / 2];
-}
+using bench::medianMs;
 
 /// The field's voxel values as VTK point vectors (index space: spacing 1, origin 0).
 vtkSmartPointer<vtkImageData> toVtk(growth::VectorField& f)
