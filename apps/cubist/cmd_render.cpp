@@ -103,7 +103,7 @@ private:
 struct Args {
     std::string input, output, style, params, saveParams, solids, lines, frames, layers, recipe, backend = "cpu", sweep = "z";
     std::string with, withParams, compose = "beside"; ///< several cubes at once (issue 14, item 5)
-    bool png = false, mp4 = false, exrFloat = false;
+    bool png = false, mp4 = false, exrFloat = false, whole = false;
     int start = 1;
     double separation = 0, minSeparation = 3;
     PlaneArgs plane; ///< cutting planes instead of the style's own time planes
@@ -124,6 +124,9 @@ void addRender(CLI::App& app)
     c->add_option("--lines", a->lines, "shards: cutting-line JSON (overrides shards.lines)");
     c->add_option("--frames", a->frames, "output frames A:B (default: one per source frame)");
     c->add_option("--layers", a->layers, "extra EXR layers: id, importance (comma-separated)");
+    c->add_flag("--whole", a->whole, "with --frames: compute the fields and solids over the whole input, not only "
+                                     "the frames' window and its margins (what the preparing job of frame-range "
+                                     "chunks does: the chunks then use the whole's cached solids)");
     c->add_flag("--png", a->png, "also write sRGB PNG frames");
     c->add_flag("--mp4", a->mp4, "also write an MP4 preview");
     c->add_flag("--float", a->exrFloat, "EXR channels as 32-bit float (default half)");
@@ -237,8 +240,9 @@ void addRender(CLI::App& app)
         }
         // --frames A:B: only the source frames that A..B sample, and the margins each stage
         // needs, are loaded and computed from (SceneRequest::sourceTimes; for paint, voronoi
-        // and tiles). The range is checked against the input's header first, before any work.
-        if (frames && !a->plane.given() && sweep == pipeline::SweepAxis::Z) {
+        // and tiles), unless the whole input's solids are cached or --whole asks for them. The
+        // range is checked against the input's header first, before any work.
+        if (frames && !a->whole && !a->plane.given() && sweep == pipeline::SweepAxis::Z) {
             if (const auto head = analysis::keyCube(a->input); head && head->info.depth > 0) {
                 const int last = frames->last < 0 ? head->info.depth - 1 : frames->last;
                 checkFramesInside(p.time, frames->first, last, head->info.depth, a->frames, a->input);

@@ -302,10 +302,10 @@ constexpr int kT0 = 100, kT1 = 104; // of the clip's 150 frames
 
 TEST(WindowRender, PaintWithinTheStatedBound)
 {
-    ClipCopy c("paint");
+    ClipCopy c("paint"), cw("paint-window"); // the whole's cached solids would serve the window
     const auto p = styleOf(style::StyleKind::Paint);
     const Frames whole = renderFrames(p, c.clip, kT0, kT1, false);
-    const Frames win = renderFrames(p, c.clip, kT0, kT1, true);
+    const Frames win = renderFrames(p, cw.clip, kT0, kT1, true);
     EXPECT_TRUE(whole.window.empty());
     // 24 frames of look-back and look-ahead, 4 more for importance: frames 72..132.
     EXPECT_EQ(win.window.first, 72);
@@ -324,10 +324,10 @@ TEST(WindowRender, PaintWithinTheStatedBound)
 
 TEST(WindowRender, VoronoiWithinTheStatedBound)
 {
-    ClipCopy c("voronoi");
+    ClipCopy c("voronoi"), cw("voronoi-window"); // the whole's cached solids would serve the window
     const auto p = styleOf(style::StyleKind::Voronoi);
     const Frames whole = renderFrames(p, c.clip, kT0, kT1, false);
-    const Frames win = renderFrames(p, c.clip, kT0, kT1, true);
+    const Frames win = renderFrames(p, cw.clip, kT0, kT1, true);
     EXPECT_EQ(win.window.first, 76); // 24 frames of look-back, flow's pair after
     EXPECT_EQ(win.window.last, 129);
     const Difference d = compare(whole.images, win.images);
@@ -342,10 +342,10 @@ TEST(WindowRender, TilesCoverEveryPixelAndStayClose)
     // cube they are given and its tracks are fitted over the cells' whole life. What holds:
     // every pixel is covered (opaque), the cells are built only from the window's frames, the
     // frames are those of T (closer to the whole's T than the whole's T + 1 is), and close.
-    ClipCopy c("tiles");
+    ClipCopy c("tiles"), cw("tiles-window"); // the whole's cached solids would serve the window
     const auto p = styleOf(style::StyleKind::Tiles);
     const Frames whole = renderFrames(p, c.clip, kT0, kT1 + 1, false);
-    const Frames win = renderFrames(p, c.clip, kT0, kT1, true);
+    const Frames win = renderFrames(p, cw.clip, kT0, kT1, true);
     EXPECT_EQ(win.window.first, 65); // slab 8 (a quarter second at 30 fps) + 24 + importance's 4
     EXPECT_EQ(win.window.last, 139);
     ASSERT_FALSE(win.solids.empty());
@@ -381,8 +381,9 @@ TEST(WindowRender, DISABLED_MeasureLookBack)
         auto d1 = compare(at, later), d10 = compare(at, later10);
         std::printf("%s whole T vs T+1: %.4f %.5f tone %.5f; T vs T+10: %.4f %.5f tone %.5f\n", style::toString(k), d1.pixels, d1.mean, d1.tone, d10.pixels, d10.mean, d10.tone);
         for (int L : {0, 8, 24, 48}) {
+            ClipCopy cw("measure-" + std::to_string(L)); // the whole's cached solids would serve the window
             pipeline::SceneRequest req;
-            req.input = c.clip;
+            req.input = cw.clip;
             req.sourceTimes = pipeline::sourceTimesOf(p, kT0, kT1);
             req.wormLookBack = req.kdLookBack = L;
             auto d = pipeline::buildScene(p, req);
@@ -443,29 +444,32 @@ int solidsFiles(const fs::path& dir)
 TEST(WindowCache, AWindowAfterTheWholeAndTheReverseReuseNothingOfTheOther)
 {
     const auto p = styleOf(style::StyleKind::Voronoi);
-    ClipCopy fresh("cache-fresh"), wholeFirst("cache-whole-first"), windowFirst("cache-window-first");
-    const Built wholeAlone = build(p, fresh.clip, false);
     // Each alone, in folders of their own.
-    ClipCopy freshWindow("cache-fresh-window");
+    ClipCopy fresh("cache-fresh"), freshWindow("cache-fresh-window");
+    const Built wholeAlone = build(p, fresh.clip, false);
     const Built winAlone = build(p, freshWindow.clip, true);
     ASSERT_FALSE(winAlone.window.empty());
     ASSERT_FALSE(sameSolids(wholeAlone.solids, winAlone.solids)); // the test can tell them apart
-    // The whole, then the window, in one cache folder: the window's are its own.
-    build(p, wholeFirst.clip, false);
-    const Built w2 = build(p, wholeFirst.clip, true);
-    EXPECT_TRUE(w2.loaded); // the whole's cache is no hit for the window
-    EXPECT_TRUE(sameSolids(w2.solids, winAlone.solids));
-    // The window, then the whole.
+    // The window, then the whole, in one cache folder: the whole computes its own.
+    ClipCopy windowFirst("cache-window-first");
     build(p, windowFirst.clip, true);
     const Built h2 = build(p, windowFirst.clip, false);
-    EXPECT_TRUE(h2.loaded);
+    EXPECT_TRUE(h2.loaded); // the window's cache is no hit for the whole
     EXPECT_TRUE(sameSolids(h2.solids, wholeAlone.solids));
-    // Both are held, each under its key: the next of either is a hit from headers, which reads
-    // no cube, and gives the same solids.
+    // Both are held, each under its key.
     EXPECT_EQ(solidsFiles(windowFirst.dir), 2);
-    const Built w3 = build(p, windowFirst.clip, true), h3 = build(p, windowFirst.clip, false);
+    // The whole's solids, once cached, serve a window too (so that frame-range chunks after a
+    // whole render, or after render --whole, give that render's frames): a hit from headers
+    // that reads no cube.
+    const Built w3 = build(p, windowFirst.clip, true);
     EXPECT_FALSE(w3.loaded);
-    EXPECT_FALSE(h3.loaded);
-    EXPECT_TRUE(sameSolids(w3.solids, winAlone.solids));
-    EXPECT_TRUE(sameSolids(h3.solids, wholeAlone.solids));
+    EXPECT_TRUE(w3.window.empty());
+    EXPECT_TRUE(sameSolids(w3.solids, wholeAlone.solids));
+    // The window's own, cached, are a hit from headers too.
+    ClipCopy again("cache-window-again");
+    build(p, again.clip, true);
+    const Built w4 = build(p, again.clip, true);
+    EXPECT_FALSE(w4.loaded);
+    EXPECT_EQ(w4.window.first, winAlone.window.first);
+    EXPECT_TRUE(sameSolids(w4.solids, winAlone.solids));
 }

@@ -210,15 +210,19 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
     std::optional<volume::Cube> head0;
     if (r.sourceTimes && !given) head0 = analysis::keyCube(r.input);
     if (head0) d->window = windowFrames(p, r, head0->info.depth, head0->info.fps);
-    const FrameWindow win = d->window;
+    FrameWindow win = d->window;
     const int sourceDepth = head0 ? head0->info.depth : 0;
     if (!turned && !given && (needs.worms || needs.kdCells) && !needs.cube && !needs.video && !r.importanceLayer) {
-        std::optional<volume::Cube> head = head0 ? head0 : analysis::keyCube(r.input);
-        if (head && !win.empty()) { // the window's key: its frames (as the loaded window's)
-            head->info.firstFrame += win.first;
-            head->info.depth = win.count();
-        }
-        if (head) {
+        // The whole input's solids first: cached (by a whole render, or the preparing job of
+        // frame-range chunks, render --whole), they are used for a window too, so that chunks
+        // give one render's frames; then the window's own.
+        const std::optional<volume::Cube> whole = head0 ? head0 : analysis::keyCube(r.input);
+        for (int pass = 0; pass < (win.empty() ? 1 : 2) && !hit && whole; ++pass) {
+            std::optional<volume::Cube> head = whole;
+            if (pass == 1) { // the window's key: its frames (as the loaded window's)
+                head->info.firstFrame += win.first;
+                head->info.depth = win.count();
+            }
             try {
                 std::optional<solids::SolidsFile> f;
                 if (needs.worms) {
@@ -232,6 +236,7 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
                 }
                 if (f) {
                     hit = true;
+                    if (pass == 0) win = d->window = FrameWindow{}; // the whole's solids
                     d->solids = std::move(f->solids);
                     scene.width = head->info.width;
                     scene.height = head->info.height;
