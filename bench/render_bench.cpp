@@ -684,7 +684,7 @@ int main(int argc, char** argv)
         reg("MosaicPlane", BM_MosaicPlane)->Arg(k);
         reg("TilesPlane", BM_TilesPlane)->Arg(k);
         reg("PaintPlane", BM_PaintPlane)->Arg(k);
-        reg("VoronoiPlane", BM_VoronoiPlane)->Arg(k);
+        paintReg("VoronoiPlane", BM_VoronoiPlane)->Arg(k); // CUBIST_BENCH_ITERATIONS too (callgrind)
     }
     for (std::size_t k = 0; k < splits().size(); ++k) {
         paintReg("FrameOnly/" + splits()[k].name, [k](benchmark::State& s) { BM_FrameOnly(s, int(k)); });

@@ -223,12 +223,12 @@ public:
                         whole = std::int64_t(a);
             if (whole < 0 && ns > 0) {
                 S.lo1.assign(n, kInf), S.lo2.assign(n, kInf), S.up1.assign(n, kInf), S.a1.assign(n, -1);
-                S.lb.resize(ns * n);
                 // Blocks of the tile, halved while they fail: a block is owned whole where
                 // the site of the least upper bound at its centre is certified at its corners
                 // (certifyTile, from that site's nearest chord point or its apex); blocks of at
                 // most kLeaf pixels that fail take every pixel's chord bounds.
                 S.own.assign(n, -1);
+                S.gi.resize(n);
                 S.idx.clear();
                 const auto at = [&](int si, int fi) { return std::size_t(si) * nFast + std::size_t(si % 2 ? nFast - 1 - fi : fi); };
                 const auto block = [&](auto& me, int f0, int f1, int s0, int s1) -> void {
@@ -273,7 +273,7 @@ public:
                         if (a0 < a1 && b0 < b1) me(me, a0, a1, b0, b1);
                 };
                 block(block, 0, nFast, 0, nSlow);
-                if (!S.idx.empty()) chordBounds(sites, siteSpans, n, S.idx.data(), S.idx.size(), S);
+                if (!S.idx.empty()) chordBounds(sites, siteSpans, S.idx.data(), S.idx.size(), S);
             }
             std::vector<ColourMemo>& memos = S.memos; // indexed by the pixel's place along the fast axis
             memos.assign(std::size_t(nFast), ColourMemo{});
@@ -302,7 +302,7 @@ public:
                     const auto consider = [&](std::size_t j) {
                         const Site& st = sites[j];
                         const double cut = std::min(best, R2) * kSlack;
-                        const double lo = S.lb[j * n + i];
+                        const double lo = S.lb[j * S.idx.size() + S.gi[i]];
                         if (lo > 0 && lo * lo > cut) return; // farther than the best, by its chords
                         const W& w = mWorms[st.worm];
                         const solids::CurvePoint c =
@@ -495,10 +495,11 @@ private:
         std::vector<double> px, py, pz, pt; ///< the pixels' centres, time scaled (pz) and not (pt)
         /// per pixel: the least and second least lower bound over the sites, the first's
         /// upper bound and site (a1), and each site's lower bound (lb, site by site)
-        std::vector<double> lo1, lo2, up1, lb, m;
+        std::vector<double> lo1, lo2, up1, lb, m; ///< lb: in chordBounds' order (gi)
         std::vector<double> gx, gy, gz;  ///< chordBounds' pixels, gathered
-        std::vector<double> g1, g2, gu, ga, gl; ///< and their lo1, lo2, up1, a1 and a site's bound
+        std::vector<double> g1, g2, gu, ga; ///< and their lo1, lo2, up1 and a1
         std::vector<std::uint32_t> idx;  ///< the pixels chordBounds takes
+        std::vector<std::uint32_t> gi;   ///< per pixel: its place in idx (where it is there)
         std::vector<std::int64_t> own;   ///< per pixel: its block's site (-1: none)
         std::vector<std::int64_t> a1;
         std::vector<std::int8_t> apex; ///< per site: apexOf on the tile
@@ -684,14 +685,17 @@ private:
 
     /// For the tile's pixels idx[0, count) (S's centres), each site's lower bound from its
     /// chords (distance less eps; an apex site's distance, apexOf), the least two over the sites,
-    /// and the upper bound (+ eps) of the least's site, at each pixel's place in S (n pixels).
-    __attribute__((noinline)) void chordBounds(const std::vector<Site>& sites, const std::uint32_t* siteSpans, std::size_t n,
+    /// and the upper bound (+ eps) of the least's site, at each pixel's place in S; each
+    /// site's bound stays in idx's order (S.lb, site by site; S.gi maps a pixel to it).
+    /// Cloned for AVX2 (four lanes; no FMA, so the same results as SSE2's), chosen at load.
+    __attribute__((noinline, target_clones("avx2", "default"))) void chordBounds(const std::vector<Site>& sites, const std::uint32_t* siteSpans,
                                                const std::uint32_t* idx, std::size_t count, TileScratch& S) const
     {
         const std::size_t ns = sites.size();
         // the pixels' centres gathered, so that the loops over them vectorise
         S.gx.resize(count), S.gy.resize(count), S.gz.resize(count), S.m.resize(count);
-        S.g1.assign(count, kInf), S.g2.assign(count, kInf), S.gu.assign(count, kInf), S.ga.assign(count, -1.0), S.gl.resize(count);
+        S.g1.assign(count, kInf), S.g2.assign(count, kInf), S.gu.assign(count, kInf), S.ga.assign(count, -1.0);
+        S.lb.resize(ns * count);
         for (std::size_t i = 0; i < count; ++i) S.gx[i] = S.px[idx[i]], S.gy[i] = S.py[idx[i]], S.gz[i] = S.pz[idx[i]];
         const double* px = S.gx.data();
         const double* py = S.gy.data();
@@ -720,8 +724,7 @@ private:
             }
             // an apex's distance is exact but for rounding, which is of the coordinates' size
             const double eps = S.apex[j] >= 0 ? 1e-9 * (mCones[st.worm].mag + S.mag) : mChordEps[st.worm];
-            double* lb = S.lb.data() + j * n;
-            double *g1 = S.g1.data(), *g2 = S.g2.data(), *gu = S.gu.data(), *ga = S.ga.data(), *gl = S.gl.data();
+            double *g1 = S.g1.data(), *g2 = S.g2.data(), *gu = S.gu.data(), *ga = S.ga.data(), *gl = S.lb.data() + j * count;
             const double jd = double(j);
             for (std::size_t i = 0; i < count; ++i) { // branch free, so that it vectorises
                 const double dd = std::sqrt(m[i]);
@@ -734,11 +737,11 @@ private:
                 ga[i] = first ? jd : ga[i];
                 gl[i] = lo;
             }
-            for (std::size_t i = 0; i < count; ++i) lb[idx[i]] = gl[i];
         }
         for (std::size_t i = 0; i < count; ++i) {
             const std::size_t at = idx[i];
             S.lo1[at] = S.g1[i], S.lo2[at] = S.g2[i], S.up1[at] = S.gu[i], S.a1[at] = std::int64_t(S.ga[i]);
+            S.gi[at] = std::uint32_t(i);
         }
     }
 
@@ -884,13 +887,16 @@ private:
         }
         std::vector<std::uint32_t>& alive = scratch.alive;
         alive.clear();
-        const std::array<double, 2> window2 =
-            startWindow(tb.lo[2], tb.hi[2], haveQ ? *std::max_element(qr2.begin(), qr2.end()) : R2 * kSlack);
+        const double qmax2 = haveQ ? *std::max_element(qr2.begin(), qr2.end()) : kInf;
+        // a box farther from the tile's box than the radius, or than every corner's bound, is
+        // dead at every pixel (each pixel lies in that box): one test instead of four
+        const double cutBox = std::min(R2 * kSlack, qmax2);
+        const std::array<double, 2> window2 = startWindow(tb.lo[2], tb.hi[2], haveQ ? qmax2 : R2 * kSlack);
         ringBoxes(tb.lo[0], tb.lo[1], tb.hi[0], tb.hi[1], [&](double gap) { return gap * gap <= reach; },
                   [&] { return window2; },
                   [&](std::uint32_t b) {
                       const Box& bx = mBoxes[b];
-                      if (minDist2(tb, bx) > R2 * kSlack) return;
+                      if (minDist2(tb, bx) > cutBox) return;
                       if (haveQ) {
                           bool dead = true;
                           for (int c = 0; c < 4 && dead; ++c) dead = gap2(bx, corner[c]) > qr2[c];
