@@ -124,8 +124,8 @@ void addRender(CLI::App& app)
     c->add_option("--lines", a->lines, "shards: cutting-line JSON (overrides shards.lines)");
     c->add_option("--frames", a->frames, "output frames A:B (default: one per source frame)");
     c->add_option("--layers", a->layers, "extra EXR layers: id, importance (comma-separated)");
-    c->add_flag("--whole", a->whole, "with --frames: compute the fields and solids over the whole input, not only "
-                                     "the frames' window and its margins (what the preparing job of frame-range "
+    c->add_flag("--whole", a->whole, "with --frames or a plane: compute the fields and solids over the whole input, not only "
+                                     "the window of their frames and its margins (what the preparing job of frame-range "
                                      "chunks does: the chunks then use the whole's cached solids)");
     c->add_flag("--png", a->png, "also write sRGB PNG frames");
     c->add_flag("--mp4", a->mp4, "also write an MP4 preview");
@@ -249,6 +249,10 @@ void addRender(CLI::App& app)
                 req.sourceTimes = pipeline::sourceTimesOf(p, frames->first, last);
             }
         }
+        // A plane's time span likewise (its corners' t).
+        if (a->plane.given() && !a->whole && sweep == pipeline::SweepAxis::Z)
+            if (const auto head = analysis::keyCube(a->input); head && head->info.depth > 0)
+                req.sourceTimes = pipeline::sourceTimesOf(p, resolvePlanes(a->plane, head->info, a->input));
         // The style file is written only after the frames are committed: a failed render
         // leaves no style file, and one that is written describes frames that exist.
         std::unique_ptr<AtomicFile> styleFile;

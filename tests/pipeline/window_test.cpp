@@ -473,3 +473,41 @@ TEST(WindowCache, AWindowAfterTheWholeAndTheReverseReuseNothingOfTheOther)
     EXPECT_EQ(w4.window.first, winAlone.window.first);
     EXPECT_TRUE(sameSolids(w4.solids, winAlone.solids));
 }
+
+TEST(WindowRender, APlanesTimeSpanIsTheWindow)
+{
+    // A cutting plane at t = 100 (render's plane options): the window is the plane's time
+    // span with the margins, and the tiles it cuts stay as close as on time planes.
+    ClipCopy c("plane"), cw("plane-window");
+    const auto p = styleOf(style::StyleKind::Tiles);
+    volume::SliceGeometry g;
+    g.origin = {0, 0, 100};
+    g.du = {1, 0, 0};
+    g.dv = {0, 1, 0};
+    g.width = 320;
+    g.height = 240;
+    const auto times = pipeline::sourceTimesOf(p, std::vector<volume::SliceGeometry>{g});
+    EXPECT_EQ(times[0], 100);
+    EXPECT_EQ(times[1], 100);
+    auto cut = [&](const fs::path& clip, bool window, pipeline::FrameWindow* w) {
+        pipeline::SceneRequest req;
+        req.input = clip.string();
+        if (window) req.sourceTimes = times;
+        auto d = pipeline::buildScene(p, req);
+        auto st = style::makeStyle(d->params, d->scene);
+        auto backend = pipeline::cpuBackend(false);
+        pipeline::Player player(*st, *backend);
+        Image img;
+        player.frame(0, g, img);
+        *w = d->window;
+        return std::vector<Image>{img};
+    };
+    pipeline::FrameWindow ww, wh;
+    const auto whole = cut(c.clip, false, &wh), win = cut(cw.clip, true, &ww);
+    EXPECT_TRUE(wh.empty());
+    EXPECT_EQ(ww.first, 65);
+    EXPECT_EQ(ww.last, 135);
+    const Difference d = compare(whole, win);
+    std::printf("tiles on the plane t = 100: %.4f of pixels differ, mean |difference| %.5f\n", d.pixels, d.mean);
+    EXPECT_LE(d.mean, 0.003);
+}

@@ -20,6 +20,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <optional>
 
 namespace cubist::pipeline {
@@ -144,6 +145,19 @@ std::array<double, 2> sourceTimesOf(const StyleParams& p, int T0, int T1)
         if (k[0] > T0 && k[0] < T1) take(p.time.at(k[0]));
     const double j = std::abs(p.transform.jitterTime);
     return {lo + p.transform.timeShift - j, hi + p.transform.timeShift + j};
+}
+
+std::array<double, 2> sourceTimesOf(const StyleParams& p, const std::vector<volume::SliceGeometry>& planes)
+{
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const auto& g : planes)
+        for (int i : {0, std::max(0, g.width - 1)})
+            for (int j : {0, std::max(0, g.height - 1)}) {
+                const double t = g.pixelCenter(i, j).z;
+                lo = std::min(lo, t), hi = std::max(hi, t);
+            }
+    const double j = std::abs(p.transform.jitterTime);
+    return {lo + p.transform.timeShift - j, hi + p.transform.timeShift + j}; // none: lo > hi, no window
 }
 
 FrameWindow windowFrames(const StyleParams& p, const SceneRequest& r, int D, double fps)

@@ -12,6 +12,7 @@
 #include <cubist/style/params.h>
 #include <cubist/style/ring.h>
 #include <cubist/style/styles.h>
+#include <cubist/volume/plane.h>
 
 #include <array>
 #include <functional>
@@ -86,6 +87,10 @@ struct SceneData {
 /// time curve (StyleParams::time, piecewise linear: its ends and keys) shifted by
 /// transform.timeShift, widened by the solids' time jitter (transform.jitterTime).
 std::array<double, 2> sourceTimesOf(const StyleParams&, int T0, int T1);
+/// The same for cutting planes (render's plane options): the least and greatest t of the
+/// planes' corner pixels (a plane is linear, so its extremes are at its corners), shifted and
+/// widened as above (on a plane the time curve is not applied).
+std::array<double, 2> sourceTimesOf(const StyleParams&, const std::vector<volume::SliceGeometry>& planes);
 
 /// The frames buildScene loads for `r.sourceTimes` out of `sourceFrames`: the frames the
 /// times fall between, grown by the grower's look-back (paint, voronoi: r.wormLookBack either
