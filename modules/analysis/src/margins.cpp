@@ -11,7 +11,8 @@ namespace cubist::analysis {
 int temporalRadius(double sigma)
 {
     // As gaussianWeights in fields.cpp and scalarImportance truncate the Gaussian.
-    return sigma > 0 ? int(std::ceil(3.0 * sigma)) : 0;
+    // (held below 2^31 frames: no value converts out of range)
+    return sigma > 0 ? int(std::ceil(3.0 * std::min(sigma, 1e8))) : 0;
 }
 
 FrameMargin importanceMargin(const FieldOptions& o)

@@ -175,7 +175,7 @@ FrameWindow windowFrames(const StyleParams& p, const SceneRequest& r, int D, dou
     bool flow = false;
     if (needs.worms) {
         const WormRecipe w = r.worms ? *r.worms : defaultRecipe(p).worms;
-        look = std::max(0, r.wormLookBack);
+        look = std::clamp(r.wormLookBack, 0, D);
         analysis::FlowOptions fo;
         if (w.field.rfind("isodensity:", 0) == 0) fo.method = analysis::FlowMethod::IsoDensity;
         if (w.field == "flow" || fo.method == analysis::FlowMethod::IsoDensity) {
@@ -188,7 +188,8 @@ FrameWindow windowFrames(const StyleParams& p, const SceneRequest& r, int D, dou
         // The cuts at t balance the importance of the slab [t - s, t + s] (solids::buildKdTree).
         const KdTreeRecipe k = r.kdTree ? *r.kdTree : defaultRecipe(p).kdTree;
         const double s = k.slab >= 0 ? k.slab : std::max(1.0, std::round(0.25 * (fps > 0 ? fps : 24)));
-        look = std::max(0, r.kdLookBack) + int(std::ceil(s));
+        // (before the recipe is validated: clamped, so that no value converts out of range)
+        look = std::clamp(r.kdLookBack, 0, D) + int(std::ceil(std::clamp(s, 0.0, double(D))));
         fields = analysis::importanceMargin(); // colour's or a float field's (the same support)
     }
     const analysis::FrameSpan grown{std::max(0, a - look), std::min(D - 1, b + look)};
