@@ -222,7 +222,8 @@ public:
                     if (sites[a].worm == std::uint32_t(S.owner) && certifyTile(corner, sites, siteSpans, S.apex, a, S.q, 0, R2))
                         whole = std::int64_t(a);
             if (whole < 0 && ns > 0) {
-                S.lo1.assign(n, kInf), S.lo2.assign(n, kInf), S.up1.assign(n, kInf), S.a1.assign(n, -1);
+                // read only at the pixels chordBounds takes, which it writes
+                S.lo1.resize(n), S.lo2.resize(n), S.up1.resize(n), S.a1.resize(n);
                 // Blocks of the tile, halved while they fail: a block is owned whole where
                 // the site of the least upper bound at its centre is certified at its corners
                 // (certifyTile, from that site's nearest chord point or its apex); blocks of at
