@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 #include <string>
@@ -510,4 +511,28 @@ TEST(WindowRender, APlanesTimeSpanIsTheWindow)
     const Difference d = compare(whole, win);
     std::printf("tiles on the plane t = 100: %.4f of pixels differ, mean |difference| %.5f\n", d.pixels, d.mean);
     EXPECT_LE(d.mean, 0.003);
+}
+
+TEST(WindowRender, DISABLED_MeasureOnALongClip)
+{
+    // CUBIST_WINDOW_CLIP=/work/shared/data/videos/vtest_first12s_streamcopy.avi (README's
+    // second table row); output frames 100..104.
+    const char* clip = std::getenv("CUBIST_WINDOW_CLIP");
+    if (!clip) GTEST_SKIP() << "set CUBIST_WINDOW_CLIP";
+    for (auto k : {style::StyleKind::Paint, style::StyleKind::Voronoi, style::StyleKind::Tiles}) {
+        const auto p = styleOf(k);
+        const fs::path base = fs::temp_directory_path() / ("cubist-window-long-" + std::to_string(::getpid()));
+        fs::remove_all(base);
+        fs::create_directories(base / "a");
+        fs::create_directories(base / "b");
+        const fs::path ext = fs::path(clip).extension();
+        fs::copy_file(clip, base / "a" / ("clip" + ext.string()));
+        fs::copy_file(clip, base / "b" / ("clip" + ext.string()));
+        const Frames whole = renderFrames(p, (base / "a" / ("clip" + ext.string())).string(), kT0, kT1, false);
+        const Frames win = renderFrames(p, (base / "b" / ("clip" + ext.string())).string(), kT0, kT1, true);
+        const auto d = compare(whole.images, win.images);
+        std::printf("%s window %d..%d of %d: %.4f of pixels differ, mean %.5f, tone %.5f\n", style::toString(k),
+                    win.window.first, win.window.last, win.depth, d.pixels, d.mean, d.tone);
+        fs::remove_all(base);
+    }
 }
