@@ -213,6 +213,45 @@ TEST(DataStyles, KeysWithoutAMeaningAreRefusedNamingTheFile)
 
 // The whole run: voronoi, tiles and shards rendered from a generated cube through the field's
 // transfer function, pixel by pixel in the EXR frames.
+// Issue 14: shards textured from a field read that field alone, not every grid of the dataset.
+// Proved by a grid it never needs holding a NaN: loading the whole cube refuses it (naming the
+// field), while shards mapping "temp" render, with the same pixels as from a file without it.
+TEST(DataStylesCli, ShardsFromAFieldLoadThatFieldAlone)
+{
+    test::TempDir d;
+    volume::saveVdb(dataVideo(), d / "clean.vdb");
+    volume::Cube dirty = dataVideo();
+    {
+        auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(volume::findGrid(dirty, "ramp")->deepCopyGrid());
+        ASSERT_TRUE(g);
+        g->tree().setValue(openvdb::Coord(3, 0, 5), std::nanf(""));
+        g->setName("unused");
+        volume::setGrid(dirty, g);
+    }
+    volume::saveVdb(dirty, d / "dirty.vdb");
+    test::spit(d / "lines.json", R"({"lines": [{"keys": [{"frame": 0, "center": [16, 12], "direction": [1, 0.3]}]},
+        {"keys": [{"frame": 0, "center": [10, 8], "direction": [0.2, 1]}]}]})");
+    test::spit(d / "sh.json", R"({"style": "shards", "shards": {"time_jitter": 0, "zoom_jitter": 0},
+        "data": {"colour": {"field": "temp", "range": [100, 121]}}})");
+    // the whole cube (what an importance layer still loads, as every such render did before)
+    // meets the NaN and says where
+    test::expectErrorLine(test::runCubist({"render", d / "dirty.vdb", "--params", d / "sh.json", "--lines", d / "lines.json",
+                                           "--frames", "4:5", "--layers", "importance", "-o", d / "out_whole"}),
+                          {"dirty.vdb", "NaN in field 'unused'"});
+    for (const char* in : {"clean", "dirty"}) {
+        const auto r = test::runCubist({"render", d / (std::string(in) + ".vdb"), "--params", d / "sh.json", "--lines", d / "lines.json",
+                                        "--frames", "4:5", "--float", "-o", d / (std::string("out_") + in)});
+        ASSERT_EQ(r.status, 0) << in << ": " << r.err;
+    }
+    for (const char* f : {"shards.0005.exr", "shards.0006.exr"}) {
+        int w = 0, h = 0;
+        EXPECT_EQ(test::readExrChannel(d / "out_clean/" + f, "R", w, h), test::readExrChannel(d / "out_dirty/" + f, "R", w, h)) << f;
+        EXPECT_EQ(test::readExrChannel(d / "out_clean/" + f, "data.temp", w, h),
+                  test::readExrChannel(d / "out_dirty/" + f, "data.temp", w, h))
+            << f;
+    }
+}
+
 TEST(DataStylesCli, VoronoiTilesAndShardsRenderTheFieldsColours)
 {
     test::TempDir d;

@@ -284,7 +284,27 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
         volume::LoadOptions lo;
         lo.progress = progress("load " + r.input);
         if (!win.empty()) lo.frames = FrameRange{win.first, win.last == sourceDepth - 1 ? -1 : win.last};
+        // Where only mapped data needs the cube (shards textured from a field, given solids
+        // sampling their data tracks), a .vdb that holds each of those fields loads them alone,
+        // not every grid of the dataset.
+        const bool onlyMapped = !turned && !needs.cube && !r.importanceLayer && !((needs.worms || needs.kdCells) && !given) &&
+                                !needs.fields.empty() && volume::detectSource(r.input) == volume::SourceKind::Vdb;
+        std::optional<volume::Cube> mappedHead; // its header (keyCube: no voxels)
+        if (onlyMapped) {
+            mappedHead = analysis::keyCube(r.input);
+            bool all = mappedHead.has_value();
+            for (const auto& f : needs.fields) all = all && mappedHead->hasField(f);
+            if (all) lo.fields = needs.fields;
+        }
         d->cube = std::make_unique<volume::Cube>(sweepCube(volume::loadCube(r.input, lo), r.sweep));
+        if (!lo.fields.empty()) { // a file without cubist's metadata sizes itself by the grids read
+            const auto& i = d->cube->info;
+            const auto& h = mappedHead->info;
+            if (i.width != h.width || i.height != h.height || (win.empty() && i.depth != h.depth)) {
+                lo.fields.clear();
+                d->cube = std::make_unique<volume::Cube>(volume::loadCube(r.input, lo));
+            }
+        }
         scene.width = d->cube->info.width;
         scene.height = d->cube->info.height;
         scene.depth = d->cube->info.depth;
