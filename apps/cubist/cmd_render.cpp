@@ -100,6 +100,29 @@ private:
     gl::DrawOptions mOptions;
 };
 
+/// What the Player slices beside a scene's frames: its cube's importance (--layers
+/// importance) and the data fields its style maps, at the source time of output frame T on
+/// the style's own planes (the time curve plus the time shift of `p`, which must outlive it).
+pipeline::PlayerOptions playerOptionsOf(const pipeline::SceneData& d, const style::StyleParams& p, bool importanceLayer)
+{
+    pipeline::PlayerOptions po;
+    const volume::Cube* cube = d.cube.get();
+    const auto samplingTime = [&p](double T) { return p.time.at(T) + p.transform.timeShift; };
+    if (importanceLayer) {
+        po.importance = cube;
+        po.samplingTime = samplingTime;
+    }
+    // Data mapped at render time: the fields behind each pixel as "data.<field>" layers.
+    const style::DataParams& dp = d.params.data;
+    if (!dp.fields().empty() && cube) {
+        po.dataCube = cube;
+        for (const auto& f : dp.fields())
+            if (cube->hasField(f)) po.dataFields.push_back(f);
+        po.samplingTime = samplingTime;
+    }
+    return po;
+}
+
 struct Args {
     std::string input, output, style, params, saveParams, solids, lines, frames, layers, recipe, backend = "cpu", sweep = "z";
     std::string with, withParams, compose = "beside"; ///< several cubes at once (issue 14, item 5)
@@ -146,14 +169,20 @@ void addRender(CLI::App& app)
     c->add_option("--compose", a->compose, "with --with: beside (default), above, blend or blend:W (W the second's share)");
     addPlaneOptions(c, a->plane, false); // none: one time plane per output frame, through the time curve
     c->callback([a, c] {
-        style::StyleParams p = a->params.empty() ? style::StyleParams{} : style::readStyleParams(a->params);
-        if (!a->style.empty()) {
-            if (!style::styleKindOf(a->style, p.style))
-                throw ValueError("--style " + printable(a->style) + ": expected paint, voronoi, shards, mosaic, tiles or slice");
-            style::checkDataUse(p, a->params.empty() ? "--style " + a->style : a->params); // the data section for this style
-        }
+        // A style file (or the defaults) with --style and --lines over it: the first input's
+        // (--params) and the second's (--with-params).
+        const auto readStyle = [&a](const std::string& file) {
+            style::StyleParams q = file.empty() ? style::StyleParams{} : style::readStyleParams(file);
+            if (!a->style.empty()) {
+                if (!style::styleKindOf(a->style, q.style))
+                    throw ValueError("--style " + printable(a->style) + ": expected paint, voronoi, shards, mosaic, tiles or slice");
+                style::checkDataUse(q, file.empty() ? "--style " + a->style : file); // the data section for this style
+            }
+            if (!a->lines.empty()) q.shards.lines = a->lines;
+            return q;
+        };
+        style::StyleParams p = readStyle(a->params);
         const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
-        if (!a->lines.empty()) p.shards.lines = a->lines;
         // Every file this run reads; no output may be one of them.
         InputSet inputs;
         if (!a->input.empty()) {
@@ -173,12 +202,7 @@ void addRender(CLI::App& app)
             if (!a->solids.empty())
                 throw ValueError("--with " + printable(a->with) + " with --solids " + printable(a->solids) +
                                  ": each input grows its own solids (expected one or the other)");
-            pB = a->withParams.empty() ? p : style::readStyleParams(a->withParams);
-            if (!a->withParams.empty() && !a->style.empty()) {
-                style::styleKindOf(a->style, pB->style);
-                style::checkDataUse(*pB, a->withParams);
-            }
-            if (!a->lines.empty()) pB->shards.lines = a->lines;
+            pB = a->withParams.empty() ? p : readStyle(a->withParams);
             if (pB->style != p.style)
                 throw ValueError("--with-params " + printable(a->withParams) + ": style " + style::toString(pB->style) +
                                  ", the first input's is " + style::toString(p.style) +
@@ -271,7 +295,6 @@ void addRender(CLI::App& app)
             styleFile->writeBytes(text.data(), text.size());
         }
         const style::Scene& scene = data->scene;
-        const volume::Cube* cube = data->cube.get();
         auto styleObj = style::makeStyle(data->params, scene);
         // The second input (--with): its own scene from the same request (recipe, window, sweep).
         std::unique_ptr<pipeline::SceneData> dataB;
@@ -327,21 +350,9 @@ void addRender(CLI::App& app)
         std::unique_ptr<output::FrameWriter> png, mp4;
         if (a->png) png = std::make_unique<output::FrameWriter>(base + ".####.png", count, w, inputs);
         if (a->mp4) mp4 = std::make_unique<output::FrameWriter>(base + ".mp4", count, w, inputs);
-        pipeline::PlayerOptions po;
-        if (layerImportance) {
-            po.importance = cube;
-            po.samplingTime = [&p](double T) { return p.time.at(T) + p.transform.timeShift; };
-        }
-        // Data mapped at render time: the fields behind each pixel as "data.<field>" layers,
-        // and the colour legend beside the frames (committed with them).
+        // The colour legend beside the frames (committed with them).
         const style::DataParams& dp = data->params.data;
         AtomicFileSet legend;
-        if (!dp.fields().empty() && cube) {
-            po.dataCube = cube;
-            for (const auto& f : dp.fields())
-                if (cube->hasField(f)) po.dataFields.push_back(f);
-            po.samplingTime = [&p](double T) { return p.time.at(T) + p.transform.timeShift; };
-        }
         std::vector<std::string> legendNotes; // what `wrote` says of each legend
         const auto addLegend = [&](const style::ColourByParams& colour, const std::string& stem) {
             const Image img = pipeline::legendImage(colour);
@@ -361,29 +372,17 @@ void addRender(CLI::App& app)
             legendNotes.push_back(note.str());
         };
         if (!dp.colour.field.empty() && dp.colour.legend) addLegend(dp.colour, base);
-        pipeline::Player player(*styleObj, *backend, po);
+        pipeline::Player player(*styleObj, *backend, playerOptionsOf(*data, p, layerImportance));
         std::unique_ptr<pipeline::Player> playerB;
         if (dataB) {
-            pipeline::PlayerOptions pob;
-            const volume::Cube* cubeB = dataB->cube.get();
-            if (layerImportance) {
-                pob.importance = cubeB;
-                pob.samplingTime = [&pB](double T) { return pB->time.at(T) + pB->transform.timeShift; };
-            }
             const style::DataParams& dpb = dataB->params.data;
-            if (!dpb.fields().empty() && cubeB) {
-                pob.dataCube = cubeB;
-                for (const auto& f : dpb.fields())
-                    if (cubeB->hasField(f)) pob.dataFields.push_back(f);
-                pob.samplingTime = [&pB](double T) { return pB->time.at(T) + pB->transform.timeShift; };
-            }
             // the second input's own legend, where its map is not the first's
             const style::ColourByParams &ca = dp.colour, &cb = dpb.colour;
             if (!cb.field.empty() && cb.legend &&
                 (!ca.legend || cb.field != ca.field || cb.range != ca.range || cb.map != ca.map || cb.points != ca.points ||
                  cb.scale != ca.scale))
                 addLegend(cb, base + ".b"); // each input's range is its own unless the style file sets one
-            playerB = std::make_unique<pipeline::Player>(*styleB, *backend, pob);
+            playerB = std::make_unique<pipeline::Player>(*styleB, *backend, playerOptionsOf(*dataB, *pB, layerImportance));
         }
         Image imgB;
         ProgressBar bar("render " + std::string(style::toString(p.style)));
