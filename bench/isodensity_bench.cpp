@@ -8,6 +8,7 @@
 // over the field's range (max - min), with rho sampled trilinearly at the grown points (not
 // the fitted tracks). A table row gives the mean and median over the worms.
 #include "common/median_time.h"
+#include "common/scalar_volumes.h"
 
 #include <cubist/analysis/flow.h>
 #include <cubist/core/error.h>
@@ -28,10 +29,6 @@
 using namespace cubist;
 
 namespace {
-
-struct Data {
-    std::string name, path, field;
-};
 
 struct Result {
     double mean = 0, median = 0, speed = 0, left = 0, ms = 0;
@@ -119,11 +116,7 @@ void row(const char* data, const std::string& method, const Result& r)
 int main()
 {
     const std::string src = CUBIST_SOURCE_DIR;
-    const std::vector<Data> data = {
-        {"blunt-fin", src + "/data-samples/bluntfin/bluntfinxyz.bin", "Density"},
-        {"hydrogen", src + "/../shared/data/volumes/density/hydrogen.vti", "probability_density"},
-        {"CT head", src + "/../shared/data/volumes/ct_headsq/headsq_64x64x93_int16le.mhd", "MetaImage"},
-    };
+    const std::vector<bench::ScalarVolume> data = bench::scalarVolumes(src);
     const double sep = 3;
     std::printf("Adherence: mean |rho(curve) - rho(start)| / range along each worm (mean, median over worms); "
                 "d_sep %g, RK2, sweep z; speed in voxels a slice; time of the field, median of 3 (ms)\n\n", sep);

@@ -22,6 +22,7 @@
 // program again, with --evenly2d), so a crash is a row that says so, not a lost table.
 #include "common/bench_env.h"
 #include "common/median_time.h"
+#include "common/scalar_volumes.h"
 
 #include <cubist/analysis/flow.h>
 #include <cubist/core/error.h>
@@ -371,21 +372,13 @@ std::string runEvenly2d(const char* self, growth::VectorField& f, int t, double 
     return result;
 }
 
-struct Data {
-    std::string name, path, field;
-};
-
 } // namespace
 
 int main(int argc, char** argv)
 {
     if (argc > 1 && std::string(argv[1]) == "--evenly2d") return evenly2d(argc, argv);
     const std::string src = CUBIST_SOURCE_DIR;
-    const std::vector<Data> data = {
-        {"blunt-fin", src + "/data-samples/bluntfin/bluntfinxyz.bin", "Density"},
-        {"hydrogen", src + "/../shared/data/volumes/density/hydrogen.vti", "probability_density"},
-        {"CT head", src + "/../shared/data/volumes/ct_headsq/headsq_64x64x93_int16le.mhd", "MetaImage"},
-    };
+    const std::vector<bench::ScalarVolume> data = bench::scalarVolumes(src);
     char self[4096];
     const ssize_t n = ::readlink("/proc/self/exe", self, sizeof self - 1);
     if (n <= 0) bench::fail("cannot read /proc/self/exe");
