@@ -320,14 +320,7 @@ CacheReport ensureImportanceOf(volume::Cube& cube, const std::string& inputPath,
         report.reused.push_back("importance");
         return report;
     }
-    const std::vector<float> imp = scalarImportance(cube, field, options);
-    volume::FieldWriter w(cube.info, 1, grid);
-    const std::size_t plane = std::size_t(cube.info.width) * cube.info.height;
-    for (int t = 0; t < cube.info.depth; ++t) {
-        w.add(imp.data() + plane * std::size_t(t));
-        reportProgress(progress, t + 1, cube.info.depth);
-    }
-    w.finishInto(cube);
+    addScalarImportance(cube, field, grid, options, progress);
     report.computed.push_back("importance");
     if (!file.empty()) writeCached(cube, inputPath, "importance", r, file, key, {grid}, report);
     return report;

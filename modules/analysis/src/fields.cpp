@@ -445,14 +445,7 @@ void computeImportance(Cube& cube, const FieldOptions& o, const ProgressFn& prog
     if (cube.hasField(field) && cube.fieldType(field) == volume::FieldType::Float) {
         // a scalar (a volume's density): the same definition for its one channel (issue 14)
         checkCube(cube);
-        const std::vector<float> imp = scalarImportance(cube, field, o);
-        volume::FieldWriter w(cube.info, 1, kImportanceField);
-        const std::size_t plane = std::size_t(cube.info.width) * cube.info.height;
-        for (int t = 0; t < cube.info.depth; ++t) {
-            w.add(imp.data() + plane * std::size_t(t));
-            reportProgress(progress, t + 1, cube.info.depth);
-        }
-        w.finishInto(cube);
+        addScalarImportance(cube, field, kImportanceField, o, progress);
         return;
     }
     computeFields(cube, true, false, o, progress);

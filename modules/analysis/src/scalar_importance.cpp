@@ -79,4 +79,17 @@ std::vector<float> scalarImportance(const volume::Cube& cube, const std::string&
     return s;
 }
 
+void addScalarImportance(volume::Cube& cube, const std::string& field, const std::string& grid, const FieldOptions& o,
+                         const ProgressFn& progress)
+{
+    const std::vector<float> imp = scalarImportance(cube, field, o);
+    volume::FieldWriter w(cube.info, 1, grid);
+    const std::size_t plane = std::size_t(cube.info.width) * cube.info.height;
+    for (int t = 0; t < cube.info.depth; ++t) {
+        w.add(imp.data() + plane * std::size_t(t));
+        reportProgress(progress, t + 1, cube.info.depth);
+    }
+    w.finishInto(cube);
+}
+
 } // namespace cubist::analysis

@@ -5,6 +5,7 @@
 // gradient on a volume without colour. Its summed-area table is SummedAreaTable::build on the
 // frames returned here.
 #include <cubist/analysis/fields.h>
+#include <cubist/core/progress.h>
 #include <cubist/volume/cube.h>
 
 #include <string>
@@ -21,5 +22,11 @@ namespace cubist::analysis {
 /// Throws ValueError naming the field for one the cube lacks (listing those it has), a vec3
 /// field, or a value that is NaN or infinite; checks the memory budget (three float copies).
 std::vector<float> scalarImportance(const volume::Cube&, const std::string& field, const FieldOptions& = {});
+
+/// scalarImportance of `field` stored in the cube as the float grid `grid` (computeImportance's
+/// "importance", the pipeline's "importance.FIELD"), with progress over its frames. Throws as
+/// scalarImportance does.
+void addScalarImportance(volume::Cube&, const std::string& field, const std::string& grid, const FieldOptions& = {},
+                         const ProgressFn& = {});
 
 } // namespace cubist::analysis
