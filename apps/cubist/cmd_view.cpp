@@ -34,6 +34,10 @@ void addView(CLI::App& app)
                                                "kd-tree for tiles; as render --recipe reads it)");
     c->add_option("--lines", a->model.lines, "cutting-line JSON to start from (shards; edited with l, saved with L)");
     c->add_option("--sweep", a->model.sweep, "volumes: the axis (x, y or z) swept like t (as render --sweep)");
+    c->add_option("--with", a->model.with, "a second input drawn by the same style on the same plane, composed with the "
+                                           "first (as render --with; the same size; the sliders act on the first)");
+    c->add_option("--with-params", a->model.withParams, "the second input's style file (default: the first's; the same style)");
+    c->add_option("--compose", a->model.compose, "with --with: beside (default), above, blend or blend:W (W the second's share)");
     c->add_option("--backend", a->model.backend, "cpu (the rasteriser, default) | gl (modules/gl, offscreen, shown as a texture)");
     c->add_option("--save-keys", a->model.saveKeys, "where K writes the plane keys (default view_keys.json)");
     c->add_option("--save-lines", a->model.saveLines, "where L writes the cutting lines (default view_lines.json)");

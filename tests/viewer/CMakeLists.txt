@@ -1,7 +1,7 @@
 # cubist view (apps/viewer): recorded interactions played back through the real window, its
 # saved files, a screenshot against a baseline, and bad input. The window needs an X display:
 # ctest runs the program under xvfb-run (scripts/setup installs it) with Mesa's llvmpipe.
-add_executable(cubist_viewer_tests viewer_test.cpp viewer_sweep_test.cpp)
+add_executable(cubist_viewer_tests viewer_test.cpp viewer_sweep_test.cpp viewer_with_test.cpp)
 # viewer_sweep_test.cpp builds its volume with tests/volume's analyticCube (the volume
 # module's internal SlabBuilder)
 target_include_directories(cubist_viewer_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src

@@ -659,7 +659,7 @@ TEST(ViewerCli, Help)
 {
     const auto r = viewWithoutDisplay({"--help"});
     EXPECT_EQ(r.status, 0) << r.err;
-    for (const char* w : {"Usage:", "input", "--style", "--lines", "--recipe", "--backend", "--benchmark", "--events", "--drag-scale"})
+    for (const char* w : {"Usage:", "input", "--style", "--lines", "--recipe", "--backend", "--benchmark", "--events", "--drag-scale", "--with", "--with-params", "--compose"})
         EXPECT_NE(r.out.find(w), std::string::npos) << w << "\n" << r.out;
 }
 

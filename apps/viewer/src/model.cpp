@@ -8,6 +8,7 @@
 #include <cubist/core/json.h>
 #include <cubist/core/text.h>
 #include <cubist/gl/renderer.h>
+#include <cubist/pipeline/compose.h>
 #include <cubist/pipeline/player.h>
 #include <cubist/pipeline/sweep.h>
 #include <cubist/style/styles.h>
@@ -235,6 +236,7 @@ struct ViewerModel::Async {
         volume::SliceGeometry plane;
         double T = 0;
         Spec spec;
+        std::optional<Spec> specB; ///< the second input's (ViewerOptions::with)
         Clock::time_point asked;
     };
     struct Done {
@@ -248,6 +250,9 @@ struct ViewerModel::Async {
         bool made1 = false;           ///< a style was made at all
     };
     Styles& styles;
+    Styles* stylesB = nullptr; ///< the second input's, or null
+    std::optional<pipeline::ComposeOptions> compose;
+    std::string withName; ///< names the second input in a compose error
     pipeline::Backend& backend;
     double showEveryMs;
     std::mutex mutex;
@@ -258,11 +263,13 @@ struct ViewerModel::Async {
     AsyncStats stats;
     Clock::time_point lastFinished = Clock::now();
     std::function<void()> hook;
-    draw::DrawList list;
+    draw::DrawList list, listB;
+    Image imageA, imageB;
     std::thread thread;
 
-    Async(Styles& s, pipeline::Backend& b, double every)
-        : styles(s), backend(b), showEveryMs(every), thread([this] { loop(); })
+    Async(Styles& s, Styles* sB, std::optional<pipeline::ComposeOptions> c, std::string with, pipeline::Backend& b, double every)
+        : styles(s), stylesB(sB), compose(c), withName(std::move(with)), backend(b), showEveryMs(every),
+          thread([this] { loop(); })
     {
     }
     ~Async()
@@ -335,6 +342,8 @@ struct ViewerModel::Async {
             if (abandon()) return std::nullopt;
             auto t0 = Clock::now();
             const auto style = styles.make(job.spec);
+            std::shared_ptr<style::Style> styleB;
+            if (stylesB && job.specB) styleB = stylesB->make(*job.specB);
             d.times.styleMs = msSince(t0);
             if (abandon()) return std::nullopt;
             t0 = Clock::now();
@@ -342,8 +351,19 @@ struct ViewerModel::Async {
             d.times.styleMs += msSince(t0);
             if (abandon()) return std::nullopt;
             t0 = Clock::now();
-            backend.draw(list, d.image);
+            backend.draw(list, styleB ? imageA : d.image);
             d.times.drawMs = msSince(t0);
+            if (styleB) { // the second input on the same plane and frame, composed with the first
+                if (abandon()) return std::nullopt;
+                t0 = Clock::now();
+                styleB->frame(job.plane, job.T, listB);
+                d.times.styleMs += msSince(t0);
+                if (abandon()) return std::nullopt;
+                t0 = Clock::now();
+                backend.draw(listB, imageB);
+                d.image = pipeline::compose(imageA, imageB, *compose, withName);
+                d.times.drawMs += msSince(t0);
+            }
         } catch (const std::exception& e) {
             d.error = e.what();
             d.image = Image(0, 0, {});
@@ -359,6 +379,15 @@ void ViewerModel::checkInputs(const ViewerOptions& o)
     if (o.input.empty()) throw ValueError("view: no input (expected a video, sequence or .vdb)");
     if (o.backend != "cpu" && o.backend != "gl") throw ValueError("--backend " + printable(o.backend) + ": expected cpu or gl");
     pipeline::parseSweepAxis(o.sweep, "--sweep");
+    if (o.with.empty() && (!o.withParams.empty() || !o.compose.empty()))
+        throw ValueError((o.withParams.empty() ? "--compose " + printable(o.compose) : "--with-params " + printable(o.withParams)) +
+                         " without --with (expected a second input to compose with)");
+    if (!o.with.empty()) {
+        pipeline::parseCompose(o.compose.empty() ? "beside" : o.compose, "--compose");
+        if (!o.solids.empty())
+            throw ValueError("--with " + printable(o.with) + " with --solids " + printable(o.solids) +
+                             ": each input grows its own solids (expected one or the other)");
+    }
     style::StyleParams p = o.params.empty() ? style::StyleParams{} : style::readStyleParams(o.params);
     if (!o.style.empty() && !style::styleKindOf(o.style, p.style))
         throw ValueError("--style " + printable(o.style) + ": expected paint, voronoi, shards, mosaic, tiles or slice");
@@ -372,6 +401,33 @@ void ViewerModel::checkInputs(const ViewerOptions& o)
     checkReadable(o.input, "input");
     volume::detectSource(o.input); // an input of no known kind: IoError naming it
     for (const auto& f : volume::inputFiles(o.input)) checkReadable(f, "input");
+    if (o.with.empty()) return;
+    // Several cubes at once: the second input, its style file (the first's style) and the composition.
+    if (!o.withParams.empty()) {
+        style::StyleParams q = style::readStyleParams(o.withParams);
+        if (!o.style.empty()) style::styleKindOf(o.style, q.style);
+        if (q.style != p.style)
+            throw ValueError("--with-params " + printable(o.withParams) + ": style " + style::toString(q.style) +
+                             ", the first input's is " + style::toString(p.style) +
+                             " (expected one style for both; --style sets it for both)");
+    }
+    checkReadable(o.with, "--with input");
+    volume::detectSource(o.with);
+    for (const auto& f : volume::inputFiles(o.with)) checkReadable(f, "--with input");
+}
+
+int ViewerModel::tilesAcross() const { return mCompose && mCompose->mode == pipeline::ComposeMode::Beside ? 2 : 1; }
+int ViewerModel::tilesDown() const { return mCompose && mCompose->mode == pipeline::ComposeMode::Above ? 2 : 1; }
+
+ViewerModel::Spec ViewerModel::specB() const
+{
+    Spec s{mParamsB, {}, mVersion};
+    s.params.style = mParams.style;
+    if (mLinesFollow) {
+        s.params.shards.lines = mParams.shards.lines;
+        s.lines = mLines;
+    }
+    return s;
 }
 
 ViewerModel::ViewerModel(const ViewerOptions& o, const pipeline::StageProgress& progress) : mOpt(o)
@@ -413,7 +469,34 @@ ViewerModel::ViewerModel(const ViewerOptions& o, const pipeline::StageProgress& 
     const auto kind = mParams.style;
     mParams = data->params; // rings shrunk to a short clip
     mParams.style = kind;
+    if (!mOpt.with.empty()) { // the second input: its own scene, from the same request (recipe, sweep)
+        mCompose = pipeline::parseCompose(mOpt.compose.empty() ? "beside" : mOpt.compose, "--compose");
+        mLinesFollow = !mOpt.lines.empty();
+        // the second's style file, else the first's (as render --with reads them)
+        const std::string& fileB = mOpt.withParams.empty() ? mOpt.params : mOpt.withParams;
+        mParamsB = fileB.empty() ? style::StyleParams{} : style::readStyleParams(fileB);
+        mParamsB.style = kind;
+        if (!mOpt.lines.empty()) mParamsB.shards.lines = mOpt.lines;
+        mStylesB = std::make_unique<Styles>();
+        mStylesB->opt = mOpt;
+        mStylesB->opt.input = mOpt.with;
+        mStylesB->firstKind = kind;
+        mStylesB->first = mStyles->first; // the recipe (never --solids: refused with --with)
+        pipeline::StageProgress progressB;
+        if (progress) progressB = [&progress](const std::string& name) { return progress(name + " (--with)"); };
+        auto dataB = mStylesB->scene(specB().params, progressB);
+        const auto& a = data->scene;
+        const auto& b = dataB->scene;
+        if (b.width != a.width || b.height != a.height || b.depth != a.depth)
+            throw ValueError("--with " + printable(mOpt.with) + ": " + std::to_string(b.width) + "x" + std::to_string(b.height) +
+                             "x" + std::to_string(b.depth) + ", the first input " + std::to_string(a.width) + "x" +
+                             std::to_string(a.height) + "x" + std::to_string(a.depth) +
+                             " (expected the same size: the viewer cuts both by one plane)");
+        mParamsB = dataB->params; // rings shrunk to a short clip
+        mParamsB.style = kind;
+    }
     mStyles->make(spec());
+    if (mStylesB) mStylesB->make(specB());
     resetPlane();
 }
 
@@ -425,9 +508,12 @@ void ViewerModel::changed(const style::StyleParams& before)
     if (mAsync) return; // the render thread makes it with the next frame
     try {
         mStyles->make(spec());
+        if (mStylesB) mStylesB->make(specB());
     } catch (...) {
         mParams = before;
-        mVersion = old; // the style made at it is still there
+        mVersion = old; // the style made at it is still there (the first's made again if the second failed)
+        if (mStylesB && mStyles->version != old) mStyles->version = 0;
+        if (mStylesB && mStylesB->version != old) mStylesB->version = 0;
         throw;
     }
     // what the style was made from: a ring shrunk to the clip
@@ -603,11 +689,14 @@ void ViewerModel::saveParams(const std::string& path) const { writeText(path, st
 
 void ViewerModel::requestFrame(double scale)
 {
-    if (!mAsync) mAsync = std::make_unique<Async>(*mStyles, *mBackend->backend, mOpt.showEveryMs);
+    if (!mAsync)
+        mAsync = std::make_unique<Async>(*mStyles, mStylesB.get(), mCompose, "--with " + printable(mOpt.with),
+                                         *mBackend->backend, mOpt.showEveryMs);
     Async::Job j;
     j.plane = geometry(scale);
     j.T = mFrame;
     j.spec = spec();
+    if (mStylesB) j.specB = specB();
     j.asked = Clock::now();
     mAsync->request(std::move(j));
 }
@@ -666,7 +755,9 @@ ViewerModel::AsyncStats ViewerModel::asyncStats() const
 
 void ViewerModel::setRenderHook(std::function<void()> h)
 {
-    if (!mAsync) mAsync = std::make_unique<Async>(*mStyles, *mBackend->backend, mOpt.showEveryMs);
+    if (!mAsync)
+        mAsync = std::make_unique<Async>(*mStyles, mStylesB.get(), mCompose, "--with " + printable(mOpt.with),
+                                         *mBackend->backend, mOpt.showEveryMs);
     std::lock_guard<std::mutex> l(mAsync->mutex);
     mAsync->hook = std::move(h);
 }
@@ -677,11 +768,21 @@ const Image& ViewerModel::render(double scale)
     const auto g = geometry(scale);
     auto t0 = Clock::now();
     const auto style = mStyles->make(spec());
+    const auto styleB = mStylesB ? mStylesB->make(specB()) : nullptr;
     style->frame(g, mFrame, mList);
     mTimes.styleMs = msSince(t0);
     t0 = Clock::now();
-    mBackend->backend->draw(mList, mImage);
+    mBackend->backend->draw(mList, styleB ? mImageA : mImage);
     mTimes.drawMs = msSince(t0);
+    if (styleB) { // the second input on the same plane and frame, composed with the first
+        t0 = Clock::now();
+        styleB->frame(g, mFrame, mListB);
+        mTimes.styleMs += msSince(t0);
+        t0 = Clock::now();
+        mBackend->backend->draw(mListB, mImageB);
+        mImage = pipeline::compose(mImageA, mImageB, *mCompose, "--with " + printable(mOpt.with));
+        mTimes.drawMs += msSince(t0);
+    }
     mShown = g;
     return mImage;
 }
@@ -694,10 +795,17 @@ double ViewerModel::renderOffline(double scale)
         mOffline->backend = pipeline::cpuBackend(false);
     }
     const auto style = mStyles->make(spec());
+    const auto styleB = mStylesB ? mStylesB->make(specB()) : nullptr;
     const auto g = geometry(scale);
     const auto t0 = Clock::now();
     pipeline::Player player(*style, *mOffline->backend);
     player.frame(mFrame, g, mOfflineImage);
+    if (styleB) { // as render --with: the second's frame, composed
+        pipeline::Player playerB(*styleB, *mOffline->backend);
+        Image b;
+        playerB.frame(mFrame, g, b);
+        mOfflineImage = pipeline::compose(mOfflineImage, b, *mCompose, "--with " + printable(mOpt.with));
+    }
     return msSince(t0);
 }
 
@@ -848,6 +956,7 @@ void ViewerModel::moveLine(double u, double v, bool centre)
 
 void ViewerModel::linesChanged()
 {
+    mLinesFollow = true;
     mFailed.erase(style::StyleKind::Shards);
     if (mParams.style == style::StyleKind::Shards) changed(mParams);
 }
@@ -872,6 +981,7 @@ void ViewerModel::saveLines(const std::string& path)
     writeText(path, linesJson());
     const style::StyleParams before = mParams;
     mParams.shards.lines = path; // its scene is built again from the file when next shown
+    mLinesFollow = true;
     mFailed.erase(style::StyleKind::Shards);
     if (mParams.style == style::StyleKind::Shards) changed(before);
 }

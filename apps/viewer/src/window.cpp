@@ -24,7 +24,7 @@
 #include <vtkObjectFactory.h>
 #include <vtkOutlineSource.h>
 #include <vtkPNGWriter.h>
-#include <vtkPlaneSource.h>
+#include <vtkFloatArray.h>
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
 #include <vtkPolyDataMapper.h>
@@ -171,7 +171,9 @@ struct ViewerWindow::Impl {
     vtkNew<vtkRenderer> view3d, view2d;
     vtkNew<vtkImageData> picture;       ///< the stylized image, 8-bit sRGB, rows bottom-up
     vtkNew<vtkImageActor> imageActor;   ///< the 2D view
-    vtkNew<vtkPlaneSource> planeSource; ///< the textured plane in the 3D view
+    /// The textured plane in the 3D view: a quad whose texture coordinates are the first
+    /// input's tile of the picture (all of it but with --with beside or above).
+    vtkNew<vtkPolyData> planePoly;
     vtkNew<vtkTexture> texture;
     vtkNew<vtkActor> planeActor;
     vtkNew<vtkOutlineSource> outline;
@@ -245,8 +247,27 @@ struct ViewerWindow::Impl {
         view2d->AddActor(imageActor);
         texture->SetInputData(picture);
         texture->InterpolateOff();
+        {
+            vtkNew<vtkPoints> pts;
+            pts->SetNumberOfPoints(4);
+            for (vtkIdType k = 0; k < 4; ++k) pts->SetPoint(k, 0, 0, 0);
+            vtkNew<vtkFloatArray> tc;
+            tc->SetNumberOfComponents(2);
+            tc->SetNumberOfTuples(4);
+            tc->SetName("TCoords");
+            // the first input's tile: the left half beside, the top half above (rows bottom-up)
+            const float s1 = 1.0f / float(model.tilesAcross()), t0 = 1.0f - 1.0f / float(model.tilesDown());
+            const float st[4][2] = {{0, t0}, {s1, t0}, {0, 1}, {s1, 1}};
+            for (vtkIdType k = 0; k < 4; ++k) tc->SetTuple2(k, st[k][0], st[k][1]);
+            vtkNew<vtkCellArray> quad;
+            const vtkIdType ids[4] = {0, 1, 3, 2};
+            quad->InsertNextCell(4, ids);
+            planePoly->SetPoints(pts);
+            planePoly->SetPolys(quad);
+            planePoly->GetPointData()->SetTCoords(tc);
+        }
         vtkNew<vtkPolyDataMapper> pm;
-        pm->SetInputConnection(planeSource->GetOutputPort());
+        pm->SetInputData(planePoly);
         planeActor->SetMapper(pm);
         planeActor->SetTexture(texture);
         planeActor->GetProperty()->LightingOff();
@@ -368,15 +389,24 @@ struct ViewerWindow::Impl {
         // The 2D view: pixel (i, j) covers a square of the full-resolution image.
         const auto& g = model.shownGeometry();
         const auto full = model.geometry(1);
-        const double sx = double(full.width) / img.width, sy = double(full.height) / img.height;
+        // with --with the picture holds tilesAcross x tilesDown frames of the lattice
+        const double sx = double(full.width) * model.tilesAcross() / std::max(1, img.width),
+                     sy = double(full.height) * model.tilesDown() / std::max(1, img.height);
         picture->SetSpacing(sx, sy, 1);
         picture->SetOrigin(0.5 * sx - 0.5, 0.5 * sy - 0.5, 0);
         // The 3D plane: texture coordinate t = 0 at the image's last row.
         const Vec3 U = double(g.width) * g.du, V = double(g.height) * g.dv;
         const Vec3 o = g.origin + V, p1 = g.origin + V + U, p2 = g.origin;
-        planeSource->SetOrigin(o.x, o.y, o.z);
-        planeSource->SetPoint1(p1.x, p1.y, p1.z);
-        planeSource->SetPoint2(p2.x, p2.y, p2.z);
+        {
+            auto* pts = planePoly->GetPoints();
+            const Vec3 p3 = p1 + (p2 - o);
+            pts->SetPoint(0, o.x, o.y, o.z);
+            pts->SetPoint(1, p1.x, p1.y, p1.z);
+            pts->SetPoint(2, p2.x, p2.y, p2.z);
+            pts->SetPoint(3, p3.x, p3.y, p3.z);
+            pts->Modified();
+            planePoly->Modified();
+        }
         if (full.width != shownW || full.height != shownH) {
             shownW = full.width;
             shownH = full.height;
@@ -389,13 +419,14 @@ struct ViewerWindow::Impl {
     {
         auto* cam = view2d->GetActiveCamera();
         cam->ParallelProjectionOn();
-        const double cx = (shownW - 1) / 2.0, cy = (shownH - 1) / 2.0;
+        const double W = double(shownW) * model.tilesAcross(), H = double(shownH) * model.tilesDown();
+        const double cx = (W - 1) / 2.0, cy = (H - 1) / 2.0;
         cam->SetFocalPoint(cx, cy, 0);
         cam->SetPosition(cx, cy, 1000);
         cam->SetViewUp(0, 1, 0);
         const int* size = window->GetSize();
         const double aspect = (0.5 * size[0]) / std::max(1, size[1]);
-        cam->SetParallelScale(0.52 * std::max(double(shownH), shownW / aspect));
+        cam->SetParallelScale(0.52 * std::max(H, W / aspect));
         view2d->ResetCameraClippingRange();
     }
 
@@ -419,14 +450,18 @@ struct ViewerWindow::Impl {
                 model.lines()[i].at(t, c, dir);
                 auto* pd = int(i) == model.selectedLine() ? selectedData.Get() : lineData.Get();
                 // frame coordinates (pixel centres at +0.5) to the view's world
-                auto wx = [&](double x) { return x - 0.5; };
-                auto wy = [&](double y) { return shownH - 0.5 - y; };
                 double s0, s1;
                 if (!clipToFrame(c, dir, d.width, d.height, len, s0, s1)) continue;
-                const vtkIdType a = pd->GetPoints()->InsertNextPoint(wx(c[0] + s0 * dir[0]), wy(c[1] + s0 * dir[1]), 0);
-                const vtkIdType b = pd->GetPoints()->InsertNextPoint(wx(c[0] + s1 * dir[0]), wy(c[1] + s1 * dir[1]), 0);
-                const vtkIdType ids[2] = {a, b};
-                pd->GetLines()->InsertNextCell(2, ids);
+                // over each input's tile (--with beside or above: both draw the same lines)
+                for (int tx = 0; tx < model.tilesAcross(); ++tx)
+                    for (int ty = 0; ty < model.tilesDown(); ++ty) {
+                        auto wx = [&](double x) { return x - 0.5 + tx * shownW; };
+                        auto wy = [&](double y) { return (model.tilesDown() - ty) * shownH - 0.5 - y; };
+                        const vtkIdType a = pd->GetPoints()->InsertNextPoint(wx(c[0] + s0 * dir[0]), wy(c[1] + s0 * dir[1]), 0);
+                        const vtkIdType b = pd->GetPoints()->InsertNextPoint(wx(c[0] + s1 * dir[0]), wy(c[1] + s1 * dir[1]), 0);
+                        const vtkIdType ids[2] = {a, b};
+                        pd->GetLines()->InsertNextCell(2, ids);
+                    }
             }
         }
         for (auto* pd : {lineData.Get(), selectedData.Get()}) pd->Modified();
@@ -744,7 +779,13 @@ struct ViewerWindow::Impl {
         const double wx = w[0] / hw, wy = w[1] / hw;
         // world (x, y) of the full-resolution image: pixel centres at integers, rows bottom-up
         const auto& g = model.shownGeometry();
-        const double u = (wx + 0.5) / shownW * g.width, v = (shownH - 0.5 - wy) / shownH * g.height;
+        // a click on either input's tile (--with) is the same point of the plane
+        const double fx = wx + 0.5, fy = double(model.tilesDown()) * shownH - 0.5 - wy;
+        const auto inTile = [](double f, double size, int tiles) {
+            return tiles > 1 && f >= size ? f - size * std::min(double(tiles - 1), std::floor(f / size)) : f;
+        };
+        const double u = inTile(fx, shownW, model.tilesAcross()) / shownW * g.width,
+                     v = inTile(fy, shownH, model.tilesDown()) / shownH * g.height;
         // shift: move the selected line's centre only; control: its direction only
         if (interactor->GetShiftKey()) model.moveLine(u, v, true);
         else if (interactor->GetControlKey()) model.moveLine(u, v, false);
@@ -917,7 +958,8 @@ std::array<double, 2> ViewerWindow::displayOf3d(Vec3 p)
 std::array<double, 2> ViewerWindow::displayOf2d(double u, double v)
 {
     auto* r = mImpl->view2d.Get();
-    const double wx = u - 0.5, wy = mImpl->shownH - 0.5 - v;
+    // the first input's tile: the top left one (--with)
+    const double wx = u - 0.5, wy = double(mImpl->model.tilesDown()) * mImpl->shownH - 0.5 - v;
     r->SetWorldPoint(wx, wy, 0, 1);
     r->WorldToDisplay();
     const double* d = r->GetDisplayPoint();
@@ -974,6 +1016,11 @@ std::vector<std::array<Vec3, 4>> ViewerWindow::kdSurfaceQuads() const
 
 bool ViewerWindow::helpShown() const { return mImpl->help->GetVisibility() != 0; }
 bool ViewerWindow::lineMode() const { return mImpl->lineMode; }
+std::array<int, 2> ViewerWindow::pictureSize() const
+{
+    const int* d = mImpl->picture->GetDimensions();
+    return {d[0], d[1]};
+}
 bool ViewerWindow::playing() const { return mImpl->playing; }
 
 BenchReport ViewerWindow::benchmark(int frames, bool oblique)

@@ -5,6 +5,7 @@
 // (style -> draw list -> back end). The VTK window (window.h) only shows what this holds.
 #include <cubist/core/image.h>
 #include <cubist/core/vec3.h>
+#include <cubist/pipeline/compose.h>
 #include <cubist/pipeline/scene_builder.h>
 #include <cubist/solids/shards.h>
 #include <cubist/style/params.h>
@@ -14,6 +15,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,6 +41,12 @@ struct ViewerOptions {
     /// this long, so that a continuous drag still shows frames. 0: never abandon a frame in
     /// flight (only requests not started are dropped); huge: always abandon.
     double showEveryMs = 100;
+    /// Several cubes at once (issue 14, item 5), as `cubist render --with` draws them: a second
+    /// input drawn by the same style on the same plane and frame, from its own scene and style
+    /// file (`withParams`; empty: the first's), composed with the first's frame
+    /// (pipeline::compose: `compose` beside, above, blend or blend:W; empty: beside). Both are
+    /// cut by one plane, so the second must have the first's size.
+    std::string with, withParams, compose;
 };
 
 /// A slider: a continuous key of the style file, by its JSON path ("paint.fraction").
@@ -72,6 +80,12 @@ public:
     ViewerModel& operator=(const ViewerModel&) = delete;
 
     const volume::CubeInfo& dims() const { return mDims; }
+    /// With a second input (ViewerOptions::with): the frames shown are the two composed, in
+    /// this many tiles across and down (beside 2 x 1, above 1 x 2, blend 1 x 1), the first
+    /// input's at the top left. Without one: 1 x 1.
+    bool composed() const { return mCompose.has_value(); }
+    int tilesAcross() const;
+    int tilesDown() const;
     const ViewerOptions& options() const { return mOpt; }
 
     // --- plane and clock ---------------------------------------------------------------
@@ -115,13 +129,16 @@ public:
     /// A numeric key of the style file by JSON path ("voronoi.radius"); setParam checks it as
     /// the style file's reader does (ValueError naming the key and its range) and remakes the
     /// style (on the render thread once frames are drawn there, as setStyle).
+    /// With a second input the sliders and setParam act on the first input only: the second
+    /// keeps its style file (but follows the style switched to and the cutting lines edited).
     double param(const std::string& key) const;
     void setParam(const std::string& key, double value);
     void saveParams(const std::string& path) const;
 
     // --- rendering ---------------------------------------------------------------------
     /// The current plane drawn by the current style and back end: R, G, B, A, premultiplied,
-    /// linear, row 0 at the top.
+    /// linear, row 0 at the top. With a second input: both drawn on the plane, composed
+    /// (tilesAcross x tilesDown tiles of the plane's lattice, or blended).
     const Image& render(double scale = 1);
     const Image& image() const { return mImage; }
     // --- rendering off the window's thread ---------------------------------------------
@@ -205,8 +222,17 @@ private:
     void changed(const style::StyleParams& before);
     /// After mLines changed: the shards style is made again from them.
     void linesChanged();
+    /// The second input's spec (ViewerOptions::with): its own style file, the first's style
+    /// kind and, once given or edited, the first's cutting lines.
+    Spec specB() const;
     struct Styles;
     std::unique_ptr<Styles> mStyles; ///< scenes and the style, used by one thread at a time
+    std::unique_ptr<Styles> mStylesB; ///< the second input's (ViewerOptions::with), or null
+    style::StyleParams mParamsB;      ///< the second input's style file
+    std::optional<pipeline::ComposeOptions> mCompose;
+    bool mLinesFollow = false; ///< the second input draws the first's cutting lines (--lines, or edited)
+    draw::DrawList mListB;
+    Image mImageA, mImageB; ///< the two frames before they are composed
     struct Async;
     std::unique_ptr<Async> mAsync;
 

@@ -80,6 +80,9 @@ public:
     /// The kd-tree's cuts swept over t as the 3D view shows them (key v, tiles): each quad's
     /// corners in index space, in the order `grow --vtp` writes them; empty while hidden.
     std::vector<std::array<Vec3, 4>> kdSurfaceQuads() const;
+    /// The size of the picture the 2D view shows (and the 3D plane's texture): the model's
+    /// image as last shown, with --with the two inputs composed.
+    std::array<int, 2> pictureSize() const;
     bool lineMode() const;
     bool playing() const;
 
