@@ -3,9 +3,12 @@
 #include <cubist/volume/vdb.h>
 
 #include "color_fixtures.h"
+#include "detail/field_kernels.h"
 
 #include <cmath>
+#include <cstring>
 #include <gtest/gtest.h>
+#include <random>
 
 using namespace cubist;
 using namespace cubist::analysis;
@@ -122,4 +125,95 @@ TEST(Fields, OrientationNeedsAColourFieldImportanceTakesAFloatOne)
     for (float v : frame(c, kImportanceField, 1)) EXPECT_EQ(v, 0.0f);
     o.field = "nothing";
     EXPECT_THROW(computeImportance(c, o), ValueError);
+}
+
+// --- The vectorised end of the sweep (detail::finishPixels) against its definition ----------
+
+namespace {
+bool sameBits(const std::vector<float>& a, const std::vector<float>& b)
+{
+    return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
+} // namespace
+
+TEST(FieldKernels, FastAtan2IsWithinItsBoundOfStdAtan2)
+{
+    // Magnitudes from 1e-300 to 1e300, every sign, ratios near 1 and near the 0.66 switch.
+    std::mt19937_64 rng(2002);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    double worst = 0;
+    for (int i = 0; i < 2000000; ++i) {
+        double x = std::pow(10.0, -300 + 600 * u(rng)), y;
+        switch (i % 4) {
+        case 0: y = std::pow(10.0, -300 + 600 * u(rng)); break;
+        case 1: y = x * std::pow(10.0, -8 + 16 * u(rng)); break;
+        case 2: y = x * (1 + 1e-6 * (u(rng) - 0.5)); break;
+        default: y = x * (0.66 + 1e-6 * (u(rng) - 0.5)); break;
+        }
+        if (i & 4) std::swap(x, y);
+        if (i & 8) x = -x;
+        if (i & 16) y = -y;
+        worst = std::max(worst, std::fabs(detail::fastAtan2(y, x) - std::atan2(y, x)));
+    }
+    EXPECT_LT(worst, 1e-15); // measured 4.4e-16: a few units in the last place of pi
+    EXPECT_LT(worst, detail::kFastAtan2Error / 1000);
+}
+
+TEST(FieldKernels, FinishPixelsIsBitIdenticalToTheDefinition)
+{
+    std::mt19937_64 rng(1030);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::vector<double> acc;
+    auto push = [&](double g, double a, double b, double c) { acc.insert(acc.end(), {g, a, b, c}); };
+    for (int i = 0; i < 200000; ++i) { // random tensors at scales from 1e-30 to 1e30
+        const double s = std::pow(10.0, 30 * u(rng));
+        const double a = s * std::fabs(u(rng)), c = s * std::fabs(u(rng));
+        push(s * u(rng), a, std::sqrt(a * c) * u(rng), c);
+    }
+    // Angles at the midpoint between two floats, where the fast atan2 and std::atan2 round to
+    // different floats (found by stepping Jxy one double at a time): the fast value must not
+    // decide those. Then angles near the wrap at pi/2 and near 0.
+    auto theta = [](double at) { return 0.5 * at + M_PI / 2 > M_PI / 2 ? 0.5 * at - M_PI / 2 : 0.5 * at + M_PI / 2; };
+    int split = 0;
+    for (int i = 0; i < 20000; ++i) {
+        const float f = float(theta(M_PI * u(rng)));
+        const double mid = 0.5 * (double(f) + double(std::nextafter(f, 2.0f)));
+        const double back = mid < 0 ? 2 * (mid + M_PI / 2) : 2 * (mid - M_PI / 2); // atan2's value there
+        const double a = 1 + std::cos(back), c = 1;
+        double b = 0.5 * std::sin(back);
+        for (int k = 0; k < 64; ++k, b = std::nextafter(b, 2.0))
+            if (float(theta(detail::fastAtan2(2 * b, a - c))) != float(theta(std::atan2(2 * b, a - c)))) {
+                push(1, a, b, c);
+                ++split;
+                break;
+            }
+        push(1, 1 - 1e-9 * (i + 1), (i % 2 ? 1e-300 : -1e-300) * (i % 7), 1); // y tiny or 0, x < 0
+        push(1, 1 + 1e-9 * (i + 1), (i % 2 ? 1e-17 : -0.0), 1);              // y tiny or -0, x > 0
+    }
+    ASSERT_GT(split, 1000); // measured 7017: the fallback is exercised
+    // Equal diagonals, flats, signed zeros, traces at the threshold, NaN and huge importance.
+    push(0, 1, 0, 1);
+    push(-0.0, 1, -0.0, 1);
+    push(-1, 0.5, 0.25, 0.5);
+    push(std::nan(""), 1, 0.5, 2);
+    push(1e300, 1e-300, 0, 1e-300);
+    push(3e38, 1e-10, 1e-11, 1e-10);
+    push(5, 0, 0, 0);
+    push(5, 1e-10, 1, 0);
+    push(5, 0.5e-10, 1, 0.5e-10);
+    push(5, std::nextafter(0.5e-10, 1.0), 1, 0.5e-10);
+    push(5, 1e300, 1e300, 1e300);
+    push(5, 1, -1, 1);
+    for (const std::size_t n : {acc.size() / 4, acc.size() / 4 - 1, std::size_t(3), std::size_t(0)})
+        for (int which = 0; which < 3; ++which) { // both, importance alone, orientation alone
+            std::vector<float> imp(n, 7), ang(n, 7), coh(n, 7), imp2(n, 7), ang2(n, 7), coh2(n, 7);
+            const bool wi = which != 2, wo = which != 1;
+            detail::finishPixels(acc.data(), n, 1e-10, wi ? imp.data() : nullptr, wo ? ang.data() : nullptr,
+                                 wo ? coh.data() : nullptr);
+            detail::finishPixelsReference(acc.data(), n, 1e-10, wi ? imp2.data() : nullptr,
+                                          wo ? ang2.data() : nullptr, wo ? coh2.data() : nullptr);
+            EXPECT_TRUE(sameBits(imp, imp2)) << n << " pixels, outputs " << which;
+            EXPECT_TRUE(sameBits(ang, ang2)) << n << " pixels, outputs " << which;
+            EXPECT_TRUE(sameBits(coh, coh2)) << n << " pixels, outputs " << which;
+        }
 }

@@ -1,3 +1,4 @@
+#include "detail/field_kernels.h"
 #include "detail/gaussian_blur.h"
 
 #include <cubist/analysis/fields.h>
@@ -47,6 +48,28 @@ struct Window {
 /// by row, forms all of them, reading each frame's row once from memory for the batch (a row
 /// of 2R+kBatch frames, 200 KB at 640 wide, stays in L2) instead of once per output frame.
 constexpr int kBatch = 4;
+
+/// acc[i] = sum_q w[q] src[q][off + i] for i < len, summed from 0 in window order (q = 0, 1,
+/// ...), each product rounded before its add: the arithmetic of one pixel's loop over its
+/// window, for a whole row at once (vectorised; no fused multiply-add in either clone, so the
+/// sums are the same bits on every machine).
+__attribute__((target_clones("avx2", "default"))) void temporalRow(double* acc, const double* const* src,
+                                                                  const double* w, std::size_t nsrc,
+                                                                  std::size_t off, std::size_t len)
+{
+    if (nsrc == 0) {
+        std::fill(acc, acc + len, 0.0);
+        return;
+    }
+    const double w0 = w[0];
+    const double* s0 = src[0] + off;
+    for (std::size_t i = 0; i < len; ++i) acc[i] = 0.0 + w0 * s0[i];
+    for (std::size_t q = 1; q < nsrc; ++q) {
+        const double wq = w[q];
+        const double* sq = src[q] + off;
+        for (std::size_t i = 0; i < len; ++i) acc[i] += wq * sq[i];
+    }
+}
 
 /// Frames produced in order k = 0..D-1 by `produce` (into a CV_64F frame it is handed, any
 /// channel count; the frames are recycled, so no frame is allocated after the first
@@ -395,39 +418,19 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
             if (importance) imp[b] = out.frame(fImp, b);
             if (orientation) angle[b] = out.frame(fAngle, b), coh[b] = out.frame(fCoh, b);
         }
-        tbb::parallel_for(0, H, [&](int y) {
-            for (int b = 0; b < n; ++b) {
-                const std::vector<const double*>& src = batch[std::size_t(b)].src;
-                const std::vector<double>& wk = batch[std::size_t(b)].w;
-                const std::size_t nsrc = src.size();
-                for (int x = 0; x < W; ++x) {
-                    const std::size_t i = std::size_t(y) * W + x;
-                    // The temporal smoothing of the four channels: sum_k w_k m_k in window order.
-                    double ch[4];
-                    for (int c = 0; c < 4; ++c) {
-                        double s = 0;
-                        for (std::size_t q = 0; q < nsrc; ++q) s += wk[q] * src[q][4 * i + c];
-                        ch[c] = s;
-                    }
-                    // Rounding must not make importance negative; a gradient beyond float (only
-                    // for fields near FLT_MAX) is held at FLT_MAX rather than written as Inf.
-                    if (imp[b]) imp[b][i] = float(std::clamp(ch[0], 0.0, double(std::numeric_limits<float>::max())));
-                    if (!angle[b]) continue;
-                    const double a = ch[1], bb = ch[2], c = ch[3];
-                    const double trace = a + c;
-                    if (!(trace > flatTrace)) {
-                        angle[b][i] = 0;
-                        coh[b][i] = 0;
-                        continue;
-                    }
-                    const double diff = std::sqrt((a - c) * (a - c) + 4 * bb * bb);
-                    // Dominant gradient direction, then the edge (stroke) direction across it.
-                    double theta = 0.5 * std::atan2(2 * bb, a - c) + M_PI / 2;
-                    if (theta > M_PI / 2) theta -= M_PI;
-                    angle[b][i] = float(theta);
-                    coh[b][i] = float(std::clamp(diff / trace, 0.0, 1.0));
+        // Rows in parallel; per row and output frame, the temporal sum of the row's four channels
+        // (vectorised, in window order) into `acc`, then the per-pixel fields from it.
+        tbb::parallel_for(tbb::blocked_range<int>(0, H, 4), [&](const tbb::blocked_range<int>& rows) {
+            std::vector<double> acc(std::size_t(W) * 4);
+            for (int y = rows.begin(); y != rows.end(); ++y)
+                for (int b = 0; b < n; ++b) {
+                    const Window& win = batch[std::size_t(b)];
+                    temporalRow(acc.data(), win.src.data(), win.w.data(), win.src.size(), std::size_t(y) * W * 4,
+                                std::size_t(W) * 4);
+                    const std::size_t at = std::size_t(y) * W;
+                    detail::finishPixels(acc.data(), std::size_t(W), flatTrace, imp[b] ? imp[b] + at : nullptr,
+                                         angle[b] ? angle[b] + at : nullptr, coh[b] ? coh[b] + at : nullptr);
                 }
-            }
         });
         for (int b = 0; b < n; ++b) {
             out.commit();

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <immintrin.h>
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
+#include <vector>
 
 namespace cubist::analysis::detail {
 
@@ -15,6 +17,125 @@ int gaussianBlurBands(int width, int height)
     return std::min(8, height / 16);
 }
 
+namespace {
+
+/// OpenCV 4.6's kernel size for a float or double image and sigma (createGaussianKernels).
+int openCvKernelSize(double sigma) { return cvRound(sigma * 4 * 2 + 1) | 1; }
+
+bool haveAvx2Fma()
+{
+    static const bool yes = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    return yes;
+}
+
+/// Doubles from one ring row to the next: a row and one cache line more, rounded to whole
+/// lines, so that the rows do not all start at one offset modulo 4 KiB (640 pixels of 4
+/// doubles are 5 pages: the 17 rows the column pass reads would share one set of the L1 cache).
+std::size_t ringStride(int rw) { return (std::size_t(rw) + 7) / 8 * 8 + 8; }
+
+/// Row yy of src filtered in x (the ring's slot yy % ks, computed unless it holds yy already).
+__attribute__((target("avx2,fma"))) const double* filteredRow(const cv::Mat& src, int yy, const double* kx, int ks,
+                                                             std::vector<double>& ext, std::vector<double>& ring,
+                                                             std::vector<int>& slotRow)
+{
+    const int R = ks / 2, W = src.cols, cn = src.channels(), rw = W * cn;
+    const int slot = yy % ks;
+    double* o = ring.data() + std::size_t(slot) * ringStride(rw);
+    if (slotRow[std::size_t(slot)] == yy) return o;
+    slotRow[std::size_t(slot)] = yy;
+    const double* s = src.ptr<double>(yy);
+    for (int c = 0; c < cn; ++c) {
+        for (int x = 0; x < R; ++x) ext[std::size_t(x) * cn + c] = s[c];
+        for (int x = 0; x < R; ++x) ext[std::size_t(W + R + x) * cn + c] = s[std::size_t(W - 1) * cn + c];
+    }
+    std::copy(s, s + rw, ext.data() + std::size_t(R) * cn);
+    const double* e = ext.data();
+    int i = 0;
+    for (; i + 16 <= rw; i += 16) {
+        const __m256d f0 = _mm256_set1_pd(kx[0]);
+        __m256d a0 = _mm256_mul_pd(f0, _mm256_loadu_pd(e + i));
+        __m256d a1 = _mm256_mul_pd(f0, _mm256_loadu_pd(e + i + 4));
+        __m256d a2 = _mm256_mul_pd(f0, _mm256_loadu_pd(e + i + 8));
+        __m256d a3 = _mm256_mul_pd(f0, _mm256_loadu_pd(e + i + 12));
+        for (int j = 1; j < ks; ++j) {
+            const __m256d f = _mm256_set1_pd(kx[j]);
+            const double* p = e + i + std::size_t(j) * cn;
+            a0 = _mm256_fmadd_pd(f, _mm256_loadu_pd(p), a0);
+            a1 = _mm256_fmadd_pd(f, _mm256_loadu_pd(p + 4), a1);
+            a2 = _mm256_fmadd_pd(f, _mm256_loadu_pd(p + 8), a2);
+            a3 = _mm256_fmadd_pd(f, _mm256_loadu_pd(p + 12), a3);
+        }
+        _mm256_storeu_pd(o + i, a0);
+        _mm256_storeu_pd(o + i + 4, a1);
+        _mm256_storeu_pd(o + i + 8, a2);
+        _mm256_storeu_pd(o + i + 12, a3);
+    }
+    for (; i < rw; ++i) {
+        double s0 = kx[0] * e[i];
+        for (int j = 1; j < ks; ++j) s0 = __builtin_fma(kx[j], e[i + std::size_t(j) * cn], s0);
+        o[i] = s0;
+    }
+    return o;
+}
+
+/// Rows [y0, y1) of the blur of a CV_64F image of `cn` channels, in OpenCV's arithmetic on an
+/// AVX2 machine (its filter code is dispatched to AVX2 there, where the compiler fuses each
+/// multiply-add): the row pass s = k0 e0, then s = fma(k_j, e_j, s) for j = 1..ks-1 over the
+/// row extended by replicating its ends; the column pass, the kernel being symmetric,
+/// s = fma(k0, c0, 0), then s = fma(k_j, c_j + c_-j, s) for j = 1..R over rows clamped to the
+/// image. Row-filtered rows are kept in a ring of ks rows.
+__attribute__((target("avx2,fma"))) void blurRows64(const cv::Mat& src, cv::Mat& dst, const double* kx, int ks,
+                                                   bool symmetric, int y0, int y1)
+{
+    const int R = ks / 2, W = src.cols, H = src.rows, cn = src.channels(), rw = W * cn;
+    std::vector<double> ext(std::size_t(W + 2 * R) * cn);
+    std::vector<double> ring(std::size_t(ks) * ringStride(rw));
+    std::vector<int> slotRow(std::size_t(ks), -1);
+    std::vector<const double*> rows(static_cast<std::size_t>(ks));
+    for (int y = y0; y < y1; ++y) {
+        for (int j = -R; j <= R; ++j) rows[std::size_t(j + R)] = filteredRow(src, std::clamp(y + j, 0, H - 1), kx, ks, ext, ring, slotRow);
+        double* o = dst.ptr<double>(y);
+        if (!symmetric) { // OpenCV's general column filter: s = k0 c_-R, s = fma(k_j, c_j, s)
+            for (int i = 0; i < rw; ++i) {
+                double s0 = kx[0] * rows[0][i] + 0.0;
+                for (int j = 1; j < ks; ++j) s0 = __builtin_fma(kx[j], rows[std::size_t(j)][i], s0);
+                o[i] = s0;
+            }
+            continue;
+        }
+        const double* ky = kx + R;
+        const double* const* c = rows.data() + R;
+        int i = 0;
+        const __m256d zero = _mm256_setzero_pd();
+        for (; i + 16 <= rw; i += 16) {
+            const __m256d f0 = _mm256_set1_pd(ky[0]);
+            __m256d a0 = _mm256_fmadd_pd(f0, _mm256_loadu_pd(c[0] + i), zero);
+            __m256d a1 = _mm256_fmadd_pd(f0, _mm256_loadu_pd(c[0] + i + 4), zero);
+            __m256d a2 = _mm256_fmadd_pd(f0, _mm256_loadu_pd(c[0] + i + 8), zero);
+            __m256d a3 = _mm256_fmadd_pd(f0, _mm256_loadu_pd(c[0] + i + 12), zero);
+            for (int j = 1; j <= R; ++j) {
+                const __m256d f = _mm256_set1_pd(ky[j]);
+                const double *p = c[j] + i, *q = c[-j] + i;
+                a0 = _mm256_fmadd_pd(f, _mm256_add_pd(_mm256_loadu_pd(p), _mm256_loadu_pd(q)), a0);
+                a1 = _mm256_fmadd_pd(f, _mm256_add_pd(_mm256_loadu_pd(p + 4), _mm256_loadu_pd(q + 4)), a1);
+                a2 = _mm256_fmadd_pd(f, _mm256_add_pd(_mm256_loadu_pd(p + 8), _mm256_loadu_pd(q + 8)), a2);
+                a3 = _mm256_fmadd_pd(f, _mm256_add_pd(_mm256_loadu_pd(p + 12), _mm256_loadu_pd(q + 12)), a3);
+            }
+            _mm256_storeu_pd(o + i, a0);
+            _mm256_storeu_pd(o + i + 4, a1);
+            _mm256_storeu_pd(o + i + 8, a2);
+            _mm256_storeu_pd(o + i + 12, a3);
+        }
+        for (; i < rw; ++i) {
+            double s0 = __builtin_fma(ky[0], c[0][i], 0.0);
+            for (int j = 1; j <= R; ++j) s0 = __builtin_fma(ky[j], c[j][i] + c[-j][i], s0);
+            o[i] = s0;
+        }
+    }
+}
+
+} // namespace
+
 void gaussianBlur(const cv::Mat& src, cv::Mat& dst, double sigma)
 {
     CV_Assert(dst.empty() || dst.data != src.data);
@@ -24,6 +145,22 @@ void gaussianBlur(const cv::Mat& src, cv::Mat& dst, double sigma)
     }
     dst.create(src.size(), src.type());
     const int bands = gaussianBlurBands(src.cols, src.rows);
+    const int ks = openCvKernelSize(sigma);
+    if (src.depth() == CV_64F && src.cols >= 2 && ks > 1 && haveAvx2Fma()) {
+        // Our own passes, in OpenCV's arithmetic (its kernel, its order of operations, its
+        // fused multiply-adds): bit-identical to cv::GaussianBlur, vectorised and without
+        // its per-call buffers.
+        const cv::Mat k = cv::getGaussianKernel(ks, sigma, CV_64F);
+        const double* kx = k.ptr<double>();
+        bool symmetric = true;
+        for (int j = 0; j < ks / 2; ++j) symmetric = symmetric && kx[j] == kx[ks - 1 - j];
+        const int n = std::max(1, std::min(bands == 1 ? 1 : 4, src.rows / 32));
+        tbb::parallel_for(0, n, [&](int b) {
+            const int y0 = int(std::int64_t(src.rows) * b / n), y1 = int(std::int64_t(src.rows) * (b + 1) / n);
+            blurRows64(src, dst, kx, ks, symmetric, y0, y1);
+        });
+        return;
+    }
     if (bands == 1) {
         cv::GaussianBlur(src, dst, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
         return;

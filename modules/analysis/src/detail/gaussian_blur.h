@@ -1,10 +1,14 @@
 #pragma once
-// A Gaussian blur in x and y that uses both cores: OpenCV's cv::GaussianBlur of a float or
-// double image runs on one thread (4.6: 14 ms for a 640x480 four-channel double frame at
-// sigma 2, the same at 1 and 2 OpenCV threads), so here the output is cut into bands of rows,
-// each blurred by its own cv::GaussianBlur call in parallel. OpenCV filters a band (a ROI)
-// with its neighbours' rows from the whole image and replicates only at the image's own
-// borders, so the result is bit-identical to one call on the whole image; images of one
+// A Gaussian blur in x and y that uses both cores, bit-identical to one cv::GaussianBlur call.
+// OpenCV 4.6's cv::GaussianBlur of a float or double image runs on one thread (14 ms for a
+// 640x480 four-channel double frame at sigma 2, the same at 1 and 2 OpenCV threads), and its
+// double path is scalar. Double images on an AVX2+FMA machine are blurred by our own
+// separable passes in OpenCV's arithmetic there (its kernel, its order of operations, its
+// fused multiply-adds: OpenCV's filters are dispatched to AVX2, where the compiler fuses
+// them), vectorised, in bands of rows in parallel; about 2.3x less CPU than OpenCV's. Other
+// images are cut into bands of rows, each blurred by its own cv::GaussianBlur call in
+// parallel: OpenCV filters a band (a ROI) with its neighbours' rows from the whole image and
+// replicates only at the image's own borders, so the result is the same bits. Images of one
 // column (where OpenCV takes another path) and small images are blurred in one call.
 namespace cv {
 class Mat;
