@@ -86,6 +86,9 @@ void addView(CLI::App& app)
             std::printf("  offline renderer (pipeline::Player, CPU) on the same planes: %.1f ms; style + draw / offline "
                         "%.2fx; plane event to image shown: %.1f ms\n",
                         r.offlineMs, r.offlineMs > 0 ? (r.styleMs + r.drawMs) / r.offlineMs : 0.0, r.totalMs);
+            std::printf("  present's CPU time (every thread of the process, the software GL's included): %.1f ms a "
+                        "frame\n",
+                        r.presentCpuMs);
             if (r.dragWidth > 0)
                 std::printf("  while dragging (--drag-scale %g, %d pixels wide): style + draw %.1f ms, %.2f of full "
                             "resolution's\n",

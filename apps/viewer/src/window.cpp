@@ -13,9 +13,7 @@
 #include <vtkCommand.h>
 #include <vtkCubeAxesActor.h>
 #include <vtkIdList.h>
-#include <vtkImageActor.h>
 #include <vtkImageData.h>
-#include <vtkImageMapper3D.h>
 #include <vtkImplicitPlaneRepresentation.h>
 #include <vtkImplicitPlaneWidget2.h>
 #include <vtkInteractorEventRecorder.h>
@@ -46,6 +44,7 @@
 
 #include <X11/Xlib.h>
 #include <cstdlib>
+#include <ctime>
 
 #include <algorithm>
 #include <chrono>
@@ -170,7 +169,11 @@ struct ViewerWindow::Impl {
     vtkNew<ViewerStyle> style;
     vtkNew<vtkRenderer> view3d, view2d;
     vtkNew<vtkImageData> picture;       ///< the stylized image, 8-bit sRGB, rows bottom-up
-    vtkNew<vtkImageActor> imageActor;   ///< the 2D view
+    /// The 2D view: a quad over the picture's pixels textured with `texture`, the 3D plane's:
+    /// one upload of the picture a frame serves both views (a vtkImageActor kept a texture of
+    /// its own, uploaded again).
+    vtkNew<vtkPolyData> imageQuad;
+    vtkNew<vtkActor> imageActor;
     /// The textured plane in the 3D view: a quad whose texture coordinates are the first
     /// input's tile of the picture (all of it but with --with beside or above).
     vtkNew<vtkPolyData> planePoly;
@@ -200,6 +203,7 @@ struct ViewerWindow::Impl {
     int timer = -1;
     bool quit = false;
     double uploadMs = 0, presentMs = 0, latencyMs = 0;
+    double presentCpuMs = 0; ///< the process's CPU time (every thread: llvmpipe's too) in the last present
     Clock::time_point lastStep = Clock::now();
 
     Impl(ViewerModel& m, const WindowOptions& o) : model(m), opt(o) {}
@@ -241,12 +245,32 @@ struct ViewerWindow::Impl {
 
         picture->SetDimensions(1, 1, 1);
         picture->AllocateScalars(VTK_UNSIGNED_CHAR, 3);
-        imageActor->GetMapper()->SetInputData(picture);
-        imageActor->GetMapper()->BorderOn(); // whole pixels to their edges, not to the edge pixels' centres
-        imageActor->InterpolateOff();
-        view2d->AddActor(imageActor);
         texture->SetInputData(picture);
         texture->InterpolateOff();
+        texture->EdgeClampOn(); // nearest texel at the quads' edges, never the opposite edge's
+        {
+            vtkNew<vtkPoints> pts;
+            pts->SetNumberOfPoints(4);
+            for (vtkIdType k = 0; k < 4; ++k) pts->SetPoint(k, 0, 0, 0);
+            vtkNew<vtkFloatArray> tc;
+            tc->SetNumberOfComponents(2);
+            tc->SetNumberOfTuples(4);
+            tc->SetName("TCoords");
+            const float st[4][2] = {{0, 0}, {1, 0}, {0, 1}, {1, 1}};
+            for (vtkIdType k = 0; k < 4; ++k) tc->SetTuple2(k, st[k][0], st[k][1]);
+            vtkNew<vtkCellArray> quad;
+            const vtkIdType ids[4] = {0, 1, 3, 2};
+            quad->InsertNextCell(4, ids);
+            imageQuad->SetPoints(pts);
+            imageQuad->SetPolys(quad);
+            imageQuad->GetPointData()->SetTCoords(tc);
+            vtkNew<vtkPolyDataMapper> m;
+            m->SetInputData(imageQuad);
+            imageActor->SetMapper(m);
+            imageActor->SetTexture(texture);
+            imageActor->GetProperty()->LightingOff();
+            view2d->AddActor(imageActor);
+        }
         {
             vtkNew<vtkPoints> pts;
             pts->SetNumberOfPoints(4);
@@ -281,6 +305,14 @@ struct ViewerWindow::Impl {
         planeRep->GetPlaneProperty()->SetOpacity(0.02);
         planeRep->GetSelectedPlaneProperty()->SetOpacity(0.1);
         planeRep->SetDrawOutline(0);
+        // The widget's own plane (white at 2% over the textured plane, 10% while dragged) is not
+        // drawn: the textured plane shows where it is, and being the only translucent prop it
+        // made every frame of the 3D view take VTK's order-independent translucency pass (about
+        // 7 ms of CPU a frame on llvmpipe). It is still grabbed where it is (its picker). It is
+        // drawn in the window's first frames (build): VTK 9.1's vtkCubeAxesActor builds its
+        // labels completely only in the first render of a process, or in a second pass of the
+        // frame (the translucent one); without it, a second window in one process (tests)
+        // lost the t axis' labels on two edges.
         planeWidget->SetInteractor(interactor);
         planeWidget->SetRepresentation(planeRep);
         planeWidget->SetDefaultRenderer(view3d);
@@ -364,6 +396,7 @@ struct ViewerWindow::Impl {
         view3d->ResetCamera();
         view3d->ResetCameraClippingRange();
         window->Render();
+        planeRep->DrawPlaneOff(); // from now on (see above)
     }
 
     // --- showing -------------------------------------------------------------------------
@@ -392,8 +425,17 @@ struct ViewerWindow::Impl {
         // with --with the picture holds tilesAcross x tilesDown frames of the lattice
         const double sx = double(full.width) * model.tilesAcross() / std::max(1, img.width),
                      sy = double(full.height) * model.tilesDown() / std::max(1, img.height);
-        picture->SetSpacing(sx, sy, 1);
-        picture->SetOrigin(0.5 * sx - 0.5, 0.5 * sy - 0.5, 0);
+        {
+            // whole pixels to their edges: pixel (i, j) covers [i sx - 0.5, (i + 1) sx - 0.5] in x
+            auto* pts = imageQuad->GetPoints();
+            const double x1 = img.width * sx - 0.5, y1 = img.height * sy - 0.5;
+            pts->SetPoint(0, -0.5, -0.5, 0);
+            pts->SetPoint(1, x1, -0.5, 0);
+            pts->SetPoint(2, -0.5, y1, 0);
+            pts->SetPoint(3, x1, y1, 0);
+            pts->Modified();
+            imageQuad->Modified();
+        }
         // The 3D plane: texture coordinate t = 0 at the image's last row.
         const Vec3 U = double(g.width) * g.du, V = double(g.height) * g.dv;
         const Vec3 o = g.origin + V, p1 = g.origin + V + U, p2 = g.origin;
@@ -565,7 +607,11 @@ struct ViewerWindow::Impl {
     void render()
     {
         const auto t0 = Clock::now();
+        timespec c0{}, c1{};
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
         window->Render();
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
+        presentCpuMs = double(c1.tv_sec - c0.tv_sec) * 1e3 + double(c1.tv_nsec - c0.tv_nsec) * 1e-6;
         presentMs = msSince(t0);
     }
 
@@ -1027,7 +1073,7 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
 {
     auto& m = mImpl->model;
     const auto& d = m.dims();
-    std::vector<double> st, dr, up, pr, tot, off, drag, prims;
+    std::vector<double> st, dr, up, pr, tot, off, drag, prims, cpu;
     BenchReport r;
     for (int i = 0; i < frames; ++i) {
         const double t = d.depth > 1 ? std::fmod(double(i), double(d.depth)) : 0;
@@ -1052,6 +1098,7 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
         dr.push_back(m.lastTimes().drawMs);
         up.push_back(mImpl->uploadMs);
         pr.push_back(mImpl->presentMs);
+        cpu.push_back(mImpl->presentCpuMs);
         r.width = m.image().width;
         r.height = m.image().height;
         if (mImpl->opt.dragScale < 1) {
@@ -1067,6 +1114,7 @@ BenchReport ViewerWindow::benchmark(int frames, bool oblique)
     r.drawMs = median(dr);
     r.uploadMs = median(up);
     r.presentMs = median(pr);
+    r.presentCpuMs = median(cpu);
     r.totalMs = median(tot);
     r.offlineMs = median(off);
     return r;

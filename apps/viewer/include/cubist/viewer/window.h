@@ -28,6 +28,9 @@ struct WindowOptions {
 struct BenchReport {
     int frames = 0, width = 0, height = 0;
     double styleMs = 0, drawMs = 0, uploadMs = 0, presentMs = 0, totalMs = 0;
+    /// The process's CPU time in present (every thread, Mesa llvmpipe's included): steadier
+    /// than the wall time on a loaded machine, for comparing two builds.
+    double presentCpuMs = 0;
     /// The offline renderer (pipeline::Player) on the same planes, interleaved frame by frame.
     double offlineMs = 0;
     std::size_t primitives = 0; ///< in a frame's draw list (median over the frames)
