@@ -40,6 +40,8 @@ cubist_bench(interp)
 cubist_bench(memory)
 target_compile_definitions(bench_memory PRIVATE CUBIST_CLI="$<TARGET_FILE:cubist>")
 add_dependencies(bench_memory cubist)
+# How a long cube is stored for window reads (issue 15, item 4): one .vdb against a file a chunk.
+cubist_bench(chunks cubist::volume)
 cubist_bench(analysis cubist::analysis ${OpenCV_LIBS})
 target_include_directories(bench_analysis PRIVATE ${OpenCV_INCLUDE_DIRS})
 # The Sintel frames of the flow trade table are read from ../shared/data beside the tree.

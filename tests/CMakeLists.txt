@@ -27,6 +27,7 @@ cubist_test(cubist_volume_tests
   SOURCES volume/io_test.cpp volume/io_volume_test.cpp volume/bad_input_test.cpp
           volume/plane_test.cpp volume/slice_test.cpp volume/hostile_volume_test.cpp
           volume/extremes_test.cpp volume/grid_readers_test.cpp volume/slice_exact_test.cpp
+          volume/chunked_vdb_test.cpp
   LIBS cubist::volume cubist::output OpenEXR::OpenEXR TBB::tbb
        VTK::CommonCore VTK::CommonDataModel VTK::IOImage VTK::IOLegacy VTK::IOXML)
 cubist_test(cubist_output_tests

@@ -9,7 +9,9 @@
 #include <cubist/volume/precheck.h>
 #include <cubist/volume/vdb.h>
 
+#include <array>
 #include <cerrno>
+#include <cstdio>
 #include <cmath>
 #include <cstring>
 #include <fcntl.h>
@@ -183,6 +185,100 @@ openvdb::GridPtrVec chooseGrids(const openvdb::GridPtrVec& metas, const std::vec
     return chosen;
 }
 
+/// While loadChunks reads a chunk: the first frame that chunk must say it holds (-1: not
+/// reading a chunk). A chunk is never itself an index.
+thread_local int tExpectedChunkFirst = -1;
+
+/// A chunked index (io.h: ChunkedVdbWriter): the chunks that the frames and window meet, each
+/// read clipped by the one-file reader and checked against the index, merged into one grid a
+/// field.
+Cube loadChunks(const std::string& path, const openvdb::MetaMap& meta, const CubeInfo& info,
+                const openvdb::GridPtrVec& chosen, const LoadOptions& opts)
+{
+    namespace fs = std::filesystem;
+    const std::string file = printable(path);
+    const auto kM = meta.getMetadata<openvdb::Int32Metadata>("cubist_chunk_frames");
+    const auto nM = meta.getMetadata<openvdb::Int32Metadata>("cubist_chunk_count");
+    const auto dM = meta.getMetadata<openvdb::StringMetadata>("cubist_chunk_dir");
+    if (!kM || !nM || !dM)
+        throw ValueError(file + ": chunked index without cubist_chunk_frames, cubist_chunk_count and cubist_chunk_dir "
+                                "(corrupt or edited file)");
+    const std::int64_t K = kM->value(), N = nM->value();
+    const std::string dir = dM->value();
+    if (K < 8 || K % 8 != 0 || K > kMaxVolumeSide)
+        throw ValueError(file + ": chunk frames " + std::to_string(K) + " (expected a multiple of 8 from 8 to " +
+                         std::to_string(kMaxVolumeSide) + ")");
+    const std::int64_t need = (std::int64_t(info.depth) + K - 1) / K;
+    if (N != need)
+        throw ValueError(file + ": names " + std::to_string(N) + " chunks of " + std::to_string(K) + " frames for " +
+                         std::to_string(info.depth) + " frames (expected " + std::to_string(need) + ")");
+    if (dir.empty() || dir == "." || dir == ".." || dir.find('/') != std::string::npos || dir.find(".chunks-") == std::string::npos)
+        throw ValueError(file + ": chunk folder '" + printable(dir) + "' (expected NAME.chunks-TOKEN beside the index)");
+    const auto [z0, z1] = detail::selectFrames(opts.frames, info.depth, path);
+    std::array<int, 3> lo{0, 0, z0}, hi{info.width - 1, info.height - 1, z1};
+    if (opts.window)
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::max(lo[a], opts.window->min[a]);
+            hi[a] = std::min(hi[a], opts.window->max[a]);
+        }
+    const bool any = lo[0] <= hi[0] && lo[1] <= hi[1] && lo[2] <= hi[2];
+    std::vector<std::string> names;
+    for (const auto& g : chosen) names.push_back(g->getName());
+    std::vector<openvdb::GridBase::Ptr> acc(chosen.size());
+    for (std::int64_t c = any ? lo[2] / K : 0; any && c <= hi[2] / K; ++c) {
+        const int first = int(c * K), last = int(std::min<std::int64_t>(info.depth - 1, c * K + K - 1));
+        char name[32];
+        std::snprintf(name, sizeof name, "chunk_%06d.vdb", first);
+        const fs::path cp = fs::path(path).parent_path() / dir / name;
+        const std::string shown = printable(cp.string());
+        std::error_code ec;
+        if (!fs::exists(cp, ec))
+            throw IoError(file + ": chunk file " + shown + " is missing (the index names " + std::to_string(N) +
+                          " chunks of " + std::to_string(K) + " frames)");
+        LoadOptions co;
+        co.fields = names;
+        co.window = VoxelBox{{lo[0], lo[1], std::max(lo[2], first)}, {hi[0], hi[1], std::min(hi[2], last)}};
+        struct Expect {
+            explicit Expect(int f) { tExpectedChunkFirst = f; }
+            ~Expect() { tExpectedChunkFirst = -1; }
+        } expect(first);
+        const Cube part = detail::loadVdb(cp.string(), co);
+        const CubeInfo& pi = part.info;
+        if (pi.width != info.width || pi.height != info.height || pi.firstFrame != info.firstFrame)
+            throw ValueError(shown + ": a chunk of " + std::to_string(pi.width) + "x" + std::to_string(pi.height) +
+                             " frames from source frame " + std::to_string(pi.firstFrame) + ", but its index " + file + " is " +
+                             std::to_string(info.width) + "x" + std::to_string(info.height) + " from source frame " +
+                             std::to_string(info.firstFrame) + " (a chunk of another cube)");
+        for (std::size_t i = 0; i < names.size(); ++i) {
+            auto g = findGrid(part, names[i]);
+            if (!g || g->type() != chosen[i]->type())
+                throw ValueError(shown + ": field '" + printable(names[i]) + "' is " + (g ? printable(g->valueType()) : "missing") +
+                                 ", its index " + file + " says " + printable(chosen[i]->valueType()));
+            if (!acc[i]) {
+                acc[i] = g;
+            } else if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(acc[i])) {
+                f->tree().merge(openvdb::gridPtrCast<openvdb::FloatGrid>(g)->tree());
+            } else if (auto v = openvdb::gridPtrCast<openvdb::Vec3fGrid>(acc[i])) {
+                v->tree().merge(openvdb::gridPtrCast<openvdb::Vec3fGrid>(g)->tree());
+            }
+        }
+    }
+    Cube cube;
+    cube.info = info;
+    for (std::size_t i = 0; i < chosen.size(); ++i) {
+        openvdb::GridBase::Ptr g = acc[i] ? acc[i] : chosen[i]->copyGridWithNewTree();
+        for (const char* key : {"file_voxel_count", "file_mem_bytes", "file_bbox_min", "file_bbox_max"}) g->removeMeta(key);
+        for (const char* key : {"value_min", "value_max"})
+            if (auto m = chosen[i]->getMetadata<openvdb::DoubleMetadata>(key)) g->insertMeta(key, *m);
+            else g->removeMeta(key);
+        if (z0 != 0) g = detail::shiftGrid(*g, openvdb::Coord(0, 0, z0));
+        setGrid(cube, g);
+    }
+    cube.info.firstFrame += z0;
+    cube.info.depth = z1 - z0 + 1;
+    return cube;
+}
+
 } // namespace
 
 namespace detail {
@@ -203,6 +299,19 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
         const openvdb::GridPtrVec chosen = chooseGrids(*file.readAllGridMetadata(), opts.fields, path);
         openvdb::Coord shift;
         cube.info = infoFor(*fileMeta, chosen, path, shift);
+        const bool isIndex = bool(fileMeta->getMetadata<openvdb::StringMetadata>("cubist_chunk_dir"));
+        if (tExpectedChunkFirst >= 0) {
+            const auto f = fileMeta->getMetadata<openvdb::Int32Metadata>("cubist_chunk_first");
+            if (isIndex || !f || f->value() != tExpectedChunkFirst)
+                throw ValueError(printable(path) + ": holds " +
+                                 (isIndex ? std::string("a chunked index")
+                                          : f ? "the chunk from frame " + std::to_string(f->value()) : std::string("no chunk")) +
+                                 " (expected the chunk from frame " + std::to_string(tExpectedChunkFirst) + ")");
+        }
+        if (isIndex) {
+            file.close();
+            return loadChunks(path, *fileMeta, cube.info, chosen, opts);
+        }
         const auto [z0, z1] = selectFrames(opts.frames, cube.info.depth, path);
         openvdb::CoordBBox clip(openvdb::Coord(0, 0, z0) + shift,
                                 openvdb::Coord(cube.info.width - 1, cube.info.height - 1, z1) + shift);
@@ -222,12 +331,14 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
             openvdb::GridBase::Ptr g;
             if (partial) {
                 // readGrid clips to a world box that it floors back to voxels
-                // (worldToIndexNodeCentered): a quarter voxel inside each bound floors to it.
+                // (worldToIndexNodeCentered): a point inside each bound's voxel floors to it.
+                // The box keeps half a voxel of thickness: OpenVDB 10 reads a box flat along
+                // an axis (a one-frame window) unclipped, the whole grid, from t = 16 on.
                 const auto& xf = meta->transform();
                 openvdb::BBoxd wb;
                 if (!clip.empty()) {
                     wb = xf.indexToWorld(openvdb::BBoxd(clip.min().asVec3d() + openvdb::Vec3d(0.25),
-                                                        clip.max().asVec3d() + openvdb::Vec3d(0.25)));
+                                                        clip.max().asVec3d() + openvdb::Vec3d(0.75)));
                     g = file.readGrid(meta->getName(), wb);
                 } else {
                     g = meta->copyGridWithNewTree();
@@ -275,6 +386,28 @@ Cube readVdbHeader(const std::string& path)
         rethrowVdb(path, e, ".vdb header");
     }
     return cube;
+}
+
+int vdbChunkFrames(const std::string& path)
+{
+    initOpenVdb();
+    detail::silenceVdbLogs();
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
+    precheckVdb(path);
+    try {
+        openvdb::io::File file(path);
+        file.open(false);
+        const auto meta = file.getMetadata();
+        file.close();
+        if (!meta->getMetadata<openvdb::StringMetadata>("cubist_chunk_dir")) return 0;
+        const auto k = meta->getMetadata<openvdb::Int32Metadata>("cubist_chunk_frames");
+        return k ? std::max(0, int(k->value())) : 0;
+    } catch (const cubist::Error&) {
+        throw;
+    } catch (const std::exception& e) {
+        rethrowVdb(path, e, ".vdb header");
+    }
 }
 
 } // namespace cubist::volume

@@ -9,6 +9,7 @@
 #include <cubist/volume/vdb.h>
 
 #include "detail/checked_file.h"
+#include "detail/loaders.h"
 
 #include <openvdb/math/Half.h>
 
@@ -81,13 +82,11 @@ void checkHalf(const openvdb::GridBase& g, const std::string& path, std::int64_t
 
 } // namespace
 
-void saveVdb(const Cube& cube, const std::string& path, const VdbWriteOptions& opts)
+namespace detail {
+
+void writeVdbFile(const Cube& cube, const std::string& tempPath, const std::string& path, const VdbWriteOptions& opts,
+                  const openvdb::MetaMap* extraFileMeta, bool gridStats)
 {
-    initOpenVdb();
-    ensureNotAnInput(path, {cube.info.source});
-    if (cube.grids()->grids.empty())
-        throw ValueError(printable(path) + ": cube has no fields to write");
-    AtomicFile out(path);
     openvdb::GridCPtrVec grids;
     for (const auto& g : cube.grids()->grids) {
         auto copy = g->copyGrid(); // shares the tree; metadata edits stay on the copy
@@ -98,15 +97,19 @@ void saveVdb(const Cube& cube, const std::string& path, const VdbWriteOptions& o
     }
     openvdb::MetaMap fileMeta;
     writeInfoMetadata(cube.info, fileMeta);
+    if (extraFileMeta)
+        for (auto it = extraFileMeta->beginMeta(); it != extraFileMeta->endMeta(); ++it)
+            fileMeta.insertMeta(it->first, *it->second);
     int err = 0;
     try {
-        detail::CheckedFileBuf buf(out.tempPath());
+        detail::CheckedFileBuf buf(tempPath);
         std::ostream os(&buf);
         ArchiveWriter archive;
         std::uint32_t c = openvdb::io::COMPRESS_ACTIVE_MASK;
         if (opts.compression == VdbCompression::Zip) c |= openvdb::io::COMPRESS_ZIP;
         if (opts.compression == VdbCompression::Blosc) c |= openvdb::io::COMPRESS_BLOSC;
         archive.setCompression(c);
+        archive.setGridStatsMetadataEnabled(gridStats);
         archive.writeTo(os, grids, fileMeta);
         os.flush();
         err = buf.finish();
@@ -118,6 +121,18 @@ void saveVdb(const Cube& cube, const std::string& path, const VdbWriteOptions& o
     }
     if (err != 0)
         throw IoError(printable(path) + ": cannot write (" + std::strerror(err) + ")");
+}
+
+} // namespace detail
+
+void saveVdb(const Cube& cube, const std::string& path, const VdbWriteOptions& opts)
+{
+    initOpenVdb();
+    ensureNotAnInput(path, {cube.info.source});
+    if (cube.grids()->grids.empty())
+        throw ValueError(printable(path) + ": cube has no fields to write");
+    AtomicFile out(path);
+    detail::writeVdbFile(cube, out.tempPath(), path, opts, nullptr, true);
     out.commit();
 }
 

@@ -68,6 +68,11 @@ Cube loadVideo(const std::string& path, const LoadOptions&);
 Cube loadImageSequence(const std::string& path, const LoadOptions&);
 Cube loadExrSequence(const std::string& path, const LoadOptions&);
 Cube loadVdb(const std::string& path, const LoadOptions&);
+/// Writes `cube` as a .vdb to `tempPath` (errors name `path`), its file metadata the cube's
+/// info plus `extraFileMeta`; gridStats false keeps each grid's own file_* statistics (an
+/// index's empty grids). Not atomic: the caller commits the temporary.
+void writeVdbFile(const Cube& cube, const std::string& tempPath, const std::string& path, const VdbWriteOptions& opts,
+                  const openvdb::MetaMap* extraFileMeta, bool gridStats);
 Cube loadVtkImage(const std::string& path, const LoadOptions&);
 Cube loadRaw(const std::string& path, const LoadOptions&);
 /// A PLOT3D solution file by its name: NAME.q, or NAMEq.bin beside a NAMExyz.bin.

@@ -148,6 +148,47 @@ struct VdbWriteOptions {
 /// Atomic: a temporary file renamed into place.
 void saveVdb(const Cube&, const std::string& path, const VdbWriteOptions& = {});
 
+/// Long cubes (issue 15, item 4): a chunked .vdb, so that reading a window of frames costs the
+/// window, not the whole tree (bench_chunks measures it against one file). PATH is an index: a
+/// .vdb holding the cube's metadata and, per field, an empty grid with the field's name, type,
+/// transform, range and voxel count (so readVdbHeader, `cubist info` and vdb_print read it as
+/// any .vdb), plus "cubist_chunk_frames" (K), "cubist_chunk_count" and "cubist_chunk_dir". The
+/// folder PATH.chunks-TOKEN beside it holds chunk_NNNNNN.vdb for frames [N, N + K): each an
+/// ordinary cubist .vdb with the whole cube's metadata and only those frames' voxels, at their
+/// own t (it opens alone in ParaView, in place). loadCube of PATH reads only the chunks that
+/// LoadOptions::frames and ::window meet, each clipped, and checks each against the index.
+/// Frames go in order, one chunk at a time, so memory is one chunk's, whatever the length.
+/// Nothing appears unless finish() succeeds: the chunks are temporaries until then (removed on
+/// an error or an interrupt); then the chunks, then the index, are renamed into place, and the
+/// chunk folder of an index this one replaces is removed.
+class ChunkedVdbWriter {
+public:
+    /// chunkFrames: K, a multiple of 8 (one leaf deep) in 8..kMaxVolumeSide. `inputs`: files
+    /// the path must not name. Throws ValueError / IoError naming the path.
+    ChunkedVdbWriter(std::string path, int chunkFrames, const VdbWriteOptions& = {}, std::vector<std::string> inputs = {});
+    ~ChunkedVdbWriter();
+    ChunkedVdbWriter(const ChunkedVdbWriter&) = delete;
+    ChunkedVdbWriter& operator=(const ChunkedVdbWriter&) = delete;
+    int chunkFrames() const;
+    /// Writes the next chunk (frames [K n, K n + K) for the n-th call): `chunk`'s grids hold
+    /// voxels of those frames only (ValueError otherwise), the same fields every time.
+    void add(const Cube& chunk);
+    /// Commits the chunks and the index (`info`: the whole cube's; its depth must be covered
+    /// by the chunks added).
+    void finish(const CubeInfo& info);
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
+
+/// A cube held in memory written chunked (ChunkedVdbWriter's layout), K frames a chunk.
+void saveChunkedVdb(const Cube&, const std::string& path, int chunkFrames, const VdbWriteOptions& = {});
+
+/// Frames a chunk of the .vdb at `path` holds when it is a chunked index, else 0. Reads the
+/// header only; the same errors as readVdbHeader.
+int vdbChunkFrames(const std::string& path);
+
 /// Writes all fields as point data of a VTK XML ImageData (.vti) for ParaView. Atomic.
 void saveVti(const Cube&, const std::string& path, const ProgressFn& progress = {});
 
