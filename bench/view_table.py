@@ -20,6 +20,7 @@ SPLIT = re.compile(r"([\d.]+) frames/s; per frame \(medians\): style ([\d.]+) ms
                    r"present ([\d.]+) ms, total ([\d.]+) ms")
 OFFLINE = re.compile(r"on the same planes: ([\d.]+) ms; style \+ draw / offline ([\d.]+)x")
 DRAG = re.compile(r"while dragging \(--drag-scale ([\d.]+), (\d+) pixels wide\): style \+ draw ([\d.]+) ms")
+PRESENT_CPU = re.compile(r"present's CPU time \(every thread of the process, the software GL's included\): ([\d.]+) ms")
 
 STYLES = ["paint", "voronoi", "shards", "mosaic", "tiles"]
 PLANES = ["time", "oblique"]
@@ -42,6 +43,9 @@ def parse(path):
     d = DRAG.search(text)
     if d:
         r["drag_ms"] = float(d.group(3))
+    c = PRESENT_CPU.search(text)
+    if c:
+        r["present_cpu_ms"] = float(c.group(1))
     return r
 
 
@@ -108,6 +112,11 @@ def main():
     if parts:
         print("While dragging (`--drag-scale 0.5`), style + draw against full resolution's, CPU back end: " +
               ", ".join(parts) + ".")
+    cpu = [(s, p, med(runs[(s, p, "cpu")], "present_cpu_ms")) for s in STYLES for p in PLANES if (s, p, "cpu") in runs]
+    parts = [f"{s} {p} {ms(c)} ms" for s, p, c in cpu if c == c]
+    if parts:
+        print()
+        print("Present's CPU time (every thread of the process, llvmpipe's included), CPU back end: " + ", ".join(parts) + ".")
 
 
 if __name__ == "__main__":

@@ -130,6 +130,34 @@ TEST(ViewerWith, ComposedFrameIsWhatRenderWithWrites)
     EXPECT_LT(maxRgbDifference(oblique, readFrame(in.dir / "outk/paint.0004.exr")), 1e-4) << "oblique plane, key at frame 3";
 }
 
+// On the render thread (what `cubist view` uses) the composed frame shown is the one drawn in
+// the foreground for the same plane.
+TEST(ViewerWith, BackgroundFrameIsTheForegroundOne)
+{
+    NEED_DISPLAY();
+    Inputs in;
+    viewer::ViewerOptions o;
+    o.input = in.a;
+    o.style = "paint";
+    o.with = in.b;
+    o.compose = "above";
+    viewer::ViewerModel model(o);
+    viewer::WindowOptions w;
+    w.width = 1000;
+    w.height = 500;
+    w.background = true;
+    viewer::ViewerWindow window(model, w);
+    model.step(2);
+    model.setPlane({31.5, 23.5, 2}, {0, 0.2, 1});
+    window.refresh();
+    window.settle();
+    const Image shown = model.image();
+    EXPECT_EQ(shown.height, 2 * model.shownGeometry().height);
+    EXPECT_EQ(window.pictureSize()[1], shown.height);
+    EXPECT_EQ(model.asyncStats().failed, 0);
+    EXPECT_EQ(model.render(1).data, shown.data);
+}
+
 // Blend and above, the model alone (no window): what render --with writes.
 TEST(ViewerWith, BlendAndAboveAreWhatRenderWithWrites)
 {
