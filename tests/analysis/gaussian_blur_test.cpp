@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstring>
+#include <vector>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -12,6 +14,7 @@ namespace {
 
 using cubist::analysis::detail::gaussianBlur;
 using cubist::analysis::detail::gaussianBlurBands;
+using cubist::analysis::detail::gaussianBlurRows;
 
 bool sameBits(const cv::Mat& a, const cv::Mat& b)
 {
@@ -50,6 +53,34 @@ TEST(GaussianBlur, ZeroSigmaCopiesAndARecycledFrameKeepsItsMemory)
     gaussianBlur(src, dst, 2.0);
     EXPECT_EQ(before, dst.data);
     for (int c = 0; c < 4; ++c) EXPECT_NEAR(dst.at<cv::Vec4d>(10, 10)[c], c + 1.0, 1e-12); // a constant stays constant
+}
+
+TEST(GaussianBlur, RowsFromASourceAreTheBlurOfTheImage)
+{
+    // gaussianBlurRows makes each band's rows as it filters them (fields.cpp: the gradient
+    // frame is never written whole): the same bits as gaussianBlur of the whole image, hence
+    // as one cv::GaussianBlur call. The source is called for every row at least once, from
+    // several threads.
+    cv::RNG rng(11);
+    for (const cv::Size size : {cv::Size(640, 480), cv::Size(37, 33), cv::Size(2, 64), cv::Size(1, 100), cv::Size(130, 31)})
+        for (const int cn : {1, 3, 4})
+            for (const double sigma : {0.0, 0.5, 2.0, 12.0}) {
+                cv::Mat src(size, CV_MAKETYPE(CV_64F, cn));
+                rng.fill(src, cv::RNG::UNIFORM, -1e3, 1e3);
+                cv::Mat want, got, scratch;
+                gaussianBlur(src, want, sigma);
+                std::vector<std::atomic<int>> calls(std::size_t(size.height));
+                gaussianBlurRows(
+                    size.width, size.height, cn,
+                    [&](int y, double* out) {
+                        ASSERT_TRUE(y >= 0 && y < size.height);
+                        ++calls[std::size_t(y)];
+                        std::memcpy(out, src.ptr<double>(y), std::size_t(size.width) * cn * sizeof(double));
+                    },
+                    got, sigma, scratch);
+                EXPECT_TRUE(sameBits(want, got)) << size << " channels " << cn << " sigma " << sigma;
+                for (const auto& c : calls) ASSERT_GE(c.load(), 1);
+            }
 }
 
 } // namespace

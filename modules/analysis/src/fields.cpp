@@ -71,6 +71,84 @@ __attribute__((target_clones("avx2", "default"))) void temporalRow(double* acc, 
     }
 }
 
+/// Pixel x of a gradient row (see gradientRow): central differences of the three channels
+/// (one-sided at the faces, 0 across a single sample), then [|grad|, Jxx, Jxy, Jyy]. In double:
+/// differences of floats near FLT_MAX and squares of 1e20 or 1e-30 stay finite and non-zero
+/// (float would give Inf or 0).
+inline void gradientPixel(const float* row, const float* up, const float* dn, const float* ra, const float* rb,
+                          double dy, double dt, int W, int x, double* out)
+{
+    const int il = std::max(0, x - 1), ir = std::min(W - 1, x + 1);
+    const int xl = il * 3, xr = ir * 3, xc = x * 3;
+    const double dx = ir > il ? 1.0 / double(ir - il) : 0.0;
+    double g2 = 0, jxx = 0, jxy = 0, jyy = 0;
+    for (int c = 0; c < 3; ++c) {
+        const double gx = (double(row[xr + c]) - row[xl + c]) * dx;
+        const double gy = (double(dn[xc + c]) - up[xc + c]) * dy;
+        const double gt = (double(rb[xc + c]) - ra[xc + c]) * dt;
+        g2 += gx * gx + gy * gy + gt * gt;
+        jxx += gx * gx;
+        jxy += gx * gy;
+        jyy += gy * gy;
+    }
+    out[4 * x] = std::sqrt(g2);
+    out[4 * x + 1] = jxx;
+    out[4 * x + 2] = jxy;
+    out[4 * x + 3] = jyy;
+}
+
+/// One row of the frame's [|grad|, Jxx, Jxy, Jyy] (4 doubles a pixel) from its colour rows
+/// (row, the rows above and below, and the row in the frames before and after; 3 floats a
+/// pixel): gradientPixel at every x, in the same arithmetic, the interior a block of pixels at
+/// a time in two passes: the per-channel terms (vectorised), then their sums over the three
+/// channels in channel order, as gradientPixel adds them. No fused multiply-add in either
+/// clone: the same bits on every machine.
+__attribute__((target_clones("avx2", "default"))) void gradientRow(const float* row, const float* up,
+                                                                  const float* dn, const float* ra,
+                                                                  const float* rb, double dy, double dt, int W,
+                                                                  double* out)
+{
+    gradientPixel(row, up, dn, ra, rb, dy, dt, W, 0, out);
+    if (W > 1) gradientPixel(row, up, dn, ra, rb, dy, dt, W, W - 1, out);
+    constexpr int kBlock = 128; // pixels: 4 x 3 KB of terms, in L1
+    double sq[3 * kBlock], xx[3 * kBlock], xy[3 * kBlock], yy[3 * kBlock];
+    for (int x0 = 1; x0 < W - 1; x0 += kBlock) {
+        const int n = std::min(kBlock, W - 1 - x0);
+        const std::size_t e0 = std::size_t(x0) * 3;
+        for (int e = 0; e < 3 * n; ++e) {
+            const std::size_t i = e0 + std::size_t(e);
+            const double gx = (double(row[i + 3]) - row[i - 3]) * 0.5;
+            const double gy = (double(dn[i]) - up[i]) * dy;
+            const double gt = (double(rb[i]) - ra[i]) * dt;
+            sq[e] = gx * gx + gy * gy + gt * gt;
+            xx[e] = gx * gx;
+            xy[e] = gx * gy;
+            yy[e] = gy * gy;
+        }
+        double* o = out + std::size_t(x0) * 4;
+        for (int p = 0; p < n; ++p) {
+            const int e = 3 * p;
+            double g2 = 0, jxx = 0, jxy = 0, jyy = 0;
+            g2 += sq[e];
+            g2 += sq[e + 1];
+            g2 += sq[e + 2];
+            jxx += xx[e];
+            jxx += xx[e + 1];
+            jxx += xx[e + 2];
+            jxy += xy[e];
+            jxy += xy[e + 1];
+            jxy += xy[e + 2];
+            jyy += yy[e];
+            jyy += yy[e + 1];
+            jyy += yy[e + 2];
+            o[4 * p] = std::sqrt(g2);
+            o[4 * p + 1] = jxx;
+            o[4 * p + 2] = jxy;
+            o[4 * p + 3] = jyy;
+        }
+    }
+}
+
 /// Frames produced in order k = 0..D-1 by `produce` (into a CV_64F frame it is handed, any
 /// channel count; the frames are recycled, so no frame is allocated after the first
 /// 2R+kBatch), smoothed over time with Gaussian weights renormalised at the cube's ends:
@@ -371,44 +449,23 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
     }
     FloatFieldsWriter out(cube.info, names);
     const std::size_t fImp = 0, fAngle = importance ? 1 : 0, fCoh = fAngle + 1;
-    cv::Mat raw; // the frame being produced, before its spatial blur
+    cv::Mat raw; // the frame before its spatial blur, where the blur needs it whole
     auto produce = [&](int k, cv::Mat& all) {
         const int a = std::max(0, k - 1), b = std::min(D - 1, k + 1);
         const cv::Mat sa = frames.get(a), s = frames.get(k), sb = frames.get(b);
         const double dt = b > a ? 1.0 / double(b - a) : 0.0;
-        // One fused pass per frame: central differences (one-sided at the faces, 0 across a
-        // single sample) of the three channels, then [|grad|, Jxx, Jxy, Jyy], into `raw`;
-        // blurred into `all` (a recycled frame keeps its memory, as `raw` does).
-        raw.create(H, W, CV_64FC4);
-        tbb::parallel_for(0, H, [&](int y) {
-            const int yu = std::max(0, y - 1), yd = std::min(H - 1, y + 1);
-            const double dy = yd > yu ? 1.0 / double(yd - yu) : 0.0;
-            const float* row = s.ptr<float>(y);
-            const float* up = s.ptr<float>(yu);
-            const float* dn = s.ptr<float>(yd);
-            const float* ra = sa.ptr<float>(y);
-            const float* rb = sb.ptr<float>(y);
-            cv::Vec4d* out = raw.ptr<cv::Vec4d>(y);
-            for (int x = 0; x < W; ++x) {
-                const int il = std::max(0, x - 1), ir = std::min(W - 1, x + 1);
-                const int xl = il * 3, xr = ir * 3, xc = x * 3;
-                const double dx = ir > il ? 1.0 / double(ir - il) : 0.0;
-                // In double: differences of floats near FLT_MAX and squares of 1e20 or 1e-30
-                // stay finite and non-zero (float would give Inf or 0).
-                double g2 = 0, jxx = 0, jxy = 0, jyy = 0;
-                for (int c = 0; c < 3; ++c) {
-                    const double gx = (double(row[xr + c]) - row[xl + c]) * dx;
-                    const double gy = (double(dn[xc + c]) - up[xc + c]) * dy;
-                    const double gt = (double(rb[xc + c]) - ra[xc + c]) * dt;
-                    g2 += gx * gx + gy * gy + gt * gt;
-                    jxx += gx * gx;
-                    jxy += gx * gy;
-                    jyy += gy * gy;
-                }
-                out[x] = cv::Vec4d(std::sqrt(g2), jxx, jxy, jyy);
-            }
-        });
-        detail::gaussianBlur(raw, all, o.spatialSigma);
+        // The frame's [|grad|, Jxx, Jxy, Jyy] (gradientRow), blurred into `all` (a recycled frame
+        // keeps its memory) as the blur's passes ask for its rows: the unblurred frame is not
+        // written out and read back.
+        detail::gaussianBlurRows(
+            W, H, 4,
+            [&](int y, double* row) {
+                const int yu = std::max(0, y - 1), yd = std::min(H - 1, y + 1);
+                const double dy = yd > yu ? 1.0 / double(yd - yu) : 0.0;
+                gradientRow(s.ptr<float>(y), s.ptr<float>(yu), s.ptr<float>(yd), sa.ptr<float>(y), sb.ptr<float>(y),
+                            dy, dt, W, row);
+            },
+            all, o.spatialSigma, raw);
     };
     temporalSweep(D, o.temporalSigma, produce, [&](int j0, int n, const std::vector<Window>& batch) {
         float* imp[kBatch] = {};

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <immintrin.h>
 #include <opencv2/imgproc.hpp>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <vector>
 
@@ -34,21 +35,21 @@ bool haveAvx2Fma()
 std::size_t ringStride(int rw) { return (std::size_t(rw) + 7) / 8 * 8 + 8; }
 
 /// Row yy of src filtered in x (the ring's slot yy % ks, computed unless it holds yy already).
-__attribute__((target("avx2,fma"))) const double* filteredRow(const cv::Mat& src, int yy, const double* kx, int ks,
-                                                             std::vector<double>& ext, std::vector<double>& ring,
-                                                             std::vector<int>& slotRow)
+__attribute__((target("avx2,fma"))) const double* filteredRow(const RowSource& source, int W, int cn, int yy,
+                                                             const double* kx, int ks, std::vector<double>& ext,
+                                                             std::vector<double>& ring, std::vector<int>& slotRow)
 {
-    const int R = ks / 2, W = src.cols, cn = src.channels(), rw = W * cn;
+    const int R = ks / 2, rw = W * cn;
     const int slot = yy % ks;
     double* o = ring.data() + std::size_t(slot) * ringStride(rw);
     if (slotRow[std::size_t(slot)] == yy) return o;
     slotRow[std::size_t(slot)] = yy;
-    const double* s = src.ptr<double>(yy);
+    double* s = ext.data() + std::size_t(R) * cn; // the row itself, then its ends replicated
+    source(yy, s);
     for (int c = 0; c < cn; ++c) {
         for (int x = 0; x < R; ++x) ext[std::size_t(x) * cn + c] = s[c];
         for (int x = 0; x < R; ++x) ext[std::size_t(W + R + x) * cn + c] = s[std::size_t(W - 1) * cn + c];
     }
-    std::copy(s, s + rw, ext.data() + std::size_t(R) * cn);
     const double* e = ext.data();
     int i = 0;
     for (; i + 16 <= rw; i += 16) {
@@ -84,16 +85,16 @@ __attribute__((target("avx2,fma"))) const double* filteredRow(const cv::Mat& src
 /// row extended by replicating its ends; the column pass, the kernel being symmetric,
 /// s = fma(k0, c0, 0), then s = fma(k_j, c_j + c_-j, s) for j = 1..R over rows clamped to the
 /// image. Row-filtered rows are kept in a ring of ks rows.
-__attribute__((target("avx2,fma"))) void blurRows64(const cv::Mat& src, cv::Mat& dst, const double* kx, int ks,
-                                                   bool symmetric, int y0, int y1)
+__attribute__((target("avx2,fma"))) void blurRows64(const RowSource& source, int W, int H, int cn, cv::Mat& dst,
+                                                   const double* kx, int ks, bool symmetric, int y0, int y1)
 {
-    const int R = ks / 2, W = src.cols, H = src.rows, cn = src.channels(), rw = W * cn;
+    const int R = ks / 2, rw = W * cn;
     std::vector<double> ext(std::size_t(W + 2 * R) * cn);
     std::vector<double> ring(std::size_t(ks) * ringStride(rw));
     std::vector<int> slotRow(std::size_t(ks), -1);
     std::vector<const double*> rows(static_cast<std::size_t>(ks));
     for (int y = y0; y < y1; ++y) {
-        for (int j = -R; j <= R; ++j) rows[std::size_t(j + R)] = filteredRow(src, std::clamp(y + j, 0, H - 1), kx, ks, ext, ring, slotRow);
+        for (int j = -R; j <= R; ++j) rows[std::size_t(j + R)] = filteredRow(source, W, cn, std::clamp(y + j, 0, H - 1), kx, ks, ext, ring, slotRow);
         double* o = dst.ptr<double>(y);
         if (!symmetric) { // OpenCV's general column filter: s = k0 c_-R, s = fma(k_j, c_j, s)
             for (int i = 0; i < rw; ++i) {
@@ -136,6 +137,32 @@ __attribute__((target("avx2,fma"))) void blurRows64(const cv::Mat& src, cv::Mat&
 
 } // namespace
 
+namespace {
+
+/// Our own passes, where they give OpenCV's bits: double, two columns or more, an AVX2+FMA
+/// machine (OpenCV's kernel, its order of operations, its fused multiply-adds), vectorised
+/// and without its per-call buffers, in up to 4 bands of rows in parallel.
+bool ownBlur(int width, int depth, double sigma)
+{
+    return depth == CV_64F && width >= 2 && sigma > 0 && openCvKernelSize(sigma) > 1 && haveAvx2Fma();
+}
+
+void ownBlur(const RowSource& source, int W, int H, int cn, cv::Mat& dst, double sigma)
+{
+    const int ks = openCvKernelSize(sigma);
+    const cv::Mat k = cv::getGaussianKernel(ks, sigma, CV_64F);
+    const double* kx = k.ptr<double>();
+    bool symmetric = true;
+    for (int j = 0; j < ks / 2; ++j) symmetric = symmetric && kx[j] == kx[ks - 1 - j];
+    const int n = gaussianBlurBands(W, H) == 1 ? 1 : std::max(1, std::min(4, H / 32));
+    tbb::parallel_for(0, n, [&](int b) {
+        const int y0 = int(std::int64_t(H) * b / n), y1 = int(std::int64_t(H) * (b + 1) / n);
+        blurRows64(source, W, H, cn, dst, kx, ks, symmetric, y0, y1);
+    });
+}
+
+} // namespace
+
 void gaussianBlur(const cv::Mat& src, cv::Mat& dst, double sigma)
 {
     CV_Assert(dst.empty() || dst.data != src.data);
@@ -144,23 +171,13 @@ void gaussianBlur(const cv::Mat& src, cv::Mat& dst, double sigma)
         return;
     }
     dst.create(src.size(), src.type());
-    const int bands = gaussianBlurBands(src.cols, src.rows);
-    const int ks = openCvKernelSize(sigma);
-    if (src.depth() == CV_64F && src.cols >= 2 && ks > 1 && haveAvx2Fma()) {
-        // Our own passes, in OpenCV's arithmetic (its kernel, its order of operations, its
-        // fused multiply-adds): bit-identical to cv::GaussianBlur, vectorised and without
-        // its per-call buffers.
-        const cv::Mat k = cv::getGaussianKernel(ks, sigma, CV_64F);
-        const double* kx = k.ptr<double>();
-        bool symmetric = true;
-        for (int j = 0; j < ks / 2; ++j) symmetric = symmetric && kx[j] == kx[ks - 1 - j];
-        const int n = std::max(1, std::min(bands == 1 ? 1 : 4, src.rows / 32));
-        tbb::parallel_for(0, n, [&](int b) {
-            const int y0 = int(std::int64_t(src.rows) * b / n), y1 = int(std::int64_t(src.rows) * (b + 1) / n);
-            blurRows64(src, dst, kx, ks, symmetric, y0, y1);
-        });
+    if (ownBlur(src.cols, src.depth(), sigma)) {
+        const std::size_t rw = std::size_t(src.cols) * src.channels();
+        ownBlur([&](int y, double* out) { std::copy_n(src.ptr<double>(y), rw, out); }, src.cols, src.rows,
+                src.channels(), dst, sigma);
         return;
     }
+    const int bands = gaussianBlurBands(src.cols, src.rows);
     if (bands == 1) {
         cv::GaussianBlur(src, dst, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
         return;
@@ -170,6 +187,23 @@ void gaussianBlur(const cv::Mat& src, cv::Mat& dst, double sigma)
         cv::Mat out = dst.rowRange(y0, y1);
         cv::GaussianBlur(src.rowRange(y0, y1), out, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
     });
+}
+
+void gaussianBlurRows(int width, int height, int channels, const RowSource& source, cv::Mat& dst, double sigma,
+                      cv::Mat& scratch)
+{
+    CV_Assert(width > 0 && height > 0 && channels > 0 && channels <= CV_CN_MAX);
+    const int type = CV_MAKETYPE(CV_64F, channels);
+    if (sigma > 0 && ownBlur(width, CV_64F, sigma)) {
+        dst.create(height, width, type);
+        ownBlur(source, width, height, channels, dst, sigma);
+        return;
+    }
+    scratch.create(height, width, type);
+    tbb::parallel_for(tbb::blocked_range<int>(0, height, 8), [&](const tbb::blocked_range<int>& r) {
+        for (int y = r.begin(); y != r.end(); ++y) source(y, scratch.ptr<double>(y));
+    });
+    gaussianBlur(scratch, dst, sigma);
 }
 
 } // namespace cubist::analysis::detail

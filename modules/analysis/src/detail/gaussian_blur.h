@@ -10,6 +10,8 @@
 // parallel: OpenCV filters a band (a ROI) with its neighbours' rows from the whole image and
 // replicates only at the image's own borders, so the result is the same bits. Images of one
 // column (where OpenCV takes another path) and small images are blurred in one call.
+#include <functional>
+
 namespace cv {
 class Mat;
 }
@@ -20,6 +22,17 @@ namespace cubist::analysis::detail {
 /// OpenCV derives from sigma (cv::Size(0, 0)); a copy where sigma <= 0. `dst` must not share
 /// `src`'s pixels; it is (re)allocated to src's size and type unless it already has them.
 void gaussianBlur(const cv::Mat& src, cv::Mat& dst, double sigma);
+
+/// Writes row y of an image (width * channels doubles) at `out`; called from several threads
+/// at once, for rows in any order, some rows more than once.
+using RowSource = std::function<void(int y, double* out)>;
+
+/// dst = gaussianBlur of the CV_64F image of `channels` channels whose rows `source` writes,
+/// the same bits, without the image: where our own passes serve (see above) each band makes
+/// its rows as it filters them (the rows of a band's margins twice), else the image is made in
+/// `scratch` (kept for the next call) and blurred.
+void gaussianBlurRows(int width, int height, int channels, const RowSource& source, cv::Mat& dst, double sigma,
+                      cv::Mat& scratch);
 
 /// How many bands gaussianBlur cuts a width x height image into (1: one call).
 int gaussianBlurBands(int width, int height);
