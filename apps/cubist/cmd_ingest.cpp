@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <iostream>
 #include <limits>
+#include <memory>
 
 namespace cubist::app {
 
@@ -21,6 +22,7 @@ void addIngest(CLI::App& app)
     struct Args {
         std::string input, output, frames, rawShape, rawType, rawName = "value", spacing,
             compression = "blosc", rawHeader, resample, q, sweep = "z";
+        int chunkFrames = 0;
         std::vector<std::string> fields;
         double scale = 1, fps = 0;
         bool half = false, noAlpha = false;
@@ -43,6 +45,9 @@ void addIngest(CLI::App& app)
     c->add_option("--resample", a->resample, "grids (.vtr .vts, legacy .vtk grids, PLOT3D): image points WxHxD to resample onto (default: the grid's point counts)");
     c->add_option("--sweep", a->sweep, "volumes: the axis (x, y or z) that becomes the cube's depth, swept like a video's t "
                                        "(the index axes turned cyclically: x gives (y, z, x)); default z");
+    c->add_option("--chunk-frames", a->chunkFrames, "write a chunked .vdb for long cubes: an index OUTPUT beside OUTPUT.chunks-TOKEN/, "
+                                                    "K frames a file (a multiple of 8; 64 is a good size); videos and image or EXR "
+                                                    "sequences are streamed, one chunk held at a time");
     c->add_option("--q", a->q, "PLOT3D: the solution (q) file (default: the one beside the grid by name, NAMExyz.bin -> NAMEq.bin)");
     c->callback([a, fpsOpt] {
         checkFps(*fpsOpt, a->fps);
@@ -94,10 +99,34 @@ void addIngest(CLI::App& app)
         ProgressBar bar("ingest " + a->input);
         o.progress = bar.fn();
         const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
-        const volume::Cube cube = pipeline::sweepCube(volume::loadCube(a->input, o), sweep);
+        if (a->chunkFrames != 0) {
+            if (ext != ".vdb") throw ValueError("--chunk-frames " + std::to_string(a->chunkFrames) + ": writes a chunked .vdb, not " + ext);
+            if (a->chunkFrames < 8 || a->chunkFrames % 8 != 0)
+                throw ValueError("--chunk-frames " + std::to_string(a->chunkFrames) + ": expected a multiple of 8 (8, 16, ... 64)");
+        }
+        const volume::SourceKind kind = volume::detectSource(a->input, o.raw.has_value());
+        const bool stream = a->chunkFrames != 0 && (kind == volume::SourceKind::Video || kind == volume::SourceKind::ImageSequence ||
+                                                    kind == volume::SourceKind::ExrSequence);
+        volume::Cube cube;
+        std::unique_ptr<volume::ChunkedVdbWriter> writer;
+        if (stream) {
+            if (a->sweep != "z")
+                throw ValueError("--sweep " + a->sweep + ": a video or image sequence is swept along t (z) alone when streamed with --chunk-frames");
+            std::vector<std::string> ins = volume::inputFiles(a->input);
+            writer = std::make_unique<volume::ChunkedVdbWriter>(a->output, a->chunkFrames, w, ins);
+            o.chunkFrames = a->chunkFrames;
+            o.chunkSink = [&writer](const volume::Cube& chunk) { writer->add(chunk); };
+            cube = volume::loadCube(a->input, o);
+        } else {
+            cube = pipeline::sweepCube(volume::loadCube(a->input, o), sweep);
+        }
         bar.finish();
         for (const auto& n : notes) std::cerr << "cubist: note: " << inCliWords(n) << "\n";
-        if (ext == ".vdb") {
+        if (writer) {
+            writer->finish(cube.info);
+        } else if (ext == ".vdb" && a->chunkFrames != 0) {
+            volume::saveChunkedVdb(cube, a->output, a->chunkFrames, w);
+        } else if (ext == ".vdb") {
             volume::saveVdb(cube, a->output, w);
         } else {
             ProgressBar wbar("write " + a->output);
@@ -106,6 +135,7 @@ void addIngest(CLI::App& app)
         const auto& i = cube.info;
         std::cout << "wrote " << a->output << ": " << i.kind << " " << i.width << "x" << i.height
                   << "x" << i.depth;
+        if (a->chunkFrames != 0) std::cout << " in chunks of " << a->chunkFrames << " frames";
         if (i.kind == "video") std::cout << ", " << i.fps << " fps";
         std::cout << ", fields";
         for (const auto& n : cube.fieldNames()) std::cout << " " << n;

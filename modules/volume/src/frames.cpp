@@ -24,6 +24,11 @@ FrameAccumulator::FrameAccumulator(std::string path, const LoadOptions& opts)
     if (!(opts.scale > 0.0 && opts.scale <= 4.0))
         throw ValueError(printable(mPath) + ": LoadOptions::scale " + std::to_string(opts.scale) +
                          " is outside (0, 4]");
+    if (opts.chunkFrames != 0 && (opts.chunkFrames < 8 || opts.chunkFrames % 8 != 0 || !opts.chunkSink))
+        throw ValueError(printable(mPath) + ": LoadOptions::chunkFrames " + std::to_string(opts.chunkFrames) +
+                         " (expected a multiple of 8, with a chunkSink)");
+    mChunkInfo.firstFrame = std::max(0, opts.frames.first);
+    mChunkInfo.source = mPath;
 }
 
 void FrameAccumulator::add(int w, int h, const float* rgb, const float* alpha,
@@ -50,9 +55,11 @@ void FrameAccumulator::add(int w, int h, const float* rgb, const float* alpha,
     }
     // The cube grows a frame at a time (a stream may hold more than its container says):
     // its voxels stay within the memory budget.
-    checkMemory(double(mW) * mH * double(mCount + 1) * (mHasAlpha ? 4 : 3) * sizeof(float),
+    // (in chunks: the chunk being built)
+    const int held = mCount - mChunkStart + 1;
+    checkMemory(double(mW) * mH * double(held) * (mHasAlpha ? 4 : 3) * sizeof(float),
                 printable(mPath) + ": a " + std::to_string(mW) + "x" + std::to_string(mH) + "x" +
-                    std::to_string(mCount + 1) + " cube");
+                    std::to_string(held) + " cube");
     const float* c = rgb;
     const float* a = alpha;
     if (mW != w || mH != h) {
@@ -80,16 +87,16 @@ void FrameAccumulator::add(int w, int h, const float* rgb, const float* alpha,
     mColor->addSlice(c);
     if (mHasAlpha) mAlpha->addSlice(a);
     ++mCount;
+    if (mOpts.chunkFrames > 0 && mCount - mChunkStart == mOpts.chunkFrames) emitChunk(mChunkInfo);
 }
 
-Cube FrameAccumulator::finish(CubeInfo info)
+Cube FrameAccumulator::cubeOf(CubeInfo info, int depth)
 {
-    if (mCount == 0) throw ValueError(printable(mPath) + ": no frames to load (expected at least one)");
     Cube cube;
     info.kind = "video";
     info.width = mW;
     info.height = mH;
-    info.depth = mCount;
+    info.depth = depth;
     info.scale = mOpts.scale;
     info.colorSpace = "linear-srgb";
     if (info.source.empty()) info.source = mPath;
@@ -106,6 +113,29 @@ Cube FrameAccumulator::finish(CubeInfo info)
     return cube;
 }
 
+void FrameAccumulator::emitChunk(const CubeInfo& info)
+{
+    // the chunk's own cube: frames [mChunkStart, mCount) at their own t, a depth that covers them
+    const Cube chunk = cubeOf(info, mCount);
+    mOpts.chunkSink(chunk);
+    mChunkStart = mCount;
+    mColor = std::make_unique<SlabBuilder>(mW, mH, 3, kColorField, mPath, mCount);
+    if (mHasAlpha) mAlpha = std::make_unique<SlabBuilder>(mW, mH, 1, kAlphaField, mPath, mCount);
+}
+
+Cube FrameAccumulator::finish(CubeInfo info)
+{
+    if (mCount == 0) throw ValueError(printable(mPath) + ": no frames to load (expected at least one)");
+    if (mOpts.chunkFrames <= 0) return cubeOf(info, mCount);
+    if (mCount > mChunkStart) emitChunk(info);
+    // the info alone, and empty grids naming the fields
+    Cube cube = cubeOf(info, mCount);
+    Cube out;
+    out.info = cube.info;
+    for (const auto& g : cube.grids()->grids) setGrid(out, g->copyGridWithNewTree());
+    return out;
+}
+
 Cube loadSequence(const std::string& path, const std::vector<std::string>& exts, const LoadOptions& opts,
                   const std::function<void(const std::string&, DecodedFrame&)>& decode)
 {
@@ -113,6 +143,14 @@ Cube loadSequence(const std::string& path, const std::vector<std::string>& exts,
     const auto range = selectFrames(opts.frames, int(files.size()), path);
     const int first = range.first, last = range.second; // not a structured binding: lambdas capture these (C++17)
     FrameAccumulator acc(path, opts);
+    {
+        CubeInfo ci;
+        ci.fps = opts.fps > 0 ? opts.fps : 24.0;
+        ci.firstFrame = first;
+        ci.sourceFrames = int(files.size());
+        ci.source = path;
+        acc.setChunkInfo(ci);
+    }
     // Batches of a few frames per core: decoding runs in parallel, building in order.
     const int batch = std::max(2, 2 * int(tbb::this_task_arena::max_concurrency()));
     std::vector<DecodedFrame> frames(batch);
@@ -123,7 +161,7 @@ Cube loadSequence(const std::string& path, const std::vector<std::string>& exts,
     {
         const DecodedFrame& f = frames[0];
         const double sw = std::max(1.0, std::round(f.width * opts.scale)), sh = std::max(1.0, std::round(f.height * opts.scale));
-        const int n = last - first + 1;
+        const int n = opts.chunkFrames > 0 ? std::min(opts.chunkFrames, last - first + 1) : last - first + 1;
         checkMemory(sw * sh * n * ((f.hasAlpha && opts.keepAlpha) ? 4 : 3) * sizeof(float) +
                         double(f.width) * f.height * 16 * batch,
                     printable(path) + ": a " + std::to_string(std::int64_t(sw)) + "x" + std::to_string(std::int64_t(sh)) +

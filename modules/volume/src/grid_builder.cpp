@@ -11,8 +11,8 @@
 
 namespace cubist::volume::detail {
 
-SlabBuilder::SlabBuilder(int width, int height, int comps, std::string name, std::string path)
-    : mW(width), mH(height), mC(comps), mName(std::move(name)), mPath(std::move(path))
+SlabBuilder::SlabBuilder(int width, int height, int comps, std::string name, std::string path, int zStart)
+    : mW(width), mH(height), mC(comps), mZStart(zStart), mName(std::move(name)), mPath(std::move(path))
 {
     if (comps != 1 && comps != 3) throw ValueError(printable(mPath) + ": fields take 1 or 3 components");
     if (width < 1 || height < 1) throw ValueError(printable(mPath) + ": frames of " + std::to_string(width) + "x" +
@@ -52,7 +52,7 @@ struct BlockResult {
 void SlabBuilder::flush()
 {
     if (mInSlab == 0) return;
-    const int z0 = mAdded - mInSlab;
+    const int z0 = mZStart + mAdded - mInSlab;
     const int bx = (mW + 7) / 8, by = (mH + 7) / 8;
     const std::size_t sliceSize = std::size_t(mW) * mH * mC;
     using FLeaf = openvdb::FloatTree::LeafNodeType;

@@ -163,6 +163,9 @@ Cube loadCube(const std::string& path, const LoadOptions& opts)
                          std::to_string(opts.resample[1]) + "x" + std::to_string(opts.resample[2]) +
                          " applies to rectilinear and structured grids and PLOT3D; this is " + isA +
                          ", read at its own samples");
+    if (opts.chunkFrames != 0 && kind != SourceKind::Video && !sequence)
+        throw ValueError(file + ": LoadOptions::chunkFrames " + std::to_string(opts.chunkFrames) +
+                         " streams videos and image or EXR sequences; this is " + isA + ", read whole");
     if (!opts.plot3dQ.empty() && kind != SourceKind::Plot3d)
         throw ValueError(file + ": LoadOptions::plot3dQ " + printable(opts.plot3dQ) +
                          " applies to PLOT3D grids; this is " + isA);

@@ -128,6 +128,14 @@ Cube loadVideo(const std::string& path, const LoadOptions& opts)
     const int first = opts.frames.first;
     const int wanted = opts.frames.last; // -1: all
     FrameAccumulator acc(path, opts);
+    {
+        CubeInfo ci;
+        ci.fps = opts.fps > 0 ? opts.fps : (fps > 0 ? fps : 24.0);
+        ci.firstFrame = first;
+        ci.sourceFrames = std::max(reported, 0);
+        ci.source = path;
+        acc.setChunkInfo(ci);
+    }
     std::vector<float> rgb, alpha;
     cv::Mat frame;
     int index = 0;
@@ -138,7 +146,8 @@ Cube loadVideo(const std::string& path, const LoadOptions& opts)
         if (w >= 1 && h >= 1 && w <= double(kMaxVolumeSide) && h <= double(kMaxVolumeSide) &&
             opts.scale > 0 && opts.scale <= 4) {
             const double sw = std::max(1.0, std::round(w * opts.scale)), sh = std::max(1.0, std::round(h * opts.scale));
-            const double n = double(std::max<std::int64_t>(1, total - first));
+            double n = double(std::max<std::int64_t>(1, total - first));
+            if (opts.chunkFrames > 0) n = std::min(n, double(opts.chunkFrames)); // one chunk held
             checkMemory(sw * sh * n * 3 * 4 + sw * sh * 3 * 4 * 8 + w * h * 3 * 5,
                         printable(path) + ": a " + std::to_string(std::int64_t(sw)) + "x" +
                             std::to_string(std::int64_t(sh)) + "x" + std::to_string(std::int64_t(n)) + " cube");

@@ -14,8 +14,9 @@ namespace cubist::volume::detail {
 class SlabBuilder {
 public:
     /// comps: 1 (FloatGrid) or 3 (Vec3fGrid). `path` names the source in errors.
-    SlabBuilder(int width, int height, int comps, std::string name, std::string path);
-    /// Adds slice z = slicesAdded(): width*height*comps floats, row j at data + j*width*comps.
+    /// zStart: the t of the first slice (a chunk of a longer cube).
+    SlabBuilder(int width, int height, int comps, std::string name, std::string path, int zStart = 0);
+    /// Adds slice z = zStart + slicesAdded(): width*height*comps floats, row j at data + j*width*comps.
     /// Throws ValueError naming the path, field and voxel of the first NaN or Inf (checked
     /// when a slab of eight slices is flushed: here or in finish()).
     void addSlice(const float* data);
@@ -24,7 +25,7 @@ public:
     openvdb::GridBase::Ptr finish();
 
 private:
-    int mW, mH, mC;
+    int mW, mH, mC, mZStart = 0;
     std::string mName, mPath;
     std::vector<float> mSlab; // 8 slices
     int mInSlab = 0, mAdded = 0;

@@ -21,16 +21,25 @@ public:
     /// (a file for sequences) in errors.
     void add(int w, int h, const float* rgb, const float* alpha, const std::string& where);
     int count() const { return mCount; }
-    /// Throws ValueError when no frame was added.
+    /// LoadOptions::chunkFrames: what the chunks' info says of the source (fps, first frame,
+    /// source frames, path) before the end is known; size and depth are the accumulator's.
+    void setChunkInfo(const CubeInfo& info) { mChunkInfo = info; }
+    /// Throws ValueError when no frame was added. With LoadOptions::chunkFrames, hands over the
+    /// last chunk and returns the info with empty grids.
     Cube finish(CubeInfo info);
 
 private:
     std::string mPath;
     const LoadOptions& mOpts;
-    int mSrcW = 0, mSrcH = 0, mW = 0, mH = 0, mCount = 0;
+    int mSrcW = 0, mSrcH = 0, mW = 0, mH = 0, mCount = 0, mChunkStart = 0;
     bool mHasAlpha = false;
     std::unique_ptr<SlabBuilder> mColor, mAlpha;
     std::vector<float> mScaled, mScaledA;
+    CubeInfo mChunkInfo;
+    /// The frames since mChunkStart as a cube handed to LoadOptions::chunkSink; new builders
+    /// start at mCount.
+    void emitChunk(const CubeInfo& info);
+    Cube cubeOf(CubeInfo info, int depth);
 };
 
 /// One decoded frame of a sequence: linear RGB and optional alpha.

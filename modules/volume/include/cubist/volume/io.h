@@ -92,6 +92,13 @@ struct LoadOptions {
     /// loading thread; without it nothing is said.
     std::function<void(const std::string&)> note;
     ProgressFn progress;
+    /// Videos and image or EXR sequences: hand the cube to `chunkSink` `chunkFrames` frames at
+    /// a time (a multiple of 8), each chunk as soon as its frames are decoded, its grids holding
+    /// those frames alone at their own t (what ChunkedVdbWriter::add takes); loadCube then
+    /// returns the cube's info with empty grids. Memory: one chunk, whatever the length.
+    /// 0: the whole cube at once. Other inputs refuse it.
+    int chunkFrames = 0;
+    std::function<void(const Cube&)> chunkSink;
 };
 
 /// Loads a cube. Video and image colour become a Vec3 "color" grid in linear light (sRGB

@@ -1,0 +1,78 @@
+// `cubist ingest --chunk-frames K` (issue 15, item 4): a video or image sequence streamed into a
+// chunked .vdb, one chunk held at a time, that every command reads as it reads one file; bad
+// values and failures mid-stream leave nothing behind.
+#include "test_support.h"
+
+#include <filesystem>
+#include <gtest/gtest.h>
+
+using namespace cubist;
+using test::runCubist;
+namespace fs = std::filesystem;
+
+namespace {
+/// Every file under `dir`, names relative to it.
+std::vector<std::string> namesUnder(const std::string& dir)
+{
+    std::vector<std::string> out;
+    for (const auto& f : test::listFiles(dir)) out.push_back(fs::relative(f, dir).string());
+    return out;
+}
+} // namespace
+
+TEST(ChunkedCli, AStreamedIngestReadsBackAsTheOneFileIngest)
+{
+    test::TempDir d;
+    const std::string seq = test::writePngSequence(d / "seq", 48, 32, 37);
+    const auto one = runCubist({"ingest", seq, "-o", d / "one.vdb"});
+    ASSERT_EQ(one.status, 0) << one.err;
+    const auto chunked = runCubist({"ingest", seq, "-o", d / "long.vdb", "--chunk-frames", "8"});
+    ASSERT_EQ(chunked.status, 0) << chunked.err;
+    EXPECT_NE(chunked.out.find("48x32x37 in chunks of 8 frames"), std::string::npos) << chunked.out;
+    // the index and five chunk files (frames 0, 8, 16, 24, 32)
+    int chunkFiles = 0;
+    for (const auto& n : namesUnder(d.path()))
+        if (n.find("long.vdb.chunks-") == 0) ++chunkFiles;
+    EXPECT_EQ(chunkFiles, 5);
+    const auto info = runCubist({"info", d / "long.vdb"});
+    ASSERT_EQ(info.status, 0) << info.err;
+    EXPECT_NE(info.out.find("48 x 32 x 37"), std::string::npos) << info.out;
+    // slices of every chunk, across a chunk's edge and at the end, equal the one file's
+    for (const std::string t : {"0", "7", "8", "23", "36"}) {
+        ASSERT_EQ(runCubist({"slice", d / "one.vdb", "--time", t, "-o", d / ("a" + t + ".exr")}).status, 0);
+        const auto s = runCubist({"slice", d / "long.vdb", "--time", t, "-o", d / ("b" + t + ".exr")});
+        ASSERT_EQ(s.status, 0) << s.err;
+        EXPECT_EQ(test::slurp(d / ("a" + t + ".exr")), test::slurp(d / ("b" + t + ".exr"))) << "frame " << t;
+    }
+    // and a windowed render
+    for (const std::string f : {"one", "long"}) {
+        const auto r = runCubist({"render", d / (f + ".vdb"), "--style", "tiles", "--frames", "14:17", "--cache-dir",
+                                  d / ("cache_" + f), "-o", d / ("out_" + f)});
+        ASSERT_EQ(r.status, 0) << r.err;
+    }
+    const auto a = namesUnder(d / "out_one"), b = namesUnder(d / "out_long");
+    ASSERT_EQ(a, b);
+    ASSERT_EQ(a.size(), 4u);
+    for (const auto& n : a) EXPECT_EQ(test::slurp(d / ("out_one/" + n)), test::slurp(d / ("out_long/" + n))) << n;
+}
+
+TEST(ChunkedCli, BadChunkSizesAndFailuresMidStreamLeaveNothing)
+{
+    test::TempDir d;
+    const std::string seq = test::writePngSequence(d / "seq", 16, 16, 20);
+    const auto before = namesUnder(d.path());
+    test::expectErrorLine(runCubist({"ingest", seq, "-o", d / "x.vdb", "--chunk-frames", "12"}),
+                          {"--chunk-frames 12", "multiple of 8"});
+    test::expectErrorLine(runCubist({"ingest", seq, "-o", d / "x.vti", "--chunk-frames", "8"}),
+                          {"--chunk-frames 8", ".vti"});
+    test::expectErrorLine(runCubist({"ingest", seq, "-o", d / "x.vdb", "--chunk-frames", "8", "--sweep", "x"}),
+                          {"--sweep x", "--chunk-frames"});
+    EXPECT_EQ(namesUnder(d.path()), before);
+    // frame 13 (in the second chunk, after the first was written) is not a PNG: the error
+    // names it and neither the index nor a chunk stays
+    test::spit(d / "seq/frame_0013.png", "not a png");
+    const std::string e = test::expectErrorLine(runCubist({"ingest", seq, "-o", d / "x.vdb", "--chunk-frames", "8"}),
+                                                {"frame_0013.png"});
+    (void)e;
+    EXPECT_EQ(namesUnder(d.path()), before);
+}
