@@ -165,6 +165,29 @@ TEST(ViewerWindow, DragPushesThePlaneAlongItsNormal)
     EXPECT_NEAR(g.origin.z, want.origin.z, 1e-12);
 }
 
+// A drag event is drawn once: the widget renders the window after its InteractionEvent, so
+// the viewer's callback does not render it too (issue 13: each present is 15-30 ms on
+// llvmpipe). A press, 20 moves and a release: at most one window render each, and the image
+// shown still follows the plane (the last frame is the full-resolution one where it ended).
+TEST(ViewerWindow, EachDragEventDrawsTheWindowOnce)
+{
+    NEED_DISPLAY();
+    for (const bool background : {false, true}) {
+        Viewer v("slice", "", background);
+        const Vec3 p{8, 40, 0};
+        const auto a = v.window->displayOf3d(p), b = v.window->displayOf3d({p.x, p.y, 6});
+        const auto before = v.window->windowRenders();
+        v.play(Log().drag(a, b, 20), background ? "drag-once-async" : "drag-once");
+        const auto drawn = v.window->windowRenders() - before;
+        EXPECT_GE(drawn, 20) << "every move drawn (background " << background << ")";
+        EXPECT_LE(drawn, 23) << "a press, 20 moves and a release (background " << background << ")";
+        v.window->settle();
+        EXPECT_GT(v.model->plane().center.z, 2.0);
+        EXPECT_NEAR(v.model->shownGeometry().origin.z, v.model->geometry(1).origin.z, 1e-12);
+        EXPECT_EQ(v.model->image().width, 64);
+    }
+}
+
 TEST(ViewerWindow, DragTheArrowTiltsTheNormal)
 {
     NEED_DISPLAY();

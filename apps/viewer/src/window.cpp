@@ -204,6 +204,8 @@ struct ViewerWindow::Impl {
     bool quit = false;
     double uploadMs = 0, presentMs = 0, latencyMs = 0;
     double presentCpuMs = 0; ///< the process's CPU time (every thread: llvmpipe's too) in the last present
+    std::int64_t windowRenders = 0; ///< vtkRenderWindow::Render calls (its EndEvent), by anyone
+    std::int64_t renders = 0;       ///< of them, the viewer's own
     Clock::time_point lastStep = Clock::now();
 
     Impl(ViewerModel& m, const WindowOptions& o) : model(m), opt(o) {}
@@ -383,6 +385,10 @@ struct ViewerWindow::Impl {
         tick->SetClientData(this);
         tick->SetCallback([](vtkObject*, unsigned long, void* self, void*) { static_cast<Impl*>(self)->onTimer(); });
         interactor->AddObserver(vtkCommand::TimerEvent, tick);
+        vtkNew<vtkCallbackCommand> rendered;
+        rendered->SetClientData(this);
+        rendered->SetCallback([](vtkObject*, unsigned long, void* self, void*) { ++static_cast<Impl*>(self)->windowRenders; });
+        window->AddObserver(vtkCommand::EndEvent, rendered);
 
         interactor->Initialize();
         if (opt.background) interactor->CreateRepeatingTimer(15);
@@ -606,6 +612,7 @@ struct ViewerWindow::Impl {
 
     void render()
     {
+        ++renders;
         const auto t0 = Clock::now();
         timespec c0{}, c1{};
         clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
@@ -615,12 +622,15 @@ struct ViewerWindow::Impl {
         presentMs = msSince(t0);
     }
 
-    void refresh(double scale)
+    /// `present` false: from a widget's InteractionEvent or EndInteractionEvent, after which
+    /// the widget renders the window itself (vtkImplicitPlaneWidget2 and vtkSliderWidget call
+    /// Render() right after invoking them): rendering here too drew every drag event twice.
+    void refresh(double scale, bool present = true)
     {
         if (opt.background) {
             model.requestFrame(scale);
             showStatus();
-            render(); // the widget where it is now; the image follows when drawn
+            if (present) render(); // the widget where it is now; the image follows when drawn
             return;
         }
         try {
@@ -629,7 +639,7 @@ struct ViewerWindow::Impl {
             say(std::string("could not draw: ") + e.what());
         }
         showStatus();
-        render();
+        if (present) render();
     }
 
     /// Background: shows a finished frame if there is one.
@@ -708,7 +718,7 @@ struct ViewerWindow::Impl {
         } catch (const Error& e) {
             say(e.what());
         }
-        refresh(end ? 1.0 : opt.dragScale);
+        refresh(end ? 1.0 : opt.dragScale, false); // the widget renders next
     }
 
     // --- sliders -------------------------------------------------------------------------
@@ -778,7 +788,7 @@ struct ViewerWindow::Impl {
             say(e.what());
             return;
         }
-        refresh(end ? 1.0 : opt.dragScale);
+        refresh(end ? 1.0 : opt.dragScale, false); // the widget renders next
     }
 
     // --- worms ---------------------------------------------------------------------------
@@ -1062,6 +1072,7 @@ std::vector<std::array<Vec3, 4>> ViewerWindow::kdSurfaceQuads() const
 
 bool ViewerWindow::helpShown() const { return mImpl->help->GetVisibility() != 0; }
 bool ViewerWindow::lineMode() const { return mImpl->lineMode; }
+std::int64_t ViewerWindow::windowRenders() const { return mImpl->windowRenders; }
 std::array<int, 2> ViewerWindow::pictureSize() const
 {
     const int* d = mImpl->picture->GetDimensions();

@@ -5,6 +5,7 @@
 #include <cubist/viewer/model.h>
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -87,6 +88,8 @@ public:
     /// image as last shown, with --with the two inputs composed.
     std::array<int, 2> pictureSize() const;
     bool lineMode() const;
+    /// How many times the window was drawn (vtkRenderWindow::Render, by the viewer or a widget).
+    std::int64_t windowRenders() const;
     bool playing() const;
 
     /// Sweeps the plane over `frames` frames offscreen (time planes through the clip, or
