@@ -83,6 +83,9 @@ void printCube(const std::string& path, const volume::Cube& cube, bool decoded, 
     std::printf("spacing     %g %g %g\n", i.spacing.x, i.spacing.y, i.spacing.z);
     std::printf("origin      %g %g %g\n", i.origin.x, i.origin.y, i.origin.z);
     std::printf("source      %s\n", printable(i.madeFrom.empty() ? i.source : i.madeFrom).c_str());
+    if (volume::detectSource(path) == volume::SourceKind::Vdb)
+        if (const int k = volume::vdbChunkFrames(path); k > 0)
+            std::printf("stored      chunked: %d files of %d frames beside the index\n", (i.depth + k - 1) / k, k);
     std::printf("fields\n");
     for (const auto& f : cube.fields()) {
         std::printf("  %-12s %-5s", printable(f.name).c_str(), volume::toString(f.type));

@@ -37,6 +37,8 @@ TEST(ChunkedCli, AStreamedIngestReadsBackAsTheOneFileIngest)
     const auto info = runCubist({"info", d / "long.vdb"});
     ASSERT_EQ(info.status, 0) << info.err;
     EXPECT_NE(info.out.find("48 x 32 x 37"), std::string::npos) << info.out;
+    EXPECT_NE(info.out.find("chunked: 5 files of 8 frames"), std::string::npos) << info.out;
+    EXPECT_EQ(runCubist({"info", d / "one.vdb"}).out.find("chunked"), std::string::npos);
     // slices of every chunk, across a chunk's edge and at the end, equal the one file's
     for (const std::string t : {"0", "7", "8", "23", "36"}) {
         ASSERT_EQ(runCubist({"slice", d / "one.vdb", "--time", t, "-o", d / ("a" + t + ".exr")}).status, 0);
