@@ -158,6 +158,38 @@ TEST(ViewerWith, BackgroundFrameIsTheForegroundOne)
     EXPECT_EQ(model.render(1).data, shown.data);
 }
 
+// A style the second input cannot make (shards: only the first's style file has cutting
+// lines) comes back to the style before, on the render thread as for one input.
+TEST(ViewerWith, StyleTheSecondCannotMakeComesBack)
+{
+    NEED_DISPLAY();
+    Inputs in;
+    spit(in.dir / "a.json", "{\"style\": \"slice\", \"shards\": {\"lines\": \"" +
+                                sourcePath("tests/viewer/expected_lines.json") + "\"}}");
+    spit(in.dir / "b.json", "{\"style\": \"slice\"}");
+    viewer::ViewerOptions o;
+    o.input = in.a;
+    o.params = in.dir / "a.json";
+    o.with = in.b;
+    o.withParams = in.dir / "b.json";
+    viewer::ViewerModel model(o);
+    viewer::WindowOptions w;
+    w.width = 1000;
+    w.height = 500;
+    w.background = true;
+    viewer::ViewerWindow window(model, w);
+    const Image before = model.image();
+    model.setStyle(style::StyleKind::Shards);
+    window.refresh();
+    window.settle();
+    EXPECT_EQ(model.style(), style::StyleKind::Slice) << "shards could not be made for the second input: the style before";
+    EXPECT_NE(model.message().find("cutting lines"), std::string::npos) << model.message();
+    EXPECT_EQ(model.asyncStats().failed, 1);
+    window.refresh();
+    window.settle();
+    EXPECT_EQ(model.image().data, before.data) << "the slice frames again";
+}
+
 // Blend and above, the model alone (no window): what render --with writes.
 TEST(ViewerWith, BlendAndAboveAreWhatRenderWithWrites)
 {

@@ -341,9 +341,11 @@ struct ViewerModel::Async {
         try {
             if (abandon()) return std::nullopt;
             auto t0 = Clock::now();
-            const auto style = styles.make(job.spec);
+            // the second input's style first: when it cannot be made, the first's is still the
+            // one made before, which takeFrame then brings back (a style that cannot be made)
             std::shared_ptr<style::Style> styleB;
             if (stylesB && job.specB) styleB = stylesB->make(*job.specB);
+            const auto style = styles.make(job.spec);
             d.times.styleMs = msSince(t0);
             if (abandon()) return std::nullopt;
             t0 = Clock::now();
