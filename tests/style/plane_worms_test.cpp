@@ -493,5 +493,23 @@ TEST(PlaneVoronoi, OneFrameWormsAlone)
     expectBruteForce(s, p, obliquePlane({32, 24, 9}, 140, 48));
 }
 
+TEST(PlaneVoronoi, TilesSharingTheirCoarseTilesSearchEqualBruteForce)
+{
+    // Tiles (about 8 units) take their sites from their coarse tile's one search (2 x 2
+    // tiles). Odd tile counts leave coarse tiles of one and two tiles at the edges; a radius
+    // of 2.5 leaves coarse tiles and tiles with no site, and tiles whose previous tile's owner
+    // is not among their coarse tile's boxes; a wide plane reaches past the lives, where a
+    // coarse tile's boxes are mostly whole worms' ends.
+    const auto s = voronoiWorms();
+    auto p = voronoiParams();
+    p.voronoi.radius = 2.5;
+    expectBruteForce(s, p, obliquePlane({30, 24, 9}, 73, 57));
+    p.voronoi.radius = 0;
+    p.voronoi.timeScale = 4;
+    expectBruteForce(s, p, obliquePlane({30, 24, 9}, 73, 57));
+    p.voronoi.timeScale = 1;
+    expectBruteForce(s, p, obliquePlane({32, 24, 9}, 171, 41));
+}
+
 } // namespace
 } // namespace cubist

@@ -162,27 +162,34 @@ public:
         const int TX = tileSide(su), TY = tileSide(sv);
         const bool alongRows = su <= sv; // the fast axis: x (rows) or y (columns)
         const int tilesX = (PW + TX - 1) / TX, tilesY = (PH + TY - 1) / TY;
-        const auto drawTile = [&](int x0, int y0, int x1, int y1) {
-            // The tile's pixel centres span a parallelogram: its corners (time scaled), their
-            // box, and its centre (index space).
-            std::array<Vec3, 4> corner;
-            Box tb{{kInf, kInf, kInf}, {-kInf, -kInf, -kInf}};
-            Vec3 centre{0, 0, 0};
-            {
-                int c = 0;
-                for (int cy : {y0, y1 - 1})
-                    for (int cx : {x0, x1 - 1}) {
-                        const Vec3 p = plane.pixelCenter(cx, cy);
-                        centre = centre + 0.25 * p;
-                        corner[c++] = {p.x, p.y, k * p.z};
-                        for (int a = 0; a < 3; ++a) {
-                            tb.lo[a] = std::min(tb.lo[a], corner[c - 1][a]);
-                            tb.hi[a] = std::max(tb.hi[a], corner[c - 1][a]);
-                        }
+        // The pixel centres of [x0, x1) x [y0, y1) span a parallelogram: its corners (time
+        // scaled), their box, and its centre (index space).
+        const auto geometry = [&](int x0, int y0, int x1, int y1, std::array<Vec3, 4>& corner, Box& tb, Vec3& centre) {
+            tb = Box{{kInf, kInf, kInf}, {-kInf, -kInf, -kInf}};
+            centre = Vec3{0, 0, 0};
+            int c = 0;
+            for (int cy : {y0, y1 - 1})
+                for (int cx : {x0, x1 - 1}) {
+                    const Vec3 p = plane.pixelCenter(cx, cy);
+                    centre = centre + 0.25 * p;
+                    corner[c++] = {p.x, p.y, k * p.z};
+                    for (int a = 0; a < 3; ++a) {
+                        tb.lo[a] = std::min(tb.lo[a], corner[c - 1][a]);
+                        tb.hi[a] = std::max(tb.hi[a], corner[c - 1][a]);
                     }
-            }
-            thread_local TileScratch scratch; // buffers only, cleared by tileSites
-            tileSites(corner, tb, centre, R2, scratch);
+                }
+        };
+        // a tile's sites: searched in the grid (tileSites), or, inside a coarse tile whose
+        // search left its boxes in scratch.coarse, among those alone (childSites)
+        const auto drawTile = [&](int x0, int y0, int x1, int y1, bool child, TileScratch& scratch) {
+            std::array<Vec3, 4> corner;
+            Box tb;
+            Vec3 centre;
+            geometry(x0, y0, x1, y1, corner, tb, centre);
+            if (child)
+                childSites(corner, tb, centre, R2, scratch);
+            else
+                tileSites(corner, tb, centre, R2, scratch);
             const std::vector<Site>& sites = scratch.sites;
             const std::uint32_t* siteSpans = scratch.spans.data();
             const int nFast = alongRows ? x1 - x0 : y1 - y0, nSlow = alongRows ? y1 - y0 : x1 - x0;
@@ -351,9 +358,29 @@ public:
                 layer.id[at] = w.index;
             }
         };
-        tbb::parallel_for(0, tilesX * tilesY, [&](int tile) {
-            const int x0 = (tile % tilesX) * TX, y0 = (tile / tilesX) * TY;
-            drawTile(x0, y0, std::min(PW, x0 + TX), std::min(PH, y0 + TY));
+        // Coarse tiles of kCoarse x kCoarse tiles: one search in the grid for the coarse tile
+        // (tileSites on its parallelogram, which holds its tiles'), whose kept boxes hold every
+        // span that can be nearest to any point of it; each of its tiles then prunes those
+        // alone (childSites), walked in a loop so that neighbours follow each other.
+        const int coarseX = (tilesX + kCoarse - 1) / kCoarse, coarseY = (tilesY + kCoarse - 1) / kCoarse;
+        tbb::parallel_for(0, coarseX * coarseY, [&](int ct) {
+            thread_local TileScratch scratch; // buffers only, cleared by tileSites and childSites
+            const int tx0 = (ct % coarseX) * kCoarse, ty0 = (ct / coarseX) * kCoarse;
+            const int ntx = std::min(kCoarse, tilesX - tx0), nty = std::min(kCoarse, tilesY - ty0);
+            const bool shared = ntx * nty > 1;
+            if (shared) {
+                std::array<Vec3, 4> corner;
+                Box tb;
+                Vec3 centre;
+                geometry(tx0 * TX, ty0 * TY, std::min(PW, (tx0 + ntx) * TX), std::min(PH, (ty0 + nty) * TY), corner, tb, centre);
+                tileSites(corner, tb, centre, R2, scratch, true);
+            }
+            for (int j = 0; j < nty; ++j)
+                for (int i0 = 0; i0 < ntx; ++i0) {
+                    const int i = j % 2 ? ntx - 1 - i0 : i0; // boustrophedon
+                    const int x0 = (tx0 + i) * TX, y0 = (ty0 + j) * TY;
+                    drawTile(x0, y0, std::min(PW, x0 + TX), std::min(PH, y0 + TY), shared, scratch);
+                }
         });
         d.layers.emplace_back(std::move(layer));
     }
@@ -369,6 +396,9 @@ private:
     /// A tile that its centre's site does not own whole is halved into blocks down to this
     /// many pixels, whose failures take every pixel's chord bounds.
     static constexpr int kLeaf = 8;
+    /// Tiles a side of a coarse tile, whose one search in the grid its tiles share (2: 174M
+    /// instructions an oblique frame; 3 and 4: 182M and 201M; 2x1, 1x2 and 3x2: 181M, 177M, 181M).
+    static constexpr int kCoarse = 2;
 
     struct W {
         const solids::Solid* solid;
@@ -491,6 +521,12 @@ private:
     struct TileScratch {
         std::vector<Site> sites;
         std::vector<std::uint32_t> spans, tried, alive;
+        std::vector<std::uint32_t> coarse, coarseSpan; ///< a coarse tile's kept boxes, and each one's span in its worm
+        struct Group {
+            double gap2;                 ///< the least squared gap of its boxes to the tile's centre
+            std::uint32_t first, count; ///< its boxes: coarse[first, first + count)
+        };
+        std::vector<Group> groups; ///< childSites: the coarse boxes by worm
         std::vector<ColourMemo> memos;
         std::vector<PixelAt> pix;
         std::vector<double> px, py, pz, pt; ///< the pixels' centres, time scaled (pz) and not (pt)
@@ -820,9 +856,12 @@ private:
     /// the plane (per axis: -(p - q)^2 inside the box's range, linear beyond, C1 at its ends), so
     /// its least value is at a corner of the tile's parallelogram. A box is also dropped when
     /// farther than the radius from the whole tile.
+    /// With `coarse`, the kept boxes are left in scratch.coarse (ascending, with each one's span
+    /// in its worm in coarseSpan) for childSites, and scratch.sites is not filled.
     __attribute__((noinline)) void tileSites(const std::array<Vec3, 4>& corner, const Box& tb, const Vec3& centre, double R2,
-                   TileScratch& scratch) const
+                   TileScratch& scratch, bool coarse = false) const
     {
+        if (coarse) scratch.coarse.clear(), scratch.coarseSpan.clear();
         std::vector<Site>& out = scratch.sites;
         out.clear();
         scratch.spans.clear();
@@ -907,13 +946,112 @@ private:
                   });
         std::sort(alive.begin(), alive.end());
         alive.erase(std::unique(alive.begin(), alive.end()), alive.end());
-        // boxes are numbered worm by worm, span by span: group them
-        for (std::uint32_t b : alive) {
+        if (coarse) {
+            scratch.coarse.swap(alive);
+            for (std::uint32_t b : scratch.coarse) scratch.coarseSpan.push_back(b - mBoxStart[mBoxWorm[b]]);
+            return;
+        }
+        groupSites(scratch);
+    }
+
+    /// scratch.alive (ascending boxes) as sites. Boxes are numbered worm by worm, span by span.
+    void groupSites(TileScratch& scratch) const
+    {
+        std::vector<Site>& out = scratch.sites;
+        for (std::uint32_t b : scratch.alive) {
             const std::uint32_t wi = mBoxWorm[b];
             if (out.empty() || out.back().worm != wi) out.push_back({wi, std::uint32_t(scratch.spans.size()), 0});
             scratch.spans.push_back(b - mBoxStart[wi]);
             ++out.back().count;
         }
+    }
+
+    /// tileSites for a tile inside the coarse tile whose kept boxes are in S.coarse: those hold
+    /// every span that can hold the nearest point of any point of the coarse parallelogram
+    /// (within R2), which holds this tile's. So q, the trajectory point nearest the centre, is
+    /// found among them (each worm's solve is over its coarse spans alone: a point of its
+    /// trajectory, and the nearest one where that worm is the nearest), and the same exact
+    /// tests as tileSites' step 2 keep the boxes of them that survive against it.
+    __attribute__((noinline)) void childSites(const std::array<Vec3, 4>& corner, const Box& tb, const Vec3& centre, double R2,
+                                              TileScratch& S) const
+    {
+        S.sites.clear();
+        S.spans.clear();
+        S.alive.clear();
+        const std::int64_t seed = S.owner; // the previous tile's, most often a neighbour
+        S.owner = -1;
+        const std::vector<std::uint32_t>& cb = S.coarse;
+        if (cb.empty()) return;
+        const double k = mP.timeScale;
+        const Vec3 cs{centre.x, centre.y, k * centre.z};
+        // 1. q: the coarse boxes by worm, nearest first, each worm solved unless its boxes
+        // are all beyond the best so far
+        auto& groups = S.groups;
+        groups.clear();
+        for (std::uint32_t i = 0; i < cb.size(); ++i) {
+            const double g = gap2(mBoxes[cb[i]], cs);
+            if (i > 0 && mBoxWorm[cb[i]] == mBoxWorm[cb[i - 1]]) {
+                groups.back().gap2 = std::min(groups.back().gap2, g);
+                ++groups.back().count;
+            } else {
+                groups.push_back({g, i, 1});
+            }
+        }
+        double best = kInf, bestT = 0;
+        std::int64_t bw = -1;
+        const auto solve = [&](const TileScratch::Group& g) {
+            const std::uint32_t wi = mBoxWorm[cb[g.first]];
+            const double cut = std::min(best, R2) * kSlack;
+            if (g.gap2 > cut) return;
+            const W& w = mWorms[wi];
+            const solids::CurvePoint c = solids::nearestOnSpans(mSpans[wi], S.coarseSpan.data() + g.first, g.count,
+                                                                {centre.x, centre.y, centre.z + w.pose.dt}, k, cut);
+            if (c.distance2 <= R2 && (bw < 0 || c.distance2 < best)) best = c.distance2, bestT = c.t, bw = wi;
+        };
+        std::size_t seeded = groups.size();
+        if (seed >= 0)
+            for (std::size_t i = 0; i < groups.size(); ++i)
+                if (mBoxWorm[cb[groups[i].first]] == std::uint32_t(seed)) {
+                    solve(groups[i]);
+                    seeded = i;
+                    break;
+                }
+        if (seeded < groups.size()) groups[seeded].gap2 = -1; // solved: first after the sort, skipped
+        std::sort(groups.begin(), groups.end(), [](const auto& a, const auto& b) { return a.gap2 < b.gap2 || (a.gap2 == b.gap2 && a.first < b.first); });
+        for (std::size_t i = seeded < groups.size() ? 1 : 0; i < groups.size(); ++i) {
+            if (groups[i].gap2 > std::min(best, R2) * kSlack) break;
+            solve(groups[i]);
+        }
+        // 2. the boxes that survive the corner test against q (and the radius)
+        bool haveQ = bw >= 0;
+        Vec3 q{0, 0, 0};
+        double eq = 0; // room for q's rounding
+        if (haveQ) {
+            const W& w = mWorms[std::size_t(bw)];
+            q = {w.px.at(bestT), w.py.at(bestT), k * (bestT - w.pose.dt)};
+            eq = 1e-9 * (1 + std::max({std::abs(q.x), std::abs(q.y), std::abs(q.z)}));
+            haveQ = std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
+        }
+        if (haveQ) S.owner = bw, S.q = q;
+        std::array<double, 4> qr2{kInf, kInf, kInf, kInf};
+        if (haveQ)
+            for (int c = 0; c < 4; ++c) {
+                const double dq = length(corner[c] - q) + eq;
+                qr2[c] = dq * dq * kSlack;
+            }
+        const double qmax2 = haveQ ? *std::max_element(qr2.begin(), qr2.end()) : kInf;
+        const double cutBox = std::min(R2 * kSlack, qmax2);
+        for (std::uint32_t b : cb) {
+            const Box& bx = mBoxes[b];
+            if (minDist2(tb, bx) > cutBox) continue;
+            if (haveQ) {
+                bool dead = true;
+                for (int c = 0; c < 4 && dead; ++c) dead = gap2(bx, corner[c]) > qr2[c];
+                if (dead) continue;
+            }
+            S.alive.push_back(b);
+        }
+        groupSites(S);
     }
 
     /// The modulation factor at texel (x, y): bilinear, wrapping (as the rasteriser's cells).
