@@ -6,7 +6,8 @@
 // voronoi.time_scale pixels per frame (the 3D Voronoi cells the cones approximate), computed
 // exactly against the curve (solids::nearestOnSpans), per tile (about 8x8 time-scaled units,
 // whatever the pixel steps) only against the span boxes that survive an exact corner test
-// (tileSites), found in a grid of x/y columns. Most pixels never solve: each span is also cut
+// (tileSites), found in a grid of x/y columns once per coarse tile of 2x2 tiles and pruned
+// again per tile among the coarse tile's boxes (childSites). Most pixels never solve: each span is also cut
 // into chords within 0.02 of it, whose distances bound the curve's on both sides, and a site
 // whose tile lies wholly where its end (or start) is provably nearest (apexOf: the cone of its
 // speed bound from that end) is bounded by that point exactly. A whole tile is owned at once
