@@ -128,12 +128,8 @@ Cube FrameAccumulator::finish(CubeInfo info)
     if (mCount == 0) throw ValueError(printable(mPath) + ": no frames to load (expected at least one)");
     if (mOpts.chunkFrames <= 0) return cubeOf(info, mCount);
     if (mCount > mChunkStart) emitChunk(info);
-    // the info alone, and empty grids naming the fields
-    Cube cube = cubeOf(info, mCount);
-    Cube out;
-    out.info = cube.info;
-    for (const auto& g : cube.grids()->grids) setGrid(out, g->copyGridWithNewTree());
-    return out;
+    // the info alone: the builders emitChunk left are empty, so the grids only name the fields
+    return cubeOf(info, mCount);
 }
 
 Cube loadSequence(const std::string& path, const std::vector<std::string>& exts, const LoadOptions& opts,

@@ -185,9 +185,9 @@ openvdb::GridPtrVec chooseGrids(const openvdb::GridPtrVec& metas, const std::vec
     return chosen;
 }
 
-/// While loadChunks reads a chunk: the first frame that chunk must say it holds (-1: not
-/// reading a chunk). A chunk is never itself an index.
-thread_local int tExpectedChunkFirst = -1;
+/// One .vdb read as loadVdb does; `chunkFirst` >= 0: the file must be the chunk of an index
+/// holding frames from chunkFirst on (never itself an index).
+Cube loadVdbFile(const std::string& path, const LoadOptions& opts, int chunkFirst);
 
 /// A chunked index (io.h: ChunkedVdbWriter): the chunks that the frames and window meet, each
 /// read clipped by the one-file reader and checked against the index, merged into one grid a
@@ -238,11 +238,7 @@ Cube loadChunks(const std::string& path, const openvdb::MetaMap& meta, const Cub
         LoadOptions co;
         co.fields = names;
         co.window = VoxelBox{{lo[0], lo[1], std::max(lo[2], first)}, {hi[0], hi[1], std::min(hi[2], last)}};
-        struct Expect {
-            explicit Expect(int f) { tExpectedChunkFirst = f; }
-            ~Expect() { tExpectedChunkFirst = -1; }
-        } expect(first);
-        const Cube part = detail::loadVdb(cp.string(), co);
+        const Cube part = loadVdbFile(cp.string(), co, first);
         const CubeInfo& pi = part.info;
         if (pi.width != info.width || pi.height != info.height || pi.firstFrame != info.firstFrame)
             throw ValueError(shown + ": a chunk of " + std::to_string(pi.width) + "x" + std::to_string(pi.height) +
@@ -279,12 +275,9 @@ Cube loadChunks(const std::string& path, const openvdb::MetaMap& meta, const Cub
     return cube;
 }
 
-} // namespace
-
-namespace detail {
-
-Cube loadVdb(const std::string& path, const LoadOptions& opts)
+Cube loadVdbFile(const std::string& path, const LoadOptions& opts, int chunkFirst)
 {
+    using namespace detail; // selectFrames, shiftGrid, silenceVdbLogs
     initOpenVdb();
     silenceVdbLogs(); // OpenVDB's only: silenceLibraryLogs would link VTK and OpenCV
     std::error_code ec;
@@ -300,13 +293,13 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
         openvdb::Coord shift;
         cube.info = infoFor(*fileMeta, chosen, path, shift);
         const bool isIndex = bool(fileMeta->getMetadata<openvdb::StringMetadata>("cubist_chunk_dir"));
-        if (tExpectedChunkFirst >= 0) {
+        if (chunkFirst >= 0) {
             const auto f = fileMeta->getMetadata<openvdb::Int32Metadata>("cubist_chunk_first");
-            if (isIndex || !f || f->value() != tExpectedChunkFirst)
+            if (isIndex || !f || f->value() != chunkFirst)
                 throw ValueError(printable(path) + ": holds " +
                                  (isIndex ? std::string("a chunked index")
                                           : f ? "the chunk from frame " + std::to_string(f->value()) : std::string("no chunk")) +
-                                 " (expected the chunk from frame " + std::to_string(tExpectedChunkFirst) + ")");
+                                 " (expected the chunk from frame " + std::to_string(chunkFirst) + ")");
         }
         if (isIndex) {
             file.close();
@@ -362,6 +355,12 @@ Cube loadVdb(const std::string& path, const LoadOptions& opts)
     return cube;
 }
 
+} // namespace
+
+namespace detail {
+
+Cube loadVdb(const std::string& path, const LoadOptions& opts) { return loadVdbFile(path, opts, -1); }
+
 } // namespace detail
 
 Cube readVdbHeader(const std::string& path)
@@ -388,10 +387,12 @@ Cube readVdbHeader(const std::string& path)
     return cube;
 }
 
-int vdbChunkFrames(const std::string& path)
+namespace detail {
+
+VdbChunking readVdbChunking(const std::string& path)
 {
     initOpenVdb();
-    detail::silenceVdbLogs();
+    silenceVdbLogs(); // OpenVDB's only
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
     precheckVdb(path);
@@ -400,14 +401,21 @@ int vdbChunkFrames(const std::string& path)
         file.open(false);
         const auto meta = file.getMetadata();
         file.close();
-        if (!meta->getMetadata<openvdb::StringMetadata>("cubist_chunk_dir")) return 0;
-        const auto k = meta->getMetadata<openvdb::Int32Metadata>("cubist_chunk_frames");
-        return k ? std::max(0, int(k->value())) : 0;
+        VdbChunking c;
+        const auto d = meta->getMetadata<openvdb::StringMetadata>("cubist_chunk_dir");
+        if (!d) return c;
+        c.dir = d->value();
+        if (const auto k = meta->getMetadata<openvdb::Int32Metadata>("cubist_chunk_frames")) c.frames = std::max(0, int(k->value()));
+        return c;
     } catch (const cubist::Error&) {
         throw;
     } catch (const std::exception& e) {
         rethrowVdb(path, e, ".vdb header");
     }
 }
+
+} // namespace detail
+
+int vdbChunkFrames(const std::string& path) { return detail::readVdbChunking(path).frames; }
 
 } // namespace cubist::volume

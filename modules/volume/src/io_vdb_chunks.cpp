@@ -193,13 +193,7 @@ void ChunkedVdbWriter::finish(const CubeInfo& info)
     std::error_code ec;
     if (fs::is_regular_file(m.path, ec)) {
         try {
-            const int k = vdbChunkFrames(m.path);
-            if (k > 0) {
-                openvdb::io::File file(m.path);
-                file.open(false);
-                if (auto d = file.getMetadata()->getMetadata<openvdb::StringMetadata>("cubist_chunk_dir")) oldDir = d->value();
-                file.close();
-            }
+            oldDir = detail::readVdbChunking(m.path).dir;
         } catch (const std::exception&) {
             oldDir.clear(); // not a readable index: nothing of ours to remove
         }

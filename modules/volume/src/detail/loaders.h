@@ -77,6 +77,13 @@ Cube loadVideo(const std::string& path, const LoadOptions&);
 Cube loadImageSequence(const std::string& path, const LoadOptions&);
 Cube loadExrSequence(const std::string& path, const LoadOptions&);
 Cube loadVdb(const std::string& path, const LoadOptions&);
+/// A .vdb's chunking, from its header: the chunk folder and frames of a chunked index, or
+/// empty and 0 for a plain .vdb (vdbChunkFrames). Errors as readVdbHeader's.
+struct VdbChunking {
+    std::string dir;
+    int frames = 0;
+};
+VdbChunking readVdbChunking(const std::string& path);
 /// Writes `cube` as a .vdb to `tempPath` (errors name `path`), its file metadata the cube's
 /// info plus `extraFileMeta`; gridStats false keeps each grid's own file_* statistics (an
 /// index's empty grids). Not atomic: the caller commits the temporary.
