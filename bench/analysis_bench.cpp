@@ -16,7 +16,8 @@
 //  - FlowTrade/<method>/<confidence>: each flow method and confidence on the generated clip
 //    with known flow (tests/support/static_clip.h, 640x480x20): time per pair, mean |flow| on
 //    its static background (the issue's mask and the true one), the error on the moving disc,
-//    and the EPE on Sintel alley_1 (../shared/data/flow, when present).
+//    and the EPE on Sintel alley_1 (../shared/data/flow, when present); for DIS also the
+//    peer's EPE, OpenCV's DIS at that preset on OpenCV's own grey of the PNGs.
 //  - Fields/importance+orientation+flow: what `cubist analyze --fields all` computes (the
 //    issue's 10 s for 640x480x300).
 //  - Scale/<spatialSigma>: importance plus orientation at spatialSigma 1, 2, 4 on a shorter
@@ -103,6 +104,7 @@ struct ClipTruth {
     std::vector<std::vector<std::uint8_t>> issueStatic, trueStatic, object;
     volume::Cube sintel; ///< empty when the data is absent
     cv::Mat sintelTruth; ///< CV_32FC2
+    cv::Mat sintelGrey[2]; ///< the two frames as OpenCV's own BGR2GRAY of the PNGs (the peer's input)
 };
 
 struct Setup {
@@ -605,6 +607,8 @@ void setupClip(ClipTruth& c, int frames)
     }
     c.sintel = pngCube({dir + "/frame_0002.png", dir + "/frame_0003.png"});
     c.sintelTruth = readFlo(dir + "/gt/frame_0002.flo");
+    for (int k = 0; k < 2; ++k)
+        cv::cvtColor(cv::imread(dir + "/frame_000" + std::to_string(2 + k) + ".png"), c.sintelGrey[k], cv::COLOR_BGR2GRAY);
     if (c.sintelTruth.cols != c.sintel.info.width || c.sintelTruth.rows != c.sintel.info.height)
         fail(dir + ": the ground truth's size differs from the frames'");
 }
@@ -657,6 +661,19 @@ void BM_FlowTrade(benchmark::State& state, FlowConfig cfg)
                 epe += std::hypot(p[0] - g[0], p[1] - g[1]);
             }
         state.counters["sintel_epe"] = epe / double(clip.sintelTruth.total());
+        if (cfg.method == analysis::FlowMethod::Dis) {
+            // The peer: OpenCV's DIS at the same preset on OpenCV's own grey of the PNGs, as a
+            // user of OpenCV would call it (no confidence).
+            cv::Mat peer;
+            cv::DISOpticalFlow::create(cfg.preset)->calc(clip.sintelGrey[0], clip.sintelGrey[1], peer);
+            double e = 0;
+            for (int y = 0; y < peer.rows; ++y)
+                for (int x = 0; x < peer.cols; ++x) {
+                    const cv::Vec2f g = clip.sintelTruth.at<cv::Vec2f>(y, x), q = peer.at<cv::Vec2f>(y, x);
+                    e += std::hypot(q[0] - g[0], q[1] - g[1]);
+                }
+            state.counters["sintel_epe_opencv"] = e / double(clip.sintelTruth.total());
+        }
     }
 }
 
