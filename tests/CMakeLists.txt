@@ -51,7 +51,7 @@ target_include_directories(cubist_volume_tests PRIVATE ${PROJECT_SOURCE_DIR}/mod
 cubist_test(cubist_analysis_tests
   SOURCES analysis/fields_test.cpp analysis/flow_test.cpp analysis/sat_test.cpp analysis/cache_test.cpp
           analysis/extremes_test.cpp analysis/flow_confidence_test.cpp analysis/cache_placement_test.cpp
-          analysis/gaussian_blur_test.cpp
+          analysis/gaussian_blur_test.cpp analysis/streamed_fields_test.cpp
   LIBS cubist::analysis cubist::volume OpenVDB::openvdb ${OpenCV_LIBS})
 target_include_directories(cubist_analysis_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                          ${PROJECT_SOURCE_DIR}/modules/analysis/src

@@ -26,6 +26,7 @@ const std::vector<std::pair<std::string, std::string>>& cliWordTable()
         {"FlowOptions::noiseLevel", "--flow-noise"},
         {"FlowOptions::eps", "--eps"},
         {"analysis::parseFieldList(list)", "--fields"},
+        {"analysis::ensureFieldsStreamed chunkFrames", "--chunk-frames"},
         // core
         {"setMemoryLimit", "--max-memory"},
         // output, volume writers

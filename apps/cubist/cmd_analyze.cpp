@@ -25,6 +25,7 @@ void addAnalyze(CLI::App& app)
         double sigmaD = 1.0, sigmaS = 2.0, sigmaT = 1.0;
         int disPreset = 1;
         double flowNoise = 0;
+        int chunkFrames = 0;
         bool noCache = false;
     };
     auto a = std::make_shared<Args>();
@@ -46,6 +47,9 @@ void addAnalyze(CLI::App& app)
     c->add_option("--frames", a->frames, "source frames A:B to load");
     c->add_option("--sweep", a->sweep, "volumes: the axis (x, y or z) swept like t (see ingest --sweep); not z: needs -o");
     c->add_flag("--no-cache", a->noCache, "neither read nor write the cache");
+    c->add_option("--chunk-frames", a->chunkFrames,
+                  "a chunked .vdb (ingest --chunk-frames): the frames of each window it is analysed in, and of each "
+                  "chunk of its cached fields (a multiple of 8; default: the input's chunk size)");
     c->callback([a] {
         analysis::AnalysisRequest r = analysis::parseFieldList(a->fields);
         const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
@@ -78,6 +82,21 @@ void addAnalyze(CLI::App& app)
                              " without -o: nothing would be kept (the fields of a turned cube are not cached; expected -o FILE.vdb)");
         }
         const bool useCache = !a->noCache && a->frames.empty() && sweep == pipeline::SweepAxis::Z;
+        // A chunked cube (ingest --chunk-frames) is analysed window by window into chunked
+        // cache files: memory is one window's, whatever its length. With -o or --frames it is
+        // loaded as any cube.
+        bool chunked = false;
+        try {
+            chunked = volume::detectSource(a->input) == volume::SourceKind::Vdb && volume::vdbChunkFrames(a->input) > 0;
+        } catch (const Error&) {
+            // an unreadable input: loading it below says what is wrong
+        }
+        if (a->chunkFrames != 0 && (a->chunkFrames < 8 || a->chunkFrames % 8 != 0 || a->chunkFrames > (1 << 20)))
+            throw ValueError("--chunk-frames " + std::to_string(a->chunkFrames) + ": expected a multiple of 8 from 8 to 1048576");
+        if (a->chunkFrames != 0 && !(chunked && useCache && a->output.empty()))
+            throw ValueError("--chunk-frames " + std::to_string(a->chunkFrames) + ": " + printable(a->input) +
+                             (chunked ? " is streamed only into the cache (expected no -o, --frames, --sweep or --no-cache)"
+                                      : " is not a chunked .vdb (expected a cube written by ingest --chunk-frames)"));
         // A hit decided from headers (the input's and the cache files'): no voxel is read but
         // what -o writes, the cached grids. An input with fields of its own (a scalar volume)
         // is loaded, as -o writes them too.
@@ -102,6 +121,22 @@ void addAnalyze(CLI::App& app)
                 std::cout << "wrote " << a->output << "\n";
                 return;
             }
+        }
+        if (chunked && useCache && a->output.empty()) {
+            ProgressBar bar("analyze " + a->input + " (streamed)");
+            const auto report = analysis::ensureFieldsStreamed(a->input, r, a->chunkFrames, bar.fn());
+            bar.finish();
+            for (const auto& g : report.reused) std::cout << g << ": reused from " << analysis::cacheDir(a->input) << "\n";
+            for (const auto& g : report.computed)
+                std::cout << g << ": computed"
+                          << (report.cached(g) ? ", cached in " + analysis::cacheDir(a->input) + " (chunked)"
+                                               : ", not cached (nothing kept)")
+                          << "\n";
+            for (const auto& n : report.notes) std::cerr << "cubist: note: " << n << "\n";
+            if (!report.uncached.empty())
+                throw IoError(printable(a->input) + ": the fields of " + report.uncached.front() +
+                              " could not be cached, and a streamed cube's fields are not held: nothing was kept");
+            return;
         }
         // A miss: the grids are computed. With CUBIST_HUGE_PAGES=1, run again with glibc's malloc
         // on transparent huge pages first (reexecWithHugePageHeap): 39x fewer page faults, but

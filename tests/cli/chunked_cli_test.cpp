@@ -78,3 +78,43 @@ TEST(ChunkedCli, BadChunkSizesAndFailuresMidStreamLeaveNothing)
     (void)e;
     EXPECT_EQ(namesUnder(d.path()), before);
 }
+
+TEST(ChunkedCli, AnalyzeStreamsAChunkedCubeIntoCachesThatRenderReuses)
+{
+    test::TempDir d;
+    const std::string seq = test::writePngSequence(d / "seq", 48, 32, 21);
+    ASSERT_EQ(runCubist({"ingest", seq, "-o", d / "long.vdb", "--chunk-frames", "8"}).status, 0);
+    ASSERT_EQ(runCubist({"ingest", seq, "-o", d / "one.vdb"}).status, 0);
+    const auto first = runCubist({"analyze", d / "long.vdb", "--fields", "all", "--cache-dir", d / "cache"});
+    ASSERT_EQ(first.status, 0) << first.err;
+    for (const std::string g : {"importance", "orientation", "flow"})
+        EXPECT_NE(first.out.find(g + ": computed, cached in"), std::string::npos) << first.out;
+    EXPECT_NE(first.out.find("(chunked)"), std::string::npos) << first.out;
+    const auto again = runCubist({"analyze", d / "long.vdb", "--fields", "all", "--cache-dir", d / "cache"});
+    ASSERT_EQ(again.status, 0) << again.err;
+    EXPECT_EQ(again.out.find("computed"), std::string::npos) << again.out;
+    // A render of the whole chunked cube reuses the streamed fields, and draws what the
+    // one-file cube's render draws (whose fields were computed whole, in memory).
+    for (const std::string f : {"long", "one"}) {
+        const auto r = runCubist({"render", d / (f + ".vdb"), "--style", "paint", "--cache-dir", d / "cache", "-o",
+                                  d / ("out_" + f)});
+        ASSERT_EQ(r.status, 0) << r.err;
+    }
+    const auto a = namesUnder(d / "out_one"), b = namesUnder(d / "out_long");
+    ASSERT_EQ(a, b);
+    ASSERT_EQ(a.size(), 21u);
+    for (const auto& n : a) EXPECT_EQ(test::slurp(d / ("out_one/" + n)), test::slurp(d / ("out_long/" + n))) << n;
+    const auto list = runCubist({"cache", "list", d / "long.vdb", "--cache-dir", d / "cache"});
+    // the render recomputed none of them (it would have replaced each index by one file)
+    std::size_t chunkedFiles = 0;
+    for (auto at = list.out.find("(3 chunks)"); at != std::string::npos; at = list.out.find("(3 chunks)", at + 1)) ++chunkedFiles;
+    EXPECT_EQ(chunkedFiles, 3u) << list.out;
+    // --chunk-frames: a multiple of 8, and only for a chunked cube streamed into the cache
+    test::expectErrorLine(runCubist({"analyze", d / "long.vdb", "--chunk-frames", "12", "--cache-dir", d / "cache"}),
+                          {"--chunk-frames 12", "multiple of 8"});
+    test::expectErrorLine(runCubist({"analyze", d / "one.vdb", "--chunk-frames", "8", "--cache-dir", d / "cache"}),
+                          {"--chunk-frames 8", "one.vdb", "not a chunked .vdb"});
+    test::expectErrorLine(runCubist({"analyze", d / "long.vdb", "--chunk-frames", "8", "-o", d / "fields.vdb"}),
+                          {"--chunk-frames 8", "only into the cache"});
+    EXPECT_FALSE(fs::exists(d / "fields.vdb"));
+}

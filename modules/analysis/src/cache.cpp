@@ -1,15 +1,18 @@
 #include <cubist/analysis/cache.h>
+#include <cubist/analysis/margins.h>
 #include <cubist/analysis/scalar_importance.h>
 #include <cubist/core/error.h>
 #include <cubist/core/hash.h>
 #include <cubist/core/text.h>
 #include <cubist/volume/frames.h>
 #include <cubist/volume/io.h>
+#include <cubist/volume/precheck.h>
 #include <cubist/volume/vdb.h>
 
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 
 namespace fs = std::filesystem;
@@ -303,6 +306,194 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
         report.computed.push_back(group);
         if (!file.empty()) writeCached(cube, inputPath, group, r, file, key, gridsOf(group), report);
     }
+    return report;
+}
+
+namespace {
+/// value_min and value_max of `chunk`'s grid `name` over frames [t0, t1]: every voxel of the
+/// frames (every component), as the whole cube's writers record them.
+void setChunkRange(volume::Cube& chunk, const std::string& name, int t0, int t1)
+{
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    std::vector<float> buf;
+    for (int t = t0; t <= t1; ++t) {
+        volume::readFrame(chunk, name, t, buf);
+        const auto [mn, mx] = std::minmax_element(buf.begin(), buf.end());
+        if (mn == buf.end()) continue;
+        lo = std::min<double>(lo, *mn);
+        hi = std::max<double>(hi, *mx);
+    }
+    auto g = volume::findGrid(chunk, name);
+    g->insertMeta("value_min", openvdb::DoubleMetadata(lo));
+    g->insertMeta("value_max", openvdb::DoubleMetadata(hi));
+}
+
+int floor8(int v) { return v < 0 ? 0 : v / 8 * 8; }
+} // namespace
+
+CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisRequest& request, int chunkFrames,
+                                 const ProgressFn& progress)
+{
+    const int inputK = volume::vdbChunkFrames(inputPath); // throws for an unreadable header
+    if (inputK <= 0)
+        throw ValueError(printable(inputPath) + ": not a chunked .vdb (expected an index written by ingest --chunk-frames)");
+    const int K = chunkFrames == 0 ? inputK : chunkFrames;
+    if (K < 8 || K % 8 != 0 || std::int64_t(K) > volume::kMaxVolumeSide)
+        throw ValueError("analysis::ensureFieldsStreamed chunkFrames " + std::to_string(K) +
+                         ": expected a multiple of 8 from 8 to " + std::to_string(volume::kMaxVolumeSide));
+    const volume::Cube head = volume::readVdbHeader(inputPath);
+    AnalysisRequest r = request;
+    if (r.fields.field.empty() && head.fieldNames().size() == 1) r.fields.field = head.defaultField();
+    if (r.flowOptions.field.empty() && head.fieldNames().size() == 1) r.flowOptions.field = head.defaultField();
+    CacheReport report;
+    std::vector<std::string> groups; // those to compute
+    std::vector<std::string> asked;
+    if (r.importance) asked.push_back("importance");
+    if (r.orientation) asked.push_back("orientation");
+    if (r.flow) asked.push_back("flow");
+    for (const auto& g : asked) {
+        if (cacheMatches(head, inputPath, g, r)) {
+            touchCacheFile(cacheFile(head, inputPath, g, r));
+            report.reused.push_back(g);
+        } else {
+            groups.push_back(g);
+        }
+    }
+    if (groups.empty()) return report;
+    const auto wants = [&](const char* g) { return std::find(groups.begin(), groups.end(), g) != groups.end(); };
+    const bool imp = wants("importance"), ori = wants("orientation"), flow = wants("flow");
+    const int D = head.info.depth;
+    // What a window's frames read: importance and orientation their margins; DIS and Farneback
+    // the next frame (the window runs to the next one's first frame); the constant-density flow
+    // a frame either side.
+    FrameMargin fields;
+    if (imp) fields = widest(fields, importanceMargin(r.fields));
+    if (ori) fields = widest(fields, orientationMargin(r.fields));
+    const bool iso = r.flowOptions.method == FlowMethod::IsoDensity;
+    const FrameMargin flowM = iso ? flowMargin(r.flowOptions) : FrameMargin{0, 1};
+
+    struct Out {
+        std::string group, file, key;
+        std::unique_ptr<volume::ChunkedVdbWriter> writer;
+    };
+    std::vector<Out> outs;
+    std::string dir;
+    try {
+        dir = cacheDir(inputPath, CacheUse::Write);
+        for (const auto& g : groups) {
+            Out o;
+            o.group = g;
+            o.file = dir + "/" + variantName(head, g, r);
+            o.key = cacheKey(head, inputPath, g, r);
+            o.writer = std::make_unique<volume::ChunkedVdbWriter>(o.file, K, volume::VdbWriteOptions{},
+                                                                   volume::inputFiles(inputPath));
+            outs.push_back(std::move(o));
+        }
+    } catch (const Error& e) {
+        // Nowhere to keep the fields, and a long cube's fields are not held: nothing to do.
+        for (const auto& g : groups) report.uncached.push_back(g);
+        report.notes.push_back(std::string("streamed fields not computed: the cache cannot be written (") + e.what() + ")");
+        return report;
+    }
+    FlowCarry carry;
+    volume::Cube lastFlow; // the flow of the frame after the last window: a one-frame window's
+    const int windows = (D + K - 1) / K;
+    for (int w = 0; w < windows; ++w) {
+        const int a = w * K, b = std::min(D, a + K) - 1; // the window's own frames
+        // Frames to load: the union of what each group reads, the first rounded down to a
+        // multiple of 8 (leaves move whole).
+        int lo = a, hi = b;
+        if (imp || ori) {
+            lo = std::min(lo, a - fields.before);
+            hi = std::max(hi, b + fields.after);
+        }
+        if (flow) {
+            lo = std::min(lo, a - flowM.before);
+            hi = std::max(hi, b + flowM.after);
+        }
+        lo = floor8(lo);
+        hi = std::min(hi, D - 1);
+        volume::LoadOptions lopt;
+        lopt.frames.first = lo;
+        lopt.frames.last = hi;
+        volume::Cube win = volume::loadCube(inputPath, lopt);
+        volume::Cube chunks[3]; // by group: importance, orientation, flow
+        if (imp && ori) computeImportanceAndOrientation(win, r.fields);
+        else if (imp) computeImportance(win, r.fields);
+        else if (ori) computeOrientation(win, r.fields);
+        if (flow) {
+            const std::string field = r.flowOptions.field.empty() ? win.defaultField() : r.flowOptions.field;
+            if (a == b && a == D - 1 && D > 1 && !iso) {
+                chunks[2] = std::move(lastFlow); // frame D - 1 repeats the pair before it: computed last window
+            } else {
+                // DIS and Farneback on frames a..b+1 (a sub-cube starting at a, for the carry);
+                // the constant-density flow on the loaded window.
+                volume::Cube sub;
+                int subFirst = lo;
+                if (iso) {
+                    sub.info = win.info;
+                    volume::setGrid(sub, volume::findGrid(win, field));
+                } else {
+                    sub = volume::cubeFrames(win, a - lo, std::min(hi, b + 1) - lo, -(a - lo));
+                    sub.info.firstFrame = win.info.firstFrame + (a - lo);
+                    sub.info.depth = std::min(hi, b + 1) - a + 1;
+                    subFirst = a;
+                    for (const char* k : {"value_min", "value_max"}) // the colour's range: the whole cube's
+                        if (auto m = volume::findGrid(win, field)->getMetadata<openvdb::DoubleMetadata>(k))
+                            volume::findGrid(sub, field)->insertMeta(k, *m);
+                }
+                computeFlow(sub, r.flowOptions, {}, carry);
+                volume::Cube only;
+                only.info = sub.info;
+                volume::setGrid(only, volume::findGrid(sub, kFlowField));
+                chunks[2] = volume::cubeFrames(only, a - subFirst, b - subFirst, subFirst);
+                if (!iso && b + 1 == D - 1) // the next window is frame D - 1 alone
+                    lastFlow = volume::cubeFrames(only, b + 1 - subFirst, b + 1 - subFirst, subFirst);
+            }
+        }
+        volume::Cube fieldsOnly;
+        fieldsOnly.info = win.info;
+        for (const char* n : {kImportanceField, kOrientationField, kCoherenceField})
+            if (win.hasField(n)) volume::setGrid(fieldsOnly, volume::findGrid(win, n));
+        if (imp || ori) {
+            const volume::Cube part = volume::cubeFrames(fieldsOnly, a - lo, b - lo, lo);
+            if (imp) volume::setGrid(chunks[0], volume::findGrid(part, kImportanceField));
+            if (ori) {
+                volume::setGrid(chunks[1], volume::findGrid(part, kOrientationField));
+                volume::setGrid(chunks[1], volume::findGrid(part, kCoherenceField));
+            }
+        }
+        for (auto& o : outs) {
+            volume::Cube& c = chunks[o.group == "importance" ? 0 : o.group == "orientation" ? 1 : 2];
+            c.info = head.info;
+            for (const auto& name : gridsOf(o.group)) {
+                setChunkRange(c, name, a, b);
+                auto g = volume::findGrid(c, name);
+                g->setTransform(volume::cubeTransform(head.info));
+                g->insertMeta("cache_key", openvdb::StringMetadata(o.key));
+                g->insertMeta("cache_params", openvdb::StringMetadata(resolvedParams(head, o.group, r)));
+            }
+            try {
+                o.writer->add(c);
+            } catch (const Error& e) {
+                report.notes.push_back(o.group + ": not cached (" + e.what() + ")");
+                report.uncached.push_back(o.group);
+                o.writer.reset(); // its chunks are removed
+            }
+        }
+        outs.erase(std::remove_if(outs.begin(), outs.end(), [](const Out& o) { return !o.writer; }), outs.end());
+        reportProgress(progress, b + 1, D);
+    }
+    for (auto& o : outs) {
+        try {
+            o.writer->finish(head.info);
+            for (auto& n : cacheFileWritten(inputPath, o.file)) report.notes.push_back(std::move(n));
+        } catch (const Error& e) {
+            report.notes.push_back(o.group + ": not cached (" + e.what() + ")");
+            report.uncached.push_back(o.group);
+        }
+    }
+    for (const auto& g : groups) report.computed.push_back(g);
     return report;
 }
 

@@ -172,6 +172,61 @@ bool processGone(long pid)
     return pid > 0 && pid != long(::getpid()) && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH;
 }
 
+/// GROUP-<16 hex>.vdb.chunks-<8 hex>: the chunk folder of a chunked field (ChunkedVdbWriter).
+bool isChunkDirName(const std::string& name)
+{
+    const std::string marker = ".vdb.chunks-";
+    const auto at = name.rfind(marker);
+    return at != std::string::npos && name.size() == at + marker.size() + 8 &&
+           allOf(name, at + marker.size(), name.size(), isLowerHex) && isFinalName(name.substr(0, at + 4));
+}
+
+/// chunk_<6 digits>.vdb
+bool isChunkName(const std::string& name)
+{
+    return name.size() == 16 && name.rfind("chunk_", 0) == 0 && allOf(name, 6, 12, isDigit) &&
+           name.compare(12, 4, ".vdb") == 0;
+}
+
+/// ".chunk_<6 digits>.cubist-tmp-PID-..." (AtomicFileSet's temporary of a chunk): its PID, else 0.
+long chunkTemporaryPid(const std::string& name)
+{
+    const std::string marker = ".cubist-tmp-";
+    if (name.size() < 13 + marker.size() || name[0] != '.' || !isChunkName(name.substr(1, 12) + ".vdb") ||
+        name.compare(13, marker.size(), marker) != 0)
+        return 0;
+    std::size_t i = 13 + marker.size(), j = i;
+    while (j < name.size() && isDigit(name[j])) ++j;
+    if (j == i || j - i > 9 || j >= name.size() || name[j] != '-') return 0;
+    return std::stol(name.substr(i, j - i));
+}
+
+/// What a chunk folder holds: 1 when only chunk files and temporaries of processes that are
+/// gone (`f` then sums the files), 0 when a temporary's process still runs (a write in
+/// progress), -1 when anything else is there (not cubist's, never removed).
+int inspectChunkDir(const std::string& dir, CacheFileInfo& f)
+{
+    f = {dir, 0, 0, 0};
+    std::error_code ec;
+    int state = 1;
+    for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string path = it->path().string(), name = it->path().filename().string();
+        struct stat s {};
+        if (::lstat(path.c_str(), &s) != 0) continue;
+        if (!S_ISREG(s.st_mode)) return -1;
+        if (isChunkName(name)) {
+            f.bytes += std::uint64_t(s.st_size);
+            f.lastUseNs = std::max(f.lastUseNs, lastUseOf(s));
+            ++f.chunks;
+        } else if (const long pid = chunkTemporaryPid(name); pid > 0) {
+            if (!processGone(pid)) state = 0;
+        } else {
+            return -1;
+        }
+    }
+    return ec ? -1 : state;
+}
+
 /// The first bytes of a regular file (not through a link).
 std::string head(const std::string& path, std::size_t n)
 {
@@ -250,6 +305,24 @@ ClearReport clearInspected(const CacheFolderInfo& info)
     std::stable_partition(files.begin(), files.end(),
                           [](const CacheFileInfo& f) { return fs::path(f.path).filename() != kTag; });
     for (const auto& f : files) {
+        if (f.chunks > 0) { // a chunk folder: its chunk files and dead temporaries, then itself
+            CacheFileInfo now;
+            if (inspectChunkDir(f.path, now) != 1) {
+                r.kept.push_back(f.path + " (changed since it was listed)");
+                continue;
+            }
+            std::error_code ec;
+            for (fs::directory_iterator it(f.path, ec), end; !ec && it != end; it.increment(ec)) {
+                struct stat st {};
+                const std::string p = it->path().string();
+                if (::lstat(p.c_str(), &st) == 0 && S_ISREG(st.st_mode) && ::unlink(p.c_str()) == 0) {
+                    ++r.files;
+                    r.bytes += std::uint64_t(st.st_size);
+                }
+            }
+            if (::rmdir(f.path.c_str()) != 0) r.kept.push_back(f.path + " (" + std::strerror(errno) + ")");
+            continue;
+        }
         struct stat st {};
         if (::lstat(f.path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) continue; // gone, or replaced by a link
         if (::unlink(f.path.c_str()) == 0) {
@@ -492,6 +565,19 @@ CacheFolderInfo inspectCacheFolder(const std::string& dir)
             info.cubist = true;
         } else if (regular && temporaryPid(name) > 0) {
             info.temporaries.push_back(path);
+        } else if (S_ISDIR(s.st_mode) && isChunkDirName(name)) {
+            CacheFileInfo f;
+            const int state = inspectChunkDir(path, f);
+            if (state == 1) {
+                info.files.push_back(f);
+                info.bytes += f.bytes;
+                info.lastUseNs = std::max(info.lastUseNs, f.lastUseNs);
+                info.cubist = true;
+            } else if (state == 0) {
+                info.temporaries.push_back(path); // kept: a write in progress
+            } else {
+                info.others.push_back(path);
+            }
         } else {
             info.others.push_back(path);
         }

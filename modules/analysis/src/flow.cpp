@@ -554,7 +554,21 @@ Checked check(const volume::Cube& cube, const FlowOptions& o)
 
 } // namespace
 
+struct FlowCarry::State {
+    cv::Mat raw; ///< DIS's own flow of the last pair computed (CV_32FC2, padded size)
+};
+FlowCarry::FlowCarry() = default;
+FlowCarry::~FlowCarry() = default;
+FlowCarry::FlowCarry(FlowCarry&&) noexcept = default;
+FlowCarry& FlowCarry::operator=(FlowCarry&&) noexcept = default;
+
 void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& progress)
+{
+    FlowCarry none;
+    computeFlow(cube, o, progress, none);
+}
+
+void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& progress, FlowCarry& carry)
 {
     if (o.method == FlowMethod::IsoDensity) return computeIsoDensityFlow(cube, o, progress);
     const Checked ck = check(cube, o);
@@ -596,6 +610,7 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
     // fill, when of the frames' size, is its initial guess), and the flows stored for two
     // slabs' frames: slab s + 1's are computed while slab s's are stored.
     cv::Mat raw;
+    if (dis && carry.state && carry.state->raw.rows == PH && carry.state->raw.cols == PW) raw = carry.state->raw;
     Frames flowFrames(H, W, CV_32FC2, std::min(D, 2 * kSlab));
     // The least and greatest component stored (value_min, value_max): dy = 1 is one.
     double lo = 1, hi = 1;
@@ -667,6 +682,10 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
     }
     storing.wait();
     out.finishInto(cube, lo, hi);
+    if (dis && !raw.empty()) {
+        if (!carry.state) carry.state = std::make_unique<FlowCarry::State>();
+        carry.state->raw = raw;
+    }
 }
 
 void computeIsoDensityFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& progress)

@@ -75,19 +75,28 @@ void rangeOf(const openvdb::GridBase& g, double& lo, double& hi)
     }
 }
 
-/// The part of `g` with t in [z0, z1]: leaves copied, tiles cut to the range.
+/// The part of `g` with t in [z0, z1] (z0 a multiple of 8), moved to t + shift (a multiple
+/// of 8; the transform moved the other way, so that world positions stay): leaves copied,
+/// tiles cut to the range.
 template <typename GridT>
-openvdb::GridBase::Ptr framesOf(const GridT& g, int z0, int z1)
+openvdb::GridBase::Ptr framesOf(const GridT& g, int z0, int z1, int shift = 0)
 {
     auto out = GridT::create(g.background());
-    out->setTransform(g.transform().copy());
+    auto xf = g.transform().copy();
+    if (shift != 0) xf->preTranslate(openvdb::Vec3d(0, 0, -shift));
+    out->setTransform(xf);
     out->setName(g.getName());
     out->setGridClass(g.getGridClass());
     for (auto it = g.beginMeta(); it != g.endMeta(); ++it) out->insertMeta(it->first, *it->second);
     using LeafT = typename GridT::TreeType::LeafNodeType;
+    const openvdb::Coord by(0, 0, shift);
     for (auto leaf = g.tree().cbeginLeaf(); leaf; ++leaf) {
         const int z = leaf->origin().z();
-        if (z >= z0 && z <= z1) out->tree().addLeaf(new LeafT(*leaf));
+        if (z >= z0 && z <= z1) {
+            auto* copy = new LeafT(*leaf);
+            copy->setOrigin(leaf->origin() + by);
+            out->tree().addLeaf(copy);
+        }
     }
     auto it = g.tree().cbeginValueOn();
     it.setMaxDepth(GridT::TreeType::ValueOnCIter::LEAF_DEPTH - 1); // tiles only
@@ -96,7 +105,7 @@ openvdb::GridBase::Ptr framesOf(const GridT& g, int z0, int z1)
         it.getBoundingBox(box);
         box.intersect(openvdb::CoordBBox(openvdb::Coord(box.min().x(), box.min().y(), z0),
                                          openvdb::Coord(box.max().x(), box.max().y(), z1)));
-        if (!box.empty()) out->tree().fill(box, *it, true);
+        if (!box.empty()) out->tree().fill(openvdb::CoordBBox(box.min() + by, box.max() + by), *it, true);
     }
     return out;
 }
@@ -206,6 +215,25 @@ void ChunkedVdbWriter::finish(const CubeInfo& info)
     const std::string prefix = fs::path(m.path).filename().string() + ".chunks-";
     if (!oldDir.empty() && oldDir != m.dirName && oldDir.rfind(prefix, 0) == 0 && oldDir.find('/') == std::string::npos)
         fs::remove_all(fs::path(m.path).parent_path() / oldDir, ec);
+}
+
+Cube cubeFrames(const Cube& cube, int first, int last, int shift)
+{
+    if (first % 8 != 0 || shift % 8 != 0 || last < first)
+        throw ValueError(printable(cube.info.source) + ": frames " + std::to_string(first) + " to " + std::to_string(last) +
+                         " moved by " + std::to_string(shift) + " (expected a first frame and a shift that are multiples of 8)");
+    Cube part;
+    part.info = cube.info;
+    for (const auto& g : cube.grids()->grids) {
+        openvdb::GridBase::Ptr p;
+        if (auto f = openvdb::gridConstPtrCast<openvdb::FloatGrid>(g)) p = framesOf(*f, first, last, shift);
+        else if (auto v = openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g)) p = framesOf(*v, first, last, shift);
+        else throw ValueError(printable(cube.info.source) + ": field '" + printable(g->getName()) + "' is neither float nor vec3");
+        p->removeMeta("value_min");
+        p->removeMeta("value_max");
+        setGrid(part, p);
+    }
+    return part;
 }
 
 void saveChunkedVdb(const Cube& cube, const std::string& path, int chunkFrames, const VdbWriteOptions& opts)

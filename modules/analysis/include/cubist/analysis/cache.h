@@ -111,13 +111,17 @@ std::vector<std::string> cacheFileWritten(const std::string& inputPath, const st
 
 /// Whether `name` is a file name cubist writes in a cache folder: GROUP-<16 hex>.vdb (a derived
 /// field), KIND-<16 hex>.cbs (solids), CACHEDIR.TAG, the plain importance.vdb, orientation.vdb
-/// and flow.vdb of older caches, or a temporary of one.
+/// and flow.vdb of older caches, or a temporary of one. (A chunked field's folder beside its
+/// index, GROUP-<16 hex>.vdb.chunks-<8 hex>, is cubist's when it holds only chunk files.)
 bool isCacheFileName(const std::string& name);
 
 struct CacheFileInfo {
     std::string path;
     std::uint64_t bytes = 0;
     std::int64_t lastUseNs = 0; ///< the later of access and modification time, ns since 1970
+    /// A chunked field's chunk folder (GROUP-KEY.vdb.chunks-TOKEN, beside its index):
+    /// `bytes` and `lastUseNs` are its chunk files' (chunk_NNNNNN.vdb), removed with it.
+    int chunks = 0;
 };
 struct CacheFolderInfo {
     std::string dir;
@@ -167,6 +171,22 @@ AnalysisRequest requestFromParams(const std::string& params);
 /// empty disables the cache. Only what is requested is computed or loaded.
 CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const AnalysisRequest&,
                          const ProgressFn& = {});
+
+/// Streamed analysis of a long cube (issue 15, item 4). `inputPath` is a chunked .vdb
+/// (volume::vdbChunkFrames > 0); the groups `r` asks for that are not cached under the whole
+/// cube's key are computed window by window, `chunkFrames` frames at a time (a multiple of 8;
+/// 0: the input's chunk size). Each window is loaded with the frames its margins need
+/// (margins.h; its first frame rounded down to a multiple of 8), the fields are computed on
+/// it, cropped to the window's own frames and written as one chunk of the group's cache file,
+/// which is chunked (volume::ChunkedVdbWriter): the file name, key and grids of ensureFields
+/// on the whole loaded cube, and the same values, active states and ranges (tested), so
+/// each is the other's hit. DIS's flow is exact too: each window starts at the last one's
+/// final frame and from its flow (FlowCarry). Memory: one window of colour and its fields,
+/// whatever the length. Nothing is cached where the cache cannot be written: the report's
+/// `uncached` says so (nothing is kept in memory either: the fields are too long to hold).
+/// Throws ValueError when `inputPath` is not a chunked .vdb or chunkFrames is not valid.
+CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisRequest&, int chunkFrames = 0,
+                                 const ProgressFn& = {});
 
 /// Adds the importance of the float field `field` (scalarImportance with `options`) to `cube`
 /// as the grid `grid` (the pipeline's "importance.FIELD"), cached as the importance group of

@@ -5,6 +5,7 @@
 #include <cubist/volume/cube.h>
 
 #include <array>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -63,6 +64,26 @@ inline constexpr double kMinNoiseLevel = 0.3;
 /// leaves [0, 1] (scalar volumes) are first mapped linearly from their range onto [0, 1].
 /// FlowMethod::IsoDensity is computeIsoDensityFlow's.
 void computeFlow(volume::Cube& cube, const FlowOptions& = {}, const ProgressFn& = {});
+
+/// What computeFlow hands from one window of a long cube to the next (streamed analysis,
+/// ensureFieldsStreamed): DIS starts each pair from the flow of the pair before, its own
+/// unconfined flow, so a window that starts at the frame where the last one's final pair
+/// ended, given that flow, computes the whole cube's flow exactly. Empty until a window has
+/// run; Farneback and IsoDensity keep nothing.
+class FlowCarry {
+public:
+    FlowCarry();
+    ~FlowCarry();
+    FlowCarry(FlowCarry&&) noexcept;
+    FlowCarry& operator=(FlowCarry&&) noexcept;
+    struct State;
+    std::unique_ptr<State> state;
+};
+
+/// computeFlow of a window whose first frame is the last frame of the window `carry` last ran
+/// on (so that the window's first pair follows that one's last): DIS starts from the carried
+/// flow, and `carry` receives the window's own last. With an empty carry, computeFlow.
+void computeFlow(volume::Cube& cube, const FlowOptions&, const ProgressFn&, FlowCarry& carry);
 
 /// The range a field's values are mapped from onto [0, 1] before they are encoded as 8-bit
 /// grey for optical flow: a float field's (min, max) when it leaves [0, 1], else (0, 1).

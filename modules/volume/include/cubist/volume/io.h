@@ -192,6 +192,13 @@ private:
 /// A cube held in memory written chunked (ChunkedVdbWriter's layout), K frames a chunk.
 void saveChunkedVdb(const Cube&, const std::string& path, int chunkFrames, const VdbWriteOptions& = {});
 
+/// Frames [first, last] (t in `cube`'s grids) of every grid, moved by `shift` frames (to
+/// t + shift), as the chunk ChunkedVdbWriter::add takes: a window computed with margins,
+/// cropped to its own frames and put at their place in the whole cube. Leaves are copied whole
+/// (first and shift multiples of 8, else ValueError), tiles cut to the frames. Metadata is kept
+/// but value_min and value_max, which would describe the frames left out: the caller sets them.
+Cube cubeFrames(const Cube& cube, int first, int last, int shift);
+
 /// Frames a chunk of the .vdb at `path` holds when it is a chunked index, else 0. Reads the
 /// header only; the same errors as readVdbHeader.
 int vdbChunkFrames(const std::string& path);
