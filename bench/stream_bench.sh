@@ -26,6 +26,10 @@ else
   tmp=$(mktemp -d "${TMPDIR:-/tmp}/cubist-stream-bench.XXXXXX")
   trap 'rm -rf "$tmp"' EXIT
 fi
+# a copy of the program, so that a rebuild while the bench runs does not change it mid-table
+mkdir -p "$tmp/bin"
+cp "$1" "$(dirname "$1")/libcubist_commands.so" "$tmp/bin/"
+cubist=$tmp/bin/cubist
 export CUBIST_PROGRESS=0
 
 # size frames chunk-frames one-file(1/0)

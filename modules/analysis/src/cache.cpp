@@ -418,9 +418,8 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
         lopt.frames.last = hi;
         volume::Cube win = volume::loadCube(inputPath, lopt);
         volume::Cube chunks[3]; // by group: importance, orientation, flow
-        if (imp && ori) computeImportanceAndOrientation(win, r.fields);
-        else if (imp) computeImportance(win, r.fields);
-        else if (ori) computeOrientation(win, r.fields);
+        // The flow first, on its own frames, so that its copy of them is gone before the
+        // fields are added to the window (memory: the window's colour and one stage's grids).
         if (flow) {
             const std::string field = r.flowOptions.field.empty() ? win.defaultField() : r.flowOptions.field;
             if (a == b && a == D - 1 && D > 1 && !iso) {
@@ -451,11 +450,15 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
                     lastFlow = volume::cubeFrames(only, b + 1 - subFirst, b + 1 - subFirst, subFirst);
             }
         }
-        volume::Cube fieldsOnly;
-        fieldsOnly.info = win.info;
-        for (const char* n : {kImportanceField, kOrientationField, kCoherenceField})
-            if (win.hasField(n)) volume::setGrid(fieldsOnly, volume::findGrid(win, n));
         if (imp || ori) {
+            if (imp && ori) computeImportanceAndOrientation(win, r.fields);
+            else if (imp) computeImportance(win, r.fields);
+            else computeOrientation(win, r.fields);
+            volume::Cube fieldsOnly;
+            fieldsOnly.info = win.info;
+            for (const char* n : {kImportanceField, kOrientationField, kCoherenceField})
+                if (win.hasField(n)) volume::setGrid(fieldsOnly, volume::findGrid(win, n));
+            win = volume::Cube(); // its colour, before the fields are copied into chunks
             const volume::Cube part = volume::cubeFrames(fieldsOnly, a - lo, b - lo, lo);
             if (imp) volume::setGrid(chunks[0], volume::findGrid(part, kImportanceField));
             if (ori) {
