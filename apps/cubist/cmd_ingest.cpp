@@ -5,10 +5,14 @@
 #include <cubist/core/atomic_file.h>
 #include <cubist/core/error.h>
 #include <cubist/core/input_file.h>
+#include <cubist/core/memory.h>
 #include <cubist/core/progress.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/precheck.h>
 
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <limits>
@@ -16,13 +20,45 @@
 
 namespace cubist::app {
 
+namespace {
+/// ingest's default for --chunk-frames: a video whose float RGB cube (the frames and scale
+/// asked for, as its container's header counts them) exceeds CUBIST_CHUNK_ABOVE (default
+/// 2 GiB) is written chunked, with chunks of at most 256 MiB (8 to 64 frames), so that ingest
+/// and every command after it holds a chunk, not the cube; anything else as one file. Says so
+/// in a note.
+int defaultChunkFrames(const std::string& input, volume::SourceKind kind, const std::string& ext, const std::string& sweep,
+                       const volume::LoadOptions& o)
+{
+    if (kind != volume::SourceKind::Video || ext != ".vdb" || sweep != "z") return 0;
+    std::uint64_t above = std::uint64_t(2) << 30;
+    if (const char* e = std::getenv("CUBIST_CHUNK_ABOVE"); e && *e) above = parseMemorySize(e, "CUBIST_CHUNK_ABOVE");
+    volume::Cube head;
+    try {
+        head = volume::readVideoHeader(input);
+    } catch (const Error&) {
+        return 0; // loading it says what is wrong
+    }
+    const int n = head.info.depth;
+    const int first = std::clamp(o.frames.first, 0, std::max(0, n - 1));
+    const int last = o.frames.last < 0 ? n - 1 : std::min(o.frames.last, n - 1);
+    const double frame = std::round(head.info.width * o.scale) * std::round(head.info.height * o.scale) * 12.0;
+    const double bytes = frame * std::max(0, last - first + 1);
+    if (!(frame > 0) || bytes <= double(above)) return 0;
+    const int k = std::clamp(int(double(256 << 20) / frame) / 8 * 8, 8, 64);
+    std::cerr << "cubist: note: " << printable(input) << ": " << formatBytes(bytes)
+              << " as float RGB, over CUBIST_CHUNK_ABOVE's " << formatBytes(double(above)) << ": written chunked, " << k
+              << " frames a file, so that memory holds a chunk, not the cube (--chunk-frames 0: one file)\n";
+    return k;
+}
+} // namespace
+
 void addIngest(CLI::App& app)
 {
     auto* c = app.add_subcommand("ingest", "Turn a video, image/EXR sequence or volume into a .vdb (or .vti) cube");
     struct Args {
         std::string input, output, frames, rawShape, rawType, rawName = "value", spacing,
             compression = "blosc", rawHeader, resample, q, sweep = "z";
-        int chunkFrames = 0;
+        int chunkFrames = -1; ///< -1: chosen (a long video is chunked), 0: one file
         std::vector<std::string> fields;
         double scale = 1, fps = 0;
         bool half = false, noAlpha = false;
@@ -45,11 +81,12 @@ void addIngest(CLI::App& app)
     c->add_option("--resample", a->resample, "grids (.vtr .vts, legacy .vtk grids, PLOT3D): image points WxHxD to resample onto (default: the grid's point counts)");
     c->add_option("--sweep", a->sweep, "volumes: the axis (x, y or z) that becomes the cube's depth, swept like a video's t "
                                        "(the index axes turned cyclically: x gives (y, z, x)); default z");
-    c->add_option("--chunk-frames", a->chunkFrames, "write a chunked .vdb for long cubes: an index OUTPUT beside OUTPUT.chunks-TOKEN/, "
+    auto* chunkOpt = c->add_option("--chunk-frames", a->chunkFrames, "write a chunked .vdb for long cubes: an index OUTPUT beside OUTPUT.chunks-TOKEN/, "
                                                     "K frames a file (a multiple of 8; 64 is a good size); videos and image or EXR "
-                                                    "sequences are streamed, one chunk held at a time");
+                                                    "sequences are streamed, one chunk held at a time; 0: one file. Default: a video "
+                                                    "whose float cube would exceed 2 GiB (CUBIST_CHUNK_ABOVE) is chunked, one file otherwise");
     c->add_option("--q", a->q, "PLOT3D: the solution (q) file (default: the one beside the grid by name, NAMExyz.bin -> NAMEq.bin)");
-    c->callback([a, fpsOpt] {
+    c->callback([a, fpsOpt, chunkOpt] {
         checkFps(*fpsOpt, a->fps);
         volume::LoadOptions o;
         if (!a->frames.empty()) o.frames = parseFrameRange(a->frames, "--frames");
@@ -99,12 +136,15 @@ void addIngest(CLI::App& app)
         ProgressBar bar("ingest " + a->input);
         o.progress = bar.fn();
         const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
+        const volume::SourceKind kind = volume::detectSource(a->input, o.raw.has_value());
+        if (chunkOpt->count() > 0 && a->chunkFrames < 0)
+            throw ValueError("--chunk-frames " + std::to_string(a->chunkFrames) + ": expected 0 (one file) or a multiple of 8 (8, 16, ... 64)");
+        if (a->chunkFrames < 0) a->chunkFrames = defaultChunkFrames(a->input, kind, ext, a->sweep, o);
         if (a->chunkFrames != 0) {
             if (ext != ".vdb") throw ValueError("--chunk-frames " + std::to_string(a->chunkFrames) + ": writes a chunked .vdb, not " + ext);
             if (a->chunkFrames < 8 || a->chunkFrames % 8 != 0)
                 throw ValueError("--chunk-frames " + std::to_string(a->chunkFrames) + ": expected a multiple of 8 (8, 16, ... 64)");
         }
-        const volume::SourceKind kind = volume::detectSource(a->input, o.raw.has_value());
         const bool stream = a->chunkFrames != 0 && (kind == volume::SourceKind::Video || kind == volume::SourceKind::ImageSequence ||
                                                     kind == volume::SourceKind::ExrSequence);
         volume::Cube cube;

@@ -3,6 +3,7 @@
 // values and failures mid-stream leave nothing behind.
 #include "test_support.h"
 
+#include <cstdlib>
 #include <filesystem>
 #include <gtest/gtest.h>
 
@@ -117,4 +118,39 @@ TEST(ChunkedCli, AnalyzeStreamsAChunkedCubeIntoCachesThatRenderReuses)
     test::expectErrorLine(runCubist({"analyze", d / "long.vdb", "--chunk-frames", "8", "-o", d / "fields.vdb"}),
                           {"--chunk-frames 8", "only into the cache"});
     EXPECT_FALSE(fs::exists(d / "fields.vdb"));
+}
+
+TEST(ChunkedCli, ALongVideoIsChunkedUnlessOneFileIsAsked)
+{
+    // The default threshold is 2 GiB of float RGB; CUBIST_CHUNK_ABOVE lowers it for this clip
+    // (320x240x150: 132 MiB).
+    test::TempDir d;
+    const std::string video = test::sourcePath("data-samples/box_320x240_150f.mp4");
+    const auto small = runCubist({"ingest", video, "-o", d / "small.vdb"});
+    ASSERT_EQ(small.status, 0) << small.err;
+    EXPECT_EQ(small.out.find("chunks"), std::string::npos) << small.out;
+    ::setenv("CUBIST_CHUNK_ABOVE", "100M", 1);
+    const auto lng = runCubist({"ingest", video, "-o", d / "long.vdb"});
+    const auto one = runCubist({"ingest", video, "-o", d / "one.vdb", "--chunk-frames", "0"});
+    const auto window = runCubist({"ingest", video, "-o", d / "window.vdb", "--frames", "0:49"});
+    ::setenv("CUBIST_CHUNK_ABOVE", "lots", 1);
+    const auto bad = runCubist({"ingest", video, "-o", d / "bad.vdb"});
+    ::unsetenv("CUBIST_CHUNK_ABOVE");
+    ASSERT_EQ(lng.status, 0) << lng.err;
+    EXPECT_NE(lng.out.find("320x240x150 in chunks of 64 frames"), std::string::npos) << lng.out;
+    EXPECT_NE(lng.err.find("written chunked, 64 frames a file"), std::string::npos) << lng.err;
+    EXPECT_NE(lng.err.find("--chunk-frames 0"), std::string::npos) << lng.err;
+    ASSERT_EQ(one.status, 0) << one.err;
+    EXPECT_EQ(one.out.find("chunks"), std::string::npos) << one.out;
+    ASSERT_EQ(window.status, 0) << window.err; // 50 frames: 44 MiB, under the threshold
+    EXPECT_EQ(window.out.find("chunks"), std::string::npos) << window.out;
+    test::expectErrorLine(bad, {"CUBIST_CHUNK_ABOVE", "lots"});
+    EXPECT_FALSE(fs::exists(d / "bad.vdb"));
+    test::expectErrorLine(runCubist({"ingest", video, "-o", d / "neg.vdb", "--chunk-frames", "-8"}), {"--chunk-frames -8"});
+    // the chunked and one-file cubes hold the same frames
+    for (const std::string t : {"0", "64", "149"}) {
+        ASSERT_EQ(runCubist({"slice", d / "long.vdb", "--time", t, "-o", d / ("a" + t + ".exr")}).status, 0);
+        ASSERT_EQ(runCubist({"slice", d / "one.vdb", "--time", t, "-o", d / ("b" + t + ".exr")}).status, 0);
+        EXPECT_EQ(test::slurp(d / ("a" + t + ".exr")), test::slurp(d / ("b" + t + ".exr"))) << "frame " << t;
+    }
 }
