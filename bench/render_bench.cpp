@@ -10,6 +10,7 @@
 #include "common/synthetic_video.h"
 
 #include <cubist/analysis/sat.h>
+#include <cubist/core/hash.h>
 #include <cubist/core/image.h>
 #include <cubist/render/rasteriser.h>
 #include <cubist/solids/bspline.h>
@@ -357,6 +358,16 @@ Subject& tiles(double depth)
 
 // --- Timing -------------------------------------------------------------------------------
 
+/// CUBIST_BENCH_HASH=1: prints the FNV-1a hash of the last image a benchmark drew, so that two
+/// builds can be shown to draw the same bits (with CUBIST_BENCH_ITERATIONS, the same frame).
+void printImageHash(const std::string& what, const Image& img)
+{
+    if (!std::getenv("CUBIST_BENCH_HASH")) return;
+    const std::uint64_t h =
+        fnv1a64(std::string(reinterpret_cast<const char*>(img.data.data()), img.data.size() * sizeof(float)));
+    std::fprintf(stderr, "image %s: %016llx\n", what.c_str(), static_cast<unsigned long long>(h));
+}
+
 /// Full frames: frame(T) + draw, T advancing by one frame per iteration (Subject::at), after
 /// one untimed frame at the current T (so that a ring buffer holds its window, as it does
 /// during playback). Counters: fps (iterations over the loop's wall time), the primitives of
@@ -379,6 +390,7 @@ void fullFrames(benchmark::State& state, Subject& s)
         benchmark::ClobberMemory();
     }
     const double secs = std::chrono::duration<double>(Clock::now() - start).count();
+    printImageHash("frame of " + std::to_string(primitives) + " primitives", img);
     const double n = double(state.iterations());
     state.counters["fps"] = n / secs;
     state.counters["primitives"] = double(primitives);
@@ -581,6 +593,7 @@ void BM_DrawOnly(benchmark::State& state, int which)
         benchmark::ClobberMemory();
     }
     const double secs = std::chrono::duration<double>(Clock::now() - start).count();
+    printImageHash("draw of " + splits()[which].name, img);
     state.counters["floor_pct"] = secs > 0 ? 100 * floorSeconds() * double(state.iterations()) / secs : 0;
 }
 

@@ -1,6 +1,8 @@
 #include "style_fixtures.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/hash.h>
+#include <cubist/draw/brushes.h>
 #include <cubist/render/rasteriser.h>
 #include <cubist/solids/shards.h>
 #include <cubist/style/ring.h>
@@ -10,6 +12,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <random>
 #include <tbb/global_control.h>
@@ -543,4 +547,105 @@ TEST(Rasteriser, SecondTexturesModulateSpritesPolygonsAndCells)
             ASSERT_NEAR(img.data[i * 4 + 2], 0.15f, 1e-5);
         }
     }
+}
+
+namespace {
+
+/// A sprite list that reaches every case of the composite: strokes of 0.2-40 px at any angle
+/// (axis-aligned ones among them, so a row's span is bounded by one pair of edges), degenerate
+/// and off-frame ones, each built-in brush, no mask, with and without the modulation texture,
+/// opacities near 0 and 1; as a first layer (the tile filled as drawn) and a second.
+DrawList spriteTorture(int W, int H, int n, std::uint32_t seed)
+{
+    DrawList d;
+    d.width = W;
+    d.height = H;
+    d.background = {0.2f, 0.3f, 0.4f};
+    d.backgroundAlpha = 0.9f;
+    std::vector<int> masks;
+    for (const auto& b : draw::builtinBrushes()) masks.push_back(d.addTexture(b));
+    auto mod = std::make_shared<Texture>();
+    mod->width = 13;
+    mod->height = 7;
+    for (int i = 0; i < 13 * 7; ++i) mod->data.push_back(float((i * 5) % 11) / 10);
+    const int m = d.addTexture(mod);
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u01(0, 1);
+    for (int layer = 0; layer < 2; ++layer) {
+        SpriteLayer sl;
+        for (int i = 0; i < n; ++i) {
+            Sprite s;
+            s.cx = -20 + (W + 40) * u01(rng);
+            s.cy = -20 + (H + 40) * u01(rng);
+            const float len = 0.2f + 20 * u01(rng) * u01(rng), wid = 0.2f + 6 * u01(rng);
+            const int kind = int(8 * u01(rng));
+            float th = 6.2831853f * u01(rng);
+            if (kind == 0) th = 0;
+            if (kind == 1) th = 1.5707964f;
+            const float c = kind == 1 ? 0.0f : std::cos(th), sn = kind == 0 ? 0.0f : std::sin(th);
+            s.ux = c * len;
+            s.uy = sn * len;
+            s.vx = -sn * wid;
+            s.vy = c * wid;
+            if (kind == 2 && i % 5 == 0) s.vx = s.ux, s.vy = s.uy; // degenerate
+            s.mask = kind == 3 ? -1 : masks[std::size_t(i) % masks.size()];
+            if (u01(rng) < 0.7f) s.modulate = {m, u01(rng)};
+            s.colour = {u01(rng), u01(rng), u01(rng)};
+            s.opacity = kind == 4 ? 1.0f : u01(rng);
+            s.id = std::uint32_t(i + 1 + layer * n);
+            sl.sprites.push_back(s);
+        }
+        d.layers.emplace_back(std::move(sl));
+    }
+    return d;
+}
+
+std::uint64_t imageHash(const Image& img)
+{
+    return fnv1a64(std::string(reinterpret_cast<const char*>(img.data.data()), img.data.size() * sizeof(float)));
+}
+
+} // namespace
+
+/// The composite's bits, recorded before it was vectorised further (issue 16, item 1): a
+/// change of the per-pixel arithmetic (an FMA, another order, a stepped row) changes them.
+/// CUBIST_GOLDEN_RECORD=1 prints the hashes instead of comparing.
+TEST(Sprites, CompositeReproducesRecordedBitsAtEveryThreadCount)
+{
+    const DrawList d = spriteTorture(203, 157, 6000, 17);
+    const bool record = std::getenv("CUBIST_GOLDEN_RECORD") != nullptr;
+    // every version of the composite the CPU runs (AVX2 where it has it, SSE2, scalar)
+    const char* before = std::getenv("CUBIST_SIMD");
+    const std::string kept = before ? before : "";
+    for (const char* simd : {"", "sse2", "scalar"}) {
+        SCOPED_TRACE(std::string("CUBIST_SIMD=") + simd);
+        if (*simd) setenv("CUBIST_SIMD", simd, 1);
+        else unsetenv("CUBIST_SIMD");
+        for (const bool withId : {false, true}) {
+            std::uint64_t first = 0;
+            for (const int threads : {1, 2, 3}) {
+                tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
+                render::RasterOptions o;
+                o.idChannel = withId;
+                render::RasterStats st;
+                Image img;
+                Rasteriser r;
+                r.draw(d, img, o, &st);
+                r.draw(d, img, o, &st); // a reused rasteriser and image draw the same
+                const std::uint64_t h = imageHash(img);
+                if (threads == 1) first = h;
+                EXPECT_EQ(h, first) << threads << " threads";
+                if (threads != 1) continue;
+                if (record) {
+                    std::printf("%s withId %d: hash %016llx composites %lld\n", simd, int(withId),
+                                static_cast<unsigned long long>(h), static_cast<long long>(st.composites));
+                    continue;
+                }
+                EXPECT_EQ(h, withId ? 0x18c3947815e998d7ull : 0xe4a60abaa88e12b0ull) << std::hex << h;
+                EXPECT_EQ(st.composites, 515002);
+            }
+        }
+    }
+    if (before) setenv("CUBIST_SIMD", kept.c_str(), 1);
+    else unsetenv("CUBIST_SIMD");
 }

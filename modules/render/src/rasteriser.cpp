@@ -6,14 +6,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <deque>
 #include <limits>
 #include <array>
 #include <tbb/parallel_for.h>
 #include <type_traits>
 #if defined(__SSE2__)
-#include <emmintrin.h>
-#include <xmmintrin.h>
+#include <immintrin.h>
 #endif
 
 namespace cubist::render {
@@ -84,6 +84,350 @@ inline double pointSegD(const Cell& c, double px, double py)
     const double dx = double(c.bx) - c.ax, dy = double(c.by) - c.ay, L2 = dx * dx + dy * dy;
     const double u = L2 > 0 ? std::clamp(((px - c.ax) * dx + (py - c.ay) * dy) / L2, 0.0, 1.0) : 0.0;
     return std::hypot(c.ax + u * dx - px, c.ay + u * dy - py);
+}
+
+/// One stroke's pixels in a tile, flattened over its rows (structure of arrays): the pixel's
+/// byte offset in the RGBA image, 16 (y * W + x), float(x), and its row's texel coordinates at x = 0 (Ub, Vb). Each array
+/// holds kRunSlack entries more than the tile's pixels: rows are written eight entries at a
+/// time, and the last group is padded.
+constexpr std::size_t kRunSlack = 16;
+struct Run {
+    std::vector<std::uint32_t> pix;
+    std::vector<float> fx, ub, vb;
+    void reserve(std::size_t n)
+    {
+        if (pix.size() >= n + kRunSlack) return;
+        pix.resize(n + kRunSlack);
+        fx.resize(n + kRunSlack);
+        ub.resize(n + kRunSlack);
+        vb.resize(n + kRunSlack);
+    }
+};
+
+/// The RGBA pixel at a byte offset.
+inline float* at(float* px, std::uint32_t offset) { return reinterpret_cast<float*>(reinterpret_cast<char*>(px) + offset); }
+
+/// What a stroke's pixels share: its level's bordered (coverage, modulation) texels, PW texel
+/// pairs a row, the texel steps per pixel in x, and its paint.
+struct Shade {
+    const float* tex;
+    int PW;
+    float dU, dV, opacity, base, strength, cr, cg, cb;
+    std::uint32_t id;
+};
+
+/// Composites a run's n pixels (padded to a multiple of 8 past n) into the premultiplied
+/// RGBA image px, and with ids (non-null) sets the id where the stroke's alpha is >= 0.5.
+/// Every version does per pixel exactly the scalar operations, in the same order (no FMA),
+/// so the bits do not depend on the version the CPU runs.
+/// The rule, one pixel at a time.
+template <bool kId>
+void compositeScalar(const std::uint32_t* pix, const float* fx, const float* ub, const float* vb, int n, const Shade& s,
+                     float* px, std::uint32_t* ids)
+{
+    const float* tex = s.tex;
+    const int PW = s.PW;
+    for (int i = 0; i < n; ++i) {
+        const float U = std::max(0.0f, ub[i] + fx[i] * s.dU), V = std::max(0.0f, vb[i] + fx[i] * s.dV);
+        const int iu = int(U), iv = int(V);
+        const float wu = U - float(iu), wv = V - float(iv);
+        const float* p00 = tex + (iv * PW + iu) * 2;
+        const float* p01 = p00 + PW * 2;
+        const float t0 = p00[0] + wu * (p00[2] - p00[0]), t1 = p01[0] + wu * (p01[2] - p01[0]);
+        const float m0 = p00[1] + wu * (p00[3] - p00[1]), m1 = p01[1] + wu * (p01[3] - p01[1]);
+        const float alpha = (t0 + wv * (t1 - t0)) * s.opacity;
+        const float f = (s.base + s.strength * (m0 + wv * (m1 - m0))) * alpha;
+        const float k = 1 - alpha;
+        float* dst = at(px, pix[i]);
+        dst[0] = s.cr * f + dst[0] * k;
+        dst[1] = s.cg * f + dst[1] * k;
+        dst[2] = s.cb * f + dst[2] * k;
+        dst[3] = alpha + dst[3] * k;
+        if constexpr (kId)
+            if (alpha >= 0.5f) ids[pix[i] >> 4] = s.id;
+    }
+}
+
+#if defined(__SSE2__)
+/// Four pixels at a time in SSE2 (the x86-64 baseline): the texel pairs of the four gathered
+/// and transposed to the coverage and modulation of each corner, then the scalar operations
+/// per lane, and R, G, B, A composited as one vector per pixel.
+template <bool kId>
+void compositeSse2(const std::uint32_t* pix, const float* fx, const float* ub, const float* vb, int n, const Shade& s,
+                   float* px, std::uint32_t* ids)
+{
+    const float* tex = s.tex;
+    const int PW = s.PW;
+    const __m128 col = _mm_setr_ps(s.cr, s.cg, s.cb, 1.0f);
+    const __m128 vdU = _mm_set1_ps(s.dU), vdV = _mm_set1_ps(s.dV), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f),
+                 vop = _mm_set1_ps(s.opacity), vbase = _mm_set1_ps(s.base), vstr = _mm_set1_ps(s.strength),
+                 half = _mm_set1_ps(0.5f);
+    alignas(16) int au[4], av[4];
+    for (int i = 0; i < n; i += 4) {
+        const __m128 X = _mm_loadu_ps(fx + i);
+        const __m128 U = _mm_max_ps(_mm_add_ps(_mm_loadu_ps(ub + i), _mm_mul_ps(X, vdU)), zero);
+        const __m128 V = _mm_max_ps(_mm_add_ps(_mm_loadu_ps(vb + i), _mm_mul_ps(X, vdV)), zero);
+        const __m128i iu = _mm_cvttps_epi32(U), iv = _mm_cvttps_epi32(V);
+        const __m128 wu = _mm_sub_ps(U, _mm_cvtepi32_ps(iu)), wv = _mm_sub_ps(V, _mm_cvtepi32_ps(iv));
+        _mm_store_si128(reinterpret_cast<__m128i*>(au), iu);
+        _mm_store_si128(reinterpret_cast<__m128i*>(av), iv);
+        const float* q0 = tex + (av[0] * PW + au[0]) * 2;
+        const float* q1 = tex + (av[1] * PW + au[1]) * 2;
+        const float* q2 = tex + (av[2] * PW + au[2]) * 2;
+        const float* q3 = tex + (av[3] * PW + au[3]) * 2;
+        __m128 t00 = _mm_loadu_ps(q0), m00 = _mm_loadu_ps(q1), t10 = _mm_loadu_ps(q2), m10 = _mm_loadu_ps(q3);
+        __m128 t01 = _mm_loadu_ps(q0 + PW * 2), m01 = _mm_loadu_ps(q1 + PW * 2), t11 = _mm_loadu_ps(q2 + PW * 2),
+               m11 = _mm_loadu_ps(q3 + PW * 2);
+        _MM_TRANSPOSE4_PS(t00, m00, t10, m10); // upper row: t00 m00 t10 m10 of each pixel
+        _MM_TRANSPOSE4_PS(t01, m01, t11, m11); // lower row
+        const __m128 t0 = _mm_add_ps(t00, _mm_mul_ps(wu, _mm_sub_ps(t10, t00)));
+        const __m128 m0 = _mm_add_ps(m00, _mm_mul_ps(wu, _mm_sub_ps(m10, m00)));
+        const __m128 t1 = _mm_add_ps(t01, _mm_mul_ps(wu, _mm_sub_ps(t11, t01)));
+        const __m128 m1 = _mm_add_ps(m01, _mm_mul_ps(wu, _mm_sub_ps(m11, m01)));
+        const __m128 alpha = _mm_mul_ps(_mm_add_ps(t0, _mm_mul_ps(wv, _mm_sub_ps(t1, t0))), vop);
+        const __m128 mw = _mm_add_ps(m0, _mm_mul_ps(wv, _mm_sub_ps(m1, m0)));
+        const __m128 f = _mm_mul_ps(_mm_add_ps(vbase, _mm_mul_ps(vstr, mw)), alpha);
+        const __m128 k = _mm_sub_ps(one, alpha);
+        const __m128 fa0 = _mm_unpacklo_ps(f, alpha), fa1 = _mm_unpackhi_ps(f, alpha);
+        const __m128 fac[4] = {_mm_shuffle_ps(fa0, fa0, _MM_SHUFFLE(1, 0, 0, 0)), _mm_shuffle_ps(fa0, fa0, _MM_SHUFFLE(3, 2, 2, 2)),
+                               _mm_shuffle_ps(fa1, fa1, _MM_SHUFFLE(1, 0, 0, 0)), _mm_shuffle_ps(fa1, fa1, _MM_SHUFFLE(3, 2, 2, 2))};
+        const __m128 ks[4] = {_mm_shuffle_ps(k, k, _MM_SHUFFLE(0, 0, 0, 0)), _mm_shuffle_ps(k, k, _MM_SHUFFLE(1, 1, 1, 1)),
+                              _mm_shuffle_ps(k, k, _MM_SHUFFLE(2, 2, 2, 2)), _mm_shuffle_ps(k, k, _MM_SHUFFLE(3, 3, 3, 3))};
+        const int lanes = std::min(4, n - i);
+        for (int j = 0; j < lanes; ++j) {
+            float* dst = at(px, pix[i + j]);
+            _mm_storeu_ps(dst, _mm_add_ps(_mm_mul_ps(col, fac[j]), _mm_mul_ps(_mm_loadu_ps(dst), ks[j])));
+        }
+        if constexpr (kId) {
+            const int m = _mm_movemask_ps(_mm_cmpge_ps(alpha, half));
+            for (int j = 0; j < lanes; ++j)
+                if (m >> j & 1) ids[pix[i + j] >> 4] = s.id;
+        }
+    }
+}
+
+/// Four floats at a and four at b, in the low and the high half.
+__attribute__((target("avx2"), always_inline)) inline __m256 loadPair(const float* a, const float* b)
+{
+    return _mm256_insertf128_ps(_mm256_castps128_ps256(_mm_loadu_ps(a)), _mm_loadu_ps(b), 1);
+}
+
+/// Eight pixels at a time in AVX2 (where the CPU has it): as the SSE2 version, pixels j and
+/// j + 4 sharing a register (one in each 128-bit half), so the 4 x 4 transposes and the
+/// per-pixel RGBA composite work within the halves.
+template <bool kId>
+__attribute__((target("avx2"))) void compositeAvx2(const std::uint32_t* pix, const float* fx, const float* ub,
+                                                   const float* vb, int n, const Shade& s, float* px, std::uint32_t* ids)
+{
+    const float* tex = s.tex;
+    const int PW2 = s.PW * 2;
+    const __m256 col = _mm256_setr_ps(s.cr, s.cg, s.cb, 1.0f, s.cr, s.cg, s.cb, 1.0f);
+    const __m256 vdU = _mm256_set1_ps(s.dU), vdV = _mm256_set1_ps(s.dV), zero = _mm256_setzero_ps(),
+                 one = _mm256_set1_ps(1.0f), vop = _mm256_set1_ps(s.opacity), vbase = _mm256_set1_ps(s.base),
+                 vstr = _mm256_set1_ps(s.strength), half = _mm256_set1_ps(0.5f);
+    const __m256i vPW = _mm256_set1_epi32(s.PW);
+    alignas(32) int off[8];
+    for (int i = 0; i < n; i += 8) {
+        const __m256 X = _mm256_loadu_ps(fx + i);
+        const __m256 U = _mm256_max_ps(_mm256_add_ps(_mm256_loadu_ps(ub + i), _mm256_mul_ps(X, vdU)), zero);
+        const __m256 V = _mm256_max_ps(_mm256_add_ps(_mm256_loadu_ps(vb + i), _mm256_mul_ps(X, vdV)), zero);
+        const __m256i iu = _mm256_cvttps_epi32(U), iv = _mm256_cvttps_epi32(V);
+        const __m256 wu = _mm256_sub_ps(U, _mm256_cvtepi32_ps(iu)), wv = _mm256_sub_ps(V, _mm256_cvtepi32_ps(iv));
+        // (iv PW + iu) 2, as the scalar int arithmetic
+        _mm256_store_si256(reinterpret_cast<__m256i*>(off),
+                           _mm256_slli_epi32(_mm256_add_epi32(_mm256_mullo_epi32(iv, vPW), iu), 1));
+        __m256 c[2][4];
+        for (int r = 0; r < 2; ++r) { // the texel pairs of texel row r of pixels j and j + 4
+            const float* q = tex + r * PW2;
+            const __m256 a0 = loadPair(q + off[0], q + off[4]), a1 = loadPair(q + off[1], q + off[5]),
+                         a2 = loadPair(q + off[2], q + off[6]), a3 = loadPair(q + off[3], q + off[7]);
+            const __m256 u0 = _mm256_unpacklo_ps(a0, a1), u1 = _mm256_unpacklo_ps(a2, a3);
+            const __m256 u2 = _mm256_unpackhi_ps(a0, a1), u3 = _mm256_unpackhi_ps(a2, a3);
+            c[r][0] = _mm256_shuffle_ps(u0, u1, _MM_SHUFFLE(1, 0, 1, 0)); // t00 (r 0) or t01 (r 1)
+            c[r][1] = _mm256_shuffle_ps(u0, u1, _MM_SHUFFLE(3, 2, 3, 2)); // m00 / m01
+            c[r][2] = _mm256_shuffle_ps(u2, u3, _MM_SHUFFLE(1, 0, 1, 0)); // t10 / t11
+            c[r][3] = _mm256_shuffle_ps(u2, u3, _MM_SHUFFLE(3, 2, 3, 2)); // m10 / m11
+        }
+        const __m256 t0 = _mm256_add_ps(c[0][0], _mm256_mul_ps(wu, _mm256_sub_ps(c[0][2], c[0][0])));
+        const __m256 m0 = _mm256_add_ps(c[0][1], _mm256_mul_ps(wu, _mm256_sub_ps(c[0][3], c[0][1])));
+        const __m256 t1 = _mm256_add_ps(c[1][0], _mm256_mul_ps(wu, _mm256_sub_ps(c[1][2], c[1][0])));
+        const __m256 m1 = _mm256_add_ps(c[1][1], _mm256_mul_ps(wu, _mm256_sub_ps(c[1][3], c[1][1])));
+        const __m256 alpha = _mm256_mul_ps(_mm256_add_ps(t0, _mm256_mul_ps(wv, _mm256_sub_ps(t1, t0))), vop);
+        const __m256 mw = _mm256_add_ps(m0, _mm256_mul_ps(wv, _mm256_sub_ps(m1, m0)));
+        const __m256 f = _mm256_mul_ps(_mm256_add_ps(vbase, _mm256_mul_ps(vstr, mw)), alpha);
+        const __m256 k = _mm256_sub_ps(one, alpha);
+        const __m256 fa0 = _mm256_unpacklo_ps(f, alpha), fa1 = _mm256_unpackhi_ps(f, alpha);
+        // pixels (j, j + 4): f f f alpha and k k k k of each, one per half
+        const __m256 fac[4] = {_mm256_shuffle_ps(fa0, fa0, _MM_SHUFFLE(1, 0, 0, 0)),
+                               _mm256_shuffle_ps(fa0, fa0, _MM_SHUFFLE(3, 2, 2, 2)),
+                               _mm256_shuffle_ps(fa1, fa1, _MM_SHUFFLE(1, 0, 0, 0)),
+                               _mm256_shuffle_ps(fa1, fa1, _MM_SHUFFLE(3, 2, 2, 2))};
+        const __m256 ks[4] = {_mm256_shuffle_ps(k, k, _MM_SHUFFLE(0, 0, 0, 0)), _mm256_shuffle_ps(k, k, _MM_SHUFFLE(1, 1, 1, 1)),
+                              _mm256_shuffle_ps(k, k, _MM_SHUFFLE(2, 2, 2, 2)), _mm256_shuffle_ps(k, k, _MM_SHUFFLE(3, 3, 3, 3))};
+        const int lanes = std::min(8, n - i);
+        for (int j = 0; j < 4; ++j) {
+            float* a = at(px, pix[i + j]);
+            if (lanes == 8 || j + 4 < lanes) { // a full group takes this branch only
+                float* b = at(px, pix[i + j + 4]);
+                const __m256 D = loadPair(a, b);
+                const __m256 R = _mm256_add_ps(_mm256_mul_ps(col, fac[j]), _mm256_mul_ps(D, ks[j]));
+                _mm_storeu_ps(a, _mm256_castps256_ps128(R));
+                _mm_storeu_ps(b, _mm256_extractf128_ps(R, 1));
+            } else if (j < lanes) {
+                const __m128 R = _mm_add_ps(_mm_mul_ps(_mm256_castps256_ps128(col), _mm256_castps256_ps128(fac[j])),
+                                            _mm_mul_ps(_mm_loadu_ps(a), _mm256_castps256_ps128(ks[j])));
+                _mm_storeu_ps(a, R);
+            }
+        }
+        if constexpr (kId) {
+            const int m = _mm256_movemask_ps(_mm256_cmp_ps(alpha, half, _CMP_GE_OQ));
+            for (int j = 0; j < lanes; ++j)
+                if (m >> j & 1) ids[pix[i + j] >> 4] = s.id;
+        }
+    }
+}
+#endif
+
+/// A stroke's rows within a tile: [ya, yb) x [tx0, tx1) and the per-row span rule's terms.
+struct StrokeRows {
+    float cx, cy, i00, i01, i10, i11, r00, r10, su, sv, dU, dV;
+    int ya, yb, tx0, tx1;
+    std::uint32_t W;
+};
+
+typedef float V8f __attribute__((vector_size(32)));
+typedef std::int32_t V8i __attribute__((vector_size(32)));
+typedef std::uint32_t V8u __attribute__((vector_size(32)));
+#define CUBIST_SPLAT8(v) {v, v, v, v, v, v, v, v}
+
+/// Lays out the stroke's pixels in the tile, row after row (the Run), padded to a group of 8
+/// with copies of the last pixel (the padding reads real texels and is never stored); returns
+/// their count. Eight rows at a time in GCC's vector types (the target's widest registers,
+/// the operations of the scalar rule per lane): a row's span is the x where |a| <= 1 and
+/// |b| <= 1 (a, b linear in x) between the pixel centres x + 0.5 in [cx + lo, cx + hi].
+/// Inlined into each version, so that it compiles for the version's target.
+__attribute__((always_inline)) inline int buildRun(const StrokeRows& g, Run& run)
+{
+    std::uint32_t* __restrict pix = run.pix.data();
+    float *__restrict fxs = run.fx.data(), *__restrict ubs = run.ub.data(), *__restrict vbs = run.vb.data();
+    const V8i iota = {0, 1, 2, 3, 4, 5, 6, 7};
+    const float ks[2] = {g.i00, g.i10}, rks[2] = {g.r00, g.r10}, cs[2] = {g.i01, g.i11};
+    const float A = (0.5f - g.cx) * g.dU, B = (0.5f - g.cx) * g.dV;
+    const V8f kMin = CUBIST_SPLAT8(-1e30f), kMax = CUBIST_SPLAT8(1e30f), kLow = CUBIST_SPLAT8(-1e8f),
+              kHigh = CUBIST_SPLAT8(1e8f);
+    const V8i tx0 = CUBIST_SPLAT8(g.tx0), tx1 = CUBIST_SPLAT8(g.tx1);
+    alignas(32) std::int32_t xas[8], xbs[8], oks[8];
+    alignas(32) float ubv[8], vbv[8];
+    int np = 0;
+    for (int y0 = g.ya; y0 < g.yb; y0 += 8) {
+        const V8f dy = (__builtin_convertvector(y0 + iota, V8f) + 0.5f) - g.cy;
+        V8f lo = kMin, hi = kMax;
+        for (int q = 0; q < 2; ++q) { // -1 <= k (x + .5 - cx) + c0 <= 1
+            const V8f c0 = cs[q] * dy;
+            if (ks[q] == 0) {
+                hi = ((c0 < -1.0f) | (c0 > 1.0f)) ? kMin : hi;
+                continue;
+            }
+            const V8f e0 = (-1.0f - c0) * rks[q], e1 = (1.0f - c0) * rks[q];
+            const V8i swap = e0 > e1;
+            const V8f a = swap ? e1 : e0, b = swap ? e0 : e1;
+            lo = lo < a ? a : lo; // std::max(lo, a)
+            hi = b < hi ? b : hi; // std::min(hi, b)
+        }
+        // pxCeil and pxFloor in float: the clamp to +-1e8 and the truncation give what the
+        // double versions give for a float
+        V8f va = (g.cx + lo) - 0.5f, vb = (g.cx + hi) - 0.5f;
+        va = va > kLow ? (va < kHigh ? va : kHigh) : kLow;
+        vb = vb > kLow ? (vb < kHigh ? vb : kHigh) : kLow;
+        V8i xa = __builtin_convertvector(va, V8i), xb = __builtin_convertvector(vb, V8i);
+        xa -= va > __builtin_convertvector(xa, V8f); // ceil: masks are -1
+        xb += vb < __builtin_convertvector(xb, V8f); // floor
+        xb += 1;
+        xa = tx0 < xa ? xa : tx0;
+        xb = xb < tx1 ? xb : tx1;
+        // U = (a + 1) su - 0.5 + 1 (the border), in [0.5, W + 0.5] up to rounding
+        const V8f Ub = ((A + (cs[0] * dy) * g.su) + g.su) + 0.5f, Vb = ((B + (cs[1] * dy) * g.sv) + g.sv) + 0.5f;
+        const V8i ok = hi >= lo;
+        __builtin_memcpy(xas, &xa, sizeof xa);
+        __builtin_memcpy(xbs, &xb, sizeof xb);
+        __builtin_memcpy(oks, &ok, sizeof ok);
+        __builtin_memcpy(ubv, &Ub, sizeof Ub);
+        __builtin_memcpy(vbv, &Vb, sizeof Vb);
+        const int nRows = std::min(8, g.yb - y0);
+        for (int j = 0; j < nRows; ++j) {
+            const int x0 = xas[j], x1 = xbs[j];
+            if (!oks[j] || x1 <= x0) continue;
+            const std::uint32_t rowPix = std::uint32_t(y0 + j) * g.W;
+            const V8f U = CUBIST_SPLAT8(ubv[j]), V = CUBIST_SPLAT8(vbv[j]);
+            // eight entries at a time: those past the row are overwritten by the next row or
+            // the padding (the buffers hold kRunSlack more)
+            for (int x = x0, k = np; x < x1; x += 8, k += 8) {
+                const V8i xs = x + iota;
+                const V8u p = (rowPix + V8u(xs)) << 4;
+                const V8f f = __builtin_convertvector(xs, V8f);
+                __builtin_memcpy(pix + k, &p, sizeof p);
+                __builtin_memcpy(fxs + k, &f, sizeof f);
+                __builtin_memcpy(ubs + k, &U, sizeof U);
+                __builtin_memcpy(vbs + k, &V, sizeof V);
+            }
+            np += x1 - x0;
+        }
+    }
+    if (np == 0) return 0;
+    for (int j = 0; j < 8; ++j) {
+        pix[np + j] = pix[np - 1];
+        fxs[np + j] = fxs[np - 1];
+        ubs[np + j] = ubs[np - 1];
+        vbs[np + j] = vbs[np - 1];
+    }
+    return np;
+}
+#undef CUBIST_SPLAT8
+
+/// Draws a stroke's pixels in a tile; returns how many.
+using StrokeFn = int (*)(const StrokeRows&, Run&, const Shade&, float* px, std::uint32_t* ids);
+
+template <bool kId>
+int strokeScalar(const StrokeRows& g, Run& r, const Shade& s, float* px, std::uint32_t* ids)
+{
+    const int n = buildRun(g, r);
+    compositeScalar<kId>(r.pix.data(), r.fx.data(), r.ub.data(), r.vb.data(), n, s, px, ids);
+    return n;
+}
+#if defined(__SSE2__)
+template <bool kId>
+int strokeSse2(const StrokeRows& g, Run& r, const Shade& s, float* px, std::uint32_t* ids)
+{
+    const int n = buildRun(g, r);
+    compositeSse2<kId>(r.pix.data(), r.fx.data(), r.ub.data(), r.vb.data(), n, s, px, ids);
+    return n;
+}
+template <bool kId>
+__attribute__((target("avx2"))) int strokeAvx2(const StrokeRows& g, Run& r, const Shade& s, float* px, std::uint32_t* ids)
+{
+    const int n = buildRun(g, r);
+    compositeAvx2<kId>(r.pix.data(), r.fx.data(), r.ub.data(), r.vb.data(), n, s, px, ids);
+    return n;
+}
+#endif
+
+/// The widest version the CPU runs; the environment's CUBIST_SIMD=sse2 or scalar asks for a
+/// narrower one (the tests compare their bits).
+StrokeFn strokeFunction(bool withId)
+{
+    const char* env = std::getenv("CUBIST_SIMD");
+    const std::string want = env ? env : "";
+    if (want == "scalar") return withId ? strokeScalar<true> : strokeScalar<false>;
+#if defined(__SSE2__)
+    static const bool avx2 = [] {
+        __builtin_cpu_init();
+        return __builtin_cpu_supports("avx2") != 0;
+    }();
+    if (avx2 && want != "sse2") return withId ? strokeAvx2<true> : strokeAvx2<false>;
+    return withId ? strokeSse2<true> : strokeSse2<false>;
+#else
+    return withId ? strokeScalar<true> : strokeScalar<false>;
+#endif
 }
 
 } // namespace
@@ -476,8 +820,15 @@ struct Rasteriser::Impl {
                 }
             }
         });
+        if (std::size_t(W) * H > std::size_t(1) << 28) // the runs' byte offsets are 32-bit
+            throw ValueError("sprite layer on a frame of " + std::to_string(W) + "x" + std::to_string(H) +
+                             " pixels (at most 2^28 pixels)");
+        const StrokeFn stroke = strokeFunction(withId);
+        const std::size_t tilePixels = std::size_t(tile) * tile;
         forTiles([&](int tile, int tx0, int ty0, int tx1, int ty1) {
             if (fill) fillRect(tx0, ty0, tx1, ty1);
+            thread_local Run run;
+            run.reserve(tilePixels);
             std::int64_t composites = 0;
             const std::uint32_t* items = binItems.data() + binStart[tile];
             const std::size_t count = binStart[tile + 1] - binStart[tile];
@@ -513,140 +864,13 @@ struct Rasteriser::Impl {
                 const float strength = s.modulate.texture >= 0 ? s.modulate.strength : 0.0f;
                 const float base = 1 - strength; // the modulation factor is base + strength * m
                 const float opacity = s.opacity, cr = s.colour[0], cg = s.colour[1], cbl = s.colour[2];
-                const std::uint32_t id = s.id;
                 const float r00 = i00 != 0 ? 1 / i00 : 0, r10 = i10 != 0 ? 1 / i10 : 0;
                 // texel coordinates in the bordered texture are linear in x along a row
                 const float dU = i00 * su, dV = i10 * sv;
-                for (int y = ya; y < yb; ++y) {
-                    const float dy = y + 0.5f - s.cy;
-                    // the row's span where |a| <= 1 and |b| <= 1 (a, b linear in x)
-                    float lo = -1e30f, hi = 1e30f;
-                    auto clip = [&](float k, float rk, float c0) { // -1 <= k (x + .5 - cx) + c0 <= 1
-                        if (k == 0) {
-                            if (c0 < -1 || c0 > 1) hi = -1e30f;
-                            return;
-                        }
-                        float e0 = (-1 - c0) * rk, e1 = (1 - c0) * rk;
-                        if (e0 > e1) std::swap(e0, e1);
-                        lo = std::max(lo, e0);
-                        hi = std::min(hi, e1);
-                    };
-                    clip(i00, r00, i01 * dy);
-                    clip(i10, r10, i11 * dy);
-                    if (!(hi >= lo)) continue;
-                    // pixel centres x + 0.5 in [cx + lo, cx + hi]
-                    const int xa = std::max(tx0, pxCeil(s.cx + lo - 0.5f));
-                    const int xb = std::min(tx1, pxFloor(s.cx + hi - 0.5f) + 1);
-                    if (xb <= xa) continue;
-                    // U = (a + 1) su - 0.5 + 1 (the border), in [0.5, W + 0.5] up to rounding
-                    const float Ub = (0.5f - s.cx) * dU + i01 * dy * su + su + 0.5f;
-                    const float Vb = (0.5f - s.cx) * dV + i11 * dy * sv + sv + 0.5f;
-                    float* __restrict dst = &px[(std::size_t(y) * W + xa) * 4];
-                    const float* __restrict tex = tx;
-                    auto run = [&](auto withIdTag) {
-                        constexpr bool kId = decltype(withIdTag)::value;
-#if defined(__SSE2__)
-                        // The scalar arithmetic below, four lanes at a time, each lane's
-                        // operations in the same order (the same bits): the two rows' texel
-                        // pairs (coverage, modulation) interpolated in x together, then in y,
-                        // and R, G, B, A composited as one vector.
-                        const __m128 col = _mm_setr_ps(cr, cg, cbl, 1.0f);
-                        int x = xa;
-                        if constexpr (!kId) {
-                            // Four pixels at a time: the same operations per lane, the texels
-                            // of the four gathered and transposed to coverage and modulation
-                            // of each corner.
-                            const __m128 vdU = _mm_set1_ps(dU), vdV = _mm_set1_ps(dV), vUb = _mm_set1_ps(Ub),
-                                         vVb = _mm_set1_ps(Vb), zero = _mm_setzero_ps(), one = _mm_set1_ps(1.0f),
-                                         vop = _mm_set1_ps(opacity), vbase = _mm_set1_ps(base),
-                                         vstr = _mm_set1_ps(strength);
-                            const __m128i step = _mm_setr_epi32(0, 1, 2, 3);
-                            alignas(16) int au[4], av[4];
-                            for (; x + 4 <= xb; x += 4, dst += 16) {
-                                const __m128 fx = _mm_cvtepi32_ps(_mm_add_epi32(_mm_set1_epi32(x), step));
-                                const __m128 U = _mm_max_ps(_mm_add_ps(vUb, _mm_mul_ps(fx, vdU)), zero);
-                                const __m128 V = _mm_max_ps(_mm_add_ps(vVb, _mm_mul_ps(fx, vdV)), zero);
-                                const __m128i iu = _mm_cvttps_epi32(U), iv = _mm_cvttps_epi32(V);
-                                const __m128 wu = _mm_sub_ps(U, _mm_cvtepi32_ps(iu)), wv = _mm_sub_ps(V, _mm_cvtepi32_ps(iv));
-                                _mm_store_si128(reinterpret_cast<__m128i*>(au), iu);
-                                _mm_store_si128(reinterpret_cast<__m128i*>(av), iv);
-                                const float* q0 = tex + (av[0] * PW + au[0]) * 2;
-                                const float* q1 = tex + (av[1] * PW + au[1]) * 2;
-                                const float* q2 = tex + (av[2] * PW + au[2]) * 2;
-                                const float* q3 = tex + (av[3] * PW + au[3]) * 2;
-                                __m128 t00 = _mm_loadu_ps(q0), m00 = _mm_loadu_ps(q1), t10 = _mm_loadu_ps(q2),
-                                       m10 = _mm_loadu_ps(q3);
-                                __m128 t01 = _mm_loadu_ps(q0 + PW * 2), m01 = _mm_loadu_ps(q1 + PW * 2),
-                                       t11 = _mm_loadu_ps(q2 + PW * 2), m11 = _mm_loadu_ps(q3 + PW * 2);
-                                _MM_TRANSPOSE4_PS(t00, m00, t10, m10); // upper row: t00 m00 t10 m10 of each pixel
-                                _MM_TRANSPOSE4_PS(t01, m01, t11, m11); // lower row
-                                const __m128 t0 = _mm_add_ps(t00, _mm_mul_ps(wu, _mm_sub_ps(t10, t00)));
-                                const __m128 m0 = _mm_add_ps(m00, _mm_mul_ps(wu, _mm_sub_ps(m10, m00)));
-                                const __m128 t1 = _mm_add_ps(t01, _mm_mul_ps(wu, _mm_sub_ps(t11, t01)));
-                                const __m128 m1 = _mm_add_ps(m01, _mm_mul_ps(wu, _mm_sub_ps(m11, m01)));
-                                const __m128 alpha = _mm_mul_ps(_mm_add_ps(t0, _mm_mul_ps(wv, _mm_sub_ps(t1, t0))), vop);
-                                const __m128 mw = _mm_add_ps(m0, _mm_mul_ps(wv, _mm_sub_ps(m1, m0)));
-                                const __m128 f = _mm_mul_ps(_mm_add_ps(vbase, _mm_mul_ps(vstr, mw)), alpha);
-                                const __m128 k = _mm_sub_ps(one, alpha);
-                                const __m128 fa0 = _mm_unpacklo_ps(f, alpha), fa1 = _mm_unpackhi_ps(f, alpha);
-                                const __m128 fac[4] = {_mm_shuffle_ps(fa0, fa0, _MM_SHUFFLE(1, 0, 0, 0)),
-                                                       _mm_shuffle_ps(fa0, fa0, _MM_SHUFFLE(3, 2, 2, 2)),
-                                                       _mm_shuffle_ps(fa1, fa1, _MM_SHUFFLE(1, 0, 0, 0)),
-                                                       _mm_shuffle_ps(fa1, fa1, _MM_SHUFFLE(3, 2, 2, 2))};
-                                const __m128 ks[4] = {_mm_shuffle_ps(k, k, _MM_SHUFFLE(0, 0, 0, 0)),
-                                                      _mm_shuffle_ps(k, k, _MM_SHUFFLE(1, 1, 1, 1)),
-                                                      _mm_shuffle_ps(k, k, _MM_SHUFFLE(2, 2, 2, 2)),
-                                                      _mm_shuffle_ps(k, k, _MM_SHUFFLE(3, 3, 3, 3))};
-                                for (int j = 0; j < 4; ++j) {
-                                    const __m128 D = _mm_loadu_ps(dst + 4 * j);
-                                    _mm_storeu_ps(dst + 4 * j, _mm_add_ps(_mm_mul_ps(col, fac[j]), _mm_mul_ps(D, ks[j])));
-                                }
-                            }
-                        }
-                        for (; x < xb; ++x, dst += 4) {
-                            const float U = std::max(0.0f, Ub + float(x) * dU), V = std::max(0.0f, Vb + float(x) * dV);
-                            const int iu = int(U), iv = int(V);
-                            const float wu = U - float(iu), wv = V - float(iv);
-                            const float* p00 = tex + (iv * PW + iu) * 2;
-                            const __m128 A = _mm_loadu_ps(p00), B = _mm_loadu_ps(p00 + PW * 2);
-                            const __m128 X = _mm_movelh_ps(A, B);  // t00 m00 t01 m01 (left texels)
-                            const __m128 Y = _mm_movehl_ps(B, A);  // the right texels
-                            const __m128 L = _mm_add_ps(X, _mm_mul_ps(_mm_set1_ps(wu), _mm_sub_ps(Y, X))); // t0 m0 t1 m1
-                            const __m128 L1 = _mm_movehl_ps(L, L); // t1 m1
-                            const __m128 R = _mm_add_ps(L, _mm_mul_ps(_mm_set1_ps(wv), _mm_sub_ps(L1, L)));
-                            const float alpha = _mm_cvtss_f32(R) * opacity;
-                            const float f = (base + strength * _mm_cvtss_f32(_mm_shuffle_ps(R, R, 1))) * alpha;
-                            const __m128 fac = _mm_setr_ps(f, f, f, alpha);
-                            const __m128 D = _mm_loadu_ps(dst);
-                            _mm_storeu_ps(dst, _mm_add_ps(_mm_mul_ps(col, fac), _mm_mul_ps(D, _mm_set1_ps(1 - alpha))));
-                            if constexpr (kId)
-                                if (alpha >= 0.5f) ids[std::size_t(y) * W + x] = id;
-                        }
-#else
-                        for (int x = xa; x < xb; ++x, dst += 4) {
-                            const float U = std::max(0.0f, Ub + float(x) * dU), V = std::max(0.0f, Vb + float(x) * dV);
-                            const int iu = int(U), iv = int(V);
-                            const float wu = U - float(iu), wv = V - float(iv);
-                            const float* p00 = tex + (iv * PW + iu) * 2;
-                            const float* p01 = p00 + PW * 2;
-                            const float t0 = p00[0] + wu * (p00[2] - p00[0]), t1 = p01[0] + wu * (p01[2] - p01[0]);
-                            const float m0 = p00[1] + wu * (p00[3] - p00[1]), m1 = p01[1] + wu * (p01[3] - p01[1]);
-                            const float alpha = (t0 + wv * (t1 - t0)) * opacity;
-                            const float f = (base + strength * (m0 + wv * (m1 - m0))) * alpha;
-                            const float k = 1 - alpha;
-                            dst[0] = cr * f + dst[0] * k;
-                            dst[1] = cg * f + dst[1] * k;
-                            dst[2] = cbl * f + dst[2] * k;
-                            dst[3] = alpha + dst[3] * k;
-                            if constexpr (kId)
-                                if (alpha >= 0.5f) ids[std::size_t(y) * W + x] = id;
-                        }
-#endif
-                    };
-                    if (withId) run(std::true_type{});
-                    else run(std::false_type{});
-                    composites += xb - xa;
-                }
+                const StrokeRows rows{s.cx, s.cy, i00, i01, i10, i11, r00, r10, su, sv, dU, dV, ya, yb, tx0, tx1, std::uint32_t(W)};
+                const Shade sh{tx, PW, dU, dV, opacity, base, strength, cr, cg, cbl, s.id};
+                const int np = stroke(rows, run, sh, px, withId ? ids.data() : nullptr);
+                composites += np;
             }
             tileTests[tile] = composites;
         });

@@ -39,6 +39,9 @@ struct Worm {
     const solids::Track& py() const { return posed ? posed->second : *y; }
     /// The data tracks of StyleParams::data (null where off): colour, size, opacity, texture.
     const solids::Track *dataColour = nullptr, *dataSize = nullptr, *dataOpacity = nullptr, *dataTexture = nullptr;
+    /// The solid's interval and its brush's random unit, kept here: a frame visits the worms in
+    /// drawing order, the solids in another, so reading them there costs a cache miss a worm.
+    double t0 = 0, t1 = 0, brushUnit = 0;
 };
 
 /// data.size / data.opacity / data.texture: the factor at a value (out[0] for NaN).
@@ -124,6 +127,9 @@ public:
                    so->t1 < s.depth - 1,
                    poseOf(p.transform, so->id, s.width, s.height),
                    std::uint32_t(so - s.solids->data()) + 1, false, solids::BSplineLayout{0, 0, 4}, 0, 0, nullptr};
+            w.t0 = so->t0;
+            w.t1 = so->t1;
+            w.brushUnit = unit(so->id, 103);
             if (mColourBy) w.dataColour = &so->track(dp.colour.field);
             if (mSizeBy) w.dataSize = &so->track(dp.size.field);
             if (mOpacityBy) w.dataOpacity = &so->track(dp.opacity.field);
@@ -194,6 +200,7 @@ public:
         mOrient = mP.orientation == StrokeOrientation::Track    ? Orient::Track
                   : mP.orientation == StrokeOrientation::Motion ? Orient::Motion
                                                                 : Orient::Fixed;
+        mNeedSpeed = mOrient == Orient::Motion || mP.stretch != 0;
         mSelect = mP.brushSelect == BrushSelect::Random        ? Select::Random
                   : mP.brushSelect == BrushSelect::Size        ? Select::Size
                   : mP.brushSelect == BrushSelect::Orientation ? Select::Orientation
@@ -231,7 +238,7 @@ public:
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
                 const Worm& w = mWorms[i];
                 const double ts = t + w.pose.dt;
-                if (ts < w.solid->t0 || ts > w.solid->t1) continue;
+                if (ts < w.t0 || ts > w.t1) continue;
                 const double alpha = opacityAt(w, ts);
                 if (!(alpha > 0)) continue;
                 double v[kK], dx, dy;
@@ -243,7 +250,9 @@ public:
                 const double size = w.sizeFactor * w.pose.scale * (1 - (1 - mP.importanceScale) * imp) *
                                       (w.dataSize ? mSizeBy->at(w.dataSize->at(ts)) : 1.0);
                 const double L = 0.5 * mP.length * size, Wd = 0.5 * mP.width * size;
-                const double speed = std::hypot(vx, vy);
+                // the speed only orients by motion and stretches (stretch 0 stretches by 0
+                // whatever the speed, NaN and infinity included: no stroke then moves)
+                const double speed = mNeedSpeed ? std::hypot(vx, vy) : 0.0;
                 double th;
                 if (mOrient == Orient::Track && w.ori)
                     th = v[5] + w.pose.angle;
@@ -299,8 +308,8 @@ public:
         double alpha = mP.opacity;
         if (w.dataOpacity) alpha *= mOpacityBy->at(w.dataOpacity->at(ts));
         if (mP.fadeFrames > 0) {
-            if (w.bornInside) alpha *= std::min(1.0, (ts - w.solid->t0) / mP.fadeFrames);
-            if (w.endsInside) alpha *= std::min(1.0, (w.solid->t1 - ts) / mP.fadeFrames);
+            if (w.bornInside) alpha *= std::min(1.0, (ts - w.t0) / mP.fadeFrames);
+            if (w.endsInside) alpha *= std::min(1.0, (w.t1 - ts) / mP.fadeFrames);
         }
         return alpha;
     }
@@ -336,7 +345,7 @@ public:
                 strokes.clear();
                 // the worm at track time s lies at plane time s - dt: cut with the plane moved by dt
                 const Vec3 o{plane.origin[0], plane.origin[1], plane.origin[2] + w.pose.dt};
-                for (const double ts : solids::planeCrossings(w.px(), w.py(), w.solid->t0, w.solid->t1, o, pm.n)) {
+                for (const double ts : solids::planeCrossings(w.px(), w.py(), w.t0, w.t1, o, pm.n)) {
                     const double alpha = opacityAt(w, ts);
                     if (!(alpha > 0)) continue;
                     double v[kK], dx, dy;
@@ -510,7 +519,7 @@ private:
     /// The brush of a stroke of `size` at angle th (radians) and track time ts.
     int maskOf(const Worm& w, double size, double th, double ts, int nm) const
     {
-        if (mSelect == Select::Random) return int(unit(w.solid->id, 103) * nm);
+        if (mSelect == Select::Random) return int(w.brushUnit * nm);
         if (mSelect == Select::Size) // the largest strokes take the last mask
             return std::clamp(int(size / (1 + mP.sizeJitter) * nm), 0, nm - 1);
         if (mSelect == Select::Orientation) {
@@ -518,7 +527,7 @@ private:
             if (a < 0) a += M_PI;
             return std::min(nm - 1, int(a / M_PI * nm));
         } // time: each stroke steps through the atlas every 8 frames
-        return int((std::uint64_t(unit(w.solid->id, 103) * nm) + std::uint64_t(std::max(0.0, ts) / 8)) % nm);
+        return int((std::uint64_t(w.brushUnit * nm) + std::uint64_t(std::max(0.0, ts) / 8)) % nm);
     }
 
     PaintParams mP;
@@ -528,6 +537,7 @@ private:
     std::vector<double> mCtrl;
     std::vector<double> mRanges; ///< per packed worm, lo and hi of its kK tracks
     Orient mOrient = Orient::Track;
+    bool mNeedSpeed = true; ///< orientation by motion, or a stretch: a time plane's frame needs |velocity|
     Select mSelect = Select::Random;
     std::vector<TexturePtr> mMasks;
     TexturePtr mModulate;
