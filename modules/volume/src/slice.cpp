@@ -64,11 +64,10 @@ void sliceGridAs(const GridT& grid, const CubeInfo& info, const SliceGeometry& g
                     lo[k] = std::min(lo[k], c[k]);
                     hi[k] = std::max(hi[k], c[k]);
                 }
-            if (ts.begin(lo, hi)) {
-                // The tile's leaves in a table: the plane rows walk them by index.
-                for (int j = j0; j < j1; ++j)
-                    ts.template row<M>(g.pixelCenter(i0, j), g.du, i1 - i0,
-                                       &img.data[(std::size_t(j) * g.width + i0) * nc + c0], nc);
+            const auto kind = ts.begin(lo, hi);
+            if (kind == TileSampler<GridT>::Tile::Outside) continue; // every pixel stays 0
+            if (kind == TileSampler<GridT>::Tile::Table) {
+                ts.template tile<M>(g, i0, i1, j0, j1, img, c0); // the plane rows walk the tile's leaves by index
                 continue;
             }
             s.warm(lo, hi, M);

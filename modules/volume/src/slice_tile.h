@@ -9,6 +9,9 @@
 
 #include <cmath>
 #include <type_traits>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 namespace cubist::volume::detail {
 
@@ -27,17 +30,20 @@ public:
 
     GridSampler<GridT>& sampler() { return mGrid; }
 
+    enum class Tile { Outside, Table, TooLarge };
+
     /// Fills the table with the leaves that samples at points in [lo, hi] (index space: the
     /// bounding box of a tile's pixel centres, widened by a margin for the rounding of a row's
-    /// steps) read, for any interpolation. false: no point of the box is inside the cube, or
-    /// more than kMaxLeaves leaves; row() may not be called then.
-    bool begin(const Vec3& lo, const Vec3& hi)
+    /// steps) read, for any interpolation. Outside: no point of the box lies inside the cube
+    /// (every pixel stays 0); TooLarge: more than kMaxLeaves leaves. row() only after Table.
+    Tile begin(const Vec3& lo, const Vec3& hi)
     {
         int a[3], b[3];
         for (int k = 0; k < 3; ++k) {
             const double m = 1e-3 + 1e-12 * (std::abs(lo[k]) + std::abs(hi[k]));
             const int n = mN[k];
-            if (!(lo[k] <= hi[k]) || hi[k] < -0.5 - m || lo[k] > n - 0.5 + m) return false; // NaN, or none inside
+            if (hi[k] < -0.5 - m || lo[k] > n - 0.5 + m) return Tile::Outside;
+            if (!(lo[k] <= hi[k])) return Tile::TooLarge; // NaN: GridSampler's inside() decides
             const double l = std::max(lo[k], -0.5) - m, h = std::min(hi[k], n - 0.5) + m;
             // Taps: nearest floor(p + 0.5); linear floor(p), + 1; cubic floor(p) - 1 .. + 2.
             a[k] = std::clamp(floorInt(l) - 1, 0, n - 1) >> 3;
@@ -46,7 +52,7 @@ public:
             mHi[k] = std::min(b[k] * 8 + 7, n - 1);
         }
         const int nz = b[2] - a[2] + 1, ny = b[1] - a[1] + 1, nx = b[0] - a[0] + 1;
-        if (nx * ny * nz > kMaxLeaves) return false;
+        if (nx * ny * nz > kMaxLeaves) return Tile::TooLarge;
         mSy = nz;
         mSx = ny * nz;
         mE0 = a[0] * mSx + a[1] * mSy + a[2];
@@ -62,38 +68,55 @@ public:
                         mLeaf[e] = {mCst[e], 0u};
                     }
                 }
-        return true;
+        return Tile::Table;
     }
 
-    /// Samples n <= 16 points p, p + du, ... (each the previous plus du, as sliceCube steps) of
-    /// a tile that begin() prepared, into out, out + nc, ...; points outside the cube are left.
-    /// First every point's taps are located and their cache lines prefetched, then the samples
-    /// are computed: the misses of a row overlap instead of stalling one after another.
+    /// Samples the pixels [i0, i1) x [j0, j1) (at most 16 x 16) of lattice g, of a tile that
+    /// begin() prepared, into img's channels c0..; a row's points are pixelCenter(i0, j), then
+    /// each the previous plus du, as sliceCube steps; pixels outside the cube are left. First
+    /// every point's taps are located and their cache lines prefetched, the whole tile's, then
+    /// the samples are computed: the misses of a tile overlap instead of stalling in turn.
     template <Interp M>
-    void row(Vec3 p, const Vec3& du, int n, float* out, int nc)
+    void tile(const SliceGeometry& g, int i0, int i1, int j0, int j1, Image& img, int c0)
     {
-        constexpr int kRow = 16;
-        n = std::min(n, kRow);
+        constexpr int kTile = 16;
+        const int n = std::min(i1 - i0, kTile), rows = std::min(j1 - j0, kTile), nc = img.numChannels();
+        auto out = [&](int j) { return &img.data[(std::size_t(j) * g.width + i0) * nc + c0]; };
         if constexpr (M == Interp::Nearest) {
-            const V* src[kRow];
-            for (int k = 0; k < n; ++k, p = p + du) {
-                src[k] = inside(p) ? &nearest(p) : nullptr;
-                __builtin_prefetch(src[k]);
+            const V* src[kTile * kTile];
+            for (int r = 0; r < rows; ++r) {
+                const V** s = src + r * kTile;
+                Vec3 p = g.pixelCenter(i0, j0 + r);
+#if defined(__x86_64__)
+                if (hasAvx2()) {
+                    nearestAddresses(p, g.du, n, s);
+                    continue;
+                }
+#endif
+                for (int k = 0; k < n; ++k, p = p + g.du) {
+                    s[k] = inside(p) ? &nearest(p) : nullptr;
+                    __builtin_prefetch(s[k]);
+                }
             }
-            for (int k = 0; k < n; ++k, out += nc)
-                if (src[k]) store(out, *src[k]); // else stays 0
+            for (int r = 0; r < rows; ++r) {
+                float* o = out(j0 + r);
+                for (int k = 0; k < n; ++k, o += nc)
+                    if (const V* v = src[r * kTile + k]) store(o, *v); // else stays 0
+            }
         } else {
-            Vec3 pts[kRow];
-            bool in[kRow];
-            for (int k = 0; k < n; ++k, p = p + du) {
-                pts[k] = p;
-                in[k] = inside(p);
-                if (in[k]) prefetch<M>(p);
+            for (int r = 0; r < rows; ++r) {
+                Vec3 p = g.pixelCenter(i0, j0 + r);
+                for (int k = 0; k < n; ++k, p = p + g.du)
+                    if (inside(p)) prefetch<M>(p);
             }
-            for (int k = 0; k < n; ++k, out += nc) {
-                if (!in[k]) continue; // stays 0
-                if constexpr (M == Interp::Linear) linear(pts[k], out);
-                else cubic(pts[k], out);
+            for (int r = 0; r < rows; ++r) {
+                Vec3 p = g.pixelCenter(i0, j0 + r);
+                float* o = out(j0 + r);
+                for (int k = 0; k < n; ++k, p = p + g.du, o += nc) {
+                    if (!inside(p)) continue; // stays 0
+                    if constexpr (M == Interp::Linear) linear(p, o);
+                    else cubic(p, o);
+                }
             }
         }
     }
@@ -110,6 +133,44 @@ private:
     int mSx = 0, mSy = 0, mE0 = 0; ///< table index of leaf (lx, ly, lz): lx mSx + ly mSy + lz - mE0
     Leaf mLeaf[kMaxLeaves];
     V mCst[kMaxLeaves][4];
+
+#if defined(__x86_64__)
+    static bool hasAvx2()
+    {
+        static const bool yes = __builtin_cpu_supports("avx2");
+        return yes;
+    }
+
+    /// nearest()'s addresses of n points p, p + du, ... (nullptr outside), prefetched, with
+    /// the three axes in the lanes of one AVX2 register: the same double sums and
+    /// comparisons, floor(p + 0.5) by rounding instead of by conversion and correction.
+    __attribute__((target("avx2"))) void nearestAddresses(const Vec3& p0, const Vec3& du, int n, const V* src[]) const
+    {
+        __m256d p = _mm256_setr_pd(p0.x, p0.y, p0.z, 0.0);
+        const __m256d d = _mm256_setr_pd(du.x, du.y, du.z, 0.0);
+        const __m256d lo = _mm256_setr_pd(-0.5, -0.5, -0.5, -1.0);
+        const __m256d hi = _mm256_setr_pd(mEdge[0], mEdge[1], mEdge[2], 1.0);
+        const __m256d half = _mm256_set1_pd(0.5);
+        const __m128i vlo = _mm_setr_epi32(mLo[0], mLo[1], mLo[2], 0), vhi = _mm_setr_epi32(mHi[0], mHi[1], mHi[2], 0);
+        const __m128i stride = _mm_setr_epi32(mSx, mSy, 1, 0), shift = _mm_setr_epi32(6, 3, 0, 0);
+        const __m128i seven = _mm_set1_epi32(7);
+        for (int k = 0; k < n; ++k, p = _mm256_add_pd(p, d)) {
+            const __m256d in = _mm256_and_pd(_mm256_cmp_pd(p, lo, _CMP_GE_OQ), _mm256_cmp_pd(p, hi, _CMP_LE_OQ));
+            if (_mm256_movemask_pd(in) != 15) {
+                src[k] = nullptr;
+                continue;
+            }
+            __m128i c = _mm256_cvttpd_epi32(_mm256_floor_pd(_mm256_add_pd(p, half)));
+            c = _mm_min_epi32(_mm_max_epi32(c, vlo), vhi);
+            const __m128i e = _mm_mullo_epi32(_mm_srai_epi32(c, 3), stride);
+            const __m128i o = _mm_sllv_epi32(_mm_and_si128(c, seven), shift);
+            const __m128i h = _mm_hadd_epi32(e, o);
+            const __m128i s = _mm_hadd_epi32(h, h); // (sum of e, sum of o, ...)
+            src[k] = &at(_mm_cvtsi128_si32(s) - mE0, unsigned(_mm_extract_epi32(s, 1)));
+            __builtin_prefetch(src[k]);
+        }
+    }
+#endif
 
     bool inside(const Vec3& p) const
     {
