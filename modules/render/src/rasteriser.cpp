@@ -316,7 +316,7 @@ __attribute__((always_inline)) inline int buildRun(const StrokeRows& g, Run& run
     const V8f kMin = CUBIST_SPLAT8(-1e30f), kMax = CUBIST_SPLAT8(1e30f), kLow = CUBIST_SPLAT8(-1e8f),
               kHigh = CUBIST_SPLAT8(1e8f);
     const V8i tx0 = CUBIST_SPLAT8(g.tx0), tx1 = CUBIST_SPLAT8(g.tx1);
-    alignas(32) std::int32_t xas[8], xbs[8], oks[8];
+    alignas(32) std::int32_t xas[8], xbs[8];
     alignas(32) float ubv[8], vbv[8];
     int np = 0;
     for (int y0 = g.ya; y0 < g.yb; y0 += 8) {
@@ -347,16 +347,15 @@ __attribute__((always_inline)) inline int buildRun(const StrokeRows& g, Run& run
         xb = xb < tx1 ? xb : tx1;
         // U = (a + 1) su - 0.5 + 1 (the border), in [0.5, W + 0.5] up to rounding
         const V8f Ub = ((A + (cs[0] * dy) * g.su) + g.su) + 0.5f, Vb = ((B + (cs[1] * dy) * g.sv) + g.sv) + 0.5f;
-        const V8i ok = hi >= lo;
+        xb = hi >= lo ? xb : xa; // an empty span where the row misses the stroke
         __builtin_memcpy(xas, &xa, sizeof xa);
         __builtin_memcpy(xbs, &xb, sizeof xb);
-        __builtin_memcpy(oks, &ok, sizeof ok);
         __builtin_memcpy(ubv, &Ub, sizeof Ub);
         __builtin_memcpy(vbv, &Vb, sizeof Vb);
         const int nRows = std::min(8, g.yb - y0);
         for (int j = 0; j < nRows; ++j) {
             const int x0 = xas[j], x1 = xbs[j];
-            if (!oks[j] || x1 <= x0) continue;
+            if (x1 <= x0) continue;
             const std::uint32_t rowPix = std::uint32_t(y0 + j) * g.W;
             const V8f U = CUBIST_SPLAT8(ubv[j]), V = CUBIST_SPLAT8(vbv[j]);
             // eight entries at a time: those past the row are overwritten by the next row or
@@ -374,12 +373,14 @@ __attribute__((always_inline)) inline int buildRun(const StrokeRows& g, Run& run
         }
     }
     if (np == 0) return 0;
-    for (int j = 0; j < 8; ++j) {
-        pix[np + j] = pix[np - 1];
-        fxs[np + j] = fxs[np - 1];
-        ubs[np + j] = ubs[np - 1];
-        vbs[np + j] = vbs[np - 1];
-    }
+    const std::uint32_t lp = pix[np - 1];
+    const float lf = fxs[np - 1], lu = ubs[np - 1], lv = vbs[np - 1];
+    const V8u pp = CUBIST_SPLAT8(lp);
+    const V8f pf = CUBIST_SPLAT8(lf), pu = CUBIST_SPLAT8(lu), pv = CUBIST_SPLAT8(lv);
+    __builtin_memcpy(pix + np, &pp, sizeof pp);
+    __builtin_memcpy(fxs + np, &pf, sizeof pf);
+    __builtin_memcpy(ubs + np, &pu, sizeof pu);
+    __builtin_memcpy(vbs + np, &pv, sizeof pv);
     return np;
 }
 #undef CUBIST_SPLAT8
