@@ -441,6 +441,24 @@ TEST(PlaneVoronoi, BeyondTheLivesEndsAreExactOnlyWhereTheyAreNearest)
     expectBruteForce(s, p, obliquePlane({32, 24, 9}, 140, 48));
 }
 
+TEST(PlaneVoronoi, PastEveryLifeTheEndsDecideThePixels)
+{
+    // time_shift 20: every pixel of the x-t plane lies past every worm's life (by 1 to 39
+    // frames), and most of the oblique one's (worm times 15 to 85), so that the sites of most
+    // tiles are all bounded by their ends, exactly, and their pixels are owned from those
+    // distances alone (no blocks): ties on the tie pair's bisector x = 25 go to the exact
+    // search, and a radius ends the cells inside such tiles.
+    const auto s = farWorms();
+    auto p = voronoiParams();
+    p.transform.timeShift = 20;
+    for (const double radius : {0.0, 12.0, 30.0}) {
+        SCOPED_TRACE("radius " + std::to_string(radius));
+        p.voronoi.radius = radius;
+        expectBruteForce(s, p, xtPlane(40), 20);
+        expectBruteForce(s, p, obliquePlane({32, 24, 30}, 100, 48), 20);
+    }
+}
+
 TEST(PlaneVoronoi, BeyondAStraightWormsEndTheConeIsTight)
 {
     // A straight worm at speed V, x = 30 + V (t - 10) over t 0..10: past its end, the end is

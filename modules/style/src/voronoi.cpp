@@ -6,19 +6,22 @@
 // voronoi.time_scale pixels per frame (the 3D Voronoi cells the cones approximate), computed
 // exactly against the curve (solids::nearestOnSpans), per tile (about 8x8 time-scaled units,
 // whatever the pixel steps) only against the span boxes that survive an exact corner test
-// (tileSites), found in a grid of x/y columns once per coarse tile of 2x2 tiles and pruned
-// again per tile among the coarse tile's boxes (childSites). Most pixels never solve: each span is also cut
-// into chords within 0.02 of it, whose distances bound the curve's on both sides, and a site
-// whose tile lies wholly where its end (or start) is provably nearest (apexOf: the cone of its
-// speed bound from that end) is bounded by that point exactly. A whole tile is owned at once
-// where its centre's owner is certified at its corners (certifyTile); else it is halved into
-// blocks, each owned whole where the site nearest its centre by the bounds is certified at its
-// corners, and only the pixels of the smallest blocks that fail take every site's bounds in one
-// vectorised pass (chordBounds): a pixel whose least bound's site is below every other's is
-// owned without a solve, the rest solve. A style file's data.colour colours each cell by a
-// field along its worm (a track of that name) through the transfer function: at the worm's
-// point at the plane's time on a time plane, at the pixel's time (held within the worm's
-// life) on any other.
+// (tileSites), found in a grid of x/y columns once per coarse tile of 2x2 tiles (each ring of
+// columns reading only the box starts its gap leaves in reach) and pruned again per tile among
+// the coarse tile's boxes (childSites). Most pixels never solve: each span is also cut into
+// chords within 0.02 of it, whose distances bound the curve's on both sides, and a site whose
+// tile lies wholly where its end (or start) is provably nearest (apexOf: the cone of its speed
+// bound from that end) is bounded by that point exactly (and the searches for a tile's centre
+// take that point without a solve, apexNearest). A whole tile is owned at once where its
+// centre's owner is certified at its corners (certifyTile). Else, where every site is bounded
+// by its apex (beyond the lives), every pixel takes the sites' distances in one vectorised pass
+// (pixelBounds); elsewhere the tile is halved into blocks, each owned whole where the site
+// nearest its centre by the bounds is certified at its corners, and only the pixels of the
+// smallest blocks that fail take that pass. A pixel whose least bound's site is nearer than
+// every other's by more than their deviations is owned without a solve, the rest solve.
+// A style file's data.colour colours each cell by a field along its worm (a track of that
+// name) through the transfer function: at the worm's point at the plane's time on a time
+// plane, at the pixel's time (held within the worm's life) on any other.
 #include "detail/common.h"
 #include "detail/styles_impl.h"
 
@@ -195,168 +198,177 @@ public:
             const std::uint32_t* siteSpans = scratch.spans.data();
             const int nFast = alongRows ? x1 - x0 : y1 - y0, nSlow = alongRows ? y1 - y0 : x1 - x0;
             const std::size_t n = std::size_t(nFast) * nSlow, ns = sites.size();
+            if (ns == 0) return; // no site within the radius of any pixel here
+            TileScratch& S = scratch;
             // Sites whose nearest point is their end (or start) at every pixel here (apexOf)
             // are bounded exactly by that point instead of their chords.
-            scratch.apex.resize(ns);
-            for (std::size_t j = 0; j < ns; ++j) scratch.apex[j] = std::int8_t(apexOf(sites[j].worm, corner));
-            // The pixels in walk order: along the fast axis, boustrophedon (neighbours share
-            // sites and colours), and their centres time scaled (a worm's shift cancels in
-            // differences).
-            TileScratch& S = scratch;
-            S.pix.resize(n);
+            S.apex.resize(ns);
+            bool allApex = true;
+            for (std::size_t j = 0; j < ns; ++j) {
+                S.apex[j] = std::int8_t(apexOf(sites[j].worm, corner));
+                allApex = allApex && S.apex[j] >= 0;
+            }
+            // The pixels' centres, slow axis by fast axis, time scaled (a worm's shift cancels
+            // in differences), and their plane time; pixel i is (fi, si) = (i % nFast, i / nFast).
             S.px.resize(n), S.py.resize(n), S.pz.resize(n), S.pt.resize(n);
-            double mag = 0; // the largest coordinate, for rounding
-            for (int si = 0, i = 0; si < nSlow; ++si)
-                for (int fi0 = 0; fi0 < nFast; ++fi0, ++i) {
-                    const int fi = si % 2 ? nFast - 1 - fi0 : fi0;
-                    const int x = alongRows ? x0 + fi : x0 + si, y = alongRows ? y0 + si : y0 + fi;
-                    const Vec3 p = plane.pixelCenter(x, y);
-                    S.pix[std::size_t(i)] = {x, y, fi};
-                    S.px[std::size_t(i)] = p.x, S.py[std::size_t(i)] = p.y, S.pz[std::size_t(i)] = k * p.z, S.pt[std::size_t(i)] = p.z;
-                    mag = std::max({mag, std::abs(p.x), std::abs(p.y), std::abs(k * p.z)});
+            {
+                // as plane.pixelCenter computes them, term by term
+                const Vec3 o = plane.origin, du = plane.du, dv = plane.dv;
+                for (int si = 0; si < nSlow; ++si) {
+                    double *qx = S.px.data() + std::size_t(si) * nFast, *qy = S.py.data() + std::size_t(si) * nFast;
+                    double *qz = S.pz.data() + std::size_t(si) * nFast, *qt = S.pt.data() + std::size_t(si) * nFast;
+                    if (alongRows) {
+                        const double b = y0 + si + 0.5;
+                        for (int fi = 0; fi < nFast; ++fi) {
+                            const double a = x0 + fi + 0.5, z = o.z + a * du.z + b * dv.z;
+                            qx[fi] = o.x + a * du.x + b * dv.x, qy[fi] = o.y + a * du.y + b * dv.y, qz[fi] = k * z, qt[fi] = z;
+                        }
+                    } else {
+                        const double a = x0 + si + 0.5;
+                        for (int fi = 0; fi < nFast; ++fi) {
+                            const double b = y0 + fi + 0.5, z = o.z + a * du.z + b * dv.z;
+                            qx[fi] = o.x + a * du.x + b * dv.x, qy[fi] = o.y + a * du.y + b * dv.y, qz[fi] = k * z, qt[fi] = z;
+                        }
+                    }
                 }
+            }
+            // the largest coordinate, for rounding: affine in the pixel, so largest at a corner
+            double mag = 0;
+            for (const Vec3& c : corner) mag = std::max({mag, std::abs(c.x), std::abs(c.y), std::abs(c.z)});
+            mag *= 1 + 1e-12;
             const double room = 1e-8 * (1 + mag);
             S.mag = mag;
             const double radius = std::sqrt(R2); // infinite without one
             // Each pixel's owner is decided by the chords (prepareChords) wherever they can:
             // a site's distance lies within its chords' deviation eps of its chords' distance,
-            // so where the site of the least lower bound (chord distance - eps) has an upper
-            // bound (+ eps) below every other site's lower bound, it is strictly the nearest.
-            // The whole tile at once where the centre's owner is certified at its corners
-            // (certifyTile). Elsewhere, the exact search.
+            // so where the site nearest by its chords is nearer by more than the two sites'
+            // eps (and room for rounding) than every other site's chords, it is strictly the
+            // nearest. The whole tile at once where the centre's owner is certified at its
+            // corners (certifyTile). Elsewhere, the exact search.
             std::int64_t whole = -1;
             if (S.owner >= 0)
                 for (std::size_t a = 0; a < ns && whole < 0; ++a)
                     if (sites[a].worm == std::uint32_t(S.owner) && certifyTile(corner, sites, siteSpans, S.apex, a, S.q, 0, R2))
                         whole = std::int64_t(a);
-            if (whole < 0 && ns > 0) {
-                // read only at the pixels chordBounds takes, which it writes
-                S.lo1.resize(n), S.lo2.resize(n), S.up1.resize(n), S.a1.resize(n);
-                // Blocks of the tile, halved while they fail: a block is owned whole where
-                // the site of the least upper bound at its centre is certified at its corners
-                // (certifyTile, from that site's nearest chord point or its apex); blocks of at
-                // most kLeaf pixels that fail take every pixel's chord bounds.
-                S.own.assign(n, -1);
-                S.gi.resize(n);
-                S.idx.clear();
-                const auto at = [&](int si, int fi) { return std::size_t(si) * nFast + std::size_t(si % 2 ? nFast - 1 - fi : fi); };
-                const auto block = [&](auto& me, int f0, int f1, int s0, int s1) -> void {
-                    if ((f1 - f0) * (s1 - s0) <= kLeaf) {
-                        for (int si = s0; si < s1; ++si)
-                            for (int fi = f0; fi < f1; ++fi) S.idx.push_back(std::uint32_t(at(si, fi)));
-                        return;
-                    }
-                    std::array<Vec3, 4> bc;
-                    {
-                        int c = 0;
-                        for (int si : {s0, s1 - 1})
-                            for (int fi : {f0, f1 - 1}) {
-                                const std::size_t i = at(si, fi);
-                                bc[c++] = {S.px[i], S.py[i], S.pz[i]};
-                            }
-                    }
-                    const Vec3 mid = 0.25 * (bc[0] + bc[1] + bc[2] + bc[3]);
-                    double bestUp = kInf, epsA = 0;
-                    std::size_t a = 0;
-                    Vec3 q{0, 0, 0};
-                    for (std::size_t j = 0; j < ns; ++j) {
-                        Vec3 qj;
-                        double eps = 0, d2;
-                        if (S.apex[j] >= 0) {
-                            qj = mCones[sites[j].worm].e[S.apex[j]];
-                            d2 = dot(mid - qj, mid - qj);
-                        } else {
-                            eps = mChordEps[sites[j].worm];
-                            d2 = nearestChordPoint(sites[j], siteSpans, mid, qj);
+            double epsMax = 0; // the largest deviation (an apex's: rounding alone)
+            for (std::size_t j = 0; j < ns; ++j)
+                epsMax = std::max(epsMax, S.apex[j] >= 0 ? 1e-9 * (mCones[sites[j].worm].mag + mag) : mChordEps[sites[j].worm]);
+            const double mu = 2 * epsMax + room;
+            bool blocks = false;
+            if (whole < 0) {
+                if (allApex) {
+                    // every site is bounded exactly by its apex: every pixel's bounds at once
+                    // (cheaper than blocks' certificates, and vectorised)
+                    pixelBounds(sites, siteSpans, nullptr, n, S);
+                } else {
+                    // Blocks of the tile, halved while they fail: a block is owned whole where
+                    // the site of the least upper bound at its centre is certified at its corners
+                    // (certifyTile, from that site's nearest chord point or its apex); blocks of at
+                    // most kLeaf pixels that fail take every pixel's chord bounds.
+                    blocks = true;
+                    S.own.assign(n, -1);
+                    S.lo1.resize(n), S.lo2.resize(n), S.a1.resize(n), S.gi.resize(n);
+                    S.idx.clear();
+                    const auto at = [&](int si, int fi) { return std::size_t(si) * nFast + std::size_t(fi); };
+                    const auto block = [&](auto& me, int f0, int f1, int s0, int s1) -> void {
+                        if ((f1 - f0) * (s1 - s0) <= kLeaf) {
+                            for (int si = s0; si < s1; ++si)
+                                for (int fi = f0; fi < f1; ++fi) S.idx.push_back(std::uint32_t(at(si, fi)));
+                            return;
                         }
-                        const double up = std::sqrt(d2) + eps;
-                        if (up < bestUp) bestUp = up, a = j, q = qj, epsA = eps;
-                    }
-                    if (certifyTile(bc, sites, siteSpans, S.apex, a, q, epsA, R2)) {
-                        for (int si = s0; si < s1; ++si)
-                            for (int fi = f0; fi < f1; ++fi) S.own[at(si, fi)] = std::int64_t(a);
-                        return;
-                    }
-                    const int fm = f1 - f0 > 1 ? (f0 + f1) / 2 : f1, sm = s1 - s0 > 1 ? (s0 + s1) / 2 : s1;
-                    for (const auto& [a0, b0, a1, b1] : {std::array<int, 4>{f0, s0, fm, sm}, {fm, s0, f1, sm}, {f0, sm, fm, s1}, {fm, sm, f1, s1}})
-                        if (a0 < a1 && b0 < b1) me(me, a0, a1, b0, b1);
-                };
-                block(block, 0, nFast, 0, nSlow);
-                if (!S.idx.empty()) chordBounds(sites, siteSpans, S.idx.data(), S.idx.size(), S);
+                        std::array<Vec3, 4> bc;
+                        {
+                            int c = 0;
+                            for (int si : {s0, s1 - 1})
+                                for (int fi : {f0, f1 - 1}) {
+                                    const std::size_t i = at(si, fi);
+                                    bc[c++] = {S.px[i], S.py[i], S.pz[i]};
+                                }
+                        }
+                        const Vec3 mid = 0.25 * (bc[0] + bc[1] + bc[2] + bc[3]);
+                        double bestUp = kInf, epsA = 0;
+                        std::size_t a = 0;
+                        Vec3 q{0, 0, 0};
+                        for (std::size_t j = 0; j < ns; ++j) {
+                            Vec3 qj;
+                            double eps = 0, d2;
+                            if (S.apex[j] >= 0) {
+                                qj = mCones[sites[j].worm].e[S.apex[j]];
+                                d2 = dot(mid - qj, mid - qj);
+                            } else {
+                                eps = mChordEps[sites[j].worm];
+                                d2 = nearestChordPoint(sites[j], siteSpans, mid, qj);
+                            }
+                            const double up = std::sqrt(d2) + eps;
+                            if (up < bestUp) bestUp = up, a = j, q = qj, epsA = eps;
+                        }
+                        if (certifyTile(bc, sites, siteSpans, S.apex, a, q, epsA, R2)) {
+                            for (int si = s0; si < s1; ++si)
+                                for (int fi = f0; fi < f1; ++fi) S.own[at(si, fi)] = std::int64_t(a);
+                            return;
+                        }
+                        const int fm = f1 - f0 > 1 ? (f0 + f1) / 2 : f1, sm = s1 - s0 > 1 ? (s0 + s1) / 2 : s1;
+                        for (const auto& [a0, b0, a1, b1] : {std::array<int, 4>{f0, s0, fm, sm}, {fm, s0, f1, sm}, {f0, sm, fm, s1}, {fm, sm, f1, s1}})
+                            if (a0 < a1 && b0 < b1) me(me, a0, a1, b0, b1);
+                    };
+                    block(block, 0, nFast, 0, nSlow);
+                    if (!S.idx.empty()) pixelBounds(sites, siteSpans, S.idx.data(), S.idx.size(), S);
+                }
             }
+            const std::size_t nb = blocks ? S.idx.size() : n; // pixelBounds' pixels
             std::vector<ColourMemo>& memos = S.memos; // indexed by the pixel's place along the fast axis
             memos.assign(std::size_t(nFast), ColourMemo{});
             ColourMemo last;
-            for (std::size_t i = 0; i < n; ++i) {
-                const PixelAt& pa = S.pix[i];
-                std::int64_t bsite = -1;
-                if (whole >= 0) {
-                    bsite = whole;
-                } else if (ns == 0) {
-                    continue; // no site within the radius of any pixel here
-                } else if (S.own[i] >= 0) {
-                    bsite = S.own[i]; // its block's
-                } else if (S.up1[i] + room < S.lo2[i] && S.up1[i] + room <= radius) {
-                    bsite = S.a1[i]; // certified by the chords
-                } else if (S.lo1[i] > radius + room) {
-                    continue; // every site is beyond the radius
-                } else {
-                    // The exact search: the chords' least first, so that its distance prunes the
-                    // others; the result does not depend on the order: every site that can be
-                    // within the best (ties included) is solved exactly on every span that can
-                    // hold its nearest point, and ties go to the lowest index.
-                    const Vec3 p = plane.pixelCenter(pa.x, pa.y);
-                    double best = kInf;
-                    std::int64_t bi = -1;
-                    const auto consider = [&](std::size_t j) {
-                        const Site& st = sites[j];
-                        const double cut = std::min(best, R2) * kSlack;
-                        const double lo = S.lb[j * S.idx.size() + S.gi[i]];
-                        if (lo > 0 && lo * lo > cut) return; // farther than the best, by its chords
-                        const W& w = mWorms[st.worm];
-                        const solids::CurvePoint c =
-                            solids::nearestOnSpans(mSpans[st.worm], siteSpans + st.first, st.count, {p.x, p.y, p.z + w.pose.dt}, k, cut);
-                        if (!(c.distance2 <= R2)) return;
-                        if (bi < 0 || c.distance2 < best || (c.distance2 == best && st.worm < bi)) {
-                            best = c.distance2;
-                            bi = st.worm;
-                            bsite = std::int64_t(j);
+            const std::size_t step = alongRows ? 1 : std::size_t(PW); // along the fast axis, in the layer
+            for (int si = 0; si < nSlow; ++si) {
+                std::size_t at = alongRows ? std::size_t(y0 + si) * PW + x0 : std::size_t(y0) * PW + x0 + si;
+                for (int fi = 0; fi < nFast; ++fi, at += step) {
+                    const std::size_t i = std::size_t(si) * nFast + fi;
+                    const int x = alongRows ? x0 + fi : x0 + si, y = alongRows ? y0 + si : y0 + fi;
+                    std::int64_t bsite = whole;
+                    if (bsite < 0 && blocks) bsite = S.own[i]; // its block's
+                    if (bsite < 0) {
+                        // m1 and m2 the least two squared chord (or apex) distances, m1 that of a1:
+                        // a1 is strictly the nearest where every other site's chords are more than
+                        // mu (the two sites' eps and room) farther than a1's
+                        const double m1 = S.lo1[i], m2 = S.lo2[i];
+                        const double d1 = std::sqrt(m1), up = d1 + mu;
+                        if (m2 > up * up && up <= radius) {
+                            bsite = std::int64_t(S.a1[i]); // certified by the chords
+                        } else if (d1 - epsMax > radius + room) {
+                            continue; // every site is beyond the radius
+                        } else {
+                            bsite = exactSite(plane.pixelCenter(x, y), sites, siteSpans, S, std::size_t(S.a1[i]), blocks ? S.gi[i] : i, nb, R2);
+                            if (bsite < 0) continue;
                         }
-                    };
-                    const std::size_t first = std::size_t(S.a1[i]);
-                    consider(first);
-                    for (std::size_t j = 0; j < ns; ++j)
-                        if (j != first) consider(j);
-                    if (bsite < 0) continue;
+                    }
+                    const std::size_t bi = sites[std::size_t(bsite)].worm;
+                    const W& w = mWorms[bi];
+                    // the worm's colour at the pixel's time, held beyond its life (as a time
+                    // plane colours a cell: the worm at the plane's time)
+                    const double tc = std::clamp(S.pt[i] + w.pose.dt, w.solid->t0, w.solid->t1);
+                    // each place along the fast axis remembers its last colour: where t is
+                    // constant across that axis, the next row (or column) reuses it (and along
+                    // it, the previous pixel's)
+                    ColourMemo& memo = memos[std::size_t(fi)];
+                    if (memo.worm != std::int64_t(bi) || memo.t != tc) {
+                        if (last.worm == std::int64_t(bi) && last.t == tc)
+                            memo = last;
+                        else
+                            memo = {std::int64_t(bi), tc, saturate(colourAt(w, tc), mP.saturation)};
+                    }
+                    last = memo;
+                    Rgb col = memo.colour;
+                    if (mModulate) {
+                        const auto& an = anchor[bi];
+                        const float f = modulation((x + 0.5 - an[0]) * mP.textureScale + mModulate->width / 2.0,
+                                                   (y + 0.5 - an[1]) * mP.textureScale + mModulate->height / 2.0);
+                        for (float& v : col) v *= f;
+                    }
+                    layer.colour[at] = col;
+                    layer.opacity[at] = 1;
+                    layer.id[at] = w.index;
                 }
-                const std::size_t bi = sites[std::size_t(bsite)].worm;
-                const W& w = mWorms[bi];
-                const int x = pa.x, y = pa.y;
-                const std::size_t at = std::size_t(y) * PW + x;
-                // the worm's colour at the pixel's time, held beyond its life (as a time
-                // plane colours a cell: the worm at the plane's time)
-                const double tc = std::clamp(S.pt[i] + w.pose.dt, w.solid->t0, w.solid->t1);
-                // each place along the fast axis remembers its last colour: where t is
-                // constant across that axis, the next row (or column) reuses it (and along
-                // it, the previous pixel's)
-                ColourMemo& memo = memos[std::size_t(pa.fi)];
-                if (memo.worm != std::int64_t(bi) || memo.t != tc) {
-                    if (last.worm == std::int64_t(bi) && last.t == tc)
-                        memo = last;
-                    else
-                        memo = {std::int64_t(bi), tc, saturate(colourAt(w, tc), mP.saturation)};
-                }
-                last = memo;
-                Rgb col = memo.colour;
-                if (mModulate) {
-                    const auto& an = anchor[bi];
-                    const float f = modulation((x + 0.5 - an[0]) * mP.textureScale + mModulate->width / 2.0,
-                                               (y + 0.5 - an[1]) * mP.textureScale + mModulate->height / 2.0);
-                    for (float& v : col) v *= f;
-                }
-                layer.colour[at] = col;
-                layer.opacity[at] = 1;
-                layer.id[at] = w.index;
             }
         };
         // Coarse tiles of kCoarse x kCoarse tiles: one search in the grid for the coarse tile
@@ -513,10 +525,6 @@ private:
         double t = 0;
         Rgb colour{0, 0, 0};
     };
-    /// A tile's pixel in walk order: its place, and along the fast axis.
-    struct PixelAt {
-        int x, y, fi;
-    };
     /// A thread's buffers for tileSites and the pixel loop, reused from tile to tile (no
     /// allocation per tile).
     struct TileScratch {
@@ -529,17 +537,15 @@ private:
         };
         std::vector<Group> groups; ///< childSites: the coarse boxes by worm
         std::vector<ColourMemo> memos;
-        std::vector<PixelAt> pix;
         std::vector<double> px, py, pz, pt; ///< the pixels' centres, time scaled (pz) and not (pt)
-        /// per pixel: the least and second least lower bound over the sites, the first's
-        /// upper bound and site (a1), and each site's lower bound (lb, site by site)
-        std::vector<double> lo1, lo2, up1, lb, m; ///< lb: in chordBounds' order (gi)
-        std::vector<double> gx, gy, gz;  ///< chordBounds' pixels, gathered
-        std::vector<double> g1, g2, gu, ga; ///< and their lo1, lo2, up1 and a1
-        std::vector<std::uint32_t> idx;  ///< the pixels chordBounds takes
+        /// per pixel: the least and second least squared chord (or apex) distance over the
+        /// sites (lo1, lo2) and the least one's site (a1), and each site's (lb, site by site)
+        std::vector<double> lo1, lo2, a1, lb; ///< lb: in pixelBounds' order (gi)
+        std::vector<double> gx, gy, gz;  ///< pixelBounds' pixels, gathered
+        std::vector<double> g1, g2, ga;  ///< and their lo1, lo2 and a1
+        std::vector<std::uint32_t> idx;  ///< the pixels pixelBounds takes (blocks)
         std::vector<std::uint32_t> gi;   ///< per pixel: its place in idx (where it is there)
         std::vector<std::int64_t> own;   ///< per pixel: its block's site (-1: none)
-        std::vector<std::int64_t> a1;
         std::vector<std::int8_t> apex; ///< per site: apexOf on the tile
         double mag = 0;                ///< the pixels' largest coordinate
         std::int64_t owner = -1; ///< tileSites: the worm nearest the tile's centre (-1: none), and
@@ -551,7 +557,7 @@ private:
     struct Chord {
         double ax, ay, az, ex, ey, ez, inv;
         /// The squared distance from (x, y, z) (time scaled). By value and branch free, so
-        /// that chordBounds' loop over a tile's pixels vectorises.
+        /// that pixelBounds' loop over a tile's pixels vectorises.
         double distance2(double x, double y, double z) const
         {
             const double dx = x - ax, dy = y - ay, dz = z - az;
@@ -674,12 +680,32 @@ private:
         return end ? 1 : (start ? 0 : -1);
     }
 
+    /// Where site w's nearest point to p (time scaled) is provably its end or its start (apexOf's
+    /// cone test at p alone): true, with that point's squared distance and track time in c
+    /// (for the searches of q, any point of a trajectory: not for the exact search).
+    bool apexNearest(std::uint32_t w, const Vec3& p, solids::CurvePoint& c) const
+    {
+        const Cone& cn = mCones[w];
+        const auto& spans = mSpans[w].spans;
+        if (spans.empty()) return false;
+        for (int end = 1; end >= 0; --end) {
+            const Vec3 d = p - cn.e[end];
+            const double dz = end ? d.z : -d.z;
+            if (cn.v * std::sqrt(d.x * d.x + d.y * d.y) <= dz) {
+                c.distance2 = dot(d, d);
+                c.t = end ? spans.back().tb : spans.front().ta;
+                return true;
+            }
+        }
+        return false;
+    }
+
     /// Calls fn(box) for the boxes of the grid's columns in rings around the columns of x/y
     /// range [lo, hi], ring r at least max(r - 1, 0) cells from that range, while
     /// more(gap) says a box at x/y distance `gap` from it could still matter.
-    /// Only boxes whose time-scaled start lies in window() = [lo, hi] (a conservative range
-    /// the caller derives from its cut; boxes outside it would be rejected by fn) are visited:
-    /// the bins are sorted by start time.
+    /// Only boxes whose time-scaled start lies in window(gap) = [lo, hi] (a conservative range
+    /// the caller derives from its cut and the ring's gap; boxes outside it would be rejected
+    /// by fn) are visited: the bins are sorted by start time.
     template <class More, class Win, class Fn>
     void ringBoxes(double lox, double loy, double hix, double hiy, More&& more, Win&& window, Fn&& fn) const
     {
@@ -699,7 +725,7 @@ private:
                 for (int x = std::max(0, ax); x <= std::min(mN[0] - 1, bx); ++x) {
                     if (r > 0 && x != ax && x != bx && y != ay && y != by) continue;
                     const auto& bin = mBins[std::size_t(y) * mN[0] + x];
-                    const std::array<double, 2> w = window();
+                    const std::array<double, 2> w = window(gap);
                     const auto byStart = [this](std::uint32_t b, double v) { return mBoxes[b].lo[2] < v; };
                     auto it = std::lower_bound(bin.begin(), bin.end(), w[0], byStart);
                     for (; it != bin.end() && mBoxes[*it].lo[2] <= w[1]; ++it) fn(*it);
@@ -713,6 +739,7 @@ private:
     std::array<double, 2> startWindow(double tlo, double thi, double cut2) const
     {
         if (!(cut2 < kInf)) return {-kInf, kInf};
+        if (cut2 < 0) return {kInf, -kInf}; // none
         const double r = std::sqrt(cut2);
         const double pad = 1e-9 * (1 + r + mMaxLen + std::abs(tlo) + std::abs(thi));
         return {tlo - r - mMaxLen - pad, thi + r + pad};
@@ -721,26 +748,36 @@ private:
     /// The time-scaled gap from t to the slab of times of all boxes.
     double slabGap(double t) const { return t < mSlab[0] ? mSlab[0] - t : (t > mSlab[1] ? t - mSlab[1] : 0.0); }
 
-    /// For the tile's pixels idx[0, count) (S's centres), each site's lower bound from its
-    /// chords (distance less eps; an apex site's distance, apexOf), the least two over the sites,
-    /// and the upper bound (+ eps) of the least's site, at each pixel's place in S; each
-    /// site's bound stays in idx's order (S.lb, site by site; S.gi maps a pixel to it).
-    /// Cloned for AVX2 (four lanes; no FMA, so the same results as SSE2's), chosen at load.
-    __attribute__((noinline, target_clones("avx2", "default"))) void chordBounds(const std::vector<Site>& sites, const std::uint32_t* siteSpans,
-                                               const std::uint32_t* idx, std::size_t count, TileScratch& S) const
+    /// For the tile's pixels idx[0, count) (all n of them, in order, where idx is null), each
+    /// site's squared distance to its chords on its spans (an apex site's: to its apex, apexOf),
+    /// kept site by site in S.lb (in idx's order; S.gi maps a pixel to it), and at each pixel's
+    /// place in S the least two of them (lo1, lo2) and the least one's site (a1, the first on
+    /// ties). Branch free over the pixels, so that the loops vectorise: cloned for AVX2 (four
+    /// lanes; no FMA, so the same results as SSE2's), chosen at load.
+    __attribute__((noinline, target_clones("avx2", "default"))) void pixelBounds(const std::vector<Site>& sites, const std::uint32_t* siteSpans,
+                                                                              const std::uint32_t* idx, std::size_t count, TileScratch& S) const
     {
         const std::size_t ns = sites.size();
-        // the pixels' centres gathered, so that the loops over them vectorise
-        S.gx.resize(count), S.gy.resize(count), S.gz.resize(count), S.m.resize(count);
-        S.g1.assign(count, kInf), S.g2.assign(count, kInf), S.gu.assign(count, kInf), S.ga.assign(count, -1.0);
+        const double *px = S.px.data(), *py = S.py.data(), *pz = S.pz.data();
+        double *g1, *g2, *ga;
+        if (idx) {
+            // the pixels' centres gathered
+            S.gx.resize(count), S.gy.resize(count), S.gz.resize(count);
+            for (std::size_t i = 0; i < count; ++i) S.gx[i] = px[idx[i]], S.gy[i] = py[idx[i]], S.gz[i] = pz[idx[i]];
+            px = S.gx.data(), py = S.gy.data(), pz = S.gz.data();
+            S.g1.resize(count), S.g2.resize(count), S.ga.resize(count);
+            g1 = S.g1.data(), g2 = S.g2.data(), ga = S.ga.data();
+        } else {
+            S.lo1.resize(count), S.lo2.resize(count), S.a1.resize(count);
+            g1 = S.lo1.data(), g2 = S.lo2.data(), ga = S.a1.data();
+        }
+        std::fill(g1, g1 + count, kInf);
+        std::fill(g2, g2 + count, kInf);
+        std::fill(ga, ga + count, 0.0);
         S.lb.resize(ns * count);
-        for (std::size_t i = 0; i < count; ++i) S.gx[i] = S.px[idx[i]], S.gy[i] = S.py[idx[i]], S.gz[i] = S.pz[idx[i]];
-        const double* px = S.gx.data();
-        const double* py = S.gy.data();
-        const double* pz = S.gz.data();
-        double* m = S.m.data();
         for (std::size_t j = 0; j < ns; ++j) {
             const Site& st = sites[j];
+            double* m = S.lb.data() + j * count;
             if (S.apex[j] >= 0) { // exactly its apex's distance (apexOf)
                 const Vec3 e = mCones[st.worm].e[S.apex[j]];
                 for (std::size_t i = 0; i < count; ++i) {
@@ -760,27 +797,56 @@ private:
                     }
                 }
             }
-            // an apex's distance is exact but for rounding, which is of the coordinates' size
-            const double eps = S.apex[j] >= 0 ? 1e-9 * (mCones[st.worm].mag + S.mag) : mChordEps[st.worm];
-            double *g1 = S.g1.data(), *g2 = S.g2.data(), *gu = S.gu.data(), *ga = S.ga.data(), *gl = S.lb.data() + j * count;
             const double jd = double(j);
-            for (std::size_t i = 0; i < count; ++i) { // branch free, so that it vectorises
-                const double dd = std::sqrt(m[i]);
-                const double lo = dd - eps, l1 = g1[i], l2 = g2[i];
-                const bool first = lo < l1;
-                const double mx = lo < l1 ? l1 : lo;
+            for (std::size_t i = 0; i < count; ++i) {
+                const double mi = m[i], l1 = g1[i], l2 = g2[i];
+                const bool first = mi < l1;
+                const double mx = first ? l1 : mi;
                 g2[i] = mx < l2 ? mx : l2;
-                g1[i] = first ? lo : l1;
-                gu[i] = first ? dd + eps : gu[i];
+                g1[i] = first ? mi : l1;
                 ga[i] = first ? jd : ga[i];
-                gl[i] = lo;
             }
         }
-        for (std::size_t i = 0; i < count; ++i) {
-            const std::size_t at = idx[i];
-            S.lo1[at] = S.g1[i], S.lo2[at] = S.g2[i], S.up1[at] = S.gu[i], S.a1[at] = std::int64_t(S.ga[i]);
-            S.gi[at] = std::uint32_t(i);
-        }
+        if (idx)
+            for (std::size_t i = 0; i < count; ++i) {
+                const std::size_t at = idx[i];
+                S.lo1[at] = g1[i], S.lo2[at] = g2[i], S.a1[at] = ga[i];
+                S.gi[at] = std::uint32_t(i);
+            }
+    }
+
+    /// The exact search at pixel centre p (index space), among the tile's sites, whose squared
+    /// chord (or apex) distances pixelBounds left in S.lb (pixel gi of its nb): the site `first`
+    /// (the least by its chords) first, so that its distance prunes the others; the result does
+    /// not depend on the order: every site that can be within the best (ties included) is
+    /// solved exactly on every span that can hold its nearest point, and ties go to the lowest
+    /// index. -1: none within R2.
+    std::int64_t exactSite(const Vec3& p, const std::vector<Site>& sites, const std::uint32_t* siteSpans, const TileScratch& S,
+                           std::size_t first, std::size_t gi, std::size_t nb, double R2) const
+    {
+        const double k = mP.timeScale;
+        double best = kInf;
+        std::int64_t bi = -1, bsite = -1;
+        const auto consider = [&](std::size_t j) {
+            const Site& st = sites[j];
+            const double cut = std::min(best, R2) * kSlack;
+            const double eps = S.apex[j] >= 0 ? 1e-9 * (mCones[st.worm].mag + S.mag) : mChordEps[st.worm];
+            const double lo = std::sqrt(S.lb[j * nb + gi]) - eps;
+            if (lo > 0 && lo * lo > cut) return; // farther than the best, by its chords
+            const W& w = mWorms[st.worm];
+            const solids::CurvePoint c =
+                solids::nearestOnSpans(mSpans[st.worm], siteSpans + st.first, st.count, {p.x, p.y, p.z + w.pose.dt}, k, cut);
+            if (!(c.distance2 <= R2)) return;
+            if (bi < 0 || c.distance2 < best || (c.distance2 == best && st.worm < bi)) {
+                best = c.distance2;
+                bi = st.worm;
+                bsite = std::int64_t(j);
+            }
+        };
+        consider(first);
+        for (std::size_t j = 0; j < sites.size(); ++j)
+            if (j != first) consider(j);
+        return bsite;
     }
 
     /// The squared distance from p to the site's chords on its listed spans, and in q the
@@ -881,13 +947,17 @@ private:
         // (any point of any trajectory bounds the pixels' distances; the nearest, the tightest)
         if (seed >= 0 && std::size_t(seed) < mWorms.size()) {
             const W& w = mWorms[std::size_t(seed)];
-            const solids::CurvePoint c = solids::nearestOnSpans(mSpans[std::size_t(seed)], {centre.x, centre.y, centre.z + w.pose.dt}, k, R2 * kSlack);
+            solids::CurvePoint c;
+            if (!apexNearest(std::uint32_t(seed), cs, c))
+                c = solids::nearestOnSpans(mSpans[std::size_t(seed)], {centre.x, centre.y, centre.z + w.pose.dt}, k, R2 * kSlack);
             tried.push_back(std::uint32_t(seed));
             if (c.distance2 <= R2) best = c.distance2, bestT = c.t, bw = seed;
         }
         ringBoxes(cs.x, cs.y, cs.x, cs.y,
                   [&](double gap) { return gap * gap + cgap * cgap <= std::min(best, R2) * kSlack; },
-                  [&] { return startWindow(cs.z, cs.z, std::min(best, R2) * kSlack); },
+                  // a box in a ring `gap` from the centre is within the cut only if its time gap is
+                  // within sqrt(cut - gap^2)
+                  [&](double gap) { return startWindow(cs.z, cs.z, std::min(best, R2) * kSlack - gap * gap); },
                   [&](std::uint32_t b) {
                       const std::uint32_t wi = mBoxWorm[b];
                       const double cut = std::min(best, R2) * kSlack;
@@ -895,8 +965,8 @@ private:
                       if (std::find(tried.begin(), tried.end(), wi) != tried.end()) return;
                       tried.push_back(wi);
                       const W& w = mWorms[wi];
-                      const solids::CurvePoint c =
-                          solids::nearestOnSpans(mSpans[wi], {centre.x, centre.y, centre.z + w.pose.dt}, k, cut);
+                      solids::CurvePoint c;
+                      if (!apexNearest(wi, cs, c)) c = solids::nearestOnSpans(mSpans[wi], {centre.x, centre.y, centre.z + w.pose.dt}, k, cut);
                       if (c.distance2 <= R2 && (bw < 0 || c.distance2 < best)) {
                           best = c.distance2;
                           bestT = c.t;
@@ -932,9 +1002,27 @@ private:
         // a box farther from the tile's box than the radius, or than every corner's bound, is
         // dead at every pixel (each pixel lies in that box): one test instead of four
         const double cutBox = std::min(R2 * kSlack, qmax2);
-        const std::array<double, 2> window2 = startWindow(tb.lo[2], tb.hi[2], haveQ ? qmax2 : R2 * kSlack);
-        ringBoxes(tb.lo[0], tb.lo[1], tb.hi[0], tb.hi[1], [&](double gap) { return gap * gap <= reach; },
-                  [&] { return window2; },
+        // A box of a ring `gap` from the tile's x/y range survives a corner c only if its time
+        // gap to that corner is within r_c = sqrt(qr2[c] - gap^2) (the radius's test alone,
+        // without q): the starts it needs, per ring.
+        double windowGap = -1;
+        std::array<double, 2> window2{};
+        const auto ringWindow = [&](double gap) {
+            if (gap == windowGap) return window2;
+            windowGap = gap;
+            if (!haveQ) return window2 = startWindow(tb.lo[2], tb.hi[2], R2 * kSlack - gap * gap);
+            double lo = kInf, hi = -kInf, rmax = 0;
+            for (int c = 0; c < 4; ++c) {
+                const double left = qr2[c] - gap * gap;
+                if (!(left >= 0)) continue;
+                const double r = std::sqrt(left);
+                lo = std::min(lo, corner[c].z - r), hi = std::max(hi, corner[c].z + r), rmax = std::max(rmax, r);
+            }
+            if (!(lo <= hi)) return window2 = {kInf, -kInf};
+            const double pad = 1e-9 * (1 + rmax + mMaxLen + std::abs(tb.lo[2]) + std::abs(tb.hi[2]));
+            return window2 = {lo - mMaxLen - pad, hi + pad};
+        };
+        ringBoxes(tb.lo[0], tb.lo[1], tb.hi[0], tb.hi[1], [&](double gap) { return gap * gap <= reach; }, ringWindow,
                   [&](std::uint32_t b) {
                       const Box& bx = mBoxes[b];
                       if (minDist2(tb, bx) > cutBox) return;
@@ -1005,8 +1093,9 @@ private:
             const double cut = std::min(best, R2) * kSlack;
             if (g.gap2 > cut) return;
             const W& w = mWorms[wi];
-            const solids::CurvePoint c = solids::nearestOnSpans(mSpans[wi], S.coarseSpan.data() + g.first, g.count,
-                                                                {centre.x, centre.y, centre.z + w.pose.dt}, k, cut);
+            solids::CurvePoint c;
+            if (!apexNearest(wi, cs, c))
+                c = solids::nearestOnSpans(mSpans[wi], S.coarseSpan.data() + g.first, g.count, {centre.x, centre.y, centre.z + w.pose.dt}, k, cut);
             if (c.distance2 <= R2 && (bw < 0 || c.distance2 < best)) best = c.distance2, bestT = c.t, bw = wi;
         };
         std::size_t seeded = groups.size();
