@@ -87,9 +87,9 @@ inline double pointSegD(const Cell& c, double px, double py)
 }
 
 /// One stroke's pixels in a tile, flattened over its rows (structure of arrays): the pixel's
-/// byte offset in the RGBA image, 16 (y * W + x), float(x), and its row's texel coordinates at x = 0 (Ub, Vb). Each array
-/// holds kRunSlack entries more than the tile's pixels: rows are written eight entries at a
-/// time, and the last group is padded.
+/// byte offset in the RGBA image, 16 (y W + x), float(x), and its row's texel coordinates at
+/// x = 0 (Ub, Vb). Each array holds kRunSlack entries more than the tile's pixels: rows are
+/// written eight entries at a time, and the last group is padded.
 constexpr std::size_t kRunSlack = 16;
 struct Run {
     std::vector<std::uint32_t> pix;
@@ -119,8 +119,7 @@ struct Shade {
 /// Composites a run's n pixels (padded to a multiple of 8 past n) into the premultiplied
 /// RGBA image px, and with ids (non-null) sets the id where the stroke's alpha is >= 0.5.
 /// Every version does per pixel exactly the scalar operations, in the same order (no FMA),
-/// so the bits do not depend on the version the CPU runs.
-/// The rule, one pixel at a time.
+/// so the bits do not depend on the version the CPU runs. This one: the rule, a pixel at a time.
 template <bool kId>
 void compositeScalar(const std::uint32_t* pix, const float* fx, const float* ub, const float* vb, int n, const Shade& s,
                      float* px, std::uint32_t* ids)
