@@ -73,6 +73,7 @@ const std::map<std::string, std::string> kExpected = {
     {"WormRecipe::orientation", "--orientation"},
     {"WormRecipe::density", "--density importance"},
     {"pipeline::buildKdTree", "cubist grow --kind kdtree"},
+    {"analysis::ensureFieldsStreamed chunkFrames", "--chunk-frames"},
 };
 
 /// The message `f` throws (a failure where it throws nothing).
@@ -139,6 +140,8 @@ TEST(LibraryMessages, NameTheOptionNotAFlag)
                 "--flow 'lk': expected dis, farneback or isodensity");
     expectNamed(messageOf([] { analysis::parseFieldList("importance,colour"); }), "analysis::parseFieldList(list)",
                 "--fields 'colour': expected importance, orientation, flow or all");
+    expectNamed(messageOf([] { analysis::ensureFieldsStreamed("never-read.vdb", analysis::parseFieldList("all"), 12); }),
+                "analysis::ensureFieldsStreamed chunkFrames", "--chunk-frames 12: expected a multiple of 8");
     expectNamed(messageOf([] { growth::parseIntegrator("rk3"); }), "GrowOptions::integrator",
                 "--integrator 'rk3': expected euler, rk2 or rk4");
     expectNamed(messageOf([] { volume::parseInterp("bicubic"); }), "SliceOptions::interp",

@@ -334,13 +334,13 @@ int floor8(int v) { return v < 0 ? 0 : v / 8 * 8; }
 CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisRequest& request, int chunkFrames,
                                  const ProgressFn& progress)
 {
+    if (chunkFrames != 0 && (chunkFrames < 8 || chunkFrames % 8 != 0 || std::int64_t(chunkFrames) > volume::kMaxVolumeSide))
+        throw ValueError("analysis::ensureFieldsStreamed chunkFrames " + std::to_string(chunkFrames) +
+                         ": expected a multiple of 8 from 8 to " + std::to_string(volume::kMaxVolumeSide));
     const int inputK = volume::vdbChunkFrames(inputPath); // throws for an unreadable header
     if (inputK <= 0)
         throw ValueError(printable(inputPath) + ": not a chunked .vdb (expected an index written by ingest --chunk-frames)");
     const int K = chunkFrames == 0 ? inputK : chunkFrames;
-    if (K < 8 || K % 8 != 0 || std::int64_t(K) > volume::kMaxVolumeSide)
-        throw ValueError("analysis::ensureFieldsStreamed chunkFrames " + std::to_string(K) +
-                         ": expected a multiple of 8 from 8 to " + std::to_string(volume::kMaxVolumeSide));
     const volume::Cube head = volume::readVdbHeader(inputPath);
     AnalysisRequest r = request;
     if (r.fields.field.empty() && head.fieldNames().size() == 1) r.fields.field = head.defaultField();
