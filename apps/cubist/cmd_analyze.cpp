@@ -126,16 +126,17 @@ void addAnalyze(CLI::App& app)
             ProgressBar bar("analyze " + a->input + " (streamed)");
             const auto report = analysis::ensureFieldsStreamed(a->input, r, a->chunkFrames, bar.fn());
             bar.finish();
+            if (!report.uncached.empty()) { // one line: why, and that nothing was kept
+                std::string why;
+                for (const auto& n : report.notes)
+                    if (n.rfind(report.uncached.front() + ": ", 0) == 0 || why.empty()) why = n;
+                throw IoError(printable(a->input) + ": the fields of " + report.uncached.front() +
+                              " could not be cached (" + why + "), and a streamed cube's fields are not held: nothing was kept");
+            }
             for (const auto& g : report.reused) std::cout << g << ": reused from " << analysis::cacheDir(a->input) << "\n";
             for (const auto& g : report.computed)
-                std::cout << g << ": computed"
-                          << (report.cached(g) ? ", cached in " + analysis::cacheDir(a->input) + " (chunked)"
-                                               : ", not cached (nothing kept)")
-                          << "\n";
+                std::cout << g << ": computed, cached in " << analysis::cacheDir(a->input) << " (chunked)\n";
             for (const auto& n : report.notes) std::cerr << "cubist: note: " << n << "\n";
-            if (!report.uncached.empty())
-                throw IoError(printable(a->input) + ": the fields of " + report.uncached.front() +
-                              " could not be cached, and a streamed cube's fields are not held: nothing was kept");
             return;
         }
         // A miss: the grids are computed. With CUBIST_HUGE_PAGES=1, run again with glibc's malloc

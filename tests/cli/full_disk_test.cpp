@@ -245,3 +245,16 @@ TEST(SliceAlpha, ExrIsPremultipliedLikeRender)
     EXPECT_NEAR(a[27], 128.0 / 255.0, 1e-6);
     EXPECT_NEAR(red[27], 1.0 * a[27], 1e-6) << "R is straight (1.0), not premultiplied";
 }
+
+TEST_F(FullDisk, AStreamedAnalysisThatCannotBeCachedFailsInOneLine)
+{
+    // A chunked cube outside the small disk, its cache on it: nothing can be kept, so the
+    // command fails (a streamed cube's fields are not held) and leaves nothing behind.
+    ASSERT_EQ(test::runCubist({"ingest", kSquare, "-o", mTmp / "long.vdb", "--chunk-frames", "8"}).status, 0);
+    fill(4 * 1024);
+    const auto before = snapshot();
+    const auto r = test::runCubist({"analyze", mTmp / "long.vdb", "--fields", "all", "--cache-dir", disk("cache")});
+    test::expectErrorLine(r, {"long.vdb", "could not be cached", "No space left on device", "nothing was kept"});
+    EXPECT_EQ(r.out, "");
+    expectUntouched(before);
+}

@@ -485,6 +485,7 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
             }
         }
         outs.erase(std::remove_if(outs.begin(), outs.end(), [](const Out& o) { return !o.writer; }), outs.end());
+        if (outs.empty()) break; // nothing can be kept (a full disk): no more windows to compute
         reportProgress(progress, b + 1, D);
     }
     for (auto& o : outs) {
