@@ -117,6 +117,27 @@ Stored readStored(const std::string& file, const std::string& group)
 
 std::string resolvedParams(const volume::Cube& c, const std::string& group, const AnalysisRequest& r);
 
+/// The groups a request asks for, in the order they are computed.
+std::vector<std::string> groupsOf(const AnalysisRequest& r)
+{
+    std::vector<std::string> g;
+    if (r.importance) g.push_back("importance");
+    if (r.orientation) g.push_back("orientation");
+    if (r.flow) g.push_back("flow");
+    return g;
+}
+
+/// The request with the field it analyses named: a cube's only field stops being its
+/// default once a derived grid is added, so it is named before any is.
+AnalysisRequest withField(const AnalysisRequest& request, const volume::Cube& cube)
+{
+    AnalysisRequest r = request;
+    if (r.fields.field.empty() && cube.fieldNames().size() == 1) r.fields.field = cube.defaultField();
+    if (r.flowOptions.field.empty() && cube.fieldNames().size() == 1) r.flowOptions.field = cube.defaultField();
+    return r;
+}
+
+
 /// GROUP-<16 hex>.vdb: the hash of what varies within one input's folder, the parameters
 /// (the field, the method and its options) and the frames and scale loaded, so that each
 /// variant has a file of its own. The input's identity (path, size, time) is left out: a
@@ -277,14 +298,9 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
 {
     // The field analysed, named before any grid is added: a scalar volume's only field stops
     // being the default once its importance is there.
-    AnalysisRequest r = request;
-    if (r.fields.field.empty() && cube.fieldNames().size() == 1) r.fields.field = cube.defaultField();
-    if (r.flowOptions.field.empty() && cube.fieldNames().size() == 1) r.flowOptions.field = cube.defaultField();
+    const AnalysisRequest r = withField(request, cube);
     CacheReport report;
-    std::vector<std::string> groups;
-    if (r.importance) groups.push_back("importance");
-    if (r.orientation) groups.push_back("orientation");
-    if (r.flow) groups.push_back("flow");
+    const std::vector<std::string> groups = groupsOf(r);
     // Importance and orientation share one sweep when both must be computed.
     bool fusedDone = false;
     for (const auto& group : groups) {
@@ -342,16 +358,10 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
         throw ValueError(printable(inputPath) + ": not a chunked .vdb (expected an index written by ingest --chunk-frames)");
     const int K = chunkFrames == 0 ? inputK : chunkFrames;
     const volume::Cube head = volume::readVdbHeader(inputPath);
-    AnalysisRequest r = request;
-    if (r.fields.field.empty() && head.fieldNames().size() == 1) r.fields.field = head.defaultField();
-    if (r.flowOptions.field.empty() && head.fieldNames().size() == 1) r.flowOptions.field = head.defaultField();
+    const AnalysisRequest r = withField(request, head);
     CacheReport report;
     std::vector<std::string> groups; // those to compute
-    std::vector<std::string> asked;
-    if (r.importance) asked.push_back("importance");
-    if (r.orientation) asked.push_back("orientation");
-    if (r.flow) asked.push_back("flow");
-    for (const auto& g : asked) {
+    for (const auto& g : groupsOf(r)) {
         if (cacheMatches(head, inputPath, g, r)) {
             touchCacheFile(cacheFile(head, inputPath, g, r));
             report.reused.push_back(g);
@@ -536,10 +546,7 @@ std::optional<volume::Cube> keyCube(const std::string& inputPath)
 
 bool cacheHits(const std::string& inputPath, const AnalysisRequest& r, CacheReport* report)
 {
-    std::vector<std::string> groups;
-    if (r.importance) groups.push_back("importance");
-    if (r.orientation) groups.push_back("orientation");
-    if (r.flow) groups.push_back("flow");
+    const std::vector<std::string> groups = groupsOf(r);
     if (inputPath.empty() || groups.empty()) return false;
     std::error_code ec;
     if (!fs::is_directory(cacheDir(inputPath), ec)) return false; // the cheapest miss: no folder
