@@ -63,7 +63,7 @@ cubist_test(cubist_solids_tests
 target_include_directories(cubist_solids_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                        ${PROJECT_SOURCE_DIR}/tests/volume)
 cubist_test(cubist_growth_tests
-  SOURCES growth/grower_test.cpp growth/extremes_test.cpp growth/still_test.cpp
+  SOURCES growth/grower_test.cpp growth/extremes_test.cpp growth/still_test.cpp growth/streamed_test.cpp
   LIBS cubist::growth cubist::volume OpenVDB::openvdb)
 target_include_directories(cubist_growth_tests PRIVATE ${PROJECT_SOURCE_DIR}/modules/volume/src
                                                        ${PROJECT_SOURCE_DIR}/tests/volume)

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 namespace cubist::growth {
@@ -32,11 +33,19 @@ const char* toString(Integrator i)
 
 namespace {
 
+/// A worm's look sampled along its curve as the sweep passes (growWormsStreamed): makeWorms'
+/// samples, point by point.
+struct Look {
+    std::vector<double> r, g, b, a, im;
+    std::size_t anchor = 0; ///< the point whose samples are held (where the video holds still)
+};
+
 struct Live {
     std::uint64_t id;
     int t0;
     std::vector<std::array<double, 2>> xy;
     double level = 0; ///< GrowOptions::level's value where the curve was born
+    Look look;
 };
 
 /// GrowOptions::level: moves (x, y) at frame t onto the level `value` of the field.
@@ -180,53 +189,180 @@ private:
 
 } // namespace
 
+namespace {
+
+std::string num(double v)
+{
+    std::ostringstream s;
+    s << v;
+    return s.str();
+}
+
+/// What growing slice t reads, each in its own frame numbers (a window's frame z is the
+/// video's first + z).
+struct SliceInputs {
+    VectorField* field = nullptr; ///< in the video's frames; answers at [t - 1, t]
+    volume::FieldSampler* importance = nullptr;
+    int importanceFirst = 0;
+    const StillMask* still = nullptr;
+    int stillFirst = 0;
+    LevelKeeper* level = nullptr;
+};
+
+/// The time sweep of growCurves, one slice at a time: growCurves runs it over the whole
+/// field, growWormsStreamed a window at a time; the same steps make the same curves.
+class Sweep {
+public:
+    /// Checks the options (the separations, the test ratio and the step), as growCurves names them.
+    Sweep(int W, int H, int D, const GrowOptions& o, bool withImportance) : mO(o), mW(W), mH(H), mD(D)
+    {
+        const double maxSep = std::max(W, H);
+        // Below half a voxel, d_sep asks for more curves than the field has detail (its seeds
+        // would be a quarter voxel apart): 1e-15 once grew 350,669 worms in 1 GB on 64x48x30.
+        if (!(o.separation >= kMinSeparation) || o.separation > maxSep)
+            throw ValueError("GrowOptions::separation " + num(o.separation) + " is outside [" + num(kMinSeparation) + ", " +
+                             num(maxSep) + "] voxels (half a voxel to the frame's larger side)");
+        if (!(o.testRatio > 0 && o.testRatio <= 1))
+            throw ValueError("test ratio " + std::to_string(o.testRatio) + " is outside (0, 1]");
+        // 100 sub-steps a frame at most: RK4 at 0.25 is already within 3e-9 voxels of exact
+        // paths (README, "Grower integration"); 1e-9 once ran for minutes.
+        if (!(o.step >= kMinStep && o.step <= 1))
+            throw ValueError("GrowOptions::step " + num(o.step) + " is outside [" + num(kMinStep) + ", 1] frames");
+        mMinSep = o.separation;
+        if (withImportance) {
+            if (!(o.minSeparation >= kMinSeparation && o.minSeparation <= o.separation))
+                throw ValueError("GrowOptions::minSeparation " + num(o.minSeparation) + " is outside [" + num(kMinSeparation) +
+                                 ", " + num(o.separation) + "] voxels (half a voxel to the separation)");
+            mMinSep = o.minSeparation;
+        }
+        mGrid.emplace(W, H, std::max(0.25, o.testRatio * mMinSep));
+    }
+
+    /// The work, estimated before it starts: evenly spaced curves take about one per d_sep^2
+    /// of frame (twice that, for the curves that end and are replaced), and each frame of a
+    /// curve about `bytesPerFrame` (its position, its share of the tracks and of the grid).
+    void checkWork(double bytesPerFrame = 32.0) const
+    {
+        const double perFrame = 2.0 * double(mW) * mH / (mMinSep * mMinSep);
+        checkMemory(perFrame * mD * bytesPerFrame, "growing curves " + num(mMinSep) + " voxels apart through " +
+                                                       std::to_string(mW) + "x" + std::to_string(mH) + "x" +
+                                                       std::to_string(mD) + " (about " +
+                                                       std::to_string(std::llround(perFrame)) + " curves a frame)");
+    }
+
+    void setImportanceRef(double ref) { mImpRef = ref; }
+
+    /// Grows slice t (0, 1, ... in order): every live curve advanced to it, those too close to
+    /// an older one or out of the frame handed to `finish`, new curves seeded.
+    template <class Finish>
+    void step(int t, const SliceInputs& in, Finish&& finish)
+    {
+        const GrowOptions& o = mO;
+        auto sepAt = [&](double x, double y, double tt) {
+            if (!in.importance) return o.separation;
+            const double s = std::clamp(double(in.importance->at({x, y, tt - in.importanceFirst})[0]) / mImpRef, 0.0, 1.0);
+            return o.separation + (mMinSep - o.separation) * s;
+        };
+        auto stillAt = [&](double x, double y, int tt) { return in.still && in.still->at(x, y, tt - in.stillFirst); };
+        // 1. Advance every live curve to this slice, in unison.
+        std::vector<std::array<double, 2>> pos(mLive.size());
+        std::vector<bool> alive(mLive.size(), true);
+        if (t > 0)
+            for (std::size_t k = 0; k < mLive.size(); ++k) {
+                double x = mLive[k].xy.back()[0], y = mLive[k].xy.back()[1];
+                bool in2 = advance(*in.field, o, mW, mH, t - 1, x, y);
+                if (in2 && in.level) {
+                    in.level->project(x, y, t, mLive[k].level);
+                    in2 = inFrame(x, y, mW, mH);
+                }
+                if (!in2) {
+                    alive[k] = false;
+                    ++stats.leftVolume;
+                }
+                pos[k] = {x, y};
+            }
+        // 2. End curves that come too close to older ones (live is kept oldest first).
+        mGrid->clear();
+        std::vector<Live> next;
+        next.reserve(mLive.size());
+        for (std::size_t k = 0; k < mLive.size(); ++k) {
+            if (alive[k]) {
+                const double x = pos[k][0], y = pos[k][1];
+                const bool close = mGrid->anyWithin(x, y, o.testRatio * sepAt(x, y, t));
+                if (!close || stillAt(x, y, t)) {
+                    stats.keptStill += close;
+                    mGrid->insert(x, y);
+                    mLive[k].xy.push_back(pos[k]);
+                    next.push_back(std::move(mLive[k]));
+                    continue;
+                }
+                ++stats.tooClose;
+            }
+            end(std::move(mLive[k]), finish);
+        }
+        mLive = std::move(next);
+        // 3. Seed new curves in the interstices, on a fixed lattice, in a fixed order.
+        const double lattice = std::max(0.5, 0.5 * mMinSep);
+        for (double y = lattice / 2 - 0.5; y < mH - 0.5; y += lattice)
+            for (double x = lattice / 2 - 0.5; x < mW - 0.5; x += lattice) {
+                if (mGrid->anyWithin(x, y, sepAt(x, y, t))) continue;
+                if (stillAt(x, y, t)) {
+                    ++stats.seedsStill;
+                    continue;
+                }
+                mGrid->insert(x, y);
+                mLive.push_back({mNextId++, t, {{x, y}}, in.level ? in.level->at(x, y, t) : 0.0, {}});
+                ++stats.born;
+            }
+    }
+
+    /// Ends the curves still alive after the last slice.
+    template <class Finish>
+    void endAll(Finish&& finish)
+    {
+        for (auto& c : mLive) end(std::move(c), finish);
+        mLive.clear();
+    }
+
+    std::vector<Live>& live() { return mLive; }
+    GrowStats stats;
+
+private:
+    const GrowOptions& mO;
+    int mW, mH, mD;
+    double mMinSep = 0, mImpRef = 1;
+    std::vector<Live> mLive;
+    std::uint64_t mNextId = 0;
+    std::optional<CellGrid> mGrid;
+
+    template <class Finish>
+    void end(Live&& c, Finish& finish)
+    {
+        if (int(c.xy.size()) < mO.minFrames) {
+            ++stats.dropped;
+            return;
+        }
+        finish(std::move(c));
+    }
+};
+
+} // namespace
+
 std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStats* statsOut, const ProgressFn& progress)
 {
     const auto [W, H, D] = field.extent();
-    const double maxSep = std::max(W, H);
-    auto num = [](double v) {
-        std::ostringstream s;
-        s << v;
-        return s.str();
-    };
-    // Below half a voxel, d_sep asks for more curves than the field has detail (its seeds
-    // would be a quarter voxel apart): 1e-15 once grew 350,669 worms in 1 GB on 64x48x30.
-    if (!(o.separation >= kMinSeparation) || o.separation > maxSep)
-        throw ValueError("GrowOptions::separation " + num(o.separation) + " is outside [" + num(kMinSeparation) + ", " +
-                         num(maxSep) + "] voxels (half a voxel to the frame's larger side)");
-    if (!(o.testRatio > 0 && o.testRatio <= 1))
-        throw ValueError("test ratio " + std::to_string(o.testRatio) + " is outside (0, 1]");
-    // 100 sub-steps a frame at most: RK4 at 0.25 is already within 3e-9 voxels of exact
-    // paths (README, "Grower integration"); 1e-9 once ran for minutes.
-    if (!(o.step >= kMinStep && o.step <= 1))
-        throw ValueError("GrowOptions::step " + num(o.step) + " is outside [" + num(kMinStep) + ", 1] frames");
-    double minSep = o.separation;
+    Sweep sweep(W, H, D, o, o.importance != nullptr);
     std::unique_ptr<volume::FieldSampler> imp;
-    double impRef = 1;
     if (o.importance) {
-        if (!(o.minSeparation >= kMinSeparation && o.minSeparation <= o.separation))
-            throw ValueError("GrowOptions::minSeparation " + num(o.minSeparation) + " is outside [" + num(kMinSeparation) +
-                             ", " + num(o.separation) + "] voxels (half a voxel to the separation)");
-        minSep = o.minSeparation;
         imp = std::make_unique<volume::FieldSampler>(*o.importance, o.importanceField, volume::Interp::Linear);
-        impRef = o.importanceRef;
+        double impRef = o.importanceRef;
         if (!(impRef > 0))
             for (const auto& f : o.importance->fields())
                 if (f.name == o.importanceField && f.rangeKnown) impRef = f.max;
         if (!(impRef > 0)) impRef = 1;
+        sweep.setImportanceRef(impRef);
     }
-    // The work, estimated before it starts: evenly spaced curves take about one per d_sep^2 of
-    // frame (twice that, for the curves that end and are replaced), and each frame of a
-    // curve about 32 bytes (its position, its share of the tracks and of the grid).
-    const double perFrame = 2.0 * double(W) * H / (minSep * minSep);
-    checkMemory(perFrame * D * 32.0, "growing curves " + num(minSep) + " voxels apart through " + std::to_string(W) + "x" +
-                                         std::to_string(H) + "x" + std::to_string(D) + " (about " +
-                                         std::to_string(std::llround(perFrame)) + " curves a frame)");
-    auto sepAt = [&](double x, double y, double t) {
-        if (!imp) return o.separation;
-        const double s = std::clamp(double(imp->at({x, y, t})[0]) / impRef, 0.0, 1.0);
-        return o.separation + (minSep - o.separation) * s;
-    };
+    sweep.checkWork();
 
     std::unique_ptr<StillMask> ownStill;
     const StillMask* still = o.still;
@@ -249,75 +385,20 @@ std::vector<Curve> growCurves(VectorField& field, const GrowOptions& o, GrowStat
         level = std::make_unique<LevelKeeper>(*o.level, o.levelField);
     }
 
-    GrowStats stats;
     std::vector<Curve> done;
-    std::vector<Live> live;
-    std::uint64_t nextId = 0;
-    CellGrid grid(W, H, std::max(0.25, o.testRatio * minSep));
-    const double lattice = std::max(0.5, 0.5 * minSep);
-    auto finish = [&](Live&& c) {
-        if (int(c.xy.size()) < o.minFrames) {
-            ++stats.dropped;
-            return;
-        }
-        done.push_back({c.id, c.t0, std::move(c.xy)});
-    };
-
+    auto finish = [&](Live&& c) { done.push_back({c.id, c.t0, std::move(c.xy)}); };
+    SliceInputs in;
+    in.field = &field;
+    in.importance = imp.get();
+    in.still = still;
+    in.level = level.get();
     for (int t = 0; t < D; ++t) {
-        // 1. Advance every live curve to this slice, in unison.
-        std::vector<std::array<double, 2>> pos(live.size());
-        std::vector<bool> alive(live.size(), true);
-        if (t > 0)
-            for (std::size_t k = 0; k < live.size(); ++k) {
-                double x = live[k].xy.back()[0], y = live[k].xy.back()[1];
-                bool in = advance(field, o, W, H, t - 1, x, y);
-                if (in && level) {
-                    level->project(x, y, t, live[k].level);
-                    in = inFrame(x, y, W, H);
-                }
-                if (!in) {
-                    alive[k] = false;
-                    ++stats.leftVolume;
-                }
-                pos[k] = {x, y};
-            }
-        // 2. End curves that come too close to older ones (live is kept oldest first).
-        grid.clear();
-        std::vector<Live> next;
-        next.reserve(live.size());
-        for (std::size_t k = 0; k < live.size(); ++k) {
-            if (alive[k]) {
-                const double x = pos[k][0], y = pos[k][1];
-                const bool close = grid.anyWithin(x, y, o.testRatio * sepAt(x, y, t));
-                if (!close || (still && still->at(x, y, t))) {
-                    stats.keptStill += close;
-                    grid.insert(x, y);
-                    live[k].xy.push_back(pos[k]);
-                    next.push_back(std::move(live[k]));
-                    continue;
-                }
-                ++stats.tooClose;
-            }
-            finish(std::move(live[k]));
-        }
-        live = std::move(next);
-        // 3. Seed new curves in the interstices, on a fixed lattice, in a fixed order.
-        for (double y = lattice / 2 - 0.5; y < H - 0.5; y += lattice)
-            for (double x = lattice / 2 - 0.5; x < W - 0.5; x += lattice) {
-                if (grid.anyWithin(x, y, sepAt(x, y, t))) continue;
-                if (still && still->at(x, y, t)) {
-                    ++stats.seedsStill;
-                    continue;
-                }
-                grid.insert(x, y);
-                live.push_back({nextId++, t, {{x, y}}, level ? level->at(x, y, t) : 0.0});
-                ++stats.born;
-            }
+        sweep.step(t, in, finish);
         reportProgress(progress, t + 1, D);
     }
-    for (auto& c : live) finish(std::move(c));
+    sweep.endAll(finish);
     std::sort(done.begin(), done.end(), [](const Curve& a, const Curve& b) { return a.id < b.id; });
-    if (statsOut) *statsOut = stats;
+    if (statsOut) *statsOut = sweep.stats;
     return done;
 }
 
@@ -378,6 +459,76 @@ solids::Solid wormOf(const Curve& c, const std::vector<double>& xs, const std::v
 
 } // namespace
 
+namespace {
+
+/// makeWorms' samplers of a colour cube: its colour, and its orientation and importance where
+/// it has them (importance divided by its stored maximum).
+struct LookSamplers {
+    std::unique_ptr<volume::FieldSampler> col, ori, imp;
+    double impScale = 1;
+    explicit LookSamplers(const volume::Cube& colour)
+    {
+        col = std::make_unique<volume::FieldSampler>(colour, colour.defaultField(), volume::Interp::Linear);
+        if (colour.hasField("orientation"))
+            ori = std::make_unique<volume::FieldSampler>(colour, "orientation", volume::Interp::Nearest);
+        if (colour.hasField("importance")) {
+            imp = std::make_unique<volume::FieldSampler>(colour, "importance", volume::Interp::Linear);
+            for (const auto& f : colour.fields())
+                if (f.name == "importance" && f.max > 0) impScale = 1 / f.max;
+        }
+    }
+};
+
+/// Samples point i of a curve (frame t = t0 + i; the samplers' and the mask's frame t - first)
+/// into `l`, whose points 0..i-1 are sampled.
+void samplePoint(Look& l, LookSamplers& s, const StillMask* still, int first, const std::vector<std::array<double, 2>>& xy,
+                 std::size_t i, int t)
+{
+    const double x = xy[i][0], y = xy[i][1];
+    // Where the video holds still and the worm has not moved from the point it last sampled
+    // at, it keeps that point's colour, orientation and importance (new samples would differ
+    // by noise only, and the stroke would flicker).
+    if (i > 0 && still && std::hypot(x - xy[l.anchor][0], y - xy[l.anchor][1]) <= kStillDrift && still->at(x, y, t - first)) {
+        for (auto* v : {&l.r, &l.g, &l.b, &l.im, &l.a}) v->push_back(v->back());
+        return;
+    }
+    l.anchor = i;
+    const Vec3 p{x, y, double(t - first)};
+    const auto v = s.col->at(p);
+    l.r.push_back(v[0]);
+    l.g.push_back(v[1]);
+    l.b.push_back(v[2]);
+    l.im.push_back(s.imp ? std::clamp(s.imp->at(p)[0] * s.impScale, 0.0, 1.0) : 0.0);
+    if (s.ori) {
+        const double th = s.ori->at(p)[0];
+        l.a.push_back(i > 0 ? unwrapHalfTurn(th, l.a.back()) : th);
+    } else {
+        l.a.push_back(0.0);
+    }
+}
+
+/// The worm of a curve and its sampled look (none: x and y alone).
+solids::Solid wormFrom(const Curve& c, const Look* l, bool ori, bool imp, double spacing)
+{
+    const std::size_t n = c.xy.size();
+    std::vector<double> xs(n), ys(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        xs[i] = c.xy[i][0];
+        ys[i] = c.xy[i][1];
+    }
+    solids::Solid s = wormOf(c, xs, ys, spacing);
+    if (l) {
+        s.tracks.emplace_back("r", solids::fitFrames(c.t0, l->r, spacing, solids::kColourFit));
+        s.tracks.emplace_back("g", solids::fitFrames(c.t0, l->g, spacing, solids::kColourFit));
+        s.tracks.emplace_back("b", solids::fitFrames(c.t0, l->b, spacing, solids::kColourFit));
+        if (ori) s.tracks.emplace_back("orientation", solids::fitFrames(c.t0, l->a, spacing));
+        if (imp) s.tracks.emplace_back("importance", solids::fitFrames(c.t0, l->im, spacing, solids::kColourFit));
+    }
+    return s;
+}
+
+} // namespace
+
 std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const volume::Cube* colour, double spacing,
                                      const StillMask* still)
 {
@@ -389,62 +540,120 @@ std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const vol
         still = ownStill.get();
     }
     if (still && still->empty()) still = nullptr;
-    std::unique_ptr<volume::FieldSampler> col, ori, imp;
-    double impScale = 1;
-    if (colour) {
-        col = std::make_unique<volume::FieldSampler>(*colour, colour->defaultField(), volume::Interp::Linear);
-        if (colour->hasField("orientation"))
-            ori = std::make_unique<volume::FieldSampler>(*colour, "orientation", volume::Interp::Nearest);
-        if (colour->hasField("importance")) {
-            imp = std::make_unique<volume::FieldSampler>(*colour, "importance", volume::Interp::Linear);
-            for (const auto& f : colour->fields())
-                if (f.name == "importance" && f.max > 0) impScale = 1 / f.max;
-        }
-    }
+    std::optional<LookSamplers> look;
+    if (colour) look.emplace(*colour);
     for (const Curve& c : curves) {
-        const std::size_t n = c.xy.size();
-        std::vector<double> xs(n), ys(n);
-        for (std::size_t i = 0; i < n; ++i) {
-            xs[i] = c.xy[i][0];
-            ys[i] = c.xy[i][1];
-        }
-        solids::Solid s = wormOf(c, xs, ys, spacing);
-        if (col) {
-            std::vector<double> r(n), g(n), b(n), a(n), im(n);
-            std::size_t anchor = 0; // the point whose samples are held
-            for (std::size_t i = 0; i < n; ++i) {
-                // Where the video holds still and the worm has not moved from the point it last
-                // sampled at, it keeps that point's colour, orientation and importance (new
-                // samples would differ by noise only, and the stroke would flicker).
-                if (i > 0 && still && std::hypot(xs[i] - xs[anchor], ys[i] - ys[anchor]) <= kStillDrift &&
-                    still->at(xs[i], ys[i], c.t0 + int(i))) {
-                    r[i] = r[i - 1];
-                    g[i] = g[i - 1];
-                    b[i] = b[i - 1];
-                    im[i] = im[i - 1];
-                    a[i] = a[i - 1];
-                    continue;
-                }
-                anchor = i;
-                const auto v = col->at({xs[i], ys[i], double(c.t0 + int(i))});
-                r[i] = v[0];
-                g[i] = v[1];
-                b[i] = v[2];
-                if (imp) im[i] = std::clamp(imp->at({xs[i], ys[i], double(c.t0 + int(i))})[0] * impScale, 0.0, 1.0);
-                if (ori) {
-                    double th = ori->at({xs[i], ys[i], double(c.t0 + int(i))})[0];
-                    a[i] = i > 0 ? unwrapHalfTurn(th, a[i - 1]) : th;
-                }
-            }
-            s.tracks.emplace_back("r", solids::fitFrames(c.t0, r, spacing, solids::kColourFit));
-            s.tracks.emplace_back("g", solids::fitFrames(c.t0, g, spacing, solids::kColourFit));
-            s.tracks.emplace_back("b", solids::fitFrames(c.t0, b, spacing, solids::kColourFit));
-            if (ori) s.tracks.emplace_back("orientation", solids::fitFrames(c.t0, a, spacing));
-            if (imp) s.tracks.emplace_back("importance", solids::fitFrames(c.t0, im, spacing, solids::kColourFit));
-        }
-        out.push_back(std::move(s));
+        Look l;
+        if (look)
+            for (std::size_t i = 0; i < c.xy.size(); ++i) samplePoint(l, *look, still, 0, c.xy, i, c.t0 + int(i));
+        out.push_back(wormFrom(c, look ? &l : nullptr, look && look->ori, look && look->imp, spacing));
     }
     return out;
+}
+
+std::vector<solids::Solid> growWormsStreamed(int W, int H, int D, const std::function<GrowWindow(int t)>& windowFor,
+                                             const GrowOptions& o, bool density, const std::string& flowField,
+                                             double spacing, GrowStats* statsOut, const ProgressFn& progress)
+{
+    if (o.importance || o.still || o.level)
+        throw ValueError("growWormsStreamed: GrowOptions::importance, still and level are each window's (expected them null)");
+    if (W < 1 || H < 1 || D < 1)
+        throw ValueError("growWormsStreamed: a " + std::to_string(W) + "x" + std::to_string(H) + "x" + std::to_string(D) +
+                         " video (expected at least one voxel)");
+    Sweep sweep(W, H, D, o, density);
+    // What is held: the live curves with their samples, and the finished worms' control points
+    // (about a quarter of a curve's frames, seven tracks): about 16 bytes a curve's frame.
+    sweep.checkWork(16.0);
+
+    // The current window and what reads it, let go of (samplers first) before the next is asked for.
+    struct Window {
+        GrowWindow w;
+        std::unique_ptr<VectorField> field;
+        std::unique_ptr<volume::FieldSampler> importance;
+        std::unique_ptr<StillMask> still;
+        std::optional<LookSamplers> look;
+    };
+    std::optional<Window> win;
+    // A window's field, answering in the video's frames.
+    class Shifted : public VectorField {
+    public:
+        Shifted(VectorField& f, int first, std::array<int, 3> ext) : mF(f), mFirst(first), mExt(ext) {}
+        Vec3 at(const Vec3& p) override { return mF.at({p.x, p.y, p.z - mFirst}); }
+        std::array<int, 3> extent() const override { return mExt; }
+
+    private:
+        VectorField& mF;
+        int mFirst;
+        std::array<int, 3> mExt;
+    };
+    std::unique_ptr<Shifted> shifted;
+    bool lookOri = false, lookImp = false, lookSet = false;
+
+    std::vector<solids::Solid> done;
+    auto finish = [&](Live&& c) {
+        const Curve curve{c.id, c.t0, std::move(c.xy)};
+        done.push_back(wormFrom(curve, &c.look, lookOri, lookImp, spacing));
+    };
+    SliceInputs in;
+    for (int t = 0; t < D; ++t) {
+        if (!win || t >= win->w.first + win->w.cube->info.depth) {
+            in = SliceInputs{};
+            shifted.reset();
+            win.reset(); // the samplers, then the cube (unless the caller holds it)
+            GrowWindow next = windowFor(t);
+            const int need = t > 0 ? t - 1 : 0;
+            if (!next.cube || next.first > need || next.first + next.cube->info.depth <= t ||
+                next.cube->info.width != W || next.cube->info.height != H)
+                throw ValueError("growWormsStreamed: the window for frame " + std::to_string(t) + " holds " +
+                                 (next.cube ? std::to_string(next.cube->info.width) + "x" + std::to_string(next.cube->info.height) +
+                                                  " frames " + std::to_string(next.first) + " to " +
+                                                  std::to_string(next.first + next.cube->info.depth - 1)
+                                            : std::string("nothing")) +
+                                 " (expected " + std::to_string(W) + "x" + std::to_string(H) + " frames " +
+                                 std::to_string(need) + " to " + std::to_string(t) + ")");
+            win.emplace();
+            win->w = std::move(next);
+            const volume::Cube& c = *win->w.cube;
+            win->field = gridField(c, flowField);
+            shifted = std::make_unique<Shifted>(*win->field, win->w.first, std::array<int, 3>{W, H, D});
+            if (density) {
+                win->importance = std::make_unique<volume::FieldSampler>(c, o.importanceField, volume::Interp::Linear);
+                double impRef = o.importanceRef;
+                if (!(impRef > 0))
+                    for (const auto& f : c.fields())
+                        if (f.name == o.importanceField && f.rangeKnown) impRef = f.max;
+                if (!(impRef > 0)) impRef = 1;
+                sweep.setImportanceRef(impRef);
+            }
+            if (c.hasField(volume::kColorField)) {
+                win->still = std::make_unique<StillMask>(c);
+                win->look.emplace(c);
+                if (!lookSet) {
+                    lookOri = bool(win->look->ori);
+                    lookImp = bool(win->look->imp);
+                    lookSet = true;
+                } else if (lookOri != bool(win->look->ori) || lookImp != bool(win->look->imp)) {
+                    throw ValueError("growWormsStreamed: the window for frame " + std::to_string(t) +
+                                     " holds other fields than the first window (expected the same grids in every window)");
+                }
+            }
+            in.field = shifted.get();
+            in.importance = win->importance.get();
+            in.importanceFirst = win->w.first;
+            in.still = win->still && !win->still->empty() ? win->still.get() : nullptr;
+            in.stillFirst = win->w.first;
+        }
+        sweep.step(t, in, finish);
+        if (win->look)
+            for (Live& c : sweep.live())
+                samplePoint(c.look, *win->look, in.still, win->w.first, c.xy, c.xy.size() - 1, t);
+        reportProgress(progress, t + 1, D);
+    }
+    sweep.endAll(finish);
+    win.reset();
+    std::sort(done.begin(), done.end(), [](const solids::Solid& a, const solids::Solid& b) { return a.id < b.id; });
+    if (statsOut) *statsOut = sweep.stats;
+    return done;
 }
 
 std::vector<solids::Solid> makeValueWorms(const std::vector<Curve>& curves, const volume::Cube& cube,

@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -85,6 +86,31 @@ struct GrowStats {
 /// memory budget.
 std::vector<Curve> growCurves(VectorField& field, const GrowOptions& = {}, GrowStats* stats = nullptr,
                               const ProgressFn& = {});
+
+/// One window of a cube too long to hold, for streamed growth (issue 15, item 4): frames
+/// [first, first + cube->info.depth) of the video at z 0, 1, ... (what volume::loadCube with
+/// LoadOptions::frames gives), with the grids the growth reads: its colour, the flow, and
+/// importance and orientation where the worms use them. Fields' stored ranges are the whole
+/// cube's (a window of a cache file keeps them).
+struct GrowWindow {
+    std::shared_ptr<const volume::Cube> cube;
+    int first = 0;
+};
+
+/// growCurves then makeWorms of a W x H x D video, swept a window at a time (issue 15, item
+/// 4): the same solids, bit for bit, as growCurves on a gridField of the whole cube's
+/// `flowField` (with GrowOptions::still the whole cube's StillMask and, with `density`,
+/// GrowOptions::importance the whole cube) followed by makeWorms(curves, &whole, spacing,
+/// still), without holding the whole. `windowFor(t)` is called when the sweep reaches frame
+/// t = 0 and every frame past the last window's: it returns a window holding frames t - 1
+/// (for t > 0) and t (ValueError otherwise), and the sweep lets go of the last window before
+/// it asks. Each window's colour gives its StillMask, which reads frame t - 1 for frame t:
+/// the windows' masks are the whole's. `o`'s importance, still and level must be null
+/// (ValueError); `density` seeds by each window's o.importanceField. Memory: one window, the
+/// live curves with their samples and the finished solids.
+std::vector<solids::Solid> growWormsStreamed(int W, int H, int D, const std::function<GrowWindow(int t)>& windowFor,
+                                             const GrowOptions& o, bool density, const std::string& flowField,
+                                             double spacing = 4.0, GrowStats* stats = nullptr, const ProgressFn& = {});
 
 /// The two other ways the paper makes worms (section 3.2): a position that stays still over
 /// frames t0..t1, and points placed at key frames, linear between keys and held outside them.
