@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Peak memory against length (issue 15, item 4): `ingest` and `analyze --fields all` of
+# Peak memory against length (issue 15, item 4): `ingest`, `analyze --fields all`, `grow`
+# (worms as paint grows them: --orientation --separation 6) and `render --style paint` of
 # generated footage (ffmpeg's testsrc2 with temporal noise, H.264) at 640x480 and 1920x1080, streamed (ingest
 # --chunk-frames K, then analyze of the chunked cube: window by window into chunked caches)
 # against one file (ingest, then analyze of the one-file cube, held whole). Peak memory is
@@ -60,23 +61,31 @@ for c in "${cases[@]}"; do
   measure si "$cubist" ingest "$tmp/clip.mp4" -o "$tmp/chunked.vdb" --chunk-frames "$k"
   measure sa "$cubist" analyze "$tmp/chunked.vdb" --fields all --cache-dir "$tmp/cache"
   disk=$(du -sh --apparent-size "$tmp" | cut -f1)
-  rm -rf "$tmp/chunked.vdb"* "$tmp/cache"
-  oi="not run" oa="not run"
+  # grow (worms as paint grows them: flow and orientation from the cache above, a window at
+  # a time), then render paint as a user runs it (its own worms, streamed into the cache, then
+  # every frame drawn)
+  log "$size x $frames: streamed grow and render paint"
+  measure sg "$cubist" grow "$tmp/chunked.vdb" -o "$tmp/worms.cbs" --orientation --separation 6 --cache-dir "$tmp/cache"
+  rm -rf "$tmp/out"
+  measure sr "$cubist" render "$tmp/chunked.vdb" --style paint --cache-dir "$tmp/cache" -o "$tmp/out"
+  rm -rf "$tmp/chunked.vdb"* "$tmp/cache" "$tmp/out" "$tmp/worms.cbs"
+  oi="not run" oa="not run" og="not run"
   if [[ $one == 1 ]]; then
-    log "$size x $frames: one-file ingest and analyze"
+    log "$size x $frames: one-file ingest, analyze and grow"
     measure oi "$cubist" ingest "$tmp/clip.mp4" -o "$tmp/one.vdb"
     measure oa "$cubist" analyze "$tmp/one.vdb" --fields all --cache-dir "$tmp/cache"
-    oi="$(mb oi), $(secs oi)" oa="$(mb oa), $(secs oa)"
-    rm -rf "$tmp/one.vdb" "$tmp/cache"
+    measure og "$cubist" grow "$tmp/one.vdb" -o "$tmp/worms.cbs" --orientation --separation 6 --cache-dir "$tmp/cache"
+    oi="$(mb oi), $(secs oi)" oa="$(mb oa), $(secs oa)" og="$(mb og), $(secs og)"
+    rm -rf "$tmp/one.vdb" "$tmp/cache" "$tmp/worms.cbs"
   fi
-  rows+=("| $size | $frames | $k | $(mb si), $(secs si) | $oi | $(mb sa), $(secs sa) | $oa | $disk |")
+  rows+=("| $size | $frames | $k | $(mb si), $(secs si) | $oi | $(mb sa), $(secs sa) | $oa | $(mb sg), $(secs sg) | $og | $(mb sr), $(secs sr) | $disk |")
 done
 load1=$(cut -d' ' -f1 /proc/loadavg)
 
-echo "### Peak memory against length: ingest and analyze, streamed and one file (\`bench/stream_bench.sh\`)"
+echo "### Peak memory against length: every stage, streamed and one file (\`bench/stream_bench.sh\`)"
 echo
-echo "| size | frames | chunk frames | ingest, streamed: peak, time | ingest, one file | analyze --fields all, streamed: peak, time | analyze, one file | disk, streamed cube and fields |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| size | frames | chunk frames | ingest, streamed: peak, time | ingest, one file | analyze --fields all, streamed: peak, time | analyze, one file | grow (paint's worms), streamed | grow, one file | render paint (its worms and every frame), streamed | disk, streamed cube and fields |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
 printf '%s\n' "${rows[@]}"
 echo
 echo "Generated footage (testsrc2 with noise=alls=12:allf=t, libx264 ultrafast, as in the ingest table), one run each, empty caches; $(date -u +%F), $(nproc) cores, load average $load0 at the start, $load1 at the end. Peak: max RSS of the command; time: its wall time."

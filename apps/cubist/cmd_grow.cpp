@@ -111,13 +111,22 @@ void addGrow(CLI::App& app)
             if (a->vtp.size() < 4 || a->vtp.substr(a->vtp.size() - 4) != ".vtp")
                 throw ValueError(printable(a->vtp) + ": --vtp output must end in .vtp");
         }
-        ProgressBar load("load " + a->input);
-        volume::LoadOptions lo;
-        lo.progress = load.fn();
-        if (!a->frames.empty()) lo.frames = parseFrameRange(a->frames, "--frames");
         const pipeline::SweepAxis sweep = pipeline::parseSweepAxis(a->sweep, "--sweep");
-        volume::Cube cube = pipeline::sweepCube(volume::loadCube(a->input, lo), sweep);
-        load.finish();
+        // A chunked cube's worms along its flow are grown a window at a time (issue 15): the
+        // cube is never held, only its header is read here.
+        const bool streamed = a->kind == "worms" && a->frames.empty() && sweep == pipeline::SweepAxis::Z &&
+                              pipeline::streamsWorms(a->input, wr);
+        volume::Cube cube;
+        if (streamed) {
+            cube = volume::readVdbHeader(a->input);
+        } else {
+            ProgressBar load("load " + a->input);
+            volume::LoadOptions lo;
+            lo.progress = load.fn();
+            if (!a->frames.empty()) lo.frames = parseFrameRange(a->frames, "--frames");
+            cube = pipeline::sweepCube(volume::loadCube(a->input, lo), sweep);
+            load.finish();
+        }
         // A turned cube's fields are not the input's: the cache (keyed by the input) is not used.
         const std::string cachePath = a->frames.empty() && sweep == pipeline::SweepAxis::Z ? a->input : "";
         const nlohmann::json frames = {cube.info.firstFrame, cube.info.firstFrame + cube.info.depth - 1};
@@ -157,7 +166,8 @@ void addGrow(CLI::App& app)
                                         {"recipe", nlohmann::json::parse(pipeline::toJson(kr))}, {"frames", frames}}
                              .dump();
         } else {
-            f.solids = pipeline::buildWorms(cube, cachePath, wr, stage, &rep);
+            f.solids = streamed ? pipeline::buildWormsStreamed(a->input, wr, stage, &rep)
+                                : pipeline::buildWorms(cube, cachePath, wr, stage, &rep);
             nlohmann::json m{{"kind", "worms"}, {"input", a->input},
                              {"recipe", nlohmann::json::parse(pipeline::toJson(wr))}, {"frames", frames}};
             if (sweep != pipeline::SweepAxis::Z) m["sweep"] = pipeline::toString(sweep); // the worms' t is that axis

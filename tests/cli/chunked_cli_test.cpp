@@ -120,6 +120,50 @@ TEST(ChunkedCli, AnalyzeStreamsAChunkedCubeIntoCachesThatRenderReuses)
     EXPECT_FALSE(fs::exists(d / "fields.vdb"));
 }
 
+TEST(ChunkedCli, GrowAndPaintStreamAChunkedCubeIntoTheWholeCubesWorms)
+{
+    // Worms of a chunked cube along its flow are grown a window at a time (the chunk size plus
+    // 8 frames: windows from frames 0, 16, 24 and 32 here) and are the whole cube's, bit for bit.
+    test::TempDir d;
+    const std::string seq = test::writePngSequence(d / "seq", 48, 32, 37);
+    ASSERT_EQ(runCubist({"ingest", seq, "-o", d / "long.vdb", "--chunk-frames", "8"}).status, 0);
+    ASSERT_EQ(runCubist({"ingest", seq, "-o", d / "one.vdb"}).status, 0);
+    const auto streamed = runCubist({"grow", d / "long.vdb", "-o", d / "streamed.cbs", "--orientation", "--density",
+                                     "importance", "--separation", "6", "--cache-dir", d / "cache"});
+    ASSERT_EQ(streamed.status, 0) << streamed.err;
+    // the whole cube loaded (--frames over all of it: a window, which is neither streamed nor cached)
+    const auto whole = runCubist({"grow", d / "long.vdb", "-o", d / "whole.cbs", "--orientation", "--density", "importance",
+                                  "--separation", "6", "--frames", "0:36", "--cache-dir", d / "other"});
+    ASSERT_EQ(whole.status, 0) << whole.err;
+    const auto counts = [](const std::string& out) { return out.substr(out.find(": ")); }; // after the file's name
+    EXPECT_EQ(counts(streamed.out), counts(whole.out));
+    EXPECT_NE(streamed.out.find(" worms ("), std::string::npos) << streamed.out;
+    EXPECT_GT(test::slurp(d / "whole.cbs").size(), 1000u);
+    EXPECT_EQ(test::slurp(d / "streamed.cbs"), test::slurp(d / "whole.cbs"));
+    // the streamed fields went to the cache, chunked
+    const auto list = runCubist({"cache", "list", d / "long.vdb", "--cache-dir", d / "cache"});
+    EXPECT_NE(list.out.find("(5 chunks)"), std::string::npos) << list.out;
+    // render paint of the whole chunked cube: worms streamed into the solids cache, the frames
+    // those of the one-file cube's render
+    for (const std::string f : {"long", "one"}) {
+        const auto r = runCubist({"render", d / (f + ".vdb"), "--style", "paint", "--cache-dir", d / ("rc_" + f), "-o",
+                                  d / ("out_" + f)});
+        ASSERT_EQ(r.status, 0) << r.err;
+    }
+    const auto a = namesUnder(d / "out_one"), b = namesUnder(d / "out_long");
+    ASSERT_EQ(a, b);
+    ASSERT_EQ(a.size(), 37u);
+    for (const auto& n : a) EXPECT_EQ(test::slurp(d / ("out_one/" + n)), test::slurp(d / ("out_long/" + n))) << n;
+    bool worms = false;
+    for (const auto& n : namesUnder(d / "rc_long")) worms = worms || n.find("worms-") != std::string::npos;
+    EXPECT_TRUE(worms) << "the streamed worms are cached";
+    // Nowhere to stream the fields through: one line, and no solids file.
+    test::spit(d / "plain", "a file, not a folder");
+    test::expectErrorLine(runCubist({"grow", d / "long.vdb", "-o", d / "none.cbs", "--cache-dir", d / "plain/sub"}),
+                          {"long.vdb", "streamed through the cache", "cannot be written"});
+    EXPECT_FALSE(fs::exists(d / "none.cbs"));
+}
+
 TEST(ChunkedCli, ALongVideoIsChunkedUnlessOneFileIsAsked)
 {
     // The default threshold is 2 GiB of float RGB; CUBIST_CHUNK_ABOVE lowers it for this clip

@@ -347,6 +347,28 @@ void setChunkRange(volume::Cube& chunk, const std::string& name, int t0, int t1)
 int floor8(int v) { return v < 0 ? 0 : v / 8 * 8; }
 } // namespace
 
+void loadCachedWindow(volume::Cube& window, const std::string& inputPath, const AnalysisRequest& request, int first, int last)
+{
+    const std::optional<volume::Cube> head = keyCube(inputPath);
+    if (!head) throw ValueError(printable(inputPath) + ": its header does not key a cache (expected a cubist .vdb or a video)");
+    if (first < 0 || last < first || last >= head->info.depth)
+        throw ValueError(printable(inputPath) + ": frames " + std::to_string(first) + " to " + std::to_string(last) +
+                         " (expected frames within 0 to " + std::to_string(head->info.depth - 1) + ")");
+    const AnalysisRequest r = withField(request, *head);
+    for (const auto& g : groupsOf(r)) {
+        if (!cacheMatches(*head, inputPath, g, r))
+            throw ValueError(printable(inputPath) + ": its " + g +
+                             " fields are not cached under its current key (expected cubist analyze to have made them)");
+        const std::string file = cacheFile(*head, inputPath, g, r);
+        volume::LoadOptions lo;
+        lo.fields = gridsOf(g);
+        lo.frames = FrameRange{first, last};
+        const volume::Cube cached = volume::loadCube(file, lo);
+        for (const auto& name : lo.fields) volume::setGrid(window, volume::findGrid(cached, name));
+        touchCacheFile(file); // its last use, for eviction
+    }
+}
+
 CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisRequest& request, int chunkFrames,
                                  const ProgressFn& progress)
 {

@@ -494,6 +494,88 @@ std::string cacheKey(const KdTreeRecipe& r, const volume::Cube& cube, const std:
     return "kdtree recipe v1|" + hex(hash(r)) + "|importance " + fieldKey(cube, input, "importance");
 }
 
+namespace {
+
+/// The grower's options of a recipe on a clip of `depth` frames (density's separation and
+/// reference too; the importance cube is the caller's).
+growth::GrowOptions growOptionsOf(const WormRecipe& r, int depth, BuildReport* report)
+{
+    growth::GrowOptions o;
+    o.separation = r.separation;
+    o.testRatio = r.testRatio;
+    o.step = r.step;
+    o.integrator = growth::parseIntegrator(r.integrator);
+    o.minFrames = r.minFrames;
+    if (depth >= 1 && o.minFrames > depth) { // a still or a short clip: every worm would be dropped
+        o.minFrames = depth;
+        if (report)
+            report->notes.push_back("GrowOptions::minFrames " + std::to_string(r.minFrames) + " shrank to " +
+                                    std::to_string(o.minFrames) + ": the clip has " + std::to_string(depth) +
+                                    (depth == 1 ? " frame" : " frames"));
+    }
+    if (r.density) {
+        o.minSeparation = r.minSeparation;
+        o.importanceRef = r.importanceRef;
+    }
+    return o;
+}
+
+} // namespace
+
+bool streamsWorms(const std::string& input, const WormRecipe& r)
+{
+    try {
+        if (volume::detectSource(input) != volume::SourceKind::Vdb || volume::vdbChunkFrames(input) <= 0) return false;
+        const volume::Cube head = volume::readVdbHeader(input);
+        return head.hasField(volume::kColorField) && !head.hasField(analysis::kFlowField) && r.colour.empty() &&
+               r.field == "flow" && flowFieldOf(r, head) == volume::kColorField;
+    } catch (const Error&) {
+        return false;
+    }
+}
+
+std::vector<solids::Solid> buildWormsStreamed(const std::string& input, const WormRecipe& recipe, const StageProgress& stage,
+                                              BuildReport* report)
+{
+    validate(recipe);
+    if (!streamsWorms(input, recipe))
+        throw ValueError(printable(input) + ": worms are streamed from a chunked .vdb of colour video along its optical flow "
+                                            "(expected ingest --chunk-frames's cube and a recipe with field flow)");
+    const int K = volume::vdbChunkFrames(input);
+    const volume::Cube head = volume::readVdbHeader(input);
+    const WormRecipe r = effective(recipe, head, report ? &report->notes : nullptr);
+    const analysis::AnalysisRequest req = wormFields(head, r);
+    const auto rep = analysis::ensureFieldsStreamed(input, req, 0, stage ? stage("analyze " + input) : ProgressFn{});
+    if (report) report->notes.insert(report->notes.end(), rep.notes.begin(), rep.notes.end());
+    if (!rep.uncached.empty())
+        throw IoError(printable(input) + ": its fields are streamed through the cache, which cannot be written (" +
+                      (rep.notes.empty() ? std::string("no cache folder") : rep.notes.back()) +
+                      "); give --cache-dir a writable folder");
+    growth::GrowOptions o = growOptionsOf(r, head.info.depth, report);
+    const int W = head.info.width, H = head.info.height, D = head.info.depth;
+    // Windows of the chunks' size plus 8 frames from frame t - 1 rounded down to a multiple of 8
+    // (leaves move whole): frame t's flow pair and still mask read frame t - 1.
+    auto windowFor = [&](int t) {
+        const int first = t == 0 ? 0 : (t - 1) / 8 * 8;
+        const int last = std::min(D - 1, first + K + 7);
+        volume::LoadOptions lo;
+        lo.frames = FrameRange{first, last};
+        auto w = std::make_shared<volume::Cube>(volume::loadCube(input, lo));
+        analysis::loadCachedWindow(*w, input, req, first, last);
+        return growth::GrowWindow{std::move(w), first};
+    };
+    growth::GrowStats st;
+    auto worms = growth::growWormsStreamed(W, H, D, windowFor, o, r.density, analysis::kFlowField, r.spacing, &st,
+                                           stage ? stage("grow worms") : ProgressFn{});
+    if (report) {
+        report->born = st.born;
+        report->tooClose = st.tooClose;
+        report->leftVolume = st.leftVolume;
+        report->dropped = st.dropped;
+    }
+    return worms;
+}
+
 std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cachePath, const WormRecipe& recipe,
                                       const StageProgress& stage, BuildReport* report)
 {
@@ -530,27 +612,13 @@ std::vector<solids::Solid> buildWorms(volume::Cube& cube, const std::string& cac
         }
     }
     ensure(cube, cachePath, wormFields(cube, r), stage, report);
-    growth::GrowOptions o;
-    o.separation = r.separation;
-    o.testRatio = r.testRatio;
-    o.step = r.step;
-    o.integrator = growth::parseIntegrator(r.integrator);
-    o.minFrames = r.minFrames;
-    if (cube.info.depth >= 1 && o.minFrames > cube.info.depth) { // a still or a short clip: every worm would be dropped
-        o.minFrames = cube.info.depth;
-        if (report)
-            report->notes.push_back("GrowOptions::minFrames " + std::to_string(r.minFrames) + " shrank to " +
-                                    std::to_string(o.minFrames) + ": the clip has " + std::to_string(cube.info.depth) +
-                                    (cube.info.depth == 1 ? " frame" : " frames"));
-    }
+    growth::GrowOptions o = growOptionsOf(r, cube.info.depth, report);
     if (isIsoDensity(r) && r.keepLevel) {
         o.level = &cube;
         o.levelField = flowFieldOf(r, cube);
     }
     if (r.density) {
         o.importance = &cube;
-        o.minSeparation = r.minSeparation;
-        o.importanceRef = r.importanceRef;
         if (byValue && !cube.hasField(analysis::kImportanceField)) {
             // a scalar volume: seeded by the importance of the field the worms are coloured by
             o.importanceField = "importance." + colour.field;

@@ -276,6 +276,30 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
             }
         }
     }
+    // A chunked cube's worms along its flow, over the whole input: grown a window at a time
+    // into the solids cache (issue 15, item 4), the cube never held; paint and voronoi then
+    // draw from the solids alone.
+    if (!hit && !turned && !given && win.empty() && needs.worms && !needs.cube && !needs.video && !r.importanceLayer &&
+        needs.fields.empty()) {
+        const WormRecipe recipe = r.worms ? *r.worms : defaultRecipe(p).worms;
+        validate(recipe);
+        if (streamsWorms(r.input, recipe)) {
+            const std::optional<volume::Cube> head = analysis::keyCube(r.input);
+            if (head) {
+                d->solids = cachedSolids(cacheInput, "worms", cacheKey(recipe, *head, r.input), toJson(recipe), [&] {
+                    BuildReport rep;
+                    auto w = buildWormsStreamed(r.input, recipe, stage, &rep);
+                    d->notes.insert(d->notes.end(), rep.notes.begin(), rep.notes.end());
+                    return w;
+                }, d->notes);
+                hit = true;
+                scene.width = head->info.width;
+                scene.height = head->info.height;
+                scene.depth = head->info.depth;
+                scene.fps = head->info.fps;
+            }
+        }
+    }
     // The whole cube only where it is needed: slicing, an importance layer, or solids to make.
     // Data mapped at render time (StyleParams::data) is sampled from the cube.
     const bool loadWhole =

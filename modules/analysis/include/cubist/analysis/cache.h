@@ -188,6 +188,14 @@ CacheReport ensureFields(volume::Cube& cube, const std::string& inputPath, const
 CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisRequest&, int chunkFrames = 0,
                                  const ProgressFn& = {});
 
+/// Streamed reads (issue 15, item 4): adds to `window`, frames [first, last] of the input as
+/// volume::loadCube with those frames gives them, the grids of every group `r` asks for from
+/// the input's cache, those frames alone, with the whole cube's stored ranges. Each group must
+/// be cached under the whole input's current key (ensureFields or ensureFieldsStreamed made
+/// it): otherwise ValueError naming the input and the group. Reads headers and those frames'
+/// chunks only.
+void loadCachedWindow(volume::Cube& window, const std::string& inputPath, const AnalysisRequest& r, int first, int last);
+
 /// Adds the importance of the float field `field` (scalarImportance with `options`) to `cube`
 /// as the grid `grid` (the pipeline's "importance.FIELD"), cached as the importance group of
 /// that field and options: the file and key of `cubist analyze --fields importance --field

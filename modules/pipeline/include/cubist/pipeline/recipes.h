@@ -151,6 +151,18 @@ struct BuildReport {
 /// Throws ValueError naming the option for a recipe outside its ranges.
 std::vector<solids::Solid> buildWorms(volume::Cube&, const std::string& cachePath, const WormRecipe&,
                                       const StageProgress& = {}, BuildReport* = nullptr);
+/// Whether buildWormsStreamed makes this recipe's worms of `input` (issue 15, item 4): a
+/// chunked .vdb (volume::vdbChunkFrames > 0) of colour video, worms along its optical flow
+/// ("flow", computed from the colour) coloured by the video. Reads the header only; false for
+/// anything it cannot read.
+bool streamsWorms(const std::string& input, const WormRecipe&);
+/// buildWorms(loadCube(input), input, recipe) without holding the cube: its fields are
+/// computed window by window into the cache (analysis::ensureFieldsStreamed) and the worms
+/// grown a window at a time from it (growth::growWormsStreamed), the same worms bit for bit.
+/// Memory: a window of the input's chunk size plus 8 frames, of colour and fields. Throws
+/// IoError when the cache cannot be written (the fields are not held), ValueError as buildWorms.
+std::vector<solids::Solid> buildWormsStreamed(const std::string& input, const WormRecipe&, const StageProgress& = {},
+                                              BuildReport* = nullptr);
 std::vector<solids::Solid> buildKdTree(volume::Cube&, const std::string& cachePath, const KdTreeRecipe&,
                                        const StageProgress& = {}, BuildReport* = nullptr);
 std::vector<solids::Solid> buildShardSolids(const volume::Cube&, const std::vector<solids::CuttingSurface>& lines,
