@@ -1,13 +1,19 @@
 #include <cubist/analysis/flow.h>
+#include <cubist/core/srgb.h>
 #include <cubist/volume/frames.h>
 #include <cubist/volume/vdb.h>
 
 #include "color_fixtures.h"
+#include "detail/grid_builder.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <functional>
 #include <gtest/gtest.h>
+#include <random>
+#include <string>
 
 using namespace cubist;
 using namespace cubist::analysis;
@@ -127,4 +133,97 @@ TEST(Flow, WideShortFramesRecoverTheShift)
             EXPECT_NEAR(median(ux), dx, 0.35) << W << "x" << H << " preset " << preset;
         }
     }
+}
+
+namespace {
+/// The nearest 8-bit sRGB code of linear v by its definition: how many of the codes' upper
+/// midpoints (c + 0.5) / 255, as linear floats, lie at or below v (NaN: 255).
+int nearestCode(float v)
+{
+    if (std::isnan(v)) return 255;
+    int c = 0;
+    while (c < 255 && float(srgbToLinear((c + 0.5) / 255.0)) <= v) ++c;
+    return c;
+}
+
+/// A W x H x D cube of `comps` channels (1: a float field "density"; 3: "color") from f(x, y,
+/// t, channel).
+volume::Cube channelCube(int W, int H, int D, int comps, const std::function<float(int, int, int, int)>& f)
+{
+    volume::Cube cube;
+    cube.info.kind = "video";
+    cube.info.width = W;
+    cube.info.height = H;
+    cube.info.depth = cube.info.sourceFrames = D;
+    cube.info.fps = 24;
+    cube.info.colorSpace = "linear-srgb";
+    cube.info.source = "analytic";
+    volume::detail::SlabBuilder b(W, H, comps, comps == 3 ? volume::kColorField : "density", "analytic");
+    std::vector<float> s(std::size_t(W) * H * comps);
+    for (int t = 0; t < D; ++t) {
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x)
+                for (int c = 0; c < comps; ++c) s[(std::size_t(y) * W + x) * comps + c] = f(x, y, t, c);
+        b.addSlice(s.data());
+    }
+    auto g = b.finish();
+    g->setTransform(volume::cubeTransform(cube.info));
+    volume::setGrid(cube, g);
+    return cube;
+}
+} // namespace
+
+// The grey frames the flow is computed on: every pixel the nearest code of its luma, in the
+// vectorised read (AVX2, where the CPU has it) and the scalar one alike, on values at and one
+// float step either side of every code's midpoint, below 0 and from 1 up, in leaves cut by the
+// cube's edges (37x23, 11 frames: a slab of 8 and one of 3) and in a constant corner that the
+// colour grid holds as a tile.
+TEST(Flow, GreyFramesAreTheNearestCodeOfTheLumaWithAndWithoutAvx2)
+{
+    const int W = 37, H = 23, D = 11;
+    std::vector<float> values;
+    for (int c = 0; c < 255; ++c) {
+        const float m = float(srgbToLinear((c + 0.5) / 255.0));
+        values.insert(values.end(), {m, std::nextafter(m, 0.0f), std::nextafter(m, 2.0f)});
+    }
+    values.insert(values.end(), {0.0f, -0.0f, -0.25f, 1.0f, std::nextafter(1.0f, 0.0f), 1.5f, 1e-9f, 0.999999f});
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<float> any(-0.2f, 1.3f);
+    auto value = [&](int x, int y, int t, int c) {
+        if (x < 8 && y < 8 && t < 8) return 0.3f; // one value in a whole leaf: a tile
+        const std::uint32_t k = std::uint32_t((x * 131 + y * 71 + t * 29 + c * 17) % 997);
+        return k < values.size() ? values[k] : any(rng);
+    };
+    // Grey pixels (r = g = b) put the luma within rounding of the midpoints; colour ones mix.
+    const auto grey = channelCube(W, H, D, 3, [&](int x, int y, int t, int) { return value(x, y, t, 0); });
+    const auto colour = channelCube(W, H, D, 3, value);
+    const auto density = channelCube(W, H, D, 1, [&](int x, int y, int t, int c) { return 300.0f * value(x, y, t, c) - 40.0f; });
+    ASSERT_EQ(volume::vec3Grid(colour, volume::kColorField)->tree().probeConstLeaf(openvdb::Coord(0, 0, 0)), nullptr);
+    const char* before = std::getenv("CUBIST_SIMD");
+    const std::string kept = before ? before : "";
+    for (const char* simd : {"", "scalar"}) {
+        SCOPED_TRACE(std::string("CUBIST_SIMD=") + simd);
+        if (*simd) setenv("CUBIST_SIMD", simd, 1);
+        else unsetenv("CUBIST_SIMD");
+        for (const auto* cube : {&grey, &colour, &density}) {
+            const bool isFloat = cube == &density;
+            const std::string field = isFloat ? "density" : volume::kColorField;
+            const auto range = greyRange(*cube, field);
+            ASSERT_EQ(range[0] < 0, isFloat); // the float field is mapped from its range
+            const float offset = float(range[0]), scale = float(1.0 / (range[1] - range[0]));
+            for (int t = 0; t < D; ++t) {
+                const auto codes = flowGrey(*cube, t, field);
+                ASSERT_EQ(codes.size(), std::size_t(W) * H);
+                std::vector<float> f;
+                volume::readFrame(*cube, field, t, f);
+                for (int i = 0; i < W * H; ++i) {
+                    const float luma = isFloat ? (f[i] - offset) * scale
+                                               : 0.2126f * f[3 * i] + 0.7152f * f[3 * i + 1] + 0.0722f * f[3 * i + 2];
+                    ASSERT_EQ(int(codes[i]), nearestCode(luma)) << field << " frame " << t << " pixel " << i << " luma " << luma;
+                }
+            }
+        }
+    }
+    if (before) setenv("CUBIST_SIMD", kept.c_str(), 1);
+    else unsetenv("CUBIST_SIMD");
 }

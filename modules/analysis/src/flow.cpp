@@ -10,9 +10,12 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <immintrin.h>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -98,6 +101,30 @@ inline float pick(bool m, float a, float b)
     return f;
 }
 
+/// lo = min(lo, v[0 .. n-1]), hi = max(hi, ...) for finite v without -0 (so that the order of
+/// the comparisons does not matter).
+inline void rangeOf(const float* v, int n, float& lo, float& hi)
+{
+    __m128 l = _mm_set1_ps(lo), h = _mm_set1_ps(hi);
+    int i = 0;
+    for (; i + 4 <= n; i += 4) {
+        const __m128 x = _mm_loadu_ps(v + i);
+        l = _mm_min_ps(l, x);
+        h = _mm_max_ps(h, x);
+    }
+    alignas(16) float ls[4], hs[4];
+    _mm_store_ps(ls, l);
+    _mm_store_ps(hs, h);
+    for (int k = 0; k < 4; ++k) {
+        lo = std::min(lo, ls[k]);
+        hi = std::max(hi, hs[k]);
+    }
+    for (; i < n; ++i) {
+        lo = std::min(lo, v[i]);
+        hi = std::max(hi, v[i]);
+    }
+}
+
 /// Linear values at which the nearest 8-bit sRGB code steps from c to c + 1 (and +inf after
 /// 255), and for each of 16384 equal buckets of [0, 1) the code at its lower end: the codes
 /// step at least 3e-4 apart (checked), more than a bucket, so a bucket holds at most one step
@@ -106,7 +133,8 @@ inline float pick(bool m, float a, float b)
 struct SrgbEncoder {
     static constexpr int kBuckets = 16384;
     std::array<float, 256> steps{};
-    std::array<std::uint8_t, kBuckets> start{};
+    /// kBuckets codes and 4 bytes of padding: the AVX2 read takes 4 bytes at each bucket.
+    std::array<std::uint8_t, kBuckets + 4> start{};
     SrgbEncoder()
     {
         for (int c = 0; c < 255; ++c) steps[c] = float(srgbToLinear((c + 0.5) / 255.0));
@@ -131,6 +159,90 @@ const SrgbEncoder& srgbEncoder()
 {
     static const SrgbEncoder e;
     return e;
+}
+
+/// Whether the grey read may use AVX2: the CPU has it and CUBIST_SIMD (as for the renderer)
+/// does not ask for sse2 or scalar, so that the tests can compare the two versions' bits.
+bool greyAvx2()
+{
+    const char* env = std::getenv("CUBIST_SIMD");
+    const std::string want = env ? env : "";
+    if (want == "scalar" || want == "sse2") return false;
+    static const bool yes = [] {
+        __builtin_cpu_init();
+        return __builtin_cpu_supports("avx2") != 0;
+    }();
+    return yes;
+}
+
+/// SrgbEncoder's operator() on 8 lanes, the same comparisons in the same order (and no fused
+/// multiply-add: target avx2 alone): the same codes, in the low byte of each 32-bit lane.
+__attribute__((target("avx2"))) inline __m256i encodeSrgb8(const SrgbEncoder& e, __m256 v)
+{
+    const __m256 below1 = _mm256_cmp_ps(v, _mm256_set1_ps(1.0f), _CMP_LT_OQ); // false for NaN
+    const __m256 above0 = _mm256_cmp_ps(v, _mm256_setzero_ps(), _CMP_GT_OQ);
+    // v * 16384 is exact and below 16384 inside (0, 1): truncated, the bucket; elsewhere 0.
+    const __m256i bucket = _mm256_and_si256(_mm256_cvttps_epi32(_mm256_mul_ps(v, _mm256_set1_ps(float(SrgbEncoder::kBuckets)))),
+                                            _mm256_castps_si256(_mm256_and_ps(below1, above0)));
+    __m256i c = _mm256_and_si256(_mm256_i32gather_epi32(reinterpret_cast<const int*>(e.start.data()), bucket, 1),
+                                 _mm256_set1_epi32(0xff));
+    const __m256 step = _mm256_i32gather_ps(e.steps.data(), c, 4);
+    c = _mm256_sub_epi32(c, _mm256_castps_si256(_mm256_cmp_ps(step, v, _CMP_LE_OQ))); // + (steps[c] <= v)
+    return _mm256_blendv_epi8(_mm256_set1_epi32(255), c, _mm256_castps_si256(below1));
+}
+
+/// The low bytes of 8 lanes as 8 bytes, lane 0 first.
+__attribute__((target("avx2"))) inline std::uint64_t lowBytes8(__m256i c)
+{
+    const __m256i pick = _mm256_setr_epi8(0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, //
+                                          0, 4, 8, 12, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1, -1);
+    const __m256i b = _mm256_shuffle_epi8(c, pick);
+    return std::uint64_t(std::uint32_t(_mm_cvtsi128_si32(_mm256_castsi256_si128(b)))) |
+           std::uint64_t(std::uint32_t(_mm_cvtsi128_si32(_mm256_extracti128_si256(b, 1)))) << 32;
+}
+
+/// The luma of 8 Vec3f voxels (24 floats from p) in 8 lanes: (0.2126 r + 0.7152 g) + 0.0722 b,
+/// as the scalar luma, after the usual three-way de-interleave of 128-bit halves.
+__attribute__((target("avx2"))) inline __m256 luma8(const float* p)
+{
+    __m256 m03 = _mm256_castps128_ps256(_mm_loadu_ps(p)), m14 = _mm256_castps128_ps256(_mm_loadu_ps(p + 4)),
+           m25 = _mm256_castps128_ps256(_mm_loadu_ps(p + 8));
+    m03 = _mm256_insertf128_ps(m03, _mm_loadu_ps(p + 12), 1);
+    m14 = _mm256_insertf128_ps(m14, _mm_loadu_ps(p + 16), 1);
+    m25 = _mm256_insertf128_ps(m25, _mm_loadu_ps(p + 20), 1);
+    const __m256 xy = _mm256_shuffle_ps(m14, m25, _MM_SHUFFLE(2, 1, 3, 2));
+    const __m256 yz = _mm256_shuffle_ps(m03, m14, _MM_SHUFFLE(1, 0, 2, 1));
+    const __m256 r = _mm256_shuffle_ps(m03, xy, _MM_SHUFFLE(2, 0, 3, 0));
+    const __m256 g = _mm256_shuffle_ps(yz, xy, _MM_SHUFFLE(3, 1, 2, 0));
+    const __m256 b = _mm256_shuffle_ps(yz, m25, _MM_SHUFFLE(3, 0, 3, 1));
+    return _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(0.2126f), r), _mm256_mul_ps(_mm256_set1_ps(0.7152f), g)),
+                         _mm256_mul_ps(_mm256_set1_ps(0.0722f), b));
+}
+
+/// One leaf's w x h columns (x, then y; each column the leaf's 8 voxels in z) as grey codes:
+/// frame z's pixel (x0 + x, y0 + y) at base[z][y * step + x], z < n. Vec3f voxels: their
+/// luma; float voxels: (v - offset) * scale.
+__attribute__((target("avx2"))) void greyLeafAvx2(const openvdb::Vec3f* data, int w, int h, int n, std::uint8_t* const* base,
+                                                  std::size_t step, const SrgbEncoder& e, float, float)
+{
+    for (int x = 0; x < w; ++x)
+        for (int y = 0; y < h; ++y) {
+            const std::uint64_t codes = lowBytes8(encodeSrgb8(e, luma8(reinterpret_cast<const float*>(data + ((x << 6) | (y << 3))))));
+            const std::size_t o = std::size_t(y) * step + std::size_t(x);
+            for (int z = 0; z < n; ++z) base[z][o] = std::uint8_t(codes >> (8 * z));
+        }
+}
+__attribute__((target("avx2"))) void greyLeafAvx2(const float* data, int w, int h, int n, std::uint8_t* const* base,
+                                                  std::size_t step, const SrgbEncoder& e, float offset, float scale)
+{
+    const __m256 off = _mm256_set1_ps(offset), sc = _mm256_set1_ps(scale);
+    for (int x = 0; x < w; ++x)
+        for (int y = 0; y < h; ++y) {
+            const __m256 v = _mm256_mul_ps(_mm256_sub_ps(_mm256_loadu_ps(data + ((x << 6) | (y << 3))), off), sc);
+            const std::uint64_t codes = lowBytes8(encodeSrgb8(e, v));
+            const std::size_t o = std::size_t(y) * step + std::size_t(x);
+            for (int z = 0; z < n; ++z) base[z][o] = std::uint8_t(codes >> (8 * z));
+        }
 }
 
 /// The coarsest pyramid level OpenCV's DIS builds for a w x h frame (its own formula, the
@@ -173,7 +285,7 @@ namespace {
 class GreyReader {
 public:
     GreyReader(const volume::Cube& cube, const std::string& field, int PW, int PH)
-        : mW(cube.info.width), mH(cube.info.height), mD(cube.info.depth), mPW(PW), mPH(PH)
+        : mW(cube.info.width), mH(cube.info.height), mD(cube.info.depth), mPW(PW), mPH(PH), mAvx2(greyAvx2())
     {
         const auto g = volume::findGrid(cube, field);
         mVec = openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g);
@@ -207,6 +319,7 @@ public:
 
 private:
     int mW, mH, mD, mPW, mPH;
+    bool mAvx2; ///< greyLeafAvx2 for the leaves (the same codes)
     openvdb::Vec3fGrid::ConstPtr mVec;
     openvdb::FloatGrid::ConstPtr mFloat;
     float mOffset = 0, mScale = 1; ///< float fields: (v - offset) * scale
@@ -233,6 +346,10 @@ private:
                     const std::size_t step = out[0].step;
                     std::uint8_t* base[kSlab];
                     for (int z = 0; z < n; ++z) base[z] = out[z].ptr<std::uint8_t>(y0) + x0;
+                    if (mAvx2) {
+                        greyLeafAvx2(data, xe - x0, ye - y0, n, base, step, enc, mOffset, mScale);
+                        continue;
+                    }
                     for (int x = 0; x < xe - x0; ++x)
                         for (int y = 0; y < ye - y0; ++y) {
                             const auto* v = data + ((x << 6) | (y << 3)); // 8 voxels in z
@@ -390,25 +507,12 @@ public:
         mGrid->setName(kFlowField);
     }
 
-    /// Gives every block a leaf to fill, allocating those whose last one went into the grid,
-    /// here on the calling thread: computeFlow calls it from its own thread between stores, so
-    /// that the leaves come from that thread's malloc arena (with GLIBC_TUNABLES=
-    /// glibc.malloc.hugetlb=1, heap that glibc advises as huge pages), not from TBB workers'.
-    /// addSlab calls it too, for callers that do not.
-    void refill()
-    {
-        for (Block& blk : mBlocks)
-            if (!blk.leaf) {
-                blk.leaf.reset(new LeafT(openvdb::PartialCreate(), openvdb::Coord(0), openvdb::Vec3f(0.0f), false));
-                blk.leaf->buffer().allocate();
-            }
-    }
-
     /// Frames t0 .. t0 + n - 1 (t0 a multiple of 8, n <= 8, in order): flows[z] is frame
-    /// t0 + z's, a CV_32FC2 flow of at least W x H.
+    /// t0 + z's, a CV_32FC2 flow of at least W x H. A block that is not a tile gets its leaf
+    /// where it is stored, on whichever thread stores it: both cores fault the leaves in, and
+    /// no leaf is allocated for a block that stays a tile.
     void addSlab(int t0, int n, const cv::Mat* const* flows)
     {
-        refill();
         tbb::parallel_for(tbb::blocked_range<int>(0, mBx * mBy, 8), [&](const tbb::blocked_range<int>& r) {
             for (int b = r.begin(); b != r.end(); ++b) store(mBlocks[b], b, t0, n, flows);
         });
@@ -435,7 +539,7 @@ public:
 
 private:
     struct Block {
-        std::unique_ptr<LeafT> leaf; ///< the leaf to fill (refill), kept when the block is a tile
+        std::unique_ptr<LeafT> leaf; ///< the leaf being filled (made by store), kept while the block is a tile
         bool tile = false;           ///< the block is a tile of `first`
         cv::Vec2f first;
     };
@@ -467,17 +571,35 @@ private:
         blk.tile = same && full;
         if (blk.tile) return;
         // Voxel values are not filled first: every one is written below.
+        if (!blk.leaf) {
+            blk.leaf.reset(new LeafT(openvdb::PartialCreate(), openvdb::Coord(0), openvdb::Vec3f(0.0f), false));
+            blk.leaf->buffer().allocate();
+        }
         blk.leaf->setOrigin(openvdb::Coord(x0, y0, t0));
         if (full) blk.leaf->getValueMask().setOn();
         else blk.leaf->getValueMask().setOff();
         openvdb::Vec3f* data = blk.leaf->buffer().data();
         if (full) {
+            // Each column's 8 voxels (dx, dy, 1) from 8 frames' (dx, dy): four at a time, two
+            // pairs loaded into a register and shuffled with ones into 3 stores (bits copied).
+            const __m128 one = _mm_set1_ps(1.0f);
+            float* out = &data[0][0];
             for (int x = 0; x < 8; ++x)
                 for (int y = 0; y < 8; ++y) {
                     const std::size_t o = std::size_t(y) * step + std::size_t(x);
-                    for (int z = 0; z < kSlab; ++z, ++data) {
-                        const cv::Vec2f f = at[z][o];
-                        *data = openvdb::Vec3f(f[0], f[1], 1.0f);
+                    for (int z = 0; z < kSlab; z += 4, out += 12) {
+                        const auto pair = [&](int k) {
+                            return _mm_loadh_pi(_mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(&at[k][o]))),
+                                                reinterpret_cast<const __m64*>(&at[k + 1][o]));
+                        };
+                        const __m128 a = pair(z), b = pair(z + 2); // (dx dy dx dy) of z, z + 1 and z + 2, z + 3
+                        const __m128 x1 = _mm_shuffle_ps(one, a, _MM_SHUFFLE(2, 2, 0, 0)); // 1 1 a2 a2
+                        const __m128 y1 = _mm_shuffle_ps(a, one, _MM_SHUFFLE(0, 0, 3, 3)); // a3 a3 1 1
+                        const __m128 z1 = _mm_shuffle_ps(one, b, _MM_SHUFFLE(3, 2, 0, 0)); // 1 1 b2 b3
+                        const __m128 w1 = _mm_shuffle_ps(b, one, _MM_SHUFFLE(0, 0, 3, 3)); // b3 b3 1 1
+                        _mm_storeu_ps(out, _mm_shuffle_ps(a, x1, _MM_SHUFFLE(2, 0, 1, 0)));     // a0 a1 1 a2
+                        _mm_storeu_ps(out + 4, _mm_shuffle_ps(y1, b, _MM_SHUFFLE(1, 0, 2, 0))); // a3 1 b0 b1
+                        _mm_storeu_ps(out + 8, _mm_shuffle_ps(z1, w1, _MM_SHUFFLE(2, 0, 2, 0))); // 1 b2 b3 1
                     }
                 }
         } else {
@@ -638,10 +760,13 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
                 if (raw.rows != PH || raw.cols != PW || raw.type() != CV_32FC2)
                     throw ValueError(what + ": OpenCV returned no flow between frames " + std::to_string(k) + " and " +
                                      std::to_string(k + 1));
+                float pairLo = kMaxFloat, pairHi = -kMaxFloat; // of the values stored (finite, no -0)
+                std::mutex rangeMutex;
                 conf.prepare(prev, next, W, H, 0.5 * (noise[k % (2 * kSlab)] + noise[(k + 1) % (2 * kSlab)]));
                 cv::Mat& flow = flowFrames[set * kSlab + z];
                 tbb::parallel_for(tbb::blocked_range<int>(0, H, 8), [&](const tbb::blocked_range<int>& r) {
                     std::vector<float> c(std::size_t(W), 1.0f);
+                    float rl = kMaxFloat, rh = -kMaxFloat;
                     for (int y = r.begin(); y != r.end(); ++y) {
                         const float* in = raw.ptr<float>(y); // dx, dy interleaved
                         float* row = flow.ptr<float>(y);
@@ -658,12 +783,14 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
                         }
                         for (int x = 0; x < W && !moveX; ++x) row[2 * x] = 0.0f;
                         for (int x = 0; x < W && !moveY; ++x) row[2 * x + 1] = 0.0f;
+                        rangeOf(row, 2 * W, rl, rh);
                     }
+                    std::lock_guard<std::mutex> lock(rangeMutex); // least and greatest: any order
+                    pairLo = std::min(pairLo, rl);
+                    pairHi = std::max(pairHi, rh);
                 });
-                double l = 0, h = 0;
-                cv::minMaxLoc(flow.reshape(1), &l, &h); // finite, no -0
-                lo = std::min(lo, l);
-                hi = std::max(hi, h);
+                lo = std::min(lo, double(pairLo));
+                hi = std::max(hi, double(pairHi));
                 slab[z] = &flow;
             } else if (D == 1) {
                 flowFrames[0].setTo(cv::Scalar::all(0)); // one frame: no motion
@@ -677,7 +804,6 @@ void computeFlow(volume::Cube& cube, const FlowOptions& o, const ProgressFn& pro
             reportProgress(progress, k + 1, D);
         }
         storing.wait(); // the previous slab stored: one store at a time, in order
-        out.refill();   // its leaves allocated here, on this thread
         storing.run([&out, t0, n, slab] { out.addSlab(t0, n, slab); });
     }
     storing.wait();
@@ -800,6 +926,24 @@ double frameNoiseLevel(const volume::Cube& cube, int t, const std::string& field
     const int t0 = t - t % kSlab;
     reader.read(t0, std::min(kSlab, cube.info.depth - t0), grey.data());
     return noiseLevel(grey[t - t0], cube.info.width, cube.info.height);
+}
+
+std::vector<std::uint8_t> flowGrey(const volume::Cube& cube, int t, const std::string& field)
+{
+    FlowOptions o;
+    o.field = field;
+    const Checked ck = check(cube, o);
+    const int W = cube.info.width, H = cube.info.height;
+    if (t < 0 || t >= cube.info.depth)
+        throw ValueError(printable(cube.info.source) + ": frame " + std::to_string(t) + " is outside 0:" +
+                         std::to_string(cube.info.depth - 1));
+    const GreyReader reader(cube, ck.field, ck.PW, ck.PH);
+    std::vector<cv::Mat> grey(kSlab);
+    const int t0 = t - t % kSlab;
+    reader.read(t0, std::min(kSlab, cube.info.depth - t0), grey.data());
+    std::vector<std::uint8_t> out(std::size_t(W) * H);
+    for (int y = 0; y < H; ++y) std::memcpy(out.data() + std::size_t(y) * W, grey[t - t0].ptr<std::uint8_t>(y), std::size_t(W));
+    return out;
 }
 
 } // namespace cubist::analysis

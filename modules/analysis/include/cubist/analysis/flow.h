@@ -5,6 +5,7 @@
 #include <cubist/volume/cube.h>
 
 #include <array>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -108,5 +109,12 @@ std::vector<float> flowConfidence(const volume::Cube& cube, int t, const FlowOpt
 /// it: Immerkaer's Laplacian estimate on the flattest tenth of the frame's 16x16 windows, at
 /// least kMinNoiseLevel. Spatial: codec flicker on frames without grain reads as low.
 double frameNoiseLevel(const volume::Cube& cube, int t, const std::string& field = "");
+
+/// Frame t of `field` (default: the cube's default field) as computeFlow hands it to the
+/// method: width*height 8-bit codes, row 0 at the top, each the nearest sRGB code of the luma
+/// 0.2126 r + 0.7152 g + 0.0722 b (a float field: its value mapped from greyRange onto [0, 1];
+/// NaN and values from 1 up give 255, values up to 0 give 0). The same codes with or without
+/// AVX2 (CUBIST_SIMD=scalar asks for the scalar version).
+std::vector<std::uint8_t> flowGrey(const volume::Cube& cube, int t, const std::string& field = "");
 
 } // namespace cubist::analysis
