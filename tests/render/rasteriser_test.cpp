@@ -400,6 +400,42 @@ TEST(Rasteriser, BadTextureIndicesAreErrors)
     EXPECT_THROW(Rasteriser().draw(e), ValueError); // zero size
 }
 
+/// The sprites' textures are checked in parallel chunks of the list, and the first bad one in
+/// list order is the one reported, whichever chunk holds it.
+TEST(Rasteriser, TheFirstBadSpriteTextureInListOrderIsReported)
+{
+    DrawList d;
+    d.width = 64;
+    d.height = 64;
+    const int mask = d.addTexture(draw::builtinBrushes()[0]);
+    SpriteLayer l;
+    Sprite s;
+    s.cx = 32;
+    s.cy = 32;
+    s.ux = 4;
+    s.vy = 2;
+    s.mask = mask;
+    l.sprites.assign(10000, s); // chunks of 4096: 0-4095, 4096-8191, 8192-9999
+    l.sprites[9000].mask = 7;
+    l.sprites[5000].modulate = {9, 0.5f};
+    auto message = [&](const SpriteLayer& layer) -> std::string {
+        DrawList e = d;
+        e.layers.emplace_back(layer);
+        try {
+            Rasteriser().draw(e);
+        } catch (const ValueError& err) {
+            return err.what();
+        }
+        return "no error";
+    };
+    EXPECT_NE(message(l).find("sprite modulation names texture 9"), std::string::npos) << message(l);
+    l.sprites[100].mask = 8;
+    EXPECT_NE(message(l).find("sprite mask names texture 8"), std::string::npos) << message(l);
+    l.sprites[100].mask = mask;
+    l.sprites[5000].modulate = {};
+    EXPECT_NE(message(l).find("sprite mask names texture 7"), std::string::npos) << message(l);
+}
+
 TEST(Rasteriser, ExtremePrimitivesAreSafe)
 {
     const int W = 50, H = 40;

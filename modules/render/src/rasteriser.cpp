@@ -315,8 +315,8 @@ __attribute__((always_inline)) inline int buildRun(const StrokeRows& g, Run& run
     const V8f kMin = CUBIST_SPLAT8(-1e30f), kMax = CUBIST_SPLAT8(1e30f), kLow = CUBIST_SPLAT8(-1e8f),
               kHigh = CUBIST_SPLAT8(1e8f);
     const V8i tx0 = CUBIST_SPLAT8(g.tx0), tx1 = CUBIST_SPLAT8(g.tx1);
-    alignas(32) std::int32_t xas[8], xbs[8];
-    alignas(32) float ubv[8], vbv[8];
+    const V8u iota16 = {0, 16, 32, 48, 64, 80, 96, 112};
+    const V8f iotaF = {0, 1, 2, 3, 4, 5, 6, 7};
     int np = 0;
     for (int y0 = g.ya; y0 < g.yb; y0 += 8) {
         const V8f dy = (__builtin_convertvector(y0 + iota, V8f) + 0.5f) - g.cy;
@@ -347,26 +347,23 @@ __attribute__((always_inline)) inline int buildRun(const StrokeRows& g, Run& run
         // U = (a + 1) su - 0.5 + 1 (the border), in [0.5, W + 0.5] up to rounding
         const V8f Ub = ((A + (cs[0] * dy) * g.su) + g.su) + 0.5f, Vb = ((B + (cs[1] * dy) * g.sv) + g.sv) + 0.5f;
         xb = hi >= lo ? xb : xa; // an empty span where the row misses the stroke
-        __builtin_memcpy(xas, &xa, sizeof xa);
-        __builtin_memcpy(xbs, &xb, sizeof xb);
-        __builtin_memcpy(ubv, &Ub, sizeof Ub);
-        __builtin_memcpy(vbv, &Vb, sizeof Vb);
         const int nRows = std::min(8, g.yb - y0);
         for (int j = 0; j < nRows; ++j) {
-            const int x0 = xas[j], x1 = xbs[j];
+            const int x0 = xa[j], x1 = xb[j];
             if (x1 <= x0) continue;
-            const std::uint32_t rowPix = std::uint32_t(y0 + j) * g.W;
-            const V8f U = CUBIST_SPLAT8(ubv[j]), V = CUBIST_SPLAT8(vbv[j]);
+            // 16 (y W + x) and float(x) step by 128 and 8 (exact: x is a pixel of the frame)
+            V8u p = ((std::uint32_t(y0 + j) * g.W + std::uint32_t(x0)) << 4) + iota16;
+            V8f f = float(x0) + iotaF;
+            const V8f U = CUBIST_SPLAT8(Ub[j]), V = CUBIST_SPLAT8(Vb[j]);
             // eight entries at a time: those past the row are overwritten by the next row or
             // the padding (the buffers hold kRunSlack more)
-            for (int x = x0, k = np; x < x1; x += 8, k += 8) {
-                const V8i xs = x + iota;
-                const V8u p = (rowPix + V8u(xs)) << 4;
-                const V8f f = __builtin_convertvector(xs, V8f);
+            for (int k = np, e = np + (x1 - x0); k < e; k += 8) {
                 __builtin_memcpy(pix + k, &p, sizeof p);
                 __builtin_memcpy(fxs + k, &f, sizeof f);
                 __builtin_memcpy(ubs + k, &U, sizeof U);
                 __builtin_memcpy(vbs + k, &V, sizeof V);
+                p += 128;
+                f += 8.0f;
             }
             np += x1 - x0;
         }
@@ -449,6 +446,8 @@ struct Rasteriser::Impl {
     std::vector<std::size_t> binStart, chunkCursor;
     std::vector<std::array<std::int16_t, 4>> spriteTiles; // tx0, tx1, ty0, ty1 (tx0 > tx1: none)
     std::vector<std::uint16_t> spritePair;                 // index into the layer's (mask, mod) pairs
+    std::vector<std::vector<std::pair<int, int>>> chunkPairs; // per chunk of sprites: its pairs, first seen first
+    std::vector<std::vector<std::uint16_t>> chunkPairIndex;   // per chunk: its pairs' indices in the layer
     std::vector<std::uint32_t> ids;
     std::vector<std::vector<std::uint32_t>> bins;
     std::vector<std::vector<std::uint32_t>> gridBins; // cells by grid bin
@@ -734,12 +733,11 @@ struct Rasteriser::Impl {
     /// drawing into it (one pass over the frame instead of two).
     void sprites(const DrawList& d, const SpriteLayer& l, bool withId, RasterStats* stats, bool fill)
     {
+        setTile(kTile); // the binning below divides by the constant
         const int nT = tilesX * tilesY;
         tileTests.assign(std::size_t(nT), 0);
         if (combined.size() > 64) combined.clear();
         const std::size_t n = l.sprites.size();
-        // Each texture checked once, each (mask, modulation) pair combined once, in list order
-        // (so the first bad index is the one reported). Strokes mostly share their pair.
         std::vector<char> checked(d.textures.size(), 0);
         auto use = [&](int t, const char* what) {
             if (t < 0) return;
@@ -748,41 +746,35 @@ struct Rasteriser::Impl {
                 checked[t] = 1;
             }
         };
-        std::vector<std::pair<int, int>> pairs;
-        std::vector<const Combined*> pairComb;
-        spritePair.resize(n);
-        std::pair<int, int> last{-2, -2};
-        std::uint16_t lastK = 0;
-        for (std::size_t i = 0; i < n; ++i) {
-            const Sprite& s = l.sprites[i];
-            const std::pair<int, int> key{s.mask, s.modulate.texture};
-            if (key != last) {
-                use(s.mask, "sprite mask");
-                use(s.modulate.texture, "sprite modulation");
-                std::size_t k = 0;
-                while (k < pairs.size() && pairs[k] != key) ++k;
-                if (k == pairs.size()) {
-                    if (k > 65535) throw ValueError("sprite layer with more than 65536 (mask, modulation) pairs");
-                    pairs.push_back(key);
-                    pairComb.push_back(&combine(d, s.mask, s.modulate.texture));
-                }
-                last = key;
-                lastK = std::uint16_t(k);
-            }
-            spritePair[i] = lastK;
-        }
         // Bin in parallel by fixed chunks of the list (not by thread): count each chunk's
         // sprites per tile, lay the tiles' lists out chunk after chunk, then scatter, so that
-        // each tile's list is in list order whatever the threads.
-        constexpr std::size_t kChunk = 4096;
+        // each tile's list is in list order whatever the threads. The count also lists each
+        // chunk's (mask, modulation) pairs in the order they first appear, and numbers each
+        // sprite's pair within its chunk (spritePair); the scatter renumbers it in the layer.
+        constexpr std::size_t kChunk = 4096; // chunk-local pair numbers fit 16 bits
         const std::size_t nChunks = (n + kChunk - 1) / kChunk;
         spriteTiles.resize(n);
+        spritePair.resize(n);
         chunkCursor.assign(nChunks * nT, 0);
+        if (chunkPairs.size() < nChunks) chunkPairs.resize(nChunks);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t c = r.begin(); c != r.end(); ++c) {
                 std::size_t* count = &chunkCursor[c * nT];
+                auto& keys = chunkPairs[c];
+                keys.clear();
+                std::pair<int, int> last{-2, -2};
+                std::uint16_t lastK = 0;
                 for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e; ++i) {
                     const Sprite& s = l.sprites[i];
+                    const std::pair<int, int> key{s.mask, s.modulate.texture};
+                    if (key != last) {
+                        std::size_t k = 0;
+                        while (k < keys.size() && keys[k] != key) ++k;
+                        if (k == keys.size()) keys.push_back(key);
+                        last = key;
+                        lastK = std::uint16_t(k);
+                    }
+                    spritePair[i] = lastK;
                     const float ex = std::abs(s.ux) + std::abs(s.vx), ey = std::abs(s.uy) + std::abs(s.vy);
                     // the tiles the pixel box [x0, x1) x [y0, y1) meets, as bin() finds them
                     const double x0 = s.cx - ex, y0 = s.cy - ey, x1 = s.cx + ex, y1 = s.cy + ey;
@@ -791,13 +783,35 @@ struct Rasteriser::Impl {
                         t = {1, 0, 1, 0};
                         continue;
                     }
-                    t = {std::int16_t(std::max(0, pxFloor(x0) / tile)), std::int16_t(std::min(tilesX - 1, pxCeil(x1) / tile)),
-                         std::int16_t(std::max(0, pxFloor(y0) / tile)), std::int16_t(std::min(tilesY - 1, pxCeil(y1) / tile))};
+                    // (by the constant kTile: a shift, where a division by `tile` is four idivs a sprite)
+                    t = {std::int16_t(std::max(0, pxFloor(x0) / kTile)), std::int16_t(std::min(tilesX - 1, pxCeil(x1) / kTile)),
+                         std::int16_t(std::max(0, pxFloor(y0) / kTile)), std::int16_t(std::min(tilesY - 1, pxCeil(y1) / kTile))};
                     for (int ty = t[2]; ty <= t[3]; ++ty)
                         for (int tx = t[0]; tx <= t[1]; ++tx) ++count[std::size_t(ty) * tilesX + tx];
                 }
             }
         });
+        // The layer's pairs in the order they first appear in the list: each texture checked
+        // once, in list order (so the first bad index is the one reported), and each pair
+        // combined once. Strokes mostly share their pair.
+        std::vector<std::pair<int, int>> pairs;
+        std::vector<const Combined*> pairComb;
+        chunkPairIndex.resize(nChunks);
+        for (std::size_t c = 0; c < nChunks; ++c) {
+            chunkPairIndex[c].clear();
+            for (const auto& key : chunkPairs[c]) {
+                use(key.first, "sprite mask");
+                use(key.second, "sprite modulation");
+                std::size_t k = 0;
+                while (k < pairs.size() && pairs[k] != key) ++k;
+                if (k == pairs.size()) {
+                    if (k > 65535) throw ValueError("sprite layer with more than 65536 (mask, modulation) pairs");
+                    pairs.push_back(key);
+                    pairComb.push_back(&combine(d, key.first, key.second));
+                }
+                chunkPairIndex[c].push_back(std::uint16_t(k));
+            }
+        }
         binStart.resize(std::size_t(nT) + 1);
         std::size_t total = 0;
         for (int t = 0; t < nT; ++t) {
@@ -813,7 +827,9 @@ struct Rasteriser::Impl {
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nChunks, 1), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t c = r.begin(); c != r.end(); ++c) {
                 std::size_t* cursor = &chunkCursor[c * nT];
+                const std::uint16_t* layerPair = chunkPairIndex[c].data();
                 for (std::size_t i = c * kChunk, e = std::min(n, i + kChunk); i < e; ++i) {
+                    spritePair[i] = layerPair[spritePair[i]];
                     const auto& t = spriteTiles[i];
                     for (int ty = t[2]; ty <= t[3]; ++ty)
                         for (int tx = t[0]; tx <= t[1]; ++tx) binItems[cursor[std::size_t(ty) * tilesX + tx]++] = std::uint32_t(i);

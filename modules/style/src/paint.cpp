@@ -18,30 +18,35 @@ namespace cubist::style::detail {
 
 namespace {
 
-struct Worm {
-    const solids::Solid* solid;
-    const solids::Track *x, *y, *r, *g, *b, *ori = nullptr, *imp = nullptr;
-    double sizeFactor; ///< 1 +- size jitter
-    bool bornInside, endsInside;
-    Pose pose;
+struct alignas(64) Worm { // the first two cache lines hold what a frame reads
+    // What every frame reads first, together (a frame streams through the worms: the fewer
+    // cache lines a worm, the less memory traffic).
+    /// The solid's interval and its brush's random unit, kept here: a frame visits the worms in
+    /// drawing order, the solids in another, so reading them there costs a cache miss a worm.
+    double t0 = 0, t1 = 0, brushUnit = 0;
+    double sizeFactor = 1; ///< 1 +- size jitter
     // When all its tracks share one layout (as grown worms do), the control points are
     // packed in draw order, interleaved by control point, so that a frame reads each worm's
     // four active control points of every track from one place and computes the basis once.
-    std::uint32_t index = 0; ///< 1 + the solid's index in the scene (the sprite id)
-    bool packed = false;
     solids::BSplineLayout layout{0, 0, 4};
     std::size_t off = 0;
     std::size_t rangeOff = 0;
+    std::uint32_t index = 0; ///< 1 + the solid's index in the scene (the sprite id)
+    std::uint32_t pose = 0;  ///< index into Paint::mPoses (worms of the identity pose share one)
+    bool packed = false;
+    bool bornInside = false, endsInside = false;
+    bool hasOri = false, hasImp = false; ///< ori, imp not null
+    // The rest: construction, unpacked tracks, cutting planes and data mapping.
+    const solids::Solid* solid = nullptr;
+    const solids::Track *x = nullptr, *y = nullptr, *r = nullptr, *g = nullptr, *b = nullptr, *ori = nullptr, *imp = nullptr;
     /// x and y through the pose (its affine map applied to the control points, exact for a
     /// B-spline): the trajectory a cutting plane meets. Empty for the identity pose.
     std::shared_ptr<const std::pair<solids::Track, solids::Track>> posed;
     const solids::Track& px() const { return posed ? posed->first : *x; }
     const solids::Track& py() const { return posed ? posed->second : *y; }
-    /// The data tracks of StyleParams::data (null where off): colour, size, opacity, texture.
+    /// The data tracks of StyleParams::data (null where off, as the style's map is):
+    /// colour, size, opacity, texture.
     const solids::Track *dataColour = nullptr, *dataSize = nullptr, *dataOpacity = nullptr, *dataTexture = nullptr;
-    /// The solid's interval and its brush's random unit, kept here: a frame visits the worms in
-    /// drawing order, the solids in another, so reading them there costs a cache miss a worm.
-    double t0 = 0, t1 = 0, brushUnit = 0;
 };
 
 /// data.size / data.opacity / data.texture: the factor at a value (out[0] for NaN).
@@ -113,20 +118,29 @@ public:
             mTextureBy->p.range = rangeOf(dp.texture.field, dp.texture.range, dp.texture.scale);
         }
         bool anyOri = false, anyImp = false;
+        int identityPose = -1;
         for (const auto* so : worms) {
-            Worm w{so,
-                   &so->track("x"),
-                   &so->track("y"),
-                   &so->track("r"),
-                   &so->track("g"),
-                   &so->track("b"),
-                   so->hasTrack("orientation") ? &so->track("orientation") : nullptr,
-                   so->hasTrack("importance") ? &so->track("importance") : nullptr,
-                   1 + mP.sizeJitter * sym(so->id, 101),
-                   so->t0 > 0,
-                   so->t1 < s.depth - 1,
-                   poseOf(p.transform, so->id, s.width, s.height),
-                   std::uint32_t(so - s.solids->data()) + 1, false, solids::BSplineLayout{0, 0, 4}, 0, 0, nullptr};
+            Worm w;
+            w.solid = so;
+            w.x = &so->track("x");
+            w.y = &so->track("y");
+            w.r = &so->track("r");
+            w.g = &so->track("g");
+            w.b = &so->track("b");
+            w.ori = so->hasTrack("orientation") ? &so->track("orientation") : nullptr;
+            w.imp = so->hasTrack("importance") ? &so->track("importance") : nullptr;
+            w.hasOri = w.ori != nullptr;
+            w.hasImp = w.imp != nullptr;
+            w.sizeFactor = 1 + mP.sizeJitter * sym(so->id, 101);
+            w.bornInside = so->t0 > 0;
+            w.endsInside = so->t1 < s.depth - 1;
+            const Pose pose = poseOf(p.transform, so->id, s.width, s.height);
+            if (!pose.identity || identityPose < 0) { // identity poses are all alike (one W, H)
+                if (pose.identity) identityPose = int(mPoses.size());
+                mPoses.push_back(pose);
+            }
+            w.pose = std::uint32_t(pose.identity ? identityPose : int(mPoses.size()) - 1);
+            w.index = std::uint32_t(so - s.solids->data()) + 1;
             w.t0 = so->t0;
             w.t1 = so->t1;
             w.brushUnit = unit(so->id, 103);
@@ -173,26 +187,27 @@ public:
             }
         }
         for (Worm& w : mWorms) {
-            if (w.pose.identity) continue;
+            const Pose& pose = mPoses[w.pose];
+            if (pose.identity) continue;
             auto tr = std::make_shared<std::pair<solids::Track, solids::Track>>(*w.x, *w.y);
             tr->first.lo = tr->second.lo = -std::numeric_limits<double>::infinity();
             tr->first.hi = tr->second.hi = std::numeric_limits<double>::infinity();
             // the pose maps each control point pair; x and y share a layout in grown worms,
             // else the pose (a rotation mixes x and y) needs both at each knot of either
-            if (!(w.x->layout == w.y->layout) && w.pose.sinA != 0)
+            if (!(w.x->layout == w.y->layout) && pose.sinA != 0)
                 throw ValueError(solidsPrefix(s) + "paint: worm " + std::to_string(w.solid->id) +
                                  " has x and y tracks of different layouts; a rotating transform on a cutting plane "
                                  "needs one layout (regrow the worms)");
             for (std::size_t j = 0; j < w.x->control.size(); ++j) {
-                const double yy = w.x->layout == w.y->layout ? w.y->control[j] : w.pose.cy;
+                const double yy = w.x->layout == w.y->layout ? w.y->control[j] : pose.cy;
                 double ox, oy;
-                w.pose.apply(w.x->control[j], yy, ox, oy);
+                pose.apply(w.x->control[j], yy, ox, oy);
                 tr->first.control[j] = ox;
             }
             for (std::size_t j = 0; j < w.y->control.size(); ++j) {
-                const double xx = w.x->layout == w.y->layout ? w.x->control[j] : w.pose.cx;
+                const double xx = w.x->layout == w.y->layout ? w.x->control[j] : pose.cx;
                 double ox, oy;
-                w.pose.apply(xx, w.y->control[j], ox, oy);
+                pose.apply(xx, w.y->control[j], ox, oy);
                 tr->second.control[j] = oy;
             }
             w.posed = tr;
@@ -224,7 +239,9 @@ public:
     /// The time plane at source time t (what frame(T) draws when the time curve gives t).
     void frameAtTime(double t, double, DrawList& d) override
     {
-        SpriteLayer layer = begin(d, mW, mH);
+        // the last frame's sprites stay: each live stroke overwrites its own, and the rest are
+        // cut below (no pass that clears them first)
+        SpriteLayer layer = begin(d, mW, mH, false);
         std::vector<int> maskIndex;
         for (const auto& m : mMasks) maskIndex.push_back(d.addTexture(m));
         const int mod = mModulate ? d.addTexture(mModulate) : -1;
@@ -237,29 +254,30 @@ public:
             Basis memo; // worms of one layout at one time share the basis (grown worms mostly do)
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
                 const Worm& w = mWorms[i];
-                const double ts = t + w.pose.dt;
+                const Pose& pose = mPoses[w.pose];
+                const double ts = t + pose.dt;
                 if (ts < w.t0 || ts > w.t1) continue;
                 const double alpha = opacityAt(w, ts);
                 if (!(alpha > 0)) continue;
                 double v[kK], dx, dy;
                 evaluate(w, ts, v, dx, dy, &memo);
                 double cx, cy, vx, vy;
-                w.pose.apply(v[0], v[1], cx, cy);
-                w.pose.applyVector(dx, dy, vx, vy);
-                const double imp = w.imp ? std::clamp(v[6], 0.0, 1.0) : 0.0;
-                const double size = w.sizeFactor * w.pose.scale * (1 - (1 - mP.importanceScale) * imp) *
-                                      (w.dataSize ? mSizeBy->at(w.dataSize->at(ts)) : 1.0);
+                pose.apply(v[0], v[1], cx, cy);
+                pose.applyVector(dx, dy, vx, vy);
+                const double imp = w.hasImp ? std::clamp(v[6], 0.0, 1.0) : 0.0;
+                const double size = w.sizeFactor * pose.scale * (1 - (1 - mP.importanceScale) * imp) *
+                                      (mSizeBy ? mSizeBy->at(w.dataSize->at(ts)) : 1.0);
                 const double L = 0.5 * mP.length * size, Wd = 0.5 * mP.width * size;
                 // the speed only orients by motion and stretches (stretch 0 stretches by 0
                 // whatever the speed, NaN and infinity included: no stroke then moves)
                 const double speed = mNeedSpeed ? std::hypot(vx, vy) : 0.0;
                 double th;
-                if (mOrient == Orient::Track && w.ori)
-                    th = v[5] + w.pose.angle;
+                if (mOrient == Orient::Track && w.hasOri)
+                    th = v[5] + pose.angle;
                 else if (mOrient == Orient::Motion && speed > 1e-6)
                     th = std::atan2(vy, vx);
                 else
-                    th = fixedAngle + w.pose.angle;
+                    th = fixedAngle + pose.angle;
                 double ux = std::cos(th) * L, uy = std::sin(th) * L, qx = -std::sin(th) * Wd, qy = std::cos(th) * Wd;
                 const double ext = mP.stretch * speed;
                 if (ext > 1e-9) { // the anticipatory stretch: grow ahead along the motion
@@ -306,7 +324,7 @@ public:
     double opacityAt(const Worm& w, double ts) const
     {
         double alpha = mP.opacity;
-        if (w.dataOpacity) alpha *= mOpacityBy->at(w.dataOpacity->at(ts));
+        if (mOpacityBy) alpha *= mOpacityBy->at(w.dataOpacity->at(ts));
         if (mP.fadeFrames > 0) {
             if (w.bornInside) alpha *= std::min(1.0, (ts - w.t0) / mP.fadeFrames);
             if (w.endsInside) alpha *= std::min(1.0, (w.t1 - ts) / mP.fadeFrames);
@@ -318,7 +336,7 @@ public:
     /// data.texture's factor where a field sets it, within [0, 1] (the draw list's range).
     float textureStrengthAt(const Worm& w, double ts) const
     {
-        if (!w.dataTexture) return float(mP.textureStrength);
+        if (!mTextureBy) return float(mP.textureStrength);
         return float(std::clamp(mP.textureStrength * mTextureBy->at(w.dataTexture->at(ts)), 0.0, 1.0));
     }
 
@@ -341,29 +359,30 @@ public:
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 64), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t i = r.begin(); i != r.end(); ++i) {
                 const Worm& w = mWorms[i];
+                const Pose& pose = mPoses[w.pose];
                 auto& strokes = mPerWorm[i];
                 strokes.clear();
                 // the worm at track time s lies at plane time s - dt: cut with the plane moved by dt
-                const Vec3 o{plane.origin[0], plane.origin[1], plane.origin[2] + w.pose.dt};
+                const Vec3 o{plane.origin[0], plane.origin[1], plane.origin[2] + pose.dt};
                 for (const double ts : solids::planeCrossings(w.px(), w.py(), w.t0, w.t1, o, pm.n)) {
                     const double alpha = opacityAt(w, ts);
                     if (!(alpha > 0)) continue;
                     double v[kK], dx, dy;
                     evaluate(w, ts, v, dx, dy);
                     double cx, cy, vx, vy;
-                    w.pose.apply(v[0], v[1], cx, cy);
-                    w.pose.applyVector(dx, dy, vx, vy);
-                    const double imp = w.imp ? std::clamp(v[6], 0.0, 1.0) : 0.0;
-                    const double size = w.sizeFactor * w.pose.scale * (1 - (1 - mP.importanceScale) * imp) *
-                                      (w.dataSize ? mSizeBy->at(w.dataSize->at(ts)) : 1.0);
+                    pose.apply(v[0], v[1], cx, cy);
+                    pose.applyVector(dx, dy, vx, vy);
+                    const double imp = w.hasImp ? std::clamp(v[6], 0.0, 1.0) : 0.0;
+                    const double size = w.sizeFactor * pose.scale * (1 - (1 - mP.importanceScale) * imp) *
+                                      (mSizeBy ? mSizeBy->at(w.dataSize->at(ts)) : 1.0);
                     const double speed = std::hypot(vx, vy);
                     double th;
-                    if (mOrient == Orient::Track && w.ori)
-                        th = v[5] + w.pose.angle;
+                    if (mOrient == Orient::Track && w.hasOri)
+                        th = v[5] + pose.angle;
                     else if (mOrient == Orient::Motion && speed > 1e-6)
                         th = std::atan2(vy, vx);
                     else
-                        th = fixedAngle + w.pose.angle;
+                        th = fixedAngle + pose.angle;
                     // The stroke axis in plane pixels: the frame's direction projected, else the
                     // motion tangent (x', y', 1) projected, else the plane's x axis.
                     double ea, eb;
@@ -378,7 +397,7 @@ public:
                     const double Wd = 0.5 * mP.width * size / pm.voxelsPerPixel(-eb, ea);
                     double ux = ea * L, uy = eb * L, qx = -eb * Wd, qy = ea * Wd;
                     double a, b;
-                    pm.locate({cx, cy, ts - w.pose.dt}, a, b);
+                    pm.locate({cx, cy, ts - pose.dt}, a, b);
                     // anticipation: stretch * speed frame pixels ahead along the motion's projection
                     double ma, mb;
                     pm.project({vx, vy, 0}, ma, mb);
@@ -453,13 +472,14 @@ private:
         }
     };
 
-    /// Clears d for a frame of W x H, keeping the sprite layer's storage.
-    SpriteLayer begin(DrawList& d, int W, int H) const
+    /// Clears d for a frame of W x H, keeping the sprite layer's storage (and, unless `clear`,
+    /// its sprites).
+    SpriteLayer begin(DrawList& d, int W, int H, bool clear = true) const
     {
         SpriteLayer layer;
         if (d.layers.size() == 1 && std::holds_alternative<SpriteLayer>(d.layers[0]))
             layer.sprites.swap(std::get<SpriteLayer>(d.layers[0]).sprites);
-        layer.sprites.clear();
+        if (clear) layer.sprites.clear();
         d.layers.clear();
         d.textures.clear();
         d.width = W;
@@ -511,7 +531,7 @@ private:
     /// A stroke's colour: its r, g, b tracks, or data.colour's field through the transfer function.
     Rgb colourOf(const Worm& w, double ts, const double* v) const
     {
-        if (!w.dataColour) return {float(v[2]), float(v[3]), float(v[4])};
+        if (!mColourBy) return {float(v[2]), float(v[3]), float(v[4])};
         const auto c = mColourBy->linear(w.dataColour->at(ts));
         return {float(c[0]), float(c[1]), float(c[2])};
     }
@@ -534,6 +554,7 @@ private:
     TimeParams mTime;
     int mW, mH;
     std::vector<Worm> mWorms;
+    std::vector<Pose> mPoses; ///< the worms' poses (Worm::pose)
     std::vector<double> mCtrl;
     std::vector<double> mRanges; ///< per packed worm, lo and hi of its kK tracks
     Orient mOrient = Orient::Track;
