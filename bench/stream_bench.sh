@@ -10,7 +10,8 @@
 #   bench/stream_bench.sh CUBIST [SIZES]   markdown table on stdout, progress on stderr.
 #     SIZES: "full" (default: 640x480 at 300, 1000 and 3000 frames, 1920x1080 at 100 and 300;
 #     about 60 GB of disk at the peak and 30-60 minutes on two cores) or "small" (320x240 at
-#     100 and 300 frames; a minute). CUBIST_STREAM_DIR: the folder for the footage and cubes
+#     100 and 300 frames; a minute). CUBIST_STREAM_CASES="640x480 300 64 1;..." replaces
+#     the cases (size, frames, chunk frames, 1 to run one file too). CUBIST_STREAM_DIR: the folder for the footage and cubes
 #     (default a temporary folder, removed at the end).
 set -euo pipefail
 cubist=$1
@@ -34,7 +35,9 @@ cubist=$tmp/bin/cubist
 export CUBIST_PROGRESS=0
 
 # size frames chunk-frames one-file(1/0)
-if [[ $sizes == small ]]; then
+if [[ -n ${CUBIST_STREAM_CASES:-} ]]; then # "SIZE FRAMES K ONE;..." (ONE: 1 to run the one-file stages too)
+  IFS=';' read -r -a cases <<<"$CUBIST_STREAM_CASES"
+elif [[ $sizes == small ]]; then
   cases=("320x240 100 32 1" "320x240 300 32 1")
 else
   cases=("640x480 300 64 1" "640x480 1000 64 1" "640x480 3000 64 0" "1920x1080 100 16 1" "1920x1080 300 16 0")
@@ -84,7 +87,7 @@ load1=$(cut -d' ' -f1 /proc/loadavg)
 
 echo "### Peak memory against length: every stage, streamed and one file (\`bench/stream_bench.sh\`)"
 echo
-echo "| size | frames | chunk frames | ingest, streamed: peak, time | ingest, one file | analyze --fields all, streamed: peak, time | analyze, one file | grow (paint's worms), streamed | grow, one file | render paint (its worms and every frame), streamed | disk, streamed cube and fields |"
+echo "| size | frames | chunk frames | ingest, streamed: peak, time | ingest, one file | analyze --fields all, streamed: peak, time | analyze, one file | grow (worms as paint grows them), streamed | grow, one file | render paint (its worms and every frame), streamed | disk, streamed cube and fields |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|"
 printf '%s\n' "${rows[@]}"
 echo

@@ -166,23 +166,35 @@ void addGrow(CLI::App& app)
                                         {"recipe", nlohmann::json::parse(pipeline::toJson(kr))}, {"frames", frames}}
                              .dump();
         } else {
-            f.solids = streamed ? pipeline::buildWormsStreamed(a->input, wr, stage, &rep)
-                                : pipeline::buildWorms(cube, cachePath, wr, stage, &rep);
             nlohmann::json m{{"kind", "worms"}, {"input", a->input},
                              {"recipe", nlohmann::json::parse(pipeline::toJson(wr))}, {"frames", frames}};
             if (sweep != pipeline::SweepAxis::Z) m["sweep"] = pipeline::toString(sweep); // the worms' t is that axis
             f.metadata = m.dump();
         }
-        if (stageBar) stageBar->finish();
-        stageBar.reset();
+        std::uint64_t count = 0;
+        if (streamed) {
+            // each worm to the file as it is finished (a long video's worms are not all held)
+            solids::SolidsWriter out(a->output, f.metadata);
+            pipeline::buildWormsStreamed(a->input, wr, stage, &rep, [&](solids::Solid&& s) { out.add(s); });
+            if (stageBar) stageBar->finish();
+            stageBar.reset();
+            out.finish();
+            count = out.count();
+            if (!a->vtp.empty()) f.solids = solids::readSolids(a->output).solids; // the polylines need them all
+        } else {
+            if (a->kind != "kdtree") f.solids = pipeline::buildWorms(cube, cachePath, wr, stage, &rep);
+            if (stageBar) stageBar->finish();
+            stageBar.reset();
+            solids::writeSolids(f, a->output);
+            count = f.solids.size();
+        }
         for (const auto& n : rep.notes) std::cerr << "cubist: note: " << n << "\n";
-        solids::writeSolids(f, a->output);
         if (!a->vtp.empty()) output::writeSolidsVtp(f.solids, a->vtp, &cube.info); // in the dataset's world
         if (a->kind == "kdtree") {
-            std::cout << "wrote " << a->output << ": " << f.solids.size() << " kd-tree cells, depths 1.." << kr.depth << "\n";
+            std::cout << "wrote " << a->output << ": " << count << " kd-tree cells, depths 1.." << kr.depth << "\n";
             return;
         }
-        std::cout << "wrote " << a->output << ": " << f.solids.size() << " worms (" << rep.born << " born, "
+        std::cout << "wrote " << a->output << ": " << count << " worms (" << rep.born << " born, "
                   << rep.tooClose << " ended too close, " << rep.leftVolume << " left the frame, " << rep.dropped
                   << " too short)\n";
         if (!a->vtp.empty()) std::cout << "wrote " << a->vtp << "\n";

@@ -122,14 +122,21 @@ TEST(ChunkedCli, AnalyzeStreamsAChunkedCubeIntoCachesThatRenderReuses)
 
 TEST(ChunkedCli, GrowAndPaintStreamAChunkedCubeIntoTheWholeCubesWorms)
 {
-    // Worms of a chunked cube along its flow are grown a window at a time (the chunk size plus
-    // 8 frames: windows from frames 0, 16, 24 and 32 here) and are the whole cube's, bit for bit.
+    // Worms of a chunked cube along its flow are grown a window at a time (CUBIST_STREAM_WINDOW
+    // bytes of colour and fields: 16 frames of 48x32 here, from frames 0, 8, 16 and 24) and
+    // are the whole cube's, bit for bit.
     test::TempDir d;
     const std::string seq = test::writePngSequence(d / "seq", 48, 32, 37);
     ASSERT_EQ(runCubist({"ingest", seq, "-o", d / "long.vdb", "--chunk-frames", "8"}).status, 0);
     ASSERT_EQ(runCubist({"ingest", seq, "-o", d / "one.vdb"}).status, 0);
+    ::setenv("CUBIST_STREAM_WINDOW", "1M", 1); // 19 frames of 36 bytes a voxel: K = 8
     const auto streamed = runCubist({"grow", d / "long.vdb", "-o", d / "streamed.cbs", "--orientation", "--density",
                                      "importance", "--separation", "6", "--cache-dir", d / "cache"});
+    ::setenv("CUBIST_STREAM_WINDOW", "lots", 1);
+    const auto bad = runCubist({"grow", d / "long.vdb", "-o", d / "bad.cbs", "--cache-dir", d / "cache"});
+    ::unsetenv("CUBIST_STREAM_WINDOW");
+    test::expectErrorLine(bad, {"CUBIST_STREAM_WINDOW", "lots"});
+    EXPECT_FALSE(fs::exists(d / "bad.cbs"));
     ASSERT_EQ(streamed.status, 0) << streamed.err;
     // the whole cube loaded (--frames over all of it: a window, which is neither streamed nor cached)
     const auto whole = runCubist({"grow", d / "long.vdb", "-o", d / "whole.cbs", "--orientation", "--density", "importance",

@@ -11,6 +11,7 @@
 
 #include <openvdb/openvdb.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <gtest/gtest.h>
@@ -163,6 +164,15 @@ TEST(StreamedWorms, AreTheWholeCubesWormsBitForBit)
         GrowStats ss;
         const auto streamed = growWormsStreamed(W, H, c.D, windowFor, o, c.density, "flow", 4.0, &ss);
         expectSameWorms(streamed, expected);
+        // to a sink: each worm as its curve ends, none returned; by id, the same worms
+        std::vector<solids::Solid> sunk;
+        asked = 0;
+        last.reset();
+        const auto none = growWormsStreamed(W, H, c.D, windowFor, o, c.density, "flow", 4.0, nullptr, {},
+                                            [&](solids::Solid&& s) { sunk.push_back(std::move(s)); });
+        EXPECT_TRUE(none.empty());
+        std::sort(sunk.begin(), sunk.end(), [](const solids::Solid& a, const solids::Solid& b) { return a.id < b.id; });
+        expectSameWorms(sunk, expected);
         EXPECT_EQ(ss.born, ws.born);
         EXPECT_EQ(ss.tooClose, ws.tooClose);
         EXPECT_EQ(ss.leftVolume, ws.leftVolume);

@@ -3,6 +3,7 @@
 
 #include "test_support.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -94,4 +95,63 @@ TEST(SolidsFile, TruncatedCorruptForeignAndNewerFilesAreNamed)
     spit(d / "newer.cbs", newer);
     expectIoError(d / "newer.cbs", "newer cubist");
     expectIoError(d / "missing.cbs", "no such file");
+}
+
+TEST(SolidsWriter, WritesWhatWriteSolidsWritesOfTheSolidsSortedById)
+{
+    test::TempDir d;
+    SolidsFile f = sample();
+    // more solids, two of one id, added out of id order
+    for (int k = 0; k < 40; ++k) {
+        Solid s = f.solids[std::size_t(k % 5)];
+        s.id = std::uint64_t((k * 37) % 23);
+        s.t0 = k;
+        f.solids.push_back(s);
+    }
+    std::vector<Solid> shuffled = f.solids;
+    std::reverse(shuffled.begin(), shuffled.end());
+    SolidsWriter w(d / "streamed.cbs", f.metadata);
+    for (const auto& s : shuffled) w.add(s);
+    EXPECT_EQ(w.count(), f.solids.size());
+    EXPECT_FALSE(fs::exists(d / "streamed.cbs")) << "nothing at the target before finish()";
+    w.finish();
+    // writeSolids of the same solids sorted by id, ties in the order added
+    SolidsFile sorted = f;
+    sorted.solids = shuffled;
+    std::stable_sort(sorted.solids.begin(), sorted.solids.end(), [](const Solid& a, const Solid& b) { return a.id < b.id; });
+    writeSolids(sorted, d / "whole.cbs");
+    EXPECT_EQ(slurp(d / "streamed.cbs"), slurp(d / "whole.cbs"));
+    const auto back = readSolids(d / "streamed.cbs");
+    ASSERT_EQ(back.solids.size(), sorted.solids.size());
+    for (std::size_t i = 0; i < back.solids.size(); ++i) EXPECT_EQ(back.solids[i].t0, sorted.solids[i].t0) << i;
+    // only the two files: the spill is gone
+    std::size_t files = 0;
+    for (const auto& e : fs::directory_iterator(d.path())) files += e.is_regular_file();
+    EXPECT_EQ(files, 2u);
+    EXPECT_THROW(w.add(f.solids[0]), ValueError);
+    EXPECT_THROW(w.finish(), ValueError);
+    // none at all
+    SolidsWriter none(d / "none.cbs", "{}");
+    none.finish();
+    SolidsFile empty;
+    empty.metadata = "{}";
+    writeSolids(empty, d / "empty.cbs");
+    EXPECT_EQ(slurp(d / "none.cbs"), slurp(d / "empty.cbs"));
+}
+
+TEST(SolidsWriter, AnUnfinishedWriterLeavesNothing)
+{
+    test::TempDir d;
+    {
+        SolidsWriter w(d / "sub/out.cbs", "{}");
+        for (const auto& s : sample().solids) w.add(s);
+    } // destroyed unfinished, as an exception would
+    EXPECT_TRUE(fs::is_empty(d.path())) << "no target, spill, temporary or folder made for them";
+    Solid bad = sample().solids[0];
+    bad.tracks[0].first = std::string(70000, 'a');
+    {
+        SolidsWriter w(d / "bad.cbs", "{}");
+        EXPECT_THROW(w.add(bad), ValueError);
+    }
+    EXPECT_TRUE(fs::is_empty(d.path()));
 }

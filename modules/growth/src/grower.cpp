@@ -553,7 +553,8 @@ std::vector<solids::Solid> makeWorms(const std::vector<Curve>& curves, const vol
 
 std::vector<solids::Solid> growWormsStreamed(int W, int H, int D, const std::function<GrowWindow(int t)>& windowFor,
                                              const GrowOptions& o, bool density, const std::string& flowField,
-                                             double spacing, GrowStats* statsOut, const ProgressFn& progress)
+                                             double spacing, GrowStats* statsOut, const ProgressFn& progress,
+                                             const std::function<void(solids::Solid&&)>& sink)
 {
     if (o.importance || o.still || o.level)
         throw ValueError("growWormsStreamed: GrowOptions::importance, still and level are each window's (expected them null)");
@@ -592,7 +593,8 @@ std::vector<solids::Solid> growWormsStreamed(int W, int H, int D, const std::fun
     std::vector<solids::Solid> done;
     auto finish = [&](Live&& c) {
         const Curve curve{c.id, c.t0, std::move(c.xy)};
-        done.push_back(wormFrom(curve, &c.look, lookOri, lookImp, spacing));
+        if (sink) sink(wormFrom(curve, &c.look, lookOri, lookImp, spacing));
+        else done.push_back(wormFrom(curve, &c.look, lookOri, lookImp, spacing));
     };
     SliceInputs in;
     for (int t = 0; t < D; ++t) {

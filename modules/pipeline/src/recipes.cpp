@@ -9,6 +9,7 @@
 #include <cubist/core/hash.h>
 #include <cubist/core/input_file.h>
 #include <cubist/core/json.h>
+#include <cubist/core/memory.h>
 #include <cubist/core/text.h>
 #include <cubist/growth/grower.h>
 #include <cubist/growth/still.h>
@@ -21,6 +22,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <set>
 #include <sstream>
 
@@ -522,6 +524,14 @@ growth::GrowOptions growOptionsOf(const WormRecipe& r, int depth, BuildReport* r
 
 } // namespace
 
+int streamWindowStep(double frameBytes)
+{
+    double bytes = double(kStreamWindowBytes);
+    if (const char* e = std::getenv("CUBIST_STREAM_WINDOW"); e && *e) bytes = double(parseMemorySize(e, "CUBIST_STREAM_WINDOW"));
+    const double frames = bytes / std::max(1.0, frameBytes) - 8;
+    return std::clamp(int(frames) / 8 * 8, 8, 1024);
+}
+
 bool streamsWorms(const std::string& input, const WormRecipe& r)
 {
     try {
@@ -535,16 +545,21 @@ bool streamsWorms(const std::string& input, const WormRecipe& r)
 }
 
 std::vector<solids::Solid> buildWormsStreamed(const std::string& input, const WormRecipe& recipe, const StageProgress& stage,
-                                              BuildReport* report)
+                                              BuildReport* report, const std::function<void(solids::Solid&&)>& sink)
 {
     validate(recipe);
     if (!streamsWorms(input, recipe))
         throw ValueError(printable(input) + ": worms are streamed from a chunked .vdb of colour video along its optical flow "
                                             "(expected ingest --chunk-frames's cube and a recipe with field flow)");
-    const int K = volume::vdbChunkFrames(input);
     const volume::Cube head = volume::readVdbHeader(input);
     const WormRecipe r = effective(recipe, head, report ? &report->notes : nullptr);
     const analysis::AnalysisRequest req = wormFields(head, r);
+    const int W = head.info.width, H = head.info.height, D = head.info.depth;
+    // Windows of K + 8 frames from frame t - 1 rounded down to a multiple of 8 (leaves move
+    // whole; frame t's flow pair and still mask read frame t - 1), K a multiple of 8 such that
+    // a window's colour and fields take about kStreamWindowBytes (at least 8).
+    const double frameBytes = double(W) * H * (12.0 + 12.0 + (req.importance ? 4.0 : 0.0) + (req.orientation ? 8.0 : 0.0));
+    const int K = streamWindowStep(frameBytes);
     const auto rep = analysis::ensureFieldsStreamed(input, req, 0, stage ? stage("analyze " + input) : ProgressFn{});
     if (report) report->notes.insert(report->notes.end(), rep.notes.begin(), rep.notes.end());
     if (!rep.uncached.empty())
@@ -552,9 +567,6 @@ std::vector<solids::Solid> buildWormsStreamed(const std::string& input, const Wo
                       (rep.notes.empty() ? std::string("no cache folder") : rep.notes.back()) +
                       "); give --cache-dir a writable folder");
     growth::GrowOptions o = growOptionsOf(r, head.info.depth, report);
-    const int W = head.info.width, H = head.info.height, D = head.info.depth;
-    // Windows of the chunks' size plus 8 frames from frame t - 1 rounded down to a multiple of 8
-    // (leaves move whole): frame t's flow pair and still mask read frame t - 1.
     auto windowFor = [&](int t) {
         const int first = t == 0 ? 0 : (t - 1) / 8 * 8;
         const int last = std::min(D - 1, first + K + 7);
@@ -566,7 +578,7 @@ std::vector<solids::Solid> buildWormsStreamed(const std::string& input, const Wo
     };
     growth::GrowStats st;
     auto worms = growth::growWormsStreamed(W, H, D, windowFor, o, r.density, analysis::kFlowField, r.spacing, &st,
-                                           stage ? stage("grow worms") : ProgressFn{});
+                                           stage ? stage("grow worms") : ProgressFn{}, sink);
     if (report) {
         report->born = st.born;
         report->tooClose = st.tooClose;

@@ -11,8 +11,12 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <sstream>
+#include <algorithm>
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 namespace cubist::solids {
 namespace {
@@ -99,30 +103,199 @@ std::string number(double v)
 
 } // namespace
 
+namespace {
+
+/// One solid's record of the payload.
+void appendSolid(std::string& payload, const Solid& s, const std::string& path)
+{
+    put<std::uint8_t>(payload, std::uint8_t(s.kind));
+    put<std::uint64_t>(payload, s.id);
+    put<double>(payload, s.t0);
+    put<double>(payload, s.t1);
+    put<std::uint32_t>(payload, std::uint32_t(s.tracks.size()));
+    for (const auto& [name, tr] : s.tracks) {
+        if (name.size() > 65535) throw ValueError(path + ": track name longer than 65535 bytes");
+        put<std::uint16_t>(payload, std::uint16_t(name.size()));
+        payload += name;
+        put<double>(payload, tr.layout.t0());
+        put<double>(payload, tr.layout.t1());
+        put<std::uint32_t>(payload, std::uint32_t(tr.control.size()));
+        for (double c : tr.control) put<double>(payload, c);
+        put<double>(payload, tr.lo);
+        put<double>(payload, tr.hi);
+    }
+}
+
+/// The payload's head: the metadata and the solid count.
+void appendHead(std::string& payload, const std::string& metadata, std::uint64_t count)
+{
+    put<std::uint32_t>(payload, std::uint32_t(metadata.size()));
+    payload += metadata;
+    put<std::uint64_t>(payload, count);
+}
+
+/// An open file written with plain system calls, so that a failure's reason (ENOSPC, EDQUOT,
+/// EIO) is the one reported under the target's name, never the temporary's.
+class Fd {
+public:
+    Fd(const std::string& file, const std::string& target, int flags) : mTarget(target)
+    {
+        mFd = ::open(file.c_str(), flags | O_CLOEXEC, 0666);
+        if (mFd < 0) fail(errno);
+    }
+    ~Fd()
+    {
+        if (mFd >= 0) ::close(mFd);
+    }
+    Fd(const Fd&) = delete;
+    Fd& operator=(const Fd&) = delete;
+    void write(const void* data, std::size_t size)
+    {
+        const char* p = static_cast<const char*>(data);
+        while (size > 0) {
+            const ssize_t n = ::write(mFd, p, size);
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0) fail(n < 0 ? errno : ENOSPC);
+            p += n;
+            size -= std::size_t(n);
+        }
+    }
+    void pwrite(const void* data, std::size_t size, off_t at)
+    {
+        const char* p = static_cast<const char*>(data);
+        while (size > 0) {
+            const ssize_t n = ::pwrite(mFd, p, size, at);
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0) fail(n < 0 ? errno : ENOSPC);
+            p += n;
+            at += n;
+            size -= std::size_t(n);
+        }
+    }
+    void pread(void* data, std::size_t size, off_t at)
+    {
+        char* p = static_cast<char*>(data);
+        while (size > 0) {
+            const ssize_t n = ::pread(mFd, p, size, at);
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0) throw IoError(mTarget + ": cannot read back its spilled solids (" +
+                                      (n < 0 ? std::string(std::strerror(errno)) : std::string("short read")) + ")");
+            p += n;
+            at += n;
+            size -= std::size_t(n);
+        }
+    }
+    void close()
+    {
+        const int fd = mFd;
+        mFd = -1;
+        if (::close(fd) != 0) fail(errno);
+    }
+
+private:
+    int mFd = -1;
+    std::string mTarget;
+    [[noreturn]] void fail(int err) { throw IoError(mTarget + ": cannot write (" + std::strerror(err) + ")"); }
+};
+
+} // namespace
+
+struct SolidsWriter::Impl {
+    std::string path, metadata;
+    std::optional<AtomicFile> spill; ///< never committed: removed once the file is written
+    AtomicFile out;
+    std::unique_ptr<Fd> spillFd;
+    struct Entry {
+        std::uint64_t id;
+        std::uint64_t offset; ///< in the spill; its length is the next entry's offset minus it
+    };
+    std::vector<Entry> index;
+    std::uint64_t spilled = 0;
+    std::string buf;
+    bool finished = false;
+    Impl(const std::string& p, std::string m) : path(p), metadata(std::move(m)), spill(std::in_place, p + ".spill"), out(p) {}
+};
+
+SolidsWriter::SolidsWriter(const std::string& path, std::string metadata)
+    : mImpl(std::make_unique<Impl>(path, std::move(metadata)))
+{
+    mImpl->spillFd = std::make_unique<Fd>(mImpl->spill->tempPath(), path, O_WRONLY | O_CREAT | O_TRUNC);
+}
+
+SolidsWriter::~SolidsWriter() = default; // the AtomicFiles remove what was not committed
+
+std::uint64_t SolidsWriter::count() const { return mImpl->index.size(); }
+
+void SolidsWriter::add(const Solid& s)
+{
+    Impl& m = *mImpl;
+    if (m.finished) throw ValueError(m.path + ": a solid added after finish()");
+    m.buf.clear();
+    appendSolid(m.buf, s, m.path);
+    m.spillFd->write(m.buf.data(), m.buf.size());
+    m.index.push_back({s.id, m.spilled});
+    m.spilled += m.buf.size();
+}
+
+void SolidsWriter::finish()
+{
+    Impl& m = *mImpl;
+    if (m.finished) throw ValueError(m.path + ": finish() called twice");
+    m.spillFd->close();
+    std::vector<std::uint64_t> length(m.index.size());
+    for (std::size_t i = 0; i < m.index.size(); ++i)
+        length[i] = (i + 1 < m.index.size() ? m.index[i + 1].offset : m.spilled) - m.index[i].offset;
+    std::vector<std::size_t> order(m.index.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return m.index[a].id < m.index[b].id; });
+    Fd in(m.spill->tempPath(), m.path, O_RDONLY);
+    Fd o(m.out.tempPath(), m.path, O_WRONLY | O_CREAT | O_TRUNC);
+    std::string head(kMagic, 8);
+    put<std::uint32_t>(head, kSolidsFormatVersion);
+    put<std::uint32_t>(head, 0);
+    put<std::uint64_t>(head, 0); // payload size and checksum, once known
+    put<std::uint64_t>(head, 0);
+    o.write(head.data(), head.size());
+    std::string payload;
+    appendHead(payload, m.metadata, m.index.size());
+    std::uint64_t h = 1469598103934665603ull, size = 0;
+    auto hash = [&](const std::string& b) {
+        for (const char c : b) {
+            h ^= static_cast<unsigned char>(c);
+            h *= 1099511628211ull;
+        }
+        size += b.size();
+    };
+    // records copied in id order, a few MB at a time
+    constexpr std::size_t kFlush = std::size_t(4) << 20;
+    std::string rec;
+    for (const std::size_t i : order) {
+        rec.resize(std::size_t(length[i]));
+        in.pread(rec.data(), rec.size(), off_t(m.index[i].offset));
+        payload += rec;
+        if (payload.size() >= kFlush) {
+            hash(payload);
+            o.write(payload.data(), payload.size());
+            payload.clear();
+        }
+    }
+    hash(payload);
+    o.write(payload.data(), payload.size());
+    std::string sizes;
+    put<std::uint64_t>(sizes, size);
+    put<std::uint64_t>(sizes, h);
+    o.pwrite(sizes.data(), sizes.size(), 16);
+    o.close();
+    m.out.commit();
+    m.finished = true;
+    m.spill.reset();
+}
+
 void writeSolids(const SolidsFile& f, const std::string& path)
 {
     std::string payload;
-    put<std::uint32_t>(payload, std::uint32_t(f.metadata.size()));
-    payload += f.metadata;
-    put<std::uint64_t>(payload, f.solids.size());
-    for (const Solid& s : f.solids) {
-        put<std::uint8_t>(payload, std::uint8_t(s.kind));
-        put<std::uint64_t>(payload, s.id);
-        put<double>(payload, s.t0);
-        put<double>(payload, s.t1);
-        put<std::uint32_t>(payload, std::uint32_t(s.tracks.size()));
-        for (const auto& [name, tr] : s.tracks) {
-            if (name.size() > 65535) throw ValueError(path + ": track name longer than 65535 bytes");
-            put<std::uint16_t>(payload, std::uint16_t(name.size()));
-            payload += name;
-            put<double>(payload, tr.layout.t0());
-            put<double>(payload, tr.layout.t1());
-            put<std::uint32_t>(payload, std::uint32_t(tr.control.size()));
-            for (double c : tr.control) put<double>(payload, c);
-            put<double>(payload, tr.lo);
-            put<double>(payload, tr.hi);
-        }
-    }
+    appendHead(payload, f.metadata, f.solids.size());
+    for (const Solid& s : f.solids) appendSolid(payload, s, path);
     std::string file(kMagic, 8);
     put<std::uint32_t>(file, kSolidsFormatVersion);
     put<std::uint32_t>(file, 0);

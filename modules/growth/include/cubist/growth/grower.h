@@ -107,10 +107,13 @@ struct GrowWindow {
 /// it asks. Each window's colour gives its StillMask, which reads frame t - 1 for frame t:
 /// the windows' masks are the whole's. `o`'s importance, still and level must be null
 /// (ValueError); `density` seeds by each window's o.importanceField. Memory: one window, the
-/// live curves with their samples and the finished solids.
+/// live curves with their samples and the finished solids. With `sink`, each worm goes to it
+/// as its curve ends (in that order, not by id: solids::SolidsWriter orders them) and none is
+/// held or returned.
 std::vector<solids::Solid> growWormsStreamed(int W, int H, int D, const std::function<GrowWindow(int t)>& windowFor,
                                              const GrowOptions& o, bool density, const std::string& flowField,
-                                             double spacing = 4.0, GrowStats* stats = nullptr, const ProgressFn& = {});
+                                             double spacing = 4.0, GrowStats* stats = nullptr, const ProgressFn& = {},
+                                             const std::function<void(solids::Solid&&)>& sink = {});
 
 /// The two other ways the paper makes worms (section 3.2): a position that stays still over
 /// frames t0..t1, and points placed at key frames, linear between keys and held outside them.

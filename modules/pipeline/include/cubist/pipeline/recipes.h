@@ -156,13 +156,22 @@ std::vector<solids::Solid> buildWorms(volume::Cube&, const std::string& cachePat
 /// ("flow", computed from the colour) coloured by the video. Reads the header only; false for
 /// anything it cannot read.
 bool streamsWorms(const std::string& input, const WormRecipe&);
+/// The bytes of colour and fields that a window of buildWormsStreamed holds, about
+/// (CUBIST_STREAM_WINDOW, a size such as 256M, sets another).
+inline constexpr std::int64_t kStreamWindowBytes = std::int64_t(512) << 20;
+/// The frames a window of buildWormsStreamed advances by: a multiple of 8 from 8 to 1024 such
+/// that K + 8 frames of `frameBytes` take about kStreamWindowBytes.
+int streamWindowStep(double frameBytes);
 /// buildWorms(loadCube(input), input, recipe) without holding the cube: its fields are
 /// computed window by window into the cache (analysis::ensureFieldsStreamed) and the worms
 /// grown a window at a time from it (growth::growWormsStreamed), the same worms bit for bit.
-/// Memory: a window of the input's chunk size plus 8 frames, of colour and fields. Throws
+/// Memory: a window of K + 8 frames (streamWindowStep) of colour and fields, the live curves
+/// and the finished worms. Throws
 /// IoError when the cache cannot be written (the fields are not held), ValueError as buildWorms.
+/// With `sink`, each worm goes to it as it is finished (not in id order) and none is returned.
 std::vector<solids::Solid> buildWormsStreamed(const std::string& input, const WormRecipe&, const StageProgress& = {},
-                                              BuildReport* = nullptr);
+                                              BuildReport* = nullptr,
+                                              const std::function<void(solids::Solid&&)>& sink = {});
 std::vector<solids::Solid> buildKdTree(volume::Cube&, const std::string& cachePath, const KdTreeRecipe&,
                                        const StageProgress& = {}, BuildReport* = nullptr);
 std::vector<solids::Solid> buildShardSolids(const volume::Cube&, const std::vector<solids::CuttingSurface>& lines,

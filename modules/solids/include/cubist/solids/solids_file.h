@@ -17,6 +17,8 @@
 // Reading gives back exactly what was written (every double bit for bit).
 #include <cubist/solids/solid.h>
 
+#include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -31,6 +33,28 @@ struct SolidsFile {
 
 /// Writes atomically. Throws IoError naming the path.
 void writeSolids(const SolidsFile&, const std::string& path);
+
+/// Writes a solids file a solid at a time, for solids too many to hold (issue 15: the worms
+/// of a long video). add() takes them in any order, each spilled at once to a temporary file
+/// beside the target; finish() writes the file ordered by id (solids of one id in the order
+/// added), byte for byte what writeSolids writes of those solids sorted so, and renames it
+/// into place. Held: 16 bytes a solid. Until finish() returns nothing is at the target, and
+/// a writer destroyed unfinished (an exception, a full disk) leaves nothing behind. Throws
+/// IoError naming the path.
+class SolidsWriter {
+public:
+    SolidsWriter(const std::string& path, std::string metadata);
+    ~SolidsWriter();
+    SolidsWriter(const SolidsWriter&) = delete;
+    SolidsWriter& operator=(const SolidsWriter&) = delete;
+    void add(const Solid&);
+    void finish();
+    std::uint64_t count() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
 /// Throws IoError naming the path for a missing, foreign, truncated, corrupt or newer file,
 /// and for anything but a regular file (a FIFO, a device, a folder). The file's size is
 /// checked against the memory budget (checkMemory) before it is read.
