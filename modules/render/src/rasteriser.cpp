@@ -304,7 +304,10 @@ typedef std::uint32_t V8u __attribute__((vector_size(32)));
 /// their count. Eight rows at a time in GCC's vector types (the target's widest registers,
 /// the operations of the scalar rule per lane): a row's span is the x where |a| <= 1 and
 /// |b| <= 1 (a, b linear in x) between the pixel centres x + 0.5 in [cx + lo, cx + hi].
-/// Inlined into each version, so that it compiles for the version's target.
+/// Inlined into each version, so that it compiles for the version's target. kLanes (the AVX2
+/// version, whose shuffles are single instructions): each block of rows is written eight
+/// pixels at a time across its rows, not row by row (no branch on a row's length).
+template <bool kLanes>
 __attribute__((always_inline)) inline int buildRun(const StrokeRows& g, Run& run)
 {
     std::uint32_t* __restrict pix = run.pix.data();
@@ -348,6 +351,36 @@ __attribute__((always_inline)) inline int buildRun(const StrokeRows& g, Run& run
         const V8f Ub = ((A + (cs[0] * dy) * g.su) + g.su) + 0.5f, Vb = ((B + (cs[1] * dy) * g.sv) + g.sv) + 0.5f;
         xb = hi >= lo ? xb : xa; // an empty span where the row misses the stroke
         const int nRows = std::min(8, g.yb - y0);
+        if constexpr (kLanes) {
+            // The block's pixels eight at a time, whatever their rows: lane K (counted from the
+            // block's first pixel) lies in the first row r whose pixels end after K (E[r] > K,
+            // E the rows' running end), at x = xa[r] + K - (E[r] - len[r]).
+            const V8i zero = CUBIST_SPLAT8(0), nr = CUBIST_SPLAT8(nRows);
+            const V8i len = (iota < nr) & (xb > xa) ? xb - xa : zero;
+            V8i E = len + __builtin_shuffle(len, zero, V8i{8, 0, 1, 2, 3, 4, 5, 6});
+            E += __builtin_shuffle(E, zero, V8i{8, 8, 0, 1, 2, 3, 4, 5});
+            E += __builtin_shuffle(E, zero, V8i{8, 8, 8, 8, 0, 1, 2, 3});
+            const V8i xd = xa - (E - len); // x - K in each row
+            const V8u pd = (V8u(y0 + iota) * g.W + V8u(xd)) << 4;
+            const int total = E[7];
+            const V8i four = CUBIST_SPLAT8(4), two = CUBIST_SPLAT8(2), one = CUBIST_SPLAT8(1), three = CUBIST_SPLAT8(3);
+            for (int k = 0; k < total; k += 8) {
+                const V8i K = k + iota;
+                V8i r = zero; // lower bound of K in E (E[7] > K for a pixel of the block)
+                r += __builtin_shuffle(E, r + three) > K ? zero : four;
+                r += __builtin_shuffle(E, r + one) > K ? zero : two;
+                r += __builtin_shuffle(E, r) > K ? zero : one;
+                const V8u p = __builtin_shuffle(pd, V8u(r)) + (V8u(K) << 4);
+                const V8f f = __builtin_convertvector(__builtin_shuffle(xd, r) + K, V8f);
+                const V8f U = __builtin_shuffle(Ub, r), V = __builtin_shuffle(Vb, r);
+                __builtin_memcpy(pix + np + k, &p, sizeof p);
+                __builtin_memcpy(fxs + np + k, &f, sizeof f);
+                __builtin_memcpy(ubs + np + k, &U, sizeof U);
+                __builtin_memcpy(vbs + np + k, &V, sizeof V);
+            }
+            np += total;
+            continue;
+        }
         for (int j = 0; j < nRows; ++j) {
             const int x0 = xa[j], x1 = xb[j];
             if (x1 <= x0) continue;
@@ -387,7 +420,7 @@ using StrokeFn = int (*)(const StrokeRows&, Run&, const Shade&, float* px, std::
 template <bool kId>
 int strokeScalar(const StrokeRows& g, Run& r, const Shade& s, float* px, std::uint32_t* ids)
 {
-    const int n = buildRun(g, r);
+    const int n = buildRun<false>(g, r);
     compositeScalar<kId>(r.pix.data(), r.fx.data(), r.ub.data(), r.vb.data(), n, s, px, ids);
     return n;
 }
@@ -395,14 +428,14 @@ int strokeScalar(const StrokeRows& g, Run& r, const Shade& s, float* px, std::ui
 template <bool kId>
 int strokeSse2(const StrokeRows& g, Run& r, const Shade& s, float* px, std::uint32_t* ids)
 {
-    const int n = buildRun(g, r);
+    const int n = buildRun<false>(g, r);
     compositeSse2<kId>(r.pix.data(), r.fx.data(), r.ub.data(), r.vb.data(), n, s, px, ids);
     return n;
 }
 template <bool kId>
 __attribute__((target("avx2"))) int strokeAvx2(const StrokeRows& g, Run& r, const Shade& s, float* px, std::uint32_t* ids)
 {
-    const int n = buildRun(g, r);
+    const int n = buildRun<true>(g, r);
     compositeAvx2<kId>(r.pix.data(), r.fx.data(), r.ub.data(), r.vb.data(), n, s, px, ids);
     return n;
 }
