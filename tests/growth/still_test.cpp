@@ -19,19 +19,6 @@ namespace {
 
 double lin(int code) { return srgbToLinear(code / 255.0); }
 
-/// An integer hash in [0, 1): noise that is the same in every run.
-double hash01(int x, int y, int t, int salt = 0)
-{
-    std::uint32_t h = std::uint32_t(x) * 0x9e3779b1u ^ std::uint32_t(y) * 0x85ebca77u ^ std::uint32_t(t) * 0xc2b2ae3du ^
-                      std::uint32_t(salt) * 0x27d4eb2fu;
-    h ^= h >> 15;
-    h *= 0x2c1b3c6du;
-    h ^= h >> 12;
-    h *= 0x297a2d39u;
-    h ^= h >> 15;
-    return double(h >> 8) / 16777216.0;
-}
-
 /// Adds the float field f(x, y, t) named `name` to `cube`.
 void addField(volume::Cube& cube, const std::string& name, const std::function<double(double, double, double)>& f)
 {
@@ -78,7 +65,7 @@ TEST(Grower, NoCurveIsBornOrEndsWhereTheVideoHoldsStill)
     const int W = 96, H = 48, D = 12;
     volume::Cube video = test::greyVideo(W, H, D, [](double x, double y, double t) {
         const int base = x < 48 ? 120 : (int(t) % 2 ? 160 : 120);
-        return lin(base + (hash01(int(x), int(y), int(t)) < 0.5 ? 0 : 1));
+        return lin(base + (test::hash01(int(x), int(y), int(t)) < 0.5 ? 0 : 1));
     });
     const StillMask still(video), none;
     auto field = constantField({0, 0, 1}, W, H, D);
@@ -163,9 +150,9 @@ TEST(MakeWorms, WormsKeepTheirLookWhereTheVideoHoldsStill)
     // stays put keeps its first frame's colour and orientation; one that moves samples anew.
     const int W = 64, H = 32, D = 10;
     volume::Cube video = test::greyVideo(W, H, D, [](double x, double y, double t) {
-        return lin(100 + (hash01(int(x), int(y), int(t)) < 0.5 ? 0 : 1) + (x > 40 ? 60 : 0));
+        return lin(100 + (test::hash01(int(x), int(y), int(t)) < 0.5 ? 0 : 1) + (x > 40 ? 60 : 0));
     });
-    addField(video, "orientation", [](double x, double y, double t) { return 0.3 * (hash01(int(x), int(y), int(t), 1) - 0.5); });
+    addField(video, "orientation", [](double x, double y, double t) { return 0.3 * (test::hash01(int(x), int(y), int(t), 1) - 0.5); });
     const StillMask still(video);
     const Curve held = constantCurve(10, 10, 0, D - 1, 1);
     Curve moving; // 20 -> 56 across the edge at x = 40 (moving, so sampled every frame)

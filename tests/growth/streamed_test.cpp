@@ -6,8 +6,8 @@
 #include <cubist/volume/io.h>
 #include <cubist/volume/vdb.h>
 
+#include "color_fixtures.h"
 #include "cube_fixtures.h"
-#include "detail/grid_builder.h"
 
 #include <openvdb/openvdb.h>
 
@@ -21,35 +21,12 @@ using namespace cubist::growth;
 
 namespace {
 
-double hash01(int x, int y, int t, int salt)
-{
-    std::uint32_t h = std::uint32_t(x) * 0x9e3779b1u ^ std::uint32_t(y) * 0x85ebca77u ^ std::uint32_t(t) * 0xc2b2ae3du ^
-                      std::uint32_t(salt) * 0x27d4eb2fu;
-    h ^= h >> 15;
-    h *= 0x2c1b3c6du;
-    h ^= h >> 12;
-    h *= 0x297a2d39u;
-    h ^= h >> 15;
-    return double(h >> 8) / 16777216.0;
-}
+using test::hash01;
 
 /// A vec3 field f(x, y, t) named `name`, added to `cube`.
 void addVec3(volume::Cube& cube, const std::string& name, const std::function<std::array<double, 3>(int, int, int)>& f)
 {
-    const int W = cube.info.width, H = cube.info.height, D = cube.info.depth;
-    volume::detail::SlabBuilder b(W, H, 3, name, "analytic");
-    std::vector<float> s(std::size_t(W) * H * 3);
-    for (int z = 0; z < D; ++z) {
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x) {
-                const auto v = f(x, y, z);
-                for (int c = 0; c < 3; ++c) s[(std::size_t(y) * W + x) * 3 + c] = float(v[std::size_t(c)]);
-            }
-        b.addSlice(s.data());
-    }
-    auto g = b.finish();
-    g->setTransform(volume::cubeTransform(cube.info));
-    volume::setGrid(cube, g);
+    volume::setGrid(cube, test::vec3Grid(cube.info, f, name));
 }
 
 void addFloat(volume::Cube& cube, const std::string& name, const std::function<double(double, double, double)>& f)
@@ -63,21 +40,13 @@ void addFloat(volume::Cube& cube, const std::string& name, const std::function<d
 /// orientation fields.
 volume::Cube testVideo(int W, int H, int D, bool fields)
 {
-    volume::Cube cube;
-    cube.info.kind = "video";
-    cube.info.width = W;
-    cube.info.height = H;
-    cube.info.depth = cube.info.sourceFrames = D;
-    cube.info.fps = 24;
-    cube.info.colorSpace = "linear-srgb";
-    cube.info.source = "analytic";
-    auto u = [](int x, int y, int t) { return x < 20 ? 0.0 : 0.6 + 0.4 * std::sin(0.2 * y + 0.1 * t); };
-    auto v = [](int x, int, int t) { return x < 20 ? 0.0 : 0.3 * std::cos(0.15 * x - 0.2 * t); };
-    addVec3(cube, volume::kColorField, [&](int x, int y, int t) -> std::array<double, 3> {
+    volume::Cube cube = test::colourVideo(W, H, D, [&](int x, int y, int t) -> std::array<double, 3> {
         if (x < 20) return {0.3, 0.3 + 0.01 * (y % 3), 0.2}; // still: no change from frame to frame
         const int sx = int(std::floor(x - 0.8 * t)), sy = int(std::floor(y - 0.3 * t));
         return {hash01(sx / 3, sy / 3, 0, 1), hash01(sx / 3, sy / 3, 0, 2), hash01(sx / 3, sy / 3, 0, 3)};
     });
+    auto u = [](int x, int y, int t) { return x < 20 ? 0.0 : 0.6 + 0.4 * std::sin(0.2 * y + 0.1 * t); };
+    auto v = [](int x, int, int t) { return x < 20 ? 0.0 : 0.3 * std::cos(0.15 * x - 0.2 * t); };
     addVec3(cube, "flow", [&](int x, int y, int t) -> std::array<double, 3> { return {u(x, y, t), v(x, y, t), 1.0}; });
     if (fields) {
         addFloat(cube, "importance", [](double x, double y, double t) { return 2.0 * hash01(int(x) / 4, int(y) / 4, int(t) / 5, 7); });
