@@ -5,6 +5,10 @@
 // their defaults; the setup checks that both sample the same plane with the same kernel
 // before anything is timed. VTK's cubic is the same Catmull-Rom kernel as ours
 // (vtkTricubicInterpWeights: -f/2 (f-1)^2, ((3f-2) f/2 - 1)(f-1), ...), with clamped taps.
+// cubist is timed twice: sliceCube, which finds the leaves through the tree every slice, and
+// a CubeSlicer made once for the run (a viewer's way: the index of the cube's leaves is built
+// at its first slice, timed apart as cubist_slicer_index_ms, not in the slices' times); the
+// two give the same bits (checked before timing).
 #include "common/bench_env.h"
 #include "common/synthetic_video.h"
 
@@ -12,7 +16,10 @@
 
 #include <algorithm>
 #include <benchmark/benchmark.h>
+#include <chrono>
 #include <cmath>
+#include <cstring>
+#include <memory>
 #include <tbb/info.h>
 #include <vtkFloatArray.h>
 #include <vtkImageData.h>
@@ -32,6 +39,7 @@ struct Setup {
     vtkNew<vtkImageData> volumeData;
     vtkNew<vtkImageReslice> reslice[3]; ///< one per mode, in kModes' order
     double insideFraction = 0;
+    std::unique_ptr<volume::CubeSlicer> slicer; ///< made once, its index built in the setup
 };
 Setup* gSetup = nullptr;
 
@@ -89,6 +97,10 @@ void checkSamePlane(Setup& s, volume::Interp mode)
     volume::SliceOptions opts;
     opts.interp = mode;
     const Image mine = volume::sliceCube(s.cube, s.geom, opts);
+    const Image reused = s.slicer->slice(s.geom, opts);
+    if (mine.data.size() != reused.data.size() ||
+        std::memcmp(mine.data.data(), reused.data.data(), mine.data.size() * sizeof(float)) != 0)
+        fail(std::string("CubeSlicer and sliceCube (") + volume::toString(mode) + ") give different slices");
     vtkImageReslice& r = *s.reslice[modeIndex(mode)];
     r.Update();
     vtkImageData* out = r.GetOutput();
@@ -159,6 +171,17 @@ void BM_SliceCubist(benchmark::State& state, volume::Interp mode)
     setCounters(state, tbb::info::default_concurrency());
 }
 
+void BM_SliceCubistReused(benchmark::State& state, volume::Interp mode)
+{
+    volume::SliceOptions opts;
+    opts.interp = mode;
+    for (auto _ : state) {
+        Image img = gSetup->slicer->slice(gSetup->geom, opts);
+        benchmark::DoNotOptimize(img.data.data());
+    }
+    setCounters(state, tbb::info::default_concurrency());
+}
+
 void BM_SliceVtk(benchmark::State& state, volume::Interp mode)
 {
     vtkImageReslice& r = *gSetup->reslice[modeIndex(mode)];
@@ -191,6 +214,16 @@ int main(int argc, char** argv)
     plane.extentW = w;
     plane.extentH = h;
     setup.geom = volume::resolvePlane(plane, setup.cube.info, w, h);
+    setup.slicer = std::make_unique<volume::CubeSlicer>(setup.cube);
+    {
+        // The first slice builds the index of the cube's leaves: its time, once.
+        volume::SliceOptions opts;
+        opts.interp = volume::Interp::Nearest;
+        const auto t0 = std::chrono::steady_clock::now();
+        setup.slicer->slice(setup.geom, opts);
+        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        benchmark::AddCustomContext("cubist_slicer_index_ms", std::to_string(ms) + " (first slice, nearest, index included)");
+    }
     for (auto mode : kModes) {
         configureReslice(*setup.reslice[modeIndex(mode)], *setup.volumeData, setup.geom, mode);
         checkSamePlane(setup, mode);
@@ -211,6 +244,9 @@ int main(int argc, char** argv)
     for (auto mode : kModes) {
         const std::string suffix = mode == volume::Interp::Linear ? "" : std::string("/") + volume::toString(mode);
         benchmark::RegisterBenchmark(("ObliqueSlice/cubist" + suffix).c_str(), BM_SliceCubist, mode)
+            ->UseRealTime()
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("ObliqueSlice/cubist_slicer" + suffix).c_str(), BM_SliceCubistReused, mode)
             ->UseRealTime()
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("ObliqueSlice/vtkImageReslice" + suffix).c_str(), BM_SliceVtk, mode)

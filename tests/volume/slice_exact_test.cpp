@@ -13,6 +13,7 @@
 #include <cstring>
 #include <gtest/gtest.h>
 #include <random>
+#include <tbb/parallel_for.h>
 
 using namespace cubist;
 using namespace cubist::volume;
@@ -207,21 +208,44 @@ std::vector<SliceGeometry> planes(const CubeInfo& d)
     return out;
 }
 
+/// sliceCube's slices and CubeSlicer's (its leaf index built at the first) against the reference.
 template <typename GridT>
 void expectSlicesExact(const Cube& c, int comps, const std::string& name)
 {
     const auto grid = openvdb::gridPtrCast<GridT>(findGrid(c, "value"));
+    const CubeSlicer slicer(c);
     int k = 0;
     for (const auto& g : planes(c.info)) {
         for (Interp mode : {Interp::Nearest, Interp::Linear, Interp::Cubic}) {
             SliceOptions o;
             o.interp = mode;
-            expectSameBits(sliceCube(c, g, o), referenceSlice(*grid, c.info, g, mode, comps),
-                           name + ", plane " + std::to_string(k) + ", " + toString(mode));
+            const Image want = referenceSlice(*grid, c.info, g, mode, comps);
+            const std::string what = name + ", plane " + std::to_string(k) + ", " + toString(mode);
+            expectSameBits(sliceCube(c, g, o), want, what);
+            expectSameBits(slicer.slice(g, o), want, what + ", CubeSlicer");
         }
         ++k;
     }
 }
+
+/// Sets an environment variable for one scope.
+class ScopedEnv {
+public:
+    ScopedEnv(const char* name, const char* value) : mName(name)
+    {
+        if (const char* old = std::getenv(name)) mOld = old;
+        setenv(name, value, 1);
+    }
+    ~ScopedEnv()
+    {
+        if (mOld.empty()) unsetenv(mName);
+        else setenv(mName, mOld.c_str(), 1);
+    }
+
+private:
+    const char* mName;
+    std::string mOld;
+};
 
 template <typename GridT>
 void expectSamplerExact(const Cube& c, unsigned seed)
@@ -279,6 +303,53 @@ TEST(SliceExact, OneVoxelThickCubes)
         expectSamplerExact<openvdb::FloatGrid>(c, 8);
         const Cube v = vec3Cube(w, h, d, unsigned(9 + w));
         expectSlicesExact<openvdb::Vec3fGrid>(v, 3, name + " Vec3");
+    }
+}
+
+TEST(SliceExact, Sse2PathsMatchTheReferenceToo)
+{
+    // CUBIST_SIMD=sse2: the paths a CPU without AVX2 takes (nearest's addresses one row at a
+    // time); the tests above take the AVX2 ones where the CPU has them.
+    const ScopedEnv env("CUBIST_SIMD", "sse2");
+    expectSlicesExact<openvdb::FloatGrid>(floatCube(37, 29, 19, 21), 1, "37x29x19 float, sse2");
+    expectSlicesExact<openvdb::Vec3fGrid>(vec3Cube(34, 21, 17, 23), 3, "34x21x17 Vec3, sse2");
+}
+
+TEST(SliceExact, CubeSlicerSlicesExtraFieldsAndAlphaAsSliceCube)
+{
+    Cube c = vec3Cube(30, 22, 18, 31);
+    const Cube f = floatCube(30, 22, 18, 33);
+    auto other = openvdb::gridPtrCast<openvdb::FloatGrid>(findGrid(f, "value"))->deepCopy();
+    other->setName("other");
+    setGrid(c, other);
+    const CubeSlicer slicer(c);
+    for (const auto& g : planes(c.info))
+        for (Interp mode : {Interp::Nearest, Interp::Linear, Interp::Cubic}) {
+            SliceOptions o;
+            o.interp = mode;
+            o.field = "value";
+            o.extra = {"other"};
+            o.alpha = true;
+            expectSameBits(slicer.slice(g, o), sliceCube(c, g, o), std::string("extra and alpha, ") + toString(mode));
+        }
+}
+
+TEST(SliceExact, CubeSlicerFromManyThreadsAtOnce)
+{
+    // The first slices race to build the index (inside TBB tasks, as a viewer's might).
+    const Cube c = vec3Cube(41, 27, 23, 41);
+    const CubeSlicer slicer(c);
+    const auto ps = planes(c.info);
+    std::vector<Image> got(16);
+    tbb::parallel_for(0, 16, [&](int k) {
+        SliceOptions o;
+        o.interp = Interp(k % 3);
+        got[std::size_t(k)] = slicer.slice(ps[std::size_t(k) % ps.size()], o);
+    });
+    for (int k = 0; k < 16; ++k) {
+        SliceOptions o;
+        o.interp = Interp(k % 3);
+        expectSameBits(got[std::size_t(k)], sliceCube(c, ps[std::size_t(k) % ps.size()], o), "task " + std::to_string(k));
     }
 }
 

@@ -6,12 +6,15 @@
 
 #include <algorithm>
 #include <array>
+#include <map>
+#include <mutex>
 #include <optional>
 #include <type_traits>
 #include <cmath>
 #include <cstring>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "slice_sampler.h"
 #include "slice_tile.h"
@@ -45,14 +48,16 @@ using namespace detail;
 /// Writes the samples of one field into channels c0.. of `img` (one for a float grid, three
 /// for a Vec3 grid).
 template <Interp M, typename GridT>
-void sliceGridAs(const GridT& grid, const CubeInfo& info, const SliceGeometry& g, Image& img, int c0)
+void sliceGridAs(const GridT& grid, const LeafIndex<GridT>* index, const CubeInfo& info, const SliceGeometry& g,
+                 Image& img, int c0)
 {
     const int W = info.width, H = info.height, D = info.depth;
     // 16x16-pixel tiles: the leaves a tile reads stay in cache while it is sampled.
     constexpr int kTile = 16;
     const int tx = (g.width + kTile - 1) / kTile, ty = (g.height + kTile - 1) / kTile;
+    const bool avx2 = sliceAvx2();
     tbb::parallel_for(tbb::blocked_range<int>(0, tx * ty, 4), [&](const tbb::blocked_range<int>& r) {
-        TileSampler<GridT> ts(grid, W, H, D);
+        TileSampler<GridT> ts(grid, W, H, D, index, avx2);
         GridSampler<GridT>& s = ts.sampler();
         for (int tile = r.begin(); tile != r.end(); ++tile) {
             const int i0 = (tile % tx) * kTile, j0 = (tile / tx) * kTile;
@@ -111,15 +116,39 @@ void sliceGridAs(const GridT& grid, const CubeInfo& info, const SliceGeometry& g
 }
 
 template <typename GridT>
-void sliceGrid(const GridT& grid, const CubeInfo& info, const SliceGeometry& g, Interp mode,
-               Image& img, int c0)
+void sliceGrid(const GridT& grid, const LeafIndex<GridT>* index, const CubeInfo& info, const SliceGeometry& g,
+               Interp mode, Image& img, int c0)
 {
     switch (mode) {
-    case Interp::Nearest: return sliceGridAs<Interp::Nearest>(grid, info, g, img, c0);
-    case Interp::Linear: return sliceGridAs<Interp::Linear>(grid, info, g, img, c0);
-    case Interp::Cubic: return sliceGridAs<Interp::Cubic>(grid, info, g, img, c0);
+    case Interp::Nearest: return sliceGridAs<Interp::Nearest>(grid, index, info, g, img, c0);
+    case Interp::Linear: return sliceGridAs<Interp::Linear>(grid, index, info, g, img, c0);
+    case Interp::Cubic: return sliceGridAs<Interp::Cubic>(grid, index, info, g, img, c0);
     }
 }
+
+/// CubeSlicer's leaf indices, one a field, each built at its field's first slice.
+struct Indices {
+    std::mutex mutex;
+    std::map<std::string, std::unique_ptr<LeafIndex<openvdb::FloatGrid>>> flt;
+    std::map<std::string, std::unique_ptr<LeafIndex<openvdb::Vec3fGrid>>> vec;
+
+    template <typename GridT>
+    const LeafIndex<GridT>* get(const std::string& field, const GridT& grid, const CubeInfo& d)
+    {
+        const int n[3] = {d.width, d.height, d.depth};
+        if (!LeafIndex<GridT>::fits(n)) return nullptr;
+        std::lock_guard<std::mutex> lock(mutex);
+        auto& map = [&]() -> auto& {
+            if constexpr (std::is_same_v<GridT, openvdb::FloatGrid>) return flt;
+            else return vec;
+        }();
+        auto& slot = map[field];
+        // Isolated: a thread waiting in the build's parallel_for must not take up another
+        // slice of the same slicer (it would wait on this lock).
+        if (!slot) tbb::this_task_arena::isolate([&] { slot = std::make_unique<LeafIndex<GridT>>(grid, n); });
+        return slot.get();
+    }
+};
 
 void addChannels(const Cube& cube, const std::string& field, bool primary, std::vector<std::string>& names)
 {
@@ -132,12 +161,15 @@ void addChannels(const Cube& cube, const std::string& field, bool primary, std::
 }
 
 void sampleField(const Cube& cube, const std::string& field, const SliceGeometry& g, Interp mode,
-                 Image& img, int c0)
+                 Image& img, int c0, Indices* indices)
 {
-    if (cube.fieldType(field) == FieldType::Vec3)
-        sliceGrid(*vec3Grid(cube, field), cube.info, g, mode, img, c0);
-    else
-        sliceGrid(*floatGrid(cube, field), cube.info, g, mode, img, c0);
+    if (cube.fieldType(field) == FieldType::Vec3) {
+        const auto grid = vec3Grid(cube, field);
+        sliceGrid(*grid, indices ? indices->get(field, *grid, cube.info) : nullptr, cube.info, g, mode, img, c0);
+    } else {
+        const auto grid = floatGrid(cube, field);
+        sliceGrid(*grid, indices ? indices->get(field, *grid, cube.info) : nullptr, cube.info, g, mode, img, c0);
+    }
 }
 
 } // namespace
@@ -183,7 +215,9 @@ VoxelBox sliceWindow(const std::vector<SliceGeometry>& geoms, const CubeInfo& d,
     return box;
 }
 
-Image sliceCube(const Cube& cube, const SliceGeometry& g, const SliceOptions& opts)
+namespace {
+
+Image sliceWith(const Cube& cube, const SliceGeometry& g, const SliceOptions& opts, Indices* indices)
 {
     if (g.width <= 0 || g.height <= 0) throw ValueError("slice has no pixels");
     const std::string field = opts.field.empty() ? cube.defaultField() : opts.field;
@@ -199,14 +233,14 @@ Image sliceCube(const Cube& cube, const SliceGeometry& g, const SliceOptions& op
     checkMemory(double(g.width) * double(g.height) * sizeof(float) * double(names.size() + (opts.alpha ? 1 : 0)),
                 "a " + sizeText(g) + " slice image of " + std::to_string(names.size()) + " channels");
     Image img(g.width, g.height, names);
-    sampleField(cube, field, g, opts.interp, img, 0);
+    sampleField(cube, field, g, opts.interp, img, 0, indices);
     for (std::size_t k = 0; k < opts.extra.size(); ++k)
-        sampleField(cube, opts.extra[k], g, opts.interp, img, starts[k + 1]);
+        sampleField(cube, opts.extra[k], g, opts.interp, img, starts[k + 1], indices);
     if (alphaChannel >= 0) {
         const auto& d = cube.info;
         const bool own = cube.hasField(kAlphaField) && cube.fieldType(kAlphaField) == FieldType::Float;
         Image a(g.width, g.height, {"A"});
-        if (own) sampleField(cube, kAlphaField, g, opts.interp, a, 0);
+        if (own) sampleField(cube, kAlphaField, g, opts.interp, a, 0, indices);
         for (int j = 0; j < g.height; ++j)
             for (int i = 0; i < g.width; ++i)
                 img.at(i, j, alphaChannel) = inside(g.pixelCenter(i, j), d.width, d.height, d.depth)
@@ -214,6 +248,31 @@ Image sliceCube(const Cube& cube, const SliceGeometry& g, const SliceOptions& op
                                                  : 0.0f;
     }
     return img;
+}
+
+} // namespace
+
+Image sliceCube(const Cube& cube, const SliceGeometry& g, const SliceOptions& opts)
+{
+    return sliceWith(cube, g, opts, nullptr);
+}
+
+struct CubeSlicer::Impl {
+    const Cube* cube;
+    Indices indices;
+};
+
+CubeSlicer::CubeSlicer(const Cube& cube) : mImpl(std::make_unique<Impl>())
+{
+    mImpl->cube = &cube;
+}
+CubeSlicer::~CubeSlicer() = default;
+CubeSlicer::CubeSlicer(CubeSlicer&&) noexcept = default;
+CubeSlicer& CubeSlicer::operator=(CubeSlicer&&) noexcept = default;
+
+Image CubeSlicer::slice(const SliceGeometry& g, const SliceOptions& opts) const
+{
+    return sliceWith(*mImpl->cube, g, opts, &mImpl->indices);
 }
 
 struct FieldSampler::Impl {

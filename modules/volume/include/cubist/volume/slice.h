@@ -36,6 +36,26 @@ struct SliceOptions {
 /// Tricubic uses Catmull-Rom weights and clamps taps at the cube's edges.
 Image sliceCube(const Cube&, const SliceGeometry&, const SliceOptions& = {});
 
+/// sliceCube for a cube sliced many times (a viewer's): keeps, per field, an index of the
+/// buffers of all its leaves (16 bytes per 8^3 voxels; 2.9 MB for a 640x480x300 cube), built
+/// at the field's first slice (40-65 ms for that cube on 2 busy cores), so that a slice finds
+/// its leaves by arithmetic instead of through the tree. The same bits as sliceCube. Cubes of more than 2^22 leaves
+/// get no index (slices as sliceCube's). Building an index reads every leaf's buffer pointer,
+/// so it loads the whole of a delay-loaded cube. The cube must outlive it and its grids must
+/// not change meanwhile. slice() may be called from several threads at once.
+class CubeSlicer {
+public:
+    explicit CubeSlicer(const Cube&);
+    ~CubeSlicer();
+    CubeSlicer(CubeSlicer&&) noexcept;
+    CubeSlicer& operator=(CubeSlicer&&) noexcept;
+    Image slice(const SliceGeometry&, const SliceOptions& = {}) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
+
 /// One sample of a field at index-space point p (same rules as sliceCube); for tests and
 /// for modules that probe a few points. Returns up to 3 components.
 std::array<float, 3> sampleAt(const Cube&, const std::string& field, Vec3 p, Interp);
