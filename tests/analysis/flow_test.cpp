@@ -151,13 +151,7 @@ int nearestCode(float v)
 volume::Cube channelCube(int W, int H, int D, int comps, const std::function<float(int, int, int, int)>& f)
 {
     volume::Cube cube;
-    cube.info.kind = "video";
-    cube.info.width = W;
-    cube.info.height = H;
-    cube.info.depth = cube.info.sourceFrames = D;
-    cube.info.fps = 24;
-    cube.info.colorSpace = "linear-srgb";
-    cube.info.source = "analytic";
+    cube.info = test::videoInfo(W, H, D);
     volume::detail::SlabBuilder b(W, H, comps, comps == 3 ? volume::kColorField : "density", "analytic");
     std::vector<float> s(std::size_t(W) * H * comps);
     for (int t = 0; t < D; ++t) {

@@ -46,17 +46,25 @@ inline openvdb::GridBase::Ptr vec3Grid(const volume::CubeInfo& info,
     return g;
 }
 
+/// The info of a W x H x D linear-sRGB video at 24 frames/s from `source`.
+inline volume::CubeInfo videoInfo(int W, int H, int D, const std::string& source = "analytic")
+{
+    volume::CubeInfo info;
+    info.kind = "video";
+    info.width = W;
+    info.height = H;
+    info.depth = info.sourceFrames = D;
+    info.fps = 24;
+    info.colorSpace = "linear-srgb";
+    info.source = source;
+    return info;
+}
+
 /// A colour video W x H x D whose linear RGB at (x, y, t) is f(x, y, t), in the "color" field.
 inline volume::Cube colourVideo(int W, int H, int D, const std::function<std::array<double, 3>(int, int, int)>& f)
 {
     volume::Cube cube;
-    cube.info.kind = "video";
-    cube.info.width = W;
-    cube.info.height = H;
-    cube.info.depth = cube.info.sourceFrames = D;
-    cube.info.fps = 24;
-    cube.info.colorSpace = "linear-srgb";
-    cube.info.source = "analytic";
+    cube.info = videoInfo(W, H, D);
     volume::setGrid(cube, vec3Grid(cube.info, f, volume::kColorField));
     return cube;
 }
