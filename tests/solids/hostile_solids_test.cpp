@@ -15,6 +15,7 @@
 #include <fstream>
 #include <limits>
 #include <string>
+#include <sys/stat.h>
 
 using namespace cubist;
 using cubist::test::spit;
@@ -63,17 +64,26 @@ std::string trackPayload(std::uint32_t n, std::uint32_t have)
     return p;
 }
 
-/// readSolids fails with an IoError naming the file and `part`.
+/// readSolids fails with an IoError naming the file and `part`, and SolidsReader (which reads
+/// the file through a buffer, a solid at a time) with the same message.
 void expectRefused(const std::string& bytes, const std::string& part)
 {
     test::TempDir d;
     spit(d / "h.cbs", bytes);
+    std::string whole;
     try {
         readSolids(d / "h.cbs");
         ADD_FAILURE() << "accepted; expected: " << part;
     } catch (const IoError& e) {
-        EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
-        EXPECT_NE(std::string(e.what()).find("h.cbs"), std::string::npos) << e.what();
+        whole = e.what();
+        EXPECT_NE(whole.find(part), std::string::npos) << whole;
+        EXPECT_NE(whole.find("h.cbs"), std::string::npos) << whole;
+    }
+    try {
+        SolidsReader r(d / "h.cbs");
+        ADD_FAILURE() << "SolidsReader accepted; expected: " << part;
+    } catch (const IoError& e) {
+        EXPECT_EQ(std::string(e.what()), whole);
     }
 }
 
@@ -168,6 +178,24 @@ TEST(HostileSolidsFile, OnlyRegularFiles)
     } catch (const IoError& e) {
         EXPECT_NE(std::string(e.what()).find("missing.cbs"), std::string::npos) << e.what();
     }
+    // SolidsReader alike: a folder, a missing file, a FIFO (never opened for reading: no block)
+    for (const std::string& p : {d.path(), std::string(d / "missing.cbs")})
+        try {
+            SolidsReader r(p);
+            ADD_FAILURE() << "SolidsReader accepted " << p;
+        } catch (const IoError& e) {
+            EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+        }
+    const std::string fifo = d / "fifo.cbs";
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    for (int k = 0; k < 2; ++k)
+        try {
+            if (k == 0) readSolids(fifo);
+            else SolidsReader r(fifo);
+            ADD_FAILURE() << "a FIFO was read as a solids file";
+        } catch (const IoError& e) {
+            EXPECT_NE(std::string(e.what()).find("FIFO"), std::string::npos) << e.what();
+        }
 }
 
 namespace {

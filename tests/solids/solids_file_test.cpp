@@ -155,3 +155,131 @@ TEST(SolidsWriter, AnUnfinishedWriterLeavesNothing)
     }
     EXPECT_TRUE(fs::is_empty(d.path()));
 }
+
+namespace {
+void expectSame(const Solid& a, const Solid& b)
+{
+    EXPECT_EQ(a.kind, b.kind);
+    EXPECT_EQ(a.id, b.id);
+    EXPECT_EQ(a.t0, b.t0);
+    EXPECT_EQ(a.t1, b.t1);
+    ASSERT_EQ(a.tracks.size(), b.tracks.size());
+    for (std::size_t j = 0; j < a.tracks.size(); ++j) {
+        EXPECT_EQ(a.tracks[j].first, b.tracks[j].first);
+        EXPECT_TRUE(a.tracks[j].second.layout == b.tracks[j].second.layout);
+        EXPECT_EQ(a.tracks[j].second.control, b.tracks[j].second.control);
+        EXPECT_EQ(a.tracks[j].second.lo, b.tracks[j].second.lo);
+        EXPECT_EQ(a.tracks[j].second.hi, b.tracks[j].second.hi);
+    }
+}
+} // namespace
+
+TEST(SolidsReader, ReadsEachSolidAsReadSolidsDoesAndFindsThoseMeetingATimeSpan)
+{
+    test::TempDir d;
+    SolidsFile f = sample();
+    // intervals that floats cannot hold (0.1, 1e9 + 0.3), and one solid of 2.4 MB, so that
+    // records straddle the reader's 1 MiB buffer
+    for (int k = 0; k < 60; ++k) {
+        Solid s = f.solids[std::size_t(k % 5)];
+        s.id = 2000 + k;
+        s.t0 = k == 7 ? 1e9 + 0.3 : 0.1 * k;
+        s.t1 = k == 7 ? 1e9 + 0.7 : s.t0 + 0.1 * (k % 13);
+        if (k == 30) s.tracks.emplace_back("big", fitFrames(0, std::vector<double>(300000, 0.5)));
+        s.tracks[0].second.lo = -1.5 * k;
+        f.solids.push_back(s);
+    }
+    writeSolids(f, d / "a.cbs");
+    const SolidsFile g = readSolids(d / "a.cbs");
+    const SolidsReader r(d / "a.cbs");
+    EXPECT_EQ(r.metadata(), g.metadata);
+    ASSERT_EQ(r.size(), g.solids.size());
+    for (std::size_t i : {std::size_t(64), std::size_t(0), std::size_t(35), std::size_t(7), std::size_t(36)})
+        expectSame(r.read(i), g.solids[i]); // in any order
+    for (std::size_t i = 0; i < r.size(); ++i) {
+        expectSame(r.read(i), g.solids[i]);
+        EXPECT_LE(double(r.t0(i)), g.solids[i].t0) << i;
+        EXPECT_GE(double(r.t1(i)), g.solids[i].t1) << i;
+        EXPECT_LE(double(r.t1(i)) - g.solids[i].t1, 1e-6 * std::max(1.0, g.solids[i].t1)) << i;
+    }
+    EXPECT_THROW(r.read(r.size()), ValueError);
+    // meeting(a, b): every solid whose interval meets [a, b]; the others only within a
+    // float's rounding of it
+    for (double a = -1; a < 50; a += 0.37)
+        for (double len : {0.0, 0.05, 3.0, 100.0}) {
+            const auto m = r.meeting(a, a + len);
+            EXPECT_TRUE(std::is_sorted(m.begin(), m.end()));
+            std::size_t k = 0;
+            for (std::size_t i = 0; i < g.solids.size(); ++i) {
+                const bool meets = g.solids[i].t0 <= a + len && g.solids[i].t1 >= a;
+                const bool listed = k < m.size() && m[k] == i;
+                if (listed) ++k;
+                if (meets) {
+                    EXPECT_TRUE(listed) << i << " meets [" << a << ", " << a + len << "]";
+                }
+                if (listed && !meets) {
+                    EXPECT_TRUE(g.solids[i].t0 - (a + len) < 1e-6 || a - g.solids[i].t1 < 1e-6) << i;
+                }
+            }
+            EXPECT_EQ(k, m.size());
+        }
+    EXPECT_TRUE(r.meeting(5, 4).empty());
+    EXPECT_TRUE(r.meeting(std::nan(""), 4).empty());
+    // the file stays open: replaced under its name, the reader still reads what it opened
+    writeSolids(sample(), d / "a.cbs");
+    expectSame(r.read(40), g.solids[40]);
+    // none
+    writeSolids(SolidsFile{}, d / "empty.cbs");
+    EXPECT_EQ(SolidsReader(d / "empty.cbs").size(), 0u);
+}
+
+TEST(SolidsReader, RefusesTruncatedCorruptAndForeignFilesAsReadSolidsDoes)
+{
+    test::TempDir d;
+    writeSolids(sample(), d / "a.cbs");
+    const std::string good = slurp(d / "a.cbs");
+    // every prefix and every flipped byte: refused by both, with the same message
+    for (std::size_t n = 0; n <= good.size(); n += (n < 64 ? 1 : 97)) {
+        for (int flip = 0; flip < 2; ++flip) {
+            std::string bytes = good.substr(0, n);
+            if (flip) {
+                if (n == 0 || n == good.size()) continue;
+                bytes = good;
+                bytes[n] = char(bytes[n] ^ 0x21);
+            }
+            spit(d / "x.cbs", bytes);
+            std::string a, b;
+            try {
+                readSolids(d / "x.cbs");
+            } catch (const IoError& e) {
+                a = e.what();
+            }
+            try {
+                SolidsReader r(d / "x.cbs");
+            } catch (const IoError& e) {
+                b = e.what();
+            }
+            if (n == good.size() && !flip) {
+                EXPECT_TRUE(a.empty() && b.empty()) << a << " / " << b;
+                continue;
+            }
+            EXPECT_FALSE(a.empty()) << n << " " << flip;
+            EXPECT_EQ(a, b) << n << " " << flip;
+        }
+    }
+    // changed in place after opening: read() names the file
+    SolidsReader r(d / "a.cbs");
+    {
+        std::ofstream o(d / "a.cbs", std::ios::binary | std::ios::in | std::ios::out);
+        o.seekp(std::streamoff(good.size() - 20));
+        o.write("\xff\xff\xff\xff\xff\xff\xff\xff", 8);
+    }
+    try {
+        for (std::size_t i = 0; i < r.size(); ++i) (void)r.read(i);
+        ADD_FAILURE() << "a record changed in place was read";
+    } catch (const IoError& e) {
+        EXPECT_NE(std::string(e.what()).find("a.cbs"), std::string::npos) << e.what();
+    }
+    fs::resize_file(d / "a.cbs", 100);
+    EXPECT_THROW((void)r.read(r.size() - 1), IoError);
+}

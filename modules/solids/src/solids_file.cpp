@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <filesystem>
 #include <optional>
 #include <sstream>
@@ -307,18 +308,28 @@ void writeSolids(const SolidsFile& f, const std::string& path)
     out.commit();
 }
 
-SolidsFile parseSolids(const std::string& all, const std::string& fileName)
+namespace {
+
+struct Head {
+    std::uint32_t version = 0;
+    std::uint64_t size = 0, sum = 0;
+};
+
+/// The file's header (its first kHeader bytes, `have` of them present) against a file of
+/// `fileSize` bytes. Throws IoError naming `name`.
+Head parseHead(const char* head, std::size_t have, std::uint64_t fileSize, const std::string& name)
 {
-    const std::string name = printable(fileName);
-    if (all.size() < 8 || std::memcmp(all.data(), kMagic, 8) != 0)
+    if (have < 8 || std::memcmp(head, kMagic, 8) != 0)
         throw IoError(name + ": not a cubist solids file (expected the magic CBSOLIDS)");
-    if (all.size() < kHeader) throw IoError(name + ": truncated solids file (header incomplete)");
-    Reader h(all, 8, kHeader, name);
-    const auto version = h.get<std::uint32_t>();
-    if (version == 0)
+    if (have < kHeader) throw IoError(name + ": truncated solids file (header incomplete)");
+    const std::string bytes(head, kHeader);
+    Reader h(bytes, 8, kHeader, name);
+    Head r;
+    r.version = h.get<std::uint32_t>();
+    if (r.version == 0)
         throw IoError(name + ": solids file of format version 0, which no cubist writes (versions start at 1)");
-    if (version > kSolidsFormatVersion)
-        throw IoError(name + ": solids file of format version " + std::to_string(version) +
+    if (r.version > kSolidsFormatVersion)
+        throw IoError(name + ": solids file of format version " + std::to_string(r.version) +
                       " was written by a newer cubist; this build reads version " +
                       std::to_string(kSolidsFormatVersion));
     const auto flags = h.get<std::uint32_t>();
@@ -327,59 +338,283 @@ SolidsFile parseSolids(const std::string& all, const std::string& fileName)
         std::snprintf(hex, sizeof hex, "0x%x", unsigned(flags));
         throw IoError(name + ": solids file with unknown flags " + hex + " (this build knows no flags: expected 0)");
     }
-    const auto size = h.get<std::uint64_t>();
-    const auto sum = h.get<std::uint64_t>();
-    if (all.size() - kHeader < size)
-        throw IoError(name + ": truncated solids file (" + std::to_string(all.size() - kHeader) + " of " +
-                      std::to_string(size) + " payload bytes)");
-    if (all.size() - kHeader > size) throw IoError(name + ": corrupt solids file (bytes after the payload)");
-    if (checksumFrom(all, kHeader) != sum) throw IoError(name + ": corrupt solids file (checksum mismatch)");
+    r.size = h.get<std::uint64_t>();
+    r.sum = h.get<std::uint64_t>();
+    if (fileSize - kHeader < r.size)
+        throw IoError(name + ": truncated solids file (" + std::to_string(fileSize - kHeader) + " of " +
+                      std::to_string(r.size) + " payload bytes)");
+    if (fileSize - kHeader > r.size) throw IoError(name + ": corrupt solids file (bytes after the payload)");
+    return r;
+}
+
+/// Solid k's record from `r` (a Reader, or the StreamReader of SolidsReader: the same calls).
+template <typename R>
+Solid parseSolid(R& r, std::uint32_t version, std::uint64_t k)
+{
+    const std::string which = "solid " + std::to_string(k);
+    Solid s;
+    const auto kind = r.template get<std::uint8_t>();
+    if (kind > 2) throw r.corrupt(which + ": kind " + std::to_string(kind) + ", expected 0, 1 or 2");
+    s.kind = SolidKind(kind);
+    s.id = r.template get<std::uint64_t>();
+    s.t0 = r.template get<double>();
+    s.t1 = r.template get<double>();
+    if (!std::isfinite(s.t0) || !std::isfinite(s.t1) || s.t1 < s.t0)
+        throw r.corrupt(which + ": interval [" + number(s.t0) + ", " + number(s.t1) + "] is not a finite interval");
+    const auto tracks = r.template get<std::uint32_t>();
+    r.fits(tracks, version >= 2 ? kTrackBytes : kTrackBytesV1, "tracks in " + which);
+    s.tracks.reserve(tracks);
+    for (std::uint32_t j = 0; j < tracks; ++j) {
+        std::string trackName = r.bytes(r.template get<std::uint16_t>(), which + " track " + std::to_string(j) + " name");
+        const std::string where = which + " track \"" + printable(trackName) + "\"";
+        const double a = r.template get<double>(), b = r.template get<double>();
+        const auto n = r.template get<std::uint32_t>();
+        r.fits(n, sizeof(double), "control points in " + where);
+        if (n < 4) throw r.corrupt(where + ": " + std::to_string(n) + " control points, expected at least 4");
+        if (!std::isfinite(a) || !std::isfinite(b) || b < a)
+            throw r.corrupt(where + ": interval [" + number(a) + ", " + number(b) + "] is not a finite interval");
+        Track tr{BSplineLayout(a, b, int(n)), {}};
+        tr.control.resize(n);
+        for (auto& c : tr.control) c = r.template get<double>();
+        if (version >= 2) {
+            tr.lo = r.template get<double>();
+            tr.hi = r.template get<double>();
+            if (!(tr.lo <= tr.hi)) // NaN too
+                throw r.corrupt(where + ": range [" + number(tr.lo) + ", " + number(tr.hi) + "], expected lo <= hi");
+        }
+        s.tracks.emplace_back(std::move(trackName), std::move(tr));
+    }
+    return s;
+}
+
+} // namespace
+
+SolidsFile parseSolids(const std::string& all, const std::string& fileName)
+{
+    const std::string name = printable(fileName);
+    const Head head = parseHead(all.data(), std::min(all.size(), kHeader), all.size(), name);
+    if (checksumFrom(all, kHeader) != head.sum) throw IoError(name + ": corrupt solids file (checksum mismatch)");
     Reader r(all, kHeader, all.size(), name);
     SolidsFile f;
     f.metadata = r.bytes(r.get<std::uint32_t>(), "metadata");
     const auto count = r.get<std::uint64_t>();
     r.fits(count, kSolidBytes, "solids");
     f.solids.reserve(std::size_t(count));
-    for (std::uint64_t k = 0; k < count; ++k) {
-        const std::string which = "solid " + std::to_string(k);
-        Solid s;
-        const auto kind = r.get<std::uint8_t>();
-        if (kind > 2) throw r.corrupt(which + ": kind " + std::to_string(kind) + ", expected 0, 1 or 2");
-        s.kind = SolidKind(kind);
-        s.id = r.get<std::uint64_t>();
-        s.t0 = r.get<double>();
-        s.t1 = r.get<double>();
-        if (!std::isfinite(s.t0) || !std::isfinite(s.t1) || s.t1 < s.t0)
-            throw r.corrupt(which + ": interval [" + number(s.t0) + ", " + number(s.t1) +
-                            "] is not a finite interval");
-        const auto tracks = r.get<std::uint32_t>();
-        r.fits(tracks, version >= 2 ? kTrackBytes : kTrackBytesV1, "tracks in " + which);
-        s.tracks.reserve(tracks);
-        for (std::uint32_t j = 0; j < tracks; ++j) {
-            std::string trackName = r.bytes(r.get<std::uint16_t>(), which + " track " + std::to_string(j) + " name");
-            const std::string where = which + " track \"" + printable(trackName) + "\"";
-            const double a = r.get<double>(), b = r.get<double>();
-            const auto n = r.get<std::uint32_t>();
-            r.fits(n, sizeof(double), "control points in " + where);
-            if (n < 4) throw r.corrupt(where + ": " + std::to_string(n) + " control points, expected at least 4");
-            if (!std::isfinite(a) || !std::isfinite(b) || b < a)
-                throw r.corrupt(where + ": interval [" + number(a) + ", " + number(b) + "] is not a finite interval");
-            Track tr{BSplineLayout(a, b, int(n)), {}};
-            tr.control.resize(n);
-            for (auto& c : tr.control) c = r.get<double>();
-            if (version >= 2) {
-                tr.lo = r.get<double>();
-                tr.hi = r.get<double>();
-                if (!(tr.lo <= tr.hi)) // NaN too
-                    throw r.corrupt(where + ": range [" + number(tr.lo) + ", " + number(tr.hi) +
-                                    "], expected lo <= hi");
-            }
-            s.tracks.emplace_back(std::move(trackName), std::move(tr));
-        }
-        f.solids.push_back(std::move(s));
-    }
+    for (std::uint64_t k = 0; k < count; ++k) f.solids.push_back(parseSolid(r, head.version, k));
     if (!r.atEnd()) throw r.corrupt("payload longer than its solids");
     return f;
+}
+
+namespace {
+
+/// Reads the payload [begin, end) of an open file front to back through a buffer, as Reader
+/// reads bytes in memory, hashing every byte it reads (fnv1a64 of the payload once at the end).
+class StreamReader {
+public:
+    StreamReader(int fd, std::uint64_t begin, std::uint64_t end, std::string name)
+        : mFd(fd), mFile(begin), mEnd(end), mName(std::move(name)), mBuf(std::size_t(1) << 20)
+    {
+    }
+    template <typename T>
+    T get()
+    {
+        if (sizeof(T) > remaining()) throw corrupt("a record runs past the payload");
+        T v;
+        take(reinterpret_cast<char*>(&v), sizeof(T));
+        return v;
+    }
+    std::string bytes(std::uint64_t n, const std::string& what)
+    {
+        if (n > remaining())
+            throw corrupt(what + " of " + std::to_string(n) + " bytes, but only " + std::to_string(remaining()) +
+                          " bytes remain");
+        std::string s(std::size_t(n), '\0');
+        take(s.data(), s.size());
+        return s;
+    }
+    void fits(std::uint64_t count, std::size_t each, const std::string& what) const
+    {
+        if (count > remaining() / each)
+            throw corrupt(std::to_string(count) + " " + what + ", but only " + std::to_string(remaining()) +
+                          " bytes remain");
+    }
+    /// Bytes of the payload not yet taken.
+    std::uint64_t remaining() const { return mEnd - offset(); }
+    /// The file offset of the next byte taken.
+    std::uint64_t offset() const { return mFile - (mLen - mPos); }
+    IoError corrupt(const std::string& what) const { return IoError(mName + ": corrupt solids file (" + what + ")"); }
+    /// fnv1a64 of the payload's bytes read so far (all of them once drained).
+    std::uint64_t hash() const { return mHash; }
+    /// Reads (and hashes) the rest of the payload.
+    void drain()
+    {
+        mPos = mLen;
+        while (mFile < mEnd) {
+            fill();
+            mPos = mLen;
+        }
+    }
+
+private:
+    int mFd;
+    std::uint64_t mFile, mEnd; ///< the file offset after the buffer's bytes; the payload's end
+    std::string mName;
+    std::vector<char> mBuf;
+    std::size_t mPos = 0, mLen = 0;
+    std::uint64_t mHash = 1469598103934665603ull;
+    void take(char* out, std::size_t n)
+    {
+        while (n > 0) {
+            if (mPos == mLen) fill();
+            const std::size_t k = std::min(n, mLen - mPos);
+            std::memcpy(out, mBuf.data() + mPos, k);
+            mPos += k;
+            out += k;
+            n -= k;
+        }
+    }
+    void fill()
+    {
+        const std::size_t want = std::size_t(std::min<std::uint64_t>(mBuf.size(), mEnd - mFile));
+        std::size_t got = 0;
+        while (got < want) {
+            const ssize_t n = ::pread(mFd, mBuf.data() + got, want - got, off_t(mFile + got));
+            if (n < 0 && errno == EINTR) continue;
+            if (n < 0) throw IoError(mName + ": cannot read the solids file (" + std::strerror(errno) + ")");
+            if (n == 0) throw IoError(mName + ": truncated solids file (it shrank while being read)");
+            got += std::size_t(n);
+        }
+        for (std::size_t i = 0; i < got; ++i) {
+            mHash ^= static_cast<unsigned char>(mBuf[i]);
+            mHash *= 1099511628211ull;
+        }
+        mFile += got;
+        mPos = 0;
+        mLen = got;
+    }
+};
+
+float below(double v)
+{
+    float f = float(v);
+    if (double(f) > v) f = std::nextafter(f, -std::numeric_limits<float>::infinity());
+    return f;
+}
+
+float above(double v)
+{
+    float f = float(v);
+    if (double(f) < v) f = std::nextafter(f, std::numeric_limits<float>::infinity());
+    return f;
+}
+
+} // namespace
+
+struct SolidsReader::Impl {
+    std::string path, name, metadata;
+    int fd = -1;
+    std::uint32_t version = 0;
+    struct Entry {
+        std::uint64_t offset; ///< of its record; its end is the next entry's offset (or endOffset)
+        float t0, t1;
+    };
+    std::vector<Entry> index;
+    std::uint64_t endOffset = 0;
+    ~Impl()
+    {
+        if (fd >= 0) ::close(fd);
+    }
+};
+
+SolidsReader::SolidsReader(const std::string& path) : mImpl(std::make_unique<Impl>())
+{
+    Impl& m = *mImpl;
+    m.path = path;
+    m.name = printable(path);
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0 && errno == ENOENT) throw IoError(m.name + ": no such file (expected a solids file)");
+    requireRegularFile(path, "solids");
+    m.fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+    if (m.fd < 0) throw IoError(m.name + ": cannot open the solids file (" + std::strerror(errno) + ")");
+    if (::fstat(m.fd, &st) != 0 || !S_ISREG(st.st_mode)) // replaced between the check and the open
+        throw IoError(m.name + ": not a regular file (expected a solids file)");
+    const std::uint64_t fileSize = std::uint64_t(st.st_size);
+    char head[kHeader];
+    std::size_t have = 0;
+    while (have < kHeader) {
+        const ssize_t n = ::pread(m.fd, head + have, kHeader - have, off_t(have));
+        if (n < 0 && errno == EINTR) continue;
+        if (n < 0) throw IoError(m.name + ": cannot read the solids file (" + std::strerror(errno) + ")");
+        if (n == 0) break;
+        have += std::size_t(n);
+    }
+    const Head h = parseHead(head, have, fileSize, m.name);
+    m.version = h.version;
+    m.endOffset = kHeader + h.size;
+    StreamReader r(m.fd, kHeader, m.endOffset, m.name);
+    const IoError badSum(m.name + ": corrupt solids file (checksum mismatch)");
+    try {
+        m.metadata = r.bytes(r.get<std::uint32_t>(), "metadata");
+        const auto count = r.get<std::uint64_t>();
+        r.fits(count, kSolidBytes, "solids");
+        if (count > std::numeric_limits<std::uint32_t>::max())
+            throw IoError(m.name + ": " + std::to_string(count) + " solids (at most 4294967295 are read a few at a time)");
+        checkMemory(double(count) * sizeof(Impl::Entry), m.name + ": indexing the solids file");
+        m.index.reserve(std::size_t(count));
+        for (std::uint64_t k = 0; k < count; ++k) {
+            const std::uint64_t at = r.offset();
+            const Solid s = parseSolid(r, h.version, k);
+            m.index.push_back({at, below(s.t0), above(s.t1)});
+        }
+        if (r.remaining() != 0) throw r.corrupt("payload longer than its solids");
+    } catch (const IoError&) {
+        // what readSolids says, which checks the checksum first: a flipped byte is a checksum
+        // mismatch, whatever it made of the record it fell in
+        r.drain();
+        if (r.hash() != h.sum) throw badSum;
+        throw;
+    }
+    if (r.hash() != h.sum) throw badSum;
+}
+
+SolidsReader::~SolidsReader() = default;
+
+const std::string& SolidsReader::path() const { return mImpl->path; }
+const std::string& SolidsReader::metadata() const { return mImpl->metadata; }
+std::size_t SolidsReader::size() const { return mImpl->index.size(); }
+float SolidsReader::t0(std::size_t i) const { return mImpl->index.at(i).t0; }
+float SolidsReader::t1(std::size_t i) const { return mImpl->index.at(i).t1; }
+
+std::vector<std::uint32_t> SolidsReader::meeting(double a, double b) const
+{
+    std::vector<std::uint32_t> out;
+    if (!(a <= b)) return out; // NaN too
+    const auto& ix = mImpl->index;
+    for (std::size_t i = 0; i < ix.size(); ++i)
+        if (double(ix[i].t0) <= b && double(ix[i].t1) >= a) out.push_back(std::uint32_t(i));
+    return out;
+}
+
+Solid SolidsReader::read(std::size_t i) const
+{
+    const Impl& m = *mImpl;
+    if (i >= m.index.size())
+        throw ValueError(m.name + ": solid " + std::to_string(i) + " of " + std::to_string(m.index.size()) + " asked for");
+    const std::uint64_t begin = m.index[i].offset, end = i + 1 < m.index.size() ? m.index[i + 1].offset : m.endOffset;
+    std::string rec(std::size_t(end - begin), '\0');
+    std::size_t got = 0;
+    while (got < rec.size()) {
+        const ssize_t n = ::pread(m.fd, rec.data() + got, rec.size() - got, off_t(begin + got));
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0)
+            throw IoError(m.name + ": cannot read solid " + std::to_string(i) + " (" +
+                          (n < 0 ? std::string(std::strerror(errno)) : std::string("the file shrank since it was opened")) + ")");
+        got += std::size_t(n);
+    }
+    Reader r(rec, 0, rec.size(), m.name);
+    Solid s = parseSolid(r, m.version, i);
+    if (!r.atEnd()) throw r.corrupt("solid " + std::to_string(i) + " changed since the file was opened");
+    return s;
 }
 
 SolidsFile readSolids(const std::string& path)

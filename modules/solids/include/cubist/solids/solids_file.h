@@ -55,6 +55,37 @@ private:
     struct Impl;
     std::unique_ptr<Impl> mImpl;
 };
+/// A solids file opened to read a few of its solids at a time (issue 15: the worms of a long
+/// video, more than memory holds, of which a frame needs those alive near it). Opening checks
+/// everything readSolids checks, the checksum included, in one pass over the file that holds
+/// a buffer of 1 MiB, and keeps per solid its interval and where its record lies: 16 bytes a
+/// solid. read() then decodes one record. The file stays open: one replaced after opening
+/// (an atomic rename, a cache rewritten) is not seen. Throws IoError naming the path as
+/// readSolids does; read() throws IoError if the file changed in place since opening.
+class SolidsReader {
+public:
+    explicit SolidsReader(const std::string& path);
+    ~SolidsReader();
+    SolidsReader(const SolidsReader&) = delete;
+    SolidsReader& operator=(const SolidsReader&) = delete;
+    const std::string& path() const;
+    const std::string& metadata() const;
+    /// The number of solids in the file.
+    std::size_t size() const;
+    /// Solid i's interval, widened to floats outward: t0(i) <= its t0, t1(i) >= its t1.
+    float t0(std::size_t i) const;
+    float t1(std::size_t i) const;
+    /// The indices, ascending, of the solids whose interval meets [a, b] (a superset by at
+    /// most the widening of t0() and t1(): a float's rounding).
+    std::vector<std::uint32_t> meeting(double a, double b) const;
+    /// Solid i, exactly as readSolids gives it.
+    Solid read(std::size_t i) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> mImpl;
+};
+
 /// Throws IoError naming the path for a missing, foreign, truncated, corrupt or newer file,
 /// and for anything but a regular file (a FIFO, a device, a folder). The file's size is
 /// checked against the memory budget (checkMemory) before it is read.
