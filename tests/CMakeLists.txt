@@ -38,7 +38,7 @@ cubist_test(cubist_cli_tests
           cli/output_safety_test.cpp cli/fault_test.cpp cli/full_disk_test.cpp cli/extremes_cli_test.cpp
           cli/golden_test.cpp cli/render_planes_test.cpp cli/short_clips_test.cpp
           cli/messages_test.cpp cli/volume_readers_cli_test.cpp cli/cache_cli_test.cpp cli/light_process_test.cpp
-          cli/chunked_cli_test.cpp
+          cli/chunked_cli_test.cpp cli/streamed_attack_cli_test.cpp
           cli/compose_cli_test.cpp
           ${PROJECT_SOURCE_DIR}/apps/cubist/cli_words.cpp
   LIBS cubist::volume cubist::output cubist::solids cubist::analysis cubist::growth cubist::style cubist::pipeline

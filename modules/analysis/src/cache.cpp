@@ -153,17 +153,40 @@ std::string cacheFile(const volume::Cube& c, const std::string& inputPath, const
     return cacheDir(inputPath) + "/" + variantName(c, group, r);
 }
 
-/// Whether the cache holds this group under the current key.
+/// A chunked cache file's chunks, from their headers alone (volume::readVdbChunkHeaders: each
+/// a regular file, the chunk of its frames and of the index's cube, with the group's grids),
+/// each grid keyed `key` as the index is: a chunk killed half-written, replaced or taken from
+/// another cache is never a hit. Nothing to check for a one-file cache. Throws Error naming the
+/// chunk.
+void checkCachedChunks(const std::string& file, const std::string& group, const std::string& key)
+{
+    for (const auto& chunk : volume::readVdbChunkHeaders(file))
+        for (const auto& name : gridsOf(group)) {
+            const auto k = volume::findGrid(chunk, name)->getMetadata<openvdb::StringMetadata>("cache_key");
+            if (!k || k->value() != key)
+                throw ValueError(printable(chunk.info.source) + ": a chunk of another cache (key " +
+                                 (k ? printable(k->value()) : std::string("none")) + ", its index " +
+                                 printable(fs::path(file).filename().string()) + " has " + key + ")");
+        }
+}
+
+/// Whether the cache holds this group under the current key; `chunks`: and every chunk of a
+/// chunked file is whole and of that key (checkCachedChunks). `notes` receives why an
+/// existing file is not a hit when it cannot be read.
 bool cacheMatches(const volume::Cube& cube, const std::string& inputPath, const std::string& group,
-                  const AnalysisRequest& r)
+                  const AnalysisRequest& r, bool chunks = false, std::vector<std::string>* notes = nullptr)
 {
     if (inputPath.empty()) return false;
     try {
         const std::string file = cacheFile(cube, inputPath, group, r);
         std::error_code ec;
         if (!fs::exists(file, ec)) return false;
-        return readStored(file, group).key == cacheKey(cube, inputPath, group, r);
-    } catch (const Error&) {
+        const std::string key = cacheKey(cube, inputPath, group, r);
+        if (readStored(file, group).key != key) return false;
+        if (chunks) checkCachedChunks(file, group, key);
+        return true;
+    } catch (const Error& e) {
+        if (notes) notes->push_back(std::string(e.what()) + "; recomputing");
         return false;
     }
 }
@@ -181,6 +204,7 @@ bool loadCached(volume::Cube& cube, const std::string& file, const std::string& 
             report.notes.push_back(file + ": written with other parameters or input; recomputing");
             return false;
         }
+        checkCachedChunks(file, group, key); // a chunked file's chunks: all of this key
         const auto grids = gridsOf(group);
         volume::LoadOptions lo;
         lo.fields = grids;
@@ -384,7 +408,7 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
     CacheReport report;
     std::vector<std::string> groups; // those to compute
     for (const auto& g : groupsOf(r)) {
-        if (cacheMatches(head, inputPath, g, r)) {
+        if (cacheMatches(head, inputPath, g, r, true, &report.notes)) {
             touchCacheFile(cacheFile(head, inputPath, g, r));
             report.reused.push_back(g);
         } else {
@@ -408,7 +432,15 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
         std::string group, file, key;
         std::unique_ptr<volume::ChunkedVdbWriter> writer;
     };
-    std::vector<Out> outs;
+    // Destroyed newest first: each writer removes its uncommitted chunks and then the folders
+    // it made, which the first one's (the cache folder itself) must find empty.
+    struct Outs : std::vector<Out> {
+        ~Outs() { clear(); }
+        void clear()
+        {
+            while (!empty()) pop_back();
+        }
+    } outs;
     std::string dir;
     try {
         dir = cacheDir(inputPath, CacheUse::Write);
@@ -427,6 +459,7 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
         report.notes.push_back(std::string("streamed fields not computed: the cache cannot be written (") + e.what() + ")");
         return report;
     }
+    std::string failed, why; // the group whose cache could not be written, and why
     FlowCarry carry;
     volume::Cube lastFlow; // the flow of the frame after the last window: a one-frame window's
     const int windows = (D + K - 1) / K;
@@ -511,20 +544,40 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
             try {
                 o.writer->add(c);
             } catch (const Error& e) {
-                report.notes.push_back(o.group + ": not cached (" + e.what() + ")");
-                report.uncached.push_back(o.group);
-                o.writer.reset(); // its chunks are removed
+                failed = o.group;
+                why = e.what();
+                break;
             }
         }
-        outs.erase(std::remove_if(outs.begin(), outs.end(), [](const Out& o) { return !o.writer; }), outs.end());
-        if (outs.empty()) break; // nothing can be kept (a full disk): no more windows to compute
+        if (!failed.empty()) break; // nothing can be kept (a full disk): no more windows to compute
         reportProgress(progress, b + 1, D);
+    }
+    // All groups or none: each index is written as a temporary (the last write that can fail
+    // for want of space) before any is renamed into place. A group kept alone would leave the
+    // disk full for a run that failed, and the callers fail without every group.
+    if (failed.empty()) {
+        for (auto& o : outs) {
+            try {
+                o.writer->prepare(head.info);
+            } catch (const Error& e) {
+                failed = o.group;
+                why = e.what();
+                break;
+            }
+        }
+    }
+    if (!failed.empty()) {
+        outs.clear(); // every group's chunks and index temporaries are removed
+        report.notes.push_back(failed + ": not cached (" + why + ")");
+        report.uncached.push_back(failed);
+        for (const auto& g : groups)
+            if (g != failed) report.uncached.push_back(g);
     }
     for (auto& o : outs) {
         try {
-            o.writer->finish(head.info);
+            o.writer->commit();
             for (auto& n : cacheFileWritten(inputPath, o.file)) report.notes.push_back(std::move(n));
-        } catch (const Error& e) {
+        } catch (const Error& e) { // a rename refused: that group alone is missing
             report.notes.push_back(o.group + ": not cached (" + e.what() + ")");
             report.uncached.push_back(o.group);
         }
@@ -580,6 +633,8 @@ bool cacheHits(const std::string& inputPath, const AnalysisRequest& r, CacheRepo
             if (files.push_back(cacheFile(*head, inputPath, g, r)); !fs::is_regular_file(files.back(), ec)) return false;
         for (std::size_t i = 0; i < groups.size(); ++i)
             if (readStored(files[i], groups[i]).key != cacheKey(*head, inputPath, groups[i], r)) return false;
+        for (std::size_t i = 0; i < groups.size(); ++i) // a chunked file's chunks, from their headers
+            checkCachedChunks(files[i], groups[i], cacheKey(*head, inputPath, groups[i], r));
     } catch (const Error&) {
         return false; // an unreadable header or a request the cube cannot key: ensureFields says why
     }

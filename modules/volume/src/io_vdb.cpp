@@ -186,16 +186,17 @@ openvdb::GridPtrVec chooseGrids(const openvdb::GridPtrVec& metas, const std::vec
 }
 
 /// One .vdb read as loadVdb does; `chunkFirst` >= 0: the file must be the chunk of an index
-/// holding frames from chunkFirst on (never itself an index).
-Cube loadVdbFile(const std::string& path, const LoadOptions& opts, int chunkFirst);
+/// holding `chunkFrames` frames from chunkFirst on (never itself an index).
+Cube loadVdbFile(const std::string& path, const LoadOptions& opts, int chunkFirst, int chunkFrames = 0);
 
-/// A chunked index (io.h: ChunkedVdbWriter): the chunks that the frames and window meet, each
-/// read clipped by the one-file reader and checked against the index, merged into one grid a
-/// field.
-Cube loadChunks(const std::string& path, const openvdb::MetaMap& meta, const CubeInfo& info,
-                const openvdb::GridPtrVec& chosen, const LoadOptions& opts)
+/// A chunked index's layout from its metadata, checked: K frames a chunk, N chunks (the count
+/// its depth needs), the folder beside it.
+struct ChunkLayout {
+    std::int64_t K = 0, N = 0;
+    std::string dir;
+};
+ChunkLayout chunkLayout(const std::string& path, const openvdb::MetaMap& meta, const CubeInfo& info)
 {
-    namespace fs = std::filesystem;
     const std::string file = printable(path);
     const auto kM = meta.getMetadata<openvdb::Int32Metadata>("cubist_chunk_frames");
     const auto nM = meta.getMetadata<openvdb::Int32Metadata>("cubist_chunk_count");
@@ -203,17 +204,72 @@ Cube loadChunks(const std::string& path, const openvdb::MetaMap& meta, const Cub
     if (!kM || !nM || !dM)
         throw ValueError(file + ": chunked index without cubist_chunk_frames, cubist_chunk_count and cubist_chunk_dir "
                                 "(corrupt or edited file)");
-    const std::int64_t K = kM->value(), N = nM->value();
-    const std::string dir = dM->value();
-    if (K < 8 || K % 8 != 0 || K > kMaxVolumeSide)
-        throw ValueError(file + ": chunk frames " + std::to_string(K) + " (expected a multiple of 8 from 8 to " +
+    ChunkLayout l{kM->value(), nM->value(), dM->value()};
+    if (l.K < 8 || l.K % 8 != 0 || l.K > kMaxVolumeSide)
+        throw ValueError(file + ": chunk frames " + std::to_string(l.K) + " (expected a multiple of 8 from 8 to " +
                          std::to_string(kMaxVolumeSide) + ")");
-    const std::int64_t need = (std::int64_t(info.depth) + K - 1) / K;
-    if (N != need)
-        throw ValueError(file + ": names " + std::to_string(N) + " chunks of " + std::to_string(K) + " frames for " +
+    const std::int64_t need = (std::int64_t(info.depth) + l.K - 1) / l.K;
+    if (l.N != need)
+        throw ValueError(file + ": names " + std::to_string(l.N) + " chunks of " + std::to_string(l.K) + " frames for " +
                          std::to_string(info.depth) + " frames (expected " + std::to_string(need) + ")");
-    if (dir.empty() || dir == "." || dir == ".." || dir.find('/') != std::string::npos || dir.find(".chunks-") == std::string::npos)
-        throw ValueError(file + ": chunk folder '" + printable(dir) + "' (expected NAME.chunks-TOKEN beside the index)");
+    if (l.dir.empty() || l.dir == "." || l.dir == ".." || l.dir.find('/') != std::string::npos ||
+        l.dir.find(".chunks-") == std::string::npos)
+        throw ValueError(file + ": chunk folder '" + printable(l.dir) + "' (expected NAME.chunks-TOKEN beside the index)");
+    return l;
+}
+
+/// The file of chunk `c`; IoError when it is missing.
+std::string chunkFile(const std::string& path, const ChunkLayout& l, std::int64_t c)
+{
+    namespace fs = std::filesystem;
+    char name[32];
+    std::snprintf(name, sizeof name, "chunk_%06lld.vdb", static_cast<long long>(c * l.K));
+    const fs::path cp = fs::path(path).parent_path() / l.dir / name;
+    std::error_code ec;
+    if (!fs::exists(cp, ec))
+        throw IoError(printable(path) + ": chunk file " + printable(cp.string()) + " is missing (the index names " +
+                      std::to_string(l.N) + " chunks of " + std::to_string(l.K) + " frames)");
+    return cp.string();
+}
+
+/// A chunk read (or its header: `part`'s grids may be empty) against its index: the same
+/// cube (size, first frame) and the index's fields, of the same types; its length (a chunk
+/// written while its cube streamed in counts the frames up to its own last one, a field
+/// cache's chunk the whole cube's) covers the frames [first, first + K) the index gives it
+/// and no frame past the index's last.
+void checkChunk(const Cube& part, const std::string& chunk, const CubeInfo& info, const std::string& path,
+                const openvdb::GridPtrVec& chosen, std::int64_t first, std::int64_t K)
+{
+    const std::string shown = printable(chunk), file = printable(path);
+    const CubeInfo& pi = part.info;
+    const std::int64_t last = std::min<std::int64_t>(info.depth, first + K) - 1;
+    if (pi.width != info.width || pi.height != info.height || pi.firstFrame != info.firstFrame || pi.depth <= last ||
+        pi.depth > info.depth)
+        throw ValueError(shown + ": a chunk of " + std::to_string(pi.width) + "x" + std::to_string(pi.height) +
+                         " frames from source frame " + std::to_string(pi.firstFrame) + " in a cube of " +
+                         std::to_string(pi.depth) + " frames, but its index " + file + " is " + std::to_string(info.width) +
+                         "x" + std::to_string(info.height) + " from source frame " + std::to_string(info.firstFrame) +
+                         ", " + std::to_string(info.depth) + " frames, this chunk its frames " + std::to_string(first) +
+                         " to " + std::to_string(last) + " (a chunk of another cube)");
+    for (const auto& want : chosen) {
+        openvdb::GridBase::Ptr g;
+        for (const auto& h : part.grids()->grids)
+            if (h->getName() == want->getName()) g = h;
+        if (!g || g->type() != want->type())
+            throw ValueError(shown + ": field '" + printable(want->getName()) + "' is " +
+                             (g ? printable(g->valueType()) : "missing") + ", its index " + file + " says " +
+                             printable(want->valueType()));
+    }
+}
+
+/// A chunked index (io.h: ChunkedVdbWriter): the chunks that the frames and window meet, each
+/// read clipped by the one-file reader and checked against the index, merged into one grid a
+/// field.
+Cube loadChunks(const std::string& path, const openvdb::MetaMap& meta, const CubeInfo& info,
+                const openvdb::GridPtrVec& chosen, const LoadOptions& opts)
+{
+    const ChunkLayout layout = chunkLayout(path, meta, info);
+    const std::int64_t K = layout.K;
     const auto [z0, z1] = detail::selectFrames(opts.frames, info.depth, path);
     std::array<int, 3> lo{0, 0, z0}, hi{info.width - 1, info.height - 1, z1};
     if (opts.window)
@@ -227,29 +283,14 @@ Cube loadChunks(const std::string& path, const openvdb::MetaMap& meta, const Cub
     std::vector<openvdb::GridBase::Ptr> acc(chosen.size());
     for (std::int64_t c = any ? lo[2] / K : 0; any && c <= hi[2] / K; ++c) {
         const int first = int(c * K), last = int(std::min<std::int64_t>(info.depth - 1, c * K + K - 1));
-        char name[32];
-        std::snprintf(name, sizeof name, "chunk_%06d.vdb", first);
-        const fs::path cp = fs::path(path).parent_path() / dir / name;
-        const std::string shown = printable(cp.string());
-        std::error_code ec;
-        if (!fs::exists(cp, ec))
-            throw IoError(file + ": chunk file " + shown + " is missing (the index names " + std::to_string(N) +
-                          " chunks of " + std::to_string(K) + " frames)");
+        const std::string cp = chunkFile(path, layout, c);
         LoadOptions co;
         co.fields = names;
         co.window = VoxelBox{{lo[0], lo[1], std::max(lo[2], first)}, {hi[0], hi[1], std::min(hi[2], last)}};
-        const Cube part = loadVdbFile(cp.string(), co, first);
-        const CubeInfo& pi = part.info;
-        if (pi.width != info.width || pi.height != info.height || pi.firstFrame != info.firstFrame)
-            throw ValueError(shown + ": a chunk of " + std::to_string(pi.width) + "x" + std::to_string(pi.height) +
-                             " frames from source frame " + std::to_string(pi.firstFrame) + ", but its index " + file + " is " +
-                             std::to_string(info.width) + "x" + std::to_string(info.height) + " from source frame " +
-                             std::to_string(info.firstFrame) + " (a chunk of another cube)");
+        const Cube part = loadVdbFile(cp, co, first, int(K));
+        checkChunk(part, cp, info, path, chosen, first, K);
         for (std::size_t i = 0; i < names.size(); ++i) {
             auto g = findGrid(part, names[i]);
-            if (!g || g->type() != chosen[i]->type())
-                throw ValueError(shown + ": field '" + printable(names[i]) + "' is " + (g ? printable(g->valueType()) : "missing") +
-                                 ", its index " + file + " says " + printable(chosen[i]->valueType()));
             if (!acc[i]) {
                 acc[i] = g;
             } else if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(acc[i])) {
@@ -275,7 +316,7 @@ Cube loadChunks(const std::string& path, const openvdb::MetaMap& meta, const Cub
     return cube;
 }
 
-Cube loadVdbFile(const std::string& path, const LoadOptions& opts, int chunkFirst)
+Cube loadVdbFile(const std::string& path, const LoadOptions& opts, int chunkFirst, int chunkFrames)
 {
     using namespace detail; // selectFrames, shiftGrid, silenceVdbLogs
     initOpenVdb();
@@ -300,6 +341,12 @@ Cube loadVdbFile(const std::string& path, const LoadOptions& opts, int chunkFirs
                                  (isIndex ? std::string("a chunked index")
                                           : f ? "the chunk from frame " + std::to_string(f->value()) : std::string("no chunk")) +
                                  " (expected the chunk from frame " + std::to_string(chunkFirst) + ")");
+            // a chunk of other frames a chunk than its index says: frames it lacks would read as
+            // background, frames it has beyond them would be dropped
+            const auto k = fileMeta->getMetadata<openvdb::Int32Metadata>("cubist_chunk_frames");
+            if (chunkFrames > 0 && (!k || k->value() != chunkFrames))
+                throw ValueError(printable(path) + ": a chunk of " + (k ? std::to_string(k->value()) : std::string("unstated")) +
+                                 " frames, but its index says " + std::to_string(chunkFrames) + " frames a chunk");
         }
         if (isIndex) {
             file.close();
@@ -385,6 +432,45 @@ Cube readVdbHeader(const std::string& path)
         rethrowVdb(path, e, ".vdb header");
     }
     return cube;
+}
+
+std::vector<Cube> readVdbChunkHeaders(const std::string& path)
+{
+    initOpenVdb();
+    detail::silenceVdbLogs(); // OpenVDB's only
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) throw IoError(printable(path) + ": no such file");
+    precheckVdb(path);
+    std::shared_ptr<openvdb::MetaMap> meta;
+    openvdb::GridPtrVec chosen;
+    CubeInfo info;
+    try {
+        openvdb::io::File file(path);
+        file.open(false);
+        meta = file.getMetadata();
+        chosen = chooseGrids(*file.readAllGridMetadata(), {}, path);
+        openvdb::Coord shift;
+        info = infoFor(*meta, chosen, path, shift);
+        file.close();
+    } catch (const cubist::Error&) {
+        throw;
+    } catch (const std::exception& e) {
+        rethrowVdb(path, e, ".vdb header");
+    }
+    std::vector<Cube> out;
+    if (!meta->getMetadata<openvdb::StringMetadata>("cubist_chunk_dir")) return out;
+    const ChunkLayout layout = chunkLayout(path, *meta, info);
+    LoadOptions co;
+    for (const auto& g : chosen) co.fields.push_back(g->getName());
+    co.window = VoxelBox{}; // empty: the grids' metadata, no voxels
+    for (std::int64_t c = 0; c < layout.N; ++c) {
+        const std::string cp = chunkFile(path, layout, c);
+        Cube part = loadVdbFile(cp, co, int(c * layout.K), int(layout.K));
+        checkChunk(part, cp, info, path, chosen, c * layout.K, layout.K);
+        part.info.source = cp;
+        out.push_back(std::move(part));
+    }
+    return out;
 }
 
 namespace detail {

@@ -2,6 +2,7 @@
 // folder beside the index, committed together with the index at the end. The reader is in
 // io_vdb.cpp (loadVdb), beside the one-file reader it calls for each chunk.
 #include <cubist/core/atomic_file.h>
+#include <cubist/core/cleanup.h>
 #include <cubist/core/error.h>
 #include <cubist/core/text.h>
 #include <cubist/volume/io.h>
@@ -32,6 +33,8 @@ struct ChunkedVdbWriter::Impl {
         std::int64_t voxels = 0, bytes = 0;
     };
     std::vector<Field> fields;
+    std::unique_ptr<AtomicFile> index; // prepare()'s temporary
+    std::string oldDir;                // the chunk folder of the index it replaces
     bool finished = false;
 };
 
@@ -110,6 +113,24 @@ openvdb::GridBase::Ptr framesOf(const GridT& g, int z0, int z1, int shift = 0)
     return out;
 }
 
+/// Chunk folders of `index` (NAME.chunks-TOKEN beside it, not links) that a killed writer
+/// left: their temporaries of processes that are gone are removed, then each folder that this
+/// emptied. Folders holding anything else (a live writer's temporaries, chunk files) stay.
+void removeKilledChunkFolders(const fs::path& index)
+{
+    const std::string prefix = index.filename().string() + ".chunks-";
+    std::error_code ec;
+    const fs::path parent = index.parent_path().empty() ? fs::path(".") : index.parent_path();
+    std::vector<fs::path> dirs;
+    for (fs::directory_iterator it(parent, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        std::error_code sec;
+        if (name.rfind(prefix, 0) == 0 && fs::is_directory(fs::symlink_status(it->path(), sec))) dirs.push_back(it->path());
+    }
+    for (const auto& d : dirs)
+        if (removeStaleTemporaries(d.string()) > 0) fs::remove(d, ec); // only when empty
+}
+
 } // namespace
 
 ChunkedVdbWriter::ChunkedVdbWriter(std::string path, int chunkFrames, const VdbWriteOptions& opts, std::vector<std::string> inputs)
@@ -123,6 +144,7 @@ ChunkedVdbWriter::ChunkedVdbWriter(std::string path, int chunkFrames, const VdbW
     mImpl->path = path;
     mImpl->K = chunkFrames;
     mImpl->opts = opts;
+    removeKilledChunkFolders(fs::path(path));
     mImpl->dirName = freshDirName(fs::path(path));
 }
 
@@ -133,7 +155,7 @@ int ChunkedVdbWriter::chunkFrames() const { return mImpl->K; }
 void ChunkedVdbWriter::add(const Cube& chunk)
 {
     Impl& m = *mImpl;
-    if (m.finished) throw ValueError(printable(m.path) + ": chunk added after finish()");
+    if (m.finished || m.index) throw ValueError(printable(m.path) + ": chunk added after finish() or prepare()");
     const int z0 = m.added * m.K, z1 = z0 + m.K - 1;
     const auto& grids = chunk.grids()->grids;
     if (grids.empty()) throw ValueError(printable(m.path) + ": chunk of frames from " + std::to_string(z0) + " has no fields");
@@ -172,8 +194,14 @@ void ChunkedVdbWriter::add(const Cube& chunk)
 
 void ChunkedVdbWriter::finish(const CubeInfo& info)
 {
+    prepare(info);
+    commit();
+}
+
+void ChunkedVdbWriter::prepare(const CubeInfo& info)
+{
     Impl& m = *mImpl;
-    if (m.finished) throw ValueError(printable(m.path) + ": finish() called twice");
+    if (m.finished || m.index) throw ValueError(printable(m.path) + ": finish() or prepare() called twice");
     if (m.added == 0) throw ValueError(printable(m.path) + ": no chunks to write (expected at least one)");
     const std::int64_t covered = std::int64_t(m.added) * m.K;
     if (info.depth < 1 || info.depth > covered || info.depth <= covered - m.K)
@@ -198,21 +226,30 @@ void ChunkedVdbWriter::finish(const CubeInfo& info)
     extra.insertMeta("cubist_chunk_count", openvdb::Int32Metadata(m.added));
     extra.insertMeta("cubist_chunk_dir", openvdb::StringMetadata(m.dirName));
     // the chunks of the index this replaces, removed once the new one is in place
-    std::string oldDir;
     std::error_code ec;
+    m.oldDir.clear();
     if (fs::is_regular_file(m.path, ec)) {
         try {
-            oldDir = detail::readVdbChunking(m.path).dir;
+            m.oldDir = detail::readVdbChunking(m.path).dir;
         } catch (const std::exception&) {
-            oldDir.clear(); // not a readable index: nothing of ours to remove
+            m.oldDir.clear(); // not a readable index: nothing of ours to remove
         }
     }
-    AtomicFile out(m.path);
-    detail::writeVdbFile(index, out.tempPath(), m.path, m.opts, &extra, false);
+    auto out = std::make_unique<AtomicFile>(m.path);
+    detail::writeVdbFile(index, out->tempPath(), m.path, m.opts, &extra, false);
+    m.index = std::move(out);
+}
+
+void ChunkedVdbWriter::commit()
+{
+    Impl& m = *mImpl;
+    if (m.finished || !m.index) throw ValueError(printable(m.path) + ": commit() without prepare()");
     m.chunks.commit();
-    out.commit();
+    m.index->commit();
     m.finished = true;
     const std::string prefix = fs::path(m.path).filename().string() + ".chunks-";
+    std::error_code ec;
+    const std::string& oldDir = m.oldDir;
     if (!oldDir.empty() && oldDir != m.dirName && oldDir.rfind(prefix, 0) == 0 && oldDir.find('/') == std::string::npos)
         fs::remove_all(fs::path(m.path).parent_path() / oldDir, ec);
 }

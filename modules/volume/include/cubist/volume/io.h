@@ -167,7 +167,9 @@ void saveVdb(const Cube&, const std::string& path, const VdbWriteOptions& = {});
 /// Frames go in order, one chunk at a time, so memory is one chunk's, whatever the length.
 /// Nothing appears unless finish() succeeds: the chunks are temporaries until then (removed on
 /// an error or an interrupt); then the chunks, then the index, are renamed into place, and the
-/// chunk folder of an index this one replaces is removed.
+/// chunk folder of an index this one replaces is removed. Chunk folders of PATH left by a
+/// writer that was killed (kill -9: only temporaries of processes that are gone in them) are
+/// removed when a new writer of PATH starts.
 class ChunkedVdbWriter {
 public:
     /// chunkFrames: K, a multiple of 8 (one leaf deep) in 8..kMaxVolumeSide. `inputs`: files
@@ -181,8 +183,14 @@ public:
     /// voxels of those frames only (ValueError otherwise), the same fields every time.
     void add(const Cube& chunk);
     /// Commits the chunks and the index (`info`: the whole cube's; its depth must be covered
-    /// by the chunks added).
+    /// by the chunks added): prepare(info), then commit().
     void finish(const CubeInfo& info);
+    /// The two halves of finish, for files that must appear together or not at all (a
+    /// streamed analysis's groups): prepare writes the index as a temporary, the last write
+    /// that can fail for want of space (throws as finish); commit renames the chunks, then the
+    /// index, into place.
+    void prepare(const CubeInfo& info);
+    void commit();
 
 private:
     struct Impl;
@@ -202,6 +210,14 @@ Cube cubeFrames(const Cube& cube, int first, int last, int shift);
 /// Frames a chunk of the .vdb at `path` holds when it is a chunked index, else 0. Reads the
 /// header only; the same errors as readVdbHeader.
 int vdbChunkFrames(const std::string& path);
+
+/// The headers of a chunked index's chunk files, in frame order, each checked as loadCube
+/// checks a chunk before it reads its voxels (a regular .vdb file; the chunk of its frames, as
+/// many frames a chunk as the index says; of the index's cube, with its fields): what a cache
+/// hit is decided from, reading no voxel. Each cube holds its chunk's info (source: the chunk
+/// file) and grids with their metadata, no voxels. Empty for a plain .vdb. Throws IoError or
+/// ValueError naming the index or the chunk.
+std::vector<Cube> readVdbChunkHeaders(const std::string& path);
 
 /// Writes all fields as point data of a VTK XML ImageData (.vti) for ParaView. Atomic.
 void saveVti(const Cube&, const std::string& path, const ProgressFn& progress = {});
