@@ -93,7 +93,7 @@ cubist_test(cubist_pipeline_tests
 add_dependencies(cubist_pipeline_tests cubist)
 # A window of frames against the whole clip (issue 15, item 1): fields, solids, frames.
 cubist_test(cubist_window_tests
-  SOURCES pipeline/window_test.cpp
+  SOURCES pipeline/window_test.cpp pipeline/windowed_style_test.cpp
   LIBS cubist::pipeline cubist::style cubist::render cubist::solids cubist::analysis cubist::volume OpenVDB::openvdb)
 add_dependencies(cubist_window_tests cubist)
 # Cache hits decided from headers (issue 15, item 2): analyze's and a cached render's reads.

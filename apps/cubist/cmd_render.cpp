@@ -252,6 +252,7 @@ void addRender(CLI::App& app)
         req.solids = a->solids;
         req.importanceLayer = layerImportance;
         req.sweep = sweep;
+        req.windowSolids = true; // paint reads its worms a window of frames at a time (issue 15)
         // The solids' recipe: the style's default, under --recipe's keys, under the flags.
         const auto given = [&](const char* flag) { return c->count(flag) > 0; };
         const pipeline::StyleRecipe defaults = pipeline::defaultRecipe(p);
@@ -295,7 +296,7 @@ void addRender(CLI::App& app)
             styleFile->writeBytes(text.data(), text.size());
         }
         const style::Scene& scene = data->scene;
-        auto styleObj = style::makeStyle(data->params, scene);
+        auto styleObj = pipeline::makeSceneStyle(*data);
         // The second input (--with): its own scene from the same request (recipe, window, sweep).
         std::unique_ptr<pipeline::SceneData> dataB;
         std::unique_ptr<style::Style> styleB;
@@ -314,7 +315,7 @@ void addRender(CLI::App& app)
             if (stageBar) stageBar->finish();
             stageBar.reset();
             for (const auto& n : dataB->notes) std::cerr << "cubist: note: " << printable(a->with) << ": " << inCliWords(n) << "\n";
-            styleB = style::makeStyle(dataB->params, dataB->scene);
+            styleB = pipeline::makeSceneStyle(*dataB);
             const style::Scene& sb = dataB->scene;
             if (a->plane.given() && (sb.width != scene.width || sb.height != scene.height || sb.depth != scene.depth))
                 throw ValueError("--with " + printable(a->with) + ": " + std::to_string(sb.width) + "x" + std::to_string(sb.height) +

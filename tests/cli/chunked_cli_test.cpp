@@ -152,15 +152,33 @@ TEST(ChunkedCli, GrowAndPaintStreamAChunkedCubeIntoTheWholeCubesWorms)
     EXPECT_NE(list.out.find("(5 chunks)"), std::string::npos) << list.out;
     // render paint of the whole chunked cube: worms streamed into the solids cache, the frames
     // those of the one-file cube's render
+    // (the one-file cube's worms are grown and drawn held whole; the chunked cube's are read
+    // from their file a window of frames at a time, pipeline::WindowedStyle: the same frames,
+    // sprite ids too)
     for (const std::string f : {"long", "one"}) {
-        const auto r = runCubist({"render", d / (f + ".vdb"), "--style", "paint", "--cache-dir", d / ("rc_" + f), "-o",
-                                  d / ("out_" + f)});
+        const auto r = runCubist({"render", d / (f + ".vdb"), "--style", "paint", "--layers", "id", "--cache-dir",
+                                  d / ("rc_" + f), "-o", d / ("out_" + f)});
         ASSERT_EQ(r.status, 0) << r.err;
     }
+    // the one-file cube again: its worms cached, read a frame's worms at a time
+    ::setenv("CUBIST_SOLIDS_CHUNK", "1", 1);
+    const auto hit = runCubist({"render", d / "one.vdb", "--style", "paint", "--layers", "id", "--cache-dir", d / "rc_one",
+                                "-o", d / "out_hit"});
+    ::setenv("CUBIST_SOLIDS_CHUNK", "none", 1);
+    const auto badChunk = runCubist({"render", d / "one.vdb", "--style", "paint", "--cache-dir", d / "rc_one", "-o",
+                                     d / "out_bad"});
+    ::unsetenv("CUBIST_SOLIDS_CHUNK");
+    ASSERT_EQ(hit.status, 0) << hit.err;
+    test::expectErrorLine(badChunk, {"CUBIST_SOLIDS_CHUNK", "none"});
+    EXPECT_FALSE(fs::exists(d / "out_bad"));
     const auto a = namesUnder(d / "out_one"), b = namesUnder(d / "out_long");
     ASSERT_EQ(a, b);
     ASSERT_EQ(a.size(), 37u);
-    for (const auto& n : a) EXPECT_EQ(test::slurp(d / ("out_one/" + n)), test::slurp(d / ("out_long/" + n))) << n;
+    ASSERT_EQ(namesUnder(d / "out_hit"), a);
+    for (const auto& n : a) {
+        EXPECT_EQ(test::slurp(d / ("out_one/" + n)), test::slurp(d / ("out_long/" + n))) << n;
+        EXPECT_EQ(test::slurp(d / ("out_one/" + n)), test::slurp(d / ("out_hit/" + n))) << n;
+    }
     bool worms = false;
     for (const auto& n : namesUnder(d / "rc_long")) worms = worms || n.find("worms-") != std::string::npos;
     EXPECT_TRUE(worms) << "the streamed worms are cached";

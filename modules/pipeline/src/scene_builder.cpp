@@ -1,4 +1,5 @@
 #include <cubist/pipeline/scene_builder.h>
+#include <cubist/pipeline/windowed_style.h>
 
 #include <cubist/pipeline/assets.h>
 #include <cubist/pipeline/data_map.h>
@@ -17,6 +18,8 @@
 #include <cubist/core/text.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -121,6 +124,57 @@ std::vector<solids::Solid> cachedSolids(const std::string& input, const std::str
     return std::move(f.solids);
 }
 
+/// probeSolids, the file left open for reading a few solids at a time (SolidsReader).
+std::shared_ptr<const solids::SolidsReader> probeSolidsFile(const std::string& input, const std::string& kind,
+                                                           const std::string& key)
+{
+    const std::string file = solidsFile(input, kind, key, analysis::CacheUse::Read);
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(file, ec)) return nullptr;
+    try {
+        auto f = std::make_shared<const solids::SolidsReader>(file);
+        if (metadataString(f->metadata(), "cache_key", file) != key) return nullptr;
+        analysis::touchCacheFile(file); // its last use, for eviction
+        return f;
+    } catch (const Error&) {
+        return nullptr;
+    }
+}
+
+/// cachedSolids for solids too many to hold: a cached file under `key` is opened, or `make`
+/// hands each solid to the sink as it is made, which writes it into the cache
+/// (solids::SolidsWriter: the file appears whole or not at all); the file is then opened.
+/// Throws IoError naming the file when the cache cannot be written (the solids are not held).
+std::shared_ptr<const solids::SolidsReader>
+streamedSolidsFile(const std::string& input, const std::string& kind, const std::string& key, const std::string& recipeJson,
+                   const std::function<void(const std::function<void(solids::Solid&&)>&)>& make, std::vector<std::string>& notes)
+{
+    const std::string file = solidsFile(input, kind, key, analysis::CacheUse::Write);
+    std::error_code ec;
+    if (std::filesystem::exists(file, ec)) {
+        try {
+            auto f = std::make_shared<const solids::SolidsReader>(file);
+            if (metadataString(f->metadata(), "cache_key", file) == key) {
+                analysis::touchCacheFile(file);
+                return f;
+            }
+            notes.push_back(printable(file) + ": made with other parameters; remade");
+        } catch (const Error& e) {
+            notes.push_back(std::string(e.what()) + "; remade");
+        }
+    }
+    const std::string metadata = nlohmann::json{{"kind", kind}, {"input", input}, {"cache_key", key},
+                                                {"recipe", nlohmann::json::parse(recipeJson)}}.dump(
+        -1, ' ', false, nlohmann::json::error_handler_t::replace);
+    {
+        solids::SolidsWriter out(file, metadata);
+        make([&](solids::Solid&& s) { out.add(s); });
+        out.finish();
+    }
+    for (auto& n : analysis::cacheFileWritten(input, file)) notes.push_back(std::move(n));
+    return std::make_shared<const solids::SolidsReader>(file);
+}
+
 /// Solids made on a window whose frame 0 is the input's frame `by`, moved into the input's
 /// frame numbers: intervals and every track's knots shifted by `by` frames (exact: integers).
 void shiftSolids(std::vector<solids::Solid>& all, int by)
@@ -207,7 +261,14 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
     const Needs needs = needsOf(p);
     Scene& scene = d->scene;
     const bool given = !r.solids.empty();
-    if (given) {
+    const bool turned = r.sweep != SweepAxis::Z;
+    // Worms left in their file, read a window of frames at a time (SceneRequest::windowSolids)
+    const bool leaveInFile = r.windowSolids && !turned && drawsFromLiveSolids(p) && needs.worms && needs.fields.empty() &&
+                             !needs.cube && !needs.video && !r.importanceLayer;
+    if (given && leaveInFile) {
+        d->solidsFile = std::make_shared<const solids::SolidsReader>(r.solids);
+        d->solidsMetadata = d->solidsFile->metadata();
+    } else if (given) {
         auto f = solids::readSolids(r.solids);
         d->solids = std::move(f.solids);
         d->solidsMetadata = f.metadata;
@@ -219,7 +280,6 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
     // key them) is decided again below on the loaded cube, which says why.
     bool hit = false;
     // A turned volume (SceneRequest::sweep) is made from the whole cube and caches nothing.
-    const bool turned = r.sweep != SweepAxis::Z;
     const std::string cacheInput = turned ? std::string() : r.input;
     // A window of the input (SceneRequest::sourceTimes): its frames, from the header.
     std::optional<volume::Cube> head0;
@@ -240,7 +300,12 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
             }
             try {
                 std::optional<solids::SolidsFile> f;
-                if (needs.worms) {
+                if (needs.worms && pass == 0 && leaveInFile) { // the whole's worms, left in their file
+                    const WormRecipe recipe = r.worms ? *r.worms : defaultRecipe(p).worms;
+                    validate(recipe);
+                    d->solidsFile = probeSolidsFile(r.input, "worms", cacheKey(recipe, *head, r.input));
+                    if (d->solidsFile) f.emplace(); // the file's solids stay in it
+                } else if (needs.worms) {
                     const WormRecipe recipe = r.worms ? *r.worms : defaultRecipe(p).worms;
                     validate(recipe);
                     f = probeSolids(r.input, "worms", cacheKey(recipe, *head, r.input));
@@ -285,7 +350,15 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
         validate(recipe);
         if (streamsWorms(r.input, recipe)) {
             const std::optional<volume::Cube> head = analysis::keyCube(r.input);
-            if (head) {
+            if (head && leaveInFile) { // grown into the cache a worm at a time, and left there
+                d->solidsFile = streamedSolidsFile(cacheInput, "worms", cacheKey(recipe, *head, r.input), toJson(recipe),
+                                                   [&](const std::function<void(solids::Solid&&)>& sink) {
+                                                       BuildReport rep;
+                                                       buildWormsStreamed(r.input, recipe, stage, &rep, sink);
+                                                       d->notes.insert(d->notes.end(), rep.notes.begin(), rep.notes.end());
+                                                   },
+                                                   d->notes);
+            } else if (head) {
                 d->solids = cachedSolids(cacheInput, "worms", cacheKey(recipe, *head, r.input), toJson(recipe), [&] {
                     BuildReport rep;
                     auto w = buildWormsStreamed(r.input, recipe, stage, &rep);
@@ -457,6 +530,28 @@ void applyRecipeFile(const StyleParams& p, const std::string& file, SceneRequest
         req.worms = recipeOver(defaults.worms, text, file, &wormRecipeFromJson);
     else
         req.kdTree = recipeOver(defaults.kdTree, text, file, &kdTreeRecipeFromJson);
+}
+
+} // namespace cubist::pipeline
+
+namespace cubist::pipeline {
+
+std::unique_ptr<style::Style> makeSceneStyle(const SceneData& d, int chunk)
+{
+    if (chunk <= 0) {
+        chunk = 16;
+        if (const char* e = std::getenv("CUBIST_SOLIDS_CHUNK"); e && *e) {
+            char* end = nullptr;
+            errno = 0;
+            const long v = std::strtol(e, &end, 10);
+            if (errno != 0 || end == e || *end != '\0' || v < 1 || v > 1000000)
+                throw ValueError("CUBIST_SOLIDS_CHUNK = " + printable(e) +
+                                 ": expected the output frames whose solids are read at once, 1 to 1000000");
+            chunk = int(v);
+        }
+    }
+    if (d.solidsFile) return std::make_unique<WindowedStyle>(d.params, d.scene, d.solidsFile, chunk);
+    return style::makeStyle(d.params, d.scene);
 }
 
 } // namespace cubist::pipeline

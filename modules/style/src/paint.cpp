@@ -140,7 +140,7 @@ public:
                 mPoses.push_back(pose);
             }
             w.pose = std::uint32_t(pose.identity ? identityPose : int(mPoses.size()) - 1);
-            w.index = std::uint32_t(so - s.solids->data()) + 1;
+            w.index = solidId(s, so);
             w.t0 = so->t0;
             w.t1 = so->t1;
             w.brushUnit = unit(so->id, 103);

@@ -74,6 +74,10 @@ std::unique_ptr<Style> makeStyle(const StyleParams& p, const Scene& s)
 {
     if (s.width <= 0 || s.height <= 0) throw ValueError("style " + std::string(toString(p.style)) + ": the scene has no frame size");
     checkDataUse(p, "the style parameters");
+    if (s.solidIndex && (!s.solids || s.solidIndex->size() != s.solids->size()))
+        throw ValueError("style " + std::string(toString(p.style)) + ": " + std::to_string(s.solidIndex->size()) +
+                         " solid indices for " + std::to_string(s.solids ? s.solids->size() : 0) +
+                         " solids (expected one each)");
     if (p.style == StyleKind::Paint) return detail::makePaint(p, s);
     if (p.style == StyleKind::Voronoi) return detail::makeVoronoi(p, s);
     if (p.style == StyleKind::Shards) return detail::makeShards(p, s);

@@ -54,7 +54,7 @@ public:
             if (mP.fraction < 1 && unit(so->id, 102) >= mP.fraction) continue;
             mWorms.push_back({so, &so->track("x"), &so->track("y"), &so->track("r"), &so->track("g"), &so->track("b"),
                               poseOf(p.transform, so->id, s.width, s.height),
-                              std::uint32_t(so - s.solids->data()) + 1, {}, {},
+                              solidId(s, so), {}, {},
                               mColourBy ? &so->track(p.data.colour.field) : nullptr});
         }
         std::sort(mWorms.begin(), mWorms.end(), [](const W& a, const W& b) { return a.solid->id < b.solid->id; });

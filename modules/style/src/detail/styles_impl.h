@@ -16,6 +16,13 @@ std::unique_ptr<Style> makeSlice(const StyleParams&, const Scene&);
 
 /// "PATH: " of the scene's solids file, or nothing.
 std::string solidsPrefix(const Scene&);
+/// The id that solid `so` (one of *s.solids) draws with: 1 + its index in the whole set
+/// (Scene::solidIndex), or in s.solids.
+inline std::uint32_t solidId(const Scene& s, const solids::Solid* so)
+{
+    const std::size_t k = std::size_t(so - s.solids->data());
+    return (s.solidIndex ? (*s.solidIndex)[k] : std::uint32_t(k)) + 1;
+}
 
 /// The worm solids of a scene; throws ValueError naming the style when there are none.
 std::vector<const solids::Solid*> wormsOf(const Scene&, const char* style);

@@ -9,6 +9,7 @@
 #include <cubist/pipeline/recipes.h>
 #include <cubist/pipeline/sweep.h>
 #include <cubist/solids/solid.h>
+#include <cubist/solids/solids_file.h>
 #include <cubist/style/params.h>
 #include <cubist/style/ring.h>
 #include <cubist/style/styles.h>
@@ -59,6 +60,13 @@ struct SceneRequest {
     int wormLookBack = 24;
     /// Frames of the kd-tree's cells built before and after the window, beyond its slab.
     int kdLookBack = 24;
+    /// Leave the worms in their solids file (SceneData::solidsFile) where the style draws
+    /// each frame from those alive near it (drawsFromLiveSolids: paint) and they come whole
+    /// from a file: given (`solids`), cached for the whole input, or grown streamed from a
+    /// chunked cube straight into the cache (issue 15, item 4). makeSceneStyle then reads them
+    /// a window of frames at a time: the same frames, holding only the live worms. Off: the
+    /// scene holds every solid (SceneData::solids), as the viewer wants.
+    bool windowSolids = false;
 };
 
 /// Owns everything a Scene points to.
@@ -67,6 +75,9 @@ struct SceneData {
     std::unique_ptr<volume::Cube> cube;          ///< when loaded (see SceneRequest, needsOf)
     std::unique_ptr<FrameSource> video, videoB;
     std::vector<solids::Solid> solids;
+    /// The solids left in their file (SceneRequest::windowSolids); then `solids` is empty and
+    /// makeSceneStyle reads them a window at a time.
+    std::shared_ptr<const solids::SolidsReader> solidsFile;
     std::string solidsMetadata;
     std::vector<std::string> notes;              ///< why cached fields were recomputed, and which defaults shrank
     /// The input's frames loaded, analysed and grown over (SceneRequest::sourceTimes); empty:
@@ -103,6 +114,12 @@ FrameWindow windowFrames(const StyleParams&, const SceneRequest& r, int sourceFr
 /// second video that cannot be read, or a recipe field outside its range (naming the option,
 /// e.g. GrowOptions::separation).
 std::unique_ptr<SceneData> buildScene(const StyleParams&, const SceneRequest&, const StageProgress& = {});
+
+/// The style of a built scene: makeStyle(d.params, d.scene), or, where the solids are left in
+/// their file (SceneData::solidsFile), a WindowedStyle reading them `chunk` output frames at a
+/// time (0: CUBIST_SOLIDS_CHUNK, else 16). Throws as makeStyle, and ValueError naming
+/// CUBIST_SOLIDS_CHUNK for a value that is not a count from 1 to 1000000.
+std::unique_ptr<style::Style> makeSceneStyle(const SceneData& d, int chunk = 0);
 
 /// `--recipe FILE` of `cubist render` and `cubist view`: the file's keys over the style's
 /// default recipe (defaultRecipe) into `req.worms` (paint, voronoi) or `req.kdTree` (tiles).

@@ -8,6 +8,7 @@
 #include <cubist/style/params.h>
 #include <cubist/volume/plane.h>
 
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
@@ -27,6 +28,10 @@ struct Scene {
     int width = 0, height = 0, depth = 0; ///< the source video's frame size and frame count
     double fps = 24;
     const std::vector<solids::Solid>* solids = nullptr;
+    /// Where `solids` are some of a larger set (pipeline::WindowedStyle: those alive near the
+    /// frames drawn): each one's index in the whole set, which its sprites and cells carry as
+    /// their id (1 + the index); null: its index in `solids`.
+    const std::vector<std::uint32_t>* solidIndex = nullptr;
     std::string solidsName;                    ///< where the solids came from (a .cbs path), for messages
     std::vector<solids::CuttingSurface> lines; ///< shards: the cutting lines
     FrameSource* video = nullptr;              ///< shards, mosaic: the frames
