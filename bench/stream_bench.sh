@@ -71,6 +71,9 @@ for c in "${cases[@]}"; do
   measure sg "$cubist" grow "$tmp/chunked.vdb" -o "$tmp/worms.cbs" --orientation --separation 6 --cache-dir "$tmp/cache"
   rm -rf "$tmp/out"
   measure sr "$cubist" render "$tmp/chunked.vdb" --style paint --cache-dir "$tmp/cache" -o "$tmp/out"
+  # again, its worms cached: the drawing alone (the worms read a window of frames at a time)
+  rm -rf "$tmp/out"
+  measure sh "$cubist" render "$tmp/chunked.vdb" --style paint --cache-dir "$tmp/cache" -o "$tmp/out"
   rm -rf "$tmp/chunked.vdb"* "$tmp/cache" "$tmp/out" "$tmp/worms.cbs"
   oi="not run" oa="not run" og="not run"
   if [[ $one == 1 ]]; then
@@ -81,14 +84,15 @@ for c in "${cases[@]}"; do
     oi="$(mb oi), $(secs oi)" oa="$(mb oa), $(secs oa)" og="$(mb og), $(secs og)"
     rm -rf "$tmp/one.vdb" "$tmp/cache" "$tmp/worms.cbs"
   fi
-  rows+=("| $size | $frames | $k | $(mb si), $(secs si) | $oi | $(mb sa), $(secs sa) | $oa | $(mb sg), $(secs sg) | $og | $(mb sr), $(secs sr) | $disk |")
+  rows+=("| $size | $frames | $k | $(mb si), $(secs si) | $oi | $(mb sa), $(secs sa) | $oa | $(mb sg), $(secs sg) | $og | $(mb sr), $(secs sr) | $(mb sh), $(secs sh) | $disk |")
+  log "row: ${rows[-1]}"
 done
 load1=$(cut -d' ' -f1 /proc/loadavg)
 
 echo "### Peak memory against length: every stage, streamed and one file (\`bench/stream_bench.sh\`)"
 echo
-echo "| size | frames | chunk frames | ingest, streamed: peak, time | ingest, one file | analyze --fields all, streamed: peak, time | analyze, one file | grow (worms as paint grows them), streamed | grow, one file | render paint (its worms and every frame), streamed | disk, streamed cube and fields |"
-echo "|---|---|---|---|---|---|---|---|---|---|---|"
+echo "| size | frames | chunk frames | ingest, streamed: peak, time | ingest, one file | analyze --fields all, streamed: peak, time | analyze, one file | grow (worms as paint grows them), streamed | grow, one file | render paint (its worms and every frame), streamed | render paint again (worms cached) | disk, streamed cube and fields |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
 printf '%s\n' "${rows[@]}"
 echo
 echo "Generated footage (testsrc2 with noise=alls=12:allf=t, libx264 ultrafast, as in the ingest table), one run each, empty caches; $(date -u +%F), $(nproc) cores, load average $load0 at the start, $load1 at the end. Peak: max RSS of the command; time: its wall time."
