@@ -297,8 +297,12 @@ TEST(PlaneShards, OutlineFollowsTheCuttingLines)
                 nearest = std::min(nearest, std::abs(dir[0] * (P[1] - c[1]) - dir[1] * (P[0] - c[0])));
             }
             const bool isLine = l.colour[std::size_t(j) * g.width + i][0] == -1;
-            if (nearest > 0.5) EXPECT_FALSE(isLine) << i << "," << j;
-            if (nearest < 0.49) EXPECT_TRUE(isLine) << i << "," << j;
+            if (nearest > 0.5) {
+                EXPECT_FALSE(isLine) << i << "," << j;
+            }
+            if (nearest < 0.49) {
+                EXPECT_TRUE(isLine) << i << "," << j;
+            }
             on += isLine;
         }
     EXPECT_GT(on, 0);
@@ -373,8 +377,12 @@ TEST(PlaneMosaic, BorderOnTheGridLines)
             for (int c = 1; c < p.mosaic.cols; ++c) nearest = std::min(nearest, std::abs(P[0] - kW * double(c) / p.mosaic.cols));
             for (int r = 1; r < p.mosaic.rows; ++r) nearest = std::min(nearest, std::abs(P[1] - kH * double(r) / p.mosaic.rows));
             const bool isLine = l.colour[std::size_t(j) * g.width + i][0] == -1;
-            if (nearest > 1.01) EXPECT_FALSE(isLine) << i << "," << j;
-            if (nearest < 0.99) EXPECT_TRUE(isLine) << i << "," << j;
+            if (nearest > 1.01) {
+                EXPECT_FALSE(isLine) << i << "," << j;
+            }
+            if (nearest < 0.99) {
+                EXPECT_TRUE(isLine) << i << "," << j;
+            }
         }
 }
 
@@ -501,8 +509,12 @@ TEST(PlaneTiles, LinesOnTheCutsOfTheAncestors)
             const Vec3 P = g.pixelCenter(i, j);
             const double dist = std::abs(P[0] - (30 + 0.3 * P[2])); // depth 1: the root's cut only
             const bool isLine = l.colour[std::size_t(j) * g.width + i][0] == -1;
-            if (dist > 1.01) EXPECT_FALSE(isLine) << i << "," << j;
-            if (dist < 0.99) EXPECT_TRUE(isLine) << i << "," << j;
+            if (dist > 1.01) {
+                EXPECT_FALSE(isLine) << i << "," << j;
+            }
+            if (dist < 0.99) {
+                EXPECT_TRUE(isLine) << i << "," << j;
+            }
             on += isLine;
         }
     EXPECT_GT(on, 0);

@@ -237,8 +237,12 @@ void expectLinearOnImage(const Cube& c, double tol, const std::function<bool(con
                 const Vec3 p = world(c, x, y, z);
                 const double m = at(c, "vtkValidPointMask", x, y, z);
                 ASSERT_TRUE(m == 0 || m == 1) << m;
-                if (inside && inside(p)) ASSERT_EQ(m, 1) << "(" << p.x << ", " << p.y << ", " << p.z << ") is inside";
-                if (outside && outside(p)) ASSERT_EQ(m, 0) << "(" << p.x << ", " << p.y << ", " << p.z << ") is outside";
+                if (inside && inside(p)) {
+                    ASSERT_EQ(m, 1) << "(" << p.x << ", " << p.y << ", " << p.z << ") is inside";
+                }
+                if (outside && outside(p)) {
+                    ASSERT_EQ(m, 0) << "(" << p.x << ", " << p.y << ", " << p.z << ") is outside";
+                }
                 if (m == 1) {
                     ++in;
                     ASSERT_NEAR(at(c, "f", x, y, z), linearF(p.x, p.y, p.z), tol) << x << "," << y << "," << z;
