@@ -5,6 +5,7 @@
 #include "color_fixtures.h"
 #include "detail/field_kernels.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <gtest/gtest.h>
@@ -216,4 +217,56 @@ TEST(FieldKernels, FinishPixelsIsBitIdenticalToTheDefinition)
             EXPECT_TRUE(sameBits(ang, ang2)) << n << " pixels, outputs " << which;
             EXPECT_TRUE(sameBits(coh, coh2)) << n << " pixels, outputs " << which;
         }
+}
+
+TEST(FieldKernels, FinishWindowIsTheTemporalSumThenTheDefinition)
+{
+    // Windows of 1 to 7 frames of [g, Jxx, Jxy, Jyy] rows at scales from 1e-30 to 1e30, weights
+    // that do not sum exactly to 1, rows of 0 to 37 pixels at an offset: finishWindow must give
+    // the bits of the sum formed 0 + w0 s0, then + wq sq in order (each product rounded), then
+    // the definition.
+    std::mt19937_64 rng(1031);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    const std::size_t pixels = 41, off = 4 * 3;
+    std::vector<std::vector<double>> frames(7, std::vector<double>(4 * pixels));
+    for (auto& f : frames)
+        for (std::size_t p = 0; p < pixels; ++p) {
+            const double s = std::pow(10.0, 30 * u(rng));
+            const double a = s * std::fabs(u(rng)), c = s * std::fabs(u(rng));
+            const double v[4] = {s * std::fabs(u(rng)), a, std::sqrt(a * c) * u(rng), c};
+            std::copy(v, v + 4, f.begin() + std::ptrdiff_t(4 * p));
+        }
+    frames[2][off + 4 * 5 + 1] = frames[2][off + 4 * 5 + 3] = 0; // a flat pixel in one frame
+    for (std::size_t nsrc = 1; nsrc <= frames.size(); ++nsrc) {
+        std::vector<const double*> src;
+        std::vector<double> w;
+        for (std::size_t q = 0; q < nsrc; ++q) {
+            src.push_back(frames[(q * 3) % frames.size()].data());
+            w.push_back(0.1 + 0.37 * std::fabs(u(rng)));
+        }
+        for (const std::size_t n : {std::size_t(37), std::size_t(36), std::size_t(5), std::size_t(1), std::size_t(0)}) {
+            std::vector<double> sum(4 * n), scratch(4 * n + 4), scratch2(4 * n + 4);
+            for (std::size_t i = 0; i < 4 * n; ++i) {
+                volatile double s = 0.0 + w[0] * src[0][off + i]; // volatile: rounded as written
+                for (std::size_t q = 1; q < nsrc; ++q) {
+                    volatile double prod = w[q] * src[q][off + i];
+                    s = s + prod;
+                }
+                sum[i] = s;
+            }
+            detail::temporalSum(scratch2.data(), src.data(), w.data(), nsrc, off, 4 * n);
+            EXPECT_EQ(0, std::memcmp(scratch2.data(), sum.data(), sum.size() * sizeof(double))) << nsrc << " frames";
+            std::vector<float> imp(n, 7), ang(n, 7), coh(n, 7), imp2(n, 7), ang2(n, 7), coh2(n, 7);
+            detail::finishWindow(src.data(), w.data(), nsrc, off, n, 1e-10, imp.data(), ang.data(), coh.data(),
+                                 scratch.data());
+            detail::finishPixelsReference(sum.data(), n, 1e-10, imp2.data(), ang2.data(), coh2.data());
+            EXPECT_TRUE(sameBits(imp, imp2)) << nsrc << " frames, " << n << " pixels";
+            EXPECT_TRUE(sameBits(ang, ang2)) << nsrc << " frames, " << n << " pixels";
+            EXPECT_TRUE(sameBits(coh, coh2)) << nsrc << " frames, " << n << " pixels";
+            std::vector<float> imp3(n, 7);
+            detail::finishWindow(src.data(), w.data(), nsrc, off, n, 1e-10, imp3.data(), nullptr, nullptr,
+                                 scratch.data());
+            EXPECT_TRUE(sameBits(imp3, imp2)) << nsrc << " frames, " << n << " pixels, importance alone";
+        }
+    }
 }

@@ -75,8 +75,52 @@ __attribute__((target("avx2"))) inline __m256d clampx4(__m256d v, __m256d lo, __
     return _mm256_blendv_pd(r, lo, _mm256_cmp_pd(v, lo, _CMP_LT_OQ));
 }
 
-__attribute__((target("avx2"))) void finishAvx2(const double* acc, std::size_t n, double flatTrace, float* imp,
-                                                float* angle, float* coh)
+/// Pixel i's channels [g, a, b, c] from `acc` (four doubles a pixel).
+struct FromAcc {
+    const double* acc;
+    /// Pixels i..i+3, one vector each.
+    __attribute__((target("avx2"))) void operator()(std::size_t i, __m256d* p) const
+    {
+        for (int k = 0; k < 4; ++k) p[k] = _mm256_loadu_pd(acc + 4 * (i + k));
+    }
+    /// The channels of pixels i..n-1, four doubles a pixel.
+    const double* channels(std::size_t i, std::size_t, double*) const { return acc + 4 * i; }
+};
+
+/// Pixel i's channels summed over a window: 0 + w0 s0, then + wq sq for q = 1.. in order, each
+/// product rounded before its add (as temporalSum does it).
+struct FromWindow {
+    const double* const* src;
+    const double* w;
+    std::size_t nsrc, off;
+    /// Pixels i..i+m-1 (m <= 4), one vector each.
+    __attribute__((target("avx2"))) void operator()(std::size_t i, __m256d* p, int m = 4) const
+    {
+        const std::size_t at = off + 4 * i;
+        const __m256d w0 = _mm256_set1_pd(w[0]);
+        for (int k = 0; k < m; ++k)
+            p[k] = _mm256_add_pd(_mm256_setzero_pd(), _mm256_mul_pd(w0, _mm256_loadu_pd(src[0] + at + 4 * k)));
+        for (std::size_t q = 1; q < nsrc; ++q) {
+            const __m256d wq = _mm256_set1_pd(w[q]);
+            for (int k = 0; k < m; ++k)
+                p[k] = _mm256_add_pd(p[k], _mm256_mul_pd(wq, _mm256_loadu_pd(src[q] + at + 4 * k)));
+        }
+    }
+    /// The sums of pixels i..n-1 (fewer than four), written to `scratch` (four doubles a pixel).
+    __attribute__((target("avx2"))) const double* channels(std::size_t i, std::size_t n, double* scratch) const
+    {
+        __m256d p[4];
+        (*this)(i, p, int(n - i));
+        for (std::size_t k = i; k < n; ++k) _mm256_storeu_pd(scratch + 4 * (k - i), p[k - i]);
+        return scratch;
+    }
+};
+
+/// finishPixels of pixels i < n whose channels `pixel(i)` gives, four at a time; the last
+/// n % 4 by the reference, from pixel.channels (which may write them to `scratch`).
+template <typename Pixel>
+__attribute__((target("avx2"))) void finishAvx2(const Pixel& pixel, double* scratch, std::size_t n,
+                                                double flatTrace, float* imp, float* angle, float* coh)
 {
     const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
     const __m256d fmax = _mm256_set1_pd(double(std::numeric_limits<float>::max()));
@@ -87,8 +131,9 @@ __attribute__((target("avx2"))) void finishAvx2(const double* acc, std::size_t n
     std::size_t i = 0;
     for (; i + 4 <= n; i += 4) {
         // Four pixels' [g, a, b, c], transposed to one vector a channel.
-        const __m256d p0 = _mm256_loadu_pd(acc + 4 * i), p1 = _mm256_loadu_pd(acc + 4 * i + 4),
-                      p2 = _mm256_loadu_pd(acc + 4 * i + 8), p3 = _mm256_loadu_pd(acc + 4 * i + 12);
+        __m256d p[4];
+        pixel(i, p);
+        const __m256d p0 = p[0], p1 = p[1], p2 = p[2], p3 = p[3];
         const __m256d t0 = _mm256_unpacklo_pd(p0, p1), t1 = _mm256_unpackhi_pd(p0, p1);
         const __m256d t2 = _mm256_unpacklo_pd(p2, p3), t3 = _mm256_unpackhi_pd(p2, p3);
         const __m256d g = _mm256_permute2f128_pd(t0, t2, 0x20), a = _mm256_permute2f128_pd(t1, t3, 0x20);
@@ -134,8 +179,8 @@ __attribute__((target("avx2"))) void finishAvx2(const double* acc, std::size_t n
         _mm_storeu_ps(coh + i, _mm_load_ps(cv));
     }
     if (i < n)
-        finishPixelsReference(acc + 4 * i, n - i, flatTrace, imp ? imp + i : nullptr, angle ? angle + i : nullptr,
-                              coh ? coh + i : nullptr);
+        finishPixelsReference(pixel.channels(i, n, scratch), n - i, flatTrace, imp ? imp + i : nullptr,
+                              angle ? angle + i : nullptr, coh ? coh + i : nullptr);
 }
 
 } // namespace
@@ -188,9 +233,39 @@ void finishPixelsReference(const double* acc, std::size_t n, double flatTrace, f
 void finishPixels(const double* acc, std::size_t n, double flatTrace, float* imp, float* angle, float* coh)
 {
     if (haveAvx2())
-        finishAvx2(acc, n, flatTrace, imp, angle, coh);
+        finishAvx2(FromAcc{acc}, nullptr, n, flatTrace, imp, angle, coh);
     else
         finishPixelsReference(acc, n, flatTrace, imp, angle, coh);
+}
+
+void temporalSum(double* acc, const double* const* src, const double* w, std::size_t nsrc, std::size_t off,
+                 std::size_t len)
+{
+    if (nsrc == 0) {
+        std::fill(acc, acc + len, 0.0);
+        return;
+    }
+    const double w0 = w[0];
+    const double* s0 = src[0] + off;
+    for (std::size_t i = 0; i < len; ++i) acc[i] = 0.0 + w0 * s0[i];
+    for (std::size_t q = 1; q < nsrc; ++q) {
+        const double wq = w[q];
+        const double* sq = src[q] + off;
+        for (std::size_t i = 0; i < len; ++i) acc[i] += wq * sq[i];
+    }
+}
+
+void finishWindow(const double* const* src, const double* w, std::size_t nsrc, std::size_t off, std::size_t n,
+                  double flatTrace, float* imp, float* angle, float* coh, double* acc)
+{
+    if (haveAvx2() && nsrc > 0) {
+        // The sum of each four pixels in registers, straight into their fields: no row of sums
+        // written and read back.
+        finishAvx2(FromWindow{src, w, nsrc, off}, acc, n, flatTrace, imp, angle, coh);
+        return;
+    }
+    temporalSum(acc, src, w, nsrc, off, 4 * n);
+    finishPixelsReference(acc, n, flatTrace, imp, angle, coh);
 }
 
 } // namespace cubist::analysis::detail

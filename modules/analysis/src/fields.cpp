@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <immintrin.h>
 #include <limits>
 #include <map>
 #include <memory>
@@ -48,28 +49,6 @@ struct Window {
 /// by row, forms all of them, reading each frame's row once from memory for the batch (a row
 /// of 2R+kBatch frames, 200 KB at 640 wide, stays in L2) instead of once per output frame.
 constexpr int kBatch = 4;
-
-/// acc[i] = sum_q w[q] src[q][off + i] for i < len, summed from 0 in window order (q = 0, 1,
-/// ...), each product rounded before its add: the arithmetic of one pixel's loop over its
-/// window, for a whole row at once (vectorised; no fused multiply-add in either clone, so the
-/// sums are the same bits on every machine).
-__attribute__((target_clones("avx2", "default"))) void temporalRow(double* acc, const double* const* src,
-                                                                  const double* w, std::size_t nsrc,
-                                                                  std::size_t off, std::size_t len)
-{
-    if (nsrc == 0) {
-        std::fill(acc, acc + len, 0.0);
-        return;
-    }
-    const double w0 = w[0];
-    const double* s0 = src[0] + off;
-    for (std::size_t i = 0; i < len; ++i) acc[i] = 0.0 + w0 * s0[i];
-    for (std::size_t q = 1; q < nsrc; ++q) {
-        const double wq = w[q];
-        const double* sq = src[q] + off;
-        for (std::size_t i = 0; i < len; ++i) acc[i] += wq * sq[i];
-    }
-}
 
 /// Pixel x of a gradient row (see gradientRow): central differences of the three channels
 /// (one-sided at the faces, 0 across a single sample), then [|grad|, Jxx, Jxy, Jyy]. In double:
@@ -149,21 +128,23 @@ __attribute__((target_clones("avx2", "default"))) void gradientRow(const float* 
     }
 }
 
-/// Frames produced in order k = 0..D-1 by `produce` (into a CV_64F frame it is handed, any
-/// channel count; the frames are recycled, so no frame is allocated after the first
-/// 2R+kBatch), smoothed over time with Gaussian weights renormalised at the cube's ends:
-/// `consume` gets a batch of output frames j0..j0+n-1 (n <= kBatch) and each one's window,
-/// and forms acc = sum_k w_k m_k itself, in window order, fused with its own per-pixel work
-/// (one pass instead of a pass writing acc and one reading it). Double precision: the
-/// channels are squared gradients, which overflow or underflow float for fields scaled far
-/// from [0, 1] (issue 10).
-void temporalSweep(int D, double sigmaT, const std::function<void(int, cv::Mat&)>& produce,
+/// Frames produced in order k = 0..D-1 by `produce` (a run of consecutive frames at once, into
+/// CV_64F frames it is handed, any channel count, one a frame; the frames are recycled, so no
+/// frame is allocated after the first 2R+kBatch), smoothed over time with Gaussian weights
+/// renormalised at the cube's ends: `consume` gets a batch of output frames j0..j0+n-1 (n <=
+/// kBatch) and each one's window, and forms acc = sum_k w_k m_k itself, in window order, fused
+/// with its own per-pixel work (one pass instead of a pass writing acc and one reading it).
+/// Double precision: the channels are squared gradients, which overflow or underflow float
+/// for fields scaled far from [0, 1] (issue 10).
+using ProduceFn = std::function<void(int k0, int count, std::vector<cv::Mat>& frames)>;
+
+void temporalSweep(int D, double sigmaT, const ProduceFn& produce,
                    const std::function<void(int, int, const std::vector<Window>&)>& consume)
 {
     int R = 0;
     const auto w = gaussianWeights(sigmaT, R);
     std::map<int, cv::Mat> window;
-    std::vector<cv::Mat> spare;
+    std::vector<cv::Mat> spare, made;
     int next = 0;
     std::vector<Window> batch(kBatch);
     for (int j0 = 0; j0 < D; j0 += kBatch) {
@@ -172,12 +153,13 @@ void temporalSweep(int D, double sigmaT, const std::function<void(int, cv::Mat&)
             spare.push_back(window.begin()->second);
             window.erase(window.begin());
         }
-        while (next < D && next <= j0 + n - 1 + R) {
-            cv::Mat m;
-            if (!spare.empty()) m = spare.back(), spare.pop_back();
-            produce(next, m);
-            window[next] = m;
-            ++next;
+        const int last = std::min(D - 1, j0 + n - 1 + R);
+        if (next <= last) { // the frames this batch adds to the window, made together
+            made.assign(std::size_t(last - next + 1), cv::Mat());
+            for (auto& m : made)
+                if (!spare.empty()) m = spare.back(), spare.pop_back();
+            produce(next, last - next + 1, made);
+            for (auto& m : made) window[next++] = m;
         }
         // Fixed order: deterministic, and each output's the same as one frame at a time.
         for (int b = 0; b < n; ++b) {
@@ -198,14 +180,33 @@ void temporalSweep(int D, double sigmaT, const std::function<void(int, cv::Mat&)
     }
 }
 
+/// fn(i, y0, y1) for frames i < count of `height` rows, each cut into bands of rows so that
+/// there are at least four tasks (for two threads, and a third of slack), a frame in at most
+/// maxBands bands: in parallel. Frames side by side rather than bands: a band makes the rows
+/// of its margins itself, so fewer bands a frame is less work.
+void forFrameBands(int count, int height, int maxBands, const std::function<void(int, int, int)>& fn)
+{
+    const int bands = std::clamp((4 + count - 1) / std::max(1, count), 1, std::max(1, maxBands));
+    tbb::parallel_for(0, count * bands, [&](int t) {
+        const int i = t / bands, b = t % bands;
+        fn(i, int(std::int64_t(height) * b / bands), int(std::int64_t(height) * (b + 1) / bands));
+    });
+}
+
+bool haveAvx2()
+{
+    static const bool yes = __builtin_cpu_supports("avx2");
+    return yes;
+}
+
 /// Float grids built from frames given in order, eight (one leaf deep) at a time: the grids
 /// volume::FieldWriter builds (the same leaves, values, active states, tiles after pruning,
 /// value_min/value_max and errors), for several fields of the same frames at once. The
 /// caller writes each frame's values straight into the slab (frame()), and one parallel pass
 /// per slab writes every field's leaf of a block in the leaf's own order (x, then y, then the
-/// 8 frames; no fill before, no per-voxel tree call) and its mask word by word. Leaves are
-/// allocated up front on the calling thread; a block with no non-zero voxel keeps its leaf
-/// for the next slab.
+/// 8 frames; no fill before, no per-voxel tree call; a whole block by 8 x 8 transposes in
+/// AVX2) and its mask word by word. Leaves are allocated in that pass by the thread that
+/// fills them; a block with no non-zero voxel keeps its leaf for the next slab.
 class FloatFieldsWriter {
 public:
     using LeafT = openvdb::FloatTree::LeafNodeType;
@@ -277,6 +278,84 @@ private:
     /// zero voxels inactive (and +0), as SlabBuilder does.
     void fill(std::size_t f, int x0, int y0, int n, LeafT& leaf, BlockResult& res) const
     {
+        if (n == 8 && x0 + 8 <= mW && y0 + 8 <= mH && haveAvx2() &&
+            fillFull(mSlabs[f].data() + std::size_t(y0) * mW + std::size_t(x0), std::size_t(mW) * mH, mW, leaf, res))
+            return;
+        fillScalar(f, x0, y0, n, leaf, res);
+    }
+
+    /// fill of a whole block (8 x 8 voxels, 8 frames) at `v` (its voxel (0, 0, 0) in the slab), an
+    /// 8 x 8 transpose a row: frame z's 8 voxels of row y, one vector each, become voxel x's 8
+    /// frames. The same leaf, mask and range as fillScalar, where it serves: false (the leaf
+    /// left for fillScalar) if the block holds a value that is not finite (fillScalar reports
+    /// the first) or a -0 (whose sign in the range would depend on the order of the min).
+    /// Without -0 and NaN every order of min and max gives the same bits.
+    __attribute__((target("avx2"))) static bool fillFull(const float* v, std::size_t frameSize, int W, LeafT& leaf,
+                                                          BlockResult& res)
+    {
+        float* data = leaf.buffer().data();
+        const __m256 fmax = _mm256_set1_ps(std::numeric_limits<float>::max());
+        const __m256 absMask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fffffff));
+        const __m256i negZero = _mm256_set1_epi32(std::int32_t(0x80000000u));
+        const __m256 zero = _mm256_setzero_ps();
+        __m256 lo = _mm256_set1_ps(std::numeric_limits<float>::infinity());
+        __m256 hi = _mm256_set1_ps(-std::numeric_limits<float>::infinity());
+        __m256 finite = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+        __m256i negz = _mm256_setzero_si256();
+        std::uint64_t words[8] = {};
+        for (int y = 0; y < 8; ++y) {
+            const float* row = v + std::size_t(y) * W;
+            __m256 r[8];
+            for (int z = 0; z < 8; ++z) {
+                r[z] = _mm256_loadu_ps(row + std::size_t(z) * frameSize);
+                finite = _mm256_and_ps(finite, _mm256_cmp_ps(_mm256_and_ps(r[z], absMask), fmax, _CMP_LE_OQ));
+                negz = _mm256_or_si256(negz, _mm256_cmpeq_epi32(_mm256_castps_si256(r[z]), negZero));
+                lo = _mm256_min_ps(r[z], lo);
+                hi = _mm256_max_ps(r[z], hi);
+            }
+            // Transpose: lane x of c[x] ... c[x] holds voxel x's frames 0..7.
+            const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+            const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+            const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+            const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+            const __m256 u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xee);
+            const __m256 u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xee);
+            const __m256 u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xee);
+            const __m256 u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xee);
+            const __m256 c[8] = {_mm256_permute2f128_ps(u0, u4, 0x20), _mm256_permute2f128_ps(u1, u5, 0x20),
+                                 _mm256_permute2f128_ps(u2, u6, 0x20), _mm256_permute2f128_ps(u3, u7, 0x20),
+                                 _mm256_permute2f128_ps(u0, u4, 0x31), _mm256_permute2f128_ps(u1, u5, 0x31),
+                                 _mm256_permute2f128_ps(u2, u6, 0x31), _mm256_permute2f128_ps(u3, u7, 0x31)};
+            for (int x = 0; x < 8; ++x) {
+                const __m256 on = _mm256_cmp_ps(c[x], zero, _CMP_NEQ_UQ);
+                _mm256_storeu_ps(data + ((x << 6) | (y << 3)), _mm256_and_ps(on, c[x]));
+                words[x] |= std::uint64_t(unsigned(_mm256_movemask_ps(on))) << (y << 3);
+            }
+        }
+        if (_mm256_movemask_ps(finite) != 0xff || _mm256_movemask_epi8(negz) != 0) return false;
+        alignas(32) float l[8], h[8];
+        _mm256_store_ps(l, lo);
+        _mm256_store_ps(h, hi);
+        double dlo = res.lo, dhi = res.hi;
+        for (int i = 0; i < 8; ++i) {
+            dlo = std::min<double>(dlo, l[i]);
+            dhi = std::max<double>(dhi, h[i]);
+        }
+        auto& mask = leaf.getValueMask();
+        std::uint64_t all = 0;
+        for (int x = 0; x < 8; ++x) {
+            mask.template getWord<std::uint64_t>(x) = words[x];
+            all |= words[x];
+        }
+        res.lo = dlo;
+        res.hi = dhi;
+        res.bad = -1;
+        res.any = all != 0;
+        return true;
+    }
+
+    void fillScalar(std::size_t f, int x0, int y0, int n, LeafT& leaf, BlockResult& res) const
+    {
         const std::size_t frameSize = std::size_t(mW) * mH;
         const float* slab = mSlabs[f].data();
         const int w = std::min(8, mW - x0), h = std::min(8, mH - y0);
@@ -323,20 +402,21 @@ private:
         if (mInSlab == 0) return;
         const int z0 = mAdded - mInSlab, n = mInSlab;
         const std::size_t F = mNames.size(), B = std::size_t(mBx) * mBy;
-        // Leaves for the blocks whose last one went into a grid, allocated here on the calling
-        // thread: from its malloc arena (with GLIBC_TUNABLES=glibc.malloc.hugetlb=1, heap that
-        // glibc advises as huge pages; TBB's worker threads allocate from arenas of their own).
-        for (auto& leaf : mPool) {
-            if (leaf) continue;
-            leaf.reset(new LeafT(openvdb::PartialCreate(), openvdb::Coord(0), 0.0f, false));
-            leaf->buffer().allocate();
-        }
         std::vector<BlockResult> results(B * F);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, B, 4), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t b = r.begin(); b != r.end(); ++b) {
                 const int x0 = int(b % std::size_t(mBx)) * 8, y0 = int(b / std::size_t(mBx)) * 8;
                 for (std::size_t f = 0; f < F; ++f) {
-                    LeafT& leaf = *mPool[b * F + f];
+                    // A leaf for a block whose last one went into a grid, allocated here, by the
+                    // thread that fills it: its first touch (12 bytes a voxel for the three
+                    // fields, most of the run's page faults) is shared by the threads, not
+                    // made serially before the pass.
+                    auto& slot = mPool[b * F + f];
+                    if (!slot) {
+                        slot.reset(new LeafT(openvdb::PartialCreate(), openvdb::Coord(0), 0.0f, false));
+                        slot->buffer().allocate();
+                    }
+                    LeafT& leaf = *slot;
                     leaf.setOrigin(openvdb::Coord(x0, y0, z0));
                     fill(f, x0, y0, n, leaf, results[b * F + f]);
                 }
@@ -369,7 +449,8 @@ private:
     }
 };
 
-/// Frame k of the colour field, linear RGB pre-smoothed in x and y, as CV_32FC3.
+/// Frame k of the colour field, linear RGB pre-smoothed in x and y, as CV_32FC3: prepare(lo,
+/// hi) makes frames lo..hi (several at once, in parallel), get(k) hands one out.
 class SmoothedFrames {
 public:
     SmoothedFrames(const Cube& c, const FieldOptions& o)
@@ -389,23 +470,48 @@ public:
             }
         return 1.0;
     }
-    const cv::Mat& get(int k)
+    /// Frames lo..hi are made (those before lo let go). Called with increasing lo and hi.
+    void prepare(int lo, int hi)
     {
-        auto it = mCache.find(k);
-        if (it != mCache.end()) return it->second;
-        const int W = mCube.info.width, H = mCube.info.height;
-        const int slab = k & ~7; // frames that share leaves are read together
-        if (slab != mSlabStart) {
-            volume::readFrames(mCube, mField, slab, 8, mSlab);
-            mSlabStart = slab;
+        while (!mCache.empty() && mCache.begin()->first < lo) {
+            mSpare.push_back(mCache.begin()->second);
+            mCache.erase(mCache.begin());
         }
-        // Blurred straight from the slab (a copy where the sigma is 0), in bands on both cores.
-        cv::Mat m;
-        detail::gaussianBlur(cv::Mat(H, W, CV_32FC3, mSlab.data() + std::size_t(k - slab) * W * H * 3), m, mSigma);
-        // Frames are asked for in increasing order; keep the last three. (Callers hold
-        // cv::Mat copies, which share the pixels, so an evicted frame stays valid for them.)
-        while (mCache.size() >= 3) mCache.erase(mCache.begin());
-        return mCache.emplace(k, std::move(m)).first->second;
+        const int W = mCube.info.width, H = mCube.info.height;
+        for (int k = lo; k <= hi;) {
+            if (mCache.count(k)) {
+                ++k;
+                continue;
+            }
+            // The frames of k's slab still to make (frames that share leaves are read together),
+            // blurred straight from the slab (a copy where the sigma is 0).
+            const int slab = k & ~7;
+            if (slab != mSlabStart) {
+                volume::readFrames(mCube, mField, slab, 8, mSlab);
+                mSlabStart = slab;
+            }
+            std::vector<int> ks;
+            for (; k <= hi && (k & ~7) == slab; ++k)
+                if (!mCache.count(k)) ks.push_back(k);
+            std::vector<cv::Mat> out(ks.size());
+            for (auto& m : out) {
+                if (!mSpare.empty()) m = mSpare.back(), mSpare.pop_back(); // keeps its memory
+                m.create(H, W, CV_32FC3);
+            }
+            forFrameBands(int(ks.size()), H, detail::gaussianBlurBands(W, H), [&](int i, int y0, int y1) {
+                const float* src = mSlab.data() + std::size_t(ks[std::size_t(i)] - slab) * W * H * 3;
+                detail::gaussianBlurBand(cv::Mat(H, W, CV_32FC3, const_cast<float*>(src)), out[std::size_t(i)],
+                                         mSigma, y0, y1);
+            });
+            for (std::size_t i = 0; i < ks.size(); ++i) mCache.emplace(ks[i], out[i]);
+        }
+    }
+    /// Frame k, made by the last prepare (any number of threads may read it).
+    const cv::Mat& get(int k) const
+    {
+        const auto it = mCache.find(k);
+        if (it == mCache.end()) throw std::logic_error("SmoothedFrames::get: frame not prepared");
+        return it->second;
     }
 
 private:
@@ -413,6 +519,7 @@ private:
     std::string mField;
     double mSigma;
     std::map<int, cv::Mat> mCache;
+    std::vector<cv::Mat> mSpare;
     std::vector<float> mSlab;
     int mSlabStart = -1;
 };
@@ -450,22 +557,31 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
     FloatFieldsWriter out(cube.info, names);
     const std::size_t fImp = 0, fAngle = importance ? 1 : 0, fCoh = fAngle + 1;
     cv::Mat raw; // the frame before its spatial blur, where the blur needs it whole
-    auto produce = [&](int k, cv::Mat& all) {
-        const int a = std::max(0, k - 1), b = std::min(D - 1, k + 1);
-        const cv::Mat sa = frames.get(a), s = frames.get(k), sb = frames.get(b);
-        const double dt = b > a ? 1.0 / double(b - a) : 0.0;
-        // The frame's [|grad|, Jxx, Jxy, Jyy] (gradientRow), blurred into `all` (a recycled frame
-        // keeps its memory) as the blur's passes ask for its rows: the unblurred frame is not
-        // written out and read back.
-        detail::gaussianBlurRows(
-            W, H, 4,
-            [&](int y, double* row) {
+    // The frames' [|grad|, Jxx, Jxy, Jyy] (gradientRow), blurred into `all` (a recycled frame
+    // keeps its memory) as the blur's passes ask for their rows: the unblurred frames are not
+    // written out and read back. Frames side by side on the threads, each in few bands.
+    auto produce = [&](int k0, int count, std::vector<cv::Mat>& all) {
+        frames.prepare(std::max(0, k0 - 1), std::min(D - 1, k0 + count));
+        auto rows = [&](int k) {
+            const int a = std::max(0, k - 1), b = std::min(D - 1, k + 1);
+            const cv::Mat &sa = frames.get(a), &s = frames.get(k), &sb = frames.get(b);
+            const double dt = b > a ? 1.0 / double(b - a) : 0.0;
+            return [&sa, &s, &sb, dt, W, H](int y, double* row) {
                 const int yu = std::max(0, y - 1), yd = std::min(H - 1, y + 1);
                 const double dy = yd > yu ? 1.0 / double(yd - yu) : 0.0;
                 gradientRow(s.ptr<float>(y), s.ptr<float>(yu), s.ptr<float>(yd), sa.ptr<float>(y), sb.ptr<float>(y),
                             dy, dt, W, row);
-            },
-            all, o.spatialSigma, raw);
+            };
+        };
+        if (!detail::gaussianBlurRowsInBands(W, o.spatialSigma)) {
+            for (int i = 0; i < count; ++i)
+                detail::gaussianBlurRows(W, H, 4, rows(k0 + i), all[std::size_t(i)], o.spatialSigma, raw);
+            return;
+        }
+        for (auto& m : all) m.create(H, W, CV_64FC4);
+        forFrameBands(count, H, std::max(1, H / 32), [&](int i, int y0, int y1) {
+            detail::gaussianBlurRowsBand(W, H, 4, rows(k0 + i), all[std::size_t(i)], o.spatialSigma, y0, y1);
+        });
     };
     temporalSweep(D, o.temporalSigma, produce, [&](int j0, int n, const std::vector<Window>& batch) {
         float* imp[kBatch] = {};
@@ -476,17 +592,16 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
             if (orientation) angle[b] = out.frame(fAngle, b), coh[b] = out.frame(fCoh, b);
         }
         // Rows in parallel; per row and output frame, the temporal sum of the row's four channels
-        // (vectorised, in window order) into `acc`, then the per-pixel fields from it.
+        // (in window order) and the per-pixel fields from it, four pixels at a time in registers.
         tbb::parallel_for(tbb::blocked_range<int>(0, H, 4), [&](const tbb::blocked_range<int>& rows) {
             std::vector<double> acc(std::size_t(W) * 4);
             for (int y = rows.begin(); y != rows.end(); ++y)
                 for (int b = 0; b < n; ++b) {
                     const Window& win = batch[std::size_t(b)];
-                    temporalRow(acc.data(), win.src.data(), win.w.data(), win.src.size(), std::size_t(y) * W * 4,
-                                std::size_t(W) * 4);
                     const std::size_t at = std::size_t(y) * W;
-                    detail::finishPixels(acc.data(), std::size_t(W), flatTrace, imp[b] ? imp[b] + at : nullptr,
-                                         angle[b] ? angle[b] + at : nullptr, coh[b] ? coh[b] + at : nullptr);
+                    detail::finishWindow(win.src.data(), win.w.data(), win.src.size(), at * 4, std::size_t(W),
+                                         flatTrace, imp[b] ? imp[b] + at : nullptr, angle[b] ? angle[b] + at : nullptr,
+                                         coh[b] ? coh[b] + at : nullptr, acc.data());
                 }
         });
         for (int b = 0; b < n; ++b) {

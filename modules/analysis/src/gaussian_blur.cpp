@@ -34,6 +34,9 @@ bool haveAvx2Fma()
 /// doubles are 5 pages: the 17 rows the column pass reads would share one set of the L1 cache).
 std::size_t ringStride(int rw) { return (std::size_t(rw) + 7) / 8 * 8 + 8; }
 
+/// Vectors of four sums a pass keeps in flight (two FMA units of latency 4 want eight).
+constexpr int kAcc = 8;
+
 /// Row yy of src filtered in x (the ring's slot yy % ks, computed unless it holds yy already).
 __attribute__((target("avx2,fma"))) const double* filteredRow(const RowSource& source, int W, int cn, int yy,
                                                              const double* kx, int ks, std::vector<double>& ext,
@@ -52,24 +55,24 @@ __attribute__((target("avx2,fma"))) const double* filteredRow(const RowSource& s
     }
     const double* e = ext.data();
     int i = 0;
-    for (; i + 16 <= rw; i += 16) {
+    // kAcc vectors of independent sums: enough to cover the fused multiply-add's latency (the
+    // order of each sum is fixed: the bits do not depend on how many run side by side).
+    for (; i + 4 * kAcc <= rw; i += 4 * kAcc) {
         const __m256d f0 = _mm256_set1_pd(kx[0]);
-        __m256d a0 = _mm256_mul_pd(f0, _mm256_loadu_pd(e + i));
-        __m256d a1 = _mm256_mul_pd(f0, _mm256_loadu_pd(e + i + 4));
-        __m256d a2 = _mm256_mul_pd(f0, _mm256_loadu_pd(e + i + 8));
-        __m256d a3 = _mm256_mul_pd(f0, _mm256_loadu_pd(e + i + 12));
+        __m256d a[kAcc];
+        for (int v = 0; v < kAcc; ++v) a[v] = _mm256_mul_pd(f0, _mm256_loadu_pd(e + i + 4 * v));
         for (int j = 1; j < ks; ++j) {
             const __m256d f = _mm256_set1_pd(kx[j]);
             const double* p = e + i + std::size_t(j) * cn;
-            a0 = _mm256_fmadd_pd(f, _mm256_loadu_pd(p), a0);
-            a1 = _mm256_fmadd_pd(f, _mm256_loadu_pd(p + 4), a1);
-            a2 = _mm256_fmadd_pd(f, _mm256_loadu_pd(p + 8), a2);
-            a3 = _mm256_fmadd_pd(f, _mm256_loadu_pd(p + 12), a3);
+            for (int v = 0; v < kAcc; ++v) a[v] = _mm256_fmadd_pd(f, _mm256_loadu_pd(p + 4 * v), a[v]);
         }
-        _mm256_storeu_pd(o + i, a0);
-        _mm256_storeu_pd(o + i + 4, a1);
-        _mm256_storeu_pd(o + i + 8, a2);
-        _mm256_storeu_pd(o + i + 12, a3);
+        for (int v = 0; v < kAcc; ++v) _mm256_storeu_pd(o + i + 4 * v, a[v]);
+    }
+    for (; i + 4 <= rw; i += 4) {
+        __m256d a = _mm256_mul_pd(_mm256_set1_pd(kx[0]), _mm256_loadu_pd(e + i));
+        for (int j = 1; j < ks; ++j)
+            a = _mm256_fmadd_pd(_mm256_set1_pd(kx[j]), _mm256_loadu_pd(e + i + std::size_t(j) * cn), a);
+        _mm256_storeu_pd(o + i, a);
     }
     for (; i < rw; ++i) {
         double s0 = kx[0] * e[i];
@@ -108,24 +111,24 @@ __attribute__((target("avx2,fma"))) void blurRows64(const RowSource& source, int
         const double* const* c = rows.data() + R;
         int i = 0;
         const __m256d zero = _mm256_setzero_pd();
-        for (; i + 16 <= rw; i += 16) {
+        for (; i + 4 * kAcc <= rw; i += 4 * kAcc) {
             const __m256d f0 = _mm256_set1_pd(ky[0]);
-            __m256d a0 = _mm256_fmadd_pd(f0, _mm256_loadu_pd(c[0] + i), zero);
-            __m256d a1 = _mm256_fmadd_pd(f0, _mm256_loadu_pd(c[0] + i + 4), zero);
-            __m256d a2 = _mm256_fmadd_pd(f0, _mm256_loadu_pd(c[0] + i + 8), zero);
-            __m256d a3 = _mm256_fmadd_pd(f0, _mm256_loadu_pd(c[0] + i + 12), zero);
+            __m256d a[kAcc];
+            for (int v = 0; v < kAcc; ++v) a[v] = _mm256_fmadd_pd(f0, _mm256_loadu_pd(c[0] + i + 4 * v), zero);
             for (int j = 1; j <= R; ++j) {
                 const __m256d f = _mm256_set1_pd(ky[j]);
                 const double *p = c[j] + i, *q = c[-j] + i;
-                a0 = _mm256_fmadd_pd(f, _mm256_add_pd(_mm256_loadu_pd(p), _mm256_loadu_pd(q)), a0);
-                a1 = _mm256_fmadd_pd(f, _mm256_add_pd(_mm256_loadu_pd(p + 4), _mm256_loadu_pd(q + 4)), a1);
-                a2 = _mm256_fmadd_pd(f, _mm256_add_pd(_mm256_loadu_pd(p + 8), _mm256_loadu_pd(q + 8)), a2);
-                a3 = _mm256_fmadd_pd(f, _mm256_add_pd(_mm256_loadu_pd(p + 12), _mm256_loadu_pd(q + 12)), a3);
+                for (int v = 0; v < kAcc; ++v)
+                    a[v] = _mm256_fmadd_pd(f, _mm256_add_pd(_mm256_loadu_pd(p + 4 * v), _mm256_loadu_pd(q + 4 * v)), a[v]);
             }
-            _mm256_storeu_pd(o + i, a0);
-            _mm256_storeu_pd(o + i + 4, a1);
-            _mm256_storeu_pd(o + i + 8, a2);
-            _mm256_storeu_pd(o + i + 12, a3);
+            for (int v = 0; v < kAcc; ++v) _mm256_storeu_pd(o + i + 4 * v, a[v]);
+        }
+        for (; i + 4 <= rw; i += 4) {
+            __m256d a = _mm256_fmadd_pd(_mm256_set1_pd(ky[0]), _mm256_loadu_pd(c[0] + i), zero);
+            for (int j = 1; j <= R; ++j)
+                a = _mm256_fmadd_pd(_mm256_set1_pd(ky[j]),
+                                    _mm256_add_pd(_mm256_loadu_pd(c[j] + i), _mm256_loadu_pd(c[-j] + i)), a);
+            _mm256_storeu_pd(o + i, a);
         }
         for (; i < rw; ++i) {
             double s0 = __builtin_fma(ky[0], c[0][i], 0.0);
@@ -147,17 +150,23 @@ bool ownBlur(int width, int depth, double sigma)
     return depth == CV_64F && width >= 2 && sigma > 0 && openCvKernelSize(sigma) > 1 && haveAvx2Fma();
 }
 
-void ownBlur(const RowSource& source, int W, int H, int cn, cv::Mat& dst, double sigma)
+/// Rows [y0, y1) of our own passes (see blurRows64).
+void ownBlurBand(const RowSource& source, int W, int H, int cn, cv::Mat& dst, double sigma, int y0, int y1)
 {
     const int ks = openCvKernelSize(sigma);
     const cv::Mat k = cv::getGaussianKernel(ks, sigma, CV_64F);
     const double* kx = k.ptr<double>();
     bool symmetric = true;
     for (int j = 0; j < ks / 2; ++j) symmetric = symmetric && kx[j] == kx[ks - 1 - j];
+    blurRows64(source, W, H, cn, dst, kx, ks, symmetric, y0, y1);
+}
+
+void ownBlur(const RowSource& source, int W, int H, int cn, cv::Mat& dst, double sigma)
+{
     const int n = gaussianBlurBands(W, H) == 1 ? 1 : std::max(1, std::min(4, H / 32));
     tbb::parallel_for(0, n, [&](int b) {
         const int y0 = int(std::int64_t(H) * b / n), y1 = int(std::int64_t(H) * (b + 1) / n);
-        blurRows64(source, W, H, cn, dst, kx, ks, symmetric, y0, y1);
+        ownBlurBand(source, W, H, cn, dst, sigma, y0, y1);
     });
 }
 
@@ -187,6 +196,41 @@ void gaussianBlur(const cv::Mat& src, cv::Mat& dst, double sigma)
         cv::Mat out = dst.rowRange(y0, y1);
         cv::GaussianBlur(src.rowRange(y0, y1), out, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
     });
+}
+
+void gaussianBlurBand(const cv::Mat& src, cv::Mat& dst, double sigma, int y0, int y1)
+{
+    CV_Assert(dst.size() == src.size() && dst.type() == src.type() && dst.data != src.data);
+    CV_Assert(0 <= y0 && y0 <= y1 && y1 <= src.rows);
+    if (y0 == y1) return;
+    if (!(sigma > 0)) {
+        src.rowRange(y0, y1).copyTo(dst.rowRange(y0, y1));
+        return;
+    }
+    if (ownBlur(src.cols, src.depth(), sigma)) {
+        const std::size_t rw = std::size_t(src.cols) * src.channels();
+        ownBlurBand([&](int y, double* out) { std::copy_n(src.ptr<double>(y), rw, out); }, src.cols, src.rows,
+                    src.channels(), dst, sigma, y0, y1);
+        return;
+    }
+    if (y0 == 0 && y1 == src.rows) {
+        cv::GaussianBlur(src, dst, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+        return;
+    }
+    // A band: OpenCV reads its neighbour rows from the whole image (see the header).
+    CV_Assert(gaussianBlurBands(src.cols, src.rows) > 1 && y1 - y0 >= src.rows / gaussianBlurBands(src.cols, src.rows));
+    cv::Mat out = dst.rowRange(y0, y1);
+    cv::GaussianBlur(src.rowRange(y0, y1), out, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+}
+
+bool gaussianBlurRowsInBands(int width, double sigma) { return ownBlur(width, CV_64F, sigma); }
+
+void gaussianBlurRowsBand(int width, int height, int channels, const RowSource& source, cv::Mat& dst, double sigma,
+                          int y0, int y1)
+{
+    CV_Assert(gaussianBlurRowsInBands(width, sigma) && dst.rows == height && dst.cols == width &&
+              dst.type() == CV_MAKETYPE(CV_64F, channels) && 0 <= y0 && y0 <= y1 && y1 <= height);
+    if (y0 < y1) ownBlurBand(source, width, height, channels, dst, sigma, y0, y1);
 }
 
 void gaussianBlurRows(int width, int height, int channels, const RowSource& source, cv::Mat& dst, double sigma,

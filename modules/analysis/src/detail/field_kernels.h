@@ -27,4 +27,16 @@ void finishPixels(const double* acc, std::size_t n, double flatTrace, float* imp
 void finishPixelsReference(const double* acc, std::size_t n, double flatTrace, float* importance,
                            float* orientation, float* coherence);
 
+/// acc[i] = sum_q w[q] src[q][off + i] for i < len, summed from 0 in window order (0 + w0 s0,
+/// then + wq sq for q = 1, 2, ...), each product rounded before its add (no fused
+/// multiply-add): the temporal sum of one pixel's window, for a row at once.
+void temporalSum(double* acc, const double* const* src, const double* w, std::size_t nsrc, std::size_t off,
+                 std::size_t len);
+
+/// finishPixels of the temporal sums of n pixels (temporalSum(acc, src, w, nsrc, off, 4 n)),
+/// the same bits; on an AVX2 machine each four pixels are summed in registers and finished
+/// there (acc only for the last n % 4). `acc`: room for 4 n doubles.
+void finishWindow(const double* const* src, const double* w, std::size_t nsrc, std::size_t off, std::size_t n,
+                  double flatTrace, float* importance, float* orientation, float* coherence, double* acc);
+
 } // namespace cubist::analysis::detail

@@ -37,4 +37,21 @@ void gaussianBlurRows(int width, int height, int channels, const RowSource& sour
 /// How many bands gaussianBlur cuts a width x height image into (1: one call).
 int gaussianBlurBands(int width, int height);
 
+/// Rows [y0, y1) of gaussianBlur(src, dst, sigma), the same bits, into `dst`, which the caller
+/// has created with src's size and type; bands of one image may be blurred on several threads
+/// at once. The band is the whole image, or, where gaussianBlurBands(cols, rows) = n > 1, at
+/// least rows / n rows; any band where our own passes serve (double images, see above).
+void gaussianBlurBand(const cv::Mat& src, cv::Mat& dst, double sigma, int y0, int y1);
+
+/// Whether gaussianBlurRows makes its rows itself (our own passes serve: width, sigma, this
+/// machine), so that gaussianBlurRowsBand may be used.
+bool gaussianBlurRowsInBands(int width, double sigma);
+
+/// Rows [y0, y1) of gaussianBlurRows(width, height, channels, source, dst, sigma), the same
+/// bits, where gaussianBlurRowsInBands(width, sigma); `dst` created by the caller (height x
+/// width, CV_64F of `channels`). Any band; bands of one image may run on several threads at
+/// once (a band makes the rows of its margins itself).
+void gaussianBlurRowsBand(int width, int height, int channels, const RowSource& source, cv::Mat& dst, double sigma,
+                          int y0, int y1);
+
 } // namespace cubist::analysis::detail
