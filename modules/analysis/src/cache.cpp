@@ -416,6 +416,9 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
         }
     }
     if (groups.empty()) return report;
+    // Every chunk of the input checked from its header before any window's work: a chunk
+    // missing, damaged or of another cube fails now, not hours in.
+    (void)volume::readVdbChunkHeaders(inputPath);
     const auto wants = [&](const char* g) { return std::find(groups.begin(), groups.end(), g) != groups.end(); };
     const bool imp = wants("importance"), ori = wants("orientation"), flow = wants("flow");
     const int D = head.info.depth;
