@@ -229,3 +229,57 @@ TEST(WindowedStyle, RefusesWhatMakeStyleRefusesAndBadChunkSettings)
     EXPECT_NE(dynamic_cast<WindowedStyle*>(s.get()), nullptr);
     ::unsetenv("CUBIST_SOLIDS_CHUNK");
 }
+
+TEST(WindowedStyle, BuildSceneLeavesTheWormsInTheirFileAndLoadsNoCube)
+{
+    // A chunked cube's worms grown streamed into the cache, its whole-input cache hit, and
+    // given solids: the scene holds a SolidsReader, no solid and no cube (a cube loaded beside
+    // the file would hold what streaming saves).
+    test::TempDir d;
+    const std::string seq = test::writePngSequence(d / "seq", 40, 30, 20);
+    ASSERT_EQ(test::runCubist({"ingest", seq, "-o", d / "long.vdb", "--chunk-frames", "8"}).status, 0);
+    style::StyleParams p;
+    SceneRequest r;
+    r.input = d / "long.vdb";
+    r.windowSolids = true;
+    ::setenv("CUBIST_CACHE_DIR", (d / "cache").c_str(), 1);
+    for (int pass = 0; pass < 2; ++pass) { // grown, then the cache's
+        const auto s = buildScene(p, r);
+        EXPECT_TRUE(s->solidsFile) << pass;
+        EXPECT_TRUE(s->solids.empty()) << pass;
+        EXPECT_FALSE(s->cube) << pass << ": the cube was loaded";
+        EXPECT_EQ(s->scene.width, 40);
+        EXPECT_EQ(s->scene.depth, 20);
+        ASSERT_TRUE(s->solidsFile);
+        EXPECT_GT(s->solidsFile->size(), 10u);
+        EXPECT_NE(dynamic_cast<WindowedStyle*>(makeSceneStyle(*s).get()), nullptr);
+    }
+    // without windowSolids (the viewer): every solid held, the same ones
+    r.windowSolids = false;
+    const auto held = buildScene(p, r);
+    EXPECT_FALSE(held->solidsFile);
+    EXPECT_FALSE(held->cube);
+    const auto again = buildScene(p, SceneRequest{r.input, "", false, {}, {}, SweepAxis::Z, {}, 24, 24, true});
+    ASSERT_TRUE(again->solidsFile);
+    EXPECT_EQ(held->solids.size(), again->solidsFile->size());
+    // given solids
+    solids::SolidsFile f;
+    f.solids = held->solids;
+    solids::writeSolids(f, d / "given.cbs");
+    SceneRequest g;
+    g.input = d / "long.vdb";
+    g.solids = d / "given.cbs";
+    g.windowSolids = true;
+    const auto given = buildScene(p, g);
+    EXPECT_TRUE(given->solidsFile);
+    EXPECT_TRUE(given->solids.empty());
+    EXPECT_FALSE(given->cube);
+    // voronoi keeps every solid
+    style::StyleParams v;
+    v.style = style::StyleKind::Voronoi;
+    SceneRequest rv = g;
+    const auto vor = buildScene(v, rv);
+    EXPECT_FALSE(vor->solidsFile);
+    EXPECT_EQ(vor->solids.size(), held->solids.size());
+    ::unsetenv("CUBIST_CACHE_DIR");
+}

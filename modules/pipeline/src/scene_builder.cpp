@@ -365,6 +365,8 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
                     d->notes.insert(d->notes.end(), rep.notes.begin(), rep.notes.end());
                     return w;
                 }, d->notes);
+            }
+            if (head) { // the cube is never loaded
                 hit = true;
                 scene.width = head->info.width;
                 scene.height = head->info.height;
