@@ -12,6 +12,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
+#include <cstring>
 #include <functional>
 #include <immintrin.h>
 #include <limits>
@@ -196,6 +198,20 @@ void forFrameBands(int count, int height, int maxBands, const std::function<void
 bool haveAvx2()
 {
     static const bool yes = __builtin_cpu_supports("avx2");
+    return yes;
+}
+
+/// Whether this process's malloc puts its main heap on transparent huge pages: started with
+/// glibc.malloc.hugetlb set (to other than 0) in GLIBC_TUNABLES, as `CUBIST_HUGE_PAGES=1 cubist
+/// analyze` runs. glibc advises only the main heap (sbrk), not its threads' arenas, so there
+/// the leaves are best allocated on the calling thread.
+bool mainHeapOnHugePages()
+{
+    static const bool yes = [] {
+        const char* t = std::getenv("GLIBC_TUNABLES");
+        const char* at = t ? std::strstr(t, "glibc.malloc.hugetlb=") : nullptr;
+        return at && at[std::strlen("glibc.malloc.hugetlb=")] != '0' && at[std::strlen("glibc.malloc.hugetlb=")] != '\0';
+    }();
     return yes;
 }
 
@@ -397,11 +413,21 @@ private:
         res.any = any;
     }
 
+    static std::unique_ptr<LeafT> newLeaf()
+    {
+        std::unique_ptr<LeafT> leaf(new LeafT(openvdb::PartialCreate(), openvdb::Coord(0), 0.0f, false));
+        leaf->buffer().allocate();
+        return leaf;
+    }
+
     void flush()
     {
         if (mInSlab == 0) return;
         const int z0 = mAdded - mInSlab, n = mInSlab;
         const std::size_t F = mNames.size(), B = std::size_t(mBx) * mBy;
+        if (mainHeapOnHugePages()) // its main heap is on huge pages: allocate from it
+            for (auto& leaf : mPool)
+                if (!leaf) leaf = newLeaf();
         std::vector<BlockResult> results(B * F);
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, B, 4), [&](const tbb::blocked_range<std::size_t>& r) {
             for (std::size_t b = r.begin(); b != r.end(); ++b) {
@@ -410,12 +436,9 @@ private:
                     // A leaf for a block whose last one went into a grid, allocated here, by the
                     // thread that fills it: its first touch (12 bytes a voxel for the three
                     // fields, most of the run's page faults) is shared by the threads, not
-                    // made serially before the pass.
+                    // made serially before the pass (unless on huge pages, above).
                     auto& slot = mPool[b * F + f];
-                    if (!slot) {
-                        slot.reset(new LeafT(openvdb::PartialCreate(), openvdb::Coord(0), 0.0f, false));
-                        slot->buffer().allocate();
-                    }
+                    if (!slot) slot = newLeaf();
                     LeafT& leaf = *slot;
                     leaf.setOrigin(openvdb::Coord(x0, y0, z0));
                     fill(f, x0, y0, n, leaf, results[b * F + f]);
@@ -449,6 +472,43 @@ private:
     }
 };
 
+/// Frames [t0, t1] of a colour grid into `out` (frame-major, 3 floats a pixel): the values
+/// volume::readFrames gives (a leaf's buffer where there is a leaf, else the tile or the
+/// background), each 8x8 column of leaves visited once per leaf depth, a leaf's buffer read
+/// through its pointer (not voxel by voxel through the tree) and written row by row.
+void readColourFrames(const openvdb::Vec3fGrid& grid, int W, int H, int t0, int t1, std::vector<float>& out)
+{
+    using LeafT = openvdb::Vec3fGrid::TreeType::LeafNodeType;
+    const int bx = (W + 7) / 8, by = (H + 7) / 8;
+    const std::size_t frameSize = std::size_t(W) * H * 3;
+    out.resize(frameSize * std::size_t(t1 - t0 + 1));
+    float* const dst = out.data();
+    tbb::parallel_for(tbb::blocked_range<int>(0, bx * by, 8), [&](const tbb::blocked_range<int>& r) {
+        auto acc = grid.getConstAccessor();
+        for (int b = r.begin(); b != r.end(); ++b) {
+            const int x0 = (b % bx) * 8, y0 = (b / bx) * 8;
+            const int xe = std::min(x0 + 8, W), ye = std::min(y0 + 8, H);
+            for (int z0 = t0 & ~7; z0 <= t1; z0 += 8) {
+                const int za = std::max(z0, t0), zb = std::min(z0 + 7, t1);
+                const LeafT* leaf = acc.probeConstLeaf(openvdb::Coord(x0, y0, z0));
+                const openvdb::Vec3f* data = leaf ? leaf->buffer().data() : nullptr;
+                for (int y = y0; y < ye; ++y)
+                    for (int x = x0; x < xe; ++x) {
+                        float* o = dst + (std::size_t(y) * W + x) * 3;
+                        for (int z = za; z <= zb; ++z) {
+                            const openvdb::Vec3f v = data ? data[((x & 7) << 6) | ((y & 7) << 3) | (z & 7)]
+                                                          : acc.getValue(openvdb::Coord(x, y, z));
+                            float* d = o + std::size_t(z - t0) * frameSize;
+                            d[0] = v[0];
+                            d[1] = v[1];
+                            d[2] = v[2];
+                        }
+                    }
+            }
+        }
+    });
+}
+
 /// Frame k of the colour field, linear RGB pre-smoothed in x and y, as CV_32FC3: prepare(lo,
 /// hi) makes frames lo..hi (several at once, in parallel), get(k) hands one out.
 class SmoothedFrames {
@@ -459,6 +519,11 @@ public:
         if (c.fieldType(mField) != volume::FieldType::Vec3)
             throw ValueError(c.info.source + ": field '" + mField + "' is not a colour (vec3) field (orientation "
                              "needs colour; importance alone takes a float field: --fields importance)");
+        mGrid = volume::vec3Grid(c, mField);
+        const std::size_t slab = std::size_t(c.info.width) * c.info.height * std::size_t(std::min(8, c.info.depth)) * 3;
+        checkMemory(double(slab) * sizeof(float), printable(c.info.source) + ": " +
+                                                      std::to_string(std::min(8, c.info.depth)) + " dense frame(s) of " +
+                                                      std::to_string(c.info.width) + "x" + std::to_string(c.info.height));
     }
     /// The largest |component| of the field (its recorded range), 1 for an all-zero field.
     double peakMagnitude() const
@@ -487,7 +552,7 @@ public:
             // blurred straight from the slab (a copy where the sigma is 0).
             const int slab = k & ~7;
             if (slab != mSlabStart) {
-                volume::readFrames(mCube, mField, slab, 8, mSlab);
+                readColourFrames(*mGrid, W, H, slab, std::min(mCube.info.depth, slab + 8) - 1, mSlab);
                 mSlabStart = slab;
             }
             std::vector<int> ks;
@@ -518,6 +583,7 @@ private:
     const Cube& mCube;
     std::string mField;
     double mSigma;
+    openvdb::Vec3fGrid::Ptr mGrid;
     std::map<int, cv::Mat> mCache;
     std::vector<cv::Mat> mSpare;
     std::vector<float> mSlab;
