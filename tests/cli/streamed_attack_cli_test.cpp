@@ -319,6 +319,15 @@ TEST(StreamedAttack, ALyingChunkedIndexOrChunkIsOneLineNeverWrongFrames)
     // restored, it reads
     const auto ok = runCubist({"slice", d / "c.vdb", "--time", "9", "-o", d / "s.png"});
     EXPECT_EQ(ok.status, 0) << ok.err;
+    // Sizes before memory: a cube of 1.6 MiB in chunks of 0.3 MiB, loaded whole under a 1 MiB
+    // budget, is refused before its chunks are read (each chunk alone fits); one chunk's frame is not.
+    const std::string seq = test::writePngSequence(d / "seq", 64, 48, 40);
+    ASSERT_EQ(runCubist({"ingest", seq, "-o", d / "c40.vdb", "--chunk-frames", "8"}).status, 0);
+    expectErrorLine(runCubistFor(30, {"--max-memory", "1M", "ingest", d / "c40.vdb", "-o", d / "x.vdb"}),
+                    {"c40.vdb", "64x48x40", "memory limit"});
+    EXPECT_FALSE(fs::exists(d / "x.vdb"));
+    const auto one = runCubist({"--max-memory", "1M", "slice", d / "c40.vdb", "--time", "33", "-o", d / "s33.png"});
+    EXPECT_EQ(one.status, 0) << one.err;
 }
 
 // ---- a field cache's index and chunks that lie ----

@@ -262,6 +262,26 @@ void checkChunk(const Cube& part, const std::string& chunk, const CubeInfo& info
     }
 }
 
+/// What a grid of `g`'s type takes beyond its leaves when it holds one leaf (root and internal
+/// nodes): each chunk's memUsage counts it once, the merged grid once in all.
+double treeOverhead(const openvdb::GridBase& g)
+{
+    if (g.isType<openvdb::FloatGrid>()) {
+        static const double o = [] {
+            openvdb::FloatTree t;
+            t.setValue(openvdb::Coord(0), 1.f);
+            return double(t.memUsage()) - double(sizeof(openvdb::FloatTree::LeafNodeType));
+        }();
+        return o;
+    }
+    static const double o = [] {
+        openvdb::Vec3fTree t;
+        t.setValue(openvdb::Coord(0), openvdb::Vec3f(1.f));
+        return double(t.memUsage()) - double(sizeof(openvdb::Vec3fTree::LeafNodeType));
+    }();
+    return o;
+}
+
 /// A chunked index (io.h: ChunkedVdbWriter): the chunks that the frames and window meet, each
 /// read clipped by the one-file reader and checked against the index, merged into one grid a
 /// field.
@@ -278,6 +298,22 @@ Cube loadChunks(const std::string& path, const openvdb::MetaMap& meta, const Cub
             hi[a] = std::min(hi[a], opts.window->max[a]);
         }
     const bool any = lo[0] <= hi[0] && lo[1] <= hi[1] && lo[2] <= hi[2];
+    // The memory budget for what is merged, as the one-file reader checks it: before any chunk
+    // is read, from what the index records of its fields (each chunk's own check below covers
+    // only that chunk); then the chunks' real sizes as they are merged, should the index lie.
+    const std::string dims = any ? std::to_string(hi[0] - lo[0] + 1) + "x" + std::to_string(hi[1] - lo[1] + 1) + "x" +
+                                       std::to_string(hi[2] - lo[2] + 1)
+                                 : std::string("0x0x0");
+    // (The index's file_mem_bytes sum its chunks' memUsage, each with its own upper nodes: one
+    // set is counted for the merged grid.)
+    const double box = double(info.width) * info.height * info.depth;
+    const double kept = any ? double(hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1) : 0.0;
+    double overhead = 0;
+    for (const auto& g : chosen) overhead += treeOverhead(*g);
+    const double share = box > 0 ? std::min(1.0, kept / box) : 1.0;
+    checkMemory(std::max(0.0, estimateBytes(chosen, info, share) - double(layout.N - 1) * overhead * share),
+                printable(path) + ": a " + dims + " cube");
+    double merged = overhead;
     std::vector<std::string> names;
     for (const auto& g : chosen) names.push_back(g->getName());
     std::vector<openvdb::GridBase::Ptr> acc(chosen.size());
@@ -289,6 +325,8 @@ Cube loadChunks(const std::string& path, const openvdb::MetaMap& meta, const Cub
         co.window = VoxelBox{{lo[0], lo[1], std::max(lo[2], first)}, {hi[0], hi[1], std::min(hi[2], last)}};
         const Cube part = loadVdbFile(cp, co, first, int(K));
         checkChunk(part, cp, info, path, chosen, first, K);
+        for (const auto& g : part.grids()->grids) merged += std::max(0.0, double(g->memUsage()) - treeOverhead(*g));
+        checkMemory(merged, printable(path) + ": a " + dims + " cube (its chunks to frame " + std::to_string(last) + ")");
         for (std::size_t i = 0; i < names.size(); ++i) {
             auto g = findGrid(part, names[i]);
             if (!acc[i]) {
