@@ -8,7 +8,10 @@
 // cubist is timed twice: sliceCube, which finds the leaves through the tree every slice, and
 // a CubeSlicer made once for the run (a viewer's way: the index of the cube's leaves is built
 // at its first slice, timed apart as cubist_slicer_index_ms, not in the slices' times); the
-// two give the same bits (checked before timing).
+// two give the same bits (checked before timing). And a third time, cubist_slicer_into: the
+// CubeSlicer writing into one image kept for the run, as vtkImageReslice writes into the array
+// it keeps between updates (vtkImageData::AllocateScalars reuses it), where the other two
+// allocate and zero a new image each slice; the same bits again.
 #include "common/bench_env.h"
 #include "common/synthetic_video.h"
 
@@ -101,6 +104,13 @@ void checkSamePlane(Setup& s, volume::Interp mode)
     if (mine.data.size() != reused.data.size() ||
         std::memcmp(mine.data.data(), reused.data.data(), mine.data.size() * sizeof(float)) != 0)
         fail(std::string("CubeSlicer and sliceCube (") + volume::toString(mode) + ") give different slices");
+    // Into an image of the same size holding other values (the timed loop's reuse): the same bits.
+    Image into(s.geom.width, s.geom.height, {"R", "G", "B"});
+    std::fill(into.data.begin(), into.data.end(), 7.0f);
+    s.slicer->slice(s.geom, opts, into);
+    if (into.data != mine.data || into.channels != mine.channels)
+        fail(std::string("CubeSlicer into a reused image and sliceCube (") + volume::toString(mode) +
+             ") give different slices");
     vtkImageReslice& r = *s.reslice[modeIndex(mode)];
     r.Update();
     vtkImageData* out = r.GetOutput();
@@ -182,6 +192,20 @@ void BM_SliceCubistReused(benchmark::State& state, volume::Interp mode)
     setCounters(state, tbb::info::default_concurrency());
 }
 
+/// Into one image kept for the run, as vtkImageReslice keeps its output's array between
+/// updates (vtkImageData::AllocateScalars reuses it): every pixel written each slice.
+void BM_SliceCubistInto(benchmark::State& state, volume::Interp mode)
+{
+    volume::SliceOptions opts;
+    opts.interp = mode;
+    Image img;
+    for (auto _ : state) {
+        gSetup->slicer->slice(gSetup->geom, opts, img);
+        benchmark::DoNotOptimize(img.data.data());
+    }
+    setCounters(state, tbb::info::default_concurrency());
+}
+
 void BM_SliceVtk(benchmark::State& state, volume::Interp mode)
 {
     vtkImageReslice& r = *gSetup->reslice[modeIndex(mode)];
@@ -247,6 +271,9 @@ int main(int argc, char** argv)
             ->UseRealTime()
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("ObliqueSlice/cubist_slicer" + suffix).c_str(), BM_SliceCubistReused, mode)
+            ->UseRealTime()
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("ObliqueSlice/cubist_slicer_into" + suffix).c_str(), BM_SliceCubistInto, mode)
             ->UseRealTime()
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("ObliqueSlice/vtkImageReslice" + suffix).c_str(), BM_SliceVtk, mode)

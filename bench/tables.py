@@ -94,16 +94,24 @@ def ingest(ctx, runs):
 
 
 def oblique(ctx, runs):
+    # cubist three ways, each against VTK in the same run: sliceCube (a new image, the leaves
+    # found through the tree), CubeSlicer (a new image, the cube's leaf index) and CubeSlicer
+    # into one image kept for the run (as vtkImageReslice keeps its output's array).
+    ways = (("sliceCube", "cubist"), ("CubeSlicer", "cubist_slicer"), ("CubeSlicer, image reused", "cubist_slicer_into"))
     rows, first = [], None
     for mode in ("nearest", "linear", "cubic"):
         suffix = "" if mode == "linear" else "/" + mode  # linear keeps its old names
-        mine, vtk = runs.get("ObliqueSlice/cubist" + suffix), runs.get("ObliqueSlice/vtkImageReslice" + suffix)
-        if not mine or not vtk:
+        vtk = runs.get("ObliqueSlice/vtkImageReslice" + suffix)
+        if not vtk:
             continue
-        first = first or mine
-        r = seconds(mine) / seconds(vtk)
-        rows.append([mode, fmt_time(seconds(mine)), fmt_time(seconds(vtk)), fmt_ratio(r),
-                     target(r <= 0.6, "<= 0.6x")])
+        for label, name in ways:
+            mine = runs.get(f"ObliqueSlice/{name}" + suffix)
+            if not mine:
+                continue
+            first = first or mine
+            r = seconds(mine) / seconds(vtk)
+            rows.append([mode, label, fmt_time(seconds(mine)), fmt_time(seconds(vtk)), fmt_ratio(r),
+                         target(r <= 0.6, "<= 0.6x")])
     if not rows:
         return None
     inside = first.get("inside", 0) * 100
@@ -116,13 +124,16 @@ def oblique(ctx, runs):
         return f"{mode} within {float(d):.1e} at {ctx.get('checked_pixels' + key)} pixels"
     checks = "; ".join(a for a in (agree(m) for m in ("nearest", "linear", "cubic")) if a)
     ties = ctx.get("tie_pixels_differing_nearest")
+    index = ctx.get("cubist_slicer_index_ms")
     return (f"### Oblique 640x480 slice against vtkImageReslice ({ctx.get('cube')} colour cube, "
             f"medians of {reps(first)})\n\n"
-            + table(["interpolation", "cubist sliceCube, Vec3 grid", "vtkImageReslice, 3-component float",
+            + table(["interpolation", "cubist", "cubist, Vec3 grid", "vtkImageReslice, 3-component float",
                      "ratio", "target"], rows)
             + f"\n\nPlane: {ctx.get('plane')}; {inside:.0f}% of its pixels lie inside the cube. "
             f"cubist: {ctx.get('cubist_threading')}; VTK: {ctx.get('vtk_threading')} (its default). "
-            f"Checked before timing, at the pixels whose taps all lie inside: {checks}"
+            + (f"CubeSlicer's first slice, its leaf index built: {float(index.split()[0]):.1f} ms (not in the "
+               "times above). " if index else "")
+            + f"Checked before timing, at the pixels whose taps all lie inside: {checks}"
             + (f" (nearest: {ties} pixels within 1e-4 voxel of a rounding tie pick the other voxel)" if ties else "")
             + ".")
 

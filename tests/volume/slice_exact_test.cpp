@@ -208,12 +208,24 @@ std::vector<SliceGeometry> planes(const CubeInfo& d)
     return out;
 }
 
-/// sliceCube's slices and CubeSlicer's (its leaf index built at the first) against the reference.
+/// An image that a slice into it must overwrite wholly: other channels, NaN at every value,
+/// at least `values` of them (more than a slice needs, so that its storage is reused).
+void spoil(Image& img, std::size_t values)
+{
+    img.width = 3;
+    img.height = 1;
+    img.channels = {"old"};
+    img.data.assign(std::max(img.data.size(), values + 7), std::nanf(""));
+}
+
+/// sliceCube's slices and CubeSlicer's (its leaf index built at the first) against the
+/// reference, each also into a reused image that held other values.
 template <typename GridT>
 void expectSlicesExact(const Cube& c, int comps, const std::string& name)
 {
     const auto grid = openvdb::gridPtrCast<GridT>(findGrid(c, "value"));
     const CubeSlicer slicer(c);
+    Image into; // kept across planes and modes, as a viewer's frame is
     int k = 0;
     for (const auto& g : planes(c.info)) {
         for (Interp mode : {Interp::Nearest, Interp::Linear, Interp::Cubic}) {
@@ -221,8 +233,18 @@ void expectSlicesExact(const Cube& c, int comps, const std::string& name)
             o.interp = mode;
             const Image want = referenceSlice(*grid, c.info, g, mode, comps);
             const std::string what = name + ", plane " + std::to_string(k) + ", " + toString(mode);
-            expectSameBits(sliceCube(c, g, o), want, what);
+            const Image fresh = sliceCube(c, g, o);
+            expectSameBits(fresh, want, what);
             expectSameBits(slicer.slice(g, o), want, what + ", CubeSlicer");
+            spoil(into, want.data.size());
+            sliceCube(c, g, o, into);
+            expectSameBits(into, want, what + ", into a reused image");
+            EXPECT_EQ(into.width, fresh.width);
+            EXPECT_EQ(into.height, fresh.height);
+            EXPECT_EQ(into.channels, fresh.channels) << what;
+            spoil(into, want.data.size());
+            slicer.slice(g, o, into);
+            expectSameBits(into, want, what + ", CubeSlicer into a reused image");
         }
         ++k;
     }
@@ -330,7 +352,16 @@ TEST(SliceExact, CubeSlicerSlicesExtraFieldsAndAlphaAsSliceCube)
             o.field = "value";
             o.extra = {"other"};
             o.alpha = true;
-            expectSameBits(slicer.slice(g, o), sliceCube(c, g, o), std::string("extra and alpha, ") + toString(mode));
+            const Image want = sliceCube(c, g, o);
+            expectSameBits(slicer.slice(g, o), want, std::string("extra and alpha, ") + toString(mode));
+            Image into;
+            spoil(into, want.data.size());
+            slicer.slice(g, o, into);
+            expectSameBits(into, want, std::string("extra and alpha into a reused image, ") + toString(mode));
+            EXPECT_EQ(into.channels, want.channels);
+            spoil(into, want.data.size());
+            sliceCube(c, g, o, into);
+            expectSameBits(into, want, std::string("sliceCube, extra and alpha into a reused image, ") + toString(mode));
         }
 }
 

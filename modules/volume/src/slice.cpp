@@ -217,7 +217,10 @@ VoxelBox sliceWindow(const std::vector<SliceGeometry>& geoms, const CubeInfo& d,
 
 namespace {
 
-Image sliceWith(const Cube& cube, const SliceGeometry& g, const SliceOptions& opts, Indices* indices)
+/// The slice into `img`: a new image when `reuse` is false; else img's storage is kept where
+/// it is large enough and every value is written.
+void sliceWith(const Cube& cube, const SliceGeometry& g, const SliceOptions& opts, Indices* indices, Image& img,
+               bool reuse)
 {
     if (g.width <= 0 || g.height <= 0) throw ValueError("slice has no pixels");
     const std::string field = opts.field.empty() ? cube.defaultField() : opts.field;
@@ -232,7 +235,23 @@ Image sliceWith(const Cube& cube, const SliceGeometry& g, const SliceOptions& op
     if (opts.alpha) names.push_back("A");
     checkMemory(double(g.width) * double(g.height) * sizeof(float) * double(names.size() + (opts.alpha ? 1 : 0)),
                 "a " + sizeText(g) + " slice image of " + std::to_string(names.size()) + " channels");
-    Image img(g.width, g.height, names);
+    if (reuse) {
+        img.width = g.width;
+        img.height = g.height;
+        img.channels = std::move(names);
+        img.data.resize(std::size_t(g.width) * std::size_t(g.height) * img.channels.size());
+        // Zeroed in parallel, in bands of 16 rows (the tiles'): the samples then overwrite
+        // lines already in cache. (Writing only the pixels outside the cube instead, in the
+        // tiles' pass, left each tile's stores to miss one after another: slower.)
+        const std::size_t row = std::size_t(g.width) * img.channels.size();
+        float* data = img.data.data();
+        tbb::parallel_for(tbb::blocked_range<int>(0, (g.height + 15) / 16), [&](const tbb::blocked_range<int>& r) {
+            const std::size_t j0 = std::size_t(r.begin()) * 16, j1 = std::min(std::size_t(r.end()) * 16, std::size_t(g.height));
+            std::memset(data + j0 * row, 0, (j1 - j0) * row * sizeof(float));
+        });
+    } else {
+        img = Image(g.width, g.height, std::move(names));
+    }
     sampleField(cube, field, g, opts.interp, img, 0, indices);
     for (std::size_t k = 0; k < opts.extra.size(); ++k)
         sampleField(cube, opts.extra[k], g, opts.interp, img, starts[k + 1], indices);
@@ -247,14 +266,20 @@ Image sliceWith(const Cube& cube, const SliceGeometry& g, const SliceOptions& op
                                                  ? (own ? a.at(i, j, 0) : 1.0f)
                                                  : 0.0f;
     }
-    return img;
 }
 
 } // namespace
 
 Image sliceCube(const Cube& cube, const SliceGeometry& g, const SliceOptions& opts)
 {
-    return sliceWith(cube, g, opts, nullptr);
+    Image img;
+    sliceWith(cube, g, opts, nullptr, img, false);
+    return img;
+}
+
+void sliceCube(const Cube& cube, const SliceGeometry& g, const SliceOptions& opts, Image& out)
+{
+    sliceWith(cube, g, opts, nullptr, out, true);
 }
 
 struct CubeSlicer::Impl {
@@ -272,7 +297,14 @@ CubeSlicer& CubeSlicer::operator=(CubeSlicer&&) noexcept = default;
 
 Image CubeSlicer::slice(const SliceGeometry& g, const SliceOptions& opts) const
 {
-    return sliceWith(*mImpl->cube, g, opts, &mImpl->indices);
+    Image img;
+    sliceWith(*mImpl->cube, g, opts, &mImpl->indices, img, false);
+    return img;
+}
+
+void CubeSlicer::slice(const SliceGeometry& g, const SliceOptions& opts, Image& out) const
+{
+    sliceWith(*mImpl->cube, g, opts, &mImpl->indices, out, true);
 }
 
 struct FieldSampler::Impl {

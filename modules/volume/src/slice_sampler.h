@@ -371,6 +371,23 @@ private:
         return e + (f - e) * fz;
     }
 
+    /// Tricubic's weights and taps at p, for either cubic(): per axis the Catmull-Rom weights
+    /// of floor(p) - 1 .. + 2 and those taps' leaf bits and offsets (axisTaps), their leaves
+    /// made ready in the block.
+    struct CubicTaps {
+        float wx[4], wy[4], wz[4];
+        unsigned bx[4], ox[4], by[4], oy[4], bz[4], oz[4];
+    };
+    __attribute__((always_inline)) void cubicTaps(const Vec3& p, CubicTaps& t)
+    {
+        const int x = floorInt(p.x), y = floorInt(p.y), z = floorInt(p.z);
+        catmullRom(float(p.x - x), t.wx);
+        catmullRom(float(p.y - y), t.wy);
+        catmullRom(float(p.z - z), t.wz);
+        const int b0 = axisTaps<4>(x - 1, mW, 6, t.bx, t.ox), b1 = axisTaps<4>(y - 1, mH, 3, t.by, t.oy),
+                  b2 = axisTaps<4>(z - 1, mD, 0, t.bz, t.oz);
+        need(b0, b1, b2, slotsUsed(t.bx[3], t.by[3], t.bz[3]));
+    }
 
 #if defined(__SSE2__)
     /// Tricubic with the four z taps of each (x, y) column as the lanes of a Quad: the sums
@@ -378,15 +395,10 @@ private:
     V cubic(const Vec3& p)
     {
         using Q = typename QuadOf<V>::type;
-        const int x = floorInt(p.x), y = floorInt(p.y), z = floorInt(p.z);
-        float wx[4], wy[4], wz[4];
-        catmullRom(float(p.x - x), wx);
-        catmullRom(float(p.y - y), wy);
-        catmullRom(float(p.z - z), wz);
-        unsigned bx[4], ox[4], by[4], oy[4], bz[4], oz[4];
-        const int b0 = axisTaps<4>(x - 1, mW, 6, bx, ox), b1 = axisTaps<4>(y - 1, mH, 3, by, oy),
-                  b2 = axisTaps<4>(z - 1, mD, 0, bz, oz);
-        need(b0, b1, b2, slotsUsed(bx[3], by[3], bz[3]));
+        CubicTaps t;
+        cubicTaps(p, t);
+        const auto &wx = t.wx, &wy = t.wy, &wz = t.wz;
+        const auto &bx = t.bx, &ox = t.ox, &by = t.by, &oy = t.oy, &bz = t.bz, &oz = t.oz;
         Q plane = Q::zero();
         if (bz[3] == 0 && oz[3] == oz[0] + 3) {
             // The four z taps are consecutive voxels of one leaf (or one constant's four copies).
@@ -415,15 +427,10 @@ private:
 #else
     V cubic(const Vec3& p)
     {
-        const int x = floorInt(p.x), y = floorInt(p.y), z = floorInt(p.z);
-        float wx[4], wy[4], wz[4];
-        catmullRom(float(p.x - x), wx);
-        catmullRom(float(p.y - y), wy);
-        catmullRom(float(p.z - z), wz);
-        unsigned bx[4], ox[4], by[4], oy[4], bz[4], oz[4];
-        const int b0 = axisTaps<4>(x - 1, mW, 6, bx, ox), b1 = axisTaps<4>(y - 1, mH, 3, by, oy),
-                  b2 = axisTaps<4>(z - 1, mD, 0, bz, oz);
-        need(b0, b1, b2, slotsUsed(bx[3], by[3], bz[3]));
+        CubicTaps t;
+        cubicTaps(p, t);
+        const auto &wx = t.wx, &wy = t.wy, &wz = t.wz;
+        const auto &bx = t.bx, &ox = t.ox, &by = t.by, &oy = t.oy, &bz = t.bz, &oz = t.oz;
         V sum = V(0);
         for (int k = 0; k < 4; ++k) {
             V plane = V(0);

@@ -14,6 +14,7 @@
 #include <memory>
 #include <tbb/enumerable_thread_specific.h>
 #include <type_traits>
+#include <vector>
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
@@ -87,10 +88,24 @@ public:
 
     LeafIndex(const GridT& grid, const int n[3])
     {
+        using LeafT = typename GridT::TreeType::LeafNodeType;
         const int bx = (n[0] + 7) >> 3, by = (n[1] + 7) >> 3, bz = (n[2] + 7) >> 3;
         sy = unsigned(bz);
         sx = sy * unsigned(by);
-        mLeaf.reset(new LeafRef<V>[std::size_t(bx) * sx]);
+        mLeaf.reset(new LeafRef<V>[std::size_t(bx) * sx]());
+        // The leaves first, from the tree's own list (no descent through the tree per entry);
+        // then the places without one, each its tile's or the background's value.
+        std::vector<const LeafT*> leaves;
+        leaves.reserve(grid.tree().leafCount());
+        grid.tree().getNodes(leaves);
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, leaves.size(), 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+            for (std::size_t k = r.begin(); k != r.end(); ++k) {
+                const openvdb::Coord o = leaves[k]->origin();
+                const int x = o.x() >> 3, y = o.y() >> 3, z = o.z() >> 3;
+                if (x < 0 || y < 0 || z < 0 || x >= bx || y >= by || z >= bz) continue;
+                mLeaf[std::size_t(x) * sx + std::size_t(y) * sy + std::size_t(z)] = {leaves[k]->buffer().data(), 511u};
+            }
+        });
         tbb::parallel_for(tbb::blocked_range<int>(0, bx), [&](const tbb::blocked_range<int>& r) {
             GridSampler<GridT> s(grid, n[0], n[1], n[2]);
             auto& constants = mConstants.local();
@@ -99,6 +114,7 @@ public:
                 for (int y = 0; y < by; ++y)
                     for (int z = 0; z < bz; ++z) {
                         LeafRef<V>& e = mLeaf[std::size_t(x) * sx + std::size_t(y) * sy + std::size_t(z)];
+                        if (e.data) continue; // a leaf's
                         V value;
                         if (const V* d = s.leafData(x, y, z, value)) {
                             e = {d, 511u};

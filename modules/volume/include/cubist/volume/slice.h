@@ -35,11 +35,16 @@ struct SliceOptions {
 /// after it. Pixels outside the cube are 0. Deterministic; parallel over rows (TBB).
 /// Tricubic uses Catmull-Rom weights and clamps taps at the cube's edges.
 Image sliceCube(const Cube&, const SliceGeometry&, const SliceOptions& = {});
+/// The same slice written into `out`, whose storage is reused where it is large enough (its
+/// size, channels and every value are set; nothing of its old contents is left): for a caller
+/// that slices frame after frame, it saves a new image's allocation and its zero fill.
+void sliceCube(const Cube&, const SliceGeometry&, const SliceOptions&, Image& out);
 
 /// sliceCube for a cube sliced many times (a viewer's): keeps, per field, an index of the
 /// buffers of all its leaves (16 bytes per 8^3 voxels; 2.9 MB for a 640x480x300 cube), built
-/// at the field's first slice (40-65 ms for that cube on 2 busy cores), so that a slice finds
-/// its leaves by arithmetic instead of through the tree. The same bits as sliceCube. Cubes of more than 2^22 leaves
+/// at the field's first slice (for that cube 20-80 ms on 2 cores under load 3 to 6, the first
+/// slice included: bench_slice_vs_vtk's cubist_slicer_index_ms), so that a slice finds its
+/// leaves by arithmetic instead of through the tree. The same bits as sliceCube. Cubes of more than 2^22 leaves
 /// get no index (slices as sliceCube's). Building an index reads every leaf's buffer pointer,
 /// so it loads the whole of a delay-loaded cube. The cube must outlive it and its grids must
 /// not change meanwhile. slice() may be called from several threads at once.
@@ -50,6 +55,8 @@ public:
     CubeSlicer(CubeSlicer&&) noexcept;
     CubeSlicer& operator=(CubeSlicer&&) noexcept;
     Image slice(const SliceGeometry&, const SliceOptions& = {}) const;
+    /// The same slice written into `out`, its storage reused (see sliceCube's overload).
+    void slice(const SliceGeometry&, const SliceOptions&, Image& out) const;
 
 private:
     struct Impl;
