@@ -46,6 +46,33 @@ TEST(RenderPlanes, TheSliceStyleOnAnyPlaneIsCubistSlice)
     }
 }
 
+TEST(RenderPlanes, EveryFrameOfASliceStyleRenderIsCubistSlice)
+{
+    // The style slices its first frame through sliceCube and the later ones through a
+    // CubeSlicer kept between frames: every frame must still be `cubist slice`'s.
+    test::TempDir d;
+    ASSERT_EQ(runCubist({"ingest", kSquare, "-o", d / "sq.vdb"}).status, 0);
+    auto r = runCubist({"render", "--style", "slice", d / "sq.vdb", "--float", "--time", "2:5", "-o", d / "r"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto files = test::listFiles(d / "r");
+    ASSERT_EQ(files.size(), 4u);
+    for (int t = 2; t <= 5; ++t) {
+        const std::string cut = d / ("c" + std::to_string(t) + ".exr");
+        r = runCubist({"slice", d / "sq.vdb", "--float", "--time", std::to_string(t), "-o", cut});
+        ASSERT_EQ(r.status, 0) << r.err;
+        for (const char* c : {"R", "G", "B"}) {
+            int w1, h1, w2, h2;
+            const auto a = channel(files[std::size_t(t - 2)], c, w1, h1), b = channel(cut, c, w2, h2);
+            ASSERT_EQ(w1, w2);
+            ASSERT_EQ(h1, h2);
+            ASSERT_EQ(a.size(), b.size());
+            int differ = 0;
+            for (std::size_t i = 0; i < a.size(); ++i) differ += a[i] != b[i];
+            EXPECT_EQ(differ, 0) << "time " << t << " channel " << c;
+        }
+    }
+}
+
 TEST(RenderPlanes, PlaneOptionsChooseTheFramesAndKeysAreInputs)
 {
     test::TempDir d;

@@ -27,6 +27,7 @@ private:
 std::unique_ptr<Backend> cpuBackend(bool idChannel) { return std::make_unique<CpuBackend>(idChannel); }
 
 Player::Player(style::Style& s, Backend& b, PlayerOptions o) : mStyle(s), mBackend(b), mOpt(std::move(o)) {}
+Player::~Player() = default;
 
 void Player::frame(double T, const std::optional<volume::SliceGeometry>& plane, Image& out)
 {
@@ -49,13 +50,22 @@ void Player::frame(double T, const std::optional<volume::SliceGeometry>& plane, 
         g = volume::resolvePlane(volume::PlaneSpec::time(std::clamp(t, 0.0, double(info.depth - 1))), info,
                                  mImage.width, mImage.height);
     }
-    std::vector<Image> extra;
+    const bool reuse = mFrames++ > 0;
+    std::size_t layers = 0;
     auto names = mImage.channels;
     const auto add = [&](const volume::Cube& c, const std::string& field, const std::string& channel) {
         volume::SliceOptions so;
         so.field = field;
-        extra.push_back(volume::sliceCube(c, g, so));
-        const Image& img = extra.back();
+        if (mLayers.size() <= layers) mLayers.resize(layers + 1);
+        Image& img = mLayers[layers++];
+        if (!reuse) {
+            volume::sliceCube(c, g, so, img);
+        } else {
+            auto it = std::find_if(mSlicers.begin(), mSlicers.end(), [&](const auto& e) { return e.first == &c; });
+            if (it == mSlicers.end())
+                it = mSlicers.insert(mSlicers.end(), {&c, std::make_unique<volume::CubeSlicer>(c)});
+            it->second->slice(g, so, img);
+        }
         if (img.width != mImage.width || img.height != mImage.height)
             throw ValueError(channel + " layer of " + std::to_string(img.width) + "x" + std::to_string(img.height) +
                              " for a frame of " + std::to_string(mImage.width) + "x" + std::to_string(mImage.height));
@@ -69,7 +79,7 @@ void Player::frame(double T, const std::optional<volume::SliceGeometry>& plane, 
     const int nc = mImage.numChannels(), oc = int(names.size());
     for (std::size_t k = 0; k < std::size_t(mImage.width) * mImage.height; ++k) {
         for (int c = 0; c < nc; ++c) out.data[k * oc + c] = mImage.data[k * nc + c];
-        for (std::size_t e = 0; e < extra.size(); ++e) out.data[k * oc + nc + e] = extra[e].data[k * extra[e].numChannels()];
+        for (std::size_t e = 0; e < layers; ++e) out.data[k * oc + nc + e] = mLayers[e].data[k * mLayers[e].numChannels()];
     }
 }
 

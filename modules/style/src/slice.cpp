@@ -8,6 +8,8 @@
 #include <cubist/volume/plane.h>
 #include <cubist/volume/slice.h>
 
+#include <memory>
+
 namespace cubist::style::detail {
 
 namespace {
@@ -53,23 +55,46 @@ public:
     }
 
 private:
-    void draw(const volume::SliceGeometry& geom, double t, DrawList& d) const
+    /// The frame's slice. A style draws frame after frame of one cube (a render, the viewer):
+    /// from its second slice on, through a CubeSlicer, whose leaf index (built at that slice)
+    /// the later frames share; the first through sliceCube, so that a one-frame render does
+    /// not build the index. Both give the same bits.
+    Image slice(const volume::SliceGeometry& geom, const volume::SliceOptions& so)
+    {
+        if (mSlices++ == 0) return volume::sliceCube(*mCube, geom, so);
+        if (!mSlicer) mSlicer = std::make_unique<volume::CubeSlicer>(*mCube);
+        return mSlicer->slice(geom, so);
+    }
+
+    void draw(const volume::SliceGeometry& geom, double t, DrawList& d)
     {
         volume::SliceOptions so;
         so.interp = mInterp;
-        const Image img = volume::sliceCube(*mCube, geom, so);
+        Image img = slice(geom, so);
         auto tex = std::make_shared<Texture>();
         tex->width = img.width;
         tex->height = img.height;
         tex->channels = 3;
         tex->name = "slice t=" + std::to_string(t);
-        tex->data.resize(std::size_t(img.width) * img.height * 3);
         const int nc = img.numChannels();
-        for (std::size_t i = 0; i < std::size_t(img.width) * img.height; ++i) {
-            Rgb c;
-            for (int k = 0; k < 3; ++k) c[k] = img.data[i * nc + (nc >= 3 ? k : 0)];
-            c = saturate(c, mP.saturation);
-            for (int k = 0; k < 3; ++k) tex->data[i * 3 + k] = c[k];
+        const std::size_t n = std::size_t(img.width) * img.height;
+        if (nc == 3) {
+            // R, G, B already: saturated in place (saturate(c, 1) is c), the buffer handed on.
+            if (mP.saturation != 1)
+                for (std::size_t i = 0; i < n; ++i) {
+                    Rgb c{img.data[i * 3], img.data[i * 3 + 1], img.data[i * 3 + 2]};
+                    c = saturate(c, mP.saturation);
+                    for (int k = 0; k < 3; ++k) img.data[i * 3 + k] = c[k];
+                }
+            tex->data = std::move(img.data);
+        } else {
+            tex->data.resize(n * 3);
+            for (std::size_t i = 0; i < n; ++i) {
+                Rgb c;
+                for (int k = 0; k < 3; ++k) c[k] = img.data[i * nc + (nc >= 3 ? k : 0)];
+                c = saturate(c, mP.saturation);
+                for (int k = 0; k < 3; ++k) tex->data[i * 3 + k] = c[k];
+            }
         }
         d = DrawList{};
         d.width = geom.width;
@@ -85,6 +110,8 @@ private:
     double mShift;
     const volume::Cube* mCube;
     volume::Interp mInterp;
+    long mSlices = 0;
+    std::unique_ptr<volume::CubeSlicer> mSlicer;
 };
 
 } // namespace

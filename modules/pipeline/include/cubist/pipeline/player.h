@@ -11,10 +11,12 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <utility>
 #include <vector>
 
 namespace cubist::volume {
 class Cube;
+class CubeSlicer;
 }
 
 namespace cubist::pipeline {
@@ -46,6 +48,7 @@ struct PlayerOptions {
 class Player {
 public:
     Player(style::Style&, Backend&, PlayerOptions = {});
+    ~Player();
     /// Output frame T: the style's own time plane (Style::frame(T)) when `plane` is empty,
     /// else the solids cut by that plane.
     void frame(double T, const std::optional<volume::SliceGeometry>& plane, Image& out);
@@ -58,6 +61,12 @@ private:
     PlayerOptions mOpt;
     draw::DrawList mList;
     Image mImage;
+    /// The importance and data layers: their images, kept between frames, and from the second
+    /// frame on a CubeSlicer per cube (its leaf indices shared by the later frames; the first
+    /// frame's layers through sliceCube, so that a one-frame render builds no index).
+    std::vector<Image> mLayers;
+    std::vector<std::pair<const volume::Cube*, std::unique_ptr<volume::CubeSlicer>>> mSlicers;
+    long mFrames = 0;
 };
 
 /// Plays `count` output frames T = first, first + 1, ...: frame i on planes[i] when planes
