@@ -374,6 +374,15 @@ TEST(StreamedAttack, ADamagedChunkOfAFieldCacheIsAMissRecomputedNeverAHit)
         EXPECT_TRUE(chunkBytes(d / "cache") == ref) << "the recomputed chunks differ";
         EXPECT_EQ(shapeOf(d / "cache").size(), 8u) << "the damaged chunk's folder stays"; // 2 tags, 2 indexes, 4 chunks
     }
+    // The index replaced by a FIFO: a miss recomputed, and the chunk folder that it named, which
+    // no index names now, removed with the new index in place.
+    fs::remove(imp);
+    ASSERT_EQ(::mkfifo(imp.c_str(), 0600), 0);
+    const auto fifo = runCubistFor(60, analyze);
+    ASSERT_EQ(fifo.status, 0) << fifo.err;
+    EXPECT_NE(fifo.err.find("FIFO"), std::string::npos) << fifo.err;
+    EXPECT_TRUE(chunkBytes(d / "cache") == ref) << "the recomputed chunks differ, or the old ones stay";
+    EXPECT_EQ(shapeOf(d / "cache").size(), 8u);
     // A grow that streams the same fields (importance density along the orientation) finds a
     // damaged chunk too, and recomputes it.
     fs::remove(chunkDirOf(imp) + "/chunk_000008.vdb");

@@ -131,6 +131,39 @@ void removeKilledChunkFolders(const fs::path& index)
         if (removeStaleTemporaries(d.string()) > 0) fs::remove(d, ec); // only when empty
 }
 
+/// After an index of `index` was committed naming the folder `current`: its other chunk
+/// folders (NAME.chunks-TOKEN beside it, not links) that hold only chunk files
+/// (chunk_NNNNNN.vdb) and temporaries of processes that are gone, which no index names any
+/// more (the index that named one was replaced by a FIFO or a folder and then by this one, or
+/// a run was killed between its chunks' renames and its index's), are removed. A folder
+/// holding anything else (a live writer's temporaries, a file not cubist's) stays.
+void removeUnnamedChunkFolders(const fs::path& index, const std::string& current)
+{
+    const std::string prefix = index.filename().string() + ".chunks-";
+    const fs::path parent = index.parent_path().empty() ? fs::path(".") : index.parent_path();
+    std::error_code ec;
+    std::vector<fs::path> dirs;
+    for (fs::directory_iterator it(parent, ec), end; !ec && it != end; it.increment(ec)) {
+        const std::string name = it->path().filename().string();
+        std::error_code sec;
+        if (name != current && name.rfind(prefix, 0) == 0 && fs::is_directory(fs::symlink_status(it->path(), sec)))
+            dirs.push_back(it->path());
+    }
+    for (const auto& d : dirs) {
+        removeStaleTemporaries(d.string());
+        bool onlyChunks = true;
+        std::error_code dec;
+        for (fs::directory_iterator it(d, dec), end; onlyChunks && !dec && it != end; it.increment(dec)) {
+            const std::string n = it->path().filename().string();
+            std::error_code sec;
+            onlyChunks = fs::is_regular_file(fs::symlink_status(it->path(), sec)) && n.size() == 16 &&
+                         n.rfind("chunk_", 0) == 0 && n.substr(12) == ".vdb" &&
+                         std::all_of(n.begin() + 6, n.begin() + 12, [](char c) { return c >= '0' && c <= '9'; });
+        }
+        if (onlyChunks && !dec) fs::remove_all(d, ec);
+    }
+}
+
 } // namespace
 
 ChunkedVdbWriter::ChunkedVdbWriter(std::string path, int chunkFrames, const VdbWriteOptions& opts, std::vector<std::string> inputs)
@@ -252,6 +285,7 @@ void ChunkedVdbWriter::commit()
     const std::string& oldDir = m.oldDir;
     if (!oldDir.empty() && oldDir != m.dirName && oldDir.rfind(prefix, 0) == 0 && oldDir.find('/') == std::string::npos)
         fs::remove_all(fs::path(m.path).parent_path() / oldDir, ec);
+    removeUnnamedChunkFolders(fs::path(m.path), m.dirName);
 }
 
 Cube cubeFrames(const Cube& cube, int first, int last, int shift)

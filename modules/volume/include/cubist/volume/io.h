@@ -167,9 +167,10 @@ void saveVdb(const Cube&, const std::string& path, const VdbWriteOptions& = {});
 /// Frames go in order, one chunk at a time, so memory is one chunk's, whatever the length.
 /// Nothing appears unless finish() succeeds: the chunks are temporaries until then (removed on
 /// an error or an interrupt); then the chunks, then the index, are renamed into place, and the
-/// chunk folder of an index this one replaces is removed. Chunk folders of PATH left by a
-/// writer that was killed (kill -9: only temporaries of processes that are gone in them) are
-/// removed when a new writer of PATH starts.
+/// chunk folder of an index this one replaces is removed, and so is any other chunk folder of
+/// PATH that holds only chunk files and temporaries of processes that are gone (no index names
+/// it now). Chunk folders of PATH left by a writer that was killed (kill -9: only temporaries
+/// of processes that are gone in them) are removed when a new writer of PATH starts.
 class ChunkedVdbWriter {
 public:
     /// chunkFrames: K, a multiple of 8 (one leaf deep) in 8..kMaxVolumeSide. `inputs`: files
