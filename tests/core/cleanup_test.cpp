@@ -54,3 +54,22 @@ TEST(Cleanup, TheFirstOutputIntoAFolderSweepsIt)
     EXPECT_FALSE(fs::exists(stale));
     EXPECT_TRUE(fs::exists(d / "c.vdb"));
 }
+
+TEST(Cleanup, CreateTemporaryFolderMakesAndRegistersAtOnce)
+{
+    test::TempDir d;
+    std::error_code ec;
+    const std::string a = d / "a";
+    EXPECT_TRUE(createTemporaryFolder(a, ec));
+    EXPECT_FALSE(ec);
+    EXPECT_TRUE(std::filesystem::is_directory(a));
+    unregisterTemporary(a);
+    EXPECT_FALSE(createTemporaryFolder(a, ec)) << "it exists: not made, not ours";
+    EXPECT_FALSE(ec) << ec.message();
+    EXPECT_FALSE(createTemporaryFolder(d / "missing/b", ec));
+    EXPECT_EQ(ec, std::errc::no_such_file_or_directory);
+    test::spit(d / "file", "x");
+    EXPECT_FALSE(createTemporaryFolder(d / "file", ec));
+    EXPECT_EQ(ec, std::errc::file_exists) << "a file in the way is an error, as create_directory says";
+    EXPECT_FALSE(std::filesystem::is_directory(d / "missing"));
+}

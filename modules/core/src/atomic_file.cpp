@@ -60,7 +60,9 @@ AtomicFile::AtomicFile(std::string target) : mTarget(std::move(target))
     }
     for (auto it = missing.rbegin(); it != missing.rend(); ++it) {
         std::error_code ec;
-        if (!fs::create_directory(*it, ec) && ec) {
+        // made and registered at once (a signal's cleanup finds it registered, or it is never made)
+        const bool made = createTemporaryFolder(it->string(), ec);
+        if (!made && ec) {
             for (auto& d : mCreatedDirs) {
                 fs::remove(d, ec);
                 unregisterTemporary(d);
@@ -68,8 +70,8 @@ AtomicFile::AtomicFile(std::string target) : mTarget(std::move(target))
             throw IoError(mTarget + ": cannot create folder " + it->string() + " (" +
                           ec.message() + ")");
         }
+        if (!made) continue; // made meanwhile by another writer: not ours to remove
         mCreatedDirs.insert(mCreatedDirs.begin(), it->string());
-        registerTemporary(it->string(), true);
     }
     if (!fs::is_directory(dir))
         throw IoError(mTarget + ": " + dir.string() + " is not a folder");

@@ -11,6 +11,7 @@
 #include <mutex>
 #include <pthread.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <string>
 #include <thread>
 #include <unistd.h>
@@ -83,6 +84,22 @@ void registerTemporary(const std::string& path, bool folder)
     Registry& r = registry();
     std::lock_guard<std::mutex> lock(r.m);
     r.paths.emplace_back(path, folder);
+}
+
+bool createTemporaryFolder(const std::string& path, std::error_code& ec)
+{
+    Registry& r = registry();
+    std::lock_guard<std::mutex> lock(r.m);
+    ec.clear();
+    if (::mkdir(path.c_str(), 0777) != 0) {
+        const int err = errno;
+        struct stat st {};
+        if (err != EEXIST || ::stat(path.c_str(), &st) != 0 || !S_ISDIR(st.st_mode))
+            ec = std::error_code(err, std::generic_category()); // as std::filesystem::create_directory
+        return false;
+    }
+    r.paths.emplace_back(path, true);
+    return true;
 }
 
 void unregisterTemporary(const std::string& path)

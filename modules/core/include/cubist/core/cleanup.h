@@ -3,6 +3,7 @@
 // folders it created here; an interrupted run (SIGINT, SIGTERM, SIGHUP) removes them before it
 // exits, and a run after a kill -9 removes the temporaries of processes that are gone.
 #include <string>
+#include <system_error>
 
 namespace cubist {
 
@@ -16,6 +17,12 @@ void installInterruptCleanup();
 /// A temporary file, or a folder created for outputs (removed only if empty), that the
 /// interrupt handler removes. Thread-safe.
 void registerTemporary(const std::string& path, bool folder = false);
+/// Creates the folder `path` (its parent must exist) and registers it as registerTemporary
+/// does, both under the registry's lock, so that an interrupt's cleanup either finds it
+/// registered or it is never made (the cleanup holds the lock until the process exits).
+/// Returns false, registering nothing, when it exists already (ec clear) or cannot be made
+/// (ec set). Thread-safe.
+bool createTemporaryFolder(const std::string& path, std::error_code& ec);
 /// Forgets a registered path (committed, or removed by its owner). Thread-safe.
 void unregisterTemporary(const std::string& path);
 
