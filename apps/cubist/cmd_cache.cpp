@@ -59,7 +59,9 @@ void printFolder(const analysis::CacheFolderInfo& f, const std::string& indent)
         std::printf("%s  %-34s %10s  last use %s%s\n", indent.c_str(),
                     printable(fs::path(file.path).filename().string()).c_str(), formatBytes(double(file.bytes)).c_str(),
                     when(file.lastUseNs).c_str(),
-                    file.chunks > 0 ? ("  (" + plural(std::size_t(file.chunks), "chunk", "chunks") + ")").c_str() : "");
+                    file.chunks > 0   ? ("  (" + plural(std::size_t(file.chunks), "chunk", "chunks") + ")").c_str()
+                    : file.chunkFolder ? "  (no chunk: left by a killed run)"
+                                       : "");
     for (const auto& t : f.temporaries)
         std::printf("%s  %-34s %10s  (a temporary)\n", indent.c_str(), printable(fs::path(t).filename().string()).c_str(), "");
     for (const auto& o : f.others)

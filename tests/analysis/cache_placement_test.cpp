@@ -331,6 +331,34 @@ TEST_F(CachePlacement, ClearRemovesOnlyCubistsFiles)
     EXPECT_FALSE(fs::exists(dir));
 }
 
+TEST_F(CachePlacement, AKilledRunsChunkFolderIsListedWithItsBytesAndCleared)
+{
+    // A streamed analyze killed (-9) before its first chunk was committed leaves a chunk folder
+    // holding only its dead temporary: cubist's, listed with that temporary's bytes and time,
+    // and removed by clear.
+    const std::string input = clip(mTmp / "in/clip.vdb");
+    auto c = volume::loadCube(input);
+    AnalysisRequest r;
+    r.importance = true;
+    ensureFields(c, input, r);
+    const std::string dir = cacheDir(input);
+    const std::string chunks = dir + "/orientation-0123456789abcdef.vdb.chunks-0a1b2c3d";
+    fs::create_directory(chunks);
+    test::spit(chunks + "/.chunk_000000.cubist-tmp-999999999-0.vdb", std::string(5000, 'x')); // no such process
+    const auto info = inspectCacheFolder(dir);
+    const CacheFileInfo* left = nullptr;
+    for (const auto& f : info.files)
+        if (f.path == chunks) left = &f;
+    ASSERT_NE(left, nullptr) << "the leftover chunk folder is listed as cubist's";
+    EXPECT_TRUE(left->chunkFolder);
+    EXPECT_EQ(left->chunks, 0);
+    EXPECT_EQ(left->bytes, 5000u);
+    EXPECT_GT(left->lastUseNs, std::int64_t(1000000000) * 1000000000) << "its temporary's time, not 1970";
+    const auto rep = clearCacheFolder(dir);
+    EXPECT_FALSE(fs::exists(chunks)) << "cleared with the folder's other files";
+    EXPECT_TRUE(rep.folderRemoved);
+}
+
 TEST_F(CachePlacement, CacheFileNames)
 {
     for (const char* yes : {"importance.vdb", "orientation.vdb", "flow.vdb", "CACHEDIR.TAG", "worms-0123456789abcdef.cbs",

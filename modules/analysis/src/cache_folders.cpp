@@ -206,7 +206,7 @@ long chunkTemporaryPid(const std::string& name)
 /// progress), -1 when anything else is there (not cubist's, never removed).
 int inspectChunkDir(const std::string& dir, CacheFileInfo& f)
 {
-    f = {dir, 0, 0, 0};
+    f = {dir, 0, 0, 0, true};
     std::error_code ec;
     int state = 1;
     for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
@@ -220,6 +220,8 @@ int inspectChunkDir(const std::string& dir, CacheFileInfo& f)
             ++f.chunks;
         } else if (const long pid = chunkTemporaryPid(name); pid > 0) {
             if (!processGone(pid)) state = 0;
+            f.bytes += std::uint64_t(s.st_size); // a killed run's: its bytes and time count
+            f.lastUseNs = std::max(f.lastUseNs, lastUseOf(s));
         } else {
             return -1;
         }
@@ -305,7 +307,7 @@ ClearReport clearInspected(const CacheFolderInfo& info)
     std::stable_partition(files.begin(), files.end(),
                           [](const CacheFileInfo& f) { return fs::path(f.path).filename() != kTag; });
     for (const auto& f : files) {
-        if (f.chunks > 0) { // a chunk folder: its chunk files and dead temporaries, then itself
+        if (f.chunkFolder) { // a chunk folder: its chunk files and dead temporaries, then itself
             CacheFileInfo now;
             if (inspectChunkDir(f.path, now) != 1) {
                 r.kept.push_back(f.path + " (changed since it was listed)");

@@ -120,8 +120,11 @@ struct CacheFileInfo {
     std::uint64_t bytes = 0;
     std::int64_t lastUseNs = 0; ///< the later of access and modification time, ns since 1970
     /// A chunked field's chunk folder (GROUP-KEY.vdb.chunks-TOKEN, beside its index):
-    /// `bytes` and `lastUseNs` are its chunk files' (chunk_NNNNNN.vdb), removed with it.
+    /// `bytes` and `lastUseNs` are its chunk files' (chunk_NNNNNN.vdb) and the temporaries
+    /// that killed runs left in it, removed with it; `chunks` counts the chunk files (0: a
+    /// killed run's leftover).
     int chunks = 0;
+    bool chunkFolder = false;
 };
 struct CacheFolderInfo {
     std::string dir;
