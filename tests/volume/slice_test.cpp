@@ -13,6 +13,13 @@ using namespace cubist;
 using namespace cubist::volume;
 
 namespace {
+/// Options with `interp` and the rest at their defaults.
+volume::SliceOptions by(volume::Interp interp)
+{
+    volume::SliceOptions o;
+    o.interp = interp;
+    return o;
+}
 double ramp(double x, double y, double z) { return 0.75 * x - 1.25 * y + 2.0 * z + 10; }
 double smooth(double x, double y, double z)
 {
@@ -52,7 +59,7 @@ TEST(Slice, TrilinearReproducesALinearRampExactly)
         EXPECT_NEAR(sampleAt(c, "value", p, Interp::Linear)[0], ramp(p.x, p.y, p.z), 2e-5 * 64);
     }
     const auto g = resolvePlane(PlaneSpec::pointNormal({20, 15, 10}, {0.3, -0.2, 1}), c.info, 64, 48);
-    const Image img = sliceCube(c, g, {Interp::Linear});
+    const Image img = sliceCube(c, g, by(Interp::Linear));
     for (int j = 0; j < g.height; ++j)
         for (int i = 0; i < g.width; ++i) {
             const Vec3 p = g.pixelCenter(i, j);
@@ -94,7 +101,7 @@ TEST(Slice, ObliquePlaneLandsWhereGeometrySays)
         return (x == hot.x && y == hot.y && z == hot.z) ? 1.0 : 0.0;
     });
     const auto g = resolvePlane(PlaneSpec::pointNormal(hot, {0.4, -0.7, 1}), c.info);
-    const Image img = sliceCube(c, g, {Interp::Nearest});
+    const Image img = sliceCube(c, g, by(Interp::Nearest));
     int lit = 0;
     for (int j = 0; j < g.height; ++j)
         for (int i = 0; i < g.width; ++i) {
@@ -141,9 +148,9 @@ TEST(Slice, DeterministicAcrossThreadCounts)
     Image one, many;
     {
         tbb::global_control limit(tbb::global_control::max_allowed_parallelism, 1);
-        one = sliceCube(c, g, {Interp::Cubic});
+        one = sliceCube(c, g, by(Interp::Cubic));
     }
-    many = sliceCube(c, g, {Interp::Cubic});
+    many = sliceCube(c, g, by(Interp::Cubic));
     EXPECT_EQ(one.data, many.data);
 }
 
