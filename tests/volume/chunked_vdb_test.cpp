@@ -5,6 +5,7 @@
 #include <cubist/volume/io.h>
 #include <cubist/volume/vdb.h>
 
+#include "color_fixtures.h"
 #include "detail/grid_builder.h"
 #include "test_support.h"
 
@@ -24,13 +25,7 @@ volume::Cube testCube(int D)
 {
     const int W = 37, H = 23;
     volume::Cube cube;
-    cube.info.kind = "video";
-    cube.info.width = W;
-    cube.info.height = H;
-    cube.info.depth = cube.info.sourceFrames = D;
-    cube.info.fps = 24;
-    cube.info.source = "generated";
-    cube.info.colorSpace = "linear-srgb";
+    cube.info = test::videoInfo(W, H, D, "generated");
     volume::detail::SlabBuilder c(W, H, 3, volume::kColorField, "generated"), a(W, H, 1, volume::kAlphaField, "generated");
     std::vector<float> rgb(std::size_t(W) * H * 3), al(std::size_t(W) * H);
     for (int z = 0; z < D; ++z) {
