@@ -35,6 +35,21 @@ SolidsFile sample()
     }
     return f;
 }
+void expectSame(const Solid& a, const Solid& b)
+{
+    EXPECT_EQ(a.kind, b.kind);
+    EXPECT_EQ(a.id, b.id);
+    EXPECT_EQ(a.t0, b.t0);
+    EXPECT_EQ(a.t1, b.t1);
+    ASSERT_EQ(a.tracks.size(), b.tracks.size());
+    for (std::size_t j = 0; j < a.tracks.size(); ++j) {
+        EXPECT_EQ(a.tracks[j].first, b.tracks[j].first);
+        EXPECT_TRUE(a.tracks[j].second.layout == b.tracks[j].second.layout);
+        EXPECT_EQ(a.tracks[j].second.control, b.tracks[j].second.control);
+        EXPECT_EQ(a.tracks[j].second.lo, b.tracks[j].second.lo);
+        EXPECT_EQ(a.tracks[j].second.hi, b.tracks[j].second.hi);
+    }
+}
 void expectIoError(const std::string& path, const std::string& part)
 {
     try {
@@ -55,19 +70,7 @@ TEST(SolidsFile, RoundTripsExactly)
     const SolidsFile g = readSolids(d / "a.cbs");
     EXPECT_EQ(g.metadata, f.metadata);
     ASSERT_EQ(g.solids.size(), f.solids.size());
-    for (std::size_t k = 0; k < f.solids.size(); ++k) {
-        const auto &a = f.solids[k], &b = g.solids[k];
-        EXPECT_EQ(a.kind, b.kind);
-        EXPECT_EQ(a.id, b.id);
-        EXPECT_EQ(a.t0, b.t0);
-        EXPECT_EQ(a.t1, b.t1);
-        ASSERT_EQ(a.tracks.size(), b.tracks.size());
-        for (std::size_t j = 0; j < a.tracks.size(); ++j) {
-            EXPECT_EQ(a.tracks[j].first, b.tracks[j].first);
-            EXPECT_TRUE(a.tracks[j].second.layout == b.tracks[j].second.layout);
-            EXPECT_EQ(a.tracks[j].second.control, b.tracks[j].second.control); // bit for bit
-        }
-    }
+    for (std::size_t k = 0; k < f.solids.size(); ++k) expectSame(f.solids[k], g.solids[k]); // bit for bit
     writeSolids(SolidsFile{}, d / "empty.cbs");
     EXPECT_TRUE(readSolids(d / "empty.cbs").solids.empty());
 }
@@ -156,23 +159,6 @@ TEST(SolidsWriter, AnUnfinishedWriterLeavesNothing)
     EXPECT_TRUE(fs::is_empty(d.path()));
 }
 
-namespace {
-void expectSame(const Solid& a, const Solid& b)
-{
-    EXPECT_EQ(a.kind, b.kind);
-    EXPECT_EQ(a.id, b.id);
-    EXPECT_EQ(a.t0, b.t0);
-    EXPECT_EQ(a.t1, b.t1);
-    ASSERT_EQ(a.tracks.size(), b.tracks.size());
-    for (std::size_t j = 0; j < a.tracks.size(); ++j) {
-        EXPECT_EQ(a.tracks[j].first, b.tracks[j].first);
-        EXPECT_TRUE(a.tracks[j].second.layout == b.tracks[j].second.layout);
-        EXPECT_EQ(a.tracks[j].second.control, b.tracks[j].second.control);
-        EXPECT_EQ(a.tracks[j].second.lo, b.tracks[j].second.lo);
-        EXPECT_EQ(a.tracks[j].second.hi, b.tracks[j].second.hi);
-    }
-}
-} // namespace
 
 TEST(SolidsReader, ReadsEachSolidAsReadSolidsDoesAndFindsThoseMeetingATimeSpan)
 {
