@@ -87,6 +87,14 @@ std::optional<solids::SolidsFile> probeSolids(const std::string& input, const st
     }
 }
 
+/// The metadata of a cached solids file: its kind, input, cache key and recipe.
+std::string cacheMetadata(const std::string& input, const std::string& kind, const std::string& key,
+                          const std::string& recipeJson)
+{
+    return nlohmann::json{{"kind", kind}, {"input", input}, {"cache_key", key}, {"recipe", nlohmann::json::parse(recipeJson)}}
+        .dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 /// Solids made from a cube are cached beside its derived fields (analysis::locateCache), as
 /// <cache folder>/<kind>-<key>.cbs, keyed by the keys of the fields they were made from
 /// and by their recipe (cacheKey in recipes.h: its hash and the keys of those fields); a file with another key, or one that cannot
@@ -112,9 +120,7 @@ std::vector<solids::Solid> cachedSolids(const std::string& input, const std::str
     }
     solids::SolidsFile f;
     f.solids = make();
-    f.metadata = nlohmann::json{{"kind", kind}, {"input", input}, {"cache_key", key},
-                                {"recipe", nlohmann::json::parse(recipeJson)}}.dump(
-        -1, ' ', false, nlohmann::json::error_handler_t::replace);
+    f.metadata = cacheMetadata(input, kind, key, recipeJson);
     try {
         solids::writeSolids(f, file);
         for (auto& n : analysis::cacheFileWritten(input, file)) notes.push_back(std::move(n));
@@ -163,9 +169,7 @@ streamedSolidsFile(const std::string& input, const std::string& kind, const std:
             notes.push_back(std::string(e.what()) + "; remade");
         }
     }
-    const std::string metadata = nlohmann::json{{"kind", kind}, {"input", input}, {"cache_key", key},
-                                                {"recipe", nlohmann::json::parse(recipeJson)}}.dump(
-        -1, ' ', false, nlohmann::json::error_handler_t::replace);
+    const std::string metadata = cacheMetadata(input, kind, key, recipeJson);
     {
         solids::SolidsWriter out(file, metadata);
         make([&](solids::Solid&& s) { out.add(s); });
