@@ -107,8 +107,9 @@ TEST(Fields, DegenerateCubesGiveFiniteResults)
         for (int t = 0; t < s.d; ++t)
             for (const char* f : {kImportanceField, kOrientationField, kCoherenceField})
                 for (float v : frame(c, f, t)) ASSERT_TRUE(std::isfinite(v)) << f;
-        if (s.w * s.h * s.d > 1) // the ramp varies wherever there is a neighbour
+        if (s.w * s.h * s.d > 1) { // the ramp varies wherever there is a neighbour
             for (float v : frame(c, kImportanceField, 0)) EXPECT_GT(v, 0.0f);
+        }
     }
 }
 
@@ -255,7 +256,8 @@ TEST(FieldKernels, FinishWindowIsTheTemporalSumThenTheDefinition)
                 sum[i] = s;
             }
             detail::temporalSum(scratch2.data(), src.data(), w.data(), nsrc, off, 4 * n);
-            EXPECT_EQ(0, std::memcmp(scratch2.data(), sum.data(), sum.size() * sizeof(double))) << nsrc << " frames";
+            // (an empty row's data() may be null, which memcmp must not be given)
+            EXPECT_TRUE(n == 0 || std::memcmp(scratch2.data(), sum.data(), sum.size() * sizeof(double)) == 0) << nsrc << " frames";
             std::vector<float> imp(n, 7), ang(n, 7), coh(n, 7), imp2(n, 7), ang2(n, 7), coh2(n, 7);
             detail::finishWindow(src.data(), w.data(), nsrc, off, n, 1e-10, imp.data(), ang.data(), coh.data(),
                                  scratch.data());
