@@ -64,8 +64,9 @@ std::string trackPayload(std::uint32_t n, std::uint32_t have)
     return p;
 }
 
-/// readSolids fails with an IoError naming the file and `part`, and SolidsReader (which reads
-/// the file through a buffer, a solid at a time) with the same message.
+/// readSolids fails with an IoError naming the file and `part`, and SolidsReader with the same
+/// message, both as it reads a large file (through a buffer, a solid at a time) and a small one
+/// (its bytes held).
 void expectRefused(const std::string& bytes, const std::string& part)
 {
     test::TempDir d;
@@ -79,12 +80,13 @@ void expectRefused(const std::string& bytes, const std::string& part)
         EXPECT_NE(whole.find(part), std::string::npos) << whole;
         EXPECT_NE(whole.find("h.cbs"), std::string::npos) << whole;
     }
-    try {
-        SolidsReader r(d / "h.cbs");
-        ADD_FAILURE() << "SolidsReader accepted; expected: " << part;
-    } catch (const IoError& e) {
-        EXPECT_EQ(std::string(e.what()), whole);
-    }
+    for (const std::uint64_t hold : {std::uint64_t(0), SolidsReader::kHoldBytes}) // streamed, held
+        try {
+            SolidsReader r(d / "h.cbs", hold);
+            ADD_FAILURE() << "SolidsReader accepted; expected: " << part << " (hold " << hold << ")";
+        } catch (const IoError& e) {
+            EXPECT_EQ(std::string(e.what()), whole) << "hold " << hold;
+        }
 }
 
 } // namespace

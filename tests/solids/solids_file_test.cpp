@@ -177,46 +177,52 @@ TEST(SolidsReader, ReadsEachSolidAsReadSolidsDoesAndFindsThoseMeetingATimeSpan)
     }
     writeSolids(f, d / "a.cbs");
     const SolidsFile g = readSolids(d / "a.cbs");
-    const SolidsReader r(d / "a.cbs");
-    EXPECT_EQ(r.metadata(), g.metadata);
-    ASSERT_EQ(r.size(), g.solids.size());
-    for (std::size_t i : {std::size_t(64), std::size_t(0), std::size_t(35), std::size_t(7), std::size_t(36)})
-        expectSame(r.read(i), g.solids[i]); // in any order
-    for (std::size_t i = 0; i < r.size(); ++i) {
-        expectSame(r.read(i), g.solids[i]);
-        EXPECT_LE(double(r.t0(i)), g.solids[i].t0) << i;
-        EXPECT_GE(double(r.t1(i)), g.solids[i].t1) << i;
-        EXPECT_LE(double(r.t1(i)) - g.solids[i].t1, 1e-6 * std::max(1.0, g.solids[i].t1)) << i;
-    }
-    EXPECT_THROW(r.read(r.size()), ValueError);
-    // meeting(a, b): every solid whose interval meets [a, b]; the others only within a
-    // float's rounding of it
-    for (double a = -1; a < 50; a += 0.37)
-        for (double len : {0.0, 0.05, 3.0, 100.0}) {
-            const auto m = r.meeting(a, a + len);
-            EXPECT_TRUE(std::is_sorted(m.begin(), m.end()));
-            std::size_t k = 0;
-            for (std::size_t i = 0; i < g.solids.size(); ++i) {
-                const bool meets = g.solids[i].t0 <= a + len && g.solids[i].t1 >= a;
-                const bool listed = k < m.size() && m[k] == i;
-                if (listed) ++k;
-                if (meets) {
-                    EXPECT_TRUE(listed) << i << " meets [" << a << ", " << a + len << "]";
-                }
-                if (listed && !meets) {
-                    EXPECT_TRUE(g.solids[i].t0 - (a + len) < 1e-6 || a - g.solids[i].t1 < 1e-6) << i;
-                }
-            }
-            EXPECT_EQ(k, m.size());
+    // streamed (1 MiB buffer, records read back from the file), and the file's bytes held
+    for (const std::uint64_t hold : {std::uint64_t(0), SolidsReader::kHoldBytes}) {
+        SCOPED_TRACE(hold ? "held" : "streamed");
+        writeSolids(f, d / "a.cbs");
+        ASSERT_LE(fs::file_size(d / "a.cbs"), SolidsReader::kHoldBytes);
+        const SolidsReader r(d / "a.cbs", hold);
+        EXPECT_EQ(r.metadata(), g.metadata);
+        ASSERT_EQ(r.size(), g.solids.size());
+        for (std::size_t i : {std::size_t(64), std::size_t(0), std::size_t(35), std::size_t(7), std::size_t(36)})
+            expectSame(r.read(i), g.solids[i]); // in any order
+        for (std::size_t i = 0; i < r.size(); ++i) {
+            expectSame(r.read(i), g.solids[i]);
+            EXPECT_LE(double(r.t0(i)), g.solids[i].t0) << i;
+            EXPECT_GE(double(r.t1(i)), g.solids[i].t1) << i;
+            EXPECT_LE(double(r.t1(i)) - g.solids[i].t1, 1e-6 * std::max(1.0, g.solids[i].t1)) << i;
         }
-    EXPECT_TRUE(r.meeting(5, 4).empty());
-    EXPECT_TRUE(r.meeting(std::nan(""), 4).empty());
-    // the file stays open: replaced under its name, the reader still reads what it opened
-    writeSolids(sample(), d / "a.cbs");
-    expectSame(r.read(40), g.solids[40]);
-    // none
-    writeSolids(SolidsFile{}, d / "empty.cbs");
-    EXPECT_EQ(SolidsReader(d / "empty.cbs").size(), 0u);
+        EXPECT_THROW(r.read(r.size()), ValueError);
+        // meeting(a, b): every solid whose interval meets [a, b]; the others only within a
+        // float's rounding of it
+        for (double a = -1; a < 50; a += 0.37)
+            for (double len : {0.0, 0.05, 3.0, 100.0}) {
+                const auto m = r.meeting(a, a + len);
+                EXPECT_TRUE(std::is_sorted(m.begin(), m.end()));
+                std::size_t k = 0;
+                for (std::size_t i = 0; i < g.solids.size(); ++i) {
+                    const bool meets = g.solids[i].t0 <= a + len && g.solids[i].t1 >= a;
+                    const bool listed = k < m.size() && m[k] == i;
+                    if (listed) ++k;
+                    if (meets) {
+                        EXPECT_TRUE(listed) << i << " meets [" << a << ", " << a + len << "]";
+                    }
+                    if (listed && !meets) {
+                        EXPECT_TRUE(g.solids[i].t0 - (a + len) < 1e-6 || a - g.solids[i].t1 < 1e-6) << i;
+                    }
+                }
+                EXPECT_EQ(k, m.size());
+            }
+        EXPECT_TRUE(r.meeting(5, 4).empty());
+        EXPECT_TRUE(r.meeting(std::nan(""), 4).empty());
+        // the file stays open: replaced under its name, the reader still reads what it opened
+        writeSolids(sample(), d / "a.cbs");
+        expectSame(r.read(40), g.solids[40]);
+        // none
+        writeSolids(SolidsFile{}, d / "empty.cbs");
+        EXPECT_EQ(SolidsReader(d / "empty.cbs", hold).size(), 0u);
+    }
 }
 
 TEST(SolidsReader, RefusesTruncatedCorruptAndForeignFilesAsReadSolidsDoes)
@@ -240,21 +246,29 @@ TEST(SolidsReader, RefusesTruncatedCorruptAndForeignFilesAsReadSolidsDoes)
             } catch (const IoError& e) {
                 a = e.what();
             }
+            std::string b2;
             try {
-                SolidsReader r(d / "x.cbs");
+                SolidsReader r(d / "x.cbs", 0); // streamed
             } catch (const IoError& e) {
                 b = e.what();
             }
+            try {
+                SolidsReader r(d / "x.cbs"); // held
+            } catch (const IoError& e) {
+                b2 = e.what();
+            }
             if (n == good.size() && !flip) {
-                EXPECT_TRUE(a.empty() && b.empty()) << a << " / " << b;
+                EXPECT_TRUE(a.empty() && b.empty() && b2.empty()) << a << " / " << b << " / " << b2;
                 continue;
             }
             EXPECT_FALSE(a.empty()) << n << " " << flip;
             EXPECT_EQ(a, b) << n << " " << flip;
+            EXPECT_EQ(a, b2) << n << " " << flip;
         }
     }
-    // changed in place after opening: read() names the file
-    SolidsReader r(d / "a.cbs");
+    // changed in place after opening: read() of the streamed reader names the file (the held
+    // one keeps the bytes it checked)
+    SolidsReader r(d / "a.cbs", 0);
     {
         std::ofstream o(d / "a.cbs", std::ios::binary | std::ios::in | std::ios::out);
         o.seekp(std::streamoff(good.size() - 20));

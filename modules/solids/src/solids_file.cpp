@@ -66,6 +66,7 @@ public:
                           " bytes remain");
     }
     std::size_t remaining() const { return mEnd - mPos; }
+    std::size_t offset() const { return mPos; }
     bool atEnd() const { return mPos == mEnd; }
     IoError corrupt(const std::string& what) const { return IoError(mName + ": corrupt solids file (" + what + ")"); }
 
@@ -520,13 +521,15 @@ struct SolidsReader::Impl {
     };
     std::vector<Entry> index;
     std::uint64_t endOffset = 0;
+    bool held = false; ///< the whole file is in `bytes` (at most holdBytes): read() decodes from it
+    std::string bytes;
     ~Impl()
     {
         if (fd >= 0) ::close(fd);
     }
 };
 
-SolidsReader::SolidsReader(const std::string& path) : mImpl(std::make_unique<Impl>())
+SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : mImpl(std::make_unique<Impl>())
 {
     Impl& m = *mImpl;
     m.path = path;
@@ -551,8 +554,42 @@ SolidsReader::SolidsReader(const std::string& path) : mImpl(std::make_unique<Imp
     const Head h = parseHead(head, have, fileSize, m.name);
     m.version = h.version;
     m.endOffset = kHeader + h.size;
-    StreamReader r(m.fd, kHeader, m.endOffset, m.name);
     const IoError badSum(m.name + ": corrupt solids file (checksum mismatch)");
+    if (fileSize <= holdBytes) {
+        // small: read once and kept, checked in readSolids' order (parseSolids: the header of
+        // the bytes read, then the checksum, then the records), so every message is its own
+        checkMemory(double(fileSize), m.name + ": reading the solids file");
+        m.bytes.resize(std::size_t(fileSize));
+        std::size_t got = 0;
+        while (got < m.bytes.size()) {
+            const ssize_t n = ::pread(m.fd, &m.bytes[got], m.bytes.size() - got, off_t(got));
+            if (n < 0 && errno == EINTR) continue;
+            if (n < 0) throw IoError(m.name + ": cannot read the solids file (" + std::strerror(errno) + ")");
+            if (n == 0) break; // shrank since fstat: the header below names what is missing
+            got += std::size_t(n);
+        }
+        m.bytes.resize(got);
+        const Head hb = parseHead(m.bytes.data(), std::min(m.bytes.size(), kHeader), m.bytes.size(), m.name);
+        if (checksumFrom(m.bytes, kHeader) != hb.sum) throw badSum;
+        m.version = hb.version;
+        m.endOffset = m.bytes.size();
+        Reader r(m.bytes, kHeader, m.bytes.size(), m.name);
+        m.metadata = r.bytes(r.get<std::uint32_t>(), "metadata");
+        const auto count = r.get<std::uint64_t>();
+        r.fits(count, kSolidBytes, "solids");
+        m.index.reserve(std::size_t(count));
+        for (std::uint64_t k = 0; k < count; ++k) {
+            const std::uint64_t at = r.offset();
+            const Solid s = parseSolid(r, hb.version, k);
+            m.index.push_back({at, below(s.t0), above(s.t1)});
+        }
+        if (!r.atEnd()) throw r.corrupt("payload longer than its solids");
+        m.held = true;
+        ::close(m.fd);
+        m.fd = -1;
+        return;
+    }
+    StreamReader r(m.fd, kHeader, m.endOffset, m.name);
     try {
         m.metadata = r.bytes(r.get<std::uint32_t>(), "metadata");
         const auto count = r.get<std::uint64_t>();
@@ -601,6 +638,10 @@ Solid SolidsReader::read(std::size_t i) const
     if (i >= m.index.size())
         throw ValueError(m.name + ": solid " + std::to_string(i) + " of " + std::to_string(m.index.size()) + " asked for");
     const std::uint64_t begin = m.index[i].offset, end = i + 1 < m.index.size() ? m.index[i + 1].offset : m.endOffset;
+    if (m.held) {
+        Reader r(m.bytes, std::size_t(begin), std::size_t(end), m.name);
+        return parseSolid(r, m.version, i); // checked whole when opened
+    }
     std::string rec(std::size_t(end - begin), '\0');
     std::size_t got = 0;
     while (got < rec.size()) {

@@ -62,9 +62,12 @@ private:
 /// solid. read() then decodes one record. The file stays open: one replaced after opening
 /// (an atomic rename, a cache rewritten) is not seen. Throws IoError naming the path as
 /// readSolids does; read() throws IoError if the file changed in place since opening.
+/// A file of at most `holdBytes` is read once instead and its bytes kept (read() decodes from
+/// them: a small file is never read twice, and a change after opening cannot be seen).
 class SolidsReader {
 public:
-    explicit SolidsReader(const std::string& path);
+    static constexpr std::uint64_t kHoldBytes = std::uint64_t(8) << 20;
+    explicit SolidsReader(const std::string& path, std::uint64_t holdBytes = kHoldBytes);
     ~SolidsReader();
     SolidsReader(const SolidsReader&) = delete;
     SolidsReader& operator=(const SolidsReader&) = delete;
