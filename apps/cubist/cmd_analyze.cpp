@@ -17,7 +17,7 @@ namespace cubist::app {
 
 void addAnalyze(CLI::App& app)
 {
-    auto* c = app.add_subcommand("analyze", "Compute derived fields (importance, orientation, flow), cached beside the cube");
+    auto* c = app.add_subcommand("analyze", "Compute derived fields (importance, orientation, flow), cached in the input's cache folder (beside it by default)");
     struct Args {
         std::string input, output, fields = "importance,orientation", flow = "dis", flowConfidence = "change", frames, field,
             sweep = "z";
@@ -31,15 +31,15 @@ void addAnalyze(CLI::App& app)
     auto a = std::make_shared<Args>();
     c->add_option("input", a->input, "a .vdb cube or any input ingest takes")->required();
     c->add_option("-o,--output", a->output, "also write the derived grids to this .vdb");
-    c->add_option("--fields", a->fields, "importance, orientation, flow, or all (comma separated)");
-    c->add_option("--sigma-d", a->sigmaD, "derivative (pre-smoothing) scale in voxels");
-    c->add_option("--sigma-s", a->sigmaS, "spatial integration scale in voxels");
-    c->add_option("--sigma-t", a->sigmaT, "temporal integration scale in frames");
-    c->add_option("--flow", a->flow, "flow method: dis or farneback (optical flow), or isodensity (the field along "
+    c->add_option("--fields", a->fields, "importance, orientation, flow, or all (comma separated; default importance,orientation)");
+    c->add_option("--sigma-d", a->sigmaD, "derivative (pre-smoothing) scale in voxels (default 1)");
+    c->add_option("--sigma-s", a->sigmaS, "spatial integration scale in voxels (default 2)");
+    c->add_option("--sigma-t", a->sigmaT, "temporal integration scale in frames (default 1)");
+    c->add_option("--flow", a->flow, "flow method: dis (default) or farneback (optical flow), or isodensity (the field along "
                                      "which --field stays constant as z advances)");
     c->add_option("--field", a->field, "the field to analyse (default: the colour, or the only field)");
-    c->add_option("--eps", a->eps, "isodensity: regulariser, in units of the field's range per voxel");
-    c->add_option("--dis-preset", a->disPreset, "DIS preset: 0 ultrafast, 1 fast, 2 medium");
+    c->add_option("--eps", a->eps, "isodensity: regulariser, in units of the field's range per voxel (default 0.001)");
+    c->add_option("--dis-preset", a->disPreset, "DIS preset: 0 ultrafast, 1 fast (default), 2 medium");
     c->add_option("--flow-confidence", a->flowConfidence,
                   "what the flow is multiplied by: none, change (default: 0 where the frames change no more than "
                   "their noise) or change+structure (also 0 where the frame is flat)");

@@ -20,7 +20,7 @@ namespace cubist::app {
 
 void addGrow(CLI::App& app)
 {
-    auto* c = app.add_subcommand("grow", "Grow rendering solids (worms) through a cube along a vector field");
+    auto* c = app.add_subcommand("grow", "Make rendering solids (.cbs): worms grown along a vector field, kd-tree cells or shards");
     struct Args {
         std::string input, output, kind = "worms", field = "flow", density, integrator = "rk2", vtp, frames;
         double separation = 8, minSeparation = 3, step = 1, spacing = 4;
@@ -33,11 +33,11 @@ void addGrow(CLI::App& app)
     auto a = std::make_shared<Args>();
     c->add_option("input", a->input, "a .vdb cube (or any input ingest takes) with colour, or a scalar volume with --colour")->required();
     c->add_option("-o,--output", a->output, "solids file (.cbs)")->required();
-    c->add_option("--kind", a->kind, "worms | kdtree | shards");
+    c->add_option("--kind", a->kind, "worms (default) | kdtree | shards");
     c->add_option("--lines", a->lines, "shards: JSON key-framed cutting lines (see README)");
     c->add_option("--depth", a->depth, "kdtree: levels (the paper: 6)");
     c->add_option("--slab", a->slab, "kdtree: slab half-width in frames (default a quarter second)");
-    c->add_option("--field", a->field, "flow (optical flow, computed and cached), isodensity:NAME (where the float field NAME "
+    c->add_option("--field", a->field, "flow (the default: optical flow, computed and cached), isodensity:NAME (where the float field NAME "
                                        "stays constant as z advances; computed and cached), a vec3 field of the cube (a flow: (dx, dy, dt), dt > 0), "
                                        "projected:NAME[:SPEED] (a dataset's vector field, a velocity say, projected into the "
                                        "plane, its fastest point SPEED voxels a slice, default 1), "
@@ -47,12 +47,12 @@ void addGrow(CLI::App& app)
     c->add_flag("--no-keep-level", a->noKeepLevel, "--field isodensity:NAME: do not move the worms back onto their density after each step");
     c->add_option("--colour", a->colour, "a scalar volume: [MAP:]FIELD, the float field the worms record (a \"value\" track) "
                                          "and are coloured by through MAP (viridis, the default, or grey)");
-    c->add_option("--separation", a->separation, "d_sep in voxels");
+    c->add_option("--separation", a->separation, "d_sep in voxels (default 8)");
     c->add_option("--density", a->density, "importance: denser where importance is high");
-    c->add_option("--min-separation", a->minSeparation, "d_sep where importance is highest (with --density)");
-    c->add_option("--step", a->step, "integration step in frames, (0, 1]");
-    c->add_option("--integrator", a->integrator, "euler, rk2 or rk4");
-    c->add_option("--spacing", a->spacing, "B-spline control point spacing in frames");
+    c->add_option("--min-separation", a->minSeparation, "d_sep where importance is highest (with --density; default 3)");
+    c->add_option("--step", a->step, "integration step in frames, (0, 1] (default 1)");
+    c->add_option("--integrator", a->integrator, "euler, rk2 (default) or rk4");
+    c->add_option("--spacing", a->spacing, "B-spline control point spacing in frames (default 4)");
     c->add_flag("--orientation", a->orientation, "also record stroke orientation (computed and cached)");
     c->add_option("--vtp", a->vtp, "also write VTK PolyData for ParaView: worm polylines, kd-tree cut or cutting-line swept surfaces");
     c->add_option("--frames", a->frames, "source frames A:B to load");

@@ -27,7 +27,7 @@ void addSlice(CLI::App& app)
     c->add_option("input", a->input, "a .vdb cube (only the voxels the planes touch are read) or any input ingest takes")->required();
     c->add_option("-o,--output", a->output, "out.exr | out.png | frames.####.exr | out.mp4")->required();
     addPlaneOptions(c, a->plane, true);
-    c->add_option("--sample", a->sample, "nearest | linear | cubic");
+    c->add_option("--sample", a->sample, "nearest | linear (trilinear, default) | cubic (Catmull-Rom)");
     c->add_option("--field", a->field, "field to slice (default: color, or the only field)");
     c->add_option("--extra", a->extra, "more fields as extra EXR channels");
     c->add_flag("--alpha", a->alpha, "add an A channel: coverage of the cube (times its alpha)");

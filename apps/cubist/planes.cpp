@@ -17,7 +17,7 @@ void addPlaneOptions(CLI::App* c, PlaneArgs& a, bool required)
     a.ytOpt = g->add_option("--yt", a.yt, "y-t slice at column X (t across, y down)");
     g->add_option("--center", a.center, "oblique plane through cx,cy,ct (with --normal)");
     g->add_option("--points", a.points, "oblique plane by corners: top-left;top-right;bottom-left as x,y,t;x,y,t;x,y,t");
-    g->add_option("--keys", a.keys, "JSON keyframes of a moving plane: one output frame per key frame");
+    g->add_option("--keys", a.keys, "JSON keyframes of a moving plane: one output frame for each of its \"frames\" (0..frames-1), the plane interpolated between keys");
     if (required) g->require_option(1);
     else g->require_option(0, 1);
     a.group = g;
