@@ -129,6 +129,32 @@ TEST(Fields, OrientationNeedsAColourFieldImportanceTakesAFloatOne)
     EXPECT_THROW(computeImportance(c, o), ValueError);
 }
 
+TEST(Fields, ConstantBlocksAreTilesAsFieldWriterPrunedThem)
+{
+    // A ramp in x, the same in every row and frame: the gradient is along x alone, so every
+    // voxel's coherence is the same 1 and its orientation the same angle: each 8x8x8 block is
+    // one value, stored as a tile (pruned), not as a leaf; the importance varies near the faces
+    // and keeps leaves there, none of them constant. (Fails where the writer skips the prune.)
+    auto c = test::greyVideo(24, 16, 16, [](double x, double, double) { return 0.02 * x; });
+    computeImportanceAndOrientation(c);
+    for (const char* name : {kOrientationField, kCoherenceField}) {
+        auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(volume::findGrid(c, name));
+        ASSERT_TRUE(g) << name;
+        EXPECT_EQ(g->tree().leafCount(), 0u) << name;
+        EXPECT_EQ(g->tree().activeVoxelCount(), openvdb::Index64(24 * 16 * 16)) << name;
+        const float first = g->tree().getValue(openvdb::Coord(0, 0, 0));
+        EXPECT_NE(first, 0.0f) << name;
+        for (int t = 0; t < 16; ++t)
+            for (float v : frame(c, name, t)) ASSERT_EQ(v, first) << name;
+    }
+    auto imp = openvdb::gridPtrCast<openvdb::FloatGrid>(volume::findGrid(c, kImportanceField));
+    for (auto leaf = imp->tree().cbeginLeaf(); leaf; ++leaf) {
+        float v;
+        bool on;
+        EXPECT_FALSE(leaf->isConstant(v, on)) << "a constant leaf left unpruned at " << leaf->origin();
+    }
+}
+
 // --- The vectorised end of the sweep (detail::finishPixels) against its definition ----------
 
 namespace {

@@ -22,8 +22,11 @@
 #include <stdexcept>
 #include <opencv2/imgproc.hpp>
 #include <openvdb/tools/Prune.h>
+#include <sys/mman.h>
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <unistd.h>
 
 namespace cubist::analysis {
 namespace {
@@ -215,6 +218,88 @@ bool mainHeapOnHugePages()
     return yes;
 }
 
+#ifndef MADV_POPULATE_WRITE
+#define MADV_POPULATE_WRITE 23 // Linux 5.14
+#endif
+
+/// How the heap that the leaves come from is faulted in ahead (CUBIST_LEAF_PREFAULT: "0" not,
+/// "thp" advised as transparent huge pages too, else, the default, in 4 KiB pages). Measured on
+/// this project's VM (README, importance table): 4 KiB pages cost the least; huge pages cut the
+/// faults 5x but took more system time than none (the kernel hands fresh 2 MiB blocks, which
+/// the host must back anew).
+int leafPrefaultMode()
+{
+    static const int mode = [] {
+        const char* e = std::getenv("CUBIST_LEAF_PREFAULT");
+        if (e && std::strcmp(e, "0") == 0) return 0;
+        if (e && std::strcmp(e, "thp") == 0) return 2;
+        return 1;
+    }();
+    return mode;
+}
+
+/// Faults in `bytes` of this thread's malloc heap in one call, before the leaves (OpenVDB
+/// allocates each leaf's buffer with `new`, so they come from malloc, not from memory of our
+/// own) are allocated from it: a block is taken, its pages populated (MADV_POPULATE_WRITE;
+/// one write a page on kernels before 5.14) and advised as transparent huge pages first where
+/// `huge`, and the block freed again, back to the top of this thread's heap, where the leaves
+/// allocated next are cut from. One system call instead of a trap per 4 KiB page; with huge
+/// pages one 2 MiB page instead of 512. Advice only: where malloc hands the block out or trims
+/// it differently, the leaves fault in as before (the same values either way).
+void prefaultHeap(std::size_t bytes, bool huge)
+{
+    void* block = std::malloc(bytes);
+    if (!block) return;
+    const std::uintptr_t p = reinterpret_cast<std::uintptr_t>(block), end = p + bytes;
+    const std::uintptr_t page = std::uintptr_t(::sysconf(_SC_PAGESIZE) > 0 ? ::sysconf(_SC_PAGESIZE) : 4096);
+    const std::uintptr_t hugePage = std::uintptr_t(2) << 20;
+    if (huge) {
+        const std::uintptr_t a = (p + hugePage - 1) & ~(hugePage - 1), e = end & ~(hugePage - 1);
+        if (e > a) ::madvise(reinterpret_cast<void*>(a), e - a, MADV_HUGEPAGE);
+    }
+    const std::uintptr_t a = (p + page - 1) & ~(page - 1), e = end & ~(page - 1);
+    if (e > a && ::madvise(reinterpret_cast<void*>(a), e - a, MADV_POPULATE_WRITE) != 0)
+        for (std::uintptr_t q = a; q < e; q += page) *reinterpret_cast<volatile char*>(q) = 0;
+    std::free(block);
+}
+
+/// Makes malloc keep blocks up to 32 MiB on its heaps, and not hand back a free top of the
+/// heap below 64 MiB at once: what glibc's dynamic thresholds (mallopt(3), M_MMAP_THRESHOLD)
+/// do by themselves after the program frees a block of 32 MiB that they had mapped, so this
+/// frees one such block. Without it prefaultHeap's blocks would be mapped and unmapped (or
+/// trimmed at once) instead of feeding the heap. A threshold the user set stays.
+void raiseMallocThresholds()
+{
+    static const bool done = [] {
+        constexpr std::size_t kMax = (std::size_t(32) << 20) - (std::size_t(64) << 10); // under glibc's 32 MiB cap
+        void* volatile block = std::malloc(kMax); // volatile: the pair is not optimised away
+        std::free(block);
+        return true;
+    }();
+    (void)done;
+}
+
+/// Per thread, the bytes of heap faulted in by prefaultHeap and not yet taken by leaves.
+class HeapReserve {
+public:
+    /// Before `bytes` are allocated on this thread: fault in a block when the reserve is short.
+    void take(std::size_t bytes)
+    {
+        const int mode = leafPrefaultMode();
+        if (mode == 0) return;
+        std::size_t& left = mLeft.local();
+        if (left < bytes) {
+            prefaultHeap(kBlock, mode == 2);
+            left = kBlock;
+        }
+        left -= bytes;
+    }
+
+private:
+    static constexpr std::size_t kBlock = std::size_t(16) << 20; // about 7400 leaves; 7 huge pages
+    tbb::enumerable_thread_specific<std::size_t> mLeft{std::size_t(0)};
+};
+
 /// Float grids built from frames given in order, eight (one leaf deep) at a time: the grids
 /// volume::FieldWriter builds (the same leaves, values, active states, tiles after pruning,
 /// value_min/value_max and errors), for several fields of the same frames at once. The
@@ -242,6 +327,7 @@ public:
         mMin.assign(mNames.size(), std::numeric_limits<double>::infinity());
         mMax.assign(mNames.size(), -std::numeric_limits<double>::infinity());
         mPool.resize(std::size_t(mBx) * mBy * mNames.size());
+        if (leafPrefaultMode() != 0) raiseMallocThresholds();
     }
 
     /// Where field f's values of the frame `ahead` frames after the next go (width*height
@@ -266,7 +352,10 @@ public:
         flush();
         for (std::size_t f = 0; f < mGrids.size(); ++f) {
             auto& g = mGrids[f];
-            openvdb::tools::prune(g->tree());
+            // Prune (tolerance 0) changes a tree only where a leaf is constant (every voxel active,
+            // one value; a leaf with none active is never added) and then the nodes above it: where
+            // no leaf was, it is skipped (it would read all the leaves, 4 bytes a voxel, again).
+            if (mMaybePrunable) openvdb::tools::prune(g->tree());
             if (mAdded == 0) mMin[f] = mMax[f] = 0;
             g->insertMeta("value_min", openvdb::DoubleMetadata(mMin[f]));
             g->insertMeta("value_max", openvdb::DoubleMetadata(mMax[f]));
@@ -280,6 +369,7 @@ private:
         double lo = std::numeric_limits<double>::infinity(), hi = -lo;
         long bad = -1; ///< index (z, y, x order) of the first non-finite value, or -1
         bool any = false; ///< a non-zero voxel: the leaf is kept
+        bool constant = false; ///< every voxel active and of one value: prune makes it a tile
     };
     volume::CubeInfo mInfo;
     int mW, mH, mBx, mBy;
@@ -289,6 +379,10 @@ private:
     std::vector<double> mMin, mMax;
     std::vector<std::unique_ptr<LeafT>> mPool; ///< per block and field: a leaf to fill, or null
     int mInSlab = 0, mAdded = 0;
+    HeapReserve mReserve;
+    bool mMaybePrunable = false; ///< a constant leaf was added (to any grid)
+    /// Heap bytes of one leaf: the node and its buffer, each with malloc's header.
+    static constexpr std::size_t kLeafHeapBytes = sizeof(LeafT) + sizeof(float) * LeafT::SIZE + 32;
 
     /// Fills `leaf` (origin set) from field f's slab at block (x0, y0): every voxel written,
     /// zero voxels inactive (and +0), as SlabBuilder does.
@@ -438,10 +532,15 @@ private:
                     // fields, most of the run's page faults) is shared by the threads, not
                     // made serially before the pass (unless on huge pages, above).
                     auto& slot = mPool[b * F + f];
-                    if (!slot) slot = newLeaf();
+                    if (!slot) {
+                        mReserve.take(kLeafHeapBytes);
+                        slot = newLeaf();
+                    }
                     LeafT& leaf = *slot;
                     leaf.setOrigin(openvdb::Coord(x0, y0, z0));
-                    fill(f, x0, y0, n, leaf, results[b * F + f]);
+                    BlockResult& res = results[b * F + f];
+                    fill(f, x0, y0, n, leaf, res);
+                    res.constant = res.lo == res.hi && leaf.getValueMask().isOn();
                 }
             }
         });
@@ -466,7 +565,10 @@ private:
         for (std::size_t f = 0; f < F; ++f) {
             auto& tree = mGrids[f]->tree();
             for (std::size_t b = 0; b < B; ++b)
-                if (results[b * F + f].any) tree.addLeaf(mPool[b * F + f].release());
+                if (results[b * F + f].any) {
+                    mMaybePrunable = mMaybePrunable || results[b * F + f].constant;
+                    tree.addLeaf(mPool[b * F + f].release());
+                }
         }
         mInSlab = 0;
     }
@@ -492,6 +594,30 @@ void readColourFrames(const openvdb::Vec3fGrid& grid, int W, int H, int t0, int 
                 const int za = std::max(z0, t0), zb = std::min(z0 + 7, t1);
                 const LeafT* leaf = acc.probeConstLeaf(openvdb::Coord(x0, y0, z0));
                 const openvdb::Vec3f* data = leaf ? leaf->buffer().data() : nullptr;
+                if (data && xe - x0 == 8 && ye - y0 == 8) {
+                    // A whole leaf, read in its own order (x, y, then z: 6 KB straight through)
+                    // and written 16 bytes a voxel: each store's fourth float lands on the next
+                    // voxel's first, which the next x (same thread, later) overwrites; the last
+                    // x of a row, whose fourth float is the next block's, copies its three.
+                    const float* src = data->asPointer();
+                    for (int x = 0; x < 8; ++x)
+                        for (int y = 0; y < 8; ++y) {
+                            const float* s = src + std::size_t((x << 6) | (y << 3)) * 3;
+                            float* o = dst + (std::size_t(y0 + y) * W + std::size_t(x0 + x)) * 3 +
+                                       std::size_t(za - t0) * frameSize;
+                            if (x < 7)
+                                for (int z = za; z <= zb; ++z, o += frameSize)
+                                    _mm_storeu_ps(o, _mm_loadu_ps(s + (z & 7) * 3));
+                            else
+                                for (int z = za; z <= zb; ++z, o += frameSize) {
+                                    const float* v = s + (z & 7) * 3;
+                                    o[0] = v[0];
+                                    o[1] = v[1];
+                                    o[2] = v[2];
+                                }
+                        }
+                    continue;
+                }
                 for (int y = y0; y < ye; ++y)
                     for (int x = x0; x < xe; ++x) {
                         float* o = dst + (std::size_t(y) * W + x) * 3;
