@@ -48,7 +48,7 @@ void printSolidsInfo(const std::string& path)
         tracks += s.tracks.size();
     }
     std::printf("file        %s\n", printable(path).c_str());
-    std::printf("solids      %zu (format version %u)\n", f.solids.size(), solids::kSolidsFormatVersion);
+    std::printf("solids      %zu (format version %u)\n", f.solids.size(), unsigned(f.version));
     if (!f.solids.empty()) {
         std::printf("kind        %s\n", solids::toString(f.solids.front().kind));
         std::printf("frames      %g..%g\n", t0, t1);

@@ -2,6 +2,8 @@
 // line on stderr naming the file and the problem, a non-zero exit, no output left behind.
 #include "test_support.h"
 
+#include <cubist/core/hash.h>
+
 #include <ImfChannelList.h>
 #include <ImfHeader.h>
 #include <ImfInputFile.h>
@@ -235,6 +237,53 @@ TEST(Cli, GrowWormsToSolidsAndVtp)
                        "at least one line", d / "bad");
     { std::ofstream(d / "bad.cbs") << "nonsense"; }
     expectCleanFailure(runCubist({"info", d / "bad.cbs"}), "not a cubist solids file", d / "bad");
+}
+
+TEST(Cli, InfoOfASolidsFileNamesTheFormatVersionItIsIn)
+{
+    // A version 1 .cbs (tracks without their lo/hi range, as cubist wrote before issue 10) is
+    // read, and info says version 1, not this build's 2. The bytes are built here: one worm,
+    // tracks x and y of 4 control points each.
+    using test::put;
+    const auto file = [](std::uint32_t version) {
+        std::string p;
+        put<std::uint32_t>(p, 2);
+        p += "{}";
+        put<std::uint64_t>(p, 1); // solids
+        put<std::uint8_t>(p, 0);  // worm
+        put<std::uint64_t>(p, 7);
+        put<double>(p, 0);
+        put<double>(p, 10);
+        put<std::uint32_t>(p, 2); // tracks
+        for (const char* name : {"x", "y"}) {
+            put<std::uint16_t>(p, 1);
+            p += name;
+            put<double>(p, 0);
+            put<double>(p, 10);
+            put<std::uint32_t>(p, 4);
+            for (int i = 0; i < 4; ++i) put<double>(p, i);
+            if (version >= 2) {
+                put<double>(p, -1e300);
+                put<double>(p, 1e300);
+            }
+        }
+        std::string f = "CBSOLIDS";
+        put<std::uint32_t>(f, version);
+        put<std::uint32_t>(f, 0);
+        put<std::uint64_t>(f, p.size());
+        put<std::uint64_t>(f, fnv1a64(p));
+        return f + p;
+    };
+    test::TempDir d;
+    test::spit(d / "v1.cbs", file(1));
+    test::spit(d / "v2.cbs", file(2));
+    for (const auto& [name, line] : std::vector<std::pair<std::string, std::string>>{
+             {"v1.cbs", "solids      1 (format version 1)\n"}, {"v2.cbs", "solids      1 (format version 2)\n"}}) {
+        const auto r = runCubist({"info", d / name});
+        ASSERT_EQ(r.status, 0) << name << ": " << r.err;
+        EXPECT_NE(r.out.find(line), std::string::npos) << name << ":\n" << r.out;
+        EXPECT_NE(r.out.find("tracks      2 (x, y per solid)"), std::string::npos) << name << ":\n" << r.out;
+    }
 }
 
 TEST(Cli, BadInputsFailCleanly)

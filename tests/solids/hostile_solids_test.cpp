@@ -165,6 +165,34 @@ TEST(HostileSolidsFile, VersionTwoTrackRangesAreCheckedAndRequired)
     EXPECT_EQ(f.solids[0].track("x").at(10), 0.5); // control points 0..3 reach 3: held at 0.5
 }
 
+TEST(HostileSolidsFile, TheVersionReadIsTheFilesAndTheVersionWrittenIsTheCurrentOne)
+{
+    // `cubist info` names the version a file is in, not this build's: readSolids and both
+    // SolidsReader paths (streamed, held) say 1 for a version 1 file and 2 for a version 2 one
+    test::TempDir d;
+    std::string v2 = trackPayload(4, 4);
+    put<double>(v2, -std::numeric_limits<double>::infinity());
+    put<double>(v2, std::numeric_limits<double>::infinity());
+    spit(d / "v1.cbs", cbs(trackPayload(4, 4), 1));
+    spit(d / "v2.cbs", cbs(v2, 2));
+    for (const auto& [file, version] : std::vector<std::pair<std::string, std::uint32_t>>{{"v1.cbs", 1}, {"v2.cbs", 2}}) {
+        EXPECT_EQ(readSolids(d / file).version, version) << file;
+        for (const std::uint64_t hold : {std::uint64_t(0), SolidsReader::kHoldBytes})
+            EXPECT_EQ(SolidsReader(d / file, hold).version(), version) << file << ", hold " << hold;
+    }
+    // written back, a version 1 file is in the current version, whatever the field says
+    SolidsFile f = readSolids(d / "v1.cbs");
+    f.version = 1;
+    writeSolids(f, d / "again.cbs");
+    const std::string bytes = test::slurp(d / "again.cbs");
+    ASSERT_GE(bytes.size(), 12u);
+    std::uint32_t written = 0;
+    std::memcpy(&written, bytes.data() + 8, sizeof written);
+    EXPECT_EQ(written, kSolidsFormatVersion);
+    EXPECT_EQ(readSolids(d / "again.cbs").version, kSolidsFormatVersion);
+    EXPECT_EQ(SolidsFile{}.version, kSolidsFormatVersion);
+}
+
 TEST(HostileSolidsFile, OnlyRegularFiles)
 {
     test::TempDir d;

@@ -397,6 +397,7 @@ SolidsFile parseSolids(const std::string& all, const std::string& fileName)
     if (checksumFrom(all, kHeader) != head.sum) throw IoError(name + ": corrupt solids file (checksum mismatch)");
     Reader r(all, kHeader, all.size(), name);
     SolidsFile f;
+    f.version = head.version;
     f.metadata = r.bytes(r.get<std::uint32_t>(), "metadata");
     const auto count = r.get<std::uint64_t>();
     r.fits(count, kSolidBytes, "solids");
@@ -618,6 +619,7 @@ SolidsReader::~SolidsReader() = default;
 
 const std::string& SolidsReader::path() const { return mImpl->path; }
 const std::string& SolidsReader::metadata() const { return mImpl->metadata; }
+std::uint32_t SolidsReader::version() const { return mImpl->version; }
 std::size_t SolidsReader::size() const { return mImpl->index.size(); }
 float SolidsReader::t0(std::size_t i) const { return mImpl->index.at(i).t0; }
 float SolidsReader::t1(std::size_t i) const { return mImpl->index.at(i).t1; }

@@ -29,9 +29,12 @@ inline constexpr std::uint32_t kSolidsFormatVersion = 2;
 struct SolidsFile {
     std::string metadata;
     std::vector<Solid> solids;
+    /// The format version the file was in, as read (1 or 2); writeSolids ignores it and always
+    /// writes kSolidsFormatVersion.
+    std::uint32_t version = kSolidsFormatVersion;
 };
 
-/// Writes atomically. Throws IoError naming the path.
+/// Writes atomically, in format version kSolidsFormatVersion. Throws IoError naming the path.
 void writeSolids(const SolidsFile&, const std::string& path);
 
 /// Writes a solids file a solid at a time, for solids too many to hold (issue 15: the worms
@@ -73,6 +76,8 @@ public:
     SolidsReader& operator=(const SolidsReader&) = delete;
     const std::string& path() const;
     const std::string& metadata() const;
+    /// The file's format version (1 or 2), as SolidsFile::version.
+    std::uint32_t version() const;
     /// The number of solids in the file.
     std::size_t size() const;
     /// Solid i's interval, widened to floats outward: t0(i) <= its t0, t1(i) >= its t1.
