@@ -263,3 +263,32 @@ TEST(Vdb, SparseBackgroundIsNotStored)
     // well under the 1 MiB of a dense float volume.
     EXPECT_LT(g->memUsage(), 64u * 64u * 64u * 4u / 3u);
 }
+
+TEST(Io, TheRefusalOfAnUnknownInputNamesEveryVideoExtensionDetectSourceTakes)
+{
+    // the refusal's list of videos once lacked .m2ts .mjpeg .mjpg .nut .dv, which were read
+    test::TempDir d;
+    test::spit(d / "notes.txt", "hello");
+    std::string m;
+    try {
+        loadCube(d / "notes.txt");
+        ADD_FAILURE() << "notes.txt was loaded";
+    } catch (const Error& e) {
+        m = e.what();
+    }
+    EXPECT_NE(m.find(supportedFormats()), std::string::npos) << m;
+    // named as a word of the list: ".ts" inside ".mts" or ".m2ts" is not ".ts" named
+    const auto named = [&m](const std::string& ext) {
+        for (auto at = m.find(ext); at != std::string::npos; at = m.find(ext, at + 1)) {
+            const char before = at > 0 ? m[at - 1] : '\0', after = at + ext.size() < m.size() ? m[at + ext.size()] : '\0';
+            if ((before == ' ' || before == '(') && (after == ' ' || after == ')' || after == ',')) return true;
+        }
+        return false;
+    };
+    ASSERT_GE(videoExtensions().size(), 22u);
+    for (const std::string& ext : videoExtensions()) {
+        EXPECT_EQ(detectSource(d / ("clip" + ext)), SourceKind::Video) << ext;
+        EXPECT_TRUE(named(ext)) << ext << " is read as a video but not named in: " << m;
+    }
+    EXPECT_FALSE(named(".txt")); // (the check can fail: the message names .txt only in quotes)
+}

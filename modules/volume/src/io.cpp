@@ -37,8 +37,12 @@ const char* toString(SourceKind k)
 
 const std::string& supportedFormats()
 {
-    static const std::string s =
-        "videos (.mp4 .mov .avi .mkv .webm .m4v .mpg .mpeg .ts .mts .wmv .flv .ogv .3gp .mxf .y4m .gif), "
+    // the videos are videoExtensions() itself, so the refusal cannot name fewer than are read
+    static const std::string s = [] {
+        std::string v;
+        for (const auto& e : videoExtensions()) v += (v.empty() ? "" : " ") + e;
+        return "videos (" + v + "), ";
+    }() +
         "image sequences (.png .jpg .jpeg .tif .tiff .bmp: a file, a folder or a frame_%04d/#### pattern), "
         "EXR (.exr), OpenVDB (.vdb), VTK images (.vti, legacy .vtk STRUCTURED_POINTS), MetaImage (.mha .mhd), "
         "NRRD (.nrrd .nhdr), SLC (.slc), VTK grids resampled onto an image (.vtr .vts, legacy .vtk "
@@ -53,8 +57,6 @@ static std::string lower(std::string s)
     return s;
 }
 
-namespace {
-
 const std::vector<std::string>& videoExtensions()
 {
     static const std::vector<std::string> v = {".mp4", ".mov", ".avi", ".mkv", ".webm", ".m4v", ".mpg",
@@ -62,6 +64,8 @@ const std::vector<std::string>& videoExtensions()
                                                ".3gp", ".mxf", ".y4m", ".gif", ".mjpeg", ".mjpg", ".nut", ".dv"};
     return v;
 }
+
+namespace {
 
 bool plot3dGridName(const fs::path& p)
 {

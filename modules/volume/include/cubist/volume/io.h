@@ -28,8 +28,11 @@ enum class SourceKind {
 };
 const char* toString(SourceKind);
 
-/// Every input format loadCube reads, in one line (for refusals).
+/// Every input format loadCube reads, in one line (for refusals); its videos are
+/// videoExtensions(), every one.
 const std::string& supportedFormats();
+/// The extensions (lower case, with the dot) that make a path a video to detectSource.
+const std::vector<std::string>& videoExtensions();
 
 /// The PLOT3D solution (q) file beside a grid file by name, or empty when none exists: in the
 /// grid's file name the last "xyz" becomes "q" (bluntfinxyz.bin: bluntfinq.bin; grid.xyz:
