@@ -1,7 +1,8 @@
 #pragma once
 // The CPU back end: draws a draw::DrawList into a float image, premultiplied "over" in linear
-// light, in list order. Multithreaded over 32 x 32 pixel tiles (TBB); each pixel is composited
-// by one thread in list order, so a frame is bit-identical at any thread count.
+// light, in list order. Multithreaded over 64 x 64 pixel tiles (32 x 32 for Voronoi cell
+// layers) (TBB); each pixel is composited by one thread in list order, so a frame is
+// bit-identical at any thread count.
 #include <cubist/core/image.h>
 #include <cubist/draw/drawlist.h>
 
