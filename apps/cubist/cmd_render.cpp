@@ -153,7 +153,7 @@ void addRender(CLI::App& app)
     c->add_flag("--png", a->png, "also write sRGB PNG frames");
     c->add_flag("--mp4", a->mp4, "also write an MP4 preview");
     c->add_flag("--float", a->exrFloat, "EXR channels as 32-bit float (default half)");
-    c->add_option("--start", a->start, "number of the first frame file");
+    c->add_option("--start", a->start, "number of output frame 0's file (default 1): with --frames A:B the first file is numbered --start + A");
     c->add_option("--separation", a->separation, "paint/voronoi: d_sep of the grown worms, voxels (default 6 for paint, 14 for voronoi)");
     c->add_option("--min-separation", a->minSeparation, "paint: d_sep where importance is highest");
     c->add_option("--recipe", a->recipe, "JSON recipe of the solids the style makes (worms for paint and voronoi, a "

@@ -14,7 +14,7 @@ namespace cubist::app {
 
 void addSlice(CLI::App& app)
 {
-    auto* c = app.add_subcommand("slice", "Cut planes through a cube into EXR, PNG or MP4");
+    auto* c = app.add_subcommand("slice", "Cut planes through a cube into EXR, PNG or a video (.mp4 .avi .mov .mkv)");
     struct Args {
         std::string input, output, sample = "linear", field, range, frames, sweep = "z";
         PlaneArgs plane;
@@ -25,16 +25,17 @@ void addSlice(CLI::App& app)
     };
     auto a = std::make_shared<Args>();
     c->add_option("input", a->input, "a .vdb cube (only the voxels the planes touch are read) or any input ingest takes")->required();
-    c->add_option("-o,--output", a->output, "out.exr | out.png | frames.####.exr | out.mp4")->required();
+    c->add_option("-o,--output", a->output, "out.exr | out.png | frames.####.exr | frames.%04d.png | a video, all frames in one file: "
+                                           "out.mp4, .avi, .mov or .mkv (mp4v in each)")->required();
     addPlaneOptions(c, a->plane, true);
     c->add_option("--sample", a->sample, "nearest | linear (trilinear, default) | cubic (Catmull-Rom)");
     c->add_option("--field", a->field, "field to slice (default: color, or the only field)");
     c->add_option("--extra", a->extra, "more fields as extra EXR channels");
     c->add_flag("--alpha", a->alpha, "add an A channel: coverage of the cube (times its alpha)");
     c->add_flag("--float", a->floatExr, "32-bit float EXR channels (default half)");
-    c->add_option("--start-frame", a->startFrame, "number of the first file of a sequence (e.g. 1001)");
+    c->add_option("--start-frame", a->startFrame, "number of the first file of a sequence (default 1; film pipelines use 1001)");
     auto* fpsOpt = c->add_option("--fps", a->fps, "frame rate of a video output (default: the cube's)");
-    c->add_option("--range", a->range, "lo:hi mapped to black..white in PNG/MP4 previews of data fields");
+    c->add_option("--range", a->range, "lo:hi mapped to black..white in PNG and video previews of data fields");
     c->add_option("--frames", a->frames, "non-.vdb inputs: source frames A:B to load");
     c->add_option("--sweep", a->sweep, "volumes: the axis (x, y or z) swept like t: the planes cut the cube turned as ingest "
                                        "--sweep turns it (loaded whole)");
