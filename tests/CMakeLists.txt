@@ -21,7 +21,7 @@ target_compile_definitions(cubist_test_support PUBLIC
 
 cubist_test(cubist_core_tests
   SOURCES core/text_test.cpp core/srgb_test.cpp core/atomic_file_test.cpp core/progress_test.cpp
-          core/input_file_test.cpp core/json_test.cpp core/cleanup_test.cpp
+          core/input_file_test.cpp core/json_test.cpp core/cleanup_test.cpp core/memory_test.cpp
   LIBS cubist::core)
 cubist_test(cubist_volume_tests
   SOURCES volume/io_test.cpp volume/io_volume_test.cpp volume/bad_input_test.cpp

@@ -159,7 +159,9 @@ TEST(Cli, SliceOfAVideoHoldsOnlyTheFramesItsPlanesSpan)
         ASSERT_EQ(sh, 0) << k;
         EXPECT_EQ(test::slurp(a), test::slurp(b)) << "plane " << k;
         // 150 frames of 320x240 colour are 138 MB as floats; a time plane spans 2 to 4 frames
-        if (k < 2) EXPECT_LT(rssWin, rssWhole - 80 * 1024) << "plane " << k << ": " << rssWin << " KB against " << rssWhole << " KB";
+        if (k < 2) {
+            EXPECT_LT(rssWin, rssWhole - 80 * 1024) << "plane " << k << ": " << rssWin << " KB against " << rssWhole << " KB";
+        }
     }
 }
 

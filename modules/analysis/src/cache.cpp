@@ -3,6 +3,7 @@
 #include <cubist/analysis/scalar_importance.h>
 #include <cubist/core/error.h>
 #include <cubist/core/hash.h>
+#include <cubist/core/memory.h>
 #include <cubist/core/text.h>
 #include <cubist/volume/frames.h>
 #include <cubist/volume/io.h>
@@ -553,6 +554,9 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
             }
         }
         if (!failed.empty()) break; // nothing can be kept (a full disk): no more windows to compute
+        win = volume::Cube();
+        for (auto& c : chunks) c = volume::Cube();
+        releaseFreeMemory(); // this window's pages, before the next window takes its own
         reportProgress(progress, b + 1, D);
     }
     // All groups or none: each index is written as a temporary (the last write that can fail

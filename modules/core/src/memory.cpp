@@ -8,6 +8,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 #include <string>
 #include <unistd.h>
 
@@ -95,6 +98,13 @@ std::uint64_t parseMemorySize(const std::string& text, const std::string& what)
     if (!(bytes >= 1 << 20) || !(bytes <= double(1ull << 50)))
         throw ValueError(what + " " + printable(text) + ": outside 1 MiB .. 1 PiB" + expected);
     return std::uint64_t(bytes);
+}
+
+void releaseFreeMemory()
+{
+#if defined(__GLIBC__)
+    (void)::malloc_trim(0);
+#endif
 }
 
 } // namespace cubist

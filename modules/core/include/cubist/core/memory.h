@@ -40,4 +40,11 @@ std::uint64_t physicalMemory();
 /// fails. Call before the work starts (nothing written, nothing held that the run again would miss).
 void reexecWithHugePageHeap(char** argv);
 
+/// Gives the memory that malloc holds free back to the kernel (glibc's malloc_trim: the top of
+/// every arena and the free pages inside them; a no-op elsewhere). Called between the windows
+/// of a streamed pass: each thread allocates from its own arena, and the pages one window
+/// freed in one thread's arena are not reused by another's, so without it the peak crept up
+/// window after window (streamed analyze of 320x240x1500: 435 to 453 MB; flat with it).
+void releaseFreeMemory();
+
 } // namespace cubist
