@@ -230,21 +230,33 @@ double median(std::vector<double> v)
 
 enum class Which { Both, Importance, Orientation };
 
+/// System CPU time of this process so far, seconds (mostly page faults in these runs: the
+/// kernel's share of the time, the faults' cost whether they trap or are populated ahead).
+double systemSeconds()
+{
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return double(u.ru_stime.tv_sec) + 1e-6 * double(u.ru_stime.tv_usec);
+}
+
 void BM_Fields(benchmark::State& state, Which which)
 {
     std::optional<volume::Cube> work;
     std::int64_t faults = 0;
+    double sys = 0;
     for (auto _ : state) {
         state.PauseTiming();
         freshStart(work); // outside the timing
         work.emplace(colourOnly(gSetup->cube));
         state.ResumeTiming();
         const std::int64_t f0 = minorFaults();
+        const double s0 = systemSeconds();
         switch (which) {
         case Which::Both: analysis::computeImportanceAndOrientation(*work); break;
         case Which::Importance: analysis::computeImportance(*work); break;
         case Which::Orientation: analysis::computeOrientation(*work); break;
         }
+        sys += systemSeconds() - s0;
         faults += minorFaults() - f0;
     }
     const std::size_t expected = which == Which::Both ? 4 : which == Which::Importance ? 2 : 3;
@@ -254,6 +266,7 @@ void BM_Fields(benchmark::State& state, Which which)
     work.reset();
     state.counters["frames"] = gSetup->cube.info.depth;
     state.counters["page_faults"] = benchmark::Counter(double(faults), benchmark::Counter::kAvgIterations);
+    state.counters["sys_s"] = benchmark::Counter(sys, benchmark::Counter::kAvgIterations);
 }
 
 // --- Summed-area table -------------------------------------------------------------------------

@@ -155,6 +155,72 @@ TEST(Fields, ConstantBlocksAreTilesAsFieldWriterPrunedThem)
     }
 }
 
+namespace {
+/// Every leaf (origin, values, mask), tile and the range of grid `name`, as bytes to compare.
+std::vector<unsigned char> gridBytes(const volume::Cube& c, const char* name)
+{
+    std::vector<unsigned char> out;
+    auto put = [&out](const void* p, std::size_t n) {
+        const auto* b = static_cast<const unsigned char*>(p);
+        out.insert(out.end(), b, b + n);
+    };
+    auto g = openvdb::gridPtrCast<openvdb::FloatGrid>(volume::findGrid(c, name));
+    for (auto leaf = g->tree().cbeginLeaf(); leaf; ++leaf) {
+        const openvdb::Coord o = leaf->origin();
+        put(&o, sizeof o);
+        put(leaf->buffer().data(), sizeof(float) * leaf->SIZE);
+        for (openvdb::Index i = 0; i < 8; ++i) {
+            const std::uint64_t w = leaf->getValueMask().template getWord<std::uint64_t>(i);
+            put(&w, sizeof w);
+        }
+    }
+    for (auto it = g->tree().cbeginValueOn(); it; ++it)
+        if (it.isTileValue()) {
+            const float v = *it;
+            const openvdb::CoordBBox b = it.getBoundingBox();
+            put(&v, sizeof v);
+            put(&b, sizeof b);
+        }
+    for (const char* k : {"value_min", "value_max"}) {
+        const double v = g->metaValue<double>(k);
+        put(&v, sizeof v);
+    }
+    return out;
+}
+} // namespace
+
+TEST(Fields, LeavesFromAStockGiveTheSameGrids)
+{
+    // The stock's leaves hold another video's values and masks (a textured one, every voxel
+    // active); the second video is smaller and odd-sized (edge blocks filled voxel by voxel) and
+    // half flat (blocks with no active voxel): every bit taken from the stock is written again.
+    auto first = test::colourVideo(40, 32, 24, [](int x, int y, int t) -> std::array<double, 3> {
+        return {0.5 + 0.4 * std::sin(0.7 * x + 0.3 * t), 0.5 + 0.4 * std::cos(0.5 * y - 0.2 * t), 0.3 + 0.01 * x};
+    });
+    computeImportanceAndOrientation(first);
+    FieldLeafStock stock;
+    stock.recycle(std::move(first));
+    const std::size_t held = stock.size();
+    ASSERT_GT(held, 30u);
+    auto video = [](int x, int y, int t) { return x + 2 * t < 20 ? 0.2 : 0.2 + 0.03 * ((x * 7 + y * 3 + t) % 11); };
+    auto fresh = test::greyVideo(37, 23, 17, video);
+    auto again = test::greyVideo(37, 23, 17, video);
+    computeImportanceAndOrientation(fresh);
+    computeImportanceAndOrientation(again, {}, {}, &stock);
+    EXPECT_LT(stock.size(), held); // leaves were taken
+    for (const char* name : {kImportanceField, kOrientationField, kCoherenceField})
+        EXPECT_TRUE(gridBytes(fresh, name) == gridBytes(again, name)) << name;
+    // A grid that another cube still holds is not taken.
+    auto shared = test::greyVideo(16, 16, 8, video);
+    computeImportance(shared);
+    volume::Cube copy = shared; // shares the grid list
+    FieldLeafStock other;
+    other.recycle(std::move(copy));
+    EXPECT_EQ(other.size(), 0u);
+    EXPECT_GT(openvdb::gridPtrCast<openvdb::FloatGrid>(volume::findGrid(shared, kImportanceField))->tree().leafCount(),
+              0u);
+}
+
 // --- The vectorised end of the sweep (detail::finishPixels) against its definition ----------
 
 namespace {

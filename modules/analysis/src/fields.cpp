@@ -29,6 +29,11 @@
 #include <unistd.h>
 
 namespace cubist::analysis {
+
+struct FieldLeafStock::Impl {
+    std::vector<std::unique_ptr<openvdb::FloatTree::LeafNodeType>> leaves;
+};
+
 namespace {
 
 using volume::Cube;
@@ -312,8 +317,9 @@ class FloatFieldsWriter {
 public:
     using LeafT = openvdb::FloatTree::LeafNodeType;
 
-    FloatFieldsWriter(const volume::CubeInfo& info, std::vector<std::string> names)
-        : mInfo(info), mW(info.width), mH(info.height), mBx((mW + 7) / 8), mBy((mH + 7) / 8), mNames(std::move(names))
+    FloatFieldsWriter(const volume::CubeInfo& info, std::vector<std::string> names, FieldLeafStock::Impl* stock)
+        : mInfo(info), mW(info.width), mH(info.height), mBx((mW + 7) / 8), mBy((mH + 7) / 8), mNames(std::move(names)),
+          mStock(stock)
     {
         const std::size_t frame = std::size_t(mW) * mH;
         checkMemory(double(frame) * double(mNames.size()) * 8 * sizeof(float),
@@ -362,6 +368,9 @@ public:
             g->setTransform(volume::cubeTransform(mInfo));
             volume::setGrid(cube, g);
         }
+        if (mStock) // the leaves of the last slab's empty blocks, for the next computation
+            for (auto& leaf : mPool)
+                if (leaf) mStock->leaves.push_back(std::move(leaf));
     }
 
 private:
@@ -380,6 +389,7 @@ private:
     std::vector<std::unique_ptr<LeafT>> mPool; ///< per block and field: a leaf to fill, or null
     int mInSlab = 0, mAdded = 0;
     HeapReserve mReserve;
+    FieldLeafStock::Impl* mStock; ///< leaves to take before allocating, or null
     bool mMaybePrunable = false; ///< a constant leaf was added (to any grid)
     /// Heap bytes of one leaf: the node and its buffer, each with malloc's header.
     static constexpr std::size_t kLeafHeapBytes = sizeof(LeafT) + sizeof(float) * LeafT::SIZE + 32;
@@ -519,6 +529,12 @@ private:
         if (mInSlab == 0) return;
         const int z0 = mAdded - mInSlab, n = mInSlab;
         const std::size_t F = mNames.size(), B = std::size_t(mBx) * mBy;
+        if (mStock) // leaves faulted in already (every voxel and mask word is written again)
+            for (auto& leaf : mPool)
+                if (!leaf && !mStock->leaves.empty()) {
+                    leaf = std::move(mStock->leaves.back());
+                    mStock->leaves.pop_back();
+                }
         if (mainHeapOnHugePages()) // its main heap is on huge pages: allocate from it
             for (auto& leaf : mPool)
                 if (!leaf) leaf = newLeaf();
@@ -724,12 +740,37 @@ void checkCube(const Cube& c)
 
 } // namespace
 
+FieldLeafStock::FieldLeafStock() : mImpl(std::make_unique<Impl>()) {}
+FieldLeafStock::~FieldLeafStock() = default;
+
+std::size_t FieldLeafStock::size() const { return mImpl->leaves.size(); }
+
+void FieldLeafStock::recycle(volume::Cube&& cube)
+{
+    const auto& set = cube.grids();
+    if (set && set.use_count() == 1)
+        for (auto& g : set->grids) {
+            if (!g || g.use_count() != 1) continue; // held elsewhere too
+            const std::string name = g->getName();
+            if (name != kImportanceField && name != kOrientationField && name != kCoherenceField) continue;
+            const auto grid = openvdb::gridPtrCast<openvdb::FloatGrid>(g);
+            if (!grid) continue;
+            std::vector<openvdb::FloatTree::LeafNodeType*> leaves;
+            grid->tree().stealNodes(leaves);
+            for (auto* leaf : leaves) {
+                std::unique_ptr<openvdb::FloatTree::LeafNodeType> owned(leaf);
+                if (!owned->buffer().empty()) mImpl->leaves.push_back(std::move(owned)); // in memory, not on disk
+            }
+        }
+    cube = volume::Cube();
+}
+
 namespace {
 
 /// One sweep for both fields: per frame the channels [|grad|, Jxx, Jxy, Jyy] are formed from
 /// the same smoothed frames and gradients, blurred in space together and in time together.
 void computeFields(Cube& cube, bool importance, bool orientation, const FieldOptions& o,
-                   const ProgressFn& progress)
+                   const ProgressFn& progress, FieldLeafStock::Impl* stock)
 {
     checkCube(cube);
     const int D = cube.info.depth, W = cube.info.width, H = cube.info.height;
@@ -746,7 +787,7 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
         names.push_back(kOrientationField);
         names.push_back(kCoherenceField);
     }
-    FloatFieldsWriter out(cube.info, names);
+    FloatFieldsWriter out(cube.info, names, stock);
     const std::size_t fImp = 0, fAngle = importance ? 1 : 0, fCoh = fAngle + 1;
     cv::Mat raw; // the frame before its spatial blur, where the blur needs it whole
     // The frames' [|grad|, Jxx, Jxy, Jyy] (gradientRow), blurred into `all` (a recycled frame
@@ -806,7 +847,7 @@ void computeFields(Cube& cube, bool importance, bool orientation, const FieldOpt
 
 } // namespace
 
-void computeImportance(Cube& cube, const FieldOptions& o, const ProgressFn& progress)
+void computeImportance(Cube& cube, const FieldOptions& o, const ProgressFn& progress, FieldLeafStock* stock)
 {
     const std::string field = o.field.empty() ? cube.defaultField() : o.field;
     if (cube.hasField(field) && cube.fieldType(field) == volume::FieldType::Float) {
@@ -815,17 +856,18 @@ void computeImportance(Cube& cube, const FieldOptions& o, const ProgressFn& prog
         addScalarImportance(cube, field, kImportanceField, o, progress);
         return;
     }
-    computeFields(cube, true, false, o, progress);
+    computeFields(cube, true, false, o, progress, stock ? stock->impl() : nullptr);
 }
 
-void computeOrientation(Cube& cube, const FieldOptions& o, const ProgressFn& progress)
+void computeOrientation(Cube& cube, const FieldOptions& o, const ProgressFn& progress, FieldLeafStock* stock)
 {
-    computeFields(cube, false, true, o, progress);
+    computeFields(cube, false, true, o, progress, stock ? stock->impl() : nullptr);
 }
 
-void computeImportanceAndOrientation(Cube& cube, const FieldOptions& o, const ProgressFn& progress)
+void computeImportanceAndOrientation(Cube& cube, const FieldOptions& o, const ProgressFn& progress,
+                                     FieldLeafStock* stock)
 {
-    computeFields(cube, true, true, o, progress);
+    computeFields(cube, true, true, o, progress, stock ? stock->impl() : nullptr);
 }
 
 } // namespace cubist::analysis
