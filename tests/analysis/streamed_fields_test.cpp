@@ -97,6 +97,31 @@ TEST(StreamedFields, EqualTheWholeCubesFieldsBitForBit)
     }
 }
 
+TEST(StreamedFields, ImportanceOrOrientationAloneEqualTheWholeCubesToo)
+{
+    // One group alone streams through computeImportance or computeOrientation (not the joint
+    // sweep), over windows of unlike sizes (the last ragged, or one frame): what a
+    // FieldLeafStock handed from window to window would go through too.
+    for (const Case c : {Case{41, 8, 8}, Case{37, 8, 16}}) {
+        for (const std::string group : {"importance", "orientation"}) {
+            const std::string what = group + ", " + std::to_string(c.depth) + " frames, windows of " +
+                                     std::to_string(c.streamK);
+            SCOPED_TRACE(what);
+            test::TempDir dir;
+            const std::string path = dir / "clip.vdb";
+            volume::saveChunkedVdb(movingClip(70, 52, c.depth), path, c.inputK);
+            const analysis::AnalysisRequest r = analysis::parseFieldList(group);
+            volume::Cube whole = volume::loadCube(path);
+            analysis::ensureFields(whole, "", r); // no cache: the reference
+            const auto report = analysis::ensureFieldsStreamed(path, r, c.streamK);
+            EXPECT_EQ(report.computed, (std::vector<std::string>{group}));
+            EXPECT_TRUE(report.uncached.empty());
+            const volume::Cube cached = volume::loadCube(analysis::cacheFileOf(*analysis::keyCube(path), path, group, r));
+            for (const auto& name : analysis::cacheGridsOf(group)) expectSameGrid(whole, cached, name, what);
+        }
+    }
+}
+
 TEST(StreamedFields, FarnebackAndNoConfidenceToo)
 {
     test::TempDir dir;
