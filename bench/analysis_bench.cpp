@@ -3,6 +3,8 @@
 //    640x480x300 video; the paper needed about 20 minutes) and each alone, on the synthetic
 //    colour cube. Every iteration starts from a cube holding only the colour grid (shared,
 //    read-only), so the grids an earlier iteration added are neither reused nor replaced.
+//    Fields/warm/importance+orientation: the same sweep given a FieldLeafStock holding the
+//    sweep before's leaves (repeated sweeps' steady state; not the target's one-shot figure).
 //  - Sat/<coarsen>: SummedAreaTable::build of that importance at coarsen 1 (the issue: at most
 //    2 s), 2, 4 and 8, its memory, and what coarse cells cost: relative box-integral error
 //    against the full-resolution table on random kd-tree-sized boxes, and the error in voxels
@@ -265,6 +267,47 @@ void BM_Fields(benchmark::State& state, Which which)
              " grids, expected " + std::to_string(expected - 1));
     work.reset();
     state.counters["frames"] = gSetup->cube.info.depth;
+    state.counters["page_faults"] = benchmark::Counter(double(faults), benchmark::Counter::kAvgIterations);
+    state.counters["sys_s"] = benchmark::Counter(sys, benchmark::Counter::kAvgIterations);
+}
+
+/// Fields/warm/importance+orientation: the same sweep given a FieldLeafStock that holds the
+/// leaves of the sweep before (the steady state of repeated sweeps over one size: the viewer,
+/// the streamed windows). Outside the timing, a first sweep fills the stock, and each timed
+/// sweep's grids go back into it. Not the target's figure: a one-shot `cubist analyze` has no
+/// sweep before it (Fields/importance+orientation is that one).
+void BM_FieldsWarm(benchmark::State& state)
+{
+    std::optional<volume::Cube> work;
+    analysis::FieldLeafStock stock;
+    std::int64_t faults = 0;
+    double sys = 0;
+    std::size_t held = 0;
+    for (auto _ : state) {
+        state.PauseTiming();
+        if (work) {
+            stock.recycle(std::move(*work)); // the last sweep's leaves, for this one
+        } else {
+            volume::Cube first = colourOnly(gSetup->cube);
+            analysis::computeImportanceAndOrientation(first, {}, {}, &stock);
+            stock.recycle(std::move(first));
+        }
+        freshStart(work);
+        held = stock.size();
+        work.emplace(colourOnly(gSetup->cube));
+        state.ResumeTiming();
+        const std::int64_t f0 = minorFaults();
+        const double s0 = systemSeconds();
+        analysis::computeImportanceAndOrientation(*work, {}, {}, &stock);
+        sys += systemSeconds() - s0;
+        faults += minorFaults() - f0;
+    }
+    if (work->grids()->grids.size() != 4)
+        fail("the warm fields computation added " + std::to_string(work->grids()->grids.size() - 1) + " grids, expected 3");
+    if (held == 0) fail("the warm fields computation was given an empty stock");
+    work.reset();
+    state.counters["frames"] = gSetup->cube.info.depth;
+    state.counters["stock_leaves"] = double(held);
     state.counters["page_faults"] = benchmark::Counter(double(faults), benchmark::Counter::kAvgIterations);
     state.counters["sys_s"] = benchmark::Counter(sys, benchmark::Counter::kAvgIterations);
 }
@@ -887,6 +930,11 @@ int main(int argc, char** argv)
         return benchmark::RegisterBenchmark(name.c_str(), fn, arg)->UseRealTime()->Unit(benchmark::kMillisecond);
     };
     reg("Fields/importance+orientation", BM_Fields, Which::Both)->MeasureProcessCPUTime()->Iterations(1);
+    benchmark::RegisterBenchmark("Fields/warm/importance+orientation", BM_FieldsWarm)
+        ->UseRealTime()
+        ->MeasureProcessCPUTime()
+        ->Unit(benchmark::kMillisecond)
+        ->Iterations(1);
     reg("Fields/importance", BM_Fields, Which::Importance)->Iterations(1);
     reg("Fields/orientation", BM_Fields, Which::Orientation)->Iterations(1);
     benchmark::RegisterBenchmark("Fields/importance+orientation+flow", BM_AnalyzeAll)
