@@ -148,7 +148,9 @@ TEST(StreamedWorms, AreTheWholeCubesWormsBitForBit)
         EXPECT_EQ(ss.dropped, ws.dropped);
         EXPECT_EQ(ss.keptStill, ws.keptStill);
         EXPECT_EQ(ss.seedsStill, ws.seedsStill);
-        if (c.D > 8) EXPECT_GT(ws.keptStill + ws.seedsStill, 0) << "the still part is exercised";
+        if (c.D > 8) {
+            EXPECT_GT(ws.keptStill + ws.seedsStill, 0) << "the still part is exercised";
+        }
         EXPECT_LE(held, c.K + 8);
         EXPECT_EQ(asked, c.D <= c.K + 8 ? 1 : 1 + (c.D - (c.K + 8) + c.K - 1) / c.K);
     }
