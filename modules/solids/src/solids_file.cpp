@@ -409,6 +409,21 @@ SolidsFile parseSolids(const std::string& all, const std::string& fileName)
 
 namespace {
 
+/// Reads `n` bytes of an open file from offset `at` into `out`, fewer only where the file ends
+/// first; returns how many. Throws IoError "NAME: cannot read WHAT (the system's reason)".
+std::size_t readAt(int fd, char* out, std::size_t n, std::uint64_t at, const std::string& name, const std::string& what)
+{
+    std::size_t got = 0;
+    while (got < n) {
+        const ssize_t k = ::pread(fd, out + got, n - got, off_t(at + got));
+        if (k < 0 && errno == EINTR) continue;
+        if (k < 0) throw IoError(name + ": cannot read " + what + " (" + std::strerror(errno) + ")");
+        if (k == 0) break;
+        got += std::size_t(k);
+    }
+    return got;
+}
+
 /// Reads the payload [begin, end) of an open file front to back through a buffer, as Reader
 /// reads bytes in memory, hashing every byte it reads (fnv1a64 of the payload once at the end).
 class StreamReader {
@@ -478,14 +493,8 @@ private:
     void fill()
     {
         const std::size_t want = std::size_t(std::min<std::uint64_t>(mBuf.size(), mEnd - mFile));
-        std::size_t got = 0;
-        while (got < want) {
-            const ssize_t n = ::pread(mFd, mBuf.data() + got, want - got, off_t(mFile + got));
-            if (n < 0 && errno == EINTR) continue;
-            if (n < 0) throw IoError(mName + ": cannot read the solids file (" + std::strerror(errno) + ")");
-            if (n == 0) throw IoError(mName + ": truncated solids file (it shrank while being read)");
-            got += std::size_t(n);
-        }
+        const std::size_t got = readAt(mFd, mBuf.data(), want, mFile, mName, "the solids file");
+        if (got < want) throw IoError(mName + ": truncated solids file (it shrank while being read)");
         for (std::size_t i = 0; i < got; ++i) {
             mHash ^= static_cast<unsigned char>(mBuf[i]);
             mHash *= 1099511628211ull;
@@ -508,6 +517,27 @@ float above(double v)
     float f = float(v);
     if (double(f) < v) f = std::nextafter(f, std::numeric_limits<float>::infinity());
     return f;
+}
+
+/// Reads the payload after the header through `r` (Reader over bytes held, StreamReader over
+/// the file): the metadata, then every solid, keeping each one's record offset and interval
+/// widened outward to floats. Throws what parseSolids throws for the same bytes.
+template <typename R, typename Entry>
+void indexPayload(R& r, std::uint32_t version, const std::string& name, std::string& metadata, std::vector<Entry>& index)
+{
+    metadata = r.bytes(r.template get<std::uint32_t>(), "metadata");
+    const auto count = r.template get<std::uint64_t>();
+    r.fits(count, kSolidBytes, "solids");
+    if (count > std::numeric_limits<std::uint32_t>::max())
+        throw IoError(name + ": " + std::to_string(count) + " solids (at most 4294967295 are read a few at a time)");
+    checkMemory(double(count) * sizeof(Entry), name + ": indexing the solids file");
+    index.reserve(std::size_t(count));
+    for (std::uint64_t k = 0; k < count; ++k) {
+        const std::uint64_t at = r.offset();
+        const Solid s = parseSolid(r, version, k);
+        index.push_back({at, below(s.t0), above(s.t1)});
+    }
+    if (r.remaining() != 0) throw r.corrupt("payload longer than its solids");
 }
 
 } // namespace
@@ -544,14 +574,7 @@ SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : m
         throw IoError(m.name + ": not a regular file (expected a solids file)");
     const std::uint64_t fileSize = std::uint64_t(st.st_size);
     char head[kHeader];
-    std::size_t have = 0;
-    while (have < kHeader) {
-        const ssize_t n = ::pread(m.fd, head + have, kHeader - have, off_t(have));
-        if (n < 0 && errno == EINTR) continue;
-        if (n < 0) throw IoError(m.name + ": cannot read the solids file (" + std::strerror(errno) + ")");
-        if (n == 0) break;
-        have += std::size_t(n);
-    }
+    const std::size_t have = readAt(m.fd, head, kHeader, 0, m.name, "the solids file");
     const Head h = parseHead(head, have, fileSize, m.name);
     m.version = h.version;
     m.endOffset = kHeader + h.size;
@@ -561,30 +584,14 @@ SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : m
         // the bytes read, then the checksum, then the records), so every message is its own
         checkMemory(double(fileSize), m.name + ": reading the solids file");
         m.bytes.resize(std::size_t(fileSize));
-        std::size_t got = 0;
-        while (got < m.bytes.size()) {
-            const ssize_t n = ::pread(m.fd, &m.bytes[got], m.bytes.size() - got, off_t(got));
-            if (n < 0 && errno == EINTR) continue;
-            if (n < 0) throw IoError(m.name + ": cannot read the solids file (" + std::strerror(errno) + ")");
-            if (n == 0) break; // shrank since fstat: the header below names what is missing
-            got += std::size_t(n);
-        }
-        m.bytes.resize(got);
+        // shrunk since fstat: the header below names what is missing
+        m.bytes.resize(readAt(m.fd, m.bytes.data(), m.bytes.size(), 0, m.name, "the solids file"));
         const Head hb = parseHead(m.bytes.data(), std::min(m.bytes.size(), kHeader), m.bytes.size(), m.name);
         if (checksumFrom(m.bytes, kHeader) != hb.sum) throw badSum;
         m.version = hb.version;
         m.endOffset = m.bytes.size();
         Reader r(m.bytes, kHeader, m.bytes.size(), m.name);
-        m.metadata = r.bytes(r.get<std::uint32_t>(), "metadata");
-        const auto count = r.get<std::uint64_t>();
-        r.fits(count, kSolidBytes, "solids");
-        m.index.reserve(std::size_t(count));
-        for (std::uint64_t k = 0; k < count; ++k) {
-            const std::uint64_t at = r.offset();
-            const Solid s = parseSolid(r, hb.version, k);
-            m.index.push_back({at, below(s.t0), above(s.t1)});
-        }
-        if (!r.atEnd()) throw r.corrupt("payload longer than its solids");
+        indexPayload(r, hb.version, m.name, m.metadata, m.index);
         m.held = true;
         ::close(m.fd);
         m.fd = -1;
@@ -592,19 +599,7 @@ SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : m
     }
     StreamReader r(m.fd, kHeader, m.endOffset, m.name);
     try {
-        m.metadata = r.bytes(r.get<std::uint32_t>(), "metadata");
-        const auto count = r.get<std::uint64_t>();
-        r.fits(count, kSolidBytes, "solids");
-        if (count > std::numeric_limits<std::uint32_t>::max())
-            throw IoError(m.name + ": " + std::to_string(count) + " solids (at most 4294967295 are read a few at a time)");
-        checkMemory(double(count) * sizeof(Impl::Entry), m.name + ": indexing the solids file");
-        m.index.reserve(std::size_t(count));
-        for (std::uint64_t k = 0; k < count; ++k) {
-            const std::uint64_t at = r.offset();
-            const Solid s = parseSolid(r, h.version, k);
-            m.index.push_back({at, below(s.t0), above(s.t1)});
-        }
-        if (r.remaining() != 0) throw r.corrupt("payload longer than its solids");
+        indexPayload(r, h.version, m.name, m.metadata, m.index);
     } catch (const IoError&) {
         // what readSolids says, which checks the checksum first: a flipped byte is a checksum
         // mismatch, whatever it made of the record it fell in
@@ -645,15 +640,9 @@ Solid SolidsReader::read(std::size_t i) const
         return parseSolid(r, m.version, i); // checked whole when opened
     }
     std::string rec(std::size_t(end - begin), '\0');
-    std::size_t got = 0;
-    while (got < rec.size()) {
-        const ssize_t n = ::pread(m.fd, rec.data() + got, rec.size() - got, off_t(begin + got));
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0)
-            throw IoError(m.name + ": cannot read solid " + std::to_string(i) + " (" +
-                          (n < 0 ? std::string(std::strerror(errno)) : std::string("the file shrank since it was opened")) + ")");
-        got += std::size_t(n);
-    }
+    const std::string what = "solid " + std::to_string(i);
+    if (readAt(m.fd, rec.data(), rec.size(), begin, m.name, what) < rec.size())
+        throw IoError(m.name + ": cannot read " + what + " (the file shrank since it was opened)");
     Reader r(rec, 0, rec.size(), m.name);
     Solid s = parseSolid(r, m.version, i);
     if (!r.atEnd()) throw r.corrupt("solid " + std::to_string(i) + " changed since the file was opened");
