@@ -6,6 +6,7 @@
 #include <cubist/analysis/cache.h>
 #include <cubist/core/error.h>
 #include <cubist/pipeline/scene_builder.h>
+#include <cubist/solids/solids_file.h>
 #include <cubist/style/params.h>
 #include <cubist/volume/io.h>
 #include <cubist/volume/vdb.h>
@@ -327,4 +328,76 @@ TEST(CacheHitCli, AnalyzeAndRenderOnAHitReadNoVoxels)
     // headers, and what a render reads besides its solids (its style's images); not the input
     ASSERT_GT(sizeOf(c.path), 16 * kHeaderSlack);
     EXPECT_LT(render, renderStart + worms + 8 * kHeaderSlack) << "the input holds " << sizeOf(c.path);
+}
+
+// Issue 15: "a render reads only the grids, and the time windows, that its style needs". A
+// Slurm task renders `--frames A:B` of a long input whose worms are cached in one file: of a
+// solids file in format version 3 larger than SolidsReader::kHoldBytes it reads the header,
+// the block index and the blocks alive near its frames. The frames are those drawn from the
+// same worms in version 2 (which the reader checks whole when it opens it).
+TEST(CacheHitCli, APaintWindowOfALongSolidsFileReadsOnlyItsBlocks)
+{
+    test::TempDir d;
+    constexpr int kFrames = 2000;
+    volume::saveVdb(test::greyVideo(32, 24, kFrames, [](double x, double y, double t) {
+                        return 0.2 + 0.6 * double((int(x) + int(y) + int(t)) % 7) / 6.0;
+                    }),
+                    d / "long.vdb");
+    solids::SolidsFile f;
+    f.metadata = "{\"kind\":\"worms\"}";
+    for (int k = 0; k < 24000; ++k) { // 12 born a frame, each alive 10 to 30 frames
+        solids::Solid s;
+        s.id = std::uint64_t(k);
+        s.t0 = double(k / 12);
+        s.t1 = std::min(double(kFrames - 1), s.t0 + 10 + (k * 7919) % 21);
+        const std::size_t n = std::size_t(s.t1 - s.t0) + 1;
+        std::vector<double> x(n), y(n), c(n, 0.1 + 0.8 * double(k % 11) / 10.0);
+        for (std::size_t i = 0; i < n; ++i) {
+            x[i] = double((k * 37) % 32) + 0.3 * double(i);
+            y[i] = double((k * 11) % 24) + 0.1 * double(i);
+        }
+        s.tracks.emplace_back("x", solids::fitFrames(s.t0, x));
+        s.tracks.emplace_back("y", solids::fitFrames(s.t0, y));
+        for (const char* t : {"r", "g", "b", "orientation", "importance"}) s.tracks.emplace_back(t, solids::fitFrames(s.t0, c));
+        f.solids.push_back(std::move(s));
+    }
+    solids::writeSolids(f, d / "w.cbs");
+    const std::uint64_t size = sizeOf(d / "w.cbs");
+    ASSERT_GT(size, solids::SolidsReader::kHoldBytes) << "a file the reader does not hold whole";
+    test::spit(d / "w2.cbs", test::solidsAsVersion2(test::slurp(d / "w.cbs")));
+
+    const std::string missing = d / "missing.vdb";
+    const std::uint64_t start = readBy([&] {
+        EXPECT_EQ(test::runCubist({"render", missing, "--style", "paint", "--solids", d / "w.cbs", "--frames", "1000:1003",
+                                   "-o", d / "none"})
+                      .status,
+                  1);
+    });
+    test::RunResult r;
+    const std::uint64_t v3 = readBy([&] {
+        r = test::runCubist({"render", d / "long.vdb", "--style", "paint", "--solids", d / "w.cbs", "--frames", "1000:1003",
+                             "-o", d / "a"});
+    });
+    ASSERT_EQ(r.status, 0) << r.err;
+    const std::uint64_t v2 = readBy([&] {
+        r = test::runCubist({"render", d / "long.vdb", "--style", "paint", "--solids", d / "w2.cbs", "--frames", "1000:1003",
+                             "-o", d / "b"});
+    });
+    ASSERT_EQ(r.status, 0) << r.err;
+    std::cout << "[ info     ] paint of 4 of " << kFrames << " frames: the start read " << start << " bytes, version 3 "
+              << v3 << ", version 2 " << v2 << ", the solids file " << size << ", the cube " << sizeOf(d / "long.vdb")
+              << "\n";
+    // version 2: the start, the solids file whole, the window's records again and what a
+    // render reads besides (the brush images); version 3 the same but a twentieth of the file
+    ASSERT_GE(v2, start + size) << "version 2 is read whole (the counter sees it)";
+    const std::uint64_t besides = v2 - start - size;
+    std::cout << "[ info     ] version 3 read " << v3 - start - std::min(besides, v3 - start)
+              << " bytes more than the start and what version 2 reads besides the file\n";
+    EXPECT_LT(v3, start + besides + size / 20) << "of " << size << " bytes of worms";
+    const auto frames = test::listFiles(d / "a");
+    ASSERT_EQ(frames.size(), 4u);
+    for (const auto& file : frames) {
+        const std::string name = fs::path(file).filename().string();
+        EXPECT_EQ(test::slurp(file), test::slurp((fs::path(d / "b") / name).string())) << name;
+    }
 }

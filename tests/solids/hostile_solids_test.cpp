@@ -193,6 +193,178 @@ TEST(HostileSolidsFile, TheVersionReadIsTheFilesAndTheVersionWrittenIsTheCurrent
     EXPECT_EQ(SolidsFile{}.version, kSolidsFormatVersion);
 }
 
+namespace {
+
+/// A valid version 3 file of 5 solids of about 24 KB each, in 3 blocks (2, 2 and 1 solids),
+/// and where its parts lie.
+struct V3File {
+    std::string bytes;
+    std::size_t headEnd = 0, indexAt = 0;
+    std::uint64_t blocks = 0;
+    V3File()
+    {
+        test::TempDir d;
+        SolidsFile f;
+        f.metadata = "{}";
+        for (int k = 0; k < 5; ++k) {
+            Solid s;
+            s.id = std::uint64_t(k);
+            s.t0 = 10 * k;
+            s.t1 = 10 * k + 30;
+            s.tracks.emplace_back("x", Track{BSplineLayout(s.t0, s.t1, 3000), std::vector<double>(3000, k)});
+            f.solids.push_back(s);
+        }
+        writeSolids(f, d / "v3.cbs");
+        bytes = test::slurp(d / "v3.cbs");
+        locate();
+    }
+    void locate()
+    {
+        std::uint32_t metaLen = 0;
+        std::memcpy(&metaLen, bytes.data() + 32, 4);
+        headEnd = 32 + 4 + metaLen + 16;
+        std::memcpy(&blocks, bytes.data() + headEnd - 8, 8);
+        indexAt = bytes.size() - std::size_t(36 * blocks);
+    }
+    template <typename T>
+    void set(std::size_t at, T v)
+    {
+        std::memcpy(&bytes[at], &v, sizeof(T));
+    }
+    template <typename T>
+    T get(std::size_t at) const
+    {
+        T v;
+        std::memcpy(&v, bytes.data() + at, sizeof(T));
+        return v;
+    }
+    std::size_t entry(std::size_t k) const { return indexAt + 36 * k; }
+    /// Block k's checksum, made right for its bytes as the index now places them.
+    void resumBlock(std::size_t k)
+    {
+        const std::uint64_t a = get<std::uint64_t>(entry(k)), b = k + 1 < blocks ? get<std::uint64_t>(entry(k + 1)) : indexAt - 32;
+        set<std::uint64_t>(entry(k) + 28, fnv1a64(bytes.substr(std::size_t(32 + a), std::size_t(b - a))));
+    }
+    /// The header's checksum, made right for the head and the index as they are now.
+    std::string resummed()
+    {
+        locate();
+        set<std::uint64_t>(24, fnv1a64(bytes.substr(32, headEnd - 32) + bytes.substr(indexAt)));
+        return bytes;
+    }
+};
+
+/// readSolids refuses `bytes` with an IoError naming the file and `part`, and SolidsReader with
+/// the same message: held, when it opens; streamed, when it opens or when the blocks are read.
+void expectRefused3(const std::string& bytes, const std::string& part)
+{
+    test::TempDir d;
+    spit(d / "h.cbs", bytes);
+    std::string whole;
+    try {
+        readSolids(d / "h.cbs");
+        ADD_FAILURE() << "accepted; expected: " << part;
+        return;
+    } catch (const IoError& e) {
+        whole = e.what();
+        EXPECT_NE(whole.find(part), std::string::npos) << whole;
+        EXPECT_NE(whole.find("h.cbs"), std::string::npos) << whole;
+    }
+    try {
+        SolidsReader r(d / "h.cbs");
+        ADD_FAILURE() << "held SolidsReader accepted; expected: " << part;
+    } catch (const IoError& e) {
+        EXPECT_EQ(std::string(e.what()), whole);
+    }
+    try {
+        SolidsReader r(d / "h.cbs", 0);
+        for (const std::uint32_t i : r.meeting(-1e300, 1e300)) (void)r.read(i);
+        ADD_FAILURE() << "streamed SolidsReader read every solid; expected: " << part;
+    } catch (const IoError& e) {
+        EXPECT_EQ(std::string(e.what()), whole);
+    }
+}
+
+} // namespace
+
+TEST(HostileSolidsFile, VersionThreeBlockIndexesThatLieAreRefused)
+{
+    const V3File good;
+    ASSERT_EQ(good.blocks, 3u);
+    {
+        test::TempDir d;
+        spit(d / "ok.cbs", good.bytes);
+        EXPECT_EQ(readSolids(d / "ok.cbs").solids.size(), 5u);
+    }
+    // block counts of 2^31 and 2^62 over a file of 120 KB, before any memory is taken
+    for (const std::uint64_t n : {std::uint64_t(1) << 31, std::uint64_t(1) << 62}) {
+        V3File f = good;
+        f.set<std::uint64_t>(f.headEnd - 8, n);
+        expectRefused3(f.bytes, std::to_string(n) + " blocks, but only");
+    }
+    {
+        V3File f = good; // a solid count of 2^62 (the index and its checksum right)
+        f.set<std::uint64_t>(f.headEnd - 16, std::uint64_t(1) << 62);
+        expectRefused3(f.resummed(), std::to_string(std::uint64_t(1) << 62) + " solids, but only");
+    }
+    {
+        V3File f = good; // no blocks for 5 solids: the index is the records' last 108 bytes' place
+        f.set<std::uint64_t>(f.headEnd - 8, 0);
+        expectRefused3(f.resummed(), "5 solids in 0 blocks");
+    }
+    {
+        V3File f = good;
+        f.set<std::uint64_t>(f.entry(0), f.get<std::uint64_t>(f.entry(0)) + 1);
+        expectRefused3(f.resummed(), "block 0 of 3 starts at byte");
+    }
+    {
+        // block 1 starts 8 bytes late: block 0's bytes are not the ones summed; summed again,
+        // they hold more than its 2 solids
+        V3File f = good;
+        f.set<std::uint64_t>(f.entry(1), f.get<std::uint64_t>(f.entry(1)) + 8);
+        expectRefused3(f.resummed(), "checksum mismatch in block 0 of 3");
+        f.resumBlock(0);
+        f.resumBlock(1);
+        expectRefused3(f.resummed(), "block 0 of 3 longer than its 2 solids");
+    }
+    {
+        V3File f = good; // block 2 starts after the index does
+        f.set<std::uint64_t>(f.entry(2), f.indexAt);
+        expectRefused3(f.resummed(), "block 2 of 3: 1 solids in no bytes");
+    }
+    {
+        V3File f = good; // counts: none, too many, fewer than the head's
+        f.set<std::uint32_t>(f.entry(1) + 8, 0);
+        expectRefused3(f.resummed(), "block 1 of 3 holds 0 solids, expected 1 to 3");
+        f.set<std::uint32_t>(f.entry(1) + 8, 3);
+        expectRefused3(f.resummed(), "block 2 of 3 holds 1 solids, expected 1 to 0");
+        f.set<std::uint32_t>(f.entry(1) + 8, 1);
+        expectRefused3(f.resummed(), "the blocks hold 4 solids, the head says 5");
+        // 3 and 1, adding up: block 0 has the bytes of 2
+        f.set<std::uint32_t>(f.entry(0) + 8, 3);
+        expectRefused3(f.resummed(), "runs past the payload");
+    }
+    {
+        V3File f = good; // intervals: not finite, and not its solids'
+        f.set<double>(f.entry(1) + 20, std::nan(""));
+        expectRefused3(f.resummed(), "block 1 of 3: interval [20, nan] is not a finite interval");
+        f.set<double>(f.entry(1) + 20, 70);
+        f.set<double>(f.entry(1) + 12, 19);
+        expectRefused3(f.resummed(), "block 1 of 3: its interval is [19, 70], its solids' [20, 60]");
+        // wider than its solids' would let a window's reader skip it wrongly when narrower:
+        f.set<double>(f.entry(1) + 12, 21);
+        expectRefused3(f.resummed(), "block 1 of 3: its interval is [21, 70], its solids' [20, 60]");
+    }
+    {
+        V3File f = good; // a block's own checksum
+        f.set<std::uint64_t>(f.entry(2) + 28, f.get<std::uint64_t>(f.entry(2) + 28) ^ 1);
+        expectRefused3(f.resummed(), "checksum mismatch in block 2 of 3");
+        V3File g = good; // its records changed, the index not: the header's checksum holds
+        g.bytes[g.indexAt - 100] ^= 0x10;
+        expectRefused3(g.bytes, "checksum mismatch in block 2 of 3");
+    }
+}
+
 TEST(HostileSolidsFile, OnlyRegularFiles)
 {
     test::TempDir d;

@@ -47,7 +47,9 @@ void expectTiling(const std::vector<CuttingSurface>& lines, double W, double H, 
         for (const auto& s : shards)
             if (inside(s, p)) ++n, holder = s.id;
         ASSERT_GE(n, 1) << what << " gap at " << p[0] << "," << p[1];
-        if (n == 1) EXPECT_EQ(holder, shardIdAt(lines, t, p)) << what;
+        if (n == 1) {
+            EXPECT_EQ(holder, shardIdAt(lines, t, p)) << what;
+        }
         ASSERT_LE(n, 2) << what; // on a shared edge a point may touch two shards, never more
     }
 }
@@ -178,8 +180,9 @@ TEST(Shards, SolidsRecordEveryShardOverItsInterval)
         EXPECT_GE(s.t1, s.t0);
         for (int t = int(s.t0); t <= int(s.t1); ++t) {
             // the centroid of a present shard lies in it: its id is the shard's
-            if (s.track("present").at(t) > 0.99)
+            if (s.track("present").at(t) > 0.99) {
                 EXPECT_EQ(shardIdAt(lines, t, {s.track("cx").at(t), s.track("cy").at(t)}), s.id) << s.id << " t " << t;
+            }
         }
     }
     double total = 0;

@@ -1,4 +1,5 @@
 #include <cubist/core/error.h>
+#include <cubist/core/hash.h>
 #include <cubist/solids/solids_file.h>
 
 #include "test_support.h"
@@ -49,6 +50,18 @@ void expectSame(const Solid& a, const Solid& b)
         EXPECT_EQ(a.tracks[j].second.lo, b.tracks[j].second.lo);
         EXPECT_EQ(a.tracks[j].second.hi, b.tracks[j].second.hi);
     }
+}
+/// Every solid of `r`, asked for as a render asks (meeting() over all time, then read()); the
+/// message of the IoError this throws, or "" for none.
+std::string readAllOf(const SolidsReader& r)
+{
+    try {
+        for (const std::uint32_t i : r.meeting(-1e300, 1e300)) (void)r.read(i);
+        for (std::size_t i = 0; i < r.size(); ++i) (void)r.read(i);
+    } catch (const IoError& e) {
+        return e.what();
+    }
+    return "";
 }
 void expectIoError(const std::string& path, const std::string& part)
 {
@@ -104,11 +117,12 @@ TEST(SolidsWriter, WritesWhatWriteSolidsWritesOfTheSolidsSortedById)
 {
     test::TempDir d;
     SolidsFile f = sample();
-    // more solids, two of one id, added out of id order
-    for (int k = 0; k < 40; ++k) {
+    // more solids (in several blocks), two of one id, added out of id order
+    for (int k = 0; k < 400; ++k) {
         Solid s = f.solids[std::size_t(k % 5)];
         s.id = std::uint64_t((k * 37) % 23);
         s.t0 = k;
+        s.t1 = k + 40.5;
         f.solids.push_back(s);
     }
     std::vector<Solid> shuffled = f.solids;
@@ -229,57 +243,128 @@ TEST(SolidsReader, RefusesTruncatedCorruptAndForeignFilesAsReadSolidsDoes)
 {
     test::TempDir d;
     writeSolids(sample(), d / "a.cbs");
-    const std::string good = slurp(d / "a.cbs");
-    // every prefix and every flipped byte: refused by both, with the same message
-    for (std::size_t n = 0; n <= good.size(); n += (n < 64 ? 1 : 97)) {
-        for (int flip = 0; flip < 2; ++flip) {
-            std::string bytes = good.substr(0, n);
-            if (flip) {
-                if (n == 0 || n == good.size()) continue;
-                bytes = good;
-                bytes[n] = char(bytes[n] ^ 0x21);
+    const std::string v3 = slurp(d / "a.cbs");
+    // the current version, and version 2 (no block index: the streamed reader checks it whole)
+    for (const bool blocks : {true, false}) {
+        const std::string good = blocks ? v3 : test::solidsAsVersion2(v3);
+        SCOPED_TRACE(blocks ? "version 3" : "version 2");
+        ASSERT_EQ(int(good[8]), blocks ? 3 : 2); // the version field
+        // every prefix and every flipped byte: refused by both, with the same message; the
+        // streamed reader of a version 3 file when it opens (the header, head and index) or
+        // else when the block is read
+        for (std::size_t n = 0; n <= good.size(); n += (n < 64 ? 1 : 97)) {
+            for (int flip = 0; flip < 2; ++flip) {
+                std::string bytes = good.substr(0, n);
+                if (flip) {
+                    if (n == 0 || n == good.size()) continue;
+                    bytes = good;
+                    bytes[n] = char(bytes[n] ^ 0x21);
+                }
+                spit(d / "x.cbs", bytes);
+                std::string a, b, b2;
+                try {
+                    readSolids(d / "x.cbs");
+                } catch (const IoError& e) {
+                    a = e.what();
+                }
+                try {
+                    SolidsReader r(d / "x.cbs", 0); // streamed
+                    b = readAllOf(r);
+                    if (!blocks) {
+                        EXPECT_EQ(b, "") << "version 2 is checked whole when opened: " << n << " " << flip;
+                    }
+                } catch (const IoError& e) {
+                    b = e.what();
+                }
+                try {
+                    SolidsReader r(d / "x.cbs"); // held
+                } catch (const IoError& e) {
+                    b2 = e.what();
+                }
+                if (n == good.size() && !flip) {
+                    EXPECT_TRUE(a.empty() && b.empty() && b2.empty()) << a << " / " << b << " / " << b2;
+                    continue;
+                }
+                EXPECT_FALSE(a.empty()) << n << " " << flip;
+                EXPECT_EQ(a, b) << n << " " << flip;
+                EXPECT_EQ(a, b2) << n << " " << flip;
             }
-            spit(d / "x.cbs", bytes);
-            std::string a, b;
-            try {
-                readSolids(d / "x.cbs");
-            } catch (const IoError& e) {
-                a = e.what();
-            }
-            std::string b2;
-            try {
-                SolidsReader r(d / "x.cbs", 0); // streamed
-            } catch (const IoError& e) {
-                b = e.what();
-            }
-            try {
-                SolidsReader r(d / "x.cbs"); // held
-            } catch (const IoError& e) {
-                b2 = e.what();
-            }
-            if (n == good.size() && !flip) {
-                EXPECT_TRUE(a.empty() && b.empty() && b2.empty()) << a << " / " << b << " / " << b2;
-                continue;
-            }
-            EXPECT_FALSE(a.empty()) << n << " " << flip;
-            EXPECT_EQ(a, b) << n << " " << flip;
-            EXPECT_EQ(a, b2) << n << " " << flip;
         }
+        // changed in place after opening, inside the last record: read() of the streamed
+        // reader names the file (the held one keeps the bytes it checked)
+        spit(d / "a.cbs", good);
+        SolidsReader r(d / "a.cbs", 0);
+        {
+            std::ofstream o(d / "a.cbs", std::ios::binary | std::ios::in | std::ios::out);
+            o.seekp(std::streamoff(good.size() - (blocks ? 36 : 0) - 20)); // before version 3's one-block index
+            o.write("\xff\xff\xff\xff\xff\xff\xff\xff", 8);
+        }
+        try {
+            for (std::size_t i = 0; i < r.size(); ++i) (void)r.read(i);
+            ADD_FAILURE() << "a record changed in place was read";
+        } catch (const IoError& e) {
+            EXPECT_NE(std::string(e.what()).find("a.cbs"), std::string::npos) << e.what();
+        }
+        fs::resize_file(d / "a.cbs", 100);
+        EXPECT_THROW((void)r.read(r.size() - 1), IoError);
     }
-    // changed in place after opening: read() of the streamed reader names the file (the held
-    // one keeps the bytes it checked)
-    SolidsReader r(d / "a.cbs", 0);
-    {
-        std::ofstream o(d / "a.cbs", std::ios::binary | std::ios::in | std::ios::out);
-        o.seekp(std::streamoff(good.size() - 20));
-        o.write("\xff\xff\xff\xff\xff\xff\xff\xff", 8);
+}
+
+TEST(SolidsReader, AWindowOfALongFileReadsOnlyTheBlocksMeetingIt)
+{
+    // 10000 worms born a frame apart over 10000 frames, each living 8 to 40 frames, and one
+    // alive throughout (id 0, so the first block spans every window): a render of frames
+    // 5000..5015 reads the header, the index and the few blocks alive then
+    test::TempDir d;
+    SolidsFile f;
+    f.metadata = "{}";
+    for (int k = 0; k < 10000; ++k) {
+        Solid s;
+        s.id = std::uint64_t(k);
+        s.t0 = k;
+        s.t1 = k == 0 ? 10040 : k + 8 + (k * 7919) % 33;
+        const std::size_t n = std::size_t(s.t1 - s.t0) + 1;
+        std::vector<double> x(n), y(n);
+        for (std::size_t i = 0; i < n; ++i) {
+            x[i] = 100 + 3.5 * double(i) + k;
+            y[i] = 50 + std::sin(0.1 * double(i) + k);
+        }
+        s.tracks.emplace_back("x", fitFrames(s.t0, x));
+        s.tracks.emplace_back("y", fitFrames(s.t0, y));
+        for (const char* t : {"size", "colour.r", "colour.g", "colour.b"}) s.tracks.emplace_back(t, fitFrames(s.t0, y));
+        f.solids.push_back(s);
     }
-    try {
-        for (std::size_t i = 0; i < r.size(); ++i) (void)r.read(i);
-        ADD_FAILURE() << "a record changed in place was read";
-    } catch (const IoError& e) {
-        EXPECT_NE(std::string(e.what()).find("a.cbs"), std::string::npos) << e.what();
-    }
-    fs::resize_file(d / "a.cbs", 100);
-    EXPECT_THROW((void)r.read(r.size() - 1), IoError);
+    writeSolids(f, d / "long.cbs");
+    const SolidsFile g = readSolids(d / "long.cbs");
+    const auto size = fs::file_size(d / "long.cbs");
+    ASSERT_GT(size, 100 * kSolidsBlockBytes) << "many blocks";
+    const SolidsReader r(d / "long.cbs", 0);
+    EXPECT_EQ(r.version(), 3u);
+    EXPECT_EQ(r.size(), f.solids.size());
+    const std::uint64_t opened = r.bytesRead();
+    // the header, the head ("{}" and the counts) and the index: 36 bytes a block, each block
+    // fuller than half of kSolidsBlockBytes (its records are far smaller)
+    EXPECT_LE(opened, 32 + 22 + 36 * (size / (kSolidsBlockBytes / 2) + 1)) << "the header, the head and the index alone";
+    const auto m = r.meeting(5000, 5015);
+    // exactly the solids meeting the window (their times are whole numbers: floats hold them)
+    std::vector<std::uint32_t> want;
+    for (std::size_t i = 0; i < g.solids.size(); ++i)
+        if (g.solids[i].t0 <= 5015 && g.solids[i].t1 >= 5000) want.push_back(std::uint32_t(i));
+    EXPECT_EQ(m, want);
+    for (const std::uint32_t i : m) expectSame(r.read(i), g.solids[i]);
+    // the blocks of solids born from about 4960 (alive at 5000) to 5015, and the first
+    const double read = double(r.bytesRead());
+    EXPECT_LT(read, 0.05 * double(size)) << read << " of " << size << " bytes for 16 of 10040 frames";
+    EXPECT_GT(read, double(opened)) << "its blocks were read";
+    // later windows: each reads about as much, and what passed is let go (read again if asked)
+    const std::uint64_t before = r.bytesRead();
+    EXPECT_EQ(r.meeting(8000, 8015).size(), std::size_t(std::count_if(g.solids.begin(), g.solids.end(), [](const Solid& s) {
+                  return s.t0 <= 8015 && s.t1 >= 8000;
+              })));
+    EXPECT_LT(double(r.bytesRead() - before), 0.05 * double(size));
+    expectSame(r.read(5001), g.solids[5001]); // its block dropped by the last meeting(): read again
+    EXPECT_EQ(r.t0(9999), float(g.solids[9999].t0));
+    // the whole file, as readSolids reads it
+    for (std::size_t i = 0; i < r.size(); i += 37) expectSame(r.read(i), g.solids[i]);
+    EXPECT_EQ(r.meeting(-1, 20000).size(), g.solids.size());
 }

@@ -1,6 +1,7 @@
 #include "test_support.h"
 
 #include <cubist/core/error.h>
+#include <cubist/core/hash.h>
 
 #include <gtest/gtest.h>
 
@@ -12,6 +13,8 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <stdexcept>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -136,6 +139,23 @@ std::vector<float> readExrChannel(const std::string& path, const std::string& ch
     in.setFrameBuffer(fb);
     in.readPixels(dw.min.y, dw.max.y);
     return px;
+}
+
+std::string solidsAsVersion2(const std::string& v3)
+{
+    std::uint32_t metaLen = 0;
+    std::uint64_t blocks = 0;
+    if (v3.size() < 36) throw std::runtime_error("solidsAsVersion2: not a solids file");
+    std::memcpy(&metaLen, v3.data() + 32, 4);
+    const std::size_t headEnd = 32 + 4 + metaLen + 16;
+    std::memcpy(&blocks, v3.data() + headEnd - 8, 8);
+    std::string payload = v3.substr(32, headEnd - 8 - 32) + v3.substr(headEnd, v3.size() - headEnd - 36 * blocks);
+    std::string f = "CBSOLIDS";
+    put<std::uint32_t>(f, 2);
+    put<std::uint32_t>(f, 0);
+    put<std::uint64_t>(f, payload.size());
+    put<std::uint64_t>(f, fnv1a64(payload));
+    return f + payload;
 }
 
 std::string errorOf(const std::function<void()>& f)

@@ -65,6 +65,11 @@ std::vector<float> readExrChannel(const std::string& path, const std::string& ch
 /// (a gradient plus a moving square); returns the printf pattern.
 std::string writePngSequence(const std::string& dir, int w, int h, int n, int depthBits = 8);
 
+/// A version 3 solids file's bytes in format version 2 (what cubist wrote before the block
+/// index): the block count and the index taken out, the checksum over the whole payload again.
+/// For tests of the readers of older files.
+std::string solidsAsVersion2(const std::string& v3);
+
 /// What f throws as a cubist::Error, or "(no error)" when it returns.
 std::string errorOf(const std::function<void()>& f);
 

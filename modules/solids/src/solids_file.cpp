@@ -12,8 +12,11 @@
 #include <cstring>
 #include <limits>
 #include <filesystem>
+#include <functional>
+#include <mutex>
 #include <optional>
 #include <sstream>
+#include <stdexcept>
 #include <algorithm>
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -84,16 +87,23 @@ constexpr std::size_t kHeader = 8 + 4 + 4 + 8 + 8;
 constexpr std::size_t kSolidBytes = 1 + 8 + 8 + 8 + 4; ///< the least a solid takes
 constexpr std::size_t kTrackBytesV1 = 2 + 8 + 8 + 4; ///< the least a version 1 track takes (no points)
 constexpr std::size_t kTrackBytes = kTrackBytesV1 + 16; ///< the same from version 2 (its range)
+constexpr std::size_t kBlockEntry = 8 + 4 + 8 + 8 + 8; ///< a version 3 block's index entry
+constexpr std::uint64_t kFnvBasis = 1469598103934665603ull;
+
+/// fnv1a64 of [p, p + n), continued from `h` (so that the hash of a || b is fnv(b, fnv(a))).
+std::uint64_t fnv(const char* p, std::size_t n, std::uint64_t h = kFnvBasis)
+{
+    for (std::size_t i = 0; i < n; ++i) {
+        h ^= static_cast<unsigned char>(p[i]);
+        h *= 1099511628211ull;
+    }
+    return h;
+}
 
 /// fnv1a64 of s[begin..] without copying it.
 std::uint64_t checksumFrom(const std::string& s, std::size_t begin)
 {
-    std::uint64_t h = 1469598103934665603ull;
-    for (std::size_t i = begin; i < s.size(); ++i) {
-        h ^= static_cast<unsigned char>(s[i]);
-        h *= 1099511628211ull;
-    }
-    return h;
+    return begin < s.size() ? fnv(s.data() + begin, s.size() - begin) : kFnvBasis;
 }
 
 std::string number(double v)
@@ -128,12 +138,49 @@ void appendSolid(std::string& payload, const Solid& s, const std::string& path)
     }
 }
 
-/// The payload's head: the metadata and the solid count.
-void appendHead(std::string& payload, const std::string& metadata, std::uint64_t count)
+/// The payload's head: the metadata, the solid count and (version 3) the block count.
+void appendHead(std::string& payload, const std::string& metadata, std::uint64_t count, std::uint64_t blocks)
 {
     put<std::uint32_t>(payload, std::uint32_t(metadata.size()));
     payload += metadata;
     put<std::uint64_t>(payload, count);
+    put<std::uint64_t>(payload, blocks);
+}
+
+/// The blocks of version 3: runs of consecutive records (in file order) of at most
+/// kSolidsBlockBytes bytes each, a record larger than that a block of its own. Both writers
+/// cut them with this from the records' lengths, so that they write the same bytes.
+struct BlockPlan {
+    std::size_t first = 0, count = 0; ///< the records, in file order
+    std::uint64_t bytes = 0;
+    double t0 = 0, t1 = 0; ///< the least t0 and the greatest t1 of its solids
+};
+
+template <typename Len, typename T0, typename T1>
+std::vector<BlockPlan> planBlocks(std::size_t n, Len length, T0 t0, T1 t1)
+{
+    std::vector<BlockPlan> out;
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::uint64_t len = length(i);
+        if (out.empty() || out.back().bytes + len > kSolidsBlockBytes) out.push_back({i, 0, 0, t0(i), t1(i)});
+        BlockPlan& b = out.back();
+        ++b.count;
+        b.bytes += len;
+        b.t0 = std::min(b.t0, t0(i));
+        b.t1 = std::max(b.t1, t1(i));
+    }
+    return out;
+}
+
+/// A block's index entry: its offset in the payload, its solid count, its interval and the
+/// checksum of its records' bytes.
+void appendBlockEntry(std::string& index, std::uint64_t offset, const BlockPlan& b, std::uint64_t sum)
+{
+    put<std::uint64_t>(index, offset);
+    put<std::uint32_t>(index, std::uint32_t(b.count));
+    put<double>(index, b.t0);
+    put<double>(index, b.t1);
+    put<std::uint64_t>(index, sum);
 }
 
 /// An open file written with plain system calls, so that a failure's reason (ENOSPC, EDQUOT,
@@ -210,6 +257,7 @@ struct SolidsWriter::Impl {
     struct Entry {
         std::uint64_t id;
         std::uint64_t offset; ///< in the spill; its length is the next entry's offset minus it
+        double t0, t1;
     };
     std::vector<Entry> index;
     std::uint64_t spilled = 0;
@@ -235,7 +283,7 @@ void SolidsWriter::add(const Solid& s)
     m.buf.clear();
     appendSolid(m.buf, s, m.path);
     m.spillFd->write(m.buf.data(), m.buf.size());
-    m.index.push_back({s.id, m.spilled});
+    m.index.push_back({s.id, m.spilled, s.t0, s.t1});
     m.spilled += m.buf.size();
 }
 
@@ -250,6 +298,9 @@ void SolidsWriter::finish()
     std::vector<std::size_t> order(m.index.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
     std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return m.index[a].id < m.index[b].id; });
+    const auto blocks = planBlocks(
+        order.size(), [&](std::size_t k) { return length[order[k]]; }, [&](std::size_t k) { return m.index[order[k]].t0; },
+        [&](std::size_t k) { return m.index[order[k]].t1; });
     Fd in(m.spill->tempPath(), m.path, O_RDONLY);
     Fd o(m.out.tempPath(), m.path, O_WRONLY | O_CREAT | O_TRUNC);
     std::string head(kMagic, 8);
@@ -259,33 +310,36 @@ void SolidsWriter::finish()
     put<std::uint64_t>(head, 0);
     o.write(head.data(), head.size());
     std::string payload;
-    appendHead(payload, m.metadata, m.index.size());
-    std::uint64_t h = 1469598103934665603ull, size = 0;
-    auto hash = [&](const std::string& b) {
-        for (const char c : b) {
-            h ^= static_cast<unsigned char>(c);
-            h *= 1099511628211ull;
-        }
-        size += b.size();
-    };
-    // records copied in id order, a few MB at a time
+    appendHead(payload, m.metadata, m.index.size(), blocks.size());
+    std::uint64_t sum = fnv(payload.data(), payload.size()), size = 0; // the head's and the index's
+    std::string index;
+    // records copied in id order a block at a time, written a few MB at a time
     constexpr std::size_t kFlush = std::size_t(4) << 20;
     std::string rec;
-    for (const std::size_t i : order) {
-        rec.resize(std::size_t(length[i]));
-        in.pread(rec.data(), rec.size(), off_t(m.index[i].offset));
-        payload += rec;
+    for (const BlockPlan& b : blocks) {
+        const std::uint64_t offset = size + payload.size();
+        std::uint64_t blockSum = kFnvBasis;
+        for (std::size_t k = b.first; k < b.first + b.count; ++k) {
+            const std::size_t i = order[k];
+            rec.resize(std::size_t(length[i]));
+            in.pread(rec.data(), rec.size(), off_t(m.index[i].offset));
+            blockSum = fnv(rec.data(), rec.size(), blockSum);
+            payload += rec;
+        }
+        appendBlockEntry(index, offset, b, blockSum);
         if (payload.size() >= kFlush) {
-            hash(payload);
             o.write(payload.data(), payload.size());
+            size += payload.size();
             payload.clear();
         }
     }
-    hash(payload);
+    payload += index;
+    sum = fnv(index.data(), index.size(), sum);
     o.write(payload.data(), payload.size());
+    size += payload.size();
     std::string sizes;
     put<std::uint64_t>(sizes, size);
-    put<std::uint64_t>(sizes, h);
+    put<std::uint64_t>(sizes, sum);
     o.pwrite(sizes.data(), sizes.size(), 16);
     o.close();
     m.out.commit();
@@ -295,14 +349,30 @@ void SolidsWriter::finish()
 
 void writeSolids(const SolidsFile& f, const std::string& path)
 {
+    std::string records;
+    std::vector<std::uint64_t> at(f.solids.size() + 1, 0);
+    for (std::size_t i = 0; i < f.solids.size(); ++i) {
+        appendSolid(records, f.solids[i], path);
+        at[i + 1] = records.size();
+    }
+    const auto blocks = planBlocks(
+        f.solids.size(), [&](std::size_t i) { return at[i + 1] - at[i]; }, [&](std::size_t i) { return f.solids[i].t0; },
+        [&](std::size_t i) { return f.solids[i].t1; });
     std::string payload;
-    appendHead(payload, f.metadata, f.solids.size());
-    for (const Solid& s : f.solids) appendSolid(payload, s, path);
+    appendHead(payload, f.metadata, f.solids.size(), blocks.size());
+    const std::uint64_t headBytes = payload.size();
+    std::string index;
+    for (const BlockPlan& b : blocks)
+        appendBlockEntry(index, headBytes + at[b.first], b,
+                         fnv(records.data() + at[b.first], std::size_t(at[b.first + b.count] - at[b.first])));
+    const std::uint64_t sum = fnv(index.data(), index.size(), fnv(payload.data(), payload.size()));
+    payload += records;
+    payload += index;
     std::string file(kMagic, 8);
     put<std::uint32_t>(file, kSolidsFormatVersion);
     put<std::uint32_t>(file, 0);
     put<std::uint64_t>(file, payload.size());
-    put<std::uint64_t>(file, fnv1a64(payload));
+    put<std::uint64_t>(file, sum);
     file += payload;
     AtomicFile out(path);
     out.writeBytes(file.data(), file.size());
@@ -388,16 +458,155 @@ Solid parseSolid(R& r, std::uint32_t version, std::uint64_t k)
     return s;
 }
 
+/// A version 3 block, as its index entry says (offsets from the payload's start).
+struct Block {
+    std::uint64_t offset = 0, end = 0; ///< its records' bytes
+    std::uint64_t first = 0;           ///< its first solid's index in the file
+    std::uint32_t count = 0;
+    double t0 = 0, t1 = 0;
+    std::uint64_t sum = 0;
+};
+
+/// What a version 3 file's head and index say, checked against the payload's size and the
+/// header's checksum, before any record is read.
+struct Index3 {
+    std::string metadata;
+    std::uint64_t count = 0;
+    std::vector<Block> blocks;
+    std::uint64_t bytes = 0; ///< of the payload read for it
+};
+
+/// Bytes [at, at + n) of the payload, which the caller has checked lie within it.
+using Fetch = std::function<std::string(std::uint64_t at, std::size_t n)>;
+
+IoError corruptFile(const std::string& name, const std::string& what)
+{
+    return IoError(name + ": corrupt solids file (" + what + ")");
+}
+
+template <typename T>
+T field(const std::string& b, std::size_t at)
+{
+    T v;
+    std::memcpy(&v, b.data() + at, sizeof(T));
+    return v;
+}
+
+/// The head (metadata, solid and block counts) and the block index of a version 3 payload of
+/// `size` bytes, checked: the index's place from the block count, the checksum of the head and
+/// the index (`sum`, the header's), then that the blocks tile the records in order, their
+/// counts add up, and their intervals are finite. Reads the head and the index alone.
+Index3 readIndex3(const Fetch& fetch, std::uint64_t size, std::uint64_t sum, const std::string& name)
+{
+    Index3 x;
+    const IoError past = corruptFile(name, "a record runs past the payload");
+    if (size < 4) throw past;
+    const auto metaLen = field<std::uint32_t>(fetch(0, 4), 0);
+    if (metaLen > size - 4)
+        throw corruptFile(name, "metadata of " + std::to_string(metaLen) + " bytes, but only " + std::to_string(size - 4) +
+                                    " bytes remain");
+    if (size - 4 - metaLen < 16) throw past;
+    const std::uint64_t headEnd = 4 + std::uint64_t(metaLen) + 16;
+    checkMemory(double(headEnd), name + ": reading the solids file's head");
+    const std::string head = fetch(0, std::size_t(headEnd));
+    x.count = field<std::uint64_t>(head, 4 + metaLen);
+    const auto blocks = field<std::uint64_t>(head, 12 + metaLen);
+    const std::uint64_t rest = size - headEnd;
+    if (blocks > rest / kBlockEntry)
+        throw corruptFile(name, std::to_string(blocks) + " blocks, but only " + std::to_string(rest) + " bytes remain");
+    const std::uint64_t indexAt = size - blocks * kBlockEntry;
+    checkMemory(double(blocks) * (kBlockEntry + sizeof(Block)), name + ": reading the solids file's index");
+    const std::string index = fetch(indexAt, std::size_t(blocks * kBlockEntry));
+    if (fnv(index.data(), index.size(), fnv(head.data(), head.size())) != sum)
+        throw corruptFile(name, "checksum mismatch");
+    x.metadata = head.substr(4, metaLen);
+    x.bytes = headEnd + index.size();
+    const std::uint64_t records = indexAt - headEnd;
+    if (x.count > records / kSolidBytes)
+        throw corruptFile(name, std::to_string(x.count) + " solids, but only " + std::to_string(records) + " bytes remain");
+    if ((x.count == 0) != (blocks == 0))
+        throw corruptFile(name, std::to_string(x.count) + " solids in " + std::to_string(blocks) + " blocks");
+    x.blocks.resize(std::size_t(blocks));
+    std::uint64_t first = 0;
+    for (std::size_t k = 0; k < x.blocks.size(); ++k) {
+        Block& b = x.blocks[k];
+        const std::size_t e = k * kBlockEntry;
+        b.offset = field<std::uint64_t>(index, e);
+        b.count = field<std::uint32_t>(index, e + 8);
+        b.t0 = field<double>(index, e + 12);
+        b.t1 = field<double>(index, e + 20);
+        b.sum = field<std::uint64_t>(index, e + 28);
+        b.first = first;
+        const std::string which = "block " + std::to_string(k) + " of " + std::to_string(blocks);
+        // each block ends where the next starts (the last where the index does), so the blocks
+        // tile the records once the first starts after the head and none ends before it starts
+        if (k == 0 && b.offset != headEnd)
+            throw corruptFile(name, which + " starts at byte " + std::to_string(b.offset) + ", expected " +
+                                        std::to_string(headEnd));
+        if (b.count == 0 || b.count > x.count - first)
+            throw corruptFile(name, which + " holds " + std::to_string(b.count) + " solids, expected 1 to " +
+                                        std::to_string(x.count - first) + " (the head's " +
+                                        std::to_string(x.count) + " less the blocks' before it)");
+        if (!std::isfinite(b.t0) || !std::isfinite(b.t1) || b.t1 < b.t0)
+            throw corruptFile(name, which + ": interval [" + number(b.t0) + ", " + number(b.t1) +
+                                        "] is not a finite interval");
+        first += b.count;
+        b.end = k + 1 < x.blocks.size() ? field<std::uint64_t>(index, e + kBlockEntry) : indexAt;
+        if (b.end < b.offset || (b.end - b.offset) / kSolidBytes < b.count)
+            throw corruptFile(name, which + ": " + std::to_string(b.count) + " solids in " +
+                                        (b.end < b.offset ? std::string("no") : std::to_string(b.end - b.offset)) +
+                                        " bytes");
+    }
+    if (first != x.count)
+        throw corruptFile(name, "the blocks hold " + std::to_string(first) + " solids, the head says " +
+                                    std::to_string(x.count));
+    return x;
+}
+
+/// Block k's records (`bytes`, exactly its bytes): checked against its checksum, then decoded,
+/// each solid handed to `each(index in the file, offset in the payload, solid)`; every solid's
+/// interval within the block's, which is theirs exactly, and the records filling the block.
+template <typename Each>
+void readBlock3(const std::string& bytes, const Index3& x, std::size_t k, const std::string& name, Each&& each)
+{
+    const Block& b = x.blocks[k];
+    const std::string which = "block " + std::to_string(k) + " of " + std::to_string(x.blocks.size());
+    if (fnv(bytes.data(), bytes.size()) != b.sum) throw corruptFile(name, "checksum mismatch in " + which);
+    Reader r(bytes, 0, bytes.size(), name);
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (std::uint32_t j = 0; j < b.count; ++j) {
+        const std::uint64_t at = r.offset();
+        Solid s = parseSolid(r, 3, b.first + j);
+        lo = std::min(lo, s.t0);
+        hi = std::max(hi, s.t1);
+        each(b.first + j, b.offset + at, std::move(s));
+    }
+    if (!r.atEnd()) throw r.corrupt(which + " longer than its " + std::to_string(b.count) + " solids");
+    if (lo != b.t0 || hi != b.t1)
+        throw r.corrupt(which + ": its interval is [" + number(b.t0) + ", " + number(b.t1) + "], its solids' [" +
+                        number(lo) + ", " + number(hi) + "]");
+}
+
 } // namespace
 
 SolidsFile parseSolids(const std::string& all, const std::string& fileName)
 {
     const std::string name = printable(fileName);
     const Head head = parseHead(all.data(), std::min(all.size(), kHeader), all.size(), name);
-    if (checksumFrom(all, kHeader) != head.sum) throw IoError(name + ": corrupt solids file (checksum mismatch)");
-    Reader r(all, kHeader, all.size(), name);
     SolidsFile f;
     f.version = head.version;
+    if (head.version >= 3) {
+        const Fetch fetch = [&](std::uint64_t at, std::size_t n) { return all.substr(std::size_t(kHeader + at), n); };
+        const Index3 x = readIndex3(fetch, head.size, head.sum, name);
+        f.metadata = x.metadata;
+        f.solids.reserve(std::size_t(x.count));
+        for (std::size_t k = 0; k < x.blocks.size(); ++k)
+            readBlock3(fetch(x.blocks[k].offset, std::size_t(x.blocks[k].end - x.blocks[k].offset)), x, k, name,
+                       [&](std::uint64_t, std::uint64_t, Solid&& s) { f.solids.push_back(std::move(s)); });
+        return f;
+    }
+    if (checksumFrom(all, kHeader) != head.sum) throw IoError(name + ": corrupt solids file (checksum mismatch)");
+    Reader r(all, kHeader, all.size(), name);
     f.metadata = r.bytes(r.get<std::uint32_t>(), "metadata");
     const auto count = r.get<std::uint64_t>();
     r.fits(count, kSolidBytes, "solids");
@@ -546,17 +755,75 @@ struct SolidsReader::Impl {
     std::string path, name, metadata;
     int fd = -1;
     std::uint32_t version = 0;
+    std::uint64_t count = 0;
     struct Entry {
-        std::uint64_t offset; ///< of its record; its end is the next entry's offset (or endOffset)
+        std::uint64_t offset; ///< of its record in the file; its end is the next entry's offset (or its part's end)
         float t0, t1;
     };
-    std::vector<Entry> index;
-    std::uint64_t endOffset = 0;
+    /// The solids in parts: a version 3 file's blocks, or one part of all of them (versions 1
+    /// and 2, indexed whole when opened).
+    struct Part {
+        std::uint64_t first = 0, count = 0;
+        double t0 = -std::numeric_limits<double>::infinity(), t1 = std::numeric_limits<double>::infinity();
+        std::uint64_t end = 0; ///< the file offset after its last record
+        bool loaded = false;
+        std::vector<Entry> entries;
+    };
+    Index3 index3; ///< version 3: the head and the block index
     bool held = false; ///< the whole file is in `bytes` (at most holdBytes): read() decodes from it
+    bool lazy = false; ///< version 3, not held: a block is read when a solid of it is asked for
     std::string bytes;
+    mutable std::mutex mutex; ///< guards what follows
+    mutable std::vector<Part> parts;
+    mutable std::uint64_t bytesRead = 0;
     ~Impl()
     {
         if (fd >= 0) ::close(fd);
+    }
+    /// The part that holds solid i (i < count).
+    std::size_t partOf(std::uint64_t i) const
+    {
+        const auto it = std::upper_bound(parts.begin(), parts.end(), i,
+                                         [](std::uint64_t v, const Part& p) { return v < p.first; });
+        return std::size_t(it - parts.begin()) - 1;
+    }
+    /// Reads (lazy) or decodes (held) block k and keeps its entries. Throws IoError naming the
+    /// file for a block that fails its checks (readSolids' messages) or cannot be read.
+    void load(std::size_t k) const
+    {
+        Part& p = parts[k];
+        if (p.loaded) return;
+        const Block& b = index3.blocks[k];
+        const std::size_t n = std::size_t(b.end - b.offset);
+        std::string block;
+        if (held) {
+            block = bytes.substr(std::size_t(kHeader + b.offset), n);
+        } else {
+            checkMemory(double(n), name + ": reading block " + std::to_string(k) + " of the solids file");
+            block.resize(n);
+            if (readAt(fd, block.data(), n, kHeader + b.offset, name, "the solids file") < n)
+                throw IoError(name + ": cannot read block " + std::to_string(k) + " (the file shrank since it was opened)");
+            bytesRead += n;
+        }
+        p.entries.reserve(b.count);
+        readBlock3(block, index3, k, name, [&](std::uint64_t, std::uint64_t at, Solid&& s) {
+            p.entries.push_back({kHeader + at, below(s.t0), above(s.t1)});
+        });
+        p.loaded = true;
+    }
+    void drop(std::size_t k) const
+    {
+        parts[k].loaded = false;
+        std::vector<Entry>().swap(parts[k].entries);
+    }
+    const Entry& entry(std::uint64_t i, std::uint64_t& end) const
+    {
+        const std::size_t k = partOf(i);
+        load(k);
+        const Part& p = parts[k];
+        const std::size_t j = std::size_t(i - p.first);
+        end = j + 1 < p.entries.size() ? p.entries[j + 1].offset : p.end;
+        return p.entries[j];
     }
 };
 
@@ -577,8 +844,39 @@ SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : m
     const std::size_t have = readAt(m.fd, head, kHeader, 0, m.name, "the solids file");
     const Head h = parseHead(head, have, fileSize, m.name);
     m.version = h.version;
-    m.endOffset = kHeader + h.size;
+    const std::uint64_t endOffset = kHeader + h.size;
     const IoError badSum(m.name + ": corrupt solids file (checksum mismatch)");
+    const auto tooMany = [&](std::uint64_t count) {
+        if (count > std::numeric_limits<std::uint32_t>::max())
+            throw IoError(m.name + ": " + std::to_string(count) + " solids (at most 4294967295 are read a few at a time)");
+    };
+    // version 3: its head and block index, through `fetch`; its blocks' parts, none loaded
+    const auto openIndex3 = [&](const Fetch& fetch, const Head& hd) {
+        m.index3 = readIndex3(fetch, hd.size, hd.sum, m.name);
+        tooMany(m.index3.count);
+        m.metadata = m.index3.metadata;
+        m.count = m.index3.count;
+        m.parts.resize(m.index3.blocks.size());
+        for (std::size_t k = 0; k < m.parts.size(); ++k) {
+            const Block& b = m.index3.blocks[k];
+            m.parts[k].first = b.first;
+            m.parts[k].count = b.count;
+            m.parts[k].t0 = b.t0;
+            m.parts[k].t1 = b.t1;
+            m.parts[k].end = kHeader + b.end;
+        }
+    };
+    // versions 1 and 2: one part of every solid, indexed now
+    const auto onePart = [&](std::vector<Impl::Entry>&& entries, std::uint64_t end) {
+        m.count = entries.size();
+        m.parts.resize(m.count > 0 ? 1 : 0);
+        if (m.count > 0) {
+            m.parts[0].count = m.count;
+            m.parts[0].end = end;
+            m.parts[0].loaded = true;
+            m.parts[0].entries = std::move(entries);
+        }
+    };
     if (fileSize <= holdBytes) {
         // small: read once and kept, checked in readSolids' order (parseSolids: the header of
         // the bytes read, then the checksum, then the records), so every message is its own
@@ -586,20 +884,44 @@ SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : m
         m.bytes.resize(std::size_t(fileSize));
         // shrunk since fstat: the header below names what is missing
         m.bytes.resize(readAt(m.fd, m.bytes.data(), m.bytes.size(), 0, m.name, "the solids file"));
+        m.bytesRead = m.bytes.size();
         const Head hb = parseHead(m.bytes.data(), std::min(m.bytes.size(), kHeader), m.bytes.size(), m.name);
-        if (checksumFrom(m.bytes, kHeader) != hb.sum) throw badSum;
         m.version = hb.version;
-        m.endOffset = m.bytes.size();
-        Reader r(m.bytes, kHeader, m.bytes.size(), m.name);
-        indexPayload(r, hb.version, m.name, m.metadata, m.index);
         m.held = true;
         ::close(m.fd);
         m.fd = -1;
+        if (hb.version >= 3) {
+            openIndex3([&](std::uint64_t at, std::size_t n) { return m.bytes.substr(std::size_t(kHeader + at), n); }, hb);
+            checkMemory(double(m.count) * sizeof(Impl::Entry), m.name + ": indexing the solids file");
+            for (std::size_t k = 0; k < m.parts.size(); ++k) m.load(k);
+            return;
+        }
+        if (checksumFrom(m.bytes, kHeader) != hb.sum) throw badSum;
+        Reader r(m.bytes, kHeader, m.bytes.size(), m.name);
+        std::vector<Impl::Entry> entries;
+        indexPayload(r, hb.version, m.name, m.metadata, entries);
+        onePart(std::move(entries), m.bytes.size());
         return;
     }
-    StreamReader r(m.fd, kHeader, m.endOffset, m.name);
+    if (h.version >= 3) {
+        // large: the head and the index now, each block when a solid of it is asked for
+        m.lazy = true;
+        m.bytesRead = kHeader;
+        openIndex3(
+            [&](std::uint64_t at, std::size_t n) {
+                std::string b(n, '\0');
+                if (readAt(m.fd, b.data(), n, kHeader + at, m.name, "the solids file") < n)
+                    throw IoError(m.name + ": truncated solids file (it shrank while being read)");
+                return b;
+            },
+            h);
+        m.bytesRead += m.index3.bytes;
+        return;
+    }
+    StreamReader r(m.fd, kHeader, endOffset, m.name);
+    std::vector<Impl::Entry> entries;
     try {
-        indexPayload(r, h.version, m.name, m.metadata, m.index);
+        indexPayload(r, h.version, m.name, m.metadata, entries);
     } catch (const IoError&) {
         // what readSolids says, which checks the checksum first: a flipped byte is a checksum
         // mismatch, whatever it made of the record it fell in
@@ -608,6 +930,8 @@ SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : m
         throw;
     }
     if (r.hash() != h.sum) throw badSum;
+    m.bytesRead = endOffset;
+    onePart(std::move(entries), endOffset);
 }
 
 SolidsReader::~SolidsReader() = default;
@@ -615,26 +939,61 @@ SolidsReader::~SolidsReader() = default;
 const std::string& SolidsReader::path() const { return mImpl->path; }
 const std::string& SolidsReader::metadata() const { return mImpl->metadata; }
 std::uint32_t SolidsReader::version() const { return mImpl->version; }
-std::size_t SolidsReader::size() const { return mImpl->index.size(); }
-float SolidsReader::t0(std::size_t i) const { return mImpl->index.at(i).t0; }
-float SolidsReader::t1(std::size_t i) const { return mImpl->index.at(i).t1; }
+std::size_t SolidsReader::size() const { return std::size_t(mImpl->count); }
+
+std::uint64_t SolidsReader::bytesRead() const
+{
+    const std::lock_guard<std::mutex> lock(mImpl->mutex);
+    return mImpl->bytesRead;
+}
+
+float SolidsReader::t0(std::size_t i) const
+{
+    const Impl& m = *mImpl;
+    if (i >= m.count) throw std::out_of_range(m.name + ": solid " + std::to_string(i) + " of " + std::to_string(m.count));
+    const std::lock_guard<std::mutex> lock(m.mutex);
+    std::uint64_t end = 0;
+    return m.entry(i, end).t0;
+}
+
+float SolidsReader::t1(std::size_t i) const
+{
+    const Impl& m = *mImpl;
+    if (i >= m.count) throw std::out_of_range(m.name + ": solid " + std::to_string(i) + " of " + std::to_string(m.count));
+    const std::lock_guard<std::mutex> lock(m.mutex);
+    std::uint64_t end = 0;
+    return m.entry(i, end).t1;
+}
 
 std::vector<std::uint32_t> SolidsReader::meeting(double a, double b) const
 {
     std::vector<std::uint32_t> out;
     if (!(a <= b)) return out; // NaN too
-    const auto& ix = mImpl->index;
-    for (std::size_t i = 0; i < ix.size(); ++i)
-        if (double(ix[i].t0) <= b && double(ix[i].t1) >= a) out.push_back(std::uint32_t(i));
+    const Impl& m = *mImpl;
+    const std::lock_guard<std::mutex> lock(m.mutex);
+    for (std::size_t k = 0; k < m.parts.size(); ++k) {
+        const Impl::Part& p = m.parts[k];
+        if (!(p.t0 <= b && p.t1 >= a)) {
+            if (m.lazy && p.loaded) m.drop(k); // passed (a render moves on in time): read again if asked
+            continue;
+        }
+        m.load(k);
+        for (std::size_t j = 0; j < p.entries.size(); ++j)
+            if (double(p.entries[j].t0) <= b && double(p.entries[j].t1) >= a) out.push_back(std::uint32_t(p.first + j));
+    }
     return out;
 }
 
 Solid SolidsReader::read(std::size_t i) const
 {
     const Impl& m = *mImpl;
-    if (i >= m.index.size())
-        throw ValueError(m.name + ": solid " + std::to_string(i) + " of " + std::to_string(m.index.size()) + " asked for");
-    const std::uint64_t begin = m.index[i].offset, end = i + 1 < m.index.size() ? m.index[i + 1].offset : m.endOffset;
+    if (i >= m.count)
+        throw ValueError(m.name + ": solid " + std::to_string(i) + " of " + std::to_string(m.count) + " asked for");
+    std::uint64_t begin = 0, end = 0;
+    {
+        const std::lock_guard<std::mutex> lock(m.mutex);
+        begin = m.entry(i, end).offset;
+    }
     if (m.held) {
         Reader r(m.bytes, std::size_t(begin), std::size_t(end), m.name);
         return parseSolid(r, m.version, i); // checked whole when opened
@@ -643,6 +1002,10 @@ Solid SolidsReader::read(std::size_t i) const
     const std::string what = "solid " + std::to_string(i);
     if (readAt(m.fd, rec.data(), rec.size(), begin, m.name, what) < rec.size())
         throw IoError(m.name + ": cannot read " + what + " (the file shrank since it was opened)");
+    {
+        const std::lock_guard<std::mutex> lock(m.mutex);
+        m.bytesRead += rec.size();
+    }
     Reader r(rec, 0, rec.size(), m.name);
     Solid s = parseSolid(r, m.version, i);
     if (!r.atEnd()) throw r.corrupt("solid " + std::to_string(i) + " changed since the file was opened");
