@@ -401,3 +401,46 @@ TEST(CacheHitCli, APaintWindowOfALongSolidsFileReadsOnlyItsBlocks)
         EXPECT_EQ(test::slurp(file), test::slurp((fs::path(d / "b") / name).string())) << name;
     }
 }
+
+// Given solids (`render --solids`) that the style draws alone: the frame size and length come
+// from the cube's header; no frame source is opened (it opened every chunk of a chunked cube,
+// and OpenVDB copied each: 2.5 GB read for 16 frames of a 2000-frame 320x240 cube).
+TEST(CacheHitCli, GivenSolidsReadTheCubesHeaderOnly)
+{
+    test::TempDir d;
+    const std::string pattern = test::writePngSequence(d / "png", 160, 120, 24);
+    test::RunResult r = test::runCubist({"ingest", pattern, "-o", d / "one.vdb"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = test::runCubist({"ingest", pattern, "-o", d / "chunked.vdb", "--chunk-frames", "8"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = test::runCubist({"grow", d / "one.vdb", "-o", d / "w.cbs", "--orientation", "--density", "importance"});
+    ASSERT_EQ(r.status, 0) << r.err;
+    std::uint64_t chunks = 0;
+    for (const auto& f : test::listFiles(d.path()))
+        if (f.find("chunked.vdb.chunks-") != std::string::npos) chunks += sizeOf(f);
+    ASSERT_GT(chunks, 16 * kHeaderSlack);
+    ASSERT_GT(sizeOf(d / "one.vdb"), 16 * kHeaderSlack);
+    const std::uint64_t start = readBy([&] {
+        EXPECT_EQ(test::runCubist({"render", d / "missing.vdb", "--style", "paint", "--solids", d / "w.cbs", "--frames", "10:11",
+                                   "-o", d / "none"})
+                      .status,
+                  1);
+    });
+    for (const std::string cube : {"one", "chunked"}) {
+        const std::uint64_t n = readBy([&] {
+            r = test::runCubist({"render", d / (cube + ".vdb"), "--style", "paint", "--solids", d / "w.cbs", "--frames",
+                                 "10:11", "-o", d / ("out-" + cube)});
+        });
+        ASSERT_EQ(r.status, 0) << r.err;
+        std::cout << "[ info     ] paint of 2 frames from given worms, " << cube << " cube: the start read " << start
+                  << " bytes, the render " << n << ", the worms " << sizeOf(d / "w.cbs") << "\n";
+        // the start, the worms (held: read once) and what a render reads besides (brush images)
+        EXPECT_LT(n, start + sizeOf(d / "w.cbs") + 8 * kHeaderSlack) << cube << ": the cube holds "
+                                                                      << (cube == "one" ? sizeOf(d / "one.vdb") : chunks);
+    }
+    // the same frames from either cube
+    const auto frames = test::listFiles(d / "out-one");
+    ASSERT_EQ(frames.size(), 2u);
+    for (const auto& f : frames)
+        EXPECT_EQ(test::slurp(f), test::slurp((fs::path(d / "out-chunked") / fs::path(f).filename()).string())) << f;
+}

@@ -427,7 +427,19 @@ std::unique_ptr<SceneData> buildScene(const StyleParams& given0, const SceneRequ
                                             "the style file data.colour.field)"));
         }
     }
-    if (needs.video || (!d->cube && !hit)) { // frames streamed (or, with the cube loaded, read from it)
+    // Given solids drawn alone (no frames, cube or field read): the frame size and length from
+    // a .vdb's header, no frame source opened (which opens every chunk of a chunked cube).
+    bool sized = false;
+    if (given && !d->cube && !hit && !needs.video && volume::detectSource(r.input) == volume::SourceKind::Vdb) {
+        const std::optional<volume::Cube> head = analysis::keyCube(r.input);
+        if (head && head->info.width > 0 && head->info.height > 0 && head->info.depth > 0) {
+            scene.width = head->info.width;
+            scene.height = head->info.height;
+            scene.depth = head->info.depth;
+            sized = true;
+        }
+    }
+    if (needs.video || (!d->cube && !hit && !sized)) { // frames streamed (or, with the cube loaded, read from it)
         // shards with data.colour texture from the field's values (the style maps each sample)
         const bool byField = p.style == StyleKind::Shards && !p.data.colour.field.empty() && d->cube;
         d->video = byField ? fieldFrames(*d->cube, p.data.colour.field) : d->cube ? cubeFrames(*d->cube) : fileFrames(r.input);
