@@ -195,8 +195,8 @@ TEST(HostileSolidsFile, TheVersionReadIsTheFilesAndTheVersionWrittenIsTheCurrent
 
 namespace {
 
-/// A valid version 3 file of 5 solids of about 24 KB each, in 3 blocks (2, 2 and 1 solids),
-/// and where its parts lie.
+/// A valid version 3 file of 5 solids of about 6 KB each (two fit a block of kSolidsBlockBytes,
+/// 16 KiB, three do not), in 3 blocks (2, 2 and 1 solids), and where its parts lie.
 struct V3File {
     std::string bytes;
     std::size_t headEnd = 0, indexAt = 0;
@@ -211,7 +211,7 @@ struct V3File {
             s.id = std::uint64_t(k);
             s.t0 = 10 * k;
             s.t1 = 10 * k + 30;
-            s.tracks.emplace_back("x", Track{BSplineLayout(s.t0, s.t1, 3000), std::vector<double>(3000, k)});
+            s.tracks.emplace_back("x", Track{BSplineLayout(s.t0, s.t1, 750), std::vector<double>(750, k)});
             f.solids.push_back(s);
         }
         writeSolids(f, d / "v3.cbs");
@@ -296,7 +296,7 @@ TEST(HostileSolidsFile, VersionThreeBlockIndexesThatLieAreRefused)
         spit(d / "ok.cbs", good.bytes);
         EXPECT_EQ(readSolids(d / "ok.cbs").solids.size(), 5u);
     }
-    // block counts of 2^31 and 2^62 over a file of 120 KB, before any memory is taken
+    // block counts of 2^31 and 2^62 over a file of 30 KB, before any memory is taken
     for (const std::uint64_t n : {std::uint64_t(1) << 31, std::uint64_t(1) << 62}) {
         V3File f = good;
         f.set<std::uint64_t>(f.headEnd - 8, n);

@@ -35,7 +35,7 @@ namespace cubist::solids {
 
 inline constexpr std::uint32_t kSolidsFormatVersion = 3;
 /// The most bytes of records a version 3 block holds (a larger record is a block of its own).
-inline constexpr std::uint64_t kSolidsBlockBytes = std::uint64_t(64) << 10;
+inline constexpr std::uint64_t kSolidsBlockBytes = std::uint64_t(16) << 10;
 
 struct SolidsFile {
     std::string metadata;
