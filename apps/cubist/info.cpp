@@ -39,6 +39,29 @@ bool infoIsLight(const InfoArgs& a)
 
 void printSolidsInfo(const std::string& path)
 {
+    // A large file in format version 3: its header, head and block index, and its first
+    // solid's block, not the whole file (which readSolids would hold, and refuse past the
+    // memory budget).
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(path, ec) && std::filesystem::file_size(path, ec) > solids::SolidsReader::kHoldBytes) {
+        const solids::SolidsReader r(path);
+        if (r.version() >= 3) {
+            std::printf("file        %s\n", printable(path).c_str());
+            std::printf("solids      %zu (format version %u)\n", r.size(), unsigned(r.version()));
+            if (r.size() > 0) {
+                const solids::Solid first = r.read(0);
+                const auto [t0, t1] = r.span();
+                std::printf("kind        %s\n", solids::toString(first.kind));
+                std::printf("frames      %g..%g\n", t0, t1);
+                std::printf("tracks      %zu a solid (", first.tracks.size());
+                for (std::size_t k = 0; k < first.tracks.size(); ++k)
+                    std::printf("%s%s", k ? ", " : "", printable(first.tracks[k].first).c_str());
+                std::printf("; the first solid's: the file is not read whole)\n");
+            }
+            std::printf("made with   %s\n", printable(r.metadata()).c_str());
+            return;
+        }
+    }
     const auto f = solids::readSolids(path);
     double t0 = 1e300, t1 = -1e300;
     std::size_t tracks = 0;

@@ -330,19 +330,11 @@ TEST(CacheHitCli, AnalyzeAndRenderOnAHitReadNoVoxels)
     EXPECT_LT(render, renderStart + worms + 8 * kHeaderSlack) << "the input holds " << sizeOf(c.path);
 }
 
-// Issue 15: "a render reads only the grids, and the time windows, that its style needs". A
-// Slurm task renders `--frames A:B` of a long input whose worms are cached in one file: of a
-// solids file in format version 3 larger than SolidsReader::kHoldBytes it reads the header,
-// the block index and the blocks alive near its frames. The frames are those drawn from the
-// same worms in version 2 (which the reader checks whole when it opens it).
-TEST(CacheHitCli, APaintWindowOfALongSolidsFileReadsOnlyItsBlocks)
+namespace {
+/// Worms as a long video's: 12 born a frame over `frames` frames, each alive 10 to 30 frames,
+/// with paint's tracks (about 19 MB at 2000 frames).
+solids::SolidsFile longWorms(int kFrames)
 {
-    test::TempDir d;
-    constexpr int kFrames = 2000;
-    volume::saveVdb(test::greyVideo(32, 24, kFrames, [](double x, double y, double t) {
-                        return 0.2 + 0.6 * double((int(x) + int(y) + int(t)) % 7) / 6.0;
-                    }),
-                    d / "long.vdb");
     solids::SolidsFile f;
     f.metadata = "{\"kind\":\"worms\"}";
     for (int k = 0; k < 24000; ++k) { // 12 born a frame, each alive 10 to 30 frames
@@ -361,6 +353,24 @@ TEST(CacheHitCli, APaintWindowOfALongSolidsFileReadsOnlyItsBlocks)
         for (const char* t : {"r", "g", "b", "orientation", "importance"}) s.tracks.emplace_back(t, solids::fitFrames(s.t0, c));
         f.solids.push_back(std::move(s));
     }
+    return f;
+}
+} // namespace
+
+// Issue 15: "a render reads only the grids, and the time windows, that its style needs". A
+// Slurm task renders `--frames A:B` of a long input whose worms are cached in one file: of a
+// solids file in format version 3 larger than SolidsReader::kHoldBytes it reads the header,
+// the block index and the blocks alive near its frames. The frames are those drawn from the
+// same worms in version 2 (which the reader checks whole when it opens it).
+TEST(CacheHitCli, APaintWindowOfALongSolidsFileReadsOnlyItsBlocks)
+{
+    test::TempDir d;
+    constexpr int kFrames = 2000;
+    volume::saveVdb(test::greyVideo(32, 24, kFrames, [](double x, double y, double t) {
+                        return 0.2 + 0.6 * double((int(x) + int(y) + int(t)) % 7) / 6.0;
+                    }),
+                    d / "long.vdb");
+    const solids::SolidsFile f = longWorms(kFrames);
     solids::writeSolids(f, d / "w.cbs");
     const std::uint64_t size = sizeOf(d / "w.cbs");
     ASSERT_GT(size, solids::SolidsReader::kHoldBytes) << "a file the reader does not hold whole";
@@ -443,4 +453,26 @@ TEST(CacheHitCli, GivenSolidsReadTheCubesHeaderOnly)
     ASSERT_EQ(frames.size(), 2u);
     for (const auto& f : frames)
         EXPECT_EQ(test::slurp(f), test::slurp((fs::path(d / "out-chunked") / fs::path(f).filename()).string())) << f;
+}
+
+// `cubist info` of a solids file larger than the reader holds, in format version 3: its header,
+// head, block index and first block, not the file (readSolids would hold it all, and refuse
+// one past the memory budget).
+TEST(CacheHitCli, InfoOfALargeSolidsFileReadsItsIndex)
+{
+    test::TempDir d;
+    solids::writeSolids(longWorms(2000), d / "w.cbs");
+    const std::uint64_t size = sizeOf(d / "w.cbs");
+    ASSERT_GT(size, solids::SolidsReader::kHoldBytes);
+    const std::uint64_t start = readBy([&] { EXPECT_EQ(test::runCubist({"info", d / "missing.cbs"}).status, 1); });
+    test::RunResult r;
+    const std::uint64_t n = readBy([&] { r = test::runCubist({"info", d / "w.cbs"}); });
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("solids      24000 (format version 3)\n"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("kind        worm\n"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("frames      0..1999\n"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("tracks      7 a solid (x, y, r, g, b, orientation, importance;"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("made with   {\"kind\":\"worms\"}"), std::string::npos) << r.out;
+    std::cout << "[ info     ] info of a " << size << "-byte solids file read " << n << " bytes, the start " << start << "\n";
+    EXPECT_LT(n, start + kHeaderSlack) << "of " << size;
 }

@@ -342,6 +342,15 @@ TEST(SolidsReader, AWindowOfALongFileReadsOnlyTheBlocksMeetingIt)
     EXPECT_EQ(r.version(), 3u);
     EXPECT_EQ(r.size(), f.solids.size());
     const std::uint64_t opened = r.bytesRead();
+    EXPECT_EQ(r.span(), std::make_pair(0.0, 10040.0)) << "from the index";
+    {
+        spit(d / "v2.cbs", test::solidsAsVersion2(slurp(d / "long.cbs")));
+        const SolidsReader r2(d / "v2.cbs", 0);
+        EXPECT_EQ(r2.span(), std::make_pair(0.0, 10040.0)) << "version 2: from the intervals indexed when opened";
+        EXPECT_EQ(SolidsReader(d / "v2.cbs").span(), std::make_pair(0.0, 10040.0)) << "held";
+        writeSolids(SolidsFile{}, d / "none.cbs");
+        EXPECT_EQ(SolidsReader(d / "none.cbs").span(), std::make_pair(0.0, -1.0));
+    }
     // the header, the head ("{}" and the counts) and the index: 36 bytes a block, each block
     // fuller than half of kSolidsBlockBytes (its records are far smaller)
     EXPECT_LE(opened, 32 + 22 + 36 * (size / (kSolidsBlockBytes / 2) + 1)) << "the header, the head and the index alone";

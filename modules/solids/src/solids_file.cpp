@@ -941,6 +941,26 @@ const std::string& SolidsReader::metadata() const { return mImpl->metadata; }
 std::uint32_t SolidsReader::version() const { return mImpl->version; }
 std::size_t SolidsReader::size() const { return std::size_t(mImpl->count); }
 
+std::pair<double, double> SolidsReader::span() const
+{
+    const Impl& m = *mImpl;
+    if (m.count == 0) return {0, -1};
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    if (m.version >= 3) {
+        for (const Block& b : m.index3.blocks) {
+            lo = std::min(lo, b.t0);
+            hi = std::max(hi, b.t1);
+        }
+        return {lo, hi};
+    }
+    const std::lock_guard<std::mutex> lock(m.mutex);
+    for (const auto& e : m.parts[0].entries) { // versions 1 and 2: indexed whole when opened
+        lo = std::min(lo, double(e.t0));
+        hi = std::max(hi, double(e.t1));
+    }
+    return {lo, hi};
+}
+
 std::uint64_t SolidsReader::bytesRead() const
 {
     const std::lock_guard<std::mutex> lock(mImpl->mutex);

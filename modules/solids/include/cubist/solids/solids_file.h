@@ -29,6 +29,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace cubist::solids {
@@ -101,6 +102,9 @@ public:
     std::uint64_t bytesRead() const;
     /// The number of solids in the file.
     std::size_t size() const;
+    /// The least t0 and the greatest t1 of all the solids: exact for version 3 (from its block
+    /// index: no record read), widened outward to floats for versions 1 and 2. {0, -1} for none.
+    std::pair<double, double> span() const;
     /// Solid i's interval, widened to floats outward: t0(i) <= its t0, t1(i) >= its t1.
     float t0(std::size_t i) const;
     float t1(std::size_t i) const;
