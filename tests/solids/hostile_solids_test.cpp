@@ -67,19 +67,27 @@ std::string trackPayload(std::uint32_t n, std::uint32_t have)
 /// readSolids fails with an IoError naming the file and `part`, and SolidsReader with the same
 /// message, both as it reads a large file (through a buffer, a solid at a time) and a small one
 /// (its bytes held).
+/// readSolids' message for `file`, which must refuse it with an IoError naming it and `part`
+/// ("" where it does not).
+std::string refusal(const std::string& file, const std::string& part)
+{
+    try {
+        readSolids(file);
+        ADD_FAILURE() << "accepted; expected: " << part;
+        return "";
+    } catch (const IoError& e) {
+        const std::string whole = e.what();
+        EXPECT_NE(whole.find(part), std::string::npos) << whole;
+        EXPECT_NE(whole.find(file), std::string::npos) << whole;
+        return whole;
+    }
+}
+
 void expectRefused(const std::string& bytes, const std::string& part)
 {
     test::TempDir d;
     spit(d / "h.cbs", bytes);
-    std::string whole;
-    try {
-        readSolids(d / "h.cbs");
-        ADD_FAILURE() << "accepted; expected: " << part;
-    } catch (const IoError& e) {
-        whole = e.what();
-        EXPECT_NE(whole.find(part), std::string::npos) << whole;
-        EXPECT_NE(whole.find("h.cbs"), std::string::npos) << whole;
-    }
+    const std::string whole = refusal(d / "h.cbs", part);
     for (const std::uint64_t hold : {std::uint64_t(0), SolidsReader::kHoldBytes}) // streamed, held
         try {
             SolidsReader r(d / "h.cbs", hold);
@@ -260,16 +268,8 @@ void expectRefused3(const std::string& bytes, const std::string& part)
 {
     test::TempDir d;
     spit(d / "h.cbs", bytes);
-    std::string whole;
-    try {
-        readSolids(d / "h.cbs");
-        ADD_FAILURE() << "accepted; expected: " << part;
-        return;
-    } catch (const IoError& e) {
-        whole = e.what();
-        EXPECT_NE(whole.find(part), std::string::npos) << whole;
-        EXPECT_NE(whole.find("h.cbs"), std::string::npos) << whole;
-    }
+    const std::string whole = refusal(d / "h.cbs", part);
+    if (whole.empty()) return;
     try {
         SolidsReader r(d / "h.cbs");
         ADD_FAILURE() << "held SolidsReader accepted; expected: " << part;

@@ -816,6 +816,15 @@ struct SolidsReader::Impl {
         parts[k].loaded = false;
         std::vector<Entry>().swap(parts[k].entries);
     }
+    /// Solid i's entry (its interval widened to floats), its block read if need be; throws
+    /// std::out_of_range past the last.
+    Entry interval(std::size_t i) const
+    {
+        if (i >= count) throw std::out_of_range(name + ": solid " + std::to_string(i) + " of " + std::to_string(count));
+        const std::lock_guard<std::mutex> lock(mutex);
+        std::uint64_t end = 0;
+        return entry(i, end);
+    }
     const Entry& entry(std::uint64_t i, std::uint64_t& end) const
     {
         const std::size_t k = partOf(i);
@@ -967,23 +976,8 @@ std::uint64_t SolidsReader::bytesRead() const
     return mImpl->bytesRead;
 }
 
-float SolidsReader::t0(std::size_t i) const
-{
-    const Impl& m = *mImpl;
-    if (i >= m.count) throw std::out_of_range(m.name + ": solid " + std::to_string(i) + " of " + std::to_string(m.count));
-    const std::lock_guard<std::mutex> lock(m.mutex);
-    std::uint64_t end = 0;
-    return m.entry(i, end).t0;
-}
-
-float SolidsReader::t1(std::size_t i) const
-{
-    const Impl& m = *mImpl;
-    if (i >= m.count) throw std::out_of_range(m.name + ": solid " + std::to_string(i) + " of " + std::to_string(m.count));
-    const std::lock_guard<std::mutex> lock(m.mutex);
-    std::uint64_t end = 0;
-    return m.entry(i, end).t1;
-}
+float SolidsReader::t0(std::size_t i) const { return mImpl->interval(i).t0; }
+float SolidsReader::t1(std::size_t i) const { return mImpl->interval(i).t1; }
 
 std::vector<std::uint32_t> SolidsReader::meeting(double a, double b) const
 {
