@@ -308,3 +308,132 @@ TEST(ChunkedVdb, WritesNothingUnlessFinishedAndReplacesAnOldIndexsChunks)
     EXPECT_TRUE(fs::exists(dir / "x.vdb"));
     expectSameCube(cube, volume::loadCube(dir / "x.vdb"));
 }
+
+namespace {
+
+/// testCube(40) with a tile: alpha's leaf at (0, 0, 8) filled by one active value, which the
+/// tree keeps as a tile (cubeFrames and takeFrames cut tiles, and move only leaves).
+volume::Cube tiledCube()
+{
+    volume::Cube cube = testCube(40);
+    volume::floatGrid(cube, volume::kAlphaField)->tree().fill(openvdb::CoordBBox({0, 0, 8}, {7, 7, 15}), 0.25f, true);
+    return cube;
+}
+
+/// The grids' leaves (origin, value mask, every voxel's value), active tiles (box, value),
+/// transform and metadata agree: the same grids, whichever nodes hold them.
+template <typename GridT>
+void expectSameGrid(const GridT& a, const GridT& b)
+{
+    const std::string name = a.getName();
+    EXPECT_EQ(name, b.getName());
+    EXPECT_EQ(a.tree().leafCount(), b.tree().leafCount()) << name;
+    for (auto leaf = a.tree().cbeginLeaf(); leaf; ++leaf) {
+        const auto* other = b.tree().probeConstLeaf(leaf->origin());
+        ASSERT_NE(other, nullptr) << name << " " << leaf->origin();
+        EXPECT_TRUE(leaf->getValueMask() == other->getValueMask()) << name << " " << leaf->origin();
+        for (openvdb::Index i = 0; i < GridT::TreeType::LeafNodeType::SIZE; ++i)
+            ASSERT_EQ(leaf->getValue(i), other->getValue(i)) << name << " " << leaf->origin() << " voxel " << i;
+    }
+    using Tile = std::pair<openvdb::CoordBBox, typename GridT::ValueType>;
+    auto tiles = [](const GridT& g) {
+        std::vector<Tile> out;
+        auto it = g.tree().cbeginValueOn();
+        it.setMaxDepth(GridT::TreeType::ValueOnCIter::LEAF_DEPTH - 1);
+        for (; it; ++it) out.emplace_back(it.getBoundingBox(), *it);
+        return out;
+    };
+    EXPECT_EQ(tiles(a), tiles(b)) << name;
+    EXPECT_TRUE(a.transform() == b.transform()) << name;
+    EXPECT_EQ(a.metaCount(), b.metaCount()) << name;
+    for (auto it = a.beginMeta(); it != a.endMeta(); ++it) {
+        const auto m = b[it->first];
+        ASSERT_TRUE(bool(m)) << name << " " << it->first;
+        EXPECT_EQ(it->second->str(), m->str()) << name << " " << it->first;
+    }
+}
+
+void expectSameGrids(const volume::Cube& a, const volume::Cube& b)
+{
+    ASSERT_EQ(a.fieldNames(), b.fieldNames());
+    expectSameGrid(*volume::vec3Grid(a, volume::kColorField), *volume::vec3Grid(b, volume::kColorField));
+    expectSameGrid(*volume::floatGrid(a, volume::kAlphaField), *volume::floatGrid(b, volume::kAlphaField));
+}
+
+} // namespace
+
+TEST(ChunkedVdb, TakeFramesGivesCubeFramesGridsMovingTheLeavesOutOfTheCube)
+{
+    volume::Cube cube = tiledCube();
+    const volume::Cube fresh = tiledCube(); // what `cube` was
+    const volume::Cube copied = volume::cubeFrames(fresh, 8, 23, 16);
+    const auto* leaf = volume::vec3Grid(cube, volume::kColorField)->tree().probeConstLeaf({8, 8, 16});
+    ASSERT_NE(leaf, nullptr);
+    const volume::Cube taken = volume::takeFrames(cube, 8, 23, 16);
+    expectSameGrids(taken, copied);
+    EXPECT_EQ(taken.info.depth, copied.info.depth);
+    // moved, not copied: the leaf of frames 16..23 itself, now at frames 32..39
+    EXPECT_EQ(volume::vec3Grid(taken, volume::kColorField)->tree().probeConstLeaf({8, 8, 32}), leaf);
+    // the cube kept its other leaves, its tile and its metadata, and reads 0 where leaves left
+    for (const auto& name : fresh.fieldNames()) {
+        const auto was = findGrid(fresh, name), now = findGrid(cube, name);
+        EXPECT_EQ(now->activeVoxelCount(), was->activeVoxelCount() - findGrid(taken, name)->activeVoxelCount() +
+                                               (name == volume::kAlphaField ? 8 * 8 * 8 : 0))
+            << name; // alpha's tile at frames 8..15 is in both
+        EXPECT_TRUE(now->transform() == was->transform()) << name;
+        EXPECT_TRUE(now->getMetadata<openvdb::DoubleMetadata>("value_max")) << name;
+    }
+    { // (nowColor holds the grid: released before the cube's grids move again)
+        const auto wasColor = volume::vec3Grid(fresh, volume::kColorField);
+        const auto nowColor = volume::vec3Grid(cube, volume::kColorField);
+        for (auto l = wasColor->tree().cbeginLeaf(); l; ++l) {
+            const int z = l->origin().z();
+            const auto* kept = nowColor->tree().probeConstLeaf(l->origin());
+            if (z >= 8 && z <= 23) {
+                EXPECT_EQ(kept, nullptr) << l->origin();
+                EXPECT_FALSE(nowColor->tree().isValueOn(l->origin().offsetBy(1, 1, 1))) << l->origin();
+                EXPECT_EQ(nowColor->tree().getValue(l->origin().offsetBy(1, 1, 1)), openvdb::Vec3f(0.0f)) << l->origin();
+            } else {
+                ASSERT_NE(kept, nullptr) << l->origin();
+                EXPECT_TRUE(kept->getValueMask() == l->getValueMask()) << l->origin();
+                EXPECT_EQ(kept->getValue(3), l->getValue(3)) << l->origin();
+            }
+        }
+    }
+    EXPECT_EQ(volume::floatGrid(cube, volume::kAlphaField)->tree().getValue({3, 3, 12}), 0.25f); // the tile stays
+    // what is left moves on too: frames 0..7 and 24..39 give the rest of cubeFrames' frames
+    expectSameGrids(volume::takeFrames(cube, 24, 39, -24), volume::cubeFrames(fresh, 24, 39, -24));
+    expectSameGrids(volume::takeFrames(cube, 0, 7, 0), volume::cubeFrames(fresh, 0, 7, 0));
+    EXPECT_EQ(volume::vec3Grid(cube, volume::kColorField)->tree().leafCount(), 0u);
+}
+
+TEST(ChunkedVdb, TakeFramesCopiesGridsTheCubeSharesAndMovesNothingBeforeItsChecks)
+{
+    const volume::Cube fresh = tiledCube();
+    const volume::Cube copied = volume::cubeFrames(fresh, 8, 31, -8);
+    {
+        volume::Cube cube = tiledCube();
+        const volume::Cube alias = cube; // shares the grid list
+        expectSameGrids(volume::takeFrames(cube, 8, 31, -8), copied);
+        expectSameGrids(cube, fresh);
+    }
+    {
+        volume::Cube cube = tiledCube();
+        const auto held = findGrid(cube, volume::kColorField); // the colour grid held elsewhere too
+        const auto tree = volume::floatGrid(cube, volume::kAlphaField)->copy(); // alpha's tree shared
+        expectSameGrids(volume::takeFrames(cube, 8, 31, -8), copied);
+        expectSameGrids(cube, fresh);
+    }
+    volume::Cube cube = tiledCube();
+    volume::setGrid(cube, [] {
+        auto g = openvdb::Int32Grid::create(0);
+        g->setName("labels");
+        g->tree().setValue({1, 1, 9}, 3);
+        return g;
+    }());
+    EXPECT_THROW(volume::takeFrames(cube, 8, 31, -8), ValueError);
+    EXPECT_THROW(volume::takeFrames(cube, 4, 31, 0), ValueError);
+    EXPECT_THROW(volume::takeFrames(cube, 8, 31, 4), ValueError);
+    EXPECT_EQ(volume::vec3Grid(cube, volume::kColorField)->tree().leafCount(),
+              volume::vec3Grid(fresh, volume::kColorField)->tree().leafCount());
+}

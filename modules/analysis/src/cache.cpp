@@ -15,6 +15,8 @@
 #include <filesystem>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -394,6 +396,34 @@ void loadCachedWindow(volume::Cube& window, const std::string& inputPath, const 
     }
 }
 
+namespace {
+
+/// The leaves of `from`'s grids (takeFrames' result, at `into`'s t) put back into `into`'s
+/// grids of the same names, where takeFrames left inactive background tiles: `into` as it was
+/// before it lent them (its tiles never left it; `from`'s copies of them are dropped).
+void giveBack(volume::Cube& into, volume::Cube&& from)
+{
+    for (const auto& g : from.grids()->grids) {
+        const auto to = volume::findGrid(into, g->getName());
+        const auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g), fTo = openvdb::gridPtrCast<openvdb::FloatGrid>(to);
+        const auto v = openvdb::gridPtrCast<openvdb::Vec3fGrid>(g), vTo = openvdb::gridPtrCast<openvdb::Vec3fGrid>(to);
+        if (f && fTo) {
+            std::vector<openvdb::FloatTree::LeafNodeType*> leaves;
+            f->tree().stealNodes(leaves);
+            for (auto* leaf : leaves) fTo->tree().addLeaf(leaf);
+        } else if (v && vTo) {
+            std::vector<openvdb::Vec3fTree::LeafNodeType*> leaves;
+            v->tree().stealNodes(leaves);
+            for (auto* leaf : leaves) vTo->tree().addLeaf(leaf);
+        } else {
+            throw std::logic_error("giveBack: grid '" + g->getName() + "' is not the window's");
+        }
+    }
+    from = volume::Cube();
+}
+
+} // namespace
+
 CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisRequest& request, int chunkFrames,
                                  const ProgressFn& progress)
 {
@@ -437,7 +467,8 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
         std::unique_ptr<volume::ChunkedVdbWriter> writer;
     };
     // Destroyed newest first: each writer removes its uncommitted chunks and then the folders
-    // it made, which the first one's (the cache folder itself) must find empty.
+    // it made, which the first one's (the cache folder itself) must find empty. In the order
+    // a window writes its chunks (flow first), so that the first is the one that made them.
     struct Outs : std::vector<Out> {
         ~Outs() { clear(); }
         void clear()
@@ -448,7 +479,9 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
     std::string dir;
     try {
         dir = cacheDir(inputPath, CacheUse::Write);
-        for (const auto& g : groups) {
+        std::vector<std::string> order = groups;
+        std::stable_partition(order.begin(), order.end(), [](const std::string& g) { return g == "flow"; });
+        for (const auto& g : order) {
             Out o;
             o.group = g;
             o.file = dir + "/" + variantName(head, g, r);
@@ -466,6 +499,31 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
     std::string failed, why; // the group whose cache could not be written, and why
     FlowCarry carry;
     volume::Cube lastFlow; // the flow of the frame after the last window: a one-frame window's
+    // Each window's field leaves, once its chunks are written, for the next window's fields:
+    // memory faulted in already, not fresh pages (issue 16 item 3). The stock sits beside the
+    // next window's colour and flow; that it raises no peak is the work of the moves below
+    // (takeFrames: the window loaded, the flow's frames and the chunks without a copy).
+    FieldLeafStock stock;
+    // Writes group o's chunk `c` of frames a..b (its grids' range, transform and key set here);
+    // false, with `failed` and `why` set, when it cannot be kept.
+    const auto writeChunk = [&](Out& o, volume::Cube& c, int a, int b) {
+        c.info = head.info;
+        for (const auto& name : gridsOf(o.group)) {
+            setChunkRange(c, name, a, b);
+            auto g = volume::findGrid(c, name);
+            g->setTransform(volume::cubeTransform(head.info));
+            g->insertMeta("cache_key", openvdb::StringMetadata(o.key));
+            g->insertMeta("cache_params", openvdb::StringMetadata(resolvedParams(head, o.group, r)));
+        }
+        try {
+            o.writer->add(c);
+            return true;
+        } catch (const Error& e) {
+            failed = o.group;
+            why = e.what();
+            return false;
+        }
+    };
     const int windows = (D + K - 1) / K;
     for (int w = 0; w < windows; ++w) {
         const int a = w * K, b = std::min(D, a + K) - 1; // the window's own frames
@@ -482,13 +540,24 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
         }
         lo = floor8(lo);
         hi = std::min(hi, D - 1);
+        // Read at the frames' own t (a box, not a frame range) and moved to t - lo: the frame
+        // range's reader would shift a copy of the window (twice its colour at once).
         volume::LoadOptions lopt;
-        lopt.frames.first = lo;
-        lopt.frames.last = hi;
-        volume::Cube win = volume::loadCube(inputPath, lopt);
+        lopt.window = volume::VoxelBox{{0, 0, lo}, {head.info.width - 1, head.info.height - 1, hi}};
+        volume::Cube win;
+        {
+            volume::Cube read = volume::loadCube(inputPath, lopt);
+            win = volume::takeFrames(read, lo, hi, -lo);
+            win.info.firstFrame += lo;
+            win.info.depth = hi - lo + 1;
+            for (const auto& g : read.grids()->grids) // the whole cube's range, as the frame range's reader keeps it
+                for (const char* k : {"value_min", "value_max"})
+                    if (auto m = g->getMetadata<openvdb::DoubleMetadata>(k)) volume::findGrid(win, g->getName())->insertMeta(k, *m);
+        }
         volume::Cube chunks[3]; // by group: importance, orientation, flow
-        // The flow first, on its own frames, so that its copy of them is gone before the
-        // fields are added to the window (memory: the window's colour and one stage's grids).
+        // The flow first, on its own frames (lent by the window, not copied), and its chunk
+        // written before the fields are added to the window (memory: the window's colour and
+        // one stage's grids).
         if (flow) {
             const std::string field = r.flowOptions.field.empty() ? win.defaultField() : r.flowOptions.field;
             if (a == b && a == D - 1 && D > 1 && !iso) {
@@ -502,7 +571,9 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
                     sub.info = win.info;
                     volume::setGrid(sub, volume::findGrid(win, field));
                 } else {
-                    sub = volume::cubeFrames(win, a - lo, std::min(hi, b + 1) - lo, -(a - lo));
+                    // the window's leaves of frames a..b+1 lent to `sub` (moved, not copied), and
+                    // given back below
+                    sub = volume::takeFrames(win, a - lo, std::min(hi, b + 1) - lo, -(a - lo));
                     sub.info.firstFrame = win.info.firstFrame + (a - lo);
                     sub.info.depth = std::min(hi, b + 1) - a + 1;
                     subFirst = a;
@@ -511,24 +582,32 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
                             volume::findGrid(sub, field)->insertMeta(k, *m);
                 }
                 computeFlow(sub, r.flowOptions, {}, carry);
-                volume::Cube only;
-                only.info = sub.info;
-                volume::setGrid(only, volume::findGrid(sub, kFlowField));
-                chunks[2] = volume::cubeFrames(only, a - subFirst, b - subFirst, subFirst);
+                volume::Cube only, lent;
+                only.info = lent.info = sub.info;
+                for (const auto& g : sub.grids()->grids) volume::setGrid(g->getName() == kFlowField ? only : lent, g);
+                sub = volume::Cube();
+                if (!iso) giveBack(win, volume::takeFrames(lent, 0, std::min(hi, b + 1) - a, a - lo));
+                lent = volume::Cube();
                 if (!iso && b + 1 == D - 1) // the next window is frame D - 1 alone
                     lastFlow = volume::cubeFrames(only, b + 1 - subFirst, b + 1 - subFirst, subFirst);
+                chunks[2] = volume::takeFrames(only, a - subFirst, b - subFirst, subFirst);
             }
+            // Written now: its memory is free again before the fields take theirs.
+            const auto o = std::find_if(outs.begin(), outs.end(), [](const Out& x) { return x.group == "flow"; });
+            if (!writeChunk(*o, chunks[2], a, b)) break; // nothing can be kept: no more windows to compute
+            chunks[2] = volume::Cube();
         }
         if (imp || ori) {
-            if (imp && ori) computeImportanceAndOrientation(win, r.fields);
-            else if (imp) computeImportance(win, r.fields);
-            else computeOrientation(win, r.fields);
+            if (imp && ori) computeImportanceAndOrientation(win, r.fields, {}, &stock);
+            else if (imp) computeImportance(win, r.fields, {}, &stock);
+            else computeOrientation(win, r.fields, {}, &stock);
             volume::Cube fieldsOnly;
             fieldsOnly.info = win.info;
             for (const char* n : {kImportanceField, kOrientationField, kCoherenceField})
                 if (win.hasField(n)) volume::setGrid(fieldsOnly, volume::findGrid(win, n));
-            win = volume::Cube(); // its colour, before the fields are copied into chunks
-            const volume::Cube part = volume::cubeFrames(fieldsOnly, a - lo, b - lo, lo);
+            win = volume::Cube(); // its colour; and fieldsOnly then holds the fields alone
+            const volume::Cube part = volume::takeFrames(fieldsOnly, a - lo, b - lo, lo); // the chunks' leaves
+            stock.recycle(std::move(fieldsOnly)); // the margins' leaves
             if (imp) volume::setGrid(chunks[0], volume::findGrid(part, kImportanceField));
             if (ori) {
                 volume::setGrid(chunks[1], volume::findGrid(part, kOrientationField));
@@ -536,22 +615,10 @@ CacheReport ensureFieldsStreamed(const std::string& inputPath, const AnalysisReq
             }
         }
         for (auto& o : outs) {
-            volume::Cube& c = chunks[o.group == "importance" ? 0 : o.group == "orientation" ? 1 : 2];
-            c.info = head.info;
-            for (const auto& name : gridsOf(o.group)) {
-                setChunkRange(c, name, a, b);
-                auto g = volume::findGrid(c, name);
-                g->setTransform(volume::cubeTransform(head.info));
-                g->insertMeta("cache_key", openvdb::StringMetadata(o.key));
-                g->insertMeta("cache_params", openvdb::StringMetadata(resolvedParams(head, o.group, r)));
-            }
-            try {
-                o.writer->add(c);
-            } catch (const Error& e) {
-                failed = o.group;
-                why = e.what();
-                break;
-            }
+            if (o.group == "flow") continue; // written above
+            volume::Cube& c = chunks[o.group == "importance" ? 0 : 1];
+            if (!writeChunk(o, c, a, b)) break;
+            stock.recycle(std::move(c)); // written: its leaves for the next window
         }
         if (!failed.empty()) break; // nothing can be kept (a full disk): no more windows to compute
         win = volume::Cube();

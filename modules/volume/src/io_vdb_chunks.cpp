@@ -17,6 +17,7 @@
 #include <limits>
 #include <map>
 #include <random>
+#include <vector>
 
 namespace fs = std::filesystem;
 
@@ -78,11 +79,10 @@ void rangeOf(const openvdb::GridBase& g, double& lo, double& hi)
     }
 }
 
-/// The part of `g` with t in [z0, z1] (z0 a multiple of 8), moved to t + shift (a multiple
-/// of 8; the transform moved the other way, so that world positions stay): leaves copied,
-/// tiles cut to the range.
+/// An empty grid like `g` (background, name, class, metadata) whose voxels are `g`'s moved by
+/// `shift` frames: its transform moved the other way, so that world positions stay.
 template <typename GridT>
-openvdb::GridBase::Ptr framesOf(const GridT& g, int z0, int z1, int shift = 0)
+typename GridT::Ptr emptyShifted(const GridT& g, int shift)
 {
     auto out = GridT::create(g.background());
     auto xf = g.transform().copy();
@@ -91,6 +91,32 @@ openvdb::GridBase::Ptr framesOf(const GridT& g, int z0, int z1, int shift = 0)
     out->setName(g.getName());
     out->setGridClass(g.getGridClass());
     for (auto it = g.beginMeta(); it != g.endMeta(); ++it) out->insertMeta(it->first, *it->second);
+    return out;
+}
+
+/// `g`'s active tiles cut to t in [z0, z1], filled into `out` moved by `shift` frames.
+template <typename GridT>
+void addTilesShifted(const GridT& g, GridT& out, int z0, int z1, int shift)
+{
+    const openvdb::Coord by(0, 0, shift);
+    auto it = g.tree().cbeginValueOn();
+    it.setMaxDepth(GridT::TreeType::ValueOnCIter::LEAF_DEPTH - 1); // tiles only
+    for (; it; ++it) {
+        openvdb::CoordBBox box;
+        it.getBoundingBox(box);
+        box.intersect(openvdb::CoordBBox(openvdb::Coord(box.min().x(), box.min().y(), z0),
+                                         openvdb::Coord(box.max().x(), box.max().y(), z1)));
+        if (!box.empty()) out.tree().fill(openvdb::CoordBBox(box.min() + by, box.max() + by), *it, true);
+    }
+}
+
+/// The part of `g` with t in [z0, z1] (z0 a multiple of 8), moved to t + shift (a multiple
+/// of 8; the transform moved the other way, so that world positions stay): leaves copied,
+/// tiles cut to the range.
+template <typename GridT>
+openvdb::GridBase::Ptr framesOf(const GridT& g, int z0, int z1, int shift = 0)
+{
+    auto out = emptyShifted(g, shift);
     using LeafT = typename GridT::TreeType::LeafNodeType;
     const openvdb::Coord by(0, 0, shift);
     for (auto leaf = g.tree().cbeginLeaf(); leaf; ++leaf) {
@@ -101,15 +127,30 @@ openvdb::GridBase::Ptr framesOf(const GridT& g, int z0, int z1, int shift = 0)
             out->tree().addLeaf(copy);
         }
     }
-    auto it = g.tree().cbeginValueOn();
-    it.setMaxDepth(GridT::TreeType::ValueOnCIter::LEAF_DEPTH - 1); // tiles only
-    for (; it; ++it) {
-        openvdb::CoordBBox box;
-        it.getBoundingBox(box);
-        box.intersect(openvdb::CoordBBox(openvdb::Coord(box.min().x(), box.min().y(), z0),
-                                         openvdb::Coord(box.max().x(), box.max().y(), z1)));
-        if (!box.empty()) out->tree().fill(openvdb::CoordBBox(box.min() + by, box.max() + by), *it, true);
+    addTilesShifted(g, *out, z0, z1, shift);
+    return out;
+}
+
+/// framesOf, the leaves moved out of `g` instead of copied: `g` keeps its other leaves and
+/// all its tiles (an inactive background tile where a leaf left).
+template <typename GridT>
+openvdb::GridBase::Ptr takeFramesOf(GridT& g, int z0, int z1, int shift)
+{
+    auto out = emptyShifted(g, shift);
+    using LeafT = typename GridT::TreeType::LeafNodeType;
+    const openvdb::Coord by(0, 0, shift);
+    std::vector<LeafT*> leaves;
+    g.tree().stealNodes(leaves);
+    for (LeafT* leaf : leaves) {
+        const int z = leaf->origin().z();
+        if (z >= z0 && z <= z1) {
+            leaf->setOrigin(leaf->origin() + by);
+            out->tree().addLeaf(leaf);
+        } else {
+            g.tree().addLeaf(leaf); // back where it was
+        }
     }
+    addTilesShifted(g, *out, z0, z1, shift);
     return out;
 }
 
@@ -300,6 +341,33 @@ Cube cubeFrames(const Cube& cube, int first, int last, int shift)
         if (auto f = openvdb::gridConstPtrCast<openvdb::FloatGrid>(g)) p = framesOf(*f, first, last, shift);
         else if (auto v = openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g)) p = framesOf(*v, first, last, shift);
         else throw ValueError(printable(cube.info.source) + ": field '" + printable(g->getName()) + "' is neither float nor vec3");
+        p->removeMeta("value_min");
+        p->removeMeta("value_max");
+        setGrid(part, p);
+    }
+    return part;
+}
+
+Cube takeFrames(Cube& cube, int first, int last, int shift)
+{
+    if (first % 8 != 0 || shift % 8 != 0 || last < first)
+        throw ValueError(printable(cube.info.source) + ": frames " + std::to_string(first) + " to " + std::to_string(last) +
+                         " moved by " + std::to_string(shift) + " (expected a first frame and a shift that are multiples of 8)");
+    for (const auto& g : cube.grids()->grids) // every grid checked before any leaf moves
+        if (!openvdb::gridConstPtrCast<openvdb::FloatGrid>(g) && !openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g))
+            throw ValueError(printable(cube.info.source) + ": field '" + printable(g->getName()) + "' is neither float nor vec3");
+    // A grid seen through another cube (a copy of this one shares its grid list), held
+    // elsewhere or sharing its tree with another grid is copied: moving its leaves would
+    // change what the other holder sees.
+    const bool ownList = cube.grids().use_count() == 1;
+    Cube part;
+    part.info = cube.info;
+    for (const auto& g : cube.grids()->grids) {
+        // (baseTreePtr() returns a copy of the grid's pointer: 2 when the grid alone holds its tree)
+        const bool own = ownList && g.use_count() == 1 && g->baseTreePtr().use_count() == 2;
+        openvdb::GridBase::Ptr p;
+        if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) p = own ? takeFramesOf(*f, first, last, shift) : framesOf(*f, first, last, shift);
+        else if (auto v = openvdb::gridPtrCast<openvdb::Vec3fGrid>(g)) p = own ? takeFramesOf(*v, first, last, shift) : framesOf(*v, first, last, shift);
         p->removeMeta("value_min");
         p->removeMeta("value_max");
         setGrid(part, p);

@@ -211,6 +211,16 @@ void saveChunkedVdb(const Cube&, const std::string& path, int chunkFrames, const
 /// but value_min and value_max, which would describe the frames left out: the caller sets them.
 Cube cubeFrames(const Cube& cube, int first, int last, int shift);
 
+/// cubeFrames(cube, first, last, shift) without the copy: the same cube, its leaves moved out
+/// of `cube`'s grids (at t in [first, last]), which keep their other leaves, all their tiles
+/// (the result's are copies cut to the frames), their metadata and an inactive background
+/// tile where each leaf left, so that `cube` then reads 0 there. For a window whose frames go
+/// to a chunk while its margins stay, at no extra memory. A grid `cube` does not hold alone
+/// (a copy of the cube shares its grid list, the grid or its tree held elsewhere too) is
+/// copied as cubeFrames copies it and left as it was. The same errors as cubeFrames, thrown
+/// before any leaf moves.
+Cube takeFrames(Cube& cube, int first, int last, int shift);
+
 /// Frames a chunk of the .vdb at `path` holds when it is a chunked index, else 0. Reads the
 /// header only; the same errors as readVdbHeader.
 int vdbChunkFrames(const std::string& path);
