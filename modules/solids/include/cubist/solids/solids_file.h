@@ -80,7 +80,7 @@ private:
 ///   alone; a block is read, and checked whole (its checksum, its records, its interval), when
 ///   a solid of it is first asked for (meeting(), t0(), t1(), read()), and meeting() lets go of
 ///   the blocks that do not meet its span. A render of a time window reads only that window's
-///   blocks. Held: 16 bytes a solid of the blocks read, 48 a block.
+///   blocks. Held: 16 bytes a solid of the blocks read, about 130 a block.
 /// - A larger version 1 or 2 file: opening checks everything readSolids checks, the checksum
 ///   included, in one pass that holds a buffer of 1 MiB, and keeps per solid its interval and
 ///   where its record lies (16 bytes a solid).
