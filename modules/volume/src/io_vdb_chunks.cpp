@@ -329,18 +329,21 @@ void ChunkedVdbWriter::commit()
     removeUnnamedChunkFolders(fs::path(m.path), m.dirName);
 }
 
-Cube cubeFrames(const Cube& cube, int first, int last, int shift)
+/// cubeFrames' and takeFrames' shared frame: every check made before any leaf is copied or
+/// moved, then each grid's part from `gridPart` (without the whole cube's value range).
+template <typename GridPart>
+Cube framesPart(const Cube& cube, int first, int last, int shift, GridPart&& gridPart)
 {
     if (first % 8 != 0 || shift % 8 != 0 || last < first)
         throw ValueError(printable(cube.info.source) + ": frames " + std::to_string(first) + " to " + std::to_string(last) +
                          " moved by " + std::to_string(shift) + " (expected a first frame and a shift that are multiples of 8)");
+    for (const auto& g : cube.grids()->grids)
+        if (!openvdb::gridConstPtrCast<openvdb::FloatGrid>(g) && !openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g))
+            throw ValueError(printable(cube.info.source) + ": field '" + printable(g->getName()) + "' is neither float nor vec3");
     Cube part;
     part.info = cube.info;
     for (const auto& g : cube.grids()->grids) {
-        openvdb::GridBase::Ptr p;
-        if (auto f = openvdb::gridConstPtrCast<openvdb::FloatGrid>(g)) p = framesOf(*f, first, last, shift);
-        else if (auto v = openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g)) p = framesOf(*v, first, last, shift);
-        else throw ValueError(printable(cube.info.source) + ": field '" + printable(g->getName()) + "' is neither float nor vec3");
+        const openvdb::GridBase::Ptr p = gridPart(g);
         p->removeMeta("value_min");
         p->removeMeta("value_max");
         setGrid(part, p);
@@ -348,31 +351,27 @@ Cube cubeFrames(const Cube& cube, int first, int last, int shift)
     return part;
 }
 
+Cube cubeFrames(const Cube& cube, int first, int last, int shift)
+{
+    return framesPart(cube, first, last, shift, [&](const openvdb::GridBase::Ptr& g) -> openvdb::GridBase::Ptr {
+        if (auto f = openvdb::gridConstPtrCast<openvdb::FloatGrid>(g)) return framesOf(*f, first, last, shift);
+        return framesOf(*openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g), first, last, shift);
+    });
+}
+
 Cube takeFrames(Cube& cube, int first, int last, int shift)
 {
-    if (first % 8 != 0 || shift % 8 != 0 || last < first)
-        throw ValueError(printable(cube.info.source) + ": frames " + std::to_string(first) + " to " + std::to_string(last) +
-                         " moved by " + std::to_string(shift) + " (expected a first frame and a shift that are multiples of 8)");
-    for (const auto& g : cube.grids()->grids) // every grid checked before any leaf moves
-        if (!openvdb::gridConstPtrCast<openvdb::FloatGrid>(g) && !openvdb::gridConstPtrCast<openvdb::Vec3fGrid>(g))
-            throw ValueError(printable(cube.info.source) + ": field '" + printable(g->getName()) + "' is neither float nor vec3");
     // A grid seen through another cube (a copy of this one shares its grid list), held
     // elsewhere or sharing its tree with another grid is copied: moving its leaves would
     // change what the other holder sees.
     const bool ownList = cube.grids().use_count() == 1;
-    Cube part;
-    part.info = cube.info;
-    for (const auto& g : cube.grids()->grids) {
+    return framesPart(cube, first, last, shift, [&](const openvdb::GridBase::Ptr& g) -> openvdb::GridBase::Ptr {
         // (baseTreePtr() returns a copy of the grid's pointer: 2 when the grid alone holds its tree)
         const bool own = ownList && g.use_count() == 1 && g->baseTreePtr().use_count() == 2;
-        openvdb::GridBase::Ptr p;
-        if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) p = own ? takeFramesOf(*f, first, last, shift) : framesOf(*f, first, last, shift);
-        else if (auto v = openvdb::gridPtrCast<openvdb::Vec3fGrid>(g)) p = own ? takeFramesOf(*v, first, last, shift) : framesOf(*v, first, last, shift);
-        p->removeMeta("value_min");
-        p->removeMeta("value_max");
-        setGrid(part, p);
-    }
-    return part;
+        if (auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g)) return own ? takeFramesOf(*f, first, last, shift) : framesOf(*f, first, last, shift);
+        auto v = openvdb::gridPtrCast<openvdb::Vec3fGrid>(g);
+        return own ? takeFramesOf(*v, first, last, shift) : framesOf(*v, first, last, shift);
+    });
 }
 
 void saveChunkedVdb(const Cube& cube, const std::string& path, int chunkFrames, const VdbWriteOptions& opts)
