@@ -563,19 +563,22 @@ Index3 readIndex3(const Fetch& fetch, std::uint64_t size, std::uint64_t sum, con
     return x;
 }
 
-/// Block k's records (`bytes`, exactly its bytes): checked against its checksum, then decoded,
-/// each solid handed to `each(index in the file, offset in the payload, solid)`; every solid's
-/// interval within the block's, which is theirs exactly, and the records filling the block.
+/// Block k's records, bytes [begin, begin + its size) of `data` (the whole file, or the block
+/// read alone): checked against its checksum, then decoded, each solid handed to `each(index
+/// in the file, offset in the payload, solid)`; every solid's interval within the block's,
+/// which is theirs exactly, and the records filling the block.
 template <typename Each>
-void readBlock3(const std::string& bytes, const Index3& x, std::size_t k, const std::string& name, Each&& each)
+void readBlock3(const std::string& data, std::size_t begin, const Index3& x, std::size_t k, const std::string& name,
+                Each&& each)
 {
     const Block& b = x.blocks[k];
+    const std::size_t end = begin + std::size_t(b.end - b.offset);
     const std::string which = "block " + std::to_string(k) + " of " + std::to_string(x.blocks.size());
-    if (fnv(bytes.data(), bytes.size()) != b.sum) throw corruptFile(name, "checksum mismatch in " + which);
-    Reader r(bytes, 0, bytes.size(), name);
+    if (fnv(data.data() + begin, end - begin) != b.sum) throw corruptFile(name, "checksum mismatch in " + which);
+    Reader r(data, begin, end, name);
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     for (std::uint32_t j = 0; j < b.count; ++j) {
-        const std::uint64_t at = r.offset();
+        const std::uint64_t at = r.offset() - begin;
         Solid s = parseSolid(r, 3, b.first + j);
         lo = std::min(lo, s.t0);
         hi = std::max(hi, s.t1);
@@ -600,8 +603,8 @@ SolidsFile parseSolids(const std::string& all, const std::string& fileName)
         const Index3 x = readIndex3(fetch, head.size, head.sum, name);
         f.metadata = x.metadata;
         f.solids.reserve(std::size_t(x.count));
-        for (std::size_t k = 0; k < x.blocks.size(); ++k)
-            readBlock3(fetch(x.blocks[k].offset, std::size_t(x.blocks[k].end - x.blocks[k].offset)), x, k, name,
+        for (std::size_t k = 0; k < x.blocks.size(); ++k) // read in place: the file's bytes are checked whole
+            readBlock3(all, std::size_t(kHeader + x.blocks[k].offset), x, k, name,
                        [&](std::uint64_t, std::uint64_t, Solid&& s) { f.solids.push_back(std::move(s)); });
         return f;
     }
@@ -631,6 +634,16 @@ std::size_t readAt(int fd, char* out, std::size_t n, std::uint64_t at, const std
         got += std::size_t(k);
     }
     return got;
+}
+
+/// Exactly `n` bytes of an open file from offset `at`; throws IoError "NAME: cannot read WHAT
+/// (the system's reason)", or "NAME: SHORT" where the file ends first.
+std::string readExactly(int fd, std::uint64_t at, std::size_t n, const std::string& name, const std::string& what,
+                        const std::string& shortWhy)
+{
+    std::string b(n, '\0');
+    if (readAt(fd, b.data(), n, at, name, what) < n) throw IoError(name + ": " + shortWhy);
+    return b;
 }
 
 /// Reads the payload [begin, end) of an open file front to back through a buffer, as Reader
@@ -760,16 +773,14 @@ struct SolidsReader::Impl {
         std::uint64_t offset; ///< of its record in the file; its end is the next entry's offset (or its part's end)
         float t0, t1;
     };
-    /// The solids in parts: a version 3 file's blocks, or one part of all of them (versions 1
-    /// and 2, indexed whole when opened).
+    /// The entries of block k (index3.blocks[k]) while it is held.
     struct Part {
-        std::uint64_t first = 0, count = 0;
-        double t0 = -std::numeric_limits<double>::infinity(), t1 = std::numeric_limits<double>::infinity();
-        std::uint64_t end = 0; ///< the file offset after its last record
         bool loaded = false;
         std::vector<Entry> entries;
     };
-    Index3 index3; ///< version 3: the head and the block index
+    /// The head and the blocks: a version 3 file's index, or for versions 1 and 2 (indexed
+    /// whole when opened) one block of every solid over all time.
+    Index3 index3;
     bool held = false; ///< the whole file is in `bytes` (at most holdBytes): read() decodes from it
     bool lazy = false; ///< version 3, not held: a block is read when a solid of it is asked for
     std::string bytes;
@@ -783,9 +794,10 @@ struct SolidsReader::Impl {
     /// The part that holds solid i (i < count).
     std::size_t partOf(std::uint64_t i) const
     {
-        const auto it = std::upper_bound(parts.begin(), parts.end(), i,
-                                         [](std::uint64_t v, const Part& p) { return v < p.first; });
-        return std::size_t(it - parts.begin()) - 1;
+        const auto& blocks = index3.blocks;
+        const auto it = std::upper_bound(blocks.begin(), blocks.end(), i,
+                                         [](std::uint64_t v, const Block& b) { return v < b.first; });
+        return std::size_t(it - blocks.begin()) - 1;
     }
     /// Reads (lazy) or decodes (held) block k and keeps its entries. Throws IoError naming the
     /// file for a block that fails its checks (readSolids' messages) or cannot be read.
@@ -795,20 +807,16 @@ struct SolidsReader::Impl {
         if (p.loaded) return;
         const Block& b = index3.blocks[k];
         const std::size_t n = std::size_t(b.end - b.offset);
-        std::string block;
-        if (held) {
-            block = bytes.substr(std::size_t(kHeader + b.offset), n);
-        } else {
+        std::string block; // held: decoded from `bytes` in place
+        if (!held) {
             checkMemory(double(n), name + ": reading block " + std::to_string(k) + " of the solids file");
-            block.resize(n);
-            if (readAt(fd, block.data(), n, kHeader + b.offset, name, "the solids file") < n)
-                throw IoError(name + ": cannot read block " + std::to_string(k) + " (the file shrank since it was opened)");
+            block = readExactly(fd, kHeader + b.offset, n, name, "the solids file",
+                                "cannot read block " + std::to_string(k) + " (the file shrank since it was opened)");
             bytesRead += n;
         }
         p.entries.reserve(b.count);
-        readBlock3(block, index3, k, name, [&](std::uint64_t, std::uint64_t at, Solid&& s) {
-            p.entries.push_back({kHeader + at, below(s.t0), above(s.t1)});
-        });
+        readBlock3(held ? bytes : block, held ? std::size_t(kHeader + b.offset) : 0, index3, k, name,
+                   [&](std::uint64_t, std::uint64_t at, Solid&& s) { p.entries.push_back({kHeader + at, below(s.t0), above(s.t1)}); });
         p.loaded = true;
     }
     void drop(std::size_t k) const
@@ -830,8 +838,8 @@ struct SolidsReader::Impl {
         const std::size_t k = partOf(i);
         load(k);
         const Part& p = parts[k];
-        const std::size_t j = std::size_t(i - p.first);
-        end = j + 1 < p.entries.size() ? p.entries[j + 1].offset : p.end;
+        const std::size_t j = std::size_t(i - index3.blocks[k].first);
+        end = j + 1 < p.entries.size() ? p.entries[j + 1].offset : kHeader + index3.blocks[k].end;
         return p.entries[j];
     }
 };
@@ -866,25 +874,21 @@ SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : m
         m.metadata = m.index3.metadata;
         m.count = m.index3.count;
         m.parts.resize(m.index3.blocks.size());
-        for (std::size_t k = 0; k < m.parts.size(); ++k) {
-            const Block& b = m.index3.blocks[k];
-            m.parts[k].first = b.first;
-            m.parts[k].count = b.count;
-            m.parts[k].t0 = b.t0;
-            m.parts[k].t1 = b.t1;
-            m.parts[k].end = kHeader + b.end;
-        }
     };
-    // versions 1 and 2: one part of every solid, indexed now
-    const auto onePart = [&](std::vector<Impl::Entry>&& entries, std::uint64_t end) {
+    // versions 1 and 2: one block of every solid over all time, indexed now (the file ends
+    // at `end`)
+    const auto oneBlock = [&](std::vector<Impl::Entry>&& entries, std::uint64_t end) {
         m.count = entries.size();
-        m.parts.resize(m.count > 0 ? 1 : 0);
-        if (m.count > 0) {
-            m.parts[0].count = m.count;
-            m.parts[0].end = end;
-            m.parts[0].loaded = true;
-            m.parts[0].entries = std::move(entries);
-        }
+        if (m.count == 0) return;
+        Block all;
+        all.end = end - kHeader;
+        all.count = std::uint32_t(m.count); // at most 2^32 - 1: indexPayload checks
+        all.t0 = -std::numeric_limits<double>::infinity();
+        all.t1 = std::numeric_limits<double>::infinity();
+        m.index3.blocks = {all};
+        m.parts.resize(1);
+        m.parts[0].loaded = true;
+        m.parts[0].entries = std::move(entries);
     };
     if (fileSize <= holdBytes) {
         // small: read once and kept, checked in readSolids' order (parseSolids: the header of
@@ -909,7 +913,7 @@ SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : m
         Reader r(m.bytes, kHeader, m.bytes.size(), m.name);
         std::vector<Impl::Entry> entries;
         indexPayload(r, hb.version, m.name, m.metadata, entries);
-        onePart(std::move(entries), m.bytes.size());
+        oneBlock(std::move(entries), m.bytes.size());
         return;
     }
     if (h.version >= 3) {
@@ -918,10 +922,7 @@ SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : m
         m.bytesRead = kHeader;
         openIndex3(
             [&](std::uint64_t at, std::size_t n) {
-                std::string b(n, '\0');
-                if (readAt(m.fd, b.data(), n, kHeader + at, m.name, "the solids file") < n)
-                    throw IoError(m.name + ": truncated solids file (it shrank while being read)");
-                return b;
+                return readExactly(m.fd, kHeader + at, n, m.name, "the solids file", "truncated solids file (it shrank while being read)");
             },
             h);
         m.bytesRead += m.index3.bytes;
@@ -940,7 +941,7 @@ SolidsReader::SolidsReader(const std::string& path, std::uint64_t holdBytes) : m
     }
     if (r.hash() != h.sum) throw badSum;
     m.bytesRead = endOffset;
-    onePart(std::move(entries), endOffset);
+    oneBlock(std::move(entries), endOffset);
 }
 
 SolidsReader::~SolidsReader() = default;
@@ -955,7 +956,7 @@ std::pair<double, double> SolidsReader::span() const
     const Impl& m = *mImpl;
     if (m.count == 0) return {0, -1};
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    if (m.version >= 3) {
+    if (m.version >= 3) { // (versions 1 and 2: one block over all time)
         for (const Block& b : m.index3.blocks) {
             lo = std::min(lo, b.t0);
             hi = std::max(hi, b.t1);
@@ -987,13 +988,14 @@ std::vector<std::uint32_t> SolidsReader::meeting(double a, double b) const
     const std::lock_guard<std::mutex> lock(m.mutex);
     for (std::size_t k = 0; k < m.parts.size(); ++k) {
         const Impl::Part& p = m.parts[k];
-        if (!(p.t0 <= b && p.t1 >= a)) {
+        const Block& blk = m.index3.blocks[k];
+        if (!(blk.t0 <= b && blk.t1 >= a)) {
             if (m.lazy && p.loaded) m.drop(k); // passed (a render moves on in time): read again if asked
             continue;
         }
         m.load(k);
         for (std::size_t j = 0; j < p.entries.size(); ++j)
-            if (double(p.entries[j].t0) <= b && double(p.entries[j].t1) >= a) out.push_back(std::uint32_t(p.first + j));
+            if (double(p.entries[j].t0) <= b && double(p.entries[j].t1) >= a) out.push_back(std::uint32_t(blk.first + j));
     }
     return out;
 }
@@ -1012,10 +1014,9 @@ Solid SolidsReader::read(std::size_t i) const
         Reader r(m.bytes, std::size_t(begin), std::size_t(end), m.name);
         return parseSolid(r, m.version, i); // checked whole when opened
     }
-    std::string rec(std::size_t(end - begin), '\0');
     const std::string what = "solid " + std::to_string(i);
-    if (readAt(m.fd, rec.data(), rec.size(), begin, m.name, what) < rec.size())
-        throw IoError(m.name + ": cannot read " + what + " (the file shrank since it was opened)");
+    const std::string rec = readExactly(m.fd, begin, std::size_t(end - begin), m.name, what,
+                                        "cannot read " + what + " (the file shrank since it was opened)");
     {
         const std::lock_guard<std::mutex> lock(m.mutex);
         m.bytesRead += rec.size();
