@@ -401,23 +401,24 @@ namespace {
 /// The leaves of `from`'s grids (takeFrames' result, at `into`'s t) put back into `into`'s
 /// grids of the same names, where takeFrames left inactive background tiles: `into` as it was
 /// before it lent them (its tiles never left it; `from`'s copies of them are dropped).
+/// Moves every leaf of `from` into `to` when both are GridT grids; false otherwise.
+template <typename GridT>
+bool moveLeaves(const openvdb::GridBase::Ptr& from, const openvdb::GridBase::Ptr& to)
+{
+    const auto f = openvdb::gridPtrCast<GridT>(from), t = openvdb::gridPtrCast<GridT>(to);
+    if (!f || !t) return false;
+    std::vector<typename GridT::TreeType::LeafNodeType*> leaves;
+    f->tree().stealNodes(leaves);
+    for (auto* leaf : leaves) t->tree().addLeaf(leaf);
+    return true;
+}
+
 void giveBack(volume::Cube& into, volume::Cube&& from)
 {
     for (const auto& g : from.grids()->grids) {
         const auto to = volume::findGrid(into, g->getName());
-        const auto f = openvdb::gridPtrCast<openvdb::FloatGrid>(g), fTo = openvdb::gridPtrCast<openvdb::FloatGrid>(to);
-        const auto v = openvdb::gridPtrCast<openvdb::Vec3fGrid>(g), vTo = openvdb::gridPtrCast<openvdb::Vec3fGrid>(to);
-        if (f && fTo) {
-            std::vector<openvdb::FloatTree::LeafNodeType*> leaves;
-            f->tree().stealNodes(leaves);
-            for (auto* leaf : leaves) fTo->tree().addLeaf(leaf);
-        } else if (v && vTo) {
-            std::vector<openvdb::Vec3fTree::LeafNodeType*> leaves;
-            v->tree().stealNodes(leaves);
-            for (auto* leaf : leaves) vTo->tree().addLeaf(leaf);
-        } else {
+        if (!moveLeaves<openvdb::FloatGrid>(g, to) && !moveLeaves<openvdb::Vec3fGrid>(g, to))
             throw std::logic_error("giveBack: grid '" + g->getName() + "' is not the window's");
-        }
     }
     from = volume::Cube();
 }
